@@ -1,0 +1,63 @@
+"""Command-line interface: ``eorinfer <command> ...``.
+
+Each command lives in its own module of this package with two functions:
+``register(subparsers)`` adds its parser (and sets ``func``), ``run(args) -> int`` does the
+work. Nothing here runs on import.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from eorinfer._version import __version__
+from eorinfer.errors import EorinferError
+
+COMMANDS = ("simulate", "sky", "design", "prune", "signal", "fit", "run", "compare",
+            "tolerance", "sbc", "config")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The top-level parser with every sub-command registered."""
+    parser = argparse.ArgumentParser(
+        prog="eorinfer",
+        description="Global 21 cm signal detection with a dense digital-beamforming array.")
+    parser.add_argument("--version", action="version", version=f"eorinfer {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMANDS:
+        module = importlib.import_module(f"eorinfer.cli.{name}")
+        module.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``eorinfer`` console script.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        Exit status: 0 on success, 2 on bad input, 130 on interruption.
+    """
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "func", None) is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except EorinferError as exc:
+        print(f"eorinfer {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"eorinfer {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,67 @@
+"""Options and helpers shared by the sub-commands."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from eorinfer.config import AnalysisConfig, load_config
+
+
+def add_config_arguments(parser: argparse.ArgumentParser, *, config_required: bool = False,
+                         out: bool = True, json_flag: bool = True) -> None:
+    """Add ``CONFIG``, ``--set KEY=VALUE``, ``--out DIR`` and ``--json`` to a parser."""
+    if config_required:
+        parser.add_argument("config", metavar="CONFIG", help="analysis TOML file (models/*.toml)")
+    else:
+        parser.add_argument("config", metavar="CONFIG", nargs="?", default=None,
+                            help="analysis TOML file (default: built-in defaults)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[],
+                        metavar="KEY=VALUE",
+                        help="override a setting, e.g. --set sky.spectral_index=-2.6 "
+                             "(repeatable)")
+    if out:
+        parser.add_argument("--out", metavar="DIR", default=None,
+                            help="output folder (default: chains/<name>/...)")
+    if json_flag:
+        parser.add_argument("--json", action="store_true",
+                            help="print one JSON object with the results on stdout")
+
+
+def config_from_args(args: argparse.Namespace) -> AnalysisConfig:
+    """Load the configuration named by ``args.config`` with ``args.overrides`` applied."""
+    return load_config(args.config, list(args.overrides))
+
+
+def default_outdir(cfg: AnalysisConfig, sub: str = "") -> Path:
+    """``chains/<name>[/<sub>]`` relative to the working directory."""
+    base = Path("chains") / cfg.name
+    return base / sub if sub else base
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+def print_json(payload: dict[str, Any]) -> None:
+    """Print one JSON object (NaN becomes null) on stdout."""
+    text = json.dumps(payload, default=_jsonable)
+    text = text.replace("NaN", "null")
+    sys.stdout.write(text + "\n")
+    sys.stdout.flush()
+
+
+def log(message: str) -> None:
+    """Progress message on stderr (stdout stays clean for --json)."""
+    print(message, file=sys.stderr, flush=True)

@@ -1,0 +1,18 @@
+"""``eorinfer sky``: not implemented yet."""
+
+from __future__ import annotations
+
+import argparse
+
+from eorinfer.errors import EorinferError
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``sky`` sub-command."""
+    parser = subparsers.add_parser("sky", help="(not implemented yet)")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the command."""
+    raise EorinferError("'eorinfer sky' is not implemented yet")

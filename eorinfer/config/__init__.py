@@ -1,0 +1,219 @@
+"""Analysis configuration: TOML files in ``models/`` loaded into typed, validated objects.
+
+>>> cfg = load_config(None, ["sky.spectral_index=-2.6"])
+>>> cfg.sky.spectral_index
+-2.6
+
+Every section is a frozen dataclass (see the modules of this package); unknown keys and bad
+values raise :class:`~eorinfer.errors.ConfigError` naming the key, the value and what is
+allowed. :func:`write_config_complete` stores the resolved configuration next to every output.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import tomli_w
+
+from eorinfer.config.core import apply_overrides, build_section, setting, to_dict
+from eorinfer.config.design import ArrayConfig, DesignConfig, PruneConfig
+from eorinfer.config.inference import (
+    LikelihoodConfig,
+    NoiseConfig,
+    PriorSpec,
+    SamplerConfig,
+)
+from eorinfer.config.models import ForegroundConfig, SignalConfig
+from eorinfer.config.pipeline import CompareConfig, RunConfig, SbcConfig, ToleranceConfig
+from eorinfer.config.simulate import (
+    BeamConfig,
+    FreqsConfig,
+    ObservationConfig,
+    SiteConfig,
+    SkyConfig,
+)
+from eorinfer.errors import ConfigError, InputError
+from eorinfer.utils.io import atomic_write_text
+from eorinfer.utils.provenance import config_hash, provenance
+
+__all__ = [
+    "AnalysisConfig",
+    "load_config",
+    "config_from_dict",
+    "write_config_complete",
+    "read_config_complete",
+    "config_to_dict",
+    "setting",
+]
+
+
+@dataclass(frozen=True)
+class AnalysisConfig:
+    """A whole analysis: every section, with defaults for the ones a file leaves out."""
+
+    name: str = setting("default", doc="run label (output folder name under chains/)")
+    seed: int = setting(0, doc="master seed")
+    freqs: FreqsConfig = setting(default_factory=FreqsConfig)
+    sky: SkyConfig = setting(default_factory=SkyConfig)
+    site: SiteConfig = setting(default_factory=SiteConfig)
+    beam: BeamConfig = setting(default_factory=BeamConfig)
+    observation: ObservationConfig = setting(default_factory=ObservationConfig)
+    array: ArrayConfig = setting(default_factory=ArrayConfig)
+    design: DesignConfig = setting(default_factory=DesignConfig)
+    prune: PruneConfig = setting(default_factory=PruneConfig)
+    signal: SignalConfig = setting(default_factory=SignalConfig)
+    foreground: ForegroundConfig = setting(default_factory=ForegroundConfig)
+    noise: NoiseConfig = setting(default_factory=NoiseConfig)
+    likelihood: LikelihoodConfig = setting(default_factory=LikelihoodConfig)
+    priors: dict[str, PriorSpec] = setting(default_factory=dict)
+    sampler: SamplerConfig = setting(default_factory=SamplerConfig)
+    run: RunConfig = setting(default_factory=RunConfig)
+    tolerance: ToleranceConfig = setting(default_factory=ToleranceConfig)
+    sbc: SbcConfig = setting(default_factory=SbcConfig)
+    compare: CompareConfig = setting(default_factory=CompareConfig)
+    source: str | None = setting(None, doc="path of the TOML file this came from")
+
+
+def config_from_dict(data: dict[str, Any], overrides: list[str] | tuple[str, ...] = (),
+                     base_dir: str | os.PathLike[str] | None = None) -> AnalysisConfig:
+    """Build a validated :class:`AnalysisConfig` from a raw dictionary.
+
+    Parameters
+    ----------
+    data : dict
+        Raw nested configuration (e.g. parsed TOML).
+    overrides : sequence of str
+        ``section.key=value`` strings applied on top.
+    base_dir : path, optional
+        Relative file paths in the file are resolved against it (the TOML file's folder).
+        Paths given through ``overrides`` are resolved against the working directory.
+
+    Returns
+    -------
+    AnalysisConfig
+    """
+    raw = dict(data)
+    raw.pop("meta", None)  # provenance block of a config_complete.toml
+    if base_dir is not None:
+        raw = _resolve_paths(raw, Path(base_dir))
+    raw = apply_overrides(raw, list(overrides))
+    return build_section(AnalysisConfig, raw)
+
+
+_PATH_KEYS = {("sky", "map"), ("sky", "index_map"), ("beam", "design"), ("beam", "file"),
+              ("beam", "cache_dir"), ("array", "positions_file"), ("design", "file")}
+
+
+def _resolve_paths(raw: dict[str, Any], base: Path) -> dict[str, Any]:
+    out = {k: (dict(v) if isinstance(v, dict) else v) for k, v in raw.items()}
+    for section, key in _PATH_KEYS:
+        value = out.get(section, {}).get(key) if isinstance(out.get(section), dict) else None
+        if isinstance(value, str) and value and not os.path.isabs(value):
+            out[section][key] = str((base / value).resolve())
+    return out
+
+
+def load_config(path: str | os.PathLike[str] | None = None,
+                overrides: list[str] | tuple[str, ...] = ()) -> AnalysisConfig:
+    """Load a TOML analysis file (or the built-in defaults when ``path`` is None).
+
+    Parameters
+    ----------
+    path : path or None
+        TOML file. None gives the built-in defaults.
+    overrides : sequence of str
+        ``section.key=value`` overrides.
+
+    Returns
+    -------
+    AnalysisConfig
+
+    Raises
+    ------
+    InputError
+        If the file is missing or is not valid TOML.
+    ConfigError
+        On unknown keys or invalid values.
+    """
+    if path is None:
+        return config_from_dict({}, overrides)
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"configuration file {str(p)!r} does not exist")
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"configuration file {str(p)!r} is not valid TOML: {exc}") from exc
+    cfg = config_from_dict(data, overrides, base_dir=p.parent)
+    return dataclasses.replace(cfg, source=str(p.resolve()))
+
+
+def config_to_dict(cfg: AnalysisConfig) -> dict[str, Any]:
+    """The resolved configuration as a plain nested dictionary."""
+    return to_dict(cfg)
+
+
+def write_config_complete(cfg: AnalysisConfig, outdir: str | os.PathLike[str],
+                          extra: dict[str, Any] | None = None) -> Path:
+    """Write ``config_complete.toml``: the resolved configuration plus a ``[meta]`` block.
+
+    Parameters
+    ----------
+    cfg : AnalysisConfig
+        Resolved configuration.
+    outdir : path
+        Output folder (created if needed).
+    extra : dict, optional
+        More entries for ``[meta]`` (e.g. the command that was run).
+
+    Returns
+    -------
+    pathlib.Path
+        Path of the written file.
+    """
+    body = config_to_dict(cfg)
+    meta = provenance()
+    meta["seed"] = cfg.seed
+    meta["config_hash"] = config_hash(body)
+    if extra:
+        meta.update(extra)
+    body["meta"] = meta
+    return atomic_write_text(Path(outdir) / "config_complete.toml", tomli_w.dumps(body))
+
+
+def read_config_complete(path: str | os.PathLike[str]) -> tuple[AnalysisConfig, dict[str, Any]]:
+    """Read a ``config_complete.toml`` back: the configuration and its ``[meta]`` block."""
+    p = Path(path)
+    if p.is_dir():
+        p = p / "config_complete.toml"
+    if not p.is_file():
+        raise InputError(f"{str(p)!r} does not exist")
+    data = tomllib.loads(p.read_text(encoding="utf-8"))
+    meta = data.pop("meta", {})
+    return config_from_dict(data), meta
+
+
+def check_same_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str]) -> None:
+    """Raise if ``outdir`` holds a run made with a different configuration.
+
+    Parameters
+    ----------
+    cfg : AnalysisConfig
+        Configuration of the run about to start.
+    outdir : path
+        Output folder; nothing is checked if it has no ``config_complete.toml``.
+    """
+    p = Path(outdir) / "config_complete.toml"
+    if not p.is_file():
+        return
+    _, meta = read_config_complete(p)
+    new_hash = config_hash(config_to_dict(cfg))
+    if meta.get("config_hash") not in (None, new_hash):
+        raise ConfigError(str(p), meta.get("config_hash"),
+                          f"the same configuration as this run (hash {new_hash}); use another "
+                          "--out folder, or --force to start over")

@@ -1,0 +1,58 @@
+"""Configuration sections of the array design (weights, pruning)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from eorinfer.config.core import setting
+from eorinfer.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class ArrayConfig:
+    """Antenna layout."""
+
+    layout: Literal["grid", "grid_free", "line", "file", "random_circle"] = setting(
+        "grid", doc="'grid': s x s with symmetric weights; 'grid_free': unconstrained weights "
+        "(elements rotated by 45 deg); 'line': 1 x s on the meridian; 'file'; 'random_circle'")
+    size: int = setting(13, doc="grid size s (odd, >= 3)", ge=1)
+    spacing_m: float = setting(1.5, doc="grid spacing d", unit="m", gt=0)
+    positions_file: str | None = setting(None, doc="text file of x_m y_m per antenna ('file')")
+    n_antennas: int = setting(256, doc="antennas in 'random_circle'", ge=2)
+    diameter_m: float = setting(35.0, doc="diameter of 'random_circle'", unit="m", gt=0)
+    seed: int = setting(0, doc="seed of 'random_circle'")
+
+    def check(self, prefix: str) -> None:
+        """Grid layouts need an odd size >= 3."""
+        if self.layout in ("grid", "grid_free", "line") and (self.size < 3 or self.size % 2 == 0):
+            raise ConfigError(f"{prefix}.size", self.size, "an odd integer >= 3")
+
+
+@dataclass(frozen=True)
+class DesignConfig:
+    """Antenna-weight design (Eq. fobj)."""
+
+    target: Literal["gaussian"] = setting("gaussian", doc="target station beam")
+    theta_b_deg: float = setting(15.0, doc="target Gaussian width in zenith angle", unit="deg",
+                                 gt=0)
+    optimizer: Literal["fast", "pso", "idft"] = setting("fast", doc="weight optimiser")
+    nside: int = setting(32, doc="HEALPix resolution of the objective integral", gt=0)
+    smoothness: float = setting(0.0, doc="penalty on weight changes between channels", ge=0)
+    eta_penalty: float = setting(0.0, doc="penalty weight on eta_max^2", ge=0)
+    pso_particles: int = setting(40, doc="PSO swarm size", ge=2)
+    pso_iterations: int = setting(200, doc="PSO iterations", ge=1)
+    workers: int = setting(0, doc="process-pool size (0 = all cores)", ge=0)
+    seed: int = setting(0, doc="seed of stochastic optimisers")
+    file: str | None = setting(None, doc="reuse an existing design.nc instead of designing")
+
+
+@dataclass(frozen=True)
+class PruneConfig:
+    """Redundant-baseline pruning."""
+
+    strategy: Literal["none", "greedy", "search", "budget"] = setting(
+        "search", doc="pruning strategy")
+    order: str = setting("paper", doc="antenna order for greedy removal")
+    budget: int | None = setting(None, doc="number of antennas kept in 'budget' mode", ge=1)
+    seed: int = setting(0, doc="seed of randomised searches")

@@ -1,0 +1,91 @@
+"""Configuration sections of the inference: noise, likelihood, priors, samplers."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from eorinfer.config.core import setting
+from eorinfer.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class NoiseConfig:
+    """Radiometer noise sigma(nu) = T(nu) eta_max(nu) / sqrt(dnu tau)."""
+
+    eta_max: float | None = setting(None, doc="eta_max for every channel (unset: from design)",
+                                    gt=0)
+    temperature: Literal["model", "data"] = setting("data", doc="T in the radiometer equation")
+    sigma_k: float | None = setting(None, doc="user-given constant sigma (overrides the rest)",
+                                    unit="K", gt=0)
+    inject: bool = setting(True, doc="add a noise realisation to the simulated data")
+    seed: int = setting(1, doc="seed of the noise realisation")
+
+
+@dataclass(frozen=True)
+class LikelihoodConfig:
+    """Likelihood options."""
+
+    marginalise_foreground: bool = setting(False, doc="analytic marginalisation of the "
+                                           "foreground coefficients")
+
+
+@dataclass(frozen=True)
+class PriorSpec:
+    """One prior: ``{dist = "uniform", min = ..., max = ...}`` and friends."""
+
+    dist: Literal["uniform", "loguniform", "normal", "fixed"] = setting("uniform")
+    min: float | None = setting(None)
+    max: float | None = setting(None)
+    mean: float | None = setting(None)
+    sd: float | None = setting(None, gt=0)
+    value: float | None = setting(None)
+
+    def check(self, prefix: str) -> None:
+        """Each distribution needs its own keys."""
+        if self.dist in ("uniform", "loguniform"):
+            if self.min is None or self.max is None:
+                raise ConfigError(prefix, {"dist": self.dist}, "both min and max")
+            if not self.min < self.max:
+                raise ConfigError(f"{prefix}.min", self.min, f"a value < max = {self.max}")
+            if self.dist == "loguniform" and self.min <= 0:
+                raise ConfigError(f"{prefix}.min", self.min, "a value > 0 for loguniform")
+        elif self.dist == "normal" and (self.mean is None or self.sd is None):
+            raise ConfigError(prefix, {"dist": "normal"}, "both mean and sd")
+        elif self.dist == "fixed" and self.value is None:
+            raise ConfigError(prefix, {"dist": "fixed"}, "a value")
+
+
+@dataclass(frozen=True)
+class EmceeConfig:
+    """emcee settings."""
+
+    walkers: int = setting(32, doc="number of walkers", ge=2)
+    steps: int = setting(3000, doc="steps per walker (target length)", ge=1)
+    burn: int | None = setting(None, doc="burn-in steps (unset: from the autocorrelation time)",
+                               ge=0)
+    thin: int | None = setting(None, doc="thinning (unset: from the autocorrelation time)", ge=1)
+
+
+@dataclass(frozen=True)
+class DynestyConfig:
+    """dynesty settings."""
+
+    nlive: int = setting(400, doc="live points", ge=2)
+    dynamic: bool = setting(False, doc="dynamic nested sampling")
+    bound: Literal["multi", "single", "balls", "cubes", "none"] = setting("multi")
+    sample: Literal["auto", "unif", "rwalk", "slice", "rslice"] = setting("auto")
+    dlogz: float = setting(0.1, doc="stopping criterion", gt=0)
+
+
+@dataclass(frozen=True)
+class SamplerConfig:
+    """Sampler selection and shared settings."""
+
+    name: Literal["emcee", "dynesty", "both"] = setting("both")
+    seed: int = setting(42)
+    pool: int = setting(1, doc="worker processes (1 = serial)", ge=1)
+    progress: bool = setting(True)
+    checkpoint_every_s: float = setting(60.0, doc="checkpoint interval", unit="s", gt=0)
+    emcee: EmceeConfig = setting(default_factory=EmceeConfig)
+    dynesty: DynestyConfig = setting(default_factory=DynestyConfig)

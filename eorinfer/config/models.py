@@ -1,0 +1,30 @@
+"""Configuration sections of the spectral models: 21 cm signal and foreground."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from eorinfer.config.core import setting
+
+
+@dataclass(frozen=True)
+class SignalConfig:
+    """Global 21 cm signal model and its (injected) parameters."""
+
+    model: Literal["physical", "tanh", "gaussian", "flattened_gaussian", "none"] = setting(
+        "tanh", doc="21 cm model")
+    convention: Literal["ares", "consistent"] = setting(
+        "ares", doc="physical model conventions (see eorinfer.signal.physical)")
+    params: dict[str, float] = setting(default_factory=dict,
+                                       doc="parameter values (unset = model defaults)")
+
+
+@dataclass(frozen=True)
+class ForegroundConfig:
+    """Foreground model."""
+
+    model: Literal["logpoly", "linlog"] = setting("logpoly", doc="foreground family")
+    degree: int = setting(7, doc="polynomial degree n (n + 1 coefficients)", ge=0, le=15)
+    ref_freq_mhz: float = setting(75.0, doc="reference frequency nu_0", unit="MHz", gt=0)
+    beta: float = setting(-2.5, doc="spectral index of 'linlog'")

@@ -1,0 +1,1 @@
+"""Small helpers shared by every layer: random numbers, atomic files, provenance."""
