@@ -40,7 +40,7 @@ class SkyConfig:
     approximation, labelled as such in every output).
     """
 
-    map: str | None = setting(None, doc="HEALPix FITS map at ref_freq_mhz (K); unset = analytic sky")
+    map: str | None = setting(None, doc="HEALPix FITS map at ref_freq_mhz (K); unset: analytic")
     ref_freq_mhz: float = setting(408.0, doc="frequency of the map", unit="MHz", gt=0)
     spectral_index: float = setting(-2.7, doc="uniform power-law index alpha of T ~ nu^alpha")
     index_map: str | None = setting(None, doc="HEALPix FITS map of per-pixel spectral indices")
