@@ -1,0 +1,1 @@
+"""End-to-end pipeline and studies: run, compare, tolerance, SBC."""
