@@ -88,6 +88,16 @@ class BeamConfig:
     lpda_n_elements: int = setting(10, doc="number of LPDA dipoles", ge=2)
     lpda_height_m: float = setting(1.0, doc="height of the longest dipole above ground", unit="m",
                                    ge=0)
+    lpda_wire_radius_m: float = setting(0.005, doc="radius of the LPDA dipole wires", unit="m",
+                                        gt=0)
+    lpda_ground: Literal["perfect", "none"] = setting(
+        "perfect", doc="LPDA over a perfectly conducting ground plane, or in free space")
+    lpda_feeder_z0_ohm: float = setting(100.0, doc="impedance of the crossed LPDA feed line",
+                                        unit="ohm", gt=0)
+    lpda_termination: Literal["open", "matched"] = setting(
+        "open", doc="feed-line end at the longest LPDA dipole: open, or a 1/Z0 shunt load")
+    lpda_segment_m: float = setting(0.05, doc="longest NEC segment on an LPDA dipole", unit="m",
+                                    gt=0)
     cache_dir: str | None = setting(None, doc="cache for NEC patterns (default: user cache)")
 
 
