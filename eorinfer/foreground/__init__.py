@@ -1,5 +1,22 @@
 """Foreground models: log-space polynomial and linear-in-coefficient families."""
 
-from eorinfer.foreground.logpoly import fit_logpoly, logpoly_design_matrix
+from eorinfer.foreground.base import Foreground
+from eorinfer.foreground.factory import FOREGROUND_MODELS, make_foreground
+from eorinfer.foreground.linlog import LinLogForeground
+from eorinfer.foreground.logpoly import (
+    LogPolyFit,
+    LogPolyForeground,
+    fit_logpoly,
+    logpoly_design_matrix,
+)
 
-__all__ = ["fit_logpoly", "logpoly_design_matrix"]
+__all__ = [
+    "FOREGROUND_MODELS",
+    "Foreground",
+    "LinLogForeground",
+    "LogPolyFit",
+    "LogPolyForeground",
+    "fit_logpoly",
+    "logpoly_design_matrix",
+    "make_foreground",
+]

@@ -8,6 +8,7 @@ import numpy as np
 
 from eorinfer._typing import FloatArray
 from eorinfer.errors import ConfigError, InputError
+from eorinfer.foreground.base import Foreground, weighted_lstsq
 
 
 def logpoly_design_matrix(freq_mhz: FloatArray, degree: int, ref_freq_mhz: float) -> FloatArray:
@@ -98,3 +99,65 @@ def fit_logpoly(freq_mhz: FloatArray, t_k: FloatArray, degree: int,
     coeffs = np.linalg.solve(r, q.T @ np.log(t))
     model = np.exp(a @ coeffs)
     return LogPolyFit(coeffs=coeffs, model_k=model, residual_k=t - model)
+
+
+class LogPolyForeground(Foreground):
+    """Log-space polynomial foreground ln(T/K) = sum_i a_i (ln(nu/nu_0))^i.
+
+    Not linear in the coefficients (``is_linear`` is False): T = exp(basis @ a). With
+    ``T = exp(a0)`` at nu_0 and ``a1`` the spectral index there, a0..a1 have direct
+    meanings; higher terms describe curvature.
+
+    Parameters
+    ----------
+    degree : int
+        Polynomial degree n >= 0.
+    ref_freq_mhz : float
+        Reference frequency nu_0 in MHz.
+
+    Examples
+    --------
+    >>> fg = LogPolyForeground(3, 75.0)
+    >>> nu = np.linspace(50.0, 110.0, 61)
+    >>> a = fg.fit(nu, 1000.0 * (nu / 75.0) ** -2.5)
+    >>> bool(np.allclose(a, [np.log(1000.0), -2.5, 0.0, 0.0], atol=1e-9))
+    True
+    """
+
+    name = "logpoly"
+    is_linear = False
+
+    def basis(self, freq_mhz: FloatArray) -> FloatArray:
+        """Columns (ln(nu/nu_0))^i, shape (n_freq, degree + 1); ln T = basis @ a."""
+        return self.powers(freq_mhz)
+
+    def __call__(self, freq_mhz: FloatArray, coeffs: FloatArray) -> FloatArray:
+        """T in K, shape (n_freq,) for coeffs (n_coef,) or (n_batch, n_freq) for a batch."""
+        return np.exp(self.linear_part(freq_mhz, coeffs))
+
+    def fit(self, freq_mhz: FloatArray, t_k: FloatArray,
+            sigma_k: FloatArray | None = None) -> FloatArray:
+        """Weighted least squares in log space.
+
+        Minimises sum ((ln T - basis @ a) / (sigma / T))^2, the first-order propagation of
+        sigma (in K) to ln T.
+
+        Parameters
+        ----------
+        freq_mhz : ndarray, shape (n_freq,)
+            Frequencies in MHz.
+        t_k : ndarray, shape (n_freq,)
+            Temperatures in K (> 0).
+        sigma_k : ndarray, shape (n_freq,), optional
+            Noise standard deviation in K (None: unweighted in ln T).
+
+        Returns
+        -------
+        ndarray, shape (degree + 1,)
+        """
+        freq, t = self._check_fit_inputs(freq_mhz, t_k)
+        if np.any(t <= 0):
+            raise InputError("t_k must be > 0 K in every channel for a log-space fit")
+        sig = None if sigma_k is None else np.broadcast_to(
+            np.asarray(sigma_k, dtype=float), t.shape) / t
+        return weighted_lstsq(self.basis(freq), np.log(t), sig)

@@ -1,0 +1,176 @@
+"""The interface shared by foreground models that are polynomials in x = ln(nu/nu_0).
+
+A :class:`Foreground` has ``n_coef = degree + 1`` coefficients ``a0 .. a<degree>`` and a
+basis matrix ``basis(freq)`` of shape (n_freq, n_coef). Families come in two kinds:
+
+- *linear* (``is_linear`` True): T = basis @ a, so a Gaussian likelihood can marginalise the
+  coefficients analytically (e.g. :class:`~eorinfer.foreground.linlog.LinLogForeground`);
+- *log-linear* (``is_linear`` False): ln T = basis @ a
+  (:class:`~eorinfer.foreground.logpoly.LogPolyForeground`).
+
+Least-squares fits go through a QR factorisation of the column-weighted basis, so their
+accuracy is set by the conditioning of the *orthogonalised* problem; :meth:`Foreground.condition`
+reports the condition number of the raw basis for reference.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+from eorinfer._typing import FloatArray
+from eorinfer.errors import ConfigError, InputError
+
+
+def check_freqs(freq_mhz: FloatArray, field: str = "freq_mhz") -> FloatArray:
+    """Return ``freq_mhz`` as a 1-D float array after checking it is finite and > 0 MHz.
+
+    Raises
+    ------
+    ConfigError
+        If a frequency is <= 0 or not finite, or the array is not 1-D and non-empty.
+    """
+    freq = np.asarray(freq_mhz, dtype=float)
+    if freq.ndim != 1 or freq.size == 0:
+        raise ConfigError(field, f"array of shape {freq.shape}", "a non-empty 1-D array of MHz")
+    if not np.all(np.isfinite(freq)) or np.any(freq <= 0):
+        bad = freq[~(np.isfinite(freq) & (freq > 0))][0]
+        raise ConfigError(field, float(bad), "finite frequencies > 0 MHz")
+    return freq
+
+
+def weighted_lstsq(basis: FloatArray, y: FloatArray, sigma: FloatArray | None) -> FloatArray:
+    """Weighted linear least squares through QR: argmin_a sum ((y - basis @ a) / sigma)^2.
+
+    Columns are scaled to unit norm before the QR step (equilibration), so the result does
+    not depend on the scale of the basis functions.
+
+    Parameters
+    ----------
+    basis : ndarray, shape (n_freq, n_coef)
+    y : ndarray, shape (n_freq,)
+    sigma : ndarray, shape (n_freq,), or None
+        Standard deviations of ``y`` (None: unweighted).
+
+    Returns
+    -------
+    ndarray, shape (n_coef,)
+    """
+    if sigma is None:
+        w = np.ones_like(y)
+    else:
+        sigma = np.broadcast_to(np.asarray(sigma, dtype=float), y.shape)
+        if not np.all(np.isfinite(sigma)) or np.any(sigma <= 0):
+            raise InputError("sigma must be finite and > 0 in every channel")
+        w = 1.0 / sigma
+    a = basis * w[:, None]
+    scale = np.linalg.norm(a, axis=0)
+    scale[scale == 0] = 1.0
+    q, r = np.linalg.qr(a / scale)
+    return np.linalg.solve(r, q.T @ (y * w)) / scale
+
+
+class Foreground(ABC):
+    """A foreground family polynomial in x = ln(nu/nu_0).
+
+    Parameters
+    ----------
+    degree : int
+        Polynomial degree n >= 0 (n + 1 coefficients).
+    ref_freq_mhz : float
+        Reference frequency nu_0 in MHz (> 0); a value inside the band keeps the basis
+        well conditioned.
+    """
+
+    name: str = "foreground"
+    is_linear: bool = False
+
+    def __init__(self, degree: int, ref_freq_mhz: float) -> None:
+        if isinstance(degree, bool) or not isinstance(degree, int | np.integer) or degree < 0:
+            raise ConfigError("foreground.degree", degree, "an integer >= 0")
+        if not (np.isfinite(ref_freq_mhz) and ref_freq_mhz > 0):
+            raise ConfigError("foreground.ref_freq_mhz", ref_freq_mhz, "a value > 0 MHz")
+        self.degree = int(degree)
+        self.ref_freq_mhz = float(ref_freq_mhz)
+
+    @property
+    def n_coef(self) -> int:
+        """Number of coefficients, degree + 1."""
+        return self.degree + 1
+
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        """Coefficient names ``a0 .. a<degree>``."""
+        return tuple(f"a{i}" for i in range(self.n_coef))
+
+    def log_ratio(self, freq_mhz: FloatArray) -> FloatArray:
+        """x = ln(nu / nu_0), shape (n_freq,)."""
+        return np.log(check_freqs(freq_mhz) / self.ref_freq_mhz)
+
+    def powers(self, freq_mhz: FloatArray) -> FloatArray:
+        """Columns x^i for i = 0..degree, shape (n_freq, n_coef)."""
+        return np.vander(self.log_ratio(freq_mhz), self.n_coef, increasing=True)
+
+    @abstractmethod
+    def basis(self, freq_mhz: FloatArray) -> FloatArray:
+        """Basis matrix, shape (n_freq, n_coef): T = basis @ a (linear) or ln T = basis @ a."""
+
+    def _coeffs(self, coeffs: FloatArray) -> FloatArray:
+        c = np.asarray(coeffs, dtype=float)
+        if c.shape[-1:] != (self.n_coef,) or c.ndim > 2:
+            raise InputError(f"{self.name} foreground of degree {self.degree} needs coefficients "
+                             f"of shape ({self.n_coef},) or (n_batch, {self.n_coef}); "
+                             f"got {c.shape}")
+        return c
+
+    def linear_part(self, freq_mhz: FloatArray, coeffs: FloatArray) -> FloatArray:
+        """basis @ a for one coefficient vector (n_freq,) or a batch (n_batch, n_freq)."""
+        c = self._coeffs(coeffs)
+        return c @ self.basis(freq_mhz).T
+
+    @abstractmethod
+    def __call__(self, freq_mhz: FloatArray, coeffs: FloatArray) -> FloatArray:
+        """Foreground temperature in K, shape (n_freq,) or (n_batch, n_freq)."""
+
+    @abstractmethod
+    def fit(self, freq_mhz: FloatArray, t_k: FloatArray,
+            sigma_k: FloatArray | None = None) -> FloatArray:
+        """Weighted least-squares coefficients, shape (n_coef,)."""
+
+    def condition(self, freq_mhz: FloatArray) -> float:
+        """2-norm condition number of the raw (unweighted, unscaled) basis on ``freq_mhz``."""
+        return float(np.linalg.cond(self.basis(freq_mhz)))
+
+    def conditioned_basis(self, freq_mhz: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Thin QR factors of the basis: ``basis = q @ r``.
+
+        ``q`` (n_freq, n_coef) has orthonormal columns (condition number 1); a likelihood
+        can work with ``q`` and map back with ``a = solve(r, b)``.
+
+        Returns
+        -------
+        q : ndarray, shape (n_freq, n_coef)
+        r : ndarray, shape (n_coef, n_coef)
+            Upper triangular.
+        """
+        q, r = np.linalg.qr(self.basis(freq_mhz))
+        return q, r
+
+    def _check_fit_inputs(self, freq_mhz: FloatArray, t_k: FloatArray) -> tuple[FloatArray,
+                                                                              FloatArray]:
+        freq = check_freqs(freq_mhz)
+        t = np.asarray(t_k, dtype=float)
+        if t.shape != freq.shape:
+            raise InputError(f"t_k has shape {t.shape} but freq_mhz has shape {freq.shape}")
+        if not np.all(np.isfinite(t)):
+            raise InputError("t_k must be finite in every channel")
+        if self.n_coef > freq.size:
+            raise ConfigError("foreground.degree", self.degree,
+                              f"at most n_freq - 1 = {freq.size - 1} for {freq.size} channels")
+        return freq, t
+
+    def describe(self) -> dict[str, object]:
+        """Short description for JSON output and provenance."""
+        return {"model": self.name, "degree": self.degree, "ref_freq_mhz": self.ref_freq_mhz,
+                "param_names": list(self.param_names), "is_linear": self.is_linear}
