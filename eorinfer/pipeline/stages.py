@@ -1,0 +1,241 @@
+"""A small stage runner with a resume ledger (``stages.json``).
+
+Every stage of ``eorinfer run`` is a :class:`Stage`: a name and a function
+``func(ctx) -> StageOutput`` that writes its files atomically into the run folder and returns
+their names plus a small JSON-serialisable summary (numbers the report quotes). After a stage
+finishes, :class:`Ledger` records it in ``stages.json`` (name, finished time, wall seconds,
+output files, config hash, summary), written atomically. On a rerun with the same
+configuration, a stage whose record exists and whose output files are all present is skipped;
+so an interrupted run resumes from the last finished stage and no finished stage is lost.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import os
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from eorinfer.errors import ConfigError, InputError
+from eorinfer.utils.io import atomic_write_text
+
+LEDGER_NAME = "stages.json"
+LEDGER_FORMAT = 1
+
+
+@dataclass(frozen=True)
+class StageOutput:
+    """What a stage function returns.
+
+    Attributes
+    ----------
+    outputs : tuple of str
+        Files written, relative to the run folder.
+    summary : dict
+        Small JSON-serialisable record of the stage's key numbers.
+    """
+
+    outputs: tuple[str, ...] = ()
+    summary: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class StageRecord:
+    """One finished stage in the ledger.
+
+    Attributes
+    ----------
+    name : str
+    finished_utc : str
+        ISO time the stage finished.
+    wall_s : float
+        Wall-clock duration, s.
+    outputs : tuple of str
+        Files written, relative to the run folder.
+    config_hash : str
+        Hash of the configuration the stage ran with.
+    summary : dict
+    """
+
+    name: str
+    finished_utc: str
+    wall_s: float
+    outputs: tuple[str, ...]
+    config_hash: str
+    summary: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class StageContext:
+    """What a stage function receives.
+
+    Attributes
+    ----------
+    cfg : AnalysisConfig
+        The resolved configuration of the run.
+    outdir : pathlib.Path
+        The run folder.
+    progress : bool
+        Show progress bars / log lines on stderr.
+    summaries : dict
+        Summaries of the stages finished so far (also those finished in an earlier run).
+    log : callable
+        ``log(message)`` for progress lines on stderr.
+    """
+
+    cfg: Any
+    outdir: Path
+    progress: bool = True
+    summaries: dict[str, dict[str, Any]] = field(default_factory=dict)
+    log: Callable[[str], None] = lambda message: None
+
+    def path(self, name: str) -> Path:
+        """Absolute path of a file of the run folder."""
+        return self.outdir / name
+
+
+@dataclass(frozen=True)
+class Stage:
+    """A named step of the pipeline.
+
+    Attributes
+    ----------
+    name : str
+    func : callable
+        ``func(ctx: StageContext) -> StageOutput``.
+    doc : str
+        One line shown in the progress log and the report.
+    """
+
+    name: str
+    func: Callable[[StageContext], StageOutput]
+    doc: str = ""
+
+
+class Ledger:
+    """The ``stages.json`` record of finished stages of one run folder.
+
+    Parameters
+    ----------
+    outdir : path
+        Run folder.
+    """
+
+    def __init__(self, outdir: str | os.PathLike[str]) -> None:
+        self.outdir = Path(outdir)
+        self.records: dict[str, StageRecord] = {}
+        p = self.path
+        if p.is_file():
+            try:
+                data = json.loads(p.read_text(encoding="utf-8"))
+                for rec in data.get("stages", []):
+                    rec["outputs"] = tuple(rec.get("outputs", ()))
+                    self.records[rec["name"]] = StageRecord(**rec)
+            except (ValueError, KeyError, TypeError) as exc:
+                raise InputError(f"{str(p)!r} is not a valid stage ledger ({exc}); remove it "
+                                 "or use --force to start the run again") from exc
+
+    @property
+    def path(self) -> Path:
+        """Location of ``stages.json``."""
+        return self.outdir / LEDGER_NAME
+
+    def is_done(self, name: str, config_hash: str) -> bool:
+        """True if ``name`` finished with this configuration and its outputs all exist."""
+        rec = self.records.get(name)
+        if rec is None or rec.config_hash != config_hash:
+            return False
+        return all((self.outdir / out).exists() for out in rec.outputs)
+
+    def check_hash(self, config_hash: str) -> None:
+        """Raise if the ledger holds stages of another configuration."""
+        other = {r.config_hash for r in self.records.values()} - {config_hash}
+        if other:
+            raise ConfigError(str(self.path), sorted(other)[0],
+                              f"stages of the same configuration (hash {config_hash}); use "
+                              "another --out folder, or --force to start over")
+
+    def record(self, rec: StageRecord) -> None:
+        """Add (or replace) a finished stage and rewrite the ledger atomically."""
+        self.records[rec.name] = rec
+        self.save()
+
+    def forget(self, names: Iterable[str]) -> None:
+        """Drop stages (e.g. those downstream of a stage that runs again)."""
+        for name in names:
+            self.records.pop(name, None)
+        self.save()
+
+    def save(self) -> None:
+        """Write ``stages.json`` atomically."""
+        body = {"format_version": LEDGER_FORMAT,
+                "stages": [asdict(r) for r in self.records.values()]}
+        atomic_write_text(self.path, json.dumps(body, indent=1, default=_json_default) + "\n")
+
+    def timings(self) -> list[tuple[str, float]]:
+        """(stage, wall seconds) in the order the stages finished."""
+        recs = sorted(self.records.values(), key=lambda r: r.finished_utc)
+        return [(r.name, r.wall_s) for r in recs]
+
+
+def _json_default(obj: Any) -> Any:
+    import numpy as np
+
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, Path):
+        return str(obj)
+    return str(obj)
+
+
+def run_stages(stages: list[Stage], ctx: StageContext, config_hash: str, *,
+               ledger: Ledger | None = None) -> Ledger:
+    """Run the stages in order, skipping those already finished with this configuration.
+
+    Once a stage has to run again, every later stage runs again too (its inputs changed).
+
+    Parameters
+    ----------
+    stages : list of Stage
+    ctx : StageContext
+    config_hash : str
+        Hash of the resolved configuration (recorded with each stage).
+    ledger : Ledger, optional
+        Ledger of ``ctx.outdir`` (read from disk when not given).
+
+    Returns
+    -------
+    Ledger
+        The ledger with every stage recorded.
+    """
+    ledger = ledger or Ledger(ctx.outdir)
+    ledger.check_hash(config_hash)
+    rerun = False
+    for i, stage in enumerate(stages):
+        if not rerun and ledger.is_done(stage.name, config_hash):
+            ctx.summaries[stage.name] = dict(ledger.records[stage.name].summary)
+            ctx.log(f"[{i + 1}/{len(stages)}] {stage.name}: done earlier "
+                    f"({ledger.records[stage.name].wall_s:.1f} s), skipped")
+            continue
+        if not rerun:
+            ledger.forget(s.name for s in stages[i:])
+        rerun = True
+        ctx.log(f"[{i + 1}/{len(stages)}] {stage.name}: {stage.doc}")
+        t0 = time.perf_counter()
+        out = stage.func(ctx)
+        wall = time.perf_counter() - t0
+        rec = StageRecord(name=stage.name,
+                          finished_utc=_dt.datetime.now(_dt.UTC).isoformat(timespec="microseconds"),
+                          wall_s=round(wall, 3), outputs=tuple(out.outputs),
+                          config_hash=config_hash,
+                          summary=json.loads(json.dumps(out.summary, default=_json_default)))
+        ledger.record(rec)
+        ctx.summaries[stage.name] = rec.summary
+        ctx.log(f"[{i + 1}/{len(stages)}] {stage.name}: finished in {wall:.1f} s")
+    return ledger
