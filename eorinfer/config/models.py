@@ -18,6 +18,8 @@ class SignalConfig:
         "ares", doc="physical model conventions (see eorinfer.signal.physical)")
     params: dict[str, float] = setting(default_factory=dict,
                                        doc="parameter values (unset = model defaults)")
+    nuisance: bool = setting(False, doc="tanh model: add the nuisance parameters s_T, b_T "
+                                        "(mK), s_nu, b_nu (MHz) to theta")
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 
 from eorinfer._typing import FloatArray
-from eorinfer.errors import ConfigError
+from eorinfer.errors import ConfigError, InputError
+from eorinfer.signal.turning import DEFAULT_SEARCH_MHZ, find_turning_points, search_grid
 
 NU21_MHZ = 1420.405751768
 
@@ -144,36 +145,131 @@ class SignalModel(ABC):
             for spec, value in zip(self.params, row, strict=True):
                 spec.check(float(value), field_prefix)
 
-    def __call__(self, freq_mhz: FloatArray, theta: FloatArray) -> FloatArray:
-        """delta T_b in mK, shape (n_freq,) or (n_batch, n_freq)."""
+    def _domain(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Vectorised bounds (lower, upper, open_lower, open_upper), cached per params tuple."""
+        cache = getattr(self, "_domain_cache", None)
+        if cache is None or cache[0] is not self.params:
+            lo = np.array([p.lower for p in self.params], dtype=float)
+            hi = np.array([p.upper for p in self.params], dtype=float)
+            olo = np.array([p.open_lower for p in self.params], dtype=bool)
+            ohi = np.array([p.open_upper for p in self.params], dtype=bool)
+            cache = (self.params, lo, hi, olo, ohi)
+            self._domain_cache = cache
+        return cache[1:]
+
+    def _check_batch(self, theta: FloatArray, field_prefix: str = "signal.params") -> None:
+        """Fast vectorised domain check of a (n_batch, n_param) batch; raises on the first bad."""
+        lo, hi, olo, ohi = self._domain()
+        ok = np.where(olo, theta > lo, theta >= lo) & np.where(ohi, theta < hi, theta <= hi)
+        if not ok.all():
+            row, col = np.argwhere(~ok)[0]
+            self.params[col].check(float(theta[row, col]), field_prefix)
+            raise ConfigError(f"{field_prefix}.{self.params[col].name}",
+                              float(theta[row, col]), "a finite value")  # NaN
+
+    def __call__(self, freq_mhz: FloatArray, theta: FloatArray, *,
+                 check: bool = True) -> FloatArray:
+        """delta T_b in mK on any frequency grid.
+
+        Parameters
+        ----------
+        freq_mhz : ndarray, shape (n_freq,)
+            Observed frequencies in MHz (> 0).
+        theta : ndarray, shape (n_param,) or (n_batch, n_param)
+            Parameters in the order of :attr:`param_names`.
+        check : bool
+            Check the frequencies and the physical domain of ``theta`` (cheap; turn off only
+            inside loops whose inputs are already validated).
+
+        Returns
+        -------
+        ndarray, shape (n_freq,) or (n_batch, n_freq)
+
+        Raises
+        ------
+        ConfigError
+            On frequencies <= 0 MHz or parameters outside their physical domain.
+        InputError
+            If ``theta`` does not have ``n_param`` entries in its last axis.
+        """
         freq = np.asarray(freq_mhz, dtype=float)
-        if np.any(freq <= 0):
-            raise ConfigError("freq_mhz", float(freq.min()), "frequencies > 0 MHz")
         theta = np.asarray(theta, dtype=float)
-        if theta.ndim == 1:
-            return self._dtb(freq, theta[None, :])[0]
-        return self._dtb(freq, theta)
+        single = theta.ndim == 1
+        batch = theta[None, :] if single else theta
+        if check:
+            if freq.ndim != 1:
+                raise InputError(f"freq_mhz must be 1-D, got shape {freq.shape}")
+            if not np.all(freq > 0) or not np.all(np.isfinite(freq)):
+                bad = freq[~((freq > 0) & np.isfinite(freq))][0]
+                raise ConfigError("freq_mhz", float(bad), "finite frequencies > 0 MHz")
+            if batch.ndim != 2 or batch.shape[1] != len(self.params):
+                raise InputError(f"the {self.name!r} model takes theta of shape "
+                                 f"({len(self.params)},) or (n_batch, {len(self.params)}) "
+                                 f"[{', '.join(self.param_names)}]; got {theta.shape}")
+            self._check_batch(batch)
+        out = self._dtb(freq, batch)
+        return out[0] if single else out
 
     @abstractmethod
     def _dtb(self, freq_mhz: FloatArray, theta: FloatArray) -> FloatArray:
         """delta T_b in mK for a batch, theta shape (n_batch, n_param) -> (n_batch, n_freq)."""
 
+    def _as_theta(self, theta: FloatArray | Mapping[str, float] | None) -> FloatArray:
+        if theta is None or isinstance(theta, Mapping):
+            return self.theta_from(theta)
+        theta = np.asarray(theta, dtype=float)
+        if theta.shape != (len(self.params),):
+            raise InputError(f"the {self.name!r} model takes theta of shape "
+                             f"({len(self.params)},); got {theta.shape}")
+        self.check(theta)
+        return theta
+
     def evaluate(self, freq_mhz: FloatArray, theta: FloatArray | Mapping[str, float] | None = None
                  ) -> SignalOutput:
         """Full evaluation: spectrum, turning points, tau_e and histories.
 
-        The base implementation gives the spectrum and turning points found on a fine
-        frequency grid; physical models override it to add histories and tau_e.
+        The base implementation combines :meth:`__call__`, :meth:`turning_points`,
+        :meth:`tau_e` and :meth:`histories`; models override the hooks they support.
+
+        Parameters
+        ----------
+        freq_mhz : ndarray, shape (n_freq,)
+            Frequencies in MHz.
+        theta : ndarray, shape (n_param,), or mapping, optional
+            Parameter vector, or a (partial) name -> value mapping (None: defaults).
+
+        Returns
+        -------
+        SignalOutput
         """
-        if theta is None or isinstance(theta, Mapping):
-            theta = self.theta_from(theta)
+        theta = self._as_theta(theta)
         dtb = self(freq_mhz, theta)
         return SignalOutput(freq_mhz=np.asarray(freq_mhz, float), dtb_mk=dtb,
-                            turning_points=self.turning_points(theta))
+                            turning_points=self.turning_points(theta),
+                            tau_e=self.tau_e(theta), histories=self.histories(theta))
+
+    turning_search_mhz: tuple[float, float, float] = DEFAULT_SEARCH_MHZ
+    """(start, stop, step) in MHz of the grid the generic turning-point finder uses."""
 
     def turning_points(self, theta: FloatArray) -> dict[str, tuple[float, float] | None]:
-        """Turning points B, C, D found on a fine grid (subclasses may do better)."""
-        return {"B": None, "C": None, "D": None}
+        """Turning points B, C, D (nu in MHz, delta T_b in mK; None where absent).
+
+        The generic finder evaluates the model on :attr:`turning_search_mhz` and refines
+        each extremum with a bounded scalar search (see :mod:`eorinfer.signal.turning`).
+        Models with analytic turning points override this.
+        """
+        theta = np.asarray(theta, dtype=float)
+        grid = search_grid(self.turning_search_mhz)
+        dtb = self(grid, theta)
+        return find_turning_points(grid, dtb, lambda nu: self(nu, theta, check=False))
+
+    def tau_e(self, theta: FloatArray) -> float | None:
+        """Thomson optical depth, or None for models without an ionization history."""
+        return None
+
+    def histories(self, theta: FloatArray) -> dict[str, FloatArray]:
+        """Histories on a redshift grid (``z``, ``J_alpha``, ``T_K``, ...); empty if none."""
+        return {}
 
     def describe(self) -> dict[str, Any]:
         """Parameter table for documentation and ``--json`` output."""

@@ -1,0 +1,54 @@
+"""Flattened Gaussian absorption profile of Bowman et al. (2018), the EDGES profile.
+
+delta T_b(nu) = -A (1 - exp(-tau e^B)) / (1 - exp(-tau)),
+B = 4 (nu - nu_0)^2 / w^2 * ln[-(1/tau) ln((1 + e^-tau) / 2)]  (mK).
+
+Properties used by the tests: the trough is exactly (nu_0, -A); the full width at half
+depth is exactly w for every tau; tau -> 0 gives a Gaussian of FWHM w; larger tau flattens
+the bottom.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from eorinfer._typing import FloatArray
+from eorinfer.signal.base import ParamSpec, SignalModel
+
+
+def _flat_log(tau: FloatArray) -> FloatArray:
+    """ln[-(1/tau) ln((1 + e^-tau)/2)], accurate for small tau (-> -ln 2 as tau -> 0)."""
+    inner = -np.log1p(0.5 * np.expm1(-tau)) / tau
+    return np.log(inner)
+
+
+class FlattenedGaussianModel(SignalModel):
+    """EDGES flattened Gaussian.
+
+    Parameters (``theta`` order): ``A`` (mK, >= 0, depth of the trough), ``nu0`` (MHz, > 0),
+    ``w`` (MHz, > 0, full width at half depth), ``tau_flat`` (> 0, flattening). Defaults
+    are the EDGES best fit: A = 500 mK, nu0 = 78 MHz, w = 19 MHz, tau = 7.
+
+    References
+    ----------
+    Bowman J. D., Rogers A. E. E., Monsalve R. A., Mozdzen T. J., Mahesh N., 2018,
+    Nature 555, 67 (eq. 2 of Methods).
+    """
+
+    name = "flattened_gaussian"
+    params = (
+        ParamSpec("A", 500.0, "mK", lower=0.0, doc="trough depth (delta T_b(nu0) = -A)"),
+        ParamSpec("nu0", 78.0, "MHz", lower=0.0, open_lower=True, doc="trough centre"),
+        ParamSpec("w", 19.0, "MHz", lower=0.0, open_lower=True, doc="full width at half depth"),
+        ParamSpec("tau_flat", 7.0, "", lower=0.0, open_lower=True, doc="flattening factor"),
+    )
+
+    def _dtb(self, freq_mhz: FloatArray, theta: FloatArray) -> FloatArray:
+        a, nu0, w, tau = (theta[:, i : i + 1] for i in range(4))
+        big_b = 4.0 * ((freq_mhz[None, :] - nu0) / w) ** 2 * _flat_log(tau)
+        return a * np.expm1(-tau * np.exp(big_b)) / -np.expm1(-tau)
+
+    def turning_points(self, theta: FloatArray) -> dict[str, tuple[float, float] | None]:
+        """C = (nu0, -A) exactly (None for A = 0); no B, no D."""
+        a, nu0 = (float(v) for v in np.asarray(theta, dtype=float)[:2])
+        return {"B": None, "C": (nu0, -a) if a > 0 else None, "D": None}

@@ -1,0 +1,45 @@
+"""Gaussian absorption trough (ARES ``gaussian_model``; SIGNAL_MODEL.md section 8.2).
+
+delta T_b(nu) = A exp[-(nu - nu_0)^2 / (2 sigma^2)] + b  (mK).
+
+The trough (turning point C) is exactly (nu_0, A + b); the model has no B and no D.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from eorinfer._typing import FloatArray
+from eorinfer.signal.base import ParamSpec, SignalModel
+
+
+class GaussianModel(SignalModel):
+    """Gaussian absorption trough.
+
+    Parameters (``theta`` order): ``A`` (mK, <= 0, depth), ``nu0`` (MHz, > 0, centre),
+    ``sigma`` (MHz, > 0, width), ``b`` (mK, constant offset). Defaults are ARES's:
+    A = -100 mK, nu0 = 70 MHz, sigma = 10 MHz, b = 0.
+
+    References
+    ----------
+    Mirocha J., ARES documentation, ``gaussian_model``; Bernardi G. et al., 2016, MNRAS 461, 2847.
+    """
+
+    name = "gaussian"
+    params = (
+        ParamSpec("A", -100.0, "mK", upper=0.0, doc="trough amplitude (absorption, <= 0)"),
+        ParamSpec("nu0", 70.0, "MHz", lower=0.0, open_lower=True, doc="trough centre"),
+        ParamSpec("sigma", 10.0, "MHz", lower=0.0, open_lower=True, doc="Gaussian width"),
+        ParamSpec("b", 0.0, "mK", doc="constant offset"),
+    )
+
+    def _dtb(self, freq_mhz: FloatArray, theta: FloatArray) -> FloatArray:
+        a, nu0, sigma, b = (theta[:, i : i + 1] for i in range(4))
+        u = (freq_mhz[None, :] - nu0) / sigma
+        return a * np.exp(-0.5 * u * u) + b
+
+    def turning_points(self, theta: FloatArray) -> dict[str, tuple[float, float] | None]:
+        """C = (nu0, A + b) exactly (None for A = 0, a flat spectrum); no B, no D."""
+        a, nu0, _, b = (float(v) for v in np.asarray(theta, dtype=float))
+        c = (nu0, a + b) if a < 0 else None
+        return {"B": None, "C": c, "D": None}
