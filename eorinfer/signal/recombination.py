@@ -1,0 +1,152 @@
+"""Recombination-era (dark ages) history: residual ionisation x_e(z) and gas temperature T_gas(z).
+
+The package's own replacement for ARES's downloaded CosmoRec table (SIGNAL_MODEL.md section 3).
+Hydrogen recombination follows the effective three-level atom of Peebles (1968) in the
+RECFAST form (Seager, Sasselov & Scott 1999): case-B recombination with the RECFAST fit and
+fudge factor F = 1.14, photo-ionisation from n = 2 by detailed balance at T_gamma, the
+two-photon 2s-1s decay (8.2246 s^-1) and the redshifting of Lyman-alpha photons in the
+Peebles C factor. The gas temperature obeys
+
+    dT/dt = -2 H T + (8 sigma_T a_R T_gamma^4 / 3 m_e c) x_e / (1 + y + x_e) (T_gamma - T),
+
+with radiation included in H (without it T_gas is ~0.5 % too high). The integration starts in
+Saha equilibrium at z = 1700 (helium is taken as fully recombined; it changes x_e only above
+z ~ 1600) and runs to z = 0 with ``solve_ivp`` (LSODA, rtol 1e-8).
+
+References
+----------
+Peebles P. J. E., 1968, ApJ 153, 1. Seager S., Sasselov D., Scott D., 1999, ApJ 523, L1.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.interpolate import CubicSpline
+
+from eorinfer._typing import FloatArray
+from eorinfer.errors import ConfigError
+from eorinfer.signal.cosmology import (
+    DEFAULT_COSMOLOGY,
+    EV,
+    H_PLANCK,
+    K_BOLTZ,
+    LAMBDA_LYA,
+    M_E,
+    RYDBERG_EV,
+    Cosmology,
+)
+
+Z_START = 1700.0
+LAMBDA_2S1S = 8.2246  # s^-1
+RECFAST_FUDGE = 1.14
+_SAHA_CONST = (2.0 * math.pi * M_E * K_BOLTZ / H_PLANCK**2) ** 1.5  # cm^-3 K^-1.5
+_B1_K = RYDBERG_EV * EV / K_BOLTZ  # 157 800 K
+_B2_K = _B1_K / 4.0  # binding energy of n = 2
+
+
+def alpha_b_recfast(T: FloatArray | float, fudge: float = RECFAST_FUDGE) -> FloatArray:
+    """Case-B hydrogen recombination coefficient (Pequignot et al. 1991 fit), cm^3 s^-1."""
+    t4 = np.asarray(T, dtype=float) / 1.0e4
+    return fudge * 1.0e-13 * 4.309 * t4**-0.6166 / (1.0 + 0.6703 * t4**0.5300)
+
+
+def saha_xe(z: float, cosmo: Cosmology) -> float:
+    """Hydrogen ionised fraction in Saha equilibrium at T = T_gamma(z)."""
+    T = float(cosmo.T_gamma(z))
+    rhs = _SAHA_CONST * T**1.5 * math.exp(-_B1_K / T) / float(cosmo.n_H(z))
+    # x^2 / (1 - x) = rhs
+    return 0.5 * (-rhs + math.sqrt(rhs * rhs + 4.0 * rhs))
+
+
+def _rhs(z: float, state: FloatArray, cosmo: Cosmology) -> list[float]:
+    """d(x_e, T)/dz of the three-level atom plus the gas-temperature equation."""
+    x, T = float(state[0]), float(state[1])
+    x = min(max(x, 0.0), 1.0)
+    tg = float(cosmo.T_gamma(z))
+    nh = float(cosmo.n_H(z))
+    hub = float(cosmo.hubble_rad(z))
+    alpha = float(alpha_b_recfast(T))
+    # photo-ionisation rate from n=2, detailed balance at T_gamma
+    beta = alpha * _SAHA_CONST * tg**1.5 * math.exp(-_B2_K / tg)
+    n1s = nh * (1.0 - x)
+    k_fac = LAMBDA_LYA**3 / (8.0 * math.pi * hub)
+    c_pee = (1.0 + k_fac * LAMBDA_2S1S * n1s) / (1.0 + k_fac * (LAMBDA_2S1S + beta) * n1s)
+    # beta * exp(-h nu_alpha / kT) = alpha * S * T^1.5 * exp(-B1/kT)
+    beta_lya = alpha * _SAHA_CONST * tg**1.5 * math.exp(-_B1_K / tg)
+    dxdt = -(x * x * nh * alpha - beta_lya * (1.0 - x)) * c_pee
+    y = cosmo.y_he
+    dTdt = -2.0 * hub * T + float(cosmo.compton_rate(z)) * x / (1.0 + y + x) * (tg - T)
+    dtdz = -1.0 / ((1.0 + z) * hub)
+    return [dxdt * dtdz, dTdt * dtdz]
+
+
+@dataclass(frozen=True)
+class DarkAges:
+    """Tabulated no-astrophysics history with interpolators.
+
+    Attributes
+    ----------
+    z_grid : ndarray, shape (n,)
+        Redshifts, increasing, from 0 to :data:`Z_START`.
+    T_gas_grid : ndarray, shape (n,)
+        Gas kinetic temperature, K.
+    x_e_grid : ndarray, shape (n,)
+        Electron fraction n_e / n_H (hydrogen only).
+    """
+
+    z_grid: FloatArray
+    T_gas_grid: FloatArray
+    x_e_grid: FloatArray
+    _spline: CubicSpline
+
+    def _check(self, z: FloatArray) -> FloatArray:
+        z = np.asarray(z, dtype=float)
+        if z.size and (np.nanmin(z) < self.z_grid[0] or np.nanmax(z) > self.z_grid[-1]):
+            bad = float(np.nanmin(z)) if np.nanmin(z) < self.z_grid[0] else float(np.nanmax(z))
+            raise ConfigError("z", bad, f"redshifts in [{self.z_grid[0]}, {self.z_grid[-1]}]")
+        return z
+
+    def T_gas(self, z: FloatArray | float) -> FloatArray:
+        """Gas temperature without astrophysical heating (cubic interpolation), K."""
+        return self._spline(self._check(z))
+
+    def x_e(self, z: FloatArray | float) -> FloatArray:
+        """Residual electron fraction (linear interpolation)."""
+        return np.interp(self._check(z), self.z_grid, self.x_e_grid)
+
+
+def _solve(cosmo: Cosmology, rtol: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    x0 = saha_xe(Z_START, cosmo)
+    z_eval = np.unique(np.concatenate([
+        np.linspace(Z_START, 200.0, 751), np.linspace(200.0, 0.0, 2001)]))[::-1]
+    sol = solve_ivp(_rhs, (Z_START, 0.0), [x0, float(cosmo.T_gamma(Z_START))],
+                    method="LSODA", t_eval=z_eval, rtol=rtol, atol=[1e-12, 1e-10],
+                    args=(cosmo,))
+    if not sol.success:  # pragma: no cover - numerical failure
+        raise RuntimeError(f"dark-ages integration failed: {sol.message}")
+    order = np.argsort(sol.t)
+    return sol.t[order], sol.y[1][order], sol.y[0][order]
+
+
+@lru_cache(maxsize=16)
+def dark_ages_history(cosmo: Cosmology = DEFAULT_COSMOLOGY, rtol: float = 1e-8) -> DarkAges:
+    """Recombination-era history for a cosmology (cached per cosmology).
+
+    Parameters
+    ----------
+    cosmo : Cosmology
+    rtol : float
+        Relative tolerance of the LSODA integration.
+
+    Returns
+    -------
+    DarkAges
+        With ``T_gas(z)`` [K] (cubic) and ``x_e(z)`` (linear) on z in [0, 1700].
+    """
+    z, T, x = _solve(cosmo, rtol)
+    return DarkAges(z_grid=z, T_gas_grid=T, x_e_grid=x, _spline=CubicSpline(z, T))
