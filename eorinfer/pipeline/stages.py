@@ -85,6 +85,8 @@ class StageContext:
         Summaries of the stages finished so far (also those finished in an earlier run).
     log : callable
         ``log(message)`` for progress lines on stderr.
+    config_hash : str
+        Hash of the configuration (set by :func:`run_stages`).
     """
 
     cfg: Any
@@ -92,6 +94,7 @@ class StageContext:
     progress: bool = True
     summaries: dict[str, dict[str, Any]] = field(default_factory=dict)
     log: Callable[[str], None] = lambda message: None
+    config_hash: str = ""
 
     def path(self, name: str) -> Path:
         """Absolute path of a file of the run folder."""
@@ -216,6 +219,7 @@ def run_stages(stages: list[Stage], ctx: StageContext, config_hash: str, *,
     """
     ledger = ledger or Ledger(ctx.outdir)
     ledger.check_hash(config_hash)
+    ctx.config_hash = config_hash
     rerun = False
     for i, stage in enumerate(stages):
         if not rerun and ledger.is_done(stage.name, config_hash):

@@ -185,3 +185,50 @@ def plot_stage_times(times: Sequence[tuple[str, float]], path: str | os.PathLike
     ax.invert_yaxis()
     ax.set_xlabel("wall time [s]")
     return _save(fig, path)
+
+
+def plot_eta_max(freq_mhz: FloatArray, eta: FloatArray, path: str | os.PathLike[str],
+                 label: str = "") -> Path:
+    """eta_max(nu) of the kept antennas (Appendix, Eq. eta_max)."""
+    fig, axes = _figure(1, 1, (5.0, 3.2))
+    ax = axes[0, 0]
+    ax.plot(freq_mhz, eta, "o-", ms=2.5)
+    ax.set_xlabel("frequency [MHz]")
+    ax.set_ylabel(r"$\eta_{\max}$")
+    if label:
+        ax.set_title(label, fontsize=9)
+    return _save(fig, path)
+
+
+def plot_weight_maps(p: np.ndarray, q: np.ndarray, freq_mhz: FloatArray, weights: FloatArray,
+                     path: str | os.PathLike[str], n_panels: int = 4) -> Path:
+    """Antenna weights on the (p, q) grid at ``n_panels`` channels across the band."""
+    size = int(np.max(np.abs(p))) * 2 + 1
+    idx = np.unique(np.linspace(0, len(freq_mhz) - 1, n_panels).round().astype(int))
+    fig, axes = _figure(1, len(idx), (3.0 * len(idx), 2.9))
+    vmax = float(np.max(np.abs(weights[idx])))
+    for ax, i in zip(axes[0], idx, strict=False):
+        grid = np.full((size, size), np.nan)
+        grid[np.asarray(q) + size // 2, np.asarray(p) + size // 2] = weights[i]
+        im = ax.imshow(grid, origin="lower", cmap="RdBu_r", vmin=-vmax, vmax=vmax,
+                       extent=(-size / 2, size / 2, -size / 2, size / 2))
+        ax.set_title(f"{freq_mhz[i]:.0f} MHz", fontsize=9)
+        ax.set_xlabel("p (east)")
+    axes[0, 0].set_ylabel("q (north)")
+    fig.colorbar(im, ax=axes[0, -1], shrink=0.8, label="weight")
+    return _save(fig, path)
+
+
+def plot_layout(x_m: FloatArray, y_m: FloatArray, kept: np.ndarray,
+                path: str | os.PathLike[str]) -> Path:
+    """Antenna layout: kept (filled) and removed (open) antennas after pruning."""
+    fig, axes = _figure(1, 1, (4.2, 4.2))
+    ax = axes[0, 0]
+    kept = np.asarray(kept, bool)
+    ax.plot(x_m[~kept], y_m[~kept], "o", mfc="none", mec="0.6", label="removed")
+    ax.plot(x_m[kept], y_m[kept], "o", color="C3", label=f"kept ({int(kept.sum())})")
+    ax.set_aspect("equal")
+    ax.set_xlabel("east [m]")
+    ax.set_ylabel("north [m]")
+    ax.legend(fontsize=8, loc="upper right")
+    return _save(fig, path)

@@ -1,0 +1,354 @@
+"""The run report: every figure and table of an ``eorinfer run`` folder in one page.
+
+:func:`build_run_report` reads the products of the stages (``design.nc``,
+``design_pruned.nc``, the spectra, ``data.nc``, ``fit/``, and, when present, ``compare/``,
+``sbc/`` and ``tolerance/``), draws the figures into ``figures/`` and writes
+``report.html`` (figures embedded, readable offline) and ``report.md`` (figures linked).
+Figures are drawn by the plotting modules of :mod:`eorinfer.report`; a figure that cannot be
+drawn is listed in the report as missing with the reason, never silently dropped.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from eorinfer.report.html import Code, FigureRef, Section, Table, Text, write_report
+
+#: Figures every complete run report carries (key: caption).
+REQUIRED_FIGURES = {
+    "weights": "antenna weights on the grid at four channels",
+    "beam_profiles": "E- and H-plane profiles of the designed station beam (dB)",
+    "eta_max": "noise factor eta_max(nu) of the kept antennas",
+    "layout": "pruned layout: kept and removed antennas",
+    "chromaticity": "degree-3 and degree-7 log-polynomial residuals, single element against "
+                    "the array, same sky",
+    "corner": "posterior corner plot with the injected values",
+    "recovery": "recovered 21 cm signal against the injected one",
+    "stage_times": "wall time of every stage",
+}
+
+
+def _rel(path: Path, base: Path) -> str:
+    return str(Path(os.path.relpath(path, base))).replace(os.sep, "/")
+
+
+def _read_csv(path: Path) -> tuple[tuple[str, ...], tuple[tuple[Any, ...], ...]] | None:
+    if not path.is_file():
+        return None
+    with open(path, newline="", encoding="utf-8") as fh:
+        rows = list(csv.reader(fh))
+    if not rows:
+        return None
+
+    def num(v: str) -> Any:
+        try:
+            return float(v) if any(c in v for c in ".eE") else int(v)
+        except ValueError:
+            return v
+    return tuple(rows[0]), tuple(tuple(num(v) for v in r) for r in rows[1:])
+
+
+class _Figures:
+    """Draws figures into ``figures/``, recording failures instead of raising."""
+
+    def __init__(self, run_dir: Path, log: Callable[[str], None]) -> None:
+        self.run_dir = run_dir
+        self.fig_dir = run_dir / "figures"
+        self.fig_dir.mkdir(parents=True, exist_ok=True)
+        self.missing: dict[str, str] = {}
+        self.files: list[Path] = []
+        self.log = log
+
+    def make(self, key: str, draw: Callable[[Path], Any], caption: str = "") -> FigureRef:
+        path = self.fig_dir / f"{key}.png"
+        try:
+            out = draw(path)
+            out = Path(out) if isinstance(out, str | os.PathLike) else path
+            if not out.is_file():
+                raise FileNotFoundError(f"{out} was not written")
+            self.files.append(out)
+            return FigureRef(key, _rel(out, self.run_dir), caption or REQUIRED_FIGURES.get(key, ""))
+        except Exception as exc:  # noqa: BLE001 - one figure must not sink the report
+            self.missing[key] = f"{type(exc).__name__}: {exc}"
+            self.log(f"  figure {key!r} not drawn: {self.missing[key]}")
+            return FigureRef(key, _rel(path, self.run_dir),
+                             f"{caption or REQUIRED_FIGURES.get(key, '')} -- NOT DRAWN: "
+                             f"{self.missing[key]}")
+
+
+def _design_section(run_dir: Path, cfg: Any, sums: dict[str, Any], figs: _Figures) -> Section:
+    from eorinfer.design.products import read_design
+
+    blocks: list[Any] = []
+    path = run_dir / "design_pruned.nc"
+    if not path.is_file():
+        path = run_dir / "design.nc"
+    if not path.is_file():
+        return Section("Array design", (Text("No design in this run."),))
+    product = read_design(path)
+    design_plots = _optional("eorinfer.report.design_plots")
+
+    def weights(p: Path) -> Any:
+        if design_plots is not None and hasattr(design_plots, "plot_weight_maps"):
+            return design_plots.plot_weight_maps(product, p)
+        from eorinfer.report.pipeline_plots import plot_weight_maps
+
+        return plot_weight_maps(product.p, product.q, product.freq_mhz, product.weights, p)
+
+    def profiles(p: Path) -> Any:
+        if design_plots is None or not hasattr(design_plots, "plot_array_beam_profiles"):
+            raise RuntimeError("eorinfer.report.design_plots.plot_array_beam_profiles is "
+                               "not available")
+        return design_plots.plot_array_beam_profiles(product, cfg, p)
+
+    def eta(p: Path) -> Any:
+        from eorinfer.report.pipeline_plots import plot_eta_max
+
+        return plot_eta_max(product.freq_mhz, product.eta_max, p,
+                            label=f"{int(np.sum(product.kept))} kept antennas")
+
+    def layout(p: Path) -> Any:
+        pruning_plots = _optional("eorinfer.report.pruning_plots")
+        if pruning_plots is not None and hasattr(pruning_plots, "plot_pruned_layout") \
+                and product.p is not None:
+            return pruning_plots.plot_pruned_layout(product.p, product.q, product.kept, p)
+        from eorinfer.report.pipeline_plots import plot_layout
+
+        return plot_layout(product.x_m, product.y_m, product.kept, p)
+
+    pr = sums.get("prune", {})
+    de = sums.get("design", {})
+    rows = [("layout", f"{de.get('layout', product.layout)} s = {product.size}, "
+                       f"d = {product.spacing_m} m"),
+            ("optimiser", de.get("optimizer", product.optimizer)),
+            ("design source", de.get("source", "")),
+            ("antennas (full / kept)", f"{product.n_antennas} / {int(np.sum(product.kept))}"),
+            ("pruning strategy", pr.get("strategy", "")),
+            ("eta_max at the first channel",
+             f"{pr.get('eta_max_first', float('nan')):.3f} at {pr.get('freq_first_mhz', 0):.0f} "
+             "MHz"),
+            ("largest eta_max", f"{pr.get('eta_max_max', float('nan')):.3f} at "
+                                f"{pr.get('freq_eta_max_mhz', 0):.0f} MHz"),
+            ("Delta_rel (largest eta_max)",
+             f"{pr.get('delta_rel_max', float('nan')):.3g} for "
+             f"{pr.get('integration_days', '?')} days, {cfg.freqs.step_mhz} MHz channels"),
+            ("worst deviation from target outside the main lobe",
+             f"{de.get('max_dev_db_worst')} dB")]
+    blocks.append(Table(("quantity", "value"), tuple(rows)))
+    blocks.append(figs.make("weights", weights))
+    blocks.append(figs.make("beam_profiles", profiles))
+    blocks.append(figs.make("eta_max", eta))
+    blocks.append(figs.make("layout", layout))
+    return Section("Array design", tuple(blocks))
+
+
+def _optional(module: str) -> Any:
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        return None
+
+
+def _chromaticity_section(run_dir: Path, sums: dict[str, Any], figs: _Figures) -> Section:
+    from eorinfer.report.pipeline_plots import plot_chromaticity
+    from eorinfer.simulate import read_spectrum
+
+    arr_p, el_p = run_dir / "spectrum_array.nc", run_dir / "spectrum_element.nc"
+    if not (arr_p.is_file() and el_p.is_file()):
+        return Section("Chromaticity", (Text("No simulated spectra in this run."),))
+    arr, el = read_spectrum(arr_p), read_spectrum(el_p)
+
+    def draw(p: Path) -> Any:
+        return plot_chromaticity(arr.freq_mhz, {"single element": el.t_ant_k,
+                                                "array": arr.t_ant_k}, p)
+
+    rms = sums.get("simulate", {}).get("residual_rms_k", {})
+    rows = tuple((lab, *(rms.get(lab, {}).get(d, float("nan")) * 1e3 for d in ("3", "7")))
+                 for lab in ("element", "array"))
+    sky = sums.get("simulate", {}).get("sky", "")
+    note = " The sky is the built-in analytic approximation, not a survey map." if \
+        sums.get("simulate", {}).get("sky_is_approximation") else ""
+    return Section("Chromaticity (the paper's residual figure)", (
+        Text(f"24 h drift-scan spectra on the same sky ({sky}) through the single element and "
+             f"through the designed array; rms of the residual after a degree-n fit in "
+             f"(ln nu, ln T).{note}"),
+        Table(("beam", "degree 3 rms [mK]", "degree 7 rms [mK]"), rows),
+        figs.make("chromaticity", draw)))
+
+
+def _inference_section(run_dir: Path, cfg: Any, sums: dict[str, Any], figs: _Figures
+                       ) -> list[Section]:
+    fit_dir = run_dir / "fit"
+    if not fit_dir.is_dir():
+        return [Section("Inference", (Text("No fit in this run."),))]
+    blocks: list[Any] = []
+    inj = sums.get("inject", {})
+    if inj:
+        blocks.append(Text(f"Injected signal: {cfg.signal.model} model; noise sigma "
+                           f"{inj.get('sigma_min_mk', float('nan')):.3g} to "
+                           f"{inj.get('sigma_first_mk', float('nan')):.3g} mK "
+                           f"(radiometer equation, {cfg.observation.integration_days} days)."))
+    samplers = sorted(p.stem for p in fit_dir.glob("*.nc") if p.stem in ("emcee", "dynesty"))
+    for i, name in enumerate(samplers):
+        existing = fit_dir / f"corner_{name}.png"
+        key = "corner" if i == 0 else f"corner_{name}"
+
+        def corner(p: Path, name: str = name, existing: Path = existing) -> Any:
+            if existing.is_file():
+                return existing
+            from eorinfer.report.inference_plots import plot_corner_from_run
+
+            return plot_corner_from_run(fit_dir, name, p)
+        blocks.append(figs.make(key, corner, f"posterior of the {name} run with the injected "
+                                             "values"))
+    recovery = fit_dir / "recovery.png"
+
+    def rec(p: Path) -> Any:
+        if recovery.is_file():
+            return recovery
+        from eorinfer.report.inference_plots import plot_recovery_from_run
+
+        return plot_recovery_from_run(fit_dir, p)
+    blocks.append(figs.make("recovery", rec))
+    for fname, title in (("summary.csv", "posterior summary"),
+                         ("comparison.csv", "sampler comparison (emcee against dynesty)")):
+        tab = _read_csv(fit_dir / fname)
+        if tab is not None:
+            blocks.append(Table(tab[0], tab[1], caption=title))
+        else:
+            blocks.append(Text(f"{title}: no {fname} in fit/."))
+    fit_sum = sums.get("fit", {}).get("samplers", {})
+    if fit_sum:
+        rows = tuple((n, e.get("n_samples"), e.get("logz"), e.get("logzerr"), e.get("wall_s"),
+                      e.get("n_calls")) for n, e in fit_sum.items())
+        blocks.append(Table(("sampler", "samples", "ln Z", "ln Z error", "wall [s]",
+                             "likelihood calls"), rows, caption="sampler runs"))
+    return [Section("Inference", tuple(blocks))]
+
+
+def _study_sections(run_dir: Path) -> list[Section]:
+    out = []
+    comp = run_dir / "compare" / "compare.md"
+    if comp.is_file():
+        out.append(Section("Model comparison", (Text(comp.read_text(encoding="utf-8")),)))
+    else:
+        out.append(Section("Model comparison", (Text(
+            "Not run for this folder: `eorinfer compare CONFIG --out <this folder>/compare` "
+            "adds the table of Bayes factors, BIC and AIC here."),)))
+    sbc = run_dir / "sbc" / "sbc.md"
+    if sbc.is_file():
+        blocks: list[Any] = [Text(sbc.read_text(encoding="utf-8"))]
+        for png in sorted((run_dir / "sbc").glob("sbc_*.png")):
+            blocks.append(FigureRef(png.stem, _rel(png, run_dir), png.stem.replace("_", " ")))
+        out.append(Section("Simulation-based calibration", tuple(blocks)))
+    tol = run_dir / "tolerance"
+    if tol.is_dir():
+        blocks = [Text("Instrument tolerance study (eorinfer tolerance).")]
+        for md in sorted(tol.glob("*.md")):
+            blocks.append(Text(md.read_text(encoding="utf-8")))
+        for png in sorted(tol.glob("*.png")):
+            blocks.append(FigureRef(f"tolerance_{png.stem}", _rel(png, run_dir), png.stem))
+        out.append(Section("Instrument tolerance", tuple(blocks)))
+    return out
+
+
+def _provenance_section(run_dir: Path, figs: _Figures) -> list[Section]:
+    from eorinfer.pipeline.stages import Ledger
+    from eorinfer.report.pipeline_plots import plot_stage_times
+    from eorinfer.utils.provenance import provenance
+
+    ledger = Ledger(run_dir)
+    times = ledger.timings()
+    total = sum(t for _, t in times)
+    rows = tuple((n, t) for n, t in times) + (("total (finished stages)", total),)
+    blocks: list[Any] = [Table(("stage", "wall time [s]"), rows, fmt="{:.1f}"),
+                         Text("The report stage itself is not in the table (it is being "
+                              "written); rerunning a finished run skips finished stages.")]
+    blocks.append(figs.make("stage_times", lambda p: plot_stage_times(times or [("none", 0)],
+                                                                      p)))
+    conf = run_dir / "config_complete.toml"
+    prov = provenance()
+    versions = "\n".join([f"eorinfer {prov['eorinfer_version']} (git {prov['git_hash']})",
+                          f"python {prov['python']}"]
+                         + [f"{k} {v}" for k, v in prov["packages"].items()])
+    return [Section("Stage timings", tuple(blocks)),
+            Section("Resolved configuration", (Code(conf.read_text(encoding="utf-8")
+                                                    if conf.is_file() else "(missing)", "toml"),)),
+            Section("Versions", (Code(versions),))]
+
+
+def build_run_report(run_dir: str | os.PathLike[str], cfg: Any, summaries: dict[str, Any],
+                     log: Callable[[str], None] | None = None) -> list[Path]:
+    """Draw the figures of a run folder and write ``report.html`` and ``report.md``.
+
+    Parameters
+    ----------
+    run_dir : path
+        The run folder.
+    cfg : AnalysisConfig
+        Its configuration.
+    summaries : dict
+        Stage name -> summary (from the ledger).
+    log : callable, optional
+        Progress lines.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The report files and every figure written.
+    """
+    run = Path(run_dir)
+    log = log or (lambda message: None)
+    figs = _Figures(run, log)
+    sections: list[Section] = [_summary_section(cfg, summaries)]
+    for build in (lambda: [_design_section(run, cfg, summaries, figs)],
+                  lambda: [_chromaticity_section(run, summaries, figs)],
+                  lambda: _inference_section(run, cfg, summaries, figs),
+                  lambda: _study_sections(run)):
+        try:
+            sections.extend(build())
+        except Exception as exc:  # noqa: BLE001 - report what failed, keep the rest
+            log(f"  report section failed: {type(exc).__name__}: {exc}")
+            sections.append(Section("Section not available", (Text(
+                f"{type(exc).__name__}: {exc}"),)))
+    sections.extend(_provenance_section(run, figs))
+    if figs.missing:
+        sections.insert(1, Section("Missing figures", (Table(
+            ("figure", "reason"), tuple(figs.missing.items())),)))
+    html, md = write_report(run, f"eorinfer run: {cfg.name}", sections)
+    atomic_json(run / "report.json", {"figures": {f.stem: _rel(f, run) for f in figs.files},
+                                      "missing": figs.missing})
+    return [html, md, run / "report.json", *figs.files]
+
+
+def atomic_json(path: Path, body: dict[str, Any]) -> Path:
+    """Write a JSON file atomically."""
+    from eorinfer.utils.io import atomic_write_text
+
+    return atomic_write_text(path, json.dumps(body, indent=1, default=str) + "\n")
+
+
+def _summary_section(cfg: Any, sums: dict[str, Any]) -> Section:
+    rows: list[tuple[str, Any]] = [("configuration", cfg.source or "built-in default")]
+    pr = sums.get("prune", {})
+    if pr:
+        rows += [("antennas kept", pr.get("n_kept")),
+                 ("eta_max at the first channel", pr.get("eta_max_first")),
+                 ("Delta_rel (largest eta_max)", pr.get("delta_rel_max"))]
+    rms = sums.get("simulate", {}).get("residual_rms_k", {})
+    for lab in ("element", "array"):
+        if lab in rms:
+            rows.append((f"degree-7 residual rms, {lab} [mK]", rms[lab].get("7", np.nan) * 1e3))
+    for name, e in sums.get("fit", {}).get("samplers", {}).items():
+        if "logz" in e:
+            rows.append((f"ln Z ({name})", f"{e['logz']:.2f} +- {e['logzerr']:.2f}"))
+    return Section("Summary", (Table(("quantity", "value"), tuple(rows)),))

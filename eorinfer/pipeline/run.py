@@ -1,0 +1,332 @@
+"""``eorinfer run``: design -> prune -> simulate -> inject -> fit -> report, resumable.
+
+Each stage writes into the run folder (``chains/<name>/`` or ``--out``):
+
+=========  ================================================================================
+stage      outputs
+=========  ================================================================================
+design     ``design.nc`` (weights; designed now, or a copy of ``design.file``)
+prune      ``design_pruned.nc`` (kept antennas, eta_max of the kept set)
+simulate   ``spectrum_array.nc`` (station beam), ``spectrum_element.nc`` (single element)
+inject     ``data.nc`` (spectrum + 21 cm signal + radiometer noise, with the truth)
+fit        ``fit/`` (one netCDF per sampler, summary and sampler-comparison tables)
+report     ``report.html`` (self-contained), ``report.md``, ``figures/*.png``
+=========  ================================================================================
+
+plus ``config_complete.toml`` (the resolved configuration and provenance) and
+``stages.json`` (the ledger: see :mod:`eorinfer.pipeline.stages`). A rerun with the same
+configuration resumes after the last finished stage; a different configuration in the same
+folder is refused unless ``force``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from eorinfer.config import AnalysisConfig, check_same_config, config_to_dict, write_config_complete
+from eorinfer.errors import ConfigError, InputError
+from eorinfer.pipeline.stages import Ledger, Stage, StageContext, StageOutput, run_stages
+from eorinfer.utils.provenance import config_hash
+
+ALL_STAGES = ("design", "prune", "simulate", "inject", "fit", "report")
+
+
+def run_config_hash(cfg: AnalysisConfig) -> str:
+    """Hash of the configuration that identifies a run (the file it came from is left out)."""
+    body = config_to_dict(dataclasses.replace(cfg, source=None))
+    return config_hash(body)
+
+
+def check_inputs(cfg: AnalysisConfig) -> None:
+    """Fail early, naming the key, if a file the configuration references is missing.
+
+    Raises
+    ------
+    InputError
+    """
+    refs = [("design.file", cfg.design.file), ("sky.map", cfg.sky.map),
+            ("sky.index_map", cfg.sky.index_map), ("beam.file", cfg.beam.file),
+            ("array.positions_file", cfg.array.positions_file)]
+    if cfg.beam.kind == "station" and cfg.beam.design:
+        refs.append(("beam.design", cfg.beam.design))
+    for key, value in refs:
+        if value and not Path(value).is_file():
+            raise InputError(f"{key} = {value!r}: no such file (the configuration references "
+                             "it; fix the path or remove the key)")
+    unknown = [s for s in cfg.run.stages if s not in ALL_STAGES]
+    if unknown:
+        raise ConfigError("run.stages", unknown[0], f"stage names among {', '.join(ALL_STAGES)}")
+
+
+def station_config(cfg: AnalysisConfig, design_path: Path) -> AnalysisConfig:
+    """The configuration seen through the designed, pruned station beam."""
+    return dataclasses.replace(cfg, beam=dataclasses.replace(cfg.beam, kind="station",
+                                                             design=str(design_path)))
+
+
+def element_config(cfg: AnalysisConfig) -> AnalysisConfig:
+    """The configuration seen through the single element alone."""
+    return dataclasses.replace(cfg, beam=dataclasses.replace(cfg.beam, kind=cfg.beam.element,
+                                                             design=None))
+
+
+def fit_config(cfg: AnalysisConfig, outdir: Path) -> AnalysisConfig:
+    """The configuration the inference runs on: the station beam unless beam.kind says not."""
+    if cfg.beam.kind == "station":
+        return station_config(cfg, outdir / "design_pruned.nc")
+    return cfg
+
+
+# --------------------------------------------------------------------------- stages
+
+
+def _stage_design(ctx: StageContext) -> StageOutput:
+    from eorinfer.design.products import read_design, write_design
+
+    cfg = ctx.cfg
+    if cfg.design.file:
+        product = read_design(cfg.design.file)
+        try:
+            from eorinfer.design.run import check_design_matches
+        except ImportError:  # pragma: no cover - older design module
+            check_design_matches = None
+        if check_design_matches is not None:
+            check_design_matches(product, cfg)
+        source = str(cfg.design.file)
+    else:
+        from eorinfer.design.run import run_design
+
+        product = run_design(cfg, progress=ctx.progress)
+        source = "designed"
+    write_design(product, ctx.path("design.nc"), config_hash=ctx.config_hash)
+    dev = np.asarray(product.max_dev_db if product.max_dev_db is not None else [np.nan])
+    return StageOutput(("design.nc",), {
+        "source": source, "n_antennas": product.n_antennas, "optimizer": product.optimizer,
+        "layout": product.layout, "size": product.size, "spacing_m": product.spacing_m,
+        "max_dev_db_worst": float(np.nanmax(dev)) if np.any(np.isfinite(dev)) else None,
+        "timings": product.timings})
+
+
+def _stage_prune(ctx: StageContext) -> StageOutput:
+    from eorinfer.design.noise import delta_rel, eta_max
+    from eorinfer.design.products import read_design, write_design
+    from eorinfer.design.pruning import prune
+
+    cfg = ctx.cfg
+    product = read_design(ctx.path("design.nc"))
+    if product.p is None or product.q is None:
+        kept = np.ones(product.n_antennas, bool)  # arbitrary layout: nothing is redundant
+        strategy = "none (arbitrary layout)"
+    else:
+        res = prune(product.p, product.q, cfg.prune.strategy, order=cfg.prune.order,
+                    budget=cfg.prune.budget, weights=product.weights, seed=cfg.prune.seed)
+        kept = np.asarray(res.kept, bool)
+        strategy = cfg.prune.strategy
+    eta = np.asarray(eta_max(product.p, product.q, product.weights, kept), float) \
+        if product.p is not None else np.asarray(product.eta_max, float)
+    pruned = product.replace(kept=kept, eta_max=eta)
+    write_design(pruned, ctx.path("design_pruned.nc"), config_hash=ctx.config_hash)
+    dnu_hz = cfg.freqs.step_mhz * 1e6
+    tau_s = cfg.observation.integration_days * 86400.0
+    drel = np.asarray(delta_rel(eta, dnu_hz, tau_s), float)
+    i_max = int(np.nanargmax(eta)) if np.any(np.isfinite(eta)) else 0
+    return StageOutput(("design_pruned.nc",), {
+        "strategy": strategy, "n_kept": int(kept.sum()), "n_antennas": int(kept.size),
+        "eta_max_first": float(eta[0]), "freq_first_mhz": float(product.freq_mhz[0]),
+        "eta_max_max": float(eta[i_max]), "freq_eta_max_mhz": float(product.freq_mhz[i_max]),
+        "delta_rel_max": float(drel[i_max]), "integration_days": cfg.observation.integration_days})
+
+
+def _stage_simulate(ctx: StageContext) -> StageOutput:
+    from eorinfer.report.pipeline_plots import chromaticity_residuals
+    from eorinfer.simulate import simulate, write_spectrum
+
+    cfg = ctx.cfg
+    arr_cfg = station_config(cfg, ctx.path("design_pruned.nc"))
+    el_cfg = element_config(cfg)
+    ctx.log("  simulating the 24 h spectrum through the station beam")
+    arr = simulate(arr_cfg, progress=ctx.progress)
+    write_spectrum(arr, ctx.path("spectrum_array.nc"), arr_cfg)
+    ctx.log(f"  simulating the 24 h spectrum through the single element ({cfg.beam.element})")
+    el = simulate(el_cfg, progress=ctx.progress)
+    write_spectrum(el, ctx.path("spectrum_element.nc"), el_cfg)
+    rms = chromaticity_residuals(arr.freq_mhz, {"element": el.t_ant_k, "array": arr.t_ant_k})
+    return StageOutput(("spectrum_array.nc", "spectrum_element.nc"), {
+        "sky": getattr(arr, "sky_label", ""), "sky_is_approximation":
+        bool(getattr(arr, "is_approximation", False)),
+        "residual_rms_k": {lab: {str(d): v for d, v in r.items()} for lab, r in rms.items()},
+        "t_ant_first_k": float(arr.t_ant_k[0])})
+
+
+def _stage_inject(ctx: StageContext) -> StageOutput:
+    from eorinfer.inference import mock_data
+
+    fcfg = fit_config(ctx.cfg, ctx.outdir)
+    data = mock_data(fcfg)
+    write_observed(data, ctx.path("data.nc"), fcfg)
+    sigma = np.asarray(data.sigma_k, float)
+    return StageOutput(("data.nc",), {
+        "sigma_first_mk": float(sigma[0] * 1e3), "sigma_min_mk": float(sigma.min() * 1e3),
+        "truth": {k: float(v) for k, v in (data.truth or {}).items()
+                  if np.ndim(v) == 0}})
+
+
+def _stage_fit(ctx: StageContext) -> StageOutput:
+    from eorinfer.inference import fit
+
+    fcfg = fit_config(ctx.cfg, ctx.outdir)
+    outdir = ctx.path("fit")
+    results = fit(fcfg, sampler=ctx.cfg.sampler.name, outdir=outdir, resume=True)
+    outputs = [str(p.relative_to(ctx.outdir)) for p in sorted(outdir.glob("*.nc"))]
+    summary: dict[str, Any] = {}
+    for name, res in results.items():
+        entry: dict[str, Any] = {"n_samples": int(np.shape(res.samples)[0])}
+        if getattr(res, "logz", None) is not None and np.isfinite(res.logz):
+            entry["logz"] = float(res.logz)
+            entry["logzerr"] = float(res.logzerr)
+        meta = dict(getattr(res, "meta", {}) or {})
+        for key in ("wall_s", "n_calls", "converged"):
+            if key in meta:
+                entry[key] = meta[key]
+        summary[name] = entry
+    return StageOutput(tuple(outputs), {"samplers": summary})
+
+
+def _stage_report(ctx: StageContext) -> StageOutput:
+    from eorinfer.pipeline.report import build_run_report
+
+    files = build_run_report(ctx.outdir, ctx.cfg, ctx.summaries, log=ctx.log)
+    return StageOutput(tuple(str(Path(f).relative_to(ctx.outdir)) for f in files), {})
+
+
+STAGES: dict[str, Stage] = {
+    "design": Stage("design", _stage_design, "antenna weights per channel (Eq. fobj)"),
+    "prune": Stage("prune", _stage_prune, "redundant-baseline pruning and eta_max"),
+    "simulate": Stage("simulate", _stage_simulate, "24 h drift-scan spectra, array and element"),
+    "inject": Stage("inject", _stage_inject, "21 cm signal and radiometer noise injected"),
+    "fit": Stage("fit", _stage_fit, "foreground + 21 cm fit with the samplers"),
+    "report": Stage("report", _stage_report, "report.html / report.md with every figure"),
+}
+
+
+# --------------------------------------------------------------------------- data file
+
+
+def write_observed(data: Any, path: str | os.PathLike[str], cfg: AnalysisConfig) -> Path:
+    """Write an observed (mock) spectrum to netCDF atomically, with its truth and provenance.
+
+    Parameters
+    ----------
+    data : ObservedSpectrum
+        ``freq_mhz``, ``t_k``, ``sigma_k`` (n_freq,), ``truth`` (dict) and ``meta``.
+    path : path
+    cfg : AnalysisConfig
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    import xarray as xr
+
+    from eorinfer.utils.io import atomic_write_with
+    from eorinfer.utils.provenance import provenance
+
+    truth = {k: (np.asarray(v).tolist()) for k, v in (data.truth or {}).items()}
+    ds = xr.Dataset({"t_k": (("freq",), np.asarray(data.t_k, float)),
+                     "sigma_k": (("freq",), np.asarray(data.sigma_k, float))},
+                    coords={"freq_mhz": (("freq",), np.asarray(data.freq_mhz, float))},
+                    attrs={"truth": json.dumps(truth),
+                           "eorinfer_version": provenance()["eorinfer_version"],
+                           "config_hash": run_config_hash(cfg)})
+    ds["freq_mhz"].attrs["units"] = "MHz"
+    ds["t_k"].attrs["units"] = "K"
+    ds["sigma_k"].attrs["units"] = "K"
+    return atomic_write_with(path, lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf"))
+
+
+# --------------------------------------------------------------------------- driver
+
+
+def default_outdir(cfg: AnalysisConfig) -> Path:
+    """``chains/<name>`` relative to the working directory."""
+    return Path("chains") / cfg.name
+
+
+def prepare_outdir(cfg: AnalysisConfig, outdir: Path, force: bool) -> None:
+    """Refuse a folder holding a different run (unless ``force``), then stamp this one.
+
+    With ``force`` the old ledger is dropped, so every stage runs again; old files are
+    overwritten stage by stage (each atomically).
+    """
+    if force:
+        for name in ("stages.json", "config_complete.toml"):
+            (outdir / name).unlink(missing_ok=True)
+        if (outdir / "fit").is_dir():
+            shutil.rmtree(outdir / "fit")
+    elif outdir.is_dir() and any(outdir.iterdir()) and not (outdir / "stages.json").is_file() \
+            and not (outdir / "config_complete.toml").is_file():
+        raise InputError(f"output folder {str(outdir)!r} is not empty and holds no eorinfer run "
+                         "(no stages.json); choose another --out, or --force to write into it")
+    else:
+        check_same_config(dataclasses.replace(cfg, source=None), outdir)
+    write_config_complete(dataclasses.replace(cfg, source=None), outdir,
+                          extra={"command": "eorinfer run", "source": cfg.source or "built-in"})
+
+
+def run_pipeline(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None = None, *,
+                 force: bool = False, progress: bool = True,
+                 log: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Run (or resume) the end-to-end pipeline.
+
+    Parameters
+    ----------
+    cfg : AnalysisConfig
+        Resolved configuration; ``cfg.run.stages`` selects the stages.
+    outdir : path, optional
+        Run folder (default ``chains/<name>``).
+    force : bool
+        Start over in a folder that holds a run of another configuration.
+    progress : bool
+        Progress bars and log lines on stderr.
+    log : callable, optional
+        Where log lines go (default: stderr when ``progress``).
+
+    Returns
+    -------
+    dict
+        ``outdir``, ``report`` (path of report.html, if made), ``stages`` (name -> wall s)
+        and ``summaries`` (name -> summary dict).
+
+    Raises
+    ------
+    InputError
+        For a missing referenced file or a foreign output folder.
+    ConfigError
+        For a folder holding another configuration's run (without ``force``).
+    """
+    import sys
+
+    if log is None:
+        def log(message: str) -> None:
+            if progress:
+                print(message, file=sys.stderr, flush=True)
+    check_inputs(cfg)
+    out = Path(outdir) if outdir is not None else default_outdir(cfg)
+    out.mkdir(parents=True, exist_ok=True)
+    prepare_outdir(cfg, out, force)
+    h = run_config_hash(cfg)
+    ctx = StageContext(cfg=cfg, outdir=out, progress=progress, log=log)
+    stages = [STAGES[name] for name in cfg.run.stages]
+    ledger = run_stages(stages, ctx, h, ledger=Ledger(out))
+    report = out / "report.html"
+    return {"outdir": str(out), "report": str(report) if report.is_file() else None,
+            "stages": dict(ledger.timings()),
+            "summaries": dict(ctx.summaries)}
