@@ -1,0 +1,302 @@
+"""Collapsed fraction of haloes above the atomic-cooling mass (SIGNAL_MODEL.md section 4).
+
+A scipy-only replacement for the ``hmf`` + CAMB table ARES downloads:
+
+* Eisenstein & Hu (1998) transfer function with baryon wiggles, P(k) ~ k^ns T^2(k),
+  normalised to sigma8; top-hat sigma(M) with M = 4 pi rho_m0 R^3 / 3;
+* linear growth D(a) ~ E(a) int_0^a da' / [a' E(a')]^3 with radiation in E(a), D(1) = 1;
+* Press-Schechter or Sheth-Tormen collapsed fraction in closed form at
+  nu_min = delta_c / [sigma(M_min) D(z)];
+* M_min(T_min, z) of Barkana & Loeb (2001, eq. 26) with mu = 0.61 and Bryan-Norman Delta_c.
+
+:func:`hmf_tables` builds the cosmology-dependent pieces once (sigma(M) and D(z) splines,
+about 0.1 s) and caches them per (cosmology, model); :meth:`HMFTables.fcoll` and
+:meth:`HMFTables.dfcoll_dz` are then vectorised closed-form evaluations (tens of microseconds
+for a few hundred redshifts), so a sampler can vary T_min freely.
+
+References
+----------
+Eisenstein D. J., Hu W., 1998, ApJ 496, 605. Sheth R. K., Tormen G., 1999, MNRAS 308, 119.
+Press W. H., Schechter P., 1974, ApJ 187, 425. Barkana R., Loeb A., 2001, Phys. Rep. 349, 125.
+Bryan G. L., Norman M. L., 1998, ApJ 495, 80.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+from scipy.special import erfc, gamma, gammaincc
+
+from eorinfer._typing import FloatArray
+from eorinfer.errors import ConfigError
+from eorinfer.signal.cosmology import DEFAULT_COSMOLOGY, Cosmology
+
+DELTA_C = 1.686
+ST_A, ST_a, ST_p = 0.3222, 0.707, 0.3
+HMF_MODELS = ("ST", "PS")
+MU_ARES = 0.61
+
+
+# --- linear power spectrum -------------------------------------------------------------------
+def eh98_transfer(k_mpc: FloatArray, cosmo: Cosmology = DEFAULT_COSMOLOGY) -> FloatArray:
+    """Eisenstein & Hu (1998) matter transfer function with baryon acoustic wiggles.
+
+    Parameters
+    ----------
+    k_mpc : ndarray
+        Comoving wavenumber, Mpc^-1 (no h).
+    cosmo : Cosmology
+
+    Returns
+    -------
+    ndarray
+        T(k), -> 1 as k -> 0.
+    """
+    k = np.asarray(k_mpc, dtype=float)
+    h2 = cosmo.h**2
+    om, ob = cosmo.omega_m * h2, cosmo.omega_b * h2
+    fb = cosmo.omega_b / cosmo.omega_m
+    fc = 1.0 - fb
+    th = cosmo.T_cmb / 2.7
+    z_eq = 2.50e4 * om * th**-4
+    k_eq = 7.46e-2 * om * th**-2
+    b1 = 0.313 * om**-0.419 * (1.0 + 0.607 * om**0.674)
+    b2 = 0.238 * om**0.223
+    z_d = 1291.0 * om**0.251 / (1.0 + 0.659 * om**0.828) * (1.0 + b1 * ob**b2)
+    r_d = 31.5 * ob * th**-4 * (1.0e3 / z_d)
+    r_eq = 31.5 * ob * th**-4 * (1.0e3 / z_eq)
+    s = (2.0 / (3.0 * k_eq) * math.sqrt(6.0 / r_eq)
+         * math.log((math.sqrt(1.0 + r_d) + math.sqrt(r_d + r_eq)) / (1.0 + math.sqrt(r_eq))))
+    k_silk = 1.6 * ob**0.52 * om**0.73 * (1.0 + (10.4 * om) ** -0.95)
+    q = k / (13.41 * k_eq)
+
+    a1 = (46.9 * om) ** 0.670 * (1.0 + (32.1 * om) ** -0.532)
+    a2 = (12.0 * om) ** 0.424 * (1.0 + (45.0 * om) ** -0.582)
+    alpha_c = a1**-fb * a2 ** (-(fb**3))
+    bb1 = 0.944 / (1.0 + (458.0 * om) ** -0.708)
+    bb2 = (0.395 * om) ** -0.0266
+    beta_c = 1.0 / (1.0 + bb1 * (fc**bb2 - 1.0))
+
+    def t0(alpha: float, beta: float) -> FloatArray:
+        lg = np.log(math.e + 1.8 * beta * q)
+        cc = 14.2 / alpha + 386.0 / (1.0 + 69.9 * q**1.08)
+        return lg / (lg + cc * q * q)
+
+    ks = k * s
+    f = 1.0 / (1.0 + (ks / 5.4) ** 4)
+    t_c = f * t0(1.0, beta_c) + (1.0 - f) * t0(alpha_c, beta_c)
+
+    yy = (1.0 + z_eq) / (1.0 + z_d)
+    sq = math.sqrt(1.0 + yy)
+    g_y = yy * (-6.0 * sq + (2.0 + 3.0 * yy) * math.log((sq + 1.0) / (sq - 1.0)))
+    alpha_b = 2.07 * k_eq * s * (1.0 + r_d) ** -0.75 * g_y
+    beta_node = 8.41 * om**0.435
+    beta_b = 0.5 + fb + (3.0 - 2.0 * fb) * math.sqrt((17.2 * om) ** 2 + 1.0)
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        s_tilde = s / (1.0 + (beta_node / ks) ** 3) ** (1.0 / 3.0)
+        x = k * s_tilde
+        j0 = np.where(x > 1e-8, np.sin(x) / np.where(x > 1e-8, x, 1.0), 1.0)
+        t_b = (t0(1.0, 1.0) / (1.0 + (ks / 5.2) ** 2)
+               + alpha_b / (1.0 + (beta_b / ks) ** 3) * np.exp(-((k / k_silk) ** 1.4))) * j0
+    t_b = np.where(k > 0, t_b, 1.0)
+    return fb * t_b + fc * t_c
+
+
+def _tophat(x: FloatArray) -> FloatArray:
+    small = x < 1e-3
+    xs = np.where(small, 1.0, x)
+    w = 3.0 * (np.sin(xs) - xs * np.cos(xs)) / xs**3
+    return np.where(small, 1.0 - x * x / 10.0, w)
+
+
+def _sigma_unnormalised(radius_mpc: FloatArray, cosmo: Cosmology) -> FloatArray:
+    lnk = np.linspace(math.log(1e-6), math.log(1e6), 8001)
+    k = np.exp(lnk)
+    pk = k**cosmo.ns * eh98_transfer(k, cosmo) ** 2
+    w = _tophat(np.outer(radius_mpc, k))
+    integrand = k**3 * pk * w * w / (2.0 * math.pi**2)
+    return np.sqrt(np.trapezoid(integrand, lnk, axis=-1))
+
+
+# --- growth ------------------------------------------------------------------------------------
+def _growth_spline(cosmo: Cosmology) -> CubicSpline:
+    lna = np.linspace(math.log(1e-7), 0.0, 40001)
+    a = np.exp(lna)
+    e = cosmo.efunc_rad(1.0 / a - 1.0)
+    integrand = 1.0 / (a * a * e**3)  # d lna / (a^2 E^3) = da / (a E)^3
+    cum = np.concatenate([[0.0], np.cumsum(0.5 * (integrand[1:] + integrand[:-1])
+                                           * np.diff(lna))])
+    # the integral from 0 to a_min (radiation era, integrand ~ a^4 / Or^1.5) is negligible
+    d = e * cum
+    d /= d[-1]
+    zp1 = 1.0 / a[::-1]
+    keep = zp1 < 2001.0
+    return CubicSpline(np.log(zp1[keep]), np.log(d[::-1][keep]))
+
+
+# --- minimum mass ----------------------------------------------------------------------------
+def delta_vir(z: FloatArray | float, cosmo: Cosmology = DEFAULT_COSMOLOGY) -> FloatArray:
+    """Bryan & Norman (1998) overdensity Delta_c = 18 pi^2 + 82 d - 39 d^2, d = Om(z) - 1."""
+    d = cosmo.omega_m_z(z) - 1.0
+    return 18.0 * math.pi**2 + 82.0 * d - 39.0 * d * d
+
+
+def m_min(t_min: FloatArray | float, z: FloatArray | float,
+          cosmo: Cosmology = DEFAULT_COSMOLOGY, mu: float = MU_ARES) -> FloatArray:
+    """Minimum halo mass for virial temperature ``t_min``, M_sun (Barkana & Loeb 2001 eq. 26).
+
+    Parameters
+    ----------
+    t_min : float or ndarray
+        Minimum virial temperature, K.
+    z : float or ndarray
+        Redshift (broadcast against ``t_min``).
+    cosmo : Cosmology
+    mu : float
+        Mean molecular weight (ARES: 0.61).
+
+    Returns
+    -------
+    ndarray
+        M_min in M_sun (not M_sun/h).
+    """
+    z = np.asarray(z, dtype=float)
+    omz = cosmo.omega_m_z(z)
+    geo = cosmo.omega_m * delta_vir(z, cosmo) / (omz * 18.0 * math.pi**2)
+    return (1.0e8 / cosmo.h * (np.asarray(t_min, dtype=float) / 1.98e4) ** 1.5
+            * (mu / 0.6) ** -1.5 * geo**-0.5 * ((1.0 + z) / 10.0) ** -1.5)
+
+
+# --- multiplicity functions --------------------------------------------------------------------
+def fcoll_of_nu(nu: FloatArray, model: str = "ST") -> FloatArray:
+    """Collapsed fraction above peak height ``nu`` (closed form)."""
+    nu = np.asarray(nu, dtype=float)
+    if model == "PS":
+        return erfc(nu / math.sqrt(2.0))
+    x = 0.5 * ST_a * nu * nu
+    return ST_A * (erfc(np.sqrt(x)) + 2.0**-ST_p / math.sqrt(math.pi)
+                   * gamma(0.5 - ST_p) * gammaincc(0.5 - ST_p, x))
+
+
+def multiplicity(nu: FloatArray, model: str = "ST") -> FloatArray:
+    """f(nu) = -d f_coll / d nu (> 0)."""
+    nu = np.asarray(nu, dtype=float)
+    if model == "PS":
+        return math.sqrt(2.0 / math.pi) * np.exp(-0.5 * nu * nu)
+    anu2 = ST_a * nu * nu
+    return (ST_A * math.sqrt(2.0 * ST_a / math.pi) * (1.0 + anu2**-ST_p)
+            * np.exp(-0.5 * anu2))
+
+
+@dataclass(frozen=True)
+class HMFTables:
+    """Cosmology-dependent splines for fast f_coll evaluations.
+
+    Attributes
+    ----------
+    cosmo : Cosmology
+    model : str
+        ``"ST"`` (Sheth-Tormen) or ``"PS"`` (Press-Schechter).
+    """
+
+    cosmo: Cosmology
+    model: str
+    _lnsigma: CubicSpline
+    _lngrowth: CubicSpline
+
+    def sigma(self, mass_msun: FloatArray | float) -> FloatArray:
+        """rms linear fluctuation today in top-hat spheres of mass ``mass_msun`` [M_sun]."""
+        return np.exp(self._lnsigma(np.log(mass_msun)))
+
+    def growth(self, z: FloatArray | float) -> FloatArray:
+        """Linear growth factor D(z), D(0) = 1 (radiation included)."""
+        return np.exp(self._lngrowth(np.log1p(z)))
+
+    def nu_min(self, z: FloatArray, t_min: FloatArray | float) -> FloatArray:
+        """Peak height delta_c / [sigma(M_min) D(z)] of the minimum mass."""
+        lnm = np.log(m_min(t_min, z, self.cosmo))
+        return DELTA_C / np.exp(self._lnsigma(lnm) + self._lngrowth(np.log1p(z)))
+
+    def fcoll(self, z: FloatArray | float, t_min: FloatArray | float) -> FloatArray:
+        """Collapsed fraction in haloes above M_min(t_min, z).
+
+        Parameters
+        ----------
+        z : float or ndarray
+            Redshift.
+        t_min : float or ndarray
+            Minimum virial temperature, K (broadcast against ``z``).
+
+        Returns
+        -------
+        ndarray
+        """
+        return fcoll_of_nu(self.nu_min(np.asarray(z, float), t_min), self.model)
+
+    def dfcoll_dz(self, z: FloatArray | float, t_min: FloatArray | float,
+                  kind: str = "total") -> FloatArray:
+        """Redshift derivative of f_coll(z, M_min(z)) (negative).
+
+        Parameters
+        ----------
+        z : float or ndarray
+        t_min : float or ndarray
+            Minimum virial temperature, K.
+        kind : str
+            ``"total"``: d f_coll[z, M_min(z)] / dz; ``"fixed_mass"``: the partial derivative
+            at fixed M_min; ``"ares"``: ARES's rate, the total derivative minus once more the
+            boundary term M_min dn/dM dM_min/dz / rho_m (SIGNAL_MODEL.md 4.3), i.e.
+            fixed-mass partial + 2 x (df/dM)(dM/dz), about 0.87 x the total.
+
+        Returns
+        -------
+        ndarray
+        """
+        z = np.asarray(z, dtype=float)
+        lnzp1 = np.log1p(z)
+        mmin = m_min(t_min, z, self.cosmo)
+        lnm = np.log(mmin)
+        lnsig = self._lnsigma(lnm)
+        nu = DELTA_C / np.exp(lnsig + self._lngrowth(lnzp1))
+        dlnd_dz = self._lngrowth(lnzp1, 1) / (1.0 + z)
+        # dlnM/dz numerically (smooth closed form): central difference in z
+        dz = 1e-4 * (1.0 + z)
+        dlnm_dz = (np.log(m_min(t_min, z + dz, self.cosmo))
+                   - np.log(m_min(t_min, z - dz, self.cosmo))) / (2.0 * dz)
+        dlnsig_dlnm = self._lnsigma(lnm, 1)
+        partial = -dlnd_dz
+        mass_term = -dlnsig_dlnm * dlnm_dz
+        weight = {"total": 1.0, "fixed_mass": 0.0, "ares": 2.0}.get(kind)
+        if weight is None:
+            raise ConfigError("kind", kind, "one of total, fixed_mass, ares")
+        dnu_dz = nu * (partial + weight * mass_term)
+        return -multiplicity(nu, self.model) * dnu_dz
+
+
+@lru_cache(maxsize=32)
+def hmf_tables(cosmo: Cosmology = DEFAULT_COSMOLOGY, model: str = "ST") -> HMFTables:
+    """Build (once per cosmology and model) the sigma(M) and growth splines.
+
+    Parameters
+    ----------
+    cosmo : Cosmology
+    model : str
+        ``"ST"`` or ``"PS"``.
+
+    Returns
+    -------
+    HMFTables
+    """
+    if model not in HMF_MODELS:
+        raise ConfigError("hmf_model", model, "one of " + ", ".join(HMF_MODELS))
+    lnm = np.linspace(math.log(1e0), math.log(1e18), 541)
+    radius = (3.0 * np.exp(lnm) / (4.0 * math.pi * cosmo.rho_m0_msun_mpc3)) ** (1.0 / 3.0)
+    sig = _sigma_unnormalised(radius, cosmo)
+    r8 = 8.0 / cosmo.h
+    norm = cosmo.sigma8 / _sigma_unnormalised(np.array([r8]), cosmo)[0]
+    return HMFTables(cosmo=cosmo, model=model, _lnsigma=CubicSpline(lnm, np.log(sig * norm)),
+                     _lngrowth=_growth_spline(cosmo))
