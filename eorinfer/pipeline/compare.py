@@ -1,0 +1,224 @@
+"""Model comparison: Bayes factors from dynesty evidences over several seeds, with BIC/AIC.
+
+The grid (``[compare]`` of the configuration) is two scans around the configured model, on
+one mock data set (the configured sky, signal and noise realisation):
+
+- the 21 cm model: each of ``compare.signal_models`` (e.g. none, tanh, gaussian, physical) at
+  the configured foreground degree;
+- the foreground degree: each of ``compare.degrees`` with the configured 21 cm model.
+
+Every model is run with dynesty once per seed of ``compare.seeds``; the scatter of ln Z over
+seeds is the sampler's run-to-run error, shown next to dynesty's own ``logzerr``. ln Bayes
+factors are quoted against a reference row (the configured model). BIC = k ln n - 2 ln L_max
+and AIC = 2 k - 2 ln L_max use the maximum of the full likelihood (foreground coefficients
+included, k counts them) found by polishing the best dynesty sample.
+
+Jeffreys' scale for |ln B|: < 1 inconclusive, 1-2.5 weak, 2.5-5 moderate, > 5 strong
+("decisive" in the sense used in the report).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from eorinfer.errors import ConfigError
+from eorinfer.utils.io import atomic_write_text
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    """One model of the comparison grid.
+
+    Attributes
+    ----------
+    label : str
+        e.g. ``"tanh, degree 7"``.
+    signal_model : str
+    degree : int
+        Foreground polynomial degree.
+    scan : str
+        ``"signal"`` or ``"degree"`` (which scan the row belongs to; the reference model
+        belongs to both).
+    """
+
+    label: str
+    signal_model: str
+    degree: int
+    scan: str = ""
+
+
+@dataclass(frozen=True)
+class EvidenceRun:
+    """One dynesty run of one model with one seed.
+
+    Attributes
+    ----------
+    label : str
+    seed : int
+    logz, logzerr : float
+        ln evidence and dynesty's error estimate.
+    max_logl : float
+        Maximum of the full likelihood.
+    n_params : int
+        Free parameters k (signal + foreground coefficients).
+    n_data : int
+        Number of channels n.
+    wall_s : float
+    """
+
+    label: str
+    seed: int
+    logz: float
+    logzerr: float
+    max_logl: float
+    n_params: int
+    n_data: int
+    wall_s: float = 0.0
+
+
+def information_criteria(max_logl: float, k: int, n: int) -> tuple[float, float]:
+    """(BIC, AIC) from the maximum log likelihood, k parameters and n data points."""
+    return k * np.log(n) - 2.0 * max_logl, 2.0 * k - 2.0 * max_logl
+
+
+def jeffreys(ln_b: float) -> str:
+    """Verbal strength of a ln Bayes factor on Jeffreys' scale (sign: which model is favoured)."""
+    a = abs(ln_b)
+    word = ("inconclusive" if a < 1 else "weak" if a < 2.5 else "moderate" if a < 5
+            else "strong")
+    return word if a < 1 else f"{word} ({'for' if ln_b > 0 else 'against'})"
+
+
+def grid_specs(signal_model: str, degree: int, signal_models: Sequence[str],
+               degrees: Sequence[int]) -> list[ModelSpec]:
+    """The two scans around the reference model (signal model, degree), without duplicates."""
+    specs = [ModelSpec(f"{signal_model}, degree {degree}", signal_model, int(degree), "reference")]
+    for m in signal_models:
+        if m != signal_model:
+            specs.append(ModelSpec(f"{m}, degree {degree}", m, int(degree), "signal"))
+    for d in degrees:
+        if int(d) != int(degree):
+            specs.append(ModelSpec(f"{signal_model}, degree {d}", signal_model, int(d), "degree"))
+    return specs
+
+
+def compare_table(runs: Sequence[EvidenceRun], specs: Sequence[ModelSpec],
+                  reference: str) -> list[dict[str, Any]]:
+    """Aggregate runs over seeds: ln Z, its scatter, ln B against ``reference``, BIC, AIC.
+
+    Parameters
+    ----------
+    runs : sequence of EvidenceRun
+    specs : sequence of ModelSpec
+    reference : str
+        Label of the reference model.
+
+    Returns
+    -------
+    list of dict
+        One row per model, in the order of ``specs``.
+    """
+    by: dict[str, list[EvidenceRun]] = {}
+    for r in runs:
+        by.setdefault(r.label, []).append(r)
+    if reference not in by:
+        raise ConfigError("compare.reference", reference, f"one of {sorted(by)}")
+    ref = by[reference]
+    ref_z = np.array([r.logz for r in ref])
+    ref_bic = information_criteria(max(r.max_logl for r in ref), ref[0].n_params, ref[0].n_data)
+    rows = []
+    for spec in specs:
+        rs = by.get(spec.label)
+        if not rs:
+            continue
+        z = np.array([r.logz for r in rs])
+        zerr = np.array([r.logzerr for r in rs])
+        max_logl = max(r.max_logl for r in rs)
+        bic, aic = information_criteria(max_logl, rs[0].n_params, rs[0].n_data)
+        scatter = float(z.std(ddof=1)) if z.size > 1 else float("nan")
+        ln_b = float(z.mean() - ref_z.mean())
+        # error of the difference of two seed-means (independent runs)
+        err_b = float(np.sqrt((z.var(ddof=1) / z.size if z.size > 1 else zerr.mean() ** 2)
+                              + (ref_z.var(ddof=1) / ref_z.size if ref_z.size > 1
+                                 else np.mean([r.logzerr for r in ref]) ** 2)))
+        if spec.label == reference:
+            err_b = 0.0
+        rows.append({"model": spec.label, "signal_model": spec.signal_model,
+                     "degree": spec.degree, "scan": spec.scan, "n_seeds": int(z.size),
+                     "logz_mean": float(z.mean()), "logz_scatter": scatter,
+                     "logzerr_mean": float(zerr.mean()),
+                     "ln_bayes_vs_reference": ln_b, "ln_bayes_err": err_b,
+                     "verdict": "reference" if spec.label == reference else jeffreys(ln_b),
+                     "max_logl": float(max_logl), "k": rs[0].n_params, "BIC": float(bic),
+                     "AIC": float(aic), "dBIC_vs_reference": float(bic - ref_bic[0]),
+                     "dAIC_vs_reference": float(aic - ref_bic[1]),
+                     "wall_s": float(sum(r.wall_s for r in rs))})
+    return rows
+
+
+def run_grid(specs: Sequence[ModelSpec], seeds: Sequence[int],
+             fit_one: Callable[[ModelSpec, int], EvidenceRun],
+             progress: Callable[[str], None] | None = None) -> list[EvidenceRun]:
+    """Run ``fit_one(spec, seed)`` for every model and seed."""
+    runs = []
+    total = len(specs) * len(seeds)
+    for spec in specs:
+        for seed in seeds:
+            r = fit_one(spec, int(seed))
+            runs.append(r)
+            if progress is not None:
+                progress(f"  [{len(runs)}/{total}] {spec.label}, seed {seed}: ln Z = "
+                         f"{r.logz:.2f} +- {r.logzerr:.2f} ({r.wall_s:.1f} s)")
+    return runs
+
+
+def write_compare(rows: Sequence[dict[str, Any]], runs: Sequence[EvidenceRun],
+                  outdir: str | os.PathLike[str], meta: dict[str, Any] | None = None
+                  ) -> dict[str, Path]:
+    """Write ``compare.csv``, ``compare.md`` and ``compare.json`` atomically.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        From :func:`compare_table`.
+    runs : sequence of EvidenceRun
+        Every single run (stored in the JSON).
+    outdir : path
+    meta : dict, optional
+        Provenance (config hash, versions) for the JSON.
+
+    Returns
+    -------
+    dict of str -> pathlib.Path
+    """
+    out = Path(outdir)
+    cols = list(rows[0]) if rows else []
+    csv = [",".join(cols)] + [",".join(_csv_cell(r[c]) for c in cols) for r in rows]
+    files = {"csv": atomic_write_text(out / "compare.csv", "\n".join(csv) + "\n")}
+    md = ["| model | seeds | ln Z (mean) | scatter | dynesty err | ln B vs ref | verdict | k | "
+          "dBIC | dAIC |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        md.append(f"| {r['model']} | {r['n_seeds']} | {r['logz_mean']:.2f} | "
+                  f"{r['logz_scatter']:.2f} | {r['logzerr_mean']:.2f} | "
+                  f"{r['ln_bayes_vs_reference']:+.2f} +- {r['ln_bayes_err']:.2f} | "
+                  f"{r['verdict']} | {r['k']} | {r['dBIC_vs_reference']:+.1f} | "
+                  f"{r['dAIC_vs_reference']:+.1f} |")
+    md += ["", "ln B > 0 favours the row's model over the reference; BIC/AIC: lower is better "
+           "(dBIC < 0 favours the row). Scatter: standard deviation of ln Z over seeds."]
+    files["md"] = atomic_write_text(out / "compare.md", "\n".join(md) + "\n")
+    body = {"rows": list(rows), "runs": [asdict(r) for r in runs], "meta": meta or {}}
+    files["json"] = atomic_write_text(out / "compare.json",
+                                      json.dumps(body, indent=1, default=str) + "\n")
+    return files
+
+
+def _csv_cell(v: Any) -> str:
+    s = str(v)
+    return f'"{s}"' if "," in s else s

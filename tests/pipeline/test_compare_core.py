@@ -1,0 +1,52 @@
+"""Model-comparison bookkeeping: grid, Bayes factors with seed scatter, BIC/AIC."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from eorinfer.pipeline.compare import (
+    EvidenceRun,
+    compare_table,
+    grid_specs,
+    information_criteria,
+    jeffreys,
+    write_compare,
+)
+
+
+def test_grid_is_two_scans_without_duplicates():
+    specs = grid_specs("tanh", 7, ("none", "tanh", "gaussian"), (3, 5, 7, 8))
+    labels = [s.label for s in specs]
+    assert labels[0] == "tanh, degree 7" and len(set(labels)) == len(labels) == 6
+    assert {s.scan for s in specs} == {"reference", "signal", "degree"}
+
+
+def test_information_criteria():
+    bic, aic = information_criteria(-10.0, 3, 100)
+    assert bic == pytest.approx(3 * np.log(100) + 20) and aic == pytest.approx(26.0)
+
+
+def test_table_bayes_factor_and_scatter():
+    specs = grid_specs("tanh", 7, ("none", "tanh"), ())
+    runs = [EvidenceRun("tanh, degree 7", s, z, 0.1, 5.0, 12, 61) for s, z in
+            enumerate((10.0, 10.2, 9.8))]
+    runs += [EvidenceRun("none, degree 7", s, z, 0.1, -50.0, 8, 61) for s, z in
+             enumerate((-40.0, -40.4))]
+    rows = {r["model"]: r for r in compare_table(runs, specs, "tanh, degree 7")}
+    ref, none = rows["tanh, degree 7"], rows["none, degree 7"]
+    assert ref["ln_bayes_vs_reference"] == 0 and ref["logz_scatter"] == pytest.approx(0.2)
+    assert none["ln_bayes_vs_reference"] == pytest.approx(-50.2)
+    expected_err = np.sqrt(np.var([-40.0, -40.4], ddof=1) / 2 + np.var([10, 10.2, 9.8], ddof=1) / 3)
+    assert none["ln_bayes_err"] == pytest.approx(expected_err)
+    assert none["dBIC_vs_reference"] == pytest.approx(-4 * np.log(61) + 110.0)
+    assert none["verdict"] == "strong (against)"
+    assert jeffreys(0.3) == "inconclusive" and jeffreys(3.0) == "moderate (for)"
+
+
+def test_write_compare(tmp_path):
+    specs = grid_specs("tanh", 7, ("none",), ())
+    runs = [EvidenceRun(s.label, 1, -1.0 * i, 0.1, 0.0, 3, 10) for i, s in enumerate(specs)]
+    files = write_compare(compare_table(runs, specs, specs[0].label), runs, tmp_path)
+    assert "none, degree 7" in files["md"].read_text()
+    assert files["csv"].read_text().count("\n") == 3
