@@ -28,18 +28,26 @@ class LikelihoodConfig:
 
     marginalise_foreground: bool = setting(False, doc="analytic marginalisation of the "
                                            "foreground coefficients")
+    importance_samples: int = setting(64, doc="importance draws correcting the linearised "
+                                      "log-polynomial marginal (0 = Laplace only)", ge=0)
+    importance_seed: int = setting(7, doc="seed of the fixed (common) importance draws")
 
 
 @dataclass(frozen=True)
 class PriorSpec:
     """One prior: ``{dist = "uniform", min = ..., max = ...}`` and friends."""
 
-    dist: Literal["uniform", "loguniform", "normal", "fixed"] = setting("uniform")
+    dist: Literal["uniform", "loguniform", "normal", "fixed", "auto_foreground"] = setting(
+        "uniform", doc="'auto_foreground' (only as [priors.foreground]): a normal prior on every "
+        "foreground coefficient centred on the least-squares fit to the data, sd = width x "
+        "the least-squares sd")
     min: float | None = setting(None)
     max: float | None = setting(None)
     mean: float | None = setting(None)
     sd: float | None = setting(None, gt=0)
     value: float | None = setting(None)
+    width: float | None = setting(None, doc="prior sd in units of the least-squares sd "
+                                  "(auto_foreground)", gt=0)
 
     def check(self, prefix: str) -> None:
         """Each distribution needs its own keys."""
@@ -54,6 +62,12 @@ class PriorSpec:
             raise ConfigError(prefix, {"dist": "normal"}, "both mean and sd")
         elif self.dist == "fixed" and self.value is None:
             raise ConfigError(prefix, {"dist": "fixed"}, "a value")
+        elif self.dist == "auto_foreground":
+            if not prefix.endswith("foreground"):
+                raise ConfigError(f"{prefix}.dist", self.dist,
+                                  "'auto_foreground' only in the [priors.foreground] table")
+            if self.width is None:
+                raise ConfigError(prefix, {"dist": self.dist}, "a width (in least-squares sd)")
 
 
 @dataclass(frozen=True)

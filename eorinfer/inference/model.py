@@ -1,0 +1,143 @@
+"""The sky-spectrum model the likelihood compares with data: foreground + 21 cm signal.
+
+T(nu; theta) = T_fg(nu; a) + 1e-3 dT_21(nu; phi)  [K], with theta = (phi, a): the 21 cm
+parameters first (in the signal model's order, mK model), then the foreground coefficients
+``a0 .. an``. Basis matrices are computed once, so an evaluation is a few array operations.
+
+Foreground families
+-------------------
+``logpoly``
+    ln T_fg = sum_i a_i (ln(nu/nu_0))^i (the paper's; non-linear in a).
+``linlog``
+    T_fg = (nu/nu_0)^beta sum_i a_i (ln(nu/nu_0))^i, a_i in K (linear in a).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from eorinfer._typing import FloatArray, SpectralModel
+from eorinfer.errors import ConfigError
+from eorinfer.foreground.logpoly import logpoly_design_matrix
+
+
+class ForegroundBasis:
+    """A log-polynomial or linlog foreground on a fixed frequency grid.
+
+    Parameters
+    ----------
+    freq_mhz : ndarray, shape (n_freq,)
+        Frequencies in MHz.
+    family : {"logpoly", "linlog"}
+        Foreground family (see the module docstring).
+    degree : int
+        Polynomial degree n (n + 1 coefficients).
+    ref_freq_mhz : float
+        nu_0 in MHz.
+    beta : float
+        Spectral index of ``linlog``.
+    """
+
+    def __init__(self, freq_mhz: FloatArray, family: str = "logpoly", degree: int = 7,
+                 ref_freq_mhz: float = 75.0, beta: float = -2.5) -> None:
+        if family not in ("logpoly", "linlog"):
+            raise ConfigError("foreground.model", family, "'logpoly' or 'linlog'")
+        self.freq_mhz = np.asarray(freq_mhz, float)
+        self.family = family
+        self.degree = int(degree)
+        self.ref_freq_mhz = float(ref_freq_mhz)
+        self.beta = float(beta)
+        self.poly = logpoly_design_matrix(self.freq_mhz, degree, ref_freq_mhz)
+        if family == "linlog":
+            self.matrix = (self.freq_mhz / ref_freq_mhz)[:, None] ** beta * self.poly
+        else:
+            self.matrix = self.poly
+        self._matrix_t = np.ascontiguousarray(self.matrix.T)
+
+    @property
+    def is_linear(self) -> bool:
+        """True when T_fg is linear in the coefficients (``linlog``)."""
+        return self.family == "linlog"
+
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        """``("a0", ..., "an")``."""
+        return tuple(f"a{i}" for i in range(self.degree + 1))
+
+    def __call__(self, coeffs: FloatArray) -> FloatArray:
+        """T_fg in K, coeffs shape (..., n + 1) -> (..., n_freq)."""
+        lin = np.asarray(coeffs, float) @ self._matrix_t
+        return lin if self.family == "linlog" else np.exp(lin)
+
+    def least_squares(self, t_k: FloatArray, sigma_k: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Weighted least-squares coefficients and their covariance for data ``t_k``.
+
+        ``logpoly`` is fitted to ln T with sd sigma/T (first order), ``linlog`` to T.
+
+        Returns
+        -------
+        coeffs : ndarray, shape (n + 1,)
+        cov : ndarray, shape (n + 1, n + 1)
+        """
+        t = np.asarray(t_k, float)
+        s = np.asarray(sigma_k, float)
+        if self.family == "logpoly":
+            y, sd = np.log(t), s / t
+        else:
+            y, sd = t, s
+        a = self.matrix / sd[:, None]
+        cov = np.linalg.inv(a.T @ a)
+        return cov @ (a.T @ (y / sd)), cov
+
+
+class SkyModel:
+    """Foreground + 21 cm signal, theta = (signal parameters, foreground coefficients).
+
+    Parameters
+    ----------
+    freq_mhz : ndarray, shape (n_freq,)
+        Frequencies in MHz.
+    foreground : ForegroundBasis
+        The foreground on the same grid.
+    signal : SpectralModel or None
+        21 cm model returning dT_b in **mK**; None for a foreground-only model.
+    """
+
+    def __init__(self, freq_mhz: FloatArray, foreground: ForegroundBasis,
+                 signal: SpectralModel | None = None) -> None:
+        self.freq_mhz = np.asarray(freq_mhz, float)
+        if foreground.freq_mhz.shape != self.freq_mhz.shape or not np.allclose(
+                foreground.freq_mhz, self.freq_mhz):
+            raise ConfigError("foreground.freq_mhz", foreground.freq_mhz.shape,
+                              "the frequency grid of the data")
+        self.foreground = foreground
+        self.signal = signal
+        self.signal_names: tuple[str, ...] = tuple(signal.param_names) if signal else ()
+        self.n_signal = len(self.signal_names)
+        self.param_names: tuple[str, ...] = self.signal_names + foreground.param_names
+        # Bypass the public wrapper's per-call checks when the model offers a batch kernel.
+        self._sig = getattr(signal, "_dtb", None) if signal is not None else None
+
+    def signal_k(self, phi: FloatArray) -> FloatArray:
+        """The 21 cm term in K, phi shape (B, n_signal) -> (B, n_freq)."""
+        if self.signal is None:
+            return np.zeros((phi.shape[0], self.freq_mhz.size))
+        if self._sig is not None:
+            return 1e-3 * self._sig(self.freq_mhz, phi)
+        return 1e-3 * np.atleast_2d(self.signal(self.freq_mhz, phi))
+
+    def __call__(self, theta: FloatArray) -> FloatArray:
+        """T(nu) in K, theta shape (B, n_param) -> (B, n_freq) (or (n_param,) -> (n_freq,))."""
+        th = np.asarray(theta, float)
+        single = th.ndim == 1
+        th2 = th[None, :] if single else th
+        out = self.foreground(th2[:, self.n_signal:]) + self.signal_k(th2[:, :self.n_signal])
+        return out[0] if single else out
+
+    def split(self, names: Sequence[str]) -> tuple[list[int], list[int]]:
+        """Indices of the signal and foreground entries of ``names``."""
+        sig = [i for i, n in enumerate(names) if n in self.signal_names]
+        fg = [i for i, n in enumerate(names) if n in self.foreground.param_names]
+        return sig, fg

@@ -1,0 +1,83 @@
+"""dynesty adapter (the only module that imports dynesty).
+
+Static (``NestedSampler``) or dynamic (``DynamicNestedSampler``) nested sampling with a
+checkpoint file ``dynesty.pkl`` in the output folder (dynesty writes it atomically every
+``checkpoint_every`` seconds); ``resume=True`` restores it and continues. The result keeps
+every weighted sample, ln Z and its error.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from typing import Any, ClassVar
+
+import numpy as np
+
+from eorinfer.inference.priors import PriorSet
+from eorinfer.results.result import Result
+from eorinfer.samplers.base import Posterior, Sampler, checkpoint_path
+
+
+class DynestySampler(Sampler):
+    """Nested sampling with dynesty (Speagle 2020).
+
+    ``default_kwargs``: ``nlive``, ``dynamic``, ``bound``, ``sample``, ``dlogz`` (static
+    stopping criterion), ``checkpoint_every`` (s), ``maxcall``.
+
+    References
+    ----------
+    Speagle J. S., 2020, MNRAS 493, 3132. Skilling J., 2006, Bayesian Analysis 1, 833.
+    Higson E. et al., 2019, Statistics and Computing 29, 891 (dynamic nested sampling).
+    """
+
+    name: ClassVar[str] = "dynesty"
+    default_kwargs: ClassVar[dict[str, Any]] = {"nlive": 400, "dynamic": False,
+                                                "bound": "multi", "sample": "auto",
+                                                "dlogz": 0.1, "checkpoint_every": 60.0,
+                                                "maxcall": None}
+
+    def run(self, likelihood: Any, priors: PriorSet, *, seed: int = 0,
+            outdir: str | os.PathLike[str] | None = None, resume: bool = False,
+            pool: Any = None, progress: bool = False, config_hash: str = "") -> Result:
+        """Run (or resume) nested sampling; see :meth:`Sampler.run`."""
+        import dynesty
+
+        post = Posterior(likelihood, priors)
+        kw = self.kwargs
+        path = checkpoint_path(outdir, "dynesty.pkl")
+        cls = dynesty.DynamicNestedSampler if kw["dynamic"] else dynesty.NestedSampler
+        t0 = time.perf_counter()
+        restored = bool(resume and path is not None and path.is_file())
+        if restored:
+            sampler = cls.restore(str(path), pool=pool)
+        else:
+            sampler = cls(post.log_like, post.prior_transform, post.ndim, nlive=int(kw["nlive"]),
+                          bound=kw["bound"], sample=kw["sample"],
+                          rstate=np.random.default_rng(seed), pool=pool,
+                          queue_size=getattr(pool, "size", None) if pool is not None else None)
+        run_kw: dict[str, Any] = {"print_progress": progress, "maxcall": kw["maxcall"],
+                                  "checkpoint_file": str(path) if path else None,
+                                  "checkpoint_every": float(kw["checkpoint_every"]),
+                                  "resume": restored}
+        if kw["dynamic"]:
+            run_kw["nlive_init"] = int(kw["nlive"])
+            run_kw["dlogz_init"] = float(kw["dlogz"])
+        else:
+            run_kw["dlogz"] = float(kw["dlogz"])
+        sampler.run_nested(**run_kw)
+        wall = time.perf_counter() - t0
+        res = sampler.results
+        logwt = np.asarray(res["logwt"], float)
+        w = np.exp(logwt - np.max(logwt))
+        w /= np.sum(w)
+        samples = np.asarray(res["samples"], float)
+        prior = np.asarray(priors.ln_prob(samples), float)
+        meta = {"wall_s": wall, "n_calls": int(np.sum(res["ncall"])),
+                "nlive": int(kw["nlive"]), "dynamic": bool(kw["dynamic"]),
+                "bound": kw["bound"], "sample": kw["sample"], "n_iter": int(res["niter"]),
+                "efficiency": float(res["eff"]), "resumed": restored}
+        return Result(samples=samples, weights=w, log_likelihood=np.asarray(res["logl"], float),
+                      log_prior=prior, param_names=priors.free_names, sampler="dynesty",
+                      n_chains=1, logz=float(res["logz"][-1]), logzerr=float(res["logzerr"][-1]),
+                      seed=seed, config_hash=config_hash, meta=meta)

@@ -1,0 +1,164 @@
+"""emcee adapter (the only module that imports emcee).
+
+The chain is checkpointed every ``checkpoint_every`` seconds (and at the end) into
+``emcee.h5`` in the output folder, in the layout of emcee's ``HDFBackend`` (group ``mcmc``; read
+it with ``emcee.backends.HDFBackend(path, read_only=True)``). Each checkpoint is written to a
+temporary file and renamed, so a killed run leaves the previous complete checkpoint (emcee's own
+HDFBackend writes in place, step by step, which both costs milliseconds per step and can leave a
+damaged file when killed mid-write). ``resume=True`` continues the chain to the target length.
+
+Burn-in and thinning default to 2 max(tau) and
+max(1, min(tau) / 2) from the integrated autocorrelation time tau, and the run is called
+converged when the chain is longer than 50 max(tau).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from eorinfer.errors import InputError
+from eorinfer.inference.priors import PriorSet
+from eorinfer.results.result import Result
+from eorinfer.samplers.base import Posterior, Sampler, checkpoint_path
+from eorinfer.samplers.start import find_start
+from eorinfer.utils.io import atomic_write_with
+
+CONVERGENCE_TAUS = 50
+
+
+class EmceeSampler(Sampler):
+    """Affine-invariant ensemble MCMC (Foreman-Mackey et al. 2013).
+
+    ``default_kwargs``: ``walkers`` (>= 2 ndim), ``steps`` (target length per walker),
+    ``burn`` / ``thin`` (None: from tau).
+
+    References
+    ----------
+    Foreman-Mackey D., Hogg D. W., Lang D., Goodman J., 2013, PASP 125, 306.
+    Goodman J., Weare J., 2010, CAMCoS 5, 65.
+    """
+
+    name: ClassVar[str] = "emcee"
+    default_kwargs: ClassVar[dict[str, Any]] = {"walkers": 32, "steps": 3000, "burn": None,
+                                                "thin": None, "checkpoint_every": 30.0}
+
+    def run(self, likelihood: Any, priors: PriorSet, *, seed: int = 0,
+            outdir: str | os.PathLike[str] | None = None, resume: bool = False,
+            pool: Any = None, progress: bool = False, config_hash: str = "") -> Result:
+        """Run (or resume) the chain; see :meth:`Sampler.run`."""
+        import emcee
+
+        post = Posterior(likelihood, priors)
+        ndim = post.ndim
+        nwalk = max(int(self.kwargs["walkers"]), 2 * ndim + 2)
+        nwalk += nwalk % 2
+        steps = int(self.kwargs["steps"])
+        path = checkpoint_path(outdir, "emcee.h5")
+        backend = emcee.backends.Backend()
+        done = 0
+        if resume and path is not None and path.is_file():
+            backend = _load_checkpoint(path)
+            done = backend.iteration
+            if backend.shape != (nwalk, ndim):
+                raise RuntimeError(f"{path} holds a chain of shape {backend.shape}, this run "
+                                   f"needs {(nwalk, ndim)}")
+        sampler = emcee.EnsembleSampler(nwalk, ndim, post.log_posterior, pool=pool,
+                                        backend=backend, vectorize=pool is None)
+        rng = np.random.default_rng(seed)
+        t0 = time.perf_counter()
+        if done:
+            start = sampler.get_last_sample()
+        else:
+            start = find_start(post, nwalk, rng)
+            sampler.random_state = np.random.RandomState(seed).get_state()  # noqa: NPY002
+        remaining = max(steps - done, 0)
+        every = float(self.kwargs["checkpoint_every"])
+        last = time.perf_counter()
+        if remaining:
+            for _ in sampler.sample(start, iterations=remaining, progress=progress):
+                if path is not None and time.perf_counter() - last > every:
+                    _save_checkpoint(path, sampler)
+                    last = time.perf_counter()
+            if path is not None:
+                _save_checkpoint(path, sampler)
+        wall = time.perf_counter() - t0
+        if post.n_calls == 0:  # likelihood evaluated in worker processes
+            post.n_calls = nwalk * remaining
+        return self._result(sampler, post, seed, config_hash, wall, done)
+
+    def _result(self, sampler: Any, post: Posterior, seed: int, config_hash: str,
+                wall: float, resumed_from: int) -> Result:
+        chain = sampler.get_chain()
+        n_steps = chain.shape[0]
+        tau = np.asarray(sampler.get_autocorr_time(tol=0, quiet=True), float)
+        tau_max = float(np.nanmax(tau)) if np.any(np.isfinite(tau)) else float(n_steps)
+        tau_min = float(np.nanmin(tau)) if np.any(np.isfinite(tau)) else 1.0
+        burn = self.kwargs["burn"]
+        burn = int(min(2 * tau_max, n_steps // 2)) if burn is None else int(burn)
+        thin = self.kwargs["thin"]
+        thin = max(1, int(tau_min / 2)) if thin is None else int(thin)
+        kept = sampler.get_chain(discard=burn, thin=thin)  # (draw, walker, p)
+        lp = sampler.get_log_prob(discard=burn, thin=thin)
+        samples = np.swapaxes(kept, 0, 1).reshape(-1, kept.shape[2])
+        lpf = np.swapaxes(lp, 0, 1).reshape(-1)
+        prior = np.asarray(post.priors.ln_prob(samples), float)
+        n = samples.shape[0]
+        meta = {"wall_s": wall, "n_calls": int(post.n_calls), "tau": tau.tolist(),
+                "burn": burn, "thin": thin, "n_steps": n_steps, "walkers": kept.shape[1],
+                "acceptance": float(np.mean(sampler.acceptance_fraction)),
+                "converged": bool(n_steps > CONVERGENCE_TAUS * tau_max),
+                "convergence_rule": f"n_steps > {CONVERGENCE_TAUS} max(tau)",
+                "resumed_from_step": int(resumed_from)}
+        return Result(samples=samples, weights=np.full(n, 1.0 / n), log_likelihood=lpf - prior,
+                      log_prior=prior, param_names=post.priors.free_names, sampler="emcee",
+                      n_chains=kept.shape[1], seed=seed, config_hash=config_hash, meta=meta)
+
+
+def _save_checkpoint(path: Path, sampler: Any) -> None:
+    """Write the chain so far atomically, in emcee's HDFBackend layout."""
+    import emcee
+    import h5py
+
+    b = sampler.backend
+    it = b.iteration
+
+    def _write(tmp: Path) -> None:
+        with h5py.File(tmp, "w") as f:
+            g = f.create_group("mcmc")
+            g.attrs["version"] = emcee.__version__
+            g.attrs["nwalkers"] = b.nwalkers
+            g.attrs["ndim"] = b.ndim
+            g.attrs["has_blobs"] = False
+            g.attrs["iteration"] = it
+            g.create_dataset("accepted", data=b.accepted)
+            g.create_dataset("chain", data=b.chain[:it], maxshape=(None, b.nwalkers, b.ndim))
+            g.create_dataset("log_prob", data=b.log_prob[:it], maxshape=(None, b.nwalkers))
+            for i, v in enumerate(sampler.random_state):
+                g.attrs[f"random_state_{i}"] = v
+
+    atomic_write_with(path, _write)
+
+
+def _load_checkpoint(path: Path) -> Any:
+    """An in-memory emcee backend holding the checkpointed chain."""
+    import emcee
+
+    try:
+        hdf = emcee.backends.HDFBackend(str(path), name="mcmc", read_only=True)
+        nwalk, ndim = hdf.shape
+        mem = emcee.backends.Backend()
+        mem.reset(nwalk, ndim)
+        mem.chain = np.array(hdf.get_chain())
+        mem.log_prob = np.array(hdf.get_log_prob())
+        mem.accepted = np.array(hdf.accepted)
+        mem.iteration = int(hdf.iteration)
+        mem.random_state = hdf.random_state
+    except (OSError, KeyError, AttributeError) as exc:
+        raise InputError(f"cannot resume from {str(path)!r}: {exc}; start again without "
+                         "--resume") from exc
+    return mem
