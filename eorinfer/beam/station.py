@@ -1,0 +1,173 @@
+"""Station beam of a beamformed array: P = |g|^2 |G_a|^2 (Gu et al. 2023, Eq. P_sta).
+
+G_a(n, nu) = sum_i w_i(nu) exp(i 2 pi (x_i n_x + y_i n_y) / lambda) for antennas at
+(x_i, y_i) (m, east and north of the centre) on the ground plane; |g|^2 is the element power
+pattern. Weights are chosen per channel by exact frequency match with the design.
+
+Two evaluation paths give the same numbers: a general one, a (1, A) x (A, P) product of the
+weights with the complex phases of each channel (chunked over directions to bound memory),
+and, for antennas on a regular square lattice (the paper's grid), a separable one,
+exp(i k d (p n_x + q n_y)) = exp(i k d p n_x) exp(i k d q n_y), which needs s^2 P
+multiplications in a matrix product but only 2 s P complex exponentials per channel.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from eorinfer._typing import FloatArray
+from eorinfer.beam.base import Beam
+from eorinfer.errors import InputError
+from eorinfer.geometry import C_LIGHT_M_S
+
+FREQ_MATCH_MHZ = 1e-6
+_CHUNK_ELEMENTS = 1 << 21
+
+
+class StationBeam(Beam):
+    """Beam of a weighted array of identical elements.
+
+    Parameters
+    ----------
+    element : Beam
+        Element power pattern |g|^2.
+    x_m, y_m : ndarray, shape (n_ant,)
+        Antenna positions east and north of the array centre in m.
+    weights : ndarray, shape (n_freq_w, n_ant)
+        Complex or real weight of each antenna per design channel.
+    freq_mhz : ndarray, shape (n_freq_w,)
+        Design channels in MHz.
+    label : str, optional
+        Description for outputs.
+    use_lattice : bool
+        Use the separable evaluation when the antennas sit on a square lattice.
+    """
+
+    def __init__(self, element: Beam, x_m: FloatArray, y_m: FloatArray, weights: FloatArray,
+                 freq_mhz: FloatArray, label: str | None = None,
+                 use_lattice: bool = True) -> None:
+        self.element = element
+        self.x_m = np.asarray(x_m, dtype=float).ravel()
+        self.y_m = np.asarray(y_m, dtype=float).ravel()
+        self.weights = np.atleast_2d(np.asarray(weights))
+        self.freq_mhz = np.atleast_1d(np.asarray(freq_mhz, dtype=float))
+        n_ant = self.x_m.size
+        if self.y_m.shape != (n_ant,):
+            raise InputError(f"station beam: y_m has {self.y_m.size} antennas, x_m {n_ant}")
+        if self.weights.shape != (self.freq_mhz.size, n_ant):
+            raise InputError(f"station beam: weights have shape {self.weights.shape}, expected "
+                             f"(n_freq, n_ant) = ({self.freq_mhz.size}, {n_ant})")
+        if not np.all(np.isfinite(self.weights)):
+            raise InputError("station beam: weights contain NaN or inf")
+        self.label = label or f"station of {n_ant} antennas x [{element.label}]"
+        self._lattice = _lattice(self.x_m, self.y_m) if use_lattice else None
+
+    def channel_index(self, freq_mhz: FloatArray) -> np.ndarray:
+        """Index of each requested frequency among the design channels.
+
+        Raises
+        ------
+        InputError
+            If a requested channel is not in the design (to within 1e-6 MHz).
+        """
+        freq = np.atleast_1d(np.asarray(freq_mhz, dtype=float))
+        diff = np.abs(freq[:, None] - self.freq_mhz[None, :])
+        idx = np.argmin(diff, axis=1)
+        missing = freq[diff[np.arange(freq.size), idx] > FREQ_MATCH_MHZ]
+        if missing.size:
+            raise InputError(f"station beam: channel(s) {missing.tolist()} MHz are not in the "
+                             f"design, which has {self.freq_mhz.size} channels from "
+                             f"{self.freq_mhz.min():g} to {self.freq_mhz.max():g} MHz")
+        return idx
+
+    def array_factor(self, freq_mhz: FloatArray, n: FloatArray) -> np.ndarray:
+        """Complex array factor G_a.
+
+        Parameters
+        ----------
+        freq_mhz : ndarray, shape (n_freq,)
+            Frequencies in MHz (each must be a design channel).
+        n : ndarray, shape (n_dir, 3)
+            Unit direction vectors (east, north, up).
+
+        Returns
+        -------
+        ndarray of complex, shape (n_freq, n_dir)
+        """
+        freq = np.atleast_1d(np.asarray(freq_mhz, dtype=float))
+        vec = np.atleast_2d(np.asarray(n, dtype=float))
+        idx = self.channel_index(freq)
+        out = np.empty((freq.size, vec.shape[0]), dtype=complex)
+        k = 2 * np.pi * freq * 1e6 / C_LIGHT_M_S
+        if self._lattice is not None:
+            self._lattice_af(out, k, idx, vec)
+        else:
+            self._general_af(out, k, idx, vec)
+        return out
+
+    def _general_af(self, out: np.ndarray, k: FloatArray, idx: np.ndarray,
+                    vec: FloatArray) -> None:
+        step = max(1, _CHUNK_ELEMENTS // max(self.x_m.size, 1))
+        for start in range(0, vec.shape[0], step):
+            sl = slice(start, start + step)
+            path = self.x_m[:, None] * vec[None, sl, 0] + self.y_m[:, None] * vec[None, sl, 1]
+            for f, (kf, i) in enumerate(zip(k, idx)):
+                out[f, sl] = self.weights[i] @ np.exp(1j * kf * path)
+
+    def _lattice_af(self, out: np.ndarray, k: FloatArray, idx: np.ndarray,
+                    vec: FloatArray) -> None:
+        d, p_vals, q_vals, p_idx, q_idx = self._lattice
+        w_grid = np.zeros((self.weights.shape[0], q_vals.size, p_vals.size),
+                          dtype=self.weights.dtype)
+        w_grid[:, q_idx, p_idx] = self.weights
+        step = max(1, _CHUNK_ELEMENTS // max(p_vals.size, q_vals.size, 1))
+        for start in range(0, vec.shape[0], step):
+            sl = slice(start, start + step)
+            for f, (kf, i) in enumerate(zip(k, idx)):
+                u = _integer_powers(np.exp(1j * kf * d * vec[sl, 0]), p_vals)
+                v = _integer_powers(np.exp(1j * kf * d * vec[sl, 1]), q_vals)
+                out[f, sl] = np.sum(v * (w_grid[i] @ u), axis=0)
+
+    def power(self, freq_mhz: FloatArray, n: FloatArray) -> FloatArray:
+        """P = |g|^2 |G_a|^2, shape (n_freq, n_dir); see :meth:`Beam.power`."""
+        freq = np.atleast_1d(np.asarray(freq_mhz, dtype=float))
+        vec = np.atleast_2d(np.asarray(n, dtype=float))
+        af = self.array_factor(freq, vec)
+        return self.element.power(freq, vec) * (af.real**2 + af.imag**2)
+
+
+def _integer_powers(base: np.ndarray, exponents: np.ndarray) -> np.ndarray:
+    """base**m for integer exponents m, shape (n_exp, n), by repeated multiplication.
+
+    ``base`` has unit modulus, so negative powers are complex conjugates.
+    """
+    m_max = int(np.max(np.abs(exponents)))
+    table = np.empty((m_max + 1, base.size), dtype=complex)
+    table[0] = 1.0
+    for m in range(1, m_max + 1):
+        table[m] = table[m - 1] * base
+    ints = exponents.astype(int)
+    out = table[np.abs(ints)]
+    neg = ints < 0
+    out[neg] = np.conj(out[neg])
+    return out
+
+
+def _lattice(x_m: FloatArray, y_m: FloatArray) -> tuple | None:
+    """(d, p values, q values, p index, q index) if the antennas sit on a square lattice."""
+    coords = np.concatenate([x_m, y_m])
+    nonzero = np.abs(coords[np.abs(coords) > 1e-9])
+    if nonzero.size == 0:
+        return None
+    d = float(nonzero.min())
+    p, q = x_m / d, y_m / d
+    if not (np.allclose(p, np.round(p), atol=1e-9) and np.allclose(q, np.round(q), atol=1e-9)):
+        return None
+    p_vals, p_idx = np.unique(np.round(p).astype(int), return_inverse=True)
+    q_vals, q_idx = np.unique(np.round(q).astype(int), return_inverse=True)
+    if p_vals.size * q_vals.size > 4 * x_m.size:  # sparse lattice: the general path is cheaper
+        return None
+    pair = q_idx * p_vals.size + p_idx
+    if np.unique(pair).size != pair.size:
+        return None
+    return d, p_vals, q_vals, p_idx, q_idx

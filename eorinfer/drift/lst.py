@@ -1,0 +1,98 @@
+"""LST-resolved drift-scan spectra by a circular correlation along each ring.
+
+At LST t the numerator of Eq. T_sta from ring r is N_r(t) = sum_j T_j b_r(t - RA_j), with
+RA_j = RA0_r + 2 pi j / n_r and b_r(h) the beam at the ring's declination and hour angle h.
+For K LST bins t_k = t_0 + 2 pi k / K, every needed hour angle t_k - RA_j lies on one grid of
+L = lcm(n_r, K) points spaced 2 pi / L (offset by a fraction of a step). On that grid N_r is
+the circular convolution of the beam samples with the ring's temperatures spread onto every
+(L / n_r)-th point, computed with one FFT of length L per ring; its DFT is the ring's own
+length-n_r DFT repeated L / n_r times. The polar-cap rings (n_r = 4, 8, ...) get an FFT of
+their own length in the same way. The result equals the brute-force sum at every bin to
+rounding error, for any beam, since no interpolation is involved. The denominator (the beam
+sum) is the same correlation with T = 1.
+
+Spectra are instantaneous, at the bin centres t_k = (k + 1/2) 24 h / K (plus ``lst0_hours``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from eorinfer._typing import FloatArray
+from eorinfer.beam.base import Beam
+from eorinfer.drift.checks import check_inputs
+from eorinfer.drift.rings import rings
+from eorinfer.errors import ConfigError
+from eorinfer.geometry import equatorial_to_topocentric
+from eorinfer.sky.model import SkyModel
+
+_BUDGET = 1 << 22
+
+
+def lst_bin_centres(n_lst: int, lst0_hours: float = 0.0) -> FloatArray:
+    """Centres (k + 1/2) 24 / K + lst0 of K equal LST bins, in hours, shape (K,)."""
+    return lst0_hours + 24.0 * (np.arange(n_lst) + 0.5) / n_lst
+
+
+def drift_lst(beam: Beam, sky: SkyModel, freq_mhz: FloatArray, latitude_deg: float,
+              n_lst: int, *, lst0_hours: float = 0.0) -> tuple[FloatArray, FloatArray]:
+    """Antenna temperature in ``n_lst`` LST bins (per-ring FFT correlation).
+
+    Parameters
+    ----------
+    beam : Beam
+        Beam fixed to the ground.
+    sky : SkyModel
+        Sky on the equatorial RING grid.
+    freq_mhz : ndarray, shape (n_freq,)
+        Frequencies in MHz.
+    latitude_deg : float
+        Site latitude in deg, [-90, 90].
+    n_lst : int
+        Number of LST bins K (>= 1).
+    lst0_hours : float
+        Shift of the bin grid in hours.
+
+    Returns
+    -------
+    lst_hours : ndarray, shape (n_lst,)
+        Bin centres in hours.
+    t_lst_k : ndarray, shape (n_lst, n_freq)
+        T_sta at each bin centre in K.
+    """
+    freq, lat = check_inputs(freq_mhz, latitude_deg)
+    if int(n_lst) != n_lst or n_lst < 1:
+        raise ConfigError("observation.lst_bins", n_lst, "an integer >= 1")
+    n_lst = int(n_lst)
+    lst_hours = lst_bin_centres(n_lst, lst0_hours)
+    t0 = lst_hours[0] * 2 * np.pi / 24.0
+    grid = rings(sky.nside)
+    num = np.zeros((freq.size, n_lst))
+    den = np.zeros((freq.size, n_lst))
+    step = max(1, _BUDGET // sky.npix)
+    for f0 in range(0, freq.size, step):
+        fs = slice(f0, f0 + step)
+        t_sky = sky.temperature(freq[fs])
+        for r in np.nonzero(grid.visible(lat))[0]:
+            n = int(grid.count[r])
+            length = math.lcm(n, n_lst)
+            u = (t0 - grid.ra0_rad[r]) * length / (2 * np.pi)
+            shift = math.floor(u)
+            ha = (u - shift + np.arange(length)) * (2 * np.pi / length)
+            dirs = equatorial_to_topocentric(np.full(length, grid.dec_rad[r]), ha, lat)
+            g_hat = np.fft.fft(beam.power(freq[fs], dirs), axis=1)
+            ring_t = t_sky[:, grid.start[r]:grid.start[r] + n]
+            t_hat = np.tile(np.fft.fft(ring_t, axis=1), (1, length // n))
+            pick = (shift + np.arange(n_lst) * (length // n_lst)) % length
+            num[fs] += np.fft.ifft(t_hat * g_hat, axis=1).real[:, pick]
+            den[fs] += _comb_sum(g_hat, n, length)[:, pick]
+    return lst_hours, (num / den).T
+
+
+def _comb_sum(g_hat: np.ndarray, n: int, length: int) -> FloatArray:
+    """Circular convolution of the beam samples with a comb of n unit spikes, shape (F, L)."""
+    comb_hat = np.zeros(length)
+    comb_hat[::n] = n  # DFT of n spikes spaced L/n apart: n where q = 0 (mod n), else 0
+    return np.fft.ifft(comb_hat[None, :] * g_hat, axis=1).real

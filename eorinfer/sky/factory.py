@@ -1,0 +1,61 @@
+"""Build the :class:`~eorinfer.sky.model.SkyModel` a configuration asks for."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from eorinfer.config.simulate import SkyConfig
+from eorinfer.errors import InputError
+from eorinfer.sky.analytic import LABEL as ANALYTIC_LABEL
+from eorinfer.sky.analytic import analytic_sky_408
+from eorinfer.sky.io import read_healpix_map, regrid
+from eorinfer.sky.model import SkyModel
+from eorinfer.sky.rotate import to_equatorial
+
+
+def make_sky(cfg: SkyConfig) -> SkyModel:
+    """The sky model of a ``[sky]`` section, on the equatorial RING grid at ``cfg.nside``.
+
+    Parameters
+    ----------
+    cfg : SkyConfig
+        ``map`` (HEALPix FITS at ``ref_freq_mhz``, K; unset: the analytic sky),
+        ``spectral_index`` or ``index_map``, ``cmb_handling``, ``t_cmb_k``,
+        ``map_zero_level_k``, ``frame``, ``ordering``, ``fill``, ``nside``.
+
+    Returns
+    -------
+    SkyModel
+
+    Raises
+    ------
+    InputError
+        For a missing or malformed map, or one with UNSEEN pixels and ``fill = "error"``.
+    """
+    if cfg.map is None:
+        t_gal = analytic_sky_408(cfg.nside)[None, :]
+        frame, label, approx, ref = "galactic", ANALYTIC_LABEL, True, 408.0
+    else:
+        hmap = read_healpix_map(cfg.map, ordering=cfg.ordering, frame=cfg.frame,
+                                fill=cfg.fill, field="sky.map")
+        t_gal = regrid(hmap.values[:1], cfg.nside)
+        frame, approx, ref = hmap.frame, False, cfg.ref_freq_mhz
+        label = f"{Path(cfg.map).name} ({frame}, nside {hmap.nside})"
+    t_ref = to_equatorial(t_gal, frame)[0] + cfg.map_zero_level_k
+    offset = cfg.t_cmb_k if cfg.cmb_handling == "subtract" else 0.0
+    index: np.ndarray | float = float(cfg.spectral_index)
+    if cfg.index_map is not None:
+        imap = read_healpix_map(cfg.index_map, ordering=cfg.ordering, frame=cfg.frame,
+                                fill=cfg.fill, field="sky.index_map")
+        index = to_equatorial(regrid(imap.values[:1], cfg.nside), imap.frame)[0]
+        label += f", index map {Path(cfg.index_map).name}"
+    else:
+        label += f", alpha = {cfg.spectral_index:g}"
+    if cfg.cmb_handling == "subtract" and np.any(t_ref <= offset):
+        raise InputError(f"sky: {int(np.sum(t_ref <= offset))} pixel(s) are at or below "
+                         f"T_CMB = {offset} K, so (T - T_CMB) cannot be scaled as a power law; "
+                         "set sky.cmb_handling = 'include' or sky.map_zero_level_k")
+    return SkyModel(t_ref_k=t_ref, index=index, ref_freq_mhz=ref, offset_k=offset,
+                    nside=cfg.nside, label=label, is_approximation=approx)
