@@ -1,18 +1,34 @@
-"""``eorinfer compare``: not implemented yet."""
+"""``eorinfer compare CONFIG``: Bayes factors, BIC and AIC over the [compare] grid."""
 
 from __future__ import annotations
 
 import argparse
 
-from eorinfer.errors import EorinferError
+from eorinfer.cli.common import add_config_arguments, log, print_json
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``compare`` sub-command."""
-    parser = subparsers.add_parser("compare", help="(not implemented yet)")
+    parser = subparsers.add_parser(
+        "compare", help="model comparison: dynesty evidences over seeds, ln Bayes factors, "
+        "BIC/AIC", description="Runs dynesty for every model of the [compare] grid (21 cm "
+        "models at the configured degree, foreground degrees with the configured 21 cm model), "
+        "once per seed, on one mock data set; writes compare.csv, compare.md and compare.json "
+        "into --out (default chains/<name>/compare/).")
+    add_config_arguments(parser, config_required=True)
+    parser.add_argument("--quiet", action="store_true", help="no progress output")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the command."""
-    raise EorinferError("'eorinfer compare' is not implemented yet")
+    """Run the grid and print the table."""
+    from eorinfer.pipeline.compare import compare_from_config
+    from eorinfer.pipeline.defaults import load_run_config
+
+    cfg = load_run_config(args.config, list(args.overrides))
+    out = compare_from_config(cfg, args.out, progress=not args.quiet)
+    if args.json:
+        print_json(out)
+    else:
+        log(open(out["files"]["md"], encoding="utf-8").read())
+    return 0

@@ -1,18 +1,38 @@
-"""``eorinfer run``: not implemented yet."""
+"""``eorinfer run [CONFIG] [--out DIR] [--force]``: the end-to-end pipeline, resumable."""
 
 from __future__ import annotations
 
 import argparse
 
-from eorinfer.errors import EorinferError
+from eorinfer.cli.common import add_config_arguments, log, print_json
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``run`` sub-command."""
-    parser = subparsers.add_parser("run", help="(not implemented yet)")
+    parser = subparsers.add_parser(
+        "run", help="design -> prune -> simulate -> inject -> fit -> report (resumable)",
+        description="Run the whole chain into chains/<name>/ (or --out). With no CONFIG the "
+        "built-in quick-start analysis runs (no data, no network). A rerun of the same "
+        "configuration resumes after the last finished stage.")
+    add_config_arguments(parser)
+    parser.add_argument("--force", action="store_true",
+                        help="start over in a folder that holds a run of another configuration")
+    parser.add_argument("--quiet", action="store_true", help="no progress output")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the command."""
-    raise EorinferError("'eorinfer run' is not implemented yet")
+    """Run the pipeline and print where the report is."""
+    from eorinfer.pipeline.defaults import load_run_config
+    from eorinfer.pipeline.run import run_pipeline
+
+    cfg = load_run_config(args.config, list(args.overrides))
+    result = run_pipeline(cfg, args.out, force=args.force, progress=not args.quiet,
+                          log=None if not args.quiet else (lambda m: None))
+    if args.json:
+        print_json(result)
+    else:
+        log(f"eorinfer run: report in {result['report'] or result['outdir']}")
+        for name, wall in result["stages"].items():
+            log(f"  {name:<9s} {wall:8.1f} s")
+    return 0

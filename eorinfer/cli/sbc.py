@@ -1,18 +1,35 @@
-"""``eorinfer sbc``: not implemented yet."""
+"""``eorinfer sbc CONFIG --n N``: simulation-based calibration of both samplers."""
 
 from __future__ import annotations
 
 import argparse
 
-from eorinfer.errors import EorinferError
+from eorinfer.cli.common import add_config_arguments, log, print_json
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``sbc`` sub-command."""
-    parser = subparsers.add_parser("sbc", help="(not implemented yet)")
+    parser = subparsers.add_parser(
+        "sbc", help="simulation-based calibration: ranks and 68/95 %% coverage per parameter",
+        description="Draws the 21 cm parameters from the prior, simulates data, fits with each "
+        "sampler and ranks the truth among the posterior draws; writes sbc.csv/md/json and "
+        "rank-histogram and coverage figures into --out (default chains/<name>/sbc/).")
+    add_config_arguments(parser, config_required=True)
+    parser.add_argument("--n", type=int, default=None, help="number of draws (default sbc.n)")
+    parser.add_argument("--quiet", action="store_true", help="no progress output")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the command."""
-    raise EorinferError("'eorinfer sbc' is not implemented yet")
+    """Run SBC and print the table."""
+    from eorinfer.pipeline.defaults import load_run_config
+    from eorinfer.pipeline.sbc import sbc_from_config
+
+    overrides = list(args.overrides) + ([f"sbc.n={args.n}"] if args.n is not None else [])
+    cfg = load_run_config(args.config, overrides)
+    out = sbc_from_config(cfg, args.out, progress=not args.quiet)
+    if args.json:
+        print_json(out)
+    else:
+        log(open(out["files"]["md"], encoding="utf-8").read())
+    return 0

@@ -3,16 +3,30 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 from eorinfer.config.core import setting
+from eorinfer.config.inference import PriorSpec
+from eorinfer.errors import ConfigError
+
+_STAGES = ("design", "prune", "simulate", "inject", "fit", "report")
 
 
 @dataclass(frozen=True)
 class RunConfig:
     """End-to-end run settings."""
 
-    stages: tuple[str, ...] = setting(("design", "prune", "simulate", "inject", "fit", "report"),
-                                      doc="stages to run, in order")
+    stages: tuple[str, ...] = setting(_STAGES, doc="stages to run, in order (a prefix of "
+                                      "design, prune, simulate, inject, fit, report)")
+
+    def check(self, prefix: str) -> None:
+        """Stages must be known, in pipeline order, and start at 'design'."""
+        for name in self.stages:
+            if name not in _STAGES:
+                raise ConfigError(f"{prefix}.stages", name, f"stage names among {_STAGES}")
+        if tuple(self.stages) != _STAGES[:len(self.stages)]:
+            raise ConfigError(f"{prefix}.stages", list(self.stages),
+                              f"a prefix of {list(_STAGES)} (each stage reads the one before)")
 
 
 @dataclass(frozen=True)
@@ -27,16 +41,38 @@ class ToleranceConfig:
 
 @dataclass(frozen=True)
 class SbcConfig:
-    """Simulation-based calibration."""
+    """Simulation-based calibration (``eorinfer sbc``).
 
-    n: int = setting(100, ge=1)
-    seed: int = setting(11)
+    The sampler settings are those of ``[sampler]`` with the overrides below (SBC needs many
+    short fits, so they are small by default).
+    """
+
+    n: int = setting(100, doc="number of prior draws (simulations)", ge=1)
+    seed: int = setting(11, doc="seed of the prior draws and noise realisations")
+    samplers: tuple[Literal["emcee", "dynesty"], ...] = setting(
+        ("emcee", "dynesty"), doc="samplers calibrated")
+    n_post: int = setting(100, doc="posterior draws per fit used for the ranks", ge=10)
+    walkers: int = setting(24, doc="emcee walkers", ge=2)
+    steps: int = setting(800, doc="emcee steps per walker", ge=10)
+    burn: int = setting(300, doc="emcee burn-in steps", ge=0)
+    nlive: int = setting(150, doc="dynesty live points", ge=10)
+    dlogz: float = setting(0.5, doc="dynesty stopping criterion", gt=0)
 
 
 @dataclass(frozen=True)
 class CompareConfig:
-    """Model-comparison grid."""
+    """Model-comparison grid (``eorinfer compare``): two scans around the configured model."""
 
-    degrees: tuple[int, ...] = setting((3, 4, 5, 6, 7, 8), ge=0)
-    signal_models: tuple[str, ...] = setting(("none", "tanh", "gaussian"))
-    seeds: tuple[int, ...] = setting((1, 2, 3))
+    degrees: tuple[int, ...] = setting((3, 4, 5, 6, 7, 8), doc="foreground degrees scanned "
+                                       "with the configured 21 cm model", ge=0, le=15)
+    signal_models: tuple[Literal["none", "tanh", "gaussian", "flattened_gaussian",
+                                 "physical"], ...] = setting(
+        ("none", "tanh", "gaussian"), doc="21 cm models compared at the configured degree")
+    seeds: tuple[int, ...] = setting((1, 2, 3), doc="dynesty seeds per model (scatter of ln Z)")
+    nlive: int | None = setting(None, doc="dynesty live points (unset: sampler.dynesty.nlive)",
+                                ge=10)
+    dlogz: float | None = setting(None, doc="dynesty stopping criterion (unset: "
+                                  "sampler.dynesty.dlogz)", gt=0)
+    priors: dict[str, dict[str, PriorSpec]] = setting(
+        default_factory=dict, doc="priors of the 21 cm parameters of each compared model "
+        "(table per model name); the configured model uses [priors]")
