@@ -1,18 +1,72 @@
-"""``eorinfer simulate``: not implemented yet."""
+"""``eorinfer simulate [CONFIG] [--out DIR] [--set k=v ...] [--json]``.
+
+Writes ``spectrum.nc`` (T in K against frequency in MHz, plus an LST axis when
+``observation.lst_bins > 0``), ``spectrum.png`` (spectrum and degree-3/7 log-polynomial
+residuals) and ``config_complete.toml`` into ``--out`` (default ``chains/<name>/simulate``).
+"""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
-from eorinfer.errors import EorinferError
+from eorinfer.cli.common import (
+    add_config_arguments,
+    config_from_args,
+    default_outdir,
+    log,
+    print_json,
+)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``simulate`` sub-command."""
-    parser = subparsers.add_parser("simulate", help="(not implemented yet)")
+    parser = subparsers.add_parser(
+        "simulate", help="simulate a drift-scan spectrum (sky x beam at a site)",
+        description="Simulate the 24 h average (and optionally LST-resolved) antenna "
+                    "temperature of a zenith drift scan. Without a sky map the built-in "
+                    "analytic sky (an approximation) is used.")
+    add_config_arguments(parser)
+    parser.add_argument("--no-plot", action="store_true", help="do not write spectrum.png")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the command."""
-    raise EorinferError("'eorinfer simulate' is not implemented yet")
+    """Run the command; returns 0 on success."""
+    from eorinfer.config import write_config_complete
+    from eorinfer.foreground.logpoly import fit_logpoly
+    from eorinfer.simulate import simulate, write_spectrum
+
+    cfg = config_from_args(args)
+    outdir = Path(args.out) if args.out else default_outdir(cfg, "simulate")
+    spec = simulate(cfg, progress=not args.json)
+    nc = write_spectrum(spec, outdir / "spectrum.nc", cfg)
+    files = [str(nc)]
+    if not args.no_plot:
+        from eorinfer.report.simulate_plots import plot_spectrum, save_figure
+
+        title = f"sky: {spec.sky_label}\nbeam: {spec.beam_label}; latitude {spec.latitude_deg:g} deg"
+        fig = plot_spectrum(spec.freq_mhz, spec.t_ant_k, title=title, t_lst_k=spec.t_lst_k,
+                            lst_hours=spec.lst_hours)
+        files.append(str(save_figure(fig, outdir / "spectrum.png")))
+    files.append(str(write_config_complete(cfg, outdir, {"command": "simulate"})))
+    residual = {}
+    for deg in (3, 7):
+        if spec.freq_mhz.size > deg + 1:
+            residual[str(deg)] = fit_logpoly(spec.freq_mhz, spec.t_ant_k, deg).rms_k
+    if args.json:
+        payload = {"freq_mhz": spec.freq_mhz, "t_ant_k": spec.t_ant_k,
+                   "sky": spec.sky_label, "beam": spec.beam_label,
+                   "sky_is_approximation": spec.is_approximation,
+                   "latitude_deg": spec.latitude_deg, "residual_rms_k": residual,
+                   "files": files}
+        if spec.t_lst_k is not None:
+            payload["lst_hours"] = spec.lst_hours
+            payload["t_lst_k"] = spec.t_lst_k
+        print_json(payload)
+    else:
+        note = " (APPROXIMATE analytic sky)" if spec.is_approximation else ""
+        log(f"simulate: wrote {', '.join(files)}{note}")
+        for deg, rms in residual.items():
+            log(f"  degree-{deg} log-poly residual rms: {rms * 1e3:.4g} mK")
+    return 0
