@@ -45,7 +45,8 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_plot:
         from eorinfer.report.simulate_plots import plot_spectrum, save_figure
 
-        title = f"sky: {spec.sky_label}\nbeam: {spec.beam_label}; latitude {spec.latitude_deg:g} deg"
+        title = (f"sky: {spec.sky_label}\nbeam: {spec.beam_label}; "
+                 f"latitude {spec.latitude_deg:g} deg")
         fig = plot_spectrum(spec.freq_mhz, spec.t_ant_k, title=title, t_lst_k=spec.t_lst_k,
                             lst_hours=spec.lst_hours)
         files.append(str(save_figure(fig, outdir / "spectrum.png")))

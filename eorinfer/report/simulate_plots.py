@@ -1,5 +1,7 @@
-"""Figures of the instrument simulator: the spectrum with its log-polynomial residuals, and
-E-/H-plane beam profiles (the paper's element and array-beam figures).
+"""Figures of the instrument simulator: spectra, residuals and beam profiles.
+
+The spectrum with its log-polynomial residuals, and E-/H-plane beam profiles (the paper's
+element and array-beam figures).
 
 Only :mod:`eorinfer.report` imports matplotlib; figures are built on
 :class:`matplotlib.figure.Figure` directly (no pyplot state) and saved atomically.
