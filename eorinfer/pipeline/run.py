@@ -31,7 +31,13 @@ from typing import Any
 
 import numpy as np
 
-from eorinfer.config import AnalysisConfig, check_same_config, config_to_dict, write_config_complete
+from eorinfer.config import (
+    AnalysisConfig,
+    check_same_config,
+    config_to_dict,
+    read_config_complete,
+    write_config_complete,
+)
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.pipeline.stages import Ledger, Stage, StageContext, StageOutput, run_stages
 from eorinfer.utils.provenance import config_hash
@@ -40,8 +46,14 @@ ALL_STAGES = ("design", "prune", "simulate", "inject", "fit", "report")
 
 
 def run_config_hash(cfg: AnalysisConfig) -> str:
-    """Hash of the configuration that identifies a run (the file it came from is left out)."""
-    body = config_to_dict(dataclasses.replace(cfg, source=None))
+    """Hash of the configuration that identifies a run.
+
+    The file the configuration came from and ``run.stages`` (which stages to run, not what
+    they compute) are left out, so that a run can be extended with later stages.
+    """
+    from eorinfer.config.pipeline import RunConfig
+
+    body = config_to_dict(dataclasses.replace(cfg, source=None, run=RunConfig()))
     return config_hash(body)
 
 
@@ -125,6 +137,9 @@ def _stage_prune(ctx: StageContext) -> StageOutput:
     if product.p is None or product.q is None:
         kept = np.ones(product.n_antennas, bool)  # arbitrary layout: nothing is redundant
         strategy = "none (arbitrary layout)"
+    elif cfg.prune.strategy == "none":
+        kept = np.ones(product.n_antennas, bool)
+        strategy = "none"
     else:
         res = prune(product.p, product.q, cfg.prune.strategy, order=cfg.prune.order,
                     budget=cfg.prune.budget, weights=product.weights, seed=cfg.prune.seed)
@@ -275,10 +290,19 @@ def prepare_outdir(cfg: AnalysisConfig, outdir: Path, force: bool) -> None:
             and not (outdir / "config_complete.toml").is_file():
         raise InputError(f"output folder {str(outdir)!r} is not empty and holds no eorinfer run "
                          "(no stages.json); choose another --out, or --force to write into it")
-    else:
-        check_same_config(dataclasses.replace(cfg, source=None), outdir)
+    elif (outdir / "config_complete.toml").is_file():
+        _, meta = read_config_complete(outdir)
+        old, new = meta.get("run_hash"), run_config_hash(cfg)
+        if old is None:
+            check_same_config(dataclasses.replace(cfg, source=None), outdir)
+        elif old != new:
+            raise ConfigError(str(outdir / "config_complete.toml"), old,
+                              f"the configuration of this run (hash {new}): the folder holds "
+                              "a run of another configuration; use another --out folder, or "
+                              "--force to start over")
     write_config_complete(dataclasses.replace(cfg, source=None), outdir,
-                          extra={"command": "eorinfer run", "source": cfg.source or "built-in"})
+                          extra={"command": "eorinfer run", "source": cfg.source or "built-in",
+                                 "run_hash": run_config_hash(cfg)})
 
 
 def run_pipeline(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None = None, *,
