@@ -145,27 +145,44 @@ class SignalModel(ABC):
             for spec, value in zip(self.params, row, strict=True):
                 spec.check(float(value), field_prefix)
 
-    def _domain(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        """Vectorised bounds (lower, upper, open_lower, open_upper), cached per params tuple."""
+    def _domain(self) -> tuple[FloatArray, FloatArray]:
+        """Closed bounds (open ones moved inward by one ulp), cached per ``params`` tuple."""
         cache = getattr(self, "_domain_cache", None)
         if cache is None or cache[0] is not self.params:
-            lo = np.array([p.lower for p in self.params], dtype=float)
-            hi = np.array([p.upper for p in self.params], dtype=float)
-            olo = np.array([p.open_lower for p in self.params], dtype=bool)
-            ohi = np.array([p.open_upper for p in self.params], dtype=bool)
-            cache = (self.params, lo, hi, olo, ohi)
+            lo = np.array([np.nextafter(p.lower, np.inf) if p.open_lower else p.lower
+                           for p in self.params], dtype=float)
+            hi = np.array([np.nextafter(p.upper, -np.inf) if p.open_upper else p.upper
+                           for p in self.params], dtype=float)
+            cache = (self.params, lo, hi, list(zip(lo.tolist(), hi.tolist())))
             self._domain_cache = cache
-        return cache[1:]
+        return cache[1], cache[2]
 
     def _check_batch(self, theta: FloatArray, field_prefix: str = "signal.params") -> None:
-        """Fast vectorised domain check of a (n_batch, n_param) batch; raises on the first bad."""
-        lo, hi, olo, ohi = self._domain()
-        ok = np.where(olo, theta > lo, theta >= lo) & np.where(ohi, theta < hi, theta <= hi)
-        if not ok.all():
-            row, col = np.argwhere(~ok)[0]
-            self.params[col].check(float(theta[row, col]), field_prefix)
-            raise ConfigError(f"{field_prefix}.{self.params[col].name}",
-                              float(theta[row, col]), "a finite value")  # NaN
+        """Fast domain check of a (n_batch, n_param) batch; raises for the first bad value."""
+        lo, hi = self._domain()
+        if theta.shape[0] == 1:
+            ok = all(a <= v <= b for v, (a, b) in zip(theta[0].tolist(), self._domain_cache[3]))
+        else:
+            ok = bool(((theta >= lo) & (theta <= hi)).all())
+        if ok:
+            return
+        bad = ~((theta >= lo) & (theta <= hi))
+        row, col = np.argwhere(bad)[0]
+        self.params[col].check(float(theta[row, col]), field_prefix)
+        raise ConfigError(f"{field_prefix}.{self.params[col].name}",  # pragma: no cover
+                          float(theta[row, col]), "a finite value")
+
+    def _check_freq(self, freq: FloatArray) -> None:
+        """Frequencies must be a 1-D array of finite values > 0 MHz (last good grid cached)."""
+        key = freq.tobytes()
+        if key == getattr(self, "_freq_ok", None):
+            return
+        if freq.ndim != 1:
+            raise InputError(f"freq_mhz must be 1-D, got shape {freq.shape}")
+        good = (freq > 0) & np.isfinite(freq)
+        if not good.all():
+            raise ConfigError("freq_mhz", float(freq[~good][0]), "finite frequencies > 0 MHz")
+        self._freq_ok = key
 
     def __call__(self, freq_mhz: FloatArray, theta: FloatArray, *,
                  check: bool = True) -> FloatArray:
@@ -197,11 +214,7 @@ class SignalModel(ABC):
         single = theta.ndim == 1
         batch = theta[None, :] if single else theta
         if check:
-            if freq.ndim != 1:
-                raise InputError(f"freq_mhz must be 1-D, got shape {freq.shape}")
-            if not np.all(freq > 0) or not np.all(np.isfinite(freq)):
-                bad = freq[~((freq > 0) & np.isfinite(freq))][0]
-                raise ConfigError("freq_mhz", float(bad), "finite frequencies > 0 MHz")
+            self._check_freq(freq)
             if batch.ndim != 2 or batch.shape[1] != len(self.params):
                 raise InputError(f"the {self.name!r} model takes theta of shape "
                                  f"({len(self.params)},) or (n_batch, {len(self.params)}) "

@@ -1,0 +1,274 @@
+"""tanh parameterisation of the global 21 cm signal (Harker et al. 2016; ARES ``tanh_model``).
+
+SIGNAL_MODEL.md section 8.1. With the step S(z; z0, dz) = [1 + tanh((z0 - z)/dz)] / 2:
+
+- J_alpha(z) = J0 S(z; z_J, dz_J), J0 in units of J_21 (converted to photon units with
+  :data:`~eorinfer.signal.cosmology.J21_PHOTON` before the Wouthuysen-Field coupling);
+- T_K(z) = T0 S(z; z_T, dz_T) + T_gas(z), the step *added* to the no-astrophysics gas
+  temperature of :func:`~eorinfer.signal.recombination.dark_ages_history`;
+- x_i(z) = x0 S(z; z_x, dz_x), entering only as (1 - x_i) in the optical depth;
+- T_S from :mod:`eorinfer.signal.spin` with x_HII = 0 in x_c and n_e = x_e,rec(z) n_H;
+  delta T_b linear in tau with ARES's prefactor;
+- optional nuisance (``nuisance=True``): delta T_b -> s_T delta T_b + b_T (mK) and the
+  frequency relabelling nu -> s_nu nu + b_nu (MHz).
+
+Speed: everything that does not depend on theta (z, T_gamma, T_gas, n_H, the x_c and x_alpha
+prefactors, the saturated amplitude) is computed once per frequency grid and cached, and a
+batch of parameter vectors is evaluated in one vectorised pass. The algebra used is
+
+    1 - T_gamma/T_S = x_tot (1 - T_gamma/T_K) / (1 + x_tot),  x_tot = x_c + x_alpha,
+
+which is exact (T_S is never near ARES's 1e10 K cap for T_K <= 1e9 K).
+:func:`tanh_reference` is the straightforward per-channel implementation through
+:func:`eorinfer.signal.spin.delta_tb`, kept for tests and the benchmark.
+
+References
+----------
+Harker G. J. A., Mirocha J., Burns J. O., Pritchard J. R., 2016, MNRAS 455, 3829.
+Mirocha J., Harker G. J. A., Burns J. O., 2015, ApJ 813, 11.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+
+from eorinfer._typing import FloatArray
+from eorinfer.errors import ConfigError
+from eorinfer.signal.base import NU21_MHZ, ParamSpec, SignalModel, freq_to_z
+from eorinfer.signal.cosmology import (
+    C_LIGHT,
+    DEFAULT_COSMOLOGY,
+    J21_PHOTON,
+    SIGMA_T,
+    Cosmology,
+)
+from eorinfer.signal.recombination import Z_START, dark_ages_history
+from eorinfer.signal.spin import (
+    KAPPA_EH,
+    KAPPA_EH_T,
+    KAPPA_HH,
+    KAPPA_HH_T,
+    collisional_coupling,
+    delta_tb,
+    lya_coupling_constant,
+    saturated_amplitude,
+)
+
+_POS = {"lower": 0.0, "open_lower": True}
+TANH_PARAMS = (
+    ParamSpec("J0", 10.0, "J21", lower=0.0, doc="Ly-alpha background amplitude"),
+    ParamSpec("zJ", 20.0, "", lower=0.0, doc="Ly-alpha step redshift"),
+    ParamSpec("dzJ", 3.0, "", doc="Ly-alpha step width", **_POS),
+    ParamSpec("T0", 1000.0, "K", lower=0.0, upper=1e9, doc="heating amplitude (added to T_gas)"),
+    ParamSpec("zT", 8.0, "", lower=0.0, doc="heating step redshift"),
+    ParamSpec("dzT", 4.0, "", doc="heating step width", **_POS),
+    ParamSpec("x0", 1.0, "", lower=0.0, upper=1.0, doc="final ionized fraction"),
+    ParamSpec("zx", 10.0, "", lower=0.0, doc="reionization step redshift"),
+    ParamSpec("dzx", 2.0, "", doc="reionization step width", **_POS),
+)
+"""The nine physical parameters with ARES's defaults."""
+
+NUISANCE_PARAMS = (
+    ParamSpec("s_T", 1.0, "", doc="amplitude scale of delta T_b", **_POS),
+    ParamSpec("b_T", 0.0, "mK", doc="offset of delta T_b"),
+    ParamSpec("s_nu", 1.0, "", doc="frequency scale (nu -> s_nu nu + b_nu)", **_POS),
+    ParamSpec("b_nu", 0.0, "MHz", doc="frequency shift"),
+)
+"""Optional nuisance parameters (``TanhModel(nuisance=True)``)."""
+
+NU_MIN_MHZ = NU21_MHZ / (1.0 + Z_START)
+"""Lowest intrinsic frequency the dark-ages table covers (z = 1700), MHz."""
+
+
+def step(z: FloatArray, z0: FloatArray, dz: FloatArray) -> FloatArray:
+    """S(z; z0, dz) = [1 + tanh((z0 - z)/dz)] / 2: 0 at high z, 1 at low z."""
+    return 0.5 * (1.0 + np.tanh((z0 - z) / dz))
+
+
+def _check_intrinsic(nu: FloatArray) -> None:
+    if not (np.all(nu >= NU_MIN_MHZ) and np.all(nu <= NU21_MHZ)):
+        bad = nu[(nu < NU_MIN_MHZ) | (nu > NU21_MHZ)].ravel()[0]
+        raise ConfigError("freq_mhz", float(bad),
+                          f"(relabelled) frequencies in [{NU_MIN_MHZ:.4g}, {NU21_MHZ:.6g}] MHz "
+                          "for the tanh model (z in [0, 1700])")
+
+
+class _Grid:
+    """Theta-independent quantities on one frequency grid (arrays broadcastable to (B, F))."""
+
+    __slots__ = ("z", "tg", "tgas", "a_hh", "a_eh", "c_alpha", "amp", "amp_tg")
+
+    def __init__(self, nu: FloatArray, cosmo: Cosmology) -> None:
+        _check_intrinsic(nu)
+        hist = dark_ages_history(cosmo)
+        z = freq_to_z(nu)
+        self.z = z
+        self.tg = cosmo.T_gamma(z)
+        self.tgas = hist.T_gas(z)
+        # x_c = a_hh kappa_HH(T_K) + a_eh kappa_eH(T_K)  (x_HII = 0, n_e = x_e,rec n_H)
+        self.a_hh = (collisional_coupling(z, 1.0, cosmo.n_H(z), 0.0, cosmo)
+                     / np.interp(1.0, KAPPA_HH_T, KAPPA_HH))
+        self.a_eh = self.a_hh * hist.x_e(z)
+        # x_alpha = c_alpha * J0 S_J  (J0 in J21)
+        self.c_alpha = lya_coupling_constant(cosmo) * J21_PHOTON / (1.0 + z)
+        self.amp = saturated_amplitude(z, cosmo)
+        self.amp_tg = self.amp * self.tg
+
+
+def _dtb_on_grid(g: _Grid, theta: FloatArray) -> FloatArray:
+    """delta T_b (mK), shape (n_batch, n_freq), of the nine physical parameters.
+
+    The three steps are evaluated together as amp / (1 + exp(2 (z - z0) / dz)), which equals
+    amp [1 + tanh((z0 - z)/dz)] / 2 and is cheaper than tanh; the exponent is clipped at 700
+    (S < 1e-304) to stay finite.
+    """
+    v = theta[:, :9].reshape(-1, 3, 3)  # rows: (J0, zJ, dzJ), (T0, zT, dzT), (x0, zx, dzx)
+    arg = (g.z - v[:, :, 1:2]) * (2.0 / v[:, :, 2:3])
+    np.minimum(arg, 700.0, out=arg)
+    np.exp(arg, out=arg)
+    arg += 1.0
+    s = v[:, :, 0:1] / arg  # J_alpha [J21], T_K step [K], x_i
+    t_k = s[:, 1] + g.tgas
+    flat = t_k.ravel()
+    x_tot = (g.a_hh * np.interp(flat, KAPPA_HH_T, KAPPA_HH).reshape(t_k.shape)
+             + g.a_eh * np.interp(flat, KAPPA_EH_T, KAPPA_EH).reshape(t_k.shape)
+             + g.c_alpha * s[:, 0])
+    # amp (1 - x_i) (1 - T_gamma/T_K) x_tot / (1 + x_tot)
+    return (g.amp - g.amp_tg / t_k) * (1.0 - s[:, 2]) * (x_tot / (1.0 + x_tot))
+
+
+def _dtb_single(g: _Grid, row: list[float]) -> FloatArray:
+    """delta T_b (mK), shape (n_freq,), for one parameter vector (Python floats, 1-D ops)."""
+    j0, zj, dzj, t0, zt, dzt, x0, zx, dzx = row[:9]
+    z = g.z
+    j_alpha = j0 / (1.0 + np.exp(np.minimum((z - zj) * (2.0 / dzj), 700.0)))
+    t_k = t0 / (1.0 + np.exp(np.minimum((z - zt) * (2.0 / dzt), 700.0))) + g.tgas
+    neutral = 1.0 - x0 / (1.0 + np.exp(np.minimum((z - zx) * (2.0 / dzx), 700.0)))
+    x_tot = (g.a_hh * np.interp(t_k, KAPPA_HH_T, KAPPA_HH)
+             + g.a_eh * np.interp(t_k, KAPPA_EH_T, KAPPA_EH) + g.c_alpha * j_alpha)
+    return (g.amp - g.amp_tg / t_k) * neutral * (x_tot / (1.0 + x_tot))
+
+
+def _dtb_fast(g: _Grid, theta: FloatArray) -> FloatArray:
+    """One vector: 1-D path (fewer broadcast dimensions, ~2x faster); else batched."""
+    if theta.shape[0] == 1:
+        return _dtb_single(g, theta[0].tolist())[None, :]
+    return _dtb_on_grid(g, theta)
+
+
+class TanhModel(SignalModel):
+    """The tanh model with ARES's defaults (see the module docstring for the equations).
+
+    Parameters
+    ----------
+    nuisance : bool
+        Add ``s_T``, ``b_T`` (mK), ``s_nu``, ``b_nu`` (MHz) after the nine physical parameters.
+    cosmology : Cosmology, optional
+        Background cosmology (default: ARES 'user' values).
+
+    Notes
+    -----
+    ``theta`` order: J0 [J21], zJ, dzJ, T0 [K], zT, dzT, x0, zx, dzx (+ s_T, b_T, s_nu, b_nu).
+    """
+
+    name = "tanh"
+
+    def __init__(self, nuisance: bool = False, cosmology: Cosmology | None = None) -> None:
+        self.nuisance = bool(nuisance)
+        self.cosmology = DEFAULT_COSMOLOGY if cosmology is None else cosmology
+        self.params = TANH_PARAMS + (NUISANCE_PARAMS if self.nuisance else ())
+        self._cache: dict[bytes, _Grid] = {}
+
+    def _grid(self, freq_mhz: FloatArray) -> _Grid:
+        key = freq_mhz.tobytes()
+        g = self._cache.get(key)
+        if g is None:
+            if len(self._cache) >= 16:
+                self._cache.clear()
+            g = self._cache[key] = _Grid(freq_mhz, self.cosmology)
+        return g
+
+    def _dtb(self, freq_mhz: FloatArray, theta: FloatArray) -> FloatArray:
+        if not self.nuisance:
+            return _dtb_fast(self._grid(freq_mhz), theta)
+        s_t, b_t, s_nu, b_nu = (theta[:, i : i + 1] for i in range(9, 13))
+        if np.all(s_nu == 1.0) and np.all(b_nu == 0.0):
+            dtb = _dtb_fast(self._grid(freq_mhz), theta)
+        else:
+            nu = s_nu * freq_mhz[None, :] + b_nu
+            dtb = np.empty_like(nu)
+            for i in range(theta.shape[0]):
+                dtb[i] = _dtb_single(_Grid(nu[i], self.cosmology), theta[i].tolist())
+        return s_t * dtb + b_t
+
+    def tau_e(self, theta: FloatArray) -> float:
+        """Thomson optical depth of the tanh ionization history.
+
+        tau_e = c sigma_T int_0^60 n_e(z) dz / [(1+z) H(z)] with
+        n_e = x_i(z) n_H(z) (1 + y) (helium singly ionized with hydrogen) plus y n_H for
+        z < 3 (helium doubly ionized); the residual recombination-era x_e is not included.
+        """
+        th = np.asarray(theta, dtype=float)
+        z = np.linspace(0.0, 60.0, 12001)
+        c = self.cosmology
+        x_i = th[6] * step(z, th[7], th[8])
+        n_e = c.n_H(z) * (x_i * (1.0 + c.y_he) + np.where(z < 3.0, c.y_he, 0.0))
+        integrand = C_LIGHT * SIGMA_T * n_e / ((1.0 + z) * c.hubble(z))
+        return float(np.trapezoid(integrand, z))
+
+    def histories(self, theta: FloatArray) -> dict[str, FloatArray]:
+        """J_alpha [J21], T_K, T_S, T_gamma, T_gas [K], Q (= x_i) and x_e (residual) vs z."""
+        th = np.asarray(theta, dtype=float)
+        z = np.linspace(5.0, 60.0, 1101)
+        c = self.cosmology
+        hist = dark_ages_history(c)
+        j_a = th[0] * step(z, th[1], th[2])
+        t_gas = hist.T_gas(z)
+        t_k = th[3] * step(z, th[4], th[5]) + t_gas
+        x_e = hist.x_e(z)
+        q = th[6] * step(z, th[7], th[8])
+        t_s, _ = delta_tb(z, t_k, j_a * J21_PHOTON, x_HII=0.0, x_e=x_e, x_ion=q, cosmo=c)
+        return {"z": z, "J_alpha": j_a, "T_K": t_k, "T_S": t_s, "T_gamma": c.T_gamma(z),
+                "T_gas": t_gas, "Q": q, "x_e": x_e}
+
+
+def tanh_reference(freq_mhz: FloatArray, theta: FloatArray | Mapping[str, float],
+                   cosmology: Cosmology = DEFAULT_COSMOLOGY) -> FloatArray:
+    """Straightforward tanh model: one channel at a time through :func:`spin.delta_tb`.
+
+    No caching and no algebraic shortcuts; the dark-ages table itself comes from the
+    (cached) :func:`dark_ages_history`. For tests and benchmarks of :class:`TanhModel`.
+
+    Parameters
+    ----------
+    freq_mhz : ndarray, shape (n_freq,)
+        Frequencies in MHz.
+    theta : ndarray, shape (9,) or (13,), or mapping
+        Parameters (nuisance ones optional; a mapping takes defaults for missing names).
+    cosmology : Cosmology
+
+    Returns
+    -------
+    ndarray, shape (n_freq,)
+        delta T_b in mK.
+    """
+    specs = TANH_PARAMS + NUISANCE_PARAMS
+    if isinstance(theta, Mapping):
+        p = {s.name: float(theta.get(s.name, s.default)) for s in specs}
+    else:
+        p = {s.name: s.default for s in specs}
+        p.update(zip((s.name for s in specs), (float(v) for v in theta)))
+    hist = dark_ages_history(cosmology)
+    out = []
+    for nu_obs in np.asarray(freq_mhz, dtype=float):
+        nu = p["s_nu"] * nu_obs + p["b_nu"]
+        z = NU21_MHZ / nu - 1.0
+        j_alpha = p["J0"] * 0.5 * (1.0 + np.tanh((p["zJ"] - z) / p["dzJ"]))
+        t_k = p["T0"] * 0.5 * (1.0 + np.tanh((p["zT"] - z) / p["dzT"])) + float(hist.T_gas(z))
+        x_i = p["x0"] * 0.5 * (1.0 + np.tanh((p["zx"] - z) / p["dzx"]))
+        _, dtb = delta_tb(z, t_k, j_alpha * J21_PHOTON, x_HII=0.0, x_e=float(hist.x_e(z)),
+                          x_ion=x_i, cosmo=cosmology)
+        out.append(p["s_T"] * float(dtb) + p["b_T"])
+    return np.array(out)
