@@ -1,18 +1,72 @@
-"""``eorinfer fit``: not implemented yet."""
+"""``eorinfer fit CONFIG --sampler emcee|dynesty|both [--resume] [--force] [--out DIR] [--json]``.
+
+Fits the configured foreground + 21 cm model to mock data (or ``--data FILE``) with emcee,
+dynesty or both, and writes the results, summary, comparison and plots into ``--out``
+(default ``chains/<name>/fit/``). See :mod:`eorinfer.inference.fit` for the files.
+"""
 
 from __future__ import annotations
 
 import argparse
+import time
 
-from eorinfer.errors import EorinferError
+import numpy as np
+
+from eorinfer.cli.common import (
+    add_config_arguments,
+    config_from_args,
+    default_outdir,
+    log,
+    print_json,
+)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``fit`` sub-command."""
-    parser = subparsers.add_parser("fit", help="(not implemented yet)")
+    parser = subparsers.add_parser(
+        "fit", help="fit foreground + 21 cm model with emcee and/or dynesty",
+        description="Fit the configured model; writes <sampler>.nc, summary.csv, "
+                    "comparison.csv, corner_<sampler>.png and recovery.png.")
+    add_config_arguments(parser, config_required=True)
+    parser.add_argument("--sampler", choices=("emcee", "dynesty", "both"), default=None,
+                        help="sampler(s) to run (default: sampler.name of the configuration)")
+    parser.add_argument("--resume", action="store_true",
+                        help="reuse finished runs and continue interrupted ones")
+    parser.add_argument("--force", action="store_true",
+                        help="overwrite an existing finished run")
+    parser.add_argument("--data", metavar="FILE", default=None,
+                        help="fit this spectrum (netCDF or text nu, T[, sigma]) instead of "
+                             "mock data")
+    parser.add_argument("--no-plots", action="store_true", help="skip the figures")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the command."""
-    raise EorinferError("'eorinfer fit' is not implemented yet")
+    from eorinfer.inference.fit import fit
+    from eorinfer.samplers.pool import is_master
+
+    cfg = config_from_args(args)
+    sampler = args.sampler or cfg.sampler.name
+    outdir = args.out or default_outdir(cfg, "fit")
+    t0 = time.perf_counter()
+    results = fit(cfg, sampler=sampler, outdir=outdir, resume=args.resume, force=args.force,
+                  data_path=args.data, plots=not args.no_plots,
+                  progress=cfg.sampler.progress and not args.json)
+    if not is_master():
+        return 0
+    payload = {"outdir": str(outdir), "wall_s": time.perf_counter() - t0, "samplers": {}}
+    for name, res in results.items():
+        payload["samplers"][name] = {
+            "params": list(res.param_names), "mean": res.mean(), "sd": res.std(),
+            "logz": res.logz, "logzerr": res.logzerr,
+            **{k: res.meta.get(k) for k in ("wall_s", "n_calls", "converged", "acceptance")}}
+    if args.json:
+        print_json(payload)
+    else:
+        for name, entry in payload["samplers"].items():
+            log(f"{name}: wall {entry['wall_s']:.1f} s, {entry['n_calls']} likelihood calls"
+                + (f", ln Z = {entry['logz']:.2f} +- {entry['logzerr']:.2f}"
+                   if np.isfinite(entry["logz"]) else ""))
+        log(f"results in {outdir}")
+    return 0

@@ -1,1 +1,26 @@
-"""eorinfer.inference."""
+"""Inference: data, likelihoods, priors and the fit driver.
+
+>>> from eorinfer.config import load_config
+>>> from eorinfer.inference import fit, mock_data          # doctest: +SKIP
+>>> results = fit(load_config("models/paper_example.toml"), sampler="both")  # doctest: +SKIP
+"""
+
+from eorinfer.inference.analytic import linear_gaussian_posterior
+from eorinfer.inference.build import Problem, build_problem
+from eorinfer.inference.data import ObservedSpectrum, mock_data, read_spectrum_data
+from eorinfer.inference.fit import fit, posterior_signal_draws
+from eorinfer.inference.likelihood import (
+    GaussianLikelihood,
+    LinearGaussianLikelihood,
+    ZeroLikelihood,
+)
+from eorinfer.inference.marginal import MarginalLikelihood
+from eorinfer.inference.model import ForegroundBasis, SkyModel
+from eorinfer.inference.priors import Fixed, LogUniform, Normal, PriorSet, Uniform
+
+__all__ = [
+    "Fixed", "ForegroundBasis", "GaussianLikelihood", "LinearGaussianLikelihood", "LogUniform",
+    "MarginalLikelihood", "Normal", "ObservedSpectrum", "PriorSet", "Problem", "SkyModel",
+    "Uniform", "ZeroLikelihood", "build_problem", "fit", "linear_gaussian_posterior",
+    "mock_data", "posterior_signal_draws", "read_spectrum_data",
+]

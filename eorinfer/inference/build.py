@@ -1,0 +1,161 @@
+"""From a configuration and a spectrum to a likelihood and a prior set.
+
+Foreground priors
+-----------------
+Each coefficient ``a0 .. an`` needs a prior, like every parameter. Instead of writing them
+one by one, ``[priors.foreground] dist = "auto_foreground", width = W`` gives every
+coefficient a normal prior centred on the weighted least-squares fit of the foreground
+family to the data, with sd = W times that fit's standard error. The resolved values are
+returned (``Problem.resolved_priors``) and stored in ``config_complete.toml`` under
+``[meta.resolved_priors]`` and in the result files. A coefficient prior written explicitly
+(``[priors.a3]``) overrides the automatic one. Note that the automatic prior is centred using
+the data: it is an empirical-Bayes convenience; choose W large (the paper example uses 1000) so
+that it is much wider than the likelihood and does not drive the posterior.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from eorinfer.errors import ConfigError
+from eorinfer.inference.data import ObservedSpectrum
+from eorinfer.inference.likelihood import GaussianLikelihood
+from eorinfer.inference.marginal import MarginalLikelihood
+from eorinfer.inference.model import ForegroundBasis, SkyModel
+from eorinfer.inference.priors import Normal, Prior, PriorSet, prior_from_spec
+
+
+@dataclass(frozen=True)
+class Problem:
+    """Everything a sampler run needs.
+
+    Attributes
+    ----------
+    likelihood : GaussianLikelihood or MarginalLikelihood
+    priors : PriorSet
+        On ``likelihood.param_names``.
+    sky_model : SkyModel
+        Foreground + signal on the data grid.
+    data : ObservedSpectrum
+    marginalised : bool
+        True when the foreground coefficients are integrated out.
+    fg_priors : tuple of Prior
+        Priors of a0..an (used by the marginal likelihood and for plots).
+    resolved_priors : dict
+        Every prior as plain numbers (provenance).
+    """
+
+    likelihood: Any
+    priors: PriorSet
+    sky_model: SkyModel
+    data: ObservedSpectrum
+    marginalised: bool
+    fg_priors: tuple[Prior, ...]
+    resolved_priors: dict[str, dict[str, Any]]
+
+
+def make_signal(cfg: Any) -> Any:
+    """The configured 21 cm model (None for ``signal.model = "none"``)."""
+    if cfg.signal.model == "none":
+        return None
+    from eorinfer.signal.registry import signal_from_config
+
+    model, _ = signal_from_config(cfg.signal)
+    return model
+
+
+def foreground_priors(cfg: Any, fg: ForegroundBasis, data: ObservedSpectrum) -> list[Prior]:
+    """Priors of the foreground coefficients (explicit ones, else ``[priors.foreground]``).
+
+    Raises
+    ------
+    ConfigError
+        If a coefficient has neither.
+    """
+    group = cfg.priors.get("foreground")
+    auto: list[Prior] | None = None
+    if group is not None:
+        if group.dist != "auto_foreground":
+            raise ConfigError("priors.foreground.dist", group.dist, "'auto_foreground'")
+        coeffs, cov = fg.least_squares(data.t_k, data.sigma_k)
+        sd = np.sqrt(np.diag(cov))
+        auto = [Normal(float(m), float(group.width * s)) for m, s in zip(coeffs, sd, strict=True)]
+    out: list[Prior] = []
+    for i, name in enumerate(fg.param_names):
+        if name in cfg.priors:
+            out.append(prior_from_spec(cfg.priors[name], f"priors.{name}"))
+        elif auto is not None:
+            out.append(auto[i])
+        else:
+            raise ConfigError(f"priors.{name}", None, "a prior for every foreground coefficient"
+                              ": [priors.foreground] dist = \"auto_foreground\", width = 1000, "
+                              f"or [priors.{name}] ...")
+    return out
+
+
+def build_problem(cfg: Any, data: ObservedSpectrum) -> Problem:
+    """The likelihood and priors of a configuration on a spectrum.
+
+    Parameters
+    ----------
+    cfg : AnalysisConfig
+        ``foreground``, ``signal``, ``noise``, ``likelihood``, ``priors``.
+    data : ObservedSpectrum
+
+    Returns
+    -------
+    Problem
+
+    Raises
+    ------
+    ConfigError
+        For a parameter without a prior, a prior on an unknown parameter, or an option
+        combination that is not supported.
+    """
+    fg = ForegroundBasis(data.freq_mhz, cfg.foreground.model, cfg.foreground.degree,
+                         cfg.foreground.ref_freq_mhz, cfg.foreground.beta)
+    sky = SkyModel(data.freq_mhz, fg, make_signal(cfg))
+    fg_pri = foreground_priors(cfg, fg, data)
+    names = set(sky.param_names) | {"foreground"}
+    unknown = [k for k in cfg.priors if k not in names]
+    if unknown:
+        raise ConfigError(f"priors.{unknown[0]}", "", "a parameter of the model: "
+                          f"{', '.join(sky.param_names)} (or 'foreground')")
+    sig_pri = {n: prior_from_spec(cfg.priors[n], f"priors.{n}") if n in cfg.priors else None
+               for n in sky.signal_names}
+    missing = [n for n, p in sig_pri.items() if p is None]
+    if missing:
+        raise ConfigError(f"priors.{missing[0]}", None,
+                          "a prior for every 21 cm parameter (use dist = \"fixed\" to hold one): "
+                          f"{', '.join(sky.signal_names)}")
+    marg = bool(cfg.likelihood.marginalise_foreground)
+    temperature = cfg.noise.temperature
+    sigma_given = cfg.noise.sigma_k is not None
+    if marg:
+        if temperature == "model" and not sigma_given:
+            raise ConfigError("noise.temperature", "model", "'data' when "
+                              "likelihood.marginalise_foreground = true (sigma must not "
+                              "depend on the foreground coefficients)")
+        sigma = (np.full(data.t_k.shape, float(cfg.noise.sigma_k)) if sigma_given
+                 else data.t_k * data.rel_noise)
+        like: Any = MarginalLikelihood(data.t_k, sky, sigma, fg_pri,
+                                       cfg.likelihood.importance_samples,
+                                       cfg.likelihood.importance_seed)
+        priors = PriorSet(like.param_names, sig_pri)  # type: ignore[arg-type]
+    else:
+        if sigma_given:
+            like = GaussianLikelihood(data.freq_mhz, data.t_k, sky,
+                                      sigma_k=np.full(data.t_k.shape, float(cfg.noise.sigma_k)))
+        else:
+            like = GaussianLikelihood(data.freq_mhz, data.t_k, sky, rel_noise=data.rel_noise,
+                                      temperature=temperature)
+        allp: dict[str, Prior] = {**sig_pri}  # type: ignore[dict-item]
+        allp.update(dict(zip(fg.param_names, fg_pri, strict=True)))
+        priors = PriorSet(sky.param_names, allp)
+    resolved = PriorSet(sky.param_names, {**sig_pri, **dict(zip(fg.param_names, fg_pri,
+                                                                 strict=True))}).describe()
+    return Problem(likelihood=like, priors=priors, sky_model=sky, data=data, marginalised=marg,
+                   fg_priors=tuple(fg_pri), resolved_priors=resolved)

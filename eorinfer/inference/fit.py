@@ -1,0 +1,239 @@
+"""The fit driver: configuration -> data -> likelihood and priors -> samplers -> files.
+
+Output folder (default ``chains/<name>/fit/``):
+
+- ``config_complete.toml``: the resolved configuration, with the resolved priors in
+  ``[meta.resolved_priors]``;
+- ``observed.nc``: the spectrum that was fitted (mock data with its truth);
+- ``emcee.nc`` / ``dynesty.nc``: the results (arviz InferenceData, :mod:`eorinfer.results.io`);
+- ``emcee.h5`` / ``dynesty.pkl``: checkpoints (resume);
+- ``summary.csv``, ``comparison.csv`` / ``sampler_runs.csv`` / ``comparison.json`` (when both
+  samplers ran), ``corner_<sampler>.png``, ``recovery.png``.
+
+A finished run (its ``<sampler>.nc`` exists) is never overwritten unless ``force``; with
+``resume`` it is read back, and an interrupted one continues from its checkpoint. Resuming
+in a folder made with another configuration is refused.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from eorinfer.config import check_same_config, write_config_complete
+from eorinfer.errors import ConfigError, InputError
+from eorinfer.inference.build import Problem, build_problem
+from eorinfer.inference.data import (
+    ObservedSpectrum,
+    mock_data,
+    read_spectrum_data,
+    write_observed_spectrum,
+)
+from eorinfer.results.result import Result
+from eorinfer.utils.provenance import config_hash
+
+SAMPLERS = ("emcee", "dynesty")
+CHECKPOINTS = {"emcee": "emcee.h5", "dynesty": "dynesty.pkl"}
+
+
+def make_sampler(name: str, cfg: Any) -> Any:
+    """The configured sampler adapter ``name``."""
+    sc = cfg.sampler
+    if name == "emcee":
+        from eorinfer.samplers.emcee import EmceeSampler
+
+        e = sc.emcee
+        return EmceeSampler(walkers=e.walkers, steps=e.steps, burn=e.burn, thin=e.thin,
+                            checkpoint_every=sc.checkpoint_every_s)
+    if name == "dynesty":
+        from eorinfer.samplers.dynesty import DynestySampler
+
+        d = sc.dynesty
+        return DynestySampler(nlive=d.nlive, dynamic=d.dynamic, bound=d.bound, sample=d.sample,
+                              dlogz=d.dlogz, checkpoint_every=sc.checkpoint_every_s)
+    raise ConfigError("sampler.name", name, "'emcee', 'dynesty' or 'both'")
+
+
+def _sampler_names(sampler: str) -> tuple[str, ...]:
+    if sampler == "both":
+        return SAMPLERS
+    if sampler not in SAMPLERS:
+        raise ConfigError("--sampler", sampler, "emcee, dynesty or both")
+    return (sampler,)
+
+
+def prepare_outdir(cfg: Any, outdir: Path, names: tuple[str, ...], *, resume: bool,
+                   force: bool) -> None:
+    """Apply the overwrite / resume rules (see the module docstring)."""
+    if force:
+        for name in names:
+            for f in (f"{name}.nc", CHECKPOINTS[name]):
+                (outdir / f).unlink(missing_ok=True)
+        for f in ("config_complete.toml", "observed.nc"):
+            (outdir / f).unlink(missing_ok=True)
+        return
+    check_same_config(cfg, outdir)
+    finished = [n for n in names if (outdir / f"{n}.nc").is_file()]
+    if finished and not resume:
+        raise InputError(f"{outdir} already holds a finished {finished[0]} run; use --resume "
+                         "to reuse it, --force to start over, or another --out")
+
+
+def fit(cfg: Any, sampler: str = "both", outdir: str | os.PathLike[str] | None = None, *,
+        resume: bool = False, force: bool = False, data: ObservedSpectrum | None = None,
+        data_path: str | os.PathLike[str] | None = None, plots: bool = True,
+        progress: bool | None = None) -> dict[str, Result]:
+    """Fit a configuration with one or both samplers and write every output file.
+
+    Parameters
+    ----------
+    cfg : AnalysisConfig
+        Resolved configuration.
+    sampler : {"emcee", "dynesty", "both"}
+    outdir : path, optional
+        Default ``chains/<cfg.name>/fit``.
+    resume : bool
+        Reuse finished runs and continue interrupted ones.
+    force : bool
+        Delete earlier results and checkpoints of these samplers first.
+    data : ObservedSpectrum, optional
+        The spectrum to fit (default: ``observed.nc`` when resuming, else :func:`mock_data`).
+    data_path : path, optional
+        Read the spectrum from this file instead (:func:`read_spectrum_data`).
+    plots : bool
+        Write the corner and recovery plots.
+    progress : bool, optional
+        Progress bars (default ``cfg.sampler.progress``).
+
+    Returns
+    -------
+    dict of str -> Result
+        One entry per sampler (empty on MPI worker ranks).
+    """
+    from eorinfer.samplers.pool import MPIPool, make_pool
+
+    names = _sampler_names(sampler)
+    out = Path(outdir) if outdir is not None else Path("chains") / cfg.name / "fit"
+    pool = make_pool(cfg.sampler.pool)
+    if isinstance(pool, MPIPool) and not pool.is_master():
+        pool.wait()
+        return {}
+    try:
+        return _fit(cfg, names, out, resume, force, data, data_path, plots,
+                    cfg.sampler.progress if progress is None else progress, pool)
+    finally:
+        if pool is not None:
+            pool.close()
+
+
+def _load_data(cfg: Any, out: Path, resume: bool, data: ObservedSpectrum | None,
+               data_path: str | os.PathLike[str] | None) -> ObservedSpectrum:
+    if data is not None:
+        return data
+    if data_path is not None:
+        return read_spectrum_data(data_path, cfg)
+    if resume and (out / "observed.nc").is_file():
+        return read_spectrum_data(out / "observed.nc", cfg)
+    return mock_data(cfg)
+
+
+def _fit(cfg: Any, names: tuple[str, ...], out: Path, resume: bool, force: bool,
+         data: ObservedSpectrum | None, data_path: Any, plots: bool, progress: bool,
+         pool: Any) -> dict[str, Result]:
+    from eorinfer.config import config_to_dict
+    from eorinfer.results.io import read_result, write_result
+
+    out.mkdir(parents=True, exist_ok=True)
+    prepare_outdir(cfg, out, names, resume=resume, force=force)
+    obs = _load_data(cfg, out, resume, data, data_path)
+    problem = build_problem(cfg, obs)
+    chash = config_hash(config_to_dict(cfg))
+    write_config_complete(cfg, out, extra={"resolved_priors": problem.resolved_priors,
+                                           "marginalised": problem.marginalised,
+                                           "data_source": str(obs.meta.get("source", ""))})
+    write_observed_spectrum(obs, out / "observed.nc")
+    results: dict[str, Result] = {}
+    for name in names:
+        target = out / f"{name}.nc"
+        if resume and target.is_file():
+            results[name] = read_result(target)
+            continue
+        seed = int(cfg.sampler.seed) + SAMPLERS.index(name)
+        res = make_sampler(name, cfg).run(problem.likelihood, problem.priors, seed=seed,
+                                          outdir=out, resume=resume, pool=pool,
+                                          progress=progress, config_hash=chash)
+        res = _with_meta(res, problem)
+        write_result(res, target)
+        results[name] = res
+    write_tables(results, obs, out)
+    if plots:
+        from eorinfer.report.inference_plots import write_fit_plots
+
+        write_fit_plots(results, problem, out)
+    return results
+
+
+def _with_meta(res: Result, problem: Problem) -> Result:
+    import dataclasses
+
+    meta = dict(res.meta)
+    meta["marginalised_foreground"] = problem.marginalised
+    meta["resolved_priors"] = problem.resolved_priors
+    return dataclasses.replace(res, meta=meta)
+
+
+def write_tables(results: dict[str, Result], obs: ObservedSpectrum, out: Path) -> dict[str, Any]:
+    """``summary.csv`` and, for two samplers, the comparison files; returns the comparison."""
+    from eorinfer.results.compare import compare_results, write_comparison
+    from eorinfer.results.diagnostics import summarise, write_summary_csv
+
+    rows = summarise(list(results.values()), obs.truth)
+    write_summary_csv(rows, out / "summary.csv")
+    if len(results) == 2:
+        comp = compare_results(results["emcee"], results["dynesty"], rows)
+        write_comparison(comp, out)
+        return comp
+    return {}
+
+
+def posterior_signal_draws(problem: Problem, result: Result, n: int = 200,
+                           rng: np.random.Generator | None = None) -> dict[str, np.ndarray]:
+    """Posterior draws of the 21 cm model and of T_obs - T_fg (both in mK).
+
+    For a marginalised run the foreground coefficients of each draw are drawn from their
+    conditional (Gaussian) posterior given the 21 cm parameters.
+
+    Parameters
+    ----------
+    problem : Problem
+    result : Result
+    n : int
+        Number of draws.
+    rng : numpy.random.Generator, optional
+
+    Returns
+    -------
+    dict
+        ``model_mk`` and ``residual_mk`` (n, n_freq), ``theta`` (n, n_param_full).
+    """
+    gen = rng if rng is not None else np.random.default_rng(result.seed)
+    eq = result.equal_weight()
+    pick = eq[gen.choice(eq.shape[0], size=min(n, eq.shape[0]), replace=False)]
+    full = problem.priors.full(pick)
+    sky = problem.sky_model
+    if problem.marginalised:
+        thetas = []
+        for phi in full:
+            mean, cov = problem.likelihood.conditional_foreground(phi)
+            a = gen.multivariate_normal(mean, cov, method="cholesky")
+            thetas.append(np.concatenate([phi, a]))
+        theta = np.array(thetas)
+    else:
+        theta = full
+    phi, a = theta[:, :sky.n_signal], theta[:, sky.n_signal:]
+    model_mk = 1e3 * sky.signal_k(phi)
+    resid_mk = 1e3 * (problem.data.t_k[None, :] - sky.foreground(a))
+    return {"model_mk": model_mk, "residual_mk": resid_mk, "theta": theta}

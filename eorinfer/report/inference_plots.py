@@ -1,0 +1,182 @@
+"""Figures of a fit: corner plots with the injected truths, the recovered-signal plot, residuals.
+
+The recovered-signal plot follows the paper: the injected 21 cm signal against the posterior
+band obtained (a) as T_obs - T_fg (the data minus the posterior foreground; it carries the
+noise) and (b) as the 21 cm model evaluated on the posterior; a lower panel shows the median over
+posterior draws of the data residual in units of sigma.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from eorinfer.utils.io import atomic_write_with
+
+
+def _save(fig: Any, path: str | os.PathLike[str]) -> Path:
+    return atomic_write_with(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+
+
+def plot_corner(result: Any, path: str | os.PathLike[str],
+                truth: Mapping[str, float] | None = None) -> Path:
+    """Corner plot of a result with the injected values marked.
+
+    Parameters
+    ----------
+    result : Result
+    path : path
+        PNG destination.
+    truth : mapping, optional
+        Injected values by parameter name.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import corner
+    import matplotlib.pyplot as plt
+
+    samples = np.asarray(result.samples)
+    keep = [j for j in range(samples.shape[1]) if np.ptp(samples[:, j]) > 0]
+    names = [result.param_names[j] for j in keep]
+    truths = [float(truth[n]) if truth and n in truth else None for n in names]
+    fig = corner.corner(samples[:, keep], weights=np.asarray(result.weights), labels=names,
+                        truths=truths, truth_color="tab:red", show_titles=True,
+                        title_fmt=".3g", quantiles=[0.16, 0.5, 0.84], bins=30,
+                        smooth=1.0 if result.is_weighted else None)
+    fig.suptitle(f"{result.sampler} posterior", y=1.0)
+    try:
+        return _save(fig, path)
+    finally:
+        plt.close(fig)
+
+
+def plot_recovery(draws: Mapping[str, Mapping[str, np.ndarray]], freq_mhz: np.ndarray,
+                  path: str | os.PathLike[str], injected_mk: np.ndarray | None = None,
+                  residual_sigma: np.ndarray | None = None) -> Path:
+    """The recovered-signal figure.
+
+    Parameters
+    ----------
+    draws : mapping sampler -> {"model_mk", "residual_mk"}
+        Posterior draws, shape (n, n_freq) each (see
+        :func:`eorinfer.inference.fit.posterior_signal_draws`).
+    freq_mhz : ndarray, shape (n_freq,)
+    path : path
+    injected_mk : ndarray, shape (n_freq,), optional
+        The input signal in mK.
+    residual_sigma : ndarray, shape (n_freq,), optional
+        (T_obs - T_model(posterior mean)) / sigma for the lower panel.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7.5, 6.5))
+    ax, axr = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1]})
+    colors = {"emcee": "tab:blue", "dynesty": "tab:orange"}
+    for name, d in draws.items():
+        c = colors.get(name, "tab:green")
+        for key, style, label in (("residual_mk", 0.18, "T_obs - T_fg"),
+                                  ("model_mk", 0.45, "21 cm model")):
+            lo, mid, hi = np.percentile(np.asarray(d[key]), [2.5, 50, 97.5], axis=0)
+            ax.fill_between(freq_mhz, lo, hi, color=c, alpha=style,
+                            label=f"{name}: {label} (95%)")
+            if key == "model_mk":
+                ax.plot(freq_mhz, mid, color=c, lw=1)
+    if injected_mk is not None:
+        ax.plot(freq_mhz, injected_mk, "k--", lw=1.5, label="input signal")
+    ax.set_ylabel("dT_b [mK]")
+    ax.legend(fontsize=7, loc="lower right")
+    ax.set_title("recovered 21 cm signal")
+    if residual_sigma is not None:
+        axr.plot(freq_mhz, residual_sigma, ".-", color="0.3", lw=0.8)
+        axr.axhline(0, color="k", lw=0.5)
+    axr.set_ylabel("residual [sigma]")
+    axr.set_xlabel("frequency [MHz]")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def write_fit_plots(results: Mapping[str, Any], problem: Any, outdir: str | os.PathLike[str]
+                    ) -> list[Path]:
+    """``corner_<sampler>.png`` for each result and ``recovery.png``.
+
+    Parameters
+    ----------
+    results : mapping sampler -> Result
+    problem : eorinfer.inference.build.Problem
+    outdir : path
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    from eorinfer.inference.fit import posterior_signal_draws
+
+    out = Path(outdir)
+    truth = problem.data.truth or {}
+    paths = [plot_corner(res, out / f"corner_{name}.png", truth)
+             for name, res in results.items()]
+    draws = {name: posterior_signal_draws(problem, res) for name, res in results.items()}
+    injected = problem.data.meta.get("signal_mk")
+    resid = _median_residual(problem, next(iter(draws.values())))
+    paths.append(plot_recovery(draws, problem.data.freq_mhz, out / "recovery.png",
+                               None if injected is None else np.asarray(injected, float), resid))
+    return paths
+
+
+def _median_residual(problem: Any, draws: Mapping[str, np.ndarray]) -> np.ndarray:
+    """Median over posterior draws of (T_obs - T_model) / sigma, shape (n_freq,)."""
+    models = problem.sky_model(np.asarray(draws["theta"]))
+    return np.median((problem.data.t_k[None, :] - models) / problem.data.sigma_k, axis=0)
+
+
+def _problem_from_run(fit_dir: Path) -> Any:
+    from eorinfer.config import read_config_complete
+    from eorinfer.inference.build import build_problem
+    from eorinfer.inference.data import read_spectrum_data
+
+    cfg, _ = read_config_complete(fit_dir / "config_complete.toml")
+    data = read_spectrum_data(fit_dir / "observed.nc", cfg)
+    return build_problem(cfg, data)
+
+
+def plot_corner_from_run(fit_dir: str | os.PathLike[str], sampler: str,
+                         path: str | os.PathLike[str]) -> Path:
+    """Corner plot of ``<fit_dir>/<sampler>.nc`` with the truths of ``observed.nc``."""
+    from eorinfer.inference.data import read_spectrum_data
+    from eorinfer.results.io import read_result
+
+    d = Path(fit_dir)
+    res = read_result(d / f"{sampler}.nc")
+    truth = read_spectrum_data(d / "observed.nc", None).truth if (d / "observed.nc").is_file() \
+        else None
+    return plot_corner(res, path, truth)
+
+
+def plot_recovery_from_run(fit_dir: str | os.PathLike[str], path: str | os.PathLike[str]
+                           ) -> Path:
+    """The recovered-signal plot of a finished fit folder."""
+    from eorinfer.inference.fit import posterior_signal_draws
+    from eorinfer.results.io import read_result
+
+    d = Path(fit_dir)
+    problem = _problem_from_run(d)
+    results = {p.stem: read_result(p) for p in sorted(d.glob("*.nc"))
+               if p.stem in ("emcee", "dynesty")}
+    draws = {n: posterior_signal_draws(problem, r) for n, r in results.items()}
+    injected = problem.data.meta.get("signal_mk")
+    resid = _median_residual(problem, next(iter(draws.values())))
+    return plot_recovery(draws, problem.data.freq_mhz, path,
+                         None if injected is None else np.asarray(injected, float), resid)

@@ -1,0 +1,86 @@
+"""emcee against dynesty on the same posterior: do they sample the same distribution.
+
+Per parameter: the difference of means in units of the posterior sd (pooled,
+sqrt((sd_a^2 + sd_b^2) / 2)), the ratio of sds, and the two-sample Kolmogorov-Smirnov distance
+(dynesty's weighted samples resampled to equal weight first). Per run: wall time, likelihood
+calls, ESS (smallest bulk ESS over parameters) per second, and dynesty's ln Z with, where known,
+the analytic value.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+from eorinfer.results.diagnostics import rows_to_csv
+from eorinfer.results.result import Result
+from eorinfer.utils.io import atomic_write_text
+
+COMPARISON_COLUMNS = ("param", "mean_a", "mean_b", "dmean_over_sd", "sd_ratio", "ks_distance",
+                      "ks_pvalue")
+
+
+def compare_results(a: Result, b: Result, summary_rows: Sequence[dict[str, Any]] = (),
+                    analytic_logz: float | None = None) -> dict[str, Any]:
+    """Compare two runs on the same parameters.
+
+    Parameters
+    ----------
+    a, b : Result
+        Usually emcee and dynesty.
+    summary_rows : sequence of dict, optional
+        Rows of :func:`eorinfer.results.diagnostics.summarise` (for the ESS per second).
+    analytic_logz : float, optional
+        The exact ln Z where it exists.
+
+    Returns
+    -------
+    dict
+        ``params`` (rows of :data:`COMPARISON_COLUMNS`), ``runs`` (per sampler: wall_s,
+        n_calls, min_ess, ess_per_s, logz, logzerr), ``analytic_logz``, ``max_dmean_over_sd``.
+    """
+    if tuple(a.param_names) != tuple(b.param_names):
+        raise ValueError(f"different parameters: {a.param_names} vs {b.param_names}")
+    xa, xb = a.equal_weight(), b.equal_weight()
+    ma, mb, sa, sb = a.mean(), b.mean(), a.std(), b.std()
+    rows = []
+    for j, name in enumerate(a.param_names):
+        pooled = float(np.sqrt(0.5 * (sa[j] ** 2 + sb[j] ** 2)))
+        ks = stats.ks_2samp(xa[:, j], xb[:, j])
+        rows.append({"param": name, "mean_a": float(ma[j]), "mean_b": float(mb[j]),
+                     "dmean_over_sd": float((ma[j] - mb[j]) / pooled) if pooled > 0 else 0.0,
+                     "sd_ratio": float(sa[j] / sb[j]) if sb[j] > 0 else float("nan"),
+                     "ks_distance": float(ks.statistic), "ks_pvalue": float(ks.pvalue)})
+    runs = {}
+    for res in (a, b):
+        ess = [r["ess_bulk"] for r in summary_rows if r.get("sampler") == res.sampler]
+        min_ess = float(min(ess)) if ess else float("nan")
+        wall = float(res.meta.get("wall_s", float("nan")))
+        runs[res.sampler] = {"wall_s": wall, "n_calls": res.meta.get("n_calls"),
+                             "min_ess": min_ess, "ess_per_s": min_ess / wall if wall else
+                             float("nan"), "logz": float(res.logz), "logzerr": float(res.logzerr)}
+    return {"samplers": [a.sampler, b.sampler], "params": rows, "runs": runs,
+            "analytic_logz": analytic_logz,
+            "max_dmean_over_sd": float(max(abs(r["dmean_over_sd"]) for r in rows))}
+
+
+def write_comparison(comparison: dict[str, Any], outdir: str | os.PathLike[str]) -> list[Path]:
+    """Write ``comparison.csv``, ``sampler_runs.csv`` and ``comparison.json``.
+
+    The CSVs hold the per-parameter and per-run tables, the JSON both.
+    """
+    out = Path(outdir)
+    p1 = atomic_write_text(out / "comparison.csv",
+                           rows_to_csv(comparison["params"], COMPARISON_COLUMNS))
+    run_rows = [{"sampler": name, **vals} for name, vals in comparison["runs"].items()]
+    p0 = atomic_write_text(out / "sampler_runs.csv", rows_to_csv(
+        run_rows, ("sampler", "wall_s", "n_calls", "min_ess", "ess_per_s", "logz", "logzerr")))
+    p2 = atomic_write_text(out / "comparison.json",
+                           json.dumps(comparison, indent=1, default=float).replace("NaN", "null"))
+    return [p1, p0, p2]
