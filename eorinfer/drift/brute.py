@@ -1,8 +1,11 @@
 """Brute-force drift scan: Eq. T_sta evaluated at every LST (the reference implementation).
 
-At each LST the topocentric direction of every equatorial pixel is computed with
-:func:`eorinfer.geometry.equatorial_to_topocentric` (hour angle H = LST - RA), the beam is
-evaluated there and T_sta = sum_p P T_sky / sum_p P (equal-area pixels, so dOmega cancels).
+At each LST the topocentric direction of every equatorial pixel is obtained by rotating its
+unit vector: first by -LST about the celestial pole (giving hour angle H = LST - RA), then
+into (east, north, up) at the site latitude. This is a different route from
+:func:`eorinfer.geometry.equatorial_to_topocentric`, which the fast reductions use, so the
+comparison also checks the geometry. The beam is evaluated there and
+T_sta = sum_p P T_sky / sum_p P (equal-area pixels, so dOmega cancels).
 It costs O(N_pix N_LST) beam evaluations per channel and exists to check the fast
 reductions in :mod:`eorinfer.drift.average` and :mod:`eorinfer.drift.lst`.
 """
@@ -15,8 +18,23 @@ import numpy as np
 from eorinfer._typing import FloatArray
 from eorinfer.beam.base import Beam
 from eorinfer.drift.checks import check_inputs
-from eorinfer.geometry import equatorial_to_topocentric
 from eorinfer.sky.model import SkyModel
+
+
+def _rot_z(angle: float) -> FloatArray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def topocentric_matrix(latitude_rad: float) -> FloatArray:
+    """Matrix taking hour-angle-frame vectors (cos d cos H, -cos d sin H, sin d) to (E, N, U).
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+    """
+    sl, cl = np.sin(latitude_rad), np.cos(latitude_rad)
+    return np.array([[0.0, 1.0, 0.0], [-sl, 0.0, cl], [cl, 0.0, sl]])
 
 
 def brute_force_spectrum(beam: Beam, sky: SkyModel, freq_mhz: FloatArray, latitude_deg: float,
@@ -43,12 +61,12 @@ def brute_force_spectrum(beam: Beam, sky: SkyModel, freq_mhz: FloatArray, latitu
     """
     freq, lat = check_inputs(freq_mhz, latitude_deg)
     lst = np.atleast_1d(np.asarray(lst_hours, dtype=float)) * (2 * np.pi / 24.0)
-    theta, ra = hp.pix2ang(sky.nside, np.arange(sky.npix))
-    dec = np.pi / 2 - theta
+    vec = np.array(hp.pix2vec(sky.nside, np.arange(sky.npix)))  # (3, n_pix), equatorial
     t_sky = sky.temperature(freq)
     out = np.empty((lst.size, freq.size))
     for i, t in enumerate(lst):
-        n = equatorial_to_topocentric(dec, t - ra, lat)
+        n = (topocentric_matrix(lat) @ _rot_z(-t)) @ vec
+        n = n.T
         up = n[:, 2] > 0
         p = beam.power(freq, n[up])
         out[i] = np.sum(p * t_sky[:, up], axis=1) / np.sum(p, axis=1)
