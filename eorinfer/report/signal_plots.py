@@ -112,5 +112,6 @@ def plot_signal(output: SignalOutput, path: str | os.PathLike[str], *,
         else:
             axis.set_ylabel("fraction")
             axis.set_yscale("log")
+            axis.set_ylim(1e-6, 2.0)
             axis.legend(fontsize="small")
     return atomic_write_with(path, lambda tmp: fig.savefig(tmp, format=fmt, dpi=110))

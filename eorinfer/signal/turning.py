@@ -17,7 +17,6 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from eorinfer._typing import FloatArray
 
@@ -66,6 +65,8 @@ def _refine(func: Callable[[FloatArray], FloatArray] | None, x: FloatArray, y: F
                 t = 0.5 * (y0 - y2) / den
                 return float(x[i] + t * h), float(y1 - 0.25 * (y0 - y2) * t)
         return float(x[i]), float(y[i])
+
+    from scipy.optimize import minimize_scalar  # lazy: keeps ``import eorinfer.signal`` light
 
     def f(nu: float) -> float:
         return sign * float(func(np.array([nu]))[0])

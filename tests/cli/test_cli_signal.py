@@ -1,0 +1,104 @@
+"""``eorinfer signal``: JSON contract, parameter setting, plots and clear errors."""
+
+import json
+
+import numpy as np
+import pytest
+
+from eorinfer.cli import main
+from eorinfer.cli.signal import parse_freqs
+from eorinfer.errors import ConfigError
+from eorinfer.signal import get_signal_model
+
+
+def _json(capsys, argv):
+    assert main(["signal", *argv, "--json"]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_tanh_json_contract(capsys):
+    out = _json(capsys, ["--model", "tanh", "--freqs", "40:200:1"])
+    freq = np.array(out["freq_mhz"])
+    np.testing.assert_array_equal(freq, np.arange(40.0, 201.0))
+    m = get_signal_model("tanh")
+    np.testing.assert_allclose(out["dtb_mk"], m(freq, m.theta_from()), rtol=1e-12)
+    tp = out["turning_points"]
+    assert set(tp) == {"B", "C", "D"}
+    assert 60 < tp["C"][0] < 75 and tp["D"][0] > 100
+    assert out["tau_e"] == pytest.approx(m.tau_e(m.theta_from()))
+    assert out["params"]["J0"] == 10.0 and out["units"]["T0"] == "K"
+
+
+def test_set_changes_the_model_and_gaussian_trough_is_exact(capsys):
+    out = _json(capsys, ["--model", "gaussian", "--set", "A=-150", "--set", "nu0=82.5",
+                         "--set", "b=10", "--freqs", "50:110:0.5"])
+    assert out["turning_points"] == {"B": None, "C": [82.5, -140.0], "D": None}
+    assert min(out["dtb_mk"]) == pytest.approx(-140.0)
+    assert len(out["freq_mhz"]) == 121
+
+
+def test_nuisance_is_implied_by_setting_one(capsys):
+    base = _json(capsys, ["--model", "tanh", "--freqs", "50:110:1"])
+    shifted = _json(capsys, ["--model", "tanh", "--set", "b_T=7.5", "--freqs", "50:110:1"])
+    np.testing.assert_allclose(np.array(shifted["dtb_mk"]) - base["dtb_mk"], 7.5, atol=1e-10)
+
+
+def test_histories_in_json(capsys):
+    out = _json(capsys, ["--model", "tanh", "--histories", "--freqs", "50:110:10"])
+    h = out["histories"]
+    assert {"z", "J_alpha", "T_K", "T_S", "Q", "x_e"} <= set(h)
+    assert len(h["z"]) == len(h["T_S"])
+
+
+def test_text_output(capsys):
+    assert main(["signal", "--model", "gaussian"]) == 0
+    text = capsys.readouterr().out
+    assert "turning point C:   70.000 MHz   -100.000 mK" in text
+    assert "turning point B: absent" in text
+
+
+def test_plot_writes_an_image(tmp_path, capsys):
+    path = tmp_path / "tanh.png"
+    assert main(["signal", "--model", "tanh", "--plot", str(path)]) == 0
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    width, height = int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+    assert height > width  # spectrum plus three history panels stacked
+    assert not list(tmp_path.glob("*.tmp*"))
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--model", "ares"], "signal.model = 'ares'.*tanh, gaussian"),
+    (["--model", "tanh", "--convention", "x"], "signal.convention.*ares, consistent"),
+    (["--model", "tanh", "--set", "J1=3"], "signal.params.J1.*J0, zJ, dzJ"),
+    (["--model", "tanh", "--set", "dzJ=0"], "signal.params.dzJ = 0.0"),
+    (["--model", "tanh", "--set", "J0"], "--set = 'J0'.*NAME=VALUE"),
+    (["--model", "tanh", "--set", "J0=abc"], "--set J0 = 'abc'.*a number"),
+    (["--model", "gaussian", "--freqs", "0:100:1"], "--freqs"),
+    (["--model", "gaussian", "--freqs", "100:50:1"], "--freqs"),
+    (["--model", "gaussian", "--nuisance"], "--nuisance"),
+    (["--model", "gaussian", "--plot", "x.jpg"], "--plot"),
+])
+def test_bad_input_is_a_clear_error(capsys, argv, needle):
+    assert main(["signal", *argv]) == 2
+    import re
+
+    assert re.search(needle, capsys.readouterr().err)
+
+
+def test_parse_freqs_inclusive_and_two_part():
+    np.testing.assert_allclose(parse_freqs("50:110:0.1")[[0, -1]], [50.0, 110.0])
+    assert parse_freqs("50:110:0.1").size == 601
+    np.testing.assert_array_equal(parse_freqs("50:52"), [50.0, 51.0, 52.0])
+    with pytest.raises(ConfigError):
+        parse_freqs("50:60:0")
+
+
+def test_physical_json_is_fast(capsys):
+    try:
+        get_signal_model("physical")
+    except ConfigError:
+        pytest.skip("physical model not available in this tree")
+    out = _json(capsys, ["--model", "physical"])
+    assert out["tau_e"] is not None and out["turning_points"]["C"] is not None
+    assert out["elapsed_s"] < 1.0
