@@ -1,6 +1,8 @@
 """Starting points for MCMC walkers: a small ball around an approximate maximum a posteriori.
 
-The best of many prior draws is refined with a derivative-free optimiser (Powell), and the
+If the best ``n_walkers`` of many prior draws have nearly the same ln L (a posterior about as
+wide as the prior, e.g. a zero likelihood), they are the start. Otherwise the best draw is
+refined with a derivative-free optimiser (Powell), and the
 ball is scaled by the curvature of ln p along each axis (finite differences), so walkers start
 inside the posterior without the long burn-in of prior draws in a narrow posterior.
 """
@@ -37,6 +39,12 @@ def find_start(posterior: Posterior, n_walkers: int, rng: np.random.Generator,
     lp = np.asarray(posterior.log_posterior(draws))
     if not np.any(np.isfinite(lp)):
         raise RuntimeError("no prior draw has a finite posterior; check the priors and data")
+    ll = lp - np.asarray(pri.ln_prob(draws), float)
+    order = np.argsort(-np.where(np.isfinite(ll), ll, -np.inf), kind="stable")
+    top = order[:n_walkers]
+    if np.all(np.isfinite(ll[top])) and ll[top[0]] - ll[top[-1]] < 0.5 * draws.shape[1] + 1:
+        # the posterior is about as wide as the prior: prior draws are a good start
+        return draws[top]
     x0 = draws[int(np.nanargmax(lp))]
     bounds = pri.bounds()
     width = np.where(np.isfinite(bounds[:, 1] - bounds[:, 0]), bounds[:, 1] - bounds[:, 0],
