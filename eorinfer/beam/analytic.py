@@ -135,11 +135,10 @@ def dipole_pattern(freq_mhz: FloatArray, nx: FloatArray, length_m: FloatArray) -
     half_kl = half_kl[:, None]
     cospsi = np.clip(nx, -1.0, 1.0)[None, :]
     sin2 = np.maximum(1.0 - cospsi**2, 0.0)
-    small = half_kl < 1e-3
-    with np.errstate(invalid="ignore", divide="ignore"):
-        ratio = np.where(small, sin2, (np.cos(half_kl * cospsi) - np.cos(half_kl))
-                         / (1.0 - np.cos(half_kl)))
-        out = np.where(sin2 > 1e-15, ratio**2 / np.maximum(sin2, 1e-300), 0.0)
+    # cos(a c) - cos(a) = 2 sin(a (1 + c) / 2) sin(a (1 - c) / 2): no cancellation as a -> 0
+    num = 2 * np.sin(half_kl * (1 + cospsi) / 2) * np.sin(half_kl * (1 - cospsi) / 2)
+    ratio = num / (2 * np.sin(half_kl / 2) ** 2)
+    out = np.where(sin2 > 1e-15, ratio**2 / np.maximum(sin2, 1e-300), 0.0)
     return out
 
 
