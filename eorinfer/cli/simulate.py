@@ -40,15 +40,16 @@ def run(args: argparse.Namespace) -> int:
     cfg = config_from_args(args)
     outdir = Path(args.out) if args.out else default_outdir(cfg, "simulate")
     spec = simulate(cfg, progress=not args.json)
-    nc = write_spectrum(spec, outdir / "spectrum.nc", cfg)
-    files = [str(nc)]
-    if not args.no_plot:
+    fig = None
+    if not args.no_plot:  # build everything before writing anything
         from eorinfer.report.simulate_plots import plot_spectrum, save_figure
 
         title = (f"sky: {spec.sky_label}\nbeam: {spec.beam_label}; "
                  f"latitude {spec.latitude_deg:g} deg")
         fig = plot_spectrum(spec.freq_mhz, spec.t_ant_k, title=title, t_lst_k=spec.t_lst_k,
                             lst_hours=spec.lst_hours)
+    files = [str(write_spectrum(spec, outdir / "spectrum.nc", cfg))]
+    if fig is not None:
         files.append(str(save_figure(fig, outdir / "spectrum.png")))
     files.append(str(write_config_complete(cfg, outdir, {"command": "simulate"})))
     residual = {}
