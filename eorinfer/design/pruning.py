@@ -1,0 +1,538 @@
+"""Redundant-baseline pruning: keep few antennas while every baseline vector stays measured.
+
+The correlation paradigm needs one correlation per baseline vector of the full layout
+(:mod:`eorinfer.design.baselines`); every redundant copy beyond the first only lowers the noise.
+Three strategies:
+
+``greedy``
+    The paper's procedure: try each antenna in a given order and remove it when every baseline
+    vector keeps at least one pair among the remaining antennas. Incremental pair counts make a
+    pass O(n_ant * n_lags). The order ``paper`` (= ``centre_out``: by distance from the centre,
+    ties by the paper's linear index i = (p + (s-1)/2) s + q + (s-1)/2) reproduces the paper's
+    37 antennas for s = 13: it leaves two opposite edges and the row joining them (an "open box",
+    3 s - 2 antennas). The linear orders (ascending / descending index) and ``outside_in`` keep
+    87 antennas for s = 13.
+``search``
+    Better than one greedy pass: greedy from the paper order and from random orders, then a
+    seeded tabu search at a fixed antenna count N (swap moves: drop the antenna whose removal
+    uncovers the fewest vectors, add the one that covers the most missing vectors) that tries
+    to repair a cover with one antenna fewer, repeated while it succeeds.
+``budget``
+    Keep exactly N antennas (e.g. a 40-input correlator): start from the search's cover, add
+    antennas one at a time choosing the one that lowers max over channels of eta_max most, then
+    try random swaps that keep the coverage and lower it further.
+
+Coverage is always verified before a result is returned.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from eorinfer.design.baselines import GridFrame, grid_frame, pair_counts
+from eorinfer.design.noise import eta_max_grid
+from eorinfer.errors import ConfigError, InputError
+from eorinfer.utils.random import SeedLike, as_rng
+
+STRATEGIES = ("greedy", "search", "budget")
+ORDERS = ("paper", "centre_out", "outside_in", "linear", "linear_reverse", "spiral", "random")
+DEFAULT_STRATEGY = "search"
+
+
+@dataclass(frozen=True)
+class PruneResult:
+    """A pruned layout.
+
+    Attributes
+    ----------
+    kept : ndarray of bool, shape (n_ant,)
+        True for kept antennas, in the order of the ``p``, ``q`` given to :func:`prune`.
+    n : int
+        Number of kept antennas.
+    strategy : str
+        ``greedy``, ``search`` or ``budget``.
+    order : str
+        Removal order of the greedy pass (the starting pass for ``search`` / ``budget``).
+    n_baselines : int
+        Distinct baseline vectors, up to sign and including the zero vector, measured by the
+        kept antennas (313 for the full 13 x 13 grid).
+    coverage_ok : bool
+        True when every baseline vector of the full layout is measured (always true for a
+        returned result).
+    p, q : ndarray of int, shape (n_ant,)
+        Grid indices of the full layout.
+    lower_bound : int
+        Smallest N with N (N - 1) >= number of non-zero directed vectors.
+    eta_worst : float
+        max over channels of eta_max for the weights given (NaN without weights).
+    info : dict
+        Strategy-specific numbers (greedy count, iterations, time).
+    """
+
+    kept: np.ndarray
+    n: int
+    strategy: str
+    order: str
+    n_baselines: int
+    coverage_ok: bool
+    p: np.ndarray
+    q: np.ndarray
+    lower_bound: int
+    eta_worst: float = float("nan")
+    info: dict[str, Any] = field(default_factory=dict)
+
+    def antennas(self) -> list[list[int]]:
+        """Grid indices ``[p, q]`` of the kept antennas."""
+        return [[int(a), int(b)] for a, b in zip(self.p[self.kept], self.q[self.kept])]
+
+
+# ----------------------------------------------------------------------------- orders
+
+def antenna_order(p: ArrayLike, q: ArrayLike, order: str = "paper",
+                  seed: SeedLike = 0) -> np.ndarray:
+    """The order in which the greedy pass tries to remove antennas.
+
+    Parameters
+    ----------
+    p, q : array_like of int, shape (n_ant,)
+        Grid indices (centred on 0 for the paper's grid).
+    order : str
+        One of :data:`ORDERS`: ``paper`` / ``centre_out`` (ascending distance from (0, 0),
+        ties by linear index), ``outside_in`` (descending distance, ties by linear index),
+        ``linear`` / ``linear_reverse`` (the paper's linear index i = (p - p_min) L_q +
+        q - q_min), ``spiral`` (square rings outwards, counter-clockwise from east), ``random``.
+    seed : int or Generator
+        Seed of ``random``.
+
+    Returns
+    -------
+    ndarray of int, shape (n_ant,)
+        A permutation of antenna positions in the input arrays.
+    """
+    if order not in ORDERS:
+        raise ConfigError("prune.order", order, "one of " + ", ".join(ORDERS))
+    frame = grid_frame(p, q)
+    lin = frame.ip * frame.shape[1] + frame.iq
+    r = np.hypot(frame.p, frame.q)
+    if order in ("paper", "centre_out"):
+        return np.lexsort((lin, r))
+    if order == "outside_in":
+        return np.lexsort((lin, -r))
+    if order == "linear":
+        return np.argsort(lin, kind="stable")
+    if order == "linear_reverse":
+        return np.argsort(-lin, kind="stable")
+    if order == "spiral":
+        ring = np.maximum(np.abs(frame.p), np.abs(frame.q))
+        angle = np.mod(np.arctan2(frame.q, frame.p), 2 * np.pi)
+        return np.lexsort((angle, ring))
+    return as_rng(seed).permutation(frame.n_antennas)
+
+
+# ----------------------------------------------------------------------------- coverage
+
+def lower_bound(frame: GridFrame) -> int:
+    """Smallest N with N (N - 1) >= number of non-zero directed vectors of the layout."""
+    n_dir = int(np.count_nonzero(pair_counts(frame) > 0)) - 1
+    return int(math.ceil((1 + math.sqrt(1 + 4 * n_dir)) / 2 - 1e-12))
+
+
+def check_coverage(p: ArrayLike, q: ArrayLike, kept: ArrayLike) -> bool:
+    """True when the kept antennas measure every baseline vector of the full layout.
+
+    Parameters
+    ----------
+    p, q : array_like of int, shape (n_ant,)
+        Grid indices of the full layout.
+    kept : array_like of bool, shape (n_ant,)
+
+    Returns
+    -------
+    bool
+    """
+    frame = grid_frame(p, q)
+    k = np.asarray(kept, bool)
+    if k.shape != (frame.n_antennas,):
+        raise InputError(f"kept must have shape ({frame.n_antennas},), got {k.shape}")
+    return _covers(frame, k)
+
+
+def _covers(frame: GridFrame, kept: np.ndarray) -> bool:
+    full = pair_counts(frame) > 0
+    return bool(np.all(pair_counts(frame, kept)[full] > 0))
+
+
+def _n_undirected(frame: GridFrame, kept: np.ndarray) -> int:
+    return (int(np.count_nonzero(pair_counts(frame, kept) > 0)) - 1) // 2 + 1
+
+
+def _through(frame: GridFrame, kgrid: np.ndarray, ia: int, ja: int) -> np.ndarray:
+    """Ordered pairs (a, b) and (b, a) per lag for antenna a at box cell (ia, ja).
+
+    ``kgrid`` is the kept mask on the bounding box without antenna a.
+    """
+    lp, lq = frame.shape
+    cp, cq = frame.centre
+    dec = np.zeros(frame.lag_shape, np.int64)
+    dec[ia:ia + lp, ja:ja + lq] += kgrid[::-1, ::-1]
+    dec[cp - ia:cp - ia + lp, cq - ja:cq - ja + lq] += kgrid
+    return dec
+
+
+# ----------------------------------------------------------------------------- greedy
+
+def greedy_prune(frame: GridFrame, order: np.ndarray,
+                 start: np.ndarray | None = None) -> np.ndarray:
+    """One greedy removal pass.
+
+    Parameters
+    ----------
+    frame : GridFrame
+        The layout.
+    order : ndarray of int
+        Antennas to try, in order (antennas not kept in ``start`` are skipped).
+    start : ndarray of bool, shape (n_ant,), optional
+        Starting set (default all antennas); must cover every vector of the full layout.
+
+    Returns
+    -------
+    ndarray of bool, shape (n_ant,)
+        A cover from which no single antenna can be removed.
+    """
+    kept = np.ones(frame.n_antennas, bool) if start is None else start.copy()
+    kgrid = frame.to_grid(kept.astype(np.int64))
+    cnt = pair_counts(frame, kept)
+    for a in order:
+        if not kept[a]:
+            continue
+        ia, ja = frame.ip[a], frame.iq[a]
+        kgrid[ia, ja] = 0
+        dec = _through(frame, kgrid, ia, ja)
+        touched = dec > 0
+        if np.all(cnt[touched] > dec[touched]):
+            cnt -= dec
+            cnt[frame.centre] -= 1
+            kept[a] = False
+        else:
+            kgrid[ia, ja] = 1
+    return kept
+
+
+# ----------------------------------------------------------------------------- search
+
+def _losses(frame: GridFrame, kept: np.ndarray, cnt: np.ndarray, full: np.ndarray,
+            weight: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Weighted number of directed vectors uncovered by removing each kept antenna (exact)."""
+    idx = np.flatnonzero(kept)
+    n = idx.size
+    lag = frame.lag_shape
+    kp = frame.ip[idx][:, None] - frame.ip[idx][None, :] + frame.centre[0]
+    kq = frame.iq[idx][:, None] - frame.iq[idx][None, :] + frame.centre[1]
+    flat = kp * lag[1] + kq
+    off = ~np.eye(n, dtype=bool)
+    dec = np.zeros((n, lag[0] * lag[1]), np.int64)
+    rows = np.broadcast_to(np.arange(n)[:, None], (n, n))
+    np.add.at(dec, (rows[off], flat[off]), 1)       # pairs (a, b): vector a - b
+    np.add.at(dec, (rows[off], flat.T[off]), 1)     # pairs (b, a): vector b - a
+    lost = (dec > 0) & (cnt.ravel()[None, :] == dec) & full.ravel()[None, :]
+    wt = np.ones(lag[0] * lag[1]) if weight is None else weight.ravel()
+    return idx, lost @ wt
+
+
+def _gains(frame: GridFrame, kept: np.ndarray, missing: np.ndarray) -> np.ndarray:
+    """Approximate (weighted) number of missing directed vectors each antenna would cover."""
+    from scipy.signal import fftconvolve
+
+    kgrid = frame.to_grid(kept.astype(float))
+    conv = fftconvolve(missing.astype(float), kgrid)
+    cp, cq = frame.centre
+    return conv[cp + frame.ip, cq + frame.iq]
+
+
+def repair_at_fixed_n(frame: GridFrame, kept: np.ndarray, rng: np.random.Generator,
+                      iterations: int, tabu: int = 10) -> np.ndarray | None:
+    """Tabu swap search with breakout weights for a cover of exactly ``kept.sum()`` antennas.
+
+    Each swap drops the kept antenna whose removal uncovers the least weight of baseline
+    vectors and adds the antenna that covers the most weight of missing vectors; the weight of
+    every vector still missing grows by one per swap, so that persistent holes dominate.
+
+    Parameters
+    ----------
+    frame : GridFrame
+        The layout.
+    kept : ndarray of bool, shape (n_ant,)
+        Starting set (need not cover).
+    rng : numpy.random.Generator
+        Random tie-breaking.
+    iterations : int
+        Maximum number of swaps.
+    tabu : int
+        Swaps during which a moved antenna may not move back.
+
+    Returns
+    -------
+    ndarray of bool or None
+        A cover of the same size, or None when none was found.
+    """
+    k = kept.copy()
+    full = pair_counts(frame) > 0
+    weight = np.ones(frame.lag_shape)
+    n_all = frame.n_antennas
+    banned_in = np.full(n_all, -1)
+    banned_out = np.full(n_all, -1)
+    for it in range(iterations):
+        cnt = pair_counts(frame, k)
+        missing = full & (cnt == 0)
+        if not missing.any():
+            return k
+        weight[missing] += 1.0
+        idx, loss = _losses(frame, k, cnt, full, weight)
+        score = loss + np.where(banned_in[idx] > it, np.inf, 0.0)
+        a = idx[rng.choice(np.flatnonzero(score <= score.min()))]
+        k[a] = False
+        missing = full & (pair_counts(frame, k) == 0)
+        gain = _gains(frame, k, missing * weight)
+        gain[k] = -np.inf
+        gain[a] = -np.inf
+        gain[banned_out > it] -= 1e12
+        b = rng.choice(np.flatnonzero(gain >= gain.max() - 1e-9))
+        k[b] = True
+        banned_out[a] = it + tabu
+        banned_in[b] = it + tabu
+    cnt = pair_counts(frame, k)
+    return k if np.all(cnt[full] > 0) else None
+
+
+def search_prune(frame: GridFrame, order: str = "paper", seed: SeedLike = 0, *,
+                 restarts: int = 8, attempts: int = 6, iterations: int = 2000,
+                 time_limit_s: float | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+    """Greedy passes plus tabu repair: a cover with fewer antennas than one greedy pass.
+
+    Parameters
+    ----------
+    frame : GridFrame
+        The layout.
+    order : str
+        Order of the first greedy pass.
+    seed : int or Generator
+        Seed (the result is reproducible for a given seed and budget).
+    restarts : int
+        Greedy passes in random orders besides the first.
+    attempts : int
+        Failed repair attempts allowed before the search stops.
+    iterations : int
+        Swaps per repair attempt.
+    time_limit_s : float, optional
+        Stop starting new attempts after this wall time (makes the result time dependent).
+
+    Returns
+    -------
+    kept : ndarray of bool, shape (n_ant,)
+    info : dict
+        ``greedy_n`` (first pass), ``best_greedy_n``, ``attempts``, ``successes``.
+    """
+    rng = as_rng(seed)
+    t0 = time.perf_counter()
+    first = greedy_prune(frame, antenna_order(frame.p, frame.q, order, rng))
+    best = first
+    for _ in range(restarts):
+        cand = greedy_prune(frame, rng.permutation(frame.n_antennas))
+        if cand.sum() < best.sum():
+            best = cand
+    info: dict[str, Any] = {"greedy_n": int(first.sum()), "best_greedy_n": int(best.sum()),
+                            "attempts": 0, "successes": 0}
+    bound = lower_bound(frame)
+    failures = 0
+    while failures < attempts and best.sum() > bound:
+        if time_limit_s is not None and time.perf_counter() - t0 > time_limit_s:
+            break
+        info["attempts"] += 1
+        start = best.copy()
+        start[rng.choice(np.flatnonzero(start))] = False
+        found = repair_at_fixed_n(frame, start, rng, iterations)
+        if found is None:
+            failures += 1
+            continue
+        best = greedy_prune(frame, rng.permutation(frame.n_antennas), start=found)
+        info["successes"] += 1
+    info["time_s"] = time.perf_counter() - t0
+    return best, info
+
+
+# ----------------------------------------------------------------------------- budget
+
+def _worst_eta(frame: GridFrame, weights: np.ndarray, kept: np.ndarray,
+               full: np.ndarray) -> float:
+    return float(np.max(eta_max_grid(frame, weights, kept, full=full)))
+
+
+def budget_prune(frame: GridFrame, budget: int, weights: np.ndarray, seed: SeedLike = 0, *,
+                 start: np.ndarray | None = None, swaps: int = 200,
+                 search_kwargs: dict[str, Any] | None = None
+                 ) -> tuple[np.ndarray, dict[str, Any]]:
+    """Exactly ``budget`` antennas covering every vector, with a low worst-channel eta_max.
+
+    Parameters
+    ----------
+    frame : GridFrame
+        The layout.
+    budget : int
+        Number of antennas to keep.
+    weights : ndarray, shape (n_freq, n_ant)
+        Weights of the full layout.
+    seed : int or Generator
+        Seed of the search and of the swap proposals.
+    start : ndarray of bool, optional
+        A cover to start from (default: :func:`search_prune`).
+    swaps : int
+        Random swap proposals in the improvement phase.
+    search_kwargs : dict, optional
+        Passed to :func:`search_prune`.
+
+    Returns
+    -------
+    kept : ndarray of bool, shape (n_ant,)
+    info : dict
+        ``cover_n`` (start), ``eta_worst_start``, ``eta_worst``, ``swaps_accepted``.
+    """
+    rng = as_rng(seed)
+    n_ant = frame.n_antennas
+    if isinstance(budget, bool) or not isinstance(budget, int | np.integer):
+        raise ConfigError("prune.budget", budget, "an integer number of antennas")
+    bound = lower_bound(frame)
+    if budget < bound:
+        raise ConfigError("prune.budget", budget,
+                          f"at least {bound}: N (N - 1) must reach the "
+                          f"{int(np.count_nonzero(pair_counts(frame) > 0)) - 1} directed "
+                          "baseline vectors")
+    if budget > n_ant:
+        raise ConfigError("prune.budget", budget, f"at most the {n_ant} antennas of the layout")
+    full = pair_counts(frame) > 0
+    if start is None:
+        start, _ = search_prune(frame, seed=rng, **(search_kwargs or {}))
+    kept = start.copy()
+    info: dict[str, Any] = {"cover_n": int(kept.sum())}
+    if kept.sum() > budget:
+        found = None
+        for _ in range(4):
+            trial = kept.copy()
+            while trial.sum() > budget:
+                on = np.flatnonzero(trial)
+                trial[rng.choice(on)] = False
+            found = repair_at_fixed_n(frame, trial, rng, 3000)
+            if found is not None:
+                break
+        if found is None:
+            raise ConfigError("prune.budget", budget,
+                              f"a number of antennas >= {int(kept.sum())}, the smallest cover "
+                              "the search found (no cover with fewer antennas was found)")
+        kept = found
+    info["eta_worst_start"] = _worst_eta(frame, weights, kept, full)
+    while kept.sum() < budget:
+        cand = np.flatnonzero(~kept)
+        scores = np.empty(cand.size)
+        for i, b in enumerate(cand):
+            kept[b] = True
+            scores[i] = _worst_eta(frame, weights, kept, full)
+            kept[b] = False
+        kept[cand[int(np.argmin(scores))]] = True
+    current = _worst_eta(frame, weights, kept, full)
+    accepted = 0
+    for _ in range(swaps if budget < n_ant else 0):
+        a = rng.choice(np.flatnonzero(kept))
+        b = rng.choice(np.flatnonzero(~kept))
+        kept[a], kept[b] = False, True
+        if _covers(frame, kept):
+            value = _worst_eta(frame, weights, kept, full)
+            if value < current:
+                current = value
+                accepted += 1
+                continue
+        kept[a], kept[b] = True, False
+    info["eta_worst"] = current
+    info["swaps_accepted"] = accepted
+    return kept, info
+
+
+# ----------------------------------------------------------------------------- entry point
+
+def prune(p: ArrayLike, q: ArrayLike, strategy: str = DEFAULT_STRATEGY, *,
+          order: str = "paper", budget: int | None = None, weights: ArrayLike | None = None,
+          seed: SeedLike = 0, search_kwargs: dict[str, Any] | None = None) -> PruneResult:
+    """Prune redundant baselines of a grid layout.
+
+    Parameters
+    ----------
+    p, q : array_like of int, shape (n_ant,)
+        Grid indices of the full layout.
+    strategy : str
+        ``greedy``, ``search`` (default, the best available) or ``budget``.
+    order : str
+        Greedy removal order, one of :data:`ORDERS` (``paper`` gives 37 antennas for s = 13).
+    budget : int, optional
+        Antennas to keep (``budget`` strategy only; required there).
+    weights : array_like, shape (n_ant,) or (n_freq, n_ant), optional
+        Weights for eta_max (``budget`` minimises its worst channel; default uniform weights).
+        With weights, every strategy reports ``eta_worst``.
+    seed : int or Generator
+        Seed of the randomised strategies.
+    search_kwargs : dict, optional
+        Passed to :func:`search_prune` (``restarts``, ``attempts``, ``iterations``,
+        ``time_limit_s``).
+
+    Returns
+    -------
+    PruneResult
+
+    Raises
+    ------
+    ConfigError
+        Unknown strategy or order; a missing or impossible budget.
+    InputError
+        Bad grid indices or weights.
+    """
+    if strategy not in STRATEGIES:
+        raise ConfigError("prune.strategy", strategy, "one of " + ", ".join(STRATEGIES))
+    if order not in ORDERS:
+        raise ConfigError("prune.order", order, "one of " + ", ".join(ORDERS))
+    frame = grid_frame(p, q)
+    w = None
+    if weights is not None:
+        w = np.asarray(weights, float)
+        w = w[None, :] if w.ndim == 1 else w
+        if w.ndim != 2 or w.shape[1] != frame.n_antennas or not np.all(np.isfinite(w)):
+            raise InputError(f"weights must be finite with shape (n_freq, {frame.n_antennas}),"
+                             f" got {np.shape(weights)}")
+    if strategy == "budget":
+        if budget is None:
+            raise ConfigError("prune.budget", budget, "a number of antennas for strategy "
+                              "'budget'")
+        wb = np.ones((1, frame.n_antennas)) if w is None else w
+        kept, info = budget_prune(frame, budget, wb, seed, search_kwargs=search_kwargs)
+        if w is None:
+            info["weights"] = "uniform"
+    elif strategy == "search":
+        kept, info = search_prune(frame, order, seed, **(search_kwargs or {}))
+    else:
+        t0 = time.perf_counter()
+        kept = greedy_prune(frame, antenna_order(frame.p, frame.q, order, seed))
+        info = {"time_s": time.perf_counter() - t0}
+    ok = _covers(frame, kept)
+    if not ok:  # pragma: no cover - a bug, never a user error
+        raise RuntimeError(f"pruning strategy {strategy!r} returned a set that misses baselines")
+    eta_worst = float("nan")
+    if w is not None:
+        eta_worst = _worst_eta(frame, w, kept, pair_counts(frame) > 0)
+    elif strategy == "budget":
+        eta_worst = float(info["eta_worst"])
+    return PruneResult(kept=kept, n=int(kept.sum()), strategy=strategy, order=order,
+                       n_baselines=_n_undirected(frame, kept), coverage_ok=ok, p=frame.p,
+                       q=frame.q, lower_bound=lower_bound(frame), eta_worst=eta_worst,
+                       info=info)
