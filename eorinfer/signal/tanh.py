@@ -140,14 +140,20 @@ def _dtb_on_grid(g: _Grid, theta: FloatArray) -> FloatArray:
 
 
 def _dtb_single(g: _Grid, row: list[float]) -> FloatArray:
-    """delta T_b (mK), shape (n_freq,), for one parameter vector (Python floats, 1-D ops)."""
+    """delta T_b (mK), shape (n_freq,), for one parameter vector (Python floats, 1-D ops).
+
+    Written to minimise the number of array operations (each costs ~1 us at 61 channels):
+    the step amplitudes are folded into the tanh terms.
+    """
     j0, zj, dzj, t0, zt, dzt, x0, zx, dzx = row[:9]
     z = g.z
-    j_alpha = j0 / (1.0 + np.exp(np.minimum((z - zj) * (2.0 / dzj), 700.0)))
-    t_k = t0 / (1.0 + np.exp(np.minimum((z - zt) * (2.0 / dzt), 700.0))) + g.tgas
-    neutral = 1.0 - x0 / (1.0 + np.exp(np.minimum((z - zx) * (2.0 / dzx), 700.0)))
-    x_tot = (g.a_hh * np.interp(t_k, KAPPA_HH_T, KAPPA_HH)
-             + g.a_eh * np.interp(t_k, KAPPA_EH_T, KAPPA_EH) + g.c_alpha * j_alpha)
+    hj, ht, hx = 0.5 * j0, 0.5 * t0, 0.5 * x0
+    tanh, interp = np.tanh, np.interp
+    x_alpha = (g.c_alpha * hj) * (1.0 + tanh((zj - z) * (1.0 / dzj)))
+    t_k = (g.tgas + ht) + ht * tanh((zt - z) * (1.0 / dzt))
+    neutral = (1.0 - hx) - hx * tanh((zx - z) * (1.0 / dzx))
+    x_tot = (g.a_hh * interp(t_k, KAPPA_HH_T, KAPPA_HH)
+             + g.a_eh * interp(t_k, KAPPA_EH_T, KAPPA_EH) + x_alpha)
     return (g.amp - g.amp_tg / t_k) * neutral * (x_tot / (1.0 + x_tot))
 
 

@@ -1,0 +1,101 @@
+"""Benchmark of the tanh and Gaussian 21 cm models against straightforward implementations.
+
+Run: ``python benchmarks/bench_tanh.py``. Prints, for the paper's 61 channels (50-110 MHz):
+the median time of one evaluation (with and without input checks), the per-evaluation time
+in a batch, the median of the reference implementation run side by side, their ratio, and
+the maximum difference over random parameter vectors. Target: tanh <= 50 us per evaluation.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+from eorinfer.signal.gaussian import GaussianModel
+from eorinfer.signal.tanh import TanhModel, tanh_reference
+
+NU = np.arange(50.0, 111.0, 1.0)
+
+
+CLOCK = time.perf_counter
+
+
+def median_us(fn, n_inner: int, n_outer: int = 31) -> float:
+    """Median over n_outer repeats of the mean time of n_inner calls, microseconds.
+
+    The clock is :data:`CLOCK` (wall time by default; ``--cpu`` uses process CPU time,
+    which is less inflated when other processes share the cores).
+    """
+    fn()  # warm caches
+    times = []
+    for _ in range(n_outer):
+        t0 = CLOCK()
+        for _ in range(n_inner):
+            fn()
+        times.append((CLOCK() - t0) / n_inner)
+    return 1e6 * float(np.median(times))
+
+
+def random_tanh(rng: np.random.Generator, n: int) -> np.ndarray:
+    return np.column_stack([
+        10 ** rng.uniform(-2, 3, n), rng.uniform(8, 35, n), rng.uniform(0.5, 10, n),
+        10 ** rng.uniform(0, 4, n), rng.uniform(5, 25, n), rng.uniform(0.5, 10, n),
+        np.ones(n), rng.uniform(5, 15, n), rng.uniform(0.5, 5, n)])
+
+
+def gaussian_reference(freq: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    a, nu0, sigma, b = (float(v) for v in theta)
+    return np.array([a * math.exp(-((f - nu0) ** 2) / (2 * sigma**2)) + b for f in freq])
+
+
+def main() -> None:
+    global CLOCK
+    if "--cpu" in sys.argv[1:]:
+        CLOCK = time.process_time
+    print(f"clock: {CLOCK.__name__}; load average {os.getloadavg()[0]:.2f} on "
+          f"{os.cpu_count()} cores")
+    x = np.linspace(1.0, 2.0, NU.size)
+    print(f"calibration: one numpy multiply of 61 floats  median "
+          f"{median_us(lambda: x * x, 2000):6.2f} us")
+    rng = np.random.default_rng(2023)
+    tanh = TanhModel()
+    theta = tanh.theta_from()
+    thetas = random_tanh(rng, 200)
+    batch = random_tanh(rng, 1000)
+
+    t_one = median_us(lambda: tanh(NU, theta), 500)
+    t_raw = median_us(lambda: tanh(NU, theta, check=False), 500)
+    t_batch = median_us(lambda: tanh(NU, batch), 3, 11) / batch.shape[0]
+    t_ref = median_us(lambda: tanh_reference(NU, theta), 3, 11)
+    diff = max(float(np.max(np.abs(tanh(NU, th) - tanh_reference(NU, th)))) for th in thetas)
+    print(f"tanh, {NU.size} channels (50-110 MHz)")
+    print(f"  one evaluation, checked     median {t_one:9.1f} us   (target <= 50 us)")
+    print(f"  one evaluation, check=False median {t_raw:9.1f} us")
+    print(f"  batch of {batch.shape[0]}, per evaluation   {t_batch:9.2f} us")
+    print(f"  reference (per channel)     median {t_ref:9.1f} us")
+    print(f"  speed-up vs reference       {t_ref / t_one:9.1f} x")
+    print(f"  max |fast - reference| over {len(thetas)} random theta: {diff:.2e} mK")
+
+    gauss = GaussianModel()
+    g_theta = gauss.theta_from()
+    g_batch = np.column_stack([rng.uniform(-500, 0, 1000), rng.uniform(40, 200, 1000),
+                               rng.uniform(1, 50, 1000), np.zeros(1000)])
+    g_one = median_us(lambda: gauss(NU, g_theta), 1000)
+    g_bat = median_us(lambda: gauss(NU, g_batch), 10, 11) / g_batch.shape[0]
+    g_ref = median_us(lambda: gaussian_reference(NU, g_theta), 100, 11)
+    g_diff = max(float(np.max(np.abs(gauss(NU, th) - gaussian_reference(NU, th))))
+                 for th in g_batch[:200])
+    print(f"gaussian, {NU.size} channels")
+    print(f"  one evaluation, checked     median {g_one:9.1f} us")
+    print(f"  batch of {g_batch.shape[0]}, per evaluation   {g_bat:9.2f} us")
+    print(f"  reference (math.exp loop)   median {g_ref:9.1f} us")
+    print(f"  speed-up vs reference       {g_ref / g_one:9.1f} x")
+    print(f"  max |fast - reference| over 200 random theta: {g_diff:.2e} mK")
+
+
+if __name__ == "__main__":
+    main()
