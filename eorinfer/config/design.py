@@ -52,7 +52,17 @@ class PruneConfig:
     """Redundant-baseline pruning."""
 
     strategy: Literal["none", "greedy", "search", "budget"] = setting(
-        "search", doc="pruning strategy")
-    order: str = setting("paper", doc="antenna order for greedy removal")
+        "search", doc="pruning strategy ('search' is the best available; 'none' keeps all)")
+    order: Literal["paper", "centre_out", "outside_in", "linear", "linear_reverse", "spiral",
+                   "random"] = setting(
+        "paper", doc="antenna order for greedy removal ('paper' = 'centre_out', 37 for s = 13)")
     budget: int | None = setting(None, doc="number of antennas kept in 'budget' mode", ge=1)
     seed: int = setting(0, doc="seed of randomised searches")
+    search_attempts: int = setting(4, doc="failed repair attempts before 'search' stops", ge=0)
+    search_iterations: int = setting(1000, doc="swaps per repair attempt of 'search'", ge=1)
+
+    def check(self, prefix: str) -> None:
+        """'budget' needs a budget."""
+        if self.strategy == "budget" and self.budget is None:
+            raise ConfigError(f"{prefix}.budget", self.budget,
+                              "a number of antennas when strategy = 'budget'")
