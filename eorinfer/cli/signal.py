@@ -116,8 +116,10 @@ def run(args: argparse.Namespace) -> int:
     elif args.nuisance:
         raise ConfigError("--nuisance", True, "only with --model tanh")
     model = get_signal_model(args.model, convention=args.convention, **kwargs)
+    t_built = time.perf_counter()
     theta = model.theta_from(values)
     out = model.evaluate(freqs, theta)
+    t_evaluated = time.perf_counter()
     params = {name: float(v) for name, v in zip(model.param_names, theta)}
     if args.plot:
         from eorinfer.report.signal_plots import plot_signal
@@ -132,7 +134,7 @@ def run(args: argparse.Namespace) -> int:
             "model": args.model, "convention": args.convention, "params": params,
             "units": model.units, "freq_mhz": out.freq_mhz, "dtb_mk": out.dtb_mk,
             "turning_points": tp, "tau_e": out.tau_e, "eorinfer_version": __version__,
-            "elapsed_s": elapsed,
+            "elapsed_s": elapsed, "build_s": t_built - t0, "evaluate_s": t_evaluated - t_built,
         }
         if args.histories:
             payload["histories"] = out.histories

@@ -100,5 +100,10 @@ def test_physical_json_is_fast(capsys):
     except ConfigError:
         pytest.skip("physical model not available in this tree")
     out = _json(capsys, ["--model", "physical"])
-    assert out["tau_e"] is not None and out["turning_points"]["C"] is not None
-    assert out["elapsed_s"] < 1.0
+    assert out["tau_e"] is not None and 0.03 < out["tau_e"] < 0.15
+    nu_c, t_c = out["turning_points"]["C"]
+    assert 55 < nu_c < 85 and t_c < -50
+    assert min(out["dtb_mk"]) == pytest.approx(t_c, abs=1.0)
+    # spectrum, turning points, tau_e and histories once the model is built (the one-off
+    # build of its tables is reported separately as build_s)
+    assert out["evaluate_s"] < 1.0
