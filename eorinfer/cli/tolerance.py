@@ -1,18 +1,75 @@
-"""``eorinfer tolerance``: not implemented yet."""
+"""``eorinfer tolerance CONFIG [--out DIR] [--set k=v ...] [--json] [--force]``.
+
+Monte Carlo of instrument errors (per-antenna gain amplitude and phase, cable lengths,
+element-pattern perturbations, and the calibration of the measured spectrum) propagated
+through the drift-scan simulator and a maximum-likelihood fit to the bias of the recovered
+21 cm parameters (:mod:`eorinfer.pipeline.tolerance`). Writes ``tolerance.csv`` (one row per
+draw), ``tolerance_summary.csv``, ``tolerance.json``, ``tolerance.png`` and
+``config_complete.toml`` into ``--out`` (default ``chains/<name>/tolerance``). Finished draws
+are checkpointed in ``tolerance_checkpoint.json``; running the same command again resumes.
+"""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
-from eorinfer.errors import EorinferError
+from eorinfer.cli.common import (
+    add_config_arguments,
+    config_from_args,
+    default_outdir,
+    log,
+    print_json,
+)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``tolerance`` sub-command."""
-    parser = subparsers.add_parser("tolerance", help="(not implemented yet)")
+    parser = subparsers.add_parser(
+        "tolerance", help="instrument-error Monte Carlo: bias of the recovered signal",
+        description="Propagate per-antenna gain, phase, cable-length and element-pattern "
+                    "errors (and the spectrum's calibration error) through the simulator and "
+                    "the fit; report the bias of the 21 cm parameters in posterior sd "
+                    "against the error level ([tolerance] section).")
+    add_config_arguments(parser, config_required=True)
+    parser.add_argument("--force", action="store_true",
+                        help="discard a checkpoint made with another configuration")
+    parser.add_argument("--no-plot", action="store_true", help="do not write tolerance.png")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the command."""
-    raise EorinferError("'eorinfer tolerance' is not implemented yet")
+    """Run the command; returns 0 on success."""
+    from eorinfer.config import check_same_config, write_config_complete
+    from eorinfer.pipeline.tolerance import run_tolerance, write_tolerance
+
+    cfg = config_from_args(args)
+    outdir = Path(args.out) if args.out else default_outdir(cfg, "tolerance")
+    checkpoint = outdir / "tolerance_checkpoint.json"
+    if args.force:
+        checkpoint.unlink(missing_ok=True)
+    else:
+        check_same_config(cfg, outdir)
+    files = [str(write_config_complete(cfg, outdir, {"command": "tolerance"}))]
+    result = run_tolerance(cfg, checkpoint=checkpoint, progress=not args.json)
+    files += [str(p) for p in write_tolerance(result, outdir).values()]
+    if not args.no_plot:
+        from eorinfer.report.tolerance_plots import plot_tolerance
+
+        title = (f"{result.meta['signal_model']} ({', '.join(result.meta['fit_params'])}), "
+                 f"log-poly degree {result.meta['foreground_degree']}, "
+                 f"{result.meta['n_kept']} antennas")
+        files.append(str(plot_tolerance(result.rows, result.summary, outdir / "tolerance.png",
+                                        threshold=cfg.tolerance.sd_threshold,
+                                        dof=result.reference["dof"], title=title)))
+    if args.json:
+        print_json({"summary": result.summary, "thresholds": result.thresholds,
+                    "reference": {k: v for k, v in result.reference.items()
+                                  if k not in ("sigma_k", "t_ref_k", "freq_mhz")},
+                    "rows": result.rows, "meta": result.meta, "files": files})
+    else:
+        log(f"tolerance: wrote {', '.join(files)}")
+        for kind, level in result.thresholds.items():
+            where = "never (within the levels tried)" if level is None else f"at rms {level:g}"
+            log(f"  {kind}: median bias exceeds {cfg.tolerance.sd_threshold:g} sd {where}")
+    return 0

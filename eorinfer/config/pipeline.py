@@ -31,12 +31,36 @@ class RunConfig:
 
 @dataclass(frozen=True)
 class ToleranceConfig:
-    """Monte Carlo of instrument errors."""
+    """Monte Carlo of instrument errors (``eorinfer tolerance``).
 
-    gain_rms: tuple[float, ...] = setting((0.0, 1e-5, 1e-4, 1e-3), doc="gain amplitude rms", ge=0)
-    phase_rms_rad: tuple[float, ...] = setting((0.0, 1e-5, 1e-4, 1e-3), ge=0)
-    n_draws: int = setting(8, ge=1)
-    seed: int = setting(7)
+    Each error kind in ``kinds`` is swept over its own list of rms levels (the other kinds held
+    at zero); a level of 0 reproduces the error-free fit exactly.
+    """
+
+    gain_rms: tuple[float, ...] = setting((0.0, 1e-5, 1e-4, 1e-3), doc="levels of the per-antenna "
+                                          "gain amplitude error rms (fraction)", ge=0)
+    phase_rms_rad: tuple[float, ...] = setting((0.0, 1e-5, 1e-4, 1e-3), doc="levels of the "
+                                               "per-antenna phase error rms", unit="rad", ge=0)
+    cable_rms_m: tuple[float, ...] = setting((0.0, 1e-4, 1e-3, 1e-2), doc="levels of the cable "
+                                             "length error rms", unit="m", ge=0)
+    pattern_rms: tuple[float, ...] = setting((0.0, 1e-5, 1e-4, 1e-3), doc="levels of the rms of "
+                                             "the per-antenna smooth element-pattern "
+                                             "perturbation (fraction of g)", ge=0)
+    bandpass_rms: tuple[float, ...] = setting((0.0, 1e-6, 1e-5, 1e-4), doc="levels of the "
+                                              "per-channel calibration error rms of the "
+                                              "measured spectrum (fraction)", ge=0)
+    kinds: tuple[Literal["gain", "phase", "cable", "pattern", "bandpass"], ...] = setting(
+        ("gain", "phase", "cable", "pattern", "bandpass"), doc="error kinds swept")
+    per_channel: bool = setting(True, doc="per-antenna gain and phase errors independent per "
+                                "channel (false: one value per antenna for the whole band)")
+    n_draws: int = setting(8, doc="Monte Carlo draws per error level", ge=1)
+    seed: int = setting(7, doc="seed of the error draws")
+    cable_velocity_factor: float = setting(0.66, doc="signal speed in the cables / c", gt=0,
+                                           le=1)
+    fit_params: tuple[str, ...] = setting((), doc="21 cm parameters fitted (unset: all; the "
+                                          "others are held at their true values)")
+    sd_threshold: float = setting(1.0, doc="a bias above this many posterior sd is flagged",
+                                  gt=0)
 
 
 @dataclass(frozen=True)
@@ -57,6 +81,9 @@ class SbcConfig:
     burn: int = setting(300, doc="emcee burn-in steps", ge=0)
     nlive: int = setting(150, doc="dynesty live points", ge=10)
     dlogz: float = setting(0.5, doc="dynesty stopping criterion", gt=0)
+    dynesty_sample: Literal["auto", "unif", "rwalk", "slice", "rslice"] = setting(
+        "unif", doc="dynesty sampling method (uniform within the bounds is fastest in few "
+        "dimensions)")
 
 
 @dataclass(frozen=True)
