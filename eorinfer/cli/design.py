@@ -1,18 +1,107 @@
-"""``eorinfer design``: not implemented yet."""
+"""``eorinfer design [CONFIG] [--out DIR] [--set k=v ...] [--json] [--no-plot] [--no-check]``.
+
+Writes ``design.nc`` (weights, layout, kept antennas, eta_max, per-channel beam metrics,
+optimiser settings and timings), ``config_complete.toml`` and, unless ``--no-plot``, the four
+figures (``weights.png``, ``beam_profiles.png``, ``eta_max.png``, ``layout.png``) into
+``--out`` (default ``chains/<name>/design``). A killed run resumes from the checkpoint in the
+same folder. Unless ``--no-check``, the 24 h spectrum through the designed beam and through
+the element alone is simulated and the degree-3/7 log-polynomial residuals are printed.
+"""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
-from eorinfer.errors import EorinferError
+import numpy as np
+
+from eorinfer.cli.common import (
+    add_config_arguments,
+    config_from_args,
+    default_outdir,
+    log,
+    print_json,
+)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``design`` sub-command."""
-    parser = subparsers.add_parser("design", help="(not implemented yet)")
+    parser = subparsers.add_parser(
+        "design", help="optimise the antenna weights of every channel (writes design.nc)",
+        description="Design frequency-independent station beams: antenna weights per channel "
+                    "(Eq. fobj) by the fast deterministic optimiser, PSO or the IDFT guess.")
+    add_config_arguments(parser)
+    parser.add_argument("--no-plot", action="store_true", help="do not write the figures")
+    parser.add_argument("--no-check", action="store_true",
+                        help="skip the 24 h spectrum residual check (array vs element)")
+    parser.add_argument("--force", action="store_true",
+                        help="start over in an --out folder made with another configuration")
     parser.set_defaults(func=run)
 
 
+def _summary(product: object) -> dict:
+    f = product.freq_mhz
+    dev = np.asarray(product.max_dev_db)
+    ok = f[dev <= -40.0]
+    return {"n_channels": int(f.size), "n_antennas": int(product.n_antennas),
+            "n_kept": int(np.sum(product.kept)),
+            "objective_max": float(np.nanmax(product.objective)),
+            "max_dev_db_worst": float(np.nanmax(dev)),
+            "highest_freq_within_minus40db_mhz": float(ok.max()) if ok.size else None,
+            "all_channels_within_minus40db": bool(np.all(dev <= -40.0)),
+            "eta_max_max": float(np.nanmax(product.eta_max))
+            if np.any(np.isfinite(product.eta_max)) else None,
+            "total_s": float(product.timings.get("total_s", np.nan))}
+
+
 def run(args: argparse.Namespace) -> int:
-    """Run the command."""
-    raise EorinferError("'eorinfer design' is not implemented yet")
+    """Run the command; returns 0 on success."""
+    from eorinfer.config import check_same_config, write_config_complete
+    from eorinfer.design.products import write_design
+    from eorinfer.design.run import CHECKPOINT, chromaticity_check, element_beam, run_design
+    from eorinfer.utils.mpi import mpi_rank
+    from eorinfer.utils.provenance import config_hash
+
+    cfg = config_from_args(args)
+    outdir = Path(args.out) if args.out else default_outdir(cfg, "design")
+    if args.force:
+        for name in (CHECKPOINT, CHECKPOINT + ".joint.npy", "config_complete.toml"):
+            (outdir / name).unlink(missing_ok=True)
+    check_same_config(cfg, outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    element = element_beam(cfg)
+    product = run_design(cfg, progress=not args.json, outdir=outdir, element=element)
+    if mpi_rank() != 0:
+        return 0
+    from eorinfer.config import config_to_dict
+
+    files = [str(write_design(product, outdir / "design.nc", config_hash(config_to_dict(cfg))))]
+    files.append(str(write_config_complete(cfg, outdir, {"command": "design"})))
+    if not args.no_plot:
+        from eorinfer.report.design_plots import write_design_figures
+
+        files += [str(p) for p in write_design_figures(product, outdir, element=element)]
+    summary = _summary(product)
+    if not args.no_check:
+        summary["residual_rms_k"] = chromaticity_check(cfg, product, element)
+    if args.json:
+        print_json({"summary": summary, "freq_mhz": product.freq_mhz,
+                    "objective": product.objective, "max_dev_db": product.max_dev_db,
+                    "eta_max": product.eta_max, "optimizer": product.optimizer,
+                    "timings": product.timings, "files": files})
+    else:
+        log(f"design: wrote {', '.join(files)}")
+        log(f"  {summary['n_channels']} channels, {summary['n_antennas']} antennas "
+            f"({summary['n_kept']} kept), optimiser {product.optimizer}, "
+            f"{summary['total_s']:.1f} s")
+        log(f"  worst deviation outside the main lobe: {summary['max_dev_db_worst']:.1f} dB; "
+            f"highest channel within -40 dB: {summary['highest_freq_within_minus40db_mhz']}")
+        if summary["eta_max_max"] is not None:
+            log(f"  eta_max: max {summary['eta_max_max']:.3f}")
+        res = summary.get("residual_rms_k")
+        if res:
+            for deg in res["array"]:
+                log(f"  degree-{deg} residual rms of the 24 h spectrum: array "
+                    f"{res['array'][deg] * 1e3:.4g} mK, element alone "
+                    f"{res['element'][deg] * 1e3:.4g} mK")
+    return 0

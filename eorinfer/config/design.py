@@ -11,7 +11,7 @@ from eorinfer.errors import ConfigError
 
 @dataclass(frozen=True)
 class ArrayConfig:
-    """Antenna layout."""
+    """Antenna layout (see :mod:`eorinfer.design.layouts`)."""
 
     layout: Literal["grid", "grid_free", "line", "file", "random_circle"] = setting(
         "grid", doc="'grid': s x s with symmetric weights; 'grid_free': unconstrained weights "
@@ -21,30 +21,57 @@ class ArrayConfig:
     positions_file: str | None = setting(None, doc="text file of x_m y_m per antenna ('file')")
     n_antennas: int = setting(256, doc="antennas in 'random_circle'", ge=2)
     diameter_m: float = setting(35.0, doc="diameter of 'random_circle'", unit="m", gt=0)
+    min_separation_m: float = setting(1.0, doc="minimum antenna separation in 'random_circle'",
+                                      unit="m", ge=0)
     seed: int = setting(0, doc="seed of 'random_circle'")
 
     def check(self, prefix: str) -> None:
-        """Grid layouts need an odd size >= 3."""
+        """Grid layouts need an odd size >= 3; 'file' needs a positions file."""
         if self.layout in ("grid", "grid_free", "line") and (self.size < 3 or self.size % 2 == 0):
             raise ConfigError(f"{prefix}.size", self.size, "an odd integer >= 3")
+        if self.layout == "file" and not self.positions_file:
+            raise ConfigError(f"{prefix}.positions_file", self.positions_file,
+                              "a text file of x_m y_m columns when layout = 'file'")
 
 
 @dataclass(frozen=True)
 class DesignConfig:
-    """Antenna-weight design (Eq. fobj)."""
+    """Antenna-weight design (Eq. fobj; see :mod:`eorinfer.design.objective`)."""
 
-    target: Literal["gaussian"] = setting("gaussian", doc="target station beam")
+    target: Literal["gaussian", "profile"] = setting(
+        "gaussian", doc="target station beam: Gaussian in zenith angle, or a tabulated profile")
     theta_b_deg: float = setting(15.0, doc="target Gaussian width in zenith angle", unit="deg",
                                  gt=0)
+    target_file: str | None = setting(None, doc="text file 'zenith_deg power' ('profile')")
     optimizer: Literal["fast", "pso", "idft"] = setting("fast", doc="weight optimiser")
+    coupling: Literal["independent", "warm_start", "joint"] = setting(
+        "joint", doc="channel coupling: each channel alone, warm starts along frequency, or "
+        "weights as smooth polynomials of frequency fitted over all channels at once ('fast')")
+    joint_degree: int = setting(8, doc="polynomial degree in frequency of the weights "
+                                "('joint')", ge=0, le=20)
     nside: int = setting(32, doc="HEALPix resolution of the objective integral", gt=0)
-    smoothness: float = setting(0.0, doc="penalty on weight changes between channels", ge=0)
-    eta_penalty: float = setting(0.0, doc="penalty weight on eta_max^2", ge=0)
+    main_lobe_db: float = setting(-20.0, doc="main lobe = where the target exceeds this level "
+                                  "(for the sidelobe metric)", unit="dB", lt=0)
+    smoothness: float = setting(0.0, doc="penalty on the change of the normalised beam between "
+                                "neighbouring channels (warm_start)", ge=0)
+    eta_penalty: float = setting(0.0, doc="penalty weight on eta_max^2 of the full array", ge=0)
+    max_iterations: int = setting(200, doc="iteration cap of the fast optimiser", ge=1)
     pso_particles: int = setting(40, doc="PSO swarm size", ge=2)
     pso_iterations: int = setting(200, doc="PSO iterations", ge=1)
+    pso_c1: float = setting(0.5, doc="PSO cognitive coefficient", ge=0)
+    pso_c2: float = setting(0.3, doc="PSO social coefficient", ge=0)
+    pso_w: float = setting(0.9, doc="PSO inertia", ge=0)
+    pso_spread: float = setting(0.1, doc="initial swarm spread around the IDFT guess (relative "
+                                "to the guess rms)", gt=0)
     workers: int = setting(0, doc="process-pool size (0 = all cores)", ge=0)
     seed: int = setting(0, doc="seed of stochastic optimisers")
     file: str | None = setting(None, doc="reuse an existing design.nc instead of designing")
+
+    def check(self, prefix: str) -> None:
+        """A 'profile' target needs its file."""
+        if self.target == "profile" and not self.target_file:
+            raise ConfigError(f"{prefix}.target_file", self.target_file,
+                              "a text file of 'zenith_deg power' rows when target = 'profile'")
 
 
 @dataclass(frozen=True)

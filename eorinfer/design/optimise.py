@@ -1,0 +1,501 @@
+"""Deterministic weight optimisers: IDFT guess, amplitude least squares, Levenberg-Marquardt.
+
+Three steps, each usable alone:
+
+1. :func:`idft_guess` - the paper's initial guess, the inverse DFT of the amplitude target
+   (element-compensated), w_a ~ sum_k Omega_k n_z,k A_k cos(phi_ka), normalised to w_ref = 1.
+2. :func:`amplitude_lstsq` - linear least squares of |g| G_a against sqrt(P_hat g2z) G_a(z)
+   (the amplitude form of the target; linear in w because both sides are).
+3. :func:`solve_channel` - Levenberg-Marquardt on Eq. fobj itself (same residuals and
+   normalisation as PSO, :mod:`eorinfer.design.objective`) with the analytic Jacobian,
+   optionally with a penalty on the change of the beam from a neighbouring channel and a
+   penalty on eta_max^2.
+
+:func:`solve_joint` fits all channels at once with the free weights as polynomials in frequency
+(Legendre basis of degree ``J - 1``), so the beam cannot jump between channels (see DESIGN.md,
+"A lesson from probing the design"). It is a small LM kernel (``init``/``step``) with a driver
+(``iterate``/``run``) in the style of STYLE.md item 4.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.polynomial import legendre
+
+from eorinfer._typing import FloatArray
+from eorinfer.design.layouts import Layout
+from eorinfer.design.objective import ChannelProblem
+
+
+def _amplitude_target(problem: ChannelProblem, floor: float = 1e-3) -> FloatArray:
+    g = problem.g2 / problem.g2z
+    return np.where(g > floor, np.sqrt(problem.target / np.maximum(g, floor)), 0.0)
+
+
+def idft_guess(problem: ChannelProblem) -> FloatArray:
+    """Inverse DFT of the element-compensated amplitude target (the paper's initial guess).
+
+    Parameters
+    ----------
+    problem : ChannelProblem
+
+    Returns
+    -------
+    ndarray, shape (n_free,)
+        Free parameters with the reference weight equal to 1.
+    """
+    a = problem.sqrt_omega**2 * np.cos(problem.zenith_angle_rad) * _amplitude_target(problem)
+    counts = np.maximum(problem.cz, 1.0)
+    w_free = (problem.cmat.T @ a) / counts
+    w_ref = float(problem.c0 @ a)
+    return w_free / w_ref
+
+
+def amplitude_lstsq(problem: ChannelProblem) -> FloatArray:
+    """Linear least squares on the amplitude target.
+
+    Minimises sum_k Omega_k [sqrt(g2_k) G_a(n_k) - sqrt(P_hat_k g2z) G_a(z)]^2 (+ the
+    imaginary part of G_a squared for non-symmetric layouts) over theta, with w_ref = 1.
+
+    Parameters
+    ----------
+    problem : ChannelProblem
+
+    Returns
+    -------
+    ndarray, shape (n_free,)
+    """
+    so = problem.sqrt_omega
+    sg = np.sqrt(problem.g2)
+    st = np.sqrt(problem.target * problem.g2z)
+    a = so[:, None] * (sg[:, None] * problem.cmat - st[:, None] * problem.cz[None, :])
+    b = -so * (sg * problem.c0 - st * problem.c0z)
+    if problem.smat is not None:
+        a = np.vstack([a, (so * sg)[:, None] * problem.smat])
+        b = np.concatenate([b, -so * sg * problem.s0])
+    theta, *_ = np.linalg.lstsq(a, b, rcond=None)
+    return theta
+
+
+@dataclass(frozen=True)
+class EtaPenalty:
+    """eta_max^2 of the full array as a differentiable function of the free weights.
+
+    Precomputes the baseline grouping of the layout (vectors rounded to 1 mm); see
+    :func:`eorinfer.design.objective.eta2_full` for the formula.
+    """
+
+    inverse: np.ndarray
+    counts: FloatArray
+    expansion: FloatArray
+    fixed: FloatArray
+
+    @classmethod
+    def from_layout(cls, layout: Layout) -> EtaPenalty:
+        """Precompute for ``layout``."""
+        dx = np.round(1000 * (layout.x_m[:, None] - layout.x_m[None, :])).astype(np.int64)
+        dy = np.round(1000 * (layout.y_m[:, None] - layout.y_m[None, :])).astype(np.int64)
+        _, inv, counts = np.unique(np.stack([dx.ravel(), dy.ravel()], 1), axis=0,
+                                   return_inverse=True, return_counts=True)
+        return cls(inverse=inv.ravel(), counts=counts.astype(float),
+                   expansion=layout.expansion(), fixed=layout.fixed())
+
+    def value_and_grad(self, theta: FloatArray) -> tuple[float, FloatArray]:
+        """eta_max^2 and its gradient with respect to theta (shape (n_free,))."""
+        w = self.fixed + self.expansion @ theta
+        ww = np.outer(w, w).ravel()
+        r = np.bincount(self.inverse, weights=ww, minlength=len(self.counts))
+        q = (r / self.counts)[self.inverse].reshape(len(w), len(w))
+        e = float(np.sum(r * r / self.counts))
+        s = float(w @ w)
+        d = s * s
+        grad_w = 2 * (q + q.T) @ w / d - e * 4 * s * w / d**2
+        return e / d, grad_w @ self.expansion
+
+
+@dataclass(frozen=True)
+class ChannelSolution:
+    """Result of one channel's optimisation.
+
+    Attributes
+    ----------
+    theta : ndarray, shape (n_free,)
+    objective : float
+        Eq. fobj (sr), without penalties.
+    nfev : int
+        Residual evaluations.
+    seconds : float
+        Wall time, s.
+    """
+
+    theta: FloatArray
+    objective: float
+    nfev: int
+    seconds: float
+
+
+@dataclass(frozen=True)
+class LMState:
+    """State of the Levenberg-Marquardt kernel.
+
+    Attributes
+    ----------
+    theta : ndarray, shape (n_free,)
+    residuals : ndarray, shape (n_res,)
+    cost : float
+        Sum of squared residuals.
+    damping : float
+        Damping relative to the largest squared singular value of the scaled Jacobian.
+    iteration : int
+    nfev : int
+        Residual evaluations so far.
+    converged : bool
+    """
+
+    theta: FloatArray
+    residuals: FloatArray
+    cost: float
+    damping: float
+    iteration: int
+    nfev: int
+    converged: bool
+
+
+class LevenbergMarquardt:
+    """Levenberg-Marquardt with column scaling, solved through one SVD per iteration.
+
+    Each step computes the SVD of the column-scaled Jacobian once; trying another damping
+    costs a residual evaluation only. Kernel (:meth:`init`, :meth:`step`) and driver
+    (:meth:`iterate`, :meth:`run`) are split as in STYLE.md item 4.
+
+    Parameters
+    ----------
+    fun : callable
+        theta (n_free,) -> residuals (n_res,).
+    jac : callable
+        theta -> Jacobian (n_res, n_free).
+    rtol : float
+        Converged when an accepted step lowers the cost by less than ``rtol`` relative.
+    method : {"normal", "svd"}
+        Solve the damped step through the eigen-decomposition of the scaled normal matrix
+        (fast) or the SVD of the scaled Jacobian (more accurate for ill-conditioned problems).
+    """
+
+    def __init__(self, fun: object, jac: object, rtol: float = 1e-6,
+                 method: str = "normal") -> None:
+        self.fun = fun
+        self.jac = jac
+        self.rtol = rtol
+        self.method = method
+
+    def init(self, theta0: FloatArray) -> LMState:
+        """State at ``theta0``."""
+        theta = np.asarray(theta0, float).copy()
+        r = self.fun(theta)
+        return LMState(theta, r, float(r @ r), 1e-6, 0, 1, False)
+
+    def step(self, state: LMState) -> LMState:
+        """One iteration: increase the damping until the cost drops (or give up)."""
+        jac = self.jac(state.theta)
+        d = np.linalg.norm(jac, axis=0)
+        d[d == 0] = 1.0
+        js = jac / d
+        if self.method == "svd":
+            u, sv, vt = np.linalg.svd(js, full_matrices=False)
+            ev, vecs, proj = sv * sv, vt.T, sv * (u.T @ state.residuals)
+        else:  # normal equations, eigen-decomposed once so each damping costs O(n^2)
+            ev, vecs = np.linalg.eigh(js.T @ js)
+            ev = np.maximum(ev, 0.0)
+            proj = vecs.T @ (js.T @ state.residuals)
+        s2max = float(ev.max()) if ev.size else 1.0
+        mu = state.damping
+        nfev = state.nfev
+        for _ in range(40):
+            lam = mu * s2max
+            delta = -(vecs @ (proj / (ev + lam))) / d
+            trial = state.theta + delta
+            r = self.fun(trial)
+            nfev += 1
+            cost = float(r @ r)
+            if np.isfinite(cost) and cost < state.cost:
+                small = (state.cost - cost) <= self.rtol * state.cost
+                tiny = np.linalg.norm(delta) <= 1e-14 * (1 + np.linalg.norm(state.theta))
+                return LMState(trial, r, cost, max(mu / 5, 1e-15), state.iteration + 1, nfev,
+                               bool(small or tiny))
+            mu *= 8
+        return LMState(state.theta, state.residuals, state.cost, mu, state.iteration + 1, nfev,
+                       True)
+
+    def iterate(self, state: LMState, max_iterations: int) -> Iterator[LMState]:
+        """Yield states until convergence or ``max_iterations`` steps."""
+        for _ in range(max_iterations):
+            state = self.step(state)
+            yield state
+            if state.converged:
+                return
+
+    def run(self, theta0: FloatArray, max_iterations: int = 200) -> LMState:
+        """Drive :meth:`iterate` and return the last state."""
+        last = first = self.init(theta0)
+        for state in self.iterate(first, max_iterations):
+            last = state
+        return last
+
+
+def channel_residuals(problem: ChannelProblem, *, prev_beam: FloatArray | None = None,
+                      smoothness: float = 0.0, eta: EtaPenalty | None = None,
+                      eta_penalty: float = 0.0) -> tuple[object, object]:
+    """Residual and Jacobian functions of one channel, penalties included.
+
+    The residual vector is [sqrt(Omega)(P~ - P_hat), sqrt(lambda Omega)(P~ - P~_prev),
+    sqrt(mu) eta_max]; its squared norm is Eq. fobj + lambda * beam change + mu eta_max^2.
+
+    Returns
+    -------
+    (callable, callable)
+        ``fun(theta) -> (n_res,)`` and ``jac(theta) -> (n_res, n_free)``.
+    """
+    lam = float(smoothness) if prev_beam is not None else 0.0
+    mu = float(eta_penalty) if eta is not None else 0.0
+
+    def fun(theta: FloatArray) -> FloatArray:
+        parts = [problem.residuals(theta)]
+        if lam > 0:
+            parts.append(np.sqrt(lam) * problem.sqrt_omega * (problem.beam(theta) - prev_beam))
+        if mu > 0:
+            parts.append(np.array([np.sqrt(mu * eta.value_and_grad(theta)[0])]))
+        return np.concatenate(parts) if len(parts) > 1 else parts[0]
+
+    def jac(theta: FloatArray) -> FloatArray:
+        j = problem.jacobian(theta)
+        parts = [j]
+        if lam > 0:
+            parts.append(np.sqrt(lam) * j)
+        if mu > 0:
+            e2, g = eta.value_and_grad(theta)
+            parts.append((np.sqrt(mu) * g / (2 * np.sqrt(e2)))[None, :])
+        return np.vstack(parts) if len(parts) > 1 else j
+
+    return fun, jac
+
+
+def solve_channel(problem: ChannelProblem, theta0: FloatArray | None = None, *,
+                  max_iterations: int = 200, prev_beam: FloatArray | None = None,
+                  smoothness: float = 0.0, eta: EtaPenalty | None = None,
+                  eta_penalty: float = 0.0) -> ChannelSolution:
+    """Levenberg-Marquardt on Eq. fobj (plus optional penalties) with the analytic Jacobian.
+
+    Parameters
+    ----------
+    problem : ChannelProblem
+    theta0 : ndarray, shape (n_free,), optional
+        Start (default: :func:`amplitude_lstsq`).
+    max_iterations : int
+        Cap on LM iterations.
+    prev_beam : ndarray, shape (n_pix,), optional
+        Normalised beam of the neighbouring channel; with ``smoothness`` = lambda > 0 the
+        objective gains lambda sum Omega (P~ - P~_prev)^2.
+    smoothness : float
+        lambda (dimensionless).
+    eta : EtaPenalty, optional
+    eta_penalty : float
+        mu: the objective gains mu eta_max^2.
+
+    Returns
+    -------
+    ChannelSolution
+        ``objective`` is Eq. fobj alone (without penalties), comparable with PSO's.
+    """
+    t0 = time.perf_counter()
+    x0 = amplitude_lstsq(problem) if theta0 is None else np.asarray(theta0, float)
+    fun, jac = channel_residuals(problem, prev_beam=prev_beam, smoothness=smoothness, eta=eta,
+                                 eta_penalty=eta_penalty)
+    state = LevenbergMarquardt(fun, jac).run(x0, max_iterations)
+    return ChannelSolution(theta=state.theta, objective=float(problem.objective(state.theta)),
+                           nfev=state.nfev, seconds=time.perf_counter() - t0)
+
+
+def solve_sequence(problems: Sequence[ChannelProblem], *, max_iterations: int = 200,
+                   smoothness: float = 0.0, eta: EtaPenalty | None = None,
+                   eta_penalty: float = 0.0, start: Sequence[FloatArray | None] | None = None,
+                   ) -> Iterator[ChannelSolution]:
+    """Channels in order, each warm-started from the previous solution.
+
+    Parameters
+    ----------
+    problems : sequence of ChannelProblem
+        In frequency order.
+    max_iterations, smoothness, eta, eta_penalty
+        As :func:`solve_channel`; ``smoothness`` couples each channel to the previous one.
+    start : sequence, optional
+        Already-solved thetas (None where not yet solved), for resuming.
+
+    Yields
+    ------
+    ChannelSolution
+        One per channel, in order (a given ``start`` entry is re-evaluated, not re-solved).
+    """
+    prev: FloatArray | None = None
+    prev_beam: FloatArray | None = None
+    for i, prob in enumerate(problems):
+        done = None if start is None else start[i]
+        if done is not None:
+            theta = np.asarray(done, float)
+            sol = ChannelSolution(theta, float(prob.objective(theta)), 0, 0.0)
+        else:
+            sol = solve_channel(prob, prev, max_iterations=max_iterations, prev_beam=prev_beam,
+                                smoothness=smoothness, eta=eta, eta_penalty=eta_penalty)
+        prev, prev_beam = sol.theta, prob.beam(sol.theta)
+        yield sol
+
+
+# --------------------------------------------------------------------------------------------
+# Joint fit: theta(nu) = B b(nu), Legendre basis b in scaled frequency
+# --------------------------------------------------------------------------------------------
+
+
+def legendre_basis(freq_mhz: FloatArray, n_terms: int) -> FloatArray:
+    """Legendre polynomials P_0..P_{J-1} of the frequency scaled to [-1, 1], shape (F, J)."""
+    f = np.asarray(freq_mhz, float)
+    span = f.max() - f.min()
+    x = np.zeros_like(f) if span == 0 else 2 * (f - f.min()) / span - 1
+    return legendre.legvander(x, n_terms - 1)
+
+
+@dataclass(frozen=True)
+class JointState:
+    """State of the joint LM kernel.
+
+    Attributes
+    ----------
+    coeffs : ndarray, shape (n_free, J)
+        theta(nu) = coeffs @ b(nu).
+    cost : float
+        Sum over channels of Eq. fobj, sr.
+    damping : float
+        LM damping mu (relative to diag(H)).
+    iteration : int
+    converged : bool
+    """
+
+    coeffs: FloatArray
+    cost: float
+    damping: float
+    iteration: int
+    converged: bool
+
+
+class JointLM:
+    """Levenberg-Marquardt over all channels with polynomial-in-frequency weights.
+
+    The Gauss-Newton matrix is assembled channel by channel as
+    H = sum_nu (J_nu^T J_nu) kron (b_nu b_nu^T) and g = sum_nu (J_nu^T r_nu) kron b_nu, so
+    memory stays O((n_free J)^2).
+
+    Parameters
+    ----------
+    problems : sequence of ChannelProblem
+        One per channel, same layout.
+    basis : ndarray, shape (n_chan, J)
+        Frequency basis values.
+    rtol : float
+        Stop when a step lowers the cost by less than ``rtol`` relative.
+    """
+
+    def __init__(self, problems: Sequence[ChannelProblem], basis: FloatArray,
+                 rtol: float = 1e-9) -> None:
+        self.problems = list(problems)
+        self.basis = np.asarray(basis, float)
+        self.rtol = rtol
+
+    def thetas(self, coeffs: FloatArray) -> FloatArray:
+        """Per-channel parameters, shape (n_chan, n_free)."""
+        return self.basis @ coeffs.T
+
+    def cost(self, coeffs: FloatArray) -> float:
+        """Total objective (sr)."""
+        th = self.thetas(coeffs)
+        return float(sum(p.objective(t) for p, t in zip(self.problems, th)))
+
+    def init(self, thetas: FloatArray) -> JointState:
+        """Start from per-channel solutions projected onto the basis (least squares)."""
+        coeffs, *_ = np.linalg.lstsq(self.basis, np.asarray(thetas, float), rcond=None)
+        coeffs = coeffs.T
+        return JointState(coeffs, self.cost(coeffs), 1e-3, 0, False)
+
+    def _normal_equations(self, coeffs: FloatArray) -> tuple[FloatArray, FloatArray]:
+        nf, nj = coeffs.shape
+        h = np.zeros((nf * nj, nf * nj))
+        g = np.zeros(nf * nj)
+        for prob, th, b in zip(self.problems, self.thetas(coeffs), self.basis):
+            jac = prob.jacobian(th)
+            r = prob.residuals(th)
+            h += np.kron(jac.T @ jac, np.outer(b, b))
+            g += np.kron(jac.T @ r, b)
+        return h, g
+
+    def step(self, state: JointState) -> JointState:
+        """One accepted LM step (the damping grows until the cost decreases)."""
+        h, g = self._normal_equations(state.coeffs)
+        diag = np.diag(h).copy()
+        diag[diag <= 0] = 1.0
+        mu = state.damping
+        for _ in range(30):
+            try:
+                delta = np.linalg.solve(h + mu * np.diag(diag), -g)
+            except np.linalg.LinAlgError:
+                mu *= 10
+                continue
+            trial = state.coeffs + delta.reshape(state.coeffs.shape)
+            cost = self.cost(trial)
+            if np.isfinite(cost) and cost < state.cost:
+                converged = (state.cost - cost) < self.rtol * state.cost
+                return JointState(trial, cost, max(mu / 3, 1e-12), state.iteration + 1,
+                                  converged)
+            mu *= 4
+        return JointState(state.coeffs, state.cost, mu, state.iteration + 1, True)
+
+    def iterate(self, state: JointState, max_iterations: int) -> Iterator[JointState]:
+        """Yield states until convergence or ``max_iterations`` steps."""
+        for _ in range(max_iterations):
+            state = self.step(state)
+            yield state
+            if state.converged:
+                return
+
+    def run(self, thetas: FloatArray, max_iterations: int = 100) -> JointState:
+        """Drive :meth:`iterate` to the end and return the last state."""
+        last = first = self.init(thetas)
+        for state in self.iterate(first, max_iterations):
+            last = state
+        return last
+
+
+def solve_joint(problems: Sequence[ChannelProblem], freq_mhz: FloatArray, start: FloatArray, *,
+                degree: int = 8, max_iterations: int = 100) -> tuple[FloatArray, JointState]:
+    """Weights as degree-``degree`` polynomials in frequency, fitted to all channels at once.
+
+    Parameters
+    ----------
+    problems : sequence of ChannelProblem
+        One per channel of ``freq_mhz``.
+    freq_mhz : ndarray, shape (n_chan,)
+    start : ndarray, shape (n_chan, n_free)
+        Per-channel solutions (e.g. from :func:`solve_sequence`) to start from.
+    degree : int
+        Polynomial degree; capped at n_chan - 1.
+    max_iterations : int
+
+    Returns
+    -------
+    thetas : ndarray, shape (n_chan, n_free)
+    state : JointState
+    """
+    nj = min(degree + 1, len(freq_mhz))
+    lm = JointLM(problems, legendre_basis(freq_mhz, nj))
+    state = lm.run(start, max_iterations)
+    return lm.thetas(state.coeffs), state

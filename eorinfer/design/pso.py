@@ -1,0 +1,175 @@
+"""Particle swarm optimisation of Eq. fobj through ``pyswarms`` (the paper's method).
+
+This is the only module that imports pyswarms. The swarm is the pyswarms global-best PSO
+(star topology), driven here step by step from its backend (``create_swarm``,
+``compute_pbest``, ``Star.compute_gbest/compute_velocity/compute_position``) so that the loop
+has the kernel/driver split of STYLE.md item 4: :meth:`PSO.init` and :meth:`PSO.step` are the
+kernel, :meth:`PSO.iterate` yields each state and :meth:`PSO.run` exhausts it.
+
+Reproducibility
+---------------
+pyswarms draws its random numbers from numpy's *global* legacy generator. The package never
+seeds that generator globally. Instead
+
+- the initial positions are drawn from our own :class:`numpy.random.Generator` (a Gaussian
+  cloud around the IDFT guess) and passed as ``init_pos``, and
+- every call into pyswarms runs inside :func:`_legacy_state`, which saves the global legacy
+  state, installs a state derived from our Generator, and restores the caller's state
+  afterwards.
+
+A run is therefore a deterministic function of the seed, and code outside this module sees
+the global generator untouched. (Threads that use the global generator concurrently would
+still interleave with it: run PSO channels in processes, as :mod:`eorinfer.design.parallel`
+does.)
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from eorinfer._typing import FloatArray
+from eorinfer.design.objective import ChannelProblem
+from eorinfer.utils.random import SeedLike, as_rng
+
+
+@contextlib.contextmanager
+def _legacy_state(rng: np.random.Generator) -> Iterator[None]:
+    """Run pyswarms with a global legacy RNG state drawn from ``rng``; restore it after."""
+    saved = np.random.get_state()  # noqa: NPY002 - save, never seed, the global state
+    seed = int(rng.integers(0, 2**32 - 1))
+    np.random.set_state(np.random.RandomState(seed).get_state())  # noqa: NPY002 - local, restored
+    try:
+        yield
+    finally:
+        np.random.set_state(saved)  # noqa: NPY002 - restore the caller state
+
+
+@dataclass
+class PSOState:
+    """Mutable swarm state of one channel (a pyswarms ``Swarm`` plus bookkeeping).
+
+    Attributes
+    ----------
+    swarm : pyswarms.backend.swarms.Swarm
+    iteration : int
+    nfev : int
+        Objective evaluations (particles times iterations).
+    """
+
+    swarm: object
+    iteration: int
+    nfev: int
+
+    @property
+    def best_cost(self) -> float:
+        """Best objective found so far, sr."""
+        return float(self.swarm.best_cost)
+
+    @property
+    def best_pos(self) -> FloatArray:
+        """Best parameters found so far, shape (n_free,)."""
+        return np.asarray(self.swarm.best_pos, float)
+
+
+@dataclass(frozen=True)
+class PSOResult:
+    """Outcome of :meth:`PSO.run`.
+
+    Attributes
+    ----------
+    theta : ndarray, shape (n_free,)
+    objective : float
+        Eq. fobj at ``theta``, sr.
+    history : ndarray, shape (n_iter,)
+        Best cost after each iteration.
+    nfev : int
+    seconds : float
+    """
+
+    theta: FloatArray
+    objective: float
+    history: FloatArray
+    nfev: int
+    seconds: float
+
+
+class PSO:
+    """Global-best PSO on one channel's objective.
+
+    Parameters
+    ----------
+    problem : ChannelProblem
+    n_particles : int
+        Swarm size.
+    c1, c2, w : float
+        Cognitive, social and inertia coefficients (pyswarms ``options``).
+    spread : float
+        Standard deviation of the initial cloud around the guess, relative to the rms of the
+        guess.
+    """
+
+    def __init__(self, problem: ChannelProblem, *, n_particles: int = 40, c1: float = 0.5,
+                 c2: float = 0.3, w: float = 0.9, spread: float = 0.1) -> None:
+        from pyswarms.backend.topology import Star
+
+        self.problem = problem
+        self.n_particles = int(n_particles)
+        self.options = {"c1": float(c1), "c2": float(c2), "w": float(w)}
+        self.spread = float(spread)
+        self.topology = Star()
+
+    def init(self, guess: FloatArray, rng: SeedLike = None) -> PSOState:
+        """Create the swarm around ``guess`` (particle 0 sits exactly on it)."""
+        import pyswarms.backend as psb
+
+        gen = as_rng(rng)
+        guess = np.asarray(guess, float)
+        scale = self.spread * max(float(np.sqrt(np.mean(guess**2))), 1e-3)
+        pos = guess + scale * gen.standard_normal((self.n_particles, guess.size))
+        pos[0] = guess
+        self._rng = gen
+        with _legacy_state(gen):
+            swarm = psb.create_swarm(n_particles=self.n_particles, dimensions=guess.size,
+                                     options=self.options, init_pos=pos)
+        swarm.current_cost = self.problem.objective(swarm.position)
+        swarm.pbest_pos, swarm.pbest_cost = swarm.position.copy(), swarm.current_cost.copy()
+        swarm.best_pos, swarm.best_cost = self.topology.compute_gbest(swarm)
+        return PSOState(swarm, 0, self.n_particles)
+
+    def step(self, state: PSOState) -> PSOState:
+        """Move the particles once, evaluate, update personal and global bests."""
+        import pyswarms.backend as psb
+
+        swarm = state.swarm
+        with _legacy_state(self._rng):
+            swarm.velocity = self.topology.compute_velocity(swarm)
+            swarm.position = self.topology.compute_position(swarm)
+        swarm.current_cost = self.problem.objective(swarm.position)
+        swarm.pbest_pos, swarm.pbest_cost = psb.compute_pbest(swarm)
+        best_pos, best_cost = self.topology.compute_gbest(swarm)
+        if best_cost < swarm.best_cost:
+            swarm.best_pos, swarm.best_cost = best_pos, best_cost
+        return PSOState(swarm, state.iteration + 1, state.nfev + self.n_particles)
+
+    def iterate(self, state: PSOState, iterations: int) -> Iterator[PSOState]:
+        """Yield the state after each of ``iterations`` steps."""
+        for _ in range(iterations):
+            state = self.step(state)
+            yield state
+
+    def run(self, guess: FloatArray, iterations: int = 200, rng: SeedLike = None) -> PSOResult:
+        """Drive :meth:`iterate` from ``guess`` and return the best point."""
+        t0 = time.perf_counter()
+        state = self.init(guess, rng)
+        history = []
+        for state in self.iterate(state, iterations):  # noqa: B020 - state is re-bound on purpose
+            history.append(state.best_cost)
+        theta = state.best_pos
+        return PSOResult(theta=theta, objective=float(self.problem.objective(theta)),
+                         history=np.asarray(history), nfev=state.nfev,
+                         seconds=time.perf_counter() - t0)

@@ -1,0 +1,402 @@
+"""Design driver: a configuration in, a :class:`~eorinfer.design.products.DesignProduct` out.
+
+:func:`run_design` builds the layout, the target and the element pattern, optimises the
+weights of every channel (IDFT, PSO or the fast optimiser, see ``design.optimizer`` and
+``design.coupling``), prunes redundant baselines and computes eta_max when the pruning and
+noise modules are available, and returns the product. With ``outdir`` it checkpoints every
+finished channel to ``design_checkpoint.npz`` (atomically), so a killed run resumes without
+redoing them.
+
+Channel coupling (``design.coupling``, fast optimiser)
+------------------------------------------------------
+- ``independent``: each channel alone from its own least-squares start (parallel).
+- ``warm_start``: channels in increasing frequency, each started from the previous solution,
+  with the optional beam-change penalty ``design.smoothness`` (sequential).
+- ``joint`` (default): the warm-start solutions are projected on Legendre polynomials of
+  frequency of degree ``design.joint_degree`` and refined jointly over all channels, so the
+  weights and the beam vary smoothly with frequency (DESIGN.md, "A lesson from probing the
+  design").
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from eorinfer._typing import FloatArray
+from eorinfer.beam.base import Beam
+from eorinfer.config.core import to_dict
+from eorinfer.design.layouts import Layout, make_layout
+from eorinfer.design.objective import (
+    ChannelProblem,
+    PixelSet,
+    build_problem,
+    fold_quadrant,
+    full_pixels,
+)
+from eorinfer.design.optimise import (
+    EtaPenalty,
+    amplitude_lstsq,
+    idft_guess,
+    solve_channel,
+    solve_joint,
+    solve_sequence,
+)
+from eorinfer.design.parallel import imap_channels
+from eorinfer.design.products import DesignProduct, read_design
+from eorinfer.design.targets import make_target
+from eorinfer.errors import ConfigError, InputError
+from eorinfer.geometry import hemisphere
+from eorinfer.utils.io import atomic_write_with
+from eorinfer.utils.provenance import config_hash
+from eorinfer.utils.random import spawn
+
+CHECKPOINT = "design_checkpoint.npz"
+NORMALISATION = ("P~ = P / P(zenith) and the target = 1 at the zenith; f = sum_k Omega_k "
+                 "(P~_k - P_hat_k)^2 over the upper hemisphere (sr)")
+
+
+def element_beam(cfg: Any) -> Beam:
+    """The element pattern of the design: ``beam.element`` built by the beam factory."""
+    from eorinfer.beam.factory import make_element
+
+    return make_element(dataclasses.replace(cfg.beam, kind=cfg.beam.element))
+
+
+def _check_freqs(freq_mhz: FloatArray) -> FloatArray:
+    f = np.atleast_1d(np.asarray(freq_mhz, float))
+    if f.size == 0 or not np.all(np.isfinite(f)) or np.any(f <= 0):
+        raise ConfigError("freqs", f.tolist(), "channel frequencies > 0 MHz")
+    return f
+
+
+def _pixels(layout: Layout, element: Beam, freq_mhz: FloatArray,
+            nside: int) -> tuple[PixelSet, bool]:
+    """Objective pixels, folded to one quadrant when layout and element allow it exactly."""
+    hemi = hemisphere(nside)
+    if not (layout.kind in ("grid", "line") and layout.symmetric):
+        return full_pixels(hemi.n, hemi.domega_sr), False
+    probe = freq_mhz[[0, len(freq_mhz) // 2, -1]]
+    n = hemi.n
+    mirrors = [n * np.array([-1, 1, 1]), n * np.array([1, -1, 1])]
+    g = element.power(probe, n)
+    for m in mirrors:
+        if not np.allclose(element.power(probe, m), g, rtol=1e-6, atol=1e-9 * g.max()):
+            return full_pixels(hemi.n, hemi.domega_sr), False
+    return fold_quadrant(hemi.n, hemi.domega_sr)[0], True
+
+
+def _problem(layout: Layout, freq: float, pixels: PixelSet, g2: FloatArray, g2z: float,
+             target: FloatArray) -> ChannelProblem:
+    if not g2z > 0:
+        raise InputError(f"design: the element power at the zenith is {g2z} at {freq} MHz; "
+                         "the objective normalises to the zenith value and needs it > 0")
+    return build_problem(layout, freq, pixels, g2, g2z, target)
+
+
+def _fast_job(layout: Layout, freq: float, pixels: PixelSet, g2: FloatArray, g2z: float,
+              target: FloatArray, max_iter: int, eta_penalty: float) -> tuple:
+    prob = _problem(layout, freq, pixels, g2, g2z, target)
+    eta = EtaPenalty.from_layout(layout) if eta_penalty > 0 else None
+    sol = solve_channel(prob, amplitude_lstsq(prob), max_iterations=max_iter, eta=eta,
+                        eta_penalty=eta_penalty)
+    return sol.theta, sol.objective, sol.seconds, sol.nfev
+
+
+def _pso_job(layout: Layout, freq: float, pixels: PixelSet, g2: FloatArray, g2z: float,
+             target: FloatArray, options: dict[str, Any], rng: np.random.Generator) -> tuple:
+    from eorinfer.design.pso import PSO
+
+    prob = _problem(layout, freq, pixels, g2, g2z, target)
+    pso = PSO(prob, n_particles=options["particles"], c1=options["c1"], c2=options["c2"],
+              w=options["w"], spread=options["spread"])
+    res = pso.run(idft_guess(prob), options["iterations"], rng=rng)
+    return res.theta, res.objective, res.seconds, res.nfev
+
+
+def _idft_job(layout: Layout, freq: float, pixels: PixelSet, g2: FloatArray, g2z: float,
+              target: FloatArray) -> tuple:
+    t0 = time.perf_counter()
+    prob = _problem(layout, freq, pixels, g2, g2z, target)
+    theta = idft_guess(prob)
+    return theta, float(prob.objective(theta)), time.perf_counter() - t0, 1
+
+
+class _Checkpoint:
+    """Per-channel results in ``design_checkpoint.npz``, keyed by the configuration hash."""
+
+    def __init__(self, outdir: str | Path | None, key: str, n_chan: int, n_free: int) -> None:
+        self.path = None if outdir is None else Path(outdir) / CHECKPOINT
+        self.key = key
+        self.theta = np.full((n_chan, n_free), np.nan)
+        self.info = np.full((n_chan, 3), np.nan)  # objective, seconds, nfev
+        self.stage = "channels"
+        if self.path is not None and self.path.is_file():
+            with np.load(self.path, allow_pickle=False) as data:
+                if str(data["key"]) == key and data["theta"].shape == self.theta.shape:
+                    self.theta, self.info = data["theta"], data["info"]
+                    self.stage = str(data["stage"])
+
+    def done(self, i: int) -> bool:
+        return bool(np.all(np.isfinite(self.theta[i])))
+
+    def put(self, i: int, theta: FloatArray, objective: float, seconds: float,
+            nfev: int) -> None:
+        self.theta[i] = theta
+        self.info[i] = (objective, seconds, nfev)
+        self.save()
+
+    def save(self) -> None:
+        if self.path is None:
+            return
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+
+        def write(tmp: Path) -> None:
+            with open(tmp, "wb") as fh:
+                np.savez(fh, key=self.key, theta=self.theta, info=self.info, stage=self.stage)
+
+        atomic_write_with(self.path, write)
+
+
+def _save_npy(path: Path, array: FloatArray) -> None:
+    with open(path, "wb") as fh:
+        np.save(fh, array)
+
+
+def _design_key(cfg: Any) -> str:
+    body = {"freqs": to_dict(cfg.freqs), "array": to_dict(cfg.array),
+            "design": to_dict(cfg.design), "element": cfg.beam.element,
+            "beam": to_dict(cfg.beam)}
+    body["design"].pop("workers", None)
+    return config_hash(body)
+
+
+def _prune_and_eta(cfg: Any, layout: Layout, weights: FloatArray) -> tuple[np.ndarray, FloatArray,
+                                                                         dict[str, Any]]:
+    """Kept antennas (pruning module) and eta_max(freq) (noise module), where available."""
+    kept = np.ones(layout.n_antennas, bool)
+    info: dict[str, Any] = {}
+    try:
+        from eorinfer.design import noise
+    except ImportError:
+        return kept, np.full(len(weights), np.nan), {"eta_max": "noise module not available"}
+    if layout.p is not None and cfg.prune.strategy != "none":
+        try:
+            from eorinfer.design.pruning import prune
+        except ImportError:
+            info["prune"] = "pruning module not available"
+        else:
+            res = prune(layout.p, layout.q, cfg.prune.strategy, order=cfg.prune.order,
+                        budget=cfg.prune.budget, weights=weights, seed=cfg.prune.seed)
+            kept = np.asarray(res.kept, bool)
+            info["prune"] = {"strategy": res.strategy, "n_kept": int(res.n),
+                             "n_baselines": int(res.n_baselines)}
+    if layout.p is not None:
+        eta = noise.eta_max(layout.p, layout.q, weights, kept)
+    else:
+        eta = noise.eta_max_positions(layout.x_m, layout.y_m, weights, kept)
+    return kept, np.atleast_1d(np.asarray(eta, float)), info
+
+
+def run_design(cfg: Any, *, progress: bool = False, outdir: str | Path | None = None,
+               element: Beam | None = None) -> DesignProduct:
+    """Design the antenna weights of every channel of ``cfg``.
+
+    Parameters
+    ----------
+    cfg : AnalysisConfig
+        Uses ``freqs``, ``array``, ``design``, ``beam.element`` (and ``beam.*`` element
+        settings) and ``prune``. With ``design.file`` set, that design.nc is read, checked
+        against the configuration and returned instead.
+    progress : bool
+        Print one line per finished channel on stderr.
+    outdir : path, optional
+        Folder for the resume checkpoint (``design_checkpoint.npz``).
+    element : Beam, optional
+        Element pattern to use instead of the one ``beam.element`` describes.
+
+    Returns
+    -------
+    DesignProduct
+        weights (freq, antenna) with w_ref = 1, layout, kept antennas, eta_max (NaN when the
+        noise module is unavailable), per-channel objective and max_dev_db, settings, timings.
+    """
+    if cfg.design.file:
+        product = read_design(cfg.design.file)
+        check_design_matches(product, cfg)
+        return product
+    t_start = time.perf_counter()
+    dcfg = cfg.design
+    freq = _check_freqs(cfg.freqs.grid())
+    layout = make_layout(cfg.array)
+    target_fn = make_target(dcfg)
+    elem = element if element is not None else element_beam(cfg)
+    pixels, folded = _pixels(layout, elem, freq, dcfg.nside)
+    g2 = elem.power(freq, pixels.n)
+    g2z = elem.power(freq, np.array([[0.0, 0.0, 1.0]]))[:, 0]
+    target = target_fn(pixels.n)
+    t_setup = time.perf_counter() - t_start
+
+    ckpt = _Checkpoint(outdir, _design_key(cfg), len(freq), layout.n_free)
+    todo = [i for i in range(len(freq)) if not ckpt.done(i)]
+    base = [(layout, float(freq[i]), pixels, g2[i], float(g2z[i]), target) for i in todo]
+    coupling = dcfg.coupling if dcfg.optimizer == "fast" else "independent"
+    t0 = time.perf_counter()
+
+    def report(i: int) -> None:
+        if progress:
+            import sys
+
+            print(f"design: {freq[i]:g} MHz  f = {ckpt.info[i, 0]:.3e} sr  "
+                  f"({ckpt.info[i, 1]:.2f} s)", file=sys.stderr, flush=True)
+
+    if dcfg.optimizer == "idft":
+        jobs = [(*b,) for b in base]
+        fn = _idft_job
+    elif dcfg.optimizer == "pso":
+        opts = {"particles": dcfg.pso_particles, "iterations": dcfg.pso_iterations,
+                "c1": dcfg.pso_c1, "c2": dcfg.pso_c2, "w": dcfg.pso_w,
+                "spread": dcfg.pso_spread}
+        rngs = spawn(dcfg.seed, len(freq))
+        jobs = [(*b, opts, rngs[i]) for b, i in zip(base, todo)]
+        fn = _pso_job
+    else:
+        jobs = [(*b, dcfg.max_iterations, dcfg.eta_penalty) for b in base]
+        fn = _fast_job
+    if coupling == "independent":
+        for k, (theta, obj, secs, nfev) in imap_channels(fn, jobs, workers=dcfg.workers):
+            ckpt.put(todo[k], theta, obj, secs, nfev)
+            report(todo[k])
+    problems = [_problem(layout, float(f), pixels, g2[i], float(g2z[i]), target)
+                for i, f in enumerate(freq)]
+    if coupling in ("warm_start", "joint"):
+        eta = EtaPenalty.from_layout(layout) if dcfg.eta_penalty > 0 else None
+        start = [ckpt.theta[i] if ckpt.done(i) else None for i in range(len(freq))]
+        seq = solve_sequence(problems, max_iterations=dcfg.max_iterations,
+                             smoothness=dcfg.smoothness, eta=eta, eta_penalty=dcfg.eta_penalty,
+                             start=start)
+        for i, sol in enumerate(seq):
+            if not ckpt.done(i):
+                ckpt.put(i, sol.theta, sol.objective, sol.seconds, sol.nfev)
+                report(i)
+    t_channels = time.perf_counter() - t0
+    thetas = ckpt.theta.copy()
+    joint_info: dict[str, Any] = {}
+    t_joint = 0.0
+    if coupling == "joint" and len(freq) > 1:
+        tj = time.perf_counter()
+        if ckpt.stage == "joint_done" and Path(str(ckpt.path) + ".joint.npy").is_file():
+            thetas = np.load(str(ckpt.path) + ".joint.npy")
+        else:
+            thetas, state = solve_joint(problems, freq, thetas, degree=dcfg.joint_degree,
+                                        max_iterations=dcfg.max_iterations)
+            joint_info = {"iterations": state.iteration, "cost": state.cost,
+                          "degree": min(dcfg.joint_degree, len(freq) - 1)}
+            if ckpt.path is not None:
+                atomic_write_with(Path(str(ckpt.path) + ".joint.npy"),
+                                  lambda tmp: _save_npy(tmp, thetas))
+                ckpt.stage = "joint_done"
+                ckpt.save()
+        t_joint = time.perf_counter() - tj
+    objective = np.array([p.objective(t) for p, t in zip(problems, thetas)])
+    max_dev = np.array([p.max_dev_db(t, dcfg.main_lobe_db) for p, t in zip(problems, thetas)])
+    weights = layout.expand(thetas)
+    tp = time.perf_counter()
+    kept, eta, prune_info = _prune_and_eta(cfg, layout, weights)
+    t_prune = time.perf_counter() - tp
+    settings = {"array": to_dict(cfg.array), "design": to_dict(dcfg),
+                "element": getattr(elem, "label", type(elem).__name__),
+                "target": target_fn.label, "normalisation": NORMALISATION,
+                "n_free": layout.n_free, "n_pixels": len(pixels.omega),
+                "quadrant_fold": folded, "coupling": coupling, "joint": joint_info,
+                **prune_info}
+    timings = {"total_s": time.perf_counter() - t_start, "setup_s": t_setup,
+               "channels_s": t_channels, "joint_s": t_joint, "prune_eta_s": t_prune,
+               "per_channel_s": ckpt.info[:, 1].tolist(),
+               "per_channel_nfev": ckpt.info[:, 2].tolist()}
+    return DesignProduct(
+        freq_mhz=freq, weights=weights, x_m=layout.x_m, y_m=layout.y_m, kept=kept,
+        eta_max=eta, p=layout.p, q=layout.q, objective=objective, max_dev_db=max_dev,
+        layout=layout.kind, size=layout.size, spacing_m=layout.spacing_m,
+        optimizer=dcfg.optimizer if dcfg.optimizer != "fast" else f"fast/{coupling}",
+        settings=settings, timings=timings)
+
+
+def check_design_matches(product: DesignProduct, cfg: Any) -> None:
+    """Raise unless ``product`` was made for the layout and channels of ``cfg``.
+
+    Raises
+    ------
+    ConfigError
+        Naming the first mismatch (layout kind, grid size, spacing, number of antennas,
+        positions or frequency channels).
+    """
+    acfg = cfg.array
+    src = cfg.design.file or "design.nc"
+    if product.layout != acfg.layout:
+        raise ConfigError("array.layout", acfg.layout,
+                          f"{product.layout!r}, the layout of {src}")
+    if acfg.layout in ("grid", "grid_free", "line"):
+        if product.size != acfg.size:
+            raise ConfigError("array.size", acfg.size, f"{product.size}, the grid size of {src}")
+        if not np.isclose(product.spacing_m, acfg.spacing_m):
+            raise ConfigError("array.spacing_m", acfg.spacing_m,
+                              f"{product.spacing_m} m, the spacing of {src}")
+    if acfg.layout == "random_circle" and product.n_antennas != acfg.n_antennas:
+        raise ConfigError("array.n_antennas", acfg.n_antennas,
+                          f"{product.n_antennas}, the number of antennas in {src}")
+    layout = make_layout(acfg)
+    if layout.n_antennas != product.n_antennas or not (
+            np.allclose(layout.x_m, product.x_m, atol=1e-6)
+            and np.allclose(layout.y_m, product.y_m, atol=1e-6)):
+        raise ConfigError("array", acfg.layout, f"the antenna positions stored in {src}")
+    freq = cfg.freqs.grid()
+    if freq.shape != product.freq_mhz.shape or not np.allclose(freq, product.freq_mhz):
+        raise ConfigError("freqs", f"{freq.min():g}-{freq.max():g} MHz ({freq.size} channels)",
+                          f"the channels of {src}: {product.freq_mhz.min():g}-"
+                          f"{product.freq_mhz.max():g} MHz ({product.freq_mhz.size} channels)")
+
+
+def chromaticity_check(cfg: Any, product: DesignProduct, element: Beam | None = None, *,
+                       degrees: tuple[int, ...] = (3, 7)) -> dict[str, Any]:
+    """Log-polynomial residuals of the simulated 24 h spectrum, array against element alone.
+
+    The sky (``[sky]``), the site latitude (``[site]``) and the 24 h drift-scan average of the
+    simulator (:func:`eorinfer.drift.average.drift_average`) are used with (a) the designed
+    station beam (:class:`eorinfer.beam.station.StationBeam` with the product's weights) and
+    (b) the element alone; each spectrum is fitted by a degree-n polynomial in
+    (ln nu, ln T) and the rms of T - exp(poly) is reported.
+
+    Parameters
+    ----------
+    cfg : AnalysisConfig
+    product : DesignProduct
+    element : Beam, optional
+        Element pattern (default: ``beam.element``).
+    degrees : tuple of int
+        Polynomial degrees.
+
+    Returns
+    -------
+    dict
+        ``{"array": {"3": rms_K, "7": rms_K}, "element": {...}, "sky": label}``.
+    """
+    from eorinfer.beam.station import StationBeam
+    from eorinfer.drift.average import drift_average
+    from eorinfer.foreground.logpoly import fit_logpoly
+    from eorinfer.sky.factory import make_sky
+
+    elem = element if element is not None else element_beam(cfg)
+    sky = make_sky(cfg.sky)
+    station = StationBeam(elem, product.x_m, product.y_m, product.weights, product.freq_mhz)
+    out: dict[str, Any] = {"sky": getattr(sky, "label", "sky"),
+                           "latitude_deg": cfg.site.latitude_deg}
+    for name, beam in (("array", station), ("element", elem)):
+        t = drift_average(beam, sky, product.freq_mhz, cfg.site.latitude_deg)
+        out[name] = {str(d): fit_logpoly(product.freq_mhz, t, d).rms_k for d in degrees
+                     if product.freq_mhz.size > d + 1}
+    return out
