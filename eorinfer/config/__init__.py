@@ -106,7 +106,8 @@ def config_from_dict(data: dict[str, Any], overrides: list[str] | tuple[str, ...
 
 
 _PATH_KEYS = {("sky", "map"), ("sky", "index_map"), ("beam", "design"), ("beam", "file"),
-              ("beam", "cache_dir"), ("array", "positions_file"), ("design", "file")}
+              ("beam", "cache_dir"), ("array", "positions_file"), ("design", "file"),
+              ("design", "target_file")}
 
 
 def _resolve_paths(raw: dict[str, Any], base: Path) -> dict[str, Any]:
