@@ -1,18 +1,155 @@
-"""``eorinfer prune``: not implemented yet."""
+"""``eorinfer prune [CONFIG] [--grid S | --design design.nc] [--strategy ...] [--json]``.
+
+Removes redundant baselines from a grid layout and prints (or, with ``--json``, emits one JSON
+object with) the kept antennas ``[[p, q], ...]``. With ``--design`` the layout and weights come
+from a ``design.nc``: every strategy reports the worst-channel eta_max for those weights and
+``budget`` minimises it. ``--out DIR`` writes ``prune.json``, ``config_complete.toml``,
+``pruning.png`` and, with ``--design``, ``design_pruned.nc`` (kept antennas and eta_max
+filled in).
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+from pathlib import Path
+from typing import Any
 
-from eorinfer.errors import EorinferError
+import numpy as np
+
+from eorinfer.cli.common import add_config_arguments, config_from_args, log, print_json
+from eorinfer.errors import ConfigError, InputError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``prune`` sub-command."""
-    parser = subparsers.add_parser("prune", help="(not implemented yet)")
+    from eorinfer.design.pruning import ORDERS, STRATEGIES
+
+    parser = subparsers.add_parser(
+        "prune", help="remove redundant baselines (fewest antennas, or a correlator budget)",
+        description="Keep few antennas while every baseline vector of the full grid is still "
+                    "measured (the correlation paradigm then equals the full DBF array).")
+    add_config_arguments(parser)
+    parser.add_argument("--grid", type=int, default=None, metavar="S",
+                        help="grid size s (odd, >= 3; default: array.size of the config)")
+    parser.add_argument("--design", default=None, metavar="FILE",
+                        help="design.nc: layout and weights (for eta_max and 'budget')")
+    parser.add_argument("--strategy", default=None, choices=None, metavar="NAME",
+                        help=f"one of {', '.join(STRATEGIES)} (default: prune.strategy, "
+                             "'search', the best available)")
+    parser.add_argument("--order", default=None, metavar="NAME",
+                        help=f"greedy removal order, one of {', '.join(ORDERS)} "
+                             "(default: prune.order = 'paper')")
+    parser.add_argument("--budget", type=int, default=None, metavar="N",
+                        help="antennas to keep with --strategy budget (e.g. 40 inputs)")
+    parser.add_argument("--seed", type=int, default=None, help="seed (default: prune.seed)")
+    parser.add_argument("--attempts", type=int, default=None,
+                        help="failed repair attempts of 'search' (default: "
+                             "prune.search_attempts)")
+    parser.add_argument("--iterations", type=int, default=None,
+                        help="swaps per repair attempt (default: prune.search_iterations)")
+    parser.add_argument("--time-limit", type=float, default=None, metavar="SECONDS",
+                        help="stop the search after this wall time (result then depends on "
+                             "the machine)")
+    parser.add_argument("--no-plot", action="store_true", help="do not write pruning.png")
     parser.set_defaults(func=run)
 
 
+def _layout(args: argparse.Namespace, size_default: int) -> tuple[Any, Any, Any, Any, int]:
+    from eorinfer.design.baselines import check_grid_size, grid_indices
+
+    if args.design is not None:
+        from eorinfer.design.products import read_design
+
+        product = read_design(args.design)
+        if product.p is None or product.q is None:
+            raise InputError(f"design file {args.design!r} has no grid indices p, q: pruning "
+                             "needs a grid layout (arbitrary layouts have no redundant "
+                             "baselines)")
+        if args.grid is not None and args.grid != product.size:
+            raise ConfigError("--grid", args.grid, f"the design's grid size {product.size} "
+                              "(or leave --grid out)")
+        return product.p, product.q, product.weights, product, int(product.size)
+    size = check_grid_size(args.grid if args.grid is not None else size_default, "--grid")
+    p, q = grid_indices(size)
+    return p, q, None, None, size
+
+
 def run(args: argparse.Namespace) -> int:
-    """Run the command."""
-    raise EorinferError("'eorinfer prune' is not implemented yet")
+    """Run the command; returns 0 on success."""
+    from eorinfer.config import config_to_dict, write_config_complete
+    from eorinfer.design.noise import eta_max
+    from eorinfer.design.pruning import ORDERS, STRATEGIES, prune
+    from eorinfer.utils.io import atomic_write_text
+    from eorinfer.utils.provenance import config_hash, provenance
+
+    cfg = config_from_args(args)
+    pc = cfg.prune
+    strategy = args.strategy or (pc.strategy if pc.strategy != "none" else "search")
+    if strategy not in STRATEGIES:
+        raise ConfigError("--strategy", strategy, "one of " + ", ".join(STRATEGIES))
+    order = args.order or pc.order
+    if order not in ORDERS:
+        raise ConfigError("--order", order, "one of " + ", ".join(ORDERS))
+    budget = args.budget if args.budget is not None else pc.budget
+    if strategy == "budget" and budget is None:
+        raise ConfigError("--budget", None, "a number of antennas with --strategy budget")
+    if args.budget is not None and strategy != "budget":
+        raise ConfigError("--budget", args.budget, "only with --strategy budget")
+    attempts = pc.search_attempts if args.attempts is None else args.attempts
+    iterations = pc.search_iterations if args.iterations is None else args.iterations
+    if attempts < 0:
+        raise ConfigError("--attempts", attempts, "an integer >= 0")
+    if iterations < 1:
+        raise ConfigError("--iterations", iterations, "an integer >= 1")
+    if args.time_limit is not None and not args.time_limit > 0:
+        raise ConfigError("--time-limit", args.time_limit, "a number of seconds > 0")
+    seed = pc.seed if args.seed is None else args.seed
+    p, q, weights, product, size = _layout(args, cfg.array.size)
+    res = prune(p, q, strategy, order=order, budget=budget, weights=weights, seed=seed,
+                search_kwargs={"attempts": attempts, "iterations": iterations,
+                               "time_limit_s": args.time_limit})
+    payload: dict[str, Any] = {
+        "grid": size, "n": res.n, "antennas": res.antennas(), "strategy": strategy,
+        "order": order, "seed": seed, "coverage_ok": res.coverage_ok,
+        "n_baselines": res.n_baselines, "n_antennas_full": int(res.kept.size),
+        "lower_bound": res.lower_bound,
+        "eta_max_worst": None if np.isnan(res.eta_worst) else res.eta_worst,
+        "weights": "design" if weights is not None else
+        ("uniform" if strategy == "budget" else None),
+        "info": {k: (float(v) if isinstance(v, float | np.floating) else v)
+                 for k, v in res.info.items()},
+    }
+    if args.out:
+        out = Path(args.out)
+        files = []
+        record = dict(payload, kept=res.kept.astype(int).tolist(), p=res.p.tolist(),
+                      q=res.q.tolist(), provenance=provenance())
+        files.append(atomic_write_text(out / "prune.json", json.dumps(record, indent=1)))
+        files.append(write_config_complete(cfg, out, {"command": "prune"}))
+        if product is not None:
+            from eorinfer.design.products import write_design
+
+            eta = np.asarray(eta_max(p, q, weights, res.kept), float)
+            pruned = product.replace(kept=res.kept, eta_max=eta)
+            files.append(write_design(pruned, out / "design_pruned.nc",
+                                      config_hash(config_to_dict(cfg))))
+        if not args.no_plot:
+            from eorinfer.report.pruning_plots import save_pruning_figure
+
+            files.append(save_pruning_figure(
+                out / "pruning.png", p, q, res.kept,
+                f"{size} x {size} grid, {strategy}: {res.n} antennas kept"))
+        payload["files"] = [str(f) for f in files]
+    if args.json:
+        print_json(payload)
+    else:
+        log(f"prune: {size} x {size} grid, strategy {strategy} (order {order}): {res.n} of "
+            f"{res.kept.size} antennas kept, {res.n_baselines} baseline vectors (incl. zero), "
+            f"coverage {'complete' if res.coverage_ok else 'INCOMPLETE'}")
+        if payload["eta_max_worst"] is not None:
+            log(f"  worst-channel eta_max: {payload['eta_max_worst']:.4f}")
+        print(" ".join(f"({a},{b})" for a, b in res.antennas()))
+        for f in payload.get("files", []):
+            log(f"  wrote {f}")
+    return 0

@@ -227,7 +227,7 @@ def greedy_prune(frame: GridFrame, order: np.ndarray,
 # ----------------------------------------------------------------------------- search
 
 def _losses(frame: GridFrame, kept: np.ndarray, cnt: np.ndarray, full: np.ndarray,
-            weight: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+            weight: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Weighted number of directed vectors uncovered by removing each kept antenna (exact)."""
     idx = np.flatnonzero(kept)
     n = idx.size
@@ -236,13 +236,14 @@ def _losses(frame: GridFrame, kept: np.ndarray, cnt: np.ndarray, full: np.ndarra
     kq = frame.iq[idx][:, None] - frame.iq[idx][None, :] + frame.centre[1]
     flat = kp * lag[1] + kq
     off = ~np.eye(n, dtype=bool)
-    dec = np.zeros((n, lag[0] * lag[1]), np.int64)
-    rows = np.broadcast_to(np.arange(n)[:, None], (n, n))
-    np.add.at(dec, (rows[off], flat[off]), 1)       # pairs (a, b): vector a - b
-    np.add.at(dec, (rows[off], flat.T[off]), 1)     # pairs (b, a): vector b - a
+    size = lag[0] * lag[1]
+    rows = np.broadcast_to(np.arange(n)[:, None] * size, (n, n))
+    # pairs (a, b) have vector a - b, pairs (b, a) vector b - a
+    idx_ab = np.concatenate([(rows + flat)[off], (rows + flat.T)[off]])
+    dec = np.bincount(idx_ab, minlength=n * size).reshape(n, size)
     lost = (dec > 0) & (cnt.ravel()[None, :] == dec) & full.ravel()[None, :]
     wt = np.ones(lag[0] * lag[1]) if weight is None else weight.ravel()
-    return idx, lost @ wt
+    return idx, lost @ wt, dec
 
 
 def _gains(frame: GridFrame, kept: np.ndarray, missing: np.ndarray) -> np.ndarray:
@@ -287,31 +288,35 @@ def repair_at_fixed_n(frame: GridFrame, kept: np.ndarray, rng: np.random.Generat
     n_all = frame.n_antennas
     banned_in = np.full(n_all, -1)
     banned_out = np.full(n_all, -1)
+    cnt = pair_counts(frame, k)
     for it in range(iterations):
-        cnt = pair_counts(frame, k)
         missing = full & (cnt == 0)
         if not missing.any():
             return k
         weight[missing] += 1.0
-        idx, loss = _losses(frame, k, cnt, full, weight)
+        idx, loss, dec = _losses(frame, k, cnt, full, weight)
         score = loss + np.where(banned_in[idx] > it, np.inf, 0.0)
-        a = idx[rng.choice(np.flatnonzero(score <= score.min()))]
+        ia = rng.choice(np.flatnonzero(score <= score.min()))
+        a = idx[ia]
         k[a] = False
-        missing = full & (pair_counts(frame, k) == 0)
+        cnt = cnt - dec[ia].reshape(cnt.shape)
+        cnt[frame.centre] -= 1
+        missing = full & (cnt == 0)
         gain = _gains(frame, k, missing * weight)
         gain[k] = -np.inf
         gain[a] = -np.inf
         gain[banned_out > it] -= 1e12
         b = rng.choice(np.flatnonzero(gain >= gain.max() - 1e-9))
+        cnt = cnt + _through(frame, frame.to_grid(k.astype(np.int64)), frame.ip[b], frame.iq[b])
+        cnt[frame.centre] += 1
         k[b] = True
         banned_out[a] = it + tabu
         banned_in[b] = it + tabu
-    cnt = pair_counts(frame, k)
-    return k if np.all(cnt[full] > 0) else None
+    return k if np.all(pair_counts(frame, k)[full] > 0) else None
 
 
 def search_prune(frame: GridFrame, order: str = "paper", seed: SeedLike = 0, *,
-                 restarts: int = 8, attempts: int = 6, iterations: int = 2000,
+                 restarts: int = 8, attempts: int = 4, iterations: int = 1000,
                  time_limit_s: float | None = None) -> tuple[np.ndarray, dict[str, Any]]:
     """Greedy passes plus tabu repair: a cover with fewer antennas than one greedy pass.
 
