@@ -6,10 +6,11 @@ For K LST bins t_k = t_0 + 2 pi k / K, every needed hour angle t_k - RA_j lies o
 L = lcm(n_r, K) points spaced 2 pi / L (offset by a fraction of a step). On that grid N_r is
 the circular convolution of the beam samples with the ring's temperatures spread onto every
 (L / n_r)-th point, computed with one FFT of length L per ring; its DFT is the ring's own
-length-n_r DFT repeated L / n_r times. The polar-cap rings (n_r = 4, 8, ...) get an FFT of
-their own length in the same way. The result equals the brute-force sum at every bin to
-rounding error, for any beam, since no interpolation is involved. The denominator (the beam
-sum) is the same correlation with T = 1.
+length-n_r DFT repeated L / n_r times (real FFTs of length L for the beam). The polar-cap
+rings (n_r = 4, 8, ...) get an FFT of their own length in the same way. The result equals
+the brute-force sum at every bin to rounding error, for any beam, since no interpolation is
+involved. The denominator (the beam sum) is the same correlation with T = 1, which is a sum
+of the beam samples over one residue class modulo L / n_r.
 
 Spectra are instantaneous, at the bin centres t_k = (k + 1/2) 24 h / K (plus ``lst0_hours``).
 """
@@ -82,17 +83,15 @@ def drift_lst(beam: Beam, sky: SkyModel, freq_mhz: FloatArray, latitude_deg: flo
             shift = math.floor(u)
             ha = (u - shift + np.arange(length)) * (2 * np.pi / length)
             dirs = equatorial_to_topocentric(np.full(length, grid.dec_rad[r]), ha, lat)
-            g_hat = np.fft.fft(beam.power(freq[fs], dirs), axis=1)
+            g = beam.power(freq[fs], dirs)
+            g_hat = np.fft.rfft(g, axis=1)
             ring_t = t_sky[:, grid.start[r]:grid.start[r] + n]
-            t_hat = np.tile(np.fft.fft(ring_t, axis=1), (1, length // n))
+            reps = length // n
+            t_hat = np.tile(np.fft.fft(ring_t, axis=1), (1, reps))[:, :g_hat.shape[1]]
             pick = (shift + np.arange(n_lst) * (length // n_lst)) % length
-            num[fs] += np.fft.ifft(t_hat * g_hat, axis=1).real[:, pick]
-            den[fs] += _comb_sum(g_hat, n, length)[:, pick]
+            num[fs] += np.fft.irfft(t_hat * g_hat, n=length, axis=1)[:, pick]
+            # T = 1: the sum of b over the ring's n pixels, i.e. over one residue class
+            # of the grid index modulo L/n
+            den[fs] += g.reshape(g.shape[0], n, reps).sum(axis=1)[:, pick % reps]
     return lst_hours, (num / den).T
 
-
-def _comb_sum(g_hat: np.ndarray, n: int, length: int) -> FloatArray:
-    """Circular convolution of the beam samples with a comb of n unit spikes, shape (F, L)."""
-    comb_hat = np.zeros(length)
-    comb_hat[::n] = n  # DFT of n spikes spaced L/n apart: n where q = 0 (mod n), else 0
-    return np.fft.ifft(comb_hat[None, :] * g_hat, axis=1).real
