@@ -359,12 +359,18 @@ class SpectrumFitter:
         jac[:, :self.n_fg] = fg[:, None] * self.basis / self.sigma[:, None]
         th = x[self.n_fg:]
         for j in range(th.size):
-            up, dn = th.copy(), th.copy()
-            up[j] += self._step[j]
-            dn[j] -= self._step[j]
+            up, dn = self._pair(th, j)
             jac[:, self.n_fg + j] = ((self._signal_k(up) - self._signal_k(dn))
-                                     / (2 * self._step[j] * self.sigma))
+                                     / ((up[j] - dn[j]) * self.sigma))
         return jac
+
+    def _pair(self, th: FloatArray, j: int) -> tuple[FloatArray, FloatArray]:
+        """Central-difference points, moved inside the physical domain near a boundary."""
+        lo, hi = self._lower[self.n_fg + j], self._upper[self.n_fg + j]
+        up, dn = th.copy(), th.copy()
+        up[j] = min(th[j] + self._step[j], hi)
+        dn[j] = max(th[j] - self._step[j], lo)
+        return up, dn
 
     def trough(self, theta_full: FloatArray) -> FloatArray:
         """(nu_min in MHz, depth in mK) of the 21 cm model in the band (parabolic refinement)."""
@@ -452,11 +458,9 @@ class SpectrumFitter:
         th = outcome.signal_theta[self.fit_idx]
         grad = np.empty((2, th.size))
         for j in range(th.size):
-            up, dn = th.copy(), th.copy()
-            up[j] += self._step[j]
-            dn[j] -= self._step[j]
+            up, dn = self._pair(th, j)
             grad[:, j] = (self.trough(self.theta_full(up)) - self.trough(self.theta_full(dn))) \
-                / (2 * self._step[j])
+                / (up[j] - dn[j])
         cov_tr = grad @ cov_sig @ grad.T
         return np.sqrt(np.clip(np.diag(cov_sig), 0, None)), np.sqrt(np.clip(np.diag(cov_tr), 0,
                                                                             None))

@@ -74,8 +74,8 @@ def plot_tolerance(rows: Sequence[Mapping[str, Any]], summary: Sequence[Mapping[
                         np.maximum([r["chi2"] for r in drows], floor), s=10, color="C2")
             ax2.plot(lv, np.maximum([s["median_chi2"] for s in srows], floor), "o-", color="C2")
             for a in (ax, ax2):
-                a.set_xscale("log")
                 a.set_xlim(lv.min() / 3, lv.max() * 3)
+                a.set_xscale("log")
         ax.axhline(threshold, color="k", lw=0.8, ls="--", label=f"{threshold:g} sd")
         ax.set_yscale("log")
         ax.set_title(kind)
