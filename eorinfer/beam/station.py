@@ -22,6 +22,7 @@ from eorinfer.geometry import C_LIGHT_M_S
 
 FREQ_MATCH_MHZ = 1e-6
 _CHUNK_ELEMENTS = 1 << 21
+_RESEED = 16
 
 
 class StationBeam(Beam):
@@ -108,11 +109,25 @@ class StationBeam(Beam):
     def _general_af(self, out: np.ndarray, k: FloatArray, idx: np.ndarray,
                     vec: FloatArray) -> None:
         step = max(1, _CHUNK_ELEMENTS // max(self.x_m.size, 1))
+        dk = np.diff(k)
+        uniform = k.size > 2 and np.allclose(dk, dk[0], rtol=1e-12, atol=0.0)
         for start in range(0, vec.shape[0], step):
             sl = slice(start, start + step)
             path = self.x_m[:, None] * vec[None, sl, 0] + self.y_m[:, None] * vec[None, sl, 1]
-            for f, (kf, i) in enumerate(zip(k, idx)):
-                out[f, sl] = self.weights[i] @ np.exp(1j * kf * path)
+            if not uniform:
+                for f, (kf, i) in enumerate(zip(k, idx)):
+                    out[f, sl] = self.weights[i] @ np.exp(1j * kf * path)
+                continue
+            # equally spaced channels: exp(i k_{f+1} D) = exp(i k_f D) exp(i dk D), one complex
+            # multiplication per element instead of an exponential; re-seeded exactly every
+            # _RESEED channels so rounding cannot accumulate
+            phase_step = np.exp(1j * dk[0] * path)
+            for f, i in enumerate(idx):
+                if f % _RESEED == 0:
+                    phases = np.exp(1j * k[f] * path)
+                else:
+                    phases *= phase_step
+                out[f, sl] = self.weights[i] @ phases
 
     def _lattice_af(self, out: np.ndarray, k: FloatArray, idx: np.ndarray,
                     vec: FloatArray) -> None:

@@ -39,13 +39,15 @@ def test_array_factor_equals_the_brute_force_sum(lattice, rng):
                                rtol=1e-10, atol=1e-10)
 
 
-def test_scattered_layout_uses_the_general_path(rng):
+@pytest.mark.parametrize("freq", [np.arange(50.0, 110.5, 1.0), np.array([50.0, 61.0, 110.0])],
+                         ids=["uniform-channels", "irregular-channels"])
+def test_scattered_layout_uses_the_general_path(rng, freq):
     x, y = rng.uniform(-10, 10, 17), rng.uniform(-10, 10, 17)
-    w = rng.normal(size=(3, 17))
-    beam = StationBeam(IsotropicBeam(), x, y, w, FREQ)
+    w = rng.normal(size=(freq.size, 17))
+    beam = StationBeam(IsotropicBeam(), x, y, w, freq)
     assert beam._lattice is None
     n = hemisphere(8).n
-    np.testing.assert_allclose(beam.array_factor(FREQ, n), _brute(x, y, w, FREQ, n),
+    np.testing.assert_allclose(beam.array_factor(freq, n), _brute(x, y, w, freq, n),
                                rtol=1e-10, atol=1e-10)
 
 
