@@ -55,3 +55,40 @@ def test_non_finite_spectrum_gives_none():
     y = _curve(grid)
     y[10] = np.nan
     assert find_turning_points(grid, y) == {"B": None, "C": None, "D": None}
+
+
+def _brute_points(x, y):
+    """B, C, D by plain neighbour comparison on a very fine grid."""
+    inner = np.arange(1, x.size - 1)
+    mins = inner[(y[inner] < y[inner - 1]) & (y[inner] <= y[inner + 1]) & (y[inner] < 0)]
+    maxs = inner[(y[inner] > y[inner - 1]) & (y[inner] >= y[inner + 1])]
+    if not mins.size:
+        return None, None, None
+    ic = mins[np.argmin(y[mins])]
+    below, above = maxs[maxs < ic], maxs[maxs > ic]
+    ib = below[-1] if below.size else None
+    i_d = above[np.argmax(y[above])] if above.size else None
+    return ib, ic, i_d
+
+
+def test_tanh_turning_points_match_a_brute_force_fine_grid():
+    """On random tanh histories the refined B, C, D agree with a 1 kHz brute-force scan."""
+    from eorinfer.signal.tanh import TanhModel
+    from tests.conftest import get_rng
+
+    m = TanhModel()
+    rng = get_rng(7)
+    fine = np.arange(20.0, 250.0, 0.001)
+    for _ in range(6):
+        theta = m.theta_from({"J0": 10 ** rng.uniform(-1, 2), "zJ": rng.uniform(12, 25),
+                              "dzJ": rng.uniform(1, 5), "T0": 10 ** rng.uniform(1.5, 3.5),
+                              "zT": rng.uniform(6, 12), "dzT": rng.uniform(1, 5),
+                              "zx": rng.uniform(6, 10), "dzx": rng.uniform(0.5, 3)})
+        tp = m.turning_points(theta)
+        y = m(fine, theta)
+        for label, idx in zip("BCD", _brute_points(fine, y)):
+            if idx is None:
+                assert tp[label] is None
+            else:
+                assert tp[label][0] == pytest.approx(fine[idx], abs=2e-3)
+                assert tp[label][1] == pytest.approx(y[idx], abs=1e-5)
