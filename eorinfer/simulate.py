@@ -70,7 +70,8 @@ def simulate(cfg: Any, *, progress: bool = False) -> SimulatedSpectrum:
     ----------
     cfg : AnalysisConfig
         Uses ``freqs``, ``sky``, ``site.latitude_deg``, ``beam`` and
-        ``observation.lst_bins`` (0: only the 24 h average; K > 0: also K LST bins).
+        ``observation.lst_bins`` (0: only the 24 h average; K > 0: also K LST bins, each
+        the mean of ``observation.lst_samples_per_bin`` instants).
     progress : bool
         Print progress messages on stderr.
 
@@ -96,7 +97,8 @@ def simulate(cfg: Any, *, progress: bool = False) -> SimulatedSpectrum:
     t_avg = drift_average(beam, sky, freq, lat)
     lst_hours = t_lst = None
     if cfg.observation.lst_bins > 0:
-        lst_hours, t_lst = drift_lst(beam, sky, freq, lat, cfg.observation.lst_bins)
+        lst_hours, t_lst = drift_lst(beam, sky, freq, lat, cfg.observation.lst_bins,
+                                     samples_per_bin=cfg.observation.lst_samples_per_bin)
     return SimulatedSpectrum(freq_mhz=freq, t_ant_k=t_avg, lst_hours=lst_hours, t_lst_k=t_lst,
                              sky_label=sky.label, beam_label=beam.label,
                              is_approximation=sky.is_approximation, latitude_deg=float(lat))

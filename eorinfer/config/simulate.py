@@ -106,4 +106,6 @@ class ObservationConfig:
     """Drift-scan observation."""
 
     lst_bins: int = setting(0, doc="number of LST bins; 0 = the 24 h average", ge=0)
+    lst_samples_per_bin: int = setting(
+        1, doc="instants averaged in each LST bin (1 = the bin centre only)", ge=1)
     integration_days: float = setting(10.0, doc="total integration time tau", unit="day", gt=0)

@@ -12,7 +12,9 @@ the brute-force sum at every bin to rounding error, for any beam, since no inter
 involved. The denominator (the beam sum) is the same correlation with T = 1, which is a sum
 of the beam samples over one residue class modulo L / n_r.
 
-Spectra are instantaneous, at the bin centres t_k = (k + 1/2) 24 h / K (plus ``lst0_hours``).
+By default spectra are instantaneous, at the bin centres t_k = (k + 1/2) 24 h / K (plus
+``lst0_hours``). With ``samples_per_bin = S > 1`` each bin is the mean of T_sta at S equally
+spaced instants inside it (the midpoint rule for the bin average an observation records).
 """
 
 from __future__ import annotations
@@ -38,7 +40,8 @@ def lst_bin_centres(n_lst: int, lst0_hours: float = 0.0) -> FloatArray:
 
 
 def drift_lst(beam: Beam, sky: SkyModel, freq_mhz: FloatArray, latitude_deg: float,
-              n_lst: int, *, lst0_hours: float = 0.0) -> tuple[FloatArray, FloatArray]:
+              n_lst: int, *, lst0_hours: float = 0.0,
+              samples_per_bin: int = 1) -> tuple[FloatArray, FloatArray]:
     """Antenna temperature in ``n_lst`` LST bins (per-ring FFT correlation).
 
     Parameters
@@ -55,18 +58,33 @@ def drift_lst(beam: Beam, sky: SkyModel, freq_mhz: FloatArray, latitude_deg: flo
         Number of LST bins K (>= 1).
     lst0_hours : float
         Shift of the bin grid in hours.
+    samples_per_bin : int
+        Instants averaged per bin (1: the bin centre only).
 
     Returns
     -------
     lst_hours : ndarray, shape (n_lst,)
         Bin centres in hours.
     t_lst_k : ndarray, shape (n_lst, n_freq)
-        T_sta at each bin centre in K.
+        T_sta at each bin centre (or averaged over the bin) in K.
     """
     freq, lat = check_inputs(freq_mhz, latitude_deg)
     if int(n_lst) != n_lst or n_lst < 1:
         raise ConfigError("observation.lst_bins", n_lst, "an integer >= 1")
-    n_lst = int(n_lst)
+    if int(samples_per_bin) != samples_per_bin or samples_per_bin < 1:
+        raise ConfigError("observation.lst_samples_per_bin", samples_per_bin,
+                          "an integer >= 1")
+    n_lst, n_sub = int(n_lst), int(samples_per_bin)
+    centres = lst_bin_centres(n_lst, lst0_hours)
+    if n_sub == 1:
+        return centres, _instantaneous(beam, sky, freq, lat, n_lst, lst0_hours)
+    inst = _instantaneous(beam, sky, freq, lat, n_lst * n_sub, lst0_hours)
+    return centres, inst.reshape(n_lst, n_sub, freq.size).mean(axis=1)
+
+
+def _instantaneous(beam: Beam, sky: SkyModel, freq: FloatArray, lat: float, n_lst: int,
+                   lst0_hours: float) -> FloatArray:
+    """T_sta at the centres of ``n_lst`` bins, shape (n_lst, n_freq)."""
     lst_hours = lst_bin_centres(n_lst, lst0_hours)
     t0 = lst_hours[0] * 2 * np.pi / 24.0
     grid = rings(sky.nside)
@@ -93,5 +111,5 @@ def drift_lst(beam: Beam, sky: SkyModel, freq_mhz: FloatArray, latitude_deg: flo
             # T = 1: the sum of b over the ring's n pixels, i.e. over one residue class
             # of the grid index modulo L/n
             den[fs] += g.reshape(g.shape[0], n, reps).sum(axis=1)[:, pick % reps]
-    return lst_hours, (num / den).T
+    return (num / den).T
 

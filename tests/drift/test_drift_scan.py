@@ -97,6 +97,17 @@ def test_fft_exact_for_awkward_bins_and_a_beam_cut_at_the_horizon(haslam_path):
                                rtol=1e-10)
 
 
+def test_bin_averaged_lst_spectra(haslam_path):
+    sky = _haslam(haslam_path, nside=16)
+    beam = GaussianBeam(15.0, 75.0, width_index=1.0)
+    lst, t_avg = drift_lst(beam, sky, FREQS, 45.0, 5, samples_per_bin=3, lst0_hours=0.5)
+    np.testing.assert_allclose(lst, lst_bin_centres(5, 0.5))
+    inst = brute_force_spectrum(beam, sky, FREQS, 45.0, lst_bin_centres(15, 0.5))
+    np.testing.assert_allclose(t_avg, inst.reshape(5, 3, -1).mean(axis=1), rtol=1e-10)
+    # each bin's mean of 3 instants lies strictly inside 24/5 h around the centre
+    assert np.all(np.abs(lst_bin_centres(15, 0.5).reshape(5, 3) - lst[:, None]) < 2.4)
+
+
 def test_lst_bins_average_to_the_24h_average(haslam_path):
     sky = _haslam(haslam_path, nside=16)
     beam = GaussianBeam(12.0, 75.0, width_index=0.5)  # negligible at the horizon
