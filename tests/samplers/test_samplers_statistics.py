@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
+from conftest import get_rng
 from scipy import stats
 
-from conftest import get_rng
 from eorinfer.inference.analytic import linear_gaussian_posterior
 from eorinfer.inference.likelihood import LinearGaussianLikelihood, ZeroLikelihood
 from eorinfer.inference.priors import Fixed, LogUniform, Normal, PriorSet, Uniform

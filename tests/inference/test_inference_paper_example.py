@@ -1,0 +1,43 @@
+"""The paper's example: degree-7 log-polynomial foreground, tanh signal, noise for 10 days.
+
+The station beam needs a design product from ``eorinfer design``; here the target beam it is
+designed for (a Gaussian, theta_b = 15 deg) stands in for it and eta_max = 2.5 (the paper's
+largest value, at 50 MHz) is used in every channel.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from eorinfer.config import load_config
+from eorinfer.inference import fit
+from eorinfer.inference.build import make_signal
+from eorinfer.inference.derived import trough
+
+MODEL = Path(__file__).resolve().parents[2] / "models" / "paper_example.toml"
+
+
+@pytest.mark.slow
+def test_paper_example_recovery(tmp_path, haslam_path):
+    cfg = load_config(MODEL, ['beam.kind="gaussian"', "beam.theta_b_deg=15.0",
+                              "noise.eta_max=2.5", "sampler.progress=false",
+                              f'sky.map="{haslam_path}"'])
+    results = fit(cfg, "both", tmp_path, plots=True)
+    sig = make_signal(cfg)
+    truth_c = trough(sig, sig.theta_from(cfg.signal.params)[None, :])
+    stats = {}
+    for name, res in results.items():
+        phi = res.equal_weight()
+        full = np.tile(sig.theta_from(cfg.signal.params), (phi.shape[0], 1))
+        idx = [sig.param_names.index(n) for n in res.param_names]
+        full[:, idx] = phi
+        nu_c, t_c = trough(sig, full)
+        for q, true in (("nu_c", truth_c[0][0]), ("t_c", truth_c[1][0])):
+            x = nu_c if q == "nu_c" else t_c
+            assert abs(np.median(x) - true) < 2 * np.std(x), (name, q, np.median(x), true)
+        stats[name] = (res.mean(), res.std())
+    (me, se), (md, sd) = stats["emcee"], stats["dynesty"]
+    assert np.all(np.abs(me - md) / np.sqrt(0.5 * (se**2 + sd**2)) < 0.2)
+    for f in ("emcee.nc", "dynesty.nc", "recovery.png", "corner_emcee.png", "comparison.csv"):
+        assert (tmp_path / f).is_file()
