@@ -284,6 +284,10 @@ class LPDABeam(Beam):
     def __init__(self, geometry: LPDAGeometry | None = None,
                  cache_dir: str | os.PathLike[str] | None = None, theta_step_deg: float = 1.0,
                  phi_step_deg: float = 2.0) -> None:
+        for name, step in (("beam.lpda_theta_step_deg", theta_step_deg),
+                           ("beam.lpda_phi_step_deg", phi_step_deg)):
+            if not (step > 0 and abs(90.0 / step - round(90.0 / step)) < 1e-9):
+                raise ConfigError(name, step, "a step > 0 deg that divides 90 deg")
         self.geometry = geometry if geometry is not None else LPDAGeometry()
         self.cache_dir = cache_dir
         self.theta_step_deg = theta_step_deg
@@ -297,8 +301,16 @@ class LPDABeam(Beam):
 
     @classmethod
     def from_config(cls, beam_cfg: BeamConfig) -> LPDABeam:
-        """Build the beam from the ``lpda_*`` and ``cache_dir`` fields of a ``BeamConfig``."""
-        return cls(LPDAGeometry.from_config(beam_cfg), cache_dir=beam_cfg.cache_dir)
+        """Build the beam from the ``lpda_*`` and ``cache_dir`` fields of a ``BeamConfig``.
+
+        Raises
+        ------
+        ConfigError
+            On invalid geometry or a grid step that does not divide 90 deg.
+        """
+        return cls(LPDAGeometry.from_config(beam_cfg), cache_dir=beam_cfg.cache_dir,
+                   theta_step_deg=getattr(beam_cfg, "lpda_theta_step_deg", 1.0),
+                   phi_step_deg=getattr(beam_cfg, "lpda_phi_step_deg", 2.0))
 
     def pattern(self, freq_mhz: FloatArray) -> NecPattern:
         """The full-azimuth NEC grid pattern at ``freq_mhz``, shape (n_freq, n_theta, n_phi)."""

@@ -98,6 +98,10 @@ class BeamConfig:
         "open", doc="feed-line end at the longest LPDA dipole: open, or a 1/Z0 shunt load")
     lpda_segment_m: float = setting(0.05, doc="longest NEC segment on an LPDA dipole", unit="m",
                                     gt=0)
+    lpda_theta_step_deg: float = setting(1.0, doc="zenith-angle step of the NEC pattern grid "
+                                         "(must divide 90)", unit="deg", gt=0, le=30)
+    lpda_phi_step_deg: float = setting(2.0, doc="azimuth step of the NEC pattern grid (must "
+                                       "divide 90)", unit="deg", gt=0, le=30)
     cache_dir: str | None = setting(None, doc="cache for NEC patterns (default: user cache)")
 
 

@@ -82,6 +82,8 @@ def test_from_config_and_validation(tmp_path, monkeypatch):
     beam = LPDABeam.from_config(cfg.beam)
     assert beam.geometry.n_elements == 6 and beam.geometry.height_m == 0.8
     assert str(beam.cache_dir) == str(tmp_path)
+    with pytest.raises(ConfigError, match="lpda_phi_step_deg"):
+        LPDABeam.from_config(load_config(None, ["beam.lpda_phi_step_deg=7"]).beam)
     with pytest.raises(ConfigError, match="lpda_tau"):
         LPDAGeometry(tau=1.2)
     monkeypatch.setenv("EORINFER_CACHE", str(tmp_path))
@@ -104,24 +106,57 @@ def test_single_element_24h_spectrum_residuals(haslam_path, tmp_path):
     10-dipole LPDA (tau 0.88, sigma 0.07, 1.236 m, 1 m over a perfect ground) gives tens of mK
     at degree 3 and a few mK at degree 7 (docs/element.md). We assert what is robust: the
     residual is far above the floor of an achromatic beam on the same sky, and degree 7
-    absorbs much more than degree 3.
+    absorbs much more than degree 3. The spectrum comes from the simulator and is
+    cross-checked against an independent LST-mean-sky calculation with the same beam.
     """
-    hemi = hemisphere(16)
-    beam = LPDABeam(cache_dir=tmp_path, theta_step_deg=2.0, phi_step_deg=6.0)
-    power = beam.power(FREQ, hemi.n)
-    tbar = _lst_mean_sky(hp.read_map(haslam_path), hemi.n, 45.0)
+    from eorinfer.simulate import simulate
 
-    def spectrum(b):
-        w = b / b.sum(axis=1, keepdims=True)
-        return (w @ (tbar - 2.725)) * (FREQ / 408.0) ** -2.7 + 2.725
-
-    t_elem, t_flat = spectrum(power), spectrum(np.ones_like(power))
+    cfg = load_config(None, [f"sky.map={haslam_path}", "sky.nside=16", "beam.kind=lpda",
+                             f"beam.cache_dir={tmp_path}", "beam.lpda_theta_step_deg=2",
+                             "beam.lpda_phi_step_deg=6"])
+    t_elem = simulate(cfg).t_ant_k
+    flat = load_config(None, [f"sky.map={haslam_path}", "sky.nside=16", "beam.kind=isotropic"])
+    t_flat = simulate(flat).t_ant_k
     rms = {d: fit_logpoly(FREQ, t_elem, d).rms_k for d in (3, 7)}
     floor7 = fit_logpoly(FREQ, t_flat, 7).rms_k
-    print(f"\nLPDA element 24 h residual rms: degree 3 {1e3 * rms[3]:.1f} mK, degree 7 "
-          f"{1e3 * rms[7]:.2f} mK; achromatic-beam floor (degree 7) {1e3 * floor7:.1e} mK")
+    print(f"\nLPDA element 24 h residual rms (simulate, nside 16): degree 3 "
+          f"{1e3 * rms[3]:.1f} mK, degree 7 {1e3 * rms[7]:.2f} mK; isotropic-beam floor "
+          f"(degree 7) {1e3 * floor7:.1e} mK")
     assert 1000 < t_elem[0] < 20000 and t_elem[-1] < t_elem[0]
     assert rms[3] > 3 * rms[7]
     assert rms[7] > 1e-3            # > 1 mK ...
     assert rms[7] > 100 * floor7    # ... and far above what the polynomial leaves of the sky
     assert rms[7] < 1.0             # the paper's "K level" is NOT reproduced by this model
+
+    # independent check: T = sum_n P(n) Tbar(n) / sum_n P(n) with the 24 h mean sky Tbar
+    hemi = hemisphere(16)
+    power = LPDABeam.from_config(cfg.beam).power(FREQ, hemi.n)  # from the cache
+    tbar = _lst_mean_sky(hp.read_map(haslam_path), hemi.n, 45.0)
+    w = power / power.sum(axis=1, keepdims=True)
+    t_own = (w @ (tbar - 2.725)) * (FREQ / 408.0) ** -2.7 + 2.725
+    assert np.allclose(t_own, t_elem, rtol=0.03)
+    own7 = fit_logpoly(FREQ, t_own, 7).rms_k
+    assert own7 == pytest.approx(rms[7], rel=0.3)
+
+
+def test_element_figures_and_half_power_width(tmp_path):
+    from eorinfer.report.element_plots import (
+        half_power_width_deg,
+        plot_element_profiles,
+        plot_element_spectrum,
+    )
+
+    theta = np.linspace(0.0, 90.0, 91)
+    gauss = np.exp(-0.5 * (theta / 20.0) ** 2)[None, :]
+    assert half_power_width_deg(theta, gauss)[0] == pytest.approx(2.3548 * 20.0, rel=2e-3)
+    beam = LPDABeam(LPDAGeometry(n_elements=4), cache_dir=tmp_path, theta_step_deg=5.0,
+                    phi_step_deg=10.0)
+    p1 = plot_element_profiles(beam, [50.0, 80.0, 110.0], tmp_path / "profiles.png")
+    p2 = plot_element_spectrum(beam.pattern([50.0, 80.0, 110.0]), tmp_path / "spectrum.png")
+    for p in (p1, p2):
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # the LPDA's E-plane (along the dipoles) is narrower than its H-plane at every frequency
+    pat = beam.pattern([50.0, 80.0, 110.0])
+    e = half_power_width_deg(pat.theta_deg, pat.gain[:, :, 0])
+    h = half_power_width_deg(pat.theta_deg, pat.gain[:, :, 9])
+    assert np.all(e < h)
