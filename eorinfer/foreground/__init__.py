@@ -1,6 +1,6 @@
 """Foreground models: log-space polynomial and linear-in-coefficient families."""
 
-from eorinfer.foreground.base import Foreground
+from eorinfer.foreground.base import Foreground, ForegroundFit
 from eorinfer.foreground.factory import FOREGROUND_MODELS, make_foreground
 from eorinfer.foreground.linlog import LinLogForeground
 from eorinfer.foreground.logpoly import (
@@ -13,6 +13,7 @@ from eorinfer.foreground.logpoly import (
 __all__ = [
     "FOREGROUND_MODELS",
     "Foreground",
+    "ForegroundFit",
     "LinLogForeground",
     "LogPolyFit",
     "LogPolyForeground",

@@ -16,6 +16,7 @@ reports the condition number of the raw basis for reference.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -69,6 +70,40 @@ def weighted_lstsq(basis: FloatArray, y: FloatArray, sigma: FloatArray | None) -
     scale[scale == 0] = 1.0
     q, r = np.linalg.qr(a / scale)
     return np.linalg.solve(r, q.T @ (y * w)) / scale
+
+
+@dataclass(frozen=True)
+class ForegroundFit:
+    """A weighted least-squares foreground fit with its uncertainties.
+
+    Attributes
+    ----------
+    coeffs : ndarray, shape (n_coef,)
+        Best-fit coefficients a_0 .. a_n.
+    cov : ndarray, shape (n_coef, n_coef)
+        Their covariance (B^T W B)^-1 (for log-space families: to first order in sigma/T);
+        meaningful in absolute terms only when ``sigma_k`` was given.
+    model_k : ndarray, shape (n_freq,)
+        Fitted foreground in K.
+    residual_k : ndarray, shape (n_freq,)
+        Data minus model in K.
+    chi2 : float
+        sum (residual / sigma)^2 (unit sigma when none was given).
+    dof : int
+        n_freq - n_coef.
+    """
+
+    coeffs: FloatArray
+    cov: FloatArray
+    model_k: FloatArray
+    residual_k: FloatArray
+    chi2: float
+    dof: int
+
+    @property
+    def rms_k(self) -> float:
+        """Root-mean-square residual in K."""
+        return float(np.sqrt(np.mean(self.residual_k**2)))
 
 
 class Foreground(ABC):
@@ -137,6 +172,38 @@ class Foreground(ABC):
     def fit(self, freq_mhz: FloatArray, t_k: FloatArray,
             sigma_k: FloatArray | None = None) -> FloatArray:
         """Weighted least-squares coefficients, shape (n_coef,)."""
+
+    def fit_result(self, freq_mhz: FloatArray, t_k: FloatArray,
+                   sigma_k: FloatArray | None = None) -> ForegroundFit:
+        """:meth:`fit` plus covariance, model, residual and chi-square.
+
+        Parameters
+        ----------
+        freq_mhz : ndarray, shape (n_freq,)
+            Frequencies in MHz.
+        t_k : ndarray, shape (n_freq,)
+            Temperatures in K.
+        sigma_k : ndarray, shape (n_freq,), optional
+            Noise standard deviation in K.
+
+        Returns
+        -------
+        ForegroundFit
+        """
+        freq, t = self._check_fit_inputs(freq_mhz, t_k)
+        coeffs = self.fit(freq, t, sigma_k)
+        model = self(freq, coeffs)
+        sig = np.ones_like(t) if sigma_k is None else np.broadcast_to(
+            np.asarray(sigma_k, dtype=float), t.shape)
+        # sensitivity of T to a: basis for linear families, T * basis for ln T = basis @ a
+        jac = self.basis(freq) * (1.0 if self.is_linear else model[:, None])
+        a = jac / sig[:, None]
+        _, r = np.linalg.qr(a)
+        r_inv = np.linalg.solve(r, np.eye(r.shape[0]))
+        resid = t - model
+        return ForegroundFit(coeffs=coeffs, cov=r_inv @ r_inv.T, model_k=model,
+                             residual_k=resid, chi2=float(np.sum((resid / sig) ** 2)),
+                             dof=int(freq.size - self.n_coef))
 
     def condition(self, freq_mhz: FloatArray) -> float:
         """2-norm condition number of the raw (unweighted, unscaled) basis on ``freq_mhz``."""

@@ -130,3 +130,29 @@ def test_bad_inputs_name_the_field():
         LogPolyForeground(5, 75.0).fit(NU_WIDE[:4], np.ones(4))
     with pytest.raises(InputError, match="sigma"):
         LinLogForeground(1, 75.0).fit(NU_WIDE, np.ones(NU_WIDE.size), np.zeros(NU_WIDE.size))
+
+
+@pytest.mark.parametrize("family", ["linlog", "logpoly"])
+def test_fit_result_covariance_matches_monte_carlo(family, rng):
+    nu = np.arange(50.0, 111.0)
+    if family == "linlog":
+        fg = LinLogForeground(2, 75.0, beta=-2.5)
+        a_true = np.array([1500.0, 20.0, -8.0])
+    else:
+        fg = LogPolyForeground(2, 75.0)
+        a_true = np.array([np.log(1500.0), -2.5, 0.05])
+    t = fg(nu, a_true)
+    sigma = 1e-3 * t
+    data = t + sigma * rng.standard_normal(nu.size)
+    res = fg.fit_result(nu, data, sigma)
+    assert res.dof == nu.size - 3
+    assert abs(res.chi2 - res.dof) < 5 * np.sqrt(2 * res.dof)
+    np.testing.assert_allclose(res.model_k + res.residual_k, data, rtol=1e-14)
+    np.testing.assert_allclose(res.coeffs, fg.fit(nu, data, sigma), rtol=1e-14)
+    draws = np.array([fg.fit(nu, t + sigma * rng.standard_normal(nu.size), sigma)
+                      for _ in range(300)])
+    mc = np.cov(draws.T)
+    err = np.sqrt(np.diag(res.cov))
+    np.testing.assert_allclose(np.sqrt(np.diag(mc)), err, rtol=0.15)
+    corr = res.cov / np.outer(err, err)
+    np.testing.assert_allclose(mc / np.outer(err, err), corr, atol=0.15)
