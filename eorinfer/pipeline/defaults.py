@@ -46,6 +46,7 @@ DEFAULT: dict[str, Any] = {
         "x0": {"dist": "fixed", "value": 1.0},
         "zx": {"dist": "fixed", "value": 10.0},
         "dzx": {"dist": "fixed", "value": 2.0},
+        "foreground": {"dist": "auto_foreground", "width": 1000.0},
     },
     "sampler": {"name": "both", "seed": 42, "progress": True,
                 "emcee": {"walkers": 24, "steps": 1500},

@@ -64,6 +64,7 @@ class _Figures:
         self.fig_dir.mkdir(parents=True, exist_ok=True)
         self.missing: dict[str, str] = {}
         self.files: list[Path] = []
+        self.drawn: dict[str, str] = {}
         self.log = log
 
     def make(self, key: str, draw: Callable[[Path], Any], caption: str = "") -> FigureRef:
@@ -74,6 +75,7 @@ class _Figures:
             if not out.is_file():
                 raise FileNotFoundError(f"{out} was not written")
             self.files.append(out)
+            self.drawn[key] = _rel(out, self.run_dir)
             return FigureRef(key, _rel(out, self.run_dir), caption or REQUIRED_FIGURES.get(key, ""))
         except Exception as exc:  # noqa: BLE001 - one figure must not sink the report
             self.missing[key] = f"{type(exc).__name__}: {exc}"
@@ -93,35 +95,34 @@ def _design_section(run_dir: Path, cfg: Any, sums: dict[str, Any], figs: _Figure
     if not path.is_file():
         return Section("Array design", (Text("No design in this run."),))
     product = read_design(path)
-    design_plots = _optional("eorinfer.report.design_plots")
+    from eorinfer.report import design_plots
+
+    def save(fig: Any, p: Path) -> Path:
+        from eorinfer.utils.io import atomic_write_with
+
+        return atomic_write_with(p, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
 
     def weights(p: Path) -> Any:
-        if design_plots is not None and hasattr(design_plots, "plot_weight_maps"):
-            return design_plots.plot_weight_maps(product, p)
-        from eorinfer.report.pipeline_plots import plot_weight_maps
-
-        return plot_weight_maps(product.p, product.q, product.freq_mhz, product.weights, p)
+        return save(design_plots.plot_weight_maps(product), p)
 
     def profiles(p: Path) -> Any:
-        if design_plots is None or not hasattr(design_plots, "plot_array_beam_profiles"):
-            raise RuntimeError("eorinfer.report.design_plots.plot_array_beam_profiles is "
-                               "not available")
-        return design_plots.plot_array_beam_profiles(product, cfg, p)
+        from eorinfer.design.run import element_beam
+
+        theta_b = cfg.design.theta_b_deg if cfg.design.target == "gaussian" else None
+        return save(design_plots.plot_beam_profiles(product, element_beam(cfg),
+                                                    theta_b_deg=theta_b), p)
 
     def eta(p: Path) -> Any:
-        from eorinfer.report.pipeline_plots import plot_eta_max
-
-        return plot_eta_max(product.freq_mhz, product.eta_max, p,
-                            label=f"{int(np.sum(product.kept))} kept antennas")
+        return save(design_plots.plot_eta_max(product), p)
 
     def layout(p: Path) -> Any:
-        pruning_plots = _optional("eorinfer.report.pruning_plots")
-        if pruning_plots is not None and hasattr(pruning_plots, "plot_pruned_layout") \
-                and product.p is not None:
-            return pruning_plots.plot_pruned_layout(product.p, product.q, product.kept, p)
-        from eorinfer.report.pipeline_plots import plot_layout
+        if product.p is not None and product.q is not None:
+            from eorinfer.report.pruning_plots import save_pruning_figure
 
-        return plot_layout(product.x_m, product.y_m, product.kept, p)
+            return save_pruning_figure(p, product.p, product.q, product.kept,
+                                       title=f"{int(np.sum(product.kept))} of "
+                                             f"{product.n_antennas} antennas kept")
+        return save(design_plots.plot_layout(product), p)
 
     pr = sums.get("prune", {})
     de = sums.get("design", {})
@@ -147,15 +148,6 @@ def _design_section(run_dir: Path, cfg: Any, sums: dict[str, Any], figs: _Figure
     blocks.append(figs.make("eta_max", eta))
     blocks.append(figs.make("layout", layout))
     return Section("Array design", tuple(blocks))
-
-
-def _optional(module: str) -> Any:
-    import importlib
-
-    try:
-        return importlib.import_module(module)
-    except ImportError:
-        return None
 
 
 def _chromaticity_section(run_dir: Path, sums: dict[str, Any], figs: _Figures) -> Section:
@@ -325,7 +317,7 @@ def build_run_report(run_dir: str | os.PathLike[str], cfg: Any, summaries: dict[
         sections.insert(1, Section("Missing figures", (Table(
             ("figure", "reason"), tuple(figs.missing.items())),)))
     html, md = write_report(run, f"eorinfer run: {cfg.name}", sections)
-    atomic_json(run / "report.json", {"figures": {f.stem: _rel(f, run) for f in figs.files},
+    atomic_json(run / "report.json", {"figures": figs.drawn,
                                       "missing": figs.missing})
     return [html, md, run / "report.json", *figs.files]
 

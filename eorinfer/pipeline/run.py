@@ -22,7 +22,6 @@ folder is refused unless ``force``.
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import shutil
 from collections.abc import Callable
@@ -182,32 +181,44 @@ def _stage_simulate(ctx: StageContext) -> StageOutput:
 
 
 def _stage_inject(ctx: StageContext) -> StageOutput:
-    from eorinfer.inference import mock_data
+    from eorinfer.inference.data import mock_data, write_observed_spectrum
+    from eorinfer.simulate import read_spectrum
 
     fcfg = fit_config(ctx.cfg, ctx.outdir)
-    data = mock_data(fcfg)
-    write_observed(data, ctx.path("data.nc"), fcfg)
+    name = "spectrum_array.nc" if ctx.cfg.beam.kind == "station" else "spectrum_element.nc"
+    if ctx.cfg.beam.kind not in ("station", ctx.cfg.beam.element):
+        spec = None  # the fit's beam is neither spectrum of the simulate stage
+    else:
+        spec = read_spectrum(ctx.path(name))
+    data = mock_data(fcfg) if spec is None else mock_data(fcfg, sky_k=spec.t_ant_k,
+                                                          freq_mhz=spec.freq_mhz)
+    write_observed_spectrum(data, ctx.path("data.nc"))
     sigma = np.asarray(data.sigma_k, float)
+    sig = np.asarray(data.meta.get("signal_mk", np.zeros(1)), float)
     return StageOutput(("data.nc",), {
         "sigma_first_mk": float(sigma[0] * 1e3), "sigma_min_mk": float(sigma.min() * 1e3),
-        "truth": {k: float(v) for k, v in (data.truth or {}).items()
-                  if np.ndim(v) == 0}})
+        "signal_min_mk": float(sig.min()), "signal_min_freq_mhz":
+        float(np.asarray(data.freq_mhz)[int(np.argmin(sig))]),
+        "truth": {k: float(v) for k, v in (data.truth or {}).items()}})
 
 
 def _stage_fit(ctx: StageContext) -> StageOutput:
     from eorinfer.inference import fit
+    from eorinfer.inference.data import read_spectrum_data
 
     fcfg = fit_config(ctx.cfg, ctx.outdir)
     outdir = ctx.path("fit")
-    results = fit(fcfg, sampler=ctx.cfg.sampler.name, outdir=outdir, resume=True)
+    data = read_spectrum_data(ctx.path("data.nc"), fcfg)
+    results = fit(fcfg, sampler=ctx.cfg.sampler.name, outdir=outdir, resume=True, data=data,
+                  progress=ctx.progress and ctx.cfg.sampler.progress)
     outputs = [str(p.relative_to(ctx.outdir)) for p in sorted(outdir.glob("*.nc"))]
     summary: dict[str, Any] = {}
     for name, res in results.items():
         entry: dict[str, Any] = {"n_samples": int(np.shape(res.samples)[0])}
-        if getattr(res, "logz", None) is not None and np.isfinite(res.logz):
+        if np.isfinite(res.logz):
             entry["logz"] = float(res.logz)
             entry["logzerr"] = float(res.logzerr)
-        meta = dict(getattr(res, "meta", {}) or {})
+        meta = dict(res.meta or {})
         for key in ("wall_s", "n_calls", "converged"):
             if key in meta:
                 entry[key] = meta[key]
@@ -230,41 +241,6 @@ STAGES: dict[str, Stage] = {
     "fit": Stage("fit", _stage_fit, "foreground + 21 cm fit with the samplers"),
     "report": Stage("report", _stage_report, "report.html / report.md with every figure"),
 }
-
-
-# --------------------------------------------------------------------------- data file
-
-
-def write_observed(data: Any, path: str | os.PathLike[str], cfg: AnalysisConfig) -> Path:
-    """Write an observed (mock) spectrum to netCDF atomically, with its truth and provenance.
-
-    Parameters
-    ----------
-    data : ObservedSpectrum
-        ``freq_mhz``, ``t_k``, ``sigma_k`` (n_freq,), ``truth`` (dict) and ``meta``.
-    path : path
-    cfg : AnalysisConfig
-
-    Returns
-    -------
-    pathlib.Path
-    """
-    import xarray as xr
-
-    from eorinfer.utils.io import atomic_write_with
-    from eorinfer.utils.provenance import provenance
-
-    truth = {k: (np.asarray(v).tolist()) for k, v in (data.truth or {}).items()}
-    ds = xr.Dataset({"t_k": (("freq",), np.asarray(data.t_k, float)),
-                     "sigma_k": (("freq",), np.asarray(data.sigma_k, float))},
-                    coords={"freq_mhz": (("freq",), np.asarray(data.freq_mhz, float))},
-                    attrs={"truth": json.dumps(truth),
-                           "eorinfer_version": provenance()["eorinfer_version"],
-                           "config_hash": run_config_hash(cfg)})
-    ds["freq_mhz"].attrs["units"] = "MHz"
-    ds["t_k"].attrs["units"] = "K"
-    ds["sigma_k"].attrs["units"] = "K"
-    return atomic_write_with(path, lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf"))
 
 
 # --------------------------------------------------------------------------- driver

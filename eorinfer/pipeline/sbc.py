@@ -174,15 +174,18 @@ def run_sbc(draw_prior: Callable[[np.random.Generator], FloatArray],
     """
     if n < 1:
         raise ConfigError("sbc.n", n, "an integer >= 1")
-    gen = as_rng(rng)
+    # Two independent streams per draw: one for the prior draw and the simulation, one for
+    # the fit. The same seed therefore gives the same truths and data to every sampler.
+    seeds = as_rng(rng).integers(0, 2**62, size=(n, 2))
     names = tuple(param_names)
     ranks, truths = [], []
     hits: dict[float, list[np.ndarray]] = {float(lv): [] for lv in levels}
     t0 = time.perf_counter()
     for i in range(n):
-        theta = np.asarray(draw_prior(gen), float)
-        data = simulate(theta, gen)
-        draws = np.asarray(posterior(data, gen), float)
+        sim_rng = np.random.default_rng(seeds[i, 0])
+        theta = np.asarray(draw_prior(sim_rng), float)
+        data = simulate(theta, sim_rng)
+        draws = np.asarray(posterior(data, np.random.default_rng(seeds[i, 1])), float)
         if draws.ndim != 2 or draws.shape[1] != len(names):
             raise InputError(f"posterior returned draws of shape {draws.shape}, expected "
                              f"(m, {len(names)})")
@@ -249,3 +252,108 @@ def write_sbc(results: Sequence[SbcResult], outdir: str | os.PathLike[str],
             {n: [r.coverage_error(lv) for lv in levels] for n in r.param_names},
             out / f"sbc_coverage_{r.sampler}.png", title=f"coverage, {r.sampler}")
     return files
+
+
+# --------------------------------------------------------------------------- from a config
+
+
+def _sampler_for(name: str, sbc: Any) -> Any:
+    if name == "emcee":
+        from eorinfer.samplers.emcee import EmceeSampler
+
+        return EmceeSampler(walkers=sbc.walkers, steps=sbc.steps, burn=sbc.burn)
+    from eorinfer.samplers.dynesty import DynestySampler
+
+    return DynestySampler(nlive=sbc.nlive, dlogz=sbc.dlogz, sample=sbc.dynesty_sample)
+
+
+def sbc_from_config(cfg: Any, outdir: str | os.PathLike[str] | None = None, *,
+                    progress: bool = True) -> dict[str, Any]:
+    """SBC of the configured inference, for every sampler of ``cfg.sbc.samplers``.
+
+    The noiseless sky spectrum is simulated once with the configured beam (the foreground,
+    fixed); each draw takes the free 21 cm parameters from their priors, injects that signal
+    and a fresh noise realisation (:func:`eorinfer.inference.data.mock_data`), builds the
+    likelihood and priors (:func:`eorinfer.inference.build.build_problem`) and fits. Keep
+    the model fast: a phenomenological 21 cm model and
+    ``likelihood.marginalise_foreground = true``.
+
+    Parameters
+    ----------
+    cfg : AnalysisConfig
+        ``[sbc]`` holds the number of draws, the seed and the small sampler settings.
+    outdir : path, optional
+        Default ``chains/<name>/sbc``.
+    progress : bool
+        Log one line per draw on stderr.
+
+    Returns
+    -------
+    dict
+        ``outdir``, ``rows`` (the table), ``files``.
+    """
+    import dataclasses
+    import sys
+
+    from eorinfer.inference.build import build_problem
+    from eorinfer.inference.data import mock_data
+    from eorinfer.simulate import simulate
+
+    if cfg.signal.model == "none":
+        raise ConfigError("signal.model", "none", "a 21 cm model with parameters for SBC")
+    if not cfg.likelihood.marginalise_foreground:
+        raise ConfigError("likelihood.marginalise_foreground", False,
+                          "true for SBC (the 21 cm parameters are drawn from their priors; "
+                          "the foreground is the simulated sky, marginalised)")
+    out = Path(outdir) if outdir is not None else Path("chains") / cfg.name / "sbc"
+    out.mkdir(parents=True, exist_ok=True)
+    from eorinfer.inference.model import ForegroundBasis
+
+    spec = simulate(cfg)
+    freq, sky = np.asarray(spec.freq_mhz, float), np.asarray(spec.t_ant_k, float)
+    # The data must come from the model being calibrated: the foreground is the simulated
+    # sky projected onto the configured foreground family (its least-squares fit).
+    fgb = ForegroundBasis(freq, cfg.foreground.model, cfg.foreground.degree,
+                          cfg.foreground.ref_freq_mhz, cfg.foreground.beta)
+    sky = np.asarray(fgb(fgb.least_squares(sky, 1e-6 * sky)[0][None, :])[0], float)
+    base = mock_data(dataclasses.replace(cfg, noise=dataclasses.replace(cfg.noise,
+                                                                        inject=False)),
+                     sky_k=sky, freq_mhz=freq)
+    priors = build_problem(cfg, base).priors
+    names = priors.free_names
+
+    def draw_prior(rng: np.random.Generator) -> FloatArray:
+        return priors.sample(1, rng)[0]
+
+    def simulate_draw(theta: FloatArray, rng: np.random.Generator) -> Any:
+        full = priors.full(theta)
+        params = dict(zip(priors.names, (float(v) for v in full), strict=True))
+        c = dataclasses.replace(
+            cfg, signal=dataclasses.replace(cfg.signal, params=params),
+            noise=dataclasses.replace(cfg.noise, inject=True,
+                                      seed=int(rng.integers(0, 2**31 - 1))))
+        return build_problem(c, mock_data(c, sky_k=sky, freq_mhz=freq))
+
+    results = []
+    for name in cfg.sbc.samplers:
+        sampler = _sampler_for(name, cfg.sbc)
+
+        def posterior(problem: Any, rng: np.random.Generator, sampler: Any = sampler) -> Any:
+            res = sampler.run(problem.likelihood, problem.priors,
+                              seed=int(rng.integers(0, 2**31 - 1)))
+            return res.equal_weight(rng)
+
+        def tick(i: int, n: int, name: str = name) -> None:
+            if progress:
+                print(f"sbc {name}: draw {i}/{n}", file=sys.stderr, flush=True)
+
+        results.append(run_sbc(draw_prior, simulate_draw, posterior, cfg.sbc.n, cfg.sbc.seed,
+                               param_names=names, n_post=cfg.sbc.n_post, sampler=name,
+                               progress=tick))
+    note = ("Foreground: the simulated sky spectrum projected onto the foreground model "
+            f"({cfg.foreground.model}, degree {cfg.foreground.degree}), held fixed across "
+            "draws; 21 cm parameters drawn from their priors; fresh radiometer noise per "
+            "draw. Coverage errors are binomial, sqrt(l (1 - l) / n).")
+    files = write_sbc(results, out, note=note)
+    return {"outdir": str(out), "rows": [r for res in results for r in res.table()],
+            "files": {k: str(v) for k, v in files.items()}}
