@@ -2,7 +2,8 @@
 
 Writes ``spectrum.nc`` (T in K against frequency in MHz, plus an LST axis when
 ``observation.lst_bins > 0``), ``spectrum.png`` (spectrum and degree-3/7 log-polynomial
-residuals) and ``config_complete.toml`` into ``--out`` (default ``chains/<name>/simulate``).
+residuals), ``config_complete.toml`` and, with ``--beam-profiles``, ``beam_profiles.png``
+into ``--out`` (default ``chains/<name>/simulate``).
 """
 
 from __future__ import annotations
@@ -28,6 +29,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "analytic sky (an approximation) is used.")
     add_config_arguments(parser)
     parser.add_argument("--no-plot", action="store_true", help="do not write spectrum.png")
+    parser.add_argument("--beam-profiles", action="store_true",
+                        help="also write beam_profiles.png (E- and H-plane cuts in dB at the "
+                             "first, middle and last channel)")
     parser.set_defaults(func=run)
 
 
@@ -40,9 +44,18 @@ def run(args: argparse.Namespace) -> int:
     cfg = config_from_args(args)
     outdir = Path(args.out) if args.out else default_outdir(cfg, "simulate")
     spec = simulate(cfg, progress=not args.json)
-    fig = None
+    fig = beam_fig = None
+    from eorinfer.report.simulate_plots import save_figure
+
+    if args.beam_profiles:
+        from eorinfer.beam.factory import make_beam
+        from eorinfer.report.simulate_plots import plot_beam_profiles
+
+        freq = spec.freq_mhz
+        picks = sorted({float(freq[0]), float(freq[freq.size // 2]), float(freq[-1])})
+        beam_fig = plot_beam_profiles(make_beam(cfg), picks)
     if not args.no_plot:  # build everything before writing anything
-        from eorinfer.report.simulate_plots import plot_spectrum, save_figure
+        from eorinfer.report.simulate_plots import plot_spectrum
 
         title = (f"sky: {spec.sky_label}\nbeam: {spec.beam_label}; "
                  f"latitude {spec.latitude_deg:g} deg")
@@ -51,6 +64,8 @@ def run(args: argparse.Namespace) -> int:
     files = [str(write_spectrum(spec, outdir / "spectrum.nc", cfg))]
     if fig is not None:
         files.append(str(save_figure(fig, outdir / "spectrum.png")))
+    if beam_fig is not None:
+        files.append(str(save_figure(beam_fig, outdir / "beam_profiles.png")))
     files.append(str(write_config_complete(cfg, outdir, {"command": "simulate"})))
     residual = {}
     for deg in (3, 7):

@@ -63,9 +63,11 @@ def test_haslam_run_with_the_documented_settings(tmp_path, capsys, haslam_path):
                                              ("isotropic", "isotropic")])
 def test_other_beam_kinds(tmp_path, capsys, kind, label):
     code, stdout, _ = _run(capsys, "--out", str(tmp_path), "--json", "--no-plot",
-                           "--set", f"beam.kind={kind}", "--set", "freqs.stop_mhz=54",
-                           "--set", "sky.nside=16")
+                           "--beam-profiles", "--set", f"beam.kind={kind}",
+                           "--set", "freqs.stop_mhz=54", "--set", "sky.nside=16")
     assert code == 0 and label in json.loads(stdout)["beam"]
+    assert {p.name for p in tmp_path.iterdir()} == {"spectrum.nc", "beam_profiles.png",
+                                                    "config_complete.toml"}
 
 
 def _bad_maps(tmp_path):
