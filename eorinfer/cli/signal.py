@@ -48,6 +48,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     parser.add_argument("--histories", action="store_true",
                         help="include the histories (z, J_alpha, T_K, ...) in the JSON")
+    parser.add_argument("--describe", action="store_true",
+                        help="list the model's parameters (default, unit, domain) and exit")
     parser.add_argument("--plot", metavar="FILE", default=None,
                         help="draw the spectrum and histories to FILE (.png, .pdf, .svg)")
     parser.set_defaults(func=run)
@@ -105,6 +107,23 @@ def _jsonable_points(tp: dict[str, Any]) -> dict[str, list[float] | None]:
     return {k: (None if v is None else [float(v[0]), float(v[1])]) for k, v in tp.items()}
 
 
+def _describe(model: Any, as_json: bool) -> int:
+    table = model.describe()
+    if as_json:  # JSON has no infinities: an unbounded side is null
+        clean = {name: {k: (None if isinstance(v, float) and math.isinf(v) else v)
+                        for k, v in d.items()} for name, d in table.items()}
+        print_json({"model": model.name, "params": clean})
+        return 0
+    sys.stdout.write(f"{model.name}: {len(table)} parameters\n")
+    for name, d in table.items():
+        lo = "(" if d.get("open_lower") else "["
+        hi = ")" if d.get("open_upper") else "]"
+        domain = f"{lo}{d['lower']:g}, {d['upper']:g}{hi}"
+        sys.stdout.write(f"  {name:>10s}  default {d['default']:<10.6g} {d['unit']:<15s} "
+                         f"{domain:<14s} {d['doc']}\n")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     """Evaluate the model and print / plot the result."""
     t0 = time.perf_counter()
@@ -117,6 +136,8 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("--nuisance", True, "only with --model tanh")
     model = get_signal_model(args.model, convention=args.convention, **kwargs)
     t_built = time.perf_counter()
+    if args.describe:
+        return _describe(model, args.json)
     theta = model.theta_from(values)
     out = model.evaluate(freqs, theta)
     t_evaluated = time.perf_counter()

@@ -287,4 +287,5 @@ class SignalModel(ABC):
     def describe(self) -> dict[str, Any]:
         """Parameter table for documentation and ``--json`` output."""
         return {p.name: {"default": p.default, "unit": p.unit, "lower": p.lower,
-                         "upper": p.upper, "doc": p.doc} for p in self.params}
+                         "upper": p.upper, "doc": p.doc, "open_lower": p.open_lower,
+                         "open_upper": p.open_upper} for p in self.params}

@@ -107,3 +107,14 @@ def test_physical_json_is_fast(capsys):
     # spectrum, turning points, tau_e and histories once the model is built (the one-off
     # build of its tables is reported separately as build_s)
     assert out["evaluate_s"] < 1.0
+
+
+def test_describe_lists_parameters_and_domains(capsys):
+    out = _json(capsys, ["--model", "tanh", "--describe"])
+    p = out["params"]
+    assert list(p)[:3] == ["J0", "zJ", "dzJ"]
+    assert p["dzJ"]["lower"] == 0.0 and p["dzJ"]["open_lower"] and p["dzJ"]["upper"] is None
+    assert p["J0"]["unit"] == "J21" and p["J0"]["default"] == 10.0
+    assert main(["signal", "--model", "gaussian", "--describe"]) == 0
+    text = capsys.readouterr().out
+    assert "sigma  default 10" in text and "(0, inf]" in text
