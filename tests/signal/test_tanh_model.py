@@ -160,3 +160,14 @@ def test_other_bad_inputs():
         m(NU, theta[:5])
     with pytest.raises(ConfigError, match="nan"):
         m(NU, np.where(np.arange(9) == 3, np.nan, theta))
+
+
+def test_model_pickles_for_process_pools():
+    import pickle
+
+    m = TanhModel(nuisance=True)
+    theta = m.theta_from({"b_T": 3.0})
+    expect = m(NU_PAPER, theta)
+    clone = pickle.loads(pickle.dumps(m))
+    np.testing.assert_array_equal(clone(NU_PAPER, theta), expect)
+    assert clone.param_names == m.param_names
