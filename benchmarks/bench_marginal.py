@@ -1,7 +1,8 @@
 """Analytic foreground marginalisation against sampling the coefficients (target >= 5x fewer calls).
 
 The same data (degree-5 log-polynomial foreground (``--degree``), a Gaussian absorption
-trough, radiometer noise for 10 days with eta_max = 2.5) and the same priors are sampled by emcee twice:
+trough, radiometer noise for 10 days with eta_max = 2.5) and the same priors are
+sampled by emcee twice:
 (a) all 9 parameters (3 signal + 6 coefficients) with the plain Gaussian likelihood,
 (b) the 3 signal parameters with the coefficients integrated out.
 Printed: likelihood calls, wall time, the effective sample size of the signal parameters
