@@ -24,6 +24,9 @@ class ArrayConfig:
     min_separation_m: float = setting(1.0, doc="minimum antenna separation in 'random_circle'",
                                       unit="m", ge=0)
     seed: int = setting(0, doc="seed of 'random_circle'")
+    element_rotation_deg: float = setting(
+        0.0, doc="rotation of every element about the zenith (from east towards north) in the "
+        "design, e.g. 45 for the rotated-element grid", unit="deg")
 
     def check(self, prefix: str) -> None:
         """Grid layouts need an odd size >= 3; 'file' needs a positions file."""
@@ -45,7 +48,7 @@ class DesignConfig:
     target_file: str | None = setting(None, doc="text file 'zenith_deg power' ('profile')")
     optimizer: Literal["fast", "pso", "idft"] = setting("fast", doc="weight optimiser")
     coupling: Literal["independent", "warm_start", "joint"] = setting(
-        "joint", doc="channel coupling: each channel alone, warm starts along frequency, or "
+        "warm_start", doc="channel coupling: each channel alone, warm starts along frequency, or "
         "weights as smooth polynomials of frequency fitted over all channels at once ('fast')")
     joint_degree: int = setting(8, doc="polynomial degree in frequency of the weights "
                                 "('joint')", ge=0, le=20)
