@@ -222,3 +222,146 @@ def write_compare(rows: Sequence[dict[str, Any]], runs: Sequence[EvidenceRun],
 def _csv_cell(v: Any) -> str:
     s = str(v)
     return f'"{s}"' if "," in s else s
+
+
+# --------------------------------------------------------------------------- from a config
+
+
+def spec_config(cfg: Any, spec: ModelSpec) -> Any:
+    """The configuration of one model of the grid (signal model, degree and their priors)."""
+    import dataclasses
+
+    if spec.signal_model == cfg.signal.model:
+        sig_priors = {k: v for k, v in cfg.priors.items()
+                      if k != "foreground" and not _is_coeff(k)}
+        signal = cfg.signal
+    else:
+        sig_priors = dict(cfg.compare.priors.get(spec.signal_model, {}))
+        signal = dataclasses.replace(cfg.signal, model=spec.signal_model, params={})
+        if spec.signal_model != "none" and not sig_priors:
+            raise ConfigError(f"compare.priors.{spec.signal_model}", None,
+                              f"a table of priors for the parameters of the "
+                              f"{spec.signal_model!r} model (see docs/pipeline.md)")
+    fg_priors = {k: v for k, v in cfg.priors.items()
+                 if k == "foreground" or (_is_coeff(k) and int(k[1:]) <= spec.degree)}
+    return dataclasses.replace(cfg, signal=signal,
+                               foreground=dataclasses.replace(cfg.foreground,
+                                                              degree=spec.degree),
+                               priors={**sig_priors, **fg_priors})
+
+
+def _is_coeff(name: str) -> bool:
+    return len(name) > 1 and name[0] == "a" and name[1:].isdigit()
+
+
+def max_full_loglike(cfg: Any, data: Any, problem: Any, best: np.ndarray) -> float:
+    """Maximum of the full likelihood (foreground coefficients free) near the best sample.
+
+    With the foreground marginalised, the coefficients start at their conditional best fit
+    given the best 21 cm parameters; all parameters are then polished by Nelder-Mead.
+    """
+    import dataclasses
+
+    from scipy.optimize import minimize
+
+    from eorinfer.inference.build import build_problem
+
+    full_cfg = dataclasses.replace(cfg, likelihood=dataclasses.replace(
+        cfg.likelihood, marginalise_foreground=False))
+    full = build_problem(full_cfg, data)
+    phi_full = problem.priors.full(best) if problem.priors.ndim else np.zeros(0)
+    if problem.marginalised:
+        coeffs, _ = problem.likelihood.conditional_foreground(phi_full)
+        x0_all = np.concatenate([phi_full, coeffs])
+    else:
+        x0_all = problem.priors.full(best)
+    like = full.likelihood
+    names = list(like.param_names)
+    free = [i for i, n in enumerate(names) if not full.priors.priors[n].is_fixed]
+
+    def neg(x: np.ndarray) -> float:
+        th = x0_all.copy()
+        th[free] = x
+        v = like.log_likelihood(th)
+        return -float(v) if np.isfinite(v) else 1e300
+
+    x0 = x0_all[free]
+    step = np.where(np.abs(x0) > 0, 1e-3 * np.abs(x0), 1e-3)
+    simplex = np.vstack([x0] + [x0 + np.eye(x0.size)[j] * step[j] for j in range(x0.size)])
+    res = minimize(neg, x0, method="Nelder-Mead",
+                   options={"initial_simplex": simplex, "maxiter": 4000 * max(1, x0.size),
+                            "xatol": 1e-10, "fatol": 1e-6})
+    return float(max(-res.fun, -neg(x0)))
+
+
+def compare_from_config(cfg: Any, outdir: str | os.PathLike[str] | None = None, *,
+                        data: Any = None, progress: bool = True) -> dict[str, Any]:
+    """Run the comparison grid of ``cfg.compare`` with dynesty and write the tables.
+
+    Parameters
+    ----------
+    cfg : AnalysisConfig
+    outdir : path, optional
+        Default ``chains/<name>/compare``.
+    data : ObservedSpectrum, optional
+        The spectrum (default: ``data.nc`` of the run folder ``chains/<name>`` if it exists,
+        else :func:`eorinfer.inference.data.mock_data` of ``cfg``).
+    progress : bool
+        One log line per dynesty run on stderr.
+
+    Returns
+    -------
+    dict
+        ``outdir``, ``rows``, ``files``.
+    """
+    import sys
+    import time
+
+    from eorinfer.inference.build import build_problem
+    from eorinfer.inference.data import mock_data, read_spectrum_data
+    from eorinfer.samplers.dynesty import DynestySampler
+
+    out = Path(outdir) if outdir is not None else Path("chains") / cfg.name / "compare"
+    if data is None:
+        run_data = out.parent / "data.nc"
+        data = read_spectrum_data(run_data, cfg) if run_data.is_file() else mock_data(cfg)
+    specs = grid_specs(cfg.signal.model, cfg.foreground.degree, cfg.compare.signal_models,
+                       cfg.compare.degrees)
+    nlive = cfg.compare.nlive or cfg.sampler.dynesty.nlive
+    dlogz = cfg.compare.dlogz or cfg.sampler.dynesty.dlogz
+    problems = {s.label: (spec_config(cfg, s), None) for s in specs}
+
+    def fit_one(spec: ModelSpec, seed: int) -> EvidenceRun:
+        scfg, problem = problems[spec.label]
+        if problem is None:
+            problem = build_problem(scfg, data)
+            problems[spec.label] = (scfg, problem)
+        n_fg = spec.degree + 1
+        k = problem.priors.ndim + (n_fg if problem.marginalised else 0)
+        t0 = time.perf_counter()
+        if problem.priors.ndim == 0:  # nothing to sample: the marginal likelihood is Z
+            logz = float(problem.likelihood.log_likelihood(np.zeros(0)))
+            logzerr, best = 0.0, np.zeros(0)
+        else:
+            res = DynestySampler(nlive=nlive, dlogz=dlogz, sample=cfg.sampler.dynesty.sample,
+                                 bound=cfg.sampler.dynesty.bound).run(
+                problem.likelihood, problem.priors, seed=seed)
+            logz, logzerr = float(res.logz), float(res.logzerr)
+            best = np.asarray(res.samples)[int(np.argmax(res.log_likelihood))]
+        max_logl = max_full_loglike(scfg, data, problem, best)
+        return EvidenceRun(spec.label, seed, logz, logzerr, max_logl, int(k),
+                           int(np.size(data.freq_mhz)), time.perf_counter() - t0)
+
+    def log(message: str) -> None:
+        if progress:
+            print(message, file=sys.stderr, flush=True)
+
+    runs = run_grid(specs, cfg.compare.seeds, fit_one, log)
+    rows = compare_table(runs, specs, specs[0].label)
+    from eorinfer.pipeline.run import run_config_hash
+    from eorinfer.utils.provenance import provenance
+
+    meta = {"config_hash": run_config_hash(cfg), "nlive": nlive, "dlogz": dlogz,
+            "data": str(data.meta.get("source", "")), **provenance()}
+    files = write_compare(rows, runs, out, meta)
+    return {"outdir": str(out), "rows": rows, "files": {k: str(v) for k, v in files.items()}}
