@@ -98,13 +98,14 @@ def _check_intrinsic(nu: FloatArray) -> None:
 class _Grid:
     """Theta-independent quantities on one frequency grid (arrays broadcastable to (B, F))."""
 
-    __slots__ = ("z", "tg", "tgas", "a_hh", "a_eh", "c_alpha", "amp", "amp_tg")
+    __slots__ = ("z", "z3", "tg", "tgas", "a_hh", "a_eh", "c_alpha", "amp", "amp_tg")
 
     def __init__(self, nu: FloatArray, cosmo: Cosmology) -> None:
         _check_intrinsic(nu)
         hist = dark_ages_history(cosmo)
         z = freq_to_z(nu)
         self.z = z
+        self.z3 = np.tile(z, (3, 1))  # one row per step (J_alpha, T_K, x_i)
         self.tg = cosmo.T_gamma(z)
         self.tgas = hist.T_gas(z)
         # x_c = a_hh kappa_HH(T_K) + a_eh kappa_eH(T_K)  (x_HII = 0, n_e = x_e,rec n_H)
@@ -139,28 +140,27 @@ def _dtb_on_grid(g: _Grid, theta: FloatArray) -> FloatArray:
     return (g.amp - g.amp_tg / t_k) * (1.0 - s[:, 2]) * (x_tot / (1.0 + x_tot))
 
 
-def _dtb_single(g: _Grid, row: list[float]) -> FloatArray:
-    """delta T_b (mK), shape (n_freq,), for one parameter vector (Python floats, 1-D ops).
+def _dtb_single(g: _Grid, theta: FloatArray) -> FloatArray:
+    """delta T_b (mK), shape (n_freq,), for one parameter vector ``theta`` (n_param,).
 
     Written to minimise the number of array operations (each costs ~1 us at 61 channels):
-    the step amplitudes are folded into the tanh terms.
+    the three steps are evaluated in one (3, n_freq) pass as amp / (1 + exp(2 (z - z0)/dz)),
+    equal to amp [1 + tanh((z0 - z)/dz)] / 2, with the exponent clipped at 700.
     """
-    j0, zj, dzj, t0, zt, dzt, x0, zx, dzx = row[:9]
-    z = g.z
-    hj, ht, hx = 0.5 * j0, 0.5 * t0, 0.5 * x0
-    tanh, interp = np.tanh, np.interp
-    x_alpha = (g.c_alpha * hj) * (1.0 + tanh((zj - z) * (1.0 / dzj)))
-    t_k = (g.tgas + ht) + ht * tanh((zt - z) * (1.0 / dzt))
-    neutral = (1.0 - hx) - hx * tanh((zx - z) * (1.0 / dzx))
-    x_tot = (g.a_hh * interp(t_k, KAPPA_HH_T, KAPPA_HH)
-             + g.a_eh * interp(t_k, KAPPA_EH_T, KAPPA_EH) + x_alpha)
-    return (g.amp - g.amp_tg / t_k) * neutral * (x_tot / (1.0 + x_tot))
+    k = 2.0 / theta[2:9:3, None]
+    e = np.exp(np.minimum((g.z3 - theta[1:9:3, None]) * k, 700.0))
+    e += 1.0
+    s = theta[0:9:3, None] / e  # J_alpha [J21], T_K step [K], x_i
+    t_k = s[1] + g.tgas
+    x_tot = (g.a_hh * np.interp(t_k, KAPPA_HH_T, KAPPA_HH)
+             + g.a_eh * np.interp(t_k, KAPPA_EH_T, KAPPA_EH) + g.c_alpha * s[0])
+    return (g.amp - g.amp_tg / t_k) * (1.0 - s[2]) * (x_tot / (1.0 + x_tot))
 
 
 def _dtb_fast(g: _Grid, theta: FloatArray) -> FloatArray:
     """One vector: 1-D path (fewer broadcast dimensions, ~2x faster); else batched."""
     if theta.shape[0] == 1:
-        return _dtb_single(g, theta[0].tolist())[None, :]
+        return _dtb_single(g, theta[0])[None, :]
     return _dtb_on_grid(g, theta)
 
 
@@ -206,7 +206,7 @@ class TanhModel(SignalModel):
             nu = s_nu * freq_mhz[None, :] + b_nu
             dtb = np.empty_like(nu)
             for i in range(theta.shape[0]):
-                dtb[i] = _dtb_single(_Grid(nu[i], self.cosmology), theta[i].tolist())
+                dtb[i] = _dtb_single(_Grid(nu[i], self.cosmology), theta[i])
         return s_t * dtb + b_t
 
     def tau_e(self, theta: FloatArray) -> float:
