@@ -43,6 +43,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="set a model parameter, e.g. --set J0=5 (repeatable)")
     parser.add_argument("--freqs", default=DEFAULT_FREQS, metavar="START:STOP:STEP",
                         help=f"frequency grid in MHz, stop inclusive (default {DEFAULT_FREQS})")
+    parser.add_argument("--parameterisation", default=None, choices=("direct", "xi"),
+                        help="physical model: direct (T_min, f_star, N_lw, f_X, N_ion, f_esc) "
+                             "or xi (T_min, xi_LW, xi_X, xi_UV)")
+    parser.add_argument("--hmf", default=None, choices=("ST", "PS"),
+                        help="physical model: halo mass function (default ST)")
     parser.add_argument("--nuisance", action="store_true",
                         help="tanh: add s_T, b_T, s_nu, b_nu (implied by --set of one of them)")
     parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -134,6 +139,13 @@ def run(args: argparse.Namespace) -> int:
         kwargs["nuisance"] = True
     elif args.nuisance:
         raise ConfigError("--nuisance", True, "only with --model tanh")
+    for flag, key in (("parameterisation", "parameterisation"), ("hmf", "hmf_model")):
+        value = getattr(args, flag)
+        if value is None:
+            continue
+        if args.model != "physical":
+            raise ConfigError(f"--{flag}", value, "only with --model physical")
+        kwargs[key] = value
     model = get_signal_model(args.model, convention=args.convention, **kwargs)
     t_built = time.perf_counter()
     if args.describe:

@@ -20,6 +20,11 @@ class SignalConfig:
                                        doc="parameter values (unset = model defaults)")
     nuisance: bool = setting(False, doc="tanh model: add the nuisance parameters s_T, b_T "
                                         "(mK), s_nu, b_nu (MHz) to theta")
+    parameterisation: Literal["direct", "xi"] = setting(
+        "direct", doc="physical model: 'direct' (T_min, f_star, N_lw, f_X, N_ion, f_esc) or "
+                      "'xi' (T_min, xi_LW, xi_X, xi_UV)")
+    hmf_model: Literal["ST", "PS"] = setting(
+        "ST", doc="physical model: halo mass function (Sheth-Tormen or Press-Schechter)")
 
 
 @dataclass(frozen=True)

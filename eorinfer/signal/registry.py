@@ -80,7 +80,8 @@ def signal_from_config(cfg: SignalConfig) -> tuple[SignalModel, FloatArray]:
     ----------
     cfg : SignalConfig
         ``model``, ``convention``, ``params`` (name -> value; unset names take the model's
-        defaults) and ``nuisance`` (tanh only).
+        defaults), ``nuisance`` (tanh only), ``parameterisation`` and ``hmf_model``
+        (physical only).
 
     Returns
     -------
@@ -96,5 +97,13 @@ def signal_from_config(cfg: SignalConfig) -> tuple[SignalModel, FloatArray]:
     kwargs: dict[str, Any] = {"nuisance": True} if cfg.model == "tanh" and cfg.nuisance else {}
     if cfg.nuisance and cfg.model != "tanh":
         raise ConfigError("signal.nuisance", True, "false unless signal.model = 'tanh'")
+    physical_opts = {"parameterisation": (cfg.parameterisation, "direct"),
+                     "hmf_model": (cfg.hmf_model, "ST")}
+    for key, (value, default) in physical_opts.items():
+        if cfg.model == "physical":
+            kwargs[key] = value
+        elif value != default:
+            raise ConfigError(f"signal.{key}", value,
+                              f"{default!r} unless signal.model = 'physical'")
     model = get_signal_model(cfg.model, convention=cfg.convention, **kwargs)
     return model, model.theta_from(cfg.params, field_prefix="signal.params")

@@ -118,3 +118,20 @@ def test_describe_lists_parameters_and_domains(capsys):
     assert main(["signal", "--model", "gaussian", "--describe"]) == 0
     text = capsys.readouterr().out
     assert "sigma  default 10" in text and "(0, inf]" in text
+
+
+def test_physical_options_are_refused_for_other_models(capsys):
+    assert main(["signal", "--model", "tanh", "--parameterisation", "xi"]) == 2
+    assert "--parameterisation = 'xi'" in capsys.readouterr().err
+
+
+def test_physical_xi_parameterisation(capsys):
+    try:
+        get_signal_model("physical")
+    except ConfigError:
+        pytest.skip("physical model not available in this tree")
+    direct = _json(capsys, ["--model", "physical", "--freqs", "50:110:2"])
+    xi = _json(capsys, ["--model", "physical", "--parameterisation", "xi", "--freqs", "50:110:2"])
+    assert list(xi["params"]) == ["T_min", "xi_LW", "xi_X", "xi_UV"]
+    # the signal depends only on the xi combinations (Mirocha et al. 2015)
+    np.testing.assert_allclose(xi["dtb_mk"], direct["dtb_mk"], atol=1e-6)

@@ -75,3 +75,10 @@ def test_signal_from_config_rejects_bad_params():
         signal_from_config(SignalConfig(model="tanh", params={"J1": 1.0}))
     with pytest.raises(ConfigError, match="signal.nuisance"):
         signal_from_config(SignalConfig(model="gaussian", nuisance=True))
+
+
+def test_physical_only_options_are_refused_elsewhere():
+    with pytest.raises(ConfigError, match="signal.parameterisation"):
+        signal_from_config(SignalConfig(model="tanh", parameterisation="xi"))
+    with pytest.raises(ConfigError, match="signal.hmf_model"):
+        signal_from_config(SignalConfig(model="gaussian", hmf_model="PS"))
