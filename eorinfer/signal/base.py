@@ -174,7 +174,7 @@ class SignalModel(ABC):
 
     def _check_freq(self, freq: FloatArray) -> None:
         """Frequencies must be a 1-D array of finite values > 0 MHz (last good grid cached)."""
-        key = freq.tobytes()
+        key = (freq.shape, freq.tobytes())
         if key == getattr(self, "_freq_ok", None):
             return
         if freq.ndim != 1:

@@ -82,3 +82,17 @@ def test_physical_only_options_are_refused_elsewhere():
         signal_from_config(SignalConfig(model="tanh", parameterisation="xi"))
     with pytest.raises(ConfigError, match="signal.hmf_model"):
         signal_from_config(SignalConfig(model="gaussian", hmf_model="PS"))
+
+
+def test_frequency_checks_are_not_fooled_by_the_grid_cache():
+    m = get_signal_model("gaussian")
+    theta = m.theta_from()
+    m(NU, theta)
+    with pytest.raises(Exception, match="1-D"):
+        m(NU.reshape(1, -1), theta)
+    bad = NU.copy()
+    bad[3] = -1.0
+    with pytest.raises(ConfigError, match="freq_mhz = -1.0"):
+        m(bad, theta)
+    with pytest.raises(ConfigError, match="freq_mhz"):
+        m(np.array([50.0, np.nan]), theta)
