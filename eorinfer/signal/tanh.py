@@ -158,7 +158,7 @@ def _dtb_single(g: _Grid, theta: FloatArray) -> FloatArray:
 
 
 def _dtb_fast(g: _Grid, theta: FloatArray) -> FloatArray:
-    """One vector: 1-D path (fewer broadcast dimensions, ~2x faster); else batched."""
+    """One vector: the 1-D path (fewer broadcast dimensions, faster); else the batch path."""
     if theta.shape[0] == 1:
         return _dtb_single(g, theta[0])[None, :]
     return _dtb_on_grid(g, theta)
