@@ -24,7 +24,7 @@ Bryan G. L., Norman M. L., 1998, ApJ 495, 80.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
@@ -207,6 +207,7 @@ class HMFTables:
     model: str
     _lnsigma: CubicSpline
     _lngrowth: CubicSpline
+    _zcache: dict = field(default_factory=dict, compare=False, hash=False, repr=False)
 
     def sigma(self, mass_msun: FloatArray | float) -> FloatArray:
         """rms linear fluctuation today in top-hat spheres of mass ``mass_msun`` [M_sun]."""
@@ -216,10 +217,28 @@ class HMFTables:
         """Linear growth factor D(z), D(0) = 1 (radiation included)."""
         return np.exp(self._lngrowth(np.log1p(z)))
 
+    def _zfactors(self, z: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """ln M_min(T=1 K, z), d ln M_min / dz, ln D(z), d ln D / dz (cached per z array)."""
+        key = (z.shape, z.tobytes())
+        hit = self._zcache.get(key)
+        if hit is not None:
+            return hit
+        lnzp1 = np.log1p(z)
+        lnm1 = np.log(m_min(1.0, z, self.cosmo))
+        dz = 1e-4 * (1.0 + z)
+        dlnm_dz = (np.log(m_min(1.0, z + dz, self.cosmo))
+                   - np.log(m_min(1.0, z - dz, self.cosmo))) / (2.0 * dz)
+        out = (lnm1, dlnm_dz, self._lngrowth(lnzp1), self._lngrowth(lnzp1, 1) / (1.0 + z))
+        if len(self._zcache) > 32:
+            self._zcache.clear()
+        self._zcache[key] = out
+        return out
+
     def nu_min(self, z: FloatArray, t_min: FloatArray | float) -> FloatArray:
         """Peak height delta_c / [sigma(M_min) D(z)] of the minimum mass."""
-        lnm = np.log(m_min(t_min, z, self.cosmo))
-        return DELTA_C / np.exp(self._lnsigma(lnm) + self._lngrowth(np.log1p(z)))
+        lnm1, _, lnd, _ = self._zfactors(np.asarray(z, dtype=float))
+        lnm = lnm1 + 1.5 * np.log(t_min)
+        return DELTA_C / np.exp(self._lnsigma(lnm) + lnd)
 
     def fcoll(self, z: FloatArray | float, t_min: FloatArray | float) -> FloatArray:
         """Collapsed fraction in haloes above M_min(t_min, z).
@@ -245,7 +264,7 @@ class HMFTables:
         ----------
         z : float or ndarray
         t_min : float or ndarray
-            Minimum virial temperature, K.
+            Minimum virial temperature, K (broadcast against ``z``).
         kind : str
             ``"total"``: d f_coll[z, M_min(z)] / dz; ``"fixed_mass"``: the partial derivative
             at fixed M_min; ``"ares"``: ARES's rate, the total derivative minus once more the
@@ -256,24 +275,15 @@ class HMFTables:
         -------
         ndarray
         """
-        z = np.asarray(z, dtype=float)
-        lnzp1 = np.log1p(z)
-        mmin = m_min(t_min, z, self.cosmo)
-        lnm = np.log(mmin)
-        lnsig = self._lnsigma(lnm)
-        nu = DELTA_C / np.exp(lnsig + self._lngrowth(lnzp1))
-        dlnd_dz = self._lngrowth(lnzp1, 1) / (1.0 + z)
-        # dlnM/dz numerically (smooth closed form): central difference in z
-        dz = 1e-4 * (1.0 + z)
-        dlnm_dz = (np.log(m_min(t_min, z + dz, self.cosmo))
-                   - np.log(m_min(t_min, z - dz, self.cosmo))) / (2.0 * dz)
-        dlnsig_dlnm = self._lnsigma(lnm, 1)
-        partial = -dlnd_dz
-        mass_term = -dlnsig_dlnm * dlnm_dz
         weight = {"total": 1.0, "fixed_mass": 0.0, "ares": 2.0}.get(kind)
         if weight is None:
             raise ConfigError("kind", kind, "one of total, fixed_mass, ares")
-        dnu_dz = nu * (partial + weight * mass_term)
+        lnm1, dlnm_dz, lnd, dlnd_dz = self._zfactors(np.asarray(z, dtype=float))
+        lnm = lnm1 + 1.5 * np.log(t_min)
+        lnsig = self._lnsigma(lnm)
+        nu = DELTA_C / np.exp(lnsig + lnd)
+        # d nu / dz = nu [-dlnD/dz - (dln sigma / dln M)(dln M_min / dz) x weight]
+        dnu_dz = nu * (-dlnd_dz - weight * self._lnsigma(lnm, 1) * dlnm_dz)
         return -multiplicity(nu, self.model) * dnu_dz
 
 

@@ -1,0 +1,322 @@
+"""Integrators of the two-zone ODE (bubbles Q; bulk IGM x_HII, x_e, T_K).
+
+Two methods share one set of equations (SIGNAL_MODEL.md section 6):
+
+``fast``
+    A fixed grid uniform in ln(1+z) from z_i to z_f. Each equation is written as
+    dy/dt = a - b y with a, b functions of z and the state; a step advances y exactly for
+    frozen (a, b) (an exponential integrator, unconditionally stable, so the Compton and
+    Ly-alpha cooling stiffness costs nothing) and uses the trapezoidal average of (a, b)
+    from the start of the step and an exponential-Euler predictor (second order).
+    The same kernel runs on Python floats (one parameter vector: no numpy call overhead)
+    or on numpy arrays over a batch.
+``reference``
+    ``scipy.integrate.solve_ivp`` (LSODA, rtol = 1e-8) on the continuous equations, with
+    the source terms evaluated at every requested z. For cross-checks only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from eorinfer._typing import FloatArray
+from eorinfer.signal.cosmology import E_HI_EV, K_BOLTZ, Cosmology
+from eorinfer.signal.physical.conventions import Convention
+from eorinfer.signal.physical.rates import alpha_a, alpha_b
+from eorinfer.signal.physical.sources import E_X_EV, SourceModel, SourceRates
+
+T_BUBBLE = 1.0e4  # K
+Q_INITIAL = 1.0e-8
+_TWO_THIRDS_K = 2.0 / (3.0 * K_BOLTZ)
+_SEC_FAC = (E_X_EV - E_HI_EV) / E_HI_EV  # secondary ionisations per unit f_ion
+_NION_ARES = (1.0 + 0.3908) * _SEC_FAC  # 49.7 ionisations per 500 eV photon
+_FHEAT_ARES = 0.15
+_T_HOT = 2000.0  # K: collisional ionisation and cooling are evaluated above this
+
+
+@dataclass(frozen=True)
+class Grid:
+    """Integration grid and the cosmology-only quantities on it.
+
+    Attributes
+    ----------
+    z : ndarray, shape (n + 1,)
+        Node redshifts, decreasing from z_i to z_f, uniform in ln(1+z).
+    dt : ndarray, shape (n,)
+        Proper time elapsed in each step, s.
+    hub, n_h, t_gamma, compton, r_bubble : ndarray, shape (n + 1,)
+        H(z) [s^-1], n_H [cm^-3], T_gamma [K], Compton prefactor [s^-1] and bubble
+        recombination rate per unit Q [s^-1] at the nodes.
+    """
+
+    z: FloatArray
+    dt: FloatArray
+    hub: FloatArray
+    n_h: FloatArray
+    t_gamma: FloatArray
+    compton: FloatArray
+    r_bubble: FloatArray
+
+
+def _time_between(cosmo: Cosmology, z0: FloatArray, z1: FloatArray, matter_only: bool
+                  ) -> FloatArray:
+    """Proper time from z0 to z1 < z0, s."""
+    if matter_only:  # ARES's chemistry clock: Lambda ignored
+        t = lambda z: 2.0 / (3.0 * cosmo.H0 * math.sqrt(cosmo.omega_m)) * (1.0 + z) ** -1.5  # noqa: E731
+        return t(z1) - t(z0)
+    s0, s1 = np.log1p(z0), np.log1p(z1)
+    sm = 0.5 * (s0 + s1)
+    inv_h = [1.0 / cosmo.hubble(np.expm1(s)) for s in (s0, sm, s1)]
+    return (s0 - s1) / 6.0 * (inv_h[0] + 4.0 * inv_h[1] + inv_h[2])
+
+
+@lru_cache(maxsize=64)
+def build_grid(cosmo: Cosmology, conv: Convention, z_i: float = 60.0, z_f: float = 5.0,
+               n_steps: int = 300) -> Grid:
+    """The integration grid (cached per cosmology, convention and resolution)."""
+    z = np.expm1(np.linspace(math.log1p(z_i), math.log1p(z_f), n_steps + 1))
+    z[0], z[-1] = z_i, z_f
+    dt = _time_between(cosmo, z[:-1], z[1:], conv.matter_only_time)
+    n_h = cosmo.n_H(z)
+    if conv.bubble_case_b:
+        r_bub = float(alpha_b(T_BUBBLE)) * (1.0 + cosmo.y_he) * n_h
+    else:
+        r_bub = float(alpha_a(T_BUBBLE)) * n_h
+    for arr in (z, dt):
+        arr.setflags(write=False)
+    return Grid(z=z, dt=dt, hub=cosmo.hubble(z), n_h=n_h, t_gamma=cosmo.T_gamma(z),
+                compton=cosmo.compton_rate(z), r_bubble=r_bub)
+
+
+# --- the kernel, generic over float / ndarray ------------------------------------------------
+class _Scalar:
+    exp = staticmethod(math.exp)
+    sqrt = staticmethod(math.sqrt)
+
+    @staticmethod
+    def hot(T: float) -> bool:
+        return T > _T_HOT
+
+    @staticmethod
+    def clip(v: float, lo: float, hi: float) -> float:
+        return lo if v < lo else (hi if v > hi else v)
+
+    @staticmethod
+    def step(y: float, a: float, b: float, dt: float) -> float:
+        u = b * dt
+        if abs(u) < 1e-8:
+            return y + (a - b * y) * dt
+        e = math.exp(-u)
+        return y * e + a * (1.0 - e) / b
+
+
+class _Array:
+    exp = staticmethod(np.exp)
+    sqrt = staticmethod(np.sqrt)
+    clip = staticmethod(np.clip)
+
+    @staticmethod
+    def hot(T: FloatArray) -> bool:
+        return bool(np.any(T > _T_HOT))
+
+    @staticmethod
+    def step(y: FloatArray, a: FloatArray, b: FloatArray, dt: float) -> FloatArray:
+        u = b * dt
+        small = np.abs(u) < 1e-8
+        e = np.exp(-u)
+        safe_b = np.where(small, 1.0, b)
+        return np.where(small, y + (a - b * y) * dt, y * e + a * (1.0 - e) / safe_b)
+
+
+def _coefficients(ops: Any, conv: Convention, y_he: float, delta: Any, hub: float, nh: float,
+                  tg: float, c0: float, rq: float, ion: Any, heat: Any, kq: Any,
+                  x: Any, T: Any) -> tuple[Any, Any, Any, Any, Any, Any]:
+    """(a, b) of dQ/dt, dx/dt and dT/dt = a - b y at one node for the state (x, T)."""
+    xe = x + delta
+    ne = nh * xe
+    sqt = ops.sqrt(T)
+    alpha = 2.6e-13 * (T * 1e-4) ** -0.85
+    hot = ops.hot(T)
+    if hot:
+        sq5 = 1.0 + ops.sqrt(T * 1e-5)
+        beta = 5.85e-11 * sqt / sq5 * ops.exp(-1.578e5 / T)
+    else:  # below 2000 K collisional ionisation and cooling are < 1e-30 of the other terms
+        beta = 0.0
+    if conv.fixed_deposition:
+        g = ion * _NION_ARES
+        fh = _FHEAT_ARES
+    else:
+        xx = ops.clip(xe, 1e-4, 1.0)
+        g = ion * (1.0 + 0.3908 * (1.0 - xx**0.4092) ** 1.7592 * _SEC_FAC)
+        fh = 0.9971 * (1.0 - (1.0 - xx**0.2663) ** 1.3163)
+    a_x = g + beta * ne
+    b_x = (beta + alpha) * ne
+    dxdt = a_x - b_x * x
+    ntf = (1.0 + y_he + xe) if conv.helium_particles else (1.0 + xe)
+    comp = c0 * xe / ntf
+    b_t = 2.0 * hub + comp + dxdt / ntf
+    if hot:
+        zeta = 1.27e-21 * sqt / sq5 * ops.exp(-1.58e5 / T)
+        psi = 7.5e-19 / sq5 * ops.exp(-1.18e5 / T)
+        eta = 6.5e-27 * sqt * (T * 1e-3) ** -0.2 / (1.0 + (T * 1e-6) ** 0.7)
+        cool = _TWO_THIRDS_K * xe * ((1.0 - x) * (zeta + psi) + x * eta) * nh / ntf  # K/s
+        b_t = b_t + cool / T
+    a_t = comp * tg + heat * fh / ntf
+    b_q = kq + rq if conv.bubble_neutral else rq
+    return kq, b_q, a_x, b_x, a_t, b_t
+
+
+def _integrate(ops: Any, conv: Convention, y_he: float, grid: Grid, src: Any,
+               q0: Any, x0: Any, t0: Any, delta: Any) -> tuple[list, list, list]:
+    """March the grid; ``src`` holds (ion, heat, k_cgm) per node (lists or arrays)."""
+    ion, heat, kq = src
+    dt = grid.dt.tolist()
+    hub, nh = grid.hub.tolist(), grid.n_h.tolist()
+    tg, c0, rq = grid.t_gamma.tolist(), grid.compton.tolist(), grid.r_bubble.tolist()
+    qmax = conv.q_max
+    step, clip = ops.step, ops.clip
+    Q, x, T = q0, x0, t0
+    qs, xs, ts = [Q], [x], [T]
+    c_now = _coefficients(ops, conv, y_he, delta, hub[0], nh[0], tg[0], c0[0], rq[0],
+                          ion[0], heat[0], kq[0], x, T)
+    for j, h in enumerate(dt):
+        aq, bq, ax, bx, at, bt = c_now
+        xp = clip(step(x, ax, bx, h), 0.0, 1.0)
+        tp = step(T, at, bt, h)
+        c1 = _coefficients(ops, conv, y_he, delta, hub[j + 1], nh[j + 1], tg[j + 1],
+                           c0[j + 1], rq[j + 1], ion[j + 1], heat[j + 1], kq[j + 1], xp, tp)
+        Q = clip(step(Q, 0.5 * (aq + c1[0]), 0.5 * (bq + c1[1]), h), 0.0, qmax)
+        x = clip(step(x, 0.5 * (ax + c1[2]), 0.5 * (bx + c1[3]), h), 0.0, 1.0)
+        T = step(T, 0.5 * (at + c1[4]), 0.5 * (bt + c1[5]), h)
+        # the end-of-step coefficients at the predictor differ from those at the corrected
+        # state by O(h^2): reusing them keeps the scheme second order at half the cost
+        c_now = c1
+        qs.append(Q)
+        xs.append(x)
+        ts.append(T)
+    return qs, xs, ts
+
+
+@dataclass(frozen=True)
+class State:
+    """Two-zone state on the grid nodes, arrays of shape (n_z, n_batch).
+
+    Attributes
+    ----------
+    z : ndarray, shape (n_z,)
+    Q, x_HII, x_e, T_K : ndarray, shape (n_z, n_batch)
+    """
+
+    z: FloatArray
+    Q: FloatArray
+    x_HII: FloatArray
+    x_e: FloatArray
+    T_K: FloatArray
+
+
+def initial_state(conv: Convention, y_he: float, t_k0: float, x_e0: float
+                  ) -> tuple[float, float, float, float]:
+    """(Q, x_HII, T_K, x_e - x_HII) at z_i from the dark-ages values."""
+    x_hii0 = x_e0 / (1.0 + y_he) if conv.xe_offset else x_e0
+    return Q_INITIAL, x_hii0, t_k0, x_e0 - x_hii0
+
+
+def integrate_fast(conv: Convention, cosmo: Cosmology, grid: Grid, rates: SourceRates,
+                   t_k0: float, x_e0: float) -> State:
+    """Fixed-grid exponential integrator for a batch (rates arrays (n_z, n_batch))."""
+    q0, x0, tk0, delta = initial_state(conv, cosmo.y_he, t_k0, x_e0)
+    nb = rates.ion_x.shape[1]
+    if nb == 1:
+        src = (rates.ion_x[:, 0].tolist(), rates.heat_x[:, 0].tolist(),
+               rates.k_cgm[:, 0].tolist())
+        qs, xs, ts = _integrate(_Scalar, conv, cosmo.y_he, grid, src, q0, x0, tk0, delta)
+        q, x, t = (np.asarray(v, dtype=float)[:, None] for v in (qs, xs, ts))
+    else:
+        ones = np.ones(nb)
+        src = (rates.ion_x, rates.heat_x, rates.k_cgm)
+        qs, xs, ts = _integrate(_Array, conv, cosmo.y_he, grid, src, q0 * ones, x0 * ones,
+                                tk0 * ones, delta)
+        q, x, t = (np.asarray(v, dtype=float) for v in (qs, xs, ts))
+    return State(z=grid.z, Q=q, x_HII=x, x_e=x + delta, T_K=t)
+
+
+def integrate_reference(conv: Convention, cosmo: Cosmology, sources: SourceModel,
+                        xi: FloatArray, z_out: FloatArray, t_k0: float, x_e0: float,
+                        rtol: float = 1e-8) -> State:
+    """solve_ivp (LSODA) integration of one parameter vector, output at ``z_out`` (decreasing).
+
+    Parameters
+    ----------
+    conv, cosmo, sources
+        As for the fast method.
+    xi : ndarray, shape (4,)
+        (T_min, xi_LW, xi_X, xi_UV).
+    z_out : ndarray, shape (n_z,)
+        Output redshifts, decreasing, starting at z_i.
+    t_k0, x_e0 : float
+        Initial T_K [K] and x_e at z_out[0].
+    rtol : float
+
+    Returns
+    -------
+    State
+    """
+    q0, x0, tk0, delta = initial_state(conv, cosmo.y_he, t_k0, x_e0)
+    xi2 = np.asarray(xi, dtype=float)[None, :]
+    y_he = cosmo.y_he
+    if conv.bubble_case_b:
+        r_per_nh = float(alpha_b(T_BUBBLE)) * (1.0 + y_he)
+    else:
+        r_per_nh = float(alpha_a(T_BUBBLE))
+
+    def rhs(s: float, y: FloatArray, q_frozen: bool) -> list[float]:
+        z = math.expm1(s)
+        qv, xv, tv = min(max(y[0], 0.0), conv.q_max), min(max(y[1], 0.0), 1.0), max(y[2], 1e-3)
+        r = sources.rates(np.array([z]), xi2)
+        nh = float(cosmo.n_H(z))
+        c = _coefficients(_Scalar, conv, y_he, delta, float(cosmo.hubble(z)), nh,
+                          float(cosmo.T_gamma(z)), float(cosmo.compton_rate(z)),
+                          r_per_nh * nh, float(r.ion_x[0, 0]), float(r.heat_x[0, 0]),
+                          float(r.k_cgm[0, 0]), xv, tv)
+        dq = 0.0 if q_frozen else c[0] - c[1] * qv
+        dx = c[2] - c[3] * xv
+        if xv >= 1.0 and dx > 0:
+            dx = 0.0
+        dtemp = c[4] - c[5] * tv
+        if conv.matter_only_time:
+            dtds = -1.0 / (cosmo.H0 * math.sqrt(cosmo.omega_m) * math.exp(1.5 * s))
+        else:
+            dtds = -1.0 / float(cosmo.hubble(z))
+        return [dq * dtds, dx * dtds, dtemp * dtds]
+
+    def q_full(s: float, y: FloatArray, q_frozen: bool) -> float:
+        return y[0] - conv.q_max
+
+    q_full.terminal = True  # type: ignore[attr-defined]
+    s_out = np.log1p(np.asarray(z_out, dtype=float))
+    opts = {"method": "LSODA", "rtol": rtol, "atol": [1e-14, 1e-14, 1e-10]}
+    sol = solve_ivp(rhs, (s_out[0], s_out[-1]), [q0, x0, tk0], t_eval=s_out,
+                    events=q_full, args=(False,), **opts)
+    if not sol.success:  # pragma: no cover
+        raise RuntimeError(f"reference integration failed: {sol.message}")
+    ys, n_done = [sol.y], sol.t.size
+    if sol.status == 1 and n_done < s_out.size:  # bubbles filled: continue with Q = q_max
+        s_ev = float(sol.t_events[0][0])
+        y_ev = sol.y_events[0][0].copy()
+        y_ev[0] = conv.q_max
+        rest = s_out[n_done:]
+        sol2 = solve_ivp(rhs, (s_ev, rest[-1]), y_ev, t_eval=rest, args=(True,), **opts)
+        if not sol2.success:  # pragma: no cover
+            raise RuntimeError(f"reference integration failed: {sol2.message}")
+        ys.append(sol2.y)
+    yy = np.concatenate(ys, axis=1)
+    q, x, t = (yy[i][:, None] for i in range(3))
+    q = np.clip(q, 0.0, conv.q_max)
+    x = np.clip(x, 0.0, 1.0)
+    return State(z=np.asarray(z_out, float), Q=q, x_HII=x, x_e=x + delta, T_K=t)
