@@ -12,6 +12,7 @@ import argparse
 import math
 import sys
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -132,6 +133,12 @@ def _describe(model: Any, as_json: bool) -> int:
 def run(args: argparse.Namespace) -> int:
     """Evaluate the model and print / plot the result."""
     t0 = time.perf_counter()
+    if args.plot:
+        from eorinfer.report.signal_plots import PLOT_FORMATS
+
+        if Path(args.plot).suffix.lstrip(".").lower() not in PLOT_FORMATS:
+            raise ConfigError("--plot", args.plot, "a file name ending in " +
+                              ", ".join(f".{f}" for f in PLOT_FORMATS))
     freqs = parse_freqs(args.freqs)
     values = parse_params(args.params)
     kwargs: dict[str, Any] = {}

@@ -17,7 +17,7 @@ from eorinfer.utils.io import atomic_write_with
 
 _TEMPERATURES = ("T_K", "T_S", "T_gamma", "T_gas")
 _FRACTIONS = ("Q", "x_i", "x_e", "x_HII")
-_FORMATS = ("png", "pdf", "svg")
+PLOT_FORMATS = ("png", "pdf", "svg")
 
 
 def _f2z(x: np.ndarray) -> np.ndarray:
@@ -73,9 +73,9 @@ def plot_signal(output: SignalOutput, path: str | os.PathLike[str], *,
     from matplotlib.figure import Figure
 
     fmt = Path(path).suffix.lstrip(".").lower()
-    if fmt not in _FORMATS:
+    if fmt not in PLOT_FORMATS:
         raise ConfigError("--plot", str(path), "a file name ending in " +
-                          ", ".join(f".{f}" for f in _FORMATS))
+                          ", ".join(f".{f}" for f in PLOT_FORMATS))
     hist = {k: np.asarray(v) for k, v in output.histories.items()}
     panels = _panels(hist) if "z" in hist else []
     fig = Figure(figsize=(7.0, 3.2 + 2.2 * len(panels)), layout="constrained")
