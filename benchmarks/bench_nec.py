@@ -47,6 +47,8 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--nside", type=int, default=32)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--design", default=None,
+                        help="design.nc: also show the station (designed weights x LPDA)")
     args = parser.parse_args()
     freq = np.arange(50.0, 110.0 + 0.5, 1.0)
     hemi = hemisphere(args.nside)
@@ -79,6 +81,18 @@ def main() -> None:
             print(f"degree {deg}: LPDA residual rms {1e3 * r:.3f} mK; achromatic beam "
                   f"{1e3 * r0:.2e} mK")
         print(f"T_24h(50 MHz) = {t24[0]:.0f} K, T_24h(110 MHz) = {t24[-1]:.0f} K")
+        if args.design:
+            from eorinfer.beam.station import StationBeam
+            from eorinfer.design.products import read_design
+
+            d = read_design(args.design)
+            w = np.where(d.kept[None, :], d.weights, 0.0)
+            station = StationBeam(LPDABeam(geom), d.x_m, d.y_m, w, d.freq_mhz)
+            t_arr = drift_spectrum(station.power(freq, hemi.n), tbar, freq)
+            for deg in (3, 7):
+                print(f"degree {deg}: station ({int(d.kept.sum())} kept antennas, "
+                      f"{d.optimizer}) residual rms {1e3 * fit_logpoly(freq, t_arr, deg).rms_k:.3f}"
+                      f" mK; element alone {1e3 * fit_logpoly(freq, t24, deg).rms_k:.3f} mK")
 
 
 if __name__ == "__main__":

@@ -53,6 +53,9 @@ class ToleranceConfig:
         ("gain", "phase", "cable", "pattern", "bandpass"), doc="error kinds swept")
     per_channel: bool = setting(True, doc="per-antenna gain and phase errors independent per "
                                 "channel (false: one value per antenna for the whole band)")
+    paradigm: Literal["auto", "correlation", "beamformer"] = setting(
+        "auto", doc="instrument: 'correlation' (receivers on the kept antennas of a pruned "
+        "design), 'beamformer' (on every antenna); 'auto': correlation if pruned")
     n_draws: int = setting(8, doc="Monte Carlo draws per error level", ge=1)
     seed: int = setting(7, doc="seed of the error draws")
     cable_velocity_factor: float = setting(0.66, doc="signal speed in the cables / c", gt=0,

@@ -18,9 +18,12 @@ Error model (per antenna i, fixed in time)
   T_meas(nu) = T(nu) (1 + e(nu)), e(nu) ~ N(0, level^2) independently per channel (the
   "gain calibration error" of Gu et al. 2020/2023).
 
-The perturbed station beam is P = |g_el|^2 |sum_i g_i w_i (1 + sum_k c_ik b_k) e^{i k r_i.n}|^2
-(:class:`PerturbedStationBeam`); the 24 h drift-scan spectrum goes through the simulator's
-:func:`eorinfer.drift.drift_average` with the configured sky.
+The perturbed station beam (:class:`PerturbedStationBeam`) is, for a beamformer with a receiver
+on every antenna, P = |g_el|^2 |sum_i g_i w_i (1 + sum_k c_ik b_k) e^{i k r_i.n}|^2; for a pruned
+design measured in the correlation paradigm (only the kept antennas have receivers, each
+baseline's correlation is the mean over its kept pairs) P = |g_el|^2 sum_ij c_ij a_i conj(a_j)
+over kept antennas (:func:`pair_coupling`). The 24 h drift-scan spectrum goes through the
+simulator's :func:`eorinfer.drift.drift_average` with the configured sky.
 
 Fit
 ---
@@ -173,47 +176,139 @@ def pattern_basis(n: FloatArray) -> FloatArray:
 
 
 # --------------------------------------------------------------------------- beam
+def pair_coupling(design: DesignProduct, tol_m: float = 1e-6) -> FloatArray:
+    """Correlation-paradigm coefficients c_ij = W(k_ij) / r(k_ij) between kept antennas.
+
+    W(k) = sum over the ordered pairs (i, j) of the full layout with baseline vector k of
+    w_i w_j, r(k) the number of *kept* ordered pairs with that vector (DESIGN.md,
+    "Correlation paradigm"). With no errors sum_ij c_ij e^{i k (r_i - r_j).n} = |G_a|^2.
+
+    Parameters
+    ----------
+    design : DesignProduct
+    tol_m : float
+        Two baselines are the same vector when they agree to ``tol_m``.
+
+    Returns
+    -------
+    ndarray, shape (n_freq, n_kept, n_kept)
+
+    Raises
+    ------
+    InputError
+        If the kept antennas miss a baseline vector of the full layout.
+    """
+    x, y = np.asarray(design.x_m, float), np.asarray(design.y_m, float)
+    keys = np.stack([np.round((x[:, None] - x[None, :]) / tol_m).ravel(),
+                     np.round((y[:, None] - y[None, :]) / tol_m).ravel()], axis=1)
+    _, inv = np.unique(keys.astype(np.int64), axis=0, return_inverse=True)
+    inv = inv.reshape(x.size, x.size)
+    kept = np.nonzero(np.asarray(design.kept, bool))[0]
+    sub = inv[np.ix_(kept, kept)]
+    n_groups = int(inv.max()) + 1
+    r = np.bincount(sub.ravel(), minlength=n_groups)
+    if np.any(r == 0):
+        raise InputError(f"tolerance: the kept antennas miss {int(np.sum(r == 0))} baseline "
+                         "vector(s) of the full layout (the correlation paradigm needs them all)")
+    w = np.asarray(design.weights, float)
+    coupling = np.empty((w.shape[0], kept.size, kept.size))
+    for f, wf in enumerate(w):
+        big_w = np.bincount(inv.ravel(), weights=np.outer(wf, wf).ravel(), minlength=n_groups)
+        coupling[f] = big_w[sub] / r[sub]
+    return coupling
+
+
 class PerturbedStationBeam(Beam):
     """A station beam whose antennas carry :class:`InstrumentErrors`.
+
+    Two instruments are modelled (``paradigm``):
+
+    - ``beamformer``: every antenna has a receiver and the voltages are summed,
+      P = |g_el|^2 |sum_i w_i g_i (1 + delta_i) e^{i k r_i.n}|^2;
+    - ``correlation``: only the kept antennas of a pruned design have receivers; each
+      baseline's correlation is the mean over its kept pairs, weighted by W(k) (DESIGN.md),
+      P = |g_el|^2 sum_{i,j kept} c_ij a_i conj(a_j), a_i = g_i (1 + delta_i) e^{i k r_i.n}
+      (:func:`pair_coupling`). ``auto`` picks ``correlation`` when the design was pruned.
+
+    Both give exactly the design's beam |g_el|^2 |G_a|^2 without errors.
 
     Parameters
     ----------
     element : Beam
         Nominal element power pattern |g_el|^2.
     design : DesignProduct
-        Positions and per-channel weights (only the kept antennas are beamformed: the others
-        get weight 0).
+        Positions, per-channel weights and kept antennas.
     errors : InstrumentErrors
-        Per-antenna errors for the antennas of ``design``.
+        Per-antenna errors for all antennas of ``design``.
+    paradigm : {'auto', 'beamformer', 'correlation'}
     """
 
-    def __init__(self, element: Beam, design: DesignProduct, errors: InstrumentErrors) -> None:
+    def __init__(self, element: Beam, design: DesignProduct, errors: InstrumentErrors,
+                 paradigm: str = "auto") -> None:
         from eorinfer.beam.station import StationBeam
 
         if errors.n_antennas != design.n_antennas:
             raise InputError(f"tolerance: errors for {errors.n_antennas} antennas, design has "
                              f"{design.n_antennas}")
+        kept = np.asarray(design.kept, bool)
+        if paradigm == "auto":
+            paradigm = "beamformer" if kept.all() else "correlation"
+        if paradigm not in ("beamformer", "correlation"):
+            raise ConfigError("tolerance.paradigm", paradigm,
+                              "'auto', 'beamformer' or 'correlation'")
+        self.paradigm = paradigm
         self.element = element
         self.errors = errors
         self.freq_mhz = np.asarray(design.freq_mhz, float)
         weights = np.asarray(design.weights, float)
         gains = errors.complex_gains(self.freq_mhz)
-        self._base = StationBeam(element, design.x_m, design.y_m, weights * gains,
-                                 self.freq_mhz)
+        lo, hi = self.freq_mhz.min(), self.freq_mhz.max()
+        self._x = (2 * (self.freq_mhz - lo) / (hi - lo) - 1) if hi > lo else 0 * self.freq_mhz
+        self._base = StationBeam(element, design.x_m, design.y_m, weights, self.freq_mhz)
         self._pattern: list[Any] = []
-        if errors.pattern is not None:
-            lo, hi = self.freq_mhz.min(), self.freq_mhz.max()
-            x = (2 * (self.freq_mhz - lo) / (hi - lo) - 1) if hi > lo else 0 * self.freq_mhz
-            for k in range(N_BASIS):
-                coef = errors.pattern[0, k][None, :] + x[:, None] * errors.pattern[1, k][None, :]
-                self._pattern.append(StationBeam(element, design.x_m, design.y_m,
-                                                 weights * gains * coef, self.freq_mhz))
-        self.label = f"perturbed station ({design.n_antennas} antennas) x [{element.label}]"
+        if paradigm == "beamformer":
+            self._base = StationBeam(element, design.x_m, design.y_m, weights * gains,
+                                     self.freq_mhz)
+            if errors.pattern is not None:
+                for k in range(N_BASIS):
+                    coef = (errors.pattern[0, k][None, :]
+                            + self._x[:, None] * errors.pattern[1, k][None, :])
+                    self._pattern.append(StationBeam(element, design.x_m, design.y_m,
+                                                     weights * gains * coef, self.freq_mhz))
+        else:
+            idx = np.nonzero(kept)[0]
+            self._coupling = pair_coupling(design)
+            self._gains = gains[:, idx]
+            self._xy = np.stack([np.asarray(design.x_m, float)[idx],
+                                 np.asarray(design.y_m, float)[idx]])
+            self._pert = None if errors.pattern is None else errors.pattern[:, :, idx]
+        self.label = (f"perturbed station ({int(kept.sum())} of {design.n_antennas} antennas, "
+                      f"{paradigm}) x [{element.label}]")
+
+    def _correlation_power(self, freq: FloatArray, vec: FloatArray) -> FloatArray:
+        fidx = self._base.channel_index(freq)
+        k = 2 * np.pi * freq * 1e6 / C_LIGHT_M_S
+        basis = pattern_basis(vec) if self._pert is not None else None
+        out = np.empty((freq.size, vec.shape[0]))
+        step = max(1, (1 << 20) // max(self._xy.shape[1], 1))
+        for start in range(0, vec.shape[0], step):
+            sl = slice(start, start + step)
+            path = self._xy.T @ vec[sl, :2].T  # (n_kept, n_dir)
+            for f, (kf, i) in enumerate(zip(k, fidx)):
+                a = self._gains[i][:, None] * np.exp(1j * kf * path)
+                if basis is not None:
+                    coef = self._pert[0] + self._x[i] * self._pert[1]  # (N_BASIS, n_kept)
+                    a = a * (1.0 + coef.T @ basis[:, sl])
+                ca = self._coupling[i] @ np.conj(a)
+                out[f, sl] = np.real(np.sum(a * ca, axis=0))
+        return out
 
     def power(self, freq_mhz: FloatArray, n: FloatArray) -> FloatArray:
-        """P = |g_el|^2 |G_a,perturbed|^2, shape (n_freq, n_dir)."""
+        """P = |g_el|^2 x (perturbed array response), shape (n_freq, n_dir)."""
         freq = np.atleast_1d(np.asarray(freq_mhz, dtype=float))
         vec = np.atleast_2d(np.asarray(n, dtype=float))
+        if self.paradigm == "correlation":
+            return self.element.power(freq, vec) * self._correlation_power(freq, vec)
         af = self._base.array_factor(freq, vec)
         if self._pattern:
             basis = pattern_basis(vec)
@@ -628,8 +723,6 @@ def run_tolerance(cfg: Any, *, design: DesignProduct | None = None, element: Bea
         else:
             design = gaussian_taper_design(cfg.array.size, cfg.array.spacing_m, freq,
                                            cfg.design.theta_b_deg)
-    weights = np.where(np.asarray(design.kept, bool)[None, :], design.weights, 0.0)
-    design = design.replace(weights=weights)
     missing = [f for f in freq if not np.any(np.abs(design.freq_mhz - f) < 1e-6)]
     if missing:
         raise ConfigError("freqs", [float(freq[0]), float(freq[-1])],
@@ -656,8 +749,9 @@ def run_tolerance(cfg: Any, *, design: DesignProduct | None = None, element: Bea
     signal_k = 1e-3 * np.asarray(model(freq, theta_true), float)
     n_fd = design.freq_mhz.size
     idx = np.array([int(np.argmin(np.abs(design.freq_mhz - f))) for f in freq])
+    paradigm = tcfg.paradigm
     t_ref = simulate_fn(PerturbedStationBeam(element, design,
-                                             zero_errors(n_fd, design.n_antennas, vf)))
+                                             zero_errors(n_fd, design.n_antennas, vf), paradigm))
     data_ref = t_ref + signal_k
     eta = _eta_max(cfg, design)[idx]
     dnu_hz = cfg.freqs.step_mhz * 1e6
@@ -707,7 +801,7 @@ def run_tolerance(cfg: Any, *, design: DesignProduct | None = None, element: Bea
                 if kind == "bandpass":
                     t = t_ref  # the beam is untouched; the spectrum's calibration is not
                 else:
-                    t = simulate_fn(PerturbedStationBeam(element, design, errs))
+                    t = simulate_fn(PerturbedStationBeam(element, design, errs, paradigm))
                 outcome = fitter.fit((t + signal_k) * (1.0 + errs.bandpass[idx]))
             row = _row(kind, level, draw, outcome, ref, sd, fitter, tcfg.sd_threshold)
             rows.append(row)
@@ -719,6 +813,8 @@ def run_tolerance(cfg: Any, *, design: DesignProduct | None = None, element: Bea
     meta = {"signal_model": model.name, "fit_params": list(fit_names),
             "foreground_degree": cfg.foreground.degree, "n_antennas": design.n_antennas,
             "n_kept": int(np.sum(design.kept)), "design": design.optimizer or design.layout,
+            "paradigm": PerturbedStationBeam(element, design, zero_errors(
+                n_fd, design.n_antennas, vf), paradigm).paradigm,
             "element": element.label, "threshold_sd": tcfg.sd_threshold,
             "eta_max_range": [float(eta.min()), float(eta.max())]}
     return ToleranceResult(rows=rows, summary=summary, thresholds=line, reference=reference,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -193,3 +194,35 @@ def test_bad_settings_name_the_field(haslam_path):
                            "tolerance.kinds=['bandpass']"))
     with pytest.raises(ConfigError, match="array.size"):
         gaussian_taper_design(4, 1.5, FREQ, 15.0)
+
+
+def test_correlation_paradigm_of_a_pruned_design_reproduces_the_full_beam():
+    from eorinfer.beam.station import StationBeam
+    from eorinfer.errors import InputError
+
+    freq = FREQ[::15]
+    design = gaussian_taper_design(3, 1.5, freq, 15.0)
+    kept = np.ones(9, bool)
+    kept[(design.p == 0) & (design.q == 1)] = False  # every baseline survives this removal
+    pruned = design.replace(kept=kept)
+    element = GaussianBeam(30.0, 75.0, 0.0)
+    n = hemisphere(8).n
+    full = StationBeam(element, design.x_m, design.y_m, design.weights, freq).power(freq, n)
+    beam = PerturbedStationBeam(element, pruned, zero_errors(freq.size, 9))
+    assert beam.paradigm == "correlation"
+    assert np.allclose(beam.power(freq, n), full, rtol=1e-10, atol=1e-12 * full.max())
+    # a common complex gain on all receivers scales the beam by |g|^2
+    common = dataclasses.replace(zero_errors(freq.size, 9),
+                                 amplitude=np.full((freq.size, 9), 0.01),
+                                 phase_rad=np.full((freq.size, 9), 0.3))
+    p = PerturbedStationBeam(element, pruned, common).power(freq, n)
+    assert np.allclose(p, full * 1.01**2, rtol=1e-10, atol=1e-12 * full.max())
+    # errors on an antenna without a receiver do nothing in the correlation paradigm
+    only_dropped = dataclasses.replace(zero_errors(freq.size, 9),
+                                       amplitude=np.where(kept, 0.0, 0.5)[None, :]
+                                       .repeat(freq.size, 0))
+    p2 = PerturbedStationBeam(element, pruned, only_dropped).power(freq, n)
+    assert np.allclose(p2, full, rtol=1e-10, atol=1e-12 * full.max())
+    bad = design.replace(kept=np.eye(9, dtype=bool)[0] | np.eye(9, dtype=bool)[8])
+    with pytest.raises(InputError, match="baseline"):
+        PerturbedStationBeam(element, bad, zero_errors(freq.size, 9))
