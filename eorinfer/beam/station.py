@@ -132,16 +132,23 @@ class StationBeam(Beam):
     def _lattice_af(self, out: np.ndarray, k: FloatArray, idx: np.ndarray,
                     vec: FloatArray) -> None:
         d, p_vals, q_vals, p_idx, q_idx = self._lattice
+        real = not np.iscomplexobj(self.weights) or not np.any(self.weights.imag)
         w_grid = np.zeros((self.weights.shape[0], q_vals.size, p_vals.size),
-                          dtype=self.weights.dtype)
-        w_grid[:, q_idx, p_idx] = self.weights
+                          dtype=float if real else complex)
+        w_grid[:, q_idx, p_idx] = self.weights.real if real else self.weights
         step = max(1, _CHUNK_ELEMENTS // max(p_vals.size, q_vals.size, 1))
         for start in range(0, vec.shape[0], step):
             sl = slice(start, start + step)
+            n_sl = vec[sl].shape[0]
             for f, (kf, i) in enumerate(zip(k, idx)):
                 u = _integer_powers(np.exp(1j * kf * d * vec[sl, 0]), p_vals)
                 v = _integer_powers(np.exp(1j * kf * d * vec[sl, 1]), q_vals)
-                out[f, sl] = np.sum(v * (w_grid[i] @ u), axis=0)
+                if real:  # one real matrix product on [Re u | Im u] (2-5x faster than complex)
+                    a = w_grid[i] @ np.concatenate([u.real, u.imag], axis=1)
+                    wu = a[:, :n_sl] + 1j * a[:, n_sl:]
+                else:
+                    wu = w_grid[i] @ u
+                out[f, sl] = np.einsum("qs,qs->s", v, wu)
 
     def power(self, freq_mhz: FloatArray, n: FloatArray) -> FloatArray:
         """P = |g|^2 |G_a|^2, shape (n_freq, n_dir); see :meth:`Beam.power`."""

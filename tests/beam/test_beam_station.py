@@ -30,10 +30,11 @@ def _brute(x, y, w, freq, n):
 
 
 @pytest.mark.parametrize("lattice", [True, False])
-def test_array_factor_equals_the_brute_force_sum(lattice, rng):
+@pytest.mark.parametrize("complex_weights", [True, False])
+def test_array_factor_equals_the_brute_force_sum(lattice, complex_weights, rng):
     x, y, _, _ = _grid()
     n = hemisphere(8).n
-    w = rng.normal(size=(3, x.size)) + 1j * rng.normal(size=(3, x.size))
+    w = rng.normal(size=(3, x.size)) + 1j * rng.normal(size=(3, x.size)) * complex_weights
     beam = StationBeam(IsotropicBeam(), x, y, w, FREQ, use_lattice=lattice)
     np.testing.assert_allclose(beam.array_factor(FREQ, n), _brute(x, y, w, FREQ, n),
                                rtol=1e-10, atol=1e-10)
