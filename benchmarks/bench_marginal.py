@@ -40,7 +40,7 @@ def main():
     ap.add_argument("--steps-full", type=int, default=6000)
     ap.add_argument("--steps-marg", type=int, default=1500)
     ap.add_argument("--degree", type=int, default=5)
-    ap.add_argument("--width", type=float, default=30.0,
+    ap.add_argument("--width", type=float, default=1000.0,
                     help="coefficient prior sd in least-squares sd")
     args = ap.parse_args()
     freq = np.arange(50.0, 111.0)
@@ -48,7 +48,7 @@ def main():
     fg = ForegroundBasis(freq, "logpoly", args.degree, 75.0)
     sky = SkyModel(freq, fg, sig)
     x = np.log(freq / 75.0)
-    t_fg = 2.725 + 1700.0 * np.exp(-2.55 * x + 0.05 * x**2)
+    t_fg = 1700.0 * np.exp(-2.55 * x + 0.05 * x**2)  # inside the model family: no bias
     phi = np.array([-150.0, 75.0, 10.0, 0.0])
     t = t_fg + 1e-3 * sig(freq, phi)
     sigma = t * 2.5 / np.sqrt(1e6 * 10 * 86400)

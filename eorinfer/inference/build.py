@@ -9,8 +9,9 @@ family to the data, with sd = W times that fit's standard error. The resolved va
 returned (``Problem.resolved_priors``) and stored in ``config_complete.toml`` under
 ``[meta.resolved_priors]`` and in the result files. A coefficient prior written explicitly
 (``[priors.a3]``) overrides the automatic one. Note that the automatic prior is centred using
-the data: it is an empirical-Bayes convenience; choose W large (the paper example uses 1000) so
-that it is much wider than the likelihood and does not drive the posterior.
+the data: it is an empirical-Bayes convenience; choose W large (the paper example uses 1000): the
+least-squares fit absorbs much of the 21 cm signal, so the true coefficients can lie a hundred or
+more standard errors away from it (with W = 30 a 150 mK trough came out at -76 +- 15 mK).
 """
 
 from __future__ import annotations

@@ -109,9 +109,19 @@ class GaussianLikelihood:
 
     def log_likelihood(self, theta: FloatArray) -> FloatArray | float:
         """ln L, theta shape (n_param,) -> float or (B, n_param) -> (B,)."""
-        th = np.asarray(theta, dtype=float)
-        single = th.ndim == 1
-        t_model = self.model(th[None, :] if single else th)  # type: ignore[operator]
+        th = theta if isinstance(theta, np.ndarray) else np.asarray(theta, dtype=float)
+        if th.ndim == 1:  # fast path: no batch bookkeeping
+            t1 = self.model(th)  # type: ignore[operator]
+            if self.temperature == "data":
+                z1 = (self.t_obs_k - t1) * self._inv_sigma
+                v = self._const - 0.5 * float(z1 @ z1)
+            else:
+                if not np.all(t1 > 0):
+                    return -np.inf
+                z1 = (self.t_obs_k / t1 - 1.0) * self._inv_rel
+                v = self._const_rel - 0.5 * float(z1 @ z1) - float(np.sum(np.log(t1)))
+            return v if np.isfinite(v) else -np.inf
+        t_model = self.model(th)  # type: ignore[operator]
         if self.temperature == "data":
             z = (self.t_obs_k - t_model) * self._inv_sigma
             out = self._const - 0.5 * np.einsum("bf,bf->b", z, z)
@@ -121,8 +131,7 @@ class GaussianLikelihood:
                 out = (self._const_rel - 0.5 * np.einsum("bf,bf->b", z, z)
                        - np.sum(np.log(t_model), axis=1))
             out = np.where(np.all(t_model > 0, axis=1), out, -np.inf)
-        out = np.where(np.isfinite(out), out, -np.inf)
-        return float(out[0]) if single else out
+        return np.where(np.isfinite(out), out, -np.inf)
 
     __call__ = log_likelihood
 

@@ -130,11 +130,12 @@ class SkyModel:
 
     def __call__(self, theta: FloatArray) -> FloatArray:
         """T(nu) in K, theta shape (B, n_param) -> (B, n_freq) (or (n_param,) -> (n_freq,))."""
-        th = np.asarray(theta, float)
-        single = th.ndim == 1
-        th2 = th[None, :] if single else th
-        out = self.foreground(th2[:, self.n_signal:]) + self.signal_k(th2[:, :self.n_signal])
-        return out[0] if single else out
+        th = theta if isinstance(theta, np.ndarray) else np.asarray(theta, float)
+        if th.ndim == 1:
+            ns = self.n_signal
+            fg = self.foreground(th[ns:])
+            return fg if ns == 0 else fg + self.signal_k(th[None, :ns])[0]
+        return self.foreground(th[:, self.n_signal:]) + self.signal_k(th[:, :self.n_signal])
 
     def split(self, names: Sequence[str]) -> tuple[list[int], list[int]]:
         """Indices of the signal and foreground entries of ``names``."""
