@@ -227,23 +227,37 @@ def greedy_prune(frame: GridFrame, order: np.ndarray,
 # ----------------------------------------------------------------------------- search
 
 def _losses(frame: GridFrame, kept: np.ndarray, cnt: np.ndarray, full: np.ndarray,
-            weight: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Weighted number of directed vectors uncovered by removing each kept antenna (exact)."""
+            weight: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Weighted directed vectors uncovered by removing each kept antenna (exact).
+
+    Only vectors with at most two ordered pairs can be lost: with one pair (i, j) both i and
+    j lose it; with two pairs, the antenna they share (the middle one of three equally spaced
+    antennas) loses it. O(N^2) per call.
+    """
     idx = np.flatnonzero(kept)
     n = idx.size
     lag = frame.lag_shape
     kp = frame.ip[idx][:, None] - frame.ip[idx][None, :] + frame.centre[0]
     kq = frame.iq[idx][:, None] - frame.iq[idx][None, :] + frame.centre[1]
-    flat = kp * lag[1] + kq
-    off = ~np.eye(n, dtype=bool)
-    size = lag[0] * lag[1]
-    rows = np.broadcast_to(np.arange(n)[:, None] * size, (n, n))
-    # pairs (a, b) have vector a - b, pairs (b, a) vector b - a
-    idx_ab = np.concatenate([(rows + flat)[off], (rows + flat.T)[off]])
-    dec = np.bincount(idx_ab, minlength=n * size).reshape(n, size)
-    lost = (dec > 0) & (cnt.ravel()[None, :] == dec) & full.ravel()[None, :]
-    wt = np.ones(lag[0] * lag[1]) if weight is None else weight.ravel()
-    return idx, lost @ wt, dec
+    flat = (kp * lag[1] + kq).ravel()
+    ii, jj = np.divmod(np.arange(n * n), n)
+    off = ii != jj
+    flat, ii, jj = flat[off], ii[off], jj[off]
+    c = cnt.ravel()[flat]
+    wt = (np.ones(lag[0] * lag[1]) if weight is None else weight.ravel()) * full.ravel()
+    w_pair = wt[flat]
+    one = c == 1
+    loss = np.bincount(ii[one], w_pair[one], minlength=n) + \
+        np.bincount(jj[one], w_pair[one], minlength=n)
+    two = np.flatnonzero(c == 2)
+    if two.size:
+        order = two[np.argsort(flat[two], kind="stable")]
+        i1, j1, i2, j2 = ii[order[0::2]], jj[order[0::2]], ii[order[1::2]], jj[order[1::2]]
+        wv = w_pair[order[0::2]]
+        shared = np.where(i1 == j2, i1, np.where(j1 == i2, j1, -1))
+        ok = shared >= 0
+        loss += np.bincount(shared[ok], wv[ok], minlength=n)
+    return idx, loss
 
 
 def _gains(frame: GridFrame, kept: np.ndarray, missing: np.ndarray) -> np.ndarray:
@@ -257,7 +271,8 @@ def _gains(frame: GridFrame, kept: np.ndarray, missing: np.ndarray) -> np.ndarra
 
 
 def repair_at_fixed_n(frame: GridFrame, kept: np.ndarray, rng: np.random.Generator,
-                      iterations: int, tabu: int = 10) -> np.ndarray | None:
+                      iterations: int, tabu: int = 10,
+                      deadline: float | None = None) -> np.ndarray | None:
     """Tabu swap search with breakout weights for a cover of exactly ``kept.sum()`` antennas.
 
     Each swap drops the kept antenna whose removal uncovers the least weight of baseline
@@ -276,6 +291,8 @@ def repair_at_fixed_n(frame: GridFrame, kept: np.ndarray, rng: np.random.Generat
         Maximum number of swaps.
     tabu : int
         Swaps during which a moved antenna may not move back.
+    deadline : float, optional
+        ``time.perf_counter()`` value after which the search gives up.
 
     Returns
     -------
@@ -293,13 +310,15 @@ def repair_at_fixed_n(frame: GridFrame, kept: np.ndarray, rng: np.random.Generat
         missing = full & (cnt == 0)
         if not missing.any():
             return k
+        if deadline is not None and it % 50 == 0 and time.perf_counter() > deadline:
+            return None
         weight[missing] += 1.0
-        idx, loss, dec = _losses(frame, k, cnt, full, weight)
+        idx, loss = _losses(frame, k, cnt, full, weight)
         score = loss + np.where(banned_in[idx] > it, np.inf, 0.0)
         ia = rng.choice(np.flatnonzero(score <= score.min()))
         a = idx[ia]
         k[a] = False
-        cnt = cnt - dec[ia].reshape(cnt.shape)
+        cnt = cnt - _through(frame, frame.to_grid(k.astype(np.int64)), frame.ip[a], frame.iq[a])
         cnt[frame.centre] -= 1
         missing = full & (cnt == 0)
         gain = _gains(frame, k, missing * weight)
@@ -315,10 +334,44 @@ def repair_at_fixed_n(frame: GridFrame, kept: np.ndarray, rng: np.random.Generat
     return k if np.all(pair_counts(frame, k)[full] > 0) else None
 
 
+def l_antidiagonal(frame: GridFrame) -> np.ndarray | None:
+    """A covering construction for a full square grid: an edge column, a row and a diagonal.
+
+    The column q = q_min, the row p = p_max and the anti-diagonal joining their free ends
+    (3 s - 2 antennas, one of them redundant).
+
+    With the column q = q_min and the row p = p_max, the row-column pairs give every vector
+    with dp >= 0, dq >= 0; an anti-diagonal antenna k steps from the corner gives, with the
+    column, the vectors (d, -k) for d = 1..k and, with the row, (k, -d) for d = 1..k: these
+    "hooks" tile the remaining quadrant exactly. Returns None for layouts that are not a full
+    square.
+
+    Parameters
+    ----------
+    frame : GridFrame
+
+    Returns
+    -------
+    ndarray of bool, shape (n_ant,) or None
+    """
+    lp, lq = frame.shape
+    if lp != lq or frame.n_antennas != lp * lq or lp < 2:
+        return None
+    n = lp - 1
+    kept = (frame.iq == 0) | (frame.ip == n) | (frame.ip + frame.iq == n)
+    return kept if _covers(frame, kept) else None
+
+
 def search_prune(frame: GridFrame, order: str = "paper", seed: SeedLike = 0, *,
                  restarts: int = 8, attempts: int = 4, iterations: int = 1000,
                  time_limit_s: float | None = None) -> tuple[np.ndarray, dict[str, Any]]:
     """Greedy passes plus tabu repair: a cover with fewer antennas than one greedy pass.
+
+    Starts from the best of: the greedy pass in ``order``, ``restarts`` passes in random
+    orders, and greedy passes from the :func:`l_antidiagonal` construction (3 s - 3 antennas
+    for a square grid). Then, repeatedly, one random antenna is dropped from the best cover and
+    :func:`repair_at_fixed_n` looks for a cover of that size; a success is followed by another
+    greedy pass.
 
     Parameters
     ----------
@@ -341,7 +394,8 @@ def search_prune(frame: GridFrame, order: str = "paper", seed: SeedLike = 0, *,
     -------
     kept : ndarray of bool, shape (n_ant,)
     info : dict
-        ``greedy_n`` (first pass), ``best_greedy_n``, ``attempts``, ``successes``.
+        ``greedy_n`` (first pass), ``best_greedy_n`` (best random-order pass), ``start_n``
+        (best start, including the construction), ``attempts``, ``successes``, ``time_s``.
     """
     rng = as_rng(seed)
     t0 = time.perf_counter()
@@ -351,8 +405,15 @@ def search_prune(frame: GridFrame, order: str = "paper", seed: SeedLike = 0, *,
         cand = greedy_prune(frame, rng.permutation(frame.n_antennas))
         if cand.sum() < best.sum():
             best = cand
-    info: dict[str, Any] = {"greedy_n": int(first.sum()), "best_greedy_n": int(best.sum()),
-                            "attempts": 0, "successes": 0}
+    best_greedy = int(best.sum())
+    construction = l_antidiagonal(frame)
+    if construction is not None:
+        for _ in range(max(1, restarts // 2)):
+            cand = greedy_prune(frame, rng.permutation(frame.n_antennas), start=construction)
+            if cand.sum() < best.sum():
+                best = cand
+    info: dict[str, Any] = {"greedy_n": int(first.sum()), "best_greedy_n": best_greedy,
+                            "start_n": int(best.sum()), "attempts": 0, "successes": 0}
     bound = lower_bound(frame)
     failures = 0
     while failures < attempts and best.sum() > bound:
@@ -361,7 +422,8 @@ def search_prune(frame: GridFrame, order: str = "paper", seed: SeedLike = 0, *,
         info["attempts"] += 1
         start = best.copy()
         start[rng.choice(np.flatnonzero(start))] = False
-        found = repair_at_fixed_n(frame, start, rng, iterations)
+        deadline = None if time_limit_s is None else t0 + time_limit_s
+        found = repair_at_fixed_n(frame, start, rng, iterations, deadline=deadline)
         if found is None:
             failures += 1
             continue

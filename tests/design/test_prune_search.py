@@ -91,3 +91,35 @@ def test_budget_without_weights_uses_uniform_weights():
     res = prune(p, q, "budget", budget=15, search_kwargs={"attempts": 0})
     assert res.n == 15 and res.info["weights"] == "uniform"
     assert res.eta_worst == pytest.approx(eta_max(p, q, np.ones(25), res.kept), rel=1e-12)
+
+
+@pytest.mark.parametrize("s", [5, 9, 13])
+def test_l_antidiagonal_construction_covers_with_3s_minus_2(s):
+    from eorinfer.design.pruning import greedy_prune, l_antidiagonal
+
+    p, q = grid_indices(s)
+    frame = grid_frame(p, q)
+    k = l_antidiagonal(frame)
+    assert k is not None and k.sum() == 3 * s - 2 and check_coverage(p, q, k)
+    assert greedy_prune(frame, np.arange(s * s), start=k).sum() <= 3 * s - 3
+    assert l_antidiagonal(grid_frame(np.zeros(5, int), np.arange(5))) is None
+
+
+def test_removal_losses_match_brute_force():
+    from eorinfer.design.baselines import pair_counts
+    from eorinfer.design.pruning import _losses, greedy_prune
+
+    rng = np.random.default_rng(4)
+    p, q = grid_indices(7)
+    frame = grid_frame(p, q)
+    full = pair_counts(frame) > 0
+    k = greedy_prune(frame, rng.permutation(49))
+    k[rng.choice(np.flatnonzero(~k), 4, replace=False)] = True
+    cnt = pair_counts(frame, k)
+    weight = rng.uniform(1, 3, frame.lag_shape)
+    idx, loss = _losses(frame, k, cnt, full, weight)
+    for a, value in zip(idx, loss):
+        t = k.copy()
+        t[a] = False
+        lost = full & (pair_counts(frame, t) == 0) & (cnt > 0)
+        assert value == pytest.approx(np.sum(weight[lost]), rel=1e-12)
