@@ -77,6 +77,7 @@ class EmceeSampler(Sampler):
             start = find_start(post, nwalk, rng)
             sampler.random_state = np.random.RandomState(seed).get_state()  # noqa: NPY002
         remaining = max(steps - done, 0)
+        calls_before = post.n_calls
         every = float(self.kwargs["checkpoint_every"])
         last = time.perf_counter()
         if remaining:
@@ -87,8 +88,8 @@ class EmceeSampler(Sampler):
             if path is not None:
                 _save_checkpoint(path, sampler)
         wall = time.perf_counter() - t0
-        if post.n_calls == 0:  # likelihood evaluated in worker processes
-            post.n_calls = nwalk * remaining
+        if pool is not None:  # the workers' calls are not counted here
+            post.n_calls = calls_before + nwalk * remaining
         return self._result(sampler, post, seed, config_hash, wall, done)
 
     def _result(self, sampler: Any, post: Posterior, seed: int, config_hash: str,
