@@ -18,14 +18,21 @@ COMMANDS = ("simulate", "sky", "design", "prune", "signal", "fit", "run", "compa
             "tolerance", "sbc", "config")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The top-level parser with every sub-command registered."""
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The top-level parser with every sub-command registered.
+
+    Parameters
+    ----------
+    only : str, optional
+        Register just this sub-command (its module alone is imported, so a light command
+        does not pay for the imports of the heavy ones).
+    """
     parser = argparse.ArgumentParser(
         prog="eorinfer",
         description="Global 21 cm signal detection with a dense digital-beamforming array.")
     parser.add_argument("--version", action="version", version=f"eorinfer {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMANDS:
+    for name in COMMANDS if only is None else (only,):
         module = importlib.import_module(f"eorinfer.cli.{name}")
         module.register(sub)
     return parser
@@ -44,7 +51,8 @@ def main(argv: list[str] | None = None) -> int:
     int
         Exit status: 0 on success, 2 on bad input, 130 on interruption.
     """
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv[0] if argv and argv[0] in COMMANDS else None)
     args = parser.parse_args(argv)
     if getattr(args, "func", None) is None:
         parser.print_help()

@@ -135,3 +135,18 @@ def test_physical_xi_parameterisation(capsys):
     assert list(xi["params"]) == ["T_min", "xi_LW", "xi_X", "xi_UV"]
     # the signal depends only on the xi combinations (Mirocha et al. 2015)
     np.testing.assert_allclose(xi["dtb_mk"], direct["dtb_mk"], atol=1e-6)
+
+
+def test_signal_command_imports_only_its_own_module():
+    """`eorinfer signal` must not pay for the imports of the heavy commands."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from eorinfer.cli import main; "
+            "rc = main(['signal', '--model', 'gaussian', '--json']); "
+            "heavy = [m for m in ('eorinfer.cli.design', 'eorinfer.cli.run', "
+            "'eorinfer.cli.simulate', 'matplotlib') if m in sys.modules]; "
+            "print('HEAVY', heavy, rc, file=sys.stderr)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert "HEAVY [] 0" in out.stderr
