@@ -16,7 +16,7 @@ import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -24,6 +24,9 @@ from eorinfer._typing import FloatArray
 from eorinfer.errors import InputError
 from eorinfer.utils.io import atomic_write_with
 from eorinfer.utils.provenance import config_hash, provenance
+
+if TYPE_CHECKING:
+    from eorinfer.config import AnalysisConfig
 
 FORMAT_VERSION = 1
 
@@ -63,7 +66,7 @@ class SimulatedSpectrum:
     meta: dict[str, Any] | None = None
 
 
-def simulate(cfg: Any, *, progress: bool = False) -> SimulatedSpectrum:
+def simulate(cfg: AnalysisConfig, *, progress: bool = False) -> SimulatedSpectrum:
     """Simulate the drift-scan spectrum an analysis configuration describes.
 
     Parameters
@@ -105,7 +108,7 @@ def simulate(cfg: Any, *, progress: bool = False) -> SimulatedSpectrum:
 
 
 def write_spectrum(spec: SimulatedSpectrum, path: str | os.PathLike[str],
-                   cfg: Any = None) -> Path:
+                   cfg: AnalysisConfig | None = None) -> Path:
     """Write a spectrum as netCDF (h5netcdf), atomically.
 
     Variables: ``t_ant_k`` (freq) and, when present, ``t_lst_k`` (lst, freq); coordinates

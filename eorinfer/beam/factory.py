@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import dataclasses
+from typing import TYPE_CHECKING
 
 from eorinfer.beam.analytic import DipoleBeam, GaussianBeam, IsotropicBeam
 from eorinfer.beam.base import Beam
 from eorinfer.config.simulate import BeamConfig
 from eorinfer.errors import ConfigError
+
+if TYPE_CHECKING:
+    from eorinfer.config import AnalysisConfig
 
 ELEMENT_KINDS = ("gaussian", "dipole", "halfwave_dipole", "isotropic", "lpda", "file")
 
@@ -51,7 +55,7 @@ def make_element(bcfg: BeamConfig, kind: str | None = None) -> Beam:
                       f"one of {ELEMENT_KINDS}")
 
 
-def make_beam(cfg: object) -> Beam:
+def make_beam(cfg: AnalysisConfig | BeamConfig) -> Beam:
     """The beam of an analysis configuration.
 
     Parameters

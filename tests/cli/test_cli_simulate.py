@@ -106,3 +106,20 @@ def test_bad_input_is_a_clear_error_and_writes_nothing(tmp_path, capsys, setting
     assert code == 2
     assert message in stderr and stdout == ""
     assert not (tmp_path / "out").exists()
+
+
+def test_config_file_with_relative_map_path(tmp_path, capsys, haslam_path):
+    import os
+
+    folder = tmp_path / "analysis"
+    folder.mkdir()
+    rel = os.path.relpath(haslam_path, folder)  # relative to the TOML file, not to the cwd
+    (folder / "run.toml").write_text(
+        f'name = "rel"\n[sky]\nmap = "{rel}"\nnside = 16\n'
+        "[freqs]\nstart_mhz = 70.0\nstop_mhz = 74.0\n")
+    code, stdout, _ = _run(capsys, str(folder / "run.toml"), "--json", "--no-plot",
+                           "--out", str(tmp_path / "o"))
+    assert code == 0
+    payload = json.loads(stdout)
+    assert payload["freq_mhz"] == [70.0, 71.0, 72.0, 73.0, 74.0]
+    assert "haslam408_nside64.fits" in payload["sky"] and not payload["sky_is_approximation"]
