@@ -21,13 +21,16 @@ from eorinfer.signal.cosmology import (
     YEAR_S,
     Cosmology,
 )
-from eorinfer.signal.physical.conventions import get_convention
+from eorinfer.signal.physical.conventions import Convention, get_convention
 from eorinfer.signal.physical.solver import (
     State,
+    bubble_recombination_rate,
+    bubble_step,
     build_grid,
     initial_state,
     integrate_fast,
     integrate_reference,
+    time_between,
 )
 from eorinfer.signal.physical.sources import SourceModel
 from eorinfer.signal.recombination import dark_ages_history
@@ -129,7 +132,7 @@ class PhysicalModel(SignalModel):
 
     Parameters
     ----------
-    convention : {"ares", "consistent"}
+    convention : {"ares", "consistent"} or Convention
         ``ares`` reproduces ARES's implementation choices so results compare with published
         ARES runs: (1) ARES's dF/dz (total derivative minus once more the M_min boundary
         term, ~0.87 x the total); (2) f_heat = 0.15 and f_ion = 0.3908 fixed (SvS85 at
@@ -141,7 +144,8 @@ class PhysicalModel(SignalModel):
         ionisations per photon from Shull & van Steenberg (1985) with the bulk x_e;
         (4) no (1 - Q) factor, case-B recombination on n_e = (1 + y) n_H Q; helium in the
         particle number, x_HII = x_e initially, dt/dz with Lambda, Q capped at 1.
-        (See :mod:`eorinfer.signal.physical.conventions`.)
+        (See :mod:`eorinfer.signal.physical.conventions`; a custom :class:`Convention`
+        switches the items one by one.)
     parameterisation : {"direct", "xi"}
         ``direct``: (T_min, f_star, N_lw, f_X, N_ion, f_esc); ``xi``: the degenerate
         combinations (T_min, xi_LW = f_star N_lw, xi_X = f_star f_X,
@@ -169,12 +173,13 @@ class PhysicalModel(SignalModel):
 
     name = "physical"
 
-    def __init__(self, convention: str = "ares", parameterisation: str = "direct",
+    def __init__(self, convention: str | Convention = "ares", parameterisation: str = "direct",
                  cosmology: Cosmology | None = None, hmf_model: str = "ST",
                  alpha_x: float = -1.5, emin_x: float = 0.2, emax_x: float = 30.0,
                  z_initial: float = 60.0, z_final: float = 5.0, n_steps: int = 300,
                  method: str = "fast") -> None:
-        self.convention = get_convention(convention)
+        self.convention = (convention if isinstance(convention, Convention)
+                           else get_convention(convention))
         if parameterisation not in PARAMETERISATIONS:
             raise ConfigError("signal.parameterisation", parameterisation,
                               "one of " + ", ".join(PARAMETERISATIONS))
@@ -248,10 +253,10 @@ class PhysicalModel(SignalModel):
             tk[inside] = np.exp(_interp_rows(s_nodes, np.log(state.T_K), s_req))
             xh[inside] = _interp_rows(s_nodes, state.x_HII, s_req)
             xe[inside] = _interp_rows(s_nodes, state.x_e, s_req)
-            q[inside] = _interp_rows(s_nodes, state.Q, s_req)
             r = self.sources.rates(z[inside], xi)
             jal[inside] = r.j_alpha
             dfdt[inside] = r.dfcoll_dt
+            q[inside] = self._bubbles_between_nodes(z[inside], xi, state, r.k_cgm)
         if (~inside).any():
             zo = z[~inside]
             tk[~inside] = self._dark.T_gas(zo)[:, None]
@@ -268,6 +273,18 @@ class PhysicalModel(SignalModel):
                 "T_S": ts, "dtb": dtb, "dfcoll_dt": dfdt,
                 "x_alpha": lya_coupling(zz, jal, cosmo=c),
                 "x_c": collisional_coupling(zz, tk, nh * (1 - xh), nh * xe, c)}
+
+    def _bubbles_between_nodes(self, z: FloatArray, xi: FloatArray, state: State,
+                               k_req: FloatArray) -> FloatArray:
+        """Q at z (n,) from the node before it, stepped as the integrator steps."""
+        zn = state.z
+        left = np.clip(np.searchsorted(-zn, -z, side="right") - 1, 0, zn.size - 1)
+        k_nodes = self.sources.rates(zn, xi).k_cgm
+        conv, c = self.convention, self.cosmo
+        dt = time_between(c, conv, zn[left], z)[:, None]
+        r0 = bubble_recombination_rate(conv, c, zn[left])[:, None]
+        r1 = bubble_recombination_rate(conv, c, z)[:, None]
+        return bubble_step(conv, state.Q[left], k_nodes[left], r0, k_req, r1, dt)
 
     def _dtb(self, freq_mhz: FloatArray, theta: FloatArray) -> FloatArray:
         z = freq_to_z(freq_mhz)

@@ -76,6 +76,35 @@ def _time_between(cosmo: Cosmology, z0: FloatArray, z1: FloatArray, matter_only:
     return (s0 - s1) / 6.0 * (inv_h[0] + 4.0 * inv_h[1] + inv_h[2])
 
 
+def time_between(cosmo: Cosmology, conv: Convention, z0: FloatArray, z1: FloatArray
+                 ) -> FloatArray:
+    """Proper time from z0 to z1 < z0 with the convention's clock, s."""
+    return _time_between(cosmo, np.asarray(z0, float), np.asarray(z1, float),
+                         conv.matter_only_time)
+
+
+def bubble_recombination_rate(conv: Convention, cosmo: Cosmology, z: FloatArray
+                              ) -> FloatArray:
+    """Recombination rate in the bubbles per unit Q, s^-1 (T = 1e4 K, clumping 1)."""
+    n_h = cosmo.n_H(z)
+    if conv.bubble_case_b:
+        return float(alpha_b(T_BUBBLE)) * (1.0 + cosmo.y_he) * n_h
+    return float(alpha_a(T_BUBBLE)) * n_h
+
+
+def bubble_step(conv: Convention, q0: FloatArray, k0: FloatArray, r0: FloatArray,
+                k1: FloatArray, r1: FloatArray, dt: FloatArray) -> FloatArray:
+    """Advance Q over dt with the trapezoidal (a, b) of the two ends (the fast scheme's step).
+
+    Used to read Q between grid nodes exactly as the integrator would, so the kink where
+    the bubbles fill up (Q reaches q_max) is not smeared by linear interpolation.
+    """
+    b0 = k0 + r0 if conv.bubble_neutral else r0
+    b1 = k1 + r1 if conv.bubble_neutral else r1
+    q = _Array.step(q0, 0.5 * (k0 + k1), 0.5 * (b0 + b1), dt)
+    return np.clip(q, 0.0, conv.q_max)
+
+
 @lru_cache(maxsize=64)
 def build_grid(cosmo: Cosmology, conv: Convention, z_i: float = 60.0, z_f: float = 5.0,
                n_steps: int = 300) -> Grid:
@@ -84,10 +113,7 @@ def build_grid(cosmo: Cosmology, conv: Convention, z_i: float = 60.0, z_f: float
     z[0], z[-1] = z_i, z_f
     dt = _time_between(cosmo, z[:-1], z[1:], conv.matter_only_time)
     n_h = cosmo.n_H(z)
-    if conv.bubble_case_b:
-        r_bub = float(alpha_b(T_BUBBLE)) * (1.0 + cosmo.y_he) * n_h
-    else:
-        r_bub = float(alpha_a(T_BUBBLE)) * n_h
+    r_bub = bubble_recombination_rate(conv, cosmo, z)
     for arr in (z, dt):
         arr.setflags(write=False)
     return Grid(z=z, dt=dt, hub=cosmo.hubble(z), n_h=n_h, t_gamma=cosmo.T_gamma(z),

@@ -1,0 +1,166 @@
+"""Physical (ARES-like) model: limits, ARES's published brackets, spec reference numbers,
+degeneracy, convergence and the fast integrator against solve_ivp."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from eorinfer.errors import ConfigError
+from eorinfer.signal.base import z_to_freq
+from eorinfer.signal.cosmology import J21_PHOTON, MPC_CM, MSUN_G, YEAR_S
+from eorinfer.signal.physical import ARES, PhysicalModel
+from eorinfer.signal.recombination import dark_ages_history
+from eorinfer.signal.spin import delta_tb, saturated_amplitude
+
+NU = np.arange(30.0, 200.0, 1.0)
+
+
+@pytest.fixture(scope="module")
+def ares():
+    return PhysicalModel()
+
+
+@pytest.fixture(scope="module")
+def default_eval(ares):
+    return ares.evaluate(np.arange(50.0, 111.0))
+
+
+def test_constructible_with_no_arguments_and_parameters():
+    m = PhysicalModel()
+    assert m.param_names == ("T_min", "f_star", "N_lw", "f_X", "N_ion", "f_esc")
+    assert PhysicalModel(parameterisation="xi").param_names == ("T_min", "xi_LW", "xi_X",
+                                                                "xi_UV")
+    np.testing.assert_allclose(m.xi(m.theta_from())[0], [1e4, 969.0, 0.1, 40.0])
+    for bad in ({"f_star": 0.0}, {"f_esc": 1.5}, {"T_min": 0.0}, {"N_lw": -1.0}):
+        with pytest.raises(ConfigError, match=f"signal.params.{next(iter(bad))}"):
+            m.theta_from(bad)
+    with pytest.raises(ConfigError, match="signal.convention"):
+        PhysicalModel(convention="bogus")
+    with pytest.raises(ConfigError, match="signal.parameterisation"):
+        PhysicalModel(parameterisation="tanh")
+    with pytest.raises(ConfigError, match="freq_mhz"):
+        m(np.array([100.0, 300.0]), m.theta_from())
+
+
+def test_no_sources_follows_dark_ages():
+    m = PhysicalModel(parameterisation="xi")
+    h = m.solve({"xi_LW": 0.0, "xi_X": 0.0, "xi_UV": 0.0})
+    da = dark_ages_history(m.cosmo)
+    assert np.all(h.J_alpha == 0) and np.all(h.Q < 1e-7)
+    # adiabatic + Compton cooling: T_K within 0.5 % of the recombination-era T_gas
+    np.testing.assert_allclose(h.T_K, da.T_gas(h.z), rtol=5e-3)
+    # collisional coupling only: delta T_b equals the dark-ages curve within 0.1 mK
+    _, dtb_da = delta_tb(h.z, da.T_gas(h.z), 0.0, x_HII=da.x_e(h.z), x_e=da.x_e(h.z),
+                         cosmo=m.cosmo)
+    assert np.max(np.abs(h.dtb - dtb_da)) < 0.1
+    assert h.dtb[0] < -30 and abs(h.dtb[-1]) < 0.01  # coupling dies away with density
+
+
+def test_saturated_coupling_hot_gas_limit():
+    m = PhysicalModel(convention="consistent", parameterisation="xi")
+    h = m.solve({"xi_LW": 1e6, "xi_X": 10.0, "xi_UV": 0.0})
+    ok = (h.T_K > 100 * h.T_gamma) & (h.x_bar < 0.9)
+    assert ok.sum() > 20
+    t0 = saturated_amplitude(h.z[ok], m.cosmo) * (1 - h.x_bar[ok])
+    np.testing.assert_allclose(h.T_S[ok] / h.T_K[ok], 1.0, atol=0.01)
+    np.testing.assert_allclose(h.dtb[ok], t0, rtol=0.015)
+
+
+def test_default_model_inside_ares_test_brackets(ares, default_eval):
+    tp = default_eval.turning_points
+    z = {k: 1420.405751768 / tp[k][0] - 1 for k in "BCD"}
+    assert 25 < z["B"] < 35
+    assert 10 < z["C"] < 25 and -250 < tp["C"][1] < 0
+    assert 6 < z["D"] < 15 and 0 < tp["D"][1] < 30
+    assert 0.04 < default_eval.tau_e < 0.15
+
+
+def test_spec_reference_numbers(ares, default_eval):
+    """Differences from the spec's ARES numbers follow the f_coll offset (sigma(M) 0.4 %)."""
+    z = np.array([30.0, 25, 20, 15, 10])
+    xi = ares.xi(ares.theta_from())
+    obs = ares._observables(z, xi, ares.solve_state(xi))
+    j = obs["J_alpha"][:, 0] / J21_PHOTON
+    ratio_j = j / np.array([0.020, 0.475, 5.91, 36.1, 94.2])
+    assert np.all((ratio_j > 1.0) & (ratio_j < 1.12))
+    assert np.all(np.diff(ratio_j) < 0)  # largest at z=30, where f_coll is 10 % high
+    sfrd = 0.1 * ares.cosmo.rho_b0 * obs["dfcoll_dt"][:, 0] * YEAR_S * MPC_CM**3 / MSUN_G
+    ratio_s = sfrd / np.array([9.15e-6, 2.37e-4, 3.28e-3, 2.29e-2, 7.23e-2])
+    assert np.all((ratio_s > 1.0) & (ratio_s < 1.12))
+    h = default_eval.histories
+    z_half = np.interp(0.5, h["Q"], h["z"])
+    assert z_half == pytest.approx(8.65, abs=0.15)
+    assert np.interp(6.0, h["z"][::-1], h["Q"][::-1]) == pytest.approx(0.787, abs=0.01)
+    assert default_eval.tau_e == pytest.approx(0.070, abs=0.004)
+    assert 0.05 < np.interp(6.0, h["z"][::-1], h["x_e"][::-1]) < 0.1  # bulk x_e ~ 7 % at z=6
+
+
+def test_four_parameter_degeneracy(ares):
+    th = ares.theta_from()
+    other = ares.theta_from({"f_star": 0.2, "N_lw": 4845.0, "f_X": 0.5, "N_ion": 2000.0})
+    np.testing.assert_allclose(ares(NU, other), ares(NU, th), rtol=0, atol=1e-10)
+    mxi = PhysicalModel(parameterisation="xi")
+    np.testing.assert_allclose(mxi(NU, mxi.theta_from()), ares(NU, th), atol=1e-10)
+
+
+def test_batch_equals_single(ares):
+    th = ares.theta_from()
+    batch = np.array([th, th * [3, 1, 1, 1, 1, 1], th * [1, 0.5, 1, 10, 1, 1]])
+    out = ares(NU, batch)
+    assert out.shape == (3, NU.size)
+    for row, th_i in zip(out, batch):
+        np.testing.assert_allclose(row, ares(NU, th_i), atol=1e-4)  # mK
+
+
+@pytest.mark.parametrize("convention", ["ares", "consistent"])
+def test_halving_the_step_changes_less_than_0p1_mk(convention):
+    a = PhysicalModel(convention=convention)
+    b = PhysicalModel(convention=convention, n_steps=2 * a.n_steps)
+    for th in (a.theta_from(), a.theta_from({"T_min": 3e3, "f_X": 10.0}),
+               a.theta_from({"T_min": 1e5, "f_X": 0.1, "f_esc": 0.5})):
+        assert np.max(np.abs(a(NU, th) - b(NU, th))) < 0.1
+
+
+@pytest.mark.parametrize("convention", ["ares", "consistent"])
+def test_fast_matches_reference_solve_ivp(convention):
+    fast = PhysicalModel(convention=convention)
+    ref = PhysicalModel(convention=convention, method="reference")
+    diff = np.max(np.abs(fast(NU, fast.theta_from()) - ref(NU, ref.theta_from())))
+    print(f"{convention}: max |fast - reference| = {diff:.4f} mK")
+    assert diff < 0.1
+
+
+def test_ares_dfdz_pitfall_shifts_turning_points():
+    """SIGNAL_MODEL §13.5: the total derivative moves C by ~0.75 MHz and D by ~3 MHz."""
+    a = PhysicalModel()
+    t = PhysicalModel(convention=dataclasses.replace(ARES, dfdz="total"))
+    tpa, tpt = a.turning_points(a.theta_from()), t.turning_points(t.theta_from())
+    assert -1.2 < tpt["C"][0] - tpa["C"][0] < -0.3
+    assert -4.5 < tpt["D"][0] - tpa["D"][0] < -1.5
+
+
+def test_consistent_convention_differs_in_the_documented_direction(default_eval):
+    c = PhysicalModel(convention="consistent")
+    ev = c.evaluate(np.arange(50.0, 111.0))
+    hc, ha = ev.histories, default_eval.histories
+    # no (1 - Q) factor: bubbles fill completely; ARES's stay below 0.999
+    assert hc["Q"][-1] == 1.0 and ha["Q"][-1] < 0.999 + 1e-12
+    # far fewer X-ray ionisations per photon (15 vs 49.7): a less ionised bulk IGM
+    assert hc["x_e"][-1] < 0.6 * ha["x_e"][-1]
+    assert ev.tau_e > default_eval.tau_e
+
+
+def test_evaluate_outputs_are_consistent(ares, default_eval):
+    h = default_eval.histories
+    for key in ("z", "J_alpha", "T_K", "T_S", "Q", "x_e", "x_HII", "dtb", "sfrd"):
+        assert h[key].shape == h["z"].shape
+    # the spectrum is the history read at z(nu)
+    nu_h = z_to_freq(h["z"])
+    np.testing.assert_allclose(np.interp(default_eval.freq_mhz, nu_h, h["dtb"]),
+                               default_eval.dtb_mk, atol=0.05)
+    tp = default_eval.turning_points["C"]
+    assert tp[1] <= default_eval.dtb_mk.min() + 1e-9
+    # below nu(z_i) the dark-ages history is used, without sources
+    low = ares(np.array([15.0, 20.0]), ares.theta_from())
+    assert np.all(low < -20)
