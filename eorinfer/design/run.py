@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -154,6 +155,44 @@ def _idft_job(layout: Layout, freq: float, pixels: PixelSet, g2: FloatArray, g2z
     prob = _problem(layout, freq, pixels, g2, g2z, target)
     theta = idft_guess(prob)
     return theta, float(prob.objective(theta)), time.perf_counter() - t0, 1
+
+
+@dataclass(frozen=True)
+class DesignSetup:
+    """Everything a design run optimises over (for benchmarks, tests and notebooks).
+
+    Attributes
+    ----------
+    freq_mhz : ndarray, shape (n_chan,)
+    layout : Layout
+    element : Beam
+    pixels : PixelSet
+    problems : list of ChannelProblem
+        One per channel.
+    folded : bool
+        Whether the quadrant fold is used.
+    """
+
+    freq_mhz: FloatArray
+    layout: Layout
+    element: Beam
+    pixels: PixelSet
+    problems: list
+    folded: bool
+
+
+def build_setup(cfg: Any, element: Beam | None = None) -> DesignSetup:
+    """Layout, element, pixels and per-channel problems of ``cfg`` (no optimisation)."""
+    freq = _check_freqs(cfg.freqs.grid())
+    layout = make_layout(cfg.array)
+    elem = element if element is not None else element_beam(cfg)
+    pixels, folded = _pixels(layout, elem, freq, cfg.design.nside)
+    g2 = elem.power(freq, pixels.n)
+    g2z = elem.power(freq, np.array([[0.0, 0.0, 1.0]]))[:, 0]
+    target = make_target(cfg.design)(pixels.n)
+    problems = [_problem(layout, float(f), pixels, g2[i], float(g2z[i]), target)
+                for i, f in enumerate(freq)]
+    return DesignSetup(freq, layout, elem, pixels, problems, folded)
 
 
 class _Checkpoint:
