@@ -34,6 +34,10 @@ class GaussianModel(SignalModel):
     )
 
     def _dtb(self, freq_mhz: FloatArray, theta: FloatArray) -> FloatArray:
+        if theta.shape[0] == 1:  # 1-D path: fewer broadcast dimensions, faster
+            a, nu0, sigma, b = theta[0].tolist()
+            u = (freq_mhz - nu0) * (np.sqrt(0.5) / sigma)
+            return (a * np.exp(-(u * u)) + b)[None, :]
         a, nu0, sigma, b = (theta[:, i : i + 1] for i in range(4))
         u = (freq_mhz[None, :] - nu0) / sigma
         return a * np.exp(-0.5 * u * u) + b

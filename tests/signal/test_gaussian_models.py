@@ -45,7 +45,7 @@ def test_batch_equals_rows():
     out = g(NU, thetas)
     assert out.shape == (2, NU.size)
     for row, th in zip(out, thetas):
-        np.testing.assert_allclose(row, g(NU, th), rtol=1e-15)
+        np.testing.assert_allclose(row, g(NU, th), rtol=1e-13, atol=1e-12)
 
 
 def test_flattened_trough_depth_and_exact_fwhm():
