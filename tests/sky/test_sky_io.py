@@ -139,3 +139,16 @@ def test_index_map_equal_to_uniform_index(haslam_path, tmp_path):
     a = _sky(map=str(haslam_path), index_map=str(idx)).temperature([70.0])
     b = _sky(map=str(haslam_path), spectral_index=-2.6).temperature([70.0])
     np.testing.assert_allclose(a, b, rtol=1e-10)
+
+
+def test_partial_sky_file_counts_missing_pixels(tmp_path):
+    """A cut-sky (explicitly indexed) HEALPix file: absent pixels are UNSEEN."""
+    nside = 8
+    m = np.full(hp.nside2npix(nside), hp.UNSEEN)
+    m[: m.size // 2] = 40.0
+    path = tmp_path / "partial.fits"
+    hp.write_map(str(path), m, partial=True, dtype=np.float64, coord="C")
+    with pytest.raises(InputError, match=f"{m.size // 2} UNSEEN"):
+        read_healpix_map(path)
+    filled = read_healpix_map(path, fill="mean")
+    assert filled.frame == "equatorial" and np.all(filled.values == 40.0)
