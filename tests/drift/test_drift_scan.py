@@ -166,3 +166,20 @@ def test_bad_inputs_name_the_problem(rng):
         drift_average(beam, sky, [-5.0, 50.0], 45.0)
     with pytest.raises(ConfigError, match="lst_bins"):
         drift_lst(beam, sky, FREQS, 45.0, 0)
+
+
+def test_rotating_the_sky_by_90_deg_in_ra_delays_the_spectra_by_6_hours(haslam_path):
+    """Every ring's length is a multiple of 4, so a quarter turn is an exact pixel shift."""
+    sky = _haslam(haslam_path, nside=16)
+    grid = rings(16)
+    t_rot = sky.t_ref_k.copy()
+    for start, n in zip(grid.start, grid.count):
+        t_rot[start:start + n] = np.roll(sky.t_ref_k[start:start + n], n // 4)
+    rotated = SkyModel(t_ref_k=t_rot, index=sky.index, ref_freq_mhz=sky.ref_freq_mhz,
+                       offset_k=sky.offset_k, nside=16, label="rotated")
+    beam = DipoleBeam(None, height_m=1.0)
+    np.testing.assert_allclose(drift_average(beam, rotated, FREQS, 45.0),
+                               drift_average(beam, sky, FREQS, 45.0), rtol=1e-12)
+    _, t0 = drift_lst(beam, sky, FREQS, 45.0, 8)
+    _, t1 = drift_lst(beam, rotated, FREQS, 45.0, 8)
+    np.testing.assert_allclose(t1, np.roll(t0, 2, axis=0), rtol=1e-10)  # 2 bins = 6 h later
