@@ -75,11 +75,11 @@ class CubeBeam(Beam):
         """
         from eorinfer.sky.io import read_healpix_map
 
-        hmap = read_healpix_map(path, fill="error", field="beam.file",
+        p = Path(path).expanduser()
+        hmap = read_healpix_map(p, fill="error", field="beam.file",
                                 default_frame="topocentric")
-        n_maps = hmap.values.shape[0]
-        freq = _cube_freqs(Path(path), hmap.header, n_maps)
-        return cls(freq, hmap.values, label=f"beam cube {Path(path).name}")
+        freq = _cube_freqs(p, hmap.header, hmap.values.shape[0])
+        return cls(freq, hmap.values, label=f"beam cube {p.name}")
 
     def power(self, freq_mhz: FloatArray, n: FloatArray) -> FloatArray:
         """Interpolated power, shape (n_freq, n_dir); see :meth:`Beam.power`.

@@ -93,7 +93,7 @@ def read_healpix_map(path: str | os.PathLike[str], *, ordering: str = "auto",
     InputError
         Missing file, not a HEALPix map, unknown ordering, or bad pixels with ``fill="error"``.
     """
-    p = Path(path)
+    p = Path(path).expanduser()
     if not p.is_file():
         raise InputError(f"{field}: file {str(p)!r} does not exist")
     if fill not in FILL_POLICIES:
