@@ -29,6 +29,7 @@ from numpy.polynomial import legendre
 from eorinfer._typing import FloatArray
 from eorinfer.design.layouts import Layout
 from eorinfer.design.objective import ChannelProblem
+from eorinfer.errors import InputError
 
 
 def _amplitude_target(problem: ChannelProblem, floor: float = 1e-3) -> FloatArray:
@@ -83,10 +84,12 @@ def amplitude_lstsq(problem: ChannelProblem) -> FloatArray:
 
 @dataclass(frozen=True)
 class EtaPenalty:
-    """eta_max^2 of the full array as a differentiable function of the free weights.
+    """eta_max^2 (Eq. eta_max, DESIGN.md reading) as a differentiable function of theta.
 
-    Precomputes the baseline grouping of the layout (vectors rounded to 1 mm); see
-    :func:`eorinfer.design.objective.eta2_full` for the formula.
+    eta_max^2 = sum_k R(k)^2 / r(k) / R(0)^2 over directed baseline vectors k (k = 0 gives
+    the 1/N term), with R(k) = sum_{(i,j) in B(k)} w_i w_j over all ordered pairs of the full
+    layout and r(k) the number of such pairs among the kept antennas. Baseline vectors are
+    grouped after rounding to 1 mm, so arbitrary layouts work too.
     """
 
     inverse: np.ndarray
@@ -95,14 +98,25 @@ class EtaPenalty:
     fixed: FloatArray
 
     @classmethod
-    def from_layout(cls, layout: Layout) -> EtaPenalty:
-        """Precompute for ``layout``."""
+    def from_layout(cls, layout: Layout, kept: np.ndarray | None = None) -> EtaPenalty:
+        """Precompute for ``layout`` and the kept antennas (default: all).
+
+        Raises
+        ------
+        InputError
+            If the kept antennas miss a baseline vector of the full layout.
+        """
         dx = np.round(1000 * (layout.x_m[:, None] - layout.x_m[None, :])).astype(np.int64)
         dy = np.round(1000 * (layout.y_m[:, None] - layout.y_m[None, :])).astype(np.int64)
-        _, inv, counts = np.unique(np.stack([dx.ravel(), dy.ravel()], 1), axis=0,
-                                   return_inverse=True, return_counts=True)
-        return cls(inverse=inv.ravel(), counts=counts.astype(float),
-                   expansion=layout.expansion(), fixed=layout.fixed())
+        _, inv, _ = np.unique(np.stack([dx.ravel(), dy.ravel()], 1), axis=0,
+                              return_inverse=True, return_counts=True)
+        inv = inv.ravel()
+        k = np.ones(layout.n_antennas, bool) if kept is None else np.asarray(kept, bool)
+        counts = np.bincount(inv, weights=np.outer(k, k).ravel().astype(float))
+        if np.any(counts == 0):
+            raise InputError("eta penalty: the kept antennas miss a baseline vector")
+        return cls(inverse=inv, counts=counts, expansion=layout.expansion(),
+                   fixed=layout.fixed())
 
     def value_and_grad(self, theta: FloatArray) -> tuple[float, FloatArray]:
         """eta_max^2 and its gradient with respect to theta (shape (n_free,))."""

@@ -130,9 +130,9 @@ def _problem(layout: Layout, freq: float, pixels: PixelSet, g2: FloatArray, g2z:
 
 
 def _fast_job(layout: Layout, freq: float, pixels: PixelSet, g2: FloatArray, g2z: float,
-              target: FloatArray, max_iter: int, eta_penalty: float) -> tuple:
+              target: FloatArray, max_iter: int, eta_penalty: float,
+              eta: EtaPenalty | None) -> tuple:
     prob = _problem(layout, freq, pixels, g2, g2z, target)
-    eta = EtaPenalty.from_layout(layout) if eta_penalty > 0 else None
     sol = solve_channel(prob, amplitude_lstsq(prob), max_iterations=max_iter, eta=eta,
                         eta_penalty=eta_penalty)
     return sol.theta, sol.objective, sol.seconds, sol.nfev
@@ -244,31 +244,34 @@ def _design_key(cfg: Any) -> str:
     return config_hash(body)
 
 
-def _prune_and_eta(cfg: Any, layout: Layout, weights: FloatArray) -> tuple[np.ndarray, FloatArray,
-                                                                         dict[str, Any]]:
-    """Kept antennas (pruning module) and eta_max(freq) (noise module), where available."""
+def _prune(cfg: Any, layout: Layout, weights: FloatArray | None) -> tuple[np.ndarray,
+                                                                           dict[str, Any]]:
+    """Kept antennas from the pruning module (all kept where unavailable or not a grid)."""
     kept = np.ones(layout.n_antennas, bool)
-    info: dict[str, Any] = {}
+    if layout.p is None or cfg.prune.strategy == "none":
+        return kept, {}
+    try:
+        from eorinfer.design.pruning import prune
+    except ImportError:
+        return kept, {"prune": "pruning module not available"}
+    res = prune(layout.p, layout.q, cfg.prune.strategy, order=cfg.prune.order,
+                budget=cfg.prune.budget, weights=weights, seed=cfg.prune.seed)
+    return np.asarray(res.kept, bool), {"prune": {"strategy": res.strategy,
+                                                  "n_kept": int(res.n),
+                                                  "n_baselines": int(res.n_baselines)}}
+
+
+def _eta(layout: Layout, weights: FloatArray, kept: np.ndarray) -> FloatArray:
+    """eta_max(freq) of the kept set from the noise module (NaN where unavailable)."""
     try:
         from eorinfer.design import noise
     except ImportError:
-        return kept, np.full(len(weights), np.nan), {"eta_max": "noise module not available"}
-    if layout.p is not None and cfg.prune.strategy != "none":
-        try:
-            from eorinfer.design.pruning import prune
-        except ImportError:
-            info["prune"] = "pruning module not available"
-        else:
-            res = prune(layout.p, layout.q, cfg.prune.strategy, order=cfg.prune.order,
-                        budget=cfg.prune.budget, weights=weights, seed=cfg.prune.seed)
-            kept = np.asarray(res.kept, bool)
-            info["prune"] = {"strategy": res.strategy, "n_kept": int(res.n),
-                             "n_baselines": int(res.n_baselines)}
+        return np.full(len(weights), np.nan)
     if layout.p is not None:
         eta = noise.eta_max(layout.p, layout.q, weights, kept)
     else:
         eta = noise.eta_max_positions(layout.x_m, layout.y_m, weights, kept)
-    return kept, np.atleast_1d(np.asarray(eta, float)), info
+    return np.atleast_1d(np.asarray(eta, float))
 
 
 def run_design(cfg: Any, *, progress: bool = False, outdir: str | Path | None = None,
@@ -310,6 +313,12 @@ def run_design(cfg: Any, *, progress: bool = False, outdir: str | Path | None = 
     target = target_fn(pixels.n)
     t_setup = time.perf_counter() - t_start
 
+    kept_pre, prune_info = None, {}
+    eta_pen = None
+    if dcfg.eta_penalty > 0:
+        if cfg.prune.strategy in ("greedy", "search"):  # weight-independent: prune first
+            kept_pre, prune_info = _prune(cfg, layout, None)
+        eta_pen = EtaPenalty.from_layout(layout, kept_pre)
     ckpt = _Checkpoint(outdir, _design_key(cfg), len(freq), layout.n_free)
     todo = [i for i in range(len(freq)) if not ckpt.done(i)]
     base = [(layout, float(freq[i]), pixels, g2[i], float(g2z[i]), target) for i in todo]
@@ -334,7 +343,7 @@ def run_design(cfg: Any, *, progress: bool = False, outdir: str | Path | None = 
         jobs = [(*b, opts, rngs[i]) for b, i in zip(base, todo)]
         fn = _pso_job
     else:
-        jobs = [(*b, dcfg.max_iterations, dcfg.eta_penalty) for b in base]
+        jobs = [(*b, dcfg.max_iterations, dcfg.eta_penalty, eta_pen) for b in base]
         fn = _fast_job
     if coupling == "independent":
         for k, (theta, obj, secs, nfev) in imap_channels(fn, jobs, workers=dcfg.workers):
@@ -343,7 +352,7 @@ def run_design(cfg: Any, *, progress: bool = False, outdir: str | Path | None = 
     problems = [_problem(layout, float(f), pixels, g2[i], float(g2z[i]), target)
                 for i, f in enumerate(freq)]
     if coupling in ("warm_start", "joint"):
-        eta = EtaPenalty.from_layout(layout) if dcfg.eta_penalty > 0 else None
+        eta = eta_pen
         start = [ckpt.theta[i] if ckpt.done(i) else None for i in range(len(freq))]
         seq = solve_sequence(problems, max_iterations=dcfg.max_iterations,
                              smoothness=dcfg.smoothness, eta=eta, eta_penalty=dcfg.eta_penalty,
@@ -375,7 +384,11 @@ def run_design(cfg: Any, *, progress: bool = False, outdir: str | Path | None = 
     max_dev = np.array([p.max_dev_db(t, dcfg.main_lobe_db) for p, t in zip(problems, thetas)])
     weights = layout.expand(thetas)
     tp = time.perf_counter()
-    kept, eta, prune_info = _prune_and_eta(cfg, layout, weights)
+    if kept_pre is None:
+        kept, prune_info = _prune(cfg, layout, weights)
+    else:
+        kept = kept_pre
+    eta = _eta(layout, weights, kept)
     t_prune = time.perf_counter() - tp
     settings = {"array": to_dict(cfg.array), "design": to_dict(dcfg),
                 "element": getattr(elem, "label", type(elem).__name__),

@@ -164,3 +164,23 @@ def test_targets():
     np.testing.assert_allclose(prof(n), [1.0, 1 - np.rad2deg(0.3) / 90])
     with pytest.raises(ConfigError, match="theta_b_deg"):
         GaussianTarget(0.0)
+
+
+def test_eta_penalty_with_kept_set_matches_noise_and_trades_fidelity(rng):
+    noise = pytest.importorskip("eorinfer.design.noise")
+    pruning = pytest.importorskip("eorinfer.design.pruning")
+    from eorinfer.design.optimise import solve_channel
+
+    layout = grid_layout(7, 1.5)
+    kept = pruning.prune(layout.p, layout.q, "greedy").kept
+    pen = EtaPenalty.from_layout(layout, kept)
+    theta = rng.normal(0.3, 0.3, layout.n_free)
+    w = layout.expand(theta)
+    assert np.sqrt(pen.value_and_grad(theta)[0]) == pytest.approx(
+        noise.eta_max(layout.p, layout.q, w, kept), rel=1e-10)
+    prob, _, _ = _problem(layout, f=50.0, nside=8, fold=True)
+    free = solve_channel(prob)
+    tied = solve_channel(prob, eta=pen, eta_penalty=1e-4)
+    e_free = np.sqrt(pen.value_and_grad(free.theta)[0])
+    e_tied = np.sqrt(pen.value_and_grad(tied.theta)[0])
+    assert e_tied < e_free and tied.objective >= free.objective
