@@ -77,10 +77,6 @@ def make_beam(cfg: AnalysisConfig | BeamConfig) -> Beam:
     if bcfg.element == "station" or bcfg.element not in ELEMENT_KINDS:
         raise ConfigError("beam.element", bcfg.element, f"one of {ELEMENT_KINDS}")
     from eorinfer.beam.station import StationBeam
-    from eorinfer.design.products import read_design
 
-    product = read_design(bcfg.design)
     element = make_element(dataclasses.replace(bcfg, kind=bcfg.element))
-    return StationBeam(element, product.x_m, product.y_m, product.weights, product.freq_mhz,
-                       label=f"station {product.layout} ({product.n_antennas} antennas, "
-                             f"{product.optimizer or 'weights'}) x [{element.label}]")
+    return StationBeam.from_design(bcfg.design, element)

@@ -63,6 +63,35 @@ class StationBeam(Beam):
         self.label = label or f"station of {n_ant} antennas x [{element.label}]"
         self._lattice = _lattice(self.x_m, self.y_m) if use_lattice else None
 
+    @classmethod
+    def from_design(cls, design: object, element: Beam, *, kept_only: bool = False
+                    ) -> StationBeam:
+        """A station beam from a design product or a ``design.nc`` path.
+
+        Parameters
+        ----------
+        design : DesignProduct or path
+            Weights, positions and channels (:mod:`eorinfer.design.products`).
+        element : Beam
+            Element power pattern.
+        kept_only : bool
+            Zero the weights of antennas the baseline pruning removed. (The beam of the
+            correlation paradigm equals that of the full array, so the default keeps all.)
+
+        Returns
+        -------
+        StationBeam
+        """
+        from eorinfer.design.products import DesignProduct, read_design
+
+        product = design if isinstance(design, DesignProduct) else read_design(design)
+        weights = np.asarray(product.weights)
+        if kept_only:
+            weights = np.where(np.asarray(product.kept, bool)[None, :], weights, 0.0)
+        return cls(element, product.x_m, product.y_m, weights, product.freq_mhz,
+                   label=f"station {product.layout} ({product.n_antennas} antennas, "
+                         f"{product.optimizer or 'weights'}) x [{element.label}]")
+
     def channel_index(self, freq_mhz: FloatArray) -> np.ndarray:
         """Index of each requested frequency among the design channels.
 

@@ -99,3 +99,7 @@ def test_make_beam_reads_design_nc(tmp_path, rng):
     direct = StationBeam(GaussianBeam(30.0, 75.0, 0.0), x, y, w, FREQ)
     np.testing.assert_allclose(beam.power(FREQ, n), direct.power(FREQ, n), rtol=1e-12)
     assert "station" in beam.label
+    pruned = product.replace(kept=np.arange(x.size) % 2 == 0)
+    only = StationBeam.from_design(pruned, IsotropicBeam(), kept_only=True)
+    zen = only.power(FREQ, np.array([[0.0, 0.0, 1.0]]))[:, 0]
+    np.testing.assert_allclose(zen, w[:, ::2].sum(axis=1) ** 2, rtol=1e-12)
