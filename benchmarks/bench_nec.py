@@ -86,8 +86,9 @@ def main() -> None:
             from eorinfer.design.products import read_design
 
             d = read_design(args.design)
-            w = np.where(d.kept[None, :], d.weights, 0.0)
-            station = StationBeam(LPDABeam(geom), d.x_m, d.y_m, w, d.freq_mhz)
+            # the beam uses every antenna's weight (pruning removes redundant baselines,
+            # which costs noise, not beam)
+            station = StationBeam(LPDABeam(geom), d.x_m, d.y_m, d.weights, d.freq_mhz)
             t_arr = drift_spectrum(station.power(freq, hemi.n), tbar, freq)
             for deg in (3, 7):
                 print(f"degree {deg}: station ({int(d.kept.sum())} kept antennas, "

@@ -41,7 +41,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the command; returns 0 on success."""
     from eorinfer.config import check_same_config, write_config_complete
-    from eorinfer.pipeline.tolerance import run_tolerance, write_tolerance
+    from eorinfer.pipeline.tolerance import jsonable, run_tolerance, write_tolerance
 
     cfg = config_from_args(args)
     outdir = Path(args.out) if args.out else default_outdir(cfg, "tolerance")
@@ -63,10 +63,10 @@ def run(args: argparse.Namespace) -> int:
                                         threshold=cfg.tolerance.sd_threshold,
                                         dof=result.reference["dof"], title=title)))
     if args.json:
-        print_json({"summary": result.summary, "thresholds": result.thresholds,
+        print_json(jsonable({"summary": result.summary, "thresholds": result.thresholds,
                     "reference": {k: v for k, v in result.reference.items()
                                   if k not in ("sigma_k", "t_ref_k", "freq_mhz")},
-                    "rows": result.rows, "meta": result.meta, "files": files})
+                    "rows": result.rows, "meta": result.meta, "files": files}))
     else:
         log(f"tolerance: wrote {', '.join(files)}")
         for kind, level in result.thresholds.items():

@@ -506,9 +506,15 @@ class SpectrumFitter:
 
         Trust-region reflective least squares within the physical domain of the signal
         parameters; ``success`` is False when the optimiser did not converge or the estimate
-        sits on a domain boundary.
+        sits on a domain boundary. A spectrum that is not positive (a perturbed beam whose
+        integral cancels) cannot be fitted: the estimates are NaN and chi2 is inf.
         """
         data = np.asarray(data_k, float)
+        if not np.all(np.isfinite(data)) or np.any(data - 1e-3 * np.asarray(
+                self.model(self.freq, self.theta_true), float) <= 0):
+            nan = np.full(self.theta_true.size, np.nan)
+            return FitOutcome(signal_theta=nan, fg_coeffs=np.full(self.n_fg, np.nan),
+                              trough=np.full(2, np.nan), chi2=float("inf"), success=False)
         x0 = np.concatenate([self._start(data), self.theta_true[self.fit_idx]])
         res = self._solve(self._residual, self._jacobian, x0, data)
         theta = self.theta_full(res.x[self.n_fg:])
@@ -576,8 +582,8 @@ class ToleranceResult:
         median ``chi2`` (of the noiseless data: the systematic misfit; compare with ``dof``)
         and the fraction of fits that failed or hit a domain boundary.
     thresholds : dict
-        Per kind, the smallest level whose median ``max_abs_z`` exceeds the threshold
-        (None if none does).
+        Per kind, the smallest level whose median ``max_abs_z`` exceeds the threshold or
+        where most fits fail (None if none does).
     reference : dict
         Truth, the error-free fit, its posterior sd and its bias against the truth.
     meta : dict
@@ -609,7 +615,7 @@ def _row(kind: str, level: float, draw: int, outcome: FitOutcome, ref: FitOutcom
         row[name] = float(e)
         row[f"bias_{name}"] = float(b)
         row[f"z_{name}"] = float(zz)
-    row["max_abs_z"] = float(np.max(np.abs(z)))
+    row["max_abs_z"] = float(np.max(np.abs(z))) if np.all(np.isfinite(z)) else float("inf")
     row["flagged"] = bool(row["max_abs_z"] > threshold)
     return row
 
@@ -647,7 +653,8 @@ def summarise(rows: list[dict[str, Any]], threshold: float) -> tuple[list[dict[s
         summary.append(entry)
         if kind not in line:
             line[kind] = None
-        if line[kind] is None and entry["median_max_abs_z"] > threshold:
+        if line[kind] is None and (entry["median_max_abs_z"] > threshold
+                                   or entry["fraction_failed"] > 0.5):
             line[kind] = level
     return summary, line
 
@@ -806,7 +813,7 @@ def run_tolerance(cfg: Any, *, design: DesignProduct | None = None, element: Bea
             row = _row(kind, level, draw, outcome, ref, sd, fitter, tcfg.sd_threshold)
             rows.append(row)
             if ck is not None:
-                atomic_write_text(ck, json.dumps({"rows": rows}, default=float))
+                atomic_write_text(ck, json.dumps({"rows": rows}, default=float))  # inf ok
         zmed = np.median([r["max_abs_z"] for r in rows[-tcfg.n_draws:]])
         log(f"{kind} rms {level:g}{LEVEL_UNITS[kind]}: max|bias|/sd median {zmed:.3g}")
     summary, line = summarise(rows, tcfg.sd_threshold)
@@ -837,6 +844,17 @@ def _write_csv(path: Path, rows: list[Mapping[str, Any]]) -> Path:
     return atomic_write_text(path, buf.getvalue())
 
 
+def jsonable(obj: Any) -> Any:
+    """A copy with non-finite floats replaced by None (strict JSON)."""
+    if isinstance(obj, dict):
+        return {k: jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, float | np.floating):
+        return float(obj) if np.isfinite(obj) else None
+    return obj
+
+
 def write_tolerance(result: ToleranceResult, outdir: str | os.PathLike[str]) -> dict[str, Path]:
     """Write the tables and the full record atomically.
 
@@ -861,5 +879,5 @@ def write_tolerance(result: ToleranceResult, outdir: str | os.PathLike[str]) -> 
             "reference": result.reference, "meta": {**result.meta, **provenance()},
             "rows": result.rows}
     paths["json"] = atomic_write_text(out / "tolerance.json",
-                                      json.dumps(body, indent=1, default=float))
+                                      json.dumps(jsonable(body), indent=1, default=float))
     return paths
