@@ -166,7 +166,7 @@ def plot_layout(product: Any) -> Any:
     ax.set_aspect("equal")
     ax.set_xlabel("x (m, east)")
     ax.set_ylabel("y (m, north)")
-    ax.legend(loc="upper right", fontsize=8)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2, fontsize=8)
     ax.set_title(f"{product.layout}: {product.n_antennas} antennas")
     return fig
 
