@@ -20,7 +20,7 @@ def _mcmc(rng, n_chain=4, n_draw=500, shift=0.0):
 
 
 def _nested(rng, n=4000):
-    x = rng.uniform(-10, 10, size=(n, 2))
+    x = rng.uniform([-8.0, -19.0], [8.0, 29.0], size=(n, 2))  # 8 sd either side
     logw = stats.norm.logpdf(x[:, 0]) + stats.norm.logpdf(x[:, 1], 5.0, 3.0)
     w = np.exp(logw - logw.max())
     w /= w.sum()
