@@ -267,16 +267,83 @@ def _sampler_for(name: str, sbc: Any) -> Any:
     return DynestySampler(nlive=sbc.nlive, dlogz=sbc.dlogz, sample=sbc.dynesty_sample)
 
 
+@dataclass(frozen=True)
+class SbcProblem:
+    """The pieces :func:`run_sbc` needs for a configuration.
+
+    Attributes
+    ----------
+    draw_prior : callable
+        ``draw_prior(rng) -> theta`` of the free 21 cm parameters.
+    simulate : callable
+        ``simulate(theta, rng) -> Problem`` (the likelihood and priors on mock data).
+    param_names : tuple of str
+    """
+
+    draw_prior: Callable[[np.random.Generator], FloatArray]
+    simulate: Callable[[FloatArray, np.random.Generator], Any]
+    param_names: tuple[str, ...]
+
+
+def sbc_problem(cfg: Any) -> SbcProblem:
+    """Prior draws and simulations of the configured inference (see :func:`sbc_from_config`).
+
+    Raises
+    ------
+    ConfigError
+        Without a 21 cm model, or with the foreground not marginalised.
+    """
+    import dataclasses
+
+    from eorinfer.inference.build import build_problem
+    from eorinfer.inference.data import mock_data
+    from eorinfer.inference.model import ForegroundBasis
+    from eorinfer.simulate import simulate
+
+    if cfg.signal.model == "none":
+        raise ConfigError("signal.model", "none", "a 21 cm model with parameters for SBC")
+    if not cfg.likelihood.marginalise_foreground:
+        raise ConfigError("likelihood.marginalise_foreground", False,
+                          "true for SBC (the 21 cm parameters are drawn from their priors; "
+                          "the foreground is the simulated sky, marginalised)")
+    spec = simulate(cfg)
+    freq, sky = np.asarray(spec.freq_mhz, float), np.asarray(spec.t_ant_k, float)
+    # The data must come from the model being calibrated: the foreground is the simulated
+    # sky projected onto the configured foreground family (its least-squares fit).
+    fgb = ForegroundBasis(freq, cfg.foreground.model, cfg.foreground.degree,
+                          cfg.foreground.ref_freq_mhz, cfg.foreground.beta)
+    sky = np.asarray(fgb(fgb.least_squares(sky, 1e-6 * sky)[0][None, :])[0], float)
+    base = mock_data(dataclasses.replace(cfg, noise=dataclasses.replace(cfg.noise,
+                                                                        inject=False)),
+                     sky_k=sky, freq_mhz=freq)
+    priors = build_problem(cfg, base).priors
+
+    def draw_prior(rng: np.random.Generator) -> FloatArray:
+        return priors.sample(1, rng)[0]
+
+    def simulate_draw(theta: FloatArray, rng: np.random.Generator) -> Any:
+        full = priors.full(theta)
+        params = dict(zip(priors.names, (float(v) for v in full), strict=True))
+        c = dataclasses.replace(
+            cfg, signal=dataclasses.replace(cfg.signal, params=params),
+            noise=dataclasses.replace(cfg.noise, inject=True,
+                                      seed=int(rng.integers(0, 2**31 - 1))))
+        return build_problem(c, mock_data(c, sky_k=sky, freq_mhz=freq))
+
+    return SbcProblem(draw_prior, simulate_draw, tuple(priors.free_names))
+
+
 def sbc_from_config(cfg: Any, outdir: str | os.PathLike[str] | None = None, *,
                     progress: bool = True) -> dict[str, Any]:
     """SBC of the configured inference, for every sampler of ``cfg.sbc.samplers``.
 
-    The noiseless sky spectrum is simulated once with the configured beam (the foreground,
-    fixed); each draw takes the free 21 cm parameters from their priors, injects that signal
-    and a fresh noise realisation (:func:`eorinfer.inference.data.mock_data`), builds the
-    likelihood and priors (:func:`eorinfer.inference.build.build_problem`) and fits. Keep
-    the model fast: a phenomenological 21 cm model and
-    ``likelihood.marginalise_foreground = true``.
+    The noiseless sky spectrum is simulated once with the configured beam and projected onto
+    the foreground family (the foreground, fixed); each draw takes the free 21 cm parameters
+    from their priors, injects that signal and a fresh noise realisation
+    (:func:`eorinfer.inference.data.mock_data`), builds the likelihood and priors
+    (:func:`eorinfer.inference.build.build_problem`) and fits. Keep the model fast: a
+    phenomenological 21 cm model and ``likelihood.marginalise_foreground = true`` (a linear
+    foreground family makes the marginalisation exact and cheap).
 
     Parameters
     ----------
@@ -292,47 +359,12 @@ def sbc_from_config(cfg: Any, outdir: str | os.PathLike[str] | None = None, *,
     dict
         ``outdir``, ``rows`` (the table), ``files``.
     """
-    import dataclasses
     import sys
 
-    from eorinfer.inference.build import build_problem
-    from eorinfer.inference.data import mock_data
-    from eorinfer.simulate import simulate
-
-    if cfg.signal.model == "none":
-        raise ConfigError("signal.model", "none", "a 21 cm model with parameters for SBC")
-    if not cfg.likelihood.marginalise_foreground:
-        raise ConfigError("likelihood.marginalise_foreground", False,
-                          "true for SBC (the 21 cm parameters are drawn from their priors; "
-                          "the foreground is the simulated sky, marginalised)")
     out = Path(outdir) if outdir is not None else Path("chains") / cfg.name / "sbc"
     out.mkdir(parents=True, exist_ok=True)
-    from eorinfer.inference.model import ForegroundBasis
-
-    spec = simulate(cfg)
-    freq, sky = np.asarray(spec.freq_mhz, float), np.asarray(spec.t_ant_k, float)
-    # The data must come from the model being calibrated: the foreground is the simulated
-    # sky projected onto the configured foreground family (its least-squares fit).
-    fgb = ForegroundBasis(freq, cfg.foreground.model, cfg.foreground.degree,
-                          cfg.foreground.ref_freq_mhz, cfg.foreground.beta)
-    sky = np.asarray(fgb(fgb.least_squares(sky, 1e-6 * sky)[0][None, :])[0], float)
-    base = mock_data(dataclasses.replace(cfg, noise=dataclasses.replace(cfg.noise,
-                                                                        inject=False)),
-                     sky_k=sky, freq_mhz=freq)
-    priors = build_problem(cfg, base).priors
-    names = priors.free_names
-
-    def draw_prior(rng: np.random.Generator) -> FloatArray:
-        return priors.sample(1, rng)[0]
-
-    def simulate_draw(theta: FloatArray, rng: np.random.Generator) -> Any:
-        full = priors.full(theta)
-        params = dict(zip(priors.names, (float(v) for v in full), strict=True))
-        c = dataclasses.replace(
-            cfg, signal=dataclasses.replace(cfg.signal, params=params),
-            noise=dataclasses.replace(cfg.noise, inject=True,
-                                      seed=int(rng.integers(0, 2**31 - 1))))
-        return build_problem(c, mock_data(c, sky_k=sky, freq_mhz=freq))
+    prob = sbc_problem(cfg)
+    draw_prior, simulate_draw, names = prob.draw_prior, prob.simulate, prob.param_names
 
     results = []
     for name in cfg.sbc.samplers:

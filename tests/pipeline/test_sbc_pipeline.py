@@ -10,7 +10,7 @@ from scipy import stats
 
 from eorinfer.config import config_from_dict
 from eorinfer.errors import ConfigError
-from eorinfer.pipeline.sbc import sbc_from_config
+from eorinfer.pipeline.sbc import run_sbc, sbc_from_config, sbc_problem
 
 # A fast configuration: Gaussian trough, linear (linlog) foreground marginalised in closed
 # form, Gaussian beam on the analytic sky, 31 channels, one day.
@@ -39,18 +39,43 @@ def _cfg(**sbc):
     return config_from_dict(raw)
 
 
-def test_small_sbc_emcee(tmp_path):
-    out = sbc_from_config(_cfg(n=6, samplers=["emcee"]), tmp_path, progress=False)
+def _grid_posterior(problem, rng, n_grid=40, n_draws=400):
+    """Exact posterior on a grid over the prior box (a sampler-free reference)."""
+    lo, hi = problem.priors.bounds().T
+    axes = [np.linspace(a, b, n_grid) for a, b in zip(lo, hi, strict=True)]
+    g = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, len(axes))
+    lp = np.asarray(problem.likelihood.log_likelihood(problem.priors.full(g)))
+    lp = lp + problem.priors.ln_prob(g)
+    w = np.exp(lp - lp.max())
+    idx = rng.choice(len(g), size=n_draws, p=w / w.sum())
+    return g[idx] + (rng.uniform(size=(n_draws, len(axes))) - 0.5) * (hi - lo) / (n_grid - 1)
+
+
+def test_likelihood_is_calibrated_with_an_exact_grid_posterior():
+    # The package's simulation, noise, foreground marginalisation and priors, with the
+    # posterior computed exactly on a grid: SBC must pass, so the samplers can be judged
+    # against it (a failure of the slow test below then points at the sampler).
+    n = 120
+    prob = sbc_problem(_cfg())
+    res = run_sbc(prob.draw_prior, prob.simulate, _grid_posterior, n, 2024,
+                  param_names=prob.param_names, n_post=100, sampler="grid")
+    for j, name in enumerate(prob.param_names):
+        for lv in (0.68, 0.95):
+            k = int(res.hits[lv][:, j].sum())
+            assert stats.binomtest(k, n, lv).pvalue > 0.002, (name, lv, k)
+    assert np.all(res.uniformity_pvalues() > 0.002)
+
+
+def test_small_sbc_files(tmp_path):
+    out = sbc_from_config(_cfg(n=3, samplers=["emcee"]), tmp_path, progress=False)
     rows = {r["parameter"]: r for r in out["rows"]}
     assert set(rows) == {"A", "nu0", "sigma"}
-    # With 6 draws a calibrated 95 % interval misses the truth >= 3 times with p < 0.003.
-    for r in rows.values():
-        assert r["coverage_95"] >= 4 / 6 - 1e-9
     body = json.loads((tmp_path / "sbc.json").read_text())
     ranks = np.array(body["ranks"]["emcee"]["ranks"])
-    assert ranks.shape == (6, 3) and ranks.min() >= 0 and ranks.max() <= 100
+    assert ranks.shape == (3, 3) and ranks.min() >= 0 and ranks.max() <= 100
     assert (tmp_path / "sbc_ranks_emcee.png").is_file()
     assert (tmp_path / "sbc_coverage_emcee.png").is_file()
+    assert "binomial" in (tmp_path / "sbc.md").read_text()
 
 
 def test_sbc_needs_marginalised_foreground(tmp_path):
