@@ -244,7 +244,11 @@ def _study_sections(run_dir: Path) -> list[Section]:
         out.append(Section("Simulation-based calibration", tuple(blocks)))
     tol = run_dir / "tolerance"
     if tol.is_dir():
-        blocks = [Text("Instrument tolerance study (eorinfer tolerance).")]
+        blocks = [Text("Instrument tolerance study (eorinfer tolerance): bias of the "
+                       "recovered signal parameters against the instrument-error level.")]
+        tab = _read_csv(tol / "tolerance_summary.csv")
+        if tab is not None:
+            blocks.append(Table(tab[0], tab[1], caption="bias per error kind and level"))
         for md in sorted(tol.glob("*.md")):
             blocks.append(Text(md.read_text(encoding="utf-8")))
         for png in sorted(tol.glob("*.png")):
