@@ -54,7 +54,7 @@ def main() -> None:
         print(f"{s}x{s} greedy (paper order): median {t_g:.4f} s over {args.repeat}, "
               f"kept {g.n} antennas, {g.n_baselines} baseline vectors (incl. zero), "
               f"lower bound {lower_bound(grid_frame(p, q))}")
-    for s, kwargs in ((13, {"attempts": 4, "iterations": 1500}),
+    for s, kwargs in ((13, {"attempts": 1000, "iterations": 1500, "time_limit_s": 20.0}),
                       (31, {"attempts": 1000, "iterations": 2500,
                             "time_limit_s": args.search_31_limit})):
         p, q = grid_indices(s)

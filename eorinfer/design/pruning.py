@@ -369,7 +369,8 @@ def search_prune(frame: GridFrame, order: str = "paper", seed: SeedLike = 0, *,
 
     Starts from the best of: the greedy pass in ``order``, ``restarts`` passes in random
     orders, and greedy passes from the :func:`l_antidiagonal` construction (3 s - 3 antennas
-    for a square grid). Then, repeatedly, one random antenna is dropped from the best cover and
+    for a square grid). Then, repeatedly, one antenna is dropped from the best cover (one whose
+    removal uncovers the fewest vectors, or every third attempt a random one) and
     :func:`repair_at_fixed_n` looks for a cover of that size; a success is followed by another
     greedy pass.
 
@@ -415,13 +416,18 @@ def search_prune(frame: GridFrame, order: str = "paper", seed: SeedLike = 0, *,
     info: dict[str, Any] = {"greedy_n": int(first.sum()), "best_greedy_n": best_greedy,
                             "start_n": int(best.sum()), "attempts": 0, "successes": 0}
     bound = lower_bound(frame)
+    full = pair_counts(frame) > 0
     failures = 0
     while failures < attempts and best.sum() > bound:
         if time_limit_s is not None and time.perf_counter() - t0 > time_limit_s:
             break
         info["attempts"] += 1
         start = best.copy()
-        start[rng.choice(np.flatnonzero(start))] = False
+        if info["attempts"] % 3 == 0:
+            start[rng.choice(np.flatnonzero(start))] = False
+        else:  # drop one of the antennas whose removal uncovers the fewest vectors
+            idx, loss = _losses(frame, start, pair_counts(frame, start), full)
+            start[idx[rng.choice(np.flatnonzero(loss == loss.min()))]] = False
         deadline = None if time_limit_s is None else t0 + time_limit_s
         found = repair_at_fixed_n(frame, start, rng, iterations, deadline=deadline)
         if found is None:
