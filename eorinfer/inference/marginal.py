@@ -29,7 +29,6 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.special import logsumexp
 
 from eorinfer._typing import FloatArray
 from eorinfer.errors import ConfigError
@@ -74,6 +73,7 @@ class MarginalLikelihood:
         self.linear = fg.is_linear
         q, r = np.linalg.qr(fg.matrix)
         self.q, self.r = q, r
+        self._qt = np.ascontiguousarray(q.T)
         self.r_inv = np.linalg.inv(r)
         self.logdet_r = float(np.sum(np.log(np.abs(np.diag(r)))))
         cinv_a = np.zeros((m, m))
@@ -93,6 +93,8 @@ class MarginalLikelihood:
                 raise ConfigError(f"priors.a{i}.dist", type(p).__name__.lower(),
                                   "normal or uniform when the foreground is marginalised")
         self.mu_a, self.cinv_a = mu_a, cinv_a
+        self._cinv_diag = np.diag(cinv_a).copy()
+        self._has_box = bool(np.any(np.isfinite(self.box)))
         self.cinv_c = self.r_inv.T @ cinv_a @ self.r_inv
         self.mu_c = r @ mu_a
         self.lnorm = lnorm
@@ -120,16 +122,18 @@ class MarginalLikelihood:
 
     # -- log-polynomial: Gauss-Newton + Laplace + importance sampling ---------------------
     def _ln_prior_c(self, c: FloatArray) -> FloatArray:
-        """ln pi(a(c)) for c shape (..., m)."""
+        """ln pi(a(c)) for c shape (..., m) (independent priors: diagonal precision)."""
         a = c @ self.r_inv.T
         d = a - self.mu_a
-        out = self.lnorm - 0.5 * np.einsum("...i,ij,...j->...", d, self.cinv_a, d)
+        out = self.lnorm - 0.5 * (d * d) @ self._cinv_diag
+        if not self._has_box:
+            return out
         inside = np.all((a >= self.box[:, 0]) & (a <= self.box[:, 1]), axis=-1)
         return np.where(inside, out, -np.inf)
 
     def _chi2(self, y: FloatArray, t: FloatArray) -> FloatArray:
         res = y - t
-        return np.einsum("...f,f,...f->...", res, self.ninv, res)
+        return (res * res) @ self.ninv
 
     def _logpoly(self, y: FloatArray) -> FloatArray:
         q = self.q
@@ -140,17 +144,18 @@ class MarginalLikelihood:
             return out
         y = y[ok]
         w = y * y * self.ninv  # weights of ln y: (y / sigma)^2
-        g = np.einsum("fi,bf,fj->bij", q, w, q) + self.cinv_c
-        rhs = np.einsum("fi,bf->bi", q, w * np.log(y)) + self.cinv_c @ self.mu_c
+        qt = self._qt
+        g = (qt * w[:, None, :]) @ q + self.cinv_c
+        rhs = (w * np.log(y)) @ q + self.cinv_c @ self.mu_c
         c = np.linalg.solve(g, rhs[..., None])[..., 0]
         for _ in range(2):
             t = np.exp(c @ q.T)
             jw = t * self.ninv
-            h = np.einsum("fi,bf,fj->bij", q, jw * t, q) + self.cinv_c
-            grad = np.einsum("fi,bf->bi", q, jw * (y - t)) - (c - self.mu_c) @ self.cinv_c
+            h = (qt * (jw * t)[:, None, :]) @ q + self.cinv_c
+            grad = (jw * (y - t)) @ q - (c - self.mu_c) @ self.cinv_c
             c = c + np.linalg.solve(h, grad[..., None])[..., 0]
         t = np.exp(c @ q.T)
-        h = np.einsum("fi,bf,fj->bij", q, t * t * self.ninv, q) + self.cinv_c
+        h = (qt * (t * t * self.ninv)[:, None, :]) @ q + self.cinv_c
         chol = np.linalg.cholesky(h)
         logdet_h = 2.0 * np.sum(np.log(np.diagonal(chol, axis1=1, axis2=2)), axis=1)
         ln_l = self._const_l - 0.5 * self._chi2(y, t)
@@ -166,7 +171,11 @@ class MarginalLikelihood:
         ln_qk = (-0.5 * np.sum(self._z**2, axis=1)[None, :] - 0.5 * self.m * LN2PI
                  + 0.5 * logdet_h[:, None])
         lw = ln_lk + self._ln_prior_c(ck) - ln_qk
-        out[ok] = logsumexp(lw, axis=1) - math.log(self.n_is) - self.logdet_r
+        top = np.max(lw, axis=1, keepdims=True)
+        top = np.where(np.isfinite(top), top, 0.0)
+        with np.errstate(divide="ignore"):
+            lse = np.log(np.sum(np.exp(lw - top), axis=1)) + top[:, 0]
+        out[ok] = lse - math.log(self.n_is) - self.logdet_r
         return out
 
     def log_likelihood(self, phi: FloatArray) -> FloatArray | float:
