@@ -56,6 +56,10 @@ class ToleranceConfig:
     paradigm: Literal["auto", "correlation", "beamformer"] = setting(
         "auto", doc="instrument: 'correlation' (receivers on the kept antennas of a pruned "
         "design), 'beamformer' (on every antenna); 'auto': correlation if pruned")
+    reference: Literal["smooth", "simulated"] = setting(
+        "smooth", doc="'smooth': errors are added to the log-polynomial fit of the error-free "
+        "spectrum (isolates them from the design's own chromaticity); 'simulated': fit the "
+        "simulated spectra as they are")
     n_draws: int = setting(8, doc="Monte Carlo draws per error level", ge=1)
     seed: int = setting(7, doc="seed of the error draws")
     cable_velocity_factor: float = setting(0.66, doc="signal speed in the cables / c", gt=0,

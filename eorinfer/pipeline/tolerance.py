@@ -27,7 +27,12 @@ simulator's :func:`eorinfer.drift.drift_average` with the configured sky.
 
 Fit
 ---
-The data are the noiseless perturbed spectrum plus the injected 21 cm signal. A maximum-
+The data are the noiseless perturbed spectrum plus the injected 21 cm signal. With
+``tolerance.reference = "smooth"`` (the default) the error-free spectrum is first replaced by
+its own degree-n log-polynomial fit and each draw adds only its change T_draw - T_error-free:
+the error-free fit then recovers the truth and the biases isolate the instrument errors (the
+design's own chromaticity is reported separately as ``design_bias_z``). With ``"simulated"``
+the simulated spectra are fitted as they are. A maximum-
 likelihood fit (:func:`scipy.optimize.least_squares`, started from the truth) of
 exp(sum_i a_i (ln nu/nu_0)^i) + delta T_b(nu; theta) with the radiometer noise
 sigma(nu) = T(nu) eta_max(nu) / sqrt(dnu tau) (T the error-free spectrum) gives each draw's
@@ -585,7 +590,9 @@ class ToleranceResult:
         Per kind, the smallest level whose median ``max_abs_z`` exceeds the threshold or
         where most fits fail (None if none does).
     reference : dict
-        Truth, the error-free fit, its posterior sd and its bias against the truth.
+        Truth, the error-free fit, the posterior sd, the error-free bias against the truth,
+        and the fit of the simulated error-free spectrum (``design_fit``, ``design_bias_z``,
+        ``design_chi2``: the design's own chromaticity).
     meta : dict
         Settings, labels and provenance.
     """
@@ -759,7 +766,14 @@ def run_tolerance(cfg: Any, *, design: DesignProduct | None = None, element: Bea
     paradigm = tcfg.paradigm
     t_ref = simulate_fn(PerturbedStationBeam(element, design,
                                              zero_errors(n_fd, design.n_antennas, vf), paradigm))
-    data_ref = t_ref + signal_k
+    if tcfg.reference == "smooth":
+        from eorinfer.foreground.logpoly import fit_logpoly
+
+        base = fit_logpoly(freq, t_ref, cfg.foreground.degree,
+                           cfg.foreground.ref_freq_mhz).model_k
+    else:
+        base = t_ref
+    data_ref = base + signal_k
     eta = _eta_max(cfg, design)[idx]
     dnu_hz = cfg.freqs.step_mhz * 1e6
     tau_s = cfg.observation.integration_days * 86400.0
@@ -767,21 +781,31 @@ def run_tolerance(cfg: Any, *, design: DesignProduct | None = None, element: Bea
     fitter = SpectrumFitter(freq, sigma, model, theta_true, fit_names, cfg.foreground.degree,
                             cfg.foreground.ref_freq_mhz)
     ref = fitter.fit(data_ref)
+    design_fit = fitter.fit(t_ref + signal_k) if tcfg.reference == "smooth" else ref
     sd_sig, sd_tr = fitter.posterior_sd(fitter.fit_foreground(data_ref), data_ref)
     sd = np.concatenate([sd_sig, sd_tr])
     truth_q = np.concatenate([theta_true[fitter.fit_idx], fitter.trough(theta_true)])
     ref_q = np.concatenate([ref.signal_theta[fitter.fit_idx], ref.trough])
+    design_q = np.concatenate([design_fit.signal_theta[fitter.fit_idx], design_fit.trough])
     names = _quantity_names(fit_names)
+    sd_safe = np.where(sd > 0, sd, np.inf)
     reference = {
         "quantities": list(names),
         "truth": dict(zip(names, truth_q.tolist(), strict=True)),
         "error_free_fit": dict(zip(names, ref_q.tolist(), strict=True)),
         "posterior_sd": dict(zip(names, sd.tolist(), strict=True)),
-        "error_free_bias_z": dict(zip(names, ((ref_q - truth_q) / np.where(sd > 0, sd, np.inf)
-                                              ).tolist(), strict=True)),
+        "error_free_bias_z": dict(zip(names, ((ref_q - truth_q) / sd_safe).tolist(),
+                                      strict=True)),
+        "design_fit": dict(zip(names, design_q.tolist(), strict=True)),
+        "design_bias_z": dict(zip(names, ((design_q - truth_q) / sd_safe).tolist(),
+                                  strict=True)),
+        "design_chi2": design_fit.chi2, "reference_spectrum": tcfg.reference,
         "sigma_k": sigma.tolist(), "t_ref_k": t_ref.tolist(), "freq_mhz": freq.tolist(),
         "chi2": ref.chi2, "dof": int(freq.size - fitter.n_fg - fitter.fit_idx.size),
     }
+    log(f"error-free design itself: chi2 = {design_fit.chi2:.3g}, bias/sd vs truth "
+        + ", ".join(f"{n} {z:.3g}" for n, z in zip(names, (design_q - truth_q) / sd_safe,
+                                                     strict=True)))
     log(f"error-free fit chi2 = {ref.chi2:.3g}; sd = "
         + ", ".join(f"{n} {s:.3g}" for n, s in zip(names, sd, strict=True)))
 
@@ -809,7 +833,8 @@ def run_tolerance(cfg: Any, *, design: DesignProduct | None = None, element: Bea
                     t = t_ref  # the beam is untouched; the spectrum's calibration is not
                 else:
                     t = simulate_fn(PerturbedStationBeam(element, design, errs, paradigm))
-                outcome = fitter.fit((t + signal_k) * (1.0 + errs.bandpass[idx]))
+                data = base + (t - t_ref) + signal_k  # exactly data_ref for t == t_ref
+                outcome = fitter.fit(data * (1.0 + errs.bandpass[idx]))
             row = _row(kind, level, draw, outcome, ref, sd, fitter, tcfg.sd_threshold)
             rows.append(row)
             if ck is not None:

@@ -62,9 +62,12 @@ def test_zero_errors_reproduce_the_error_free_fit_exactly(haslam_path, tmp_path)
     fitter = SpectrumFitter(FREQ, np.array(res.reference["sigma_k"]), model, theta,
                             ("A", "nu0"), cfg.foreground.degree, cfg.foreground.ref_freq_mhz)
     out = fitter.fit(t_sim + 1e-3 * model(FREQ, theta))
-    ref = res.reference["error_free_fit"]
+    ref = res.reference["design_fit"]  # the fit of the simulated error-free spectrum
     assert out.signal_theta[0] == pytest.approx(ref["A"], rel=1e-7, abs=1e-6)
     assert out.signal_theta[1] == pytest.approx(ref["nu0"], rel=1e-9)
+    # with the smooth reference the error-free fit recovers the truth itself
+    assert res.reference["error_free_fit"]["A"] == pytest.approx(-100.0, abs=1e-5)
+    assert res.reference["error_free_fit"]["nu0"] == pytest.approx(70.0, abs=1e-6)
 
 
 def test_common_gain_and_cable_errors_do_not_change_the_normalised_beam():
