@@ -5,12 +5,13 @@ Prints the median time per evaluation of
 - a straightforward baseline in the same process: the public foreground and signal calls
   (with their input checks) and scipy.stats.norm.logpdf,
 - the foreground-marginalised likelihood (Gauss-Newton + 64 importance draws), per vector,
-and the ratio baseline / eorinfer.
+and the ratio baseline / eorinfer. Process CPU time by default (``--wall`` for the wall clock).
 
-    python benchmarks/bench_likelihood.py [--repeat 7]
+    python benchmarks/bench_likelihood.py [--repeat 7] [--wall]
 """
 
 import argparse
+import time
 import timeit
 
 import numpy as np
@@ -24,15 +25,23 @@ from eorinfer.inference.model import ForegroundBasis, SkyModel
 from eorinfer.inference.priors import Normal
 from eorinfer.signal.registry import get_signal_model
 
+TIMER = time.perf_counter
+
 
 def median_us(fn, number, repeat):
-    return float(np.median(timeit.repeat(fn, number=number, repeat=repeat)) / number * 1e6)
+    t = timeit.repeat(fn, number=number, repeat=repeat, timer=TIMER)
+    return float(np.median(t) / number * 1e6)
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument("--wall", action="store_true",
+                    help="time with the wall clock (default: process CPU time, which is robust "
+                         "on a machine shared with other jobs)")
     args = ap.parse_args()
+    global TIMER
+    TIMER = time.perf_counter if args.wall else time.process_time
     freq = np.arange(50.0, 111.0)
     sig = get_signal_model("tanh")
     phi = sig.theta_from({})
@@ -64,8 +73,9 @@ def main():
     pb = np.tile(phi, (32, 1))
     t_marg1 = median_us(lambda: marg(phi), n // 20, args.repeat)
     t_marg = median_us(lambda: marg(pb), n // 100, args.repeat) / 32
-    print("likelihood at 61 channels, degree-7 logpoly + tanh (median of "
-          f"{args.repeat} repeats)")
+    clock = "wall" if args.wall else "CPU"
+    print(f"likelihood at 61 channels, degree-7 logpoly + tanh (median of {args.repeat} "
+          f"repeats, {clock} time)")
     print(f"  eorinfer GaussianLikelihood, one vector : {t_like:8.1f} us   (target <= 20 us)")
     print(f"  eorinfer, per vector in a batch of 32   : {t_batch:8.1f} us")
     print(f"  of which the tanh model alone           : {t_sig:8.1f} us")
