@@ -44,11 +44,20 @@ def plot_corner(result: Any, path: str | os.PathLike[str],
     import corner
     import matplotlib.pyplot as plt
 
-    samples = np.asarray(result.samples)
+    samples = np.array(result.samples)
     keep = [j for j in range(samples.shape[1]) if np.ptp(samples[:, j]) > 0]
     names = [result.param_names[j] for j in keep]
     truths = [float(truth[n]) if truth and n in truth else None for n in names]
-    fig = corner.corner(samples[:, keep], weights=np.asarray(result.weights), labels=names,
+    # parameters with a log-uniform prior are shown as log10
+    pri = result.meta.get("resolved_priors") or {}
+    labels = list(names)
+    for k, (j, name) in enumerate(zip(keep, names, strict=True)):
+        if pri.get(name, {}).get("dist") == "loguniform" and np.all(samples[:, j] > 0):
+            samples[:, j] = np.log10(samples[:, j])
+            labels[k] = f"log10 {name}"
+            if truths[k] is not None and truths[k] > 0:
+                truths[k] = float(np.log10(truths[k]))
+    fig = corner.corner(samples[:, keep], weights=np.asarray(result.weights), labels=labels,
                         truths=truths, truth_color="tab:red", show_titles=True,
                         title_fmt=".3g", quantiles=[0.16, 0.5, 0.84], bins=30,
                         smooth=1.0 if result.is_weighted else None)
