@@ -33,7 +33,7 @@ def _scaled(residual_k: FloatArray) -> tuple[FloatArray, str]:
     peak = float(np.max(np.abs(residual_k))) if residual_k.size else 0.0
     if peak >= 1.0:
         return residual_k, "K"
-    if peak >= 1e-3:
+    if peak >= 1e-5:
         return residual_k * 1e3, "mK"
     return residual_k * 1e6, "uK"
 
