@@ -164,3 +164,31 @@ def test_evaluate_outputs_are_consistent(ares, default_eval):
     # below nu(z_i) the dark-ages history is used, without sources
     low = ares(np.array([15.0, 20.0]), ares.theta_from())
     assert np.all(low < -20)
+
+
+# strong X-ray heating with few ionising photons: the bulk IGM passes 1e4 K, where
+# collisional ionisation and Ly-alpha cooling couple x and T_K stiffly (the integrator
+# sub-steps there); found by a prior scan, where it once gave 2 mK on halving the step
+HOT = [np.array([5.834e3, 1.601e4, 9.485, 2.134]), np.array([1.573e3, 2.003e4, 4.399, 1.072])]
+
+
+@pytest.mark.parametrize("convention", ["ares", "consistent"])
+def test_hot_igm_corner_converges(convention):
+    a = PhysicalModel(convention=convention, parameterisation="xi")
+    b = PhysicalModel(convention=convention, parameterisation="xi", n_steps=2 * a.n_steps)
+    for th in HOT:
+        assert np.max(np.abs(a(NU, th) - b(NU, th))) < 0.1
+        assert a.solve(th).T_K.max() > 5e3
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("convention", ["ares", "consistent"])
+def test_fast_matches_reference_in_extreme_corners(convention):
+    fast = PhysicalModel(convention=convention, parameterisation="xi")
+    ref = PhysicalModel(convention=convention, parameterisation="xi", method="reference")
+    extremes = HOT + [np.array([300.0, 1e5, 100.0, 1e3]), np.array([1e6, 10.0, 1e-4, 1.0]),
+                      np.array([1e4, 10.0, 100.0, 1.0]), np.array([500.0, 1e4, 10.0, 100.0])]
+    for th in extremes:
+        diff = np.max(np.abs(fast(NU, th) - ref(NU, th)))
+        print(f"{convention} {th}: max |fast - reference| = {diff:.3f} mK")
+        assert diff < 0.5

@@ -159,7 +159,8 @@ class PhysicalModel(SignalModel):
     z_initial, z_final : float
         Redshift range of the ODE (frequencies above nu(z_final) are refused).
     n_steps : int
-        Steps of the fast integrator (uniform in ln(1+z); 300 converges to < 0.1 mK).
+        Steps of the fast integrator (uniform in ln(1+z)). With 400, halving the step
+        changes delta T_b by < 0.06 mK over the suggested priors (median 0.007 mK).
     method : {"fast", "reference"}
         The fixed-grid exponential integrator, or ``solve_ivp`` LSODA (rtol 1e-8; slow,
         for cross-checks).
@@ -176,7 +177,7 @@ class PhysicalModel(SignalModel):
     def __init__(self, convention: str | Convention = "ares", parameterisation: str = "direct",
                  cosmology: Cosmology | None = None, hmf_model: str = "ST",
                  alpha_x: float = -1.5, emin_x: float = 0.2, emax_x: float = 30.0,
-                 z_initial: float = 60.0, z_final: float = 5.0, n_steps: int = 300,
+                 z_initial: float = 60.0, z_final: float = 5.0, n_steps: int = 400,
                  method: str = "fast") -> None:
         self.convention = (convention if isinstance(convention, Convention)
                            else get_convention(convention))

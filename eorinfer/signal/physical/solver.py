@@ -38,6 +38,8 @@ _SEC_FAC = (E_X_EV - E_HI_EV) / E_HI_EV  # secondary ionisations per unit f_ion
 _NION_ARES = (1.0 + 0.3908) * _SEC_FAC  # 49.7 ionisations per 500 eV photon
 _FHEAT_ARES = 0.15
 _T_HOT = 2000.0  # K: collisional ionisation and cooling are evaluated above this
+SUBSTEP_TOL = 0.01  # local-error estimate above which a step is halved
+MAX_DEPTH = 8
 
 
 @dataclass(frozen=True)
@@ -107,7 +109,7 @@ def bubble_step(conv: Convention, q0: FloatArray, k0: FloatArray, r0: FloatArray
 
 @lru_cache(maxsize=64)
 def build_grid(cosmo: Cosmology, conv: Convention, z_i: float = 60.0, z_f: float = 5.0,
-               n_steps: int = 300) -> Grid:
+               n_steps: int = 400) -> Grid:
     """The integration grid (cached per cosmology, convention and resolution)."""
     z = np.expm1(np.linspace(math.log1p(z_i), math.log1p(z_f), n_steps + 1))
     z[0], z[-1] = z_i, z_f
@@ -124,6 +126,8 @@ def build_grid(cosmo: Cosmology, conv: Convention, z_i: float = 60.0, z_f: float
 class _Scalar:
     exp = staticmethod(math.exp)
     sqrt = staticmethod(math.sqrt)
+
+    maxabs = staticmethod(abs)
 
     @staticmethod
     def hot(T: float) -> bool:
@@ -150,6 +154,10 @@ class _Array:
     @staticmethod
     def hot(T: FloatArray) -> bool:
         return bool(np.any(T > _T_HOT))
+
+    @staticmethod
+    def maxabs(v: FloatArray) -> float:
+        return float(np.max(np.abs(v)))
 
     @staticmethod
     def step(y: FloatArray, a: FloatArray, b: FloatArray, dt: float) -> FloatArray:
@@ -198,34 +206,55 @@ def _coefficients(ops: Any, conv: Convention, y_he: float, delta: Any, hub: floa
     return kq, b_q, a_x, b_x, a_t, b_t
 
 
+def _advance(ops: Any, conv: Convention, y_he: float, delta: Any, node_a: tuple,
+             node_b: tuple, c_a: tuple, state: tuple, h: float, depth: int
+             ) -> tuple[tuple, tuple]:
+    """One predictor-corrector step from node a to b; halves itself where it is not resolved.
+
+    The predictor (exponential Euler with the coefficients at a) and the corrector
+    (trapezoidal coefficients) differ by the local error of the first-order step. Where it
+    exceeds :data:`SUBSTEP_TOL` (in practice only where collisional ionisation and Ly-alpha
+    cooling couple x and T_K stiffly near 1e4 K), the step is split in two, with the node
+    quantities interpolated linearly, down to 2^-:data:`MAX_DEPTH` of a grid step.
+    """
+    step, clip = ops.step, ops.clip
+    Q, x, T = state
+    aq, bq, ax, bx, at, bt = c_a
+    xp = clip(step(x, ax, bx, h), 0.0, 1.0)
+    tp = step(T, at, bt, h)
+    c1 = _coefficients(ops, conv, y_he, delta, *node_b, xp, tp)
+    xn = clip(step(x, 0.5 * (ax + c1[2]), 0.5 * (bx + c1[3]), h), 0.0, 1.0)
+    tn = step(T, 0.5 * (at + c1[4]), 0.5 * (bt + c1[5]), h)
+    if depth < MAX_DEPTH:
+        err = ops.maxabs((tn - tp) / tn) + ops.maxabs((xn - xp) / (xn + 1e-2))
+        if err > SUBSTEP_TOL:
+            node_m = tuple(0.5 * (u + v) for u, v in zip(node_a, node_b))
+            mid, c_m = _advance(ops, conv, y_he, delta, node_a, node_m, c_a, state, 0.5 * h,
+                                depth + 1)
+            return _advance(ops, conv, y_he, delta, node_m, node_b, c_m, mid, 0.5 * h,
+                            depth + 1)
+    qn = clip(step(Q, 0.5 * (aq + c1[0]), 0.5 * (bq + c1[1]), h), 0.0, conv.q_max)
+    # the end-of-step coefficients at the predictor differ from those at the corrected
+    # state by O(h^2): reusing them for the next step keeps second order at half the cost
+    return (qn, xn, tn), c1
+
+
 def _integrate(ops: Any, conv: Convention, y_he: float, grid: Grid, src: Any,
                q0: Any, x0: Any, t0: Any, delta: Any) -> tuple[list, list, list]:
     """March the grid; ``src`` holds (ion, heat, k_cgm) per node (lists or arrays)."""
     ion, heat, kq = src
     dt = grid.dt.tolist()
-    hub, nh = grid.hub.tolist(), grid.n_h.tolist()
-    tg, c0, rq = grid.t_gamma.tolist(), grid.compton.tolist(), grid.r_bubble.tolist()
-    qmax = conv.q_max
-    step, clip = ops.step, ops.clip
-    Q, x, T = q0, x0, t0
-    qs, xs, ts = [Q], [x], [T]
-    c_now = _coefficients(ops, conv, y_he, delta, hub[0], nh[0], tg[0], c0[0], rq[0],
-                          ion[0], heat[0], kq[0], x, T)
+    nodes = list(zip(grid.hub.tolist(), grid.n_h.tolist(), grid.t_gamma.tolist(),
+                     grid.compton.tolist(), grid.r_bubble.tolist(), ion, heat, kq))
+    state = (q0, x0, t0)
+    qs, xs, ts = [q0], [x0], [t0]
+    c_now = _coefficients(ops, conv, y_he, delta, *nodes[0], x0, t0)
     for j, h in enumerate(dt):
-        aq, bq, ax, bx, at, bt = c_now
-        xp = clip(step(x, ax, bx, h), 0.0, 1.0)
-        tp = step(T, at, bt, h)
-        c1 = _coefficients(ops, conv, y_he, delta, hub[j + 1], nh[j + 1], tg[j + 1],
-                           c0[j + 1], rq[j + 1], ion[j + 1], heat[j + 1], kq[j + 1], xp, tp)
-        Q = clip(step(Q, 0.5 * (aq + c1[0]), 0.5 * (bq + c1[1]), h), 0.0, qmax)
-        x = clip(step(x, 0.5 * (ax + c1[2]), 0.5 * (bx + c1[3]), h), 0.0, 1.0)
-        T = step(T, 0.5 * (at + c1[4]), 0.5 * (bt + c1[5]), h)
-        # the end-of-step coefficients at the predictor differ from those at the corrected
-        # state by O(h^2): reusing them keeps the scheme second order at half the cost
-        c_now = c1
-        qs.append(Q)
-        xs.append(x)
-        ts.append(T)
+        state, c_now = _advance(ops, conv, y_he, delta, nodes[j], nodes[j + 1], c_now,
+                                state, h, 0)
+        qs.append(state[0])
+        xs.append(state[1])
+        ts.append(state[2])
     return qs, xs, ts
 
 
@@ -301,19 +330,19 @@ def integrate_reference(conv: Convention, cosmo: Cosmology, sources: SourceModel
     else:
         r_per_nh = float(alpha_a(T_BUBBLE))
 
-    def rhs(s: float, y: FloatArray, q_frozen: bool) -> list[float]:
+    caps = (conv.q_max, 1.0)
+
+    def rhs(s: float, y: FloatArray, frozen: tuple[bool, bool]) -> list[float]:
         z = math.expm1(s)
-        qv, xv, tv = min(max(y[0], 0.0), conv.q_max), min(max(y[1], 0.0), 1.0), max(y[2], 1e-3)
+        qv, xv, tv = min(max(y[0], 0.0), caps[0]), min(max(y[1], 0.0), 1.0), max(y[2], 1e-3)
         r = sources.rates(np.array([z]), xi2)
         nh = float(cosmo.n_H(z))
         c = _coefficients(_Scalar, conv, y_he, delta, float(cosmo.hubble(z)), nh,
                           float(cosmo.T_gamma(z)), float(cosmo.compton_rate(z)),
                           r_per_nh * nh, float(r.ion_x[0, 0]), float(r.heat_x[0, 0]),
                           float(r.k_cgm[0, 0]), xv, tv)
-        dq = 0.0 if q_frozen else c[0] - c[1] * qv
-        dx = c[2] - c[3] * xv
-        if xv >= 1.0 and dx > 0:
-            dx = 0.0
+        dq = 0.0 if frozen[0] else c[0] - c[1] * qv
+        dx = 0.0 if frozen[1] else c[2] - c[3] * xv
         dtemp = c[4] - c[5] * tv
         if conv.matter_only_time:
             dtds = -1.0 / (cosmo.H0 * math.sqrt(cosmo.omega_m) * math.exp(1.5 * s))
@@ -321,26 +350,34 @@ def integrate_reference(conv: Convention, cosmo: Cosmology, sources: SourceModel
             dtds = -1.0 / float(cosmo.hubble(z))
         return [dq * dtds, dx * dtds, dtemp * dtds]
 
-    def q_full(s: float, y: FloatArray, q_frozen: bool) -> float:
-        return y[0] - conv.q_max
+    def make_event(i: int):  # noqa: ANN202 - solve_ivp event
+        def hit_cap(s: float, y: FloatArray, frozen: tuple[bool, bool]) -> float:
+            return 1.0 if frozen[i] else y[i] - caps[i]
 
-    q_full.terminal = True  # type: ignore[attr-defined]
+        hit_cap.terminal = True  # type: ignore[attr-defined]
+        return hit_cap
+
+    events = [make_event(0), make_event(1)]
     s_out = np.log1p(np.asarray(z_out, dtype=float))
     opts = {"method": "LSODA", "rtol": rtol, "atol": [1e-14, 1e-14, 1e-10]}
-    sol = solve_ivp(rhs, (s_out[0], s_out[-1]), [q0, x0, tk0], t_eval=s_out,
-                    events=q_full, args=(False,), **opts)
-    if not sol.success:  # pragma: no cover
-        raise RuntimeError(f"reference integration failed: {sol.message}")
-    ys, n_done = [sol.y], sol.t.size
-    if sol.status == 1 and n_done < s_out.size:  # bubbles filled: continue with Q = q_max
-        s_ev = float(sol.t_events[0][0])
-        y_ev = sol.y_events[0][0].copy()
-        y_ev[0] = conv.q_max
-        rest = s_out[n_done:]
-        sol2 = solve_ivp(rhs, (s_ev, rest[-1]), y_ev, t_eval=rest, args=(True,), **opts)
-        if not sol2.success:  # pragma: no cover
-            raise RuntimeError(f"reference integration failed: {sol2.message}")
-        ys.append(sol2.y)
+    # Q and x_HII are capped (q_max, 1): integrate until one reaches its cap, then continue
+    # with it frozen (a clipped right-hand side would stall LSODA at the discontinuity)
+    frozen = [False, False]
+    s_start, y_start, todo, ys = s_out[0], [q0, x0, tk0], s_out, []
+    while True:
+        sol = solve_ivp(rhs, (s_start, todo[-1]), y_start, t_eval=todo, events=events,
+                        args=(tuple(frozen),), **opts)
+        if not sol.success:  # pragma: no cover
+            raise RuntimeError(f"reference integration failed: {sol.message}")
+        ys.append(sol.y)
+        todo = todo[sol.t.size:]
+        if sol.status != 1 or todo.size == 0:
+            break
+        i_ev = next(i for i, ev in enumerate(sol.t_events) if len(ev))
+        frozen[i_ev] = True
+        s_start = float(sol.t_events[i_ev][0])
+        y_start = sol.y_events[i_ev][0].copy()
+        y_start[i_ev] = caps[i_ev]
     yy = np.concatenate(ys, axis=1)
     q, x, t = (yy[i][:, None] for i in range(3))
     q = np.clip(q, 0.0, conv.q_max)
