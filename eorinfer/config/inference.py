@@ -79,6 +79,9 @@ class EmceeConfig:
     burn: int | None = setting(None, doc="burn-in steps (unset: from the autocorrelation time)",
                                ge=0)
     thin: int | None = setting(None, doc="thinning (unset: from the autocorrelation time)", ge=1)
+    moves: Literal["stretch", "de"] = setting(
+        "stretch", doc="proposal: 'stretch' (Goodman & Weare) or 'de' (80 % differential "
+        "evolution + 20 % DE snooker, better for broad, non-Gaussian posteriors)")
 
 
 @dataclass(frozen=True)

@@ -47,7 +47,7 @@ def make_sampler(name: str, cfg: Any) -> Any:
 
         e = sc.emcee
         return EmceeSampler(walkers=e.walkers, steps=e.steps, burn=e.burn, thin=e.thin,
-                            checkpoint_every=sc.checkpoint_every_s)
+                            checkpoint_every=sc.checkpoint_every_s, moves=e.moves)
     if name == "dynesty":
         from eorinfer.samplers.dynesty import DynestySampler
 

@@ -35,7 +35,8 @@ class EmceeSampler(Sampler):
     """Affine-invariant ensemble MCMC (Foreman-Mackey et al. 2013).
 
     ``default_kwargs``: ``walkers`` (>= 2 ndim), ``steps`` (target length per walker),
-    ``burn`` / ``thin`` (None: from tau).
+    ``burn`` / ``thin`` (None: from tau), ``checkpoint_every`` (s), ``moves`` ("stretch" or
+    "de": differential evolution with a snooker share, ter Braak & Vrugt 2008).
 
     References
     ----------
@@ -45,7 +46,8 @@ class EmceeSampler(Sampler):
 
     name: ClassVar[str] = "emcee"
     default_kwargs: ClassVar[dict[str, Any]] = {"walkers": 32, "steps": 3000, "burn": None,
-                                                "thin": None, "checkpoint_every": 30.0}
+                                                "thin": None, "checkpoint_every": 30.0,
+                                                "moves": "stretch"}
 
     def run(self, likelihood: Any, priors: PriorSet, *, seed: int = 0,
             outdir: str | os.PathLike[str] | None = None, resume: bool = False,
@@ -67,8 +69,15 @@ class EmceeSampler(Sampler):
             if backend.shape != (nwalk, ndim):
                 raise RuntimeError(f"{path} holds a chain of shape {backend.shape}, this run "
                                    f"needs {(nwalk, ndim)}")
+        moves = None
+        if self.kwargs["moves"] == "de":
+            moves = [(emcee.moves.DEMove(), 0.8), (emcee.moves.DESnookerMove(), 0.2)]
+        elif self.kwargs["moves"] != "stretch":
+            from eorinfer.errors import ConfigError
+
+            raise ConfigError("sampler.emcee.moves", self.kwargs["moves"], "'stretch' or 'de'")
         sampler = emcee.EnsembleSampler(nwalk, ndim, post.log_posterior, pool=pool,
-                                        backend=backend, vectorize=pool is None)
+                                        backend=backend, vectorize=pool is None, moves=moves)
         rng = np.random.default_rng(seed)
         t0 = time.perf_counter()
         if done:
