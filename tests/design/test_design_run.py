@@ -118,3 +118,17 @@ def test_cli_design_writes_product_and_figures(tmp_path, capsys):
     assert prod.optimizer == "fast/warm_start" and prod.meta["config_hash"]
     assert main(["design", "--set", "array.size=4"]) == 2
     assert "array.size" in capsys.readouterr().err
+
+
+def test_joint_coupling_gives_polynomial_weights_and_resumes(tmp_path):
+    from eorinfer.design.optimise import legendre_basis
+
+    cfg = _cfg("design.coupling='joint'", "design.joint_degree=2")
+    prod = run_design(cfg, outdir=tmp_path)
+    assert prod.optimizer == "fast/joint" and prod.settings["joint"]["degree"] == 2
+    basis = legendre_basis(prod.freq_mhz, 3)
+    coef, *_ = np.linalg.lstsq(basis, prod.weights, rcond=None)
+    np.testing.assert_allclose(basis @ coef, prod.weights, atol=1e-9)
+    again = run_design(cfg, outdir=tmp_path)  # joint stage read back from the checkpoint
+    assert again.settings["joint"] == {}
+    np.testing.assert_allclose(again.weights, prod.weights)
