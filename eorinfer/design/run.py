@@ -395,6 +395,9 @@ def run_design(cfg: Any, *, progress: bool = False, outdir: str | Path | None = 
                 "target": target_fn.label, "normalisation": NORMALISATION,
                 "n_free": layout.n_free, "n_pixels": len(pixels.omega),
                 "quadrant_fold": folded, "coupling": coupling, "joint": joint_info,
+                # w_ref = 1 is a gauge; a huge max |w| flags an optimum with w_ref -> 0
+                # (superdirective weights that are fragile against gain errors)
+                "max_abs_weight": np.abs(weights).max(axis=1).tolist(),
                 **prune_info}
     timings = {"total_s": time.perf_counter() - t_start, "setup_s": t_setup,
                "channels_s": t_channels, "joint_s": t_joint, "prune_eta_s": t_prune,
