@@ -229,3 +229,23 @@ def test_correlation_paradigm_of_a_pruned_design_reproduces_the_full_beam():
     bad = design.replace(kept=np.eye(9, dtype=bool)[0] | np.eye(9, dtype=bool)[8])
     with pytest.raises(InputError, match="baseline"):
         PerturbedStationBeam(element, bad, zero_errors(freq.size, 9))
+
+
+def test_unfittable_spectra_become_failed_rows_and_cross_the_line():
+    from eorinfer.signal.registry import get_signal_model
+
+    model = get_signal_model("gaussian")
+    theta = model.theta_from({})
+    sigma = np.full(FREQ.size, 0.01)
+    fitter = SpectrumFitter(FREQ, sigma, model, theta, ("A",), 3, 75.0)
+    good = fitter.fit(1000.0 * (FREQ / 75.0) ** -2.5 + 1e-3 * model(FREQ, theta))
+    assert good.success and good.signal_theta[0] == pytest.approx(-100.0, abs=1e-6)
+    bad = fitter.fit(-np.ones(FREQ.size))
+    assert not bad.success and np.isnan(bad.signal_theta[0]) and bad.chi2 == np.inf
+    sd = np.ones(3)
+    rows = [tol._row("gain", 1e-3, d, bad, good, sd, fitter, 1.0) for d in range(3)]
+    rows += [tol._row("gain", 0.0, 0, good, good, sd, fitter, 1.0)]
+    assert all(r["flagged"] and r["max_abs_z"] == np.inf for r in rows[:3])
+    summary, line = tol.summarise(rows, 1.0)
+    assert line["gain"] == 1e-3
+    assert json.loads(json.dumps(tol.jsonable(rows)))[0]["max_abs_z"] is None
