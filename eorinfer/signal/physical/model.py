@@ -7,6 +7,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 from eorinfer._typing import FloatArray
 from eorinfer.errors import ConfigError
@@ -332,18 +333,18 @@ class PhysicalModel(SignalModel):
     def turning_points(self, theta: FloatArray) -> dict[str, tuple[float, float] | None]:
         """Turning points B, C, D (nu in MHz, delta T_b in mK) within z_final <= z <= z_i.
 
-        Found on a 0.02 MHz grid of the integrated history and refined by a bounded search
-        on the (linearly interpolated) history; missing points are None.
+        delta T_b is computed exactly at the integration nodes and interpolated with a cubic
+        spline in frequency (linear interpolation of the state would pin the flat trough to
+        nodes); extrema are found on a 0.02 MHz grid and refined by a bounded search.
+        Missing points are None.
         """
         xi, state = self._single_state(theta)
-        nu_lo, nu_hi = float(z_to_freq(self.z_initial)), self.nu_max_mhz
+        nu_nodes = z_to_freq(state.z)  # ascending (z decreasing)
+        dtb_nodes = self._observables(state.z, xi, state)["dtb"][:, 0]
+        spline = CubicSpline(nu_nodes, dtb_nodes)
+        nu_lo, nu_hi = float(nu_nodes[0]), float(nu_nodes[-1])
         grid = np.linspace(nu_lo, nu_hi, int(math.ceil((nu_hi - nu_lo) / 0.02)) + 1)
-
-        def func(nu: FloatArray) -> FloatArray:
-            z = np.clip(freq_to_z(nu), self.z_final, self.z_initial)
-            return self._observables(z, xi, state)["dtb"][:, 0]
-
-        return find_turning_points(grid, func(grid), func)
+        return find_turning_points(grid, spline(grid), spline)
 
     def tau_e(self, theta: FloatArray) -> float:
         """Thomson optical depth to z_i.
