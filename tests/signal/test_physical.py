@@ -192,3 +192,27 @@ def test_fast_matches_reference_in_extreme_corners(convention):
         diff = np.max(np.abs(fast(NU, th) - ref(NU, th)))
         print(f"{convention} {th}: max |fast - reference| = {diff:.3f} mK")
         assert diff < 0.5
+
+
+def test_source_scalings():
+    m = PhysicalModel(parameterisation="xi")
+    h1 = m.solve({"xi_LW": 969.0})
+    h2 = m.solve({"xi_LW": 2 * 969.0})
+    np.testing.assert_allclose(h2.J_alpha, 2 * h1.J_alpha, rtol=1e-12)  # local J ~ emissivity
+    # ionising photons only grow bubbles: at z > 20, where Q < 1e-2, N_ion barely matters
+    hi = NU < z_to_freq(20.0)
+    d1 = m(NU[hi], m.theta_from({"xi_UV": 40.0}))
+    d2 = m(NU[hi], m.theta_from({"xi_UV": 80.0}))
+    assert np.max(np.abs(d1 - d2)) < 0.5
+    # Press-Schechter has fewer rare haloes at high z than Sheth-Tormen: a later trough
+    ps = PhysicalModel(hmf_model="PS")
+    assert ps.turning_points(ps.theta_from())["C"][0] > m.turning_points(m.theta_from())["C"][0]
+
+
+def test_lower_z_final_extends_the_band():
+    m = PhysicalModel(z_final=3.0)
+    assert m.nu_max_mhz == pytest.approx(1420.405751768 / 4)
+    out = m(np.array([110.0, 300.0]), m.theta_from())
+    ref = PhysicalModel()(np.array([110.0]), m.theta_from())
+    assert out[0] == pytest.approx(ref[0], abs=0.05)  # the grid differs, the physics not
+    assert 0 <= out[1] < 5  # mostly ionised by z = 3.7
