@@ -189,6 +189,14 @@ def _inference_section(run_dir: Path, cfg: Any, sums: dict[str, Any], figs: _Fig
                            f"{inj.get('sigma_min_mk', float('nan')):.3g} to "
                            f"{inj.get('sigma_first_mk', float('nan')):.3g} mK "
                            f"(radiometer equation, {cfg.observation.integration_days} days)."))
+        if "snr_after_foreground" in inj:
+            blocks.append(Text(
+                f"Detectability: the injected signal has S/N {inj['snr_raw']:.1f} in this "
+                f"noise; after projecting out the {cfg.foreground.model} degree-"
+                f"{cfg.foreground.degree} foreground (linearised at the sky spectrum) S/N "
+                f"{inj['snr_after_foreground']:.2f} is left ({inj['rms_after_foreground_mk']:.3g}"
+                " mK rms). Below S/N of a few, no fit can recover the signal or prefer it in a "
+                "Bayes factor, whatever the sampler."))
     samplers = sorted(p.stem for p in fit_dir.glob("*.nc") if p.stem in ("emcee", "dynesty"))
     for i, name in enumerate(samplers):
         existing = fit_dir / f"corner_{name}.png"
@@ -344,6 +352,10 @@ def _summary_section(cfg: Any, sums: dict[str, Any]) -> Section:
     for lab in ("element", "array"):
         if lab in rms:
             rows.append((f"degree-7 residual rms, {lab} [mK]", rms[lab].get("7", np.nan) * 1e3))
+    inj = sums.get("inject", {})
+    if "snr_after_foreground" in inj:
+        rows.append(("signal S/N, raw / after foreground projection",
+                     f"{inj['snr_raw']:.1f} / {inj['snr_after_foreground']:.2f}"))
     for name, e in sums.get("fit", {}).get("samplers", {}).items():
         if "logz" in e:
             rows.append((f"ln Z ({name})", f"{e['logz']:.2f} +- {e['logzerr']:.2f}"))

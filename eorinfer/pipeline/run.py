@@ -180,6 +180,38 @@ def _stage_simulate(ctx: StageContext) -> StageOutput:
         "t_ant_first_k": float(arr.t_ant_k[0])})
 
 
+def detectability(freq_mhz: np.ndarray, t_fg_k: np.ndarray, signal_k: np.ndarray,
+                  sigma_k: np.ndarray, fg_cfg: Any) -> dict[str, float]:
+    """How much of the injected signal the foreground model cannot absorb.
+
+    The signal is projected (noise-weighted least squares) onto the tangent space of the
+    foreground model at the sky spectrum (the linearised log-polynomial, or the linear
+    family itself); what is left is what any fit can detect. SNR = sqrt(sum (r / sigma)^2).
+
+    Parameters
+    ----------
+    freq_mhz, t_fg_k, signal_k, sigma_k : ndarray, shape (n_freq,)
+        Frequencies (MHz), noiseless sky (K), injected signal (K), noise sd (K).
+    fg_cfg : ForegroundConfig
+
+    Returns
+    -------
+    dict
+        ``snr_raw``, ``snr_after_foreground``, ``rms_after_foreground_mk``.
+    """
+    from eorinfer.inference.model import ForegroundBasis
+
+    fg = ForegroundBasis(freq_mhz, fg_cfg.model, fg_cfg.degree, fg_cfg.ref_freq_mhz,
+                         fg_cfg.beta)
+    jac = fg.matrix * (t_fg_k[:, None] if fg_cfg.model == "logpoly" else 1.0)
+    w = 1.0 / np.asarray(sigma_k, float)
+    coef, *_ = np.linalg.lstsq(jac * w[:, None], signal_k * w, rcond=None)
+    left = signal_k - jac @ coef
+    return {"snr_raw": float(np.sqrt(np.sum((signal_k * w) ** 2))),
+            "snr_after_foreground": float(np.sqrt(np.sum((left * w) ** 2))),
+            "rms_after_foreground_mk": float(np.std(left) * 1e3)}
+
+
 def _stage_inject(ctx: StageContext) -> StageOutput:
     from eorinfer.inference.data import mock_data, write_observed_spectrum
     from eorinfer.simulate import read_spectrum
@@ -195,11 +227,14 @@ def _stage_inject(ctx: StageContext) -> StageOutput:
     write_observed_spectrum(data, ctx.path("data.nc"))
     sigma = np.asarray(data.sigma_k, float)
     sig = np.asarray(data.meta.get("signal_mk", np.zeros(1)), float)
+    det = detectability(np.asarray(data.freq_mhz, float),
+                        np.asarray(data.meta["t_fg_k"], float), 1e-3 * sig, sigma,
+                        ctx.cfg.foreground) if "t_fg_k" in data.meta else {}
     return StageOutput(("data.nc",), {
         "sigma_first_mk": float(sigma[0] * 1e3), "sigma_min_mk": float(sigma.min() * 1e3),
         "signal_min_mk": float(sig.min()), "signal_min_freq_mhz":
         float(np.asarray(data.freq_mhz)[int(np.argmin(sig))]),
-        "truth": {k: float(v) for k, v in (data.truth or {}).items()}})
+        "truth": {k: float(v) for k, v in (data.truth or {}).items()}, **det})
 
 
 def _stage_fit(ctx: StageContext) -> StageOutput:
