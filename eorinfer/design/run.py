@@ -53,6 +53,7 @@ from eorinfer.design.targets import make_target
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.geometry import hemisphere
 from eorinfer.utils.io import atomic_write_with
+from eorinfer.utils.mpi import mpi_rank
 from eorinfer.utils.provenance import config_hash
 from eorinfer.utils.random import spawn
 
@@ -220,7 +221,7 @@ class _Checkpoint:
         self.save()
 
     def save(self) -> None:
-        if self.path is None:
+        if self.path is None or mpi_rank() != 0:  # under MPI only rank 0 writes
             return
         self.path.parent.mkdir(parents=True, exist_ok=True)
 
