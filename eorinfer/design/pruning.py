@@ -367,12 +367,13 @@ def search_prune(frame: GridFrame, order: str = "paper", seed: SeedLike = 0, *,
                  time_limit_s: float | None = None) -> tuple[np.ndarray, dict[str, Any]]:
     """Greedy passes plus tabu repair: a cover with fewer antennas than one greedy pass.
 
-    Starts from the best of: the greedy pass in ``order``, ``restarts`` passes in random
-    orders, and greedy passes from the :func:`l_antidiagonal` construction (3 s - 3 antennas
-    for a square grid). Then, repeatedly, one antenna is dropped from the best cover (one whose
-    removal uncovers the fewest vectors, or every third attempt a random one) and
-    :func:`repair_at_fixed_n` looks for a cover of that size; a success is followed by another
-    greedy pass.
+    Two lineages of covers are improved in turn: the best of the greedy pass in ``order`` and
+    ``restarts`` passes in random orders, and a greedy pass from the :func:`l_antidiagonal`
+    construction (3 s - 3 antennas for a square grid). Two attempts in three drop, from the
+    construction lineage, an antenna whose removal uncovers the fewest vectors; every third
+    drops a random antenna of the greedy lineage. :func:`repair_at_fixed_n` then looks for a
+    cover of that size; a success is followed by another greedy pass. The smallest cover is
+    returned.
 
     Parameters
     ----------
@@ -401,40 +402,52 @@ def search_prune(frame: GridFrame, order: str = "paper", seed: SeedLike = 0, *,
     rng = as_rng(seed)
     t0 = time.perf_counter()
     first = greedy_prune(frame, antenna_order(frame.p, frame.q, order, rng))
-    best = first
+    greedy_best = first
     for _ in range(restarts):
         cand = greedy_prune(frame, rng.permutation(frame.n_antennas))
-        if cand.sum() < best.sum():
-            best = cand
-    best_greedy = int(best.sum())
+        if cand.sum() < greedy_best.sum():
+            greedy_best = cand
+    # two lineages improved in turn: the best greedy pass and the construction
+    lineages = [greedy_best]
     construction = l_antidiagonal(frame)
     if construction is not None:
+        built = construction
         for _ in range(max(1, restarts // 2)):
             cand = greedy_prune(frame, rng.permutation(frame.n_antennas), start=construction)
-            if cand.sum() < best.sum():
-                best = cand
-    info: dict[str, Any] = {"greedy_n": int(first.sum()), "best_greedy_n": best_greedy,
-                            "start_n": int(best.sum()), "attempts": 0, "successes": 0}
+            if cand.sum() < built.sum() or built is construction:
+                built = cand
+        lineages.append(built)
+    info: dict[str, Any] = {"greedy_n": int(first.sum()), "best_greedy_n": int(greedy_best.sum()),
+                            "start_n": int(min(k.sum() for k in lineages)), "attempts": 0,
+                            "successes": 0}
     bound = lower_bound(frame)
     full = pair_counts(frame) > 0
+    deadline = None if time_limit_s is None else t0 + time_limit_s
     failures = 0
-    while failures < attempts and best.sum() > bound:
-        if time_limit_s is not None and time.perf_counter() - t0 > time_limit_s:
+    while failures < attempts and min(k.sum() for k in lineages) > bound:
+        if deadline is not None and time.perf_counter() > deadline:
             break
         info["attempts"] += 1
-        start = best.copy()
-        if info["attempts"] % 3 == 0:
+        # every third attempt: greedy lineage, random drop; otherwise: construction lineage,
+        # least-harmful drop (the mix that did best on 13 x 13 and 31 x 31)
+        random_drop = info["attempts"] % 3 == 0
+        line = 0 if random_drop or len(lineages) == 1 else 1
+        start = lineages[line].copy()
+        if start.sum() <= bound:
+            failures += 1
+            continue
+        if random_drop:
             start[rng.choice(np.flatnonzero(start))] = False
         else:  # drop one of the antennas whose removal uncovers the fewest vectors
             idx, loss = _losses(frame, start, pair_counts(frame, start), full)
             start[idx[rng.choice(np.flatnonzero(loss == loss.min()))]] = False
-        deadline = None if time_limit_s is None else t0 + time_limit_s
         found = repair_at_fixed_n(frame, start, rng, iterations, deadline=deadline)
         if found is None:
             failures += 1
             continue
-        best = greedy_prune(frame, rng.permutation(frame.n_antennas), start=found)
+        lineages[line] = greedy_prune(frame, rng.permutation(frame.n_antennas), start=found)
         info["successes"] += 1
+    best = min(lineages, key=lambda k: int(k.sum()))
     info["time_s"] = time.perf_counter() - t0
     return best, info
 
