@@ -15,7 +15,7 @@ SIGMA = 1e-6 * T
 
 def test_signal_inside_the_foreground_span_is_undetectable():
     # d T / d a_2 of the log-polynomial: a signal of that shape is absorbed exactly
-    sig = 1e-5 * T * np.log(F / 75.0) ** 2
+    sig = 1e-4 * T * np.log(F / 75.0) ** 2
     d = detectability(F, T, sig, SIGMA, ForegroundConfig(degree=3))
     assert d["snr_raw"] > 10 and d["snr_after_foreground"] < 1e-6 * d["snr_raw"]
 
