@@ -310,3 +310,59 @@ def hmf_tables(cosmo: Cosmology = DEFAULT_COSMOLOGY, model: str = "ST") -> HMFTa
     norm = cosmo.sigma8 / _sigma_unnormalised(np.array([r8]), cosmo)[0]
     return HMFTables(cosmo=cosmo, model=model, _lnsigma=CubicSpline(lnm, np.log(sig * norm)),
                      _lngrowth=_growth_spline(cosmo))
+
+
+@dataclass(frozen=True)
+class FcollTable:
+    """f_coll and its redshift derivatives tabulated for one (cosmology, T_min, model).
+
+    Attributes
+    ----------
+    z : ndarray, shape (n,)
+        Redshifts, increasing.
+    m_min : ndarray, shape (n,)
+        Minimum halo mass, M_sun.
+    fcoll : ndarray, shape (n,)
+    dfdz_total, dfdz_fixed_mass, dfdz_ares : ndarray, shape (n,)
+        The three derivatives of :meth:`HMFTables.dfcoll_dz` (negative).
+    """
+
+    z: FloatArray
+    m_min: FloatArray
+    fcoll: FloatArray
+    dfdz_total: FloatArray
+    dfdz_fixed_mass: FloatArray
+    dfdz_ares: FloatArray
+
+
+@lru_cache(maxsize=64)
+def fcoll_table(cosmo: Cosmology = DEFAULT_COSMOLOGY, t_min: float = 1.0e4, model: str = "ST",
+                z_min: float = 0.0, z_max: float = 60.0, dz: float = 0.05) -> FcollTable:
+    """Tabulate f_coll on a fine z grid (ARES's HMF-table layout), cached.
+
+    The physical model does not need it (closed-form evaluations are as fast as table
+    look-ups); it is for inspection, plots and comparisons with ARES tables.
+
+    Parameters
+    ----------
+    cosmo : Cosmology
+    t_min : float
+        Minimum virial temperature, K.
+    model : {"ST", "PS"}
+    z_min, z_max, dz : float
+        Redshift grid.
+
+    Returns
+    -------
+    FcollTable
+    """
+    if not (t_min > 0 and math.isfinite(t_min)):
+        raise ConfigError("t_min", t_min, "a finite temperature > 0 K")
+    if not (0.0 <= z_min < z_max and dz > 0):
+        raise ConfigError("dz", (z_min, z_max, dz), "0 <= z_min < z_max and dz > 0")
+    tab = hmf_tables(cosmo, model)
+    z = z_min + dz * np.arange(int(round((z_max - z_min) / dz)) + 1)
+    return FcollTable(z=z, m_min=m_min(t_min, z, cosmo), fcoll=tab.fcoll(z, t_min),
+                      dfdz_total=tab.dfcoll_dz(z, t_min, "total"),
+                      dfdz_fixed_mass=tab.dfcoll_dz(z, t_min, "fixed_mass"),
+                      dfdz_ares=tab.dfcoll_dz(z, t_min, "ares"))

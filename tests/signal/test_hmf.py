@@ -78,3 +78,18 @@ def test_derivative_conventions():
     np.testing.assert_allclose(ratio, [0.881, 0.876, 0.868, 0.863], atol=3e-3)
     with pytest.raises(ConfigError, match="hmf_model"):
         hmf_tables(C, "Tinker")
+
+
+def test_fcoll_table_matches_direct_and_is_cached():
+    from eorinfer.signal.hmf import fcoll_table
+
+    tab = fcoll_table(C, 1e4)
+    assert tab is fcoll_table(C, 1e4)
+    assert tab.z[0] == 0.0 and tab.z[-1] == pytest.approx(60.0)
+    i = int(np.argmin(np.abs(tab.z - 20.0)))
+    assert tab.fcoll[i] == pytest.approx(float(hmf_tables(C).fcoll(20.0, 1e4)), rel=1e-12)
+    # the tabulated total derivative is the derivative of the tabulated f_coll
+    grad = np.gradient(tab.fcoll, tab.z)
+    np.testing.assert_allclose(grad[100:-100], tab.dfdz_total[100:-100], rtol=2e-3)
+    with pytest.raises(ConfigError, match="t_min"):
+        fcoll_table(C, -1.0)
