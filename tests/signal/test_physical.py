@@ -216,3 +216,13 @@ def test_lower_z_final_extends_the_band():
     ref = PhysicalModel()(np.array([110.0]), m.theta_from())
     assert out[0] == pytest.approx(ref[0], abs=0.05)  # the grid differs, the physics not
     assert 0 <= out[1] < 5  # mostly ionised by z = 3.7
+
+
+def test_missing_turning_points_are_none():
+    m = PhysicalModel(parameterisation="xi")
+    no_heating = m.turning_points(np.array([1e4, 969.0, 1e-4, 40.0]))
+    assert no_heating["D"] is None and no_heating["C"][1] < -140  # colder gas, deeper trough
+    assert no_heating["B"] is not None
+    # coupling already strong at z_i = 60: the dTb rise from the dark ages (B) is gone
+    early = m.turning_points(np.array([30.0, 1e7, 0.1, 40.0]))
+    assert early["B"] is None and early["C"] is not None and early["D"] is not None
