@@ -281,7 +281,7 @@ class PhysicalModel(SignalModel):
         """Q at z (n,) from the node before it, stepped as the integrator steps."""
         zn = state.z
         left = np.clip(np.searchsorted(-zn, -z, side="right") - 1, 0, zn.size - 1)
-        k_nodes = self.sources.rates(zn, xi).k_cgm
+        k_nodes = state.k_cgm if state.k_cgm is not None else self.sources.rates(zn, xi).k_cgm
         conv, c = self.convention, self.cosmo
         dt = time_between(c, conv, zn[left], z)[:, None]
         r0 = bubble_recombination_rate(conv, c, zn[left])[:, None]

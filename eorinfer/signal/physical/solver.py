@@ -239,6 +239,39 @@ def _advance(ops: Any, conv: Convention, y_he: float, delta: Any, node_a: tuple,
     return (qn, xn, tn), c1
 
 
+def _expstep(y: float, a: float, b: float, h: float) -> float:
+    """Scalar exact step of dy/dt = a - b y with frozen a, b (inlined twin of _Scalar.step)."""
+    u = b * h
+    if -1e-8 < u < 1e-8:
+        return y + (a - b * y) * h
+    e = math.exp(-u)
+    return y * e + a * (1.0 - e) / b
+
+
+def _advance_scalar(conv: Convention, y_he: float, delta: float, node_a: tuple,
+                    node_b: tuple, c_a: tuple, state: tuple, h: float, depth: int
+                    ) -> tuple[tuple, tuple]:
+    """:func:`_advance` for Python floats with the clips and steps inlined (speed only)."""
+    Q, x, T = state
+    aq, bq, ax, bx, at, bt = c_a
+    xp = _expstep(x, ax, bx, h)
+    xp = 0.0 if xp < 0.0 else (1.0 if xp > 1.0 else xp)
+    tp = _expstep(T, at, bt, h)
+    c1 = _coefficients(_Scalar, conv, y_he, delta, *node_b, xp, tp)
+    xn = _expstep(x, 0.5 * (ax + c1[2]), 0.5 * (bx + c1[3]), h)
+    xn = 0.0 if xn < 0.0 else (1.0 if xn > 1.0 else xn)
+    tn = _expstep(T, 0.5 * (at + c1[4]), 0.5 * (bt + c1[5]), h)
+    if depth < MAX_DEPTH and abs((tn - tp) / tn) + abs((xn - xp) / (xn + 1e-2)) > SUBSTEP_TOL:
+        node_m = tuple(0.5 * (u + v) for u, v in zip(node_a, node_b))
+        mid, c_m = _advance_scalar(conv, y_he, delta, node_a, node_m, c_a, state, 0.5 * h,
+                                   depth + 1)
+        return _advance_scalar(conv, y_he, delta, node_m, node_b, c_m, mid, 0.5 * h,
+                               depth + 1)
+    qn = _expstep(Q, 0.5 * (aq + c1[0]), 0.5 * (bq + c1[1]), h)
+    qn = 0.0 if qn < 0.0 else (conv.q_max if qn > conv.q_max else qn)
+    return (qn, xn, tn), c1
+
+
 def _integrate(ops: Any, conv: Convention, y_he: float, grid: Grid, src: Any,
                q0: Any, x0: Any, t0: Any, delta: Any) -> tuple[list, list, list]:
     """March the grid; ``src`` holds (ion, heat, k_cgm) per node (lists or arrays)."""
@@ -249,6 +282,14 @@ def _integrate(ops: Any, conv: Convention, y_he: float, grid: Grid, src: Any,
     state = (q0, x0, t0)
     qs, xs, ts = [q0], [x0], [t0]
     c_now = _coefficients(ops, conv, y_he, delta, *nodes[0], x0, t0)
+    if ops is _Scalar:
+        for j, h in enumerate(dt):
+            state, c_now = _advance_scalar(conv, y_he, delta, nodes[j], nodes[j + 1], c_now,
+                                           state, h, 0)
+            qs.append(state[0])
+            xs.append(state[1])
+            ts.append(state[2])
+        return qs, xs, ts
     for j, h in enumerate(dt):
         state, c_now = _advance(ops, conv, y_he, delta, nodes[j], nodes[j + 1], c_now,
                                 state, h, 0)
@@ -266,6 +307,8 @@ class State:
     ----------
     z : ndarray, shape (n_z,)
     Q, x_HII, x_e, T_K : ndarray, shape (n_z, n_batch)
+    k_cgm : ndarray, shape (n_z, n_batch), optional
+        Bubble growth rate at the nodes, s^-1 (kept to read Q between nodes).
     """
 
     z: FloatArray
@@ -273,6 +316,7 @@ class State:
     x_HII: FloatArray
     x_e: FloatArray
     T_K: FloatArray
+    k_cgm: FloatArray | None = None
 
 
 def initial_state(conv: Convention, y_he: float, t_k0: float, x_e0: float
@@ -298,7 +342,7 @@ def integrate_fast(conv: Convention, cosmo: Cosmology, grid: Grid, rates: Source
         qs, xs, ts = _integrate(_Array, conv, cosmo.y_he, grid, src, q0 * ones, x0 * ones,
                                 tk0 * ones, delta)
         q, x, t = (np.asarray(v, dtype=float) for v in (qs, xs, ts))
-    return State(z=grid.z, Q=q, x_HII=x, x_e=x + delta, T_K=t)
+    return State(z=grid.z, Q=q, x_HII=x, x_e=x + delta, T_K=t, k_cgm=rates.k_cgm)
 
 
 def integrate_reference(conv: Convention, cosmo: Cosmology, sources: SourceModel,
