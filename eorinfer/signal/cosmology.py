@@ -103,6 +103,16 @@ class Cosmology:
             if not (math.isfinite(value) and lo < value <= hi):
                 raise ConfigError(f"cosmology.{name}", value, f"a value in ({lo}, {hi}]")
 
+    @classmethod
+    def planck18(cls) -> Cosmology:
+        """Planck 2018 TT,TE,EE+lowE best fit (approximately what stock ARES reads).
+
+        Values from SIGNAL_MODEL.md section 2; use the defaults to compare with ARES runs
+        made with ``cosmology_name='user'``.
+        """
+        return cls(omega_m=0.3158, omega_l=0.6842, omega_b=0.04939, h=0.6732, sigma8=0.8120,
+                   ns=0.96605, Y=0.2454)
+
     # --- derived scalars -------------------------------------------------------------------
     @property
     def H0(self) -> float:

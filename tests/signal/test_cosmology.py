@@ -37,3 +37,9 @@ def test_validation():
         Cosmology(h=-1.0)
     with pytest.raises(ConfigError, match="cosmology.omega_b"):
         Cosmology(omega_b=0.5, omega_m=0.3)
+
+
+def test_planck18_and_hashable_cache_key():
+    p = Cosmology.planck18()
+    assert p.omega_b * p.h**2 == pytest.approx(0.022383, rel=1e-3)
+    assert hash(p) != hash(Cosmology()) and Cosmology() == Cosmology()
