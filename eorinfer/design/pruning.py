@@ -20,7 +20,8 @@ Three strategies:
 ``budget``
     Keep exactly N antennas (e.g. a 40-input correlator): start from the search's cover, add
     antennas one at a time choosing the one that lowers max over channels of eta_max most, then
-    try random swaps that keep the coverage and lower it further.
+    try best exchanges (drop the least useful removable antenna, add the best) and random swaps
+    that keep the coverage and lower it further.
 
 Coverage is always verified before a result is returned.
 """
@@ -460,7 +461,7 @@ def _worst_eta(frame: GridFrame, weights: np.ndarray, kept: np.ndarray,
 
 
 def budget_prune(frame: GridFrame, budget: int, weights: np.ndarray, seed: SeedLike = 0, *,
-                 start: np.ndarray | None = None, swaps: int = 200,
+                 start: np.ndarray | None = None, exchanges: int = 5, swaps: int = 200,
                  search_kwargs: dict[str, Any] | None = None
                  ) -> tuple[np.ndarray, dict[str, Any]]:
     """Exactly ``budget`` antennas covering every vector, with a low worst-channel eta_max.
@@ -477,8 +478,11 @@ def budget_prune(frame: GridFrame, budget: int, weights: np.ndarray, seed: SeedL
         Seed of the search and of the swap proposals.
     start : ndarray of bool, optional
         A cover to start from (default: :func:`search_prune`).
+    exchanges : int
+        Best-exchange steps (drop the least useful removable antenna, add the best one) in
+        the improvement phase; they stop at the first that does not lower the worst eta_max.
     swaps : int
-        Random swap proposals in the improvement phase.
+        Random swap proposals after the exchanges.
     search_kwargs : dict, optional
         Passed to :func:`search_prune`.
 
@@ -486,7 +490,8 @@ def budget_prune(frame: GridFrame, budget: int, weights: np.ndarray, seed: SeedL
     -------
     kept : ndarray of bool, shape (n_ant,)
     info : dict
-        ``cover_n`` (start), ``eta_worst_start``, ``eta_worst``, ``swaps_accepted``.
+        ``cover_n`` (start), ``eta_worst_start``, ``eta_worst``, ``exchanges_accepted``,
+        ``swaps_accepted``.
     """
     rng = as_rng(seed)
     n_ant = frame.n_antennas
@@ -531,6 +536,39 @@ def budget_prune(frame: GridFrame, budget: int, weights: np.ndarray, seed: SeedL
         kept[cand[int(np.argmin(scores))]] = True
     current = _worst_eta(frame, weights, kept, full)
     accepted = 0
+    exchanges_done = 0
+    for _ in range(exchanges if budget < n_ant else 0):
+        # best exchange: drop the removable antenna that raises the worst eta_max least, then
+        # add the antenna that lowers it most (candidates sampled on large grids)
+        on = np.flatnonzero(kept)
+        on = on if on.size <= 60 else rng.choice(on, 60, replace=False)
+        best_drop, best_value = -1, np.inf
+        for a in on:
+            kept[a] = False
+            if _covers(frame, kept):
+                value = _worst_eta(frame, weights, kept, full)
+                if value < best_value:
+                    best_drop, best_value = a, value
+            kept[a] = True
+        if best_drop < 0:
+            break
+        kept[best_drop] = False
+        off = np.flatnonzero(~kept)
+        off = off[off != best_drop]
+        off = off if off.size <= 60 else rng.choice(off, 60, replace=False)
+        scores = np.empty(off.size)
+        for i, b in enumerate(off):
+            kept[b] = True
+            scores[i] = _worst_eta(frame, weights, kept, full)
+            kept[b] = False
+        j = int(np.argmin(scores)) if off.size else -1
+        if j >= 0 and scores[j] < current - 1e-12:
+            kept[off[j]] = True
+            current = float(scores[j])
+            exchanges_done += 1
+        else:
+            kept[best_drop] = True
+            break
     for _ in range(swaps if budget < n_ant else 0):
         a = rng.choice(np.flatnonzero(kept))
         b = rng.choice(np.flatnonzero(~kept))
@@ -543,6 +581,7 @@ def budget_prune(frame: GridFrame, budget: int, weights: np.ndarray, seed: SeedL
                 continue
         kept[a], kept[b] = True, False
     info["eta_worst"] = current
+    info["exchanges_accepted"] = exchanges_done
     info["swaps_accepted"] = accepted
     return kept, info
 
