@@ -50,7 +50,7 @@ DEFAULT: dict[str, Any] = {
     },
     "sampler": {"name": "both", "seed": 42, "progress": True,
                 "emcee": {"walkers": 24, "steps": 1500},
-                "dynesty": {"nlive": 150, "dlogz": 0.5}},
+                "dynesty": {"nlive": 100, "dlogz": 0.5}},
     "compare": {"degrees": [3, 5, 7, 8], "signal_models": ["none", "tanh", "gaussian"],
                 "seeds": [1, 2], "nlive": 100,
                 "priors": {"gaussian": {
