@@ -42,7 +42,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _summary(product: object) -> dict:
     f = product.freq_mhz
     dev = np.asarray(product.max_dev_db)
-    ok = f[dev <= -40.0]
+    good = dev <= -40.0
+    # highest channel up to which every channel (from the lowest) stays within -40 dB
+    n_ok = int(np.argmin(good)) if not np.all(good) else good.size
+    ok = f[:n_ok]
     return {"n_channels": int(f.size), "n_antennas": int(product.n_antennas),
             "n_kept": int(np.sum(product.kept)),
             "objective_max": float(np.nanmax(product.objective)),
