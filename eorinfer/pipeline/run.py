@@ -274,7 +274,8 @@ STAGES: dict[str, Stage] = {
     "simulate": Stage("simulate", _stage_simulate, "24 h drift-scan spectra, array and element"),
     "inject": Stage("inject", _stage_inject, "21 cm signal and radiometer noise injected"),
     "fit": Stage("fit", _stage_fit, "foreground + 21 cm fit with the samplers"),
-    "report": Stage("report", _stage_report, "report.html / report.md with every figure"),
+    "report": Stage("report", _stage_report, "report.html / report.md with every figure",
+                    always=True),
 }
 
 

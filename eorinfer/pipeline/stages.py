@@ -112,11 +112,15 @@ class Stage:
         ``func(ctx: StageContext) -> StageOutput``.
     doc : str
         One line shown in the progress log and the report.
+    always : bool
+        Run even when finished before (the report, which also collects studies such as
+        ``compare/`` added to the folder after the run).
     """
 
     name: str
     func: Callable[[StageContext], StageOutput]
     doc: str = ""
+    always: bool = False
 
 
 class Ledger:
@@ -222,7 +226,7 @@ def run_stages(stages: list[Stage], ctx: StageContext, config_hash: str, *,
     ctx.config_hash = config_hash
     rerun = False
     for i, stage in enumerate(stages):
-        if not rerun and ledger.is_done(stage.name, config_hash):
+        if not rerun and not stage.always and ledger.is_done(stage.name, config_hash):
             ctx.summaries[stage.name] = dict(ledger.records[stage.name].summary)
             ctx.log(f"[{i + 1}/{len(stages)}] {stage.name}: done earlier "
                     f"({ledger.records[stage.name].wall_s:.1f} s), skipped")

@@ -62,3 +62,13 @@ def test_corrupt_ledger_is_a_clear_error(tmp_path):
 
     with pytest.raises(InputError, match="not a valid stage ledger"):
         Ledger(tmp_path)
+
+
+def test_always_stage_reruns_alone(tmp_path):
+    calls = []
+    stages = _stages(calls)
+    stages[-1] = Stage("c", stages[-1].func, "c", always=True)
+    run_stages(stages, StageContext(None, tmp_path), "h1")
+    calls.clear()
+    run_stages(stages, StageContext(None, tmp_path), "h1")
+    assert calls == ["c"]
