@@ -237,16 +237,32 @@ def _inference_section(run_dir: Path, cfg: Any, sums: dict[str, Any], figs: _Fig
 
 def _study_sections(run_dir: Path) -> list[Section]:
     out = []
-    comp = run_dir / "compare" / "compare.md"
+    comp = run_dir / "compare" / "compare.json"
     if comp.is_file():
-        out.append(Section("Model comparison", (Text(comp.read_text(encoding="utf-8")),)))
+        rows = json.loads(comp.read_text(encoding="utf-8"))["rows"]
+        table = Table(("model", "seeds", "ln Z (mean)", "scatter", "dynesty err",
+                       "ln B vs ref", "+-", "verdict", "k", "dBIC", "dAIC"),
+                      tuple((r["model"], r["n_seeds"], r["logz_mean"], r["logz_scatter"],
+                             r["logzerr_mean"], r["ln_bayes_vs_reference"], r["ln_bayes_err"],
+                             r["verdict"], r["k"], r["dBIC_vs_reference"],
+                             r["dAIC_vs_reference"]) for r in rows),
+                      caption="dynesty evidences; ln B > 0 favours the row over the reference "
+                              "(first row); lower BIC/AIC is better", fmt="{:.2f}")
+        out.append(Section("Model comparison", (table,)))
     else:
         out.append(Section("Model comparison", (Text(
             "Not run for this folder: `eorinfer compare CONFIG --out <this folder>/compare` "
             "adds the table of Bayes factors, BIC and AIC here."),)))
-    sbc = run_dir / "sbc" / "sbc.md"
+    sbc = run_dir / "sbc" / "sbc.json"
     if sbc.is_file():
-        blocks: list[Any] = [Text(sbc.read_text(encoding="utf-8"))]
+        body = json.loads(sbc.read_text(encoding="utf-8"))
+        blocks: list[Any] = [Table(
+            ("sampler", "parameter", "draws", "coverage 68 %", "+-", "coverage 95 %", "+-",
+             "rank uniformity p"),
+            tuple((r["sampler"], r["parameter"], r["n_draws"], r.get("coverage_68"),
+                   r.get("err_68"), r.get("coverage_95"), r.get("err_95"),
+                   r["rank_uniform_p"]) for r in body["rows"]), fmt="{:.3f}"),
+            Text(body.get("note", ""))]
         for png in sorted((run_dir / "sbc").glob("sbc_*.png")):
             blocks.append(FigureRef(png.stem, _rel(png, run_dir), png.stem.replace("_", " ")))
         out.append(Section("Simulation-based calibration", tuple(blocks)))

@@ -83,3 +83,21 @@ def test_different_config_in_the_folder_is_refused(tiny_run, capsys):
     out, args = tiny_run
     assert main(args + ["--set", "observation.integration_days=3.0"]) == 2
     assert "--force" in capsys.readouterr().err
+
+
+def test_report_collects_studies_added_later(tiny_run, rng):
+    from eorinfer.pipeline.compare import EvidenceRun, compare_table, grid_specs, write_compare
+    from eorinfer.pipeline.sbc import run_sbc, write_sbc
+
+    out, args = tiny_run
+    specs = grid_specs("tanh", 4, ("none",), ())
+    runs = [EvidenceRun(s.label, 1, -10.0 * i, 0.1, 0.0, 4, 13) for i, s in enumerate(specs)]
+    write_compare(compare_table(runs, specs, specs[0].label), runs, out / "compare")
+    res = run_sbc(lambda g: g.normal(size=1), lambda t, g: t + g.normal(size=1),
+                  lambda y, g: y + g.normal(size=(200, 1)), 20, rng, param_names=("x",),
+                  sampler="toy")
+    write_sbc([res], out / "sbc")
+    assert main(args) == 0
+    html = (out / "report.html").read_text()
+    assert "<td>none, degree 4</td>" in html and "strong (against)" in html
+    assert "Simulation-based calibration" in html and 'id="fig-sbc_ranks_toy"' in html
