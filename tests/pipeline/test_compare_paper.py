@@ -22,7 +22,7 @@ FAST = ["compare.nlive=100", "compare.dlogz=0.5", "sampler.progress=false"]
 @pytest.mark.slow
 @pytest.mark.xfail(strict=False, reason=(
     "Measured on this package's honest model of the paper's example: ln B(tanh vs no signal) "
-    "= +0.4 and ln B(Gaussian vs no signal) = +1.7 (dynesty, 2 seeds, scatter 0.1-0.2), i.e. "
+    "= +0.4 and ln B(Gaussian vs no signal) = +1.3 (dynesty, 2 seeds, scatter 0.1-0.2), i.e. "
     "not decisive. The reason is physical: after projecting out the degree-7 log-polynomial "
     "foreground only S/N 0.35 of the 100 mK tanh trough is left in the radiometer noise of the "
     "designed array (eta_max = 3.7 at 50 MHz, sigma = 33 mK at 50 MHz for 10 days); see the "
