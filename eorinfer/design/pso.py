@@ -26,6 +26,7 @@ does.)
 from __future__ import annotations
 
 import contextlib
+import os
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -35,6 +36,28 @@ import numpy as np
 from eorinfer._typing import FloatArray
 from eorinfer.design.objective import ChannelProblem
 from eorinfer.utils.random import SeedLike, as_rng
+
+_QUIET_LOGGING = os.path.join(os.path.dirname(__file__), "pyswarms_logging.yml")
+
+
+@contextlib.contextmanager
+def _quiet_pyswarms() -> Iterator[None]:
+    """Stop pyswarms from reconfiguring logging while it builds its objects.
+
+    Every pyswarms ``Reporter`` (created at import and by topologies) installs an INFO-level
+    root handler on stderr and a ``report.log`` file in the working directory, unless the
+    ``LOG_CFG`` environment variable names a logging configuration. Point it, for the
+    duration, at a configuration that changes nothing.
+    """
+    saved = os.environ.get("LOG_CFG")
+    os.environ["LOG_CFG"] = _QUIET_LOGGING
+    try:
+        yield
+    finally:
+        if saved is None:
+            os.environ.pop("LOG_CFG", None)
+        else:
+            os.environ["LOG_CFG"] = saved
 
 
 @contextlib.contextmanager
@@ -115,17 +138,19 @@ class PSO:
 
     def __init__(self, problem: ChannelProblem, *, n_particles: int = 40, c1: float = 0.5,
                  c2: float = 0.3, w: float = 0.9, spread: float = 0.1) -> None:
-        from pyswarms.backend.topology import Star
+        with _quiet_pyswarms():
+            from pyswarms.backend.topology import Star
 
+            self.topology = Star()
         self.problem = problem
         self.n_particles = int(n_particles)
         self.options = {"c1": float(c1), "c2": float(c2), "w": float(w)}
         self.spread = float(spread)
-        self.topology = Star()
 
     def init(self, guess: FloatArray, rng: SeedLike = None) -> PSOState:
         """Create the swarm around ``guess`` (particle 0 sits exactly on it)."""
-        import pyswarms.backend as psb
+        with _quiet_pyswarms():
+            import pyswarms.backend as psb
 
         gen = as_rng(rng)
         guess = np.asarray(guess, float)
@@ -143,7 +168,8 @@ class PSO:
 
     def step(self, state: PSOState) -> PSOState:
         """Move the particles once, evaluate, update personal and global bests."""
-        import pyswarms.backend as psb
+        with _quiet_pyswarms():
+            import pyswarms.backend as psb
 
         swarm = state.swarm
         with _legacy_state(self._rng):
