@@ -117,6 +117,8 @@ def fit(cfg: Any, sampler: str = "both", outdir: str | os.PathLike[str] | None =
 
     names = _sampler_names(sampler)
     out = Path(outdir) if outdir is not None else Path("chains") / cfg.name / "fit"
+    if data is None and data_path is None:
+        cfg = with_station_design(cfg, out / "design", progress=bool(cfg.sampler.progress))
     pool = make_pool(cfg.sampler.pool)
     if isinstance(pool, MPIPool) and not pool.is_master():
         pool.wait()
@@ -127,6 +129,49 @@ def fit(cfg: Any, sampler: str = "both", outdir: str | os.PathLike[str] | None =
     finally:
         if pool is not None:
             pool.close()
+
+
+def with_station_design(cfg: Any, design_dir: Path, *, progress: bool = False) -> Any:
+    """Give a ``beam.kind = "station"`` configuration the design.nc its beam needs.
+
+    Simulating the data through a station beam needs the antenna weights. When neither
+    ``beam.design`` nor ``design.file`` names a design.nc, the weights are designed here
+    (:func:`eorinfer.design.run.run_design`, resumable through its checkpoint) and written to
+    ``design_dir / "design.nc"``; an existing file there is reused after checking it against
+    the configuration. The returned configuration points ``beam.design`` at the file, so
+    ``config_complete.toml`` records which design the data came from.
+
+    Parameters
+    ----------
+    cfg : AnalysisConfig
+    design_dir : path
+        Folder for the design product (e.g. ``<fit folder>/design``).
+    progress : bool
+        Print one line per designed channel.
+
+    Returns
+    -------
+    AnalysisConfig
+        ``cfg`` itself when nothing was needed.
+    """
+    import dataclasses
+
+    if cfg.beam.kind != "station" or cfg.beam.design:
+        return cfg
+    if cfg.design.file:
+        path = Path(cfg.design.file)
+    else:
+        from eorinfer.config import config_to_dict
+        from eorinfer.design.products import read_design, write_design
+        from eorinfer.design.run import check_design_matches, run_design
+
+        path = Path(design_dir) / "design.nc"
+        if path.is_file():
+            check_design_matches(read_design(path), cfg)
+        else:
+            product = run_design(cfg, progress=progress, outdir=design_dir)
+            write_design(product, path, config_hash(config_to_dict(cfg)))
+    return dataclasses.replace(cfg, beam=dataclasses.replace(cfg.beam, design=str(path)))
 
 
 def _load_data(cfg: Any, out: Path, resume: bool, data: ObservedSpectrum | None,

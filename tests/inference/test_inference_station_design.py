@@ -1,0 +1,29 @@
+"""`eorinfer fit` on a station-beam configuration designs the weights it needs."""
+
+import numpy as np
+
+from eorinfer.config import load_config
+from eorinfer.design.products import read_design
+from eorinfer.inference.fit import with_station_design
+
+SMALL = ["beam.kind=station", "beam.element=gaussian", "array.size=3", "freqs.start_mhz=60",
+         "freqs.stop_mhz=80", "freqs.step_mhz=10", "design.nside=8", "prune.strategy=greedy"]
+
+
+def test_station_design_is_made_once_and_recorded(tmp_path):
+    cfg = load_config(None, SMALL)
+    out = with_station_design(cfg, tmp_path / "design")
+    path = tmp_path / "design" / "design.nc"
+    assert out.beam.design == str(path) and path.is_file()
+    product = read_design(path)
+    np.testing.assert_allclose(product.freq_mhz, [60.0, 70.0, 80.0])
+    assert product.kept.sum() < product.n_antennas and np.all(np.isfinite(product.eta_max))
+    stamp = path.stat().st_mtime_ns
+    again = with_station_design(cfg, tmp_path / "design")
+    assert again == out and path.stat().st_mtime_ns == stamp  # reused, not redesigned
+
+
+def test_non_station_configs_are_untouched(tmp_path):
+    cfg = load_config(None, ["beam.kind=gaussian"])
+    assert with_station_design(cfg, tmp_path) is cfg
+    assert not any(tmp_path.iterdir())
