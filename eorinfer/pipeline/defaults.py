@@ -1,8 +1,9 @@
 """The built-in default analysis: the quick start's main job (``eorinfer run`` with no file).
 
-It needs no data and no network (the analytic sky, an analytic element) and runs the whole
-chain in a few minutes on two cores: a 7 x 7 grid (d = 1.5 m) designed with the fast
-optimiser for a theta_b = 25 deg Gaussian target on a horizontal dipole above ground,
+It needs no data and no network (the analytic sky; the paper's log-periodic element computed
+with NEC through ``necpp`` and cached) and runs the whole chain in about a minute on two
+cores: a 7 x 7 grid (d = 1.5 m) designed with the fast optimiser for a theta_b = 25 deg
+Gaussian target on that element,
 pruned, simulated at latitude 45 N for 10 days, a tanh 21 cm signal injected, and fitted by
 both samplers with the foreground coefficients marginalised analytically (so the samplers
 explore only the four free tanh parameters). ``models/default.toml`` holds exactly these
@@ -27,7 +28,7 @@ DEFAULT: dict[str, Any] = {
     "freqs": {"start_mhz": 50.0, "stop_mhz": 110.0, "step_mhz": 1.0},
     "sky": {"nside": 32, "spectral_index": -2.7},
     "site": {"latitude_deg": 45.0},
-    "beam": {"kind": "station", "element": "dipole", "height_m": 1.0, "dipole_length_m": 1.0},
+    "beam": {"kind": "station", "element": "lpda"},
     "observation": {"integration_days": 10.0},
     "array": {"layout": "grid", "size": 7, "spacing_m": 1.5},
     "design": {"theta_b_deg": 25.0, "optimizer": "fast", "nside": 16, "workers": 1},
@@ -96,7 +97,8 @@ def default_toml() -> str:
 
     header = ("# Built-in default analysis: the quick start's main job (`eorinfer run` with no\n"
               "# file runs exactly this). No data, no network: the analytic sky (an\n"
-              "# approximation of the Galactic synchrotron sky, labelled as such) and an\n"
-              "# analytic dipole element. Generated from eorinfer.pipeline.defaults.DEFAULT;\n"
-              "# tests check the two agree. Copy and edit it to start your own analysis.\n\n")
+              "# approximation of the Galactic synchrotron sky, labelled as such) and the\n"
+              "# paper's log-periodic element (NEC, cached). Generated from\n"
+              "# eorinfer.pipeline.defaults.DEFAULT; tests check the two agree. Copy and edit\n"
+              "# it to start your own analysis.\n\n")
     return header + tomli_w.dumps(default_dict())

@@ -24,7 +24,9 @@ def test_default_toml_equals_builtin_default():
 
 def test_default_is_data_free_and_fast():
     cfg = default_config()
-    assert cfg.sky.map is None and cfg.beam.element in ("dipole", "halfwave_dipole", "gaussian")
+    # no data file: the analytic sky, and an element computed locally (NEC, no download)
+    assert cfg.sky.map is None and cfg.beam.file is None and cfg.design.file is None
+    assert cfg.beam.element in ("lpda", "dipole", "halfwave_dipole", "gaussian")
     assert cfg.array.size <= 9 and cfg.likelihood.marginalise_foreground
     assert config_to_dict(cfg)["run"]["stages"][-1] == "report"
 
