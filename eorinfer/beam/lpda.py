@@ -21,7 +21,7 @@ Caching
 Patterns are computed on a (theta, phi) grid (1 deg x 2 deg by default, phi over one quadrant
 mirrored by symmetry) and stored one ``.npz`` per frequency under the cache directory, keyed by
 the SHA-256 of the NEC structure, the grid and the frequency. The cache directory is, in order,
-the ``cache_dir`` argument, ``$EORINFER_CACHE/nec`` or ``~/.cache/eorinfer/nec``.
+the ``cache_dir`` argument, else ``nec/`` in the user cache (:mod:`eorinfer.utils.cache`).
 """
 
 from __future__ import annotations
@@ -47,6 +47,7 @@ from eorinfer.beam.nec import (
     mirror_quadrant,
 )
 from eorinfer.errors import ConfigError, InputError
+from eorinfer.utils.cache import cache_root
 from eorinfer.utils.io import atomic_write_bytes
 
 if TYPE_CHECKING:
@@ -166,11 +167,8 @@ class LPDAGeometry:
 
 
 def default_cache_dir() -> Path:
-    """``$EORINFER_CACHE/nec`` if set, else ``~/.cache/eorinfer/nec``."""
-    env = os.environ.get("EORINFER_CACHE")
-    if env:
-        return Path(env) / "nec"
-    return Path.home() / ".cache" / "eorinfer" / "nec"
+    """The ``nec`` folder of the user cache (:func:`eorinfer.utils.cache.cache_root`)."""
+    return cache_root() / "nec"
 
 
 class PatternCache:

@@ -27,6 +27,7 @@ import urllib.request
 from pathlib import Path
 
 from eorinfer.errors import ConfigError, InputError
+from eorinfer.utils.cache import cache_root
 
 REMAZEILLES_URL = ("https://lambda.gsfc.nasa.gov/data/foregrounds/haslam_2014/"
                    "haslam408_dsds_Remazeilles2014.fits")
@@ -35,11 +36,8 @@ _BLOCK = 1 << 16
 
 
 def default_cache_dir() -> Path:
-    """The cache folder: ``$EORINFER_CACHE``, ``$XDG_CACHE_HOME/eorinfer`` or ``~/.cache/...``."""
-    if os.environ.get("EORINFER_CACHE"):
-        return Path(os.environ["EORINFER_CACHE"])
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "eorinfer"
+    """The user cache folder (:func:`eorinfer.utils.cache.cache_root`)."""
+    return cache_root()
 
 
 def sha256_file(path: str | os.PathLike[str]) -> str:
