@@ -22,7 +22,7 @@ import numpy as np
 
 from eorinfer._typing import FloatArray
 from eorinfer.errors import InputError
-from eorinfer.utils.io import atomic_write_with
+from eorinfer.utils.io import load_netcdf, write_netcdf
 from eorinfer.utils.provenance import config_hash, provenance
 
 if TYPE_CHECKING:
@@ -155,7 +155,7 @@ def write_spectrum(spec: SimulatedSpectrum, path: str | os.PathLike[str],
     if "t_lst_k" in ds:
         ds["lst_hours"].attrs["units"] = "h"
         ds["t_lst_k"].attrs.update(units="K", long_name="antenna temperature at LST bin centre")
-    return atomic_write_with(path, lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf"))
+    return write_netcdf(ds, path)
 
 
 def read_spectrum(path: str | os.PathLike[str]) -> SimulatedSpectrum:
@@ -166,16 +166,8 @@ def read_spectrum(path: str | os.PathLike[str]) -> SimulatedSpectrum:
     InputError
         If the file is missing or is not a spectrum file.
     """
-    import xarray as xr
-
     p = Path(path)
-    if not p.is_file():
-        raise InputError(f"spectrum file {str(p)!r} does not exist")
-    try:
-        with xr.open_dataset(p, engine="h5netcdf") as ds:
-            ds.load()
-    except (OSError, ValueError) as exc:
-        raise InputError(f"spectrum file {str(p)!r} is not readable netCDF: {exc}") from exc
+    ds = load_netcdf(p, "spectrum file")
     if "t_ant_k" not in ds or "freq_mhz" not in ds.coords:
         raise InputError(f"{str(p)!r} has no t_ant_k / freq_mhz: not an eorinfer spectrum")
     has_lst = "t_lst_k" in ds

@@ -32,7 +32,7 @@ import numpy as np
 
 from eorinfer._typing import FloatArray
 from eorinfer.errors import InputError
-from eorinfer.utils.io import atomic_write_with
+from eorinfer.utils.io import load_netcdf, write_netcdf
 from eorinfer.utils.provenance import provenance
 
 FORMAT_VERSION = 1
@@ -146,7 +146,7 @@ def write_design(product: DesignProduct, path: str | os.PathLike[str],
     ds["freq_mhz"].attrs["units"] = "MHz"
     ds["x_m"].attrs["units"] = "m"
     ds["y_m"].attrs["units"] = "m"
-    return atomic_write_with(path, lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf"))
+    return write_netcdf(ds, path)
 
 
 def read_design(path: str | os.PathLike[str]) -> DesignProduct:
@@ -157,16 +157,8 @@ def read_design(path: str | os.PathLike[str]) -> DesignProduct:
     InputError
         If the file is missing or is not a design product.
     """
-    import xarray as xr
-
     p = Path(path)
-    if not p.is_file():
-        raise InputError(f"design file {str(p)!r} does not exist")
-    try:
-        with xr.open_dataset(p, engine="h5netcdf") as ds:
-            ds.load()
-    except (OSError, ValueError) as exc:
-        raise InputError(f"design file {str(p)!r} is not a readable netCDF file: {exc}") from exc
+    ds = load_netcdf(p, "design file")
     missing = [v for v in ("weights", "x_m", "y_m", "kept", "eta_max") if v not in ds]
     if missing:
         raise InputError(f"design file {str(p)!r} lacks variables {missing}: not a design.nc")

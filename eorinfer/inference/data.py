@@ -23,7 +23,7 @@ import numpy as np
 from eorinfer._typing import FloatArray
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.inference.likelihood import check_spectrum
-from eorinfer.utils.io import atomic_write_with
+from eorinfer.utils.io import load_netcdf, write_netcdf
 
 
 @dataclass(frozen=True)
@@ -179,7 +179,7 @@ def write_observed_spectrum(data: ObservedSpectrum, path: str | os.PathLike[str]
     ds = xr.Dataset(dvars, coords={"freq_mhz": (("freq",), np.asarray(data.freq_mhz))},
                     attrs={"truth": json.dumps(data.truth), "meta": json.dumps(meta, default=str),
                            "eorinfer_version": provenance()["eorinfer_version"]})
-    return atomic_write_with(path, lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf"))
+    return write_netcdf(ds, path)
 
 
 def read_spectrum_data(path: str | os.PathLike[str], cfg: Any = None) -> ObservedSpectrum:
@@ -212,9 +212,7 @@ def read_spectrum_data(path: str | os.PathLike[str], cfg: Any = None) -> Observe
     meta: dict[str, Any] = {"source": str(p)}
     sigma = None
     if p.suffix in (".nc", ".h5", ".nc4"):
-        import xarray as xr
-
-        with xr.open_dataset(p, engine="h5netcdf") as ds:
+        with load_netcdf(p, "data file") as ds:
             if "freq_mhz" not in ds.coords and "freq_mhz" not in ds:
                 raise InputError(f"{str(p)!r} has no freq_mhz")
             freq = ds["freq_mhz"].values.astype(float)

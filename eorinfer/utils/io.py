@@ -115,3 +115,53 @@ def atomic_write_with(path: str | os.PathLike[str], writer: Callable[[Path], obj
             tmp.unlink()
         raise
     return final
+
+
+def write_netcdf(dataset: object, path: str | os.PathLike[str]) -> Path:
+    """Write an ``xarray.Dataset`` to netCDF-4 (h5netcdf engine) atomically.
+
+    Parameters
+    ----------
+    dataset : xarray.Dataset
+    path : str or PathLike
+        Destination.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    return atomic_write_with(path, lambda tmp: dataset.to_netcdf(tmp, engine="h5netcdf"))
+
+
+def load_netcdf(path: str | os.PathLike[str], what: str) -> object:
+    """Read a whole netCDF file into memory, with errors that name the file.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The file.
+    what : str
+        What the file should be (``"design file"``, ``"spectrum file"``...), for messages.
+
+    Returns
+    -------
+    xarray.Dataset
+        Loaded and closed (the file handle is released).
+
+    Raises
+    ------
+    InputError
+        If the file is missing or is not readable netCDF.
+    """
+    import xarray as xr
+
+    from eorinfer.errors import InputError
+
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"{what} {str(p)!r} does not exist")
+    try:
+        with xr.open_dataset(p, engine="h5netcdf") as ds:
+            return ds.load()
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{what} {str(p)!r} is not a readable netCDF file: {exc}") from exc
