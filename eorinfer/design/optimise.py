@@ -20,8 +20,9 @@ Three steps, each usable alone:
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.polynomial import legendre
@@ -152,6 +153,24 @@ class ChannelSolution:
     seconds: float
 
 
+def _until_converged(step: Callable[[Any], Any], state: Any,
+                     max_iterations: int) -> Iterator[Any]:
+    """Apply ``step`` and yield each state until ``state.converged`` or ``max_iterations``."""
+    for _ in range(max_iterations):
+        state = step(state)
+        yield state
+        if state.converged:
+            return
+
+
+def _last(states: Iterator[Any], first: Any) -> Any:
+    """Exhaust ``states`` and return the last one (``first`` if it yields nothing)."""
+    last = first
+    for last in states:  # noqa: B007 - only the final state is wanted
+        pass
+    return last
+
+
 @dataclass(frozen=True)
 class LMState:
     """State of the Levenberg-Marquardt kernel.
@@ -246,18 +265,12 @@ class LevenbergMarquardt:
 
     def iterate(self, state: LMState, max_iterations: int) -> Iterator[LMState]:
         """Yield states until convergence or ``max_iterations`` steps."""
-        for _ in range(max_iterations):
-            state = self.step(state)
-            yield state
-            if state.converged:
-                return
+        return _until_converged(self.step, state, max_iterations)
 
     def run(self, theta0: FloatArray, max_iterations: int = 200) -> LMState:
         """Drive :meth:`iterate` and return the last state."""
-        last = first = self.init(theta0)
-        for state in self.iterate(first, max_iterations):
-            last = state
-        return last
+        first = self.init(theta0)
+        return _last(self.iterate(first, max_iterations), first)
 
 
 def channel_residuals(problem: ChannelProblem, *, prev_beam: FloatArray | None = None,
@@ -475,18 +488,12 @@ class JointLM:
 
     def iterate(self, state: JointState, max_iterations: int) -> Iterator[JointState]:
         """Yield states until convergence or ``max_iterations`` steps."""
-        for _ in range(max_iterations):
-            state = self.step(state)
-            yield state
-            if state.converged:
-                return
+        return _until_converged(self.step, state, max_iterations)
 
     def run(self, thetas: FloatArray, max_iterations: int = 100) -> JointState:
         """Drive :meth:`iterate` to the end and return the last state."""
-        last = first = self.init(thetas)
-        for state in self.iterate(first, max_iterations):
-            last = state
-        return last
+        first = self.init(thetas)
+        return _last(self.iterate(first, max_iterations), first)
 
 
 def solve_joint(problems: Sequence[ChannelProblem], freq_mhz: FloatArray, start: FloatArray, *,
