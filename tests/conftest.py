@@ -31,6 +31,15 @@ def haslam_path() -> Path:
     return HASLAM64
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _private_cache(tmp_path_factory):
+    """Point $EORINFER_CACHE at a temporary folder: tests never write the user's cache."""
+    patch = pytest.MonkeyPatch()
+    patch.setenv("EORINFER_CACHE", str(tmp_path_factory.mktemp("eorinfer-cache")))
+    yield
+    patch.undo()
+
+
 @pytest.fixture(autouse=True)
 def _close_figures():
     yield
