@@ -10,9 +10,13 @@ A scipy-only replacement for the ``hmf`` + CAMB table ARES downloads:
 * M_min(T_min, z) of Barkana & Loeb (2001, eq. 26) with mu = 0.61 and Bryan-Norman Delta_c.
 
 :func:`hmf_tables` builds the cosmology-dependent pieces once (sigma(M) and D(z) splines,
-about 0.1 s) and caches them per (cosmology, model); :meth:`HMFTables.fcoll` and
-:meth:`HMFTables.dfcoll_dz` are then vectorised closed-form evaluations (tens of microseconds
-for a few hundred redshifts), so a sampler can vary T_min freely.
+about 0.4 s), keeps them in memory per (cosmology, model) and on disk per cosmology (an
+``.npz`` in ``<cache_root>/signal``, see :func:`eorinfer.utils.cache.cached_arrays`; a few
+milliseconds to load); :meth:`HMFTables.fcoll` and :meth:`HMFTables.dfcoll_dz` are then
+vectorised closed-form evaluations (tens of microseconds for a few hundred redshifts), so a
+sampler can vary T_min freely. Only :func:`fcoll_of_nu` imports scipy (``scipy.special``,
+lazily): the splines are numpy :class:`~eorinfer.signal.spline.PiecewiseCubic` objects, so
+``dfcoll_dz`` from cached tables runs without scipy.
 
 References
 ----------
@@ -23,22 +27,32 @@ Bryan G. L., Norman M. L., 1998, ApJ 495, 80.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
-from scipy.interpolate import CubicSpline
-from scipy.special import erfc, gamma, gammaincc
 
 from eorinfer._typing import FloatArray
+from eorinfer._version import __version__
 from eorinfer.errors import ConfigError
 from eorinfer.signal.cosmology import DEFAULT_COSMOLOGY, Cosmology
+from eorinfer.signal.spline import PiecewiseCubic
+from eorinfer.utils.cache import cache_key, cached_arrays
 
 DELTA_C = 1.686
 ST_A, ST_a, ST_p = 0.3222, 0.707, 0.3
 HMF_MODELS = ("ST", "PS")
 MU_ARES = 0.61
+
+TABLE_VERSION = 1
+"""Version of the tables' recipe and layout: bump it when the builder changes, so that
+stale files in the disk cache are not used."""
+LNM_GRID = (math.log(1e0), math.log(1e18), 541)  # ln(M / M_sun) knots of ln sigma
+LNK_GRID = (math.log(1e-6), math.log(1e6), 8001)  # ln(k Mpc) quadrature nodes of sigma^2
+LNA_GRID = (math.log(1e-7), 0.0, 40001)  # ln a nodes of the growth integral
+ZP1_MAX = 2001.0  # the growth spline covers 1 + z < ZP1_MAX
 
 
 # --- linear power spectrum -------------------------------------------------------------------
@@ -114,7 +128,7 @@ def _tophat(x: FloatArray) -> FloatArray:
 
 
 def _sigma_unnormalised(radius_mpc: FloatArray, cosmo: Cosmology) -> FloatArray:
-    lnk = np.linspace(math.log(1e-6), math.log(1e6), 8001)
+    lnk = np.linspace(*LNK_GRID)
     k = np.exp(lnk)
     pk = k**cosmo.ns * eh98_transfer(k, cosmo) ** 2
     w = _tophat(np.outer(radius_mpc, k))
@@ -123,8 +137,9 @@ def _sigma_unnormalised(radius_mpc: FloatArray, cosmo: Cosmology) -> FloatArray:
 
 
 # --- growth ------------------------------------------------------------------------------------
-def _growth_spline(cosmo: Cosmology) -> CubicSpline:
-    lna = np.linspace(math.log(1e-7), 0.0, 40001)
+def _growth_spline(cosmo: Cosmology) -> PiecewiseCubic:
+    """ln D against ln(1 + z), D(0) = 1."""
+    lna = np.linspace(*LNA_GRID)
     a = np.exp(lna)
     e = cosmo.efunc_rad(1.0 / a - 1.0)
     integrand = 1.0 / (a * a * e**3)  # d lna / (a^2 E^3) = da / (a E)^3
@@ -134,8 +149,8 @@ def _growth_spline(cosmo: Cosmology) -> CubicSpline:
     d = e * cum
     d /= d[-1]
     zp1 = 1.0 / a[::-1]
-    keep = zp1 < 2001.0
-    return CubicSpline(np.log(zp1[keep]), np.log(d[::-1][keep]))
+    keep = zp1 < ZP1_MAX
+    return PiecewiseCubic.not_a_knot(np.log(zp1[keep]), np.log(d[::-1][keep]))
 
 
 # --- minimum mass ----------------------------------------------------------------------------
@@ -174,6 +189,8 @@ def m_min(t_min: FloatArray | float, z: FloatArray | float,
 # --- multiplicity functions --------------------------------------------------------------------
 def fcoll_of_nu(nu: FloatArray, model: str = "ST") -> FloatArray:
     """Collapsed fraction above peak height ``nu`` (closed form)."""
+    from scipy.special import erfc, gamma, gammaincc  # lazy: not needed by dfcoll_dz
+
     nu = np.asarray(nu, dtype=float)
     if model == "PS":
         return erfc(nu / math.sqrt(2.0))
@@ -205,8 +222,8 @@ class HMFTables:
 
     cosmo: Cosmology
     model: str
-    _lnsigma: CubicSpline
-    _lngrowth: CubicSpline
+    _lnsigma: PiecewiseCubic  # ln sigma against ln(M / M_sun)
+    _lngrowth: PiecewiseCubic  # ln D against ln(1 + z)
     _zcache: dict = field(default_factory=dict, compare=False, hash=False, repr=False)
 
     def sigma(self, mass_msun: FloatArray | float) -> FloatArray:
@@ -287,8 +304,42 @@ class HMFTables:
         return -multiplicity(nu, self.model) * dnu_dz
 
 
+_SPLINE_NAMES = ("lnsigma_x", "lnsigma_c", "lngrowth_x", "lngrowth_c")
+
+
+def _build_arrays(cosmo: Cosmology) -> dict[str, FloatArray]:
+    """Knots and coefficients of the ln sigma(ln M) and ln D(ln(1+z)) splines (~0.4 s)."""
+    lnm = np.linspace(*LNM_GRID)
+    radius = (3.0 * np.exp(lnm) / (4.0 * math.pi * cosmo.rho_m0_msun_mpc3)) ** (1.0 / 3.0)
+    sig = _sigma_unnormalised(radius, cosmo)
+    r8 = 8.0 / cosmo.h
+    norm = cosmo.sigma8 / _sigma_unnormalised(np.array([r8]), cosmo)[0]
+    lnsigma = PiecewiseCubic.not_a_knot(lnm, np.log(sig * norm))
+    lngrowth = _growth_spline(cosmo)
+    return {"lnsigma_x": lnsigma.x, "lnsigma_c": lnsigma.c,
+            "lngrowth_x": lngrowth.x, "lngrowth_c": lngrowth.c}
+
+
+def _valid_arrays(arrays: dict[str, FloatArray]) -> bool:
+    """Shapes and finiteness of loaded spline arrays (a damaged cache file fails)."""
+    for name in ("lnsigma", "lngrowth"):
+        x, c = arrays[f"{name}_x"], arrays[f"{name}_c"]
+        if (x.ndim != 1 or x.size < 4 or c.shape != (4, x.size - 1)
+                or not (np.all(np.isfinite(x)) and np.all(np.isfinite(c)))
+                or not np.all(np.diff(x) > 0)):
+            return False
+    return arrays["lnsigma_x"].size == LNM_GRID[2]
+
+
+def tables_cache_key(cosmo: Cosmology) -> str:
+    """Disk-cache key of the HMF tables: cosmology, grids, :data:`TABLE_VERSION`, version."""
+    return "hmf-" + cache_key("hmf", TABLE_VERSION, __version__, dataclasses.astuple(cosmo),
+                              LNM_GRID, LNK_GRID, LNA_GRID, ZP1_MAX, DELTA_C)
+
+
 @lru_cache(maxsize=32)
-def hmf_tables(cosmo: Cosmology = DEFAULT_COSMOLOGY, model: str = "ST") -> HMFTables:
+def hmf_tables(cosmo: Cosmology = DEFAULT_COSMOLOGY, model: str = "ST",
+               use_cache: bool = True) -> HMFTables:
     """Build (once per cosmology and model) the sigma(M) and growth splines.
 
     Parameters
@@ -296,6 +347,10 @@ def hmf_tables(cosmo: Cosmology = DEFAULT_COSMOLOGY, model: str = "ST") -> HMFTa
     cosmo : Cosmology
     model : str
         ``"ST"`` or ``"PS"``.
+    use_cache : bool
+        Read / write the splines in the disk cache (``<cache_root>/signal``; also off when
+        ``$EORINFER_NO_CACHE`` is set). The cached splines equal freshly built ones bit for
+        bit.
 
     Returns
     -------
@@ -303,13 +358,12 @@ def hmf_tables(cosmo: Cosmology = DEFAULT_COSMOLOGY, model: str = "ST") -> HMFTa
     """
     if model not in HMF_MODELS:
         raise ConfigError("hmf_model", model, "one of " + ", ".join(HMF_MODELS))
-    lnm = np.linspace(math.log(1e0), math.log(1e18), 541)
-    radius = (3.0 * np.exp(lnm) / (4.0 * math.pi * cosmo.rho_m0_msun_mpc3)) ** (1.0 / 3.0)
-    sig = _sigma_unnormalised(radius, cosmo)
-    r8 = 8.0 / cosmo.h
-    norm = cosmo.sigma8 / _sigma_unnormalised(np.array([r8]), cosmo)[0]
-    return HMFTables(cosmo=cosmo, model=model, _lnsigma=CubicSpline(lnm, np.log(sig * norm)),
-                     _lngrowth=_growth_spline(cosmo))
+    arrays = cached_arrays("signal", tables_cache_key(cosmo), _SPLINE_NAMES,
+                           lambda: _build_arrays(cosmo), check=_valid_arrays,
+                           use_cache=use_cache)
+    return HMFTables(cosmo=cosmo, model=model,
+                     _lnsigma=PiecewiseCubic(arrays["lnsigma_x"], arrays["lnsigma_c"]),
+                     _lngrowth=PiecewiseCubic(arrays["lngrowth_x"], arrays["lngrowth_c"]))
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,10 @@ with radiation included in H (without it T_gas is ~0.5 % too high). The integrat
 Saha equilibrium at z = 1700 (helium is taken as fully recombined; it changes x_e only above
 z ~ 1600) and runs to z = 0 with ``solve_ivp`` (LSODA, rtol 1e-8).
 
+The integration (~0.1 s plus the scipy import) runs once per cosmology: the tabulated history
+is kept in memory and on disk (an ``.npz`` in ``<cache_root>/signal``, see
+:func:`eorinfer.utils.cache.cached_arrays`), and interpolated with numpy alone.
+
 References
 ----------
 Peebles P. J. E., 1968, ApJ 153, 1. Seager S., Sasselov D., Scott D., 1999, ApJ 523, L1.
@@ -20,15 +24,15 @@ Peebles P. J. E., 1968, ApJ 153, 1. Seager S., Sasselov D., Scott D., 1999, ApJ 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from scipy.integrate import solve_ivp
-from scipy.interpolate import CubicSpline
 
 from eorinfer._typing import FloatArray
+from eorinfer._version import __version__
 from eorinfer.errors import ConfigError
 from eorinfer.signal.cosmology import (
     DEFAULT_COSMOLOGY,
@@ -40,6 +44,8 @@ from eorinfer.signal.cosmology import (
     RYDBERG_EV,
     Cosmology,
 )
+from eorinfer.signal.spline import PiecewiseCubic
+from eorinfer.utils.cache import cache_key, cached_arrays
 
 Z_START = 1700.0
 LAMBDA_2S1S = 8.2246  # s^-1
@@ -47,6 +53,10 @@ RECFAST_FUDGE = 1.14
 _SAHA_CONST = (2.0 * math.pi * M_E * K_BOLTZ / H_PLANCK**2) ** 1.5  # cm^-3 K^-1.5
 _B1_K = RYDBERG_EV * EV / K_BOLTZ  # 157 800 K
 _B2_K = _B1_K / 4.0  # binding energy of n = 2
+HISTORY_VERSION = 1
+"""Version of the integration recipe and table layout: bump it when they change, so that
+stale files in the disk cache are not used."""
+Z_NODES = ((Z_START, 200.0, 751), (200.0, 0.0, 2001))  # output grid: two linspace pieces
 
 
 def alpha_b_recfast(T: FloatArray | float, fudge: float = RECFAST_FUDGE) -> FloatArray:
@@ -102,7 +112,7 @@ class DarkAges:
     z_grid: FloatArray
     T_gas_grid: FloatArray
     x_e_grid: FloatArray
-    _spline: CubicSpline
+    _spline: PiecewiseCubic  # not-a-knot cubic spline of T_gas_grid against z_grid
 
     def _check(self, z: FloatArray) -> FloatArray:
         z = np.asarray(z, dtype=float)
@@ -121,9 +131,10 @@ class DarkAges:
 
 
 def _solve(cosmo: Cosmology, rtol: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    from scipy.integrate import solve_ivp  # lazy: only when the history is not cached
+
     x0 = saha_xe(Z_START, cosmo)
-    z_eval = np.unique(np.concatenate([
-        np.linspace(Z_START, 200.0, 751), np.linspace(200.0, 0.0, 2001)]))[::-1]
+    z_eval = np.unique(np.concatenate([np.linspace(*piece) for piece in Z_NODES]))[::-1]
     sol = solve_ivp(_rhs, (Z_START, 0.0), [x0, float(cosmo.T_gamma(Z_START))],
                     method="LSODA", t_eval=z_eval, rtol=rtol, atol=[1e-12, 1e-10],
                     args=(cosmo,))
@@ -133,8 +144,34 @@ def _solve(cosmo: Cosmology, rtol: float) -> tuple[FloatArray, FloatArray, Float
     return sol.t[order], sol.y[1][order], sol.y[0][order]
 
 
+_NAMES = ("z", "T_gas", "x_e", "T_gas_c")
+
+
+def _build_arrays(cosmo: Cosmology, rtol: float) -> dict[str, FloatArray]:
+    z, T, x = _solve(cosmo, rtol)
+    return {"z": z, "T_gas": T, "x_e": x, "T_gas_c": PiecewiseCubic.not_a_knot(z, T).c}
+
+
+def _valid_arrays(arrays: dict[str, FloatArray]) -> bool:
+    """Shapes, finiteness and range of a loaded history (a damaged cache file fails)."""
+    z = arrays["z"]
+    n = sum(piece[2] for piece in Z_NODES) - 1
+    return (z.shape == (n,) and arrays["T_gas"].shape == (n,) and arrays["x_e"].shape == (n,)
+            and arrays["T_gas_c"].shape == (4, n - 1)
+            and all(np.all(np.isfinite(v)) for v in arrays.values())
+            and bool(np.all(np.diff(z) > 0)) and z[0] == 0.0 and z[-1] == Z_START)
+
+
+def history_cache_key(cosmo: Cosmology, rtol: float = 1e-8) -> str:
+    """Disk-cache key of a history: cosmology, rtol, grid, :data:`HISTORY_VERSION`, version."""
+    return "dark-ages-" + cache_key("dark_ages", HISTORY_VERSION, __version__,
+                                    dataclasses.astuple(cosmo), rtol, Z_NODES,
+                                    RECFAST_FUDGE, LAMBDA_2S1S)
+
+
 @lru_cache(maxsize=16)
-def dark_ages_history(cosmo: Cosmology = DEFAULT_COSMOLOGY, rtol: float = 1e-8) -> DarkAges:
+def dark_ages_history(cosmo: Cosmology = DEFAULT_COSMOLOGY, rtol: float = 1e-8,
+                      use_cache: bool = True) -> DarkAges:
     """Recombination-era history for a cosmology (cached per cosmology).
 
     Parameters
@@ -142,11 +179,18 @@ def dark_ages_history(cosmo: Cosmology = DEFAULT_COSMOLOGY, rtol: float = 1e-8) 
     cosmo : Cosmology
     rtol : float
         Relative tolerance of the LSODA integration.
+    use_cache : bool
+        Read / write the tabulated history in the disk cache (``<cache_root>/signal``; also
+        off when ``$EORINFER_NO_CACHE`` is set). A cached history equals a freshly integrated
+        one bit for bit.
 
     Returns
     -------
     DarkAges
         With ``T_gas(z)`` [K] (cubic) and ``x_e(z)`` (linear) on z in [0, 1700].
     """
-    z, T, x = _solve(cosmo, rtol)
-    return DarkAges(z_grid=z, T_gas_grid=T, x_e_grid=x, _spline=CubicSpline(z, T))
+    a = cached_arrays("signal", history_cache_key(cosmo, rtol), _NAMES,
+                      lambda: _build_arrays(cosmo, rtol), check=_valid_arrays,
+                      use_cache=use_cache)
+    return DarkAges(z_grid=a["z"], T_gas_grid=a["T_gas"], x_e_grid=a["x_e"],
+                    _spline=PiecewiseCubic(a["z"], a["T_gas_c"]))

@@ -66,6 +66,13 @@ def _refine(func: Callable[[FloatArray], FloatArray] | None, x: FloatArray, y: F
                 return float(x[i] + t * h), float(y1 - 0.25 * (y0 - y2) * t)
         return float(x[i]), float(y[i])
 
+    exact = getattr(func, "extremum", None)
+    if exact is not None:  # e.g. a PiecewiseCubic: exact, and no scipy import
+        nu, val = exact(float(lo), float(hi), sign)
+        if sign * val > sign * y[i]:
+            return float(x[i]), float(y[i])
+        return float(nu), float(val)
+
     from scipy.optimize import minimize_scalar  # lazy: keeps ``import eorinfer.signal`` light
 
     def f(nu: float) -> float:
@@ -93,7 +100,9 @@ def find_turning_points(freq_mhz: FloatArray, dtb_mk: FloatArray,
     func : callable, optional
         ``func(freq_mhz (m,)) -> dtb_mk (m,)``; when given, each extremum is refined to
         ~1e-6 MHz by a bounded scalar search between its neighbouring samples, otherwise
-        by a parabola through three samples.
+        by a parabola through three samples. A ``func`` with a method
+        ``extremum(lo, hi, sign) -> (nu, dtb)`` (sign +1: minimum, -1: maximum), such as
+        :class:`~eorinfer.signal.spline.PiecewiseCubic`, is refined by that method instead.
 
     Returns
     -------

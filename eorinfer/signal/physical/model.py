@@ -7,7 +7,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from eorinfer._typing import FloatArray
 from eorinfer.errors import ConfigError
@@ -36,6 +35,7 @@ from eorinfer.signal.physical.solver import (
 from eorinfer.signal.physical.sources import SourceModel
 from eorinfer.signal.recombination import dark_ages_history
 from eorinfer.signal.spin import collisional_coupling, delta_tb, lya_coupling
+from eorinfer.signal.spline import PiecewiseCubic
 from eorinfer.signal.turning import find_turning_points
 
 PARAMETERISATIONS = ("direct", "xi")
@@ -294,14 +294,20 @@ class PhysicalModel(SignalModel):
             raise ConfigError("freq_mhz", float(np.max(freq_mhz)),
                               f"frequencies <= {self.nu_max_mhz:.3f} MHz (z >= z_final = "
                               f"{self.z_final}); lower z_final to go higher")
-        xi = self.xi(theta)
-        state = self.solve_state(xi)
+        if theta.shape[0] == 1:  # share the integration with turning_points, tau_e, ...
+            xi, state = self._cached_state(theta[0])
+        else:
+            xi = self.xi(theta)
+            state = self.solve_state(xi)
         return self._observables(z, xi, state)["dtb"].T
 
     # --- full evaluation ---------------------------------------------------------------------
     def _single_state(self, theta: FloatArray) -> tuple[FloatArray, State]:
-        theta = self._as_theta(theta)
-        key = theta.tobytes() + self.method.encode()
+        return self._cached_state(self._as_theta(theta))
+
+    def _cached_state(self, theta: FloatArray) -> tuple[FloatArray, State]:
+        """xi (1, 4) and state of one parameter vector (n_param,); the last one is kept."""
+        key = np.asarray(theta, dtype=float).tobytes() + self.method.encode()
         xi = self.xi(theta)
         if self._cache is None or self._cache[0] != key:
             self._cache = (key, self.solve_state(xi))
@@ -335,13 +341,14 @@ class PhysicalModel(SignalModel):
 
         delta T_b is computed exactly at the integration nodes and interpolated with a cubic
         spline in frequency (linear interpolation of the state would pin the flat trough to
-        nodes); extrema are found on a 0.02 MHz grid and refined by a bounded search.
+        nodes); extrema are found on a 0.02 MHz grid and refined exactly on the spline (zeros
+        of its derivative, :meth:`~eorinfer.signal.spline.PiecewiseCubic.extremum`).
         Missing points are None.
         """
         xi, state = self._single_state(theta)
         nu_nodes = z_to_freq(state.z)  # ascending (z decreasing)
         dtb_nodes = self._observables(state.z, xi, state)["dtb"][:, 0]
-        spline = CubicSpline(nu_nodes, dtb_nodes)
+        spline = PiecewiseCubic.not_a_knot(nu_nodes, dtb_nodes)
         nu_lo, nu_hi = float(nu_nodes[0]), float(nu_nodes[-1])
         grid = np.linspace(nu_lo, nu_hi, int(math.ceil((nu_hi - nu_lo) / 0.02)) + 1)
         return find_turning_points(grid, spline(grid), spline)

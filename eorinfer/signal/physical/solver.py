@@ -23,7 +23,6 @@ from functools import lru_cache
 from typing import Any
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from eorinfer._typing import FloatArray
 from eorinfer.signal.cosmology import E_HI_EV, K_BOLTZ, Cosmology
@@ -366,6 +365,8 @@ def integrate_reference(conv: Convention, cosmo: Cosmology, sources: SourceModel
     -------
     State
     """
+    from scipy.integrate import solve_ivp  # lazy: the fast method does not need scipy
+
     q0, x0, tk0, delta = initial_state(conv, cosmo.y_he, t_k0, x_e0)
     xi2 = np.asarray(xi, dtype=float)[None, :]
     y_he = cosmo.y_he
