@@ -6,11 +6,12 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from eorinfer.config import AnalysisConfig, load_config
+if TYPE_CHECKING:  # eorinfer.config loads every section (~0.1 s): commands import it on use
+    from eorinfer.config import AnalysisConfig
 
 
 def add_config_arguments(parser: argparse.ArgumentParser, *, config_required: bool = False,
@@ -35,6 +36,8 @@ def add_config_arguments(parser: argparse.ArgumentParser, *, config_required: bo
 
 def config_from_args(args: argparse.Namespace) -> AnalysisConfig:
     """Load the configuration named by ``args.config`` with ``args.overrides`` applied."""
+    from eorinfer.config import load_config
+
     return load_config(args.config, list(args.overrides))
 
 

@@ -7,12 +7,14 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from eorinfer._typing import FloatArray
-from eorinfer.config.models import SignalConfig
 from eorinfer.errors import ConfigError
 from eorinfer.signal.base import SignalModel
+
+if TYPE_CHECKING:  # importing eorinfer.config loads every section (~0.1 s): annotation only
+    from eorinfer.config.models import SignalConfig
 
 SIGNAL_MODELS = ("physical", "tanh", "gaussian", "flattened_gaussian", "none")
 """Names accepted by :func:`get_signal_model`."""

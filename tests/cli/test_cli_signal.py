@@ -150,3 +150,35 @@ def test_signal_command_imports_only_its_own_module():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     assert "HEAVY [] 0" in out.stderr
+
+
+def test_physical_from_the_disk_cache_imports_no_scipy_and_gives_the_same_numbers(tmp_path):
+    """A second `eorinfer signal --model physical` reads the tables from the cache: the same
+    numbers bit for bit as the first (cold) run and no scipy, matplotlib or xarray import."""
+    import json as _json_mod
+    import os
+    import subprocess
+    import sys
+
+    try:
+        get_signal_model("physical")
+    except ConfigError:
+        pytest.skip("physical model not available in this tree")
+    env = {**os.environ, "EORINFER_CACHE": str(tmp_path)}
+    env.pop("EORINFER_NO_CACHE", None)
+    code = ("import sys; from eorinfer.cli import main; "
+            "rc = main(['signal', '--model', 'physical', '--json']); "
+            "heavy = sorted({m.split('.')[0] for m in sys.modules} & {'scipy', 'matplotlib', "
+            "'xarray', 'healpy', 'astropy', 'arviz'} | ({'eorinfer.config'} & set(sys.modules)));"
+            " "
+            "print('HEAVY', heavy, rc, file=sys.stderr)")
+    runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           check=True, env=env) for _ in range(2)]
+    cold, warm = (_json_mod.loads(r.stdout) for r in runs)
+    assert sorted(p.name.split("-")[0] for p in (tmp_path / "signal").glob("*.npz")) == [
+        "dark", "hmf"]
+    assert "HEAVY [] 0" in runs[1].stderr, runs[1].stderr
+    assert "scipy" in runs[0].stderr  # the cold run built the tables (solve_ivp)
+    assert warm["dtb_mk"] == cold["dtb_mk"] and warm["tau_e"] == cold["tau_e"]
+    assert warm["turning_points"] == cold["turning_points"]
+    assert -140.0 < warm["turning_points"]["C"][1] < -120.0  # the default ARES-like trough
