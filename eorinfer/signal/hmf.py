@@ -297,10 +297,10 @@ class HMFTables:
             raise ConfigError("kind", kind, "one of total, fixed_mass, ares")
         lnm1, dlnm_dz, lnd, dlnd_dz = self._zfactors(np.asarray(z, dtype=float))
         lnm = lnm1 + 1.5 * np.log(t_min)
-        lnsig = self._lnsigma(lnm)
+        lnsig, dlnsig_dlnm = self._lnsigma.with_derivative(lnm)
         nu = DELTA_C / np.exp(lnsig + lnd)
         # d nu / dz = nu [-dlnD/dz - (dln sigma / dln M)(dln M_min / dz) x weight]
-        dnu_dz = nu * (-dlnd_dz - weight * self._lnsigma(lnm, 1) * dlnm_dz)
+        dnu_dz = nu * (-dlnd_dz - weight * dlnsig_dlnm * dlnm_dz)
         return -multiplicity(nu, self.model) * dnu_dz
 
 

@@ -76,17 +76,29 @@ class PiecewiseCubic:
         c[3] = y[:-1]
         return cls(x=x, c=c)
 
+    def _piece(self, u: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Piece index (n - 1 pieces, ends extended) and local coordinate of each u."""
+        # searching the interior breakpoints gives the clipped index of the piece directly
+        i = np.searchsorted(self.x[1:-1], u, side="right")
+        return i, u - self.x[i]
+
     def __call__(self, u: FloatArray | float, nu: int = 0) -> FloatArray:
         """Value (``nu = 0``) or first derivative (``nu = 1``) at ``u`` (any shape)."""
         u = np.asarray(u, dtype=float)
-        i = np.clip(np.searchsorted(self.x, u, side="right") - 1, 0, self.x.size - 2)
-        t = u - self.x[i]
+        i, t = self._piece(u)
         c0, c1, c2, c3 = self.c[:, i]
         if nu == 0:
             return ((c0 * t + c1) * t + c2) * t + c3
         if nu == 1:
             return (3.0 * c0 * t + 2.0 * c1) * t + c2
         raise ConfigError("nu", nu, "0 (value) or 1 (first derivative)")
+
+    def with_derivative(self, u: FloatArray | float) -> tuple[FloatArray, FloatArray]:
+        """Value and first derivative at ``u`` (one search for both)."""
+        u = np.asarray(u, dtype=float)
+        i, t = self._piece(u)
+        c0, c1, c2, c3 = self.c[:, i]
+        return ((c0 * t + c1) * t + c2) * t + c3, (3.0 * c0 * t + 2.0 * c1) * t + c2
 
     def extremum(self, lo: float, hi: float, sign: float) -> tuple[float, float]:
         """Exact minimum (``sign = +1``) or maximum (``sign = -1``) on [lo, hi].
@@ -105,8 +117,8 @@ class PiecewiseCubic:
         -------
         (u, f(u)) : tuple of float
         """
-        first = int(np.clip(np.searchsorted(self.x, lo, side="right") - 1, 0, self.x.size - 2))
-        last = int(np.clip(np.searchsorted(self.x, hi, side="right") - 1, 0, self.x.size - 2))
+        first = int(self._piece(np.asarray(float(lo)))[0])
+        last = int(self._piece(np.asarray(float(hi)))[0])
         cands = [float(lo), float(hi)]
         for i in range(first, last + 1):
             a, b, cc = 3.0 * self.c[0, i], 2.0 * self.c[1, i], self.c[2, i]
