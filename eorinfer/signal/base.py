@@ -9,6 +9,7 @@ has them.
 
 from __future__ import annotations
 
+import operator
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -146,14 +147,17 @@ class SignalModel(ABC):
                 spec.check(float(value), field_prefix)
 
     def _domain(self) -> tuple[FloatArray, FloatArray]:
-        """Closed bounds (open ones moved inward by one ulp), cached per ``params`` tuple."""
+        """Closed bounds (open ones moved inward by one ulp), cached per ``params`` tuple.
+
+        The cache also holds the bounds as Python lists (for the one-vector check).
+        """
         cache = getattr(self, "_domain_cache", None)
         if cache is None or cache[0] is not self.params:
             lo = np.array([np.nextafter(p.lower, np.inf) if p.open_lower else p.lower
                            for p in self.params], dtype=float)
             hi = np.array([np.nextafter(p.upper, -np.inf) if p.open_upper else p.upper
                            for p in self.params], dtype=float)
-            cache = (self.params, lo, hi, list(zip(lo.tolist(), hi.tolist())))
+            cache = (self.params, lo, hi, lo.tolist(), hi.tolist())
             self._domain_cache = cache
         return cache[1], cache[2]
 
@@ -161,21 +165,46 @@ class SignalModel(ABC):
         """Fast domain check of a (n_batch, n_param) batch; raises for the first bad value."""
         lo, hi = self._domain()
         if theta.shape[0] == 1:
-            ok = all(a <= v <= b for v, (a, b) in zip(theta[0].tolist(), self._domain_cache[3]))
+            row = theta[0].tolist()
+            cache = self._domain_cache
+            ok = all(map(operator.le, cache[3], row)) and all(map(operator.le, row, cache[4]))
         else:
             ok = bool(((theta >= lo) & (theta <= hi)).all())
         if ok:
             return
         bad = ~((theta >= lo) & (theta <= hi))
-        row, col = np.argwhere(bad)[0]
-        self.params[col].check(float(theta[row, col]), field_prefix)
+        row_i, col = np.argwhere(bad)[0]
+        self.params[col].check(float(theta[row_i, col]), field_prefix)
         raise ConfigError(f"{field_prefix}.{self.params[col].name}",  # pragma: no cover
-                          float(theta[row, col]), "a finite value")
+                          float(theta[row_i, col]), "a finite value")
+
+    def _check_theta(self, theta: FloatArray) -> None:
+        """Shape and physical domain of theta (n_param,) or (n_batch, n_param).
+
+        The one-vector case (the common one) compares Python floats with the cached bounds,
+        which is several times cheaper than array comparisons; NaN fails both comparisons.
+        """
+        n = len(self.params)
+        if theta.ndim == 1 and theta.shape[0] == n:
+            cache = getattr(self, "_domain_cache", None)
+            if cache is None or cache[0] is not self.params:
+                self._domain()
+                cache = self._domain_cache
+            row = theta.tolist()
+            if all(map(operator.le, cache[3], row)) and all(map(operator.le, row, cache[4])):
+                return
+            self._check_batch(theta[None, :])
+        elif theta.ndim == 2 and theta.shape[1] == n:
+            self._check_batch(theta)
+        else:
+            raise InputError(f"the {self.name!r} model takes theta of shape "
+                             f"({n},) or (n_batch, {n}) [{', '.join(self.param_names)}]; "
+                             f"got {theta.shape}")
 
     def _check_freq(self, freq: FloatArray) -> None:
         """Frequencies must be a 1-D array of finite values > 0 MHz (last good grid cached)."""
-        key = (freq.shape, freq.tobytes())
-        if key == getattr(self, "_freq_ok", None):
+        key = freq.tobytes()
+        if freq.ndim == 1 and key == getattr(self, "_freq_ok", None):
             return
         if freq.ndim != 1:
             raise InputError(f"freq_mhz must be 1-D, got shape {freq.shape}")
@@ -211,17 +240,12 @@ class SignalModel(ABC):
         """
         freq = np.asarray(freq_mhz, dtype=float)
         theta = np.asarray(theta, dtype=float)
-        single = theta.ndim == 1
-        batch = theta[None, :] if single else theta
         if check:
             self._check_freq(freq)
-            if batch.ndim != 2 or batch.shape[1] != len(self.params):
-                raise InputError(f"the {self.name!r} model takes theta of shape "
-                                 f"({len(self.params)},) or (n_batch, {len(self.params)}) "
-                                 f"[{', '.join(self.param_names)}]; got {theta.shape}")
-            self._check_batch(batch)
-        out = self._dtb(freq, batch)
-        return out[0] if single else out
+            self._check_theta(theta)
+        if theta.ndim == 1:
+            return self._dtb(freq, theta[None, :])[0]
+        return self._dtb(freq, theta)
 
     @abstractmethod
     def _dtb(self, freq_mhz: FloatArray, theta: FloatArray) -> FloatArray:

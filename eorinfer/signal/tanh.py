@@ -18,7 +18,11 @@ batch of parameter vectors is evaluated in one vectorised pass. The algebra used
 
     1 - T_gamma/T_S = x_tot (1 - T_gamma/T_K) / (1 + x_tot),  x_tot = x_c + x_alpha,
 
-which is exact (T_S is never near ARES's 1e10 K cap for T_K <= 1e9 K).
+which is exact (T_S is never near ARES's 1e10 K cap for T_K <= 1e9 K). Two kernels implement
+it: numpy (always available; call-overhead bound at ~1-2 us per array operation) and the
+optional compiled extension ``eorinfer.signal._tanh_c`` (``_tanh_c.c``, built by setup.py when
+a C compiler is present), which evaluates the same algebra channel by channel in one call.
+:data:`KERNEL` says which one :class:`TanhModel` uses by default.
 :func:`tanh_reference` is the straightforward per-channel implementation through
 :func:`eorinfer.signal.spin.delta_tb`, kept for tests and the benchmark.
 
@@ -30,9 +34,12 @@ Mirocha J., Harker G. J. A., Burns J. O., 2015, ApJ 813, 11.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import os
+from collections.abc import Callable, Mapping
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from eorinfer._typing import FloatArray
 from eorinfer.errors import ConfigError
@@ -55,6 +62,19 @@ from eorinfer.signal.spin import (
     lya_coupling_constant,
     saturated_amplitude,
 )
+
+try:
+    from eorinfer.signal import _tanh_c  # the optional compiled kernel (setup.py)
+except ImportError:  # pragma: no cover - depends on the build
+    _tanh_c = None
+
+C_AVAILABLE: bool = _tanh_c is not None
+"""Whether the compiled kernel ``eorinfer.signal._tanh_c`` is built and importable."""
+
+KERNEL: str = ("c" if C_AVAILABLE and os.environ.get("EORINFER_PURE_PYTHON", "") in ("", "0")
+               else "numpy")
+"""Default kernel of :class:`TanhModel`: "c" when built, "numpy" without it or when the
+environment sets ``EORINFER_PURE_PYTHON=1`` (read at import)."""
 
 _POS = {"lower": 0.0, "open_lower": True}
 TANH_PARAMS = (
@@ -95,73 +115,140 @@ def _check_intrinsic(nu: FloatArray) -> None:
                           "for the tanh model (z in [0, 1700])")
 
 
-class _Grid:
-    """Theta-independent quantities on one frequency grid (arrays broadcastable to (B, F))."""
+def _kappa_tables() -> tuple[FloatArray, NDArray[np.complex128], FloatArray]:
+    """Both collision-rate tables on the union of their temperature grids.
 
-    __slots__ = ("z", "z3", "tg", "tgas", "a_hh", "a_eh", "c_alpha", "amp", "amp_tg")
+    Each rate is resampled on the union grid with np.interp (so it is held constant beyond its
+    own table ends); as both are piecewise linear with knots on that grid, one interpolation
+    of ``kappa_HH + 1j kappa_eH`` reproduces both interpolants, clamping included.
+
+    Returns
+    -------
+    t_k : ndarray, shape (N,)
+        Union temperature grid, K.
+    rates : ndarray of complex, shape (N,)
+        kappa_HH + 1j kappa_eH, cm^3 s^-1.
+    table : ndarray, shape (5, N)
+        The compiled kernel's table: rows T, kappa_HH, kappa_eH and their slopes per
+        interval (the last column of the slopes is 0 and unused).
+    """
+    t_k = np.union1d(KAPPA_HH_T, KAPPA_EH_T)
+    hh = np.interp(t_k, KAPPA_HH_T, KAPPA_HH)
+    eh = np.interp(t_k, KAPPA_EH_T, KAPPA_EH)
+    slopes = np.zeros((2, t_k.size))
+    slopes[:, :-1] = np.diff(np.stack([hh, eh]), axis=1) / np.diff(t_k)
+    table = np.ascontiguousarray(np.vstack([t_k, hh, eh, slopes]))
+    return t_k, hh + 1j * eh, table
+
+
+_KAPPA_T, _KAPPA_C, _KAPPA_TABLE = _kappa_tables()
+_CLIP = np.array(700.0)  # largest exponent of the steps (S < 1e-304 beyond)
+_ONE = np.array(1.0)
+
+
+class _Grid:
+    """Theta-independent quantities on one frequency grid (arrays broadcastable to (B, F)).
+
+    ``packed`` holds, C-contiguous with shape (7, n_freq), the rows the compiled kernel reads:
+    z, T_gas, a_hh, a_eh, c_alpha, amp, amp T_gamma.
+    """
+
+    __slots__ = ("z", "zaug", "off3", "tg", "tgas", "a_hh", "a_eh", "a_c", "c_alpha", "amp",
+                 "amp_tg", "packed")
 
     def __init__(self, nu: FloatArray, cosmo: Cosmology) -> None:
         _check_intrinsic(nu)
         hist = dark_ages_history(cosmo)
         z = freq_to_z(nu)
         self.z = z
-        self.z3 = np.tile(z, (3, 1))  # one row per step (J_alpha, T_K, x_i)
+        self.zaug = np.stack([z, np.ones_like(z)])  # (2, F): [k, c] @ zaug = k z + c
         self.tg = cosmo.T_gamma(z)
         self.tgas = hist.T_gas(z)
+        # added to the three steps: J_alpha + 0, T_K = step + T_gas, 1 - x_i = 1 - step
+        self.off3 = np.stack([np.zeros_like(z), self.tgas, np.ones_like(z)])
         # x_c = a_hh kappa_HH(T_K) + a_eh kappa_eH(T_K)  (x_HII = 0, n_e = x_e,rec n_H)
         self.a_hh = (collisional_coupling(z, 1.0, cosmo.n_H(z), 0.0, cosmo)
                      / np.interp(1.0, KAPPA_HH_T, KAPPA_HH))
         self.a_eh = self.a_hh * hist.x_e(z)
+        self.a_c = self.a_hh - 1j * self.a_eh  # x_c = Re[a_c (kappa_HH + 1j kappa_eH)]
         # x_alpha = c_alpha * J0 S_J  (J0 in J21)
         self.c_alpha = lya_coupling_constant(cosmo) * J21_PHOTON / (1.0 + z)
         self.amp = saturated_amplitude(z, cosmo)
         self.amp_tg = self.amp * self.tg
+        self.packed = np.ascontiguousarray(np.stack(
+            [z, self.tgas, self.a_hh, self.a_eh, self.c_alpha, self.amp, self.amp_tg]),
+            dtype=np.float64)
 
 
 def _dtb_on_grid(g: _Grid, theta: FloatArray) -> FloatArray:
     """delta T_b (mK), shape (n_batch, n_freq), of the nine physical parameters.
 
-    The three steps are evaluated together as amp / (1 + exp(2 (z - z0) / dz)), which equals
-    amp [1 + tanh((z0 - z)/dz)] / 2 and is cheaper than tanh; the exponent is clipped at 700
-    (S < 1e-304) to stay finite.
+    The three steps are evaluated together as amp / (1 + exp(min(k z + c, 700))) with
+    k = 2/dz and c = -z0 k, which equals amp [1 + tanh((z0 - z)/dz)] / 2 (S < 1e-304 where
+    the exponent is clipped) and is cheaper than tanh.
     """
     v = theta[:, :9].reshape(-1, 3, 3)  # rows: (J0, zJ, dzJ), (T0, zT, dzT), (x0, zx, dzx)
-    arg = (g.z - v[:, :, 1:2]) * (2.0 / v[:, :, 2:3])
-    np.minimum(arg, 700.0, out=arg)
+    k = 2.0 / v[:, :, 2:3]
+    arg = g.z * k
+    arg -= v[:, :, 1:2] * k
+    np.minimum(arg, _CLIP, out=arg)
     np.exp(arg, out=arg)
     arg += 1.0
     s = v[:, :, 0:1] / arg  # J_alpha [J21], T_K step [K], x_i
     t_k = s[:, 1] + g.tgas
-    flat = t_k.ravel()
-    x_tot = (g.a_hh * np.interp(flat, KAPPA_HH_T, KAPPA_HH).reshape(t_k.shape)
-             + g.a_eh * np.interp(flat, KAPPA_EH_T, KAPPA_EH).reshape(t_k.shape)
-             + g.c_alpha * s[:, 0])
-    # amp (1 - x_i) (1 - T_gamma/T_K) x_tot / (1 + x_tot)
+    x_c = (g.a_c * np.interp(t_k.ravel(), _KAPPA_T, _KAPPA_C).reshape(t_k.shape)).real
+    x_tot = x_c + g.c_alpha * s[:, 0]
+    # amp (1 - T_gamma/T_K) (1 - x_i) x_tot / (1 + x_tot)
     return (g.amp - g.amp_tg / t_k) * (1.0 - s[:, 2]) * (x_tot / (1.0 + x_tot))
 
 
 def _dtb_single(g: _Grid, theta: FloatArray) -> FloatArray:
     """delta T_b (mK), shape (n_freq,), for one parameter vector ``theta`` (n_param,).
 
-    Written to minimise the number of array operations (each costs ~1 us at 61 channels):
-    the three steps are evaluated in one (3, n_freq) pass as amp / (1 + exp(2 (z - z0)/dz)),
-    equal to amp [1 + tanh((z0 - z)/dz)] / 2, with the exponent clipped at 700.
+    The same algebra as :func:`_dtb_on_grid`, written with as few array operations as possible
+    (each costs ~1-2 us at 61 channels): the exponents of the three steps come from one
+    (3, 2) @ (2, F) product, the offsets T_gas (in T_K) and 1 (in 1 - x_i) from one addition,
+    and both collision rates from one complex interpolation. Constants are 0-d arrays, which
+    numpy combines faster than Python floats.
     """
-    k = 2.0 / theta[2:9:3, None]
-    e = np.exp(np.minimum((g.z3 - theta[1:9:3, None]) * k, 700.0))
-    e += 1.0
-    s = theta[0:9:3, None] / e  # J_alpha [J21], T_K step [K], x_i
-    t_k = s[1] + g.tgas
-    x_tot = (g.a_hh * np.interp(t_k, KAPPA_HH_T, KAPPA_HH)
-             + g.a_eh * np.interp(t_k, KAPPA_EH_T, KAPPA_EH) + g.c_alpha * s[0])
-    return (g.amp - g.amp_tg / t_k) * (1.0 - s[2]) * (x_tot / (1.0 + x_tot))
+    j0, zj, dzj, t0, zt, dzt, x0, zx, dzx = theta[:9].tolist()
+    if not (dzj > 0.0 and dzt > 0.0 and dzx > 0.0):  # unchecked input: numpy's inf / nan
+        return _dtb_on_grid(g, theta[None, :])[0]
+    kj, kt, kx = 2.0 / dzj, 2.0 / dzt, 2.0 / dzx
+    e = np.dot(np.array([kj, -zj * kj, kt, -zt * kt, kx, -zx * kx]).reshape(3, 2), g.zaug)
+    np.minimum(e, _CLIP, out=e)
+    np.exp(e, out=e)
+    np.add(e, _ONE, out=e)
+    s = np.divide(np.array([[j0], [t0], [-x0]]), e, out=e)
+    s += g.off3  # J_alpha [J21], T_K [K], 1 - x_i
+    t_k = s[1]
+    x_tot = (g.a_c * np.interp(t_k, _KAPPA_T, _KAPPA_C)).real + g.c_alpha * s[0]
+    return (g.amp - g.amp_tg / t_k) * s[2] * (x_tot / np.add(x_tot, _ONE))
 
 
-def _dtb_fast(g: _Grid, theta: FloatArray) -> FloatArray:
-    """One vector: the 1-D path (fewer broadcast dimensions, faster); else the batch path."""
-    if theta.shape[0] == 1:
+def _dtb_numpy(g: _Grid, theta: FloatArray) -> FloatArray:
+    """numpy kernel, theta (n_batch, n_param) -> (n_batch, n_freq) mK."""
+    if theta.shape[0] == 1:  # the 1-D path: fewer broadcast dimensions, faster
         return _dtb_single(g, theta[0])[None, :]
     return _dtb_on_grid(g, theta)
+
+
+def _dtb_c(g: _Grid, theta: FloatArray) -> FloatArray:
+    """Compiled kernel, theta (n_batch, n_param) float64 -> (n_batch, n_freq) mK."""
+    out = np.empty((theta.shape[0], g.z.size))
+    _tanh_c.dtb(g.packed, _KAPPA_TABLE, theta, out)  # type: ignore[union-attr]
+    return out
+
+
+def _resolve_kernel(kernel: str | None) -> str:
+    """The kernel a model uses: ``kernel``, else :data:`KERNEL`; 'c' needs the extension."""
+    name = KERNEL if kernel is None else kernel
+    if name not in ("c", "numpy"):
+        raise ConfigError("signal.kernel", name, "'c' or 'numpy' (or None for the default)")
+    if name == "c" and _tanh_c is None:
+        raise ConfigError("signal.kernel", name, "'numpy': the compiled kernel "
+                          "eorinfer.signal._tanh_c is not built (reinstall with a C compiler)")
+    return name
 
 
 class TanhModel(SignalModel):
@@ -173,6 +260,9 @@ class TanhModel(SignalModel):
         Add ``s_T``, ``b_T`` (mK), ``s_nu``, ``b_nu`` (MHz) after the nine physical parameters.
     cosmology : Cosmology, optional
         Background cosmology (default: ARES 'user' values).
+    kernel : {"c", "numpy"}, optional
+        Evaluation kernel; None takes :data:`KERNEL` ("c" when the compiled extension is
+        built, unless ``EORINFER_PURE_PYTHON=1``). Both give the same numbers (to ~1e-14).
 
     Notes
     -----
@@ -181,11 +271,23 @@ class TanhModel(SignalModel):
 
     name = "tanh"
 
-    def __init__(self, nuisance: bool = False, cosmology: Cosmology | None = None) -> None:
+    def __init__(self, nuisance: bool = False, cosmology: Cosmology | None = None,
+                 kernel: str | None = None) -> None:
         self.nuisance = bool(nuisance)
         self.cosmology = DEFAULT_COSMOLOGY if cosmology is None else cosmology
         self.params = TANH_PARAMS + (NUISANCE_PARAMS if self.nuisance else ())
+        self.kernel = _resolve_kernel(kernel)
+        self._kern = _dtb_c if self.kernel == "c" else _dtb_numpy
         self._cache: dict[bytes, _Grid] = {}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        # a pickle made where the extension is built may be loaded where it is not
+        kernel = state.get("kernel", KERNEL)
+        if kernel == "c" and _tanh_c is None:
+            kernel = "numpy"
+        state["kernel"] = kernel
+        state["_kern"] = _dtb_c if kernel == "c" else _dtb_numpy
+        self.__dict__.update(state)
 
     def _grid(self, freq_mhz: FloatArray) -> _Grid:
         key = freq_mhz.tobytes()
@@ -198,16 +300,39 @@ class TanhModel(SignalModel):
 
     def _dtb(self, freq_mhz: FloatArray, theta: FloatArray) -> FloatArray:
         if not self.nuisance:
-            return _dtb_fast(self._grid(freq_mhz), theta)
+            return self._kern(self._grid(freq_mhz), theta)
         s_t, b_t, s_nu, b_nu = (theta[:, i : i + 1] for i in range(9, 13))
         if np.all(s_nu == 1.0) and np.all(b_nu == 0.0):
-            dtb = _dtb_fast(self._grid(freq_mhz), theta)
+            dtb = self._kern(self._grid(freq_mhz), theta)
         else:
             nu = s_nu * freq_mhz[None, :] + b_nu
             dtb = np.empty_like(nu)
             for i in range(theta.shape[0]):
-                dtb[i] = _dtb_single(_Grid(nu[i], self.cosmology), theta[i])
+                dtb[i] = self._kern(_Grid(nu[i], self.cosmology), theta[i : i + 1])[0]
         return s_t * dtb + b_t
+
+    def dtb_adder(self, freq_mhz: FloatArray) -> Callable[[FloatArray, FloatArray, float], None]:
+        """An unchecked ``add(out, theta, scale)``: ``out += scale * delta T_b`` on a fixed grid.
+
+        For hot loops whose inputs are already validated (the sky model of the likelihood):
+        the frequency grid is checked and its cached quantities are bound once here.
+
+        Parameters
+        ----------
+        freq_mhz : ndarray, shape (n_freq,)
+            Observed frequencies in MHz.
+
+        Returns
+        -------
+        callable
+            ``add(out, theta, scale)`` with ``theta`` float64 of shape (n_param,) or
+            (n_batch, n_param) and ``out`` a C-contiguous float64 array of shape (n_freq,) or
+            (n_batch, n_freq), updated in place (units of ``out``: ``scale`` mK). It pickles
+            (as this model's ``dtb_adder(freq_mhz)``) for process pools.
+        """
+        freq = np.asarray(freq_mhz, dtype=float)
+        self._check_freq(freq)
+        return _TanhAdder(self, freq)
 
     def tau_e(self, theta: FloatArray) -> float:
         """Thomson optical depth of the tanh ionization history.
@@ -238,6 +363,35 @@ class TanhModel(SignalModel):
         t_s, _ = delta_tb(z, t_k, j_a * J21_PHOTON, x_HII=0.0, x_e=x_e, x_ion=q, cosmo=c)
         return {"z": z, "J_alpha": j_a, "T_K": t_k, "T_S": t_s, "T_gamma": c.T_gamma(z),
                 "T_gas": t_gas, "Q": q, "x_e": x_e}
+
+
+class _TanhAdder:
+    """``add(out, theta, scale)`` of :meth:`TanhModel.dtb_adder` (picklable)."""
+
+    __slots__ = ("model", "freq", "_grid", "_packed", "_c")
+
+    def __init__(self, model: TanhModel, freq: FloatArray) -> None:
+        self.model = model
+        self.freq = freq
+        self._grid = None if model.nuisance else model._grid(freq)
+        self._packed = None if self._grid is None else self._grid.packed
+        use_c = model.kernel == "c" and self._grid is not None
+        self._c = _tanh_c.dtb if use_c else None  # type: ignore[union-attr]
+
+    def __call__(self, out: FloatArray, theta: FloatArray, scale: float) -> None:
+        """out += scale * delta T_b(theta); shapes as in :meth:`TanhModel.dtb_adder`."""
+        if self._c is not None:
+            self._c(self._packed, _KAPPA_TABLE, theta, out, scale, True)
+        elif self._grid is None:  # nuisance parameters: the general path
+            out += scale * self.model._dtb(self.freq, theta.reshape(-1, theta.shape[-1])
+                                           ).reshape(out.shape)
+        elif theta.ndim == 1:
+            out += scale * _dtb_single(self._grid, theta)
+        else:
+            out += scale * _dtb_numpy(self._grid, theta)
+
+    def __reduce__(self) -> tuple[Any, tuple[FloatArray]]:
+        return (self.model.dtb_adder, (self.freq,))
 
 
 def tanh_reference(freq_mhz: FloatArray, theta: FloatArray | Mapping[str, float],
