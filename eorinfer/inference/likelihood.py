@@ -27,6 +27,7 @@ from eorinfer._typing import FloatArray
 from eorinfer.errors import ConfigError, InputError
 
 LN2PI = math.log(2.0 * math.pi)
+_F8 = np.dtype(np.float64)
 
 
 class Likelihood(Protocol):
@@ -106,23 +107,33 @@ class GaussianLikelihood:
         self._const = -0.5 * self.t_obs_k.size * LN2PI - float(np.sum(np.log(self.sigma_k)))
         self._const_rel = -0.5 * self.t_obs_k.size * LN2PI - float(np.sum(np.log(self.rel_noise)))
         self._model_is_batch = True
+        self._fixed_sigma = temperature == "data"
 
     def log_likelihood(self, theta: FloatArray) -> FloatArray | float:
-        """ln L, theta shape (n_param,) -> float or (B, n_param) -> (B,)."""
-        th = theta if isinstance(theta, np.ndarray) else np.asarray(theta, dtype=float)
+        """ln L, theta shape (n_param,) -> float or (B, n_param) -> (B,).
+
+        The one-vector path is written for samplers (1e5-1e6 calls with arrays they made):
+        no copies of theta, attributes bound once, scalar arithmetic in Python floats. The
+        model checks the shape of theta; its values are the prior's business.
+        """
+        th = theta if type(theta) is np.ndarray and theta.dtype is _F8 else np.asarray(
+            theta, dtype=float)
         if th.ndim == 1:  # fast path: no batch bookkeeping
             t1 = self.model(th)  # type: ignore[operator]
-            if self.temperature == "data":
-                z1 = (self.t_obs_k - t1) * self._inv_sigma
-                v = self._const - 0.5 * float(z1 @ z1)
+            if self._fixed_sigma:
+                z1 = self.t_obs_k - t1
+                z1 *= self._inv_sigma
+                v = self._const - 0.5 * float(np.dot(z1, z1))
             else:
-                if not np.all(t1 > 0):
-                    return -np.inf
-                z1 = (self.t_obs_k / t1 - 1.0) * self._inv_rel
-                v = self._const_rel - 0.5 * float(z1 @ z1) - float(np.sum(np.log(t1)))
-            return v if np.isfinite(v) else -np.inf
+                if not (t1 > 0).all():
+                    return -math.inf
+                z1 = self.t_obs_k / t1
+                z1 -= 1.0
+                z1 *= self._inv_rel
+                v = self._const_rel - 0.5 * float(np.dot(z1, z1)) - float(np.log(t1).sum())
+            return v if math.isfinite(v) else -math.inf
         t_model = self.model(th)  # type: ignore[operator]
-        if self.temperature == "data":
+        if self._fixed_sigma:
             z = (self.t_obs_k - t_model) * self._inv_sigma
             out = self._const - 0.5 * np.einsum("bf,bf->b", z, z)
         else:

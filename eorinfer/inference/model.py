@@ -14,13 +14,15 @@ Foreground families
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from eorinfer._typing import FloatArray, SpectralModel
-from eorinfer.errors import ConfigError
+from eorinfer.errors import ConfigError, InputError
 from eorinfer.foreground.logpoly import logpoly_design_matrix
+
+_F8 = np.dtype(np.float64)
 
 
 class ForegroundBasis:
@@ -67,9 +69,9 @@ class ForegroundBasis:
         return tuple(f"a{i}" for i in range(self.degree + 1))
 
     def __call__(self, coeffs: FloatArray) -> FloatArray:
-        """T_fg in K, coeffs shape (..., n + 1) -> (..., n_freq)."""
-        lin = np.asarray(coeffs, float) @ self._matrix_t
-        return lin if self.family == "linlog" else np.exp(lin)
+        """T_fg in K, coeffs shape (..., n + 1) -> (..., n_freq) (a new C-contiguous array)."""
+        lin = np.dot(coeffs, self._matrix_t)  # np.dot: less call overhead than @ here
+        return lin if self.family == "linlog" else np.exp(lin, out=lin)
 
     def least_squares(self, t_k: FloatArray, sigma_k: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Weighted least-squares coefficients and their covariance for data ``t_k``.
@@ -103,6 +105,13 @@ class SkyModel:
         The foreground on the same grid.
     signal : SpectralModel or None
         21 cm model returning dT_b in **mK**; None for a foreground-only model.
+
+    Notes
+    -----
+    An evaluation is called 1e5-1e6 times by the samplers, whose priors already bound theta,
+    so it skips the signal model's per-call checks: a signal model offering
+    ``dtb_adder(freq_mhz)`` (the tanh model) adds 1e-3 dT_b to the foreground in place through
+    it, any other through its batch kernel ``_dtb`` when present, else its public call.
     """
 
     def __init__(self, freq_mhz: FloatArray, foreground: ForegroundBasis,
@@ -117,25 +126,58 @@ class SkyModel:
         self.signal_names: tuple[str, ...] = tuple(signal.param_names) if signal else ()
         self.n_signal = len(self.signal_names)
         self.param_names: tuple[str, ...] = self.signal_names + foreground.param_names
+        self._n_param = len(self.param_names)
         # Bypass the public wrapper's per-call checks when the model offers a batch kernel.
         self._sig = getattr(signal, "_dtb", None) if signal is not None else None
+        make_adder = getattr(signal, "dtb_adder", None) if signal is not None else None
+        self._adder: Callable[[FloatArray, FloatArray, float], None] | None = (
+            make_adder(self.freq_mhz) if make_adder is not None else None)
+
+    def _add_signal_k(self, out: FloatArray, phi: FloatArray) -> None:
+        """out += 1e-3 dT_21(phi) in K; phi (n_signal,) with out (n_freq,), or batched."""
+        if self._adder is not None:
+            self._adder(out, phi, 1e-3)
+        elif phi.ndim == 1:
+            out += self.signal_k(phi[None, :])[0]
+        else:
+            out += self.signal_k(phi)
 
     def signal_k(self, phi: FloatArray) -> FloatArray:
         """The 21 cm term in K, phi shape (B, n_signal) -> (B, n_freq)."""
         if self.signal is None:
             return np.zeros((phi.shape[0], self.freq_mhz.size))
+        if self._adder is not None:
+            out = np.zeros((phi.shape[0], self.freq_mhz.size))
+            self._adder(out, np.asarray(phi, dtype=float), 1e-3)
+            return out
         if self._sig is not None:
             return 1e-3 * self._sig(self.freq_mhz, phi)
         return 1e-3 * np.atleast_2d(self.signal(self.freq_mhz, phi))
 
     def __call__(self, theta: FloatArray) -> FloatArray:
-        """T(nu) in K, theta shape (B, n_param) -> (B, n_freq) (or (n_param,) -> (n_freq,))."""
-        th = theta if isinstance(theta, np.ndarray) else np.asarray(theta, float)
+        """T(nu) in K, theta shape (B, n_param) -> (B, n_freq) (or (n_param,) -> (n_freq,)).
+
+        Raises
+        ------
+        InputError
+            If the last axis of ``theta`` does not have ``n_param`` entries.
+        """
+        th = theta if type(theta) is np.ndarray and theta.dtype is _F8 else np.asarray(
+            theta, dtype=float)
+        ns = self.n_signal
+        if th.ndim > 2 or th.shape[-1:] != (self._n_param,):
+            raise InputError(f"the sky model takes theta of shape ({self._n_param},) or "
+                             f"(n_batch, {self._n_param}) [{', '.join(self.param_names)}]; "
+                             f"got {th.shape}")
         if th.ndim == 1:
-            ns = self.n_signal
-            fg = self.foreground(th[ns:])
-            return fg if ns == 0 else fg + self.signal_k(th[None, :ns])[0]
-        return self.foreground(th[:, self.n_signal:]) + self.signal_k(th[:, :self.n_signal])
+            t = self.foreground(th[ns:])
+            if ns:
+                self._add_signal_k(t, th[:ns])
+            return t
+        t = self.foreground(th[:, ns:])
+        if ns:
+            self._add_signal_k(t, th[:, :ns])
+        return t
 
     def split(self, names: Sequence[str]) -> tuple[list[int], list[int]]:
         """Indices of the signal and foreground entries of ``names``."""

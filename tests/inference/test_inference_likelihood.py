@@ -91,3 +91,88 @@ def test_bad_temperatures_are_rejected(bad):
     d[10] = bad
     with pytest.raises(InputError, match="MHz"):
         GaussianLikelihood(FREQ, d, sky, sigma_k=np.ones(FREQ.size))
+
+
+def _tanh_sky(kernel, freq=FREQ):
+    from eorinfer.signal.tanh import TanhModel
+
+    return SkyModel(freq, ForegroundBasis(freq, "logpoly", 7, 75.0), TanhModel(kernel=kernel))
+
+
+_TANH_KERNELS = [pytest.param("c", marks=pytest.mark.skipif(
+    not __import__("eorinfer.signal.tanh", fromlist=["C_AVAILABLE"]).C_AVAILABLE,
+    reason="compiled tanh kernel eorinfer.signal._tanh_c not built; numpy kernel tested")),
+    "numpy"]
+
+
+@pytest.mark.parametrize("kernel", _TANH_KERNELS)
+def test_tanh_sky_likelihood_is_the_normal_log_density(kernel, rng):
+    """61 channels, degree-7 logpoly + tanh (the benchmark's case), single and batched."""
+    from eorinfer.signal.tanh import tanh_reference
+
+    sky = _tanh_sky(kernel)
+    phi = np.array([10.0, 20.0, 3.0, 1000.0, 8.0, 4.0, 1.0, 10.0, 2.0])
+    a = np.r_[np.log(3000.0), -2.6, 0.01, 0.0, 0.0, 0.0, 0.0, 0.0]
+    theta = np.r_[phi, a]
+    t_ref = np.exp(sky.foreground.matrix @ a) + 1e-3 * tanh_reference(FREQ, phi)
+    np.testing.assert_allclose(sky(theta), t_ref, rtol=1e-14)
+    d, sig = _data(sky, theta, 2.7e-6, rng)
+    like = GaussianLikelihood(FREQ, d, sky, sigma_k=sig)
+    step = np.r_[[1.0, 1.0, 0.3, 100.0, 1.0, 0.3, 0.0, 1.0, 0.2], np.full(8, 1e-7)]
+    batch = theta + step * rng.standard_normal((6, theta.size))
+    expect = [stats.norm.logpdf(d, np.exp(sky.foreground.matrix @ b[9:])
+                                + 1e-3 * tanh_reference(FREQ, b[:9]), sig).sum() for b in batch]
+    # ln L ~ 1e2-1e3 is a sum of terms ~1e2: compare to 1e-7 in absolute terms
+    np.testing.assert_allclose(like(batch), expect, rtol=1e-12, atol=1e-7)
+    np.testing.assert_allclose([like(b) for b in batch], expect, rtol=1e-12, atol=1e-7)
+    assert isinstance(like(theta), float)
+    assert like(list(theta)) == like(theta)
+    rel = np.full(FREQ.size, 2.7e-6)
+    lm = GaussianLikelihood(FREQ, d, sky, rel_noise=rel, temperature="model")
+    t_b = sky(batch[1])
+    assert lm(batch[1]) == pytest.approx(stats.norm.logpdf(d, t_b, t_b * rel).sum(), abs=1e-7)
+    np.testing.assert_allclose(lm(batch)[1], lm(batch[1]), rtol=1e-12, atol=1e-7)
+
+
+def test_tanh_kernels_give_the_same_likelihood(rng):
+    from eorinfer.signal import tanh as tanh_mod
+
+    if not tanh_mod.C_AVAILABLE:
+        pytest.skip("compiled tanh kernel eorinfer.signal._tanh_c not built")
+    sky_c, sky_n = _tanh_sky("c"), _tanh_sky("numpy")
+    theta = np.r_[10.0, 20.0, 3.0, 1000.0, 8.0, 4.0, 1.0, 10.0, 2.0,
+                  np.log(3000.0), -2.6, 0.01, 0.0, 0.0, 0.0, 0.0, 0.0]
+    d, sig = _data(sky_n, theta, 2.7e-6, rng)
+    like_c = GaussianLikelihood(FREQ, d, sky_c, sigma_k=sig)
+    like_n = GaussianLikelihood(FREQ, d, sky_n, sigma_k=sig)
+    scale = np.r_[[5.0, 3.0, 1.0, 500.0, 3.0, 1.0, 0.0, 2.0, 0.5], np.zeros(8)]
+    batch = theta + scale * rng.standard_normal((50, theta.size))
+    batch[:, :9] = np.abs(batch[:, :9])
+    np.testing.assert_allclose(like_c(batch), like_n(batch), rtol=1e-12, atol=1e-7)
+    np.testing.assert_allclose([like_c(b) for b in batch], like_n(batch), rtol=1e-12,
+                               atol=1e-7)
+    np.testing.assert_allclose(sky_c.signal_k(batch[:, :9]), sky_n.signal_k(batch[:, :9]),
+                               rtol=1e-12, atol=1e-15)
+
+
+def test_sky_model_rejects_a_wrong_theta_length():
+    sky = _tanh_sky("numpy")
+    like = GaussianLikelihood(FREQ, np.full(FREQ.size, 1000.0), sky, sigma_k=np.ones(FREQ.size))
+    for bad in (np.ones(16), np.ones((3, 18)), np.ones((2, 2, 17))):
+        with pytest.raises(InputError, match="theta of shape"):
+            like(bad)
+
+
+@pytest.mark.parametrize("kernel", _TANH_KERNELS)
+def test_tanh_likelihood_pickles_for_process_pools(kernel, rng):
+    """Process pools pickle the likelihood: the sky model's bound signal adder included."""
+    import pickle
+
+    sky = _tanh_sky(kernel)
+    theta = np.r_[sky.signal.theta_from(), np.log(3000.0), -2.6, 0.01, 0.0, 0.0, 0.0, 0.0, 0.0]
+    d, sig = _data(sky, theta, 2.7e-6, rng)
+    like = GaussianLikelihood(FREQ, d, sky, sigma_k=sig)
+    clone = pickle.loads(pickle.dumps(like))
+    assert clone.model.signal.kernel == kernel
+    assert clone(theta) == like(theta)
+    np.testing.assert_array_equal(clone.model(theta), sky(theta))
