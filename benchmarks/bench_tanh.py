@@ -1,9 +1,12 @@
 """Benchmark of the tanh and Gaussian 21 cm models against straightforward implementations.
 
-Run: ``python benchmarks/bench_tanh.py``. Prints, for the paper's 61 channels (50-110 MHz):
-the median time of one evaluation (with and without input checks), the per-evaluation time
-in a batch, the median of the reference implementation run side by side, their ratio, and
-the maximum difference over random parameter vectors. Target: tanh <= 50 us per evaluation.
+Run: ``python benchmarks/bench_tanh.py [--cpu]``. Prints, for the paper's 61 channels
+(50-110 MHz): the cost of one numpy multiply (calibration: the numpy kernel is bound by the
+per-call overhead of its ~16 array operations), then, for the compiled ("c") and the numpy
+tanh kernels side by side, the median time of one evaluation (with and without input checks),
+the per-evaluation time in a batch, the ratio against the reference implementation run in the
+same process, the maximum difference from the reference over random parameter vectors and
+the maximum difference between the two kernels. Target: tanh <= 50 us per evaluation.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import time
 
 import numpy as np
 
+from eorinfer.signal import tanh as tanh_module
 from eorinfer.signal.gaussian import GaussianModel
 from eorinfer.signal.tanh import TanhModel, tanh_reference
 
@@ -52,6 +56,17 @@ def gaussian_reference(freq: np.ndarray, theta: np.ndarray) -> np.ndarray:
     return np.array([a * math.exp(-((f - nu0) ** 2) / (2 * sigma**2)) + b for f in freq])
 
 
+def bench_tanh_kernel(kernel: str, theta: np.ndarray, batch: np.ndarray,
+                      thetas: np.ndarray, refs: np.ndarray) -> dict[str, float]:
+    model = TanhModel(kernel=kernel)
+    return {
+        "one": median_us(lambda: model(NU, theta), 500),
+        "raw": median_us(lambda: model(NU, theta, check=False), 500),
+        "batch": median_us(lambda: model(NU, batch), 3, 11) / batch.shape[0],
+        "diff": max(float(np.max(np.abs(model(NU, th) - ref))) for th, ref in zip(thetas, refs)),
+    }
+
+
 def main() -> None:
     global CLOCK
     if "--cpu" in sys.argv[1:]:
@@ -62,23 +77,33 @@ def main() -> None:
     print(f"calibration: one numpy multiply of 61 floats  median "
           f"{median_us(lambda: x * x, 2000):6.2f} us")
     rng = np.random.default_rng(2023)
-    tanh = TanhModel()
-    theta = tanh.theta_from()
+    theta = TanhModel(kernel="numpy").theta_from()
     thetas = random_tanh(rng, 200)
     batch = random_tanh(rng, 1000)
-
-    t_one = median_us(lambda: tanh(NU, theta), 500)
-    t_raw = median_us(lambda: tanh(NU, theta, check=False), 500)
-    t_batch = median_us(lambda: tanh(NU, batch), 3, 11) / batch.shape[0]
+    refs = [tanh_reference(NU, th) for th in thetas]
     t_ref = median_us(lambda: tanh_reference(NU, theta), 3, 11)
-    diff = max(float(np.max(np.abs(tanh(NU, th) - tanh_reference(NU, th)))) for th in thetas)
-    print(f"tanh, {NU.size} channels (50-110 MHz)")
-    print(f"  one evaluation, checked     median {t_one:9.1f} us   (target <= 50 us)")
-    print(f"  one evaluation, check=False median {t_raw:9.1f} us")
-    print(f"  batch of {batch.shape[0]}, per evaluation   {t_batch:9.2f} us")
-    print(f"  reference (per channel)     median {t_ref:9.1f} us")
-    print(f"  speed-up vs reference       {t_ref / t_one:9.1f} x")
-    print(f"  max |fast - reference| over {len(thetas)} random theta: {diff:.2e} mK")
+
+    kernels = ["c", "numpy"] if tanh_module.C_AVAILABLE else ["numpy"]
+    res = {k: bench_tanh_kernel(k, theta, batch, thetas, refs) for k in kernels}
+    print(f"tanh, {NU.size} channels (50-110 MHz); default kernel: {tanh_module.KERNEL!r}"
+          + ("" if tanh_module.C_AVAILABLE else " (compiled kernel not built)"))
+    print("  kernel                              " + "".join(f"{k:>12}" for k in kernels))
+    rows = [("one evaluation, checked     [us]", "one", "{:12.1f}"),
+            ("one evaluation, check=False [us]", "raw", "{:12.1f}"),
+            (f"batch of {batch.shape[0]}, per evaluation [us]", "batch", "{:12.2f}"),
+            ("max |kernel - reference|    [mK]", "diff", "{:12.2e}")]
+    for label, key, fmt in rows:
+        print(f"  {label:36s}" + "".join(fmt.format(res[k][key]) for k in kernels))
+    print(f"  {'speed-up vs reference (checked)':36s}"
+          + "".join(f"{t_ref / res[k]['one']:11.1f}x" for k in kernels))
+    print(f"  reference (per channel)     median {t_ref:9.1f} us   (target <= 50 us checked)")
+    if tanh_module.C_AVAILABLE:
+        c_model, np_model = TanhModel(kernel="c"), TanhModel(kernel="numpy")
+        both = np.vstack([thetas, batch])
+        d_batch = float(np.max(np.abs(c_model(NU, both) - np_model(NU, both))))
+        d_one = max(float(np.max(np.abs(c_model(NU, th) - np_model(NU, th)))) for th in thetas)
+        print(f"  max |c - numpy| over {both.shape[0]} theta (batch): {d_batch:.2e} mK; "
+              f"one at a time over {len(thetas)}: {d_one:.2e} mK")
 
     gauss = GaussianModel()
     g_theta = gauss.theta_from()
