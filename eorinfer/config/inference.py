@@ -82,6 +82,9 @@ class EmceeConfig:
     moves: Literal["stretch", "de"] = setting(
         "stretch", doc="proposal: 'stretch' (Goodman & Weare) or 'de' (80 % differential "
         "evolution + 20 % DE snooker, better for broad, non-Gaussian posteriors)")
+    log_space: bool = setting(
+        True, doc="walk in ln x for parameters with a log-uniform prior (the stretch move is "
+        "affine-invariant, not invariant under ln; results are reported in x)")
 
 
 @dataclass(frozen=True)

@@ -47,7 +47,8 @@ def make_sampler(name: str, cfg: Any) -> Any:
 
         e = sc.emcee
         return EmceeSampler(walkers=e.walkers, steps=e.steps, burn=e.burn, thin=e.thin,
-                            checkpoint_every=sc.checkpoint_every_s, moves=e.moves)
+                            checkpoint_every=sc.checkpoint_every_s, moves=e.moves,
+                            log_space=e.log_space)
     if name == "dynesty":
         from eorinfer.samplers.dynesty import DynestySampler
 

@@ -193,6 +193,11 @@ class PriorSet:
         """Number of sampled (non-fixed) parameters."""
         return len(self.free_names)
 
+    @property
+    def log_uniform_mask(self) -> np.ndarray:
+        """Which sampled parameters have a log-uniform prior, bool array of shape (ndim,)."""
+        return np.array([isinstance(p, LogUniform) for p in self._free], dtype=bool)
+
     def full(self, x: FloatArray) -> FloatArray:
         """Insert the fixed values: (..., ndim) -> (..., n_names)."""
         x = np.asarray(x, float)

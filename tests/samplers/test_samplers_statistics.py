@@ -92,3 +92,48 @@ def test_zero_likelihood_returns_the_prior(name):
     for j in range(3):
         p = stats.ks_2samp(eq[:, j], ref[:, j]).pvalue
         assert p > 1e-3, (priors.free_names[j], p)
+
+
+class _LogNormalLikelihood:
+    """ln L = -(ln x - mu)^2 / (2 s^2) in one parameter (posterior of ln x: N(mu, s) truncated
+    to the log-uniform prior's range, far inside it here)."""
+
+    param_names = ("x",)
+
+    def __init__(self, mu=2.0, s=1.5):
+        self.mu, self.s = mu, s
+
+    def log_likelihood(self, theta):
+        th = np.asarray(theta, float)
+        v = -0.5 * ((np.log(th[..., 0]) - self.mu) / self.s) ** 2
+        return float(v) if th.ndim == 1 else v
+
+
+@pytest.mark.parametrize("log_space", [True, False])
+def test_emcee_log_space_recovers_a_posterior_over_decades(log_space):
+    like = _LogNormalLikelihood()
+    priors = PriorSet(("x",), {"x": LogUniform(1e-4, 1e6)})
+    res = EmceeSampler(walkers=16, steps=2000, log_space=log_space).run(like, priors, seed=4)
+    tau = float(np.max(res.meta["tau"]))
+    ln_x = np.log(res.samples[:, 0])
+    ess = max(ln_x.size / tau, 20.0)
+    # the walk is in ln x exactly when asked, and the result is reported in x
+    assert res.meta["log_space"] == (["x"] if log_space else [])
+    assert np.all(res.samples > 0)
+    # the reported log likelihood is the likelihood of the reported (x) samples
+    np.testing.assert_allclose(res.log_likelihood, like.log_likelihood(res.samples), atol=1e-9)
+    np.testing.assert_allclose(res.log_prior, priors.ln_prob(res.samples), atol=1e-12)
+    if log_space:
+        assert abs(ln_x.mean() - like.mu) < 4 * like.s / np.sqrt(ess)
+        assert abs(ln_x.std() / like.s - 1) < 4 / np.sqrt(2 * ess) + 0.02
+
+
+def test_emcee_log_space_mixes_faster_than_linear_coordinates():
+    like = _LogNormalLikelihood(mu=1.0, s=3.0)  # spread over +-6 decades
+    priors = PriorSet(("x",), {"x": LogUniform(1e-4, 1e6)})
+    taus = {}
+    for log_space in (True, False):  # measured: tau 24-27 in ln x, 54 in x (two seeds)
+        taus[log_space] = np.mean([
+            float(np.max(EmceeSampler(walkers=16, steps=2000, log_space=log_space)
+                         .run(like, priors, seed=seed).meta["tau"])) for seed in (5, 6)])
+    assert taus[True] < 0.7 * taus[False], taus
