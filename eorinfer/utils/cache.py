@@ -16,6 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
+SHIPPED_TABLES = Path(__file__).resolve().parents[1] / "tables"
+"""Read-only tables shipped with the package (the default cosmology's, so that a first run on a
+fresh machine is as fast as a warm one); looked up after the user cache, by the same key."""
+
 NO_CACHE_ENV = "EORINFER_NO_CACHE"
 """Environment variable that turns the table cache off (``EORINFER_NO_CACHE=1``)."""
 
@@ -121,6 +125,9 @@ def cached_arrays(folder: str, key: str, names: tuple[str, ...],
                   use_cache: bool = True) -> dict[str, np.ndarray]:
     """Arrays from ``<cache_root>/<folder>/<key>.npz``, built and stored on a miss.
 
+    Between the user cache and a build, the package's own :data:`SHIPPED_TABLES` folder is
+    read (same layout and key; never written at run time).
+
     A file that is absent, unreadable, truncated, misses a member, was stored under another
     key or fails ``check`` is rebuilt and overwritten; a cache folder that cannot be written
     only costs the rebuild.
@@ -154,6 +161,10 @@ def cached_arrays(folder: str, key: str, names: tuple[str, ...],
         if str(hit.pop("_key")) == key and (check is None or check(hit)):
             return hit
         _log.info("rebuilding cache file %s (stale or inconsistent)", path)
+    shipped = load_arrays(SHIPPED_TABLES / folder / f"{key}.npz", (*names, "_key"))
+    if shipped is not None and str(shipped.pop("_key")) == key and (check is None
+                                                                     or check(shipped)):
+        return shipped
     arrays = build()
     store_arrays(path, {**{n: arrays[n] for n in names}, "_key": np.str_(key)})
     return arrays

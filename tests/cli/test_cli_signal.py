@@ -153,8 +153,9 @@ def test_signal_command_imports_only_its_own_module():
 
 
 def test_physical_from_the_disk_cache_imports_no_scipy_and_gives_the_same_numbers(tmp_path):
-    """A second `eorinfer signal --model physical` reads the tables from the cache: the same
-    numbers bit for bit as the first (cold) run and no scipy, matplotlib or xarray import."""
+    """`eorinfer signal --model physical` on an empty user cache reads the tables shipped with
+    the package: the same numbers bit for bit as a run that builds them (EORINFER_NO_CACHE=1)
+    and no scipy, matplotlib or xarray import."""
     import json as _json_mod
     import os
     import subprocess
@@ -173,12 +174,11 @@ def test_physical_from_the_disk_cache_imports_no_scipy_and_gives_the_same_number
             " "
             "print('HEAVY', heavy, rc, file=sys.stderr)")
     runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                           check=True, env=env) for _ in range(2)]
+                           check=True, env=e) for e in ({**env, "EORINFER_NO_CACHE": "1"}, env)]
     cold, warm = (_json_mod.loads(r.stdout) for r in runs)
-    assert sorted(p.name.split("-")[0] for p in (tmp_path / "signal").glob("*.npz")) == [
-        "dark", "hmf"]
+    assert not list(tmp_path.rglob("*.npz"))  # nothing built, so nothing stored
     assert "HEAVY [] 0" in runs[1].stderr, runs[1].stderr
-    assert "scipy" in runs[0].stderr  # the cold run built the tables (solve_ivp)
+    assert "scipy" in runs[0].stderr  # the uncached run built the tables (solve_ivp)
     assert warm["dtb_mk"] == cold["dtb_mk"] and warm["tau_e"] == cold["tau_e"]
     assert warm["turning_points"] == cold["turning_points"]
     assert -140.0 < warm["turning_points"]["C"][1] < -120.0  # the default ARES-like trough

@@ -18,8 +18,10 @@ C = Cosmology()
 
 @pytest.fixture
 def cache(tmp_path, monkeypatch):
-    """An empty cache folder; the cache switched on; the in-memory caches cleared."""
+    """An empty cache folder (and no shipped tables); the cache switched on; the in-memory
+    caches cleared."""
     monkeypatch.setenv("EORINFER_CACHE", str(tmp_path))
+    monkeypatch.setattr("eorinfer.utils.cache.SHIPPED_TABLES", tmp_path / "no-shipped-tables")
     monkeypatch.delenv("EORINFER_NO_CACHE", raising=False)
     hmf.hmf_tables.cache_clear()
     recombination.dark_ages_history.cache_clear()
