@@ -5,11 +5,14 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from eorinfer.config import load_config
+from eorinfer.inference.data import read_spectrum_data
 from eorinfer.pipeline.compare import compare_from_config
-from eorinfer.pipeline.run import run_pipeline
+from eorinfer.pipeline.run import detectability, run_pipeline
+from eorinfer.signal.tanh import TanhModel
 
 PAPER = Path(__file__).resolve().parents[2] / "models" / "paper_example.toml"
 GAUSS = ['compare.priors.gaussian.A={dist="uniform",min=-400.0,max=0.0}',
@@ -20,13 +23,6 @@ FAST = ["compare.nlive=100", "compare.dlogz=0.5", "sampler.progress=false"]
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason=(
-    "Measured on this package's honest model of the paper's example: ln B(tanh vs no signal) "
-    "= +0.4 and ln B(Gaussian vs no signal) = +1.3 (dynesty, 2 seeds, scatter 0.1-0.2), i.e. "
-    "not decisive. The reason is physical: after projecting out the degree-7 log-polynomial "
-    "foreground only S/N 0.35 of the 100 mK tanh trough is left in the radiometer noise of the "
-    "designed array (eta_max = 3.7 at 50 MHz, sigma = 33 mK at 50 MHz for 10 days); see the "
-    "'Detectability' line of the run report."))
 def test_paper_example_prefers_signal_decisively(tmp_path, haslam_path):
     over = [*FAST, *GAUSS, "compare.seeds=[1, 2]", "compare.degrees=[7]",
             "compare.signal_models=['none', 'tanh', 'gaussian']",
@@ -39,9 +35,19 @@ def test_paper_example_prefers_signal_decisively(tmp_path, haslam_path):
     print("\n" + (tmp_path / "run" / "compare" / "compare.md").read_text())
     det = json.loads((tmp_path / "run" / "stages.json").read_text())["stages"][3]["summary"]
     print("signal S/N after foreground projection:", det.get("snr_after_foreground"))
-    # decisive on Jeffreys' scale, and far beyond the seed scatter
+    # decisive on Jeffreys' scale, and far beyond the seed scatter (measured: -24.4 +- 0.05)
     assert none["ln_bayes_vs_reference"] < -5
     assert abs(none["ln_bayes_vs_reference"]) > 5 * max(none["ln_bayes_err"], 0.1)
+    # ... because the modified trough survives the degree-7 foreground (measured S/N 5.0),
+    # while ARES's default tanh trough on the same data would not (measured S/N 0.35)
+    data = read_spectrum_data(tmp_path / "run" / "data.nc")
+    freq, sigma = np.asarray(data.freq_mhz, float), np.asarray(data.sigma_k, float)
+    t_fg = np.asarray(data.meta["t_fg_k"], float)
+    ares = TanhModel()
+    ares_default = 1e-3 * ares(freq, ares.theta_from({}))
+    left = detectability(freq, t_fg, ares_default, sigma, cfg.foreground)
+    assert det["snr_after_foreground"] > 3
+    assert left["snr_after_foreground"] < 1 < left["snr_raw"] / 10
 
 
 @pytest.mark.slow
