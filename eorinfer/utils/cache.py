@@ -156,15 +156,12 @@ def cached_arrays(folder: str, key: str, names: tuple[str, ...],
     if not use_cache or cache_disabled():
         return build()
     path = cache_root() / folder / f"{key}.npz"
-    hit = load_arrays(path, (*names, "_key"))
-    if hit is not None:
-        if str(hit.pop("_key")) == key and (check is None or check(hit)):
-            return hit
-        _log.info("rebuilding cache file %s (stale or inconsistent)", path)
-    shipped = load_arrays(SHIPPED_TABLES / folder / f"{key}.npz", (*names, "_key"))
-    if shipped is not None and str(shipped.pop("_key")) == key and (check is None
-                                                                     or check(shipped)):
-        return shipped
+    for where in (path, SHIPPED_TABLES / folder / f"{key}.npz"):
+        hit = load_arrays(where, (*names, "_key"))
+        if hit is not None:
+            if str(hit.pop("_key")) == key and (check is None or check(hit)):
+                return hit
+            _log.info("ignoring cache file %s (stale or inconsistent)", where)
     arrays = build()
     store_arrays(path, {**{n: arrays[n] for n in names}, "_key": np.str_(key)})
     return arrays
