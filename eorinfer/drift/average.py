@@ -16,7 +16,12 @@ O(N_pix N_LST).
 Bbar_r is the mean over M_r equally spaced hour angles, M_r a multiple of n_r and at least
 ``4 nside x ra_oversample`` (the belt ring length), so the polar-cap rings are sampled as
 finely as the belt; for a beam that is smooth in hour angle this is the continuous-time
-average to rounding error.
+average to rounding error. The beam is zero below the horizon (the :class:`Beam` contract), so
+only the samples with n_up > 0 are evaluated; the mean still divides by M_r.
+
+For a sky with one spectral index the ring sums need no (F, N_pix) cube:
+Tsum_r(nu) = (nu / nu_ref)^alpha sum_{p in r} (T_ref,p - c) + c n_r, one ring sum scaled per
+channel.
 """
 
 from __future__ import annotations
@@ -65,13 +70,50 @@ def ring_mean_beam(beam: Beam, grid: Rings, freq_mhz: FloatArray, latitude_rad: 
     for g0 in range(0, vis.size, per_group):
         group = vis[g0:g0 + per_group]
         sizes = m[group]
-        dec = np.repeat(grid.dec_rad[group], sizes)
+        ring_of = np.repeat(np.arange(group.size), sizes)
         offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]])
-        local = np.arange(int(sizes.sum())) - np.repeat(offsets, sizes)
-        ha = 2 * np.pi * local / np.repeat(sizes, sizes)
-        power = beam.power(freq_mhz, equatorial_to_topocentric(dec, ha, latitude_rad))
-        out[:, group] = np.add.reduceat(power, offsets, axis=1) / sizes[None, :]
+        local = np.arange(int(sizes.sum())) - offsets[ring_of]
+        ha = 2 * np.pi * local / sizes[ring_of]
+        n = equatorial_to_topocentric(grid.dec_rad[group][ring_of], ha, latitude_rad)
+        up = n[:, 2] > 0.0
+        if not np.any(up):
+            continue
+        power = beam.power(freq_mhz, n[up])
+        # The kept samples stay ring by ring in order: one reduceat over the rings with any.
+        kept = np.bincount(ring_of[up], minlength=group.size)
+        has = kept > 0
+        starts = np.concatenate([[0], np.cumsum(kept)[:-1]])[has]
+        out[:, group[has]] = np.add.reduceat(power, starts, axis=1) / sizes[has][None, :]
     return out
+
+
+def sky_ring_sums(sky: SkyModel, grid: Rings, freq_mhz: FloatArray) -> FloatArray:
+    """Ring sums of the sky brightness, Tsum_r(nu).
+
+    Parameters
+    ----------
+    sky : SkyModel
+        Sky on the equatorial RING grid of ``grid``.
+    grid : Rings
+        Its ring structure.
+    freq_mhz : ndarray, shape (n_freq,)
+        Frequencies in MHz.
+
+    Returns
+    -------
+    ndarray, shape (n_freq, n_rings)
+        Sum of T over each ring in K. With a uniform spectral index this is one ring sum of
+        the reference map scaled per channel; with a per-pixel index the cube is summed in
+        channel blocks of at most ``_BUDGET`` values.
+    """
+    index = np.asarray(sky.index, dtype=float)
+    if index.ndim == 0:
+        base = ring_sums(sky.t_ref_k - sky.offset_k, grid)
+        scale = np.exp(np.log(freq_mhz / sky.ref_freq_mhz) * float(index))
+        return scale[:, None] * base[None, :] + sky.offset_k * grid.count[None, :]
+    step = max(1, _BUDGET // sky.npix)
+    return np.concatenate([ring_sums(sky.temperature(freq_mhz[i:i + step]), grid)
+                           for i in range(0, freq_mhz.size, step)])
 
 
 def drift_average(beam: Beam, sky: SkyModel, freq_mhz: FloatArray, latitude_deg: float, *,
@@ -99,7 +141,5 @@ def drift_average(beam: Beam, sky: SkyModel, freq_mhz: FloatArray, latitude_deg:
     freq, lat = check_inputs(freq_mhz, latitude_deg)
     grid = rings(sky.nside)
     bbar = ring_mean_beam(beam, grid, freq, lat, ra_oversample)
-    step = max(1, _BUDGET // sky.npix)
-    tsum = np.concatenate([ring_sums(sky.temperature(freq[i:i + step]), grid)
-                           for i in range(0, freq.size, step)])
+    tsum = sky_ring_sums(sky, grid, freq)
     return np.sum(bbar * tsum, axis=1) / np.sum(bbar * grid.count[None, :], axis=1)

@@ -183,3 +183,41 @@ def test_rotating_the_sky_by_90_deg_in_ra_delays_the_spectra_by_6_hours(haslam_p
     _, t0 = drift_lst(beam, sky, FREQS, 45.0, 8)
     _, t1 = drift_lst(beam, rotated, FREQS, 45.0, 8)
     np.testing.assert_allclose(t1, np.roll(t0, 2, axis=0), rtol=1e-10)  # 2 bins = 6 h later
+
+
+def test_uniform_index_ring_sums_equal_the_summed_cube(haslam_path, rng):
+    """The fast path (one ring sum scaled per channel) against summing the (F, N_pix) cube."""
+    from eorinfer.drift.average import sky_ring_sums
+    from eorinfer.drift.rings import ring_sums
+
+    freq = np.linspace(40.0, 200.0, 33)
+    for cmb in ("subtract", "include"):
+        sky = _haslam(haslam_path, nside=32, cmb_handling=cmb)
+        grid = rings(sky.nside)
+        fast = sky_ring_sums(sky, grid, freq)
+        np.testing.assert_allclose(fast, ring_sums(sky.temperature(freq), grid), rtol=1e-13)
+    # a per-pixel index takes the cube path and still equals the direct sum
+    sky = _haslam(haslam_path, nside=16)
+    index = -2.5 - 0.2 * rng.random(sky.npix)
+    varied = SkyModel(sky.t_ref_k, index, sky.ref_freq_mhz, sky.offset_k, sky.nside, "varied")
+    np.testing.assert_allclose(sky_ring_sums(varied, rings(16), freq),
+                               ring_sums(varied.temperature(freq), rings(16)), rtol=1e-13)
+
+
+def test_horizon_culling_changes_nothing(haslam_path):
+    """Only above-horizon hour angles are evaluated: Bbar equals the all-samples mean."""
+    from eorinfer.drift.average import ring_mean_beam
+    from eorinfer.geometry import equatorial_to_topocentric
+
+    grid = rings(16)
+    beam = DipoleBeam()
+    freq = np.array([50.0, 110.0])
+    lat = np.radians(-30.0)
+    fast = ring_mean_beam(beam, grid, freq, lat)
+    m = grid.count * np.ceil(4 * 16 / grid.count).astype(int)
+    ref = np.zeros_like(fast)
+    for r in range(grid.n_rings):
+        ha = 2 * np.pi * np.arange(m[r]) / m[r]
+        n = equatorial_to_topocentric(np.full(m[r], grid.dec_rad[r]), ha, lat)
+        ref[:, r] = beam.power(freq, n).mean(axis=1)
+    np.testing.assert_allclose(fast, ref, rtol=1e-13, atol=0)
