@@ -185,8 +185,8 @@ class PriorSet:
                                    for p in self.priors.values()], float)
         free = [self.priors[n] for n in self.free_names]
         self._free = free
-        # Fast paths: all-uniform / normal vectors.
-        self._kinds = [type(p).__name__ for p in free]
+        self.has_fixed = len(free) < len(names)
+        self._vector = _VectorPriors(free)
 
     @property
     def ndim(self) -> int:
@@ -199,22 +199,32 @@ class PriorSet:
         return np.array([isinstance(p, LogUniform) for p in self._free], dtype=bool)
 
     def full(self, x: FloatArray) -> FloatArray:
-        """Insert the fixed values: (..., ndim) -> (..., n_names)."""
+        """Insert the fixed values: (..., ndim) -> (..., n_names); ``x`` itself if none."""
         x = np.asarray(x, float)
+        if not self.has_fixed:
+            return x
         out = np.broadcast_to(self._template, x.shape[:-1] + self._template.shape).copy()
         out[..., self._free_idx] = x
         return out
 
     def rescale(self, u: FloatArray) -> FloatArray:
         """Unit cube -> sampled parameters, shape (..., ndim) (dynesty's prior transform)."""
+        return self._vector.rescale(np.asarray(u, float))
+
+    def ln_prob(self, x: FloatArray) -> FloatArray:
+        """Joint log prior density of sampled vectors, shape (...,) (emcee's log prior)."""
+        return self._vector.ln_prob(np.asarray(x, float))
+
+    def rescale_reference(self, u: FloatArray) -> FloatArray:
+        """:meth:`rescale` by one call per prior (the reference the vector path is tested on)."""
         u = np.asarray(u, float)
         out = np.empty_like(u)
         for j, p in enumerate(self._free):
             out[..., j] = p.rescale(u[..., j])
         return out
 
-    def ln_prob(self, x: FloatArray) -> FloatArray:
-        """Joint log prior density of sampled vectors, shape (...,) (emcee's log prior)."""
+    def ln_prob_reference(self, x: FloatArray) -> FloatArray:
+        """:meth:`ln_prob` by one call per prior (the reference the vector path is tested on)."""
         x = np.asarray(x, float)
         total = np.zeros(x.shape[:-1])
         for j, p in enumerate(self._free):
@@ -239,6 +249,78 @@ class PriorSet:
             entry.update({k: float(v) for k, v in vars(p).items()})
             out[name] = entry
         return out
+
+
+class _VectorPriors:
+    """Uniform, log-uniform and normal priors evaluated as whole vectors.
+
+    The priors of each kind are gathered into index and parameter arrays once, so a call does
+    a few array operations however many parameters there are; any other :class:`Prior`
+    subclass is evaluated by its own method. An all-uniform (or all-log-uniform) set is one
+    fused expression.
+    """
+
+    def __init__(self, free: Sequence[Prior]) -> None:
+        self.ndim = len(free)
+        self.others = [(j, p) for j, p in enumerate(free)
+                       if type(p) not in (Uniform, LogUniform, Normal)]
+        uni = [j for j, p in enumerate(free) if type(p) is Uniform]
+        log = [j for j, p in enumerate(free) if type(p) is LogUniform]
+        nor = [j for j, p in enumerate(free) if type(p) is Normal]
+        self.uni, self.log, self.nor = (np.array(i, dtype=int) for i in (uni, log, nor))
+        lo = np.array([free[j].min for j in uni + log], float)  # type: ignore[attr-defined]
+        hi = np.array([free[j].max for j in uni + log], float)  # type: ignore[attr-defined]
+        self.lo, self.hi = lo, hi
+        k = len(uni)
+        self.u_lo, self.u_span = lo[:k], hi[:k] - lo[:k]
+        self.l_lo = np.log(lo[k:])
+        self.l_span = np.log(hi[k:]) - self.l_lo
+        self.n_mean = np.array([free[j].mean for j in nor], float)  # type: ignore[attr-defined]
+        self.n_sd = np.array([free[j].sd for j in nor], float)  # type: ignore[attr-defined]
+        self.lo_all = np.full(self.ndim, -np.inf)
+        self.hi_all = np.full(self.ndim, np.inf)
+        box = np.concatenate([self.uni, self.log]).astype(int)
+        self.lo_all[box], self.hi_all[box] = lo, hi
+        # the constant part of ln p: uniform -ln(span), log-uniform -ln ln(max/min), normal
+        self.const = float(-np.sum(np.log(self.u_span)) - np.sum(np.log(self.l_span))
+                           - np.sum(np.log(self.n_sd)) - 0.5 * len(nor) * math.log(2 * math.pi))
+        self.all_uniform = k == self.ndim
+        self.all_log = len(log) == self.ndim and self.ndim > 0
+
+    def rescale(self, u: FloatArray) -> FloatArray:
+        if self.all_uniform:
+            return self.u_lo + self.u_span * u
+        if self.all_log:
+            return np.exp(self.l_lo + self.l_span * u)
+        out = np.empty_like(u)
+        if self.uni.size:
+            out[..., self.uni] = self.u_lo + self.u_span * u[..., self.uni]
+        if self.log.size:
+            out[..., self.log] = np.exp(self.l_lo + self.l_span * u[..., self.log])
+        if self.nor.size:
+            out[..., self.nor] = self.n_mean + self.n_sd * math.sqrt(2.0) * special.erfinv(
+                2.0 * u[..., self.nor] - 1.0)
+        for j, p in self.others:
+            out[..., j] = p.rescale(u[..., j])
+        return out
+
+    def ln_prob(self, x: FloatArray) -> FloatArray:
+        # one bounds test over the whole vector (unbounded entries have -inf/inf limits)
+        inside = ((x >= self.lo_all) & (x <= self.hi_all)).all(axis=-1)
+        if self.all_uniform:
+            if x.ndim == 1:
+                return np.float64(self.const if inside else -np.inf)
+            return np.where(inside, self.const, -np.inf)
+        total = self.const
+        if self.log.size:
+            # outside the support the value is replaced by -inf below; the floor keeps log finite
+            total = total - np.log(np.maximum(x[..., self.log], 1e-300)).sum(axis=-1)
+        if self.nor.size:
+            z = (x[..., self.nor] - self.n_mean) / self.n_sd
+            total = total - 0.5 * (z * z).sum(axis=-1)
+        for j, p in self.others:
+            total = total + p.ln_prob(x[..., j])
+        return np.where(inside, total, -np.inf)
 
 
 def prior_from_spec(spec: object, field: str) -> Prior:

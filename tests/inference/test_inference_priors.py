@@ -54,3 +54,23 @@ def test_bad_prior_ranges_are_config_errors():
         load_config(None, ['priors.a0={dist="auto_foreground", width=3.0}'])
     cfg = load_config(None, ['priors.x={dist="normal", mean=1.0, sd=2.0}'])
     assert isinstance(prior_from_spec(cfg.priors["x"], "priors.x"), Normal)
+
+
+@pytest.mark.parametrize("kinds", ["uuu", "lll", "nnn", "ulnfu", "nfl", "f"])
+def test_vector_priors_equal_the_per_prior_reference(kinds, rng):
+    """The vectorised rescale / ln_prob paths equal one call per prior, inside and outside."""
+    make = {"u": lambda i: Uniform(-1.0 - i, 2.0 + i),
+            "l": lambda i: LogUniform(0.1 * (i + 1), 50.0),
+            "n": lambda i: Normal(0.5 * i, 1.0 + i), "f": lambda i: Fixed(3.0 + i)}
+    names = [f"p{i}" for i in range(len(kinds))]
+    ps = PriorSet(names, {n: make[k](i) for i, (n, k) in enumerate(zip(names, kinds))})
+    u = rng.uniform(size=(257, ps.ndim))
+    np.testing.assert_allclose(ps.rescale(u), ps.rescale_reference(u), rtol=1e-15, atol=0)
+    np.testing.assert_allclose(ps.rescale(u[0]), ps.rescale_reference(u[0]), rtol=1e-15)
+    x = np.concatenate([ps.rescale(u), rng.normal(0, 40, size=(257, ps.ndim))])
+    x[::7] = 0.0
+    np.testing.assert_allclose(ps.ln_prob(x), ps.ln_prob_reference(x), rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(ps.ln_prob(x[3]), ps.ln_prob_reference(x[3]), rtol=1e-13)
+    assert ps.has_fixed == ("f" in kinds)
+    if not ps.has_fixed:
+        assert ps.full(x) is x or np.shares_memory(ps.full(x), x)
