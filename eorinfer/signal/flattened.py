@@ -10,6 +10,8 @@ the bottom.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from eorinfer._typing import FloatArray
@@ -44,6 +46,12 @@ class FlattenedGaussianModel(SignalModel):
     )
 
     def _dtb(self, freq_mhz: FloatArray, theta: FloatArray) -> FloatArray:
+        if theta.shape[0] == 1:  # one vector: the scalar factors in Python floats
+            a, nu0, w, tau = theta[0].tolist()
+            flat = math.log(-math.log1p(0.5 * math.expm1(-tau)) / tau)
+            d = freq_mhz - nu0
+            big_b = (4.0 * flat / (w * w)) * (d * d)
+            return ((a / -math.expm1(-tau)) * np.expm1(-tau * np.exp(big_b)))[None, :]
         a, nu0, w, tau = (theta[:, i : i + 1] for i in range(4))
         big_b = 4.0 * ((freq_mhz[None, :] - nu0) / w) ** 2 * _flat_log(tau)
         return a * np.expm1(-tau * np.exp(big_b)) / -np.expm1(-tau)

@@ -99,3 +99,15 @@ def test_flattened_domain_and_shape_errors():
         f(NU, np.ones(3))
     with pytest.raises(ConfigError, match="unknown|parameter of"):
         f.theta_from({"sigma": 3.0})
+
+
+
+def test_flattened_one_vector_path_equals_the_batch_path(rng):
+    """The scalar one-vector kernel agrees with the broadcast batch kernel to rounding."""
+    model = FlattenedGaussianModel()
+    freq = np.linspace(40.0, 200.0, 161)
+    batch = np.column_stack([rng.uniform(0.0, 1000.0, 50), rng.uniform(45.0, 190.0, 50),
+                             rng.uniform(1.0, 60.0, 50), rng.uniform(1e-6, 40.0, 50)])
+    together = model(freq, batch)
+    one = np.array([model(freq, row) for row in batch])
+    np.testing.assert_allclose(one, together, rtol=1e-12, atol=1e-12 * np.abs(together).max())
