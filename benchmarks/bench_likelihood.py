@@ -76,6 +76,7 @@ def main():
     for k in kernels:
         assert np.isclose(baseline(theta), like[k](theta), rtol=1e-10)
         marg = MarginalLikelihood(data, sky[k], sigma, fg_prior, 64)
+        marg_ref = MarginalLikelihood(data, sky[k], sigma, fg_prior, 64, fast=False)
         lk, sg = like[k], sig[k]
         res[k] = {
             "one": median_us(lambda lk=lk: lk(theta), n, args.repeat),
@@ -83,7 +84,12 @@ def main():
             "sig": median_us(lambda sg=sg: sg._dtb(freq, phi[None]), n, args.repeat),
             "marg1": median_us(lambda m=marg: m(phi), n // 20, args.repeat),
             "marg": median_us(lambda m=marg: m(pb), n // 100, args.repeat) / 32,
+            "mref1": median_us(lambda m=marg_ref: m(phi), n // 20, args.repeat),
+            "mref": median_us(lambda m=marg_ref: m(pb), n // 100, args.repeat) / 32,
         }
+        draws = phi * (1 + 0.2 * np.random.default_rng(4).standard_normal((64, phi.size)))
+        draws = np.abs(draws)
+        res[k]["mdiff"] = float(np.max(np.abs(marg(draws) - marg_ref(draws))))
     clock = "wall" if args.wall else "CPU"
     print(f"likelihood at 61 channels, degree-7 logpoly + tanh (median of {args.repeat} "
           f"repeats, {clock} time); default tanh kernel: {tanh_module.KERNEL!r}"
@@ -92,12 +98,21 @@ def main():
     rows = [("GaussianLikelihood, one vector      [us]", "one"),
             ("  per vector in a batch of 32       [us]", "batch"),
             ("  of which the tanh model alone     [us]", "sig"),
-            ("marginalised (GN + 64 IS), single   [us]", "marg1"),
-            ("  per vector in a batch of 32       [us]", "marg")]
+            ("marginalised, fast path, single     [us]", "marg1"),
+            ("  per vector in a batch of 32       [us]", "marg"),
+            ("marginalised, GN + 64 IS (v0.1)     [us]", "mref1"),
+            ("  per vector in a batch of 32       [us]", "mref")]
     for label, key in rows:
         print(f"  {label:41s}" + "".join(f"{res[k][key]:10.1f}" for k in kernels))
     print(f"  {'ratio baseline / eorinfer (one vector)':41s}"
           + "".join(f"{t_base / res[k]['one']:10.2f}" for k in kernels))
+    print(f"  {'ratio GN + IS / fast path (single)':41s}"
+          + "".join(f"{res[k]['mref1'] / res[k]['marg1']:10.2f}" for k in kernels))
+    print(f"  {'ratio GN + IS / fast path (batch)':41s}"
+          + "".join(f"{res[k]['mref'] / res[k]['marg']:10.2f}" for k in kernels))
+    print(f"  {'max |ln Z fast - ln Z GN + IS| [nats]':41s}"
+          + "".join(f"{res[k]['mdiff']:10.1e}" for k in kernels)
+          + f"   (importance check: {marg.importance_check})")
     print(f"  baseline (public calls + scipy logpdf)  : {t_base:8.1f} us   "
           "(target: one vector <= 20 us)")
     if tanh_module.C_AVAILABLE:

@@ -31,6 +31,9 @@ class LikelihoodConfig:
     importance_samples: int = setting(64, doc="importance draws correcting the linearised "
                                       "log-polynomial marginal (0 = Laplace only)", ge=0)
     importance_seed: int = setting(7, doc="seed of the fixed (common) importance draws")
+    importance_tolerance: float = setting(
+        1e-3, doc="skip the per-call importance correction when its size, measured once at "
+        "the fit of the data with 4096 draws, is below this (nats; 0 = always apply)", ge=0.0)
 
 
 @dataclass(frozen=True)

@@ -144,7 +144,8 @@ def build_problem(cfg: Any, data: ObservedSpectrum) -> Problem:
                  else data.t_k * data.rel_noise)
         like: Any = MarginalLikelihood(data.t_k, sky, sigma, fg_pri,
                                        cfg.likelihood.importance_samples,
-                                       cfg.likelihood.importance_seed)
+                                       cfg.likelihood.importance_seed,
+                                       cfg.likelihood.importance_tolerance)
         priors = PriorSet(like.param_names, sig_pri)  # type: ignore[arg-type]
     else:
         if sigma_given:

@@ -228,6 +228,9 @@ def _with_meta(res: Result, problem: Problem) -> Result:
     meta = dict(res.meta)
     meta["marginalised_foreground"] = problem.marginalised
     meta["resolved_priors"] = problem.resolved_priors
+    check = getattr(problem.likelihood, "importance_check", None)
+    if check:
+        meta["importance_check"] = dict(check)
     return dataclasses.replace(res, meta=meta)
 
 

@@ -19,6 +19,21 @@ the phi prior) the same evidence as sampling everything.
   levels (sigma/T ~ 1e-6) the linearisation error is far below the importance-sampling
   scatter, and both are far below the posterior width.
 
+  **Fast path** (the default for one vector and for batches). The 21 cm signal moves the
+  foreground fit by ~|T_21| / T_fg ~ 1e-4, so a* is found by Newton steps with the Hessian
+  H0 of a fixed linearisation point (the fit of the data themselves, computed once): each
+  step costs two matrix-vector products and one exp over the channels, and the error shrinks
+  by ~1e-4 per step. Iteration stops when the decrease of chi^2 / 2 left, extrapolated from
+  the contraction of the last two steps, is below 1e-12 nats (at most ``_FAST_STEPS`` steps;
+  two or three at radiometer noise); a vector that does not converge, or moves the model by
+  more than 1 %, takes the full Gauss-Newton path above. The fast and the reference paths
+  agree to ~1e-6 nats, the round-off of chi^2 itself at sigma / T ~ 1e-7. ln det H(a*) is
+  ln det H0 + tr(H0^-1 (H - H0)) (first order; the neglected term is ~m (dT/T)^2 nats).
+  The importance correction is **adaptive**: at construction it is measured once with 4096
+  draws at the linearisation point; if its size is below ``importance_tolerance`` (default
+  1e-3 nats) the per-call correction is skipped (``importance_check`` records the measured
+  size and the decision), else every call applies it as before.
+
 Noise must not depend on the model here (``noise.temperature = "data"`` or a given sigma).
 Internally the basis is orthonormalised (A = Q R) so that degree-7 fits stay well conditioned.
 """
@@ -35,6 +50,9 @@ from eorinfer.errors import ConfigError
 from eorinfer.inference.likelihood import LN2PI, check_spectrum
 from eorinfer.inference.model import SkyModel
 from eorinfer.inference.priors import Normal, Prior, Uniform
+
+_FAST_STEPS = 6  # fixed-Hessian Newton steps at most (3 suffice for |T_21| / T_fg ~ 1e-3)
+_FAST_TOL = 1e-9  # nats: the decrease of chi^2 / 2 left when the iteration stops
 
 
 class MarginalLikelihood:
@@ -54,11 +72,23 @@ class MarginalLikelihood:
         Draws of the importance-sampling correction (log-polynomial only; 0 = Laplace only).
     seed : int
         Seed of those fixed draws.
+    importance_tolerance : float
+        Skip the per-call importance correction when its measured size at the linearisation
+        point is below this many nats (0: always apply it). See ``importance_check``.
+    fast : bool
+        Use the fixed-Hessian Newton path (log-polynomial); False gives the reference path.
+
+    Attributes
+    ----------
+    importance_check : dict
+        ``{"delta_ln_z": measured correction (nats), "tolerance": ..., "applied": bool}``
+        (log-polynomial only; empty for the linear family).
     """
 
     def __init__(self, t_obs_k: FloatArray, sky_model: SkyModel, sigma_k: FloatArray,
                  fg_priors: Sequence[Prior], importance_samples: int = 64,
-                 seed: int = 7) -> None:
+                 seed: int = 7, importance_tolerance: float = 1e-3,
+                 fast: bool = True) -> None:
         check_spectrum(sky_model.freq_mhz, t_obs_k)
         self.freq_mhz = sky_model.freq_mhz
         self.t_obs_k = np.asarray(t_obs_k, float)
@@ -111,6 +141,11 @@ class MarginalLikelihood:
         rng = np.random.default_rng(seed)
         self.n_is = int(importance_samples)
         self._z = rng.standard_normal((self.n_is, m)) if self.n_is else np.zeros((0, m))
+        self.importance_check: dict[str, float | bool] = {}
+        self._fast = False
+        self._apply_is = self.n_is > 0
+        if not self.linear and fast and np.all(self.t_obs_k > 0):
+            self._setup_fast(seed, float(importance_tolerance))
 
     # -- linear family: closed form -------------------------------------------------------
     def _linear(self, y: FloatArray) -> FloatArray:
@@ -175,7 +210,103 @@ class MarginalLikelihood:
         top = np.where(np.isfinite(top), top, 0.0)
         with np.errstate(divide="ignore"):
             lse = np.log(np.sum(np.exp(lw - top), axis=1)) + top[:, 0]
-        out[ok] = lse - math.log(self.n_is) - self.logdet_r
+        out[ok] = lse - math.log(self._z.shape[0]) - self.logdet_r
+        return out
+
+    # -- log-polynomial fast path: fixed-Hessian Newton steps ----------------------------
+    def _setup_fast(self, seed: int, tolerance: float) -> None:
+        """Linearise at the fit of the data and measure the importance correction there."""
+        y0 = self.t_obs_k[None, :]
+        c0 = self._gauss_newton(y0, steps=8)[0]
+        t0 = np.exp(self.q @ c0)
+        h0 = self.q.T @ (self.q * (t0 * t0 * self.ninv)[:, None]) + self.cinv_c
+        self._c0, self._t0 = c0, t0
+        self._h0_inv = np.linalg.inv(h0)
+        self._h0_inv_t = np.ascontiguousarray(self._h0_inv.T)
+        self._logdet_h0 = float(np.linalg.slogdet(h0)[1])
+        # leverages diag(Q H0^-1 Q^T) x N: the first-order change of ln det H per unit t^2
+        self._lev_n = np.einsum("fi,ij,fj->f", self.q, self._h0_inv, self.q) * self.ninv
+        self._t0sq = t0 * t0
+        self._cmu = self.cinv_c @ self.mu_c
+        # the gradient at c0 as a linear map of y - T0 (the first Newton step needs no exp)
+        self._grad0_map = (t0 * self.ninv)[:, None] * self.q
+        self._grad0_const = self._cmu - c0 @ self.cinv_c
+        self._const_fast = (self._const_l + self.lnorm + 0.5 * self.m * LN2PI
+                            - self.logdet_r)
+        self._fast = True
+        laplace = float(self._logpoly_fast(y0[0], importance=False))
+        if self.n_is == 0:
+            self.importance_check = {"delta_ln_z": math.nan, "tolerance": tolerance,
+                                     "applied": False}
+            return
+        z_saved = self._z
+        self._z = np.random.default_rng([seed, 4096]).standard_normal((4096, self.m))
+        precise = float(self._logpoly(y0)[0])
+        self._z = z_saved
+        delta = precise - laplace
+        self._apply_is = not abs(delta) < tolerance
+        self.importance_check = {"delta_ln_z": delta, "tolerance": tolerance,
+                                 "applied": self._apply_is}
+
+    def _gauss_newton(self, y: FloatArray, steps: int) -> FloatArray:
+        """a* (in the orthonormal basis) by weighted least squares of ln y + Gauss-Newton."""
+        q, qt = self.q, self._qt
+        w = y * y * self.ninv
+        g = (qt * w[:, None, :]) @ q + self.cinv_c
+        rhs = (w * np.log(y)) @ q + self.cinv_c @ self.mu_c
+        c = np.linalg.solve(g, rhs[..., None])[..., 0]
+        for _ in range(steps):
+            t = np.exp(c @ q.T)
+            jw = t * self.ninv
+            h = (qt * (jw * t)[:, None, :]) @ q + self.cinv_c
+            grad = (jw * (y - t)) @ q - (c - self.mu_c) @ self.cinv_c
+            c = c + np.linalg.solve(h, grad[..., None])[..., 0]
+        return c
+
+    def _logpoly_fast(self, y: FloatArray, importance: bool | None = None) -> FloatArray:
+        """ln Z for y, shape (F,) or (B, F), by fixed-Hessian Newton steps (module docstring).
+
+        The gradient at the linearisation point is one precomputed linear map of y - T0.
+        Iteration stops once the predicted decrease of -ln(L pi) of the step just taken is
+        below 1e-3 nats and the decrease it leaves, extrapolated from the contraction of the
+        last two steps (dec^2 / prev), is below 1e-3 ``_FAST_TOL`` nats.
+        """
+        importance = self._apply_is if importance is None else importance
+        q = self.q
+        grad = (y - self._t0) @ self._grad0_map + self._grad0_const
+        step = grad @ self._h0_inv_t
+        prev = (step * grad).sum(axis=-1)
+        c = self._c0 + step
+        t = np.exp(c @ q.T)
+        done = np.zeros(y.shape[:-1], dtype=bool)
+        for _ in range(_FAST_STEPS - 1):
+            grad = ((y - t) * t * self.ninv) @ q - c @ self.cinv_c + self._cmu
+            step = grad @ self._h0_inv_t
+            dec = (step * grad).sum(axis=-1)
+            c = c + step
+            t = np.exp(c @ q.T)
+            # The decrease contracts geometrically (rate ~ (T_21 / T_fg)^2 per step), so after
+            # this step what is left is ~ dec^2 / prev: stop when that, with a factor 1e3 of
+            # margin, is below the tolerance. Converged rows stay converged.
+            done |= ((dec < 1e-3) & (1e3 * dec * dec < _FAST_TOL * prev)) | (dec < 1e-15)
+            if done.all():
+                break
+            prev = dec
+        done &= (np.abs(t / self._t0 - 1.0) < 1e-2).all(axis=-1)
+        res = y - t
+        d = c - self.mu_c
+        quad = (res * res) @ self.ninv + (d @ self.cinv_c * d).sum(axis=-1)
+        logdet_h = self._logdet_h0 + (t * t - self._t0sq) @ self._lev_n
+        out = self._const_fast - 0.5 * quad - 0.5 * logdet_h
+        if self._has_box:
+            a = c @ self.r_inv.T
+            inside = ((a >= self.box[:, 0]) & (a <= self.box[:, 1])).all(axis=-1)
+            out = np.where(inside, out, -np.inf)
+        if importance or not done.all():
+            y2, out2 = np.atleast_2d(y), np.atleast_1d(out).copy()
+            redo = np.ones(y2.shape[0], bool) if importance else ~np.atleast_1d(done)
+            out2[redo] = self._logpoly(y2[redo])
+            out = out2.reshape(np.shape(out))
         return out
 
     def log_likelihood(self, phi: FloatArray) -> FloatArray | float:
@@ -184,7 +315,12 @@ class MarginalLikelihood:
         single = ph.ndim == 1
         ph2 = ph[None, :] if single else ph
         y = self.t_obs_k - self.sky_model.signal_k(ph2)
-        out = self._linear(y) if self.linear else self._logpoly(y)
+        if self.linear:
+            out = self._linear(y)
+        elif self._fast and (y > 0).all():
+            out = np.atleast_1d(self._logpoly_fast(y[0] if single else y))
+        else:
+            out = self._logpoly(y)
         out = np.where(np.isfinite(out), out, -np.inf)
         return float(out[0]) if single else out
 

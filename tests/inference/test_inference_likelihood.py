@@ -176,3 +176,68 @@ def test_tanh_likelihood_pickles_for_process_pools(kernel, rng):
     assert clone.model.signal.kernel == kernel
     assert clone(theta) == like(theta)
     np.testing.assert_array_equal(clone.model(theta), sky(theta))
+
+
+def _radiometer_logpoly(rng, degree=7, rel=3e-7):
+    from eorinfer.signal.tanh import TanhModel
+
+    fg = ForegroundBasis(FREQ, "logpoly", degree, 75.0)
+    sky = SkyModel(FREQ, fg, TanhModel())
+    x = np.log(FREQ / 75.0)
+    t = 1700.0 * np.exp(-2.55 * x + 0.05 * x**2 + 0.01 * x**3)
+    phi = sky.signal.theta_from(None)
+    t = t + 1e-3 * sky.signal(FREQ, phi)
+    sig = rel * t
+    d = t + sig * rng.standard_normal(FREQ.size)
+    coef, cov = fg.least_squares(d, sig)
+    pri = [Normal(c, 100 * s) for c, s in zip(coef, np.sqrt(np.diag(cov)))]
+    return sky, d, sig, pri, phi
+
+
+def test_fast_marginal_equals_the_reference_laplace_path(rng):
+    """Fixed-Hessian Newton steps against the full Gauss-Newton Laplace path, 300 vectors."""
+    sky, d, sig, pri, phi = _radiometer_logpoly(rng)
+    fast = MarginalLikelihood(d, sky, sig, pri, importance_samples=64)
+    ref = MarginalLikelihood(d, sky, sig, pri, importance_samples=0, fast=False)
+    # at radiometer noise the importance correction is measured negligible and skipped
+    assert fast.importance_check["applied"] is False
+    assert abs(fast.importance_check["delta_ln_z"]) < 1e-6
+    draws = np.abs(phi * (1 + 0.3 * rng.standard_normal((300, phi.size))))
+    lf, lr = fast(draws), ref(draws)
+    assert np.all(np.isfinite(lr)) and np.ptp(lr) > 50  # a range of fits, not one point
+    np.testing.assert_allclose(lf, lr, rtol=0, atol=1e-5)
+    # one vector at a time: the same to the round-off of chi^2 (y - t cancels ~7 digits at
+    # sigma / T = 3e-7, so ln L itself is only defined to ~1e-7 nats)
+    one = np.array([fast(th) for th in draws[:25]])
+    np.testing.assert_allclose(one, lf[:25], rtol=0, atol=1e-6)
+
+
+def test_fast_marginal_falls_back_when_the_model_moves_far(rng):
+    """A spectrum 5 % off the linearisation point takes the reference path (same answer)."""
+    sky, d, sig, pri, phi = _radiometer_logpoly(rng, rel=1e-4)
+    fast = MarginalLikelihood(d * 1.05, sky, sig, pri, importance_samples=0)
+    ref = MarginalLikelihood(d * 1.05, sky, sig, pri, importance_samples=0, fast=False)
+    calls = []
+    original = fast._logpoly
+    fast._logpoly = lambda y: (calls.append(y.shape), original(y))[1]
+    fast._t0 = fast._t0 / 1.05  # pretend the linearisation point was the unscaled data
+    assert fast(phi) == pytest.approx(ref(phi), abs=1e-8)
+    assert calls, "the far vector should have taken the reference path"
+
+
+def test_importance_correction_is_applied_when_it_matters(rng):
+    """At a large noise level the measured correction exceeds the tolerance and is applied."""
+    sky = _sky("logpoly", 1)
+    theta = np.array([-150.0, 72.0, 8.0, np.log(2000.0), -2.5])
+    d, sig = _data(sky, theta, 3e-2, rng)
+    fg = sky.foreground
+    a_ls, cov = fg.least_squares(d, sig)
+    pri = [Normal(a_ls[i], 30 * np.sqrt(cov[i, i])) for i in range(2)]
+    phi = np.array([-120.0, 70.0, 9.0])
+    always = MarginalLikelihood(d, sky, sig, pri, 256, seed=3, importance_tolerance=0.0)
+    assert always.importance_check["applied"] is True
+    ref = MarginalLikelihood(d, sky, sig, pri, 256, seed=3, fast=False)
+    assert always(phi) == pytest.approx(ref(phi), abs=1e-12)
+    auto = MarginalLikelihood(d, sky, sig, pri, 256, seed=3)
+    delta = auto.importance_check["delta_ln_z"]
+    assert auto.importance_check["applied"] == (abs(delta) >= 1e-3)
