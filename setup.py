@@ -1,8 +1,9 @@
-"""Build of the optional compiled tanh kernel; all other metadata is in pyproject.toml.
+"""Build of the optional compiled kernels; all other metadata is in pyproject.toml.
 
-``eorinfer.signal._tanh_c`` is a plain CPython extension (C API and buffer protocol only, no
-numpy headers). It is ``optional``: without a working C compiler the build prints a warning,
-the install still succeeds and :mod:`eorinfer.signal.tanh` uses its numpy kernel.
+``eorinfer.signal._tanh_c`` (the tanh model) and ``eorinfer.inference._marginal_c`` (the
+one-vector fast path of the log-polynomial marginal likelihood) are plain CPython extensions
+(C API and buffer protocol only, no numpy headers). They are ``optional``: without a working C
+compiler the build prints a warning, the install still succeeds and the numpy code is used.
 """
 
 import sys
@@ -25,6 +26,13 @@ setup(
             extra_compile_args=_CFLAGS,
             libraries=_LIBS,
             optional=True,
-        )
+        ),
+        Extension(
+            "eorinfer.inference._marginal_c",
+            sources=["eorinfer/inference/_marginal_c.c"],
+            extra_compile_args=_CFLAGS,
+            libraries=_LIBS,
+            optional=True,
+        ),
     ]
 )

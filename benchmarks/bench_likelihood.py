@@ -4,7 +4,9 @@ Prints, for the compiled ("c") and the numpy tanh kernels side by side, the medi
 evaluation of
 - eorinfer's GaussianLikelihood (one vector, and per vector in a batch of 32),
 - the tanh model alone (its unchecked batch kernel, one vector),
-- the foreground-marginalised likelihood (Gauss-Newton + 64 importance draws), per vector,
+- the foreground-marginalised likelihood: the fast path (fixed-Hessian Newton steps, adaptive
+  importance correction; its compiled one-vector kernel in the "c" column when built) and the
+  v0.1 path (Gauss-Newton + 64 importance draws on every call) side by side, per vector,
 against a straightforward baseline in the same process: the public foreground and signal calls
 (with their input checks; numpy tanh kernel) and scipy.stats.norm.logpdf, with the ratio
 baseline / eorinfer, and the largest difference in ln L between the two kernels over random
@@ -23,6 +25,7 @@ from scipy import stats
 from eorinfer.config import load_config
 from eorinfer.foreground.factory import make_foreground
 from eorinfer.inference.likelihood import GaussianLikelihood
+from eorinfer.inference.marginal import C_AVAILABLE as marginal_c
 from eorinfer.inference.marginal import MarginalLikelihood
 from eorinfer.inference.model import ForegroundBasis, SkyModel
 from eorinfer.inference.priors import Normal
@@ -75,7 +78,8 @@ def main():
     res = {}
     for k in kernels:
         assert np.isclose(baseline(theta), like[k](theta), rtol=1e-10)
-        marg = MarginalLikelihood(data, sky[k], sigma, fg_prior, 64)
+        marg = MarginalLikelihood(data, sky[k], sigma, fg_prior, 64,
+                                  kernel="c" if k == "c" and marginal_c else "numpy")
         marg_ref = MarginalLikelihood(data, sky[k], sigma, fg_prior, 64, fast=False)
         lk, sg = like[k], sig[k]
         res[k] = {

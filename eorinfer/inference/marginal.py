@@ -41,15 +41,24 @@ Internally the basis is orthonormalised (A = Q R) so that degree-7 fits stay wel
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Sequence
 
 import numpy as np
+
+try:
+    from eorinfer.inference import _marginal_c  # the optional compiled kernel (setup.py)
+except ImportError:  # pragma: no cover - built without a C compiler
+    _marginal_c = None
 
 from eorinfer._typing import FloatArray
 from eorinfer.errors import ConfigError
 from eorinfer.inference.likelihood import LN2PI, check_spectrum
 from eorinfer.inference.model import SkyModel
 from eorinfer.inference.priors import Normal, Prior, Uniform
+
+C_AVAILABLE: bool = _marginal_c is not None
+"""Whether the compiled one-vector kernel ``eorinfer.inference._marginal_c`` is importable."""
 
 _FAST_STEPS = 6  # fixed-Hessian Newton steps at most (3 suffice for |T_21| / T_fg ~ 1e-3)
 _FAST_TOL = 1e-9  # nats: the decrease of chi^2 / 2 left when the iteration stops
@@ -77,6 +86,9 @@ class MarginalLikelihood:
         point is below this many nats (0: always apply it). See ``importance_check``.
     fast : bool
         Use the fixed-Hessian Newton path (log-polynomial); False gives the reference path.
+    kernel : {"auto", "c", "numpy"}
+        One-vector fast path in the compiled kernel (``"auto"``: when built and
+        ``EORINFER_PURE_PYTHON`` is not set) or in numpy. Batches always use numpy.
 
     Attributes
     ----------
@@ -88,7 +100,7 @@ class MarginalLikelihood:
     def __init__(self, t_obs_k: FloatArray, sky_model: SkyModel, sigma_k: FloatArray,
                  fg_priors: Sequence[Prior], importance_samples: int = 64,
                  seed: int = 7, importance_tolerance: float = 1e-3,
-                 fast: bool = True) -> None:
+                 fast: bool = True, kernel: str = "auto") -> None:
         check_spectrum(sky_model.freq_mhz, t_obs_k)
         self.freq_mhz = sky_model.freq_mhz
         self.t_obs_k = np.asarray(t_obs_k, float)
@@ -141,6 +153,14 @@ class MarginalLikelihood:
         rng = np.random.default_rng(seed)
         self.n_is = int(importance_samples)
         self._z = rng.standard_normal((self.n_is, m)) if self.n_is else np.zeros((0, m))
+        if kernel not in ("auto", "c", "numpy"):
+            raise ConfigError("kernel", kernel, "auto, c or numpy")
+        if kernel == "c" and not C_AVAILABLE:
+            raise ConfigError("kernel", kernel, "numpy: eorinfer.inference._marginal_c is not "
+                              "built (reinstall with a C compiler)")
+        pure = os.environ.get("EORINFER_PURE_PYTHON", "") not in ("", "0")
+        self.kernel = "c" if kernel == "c" or (kernel == "auto" and C_AVAILABLE
+                                                and not pure) else "numpy"
         self.importance_check: dict[str, float | bool] = {}
         self._fast = False
         self._apply_is = self.n_is > 0
@@ -233,6 +253,10 @@ class MarginalLikelihood:
         self._grad0_const = self._cmu - c0 @ self.cinv_c
         self._const_fast = (self._const_l + self.lnorm + 0.5 * self.m * LN2PI
                             - self.logdet_r)
+        self._q_c = np.ascontiguousarray(self.q)
+        self._grad0_map = np.ascontiguousarray(self._grad0_map)
+        self._cinv_c_c = np.ascontiguousarray(self.cinv_c)
+        self._c_out = np.empty(self.m)
         self._fast = True
         laplace = float(self._logpoly_fast(y0[0], importance=False))
         if self.n_is == 0:
@@ -272,6 +296,8 @@ class MarginalLikelihood:
         last two steps (dec^2 / prev), is below 1e-3 ``_FAST_TOL`` nats.
         """
         importance = self._apply_is if importance is None else importance
+        if y.ndim == 1 and self.kernel == "c" and not importance:
+            return self._fast_one_c(y)
         q = self.q
         grad = (y - self._t0) @ self._grad0_map + self._grad0_const
         step = grad @ self._h0_inv_t
@@ -308,6 +334,21 @@ class MarginalLikelihood:
             out2[redo] = self._logpoly(y2[redo])
             out = out2.reshape(np.shape(out))
         return out
+
+    def _fast_one_c(self, y: FloatArray) -> float:
+        """One vector of :meth:`_logpoly_fast` in the compiled kernel (same algebra)."""
+        val, ok = _marginal_c.newton(  # type: ignore[union-attr]
+            np.ascontiguousarray(y), self._q_c, self._t0, self.ninv, self._lev_n,
+            self._grad0_map, self._grad0_const, self._c0, self._h0_inv_t, self._cinv_c_c,
+            self._cmu, self.mu_c, self._c_out, self._const_fast, self._logdet_h0, _FAST_TOL,
+            _FAST_STEPS)
+        if not ok:
+            return float(self._logpoly(y[None, :])[0])
+        if self._has_box:
+            a = self.r_inv @ self._c_out
+            if not np.all((a >= self.box[:, 0]) & (a <= self.box[:, 1])):
+                return -math.inf
+        return val
 
     def log_likelihood(self, phi: FloatArray) -> FloatArray | float:
         """ln Z(phi), phi shape (n_signal,) -> float or (B, n_signal) -> (B,)."""

@@ -9,12 +9,12 @@ from scipy.special import logsumexp
 sys.path.insert(0, str(Path(__file__).parent))
 from toymodels import Trough  # noqa: E402
 
-from eorinfer.errors import InputError  # noqa: E402
+from eorinfer.errors import ConfigError, InputError  # noqa: E402
 from eorinfer.inference.analytic import linear_gaussian_posterior  # noqa: E402
 from eorinfer.inference.likelihood import GaussianLikelihood  # noqa: E402
 from eorinfer.inference.marginal import MarginalLikelihood  # noqa: E402
 from eorinfer.inference.model import ForegroundBasis, SkyModel  # noqa: E402
-from eorinfer.inference.priors import Normal  # noqa: E402
+from eorinfer.inference.priors import Normal, Uniform  # noqa: E402
 
 FREQ = np.arange(50.0, 111.0)
 
@@ -194,10 +194,18 @@ def _radiometer_logpoly(rng, degree=7, rel=3e-7):
     return sky, d, sig, pri, phi
 
 
-def test_fast_marginal_equals_the_reference_laplace_path(rng):
+_MARGINAL_KERNELS = [pytest.param("c", marks=pytest.mark.skipif(
+    not __import__("eorinfer.inference.marginal", fromlist=["C_AVAILABLE"]).C_AVAILABLE,
+    reason="compiled kernel eorinfer.inference._marginal_c not built; numpy path tested")),
+    "numpy"]
+
+
+@pytest.mark.parametrize("kernel", _MARGINAL_KERNELS)
+def test_fast_marginal_equals_the_reference_laplace_path(kernel, rng):
     """Fixed-Hessian Newton steps against the full Gauss-Newton Laplace path, 300 vectors."""
     sky, d, sig, pri, phi = _radiometer_logpoly(rng)
-    fast = MarginalLikelihood(d, sky, sig, pri, importance_samples=64)
+    fast = MarginalLikelihood(d, sky, sig, pri, importance_samples=64, kernel=kernel)
+    assert fast.kernel == kernel
     ref = MarginalLikelihood(d, sky, sig, pri, importance_samples=0, fast=False)
     # at radiometer noise the importance correction is measured negligible and skipped
     assert fast.importance_check["applied"] is False
@@ -212,10 +220,11 @@ def test_fast_marginal_equals_the_reference_laplace_path(rng):
     np.testing.assert_allclose(one, lf[:25], rtol=0, atol=1e-6)
 
 
-def test_fast_marginal_falls_back_when_the_model_moves_far(rng):
+@pytest.mark.parametrize("kernel", _MARGINAL_KERNELS)
+def test_fast_marginal_falls_back_when_the_model_moves_far(kernel, rng):
     """A spectrum 5 % off the linearisation point takes the reference path (same answer)."""
     sky, d, sig, pri, phi = _radiometer_logpoly(rng, rel=1e-4)
-    fast = MarginalLikelihood(d * 1.05, sky, sig, pri, importance_samples=0)
+    fast = MarginalLikelihood(d * 1.05, sky, sig, pri, importance_samples=0, kernel=kernel)
     ref = MarginalLikelihood(d * 1.05, sky, sig, pri, importance_samples=0, fast=False)
     calls = []
     original = fast._logpoly
@@ -241,3 +250,22 @@ def test_importance_correction_is_applied_when_it_matters(rng):
     auto = MarginalLikelihood(d, sky, sig, pri, 256, seed=3)
     delta = auto.importance_check["delta_ln_z"]
     assert auto.importance_check["applied"] == (abs(delta) >= 1e-3)
+
+
+@pytest.mark.skipif(not __import__("eorinfer.inference.marginal",
+                                   fromlist=["C_AVAILABLE"]).C_AVAILABLE,
+                    reason="compiled kernel eorinfer.inference._marginal_c not built")
+def test_compiled_marginal_kernel_equals_numpy_one_vector(rng):
+    """The C one-vector kernel and the numpy path: the same algebra, summation order aside."""
+    sky, d, sig, pri, phi = _radiometer_logpoly(rng)
+    box = [Uniform(float(p.mean) - 50 * p.sd, float(p.mean) + 50 * p.sd) for p in pri]
+    for fg_pri in (pri, box):
+        c = MarginalLikelihood(d, sky, sig, fg_pri, importance_samples=0, kernel="c")
+        n = MarginalLikelihood(d, sky, sig, fg_pri, importance_samples=0, kernel="numpy")
+        draws = np.abs(phi * (1 + 0.3 * rng.standard_normal((100, phi.size))))
+        vc = np.array([c(th) for th in draws])
+        vn = np.array([n(th) for th in draws])
+        assert np.all(np.isfinite(vn))
+        np.testing.assert_allclose(vc, vn, rtol=0, atol=1e-6)
+    with pytest.raises(ConfigError, match="kernel"):
+        MarginalLikelihood(d, sky, sig, pri, kernel="fortran")
