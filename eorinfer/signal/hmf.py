@@ -1,9 +1,13 @@
 """Collapsed fraction of haloes above the atomic-cooling mass (SIGNAL_MODEL.md section 4).
 
-A scipy-only replacement for the ``hmf`` + CAMB table ARES downloads:
+The package's replacement for the ``hmf`` + CAMB table ARES downloads:
 
-* Eisenstein & Hu (1998) transfer function with baryon wiggles, P(k) ~ k^ns T^2(k),
-  normalised to sigma8; top-hat sigma(M) with M = 4 pi rho_m0 R^3 / 3;
+* the z = 0 linear matter transfer function T(k) from CAMB (``source="camb"``, the default
+  when a CAMB table is shipped or cached or camb is installed; see
+  :mod:`eorinfer.signal.camb_backend`), or the Eisenstein & Hu (1998) fit with baryon wiggles
+  (``source="builtin"``, the no-CAMB fallback: sigma(M) 0.5-1.2 % high for 1e8-1e6 M_sun, so
+  f_coll 9-20 % high at z = 20-30, docs/physical_model.md); P(k) ~ k^ns T^2(k), normalised to
+  sigma8; top-hat sigma(M) with M = 4 pi rho_m0 R^3 / 3;
 * linear growth D(a) ~ E(a) int_0^a da' / [a' E(a')]^3 with radiation in E(a), D(1) = 1;
 * Press-Schechter or Sheth-Tormen collapsed fraction in closed form at
   nu_min = delta_c / [sigma(M_min) D(z)];
@@ -37,6 +41,7 @@ import numpy as np
 from eorinfer._typing import FloatArray
 from eorinfer._version import __version__
 from eorinfer.errors import ConfigError
+from eorinfer.signal import camb_backend
 from eorinfer.signal.cosmology import DEFAULT_COSMOLOGY, Cosmology
 from eorinfer.signal.spline import PiecewiseCubic
 from eorinfer.utils.cache import cache_key, cached_arrays
@@ -49,6 +54,8 @@ MU_ARES = 0.61
 TABLE_VERSION = 1
 """Version of the tables' recipe and layout: bump it when the builder changes, so that
 stale files in the disk cache are not used."""
+CAMB_TABLE_VERSION = 1
+"""As :data:`TABLE_VERSION`, for the tables built from CAMB's transfer function."""
 LNM_GRID = (math.log(1e0), math.log(1e18), 541)  # ln(M / M_sun) knots of ln sigma
 LNK_GRID = (math.log(1e-6), math.log(1e6), 8001)  # ln(k Mpc) quadrature nodes of sigma^2
 LNA_GRID = (math.log(1e-7), 0.0, 40001)  # ln a nodes of the growth integral
@@ -127,10 +134,36 @@ def _tophat(x: FloatArray) -> FloatArray:
     return np.where(small, 1.0 - x * x / 10.0, w)
 
 
-def _sigma_unnormalised(radius_mpc: FloatArray, cosmo: Cosmology) -> FloatArray:
+def transfer_function(cosmo: Cosmology, source: str = "builtin") -> tuple[FloatArray, FloatArray]:
+    """The matter transfer function on the quadrature nodes of sigma(M).
+
+    Parameters
+    ----------
+    cosmo : Cosmology
+    source : {"camb", "builtin"}
+        CAMB's z = 0 total-matter transfer function (evolved to
+        :data:`~eorinfer.signal.camb_backend.K_MAX_CAMB`, continued with the Eisenstein-Hu
+        shape beyond), or :func:`eh98_transfer`.
+
+    Returns
+    -------
+    lnk : ndarray, shape (LNK_GRID[2],)
+        ln(k Mpc).
+    T : ndarray, shape (LNK_GRID[2],)
+    """
     lnk = np.linspace(*LNK_GRID)
     k = np.exp(lnk)
-    pk = k**cosmo.ns * eh98_transfer(k, cosmo) ** 2
+    if source == "camb":
+        k_c, t_c = camb_backend.matter_transfer(camb_backend.linear_results(cosmo), cosmo)
+        return lnk, camb_backend.transfer_on(k, k_c, t_c, lambda q: eh98_transfer(q, cosmo))
+    return lnk, eh98_transfer(k, cosmo)
+
+
+def _sigma_unnormalised(radius_mpc: FloatArray, cosmo: Cosmology,
+                        transfer: tuple[FloatArray, FloatArray]) -> FloatArray:
+    lnk, tk = transfer
+    k = np.exp(lnk)
+    pk = k**cosmo.ns * tk**2
     w = _tophat(np.outer(radius_mpc, k))
     integrand = k**3 * pk * w * w / (2.0 * math.pi**2)
     return np.sqrt(np.trapezoid(integrand, lnk, axis=-1))
@@ -225,6 +258,7 @@ class HMFTables:
     _lnsigma: PiecewiseCubic  # ln sigma against ln(M / M_sun)
     _lngrowth: PiecewiseCubic  # ln D against ln(1 + z)
     _zcache: dict = field(default_factory=dict, compare=False, hash=False, repr=False)
+    source: str = "builtin"  # where the transfer function came from: "camb" or "builtin"
 
     def sigma(self, mass_msun: FloatArray | float) -> FloatArray:
         """rms linear fluctuation today in top-hat spheres of mass ``mass_msun`` [M_sun]."""
@@ -307,13 +341,18 @@ class HMFTables:
 _SPLINE_NAMES = ("lnsigma_x", "lnsigma_c", "lngrowth_x", "lngrowth_c")
 
 
-def _build_arrays(cosmo: Cosmology) -> dict[str, FloatArray]:
-    """Knots and coefficients of the ln sigma(ln M) and ln D(ln(1+z)) splines (~0.4 s)."""
+def _build_arrays(cosmo: Cosmology, source: str = "builtin") -> dict[str, FloatArray]:
+    """Knots and coefficients of the ln sigma(ln M) and ln D(ln(1+z)) splines.
+
+    ~0.4 s with the built-in transfer function; with ``source="camb"`` the CAMB run to
+    k = 500 Mpc^-1 dominates (5-30 s).
+    """
+    transfer = transfer_function(cosmo, source)
     lnm = np.linspace(*LNM_GRID)
     radius = (3.0 * np.exp(lnm) / (4.0 * math.pi * cosmo.rho_m0_msun_mpc3)) ** (1.0 / 3.0)
-    sig = _sigma_unnormalised(radius, cosmo)
+    sig = _sigma_unnormalised(radius, cosmo, transfer)
     r8 = 8.0 / cosmo.h
-    norm = cosmo.sigma8 / _sigma_unnormalised(np.array([r8]), cosmo)[0]
+    norm = cosmo.sigma8 / _sigma_unnormalised(np.array([r8]), cosmo, transfer)[0]
     lnsigma = PiecewiseCubic.not_a_knot(lnm, np.log(sig * norm))
     lngrowth = _growth_spline(cosmo)
     return {"lnsigma_x": lnsigma.x, "lnsigma_c": lnsigma.c,
@@ -331,15 +370,29 @@ def _valid_arrays(arrays: dict[str, FloatArray]) -> bool:
     return arrays["lnsigma_x"].size == LNM_GRID[2]
 
 
-def tables_cache_key(cosmo: Cosmology) -> str:
-    """Disk-cache key of the HMF tables: cosmology, grids, :data:`TABLE_VERSION`, version."""
+def tables_cache_key(cosmo: Cosmology, source: str = "camb") -> str:
+    """Disk-cache key of the HMF tables: cosmology, grids, recipe version, package version.
+
+    Parameters
+    ----------
+    cosmo : Cosmology
+    source : {"camb", "builtin"}
+        The transfer function's source (the two recipes have different keys).
+    """
+    if source == "camb":
+        return "hmf-" + cache_key("hmf-camb", CAMB_TABLE_VERSION, __version__,
+                                  dataclasses.astuple(cosmo), LNM_GRID, LNK_GRID, LNA_GRID,
+                                  ZP1_MAX, DELTA_C, camb_backend.K_MAX_CAMB)
     return "hmf-" + cache_key("hmf", TABLE_VERSION, __version__, dataclasses.astuple(cosmo),
                               LNM_GRID, LNK_GRID, LNA_GRID, ZP1_MAX, DELTA_C)
 
 
+FALLBACK_ACCURACY = "Eisenstein-Hu transfer function: f_coll 9-20 % high at z = 20-30"
+
+
 @lru_cache(maxsize=32)
 def hmf_tables(cosmo: Cosmology = DEFAULT_COSMOLOGY, model: str = "ST",
-               use_cache: bool = True) -> HMFTables:
+               use_cache: bool = True, source: str = "auto") -> HMFTables:
     """Build (once per cosmology and model) the sigma(M) and growth splines.
 
     Parameters
@@ -349,21 +402,34 @@ def hmf_tables(cosmo: Cosmology = DEFAULT_COSMOLOGY, model: str = "ST",
         ``"ST"`` or ``"PS"``.
     use_cache : bool
         Read / write the splines in the disk cache (``<cache_root>/signal``; also off when
-        ``$EORINFER_NO_CACHE`` is set). The cached splines equal freshly built ones bit for
-        bit.
+        ``$EORINFER_NO_CACHE`` is set) and the shipped tables. The cached splines equal freshly
+        built ones bit for bit.
+    source : {"auto", "camb", "builtin"}
+        The transfer function: ``"camb"`` (a cached or shipped CAMB table, else built with
+        camb; :class:`~eorinfer.signal.camb_backend.CambMissingError` if camb is missing),
+        ``"builtin"`` (Eisenstein-Hu) or ``"auto"`` (``"camb"``, falling back to
+        ``"builtin"`` with a :class:`~eorinfer.signal.camb_backend.CambFallbackWarning` when
+        camb is needed and missing).
 
     Returns
     -------
     HMFTables
+        ``.source`` says which transfer function was used.
     """
     if model not in HMF_MODELS:
         raise ConfigError("hmf_model", model, "one of " + ", ".join(HMF_MODELS))
-    arrays = cached_arrays("signal", tables_cache_key(cosmo), _SPLINE_NAMES,
-                           lambda: _build_arrays(cosmo), check=_valid_arrays,
-                           use_cache=use_cache)
+
+    def load(src: str) -> dict[str, FloatArray]:
+        return cached_arrays("signal", tables_cache_key(cosmo, src), _SPLINE_NAMES,
+                             lambda: _build_arrays(cosmo, src), check=_valid_arrays,
+                             use_cache=use_cache)
+
+    used, arrays = camb_backend.load_with_fallback("the halo mass function", FALLBACK_ACCURACY,
+                                                   source, load)
     return HMFTables(cosmo=cosmo, model=model,
                      _lnsigma=PiecewiseCubic(arrays["lnsigma_x"], arrays["lnsigma_c"]),
-                     _lngrowth=PiecewiseCubic(arrays["lngrowth_x"], arrays["lngrowth_c"]))
+                     _lngrowth=PiecewiseCubic(arrays["lngrowth_x"], arrays["lngrowth_c"]),
+                     source=used)
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,15 @@
 """Recombination-era (dark ages) history: residual ionisation x_e(z) and gas temperature T_gas(z).
 
-The package's own replacement for ARES's downloaded CosmoRec table (SIGNAL_MODEL.md section 3).
+The replacement for ARES's downloaded CosmoRec table (SIGNAL_MODEL.md section 3) has two
+sources (``dark_ages_history(..., source=)``):
+
+* ``"camb"`` (the default whenever a CAMB table is shipped or cached or camb is installed):
+  CAMB's Recfast history, ``T_b`` and ``x_e`` from
+  ``get_background_redshift_evolution`` with reionisation off
+  (:mod:`eorinfer.signal.camb_backend`), tabulated on the grid below;
+* ``"builtin"``, the no-CAMB fallback, the package's own ODE described next. Against CAMB it
+  is 0.3-0.5 % low in T_gas at z = 10-60 and 1-1.5 % low in x_e (docs/physical_model.md).
+
 Hydrogen recombination follows the effective three-level atom of Peebles (1968) in the
 RECFAST form (Seager, Sasselov & Scott 1999): case-B recombination with the RECFAST fit and
 fudge factor F = 1.14, photo-ionisation from n = 2 by detailed balance at T_gamma, the
@@ -34,6 +43,7 @@ import numpy as np
 from eorinfer._typing import FloatArray
 from eorinfer._version import __version__
 from eorinfer.errors import ConfigError
+from eorinfer.signal import camb_backend
 from eorinfer.signal.cosmology import (
     DEFAULT_COSMOLOGY,
     EV,
@@ -57,6 +67,9 @@ HISTORY_VERSION = 1
 """Version of the integration recipe and table layout: bump it when they change, so that
 stale files in the disk cache are not used."""
 Z_NODES = ((Z_START, 200.0, 751), (200.0, 0.0, 2001))  # output grid: two linspace pieces
+CAMB_HISTORY_VERSION = 1
+"""As :data:`HISTORY_VERSION`, for the history tabulated from CAMB."""
+FALLBACK_ACCURACY = "own recombination ODE: T_gas 0.3-0.5 % low at z = 10-60"
 
 
 def alpha_b_recfast(T: FloatArray | float, fudge: float = RECFAST_FUDGE) -> FloatArray:
@@ -113,6 +126,7 @@ class DarkAges:
     T_gas_grid: FloatArray
     x_e_grid: FloatArray
     _spline: PiecewiseCubic  # not-a-knot cubic spline of T_gas_grid against z_grid
+    source: str = "builtin"  # "camb" (CAMB/Recfast) or "builtin" (the package's own ODE)
 
     def _check(self, z: FloatArray) -> FloatArray:
         z = np.asarray(z, dtype=float)
@@ -134,7 +148,7 @@ def _solve(cosmo: Cosmology, rtol: float) -> tuple[FloatArray, FloatArray, Float
     from scipy.integrate import solve_ivp  # lazy: only when the history is not cached
 
     x0 = saha_xe(Z_START, cosmo)
-    z_eval = np.unique(np.concatenate([np.linspace(*piece) for piece in Z_NODES]))[::-1]
+    z_eval = z_grid()[::-1]
     sol = solve_ivp(_rhs, (Z_START, 0.0), [x0, float(cosmo.T_gamma(Z_START))],
                     method="LSODA", t_eval=z_eval, rtol=rtol, atol=[1e-12, 1e-10],
                     args=(cosmo,))
@@ -147,8 +161,18 @@ def _solve(cosmo: Cosmology, rtol: float) -> tuple[FloatArray, FloatArray, Float
 _NAMES = ("z", "T_gas", "x_e", "T_gas_c")
 
 
-def _build_arrays(cosmo: Cosmology, rtol: float) -> dict[str, FloatArray]:
-    z, T, x = _solve(cosmo, rtol)
+def z_grid() -> FloatArray:
+    """The tabulation redshifts, increasing: :data:`Z_NODES` (0-200 by 0.1, 200-1700 by 2)."""
+    return np.unique(np.concatenate([np.linspace(*piece) for piece in Z_NODES]))
+
+
+def _build_arrays(cosmo: Cosmology, rtol: float = 1e-8,
+                  source: str = "builtin") -> dict[str, FloatArray]:
+    if source == "camb":
+        z = z_grid()
+        T, x = camb_backend.thermal_history(cosmo, z)
+    else:
+        z, T, x = _solve(cosmo, rtol)
     return {"z": z, "T_gas": T, "x_e": x, "T_gas_c": PiecewiseCubic.not_a_knot(z, T).c}
 
 
@@ -162,8 +186,19 @@ def _valid_arrays(arrays: dict[str, FloatArray]) -> bool:
             and bool(np.all(np.diff(z) > 0)) and z[0] == 0.0 and z[-1] == Z_START)
 
 
-def history_cache_key(cosmo: Cosmology, rtol: float = 1e-8) -> str:
-    """Disk-cache key of a history: cosmology, rtol, grid, :data:`HISTORY_VERSION`, version."""
+def history_cache_key(cosmo: Cosmology, rtol: float = 1e-8, source: str = "camb") -> str:
+    """Disk-cache key of a history: cosmology, grid, recipe version, package version.
+
+    Parameters
+    ----------
+    cosmo : Cosmology
+    rtol : float
+        The built-in integration's tolerance (not part of a CAMB history's key).
+    source : {"camb", "builtin"}
+    """
+    if source == "camb":
+        return "dark-ages-" + cache_key("dark_ages_camb", CAMB_HISTORY_VERSION, __version__,
+                                        dataclasses.astuple(cosmo), Z_NODES)
     return "dark-ages-" + cache_key("dark_ages", HISTORY_VERSION, __version__,
                                     dataclasses.astuple(cosmo), rtol, Z_NODES,
                                     RECFAST_FUDGE, LAMBDA_2S1S)
@@ -171,26 +206,37 @@ def history_cache_key(cosmo: Cosmology, rtol: float = 1e-8) -> str:
 
 @lru_cache(maxsize=16)
 def dark_ages_history(cosmo: Cosmology = DEFAULT_COSMOLOGY, rtol: float = 1e-8,
-                      use_cache: bool = True) -> DarkAges:
+                      use_cache: bool = True, source: str = "auto") -> DarkAges:
     """Recombination-era history for a cosmology (cached per cosmology).
 
     Parameters
     ----------
     cosmo : Cosmology
     rtol : float
-        Relative tolerance of the LSODA integration.
+        Relative tolerance of the built-in LSODA integration.
     use_cache : bool
         Read / write the tabulated history in the disk cache (``<cache_root>/signal``; also
-        off when ``$EORINFER_NO_CACHE`` is set). A cached history equals a freshly integrated
-        one bit for bit.
+        off when ``$EORINFER_NO_CACHE`` is set) and the shipped tables. A cached history equals
+        a freshly built one bit for bit.
+    source : {"auto", "camb", "builtin"}
+        ``"camb"``: CAMB/Recfast (a cached or shipped table, else built with camb, ~0.1 s;
+        :class:`~eorinfer.signal.camb_backend.CambMissingError` if camb is missing);
+        ``"builtin"``: the package's own ODE; ``"auto"``: ``"camb"``, falling back to
+        ``"builtin"`` with a :class:`~eorinfer.signal.camb_backend.CambFallbackWarning` when
+        camb would be needed and is missing.
 
     Returns
     -------
     DarkAges
-        With ``T_gas(z)`` [K] (cubic) and ``x_e(z)`` (linear) on z in [0, 1700].
+        With ``T_gas(z)`` [K] (cubic) and ``x_e(z)`` (linear) on z in [0, 1700]; ``.source``
+        says which recipe was used.
     """
-    a = cached_arrays("signal", history_cache_key(cosmo, rtol), _NAMES,
-                      lambda: _build_arrays(cosmo, rtol), check=_valid_arrays,
-                      use_cache=use_cache)
+    def load(src: str) -> dict[str, FloatArray]:
+        return cached_arrays("signal", history_cache_key(cosmo, rtol, src), _NAMES,
+                             lambda: _build_arrays(cosmo, rtol, src), check=_valid_arrays,
+                             use_cache=use_cache)
+
+    used, a = camb_backend.load_with_fallback("the dark-ages history", FALLBACK_ACCURACY,
+                                              source, load)
     return DarkAges(z_grid=a["z"], T_gas_grid=a["T_gas"], x_e_grid=a["x_e"],
-                    _spline=PiecewiseCubic(a["z"], a["T_gas_c"]))
+                    _spline=PiecewiseCubic(a["z"], a["T_gas_c"]), source=used)

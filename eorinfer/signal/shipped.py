@@ -1,14 +1,15 @@
 """The precomputed tables shipped with the package (``eorinfer/tables/signal/``).
 
 The sigma(M) / growth splines (:func:`eorinfer.signal.hmf.hmf_tables`) and the dark-ages
-history (:func:`eorinfer.signal.recombination.dark_ages_history`) of the default cosmology are
-stored with the package under the same keys as the user cache, so that the first
-``eorinfer signal --model physical`` on a fresh machine does not spend a second building them.
-The keys include the package and table versions: after changing either, regenerate with
+history (:func:`eorinfer.signal.recombination.dark_ages_history`) of the default cosmology,
+both built from CAMB, are stored with the package under the same keys as the user cache, so
+that a default run needs neither camb nor the seconds it takes to build them. The keys include
+the package and table versions: after changing either, regenerate (camb needed) with
 
     python -m eorinfer.signal.shipped
 
-(a test checks that the shipped files are current and equal fresh builds).
+(a test checks that the shipped files are current and, with camb installed, equal fresh
+builds).
 """
 
 from __future__ import annotations
@@ -43,10 +44,10 @@ def refresh_shipped_tables() -> dict[str, Path]:
     for old in folder.glob("*.npz"):
         if old not in paths.values():
             old.unlink()
-    tables = hmf._build_arrays(DEFAULT_COSMOLOGY)
+    tables = hmf._build_arrays(DEFAULT_COSMOLOGY, "camb")
     store_arrays(paths["hmf"], {**{n: tables[n] for n in hmf._SPLINE_NAMES},
                                 "_key": np.str_(hmf.tables_cache_key(DEFAULT_COSMOLOGY))})
-    hist = recombination._build_arrays(DEFAULT_COSMOLOGY, 1e-8)
+    hist = recombination._build_arrays(DEFAULT_COSMOLOGY, 1e-8, "camb")
     store_arrays(paths["dark_ages"], {
         **{n: hist[n] for n in recombination._NAMES},
         "_key": np.str_(recombination.history_cache_key(DEFAULT_COSMOLOGY))})

@@ -76,23 +76,33 @@ def test_default_model_inside_ares_test_brackets(ares, default_eval):
     assert 0.04 < default_eval.tau_e < 0.15
 
 
-def test_spec_reference_numbers(ares, default_eval):
-    """Differences from the spec's ARES numbers follow the f_coll offset (sigma(M) 0.4 %)."""
+@pytest.mark.parametrize("tables", ["camb", pytest.param("builtin",
+                                                         marks=pytest.mark.camb_fallback)])
+def test_spec_reference_numbers(tables):
+    """Differences from the spec's ARES numbers follow the f_coll offset against ARES's table:
+    J_alpha and the SFRD are in the ratio f_coll(ours) / f_coll(ARES) to within 2 % (CAMB:
+    0.915 at z = 30 ... 0.994 at z = 10; Eisenstein-Hu fallback: 1.10 ... 1.02)."""
+    model = PhysicalModel(tables=tables)
+    assert model.table_sources == {"dark_ages": tables, "transfer": tables}
     z = np.array([30.0, 25, 20, 15, 10])
-    xi = ares.xi(ares.theta_from())
-    obs = ares._observables(z, xi, ares.solve_state(xi))
+    xi = model.xi(model.theta_from())
+    obs = model._observables(z, xi, model.solve_state(xi))
+    ratio_f = (model.sources.tables.fcoll(z, 1e4)
+               / np.array([9.97e-8, 4.59e-6, 1.267e-4, 2.104e-3, 2.112e-2]))
     j = obs["J_alpha"][:, 0] / J21_PHOTON
     ratio_j = j / np.array([0.020, 0.475, 5.91, 36.1, 94.2])
-    assert np.all((ratio_j > 1.0) & (ratio_j < 1.12))
-    assert np.all(np.diff(ratio_j) < 0)  # largest at z=30, where f_coll is 10 % high
-    sfrd = 0.1 * ares.cosmo.rho_b0 * obs["dfcoll_dt"][:, 0] * YEAR_S * MPC_CM**3 / MSUN_G
+    np.testing.assert_allclose(ratio_j, ratio_f, rtol=0.02)
+    sfrd = 0.1 * model.cosmo.rho_b0 * obs["dfcoll_dt"][:, 0] * YEAR_S * MPC_CM**3 / MSUN_G
     ratio_s = sfrd / np.array([9.15e-6, 2.37e-4, 3.28e-3, 2.29e-2, 7.23e-2])
-    assert np.all((ratio_s > 1.0) & (ratio_s < 1.12))
-    h = default_eval.histories
+    np.testing.assert_allclose(ratio_s, ratio_f, rtol=0.02)
+    assert abs(ratio_f[0] - 1.0) > 0.08 and abs(ratio_f[-1] - 1.0) < 0.025  # largest at z=30
+    # the reionisation figures hold within their stated precision with either table
+    out = model.evaluate(np.arange(50.0, 111.0))
+    h = out.histories
     z_half = np.interp(0.5, h["Q"], h["z"])
     assert z_half == pytest.approx(8.65, abs=0.15)
     assert np.interp(6.0, h["z"][::-1], h["Q"][::-1]) == pytest.approx(0.787, abs=0.01)
-    assert default_eval.tau_e == pytest.approx(0.070, abs=0.004)
+    assert out.tau_e == pytest.approx(0.070, abs=0.004)
     assert 0.05 < np.interp(6.0, h["z"][::-1], h["x_e"][::-1]) < 0.1  # bulk x_e ~ 7 % at z=6
 
 

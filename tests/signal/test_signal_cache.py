@@ -1,5 +1,9 @@
 """Disk cache of the theta-independent tables (HMF splines, dark-ages history) and the numpy
-splines they are evaluated with: cached = fresh bit for bit, damaged files rebuilt, keys."""
+splines they are evaluated with: cached = fresh bit for bit, damaged files rebuilt, keys.
+
+The cache machinery is the same for both table sources; these tests drive it with the
+built-in (no-camb) recipes, which build in well under a second. The CAMB tables are tested in
+test_camb_tables.py and test_signal_shipped.py."""
 
 import math
 
@@ -14,20 +18,6 @@ from eorinfer.signal.spline import PiecewiseCubic
 from eorinfer.utils.cache import cache_disabled, cache_key, cached_arrays
 
 C = Cosmology()
-
-
-@pytest.fixture
-def cache(tmp_path, monkeypatch):
-    """An empty cache folder (and no shipped tables); the cache switched on; the in-memory
-    caches cleared."""
-    monkeypatch.setenv("EORINFER_CACHE", str(tmp_path))
-    monkeypatch.setattr("eorinfer.utils.cache.SHIPPED_TABLES", tmp_path / "no-shipped-tables")
-    monkeypatch.delenv("EORINFER_NO_CACHE", raising=False)
-    hmf.hmf_tables.cache_clear()
-    recombination.dark_ages_history.cache_clear()
-    yield tmp_path / "signal"
-    hmf.hmf_tables.cache_clear()
-    recombination.dark_ages_history.cache_clear()
 
 
 # --- the numpy spline -------------------------------------------------------------------------
@@ -81,17 +71,29 @@ def test_spline_rejects_bad_input():
 
 # --- keys ---------------------------------------------------------------------------------------
 def test_keys_change_with_every_input(monkeypatch):
-    base = hmf.tables_cache_key(C)
-    assert base == hmf.tables_cache_key(Cosmology())
-    assert hmf.tables_cache_key(Cosmology(sigma8=0.8159 + 1e-12)) != base
-    assert hmf.tables_cache_key(Cosmology.planck18()) != base
-    dark = recombination.history_cache_key(C)
-    assert recombination.history_cache_key(Cosmology(Y=0.25)) != dark
-    assert recombination.history_cache_key(C, rtol=1e-6) != dark
+    for src in ("camb", "builtin"):
+        base = hmf.tables_cache_key(C, src)
+        assert base == hmf.tables_cache_key(Cosmology(), src)
+        assert hmf.tables_cache_key(Cosmology(sigma8=0.8159 + 1e-12), src) != base
+        assert hmf.tables_cache_key(Cosmology.planck18(), src) != base
+        dark = recombination.history_cache_key(C, source=src)
+        assert recombination.history_cache_key(Cosmology(Y=0.25), source=src) != dark
+    assert hmf.tables_cache_key(C, "camb") != hmf.tables_cache_key(C, "builtin")
+    assert (recombination.history_cache_key(C, source="camb")
+            != recombination.history_cache_key(C, source="builtin"))
+    base = hmf.tables_cache_key(C, "builtin")
+    dark = recombination.history_cache_key(C, source="builtin")
+    assert recombination.history_cache_key(C, rtol=1e-6, source="builtin") != dark
     monkeypatch.setattr(hmf, "TABLE_VERSION", hmf.TABLE_VERSION + 1)
-    assert hmf.tables_cache_key(C) != base
+    assert hmf.tables_cache_key(C, "builtin") != base
     monkeypatch.setattr(recombination, "HISTORY_VERSION", recombination.HISTORY_VERSION + 1)
-    assert recombination.history_cache_key(C) != dark
+    assert recombination.history_cache_key(C, source="builtin") != dark
+    camb_base, camb_dark = hmf.tables_cache_key(C), recombination.history_cache_key(C)
+    monkeypatch.setattr(hmf, "CAMB_TABLE_VERSION", hmf.CAMB_TABLE_VERSION + 1)
+    assert hmf.tables_cache_key(C) != camb_base
+    monkeypatch.setattr(recombination, "CAMB_HISTORY_VERSION",
+                        recombination.CAMB_HISTORY_VERSION + 1)
+    assert recombination.history_cache_key(C) != camb_dark
     assert cache_key(1.0, "a") != cache_key(1.0 + 2**-52, "a")
 
 
@@ -99,7 +101,7 @@ def test_keys_change_with_every_input(monkeypatch):
 @pytest.fixture(scope="module")
 def fresh_arrays():
     """The spline arrays of the default cosmology, built without any cache (~0.5 s)."""
-    return hmf._build_arrays(C)
+    return hmf._build_arrays(C, "builtin")
 
 
 def _spline_arrays(tab: hmf.HMFTables) -> list[np.ndarray]:
@@ -107,16 +109,16 @@ def _spline_arrays(tab: hmf.HMFTables) -> list[np.ndarray]:
 
 
 def test_cached_hmf_tables_equal_fresh_ones_bit_for_bit(cache, monkeypatch, fresh_arrays):
-    first = hmf.hmf_tables(C, "PS")  # builds and stores
+    first = hmf.hmf_tables(C, "PS", source="builtin")  # builds and stores
     files = list(cache.glob("hmf-*.npz"))
-    assert [f.name for f in files] == [hmf.tables_cache_key(C) + ".npz"]
+    assert [f.name for f in files] == [hmf.tables_cache_key(C, "builtin") + ".npz"]
     hmf.hmf_tables.cache_clear()
 
-    def no_build(cosmo):  # noqa: ANN001, ANN202
+    def no_build(cosmo, source):  # noqa: ANN001, ANN202
         raise AssertionError("the tables were rebuilt although they are cached")
 
     monkeypatch.setattr(hmf, "_build_arrays", no_build)
-    loaded = hmf.hmf_tables(C, "ST")  # one file for both multiplicity functions
+    loaded = hmf.hmf_tables(C, "ST", source="builtin")  # one file for both multiplicity fns
     fresh = [fresh_arrays[k] for k in ("lnsigma_x", "lnsigma_c", "lngrowth_x", "lngrowth_c")]
     for a, b, c in zip(fresh, _spline_arrays(first), _spline_arrays(loaded)):
         np.testing.assert_array_equal(a, b)
@@ -135,14 +137,14 @@ def test_cached_hmf_tables_equal_fresh_ones_bit_for_bit(cache, monkeypatch, fres
 def test_damaged_hmf_cache_file_is_rebuilt(cache, damage, monkeypatch, fresh_arrays):
     builds = []
 
-    def build(cosmo):  # noqa: ANN001, ANN202 - the real builder's output, counted
+    def build(cosmo, source):  # noqa: ANN001, ANN202 - the real builder's output, counted
         builds.append(cosmo)
         return {k: v.copy() for k, v in fresh_arrays.items()}
 
     monkeypatch.setattr(hmf, "_build_arrays", build)
-    hmf.hmf_tables(C, "ST")
+    hmf.hmf_tables(C, "ST", source="builtin")
     hmf.hmf_tables.cache_clear()
-    path = cache / (hmf.tables_cache_key(C) + ".npz")
+    path = cache / (hmf.tables_cache_key(C, "builtin") + ".npz")
     data = path.read_bytes()
     if damage == "garbage":
         path.write_bytes(b"not a zip file at all")
@@ -159,36 +161,36 @@ def test_damaged_hmf_cache_file_is_rebuilt(cache, damage, monkeypatch, fresh_arr
             arrays = {k: stored[k] for k in stored.files}
         arrays["_key"] = np.str_("hmf-someotherkey")
         np.savez(path, **arrays)
-    rebuilt = hmf.hmf_tables(C, "ST")
+    rebuilt = hmf.hmf_tables(C, "ST", source="builtin")
     assert len(builds) == 2  # the damaged file was not used
     np.testing.assert_array_equal(rebuilt._lngrowth.c, fresh_arrays["lngrowth_c"])
     with np.load(path) as stored:  # and the file is whole again
         np.testing.assert_array_equal(stored["lngrowth_c"], fresh_arrays["lngrowth_c"])
-        assert str(stored["_key"]) == hmf.tables_cache_key(C)
+        assert str(stored["_key"]) == hmf.tables_cache_key(C, "builtin")
     hmf.hmf_tables.cache_clear()
-    hmf.hmf_tables(C, "ST")
+    hmf.hmf_tables(C, "ST", source="builtin")
     assert len(builds) == 2  # the repaired file is used
 
 
 def test_inconsistent_arrays_are_rejected_and_rebuilt(cache, monkeypatch, fresh_arrays):
-    monkeypatch.setattr(hmf, "_build_arrays", lambda cosmo: dict(fresh_arrays))
-    hmf.hmf_tables(C, "ST")
+    monkeypatch.setattr(hmf, "_build_arrays", lambda cosmo, source: dict(fresh_arrays))
+    hmf.hmf_tables(C, "ST", source="builtin")
     hmf.hmf_tables.cache_clear()
-    path = cache / (hmf.tables_cache_key(C) + ".npz")
+    path = cache / (hmf.tables_cache_key(C, "builtin") + ".npz")
     with np.load(path) as stored:
         arrays = {k: stored[k] for k in stored.files}
     arrays["lnsigma_c"] = arrays["lnsigma_c"].copy()
     arrays["lnsigma_c"][0, 3] = np.nan
     np.savez(path, **arrays)
-    tab = hmf.hmf_tables(C, "ST")
+    tab = hmf.hmf_tables(C, "ST", source="builtin")
     assert np.all(np.isfinite(tab._lnsigma.c))
 
 
 def test_no_cache_env_and_unwritable_folder(cache, monkeypatch, tmp_path, fresh_arrays):
-    monkeypatch.setattr(hmf, "_build_arrays", lambda cosmo: dict(fresh_arrays))
+    monkeypatch.setattr(hmf, "_build_arrays", lambda cosmo, source: dict(fresh_arrays))
     monkeypatch.setenv("EORINFER_NO_CACHE", "1")
     assert cache_disabled()
-    hmf.hmf_tables(C, "ST")
+    hmf.hmf_tables(C, "ST", source="builtin")
     assert not cache.exists()
     monkeypatch.setenv("EORINFER_NO_CACHE", "0")
     assert not cache_disabled()
@@ -202,14 +204,14 @@ def test_no_cache_env_and_unwritable_folder(cache, monkeypatch, tmp_path, fresh_
 
 # --- dark ages ----------------------------------------------------------------------------------
 def test_cached_dark_ages_equal_fresh_and_damage_is_rebuilt(cache, monkeypatch):
-    fresh = recombination.dark_ages_history(C, use_cache=False)
-    first = recombination.dark_ages_history(C)
-    path = cache / (recombination.history_cache_key(C) + ".npz")
+    fresh = recombination.dark_ages_history(C, use_cache=False, source="builtin")
+    first = recombination.dark_ages_history(C, source="builtin")
+    path = cache / (recombination.history_cache_key(C, source="builtin") + ".npz")
     assert path.is_file()
     recombination.dark_ages_history.cache_clear()
     real_build = recombination._build_arrays
     monkeypatch.setattr(recombination, "_build_arrays", lambda *a: pytest.fail("rebuilt"))
-    loaded = recombination.dark_ages_history(C)
+    loaded = recombination.dark_ages_history(C, source="builtin")
     z = np.linspace(0.0, 1700.0, 3401)
     for da in (first, loaded):
         np.testing.assert_array_equal(da.z_grid, fresh.z_grid)
@@ -221,7 +223,7 @@ def test_cached_dark_ages_equal_fresh_and_damage_is_rebuilt(cache, monkeypatch):
     path.write_bytes(path.read_bytes()[:1000])
     recombination.dark_ages_history.cache_clear()
     monkeypatch.setattr(recombination, "_build_arrays", real_build)
-    rebuilt = recombination.dark_ages_history(C)
+    rebuilt = recombination.dark_ages_history(C, source="builtin")
     np.testing.assert_array_equal(rebuilt.T_gas(z), fresh.T_gas(z))
 
 
@@ -232,14 +234,14 @@ def test_model_from_cached_tables_equals_model_without_cache(cache, monkeypatch)
     nu = np.arange(40.0, 201.0)
     theta = np.array([3e4, 0.05, 9690.0, 3.0, 4000.0, 0.2])
     monkeypatch.setenv("EORINFER_NO_CACHE", "1")
-    plain = PhysicalModel(convention="consistent").evaluate(nu, theta)
+    plain = PhysicalModel(convention="consistent", tables="builtin").evaluate(nu, theta)
     hmf.hmf_tables.cache_clear()
     recombination.dark_ages_history.cache_clear()
     monkeypatch.delenv("EORINFER_NO_CACHE")
-    PhysicalModel(convention="consistent")  # writes the cache
+    PhysicalModel(convention="consistent", tables="builtin")  # writes the cache
     hmf.hmf_tables.cache_clear()
     recombination.dark_ages_history.cache_clear()
-    cached = PhysicalModel(convention="consistent").evaluate(nu, theta)  # reads it
+    cached = PhysicalModel(convention="consistent", tables="builtin").evaluate(nu, theta)
     assert len(list(cache.glob("*.npz"))) == 2
     np.testing.assert_array_equal(cached.dtb_mk, plain.dtb_mk)
     assert cached.turning_points == plain.turning_points

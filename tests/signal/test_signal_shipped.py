@@ -8,6 +8,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from eorinfer.signal import hmf, recombination
 from eorinfer.signal.cosmology import DEFAULT_COSMOLOGY
@@ -15,21 +16,42 @@ from eorinfer.signal.shipped import shipped_paths
 from eorinfer.utils.cache import load_arrays
 
 
-def test_shipped_tables_are_current_and_equal_fresh_builds():
+def test_shipped_tables_are_current():
     paths = shipped_paths()
     # a missing file means the keys changed (package or table version): run
-    # `python -m eorinfer.signal.shipped`
+    # `python -m eorinfer.signal.shipped` (needs camb)
     assert all(p.is_file() for p in paths.values()), paths
-    fresh_hmf = hmf._build_arrays(DEFAULT_COSMOLOGY)
     got = load_arrays(paths["hmf"], (*hmf._SPLINE_NAMES, "_key"))
-    assert str(got["_key"]) == hmf.tables_cache_key(DEFAULT_COSMOLOGY)
-    for name in hmf._SPLINE_NAMES:
-        np.testing.assert_array_equal(got[name], fresh_hmf[name])
-    fresh_hist = recombination._build_arrays(DEFAULT_COSMOLOGY, 1e-8)
+    assert str(got.pop("_key")) == hmf.tables_cache_key(DEFAULT_COSMOLOGY, "camb")
+    assert hmf._valid_arrays(got)
     got = load_arrays(paths["dark_ages"], (*recombination._NAMES, "_key"))
-    for name in recombination._NAMES:
-        np.testing.assert_array_equal(got[name], fresh_hist[name])
+    assert (str(got.pop("_key"))
+            == recombination.history_cache_key(DEFAULT_COSMOLOGY, source="camb"))
+    assert recombination._valid_arrays(got)
     assert len(list(paths["hmf"].parent.glob("*.npz"))) == 2  # no stale tables shipped
+
+
+def test_shipped_dark_ages_equal_a_fresh_camb_build():
+    pytest.importorskip("camb")
+    fresh = recombination._build_arrays(DEFAULT_COSMOLOGY, 1e-8, "camb")
+    got = load_arrays(shipped_paths()["dark_ages"], recombination._NAMES)
+    for name in recombination._NAMES:
+        np.testing.assert_array_equal(got[name], fresh[name])
+
+
+def test_a_stale_shipped_table_is_detected_and_not_used(monkeypatch):
+    """After a recipe change (version bump) the shipped files no longer match their keys: the
+    currency check above fails, and the tables are not read (the user cache or a build is)."""
+    monkeypatch.setattr(recombination, "CAMB_HISTORY_VERSION",
+                        recombination.CAMB_HISTORY_VERSION + 1)
+    monkeypatch.setattr(hmf, "CAMB_TABLE_VERSION", hmf.CAMB_TABLE_VERSION + 1)
+    paths = shipped_paths()
+    assert not any(p.is_file() for p in paths.values())
+    # the files that are there carry their own (old) key, which no longer matches
+    for name, path in zip(("dark_ages", "hmf"), sorted(paths["hmf"].parent.glob("*.npz"))):
+        stored = str(load_arrays(path, ("_key",))["_key"])
+        assert stored not in (hmf.tables_cache_key(DEFAULT_COSMOLOGY),
+                              recombination.history_cache_key(DEFAULT_COSMOLOGY))
 
 
 def test_first_run_on_an_empty_cache_uses_the_shipped_tables(tmp_path):
@@ -38,14 +60,14 @@ def test_first_run_on_an_empty_cache_uses_the_shipped_tables(tmp_path):
             "buf = io.StringIO()\n"
             "with contextlib.redirect_stdout(buf):\n"
             "    rc = main(['signal', '--model', 'physical', '--json'])\n"
-            "print(rc, 'scipy' in sys.modules)\n"
+            "print(rc, 'scipy' in sys.modules, 'camb' in sys.modules)\n"
             "print(buf.getvalue())\n")
     env = {**os.environ, "EORINFER_CACHE": str(tmp_path / "empty")}
     env.pop("EORINFER_NO_CACHE", None)
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                          check=True).stdout.split("\n", 1)
-    rc, scipy_loaded = out[0].split()
-    assert rc in ("0", "None") and scipy_loaded == "False"
+    rc, scipy_loaded, camb_loaded = out[0].split()
+    assert rc in ("0", "None") and scipy_loaded == "False" and camb_loaded == "False"
     res = json.loads(out[1])
     # ARES's default model (turning point C of the physical model's own tests)
     nu_c, t_c = res["turning_points"]["C"]

@@ -165,6 +165,12 @@ class PhysicalModel(SignalModel):
     method : {"fast", "reference"}
         The fixed-grid exponential integrator, or ``solve_ivp`` LSODA (rtol 1e-8; slow,
         for cross-checks).
+    tables : {"auto", "camb", "builtin"}
+        Source of the dark-ages history and of the transfer function behind f_coll:
+        CAMB's (shipped for the default cosmology; built with camb for others), the
+        package's own recombination ODE and Eisenstein-Hu fit, or ``"auto"`` (CAMB's, and
+        the built-in ones with a warning when camb would be needed and is missing). The
+        sources used are in :attr:`table_sources`.
 
     References
     ----------
@@ -179,7 +185,7 @@ class PhysicalModel(SignalModel):
                  cosmology: Cosmology | None = None, hmf_model: str = "ST",
                  alpha_x: float = -1.5, emin_x: float = 0.2, emax_x: float = 30.0,
                  z_initial: float = 60.0, z_final: float = 5.0, n_steps: int = 400,
-                 method: str = "fast") -> None:
+                 method: str = "fast", tables: str = "auto") -> None:
         self.convention = (convention if isinstance(convention, Convention)
                            else get_convention(convention))
         if parameterisation not in PARAMETERISATIONS:
@@ -198,8 +204,11 @@ class PhysicalModel(SignalModel):
         self.method = method
         self.z_initial, self.z_final, self.n_steps = float(z_initial), float(z_final), n_steps
         self.sources = SourceModel.build(self.cosmo, hmf_model, self.convention.dfdz,
-                                         alpha_x, emin_x, emax_x)
-        self._dark = dark_ages_history(self.cosmo)
+                                         alpha_x, emin_x, emax_x, tables=tables)
+        self._dark = dark_ages_history(self.cosmo, source=tables)
+        self.table_sources = {"dark_ages": self._dark.source,
+                              "transfer": self.sources.tables.source}
+        """Which recipe each table came from ("camb" or "builtin")."""
         self._cache: tuple[bytes, State] | None = None
 
     # --- parameters ------------------------------------------------------------------------
