@@ -169,6 +169,7 @@ def run(args: argparse.Namespace) -> int:
         log(f"wrote {path}")
     elapsed = time.perf_counter() - t0
     tp = _jsonable_points(out.turning_points)
+    tables = getattr(model, "table_sources", None)  # "camb" or "builtin" (no-camb fallback)
     if args.json:
         payload: dict[str, Any] = {
             "model": args.model, "convention": args.convention, "params": params,
@@ -176,6 +177,8 @@ def run(args: argparse.Namespace) -> int:
             "turning_points": tp, "tau_e": out.tau_e, "eorinfer_version": __version__,
             "elapsed_s": elapsed, "build_s": t_built - t0, "evaluate_s": t_evaluated - t_built,
         }
+        if tables is not None:
+            payload["tables"] = tables
         if args.histories:
             payload["histories"] = out.histories
         print_json(payload)
@@ -190,4 +193,6 @@ def run(args: argparse.Namespace) -> int:
         w(f"  turning point {label}: {text}\n")
     if out.tau_e is not None:
         w(f"  tau_e = {out.tau_e:.5f}\n")
+    if tables is not None:
+        w("  tables: " + ", ".join(f"{k} from {v}" for k, v in tables.items()) + "\n")
     return 0

@@ -48,8 +48,7 @@ class CambMissingError(EorinferError, ImportError):
 
 
 class CambFallbackWarning(UserWarning):
-    """A table was built with the package's own (less accurate) recipe because camb is
-    missing."""
+    """A table was built with the package's own (less accurate) recipe: camb is missing."""
 
 
 def camb_available() -> bool:

@@ -280,6 +280,15 @@ class TanhModel(SignalModel):
         self._kern = _dtb_c if self.kernel == "c" else _dtb_numpy
         self._cache: dict[bytes, _Grid] = {}
 
+    @property
+    def table_sources(self) -> dict[str, str]:
+        """Which recipe the dark-ages table (T_gas, x_e) came from.
+
+        ``{"dark_ages": "camb"}`` (CAMB/Recfast, shipped for the default cosmology) or
+        ``{"dark_ages": "builtin"}`` (the no-camb fallback).
+        """
+        return {"dark_ages": dark_ages_history(self.cosmology).source}
+
     def __setstate__(self, state: dict[str, Any]) -> None:
         # a pickle made where the extension is built may be loaded where it is not
         kernel = state.get("kernel", KERNEL)

@@ -165,12 +165,14 @@ def test_physical_from_the_disk_cache_imports_no_scipy_and_gives_the_same_number
         get_signal_model("physical")
     except ConfigError:
         pytest.skip("physical model not available in this tree")
+    pytest.importorskip("camb")  # the uncached run builds the CAMB tables
     env = {**os.environ, "EORINFER_CACHE": str(tmp_path)}
     env.pop("EORINFER_NO_CACHE", None)
     code = ("import sys; from eorinfer.cli import main; "
             "rc = main(['signal', '--model', 'physical', '--json']); "
             "heavy = sorted({m.split('.')[0] for m in sys.modules} & {'scipy', 'matplotlib', "
-            "'xarray', 'healpy', 'astropy', 'arviz'} | ({'eorinfer.config'} & set(sys.modules)));"
+            "'xarray', 'healpy', 'astropy', 'arviz', "
+            "'camb'} | ({'eorinfer.config'} & set(sys.modules)));"
             " "
             "print('HEAVY', heavy, rc, file=sys.stderr)")
     runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

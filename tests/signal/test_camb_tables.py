@@ -118,7 +118,7 @@ def test_transfer_continuation_meets_camb_at_both_ends():
                                rtol=1e-5)  # spline of the table
 
 
-# --- the fallback ------------------------------------------------------------------------------------
+# --- the fallback --------------------------------------------------------------------------
 @pytest.mark.camb_fallback
 def test_forced_builtin_dark_ages_within_their_documented_accuracy():
     da = recombination.dark_ages_history(C, source="builtin")
@@ -181,3 +181,15 @@ def test_camb_build_for_a_new_cosmology_is_cached(cache):
     assert (cache / (recombination.history_cache_key(other) + ".npz")).is_file()
     t_camb, _ = camb_backend.thermal_history(other, np.array([20.0]))
     assert float(da.T_gas(20.0)) == pytest.approx(float(t_camb[0]), rel=1e-6)
+
+
+def test_cli_reports_the_table_sources(capsys):
+    import json
+
+    from eorinfer.cli import main
+
+    assert main(["signal", "--model", "physical", "--json"]) in (0, None)
+    assert json.loads(capsys.readouterr().out)["tables"] == {"dark_ages": "camb",
+                                                             "transfer": "camb"}
+    assert main(["signal", "--model", "tanh"]) in (0, None)
+    assert "tables: dark_ages from camb" in capsys.readouterr().out

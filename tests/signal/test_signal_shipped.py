@@ -48,7 +48,9 @@ def test_a_stale_shipped_table_is_detected_and_not_used(monkeypatch):
     paths = shipped_paths()
     assert not any(p.is_file() for p in paths.values())
     # the files that are there carry their own (old) key, which no longer matches
-    for name, path in zip(("dark_ages", "hmf"), sorted(paths["hmf"].parent.glob("*.npz"))):
+    shipped = sorted(paths["hmf"].parent.glob("*.npz"))
+    assert len(shipped) == 2
+    for path in shipped:
         stored = str(load_arrays(path, ("_key",))["_key"])
         assert stored not in (hmf.tables_cache_key(DEFAULT_COSMOLOGY),
                               recombination.history_cache_key(DEFAULT_COSMOLOGY))

@@ -106,8 +106,11 @@ class SourceModel:
     def build(cls, cosmo: Cosmology, hmf_model: str = "ST", dfdz_kind: str = "ares",
               alpha_x: float = -1.5, emin_x: float = 0.2, emax_x: float = 30.0,
               tables: str = "auto") -> SourceModel:
-        """Assemble from options (the HMF tables are cached per cosmology; ``tables`` is their
-        source, see :func:`~eorinfer.signal.hmf.hmf_tables`)."""
+        """Assemble from options.
+
+        The HMF tables are cached per cosmology; ``tables`` is their source (see
+        :func:`~eorinfer.signal.hmf.hmf_tables`).
+        """
         return cls(cosmo, hmf_tables(cosmo, hmf_model, source=tables), dfdz_kind,
                    xray_band_factor(alpha_x, emin_x, emax_x))
 
