@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from eorinfer._typing import FloatArray
-from eorinfer.errors import EorinferError
+from eorinfer.errors import ConfigError, EorinferError
 from eorinfer.signal.cosmology import Cosmology
 
 TABLE_SOURCES = ("auto", "camb", "builtin")
@@ -59,8 +59,6 @@ def camb_available() -> bool:
 def check_source(source: str) -> str:
     """Validate a table source name (one of :data:`TABLE_SOURCES`)."""
     if source not in TABLE_SOURCES:
-        from eorinfer.errors import ConfigError
-
         raise ConfigError("signal.tables", source, "one of " + ", ".join(TABLE_SOURCES))
     return source
 
