@@ -6,7 +6,8 @@ Prints: the shipped dark-ages table against CAMB between its nodes; the tanh and
 defaults with the CAMB tables against the previous implementation (the built-in fallback,
 ``tables="builtin"``) over 40-200 MHz, with turning points, tau_e and z(Q = 0.5); f_coll
 against ARES's table (SIGNAL_MODEL.md 4.2) and the signal shift when our f_coll is rescaled to
-those six values (an emulation of ARES's table, the proxy for the ARES target).
+those six values (an emulation of ARES's table, the proxy for the ARES target); CAMB's own
+linear growth against the package's D(z).
 """
 
 from __future__ import annotations
@@ -108,10 +109,31 @@ def physical_new_vs_previous() -> None:
               f"{model.tau_e(model.theta_from()):.5f}")
 
 
+def growth_vs_camb() -> None:
+    """CAMB's own total-matter growth sigma(R, z) / sigma(R, 0) against the package's D(z)."""
+    import camb
+
+    from eorinfer.signal import hmf
+
+    pars = camb_backend.camb_params(C)
+    pars.set_matter_power(redshifts=[30.0, 20.0, 10.0, 6.0, 0.0], kmax=100.0)
+    res = camb.get_results(pars)
+    radius = np.array([8.0 / C.h, 1.0, 0.1, 0.05])
+    sig = np.asarray(res.get_sigmaR(radius, hubble_units=False))
+    zs = np.asarray(res.transfer_redshifts, dtype=float)
+    i0 = int(np.argmin(np.abs(zs)))
+    growth = hmf.hmf_tables(C).growth
+    for i, z in enumerate(zs):
+        if i != i0:
+            print(f"growth z = {z:g}: CAMB / ours - 1 at R = {radius.round(3)} Mpc: "
+                  f"{np.round(sig[i] / sig[i0] / growth(z) - 1, 5)}")
+
+
 def main() -> None:
     dark_ages_vs_camb()
     tanh_new_vs_previous()
     physical_new_vs_previous()
+    growth_vs_camb()
 
 
 if __name__ == "__main__":

@@ -8,17 +8,20 @@ The package's replacement for the ``hmf`` + CAMB table ARES downloads:
   (``source="builtin"``, the no-CAMB fallback: sigma(M) 0.5-1.2 % high for 1e8-1e6 M_sun, so
   f_coll 9-20 % high at z = 20-30, docs/physical_model.md); P(k) ~ k^ns T^2(k), normalised to
   sigma8; top-hat sigma(M) with M = 4 pi rho_m0 R^3 / 3;
-* linear growth D(a) ~ E(a) int_0^a da' / [a' E(a')]^3 with radiation in E(a), D(1) = 1;
+* linear growth D(a) ~ E(a) int_0^a da' / [a' E(a')]^3 with radiation in E(a), D(1) = 1
+  (what ``hmf``, hence ARES, uses; not CAMB's own growth, which is 1.5 % higher at z = 20 and
+  2.3 % at z = 30: docs/physical_model.md);
 * Press-Schechter or Sheth-Tormen collapsed fraction in closed form at
   nu_min = delta_c / [sigma(M_min) D(z)];
 * M_min(T_min, z) of Barkana & Loeb (2001, eq. 26) with mu = 0.61 and Bryan-Norman Delta_c.
 
 :func:`hmf_tables` builds the cosmology-dependent pieces once (sigma(M) and D(z) splines,
-about 0.4 s), keeps them in memory per (cosmology, model) and on disk per cosmology (an
-``.npz`` in ``<cache_root>/signal``, see :func:`eorinfer.utils.cache.cached_arrays`; a few
-milliseconds to load); :meth:`HMFTables.fcoll` and :meth:`HMFTables.dfcoll_dz` are then
-vectorised closed-form evaluations (tens of microseconds for a few hundred redshifts), so a
-sampler can vary T_min freely. Only :func:`fcoll_of_nu` imports scipy (``scipy.special``,
+about 0.4 s with Eisenstein-Hu, 20-60 s with the CAMB run), keeps them in memory per
+(cosmology, model) and on disk per cosmology (an ``.npz`` in ``<cache_root>/signal``, see
+:func:`eorinfer.utils.cache.cached_arrays`; a few milliseconds to load);
+:meth:`HMFTables.fcoll` and :meth:`HMFTables.dfcoll_dz` are then vectorised closed-form
+evaluations (tens of microseconds for a few hundred redshifts), so a sampler can vary T_min
+freely. Only :func:`fcoll_of_nu` imports scipy (``scipy.special``,
 lazily): the splines are numpy :class:`~eorinfer.signal.spline.PiecewiseCubic` objects, so
 ``dfcoll_dz`` from cached tables runs without scipy.
 
