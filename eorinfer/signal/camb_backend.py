@@ -15,7 +15,6 @@ TCMB = T_cmb and the primordial index ns; CAMB's Recfast recombination, reionisa
 
 from __future__ import annotations
 
-import importlib.util
 import warnings
 from collections.abc import Callable
 from typing import Any
@@ -33,8 +32,8 @@ with a :class:`CambFallbackWarning`."""
 
 K_MAX_CAMB = 500.0
 """Largest wavenumber CAMB evolves, Mpc^-1. Beyond it the transfer function continues with the
-Eisenstein-Hu shape, matched at K_MAX_CAMB (sigma(M) changes by < 0.03 % for M >= 1e5 M_sun
-against a CAMB run to 2000 Mpc^-1; docs/physical_model.md)."""
+Eisenstein-Hu shape, matched at K_MAX_CAMB (against a CAMB run to 2000 Mpc^-1, sigma(M)
+changes by 4e-5 at 1e5 M_sun and 1.1e-3 at 1e4 M_sun; docs/physical_model.md)."""
 
 INSTALL_HINT = 'pip install "eorinfer[camb]"'
 
@@ -49,11 +48,6 @@ class CambMissingError(EorinferError, ImportError):
 
 class CambFallbackWarning(UserWarning):
     """A table was built with the package's own (less accurate) recipe: camb is missing."""
-
-
-def camb_available() -> bool:
-    """Whether ``camb`` can be imported (checked without importing it)."""
-    return importlib.util.find_spec("camb") is not None
 
 
 def check_source(source: str) -> str:
