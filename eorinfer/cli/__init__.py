@@ -57,14 +57,24 @@ def main(argv: list[str] | None = None) -> int:
     if getattr(args, "func", None) is None:
         parser.print_help()
         return 2
+    from eorinfer.utils.console import quiet_console
+    from eorinfer.utils.interrupt import Interrupted, handle_termination
+    from eorinfer.utils.outdir import release_all
+
     try:
-        return int(args.func(args) or 0)
+        with quiet_console(), handle_termination():
+            return int(args.func(args) or 0)
     except EorinferError as exc:
         print(f"eorinfer {args.command}: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"eorinfer {args.command}: interrupted", file=sys.stderr)
-        return 130
+    except (KeyboardInterrupt, Interrupted) as exc:
+        how = getattr(exc, "signal_name", "SIGINT")
+        saved = getattr(exc, "checkpoints", None)
+        note = f"; checkpoint written: {', '.join(saved)}" if saved else ""
+        print(f"eorinfer {args.command}: interrupted ({how}){note}", file=sys.stderr)
+        return 130 if how == "SIGINT" else 143
+    finally:
+        release_all()
 
 
 if __name__ == "__main__":  # pragma: no cover

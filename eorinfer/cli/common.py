@@ -47,6 +47,28 @@ def default_outdir(cfg: AnalysisConfig, sub: str = "") -> Path:
     return base / sub if sub else base
 
 
+def claim(outdir: str | Path, command: str) -> Path:
+    """Check, create and lock an output folder before the command computes anything.
+
+    See :func:`eorinfer.utils.outdir.claim_outdir`; the lock is released when the command
+    ends (:func:`eorinfer.cli.main`).
+    """
+    from eorinfer.utils.mpi import mpi_rank
+    from eorinfer.utils.outdir import check_owner, check_writable, claim_outdir
+
+    if mpi_rank() != 0:  # MPI workers write nothing; rank 0 holds the lock
+        check_writable(outdir)
+        check_owner(outdir, command)
+        return Path(outdir)
+    return claim_outdir(outdir, command, log=log)
+
+
+def add_verbose_argument(parser: argparse.ArgumentParser) -> None:
+    """``--verbose``: one line per designed channel (and other per-item detail)."""
+    parser.add_argument("--verbose", "-v", action="store_true",
+                        help="print per-channel detail (one line per designed channel)")
+
+
 def _jsonable(obj: Any) -> Any:
     if isinstance(obj, np.ndarray):
         return obj.tolist()

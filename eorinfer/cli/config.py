@@ -1,4 +1,8 @@
-"""``eorinfer config [CONFIG] [--set ...]``: print the resolved configuration as TOML."""
+"""``eorinfer config [CONFIG] [--set ...]``: print the resolved configuration as TOML.
+
+Without CONFIG it prints the built-in default analysis: exactly what ``eorinfer run`` without a
+file runs (:mod:`eorinfer.pipeline.defaults`).
+"""
 
 from __future__ import annotations
 
@@ -7,7 +11,7 @@ import sys
 
 import tomli_w
 
-from eorinfer.cli.common import add_config_arguments, config_from_args
+from eorinfer.cli.common import add_config_arguments
 from eorinfer.config import config_to_dict
 
 
@@ -21,6 +25,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Validate and print."""
-    cfg = config_from_args(args)
+    from eorinfer.pipeline.defaults import load_run_config
+
+    cfg = load_run_config(args.config, list(args.overrides))
     sys.stdout.write(tomli_w.dumps(config_to_dict(cfg)))
     return 0

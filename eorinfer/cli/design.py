@@ -17,6 +17,8 @@ import numpy as np
 
 from eorinfer.cli.common import (
     add_config_arguments,
+    add_verbose_argument,
+    claim,
     config_from_args,
     default_outdir,
     log,
@@ -36,6 +38,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="skip the 24 h spectrum residual check (array vs element)")
     parser.add_argument("--force", action="store_true",
                         help="start over in an --out folder made with another configuration")
+    add_verbose_argument(parser)
     parser.set_defaults(func=run)
 
 
@@ -62,18 +65,22 @@ def run(args: argparse.Namespace) -> int:
     from eorinfer.config import check_same_config, write_config_complete
     from eorinfer.design.products import write_design
     from eorinfer.design.run import CHECKPOINT, chromaticity_check, element_beam, run_design
+    from eorinfer.pipeline.preflight import check_memory
     from eorinfer.utils.mpi import mpi_rank
     from eorinfer.utils.provenance import config_hash
 
     cfg = config_from_args(args)
     outdir = Path(args.out) if args.out else default_outdir(cfg, "design")
+    check_memory(cfg, design=True, simulate=not args.no_check)
+    claim(outdir, "design")
     if args.force:
         for name in (CHECKPOINT, CHECKPOINT + ".joint.npy", "config_complete.toml"):
             (outdir / name).unlink(missing_ok=True)
     check_same_config(cfg, outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     element = element_beam(cfg)
-    product = run_design(cfg, progress=not args.json, outdir=outdir, element=element)
+    product = run_design(cfg, progress=args.verbose and not args.json, outdir=outdir,
+                         element=element)
     if mpi_rank() != 0:
         return 0
     from eorinfer.config import config_to_dict

@@ -14,6 +14,7 @@ import numpy as np
 
 from eorinfer.cli.common import (
     add_config_arguments,
+    claim,
     config_from_args,
     default_outdir,
     log,
@@ -43,16 +44,28 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the command."""
+    import dataclasses
+
+    from eorinfer.inference.checks import check_sampling
     from eorinfer.inference.fit import fit
+    from eorinfer.pipeline.preflight import check_memory
+    from eorinfer.results.edges import edge_lines
     from eorinfer.samplers.pool import is_master
 
     cfg = config_from_args(args)
     sampler = args.sampler or cfg.sampler.name
     outdir = args.out or default_outdir(cfg, "fit")
+    if args.data is None:
+        check_memory(cfg, design=cfg.beam.kind == "station" and not cfg.beam.design)
+    check_sampling(dataclasses.replace(cfg, sampler=dataclasses.replace(cfg.sampler,
+                                                                          name=sampler)),
+                   channels=args.data is None, warn=args.data is None)  # data: checked on read
+    claim(outdir, "fit")
     t0 = time.perf_counter()
     results = fit(cfg, sampler=sampler, outdir=outdir, resume=args.resume, force=args.force,
                   data_path=args.data, plots=not args.no_plots,
                   progress=cfg.sampler.progress and not args.json)
+    edges = edge_lines(results, cfg) if is_master() else []
     if not is_master():
         return 0
     payload = {"outdir": str(outdir), "wall_s": time.perf_counter() - t0, "samplers": {}}
@@ -61,9 +74,12 @@ def run(args: argparse.Namespace) -> int:
             "params": list(res.param_names), "mean": res.mean(), "sd": res.std(),
             "logz": res.logz, "logzerr": res.logzerr,
             **{k: res.meta.get(k) for k in ("wall_s", "n_calls", "converged", "acceptance")}}
+    payload["prior_edges"] = edges
     if args.json:
         print_json(payload)
     else:
+        for line in edges:
+            log(line)
         for name, entry in payload["samplers"].items():
             log(f"{name}: wall {entry['wall_s']:.1f} s, {entry['n_calls']} likelihood calls"
                 + (f", ln Z = {entry['logz']:.2f} +- {entry['logzerr']:.2f}"

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from eorinfer.cli.common import add_config_arguments, log, print_json
+from eorinfer.cli.common import add_config_arguments, add_verbose_argument, log, print_json
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -18,6 +18,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--force", action="store_true",
                         help="start over in a folder that holds a run of another configuration")
     parser.add_argument("--quiet", action="store_true", help="no progress output")
+    add_verbose_argument(parser)
     parser.set_defaults(func=run)
 
 
@@ -28,6 +29,7 @@ def run(args: argparse.Namespace) -> int:
 
     cfg = load_run_config(args.config, list(args.overrides))
     result = run_pipeline(cfg, args.out, force=args.force, progress=not args.quiet,
+                          verbose=args.verbose and not args.quiet,
                           log=None if not args.quiet else (lambda m: None))
     if args.json:
         print_json(result)

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from eorinfer.cli.common import (
     add_config_arguments,
+    claim,
     config_from_args,
     default_outdir,
     log,
@@ -29,6 +30,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "analytic sky (an approximation) is used.")
     add_config_arguments(parser)
     parser.add_argument("--no-plot", action="store_true", help="do not write spectrum.png")
+    parser.add_argument("--force", action="store_true",
+                        help="overwrite a simulation of another configuration in --out")
     parser.add_argument("--beam-profiles", action="store_true",
                         help="also write beam_profiles.png (E- and H-plane cuts in dB at the "
                              "first, middle and last channel)")
@@ -37,12 +40,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the command; returns 0 on success."""
-    from eorinfer.config import write_config_complete
+    from eorinfer.config import check_same_config, write_config_complete
     from eorinfer.foreground.logpoly import fit_logpoly
+    from eorinfer.pipeline.preflight import check_memory
     from eorinfer.simulate import simulate, write_spectrum
 
     cfg = config_from_args(args)
     outdir = Path(args.out) if args.out else default_outdir(cfg, "simulate")
+    check_memory(cfg, design=False, simulate=True)
+    claim(outdir, "simulate")  # before computing: writable, not another command's, locked
+    if not args.force:
+        check_same_config(cfg, outdir)
     spec = simulate(cfg, progress=not args.json)
     fig = beam_fig = None
     from eorinfer.report.simulate_plots import save_figure

@@ -26,6 +26,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     help="expected SHA-256; a mismatch leaves nothing in the cache")
     dl.add_argument("--cache", default=None, metavar="DIR", help="cache folder")
     dl.add_argument("--force", action="store_true", help="download even if cached")
+    dl.add_argument("--allow-file-url", action="store_true",
+                    help="accept a local file:// URL (copied into the cache after the same "
+                         "HEALPix check)")
     dl.add_argument("--json", action="store_true", help="print one JSON object")
     parser.set_defaults(func=run, _parser=parser)
 
@@ -38,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     from eorinfer.sky.download import download_map, sha256_file
 
     path, cached = download_map(args.url, sha256=args.sha256, cache_dir=args.cache,
-                                force=args.force)
+                                force=args.force, allow_file=args.allow_file_url)
     digest = sha256_file(path)
     if args.json:
         print_json({"path": str(path), "sha256": digest, "from_cache": cached,

@@ -78,6 +78,12 @@ class AnalysisConfig:
     compare: CompareConfig = setting(default_factory=CompareConfig)
     source: str | None = setting(None, doc="path of the TOML file this came from")
 
+    def check(self, prefix: str) -> None:
+        """The run name is one plain folder name (it becomes ``chains/<name>``)."""
+        from eorinfer.utils.outdir import check_run_name
+
+        check_run_name(self.name, f"{prefix}.name" if prefix else "name")
+
 
 def config_from_dict(data: dict[str, Any], overrides: list[str] | tuple[str, ...] = (),
                      base_dir: str | os.PathLike[str] | None = None) -> AnalysisConfig:
@@ -150,6 +156,12 @@ def load_config(path: str | os.PathLike[str] | None = None,
         data = tomllib.loads(p.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"configuration file {str(p)!r} is not valid TOML: {exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise InputError(f"configuration file {str(p)!r} is not UTF-8 text (byte "
+                         f"{exc.start}: {exc.reason}); is it a TOML file?") from exc
+    except OSError as exc:
+        raise InputError(f"configuration file {str(p)!r} cannot be read: "
+                         f"{exc.strerror or exc}") from exc
     cfg = config_from_dict(data, overrides, base_dir=p.parent)
     return dataclasses.replace(cfg, source=str(p.resolve()))
 
@@ -194,7 +206,11 @@ def read_config_complete(path: str | os.PathLike[str]) -> tuple[AnalysisConfig, 
         p = p / "config_complete.toml"
     if not p.is_file():
         raise InputError(f"{str(p)!r} does not exist")
-    data = tomllib.loads(p.read_text(encoding="utf-8"))
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"{str(p)!r} is not a readable config_complete.toml ({exc}); use "
+                         "--force to start again, or another --out") from exc
     meta = data.pop("meta", {})
     return config_from_dict(data), meta
 

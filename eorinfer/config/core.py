@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import math
 import tomllib
 import types
 import typing
@@ -96,6 +97,8 @@ def _convert(value: Any, tp: Any, key: str) -> Any:
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ConfigError(key, value, "a number")
+        if not math.isfinite(value):
+            raise ConfigError(key, value, "a finite number (not inf or nan)")
         return float(value)
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
@@ -142,6 +145,21 @@ def _check_range(value: Any, meta: Mapping[str, Any], key: str) -> None:
             raise ConfigError(key, value, f"a value < {meta['lt']}{unit}")
         if meta.get("le") is not None and not v <= meta["le"]:
             raise ConfigError(key, value, f"a value <= {meta['le']}{unit}")
+
+
+def require_power_of_two(value: int, key: str) -> None:
+    """HEALPix resolutions: ``nside`` must be a power of 2 (1, 2, 4, ..., 8192).
+
+    Raises
+    ------
+    ConfigError
+        Naming the nearest allowed values.
+    """
+    if value >= 1 and value & (value - 1) == 0 and value <= 8192:
+        return
+    lower = 1 << max(int(value).bit_length() - 1, 0) if value >= 1 else 1
+    near = f" (nearest: {lower} or {lower * 2})" if 1 <= value <= 8192 else ""
+    raise ConfigError(key, value, f"a power of 2 between 1 and 8192 (HEALPix nside){near}")
 
 
 def build_section(cls: type[S], data: Mapping[str, Any], prefix: str = "") -> S:

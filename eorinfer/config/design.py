@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-from eorinfer.config.core import setting
+from eorinfer.config.core import require_power_of_two, setting
 from eorinfer.errors import ConfigError
 
 
@@ -44,7 +44,7 @@ class DesignConfig:
     target: Literal["gaussian", "profile"] = setting(
         "gaussian", doc="target station beam: Gaussian in zenith angle, or a tabulated profile")
     theta_b_deg: float = setting(15.0, doc="target Gaussian width in zenith angle", unit="deg",
-                                 gt=0)
+                                 gt=0, lt=90)
     target_file: str | None = setting(None, doc="text file 'zenith_deg power' ('profile')")
     optimizer: Literal["fast", "pso", "idft"] = setting("fast", doc="weight optimiser")
     coupling: Literal["independent", "warm_start", "joint"] = setting(
@@ -71,7 +71,8 @@ class DesignConfig:
     file: str | None = setting(None, doc="reuse an existing design.nc instead of designing")
 
     def check(self, prefix: str) -> None:
-        """A 'profile' target needs its file."""
+        """nside is a power of 2; a 'profile' target needs its file."""
+        require_power_of_two(self.nside, f"{prefix}.nside")
         if self.target == "profile" and not self.target_file:
             raise ConfigError(f"{prefix}.target_file", self.target_file,
                               "a text file of 'zenith_deg power' rows when target = 'profile'")

@@ -53,13 +53,22 @@ class PriorSpec:
         """Each distribution needs its own keys."""
         if self.dist in ("uniform", "loguniform"):
             if self.min is None or self.max is None:
-                raise ConfigError(prefix, {"dist": self.dist}, "both min and max")
+                given = {k: v for k, v in (("min", self.min), ("max", self.max)) if v is not None}
+                missing = "max" if self.min is not None else "min"
+                what = (f"only {', '.join(f'{k} = {v:g}' for k, v in given.items())} was given"
+                        if given else "neither was given")
+                raise ConfigError(f"{prefix}.{missing}", None,
+                                  f"a value: a {self.dist} prior needs both min and max "
+                                  f"({what}; give the other too, e.g. --set {prefix}.{missing}"
+                                  "=...)")
             if not self.min < self.max:
                 raise ConfigError(f"{prefix}.min", self.min, f"a value < max = {self.max}")
             if self.dist == "loguniform" and self.min <= 0:
                 raise ConfigError(f"{prefix}.min", self.min, "a value > 0 for loguniform")
         elif self.dist == "normal" and (self.mean is None or self.sd is None):
-            raise ConfigError(prefix, {"dist": "normal"}, "both mean and sd")
+            missing = "mean" if self.mean is None else "sd"
+            raise ConfigError(f"{prefix}.{missing}", None, "a value: a normal prior needs both "
+                              "mean and sd")
         elif self.dist == "fixed" and self.value is None:
             raise ConfigError(prefix, {"dist": "fixed"}, "a value")
         elif self.dist == "auto_foreground":

@@ -7,7 +7,7 @@ from typing import Literal
 
 import numpy as np
 
-from eorinfer.config.core import setting
+from eorinfer.config.core import require_power_of_two, setting
 from eorinfer.errors import ConfigError
 
 
@@ -56,6 +56,10 @@ class SkyConfig:
         "error", doc="what to do with UNSEEN/NaN pixels")
     nside: int = setting(64, doc="working HEALPix resolution (maps are regridded to it)", gt=0)
 
+    def check(self, prefix: str) -> None:
+        """nside is a power of 2."""
+        require_power_of_two(self.nside, f"{prefix}.nside")
+
 
 @dataclass(frozen=True)
 class SiteConfig:
@@ -71,7 +75,7 @@ class BeamConfig:
     kind: Literal["gaussian", "dipole", "halfwave_dipole", "isotropic", "lpda", "station",
                   "file"] = setting("gaussian", doc="beam model")
     theta_b_deg: float = setting(15.0, doc="Gaussian width (sigma) in zenith angle at ref freq",
-                                 unit="deg", gt=0)
+                                 unit="deg", gt=0, lt=90)
     ref_freq_mhz: float = setting(75.0, doc="reference frequency of theta_b", unit="MHz", gt=0)
     width_index: float = setting(0.0, doc="theta_b(nu) = theta_b (nu/ref)^(-width_index)")
     height_m: float = setting(0.0, doc="dipole height above the ground plane (0 = lambda/4 at "

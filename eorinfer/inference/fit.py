@@ -114,12 +114,20 @@ def fit(cfg: Any, sampler: str = "both", outdir: str | os.PathLike[str] | None =
     dict of str -> Result
         One entry per sampler (empty on MPI worker ranks).
     """
+    from eorinfer.inference.checks import check_sampling
     from eorinfer.samplers.pool import MPIPool, make_pool
 
     names = _sampler_names(sampler)
     out = Path(outdir) if outdir is not None else Path("chains") / cfg.name / "fit"
     if data is None and data_path is None:
-        cfg = with_station_design(cfg, out / "design", progress=bool(cfg.sampler.progress))
+        check_sampling(cfg, warn=False)  # before the design below: fail in seconds
+        planned = _station_design_path(cfg, out / "design")
+        if planned is not None and not force:  # refuse another configuration's folder first
+            import dataclasses
+
+            check_same_config(dataclasses.replace(
+                cfg, beam=dataclasses.replace(cfg.beam, design=str(planned))), out)
+        cfg = with_station_design(cfg, out / "design", progress=False)
     pool = make_pool(cfg.sampler.pool)
     if isinstance(pool, MPIPool) and not pool.is_master():
         pool.wait()
@@ -157,22 +165,27 @@ def with_station_design(cfg: Any, design_dir: Path, *, progress: bool = False) -
     """
     import dataclasses
 
-    if cfg.beam.kind != "station" or cfg.beam.design:
+    path = _station_design_path(cfg, design_dir)
+    if path is None:
         return cfg
-    if cfg.design.file:
-        path = Path(cfg.design.file)
-    else:
+    if not cfg.design.file:
         from eorinfer.config import config_to_dict
         from eorinfer.design.products import read_design, write_design
         from eorinfer.design.run import check_design_matches, run_design
 
-        path = Path(design_dir) / "design.nc"
         if path.is_file():
             check_design_matches(read_design(path), cfg)
         else:
             product = run_design(cfg, progress=progress, outdir=design_dir)
             write_design(product, path, config_hash(config_to_dict(cfg)))
     return dataclasses.replace(cfg, beam=dataclasses.replace(cfg.beam, design=str(path)))
+
+
+def _station_design_path(cfg: Any, design_dir: Path) -> Path | None:
+    """The design.nc :func:`with_station_design` uses (None when it changes nothing)."""
+    if cfg.beam.kind != "station" or cfg.beam.design:
+        return None
+    return Path(cfg.design.file) if cfg.design.file else Path(design_dir) / "design.nc"
 
 
 def _load_data(cfg: Any, out: Path, resume: bool, data: ObservedSpectrum | None,
@@ -195,9 +208,13 @@ def _fit(cfg: Any, names: tuple[str, ...], out: Path, resume: bool, force: bool,
     out.mkdir(parents=True, exist_ok=True)
     prepare_outdir(cfg, out, names, resume=resume, force=force)
     obs = _load_data(cfg, out, resume, data, data_path)
+    from eorinfer.inference.checks import check_sampling
+
+    check_sampling(cfg, n_channels=int(np.size(obs.freq_mhz)), warn=False)
     problem = build_problem(cfg, obs)
     chash = config_hash(config_to_dict(cfg))
-    write_config_complete(cfg, out, extra={"resolved_priors": problem.resolved_priors,
+    write_config_complete(cfg, out, extra={"command": "fit",
+                                           "resolved_priors": problem.resolved_priors,
                                            "marginalised": problem.marginalised,
                                            "data_source": str(obs.meta.get("source", ""))})
     write_observed_spectrum(obs, out / "observed.nc")

@@ -197,6 +197,9 @@ def _inference_section(run_dir: Path, cfg: Any, sums: dict[str, Any], figs: _Fig
                 f"{inj['snr_after_foreground']:.2f} is left ({inj['rms_after_foreground_mk']:.3g}"
                 " mK rms). Below S/N of a few, no fit can recover the signal or prefer it in a "
                 "Bayes factor, whatever the sampler."))
+    edges = sums.get("fit", {}).get("prior_edges") or []
+    blocks.append(Text("Prior edges: " + ("; ".join(edges) if edges else
+                       "no posterior piles up at the edge of its prior.")))
     samplers = sorted(p.stem for p in fit_dir.glob("*.nc") if p.stem in ("emcee", "dynesty"))
     for i, name in enumerate(samplers):
         existing = fit_dir / f"corner_{name}.png"
@@ -372,6 +375,9 @@ def _summary_section(cfg: Any, sums: dict[str, Any]) -> Section:
     if "snr_after_foreground" in inj:
         rows.append(("signal S/N, raw / after foreground projection",
                      f"{inj['snr_raw']:.1f} / {inj['snr_after_foreground']:.2f}"))
+    if "prior_edges" in sums.get("fit", {}):
+        rows.append(("posterior piled up at a prior edge",
+                     "; ".join(sums["fit"]["prior_edges"]) or "none"))
     for name, e in sums.get("fit", {}).get("samplers", {}).items():
         if "logz" in e:
             rows.append((f"ln Z ({name})", f"{e['logz']:.2f} +- {e['logzerr']:.2f}"))

@@ -39,6 +39,7 @@ from eorinfer.config import (
 )
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.pipeline.stages import Ledger, Stage, StageContext, StageOutput, run_stages
+from eorinfer.utils.outdir import LOCK_NAME
 from eorinfer.utils.provenance import config_hash
 
 ALL_STAGES = ("design", "prune", "simulate", "inject", "fit", "report")
@@ -115,7 +116,7 @@ def _stage_design(ctx: StageContext) -> StageOutput:
     else:
         from eorinfer.design.run import run_design
 
-        product = run_design(cfg, progress=ctx.progress)
+        product = run_design(cfg, progress=ctx.verbose)
         source = "designed"
     write_design(product, ctx.path("design.nc"), config_hash=ctx.config_hash)
     dev = np.asarray(product.max_dev_db if product.max_dev_db is not None else [np.nan])
@@ -246,6 +247,11 @@ def _stage_fit(ctx: StageContext) -> StageOutput:
     data = read_spectrum_data(ctx.path("data.nc"), fcfg)
     results = fit(fcfg, sampler=ctx.cfg.sampler.name, outdir=outdir, resume=True, data=data,
                   progress=ctx.progress and ctx.cfg.sampler.progress)
+    from eorinfer.results.edges import edge_lines
+
+    problem_lines = edge_lines(results, fcfg)
+    for line in problem_lines:
+        ctx.log(f"  {line}")
     outputs = [str(p.relative_to(ctx.outdir)) for p in sorted(outdir.glob("*.nc"))]
     summary: dict[str, Any] = {}
     for name, res in results.items():
@@ -258,7 +264,7 @@ def _stage_fit(ctx: StageContext) -> StageOutput:
             if key in meta:
                 entry[key] = meta[key]
         summary[name] = entry
-    return StageOutput(tuple(outputs), {"samplers": summary})
+    return StageOutput(tuple(outputs), {"samplers": summary, "prior_edges": problem_lines})
 
 
 def _stage_report(ctx: StageContext) -> StageOutput:
@@ -273,7 +279,8 @@ STAGES: dict[str, Stage] = {
     "prune": Stage("prune", _stage_prune, "redundant-baseline pruning and eta_max"),
     "simulate": Stage("simulate", _stage_simulate, "24 h drift-scan spectra, array and element"),
     "inject": Stage("inject", _stage_inject, "21 cm signal and radiometer noise injected"),
-    "fit": Stage("fit", _stage_fit, "foreground + 21 cm fit with the samplers"),
+    "fit": Stage("fit", _stage_fit, "foreground + 21 cm fit with the samplers",
+                 scratch=("fit",)),
     "report": Stage("report", _stage_report, "report.html / report.md with every figure",
                     always=True),
 }
@@ -298,12 +305,17 @@ def prepare_outdir(cfg: AnalysisConfig, outdir: Path, force: bool) -> None:
             (outdir / name).unlink(missing_ok=True)
         if (outdir / "fit").is_dir():
             shutil.rmtree(outdir / "fit")
-    elif outdir.is_dir() and any(outdir.iterdir()) and not (outdir / "stages.json").is_file() \
+    elif outdir.is_dir() and any(p.name != LOCK_NAME for p in outdir.iterdir()) \
+            and not (outdir / "stages.json").is_file() \
             and not (outdir / "config_complete.toml").is_file():
         raise InputError(f"output folder {str(outdir)!r} is not empty and holds no eorinfer run "
                          "(no stages.json); choose another --out, or --force to write into it")
     elif (outdir / "config_complete.toml").is_file():
-        _, meta = read_config_complete(outdir)
+        try:
+            _, meta = read_config_complete(outdir)
+        except (ValueError, UnicodeDecodeError) as exc:
+            raise InputError(f"{str(outdir / 'config_complete.toml')!r} cannot be read ({exc}); "
+                             "use --force to start the run again, or another --out") from exc
         old, new = meta.get("run_hash"), run_config_hash(cfg)
         if old is None:
             check_same_config(dataclasses.replace(cfg, source=None), outdir)
@@ -318,7 +330,7 @@ def prepare_outdir(cfg: AnalysisConfig, outdir: Path, force: bool) -> None:
 
 
 def run_pipeline(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None = None, *,
-                 force: bool = False, progress: bool = True,
+                 force: bool = False, progress: bool = True, verbose: bool = False,
                  log: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Run (or resume) the end-to-end pipeline.
 
@@ -331,7 +343,9 @@ def run_pipeline(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None = No
     force : bool
         Start over in a folder that holds a run of another configuration.
     progress : bool
-        Progress bars and log lines on stderr.
+        Progress bars (on a terminal; periodic lines otherwise) and log lines on stderr.
+    verbose : bool
+        One line per designed channel.
     log : callable, optional
         Where log lines go (default: stderr when ``progress``).
 
@@ -344,24 +358,32 @@ def run_pipeline(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None = No
     Raises
     ------
     InputError
-        For a missing referenced file or a foreign output folder.
+        For a missing referenced file, a folder that cannot be written, a folder of another
+        command, one in use by another process, or work that would not fit in memory.
     ConfigError
         For a folder holding another configuration's run (without ``force``).
     """
     import sys
+
+    from eorinfer.pipeline.preflight import check_run
+    from eorinfer.utils.outdir import claim_outdir, release_lock
 
     if log is None:
         def log(message: str) -> None:
             if progress:
                 print(message, file=sys.stderr, flush=True)
     check_inputs(cfg)
+    check_run(cfg, log=log)
     out = Path(outdir) if outdir is not None else default_outdir(cfg)
-    out.mkdir(parents=True, exist_ok=True)
-    prepare_outdir(cfg, out, force)
-    h = run_config_hash(cfg)
-    ctx = StageContext(cfg=cfg, outdir=out, progress=progress, log=log)
-    stages = [STAGES[name] for name in cfg.run.stages]
-    ledger = run_stages(stages, ctx, h, ledger=Ledger(out))
+    claim_outdir(out, "run", log=log)  # checked, made and locked before any work
+    try:
+        prepare_outdir(cfg, out, force)
+        h = run_config_hash(cfg)
+        ctx = StageContext(cfg=cfg, outdir=out, progress=progress, verbose=verbose, log=log)
+        stages = [STAGES[name] for name in cfg.run.stages]
+        ledger = run_stages(stages, ctx, h, ledger=Ledger(out))
+    finally:
+        release_lock(out)
     report = out / "report.html"
     return {"outdir": str(out), "report": str(report) if report.is_file() else None,
             "stages": dict(ledger.timings()),

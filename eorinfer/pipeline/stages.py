@@ -4,16 +4,21 @@ Every stage of ``eorinfer run`` is a :class:`Stage`: a name and a function
 ``func(ctx) -> StageOutput`` that writes its files atomically into the run folder and returns
 their names plus a small JSON-serialisable summary (numbers the report quotes). After a stage
 finishes, :class:`Ledger` records it in ``stages.json`` (name, finished time, wall seconds,
-output files, config hash, summary), written atomically. On a rerun with the same
-configuration, a stage whose record exists and whose output files are all present is skipped;
-so an interrupted run resumes from the last finished stage and no finished stage is lost.
+output files with their size and SHA-256, config hash, summary), written atomically. On a
+rerun with the same configuration, a stage is skipped only if its record exists and every
+output file is still the file the stage wrote (same size and SHA-256; a record without
+checksums, from an older ledger, needs its netCDF files to open). A product that is missing,
+changed or unreadable is reported, and its stage and every later stage run again (their old
+products removed first), so an interrupted or damaged run resumes from the last intact stage.
 """
 
 from __future__ import annotations
 
 import datetime as _dt
+import hashlib
 import json
 import os
+import shutil
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, field
@@ -24,7 +29,51 @@ from eorinfer.errors import ConfigError, InputError
 from eorinfer.utils.io import atomic_write_text
 
 LEDGER_NAME = "stages.json"
-LEDGER_FORMAT = 1
+LEDGER_FORMAT = 2
+_BLOCK = 1 << 20
+
+
+def file_checksum(path: str | os.PathLike[str]) -> str:
+    """``"<size in bytes>:<SHA-256 hex>"`` of a file."""
+    digest = hashlib.sha256()
+    size = 0
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(_BLOCK), b""):
+            digest.update(block)
+            size += len(block)
+    return f"{size}:{digest.hexdigest()}"
+
+
+def product_problem(path: Path, checksum: str | None) -> str | None:
+    """Why a recorded product cannot be trusted (None when it is intact).
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The file.
+    checksum : str or None
+        What :func:`file_checksum` gave when the stage finished (None: an older ledger; then a
+        netCDF file must at least open).
+    """
+    if not path.is_file():
+        return "is missing"
+    if checksum is not None:
+        got = file_checksum(path)
+        if got != checksum:
+            size, _, _ = checksum.partition(":")
+            now, _, _ = got.partition(":")
+            what = f"{now} bytes instead of {size}" if now != size else "same size, other content"
+            return f"changed since the stage finished ({what})"
+        return None
+    if path.suffix == ".nc":
+        try:
+            import h5py
+
+            with h5py.File(path, "r"):
+                pass
+        except OSError as exc:
+            return f"does not open as netCDF ({exc})"
+    return None
 
 
 @dataclass(frozen=True)
@@ -59,6 +108,8 @@ class StageRecord:
     config_hash : str
         Hash of the configuration the stage ran with.
     summary : dict
+    checksums : dict of str -> str
+        ``file -> "size:sha256"`` of every output (:func:`file_checksum`).
     """
 
     name: str
@@ -67,6 +118,7 @@ class StageRecord:
     outputs: tuple[str, ...]
     config_hash: str
     summary: dict[str, Any] = field(default_factory=dict)
+    checksums: dict[str, str] = field(default_factory=dict)
 
 
 @dataclass
@@ -87,11 +139,14 @@ class StageContext:
         ``log(message)`` for progress lines on stderr.
     config_hash : str
         Hash of the configuration (set by :func:`run_stages`).
+    verbose : bool
+        Per-item detail (one line per designed channel).
     """
 
     cfg: Any
     outdir: Path
     progress: bool = True
+    verbose: bool = False
     summaries: dict[str, dict[str, Any]] = field(default_factory=dict)
     log: Callable[[str], None] = lambda message: None
     config_hash: str = ""
@@ -115,12 +170,17 @@ class Stage:
     always : bool
         Run even when finished before (the report, which also collects studies such as
         ``compare/`` added to the folder after the run).
+    scratch : tuple of str
+        Files or folders (relative to the run folder) removed, with the outputs, before a
+        finished stage runs again (e.g. the fit's checkpoints, which would otherwise be
+        resumed instead of redone).
     """
 
     name: str
     func: Callable[[StageContext], StageOutput]
     doc: str = ""
     always: bool = False
+    scratch: tuple[str, ...] = ()
 
 
 class Ledger:
@@ -141,6 +201,7 @@ class Ledger:
                 data = json.loads(p.read_text(encoding="utf-8"))
                 for rec in data.get("stages", []):
                     rec["outputs"] = tuple(rec.get("outputs", ()))
+                    rec["checksums"] = dict(rec.get("checksums", {}))
                     self.records[rec["name"]] = StageRecord(**rec)
             except (ValueError, KeyError, TypeError) as exc:
                 raise InputError(f"{str(p)!r} is not a valid stage ledger ({exc}); remove it "
@@ -152,11 +213,34 @@ class Ledger:
         return self.outdir / LEDGER_NAME
 
     def is_done(self, name: str, config_hash: str) -> bool:
-        """True if ``name`` finished with this configuration and its outputs all exist."""
+        """True if ``name`` finished with this configuration and its outputs are intact."""
         rec = self.records.get(name)
         if rec is None or rec.config_hash != config_hash:
             return False
-        return all((self.outdir / out).exists() for out in rec.outputs)
+        return not self.problems(name)
+
+    def problems(self, name: str) -> list[str]:
+        """``"<file> <why>"`` for each output of a recorded stage that cannot be trusted."""
+        rec = self.records.get(name)
+        if rec is None:
+            return []
+        out = []
+        for f in rec.outputs:
+            why = product_problem(self.outdir / f, rec.checksums.get(f))
+            if why is not None:
+                out.append(f"{f} {why}")
+        return out
+
+    def purge(self, stage: Stage) -> None:
+        """Remove the recorded outputs and the scratch files of a stage about to run again."""
+        rec = self.records.get(stage.name)
+        names = list(rec.outputs) if rec is not None else []
+        for rel in [*names, *stage.scratch]:
+            p = self.outdir / rel
+            if p.is_dir():
+                shutil.rmtree(p, ignore_errors=True)
+            elif p.exists():
+                p.unlink()
 
     def check_hash(self, config_hash: str) -> None:
         """Raise if the ledger holds stages of another configuration."""
@@ -225,25 +309,38 @@ def run_stages(stages: list[Stage], ctx: StageContext, config_hash: str, *,
     ledger.check_hash(config_hash)
     ctx.config_hash = config_hash
     rerun = False
+    n = len(stages)
     for i, stage in enumerate(stages):
-        if not rerun and not stage.always and ledger.is_done(stage.name, config_hash):
-            ctx.summaries[stage.name] = dict(ledger.records[stage.name].summary)
-            ctx.log(f"[{i + 1}/{len(stages)}] {stage.name}: done earlier "
-                    f"({ledger.records[stage.name].wall_s:.1f} s), skipped")
-            continue
+        rec = ledger.records.get(stage.name)
+        if not rerun and rec is not None and not stage.always and rec.config_hash == config_hash:
+            bad = ledger.problems(stage.name)
+            if not bad:
+                ctx.summaries[stage.name] = dict(rec.summary)
+                ctx.log(f"[{i + 1}/{n}] {stage.name}: done earlier ({rec.wall_s:.1f} s), "
+                        "skipped (products verified)")
+                continue
+            for why in bad:
+                ctx.log(f"[{i + 1}/{n}] {stage.name}: {why}: this stage and the "
+                        f"{n - i - 1} after it run again")
         if not rerun:
+            for later in stages[i:]:  # finished before: their products are stale now
+                if later.name in ledger.records and not later.always:
+                    ledger.purge(later)
             ledger.forget(s.name for s in stages[i:])
         rerun = True
-        ctx.log(f"[{i + 1}/{len(stages)}] {stage.name}: {stage.doc}")
+        ctx.log(f"[{i + 1}/{n}] {stage.name}: {stage.doc}")
         t0 = time.perf_counter()
         out = stage.func(ctx)
         wall = time.perf_counter() - t0
+        sums = {f: file_checksum(ctx.outdir / f) for f in out.outputs
+                if (ctx.outdir / f).is_file()}
         rec = StageRecord(name=stage.name,
                           finished_utc=_dt.datetime.now(_dt.UTC).isoformat(timespec="microseconds"),
                           wall_s=round(wall, 3), outputs=tuple(out.outputs),
                           config_hash=config_hash,
-                          summary=json.loads(json.dumps(out.summary, default=_json_default)))
+                          summary=json.loads(json.dumps(out.summary, default=_json_default)),
+                          checksums=sums)
         ledger.record(rec)
         ctx.summaries[stage.name] = rec.summary
-        ctx.log(f"[{i + 1}/{len(stages)}] {stage.name}: finished in {wall:.1f} s")
+        ctx.log(f"[{i + 1}/{n}] {stage.name}: finished in {wall:.1f} s")
     return ledger

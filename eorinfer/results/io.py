@@ -37,6 +37,9 @@ def _az() -> Any:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", FutureWarning)
         import arviz as az
+    from eorinfer.utils.console import tame_arviz
+
+    tame_arviz(az)  # a nested-sampling run is one chain: no "Shape validation failed" noise
     return az
 
 

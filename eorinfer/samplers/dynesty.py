@@ -17,6 +17,8 @@ import numpy as np
 from eorinfer.inference.priors import PriorSet
 from eorinfer.results.result import Result
 from eorinfer.samplers.base import Posterior, Sampler, checkpoint_path
+from eorinfer.utils.console import ProgressLine, progress_bars
+from eorinfer.utils.interrupt import checkpoint_on_interrupt
 
 
 class DynestySampler(Sampler):
@@ -60,12 +62,15 @@ class DynestySampler(Sampler):
                                   "checkpoint_file": str(path) if path else None,
                                   "checkpoint_every": float(kw["checkpoint_every"]),
                                   "resume": restored}
+        if progress and not progress_bars():  # a log: one line now and then, no bar
+            run_kw["print_func"] = ProgressLine("dynesty iterations").dynesty
         if kw["dynamic"]:
             run_kw["nlive_init"] = int(kw["nlive"])
             run_kw["dlogz_init"] = float(kw["dlogz"])
         else:
             run_kw["dlogz"] = float(kw["dlogz"])
-        sampler.run_nested(**run_kw)
+        with checkpoint_on_interrupt(lambda: path and (sampler.save(str(path)) or path)):
+            sampler.run_nested(**run_kw)
         wall = time.perf_counter() - t0
         res = sampler.results
         logwt = np.asarray(res["logwt"], float)

@@ -32,6 +32,8 @@ from eorinfer.inference.priors import PriorSet
 from eorinfer.results.result import Result
 from eorinfer.samplers.base import Posterior, Sampler, checkpoint_path
 from eorinfer.samplers.start import find_start
+from eorinfer.utils.console import ProgressLine, progress_bars
+from eorinfer.utils.interrupt import checkpoint_on_interrupt
 from eorinfer.utils.io import atomic_write_with
 
 CONVERGENCE_TAUS = 50
@@ -65,8 +67,11 @@ class EmceeSampler(Sampler):
         post = Posterior(likelihood, priors)
         coords = WalkerCoordinates(post, bool(self.kwargs["log_space"]))
         ndim = post.ndim
-        nwalk = max(int(self.kwargs["walkers"]), 2 * ndim + 2)
-        nwalk += nwalk % 2
+        nwalk = int(self.kwargs["walkers"])
+        if nwalk < 2 * ndim:  # never raised silently: the user asked for this many
+            from eorinfer.errors import ConfigError
+
+            raise ConfigError("sampler.emcee.walkers", nwalk, f"at least 2 x ndim = {2 * ndim}")
         steps = int(self.kwargs["steps"])
         path = checkpoint_path(outdir, "emcee.h5")
         backend = emcee.backends.Backend()
@@ -104,10 +109,16 @@ class EmceeSampler(Sampler):
         every = float(self.kwargs["checkpoint_every"])
         last = time.perf_counter()
         if remaining:
-            for _ in sampler.sample(start, iterations=remaining, progress=progress):
-                if path is not None and time.perf_counter() - last > every:
-                    _save_checkpoint(path, sampler, coords.mask)
-                    last = time.perf_counter()
+            with checkpoint_on_interrupt(
+                    lambda: path and (_save_checkpoint(path, sampler, coords.mask) or path)):
+                bar = progress and progress_bars()
+                ticker = ProgressLine("emcee steps", remaining) if progress and not bar else None
+                for k, _ in enumerate(sampler.sample(start, iterations=remaining, progress=bar)):
+                    if ticker is not None:
+                        ticker(k + 1)
+                    if path is not None and time.perf_counter() - last > every:
+                        _save_checkpoint(path, sampler, coords.mask)
+                        last = time.perf_counter()
             if path is not None:
                 _save_checkpoint(path, sampler, coords.mask)
         wall = time.perf_counter() - t0

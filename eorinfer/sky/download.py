@@ -3,7 +3,13 @@
 The default is the full-resolution Remazeilles et al. (2015) reprocessed (destriped and
 desourced) Haslam 408 MHz map from NASA's LAMBDA archive. Files are streamed to a temporary
 file in the cache folder, checked and only then renamed into place, so a failed or
-interrupted download never leaves a file that looks complete.
+interrupted download never leaves a file that looks complete. Before the rename the file must
+read as a HEALPix FITS map (:func:`eorinfer.sky.io.read_healpix_map`): anything else (an HTML
+error page, a truncated transfer, an unrelated file) never enters the cache.
+
+Only ``http://`` and ``https://`` URLs are fetched; a local ``file://`` URL only with
+``allow_file=True`` (``--allow-file-url``). The cached file's name is the last part of the URL
+path (or ``filename``) and must be a plain file name, so nothing is written outside the cache.
 
 The cache folder is ``$EORINFER_CACHE`` if set, else ``$XDG_CACHE_HOME/eorinfer``, else
 ``~/.cache/eorinfer``. Next to each file a ``<name>.sha256`` records the checksum it was
@@ -58,16 +64,34 @@ def _check_hex(sha256: str | None) -> str | None:
     return text
 
 
+def _check_name(name: str, url: str) -> str:
+    if (not name or name in (".", "..") or name.startswith(".") or "/" in name
+            or "\\" in name or "\0" in name):
+        raise ConfigError("--url", url, "a URL whose path ends in a plain file name such as "
+                          f"{REMAZEILLES_FILENAME!r} (got {name!r}); or give a filename")
+    return name
+
+
+def _check_healpix(path: Path, url: str) -> None:
+    from eorinfer.sky.io import read_healpix_map
+
+    try:
+        read_healpix_map(path, fill="mean", field="sky download")
+    except InputError as exc:
+        raise InputError(f"{url} did not give a readable HEALPix FITS map ({exc}); nothing "
+                         "was written to the cache") from exc
+
+
 def download_map(url: str = REMAZEILLES_URL, *, sha256: str | None = None,
                  cache_dir: str | os.PathLike[str] | None = None,
                  filename: str | None = None, timeout_s: float = 60.0,
-                 force: bool = False) -> tuple[Path, bool]:
+                 force: bool = False, allow_file: bool = False) -> tuple[Path, bool]:
     """Fetch a file into the cache, verifying its SHA-256 when one is given.
 
     Parameters
     ----------
     url : str
-        http(s) or file URL.
+        http(s) URL (``file://`` only with ``allow_file``).
     sha256 : str, optional
         Expected hex digest; on mismatch nothing is left in the cache.
     cache_dir : path, optional
@@ -78,6 +102,8 @@ def download_map(url: str = REMAZEILLES_URL, *, sha256: str | None = None,
         Network timeout in s.
     force : bool
         Download again even if the cache holds the file.
+    allow_file : bool
+        Accept a local ``file://`` URL.
 
     Returns
     -------
@@ -89,22 +115,34 @@ def download_map(url: str = REMAZEILLES_URL, *, sha256: str | None = None,
     Raises
     ------
     InputError
-        On a network error or a checksum mismatch.
+        On a network error, a checksum mismatch or a file that is not a HEALPix map.
+    ConfigError
+        For a URL of another scheme or one that does not end in a plain file name.
     """
     expected = _check_hex(sha256)
     parsed = urllib.parse.urlparse(url)
-    if parsed.scheme not in ("http", "https", "file"):
-        raise ConfigError("--url", url, "an http://, https:// or file:// URL")
-    name = filename or Path(urllib.parse.unquote(parsed.path)).name
-    if not name:
-        raise ConfigError("--url", url, "a URL that ends in a file name (or give a filename)")
+    schemes = ("http", "https", "file") if allow_file else ("http", "https")
+    if parsed.scheme not in schemes:
+        extra = "" if allow_file else " (a local file:// URL only with --allow-file-url)"
+        raise ConfigError("--url", url, f"an http:// or https:// URL{extra}")
+    name = _check_name(filename or urllib.parse.unquote(parsed.path).rsplit("/", 1)[-1], url)
     folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    if folder.exists() and not folder.is_dir():
+        raise InputError(f"cache folder {str(folder)!r} is a file")
     target = folder / name
     if target.is_file() and not force:
         if expected is None or sha256_file(target) == expected:
-            return target, True
-    folder.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{name}.", suffix=".part", dir=folder)
+            try:
+                _check_healpix(target, url)
+                return target, True
+            except InputError:
+                pass  # a damaged or foreign file in the cache: fetch it again
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{name}.", suffix=".part", dir=folder)
+    except OSError as exc:
+        raise InputError(f"cache folder {str(folder)!r} cannot be written: "
+                         f"{exc.strerror or exc}") from exc
     tmp = Path(tmp_name)
     try:
         digest = hashlib.sha256()
@@ -122,6 +160,10 @@ def download_map(url: str = REMAZEILLES_URL, *, sha256: str | None = None,
         if expected is not None and got != expected:
             raise InputError(f"checksum mismatch for {url}: SHA-256 {got}, expected {expected}; "
                              "nothing was written to the cache")
+        _check_healpix(tmp, url)
+        from eorinfer.utils.io import apply_umask
+
+        apply_umask(tmp)
         os.replace(tmp, target)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):

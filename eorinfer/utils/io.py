@@ -8,6 +8,26 @@ import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
+_UMASK: int | None = None
+
+
+def current_umask() -> int:
+    """The process umask (read once: setting it is the only way to read it)."""
+    global _UMASK
+    if _UMASK is None:
+        _UMASK = os.umask(0o022)
+        os.umask(_UMASK)
+    return _UMASK
+
+
+def apply_umask(path: str | os.PathLike[str]) -> None:
+    """Give a file made by :func:`tempfile.mkstemp` (mode 0600) the mode the umask allows.
+
+    ``open(path, "w")`` creates files with ``0666 & ~umask``; temporary files are private
+    until renamed into place, so they get that mode just before the rename.
+    """
+    os.chmod(path, 0o666 & ~current_umask())
+
 
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
@@ -34,6 +54,7 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     tmp = Path(tmp_name)
     try:
         yield tmp
+        apply_umask(tmp)
         os.replace(tmp, final)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
@@ -109,6 +130,8 @@ def atomic_write_with(path: str | os.PathLike[str], writer: Callable[[Path], obj
     tmp = Path(tmp_name)
     try:
         writer(tmp)
+        if tmp.exists():
+            apply_umask(tmp)
         os.replace(tmp, final)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):

@@ -1,0 +1,299 @@
+"""Output folders that cannot be damaged: checked before computing, owned, locked.
+
+Every command that writes a folder calls :func:`claim_outdir` before it computes anything:
+
+- the folder (or the nearest existing folder above it) must be a writable directory;
+- a folder whose ``config_complete.toml`` says another command made it (``eorinfer run``,
+  ``design``, ``simulate``...) is refused, naming that command;
+- a lock file (``.eorinfer.lock``) refuses a second process writing the same folder at the
+  same time. The lock is an advisory ``flock`` held for the life of the process, so a process
+  that is killed releases it; the file it leaves (with the dead process's id) is reported as a
+  stale lock and taken over;
+- temporary files left by a killed writer (``.<name>.*.tmp*``) are removed once the lock is
+  held (nobody else can be writing them).
+
+Run names (the folder under ``chains/``) are checked by :func:`check_run_name`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as _dt
+import json
+import os
+import re
+import socket
+import sys
+import tomllib
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from eorinfer.errors import ConfigError, InputError
+
+LOCK_NAME = ".eorinfer.lock"
+_NAME_OK = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._+-]*$")
+_HELD: dict[str, Any] = {}
+
+
+def check_run_name(name: str, field: str = "name") -> str:
+    """A run name must be one plain folder name.
+
+    Parameters
+    ----------
+    name : str
+        The label (``chains/<name>``).
+    field : str
+        Dotted key for the message.
+
+    Returns
+    -------
+    str
+        ``name``.
+
+    Raises
+    ------
+    ConfigError
+        If it is empty, contains a path separator, is ``.``/``..``, starts with a dot or a dash,
+        or holds characters other than letters, digits and ``._+-``.
+    """
+    if not isinstance(name, str) or not _NAME_OK.match(name) or ".." in name:
+        raise ConfigError(field, name, "a plain folder name: letters, digits and . _ + - "
+                          "(not empty, no '/' or '..', not starting with '.' or '-')")
+    return name
+
+
+def check_writable(outdir: str | os.PathLike[str], field: str = "--out") -> Path:
+    """Check, before computing, that ``outdir`` is (or can be made) a writable folder.
+
+    Parameters
+    ----------
+    outdir : path
+    field : str
+        Name of the option for the message.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    InputError
+        If it is a file, if a part of its path is a file, or if it cannot be written.
+    """
+    p = Path(outdir)
+    if p.exists() and not p.is_dir():
+        raise InputError(f"{field} {str(p)!r} is a file, not a folder; choose a folder")
+    probe = p
+    while not probe.exists():
+        if probe.parent == probe:
+            break
+        probe = probe.parent
+    if not probe.is_dir():
+        raise InputError(f"{field} {str(p)!r} cannot be made: {str(probe)!r} is a file")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        what = "is not writable" if probe == p else f"cannot be made ({str(probe)!r} is not " \
+            "writable)"
+        raise InputError(f"{field} {str(p)!r} {what}; choose a folder you can write")
+    return p
+
+
+def folder_command(outdir: str | os.PathLike[str]) -> str | None:
+    """The command recorded in ``outdir/config_complete.toml`` (None without one)."""
+    p = Path(outdir) / "config_complete.toml"
+    if not p.is_file():
+        return None
+    try:
+        meta = tomllib.loads(p.read_text(encoding="utf-8")).get("meta", {})
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError, OSError):
+        return "unknown (unreadable config_complete.toml)"
+    cmd = str(meta.get("command", "fit" if "resolved_priors" in meta else "unknown"))
+    return cmd.removeprefix("eorinfer ")
+
+
+def check_owner(outdir: str | os.PathLike[str], command: str) -> None:
+    """Refuse a folder that holds another command's products.
+
+    Parameters
+    ----------
+    outdir : path
+    command : str
+        This command (``"run"``, ``"simulate"``...). ``--force`` never lets a command write
+        into another command's folder (it would discard that command's products).
+
+    Raises
+    ------
+    InputError
+    """
+    p = Path(outdir)
+    if not p.is_dir():
+        return
+    other = folder_command(p)
+    if other is None and command != "run" and (p / "stages.json").is_file():
+        other = "run"
+    if other is not None and other != command:
+        hint = " (its fit/ sub-folder is the fit of that run)" if other == "run" else ""
+        raise InputError(f"output folder {str(p)!r} holds the products of `eorinfer {other}`"
+                         f"{hint}; `eorinfer {command}` does not write into it: choose another "
+                         "--out")
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _read_lock(path: Path) -> dict[str, Any]:
+    try:
+        return dict(json.loads(path.read_text(encoding="utf-8") or "{}"))
+    except (ValueError, OSError, TypeError):
+        return {}
+
+
+def acquire_lock(outdir: str | os.PathLike[str], command: str,
+                 log: Callable[[str], None] | None = None) -> Path:
+    """Take the folder's lock for the life of this process (or until :func:`release_lock`).
+
+    Parameters
+    ----------
+    outdir : path
+        Existing folder.
+    command : str
+        Recorded in the lock file, for the message a second process gets.
+    log : callable, optional
+        Where the "stale lock" line goes (default stderr).
+
+    Returns
+    -------
+    pathlib.Path
+        The lock file.
+
+    Raises
+    ------
+    InputError
+        If another live process holds the lock.
+    """
+    import fcntl
+
+    folder = Path(outdir).resolve()
+    key = str(folder)
+    path = folder / LOCK_NAME
+    if key in _HELD:
+        return path
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        info = _read_lock(path)
+        who = f"process {info.get('pid', '?')} (`eorinfer {info.get('command', '?')}`, " \
+              f"started {info.get('started_utc', '?')} on {info.get('host', '?')})"
+        raise InputError(f"output folder {key!r} is in use by {who}; wait for it to finish, "
+                         "or choose another --out") from None
+    old = _read_lock(path)
+    if old.get("pid") is not None:
+        same_host = old.get("host") == socket.gethostname()
+        state = "no longer running" if same_host and not _pid_alive(int(old["pid"])) \
+            else "its lock was released without clean-up"
+        (log or _stderr)(f"eorinfer: stale lock in {key} from process {old['pid']} "
+                         f"(`eorinfer {old.get('command', '?')}`, started "
+                         f"{old.get('started_utc', '?')}; {state}): taken over")
+    body = {"pid": os.getpid(), "host": socket.gethostname(), "command": command,
+            "started_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")}
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, (json.dumps(body) + "\n").encode(), 0)
+    os.fsync(fd)
+    _HELD[key] = fd
+    remove_temp_files(folder)
+    return path
+
+
+def release_lock(outdir: str | os.PathLike[str]) -> None:
+    """Remove the lock file and release the lock (no-op if this process does not hold it)."""
+    key = str(Path(outdir).resolve())
+    fd = _HELD.pop(key, None)
+    if fd is None:
+        return
+    with contextlib.suppress(FileNotFoundError):
+        (Path(key) / LOCK_NAME).unlink()
+    os.close(fd)
+
+
+def release_all() -> None:
+    """Release every lock this process holds (the CLI calls it on exit, also on errors)."""
+    for key in list(_HELD):
+        release_lock(key)
+
+
+@contextlib.contextmanager
+def locked(outdir: str | os.PathLike[str], command: str,
+           log: Callable[[str], None] | None = None) -> Any:
+    """Context manager: :func:`acquire_lock` on entry, :func:`release_lock` on exit."""
+    held_before = str(Path(outdir).resolve()) in _HELD
+    path = acquire_lock(outdir, command, log)
+    try:
+        yield path
+    finally:
+        if not held_before:
+            release_lock(outdir)
+
+
+def remove_temp_files(folder: str | os.PathLike[str]) -> list[Path]:
+    """Delete temporary files a killed writer left (``.<name>.*.tmp*``, ``*.part``).
+
+    Only call it while holding the folder's lock. Sub-folders are searched too.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files removed.
+    """
+    removed = []
+    for p in Path(folder).rglob(".*"):
+        if p.is_file() and p.name != LOCK_NAME and (".tmp" in p.name or
+                                                    p.name.endswith(".part")):
+            with contextlib.suppress(OSError):
+                p.unlink()
+                removed.append(p)
+    return removed
+
+
+def claim_outdir(outdir: str | os.PathLike[str], command: str, *,
+                 log: Callable[[str], None] | None = None) -> Path:
+    """Check, create and lock an output folder before a command computes anything.
+
+    Parameters
+    ----------
+    outdir : path
+    command : str
+        ``"run"``, ``"design"``, ``"simulate"``, ``"fit"``...
+    log : callable, optional
+        Where the stale-lock line goes.
+
+    Returns
+    -------
+    pathlib.Path
+        The folder (created).
+
+    Raises
+    ------
+    InputError
+        Not writable, another command's folder, or in use by another process.
+    """
+    p = check_writable(outdir)
+    check_owner(p, command)
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--out {str(p)!r} cannot be made: {exc.strerror or exc}") from exc
+    acquire_lock(p, command, log)
+    return p
+
+
+def _stderr(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
