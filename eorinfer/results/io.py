@@ -139,10 +139,14 @@ def read_result(path: str | os.PathLike[str]) -> Result:
     if not p.is_file():
         raise InputError(f"result file {str(p)!r} does not exist")
     az = _az()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        idata = az.from_netcdf(str(p), engine="h5netcdf")
-    attrs = dict(idata.posterior.attrs)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            idata = az.from_netcdf(str(p), engine="h5netcdf")
+        attrs = dict(idata.posterior.attrs)
+    except (OSError, ValueError, KeyError, AttributeError) as exc:
+        raise InputError(f"{str(p)!r} is not a readable eorinfer result ({exc}); run the fit "
+                         "again (--force)") from exc
     if "format_version" not in attrs or "sampler" not in attrs:
         raise InputError(f"{str(p)!r} is not an eorinfer result (no format_version/sampler)")
     names = tuple(json.loads(attrs["param_names"]))

@@ -10,7 +10,8 @@ Every command that writes a folder calls :func:`claim_outdir` before it computes
   that is killed releases it; the file it leaves (with the dead process's id) is reported as a
   stale lock and taken over;
 - temporary files left by a killed writer (``.<name>.*.tmp*``) are removed once the lock is
-  held (nobody else can be writing them).
+  held (nobody else can be writing them);
+- a folder the claim made is removed again at release if the command wrote nothing into it.
 
 Run names (the folder under ``chains/``) are checked by :func:`check_run_name`.
 """
@@ -34,6 +35,7 @@ from eorinfer.errors import ConfigError, InputError
 LOCK_NAME = ".eorinfer.lock"
 _NAME_OK = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._+-]*$")
 _HELD: dict[str, Any] = {}
+_MADE: dict[str, list[Path]] = {}
 
 
 def check_run_name(name: str, field: str = "name") -> str:
@@ -222,6 +224,11 @@ def release_lock(outdir: str | os.PathLike[str]) -> None:
     with contextlib.suppress(FileNotFoundError):
         (Path(key) / LOCK_NAME).unlink()
     os.close(fd)
+    for folder in _MADE.pop(key, []):  # made by claim_outdir and still empty: a refused
+        try:                           # or failed command leaves no trace
+            folder.rmdir()
+        except OSError:
+            break
 
 
 def release_all() -> None:
@@ -287,11 +294,13 @@ def claim_outdir(outdir: str | os.PathLike[str], command: str, *,
     """
     p = check_writable(outdir)
     check_owner(p, command)
+    made = [q for q in (p, *p.parents) if not q.exists()]
     try:
         p.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(f"--out {str(p)!r} cannot be made: {exc.strerror or exc}") from exc
     acquire_lock(p, command, log)
+    _MADE[str(p.resolve())] = [q.resolve() for q in made]
     return p
 
 

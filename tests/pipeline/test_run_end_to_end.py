@@ -101,3 +101,20 @@ def test_report_collects_studies_added_later(tiny_run, rng):
     html = (out / "report.html").read_text()
     assert "<td>none, degree 4</td>" in html and "strong (against)" in html
     assert "Simulation-based calibration" in html and 'id="fig-sbc_ranks_toy"' in html
+
+
+def test_report_in_a_real_browser(tiny_run, tmp_path):
+    """report.html in headless Chromium: every figure decodes, no errors, every link lands."""
+    from browser import render
+
+    out, _ = tiny_run
+    verdict, log = render(out / "report.html", tmp_path)
+    drawn = json.loads((out / "report.json").read_text())["figures"]
+    assert verdict["images"] >= len(drawn) > 0
+    assert verdict["bad_images"] == []
+    assert verdict["links"] >= 5 and verdict["broken_links"] == []
+    for href in verdict["other_links"]:  # links to files of the run folder must exist
+        if not re.match(r"^[a-z]+:", href):
+            assert (out / href).exists(), href
+    assert verdict["errors"] == []
+    assert not re.search(r"CONSOLE.*(Uncaught|Error)", log), log[-2000:]
