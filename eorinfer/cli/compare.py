@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from eorinfer.cli.common import add_config_arguments, log, print_json
+from eorinfer.cli.common import add_config_arguments, claim, default_outdir, log, print_json
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -26,7 +26,9 @@ def run(args: argparse.Namespace) -> int:
     from eorinfer.pipeline.defaults import load_run_config
 
     cfg = load_run_config(args.config, list(args.overrides))
-    out = compare_from_config(cfg, args.out, progress=not args.quiet)
+    outdir = args.out or default_outdir(cfg, "compare")
+    claim(outdir, "compare")
+    out = compare_from_config(cfg, outdir, progress=not args.quiet)
     if args.json:
         print_json(out)
     else:

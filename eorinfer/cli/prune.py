@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from eorinfer.cli.common import add_config_arguments, config_from_args, log, print_json
+from eorinfer.cli.common import add_config_arguments, claim, config_from_args, log, print_json
 from eorinfer.errors import ConfigError, InputError
 
 
@@ -106,6 +106,8 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("--time-limit", args.time_limit, "a number of seconds > 0")
     seed = pc.seed if args.seed is None else args.seed
     p, q, weights, product, size = _layout(args, cfg.array.size)
+    if args.out:
+        claim(args.out, "prune")
     res = prune(p, q, strategy, order=order, budget=budget, weights=weights, seed=seed,
                 search_kwargs={"attempts": attempts, "iterations": iterations,
                                "time_limit_s": args.time_limit})

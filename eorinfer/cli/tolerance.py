@@ -16,6 +16,7 @@ from pathlib import Path
 
 from eorinfer.cli.common import (
     add_config_arguments,
+    claim,
     config_from_args,
     default_outdir,
     log,
@@ -45,6 +46,7 @@ def run(args: argparse.Namespace) -> int:
 
     cfg = config_from_args(args)
     outdir = Path(args.out) if args.out else default_outdir(cfg, "tolerance")
+    claim(outdir, "tolerance")
     checkpoint = outdir / "tolerance_checkpoint.json"
     if args.force:
         checkpoint.unlink(missing_ok=True)

@@ -69,7 +69,7 @@ class DynestySampler(Sampler):
             run_kw["dlogz_init"] = float(kw["dlogz"])
         else:
             run_kw["dlogz"] = float(kw["dlogz"])
-        with checkpoint_on_interrupt(lambda: path and (sampler.save(str(path)) or path)):
+        with checkpoint_on_interrupt(lambda: path and _save_on_interrupt(sampler, path)):
             sampler.run_nested(**run_kw)
         wall = time.perf_counter() - t0
         res = sampler.results
@@ -86,3 +86,17 @@ class DynestySampler(Sampler):
                       log_prior=prior, param_names=priors.free_names, sampler="dynesty",
                       n_chains=1, logz=float(res["logz"][-1]), logzerr=float(res["logzerr"][-1]),
                       seed=seed, config_hash=config_hash, meta=meta)
+
+
+def _save_on_interrupt(sampler: Any, path: os.PathLike[str] | str) -> os.PathLike[str] | str:
+    """Checkpoint a sampler stopped by an interrupt (SIGINT/SIGTERM) mid-iteration.
+
+    The interrupt lands in a likelihood call, most often while dynesty fills its queue of
+    proposals; the proposals counted but not yet made are dropped (``nqueue`` set to the
+    queue's length), so the restored sampler proposes afresh. Finished iterations are kept.
+    """
+    for s in (sampler, getattr(sampler, "sampler", None)):
+        if s is not None and hasattr(s, "queue") and hasattr(s, "nqueue"):
+            s.nqueue = len(s.queue)
+    sampler.save(str(path))
+    return path

@@ -1,4 +1,4 @@
-"""`eorinfer run` folders that cannot be damaged: verified resume, the lock, interrupts, a quiet log."""
+"""`eorinfer run` folders that cannot be damaged: verified resume, lock, interrupts, quiet log."""
 
 from __future__ import annotations
 

@@ -81,3 +81,40 @@ def test_cache_dir_environment(monkeypatch, tmp_path):
     monkeypatch.delenv("EORINFER_CACHE")
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "x"))
     assert default_cache_dir() == tmp_path / "x" / "eorinfer"
+
+
+def test_a_page_that_is_not_healpix_never_enters_the_cache(tmp_path):
+    (tmp_path / "srv").mkdir()
+    (tmp_path / "srv" / "map.fits").write_text("<html>404 - not found</html>\n")
+    handler = functools.partial(_QuietHandler, directory=str(tmp_path / "srv"))
+    httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    threading.Thread(target=httpd.serve_forever, daemon=True).start()
+    try:
+        url = f"http://127.0.0.1:{httpd.server_address[1]}/map.fits"
+        with pytest.raises(InputError, match="did not give a readable HEALPix FITS map"):
+            download_map(url, cache_dir=tmp_path / "cache")
+    finally:
+        httpd.shutdown()
+        httpd.server_close()
+    assert list((tmp_path / "cache").iterdir()) == []
+
+
+def test_file_urls_only_when_asked(tmp_path, haslam_path):
+    from eorinfer.errors import ConfigError
+
+    url = haslam_path.resolve().as_uri()
+    with pytest.raises(ConfigError, match="--allow-file-url"):
+        download_map(url, cache_dir=tmp_path)
+    path, cached = download_map(url, cache_dir=tmp_path, allow_file=True,
+                                sha256=HASLAM64_SHA256)
+    assert not cached and path.parent == tmp_path
+
+
+@pytest.mark.parametrize("url", ["http://host/sub/..", "http://host/", "https://host/.x",
+                                 "http://host/a/%2e%2e"])
+def test_the_cached_name_stays_inside_the_cache(url, tmp_path):
+    from eorinfer.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="plain file name"):
+        download_map(url, cache_dir=tmp_path / "c")
+    assert not (tmp_path / "c").exists()

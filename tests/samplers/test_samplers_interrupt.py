@@ -1,0 +1,73 @@
+"""An interrupt (Ctrl-C / SIGTERM) mid-run writes a checkpoint first; the run resumes from it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from eorinfer.inference.likelihood import LinearGaussianLikelihood
+from eorinfer.inference.priors import Normal, PriorSet
+from eorinfer.samplers.dynesty import DynestySampler
+from eorinfer.samplers.emcee import EmceeSampler
+from eorinfer.utils.interrupt import Interrupted
+
+
+class InterruptAfter(LinearGaussianLikelihood):
+    """Raises ``exc`` on the ``n``-th call: an interrupt at a known point of the run."""
+
+    def __init__(self, *args, n: int, exc: BaseException, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.left = n
+        self.exc = exc
+
+    def log_likelihood(self, theta):
+        self.left -= 1
+        if self.left == 0:
+            raise self.exc
+        return super().log_likelihood(theta)
+
+    __call__ = log_likelihood
+
+
+def _problem(n, exc):
+    rng = np.random.default_rng(5)
+    x = np.linspace(-0.4, 0.4, 30)
+    design = np.vander(x, 2, increasing=True)
+    y = design @ np.array([1.0, -2.0]) + 0.05 * rng.standard_normal(30)
+    args = (design, y, np.full(30, 0.05))
+    like = InterruptAfter(*args, n=n, exc=exc)
+    plain = LinearGaussianLikelihood(*args)
+    priors = PriorSet(plain.param_names, {k: Normal(0.0, 5.0) for k in plain.param_names})
+    return like, plain, priors
+
+
+@pytest.mark.parametrize("exc", [KeyboardInterrupt(), Interrupted("SIGTERM")],
+                         ids=["SIGINT", "SIGTERM"])
+def test_emcee_interrupt_checkpoints_then_resumes(exc, tmp_path):
+    like, plain, priors = _problem(150, exc)
+    sampler = EmceeSampler(walkers=8, steps=400, checkpoint_every=3600.0)
+    with pytest.raises(type(exc)) as info:
+        sampler.run(like, priors, seed=3, outdir=tmp_path)
+    assert info.value.checkpoints == [str(tmp_path / "emcee.h5")]
+    import h5py
+
+    with h5py.File(tmp_path / "emcee.h5", "r") as f:
+        done = int(f["mcmc"].attrs["iteration"])
+    assert 0 < done < 400  # the steps finished before the interrupt were kept
+    res = sampler.run(plain, priors, seed=3, outdir=tmp_path, resume=True)
+    assert res.meta["resumed_from_step"] == done and res.meta["n_steps"] == 400
+
+
+def test_dynesty_interrupt_checkpoints_then_resumes(tmp_path):
+    exc = Interrupted("SIGTERM")  # KeyboardInterrupt takes the same path (emcee test above)
+    like, plain, priors = _problem(600, exc)
+    sampler = DynestySampler(nlive=40, dlogz=0.5, checkpoint_every=3600.0, sample="unif")
+    with pytest.raises(type(exc)) as info:
+        sampler.run(like, priors, seed=3, outdir=tmp_path)
+    assert info.value.checkpoints == [str(tmp_path / "dynesty.pkl")]
+    res = sampler.run(plain, priors, seed=3, outdir=tmp_path, resume=True)
+    assert res.meta["resumed"]
+    full = sampler.run(plain, priors, seed=3, outdir=tmp_path / "fresh")
+    # the resumed run is a valid run: its evidence agrees with an uninterrupted one
+    err = np.hypot(res.logzerr, full.logzerr)
+    assert abs(res.logz - full.logz) < 4 * err
