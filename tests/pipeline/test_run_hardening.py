@@ -53,14 +53,20 @@ def _same(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> bool:
         np.array_equal(a[k], b[k], equal_nan=a[k].dtype.kind == "f") for k in a)
 
 
-def _corrupt_each(out: Path, args: list[str], capsys) -> None:
-    """Truncate every finished product in turn; the rerun must redo it and reproduce it."""
+def _corrupt_each(out: Path, args: list[str], capsys, stages: tuple[str, ...] = ()) -> None:
+    """Truncate every finished product in turn; the rerun must redo it and reproduce it.
+
+    ``stages``: damage only the products of these stages (default all but the report); every
+    product is compared after each rerun.
+    """
     assert main(args) == 0
     capsys.readouterr()
     ledger = _ledger(out)
     products = [f for s in ledger.values() if s["name"] != "report" for f in s["outputs"]]
     reference = {f: _values(out / f) for f in products}
-    for f in products:
+    damaged = [f for s in ledger.values() if s["name"] != "report"
+               and (not stages or s["name"] in stages) for f in s["outputs"]]
+    for f in damaged:
         stage = next(s["name"] for s in ledger.values() if f in s["outputs"])
         before = _ledger(out)[stage]["finished_utc"]
         data = (out / f).read_bytes()
@@ -81,8 +87,9 @@ def test_damaged_products_are_redone(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_damaged_fit_products_are_redone_and_the_result_is_unchanged(tmp_path, capsys):
+    # the earlier stages' products are damaged in the default-suite test above
     out = tmp_path / "run"
-    _corrupt_each(out, _args(out) + ["--json"], capsys)
+    _corrupt_each(out, _args(out) + ["--json"], capsys, stages=("fit",))
 
 
 def test_missing_and_deleted_products(tmp_path, capsys):
