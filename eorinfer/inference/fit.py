@@ -26,6 +26,7 @@ import numpy as np
 from eorinfer.config import check_same_config, write_config_complete
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.inference.build import Problem, build_problem
+from eorinfer.inference.checks import check_sampling
 from eorinfer.inference.data import (
     ObservedSpectrum,
     mock_data,
@@ -114,7 +115,6 @@ def fit(cfg: Any, sampler: str = "both", outdir: str | os.PathLike[str] | None =
     dict of str -> Result
         One entry per sampler (empty on MPI worker ranks).
     """
-    from eorinfer.inference.checks import check_sampling
     from eorinfer.samplers.pool import MPIPool, make_pool
 
     names = _sampler_names(sampler)
@@ -208,8 +208,6 @@ def _fit(cfg: Any, names: tuple[str, ...], out: Path, resume: bool, force: bool,
     out.mkdir(parents=True, exist_ok=True)
     prepare_outdir(cfg, out, names, resume=resume, force=force)
     obs = _load_data(cfg, out, resume, data, data_path)
-    from eorinfer.inference.checks import check_sampling
-
     check_sampling(cfg, n_channels=int(np.size(obs.freq_mhz)), warn=False)
     problem = build_problem(cfg, obs)
     chash = config_hash(config_to_dict(cfg))
