@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from eorinfer._typing import FloatArray
-from eorinfer.design.baselines import autocorrelate, grid_frame, pair_counts
+from eorinfer.design.baselines import GridFrame, autocorrelate, grid_frame, pair_counts
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.geometry import hemisphere, wavelength_m
 
@@ -233,15 +233,38 @@ def correlation_weights(p: ArrayLike, q: ArrayLike, weights: ArrayLike,
     k = np.asarray(kept, bool)
     if w.shape != (frame.n_antennas,) or k.shape != w.shape:
         raise InputError(f"weights and kept must have shape ({frame.n_antennas},)")
-    lag_w = autocorrelate(frame.to_grid(w))
+    q_kk = correlation_matrices(frame, autocorrelate(frame.to_grid(w))[None], k)[0]
+    q_mat = np.zeros((frame.n_antennas, frame.n_antennas))
+    q_mat[np.ix_(k, k)] = q_kk
+    return q_mat
+
+
+def correlation_matrices(frame: GridFrame, lag_w: np.ndarray, kept: np.ndarray) -> np.ndarray:
+    """Q of the correlation paradigm restricted to the kept antennas, for many channels.
+
+    Parameters
+    ----------
+    frame : GridFrame
+        The full layout.
+    lag_w : ndarray, shape (n_freq, 2 L_p - 1, 2 L_q - 1)
+        Weight autocorrelations A(k) (:func:`~eorinfer.design.baselines.autocorrelate`).
+    kept : ndarray of bool, shape (n_ant,)
+        Kept antennas (must cover every baseline vector).
+
+    Returns
+    -------
+    ndarray, shape (n_freq, n_kept, n_kept)
+        Q_ij = A(k_ij) / r(k_ij) over the kept antennas, in their order in the layout.
+    """
+    k = np.asarray(kept, bool)
     r = pair_counts(frame, k)
     if np.any((pair_counts(frame) > 0) & (r == 0)):
         raise InputError("kept antennas miss a baseline vector: the correlation paradigm "
                          "cannot be formed")
     kp, kq = frame.lag_index()
-    q_mat = lag_w[kp, kq] / np.maximum(r[kp, kq], 1)
-    q_mat[~(k[:, None] & k[None, :])] = 0.0
-    return q_mat
+    sel = np.ix_(k, k)
+    kp, kq = kp[sel], kq[sel]
+    return lag_w[:, kp, kq] / r[kp, kq]
 
 
 def correlation_power(p: ArrayLike, q: ArrayLike, weights: ArrayLike, kept: ArrayLike,

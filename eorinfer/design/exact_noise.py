@@ -1,0 +1,485 @@
+"""Exact statistics of the array output: E[S], Var[S], the exact noise factor and epsilon.
+
+The Appendix of Gu et al. (2023) divides sigma[S] by E[S] ~ sum_i w_i^2 T_ant, i.e. it assumes
+that the auto-correlations dominate the array output. Weights that reach a narrow beam by
+cancellation (superdirective weights) break that assumption, so this module computes the
+moments exactly from the voltage covariance and reports the Appendix's eta_max beside them.
+
+Voltage covariance (one channel, units of K)
+--------------------------------------------
+R = R_sky + R_rcv with
+
+    R_sky,ij = sum_pix Omega |g(n)|^2 T(n) exp(i 2 pi n . (x_i - x_j) / lambda)
+               / sum_pix Omega |g(n)|^2,
+
+so that R_sky,ii = T_ant, the antenna temperature of one element (identical elements; the sky
+T(n) is the 24 h mean seen from the site, :func:`horizon_mean_sky`), and R_rcv = T_rcv I
+(uncorrelated receiver noise, ``noise.receiver_temperature_k``). For a grid R_sky,ij depends
+only on the lag (p_i - p_j, q_i - q_j); the lag covariance C(k) is a separable sum
+(Ex b) Ey^T over the pixels, so 61 channels of a 13 x 13 grid cost milliseconds.
+
+The two paradigms (both estimate the same E[S_sky] when the kept antennas cover every
+baseline vector, :mod:`eorinfer.design.correlation`)
+-------------------------------------------------------------------------------------
+- full DBF: S = |w . v|^2 = v^H (w w^T) v over the full array;
+- correlation paradigm: S = v^H Q v with Q_ij = A(k_ij) / r(k_ij) on the kept pairs
+  (:func:`eorinfer.design.correlation.correlation_matrices`).
+
+For circular complex Gaussian voltages v ~ CN(0, R) and a Hermitian Q,
+
+    E[S] = tr(Q R),   Var[S] per sample = tr(Q R Q R),
+
+and the mean of dnu tau independent samples has variance tr(QRQR) / (dnu tau). The receiver
+bias tr(Q R_rcv) = T_rcv sum_i w_i^2 is known and removed, so the sky estimate has mean
+E[S_sky] = tr(Q R_sky) and the same variance. Then
+
+    Delta_rel = sigma[S] / E[S_sky],     noise_factor = Delta_rel sqrt(dnu tau)
+              = sqrt(tr(QRQR)) / tr(Q R_sky),
+    epsilon   = E[S_sky] / (sum_i w_i^2 T_ant)          (sky efficiency).
+
+For the DBF paradigm tr(QRQR) = (w^T R w)^2, so noise_factor_dbf = 1 + T_rcv sum w^2 /
+E[S_sky] = 1 + T_rcv / (epsilon T_ant): without receiver noise a beamformed output is one
+Gaussian voltage and is exactly as noisy as a single antenna; superdirective weights amplify
+the receiver noise by 1/epsilon. For the correlation paradigm with R = T I (a sparse array,
+no sky correlations) noise_factor equals the Appendix's eta_max, and for superdirective
+weights noise_factor ~ eta_max / epsilon.
+
+The 24 h mean sky stands in for the sky at every LST here: the exact variance of a 24 h
+average is the LST mean of tr(QR_tQR_t), larger by about sqrt(1 + (rms_t S_t / mean S_t)^2)
+than the figure given (a few per cent for the daily swing of the Galactic plane).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from eorinfer._typing import FloatArray
+from eorinfer.design.baselines import autocorrelate, grid_frame
+from eorinfer.design.correlation import correlation_matrices
+from eorinfer.design.noise import eta_max_grid, eta_max_positions
+from eorinfer.errors import ConfigError, InputError
+from eorinfer.geometry import C_LIGHT_M_S
+
+PARADIGMS = ("correlation", "dbf")
+
+#: Default receiver noise temperature in K: the LWA front-end electronics (active balun and
+#: LNA), about 250 +/- 50 K over 20-80 MHz (Hicks et al. 2012, PASP 124, 1090). An
+#: approximation for a realistic low-frequency LNA; 0 reproduces the paper's sky-dominated
+#: assumption.
+DEFAULT_RECEIVER_K = 250.0
+
+
+def receiver_temperature(value: float | Sequence[Sequence[float]],
+                         freq_mhz: ArrayLike, field: str = "noise.receiver_temperature_k",
+                         ) -> FloatArray:
+    """Receiver noise temperature per channel from a number or a table over frequency.
+
+    Parameters
+    ----------
+    value : float or sequence of (freq_mhz, T_K) pairs
+        A constant in K (>= 0), or a table interpolated linearly in frequency (held constant
+        beyond its ends); table frequencies strictly increasing.
+    freq_mhz : array_like, shape (n_freq,)
+        Channel centres, MHz.
+    field : str
+        Name used in error messages.
+
+    Returns
+    -------
+    ndarray, shape (n_freq,)
+        T_rcv in K.
+    """
+    f = np.atleast_1d(np.asarray(freq_mhz, float))
+    if isinstance(value, int | float | np.floating | np.integer) and not isinstance(value, bool):
+        if not (np.isfinite(value) and value >= 0):
+            raise ConfigError(field, value, "a temperature >= 0 K or a table of "
+                              "[freq_mhz, T_K] rows")
+        return np.full(f.shape, float(value))
+    try:
+        table = np.asarray(value, float)
+    except (TypeError, ValueError):
+        table = np.empty((0,))
+    if table.ndim != 2 or table.shape[1] != 2 or table.shape[0] < 1 \
+            or not np.all(np.isfinite(table)) or np.any(table[:, 1] < 0) \
+            or np.any(np.diff(table[:, 0]) <= 0):
+        raise ConfigError(field, value, "a temperature >= 0 K or a table of [freq_mhz, T_K] "
+                          "rows with increasing frequencies and T >= 0")
+    return np.interp(f, table[:, 0], table[:, 1])
+
+
+def horizon_mean_sky(t_eq: FloatArray, nside: int, n: FloatArray,
+                     latitude_deg: float) -> FloatArray:
+    """24 h mean sky brightness seen in topocentric directions.
+
+    Over a sidereal day a fixed direction n sees every right ascension of its declination,
+    so the 24 h mean is the mean of the equatorial map over the iso-declination ring at
+    dec(n), sin dec = n_north cos(lat) + n_up sin(lat) (linear in dec between HEALPix rings).
+
+    Parameters
+    ----------
+    t_eq : ndarray, shape (n_freq, 12 nside^2)
+        Sky in K, equatorial frame, RING order.
+    nside : int
+        Its HEALPix resolution.
+    n : ndarray, shape (n_pix, 3)
+        Topocentric unit vectors (east, north, up).
+    latitude_deg : float
+        Site latitude, deg.
+
+    Returns
+    -------
+    ndarray, shape (n_freq, n_pix)
+    """
+    from eorinfer.drift.rings import ring_sums, rings
+
+    grid = rings(nside)
+    mean = ring_sums(np.atleast_2d(t_eq), grid) / grid.count[None, :]
+    lat = np.deg2rad(latitude_deg)
+    sin_dec = np.clip(n[:, 1] * np.cos(lat) + n[:, 2] * np.sin(lat), -1.0, 1.0)
+    dec = np.arcsin(sin_dec)
+    order = np.argsort(grid.dec_rad)
+    return np.stack([np.interp(dec, grid.dec_rad[order], m[order]) for m in mean])
+
+
+def lag_covariance(p: ArrayLike, q: ArrayLike, spacing_m: float, freq_mhz: ArrayLike,
+                   n: FloatArray, g2: FloatArray, t_sky: FloatArray,
+                   omega: ArrayLike) -> FloatArray:
+    """Sky covariance C(k) of a grid per directed lag, normalised so that C(0) = T_ant.
+
+    Parameters
+    ----------
+    p, q : array_like of int, shape (n_ant,)
+        Grid indices (positions x = d p, y = d q).
+    spacing_m : float
+        Grid spacing d, m.
+    freq_mhz : array_like, shape (n_freq,)
+    n : ndarray, shape (n_pix, 3)
+        Hemisphere directions.
+    g2 : ndarray, shape (n_freq, n_pix)
+        Element power pattern (any scale).
+    t_sky : ndarray, shape (n_freq, n_pix)
+        Sky brightness in K at ``n``.
+    omega : array_like, shape (n_pix,) or float
+        Pixel solid angles, sr.
+
+    Returns
+    -------
+    ndarray of complex, shape (n_freq, 2 L_p - 1, 2 L_q - 1)
+        Lag array with the zero lag at the centre (as :func:`~eorinfer.design.baselines.
+        autocorrelate`); R_sky,ij = C(k_ij).
+    """
+    frame = grid_frame(p, q)
+    f = np.atleast_1d(np.asarray(freq_mhz, float))
+    n = np.asarray(n, float)
+    om = np.broadcast_to(np.asarray(omega, float), (n.shape[0],))
+    lp, lq = frame.lag_shape
+    kp = np.arange(lp) - frame.centre[0]
+    kq = np.arange(lq) - frame.centre[1]
+    out = np.empty((f.size, lp, lq), complex)
+    for c, fc in enumerate(f):
+        a = 2 * np.pi * float(spacing_m) * fc * 1e6 / C_LIGHT_M_S
+        b = om * g2[c]
+        ex = np.exp(1j * a * np.outer(kp, n[:, 0]))
+        ey = np.exp(1j * a * np.outer(kq, n[:, 1]))
+        out[c] = ((ex * (b * t_sky[c])) @ ey.T) / b.sum()
+    return out
+
+
+def position_covariance(x_m: ArrayLike, y_m: ArrayLike, freq_mhz: ArrayLike, n: FloatArray,
+                        g2: FloatArray, t_sky: FloatArray, omega: ArrayLike) -> FloatArray:
+    """Sky covariance R_sky of an arbitrary layout (direct sum), R_ii = T_ant.
+
+    Parameters
+    ----------
+    x_m, y_m : array_like, shape (n_ant,)
+        Positions, m.
+    freq_mhz, n, g2, t_sky, omega
+        As :func:`lag_covariance`.
+
+    Returns
+    -------
+    ndarray of complex, shape (n_freq, n_ant, n_ant)
+    """
+    x, y = np.asarray(x_m, float), np.asarray(y_m, float)
+    f = np.atleast_1d(np.asarray(freq_mhz, float))
+    om = np.broadcast_to(np.asarray(omega, float), (np.shape(n)[0],))
+    out = np.empty((f.size, x.size, x.size), complex)
+    for c, fc in enumerate(f):
+        k = 2 * np.pi * fc * 1e6 / C_LIGHT_M_S
+        e = np.exp(1j * k * (np.outer(x, n[:, 0]) + np.outer(y, n[:, 1])))
+        b = om * g2[c]
+        out[c] = ((e * (b * t_sky[c])) @ e.conj().T) / b.sum()
+    return out
+
+
+@dataclass(frozen=True)
+class ExactNoise:
+    """Exact per-channel statistics of the array output (module docstring).
+
+    Attributes
+    ----------
+    paradigm : str
+        ``"correlation"`` (the kept antennas' correlations) or ``"dbf"`` (full array).
+    e_sky : ndarray, shape (n_freq,)
+        E[S_sky] = tr(Q R_sky), K (weights as given).
+    variance : ndarray, shape (n_freq,)
+        Per-sample Var[S] = tr(Q R Q R), K^2.
+    t_ant_k : ndarray, shape (n_freq,)
+        Antenna temperature of one element, K.
+    t_rcv_k : ndarray, shape (n_freq,)
+        Receiver noise temperature, K.
+    sum_w2 : ndarray, shape (n_freq,)
+        sum_i w_i^2 over the full array.
+    eta_max : ndarray, shape (n_freq,)
+        The Appendix's approximation (Eq. eta_max) for the same weights and kept set
+        (for ``dbf``: eta_max of the full array).
+    """
+
+    paradigm: str
+    e_sky: FloatArray
+    variance: FloatArray
+    t_ant_k: FloatArray
+    t_rcv_k: FloatArray
+    sum_w2: FloatArray
+    eta_max: FloatArray
+
+    @property
+    def noise_factor(self) -> FloatArray:
+        """Exact noise factor sqrt(Var[S]) / E[S_sky] (the analogue of eta_max)."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.sqrt(self.variance) / self.e_sky
+
+    @property
+    def sky_efficiency(self) -> FloatArray:
+        """epsilon = E[S_sky] / (sum_i w_i^2 T_ant)."""
+        return self.e_sky / (self.sum_w2 * self.t_ant_k)
+
+    def delta_rel(self, dnu_hz: float, tau_s: float) -> FloatArray:
+        """Exact relative error sigma[S] / E[S_sky] after dnu tau samples."""
+        from eorinfer.design.noise import delta_rel
+
+        return np.asarray(delta_rel(np.abs(self.noise_factor), dnu_hz, tau_s), float)
+
+
+def _weights(weights: ArrayLike, n_ant: int) -> FloatArray:
+    w = np.atleast_2d(np.asarray(weights, float))
+    if w.ndim != 2 or w.shape[1] != n_ant or not np.all(np.isfinite(w)):
+        raise InputError(f"weights must be finite with shape (n_freq, {n_ant}), got "
+                         f"{np.shape(weights)}")
+    if np.any(np.sum(w * w, axis=1) == 0):
+        raise InputError("weights are all zero in at least one channel")
+    return w
+
+
+def _receiver(t_rcv: ArrayLike, n_freq: int) -> FloatArray:
+    t = np.broadcast_to(np.asarray(t_rcv, float), (n_freq,)).astype(float)
+    if not np.all(np.isfinite(t)) or np.any(t < 0):
+        raise InputError("receiver temperatures must be finite and >= 0 K")
+    return t
+
+
+def exact_noise_grid(p: ArrayLike, q: ArrayLike, weights: ArrayLike, lag_cov: FloatArray,
+                     t_rcv_k: ArrayLike = 0.0, kept: ArrayLike | None = None,
+                     paradigm: str = "correlation") -> ExactNoise:
+    """Exact E[S_sky], Var[S], noise factor and epsilon of a grid layout.
+
+    Parameters
+    ----------
+    p, q : array_like of int, shape (n_ant,)
+        Grid indices of the full layout.
+    weights : array_like, shape (n_freq, n_ant)
+        Real weights of the full layout.
+    lag_cov : ndarray of complex, shape (n_freq, 2 L_p - 1, 2 L_q - 1)
+        Sky covariance per lag, :func:`lag_covariance` (K).
+    t_rcv_k : float or array_like, shape (n_freq,)
+        Receiver noise temperature, K.
+    kept : array_like of bool, shape (n_ant,), optional
+        Kept antennas of the correlation paradigm (default all).
+    paradigm : {"correlation", "dbf"}
+
+    Returns
+    -------
+    ExactNoise
+    """
+    if paradigm not in PARADIGMS:
+        raise ConfigError("paradigm", paradigm, "one of " + ", ".join(map(repr, PARADIGMS)))
+    frame = grid_frame(p, q)
+    w = _weights(weights, frame.n_antennas)
+    nf = w.shape[0]
+    c = np.asarray(lag_cov)
+    if c.shape != (nf,) + frame.lag_shape:
+        raise InputError(f"lag covariance has shape {c.shape}, expected "
+                         f"{(nf,) + frame.lag_shape}")
+    t_rcv = _receiver(t_rcv_k, nf)
+    k = np.ones(frame.n_antennas, bool) if kept is None else np.asarray(kept, bool)
+    if k.shape != (frame.n_antennas,) or not k.any():
+        raise InputError(f"kept must be a non-empty mask of shape ({frame.n_antennas},)")
+    sum_w2 = np.sum(w * w, axis=1)
+    lag_w = autocorrelate(frame.to_grid(w))
+    e_sky = np.real(np.sum(lag_w * c, axis=(1, 2)))
+    t_ant = np.real(c[:, frame.centre[0], frame.centre[1]])
+    if paradigm == "dbf":
+        variance = (e_sky + t_rcv * sum_w2) ** 2
+        eta = eta_max_grid(frame, w, np.ones(frame.n_antennas, bool))
+    else:
+        q_mat = correlation_matrices(frame, lag_w, k)
+        kp, kq = frame.lag_index()
+        sel = np.ix_(k, k)
+        r_kk = c[:, kp[sel], kq[sel]] + t_rcv[:, None, None] * np.eye(int(k.sum()))
+        m = q_mat @ r_kk
+        variance = np.real(np.einsum("fij,fji->f", m, m))
+        eta = eta_max_grid(frame, w, k)
+    return ExactNoise(paradigm, e_sky, variance, t_ant, t_rcv, sum_w2, eta)
+
+
+def exact_noise_matrix(weights: ArrayLike, r_sky: FloatArray, t_rcv_k: ArrayLike = 0.0,
+                       q_mat: FloatArray | None = None) -> ExactNoise:
+    """Exact statistics from a full covariance matrix (any layout; brute force).
+
+    Parameters
+    ----------
+    weights : array_like, shape (n_freq, n_ant)
+    r_sky : ndarray, shape (n_freq, n_ant, n_ant)
+        Sky covariance, K (e.g. :func:`position_covariance`).
+    t_rcv_k : float or array_like, shape (n_freq,)
+    q_mat : ndarray, shape (n_freq, n_ant, n_ant), optional
+        Correlation-paradigm matrices Q (zero rows / columns for removed antennas); default
+        the DBF matrix w w^T.
+
+    Returns
+    -------
+    ExactNoise
+        ``eta_max`` is the Appendix formula with Q and R replaced by the auto-correlation
+        (diagonal) approximation: sqrt(tr(Q D Q D)) / tr(Q D), D = diag(R).
+    """
+    r = np.asarray(r_sky)
+    nf, n_ant = r.shape[0], r.shape[1]
+    w = _weights(weights, n_ant)
+    t_rcv = _receiver(t_rcv_k, nf)
+    qm = np.einsum("fi,fj->fij", w, w) if q_mat is None else np.asarray(q_mat, float)
+    e_sky = np.real(np.einsum("fij,fji->f", qm, r))
+    rr = r + t_rcv[:, None, None] * np.eye(n_ant)
+    m = qm @ rr
+    variance = np.real(np.einsum("fij,fji->f", m, m))
+    t_ant = np.real(np.einsum("fii->f", r)) / n_ant
+    qd = np.einsum("fii->fi", qm)
+    eta = np.sqrt(np.sum(qm * qm, axis=(1, 2))) / np.sum(qd, axis=1)
+    return ExactNoise("correlation" if q_mat is not None else "dbf", e_sky, variance, t_ant,
+                      t_rcv, np.sum(w * w, axis=1), eta)
+
+
+def exact_noise_positions(x_m: ArrayLike, y_m: ArrayLike, weights: ArrayLike,
+                          r_sky: FloatArray, t_rcv_k: ArrayLike = 0.0,
+                          paradigm: str = "correlation") -> ExactNoise:
+    """Exact statistics of an arbitrary layout (every baseline kept; nothing is redundant).
+
+    Parameters
+    ----------
+    x_m, y_m : array_like, shape (n_ant,)
+    weights : array_like, shape (n_freq, n_ant)
+    r_sky : ndarray, shape (n_freq, n_ant, n_ant)
+        :func:`position_covariance`.
+    t_rcv_k : float or array_like
+    paradigm : {"correlation", "dbf"}
+
+    Returns
+    -------
+    ExactNoise
+        With ``eta_max`` from :func:`eorinfer.design.noise.eta_max_positions`.
+    """
+    if paradigm not in PARADIGMS:
+        raise ConfigError("paradigm", paradigm, "one of " + ", ".join(map(repr, PARADIGMS)))
+    w = _weights(weights, np.asarray(x_m).size)
+    if paradigm == "dbf":
+        out = exact_noise_matrix(w, r_sky, t_rcv_k)
+    else:
+        # every pair kept and each non-redundant baseline its own group: Q = w w^T (the
+        # correlation paradigm then equals the DBF estimator term by term), redundant groups
+        # averaged as in the grid case
+        from eorinfer.design.baselines import position_groups
+
+        groups = position_groups(x_m, y_m)
+        gid = groups.group.ravel()
+        r = np.bincount(gid, minlength=groups.n_groups).astype(float)
+        q_mat = np.stack([(np.bincount(gid, weights=np.outer(wf, wf).ravel(),
+                                       minlength=groups.n_groups) / r)[groups.group]
+                          for wf in w])
+        out = exact_noise_matrix(w, r_sky, t_rcv_k, q_mat)
+    eta = np.atleast_1d(eta_max_positions(x_m, y_m, w))
+    return ExactNoise(paradigm, out.e_sky, out.variance, out.t_ant_k, out.t_rcv_k,
+                      out.sum_w2, eta)
+
+
+def single_antenna(t_ant_k: ArrayLike, t_rcv_k: ArrayLike = 0.0) -> ExactNoise:
+    """The statistics of one antenna (weight 1): epsilon = 1, noise factor 1 + T_rcv / T_ant.
+
+    Parameters
+    ----------
+    t_ant_k : array_like, shape (n_freq,)
+        Antenna temperature, K.
+    t_rcv_k : float or array_like
+
+    Returns
+    -------
+    ExactNoise
+    """
+    t = np.atleast_1d(np.asarray(t_ant_k, float))
+    return exact_noise_matrix(np.ones((t.size, 1)), t[:, None, None].astype(complex), t_rcv_k)
+
+
+def sky_covariance_for(cfg: Any, layout: Any, freq_mhz: FloatArray,
+                       element: Any | None = None) -> FloatArray:
+    """Sky covariance of a configuration's layout: 24 h mean sky through the element.
+
+    Uses ``[sky]``, ``site.latitude_deg``, ``beam.element`` (or ``element``) and the HEALPix
+    resolution ``design.nside`` for the hemisphere sum.
+
+    Returns
+    -------
+    ndarray of complex
+        :func:`lag_covariance` (grid layouts) or :func:`position_covariance` (others).
+    """
+    from eorinfer.geometry import hemisphere
+    from eorinfer.sky.factory import make_sky
+
+    if element is None:
+        from eorinfer.design.run import element_beam
+
+        element = element_beam(cfg)
+    f = np.atleast_1d(np.asarray(freq_mhz, float))
+    sky = make_sky(cfg.sky)
+    hemi = hemisphere(int(cfg.design.nside))
+    t_h = horizon_mean_sky(sky.temperature(f), sky.nside, hemi.n, cfg.site.latitude_deg)
+    g2 = element.power(f, hemi.n)
+    if layout.p is not None and layout.spacing_m > 0 and np.allclose(
+            layout.x_m, layout.spacing_m * layout.p) and np.allclose(
+            layout.y_m, layout.spacing_m * layout.q):
+        return lag_covariance(layout.p, layout.q, layout.spacing_m, f, hemi.n, g2, t_h,
+                              hemi.domega_sr)
+    return position_covariance(layout.x_m, layout.y_m, f, hemi.n, g2, t_h, hemi.domega_sr)
+
+
+def exact_noise_for(layout: Any, weights: FloatArray, kept: np.ndarray | None,
+                    sky_cov: FloatArray, t_rcv_k: ArrayLike,
+                    paradigm: str = "correlation") -> ExactNoise:
+    """Dispatch to :func:`exact_noise_grid` or :func:`exact_noise_positions`.
+
+    Parameters
+    ----------
+    layout : Layout or DesignProduct
+        Needs ``p``, ``q`` (None for arbitrary layouts), ``x_m``, ``y_m``.
+    weights : ndarray, shape (n_freq, n_ant)
+    kept : ndarray of bool, shape (n_ant,) or None
+    sky_cov : ndarray
+        From :func:`sky_covariance_for` (lag form for grids, full matrices otherwise).
+    t_rcv_k : float or array_like
+    paradigm : {"correlation", "dbf"}
+    """
+    if layout.p is not None and sky_cov.shape[1:] == grid_frame(layout.p, layout.q).lag_shape:
+        return exact_noise_grid(layout.p, layout.q, weights, sky_cov, t_rcv_k, kept, paradigm)
+    return exact_noise_positions(layout.x_m, layout.y_m, weights, sky_cov, t_rcv_k, paradigm)
