@@ -39,7 +39,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
-def _summary(product: object) -> dict:
+def _summary(product: object, cfg: object) -> dict:
+    from eorinfer.design.exact_noise import sensitivity_summary
+
     f = product.freq_mhz
     dev = np.asarray(product.max_dev_db)
     good = dev <= -40.0
@@ -54,7 +56,9 @@ def _summary(product: object) -> dict:
             "all_channels_within_minus40db": bool(np.all(dev <= -40.0)),
             "eta_max_max": float(np.nanmax(product.eta_max))
             if np.any(np.isfinite(product.eta_max)) else None,
-            "total_s": float(product.timings.get("total_s", np.nan))}
+            "total_s": float(product.timings.get("total_s", np.nan)),
+            "sensitivity": sensitivity_summary(product, cfg.design.min_sky_efficiency,
+                                               cfg.design.max_weight_change)}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -84,13 +88,16 @@ def run(args: argparse.Namespace) -> int:
         from eorinfer.report.design_plots import write_design_figures
 
         files += [str(p) for p in write_design_figures(product, outdir, element=element)]
-    summary = _summary(product)
+    summary = _summary(product, cfg)
     if not args.no_check:
         summary["residual_rms_k"] = chromaticity_check(cfg, product, element)
     if args.json:
         print_json({"summary": summary, "freq_mhz": product.freq_mhz,
                     "objective": product.objective, "max_dev_db": product.max_dev_db,
-                    "eta_max": product.eta_max, "optimizer": product.optimizer,
+                    "eta_max": product.eta_max, "sky_efficiency": product.sky_efficiency,
+                    "noise_factor": product.noise_factor,
+                    "noise_factor_dbf": product.noise_factor_dbf,
+                    "weight_change": product.weight_change, "optimizer": product.optimizer,
                     "timings": product.timings, "files": files})
     else:
         log(f"design: wrote {', '.join(files)}")
@@ -99,8 +106,19 @@ def run(args: argparse.Namespace) -> int:
             f"{summary['total_s']:.1f} s")
         log(f"  worst deviation outside the main lobe: {summary['max_dev_db_worst']:.1f} dB; "
             f"highest channel within -40 dB: {summary['highest_freq_within_minus40db_mhz']}")
-        if summary["eta_max_max"] is not None:
-            log(f"  eta_max: max {summary['eta_max_max']:.3f}")
+        sens = summary["sensitivity"]
+        if "worst_channel_mhz" in sens:
+            log(f"  sensitivity, worst channel {sens['worst_channel_mhz']:g} MHz: sky "
+                f"efficiency {sens['sky_efficiency_min']:.3g}, exact noise factor "
+                f"{sens['noise_factor_at_worst']:.3g} (Appendix eta_max "
+                f"{sens['eta_max_at_worst']:.3g}); largest exact noise factor "
+                f"{sens['noise_factor_max']:.3g} at {sens['noise_factor_max_mhz']:g} MHz")
+        if "weight_change_max" in sens:
+            log(f"  largest channel-to-channel weight change {sens['weight_change_max']:.3g} "
+                f"at {sens['weight_change_max_mhz']:g} MHz (bound "
+                f"{sens['max_weight_change']:g})")
+        for text in sens["warnings"]:
+            log(f"WARNING: {text}")
         res = summary.get("residual_rms_k")
         if res:
             for deg in res["array"]:

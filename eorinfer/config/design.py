@@ -57,7 +57,21 @@ class DesignConfig:
                                   "(for the sidelobe metric)", unit="dB", lt=0)
     smoothness: float = setting(0.0, doc="penalty on the change of the normalised beam between "
                                 "neighbouring channels (warm_start)", ge=0)
-    eta_penalty: float = setting(0.0, doc="penalty weight on eta_max^2 of the full array", ge=0)
+    eta_penalty: float = setting(0.0, doc="(legacy, indirect) penalty weight on the Appendix's "
+                                 "eta_max^2 of the full array; prefer min_sky_efficiency", ge=0)
+    min_sky_efficiency: float = setting(
+        0.1, doc="sensitivity constraint of the fast optimiser and warning threshold: the sky "
+        "efficiency epsilon = E[S_sky] / (sum w^2 T_ant) must be at least this in every channel "
+        "(0 = no constraint); superdirective weights have epsilon << 1", ge=0)
+    sweep: Literal["down", "up"] = setting(
+        "down", doc="channel order of warm starts: 'down' starts at the highest frequency, where "
+        "the beam is easiest, so no channel starts from a superdirective solution")
+    weight_smoothness: float = setting(
+        1e-7, doc="penalty nu on the relative weight change |w - w_prev|^2 / |w_prev|^2 from the "
+        "neighbouring channel (warm_start, with min_sky_efficiency > 0)", ge=0)
+    max_weight_change: float = setting(
+        0.05, doc="bound on the channel-to-channel change of the weights, "
+        "|w_c/|w_c| - w_c-1/|w_c-1|| per channel step; larger steps are reported", gt=0)
     max_iterations: int = setting(200, doc="iteration cap of the fast optimiser", ge=1)
     pso_particles: int = setting(40, doc="PSO swarm size", ge=2)
     pso_iterations: int = setting(200, doc="PSO iterations", ge=1)

@@ -20,6 +20,28 @@ class NoiseConfig:
                                     unit="K", gt=0)
     inject: bool = setting(True, doc="add a noise realisation to the simulated data")
     seed: int = setting(1, doc="seed of the noise realisation")
+    radiometer: Literal["exact", "appendix"] = setting(
+        "exact", doc="Delta_rel from the exact noise factor of the design (sigma[S] / E[S_sky] "
+        "from the voltage covariance, eorinfer.design.exact_noise) or the Appendix's eta_max "
+        "('appendix' reproduces the paper)")
+    receiver_temperature_k: float | tuple[tuple[float, ...], ...] = setting(
+        250.0, doc="uncorrelated receiver noise per antenna: a number, or [[freq_mhz, T_K], ...] "
+        "interpolated in frequency; default 250 K, the LWA front end (Hicks et al. 2012); 0 is "
+        "the paper's sky-dominated assumption", unit="K")
+
+    def check(self, prefix: str) -> None:
+        """The receiver temperature is >= 0 K, or a table with increasing frequencies."""
+        t = self.receiver_temperature_k
+        if isinstance(t, float):
+            ok = t >= 0 and t == t and t != float("inf")
+        else:
+            rows = [tuple(r) for r in t]
+            ok = bool(rows) and all(len(r) == 2 and r[1] >= 0 for r in rows) and all(
+                b[0] > a[0] for a, b in zip(rows, rows[1:]))
+        if not ok:
+            raise ConfigError(f"{prefix}.receiver_temperature_k", t,
+                              "a temperature >= 0 K or a table of [freq_mhz, T_K] rows with "
+                              "increasing frequencies and T >= 0")
 
 
 @dataclass(frozen=True)

@@ -66,6 +66,8 @@ from eorinfer.errors import ConfigError, InputError
 from eorinfer.geometry import C_LIGHT_M_S
 
 PARADIGMS = ("correlation", "dbf")
+#: Relative tolerance of the sensitivity constraint (optimiser and warning alike).
+EFFICIENCY_RTOL = 1e-3
 
 #: Default receiver noise temperature in K: the LWA front-end electronics (active balun and
 #: LNA), about 250 +/- 50 K over 20-80 MHz (Hicks et al. 2012, PASP 124, 1090). An
@@ -177,17 +179,38 @@ def lag_covariance(p: ArrayLike, q: ArrayLike, spacing_m: float, freq_mhz: Array
     f = np.atleast_1d(np.asarray(freq_mhz, float))
     n = np.asarray(n, float)
     om = np.broadcast_to(np.asarray(omega, float), (n.shape[0],))
-    lp, lq = frame.lag_shape
-    kp = np.arange(lp) - frame.centre[0]
-    kq = np.arange(lq) - frame.centre[1]
-    out = np.empty((f.size, lp, lq), complex)
+    hp_, hq = frame.shape[0] - 1, frame.shape[1] - 1
+    out = np.empty((f.size,) + frame.lag_shape, complex)
     for c, fc in enumerate(f):
         a = 2 * np.pi * float(spacing_m) * fc * 1e6 / C_LIGHT_M_S
         b = om * g2[c]
-        ex = np.exp(1j * a * np.outer(kp, n[:, 0]))
-        ey = np.exp(1j * a * np.outer(kq, n[:, 1]))
-        out[c] = ((ex * (b * t_sky[c])) @ ey.T) / b.sum()
+        bt = b * t_sky[c] / b.sum()
+        # real form on lags k >= 0 (cos / sin by the Chebyshev recurrence); k < 0 by parity
+        cpx, spx = _cos_sin(a * n[:, 0], hp_)
+        cqy, sqy = _cos_sin(a * n[:, 1], hq)
+        cc, ss = (cpx * bt) @ cqy.T, (spx * bt) @ sqy.T
+        sc, cs = (spx * bt) @ cqy.T, (cpx * bt) @ sqy.T
+        up = (cc - ss) + 1j * (sc + cs)  # (kp >= 0, kq >= 0)
+        dn = (cc + ss) + 1j * (sc - cs)  # (kp >= 0, kq <= 0), column j is kq = -j
+        half = out[c, hp_:, :]
+        half[:, hq:] = up
+        half[:, :hq + 1] = dn[:, ::-1]
+        out[c, :hp_ + 1, :] = np.conj(half[::-1, ::-1])  # C(-k) = conj C(k)
     return out
+
+
+def _cos_sin(x: FloatArray, k_max: int) -> tuple[FloatArray, FloatArray]:
+    """cos(k x) and sin(k x) for k = 0..k_max, shape (k_max + 1, n) each."""
+    c = np.empty((k_max + 1, x.size))
+    s = np.empty_like(c)
+    c[0], s[0] = 1.0, 0.0
+    if k_max >= 1:
+        c[1], s[1] = np.cos(x), np.sin(x)
+    two_c = 2 * c[min(1, k_max)]
+    for k in range(2, k_max + 1):
+        c[k] = two_c * c[k - 1] - c[k - 2]
+        s[k] = two_c * s[k - 1] - s[k - 2]
+    return c, s
 
 
 def position_covariance(x_m: ArrayLike, y_m: ArrayLike, freq_mhz: ArrayLike, n: FloatArray,
@@ -483,3 +506,70 @@ def exact_noise_for(layout: Any, weights: FloatArray, kept: np.ndarray | None,
     if layout.p is not None and sky_cov.shape[1:] == grid_frame(layout.p, layout.q).lag_shape:
         return exact_noise_grid(layout.p, layout.q, weights, sky_cov, t_rcv_k, kept, paradigm)
     return exact_noise_positions(layout.x_m, layout.y_m, weights, sky_cov, t_rcv_k, paradigm)
+
+
+def sensitivity_summary(product: Any, min_sky_efficiency: float,
+                        max_weight_change: float) -> dict[str, Any]:
+    """Worst channel of a design's sensitivity and the checks it must pass.
+
+    Parameters
+    ----------
+    product : DesignProduct
+        With ``sky_efficiency``, ``noise_factor`` and ``eta_max`` (and ``weight_change``).
+    min_sky_efficiency : float
+        ``design.min_sky_efficiency``: channels below it (by more than the optimiser's
+        tolerance ``EFFICIENCY_RTOL``) are named in a warning.
+    max_weight_change : float
+        ``design.max_weight_change``: channel steps above it are named in a warning.
+
+    Returns
+    -------
+    dict
+        ``worst_channel_mhz`` (lowest epsilon), ``sky_efficiency_min``,
+        ``noise_factor_max`` and its channel, ``eta_max_at_worst`` (the Appendix figure
+        there), ``weight_change_max`` and its channel, ``low_efficiency_channels_mhz``,
+        ``weight_jump_channels_mhz``, ``ok`` and ``warnings`` (plain sentences).
+    """
+    f = np.asarray(product.freq_mhz, float)
+    out: dict[str, Any] = {"min_sky_efficiency": float(min_sky_efficiency),
+                           "max_weight_change": float(max_weight_change), "warnings": []}
+    eps = None if product.sky_efficiency is None else np.asarray(product.sky_efficiency, float)
+    if eps is None or not np.any(np.isfinite(eps)):
+        out["warnings"].append("the design carries no exact noise (sky efficiency and noise "
+                               "factor not computed): only the Appendix's eta_max is known")
+        out["ok"] = False
+        return out
+    nf = np.asarray(product.noise_factor, float)
+    eta = np.asarray(product.eta_max, float)
+    i = int(np.nanargmin(eps))
+    j = int(np.nanargmax(nf))
+    low = f[eps < min_sky_efficiency * (1 - EFFICIENCY_RTOL)]
+    out.update({"worst_channel_mhz": float(f[i]), "sky_efficiency_min": float(eps[i]),
+                "noise_factor_at_worst": float(nf[i]), "eta_max_at_worst": float(eta[i]),
+                "noise_factor_max": float(nf[j]), "noise_factor_max_mhz": float(f[j]),
+                "eta_max_max": float(np.nanmax(eta)),
+                "low_efficiency_channels_mhz": low.tolist()})
+    if low.size:
+        out["warnings"].append(
+            f"sky efficiency below design.min_sky_efficiency = {min_sky_efficiency:g} in "
+            f"{low.size} channel(s): {_channels(low)} MHz (worst {eps[i]:.3g} at {f[i]:g} MHz: "
+            f"exact noise factor {nf[i]:.3g} against the Appendix's eta_max {eta[i]:.3g}); "
+            "the weights are superdirective there")
+    dw = None if product.weight_change is None else np.asarray(product.weight_change, float)
+    if dw is not None and dw.size > 1:
+        k = int(np.argmax(dw))
+        jumps = f[dw > max_weight_change]
+        out.update({"weight_change_max": float(dw[k]), "weight_change_max_mhz": float(f[k]),
+                    "weight_jump_channels_mhz": jumps.tolist()})
+        if jumps.size:
+            out["warnings"].append(
+                f"weights change by more than design.max_weight_change = "
+                f"{max_weight_change:g} between neighbouring channels at {_channels(jumps)} MHz "
+                f"(largest {dw[k]:.3g} at {f[k]:g} MHz)")
+    out["ok"] = not out["warnings"]
+    return out
+
+
+def _channels(freqs: FloatArray, limit: int = 12) -> str:
+    text = ", ".join(f"{x:g}" for x in freqs[:limit])
+    return text + (f", ... ({len(freqs)} in all)" if len(freqs) > limit else "")

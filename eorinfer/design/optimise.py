@@ -133,6 +133,56 @@ class EtaPenalty:
 
 
 @dataclass(frozen=True)
+class SensitivityConstraint:
+    """Sky efficiency epsilon(theta) of one channel and the constraint epsilon >= minimum.
+
+    epsilon = w^T R w / (T_ant w^T w) with R the (real part of the) sky covariance of the
+    antennas (:mod:`eorinfer.design.exact_noise`); the optimiser adds the one-sided residual
+    sqrt(mu) max(0, ln minimum - ln epsilon), raising mu until the constraint holds.
+
+    Attributes
+    ----------
+    r_norm : ndarray, shape (n_ant, n_ant)
+        Re R_sky / T_ant (dimensionless, unit diagonal).
+    expansion : ndarray, shape (n_ant, n_free)
+    fixed : ndarray, shape (n_ant,)
+    minimum : float
+        Smallest allowed epsilon (> 0).
+    """
+
+    r_norm: FloatArray
+    expansion: FloatArray
+    fixed: FloatArray
+    minimum: float
+
+    @classmethod
+    def from_covariance(cls, layout: Layout, r_sky: np.ndarray,
+                        minimum: float) -> SensitivityConstraint:
+        """Build from a full sky covariance matrix (n_ant, n_ant) of one channel, K."""
+        r = np.real(np.asarray(r_sky))
+        t_ant = float(np.mean(np.diag(r)))
+        return cls(r_norm=r / t_ant, expansion=layout.expansion(), fixed=layout.fixed(),
+                   minimum=float(minimum))
+
+    def efficiency(self, theta: FloatArray) -> float:
+        """epsilon at theta."""
+        w = self.fixed + self.expansion @ np.asarray(theta, float)
+        return float(w @ self.r_norm @ w / (w @ w))
+
+    def log_grad(self, theta: FloatArray) -> tuple[float, FloatArray]:
+        """ln epsilon and its gradient with respect to theta, shape (n_free,)."""
+        w = self.fixed + self.expansion @ np.asarray(theta, float)
+        rw = self.r_norm @ w
+        a = max(float(w @ rw), 1e-300)
+        b = float(w @ w)
+        return float(np.log(a / b)), (2 * rw / a - 2 * w / b) @ self.expansion
+
+    def satisfied(self, theta: FloatArray, rtol: float = 1e-3) -> bool:
+        """Whether epsilon >= minimum (1 - rtol)."""
+        return self.efficiency(theta) >= self.minimum * (1 - rtol)
+
+
+@dataclass(frozen=True)
 class ChannelSolution:
     """Result of one channel's optimisation.
 
@@ -275,11 +325,19 @@ class LevenbergMarquardt:
 
 def channel_residuals(problem: ChannelProblem, *, prev_beam: FloatArray | None = None,
                       smoothness: float = 0.0, eta: EtaPenalty | None = None,
-                      eta_penalty: float = 0.0) -> tuple[object, object]:
+                      eta_penalty: float = 0.0,
+                      sensitivity: SensitivityConstraint | None = None,
+                      sensitivity_weight: float = 0.0, prev_weights: FloatArray | None = None,
+                      weight_smoothness: float = 0.0,
+                      weight_maps: tuple[FloatArray, FloatArray] | None = None,
+                      ) -> tuple[object, object]:
     """Residual and Jacobian functions of one channel, penalties included.
 
     The residual vector is [sqrt(Omega)(P~ - P_hat), sqrt(lambda Omega)(P~ - P~_prev),
-    sqrt(mu) eta_max]; its squared norm is Eq. fobj + lambda * beam change + mu eta_max^2.
+    sqrt(mu) eta_max, sqrt(kappa) max(0, ln eps_min - ln eps), sqrt(nu) (w - w_prev) / |w_prev|];
+    its squared norm is Eq. fobj + lambda * beam change + mu eta_max^2 + kappa * (sensitivity
+    shortfall)^2 + nu * (relative weight change)^2 (``weight_maps`` = (w_fixed, M), w = w_fixed
+    + M theta).
 
     Returns
     -------
@@ -288,6 +346,12 @@ def channel_residuals(problem: ChannelProblem, *, prev_beam: FloatArray | None =
     """
     lam = float(smoothness) if prev_beam is not None else 0.0
     mu = float(eta_penalty) if eta is not None else 0.0
+    kappa = float(sensitivity_weight) if sensitivity is not None else 0.0
+    log_min = np.log(sensitivity.minimum) if kappa > 0 else 0.0
+    nu = float(weight_smoothness) if prev_weights is not None and weight_maps else 0.0
+    if nu > 0:
+        w_scale = np.sqrt(nu) / np.linalg.norm(prev_weights)
+        w_fixed, expansion = weight_maps
 
     def fun(theta: FloatArray) -> FloatArray:
         parts = [problem.residuals(theta)]
@@ -295,6 +359,11 @@ def channel_residuals(problem: ChannelProblem, *, prev_beam: FloatArray | None =
             parts.append(np.sqrt(lam) * problem.sqrt_omega * (problem.beam(theta) - prev_beam))
         if mu > 0:
             parts.append(np.array([np.sqrt(mu * eta.value_and_grad(theta)[0])]))
+        if kappa > 0:
+            le, _ = sensitivity.log_grad(theta)
+            parts.append(np.array([np.sqrt(kappa) * max(0.0, log_min - le)]))
+        if nu > 0:
+            parts.append(w_scale * (w_fixed + expansion @ theta - prev_weights))
         return np.concatenate(parts) if len(parts) > 1 else parts[0]
 
     def jac(theta: FloatArray) -> FloatArray:
@@ -305,6 +374,12 @@ def channel_residuals(problem: ChannelProblem, *, prev_beam: FloatArray | None =
         if mu > 0:
             e2, g = eta.value_and_grad(theta)
             parts.append((np.sqrt(mu) * g / (2 * np.sqrt(e2)))[None, :])
+        if kappa > 0:
+            le, g = sensitivity.log_grad(theta)
+            active = le < log_min
+            parts.append((-np.sqrt(kappa) * g * active)[None, :])
+        if nu > 0:
+            parts.append(w_scale * expansion)
         return np.vstack(parts) if len(parts) > 1 else j
 
     return fun, jac
@@ -313,7 +388,10 @@ def channel_residuals(problem: ChannelProblem, *, prev_beam: FloatArray | None =
 def solve_channel(problem: ChannelProblem, theta0: FloatArray | None = None, *,
                   max_iterations: int = 200, prev_beam: FloatArray | None = None,
                   smoothness: float = 0.0, eta: EtaPenalty | None = None,
-                  eta_penalty: float = 0.0) -> ChannelSolution:
+                  eta_penalty: float = 0.0,
+                  sensitivity: SensitivityConstraint | None = None,
+                  prev_weights: FloatArray | None = None,
+                  weight_smoothness: float = 0.0) -> ChannelSolution:
     """Levenberg-Marquardt on Eq. fobj (plus optional penalties) with the analytic Jacobian.
 
     Parameters
@@ -331,6 +409,14 @@ def solve_channel(problem: ChannelProblem, theta0: FloatArray | None = None, *,
     eta : EtaPenalty, optional
     eta_penalty : float
         mu: the objective gains mu eta_max^2.
+    sensitivity : SensitivityConstraint, optional
+        epsilon >= minimum, enforced by a one-sided penalty whose weight kappa grows
+        (``SENSITIVITY_WEIGHTS``) until the constraint holds to 0.1 %.
+    prev_weights : ndarray, shape (n_ant,), optional
+        Weights of the neighbouring channel; with ``weight_smoothness`` = nu > 0 (and a
+        ``sensitivity`` that carries the weight maps) the objective gains
+        nu |w - w_prev|^2 / |w_prev|^2.
+    weight_smoothness : float
 
     Returns
     -------
@@ -339,17 +425,34 @@ def solve_channel(problem: ChannelProblem, theta0: FloatArray | None = None, *,
     """
     t0 = time.perf_counter()
     x0 = amplitude_lstsq(problem) if theta0 is None else np.asarray(theta0, float)
-    fun, jac = channel_residuals(problem, prev_beam=prev_beam, smoothness=smoothness, eta=eta,
-                                 eta_penalty=eta_penalty)
-    state = LevenbergMarquardt(fun, jac).run(x0, max_iterations)
-    return ChannelSolution(theta=state.theta, objective=float(problem.objective(state.theta)),
-                           nfev=state.nfev, seconds=time.perf_counter() - t0)
+    weights = (0.0,) if sensitivity is None else SENSITIVITY_WEIGHTS
+    nfev = 0
+    theta = x0
+    for kappa in weights:
+        fun, jac = channel_residuals(problem, prev_beam=prev_beam, smoothness=smoothness,
+                                     eta=eta, eta_penalty=eta_penalty,
+                                     sensitivity=sensitivity, sensitivity_weight=kappa,
+                                     prev_weights=prev_weights,
+                                     weight_smoothness=weight_smoothness,
+                                     weight_maps=None if sensitivity is None else
+                                     (sensitivity.fixed, sensitivity.expansion))
+        state = LevenbergMarquardt(fun, jac).run(theta, max_iterations)
+        theta, nfev = state.theta, nfev + state.nfev
+        if sensitivity is None or sensitivity.satisfied(theta):
+            break
+    return ChannelSolution(theta=theta, objective=float(problem.objective(theta)),
+                           nfev=nfev, seconds=time.perf_counter() - t0)
+
+
+#: Successive weights kappa of the sensitivity penalty (relative to Eq. fobj in sr).
+SENSITIVITY_WEIGHTS = (1e-4, 1e-2, 1.0, 1e2, 1e4)
 
 
 def solve_sequence(problems: Sequence[ChannelProblem], *, max_iterations: int = 200,
                    smoothness: float = 0.0, eta: EtaPenalty | None = None,
                    eta_penalty: float = 0.0, start: Sequence[FloatArray | None] | None = None,
-                   ) -> Iterator[ChannelSolution]:
+                   sensitivity: Sequence[SensitivityConstraint | None] | None = None,
+                   weight_smoothness: float = 0.0) -> Iterator[ChannelSolution]:
     """Channels in order, each warm-started from the previous solution.
 
     Parameters
@@ -360,6 +463,11 @@ def solve_sequence(problems: Sequence[ChannelProblem], *, max_iterations: int = 
         As :func:`solve_channel`; ``smoothness`` couples each channel to the previous one.
     start : sequence, optional
         Already-solved thetas (None where not yet solved), for resuming.
+    sensitivity : sequence of SensitivityConstraint, optional
+        One per channel (see :func:`solve_channel`).
+    weight_smoothness : float
+        Penalty on the relative weight change from the previous channel (needs
+        ``sensitivity``, which carries the weight maps).
 
     Yields
     ------
@@ -368,6 +476,7 @@ def solve_sequence(problems: Sequence[ChannelProblem], *, max_iterations: int = 
     """
     prev: FloatArray | None = None
     prev_beam: FloatArray | None = None
+    prev_w: FloatArray | None = None
     for i, prob in enumerate(problems):
         done = None if start is None else start[i]
         if done is not None:
@@ -375,8 +484,12 @@ def solve_sequence(problems: Sequence[ChannelProblem], *, max_iterations: int = 
             sol = ChannelSolution(theta, float(prob.objective(theta)), 0, 0.0)
         else:
             sol = solve_channel(prob, prev, max_iterations=max_iterations, prev_beam=prev_beam,
-                                smoothness=smoothness, eta=eta, eta_penalty=eta_penalty)
+                                smoothness=smoothness, eta=eta, eta_penalty=eta_penalty,
+                                sensitivity=None if sensitivity is None else sensitivity[i],
+                                prev_weights=prev_w, weight_smoothness=weight_smoothness)
         prev, prev_beam = sol.theta, prob.beam(sol.theta)
+        sc = None if sensitivity is None else sensitivity[i]
+        prev_w = None if sc is None else sc.fixed + sc.expansion @ sol.theta
         yield sol
 
 

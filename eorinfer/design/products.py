@@ -13,7 +13,18 @@ kept               (antenna,)        True for antennas kept after baseline pruni
 eta_max            (freq,)           noise factor of the kept set (Appendix, Eq. eta_max)
 objective          (freq,)           value of Eq. fobj per channel
 max_dev_db         (freq,)           worst deviation from the target outside the main lobe, dB
+sky_efficiency     (freq,)           epsilon = E[S_sky] / (sum w^2 T_ant), exact (optional)
+noise_factor       (freq,)           exact sigma[S] sqrt(dnu tau) / E[S_sky] of the kept set's
+                                     correlation paradigm, receiver noise included (optional)
+noise_factor_dbf   (freq,)           the same for the full DBF array (optional)
+t_ant_k            (freq,)           antenna temperature of one element, 24 h mean sky, K
+receiver_temp...   (freq,)           receiver_temperature_k used for the noise factors, K
+weight_change      (freq,)           |w_c/|w_c| - w_c-1/|w_c-1|| (0 for the first channel)
 =================  ================  =======================================================
+
+``eta_max`` is the Appendix's approximation (E[S] ~ sum w^2 T_ant); ``noise_factor`` is the
+exact figure (:mod:`eorinfer.design.exact_noise`). Files written before these variables
+existed read with them set to None.
 
 Attributes: ``layout``, ``size``, ``spacing_m``, ``optimizer``, ``settings`` (JSON),
 ``timings`` (JSON), ``eorinfer_version``, ``format_version``, ``config_hash``.
@@ -36,6 +47,8 @@ from eorinfer.utils.io import load_netcdf, write_netcdf
 from eorinfer.utils.provenance import provenance
 
 FORMAT_VERSION = 1
+OPTIONAL_PER_CHANNEL = ("sky_efficiency", "noise_factor", "noise_factor_dbf", "t_ant_k",
+                        "receiver_temperature_k", "weight_change")
 
 
 @dataclass(frozen=True)
@@ -51,6 +64,8 @@ class DesignProduct:
     eta_max : ndarray, shape (n_freq,)  (NaN where not computed)
     p, q : ndarray of int, shape (n_ant,) or None
     objective, max_dev_db : ndarray, shape (n_freq,) (NaN where not computed)
+    sky_efficiency, noise_factor, noise_factor_dbf, t_ant_k, receiver_temperature_k,
+    weight_change : ndarray, shape (n_freq,) or None (see the module docstring)
     layout : str
     size : int  (grid size s, 0 for arbitrary layouts)
     spacing_m : float (0 for arbitrary layouts)
@@ -68,6 +83,12 @@ class DesignProduct:
     q: np.ndarray | None = None
     objective: FloatArray | None = None
     max_dev_db: FloatArray | None = None
+    sky_efficiency: FloatArray | None = None
+    noise_factor: FloatArray | None = None
+    noise_factor_dbf: FloatArray | None = None
+    t_ant_k: FloatArray | None = None
+    receiver_temperature_k: FloatArray | None = None
+    weight_change: FloatArray | None = None
     layout: str = "grid"
     size: int = 0
     spacing_m: float = 0.0
@@ -124,6 +145,10 @@ def write_design(product: DesignProduct, path: str | os.PathLike[str],
         "objective": (("freq",), nan if product.objective is None else product.objective),
         "max_dev_db": (("freq",), nan if product.max_dev_db is None else product.max_dev_db),
     }
+    for name in OPTIONAL_PER_CHANNEL:
+        value = getattr(product, name)
+        if value is not None:
+            data[name] = (("freq",), np.asarray(value, float))
     if product.p is not None and product.q is not None:
         data["p"] = (("antenna",), np.asarray(product.p, np.int64))
         data["q"] = (("antenna",), np.asarray(product.q, np.int64))
@@ -174,6 +199,8 @@ def read_design(path: str | os.PathLike[str]) -> DesignProduct:
         q=ds["q"].values.astype(np.int64) if has_pq else None,
         objective=ds["objective"].values.astype(float),
         max_dev_db=ds["max_dev_db"].values.astype(float),
+        **{name: ds[name].values.astype(float) if name in ds else None
+           for name in OPTIONAL_PER_CHANNEL},
         layout=str(ds.attrs.get("layout", "")),
         size=int(ds.attrs.get("size", 0)),
         spacing_m=float(ds.attrs.get("spacing_m", 0.0)),

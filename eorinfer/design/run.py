@@ -41,6 +41,7 @@ from eorinfer.design.objective import (
 )
 from eorinfer.design.optimise import (
     EtaPenalty,
+    SensitivityConstraint,
     amplitude_lstsq,
     idft_guess,
     solve_channel,
@@ -132,10 +133,10 @@ def _problem(layout: Layout, freq: float, pixels: PixelSet, g2: FloatArray, g2z:
 
 def _fast_job(layout: Layout, freq: float, pixels: PixelSet, g2: FloatArray, g2z: float,
               target: FloatArray, max_iter: int, eta_penalty: float,
-              eta: EtaPenalty | None) -> tuple:
+              eta: EtaPenalty | None, sensitivity: SensitivityConstraint | None = None) -> tuple:
     prob = _problem(layout, freq, pixels, g2, g2z, target)
     sol = solve_channel(prob, amplitude_lstsq(prob), max_iterations=max_iter, eta=eta,
-                        eta_penalty=eta_penalty)
+                        eta_penalty=eta_penalty, sensitivity=sensitivity)
     return sol.theta, sol.objective, sol.seconds, sol.nfev
 
 
@@ -240,7 +241,7 @@ def _save_npy(path: Path, array: FloatArray) -> None:
 def _design_key(cfg: Any) -> str:
     body = {"freqs": to_dict(cfg.freqs), "array": to_dict(cfg.array),
             "design": to_dict(cfg.design), "element": cfg.beam.element,
-            "beam": to_dict(cfg.beam)}
+            "beam": to_dict(cfg.beam), "sky": to_dict(cfg.sky), "site": to_dict(cfg.site)}
     body["design"].pop("workers", None)
     return config_hash(body)
 
@@ -273,6 +274,60 @@ def _eta(layout: Layout, weights: FloatArray, kept: np.ndarray) -> FloatArray:
     else:
         eta = noise.eta_max_positions(layout.x_m, layout.y_m, weights, kept)
     return np.atleast_1d(np.asarray(eta, float))
+
+
+def _full_covariance(layout: Layout, sky_cov: FloatArray) -> FloatArray:
+    """(n_freq, n_ant, n_ant) covariance from the lag form (grids) or as given."""
+    if layout.p is not None and sky_cov.shape[1] != layout.n_antennas:
+        from eorinfer.design.baselines import grid_frame
+
+        kp, kq = grid_frame(layout.p, layout.q).lag_index()
+        return sky_cov[:, kp, kq]
+    return sky_cov
+
+
+def weight_change(weights: FloatArray) -> FloatArray:
+    """Channel-to-channel change of the weights, |w_c/|w_c| - w_c-1/|w_c-1||, shape (n_freq,).
+
+    The first channel gets 0. The weights are compared after normalising each channel to unit
+    norm (the overall scale is a gauge), and with the sign that matches its neighbour.
+
+    Parameters
+    ----------
+    weights : ndarray, shape (n_freq, n_ant)
+
+    Returns
+    -------
+    ndarray, shape (n_freq,)
+    """
+    w = np.asarray(weights, float)
+    u = w / np.linalg.norm(w, axis=1, keepdims=True)
+    out = np.zeros(len(w))
+    if len(w) > 1:
+        d = u[1:] - u[:-1]
+        out[1:] = np.linalg.norm(d, axis=1)
+    return out
+
+
+def design_noise(cfg: Any, layout: Any, weights: FloatArray, kept: np.ndarray,
+                 sky_cov: FloatArray, freq_mhz: FloatArray) -> dict[str, FloatArray]:
+    """Exact noise of a design: sky efficiency, noise factors of both paradigms, T_ant.
+
+    Returns
+    -------
+    dict
+        ``sky_efficiency``, ``noise_factor`` (correlation paradigm of the kept antennas),
+        ``noise_factor_dbf`` (full DBF array), ``t_ant_k``, ``receiver_temperature_k``,
+        each of shape (n_freq,).
+    """
+    from eorinfer.design.exact_noise import exact_noise_for, receiver_temperature
+
+    t_rcv = receiver_temperature(cfg.noise.receiver_temperature_k, freq_mhz)
+    corr = exact_noise_for(layout, weights, kept, sky_cov, t_rcv, "correlation")
+    dbf = exact_noise_for(layout, weights, kept, sky_cov, t_rcv, "dbf")
+    return {"sky_efficiency": corr.sky_efficiency, "noise_factor": corr.noise_factor,
+            "noise_factor_dbf": dbf.noise_factor, "t_ant_k": corr.t_ant_k,
+            "receiver_temperature_k": t_rcv}
 
 
 def run_design(cfg: Any, *, progress: bool = False, outdir: str | Path | None = None,
@@ -314,6 +369,16 @@ def run_design(cfg: Any, *, progress: bool = False, outdir: str | Path | None = 
     target = target_fn(pixels.n)
     t_setup = time.perf_counter() - t_start
 
+    from eorinfer.design.exact_noise import sky_covariance_for
+
+    sky_cov = sky_covariance_for(cfg, layout, freq, elem)
+    sens: list[SensitivityConstraint | None] = [None] * len(freq)
+    if dcfg.min_sky_efficiency > 0 and dcfg.optimizer == "fast":
+        full = _full_covariance(layout, sky_cov)
+        sens = [SensitivityConstraint.from_covariance(layout, full[i], dcfg.min_sky_efficiency)
+                for i in range(len(freq))]
+    t_setup = time.perf_counter() - t_start
+
     kept_pre, prune_info = None, {}
     eta_pen = None
     if dcfg.eta_penalty > 0:
@@ -344,7 +409,8 @@ def run_design(cfg: Any, *, progress: bool = False, outdir: str | Path | None = 
         jobs = [(*b, opts, rngs[i]) for b, i in zip(base, todo)]
         fn = _pso_job
     else:
-        jobs = [(*b, dcfg.max_iterations, dcfg.eta_penalty, eta_pen) for b in base]
+        jobs = [(*b, dcfg.max_iterations, dcfg.eta_penalty, eta_pen, sens[i])
+                for b, i in zip(base, todo)]
         fn = _fast_job
     if coupling == "independent":
         for k, (theta, obj, secs, nfev) in imap_channels(fn, jobs, workers=dcfg.workers):
@@ -354,11 +420,13 @@ def run_design(cfg: Any, *, progress: bool = False, outdir: str | Path | None = 
                 for i, f in enumerate(freq)]
     if coupling in ("warm_start", "joint"):
         eta = eta_pen
-        start = [ckpt.theta[i] if ckpt.done(i) else None for i in range(len(freq))]
-        seq = solve_sequence(problems, max_iterations=dcfg.max_iterations,
+        order = list(range(len(freq)))[::-1] if dcfg.sweep == "down" else list(range(len(freq)))
+        start = [ckpt.theta[i] if ckpt.done(i) else None for i in order]
+        seq = solve_sequence([problems[i] for i in order], max_iterations=dcfg.max_iterations,
                              smoothness=dcfg.smoothness, eta=eta, eta_penalty=dcfg.eta_penalty,
-                             start=start)
-        for i, sol in enumerate(seq):
+                             start=start, sensitivity=[sens[i] for i in order],
+                             weight_smoothness=dcfg.weight_smoothness)
+        for i, sol in zip(order, seq):
             if not ckpt.done(i):
                 ckpt.put(i, sol.theta, sol.objective, sol.seconds, sol.nfev)
                 report(i)
@@ -390,6 +458,7 @@ def run_design(cfg: Any, *, progress: bool = False, outdir: str | Path | None = 
     else:
         kept = kept_pre
     eta = _eta(layout, weights, kept)
+    noise = design_noise(cfg, layout, weights, kept, sky_cov, freq)
     t_prune = time.perf_counter() - tp
     settings = {"array": to_dict(cfg.array), "design": to_dict(dcfg),
                 "element": getattr(elem, "label", type(elem).__name__),
@@ -399,6 +468,9 @@ def run_design(cfg: Any, *, progress: bool = False, outdir: str | Path | None = 
                 # w_ref = 1 is a gauge; a huge max |w| flags an optimum with w_ref -> 0
                 # (superdirective weights that are fragile against gain errors)
                 "max_abs_weight": np.abs(weights).max(axis=1).tolist(),
+                "sweep": dcfg.sweep if coupling in ("warm_start", "joint") else None,
+                "sky_for_exact_noise": getattr(cfg.sky, "map", None) or "analytic",
+                "latitude_deg": cfg.site.latitude_deg,
                 **prune_info}
     timings = {"total_s": time.perf_counter() - t_start, "setup_s": t_setup,
                "channels_s": t_channels, "joint_s": t_joint, "prune_eta_s": t_prune,
@@ -407,6 +479,7 @@ def run_design(cfg: Any, *, progress: bool = False, outdir: str | Path | None = 
     return DesignProduct(
         freq_mhz=freq, weights=weights, x_m=layout.x_m, y_m=layout.y_m, kept=kept,
         eta_max=eta, p=layout.p, q=layout.q, objective=objective, max_dev_db=max_dev,
+        weight_change=weight_change(weights), **noise,
         layout=layout.kind, size=layout.size, spacing_m=layout.spacing_m,
         optimizer=dcfg.optimizer if dcfg.optimizer != "fast" else f"fast/{coupling}",
         settings=settings, timings=timings)

@@ -1,10 +1,14 @@
 """Observed spectra: mock data from the simulator, or a measured spectrum from a file.
 
-Noise (radiometer equation): sigma(nu) = T(nu) Delta_rel(nu), Delta_rel = eta_max(nu) /
+Noise (radiometer equation): sigma(nu) = T(nu) Delta_rel(nu), Delta_rel = F(nu) /
 sqrt(dnu tau), with dnu = ``freqs.step_mhz`` (converted to Hz) and tau =
-``observation.integration_days`` (converted to s). eta_max comes from ``noise.eta_max`` when
-set, else from the design product (``beam.design`` or ``design.file``; its frequencies must
-cover the data), else 1 for a single element (any beam kind except ``station``). The paper's
+``observation.integration_days`` (converted to s). The noise factor F comes from
+``noise.eta_max`` when set; else, for a station beam, from the design product (``beam.design``
+or ``design.file``; its frequencies must cover the data): with ``noise.radiometer = "exact"``
+(default) its exact ``noise_factor`` (sigma[S] / E[S_sky] from the voltage covariance,
+receiver noise included, :mod:`eorinfer.design.exact_noise`), with ``"appendix"`` the
+Appendix's ``eta_max`` (the paper's approximation). For a single element (any beam kind except
+``station``) F = 1 + T_rcv / T (exact, T the sky spectrum) or 1 (appendix). The paper's
 numbers: eta_max = 2.5, tau = 10 days, dnu = 1 MHz give Delta_rel = 2.7e-6.
 """
 
@@ -66,8 +70,8 @@ class ObservedSpectrum:
         return np.asarray(rel, float) if rel is not None else self.sigma_k / self.t_k
 
 
-def eta_max_for(cfg: Any, freq_mhz: FloatArray) -> FloatArray:
-    """eta_max(nu) for a configuration (see the module docstring).
+def eta_max_for(cfg: Any, freq_mhz: FloatArray, name: str = "eta_max") -> FloatArray:
+    """eta_max(nu) (or the design's ``name`` curve) for a configuration (module docstring).
 
     Raises
     ------
@@ -84,14 +88,18 @@ def eta_max_for(cfg: Any, freq_mhz: FloatArray) -> FloatArray:
 
         prod = read_design(path)
         f_d = np.asarray(prod.freq_mhz, float)
-        eta = np.asarray(prod.eta_max, float)
+        if getattr(prod, name, None) is None:
+            raise ConfigError("noise.radiometer", cfg.noise.radiometer,
+                              f"'appendix', or a design with the exact {name} ({path} predates "
+                              "it: run eorinfer design again)")
+        eta = np.asarray(getattr(prod, name), float)
         good = np.isfinite(eta)
         tol = 1e-6 * max(1.0, float(np.max(np.abs(f_d))))
         if not np.any(good) or freq.min() < f_d[good].min() - tol or \
                 freq.max() > f_d[good].max() + tol:
             lo, hi = (f_d[good].min(), f_d[good].max()) if np.any(good) else (np.nan, np.nan)
             raise ConfigError("beam.design", str(path),
-                              f"a design whose eta_max covers the data, {freq.min():g}-"
+                              f"a design whose {name} covers the data, {freq.min():g}-"
                               f"{freq.max():g} MHz (it covers {lo:g}-{hi:g} MHz)")
         return np.interp(freq, f_d[good], eta[good])
     if cfg.beam.kind == "station":
@@ -100,11 +108,45 @@ def eta_max_for(cfg: Any, freq_mhz: FloatArray) -> FloatArray:
     return np.ones(freq.shape)
 
 
-def relative_noise(cfg: Any, freq_mhz: FloatArray) -> FloatArray:
-    """Delta_rel(nu) = eta_max(nu) / sqrt(dnu tau), shape (n_freq,)."""
+def noise_factor_for(cfg: Any, freq_mhz: FloatArray,
+                     t_k: FloatArray | None = None) -> FloatArray:
+    """Noise factor F(nu) of the radiometer equation (see the module docstring).
+
+    Parameters
+    ----------
+    cfg : AnalysisConfig
+    freq_mhz : ndarray, shape (n_freq,)
+    t_k : ndarray, shape (n_freq,), optional
+        Sky spectrum of a single element (its antenna temperature), for the receiver term.
+
+    Returns
+    -------
+    ndarray, shape (n_freq,)
+    """
+    exact = getattr(cfg.noise, "radiometer", "appendix") == "exact"
+    single = cfg.noise.eta_max is None and not (
+        getattr(cfg.beam, "design", None) or getattr(cfg.design, "file", None)) \
+        and cfg.beam.kind != "station"
+    if not exact:
+        return eta_max_for(cfg, freq_mhz)
+    if single:
+        from eorinfer.design.exact_noise import receiver_temperature
+
+        f = np.asarray(freq_mhz, float)
+        if t_k is None:
+            return np.ones(f.shape)
+        t_rcv = receiver_temperature(cfg.noise.receiver_temperature_k, f)
+        return 1.0 + t_rcv / np.asarray(t_k, float)
+    return eta_max_for(cfg, freq_mhz, "eta_max" if cfg.noise.eta_max is not None
+                       else "noise_factor")
+
+
+def relative_noise(cfg: Any, freq_mhz: FloatArray,
+                   t_k: FloatArray | None = None) -> FloatArray:
+    """Delta_rel(nu) = F(nu) / sqrt(dnu tau), shape (n_freq,) (:func:`noise_factor_for`)."""
     dnu_hz = float(cfg.freqs.step_mhz) * 1e6
     tau_s = float(cfg.observation.integration_days) * 86400.0
-    return eta_max_for(cfg, freq_mhz) / math.sqrt(dnu_hz * tau_s)
+    return noise_factor_for(cfg, freq_mhz, t_k) / math.sqrt(dnu_hz * tau_s)
 
 
 def mock_data(cfg: Any, sky_k: FloatArray | None = None,
@@ -142,7 +184,7 @@ def mock_data(cfg: Any, sky_k: FloatArray | None = None,
     else:
         sig_mk = np.zeros_like(freq)
     t_true = sky + 1e-3 * sig_mk
-    rel = relative_noise(cfg, freq) if cfg.noise.sigma_k is None else None
+    rel = relative_noise(cfg, freq, sky) if cfg.noise.sigma_k is None else None
     sigma = np.full(freq.shape, float(cfg.noise.sigma_k)) if rel is None else t_true * rel
     noise = np.zeros_like(freq)
     if cfg.noise.inject:
@@ -240,7 +282,7 @@ def read_spectrum_data(path: str | os.PathLike[str], cfg: Any = None) -> Observe
     if sigma is None:
         if cfg is None:
             raise InputError(f"{str(p)!r} has no sigma column; give a configuration")
-        rel = relative_noise(cfg, freq) if cfg.noise.sigma_k is None else None
+        rel = relative_noise(cfg, freq, t) if cfg.noise.sigma_k is None else None
         sigma = t * rel if rel is not None else np.full(freq.shape, float(cfg.noise.sigma_k))
         if rel is not None:
             meta["rel_noise"] = rel.tolist()

@@ -142,7 +142,22 @@ def _design_section(run_dir: Path, cfg: Any, sums: dict[str, Any], figs: _Figure
              f"{pr.get('integration_days', '?')} days, {cfg.freqs.step_mhz} MHz channels"),
             ("worst deviation from target outside the main lobe",
              f"{de.get('max_dev_db_worst')} dB")]
+    sens = pr.get("sensitivity") or de.get("sensitivity") or {}
+    if "worst_channel_mhz" in sens:
+        rows += [("sky efficiency epsilon, worst channel",
+                  f"{sens['sky_efficiency_min']:.3g} at {sens['worst_channel_mhz']:g} MHz "
+                  f"(threshold {sens['min_sky_efficiency']:g})"),
+                 ("exact noise factor (largest) vs Appendix eta_max",
+                  f"{sens['noise_factor_max']:.3g} at {sens['noise_factor_max_mhz']:g} MHz vs "
+                  f"{sens['eta_max_max']:.3g}"),
+                 ("Delta_rel, exact (largest)", f"{pr.get('delta_rel_exact_max', float('nan')):.3g}")]
+    if "weight_change_max" in sens:
+        rows.append(("largest channel-to-channel weight change",
+                     f"{sens['weight_change_max']:.3g} at {sens['weight_change_max_mhz']:g} MHz "
+                     f"(bound {sens['max_weight_change']:g})"))
     blocks.append(Table(("quantity", "value"), tuple(rows)))
+    for text in sens.get("warnings", ()):
+        blocks.append(Text(f"WARNING: {text}"))
     blocks.append(figs.make("weights", weights))
     blocks.append(figs.make("beam_profiles", profiles))
     blocks.append(figs.make("eta_max", eta))
@@ -363,7 +378,12 @@ def _summary_section(cfg: Any, sums: dict[str, Any]) -> Section:
     if pr:
         rows += [("antennas kept", pr.get("n_kept")),
                  ("eta_max at the first channel", pr.get("eta_max_first")),
-                 ("Delta_rel (largest eta_max)", pr.get("delta_rel_max"))]
+                 ("Delta_rel (largest eta_max)", pr.get("delta_rel_max")),
+                 ("Delta_rel, exact (largest)", pr.get("delta_rel_exact_max")),
+                 ("sky efficiency, worst channel",
+                  (pr.get("sensitivity") or {}).get("sky_efficiency_min"))]
+        for text in (pr.get("sensitivity") or {}).get("warnings", ()):
+            rows.append(("WARNING", text))
     rms = sums.get("simulate", {}).get("residual_rms_k", {})
     for lab in ("element", "array"):
         if lab in rms:

@@ -119,7 +119,14 @@ def _stage_design(ctx: StageContext) -> StageOutput:
         source = "designed"
     write_design(product, ctx.path("design.nc"), config_hash=ctx.config_hash)
     dev = np.asarray(product.max_dev_db if product.max_dev_db is not None else [np.nan])
+    from eorinfer.design.exact_noise import sensitivity_summary
+
+    sens = sensitivity_summary(product, cfg.design.min_sky_efficiency,
+                               cfg.design.max_weight_change)
+    for text in sens["warnings"]:
+        ctx.log(f"  WARNING (design): {text}")
     return StageOutput(("design.nc",), {
+        "sensitivity": sens,
         "source": source, "n_antennas": product.n_antennas, "optimizer": product.optimizer,
         "layout": product.layout, "size": product.size, "spacing_m": product.spacing_m,
         "max_dev_db_worst": float(np.nanmax(dev)) if np.any(np.isfinite(dev)) else None,
@@ -146,13 +153,27 @@ def _stage_prune(ctx: StageContext) -> StageOutput:
         strategy = cfg.prune.strategy
     eta = np.asarray(eta_max(product.p, product.q, product.weights, kept), float) \
         if product.p is not None else np.asarray(product.eta_max, float)
-    pruned = product.replace(kept=kept, eta_max=eta)
+    from eorinfer.design.exact_noise import sensitivity_summary, sky_covariance_for
+    from eorinfer.design.run import design_noise
+
+    sky_cov = sky_covariance_for(cfg, product, product.freq_mhz)
+    pruned = product.replace(kept=kept, eta_max=eta, **design_noise(
+        cfg, product, product.weights, kept, sky_cov, product.freq_mhz))
+    sens = sensitivity_summary(pruned, cfg.design.min_sky_efficiency,
+                               cfg.design.max_weight_change)
+    for text in sens["warnings"]:
+        ctx.log(f"  WARNING (pruned design): {text}")
     write_design(pruned, ctx.path("design_pruned.nc"), config_hash=ctx.config_hash)
     dnu_hz = cfg.freqs.step_mhz * 1e6
     tau_s = cfg.observation.integration_days * 86400.0
     drel = np.asarray(delta_rel(eta, dnu_hz, tau_s), float)
     i_max = int(np.nanargmax(eta)) if np.any(np.isfinite(eta)) else 0
+    exact = np.asarray(pruned.noise_factor, float)
+    j_max = int(np.nanargmax(exact))
     return StageOutput(("design_pruned.nc",), {
+        "sensitivity": sens, "noise_factor_max": float(exact[j_max]),
+        "freq_noise_factor_max_mhz": float(product.freq_mhz[j_max]),
+        "delta_rel_exact_max": float(exact[j_max] / np.sqrt(dnu_hz * tau_s)),
         "strategy": strategy, "n_kept": int(kept.sum()), "n_antennas": int(kept.size),
         "eta_max_first": float(eta[0]), "freq_first_mhz": float(product.freq_mhz[0]),
         "eta_max_max": float(eta[i_max]), "freq_eta_max_mhz": float(product.freq_mhz[i_max]),
