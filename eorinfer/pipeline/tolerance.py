@@ -35,7 +35,8 @@ design's own chromaticity is reported separately as ``design_bias_z``). With ``"
 the simulated spectra are fitted as they are. A maximum-
 likelihood fit (:func:`scipy.optimize.least_squares`, started from the truth) of
 exp(sum_i a_i (ln nu/nu_0)^i) + delta T_b(nu; theta) with the radiometer noise
-sigma(nu) = T(nu) eta_max(nu) / sqrt(dnu tau) (T the error-free spectrum) gives each draw's
+sigma(nu) = T(nu) F(nu) / sqrt(dnu tau) (T the error-free spectrum; F the design's exact
+noise factor, or its eta_max with ``noise.radiometer = "appendix"``) gives each draw's
 parameters. The bias of a draw is its estimate minus the error-free estimate, in units of the
 posterior sd from the Fisher matrix of the error-free fit; the trough (frequency and depth of
 the model's minimum in the band) is treated the same way by the delta method. The error-free
@@ -670,6 +671,15 @@ def _eta_max(cfg: Any, design: DesignProduct) -> FloatArray:
     nf = design.freq_mhz.size
     if cfg.noise.eta_max is not None:
         return np.full(nf, float(cfg.noise.eta_max))
+    if getattr(cfg.noise, "radiometer", "appendix") == "exact":
+        if design.noise_factor is not None and np.all(np.isfinite(design.noise_factor)):
+            return np.asarray(design.noise_factor, float)
+        from eorinfer.design.exact_noise import sky_covariance_for
+        from eorinfer.design.run import design_noise
+
+        cov = sky_covariance_for(cfg, design, design.freq_mhz)
+        return np.asarray(design_noise(cfg, design, design.weights, design.kept, cov,
+                                       design.freq_mhz)["noise_factor"], float)
     if np.all(np.isfinite(design.eta_max)):
         return np.asarray(design.eta_max, float)
     try:

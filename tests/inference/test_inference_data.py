@@ -29,13 +29,15 @@ def _design(tmp_path, freqs):
 
 def test_eta_max_from_the_design_and_its_coverage(tmp_path):
     path = _design(tmp_path, np.arange(50.0, 111.0, 5.0))
-    cfg = load_config(None, ['beam.kind="station"', f'beam.design="{path}"'])
+    cfg = load_config(None, ['beam.kind="station"', f'beam.design="{path}"',
+                             'noise.radiometer="appendix"'])
     rel = relative_noise(cfg, FREQ)
     assert rel[0] * np.sqrt(864000e6) == pytest.approx(2.5)
     assert rel[-1] * np.sqrt(864000e6) == pytest.approx(1.5)
     assert rel[30] * np.sqrt(864000e6) == pytest.approx(2.0)  # 80 MHz, linear in between
     short = _design(tmp_path, np.arange(60.0, 101.0, 5.0))
-    cfg = load_config(None, ['beam.kind="station"', f'beam.design="{short}"'])
+    cfg = load_config(None, ['beam.kind="station"', f'beam.design="{short}"',
+                             'noise.radiometer="appendix"'])
     with pytest.raises(ConfigError, match="cover"):
         relative_noise(cfg, FREQ)
     with pytest.raises(ConfigError, match="noise.eta_max"):
@@ -72,6 +74,9 @@ def test_read_text_spectrum_and_bad_values(tmp_path):
     with pytest.raises(InputError, match="sigma"):
         read_spectrum_data(two)
     cfg = load_config(None, ['beam.kind="gaussian"'])
+    # exact radiometer (default): the receiver noise adds to the sky
+    assert np.allclose(read_spectrum_data(two, cfg).sigma_k, (t + 250.0) / np.sqrt(864000e6))
+    cfg = load_config(None, ['beam.kind="gaussian"', 'noise.radiometer="appendix"'])
     assert np.allclose(read_spectrum_data(two, cfg).sigma_k, t / np.sqrt(864000e6))
     for bad in (np.nan, -1.0):
         tb = t.copy()
