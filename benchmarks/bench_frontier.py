@@ -1,10 +1,12 @@
 """The design trade-off frontier: beam fidelity against exact noise against the 24 h residual.
 
-    nice python benchmarks/bench_frontier.py [CONFIG] [--theta 15 20 25]
-        [--eps 0 0.03 0.1 0.3 1] [--out DIR]
+    OMP_NUM_THREADS=1 nice python benchmarks/bench_frontier.py [CONFIG] [--theta 15 20 25]
+        [--smooth 0 1e-8 1e-7 1e-6 1e-5] [--eps 1.3 1.5] [--out DIR]
 
-For each target width theta_b and each sensitivity floor ``design.min_sky_efficiency``
-(the design knob; 0 = unconstrained) the weights of every channel of CONFIG (default the
+For each target width theta_b and each setting of the design knobs -- the weight penalty
+``design.weight_smoothness`` (at the default sensitivity floor) and sensitivity floors
+``design.min_sky_efficiency`` above what the benign solution reaches by itself (at the
+default weight penalty) -- the weights of every channel of CONFIG (default the
 paper's example: 13 x 13, d = 1.5 m, 50-110 MHz, LPDA element, Haslam sky, 45 N) are
 designed and the following are printed as a markdown table and written to
 ``frontier.json`` and ``frontier.png`` in ``--out``:
@@ -45,6 +47,9 @@ def one(config: str, theta: float, extra: list[str], element: object) -> dict:
     eps = np.asarray(prod.sky_efficiency)
     return {"theta_b_deg": theta, "settings": extra,
             "min_sky_efficiency": cfg.design.min_sky_efficiency,
+            "weight_smoothness": cfg.design.weight_smoothness,
+            "objective_max": float(np.max(prod.objective)),
+            "objective_50mhz": float(prod.objective[0]),
             "max_dev_db_worst": float(np.max(prod.max_dev_db)),
             "sky_efficiency_min": float(eps.min()),
             "sky_efficiency_min_mhz": float(prod.freq_mhz[np.argmin(eps)]),
@@ -62,7 +67,7 @@ def one(config: str, theta: float, extra: list[str], element: object) -> dict:
                             "max_dev_db": np.asarray(prod.max_dev_db).tolist()}}
 
 
-def figure(rows: list[dict], path: Path, default_eps: float) -> None:
+def figure(rows: list[dict], path: Path, default: tuple[float, float]) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -75,10 +80,12 @@ def figure(rows: list[dict], path: Path, default_eps: float) -> None:
         ax1.plot(x, [r["max_dev_db_worst"] for r in sel], "o-", label=f"theta_b = {theta:g} deg")
         ax2.plot(x, [r["residual7_mk"] for r in sel], "o-", label=f"theta_b = {theta:g} deg")
         for r in sel:
-            tag = "old" if r["settings"] == OLD else f"{r['min_sky_efficiency']:g}"
+            tag = "old" if r["settings"] == OLD else (
+                f"nu {r['weight_smoothness']:g}" if "weight_smoothness" in r["settings"][0]
+                else f"eps {r['min_sky_efficiency']:g}")
             ax1.annotate(tag, (r["noise_factor_max"], r["max_dev_db_worst"]), fontsize=7)
-            if r["settings"] != OLD and np.isclose(r["min_sky_efficiency"], default_eps) \
-                    and theta == 15:
+            if r["settings"] != OLD and np.isclose(r["min_sky_efficiency"], default[0]) \
+                    and np.isclose(r["weight_smoothness"], default[1]) and theta == 15:
                 ax1.plot(r["noise_factor_max"], r["max_dev_db_worst"], "k*", ms=14,
                          label="default")
     for ax in (ax1, ax2):
@@ -88,7 +95,7 @@ def figure(rows: list[dict], path: Path, default_eps: float) -> None:
     ax1.set_ylabel("worst deviation outside the main lobe [dB]")
     ax2.set_ylabel("degree-7 residual rms of the 24 h spectrum [mK]")
     ax2.set_yscale("log")
-    fig.suptitle("13 x 13, d = 1.5 m, 50-110 MHz: labels are design.min_sky_efficiency")
+    fig.suptitle("13 x 13, d = 1.5 m, 50-110 MHz: labels are the design knobs")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 
@@ -97,7 +104,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("config", nargs="?", default=str(REPO / "models" / "paper_example.toml"))
     ap.add_argument("--theta", type=float, nargs="+", default=[15.0, 20.0, 25.0])
-    ap.add_argument("--eps", type=float, nargs="+", default=[0.03, 0.1, 0.3, 1.0])
+    ap.add_argument("--smooth", type=float, nargs="+", default=[0.0, 1e-8, 1e-7, 1e-6, 1e-5])
+    ap.add_argument("--eps", type=float, nargs="+", default=[1.3, 1.5])
     ap.add_argument("--out", default="frontier")
     ap.add_argument("--set", action="append", default=[], help="extra config overrides")
     args = ap.parse_args()
@@ -105,22 +113,26 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     element = element_beam(load_config(args.config))
     rows = []
-    print("| theta_b | knob | worst dev [dB] | min eps (MHz) | max noise factor | max DBF "
-          "factor | max eta_max | deg-7 residual [mK] | max dw | design [s] |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("| theta_b | knobs | worst dev [dB] | f(50 MHz) [sr] | min eps (MHz) | max noise "
+          "factor | max DBF factor | max eta_max | deg-7 residual [mK] | max dw | design [s] |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for theta in args.theta:
-        for extra in [OLD] + [[f"design.min_sky_efficiency={e}"] for e in args.eps]:
+        knobs = [OLD] + [[f"design.weight_smoothness={v}"] for v in args.smooth] + [
+            [f"design.min_sky_efficiency={e}"] for e in args.eps]
+        for extra in knobs:
             r = one(args.config, theta, extra + args.set, element)
             rows.append(r)
-            knob = "old (0, up)" if extra == OLD else f"{r['min_sky_efficiency']:g}"
+            knob = "old (eps 0, up, nu 0)" if extra == OLD else (
+                f"eps >= {r['min_sky_efficiency']:g}, nu = {r['weight_smoothness']:g}")
             print(f"| {theta:g} | {knob} | {r['max_dev_db_worst']:.1f} | "
+                  f"{r['objective_50mhz']:.2g} | "
                   f"{r['sky_efficiency_min']:.3g} ({r['sky_efficiency_min_mhz']:g}) | "
                   f"{r['noise_factor_max']:.3g} | {r['noise_factor_dbf_max']:.3g} | "
                   f"{r['eta_max_max']:.3g} | {r['residual7_mk']:.3g} | "
                   f"{r['weight_change_max']:.3g} | {r['design_s']:.0f} |", flush=True)
             (out / "frontier.json").write_text(json.dumps(rows, indent=1))
-    default_eps = load_config(args.config).design.min_sky_efficiency
-    figure(rows, out / "frontier.png", default_eps)
+    d = load_config(args.config).design
+    figure(rows, out / "frontier.png", (d.min_sky_efficiency, d.weight_smoothness))
     print(f"wrote {out / 'frontier.json'} and {out / 'frontier.png'}")
 
 

@@ -128,10 +128,19 @@ def run(args: argparse.Namespace) -> int:
         files.append(atomic_write_text(out / "prune.json", json.dumps(record, indent=1)))
         files.append(write_config_complete(cfg, out, {"command": "prune"}))
         if product is not None:
+            from eorinfer.design.exact_noise import sky_covariance_for
             from eorinfer.design.products import write_design
+            from eorinfer.design.run import design_noise
 
             eta = np.asarray(eta_max(p, q, weights, res.kept), float)
-            pruned = product.replace(kept=res.kept, eta_max=eta)
+            # the exact noise of the new kept set (the sky, site, element and receiver of
+            # this configuration)
+            noise = design_noise(cfg, product, weights, res.kept,
+                                 sky_covariance_for(cfg, product, product.freq_mhz),
+                                 product.freq_mhz)
+            pruned = product.replace(kept=res.kept, eta_max=eta, **noise)
+            payload["noise_factor_worst"] = float(np.max(noise["noise_factor"]))
+            payload["sky_efficiency_worst"] = float(np.min(noise["sky_efficiency"]))
             files.append(write_design(pruned, out / "design_pruned.nc",
                                       config_hash(config_to_dict(cfg))))
         if not args.no_plot:
@@ -148,7 +157,10 @@ def run(args: argparse.Namespace) -> int:
             f"{res.kept.size} antennas kept, {res.n_baselines} baseline vectors (incl. zero), "
             f"coverage {'complete' if res.coverage_ok else 'INCOMPLETE'}")
         if payload["eta_max_worst"] is not None:
-            log(f"  worst-channel eta_max: {payload['eta_max_worst']:.4f}")
+            log(f"  worst-channel eta_max: {payload['eta_max_worst']:.4f} (Appendix)")
+        if "noise_factor_worst" in payload:
+            log(f"  worst-channel exact noise factor {payload['noise_factor_worst']:.4g}, "
+                f"lowest sky efficiency {payload['sky_efficiency_worst']:.3g}")
         print(" ".join(f"({a},{b})" for a, b in res.antennas()))
         for f in payload.get("files", []):
             log(f"  wrote {f}")

@@ -60,7 +60,7 @@ class DesignConfig:
     eta_penalty: float = setting(0.0, doc="(legacy, indirect) penalty weight on the Appendix's "
                                  "eta_max^2 of the full array; prefer min_sky_efficiency", ge=0)
     min_sky_efficiency: float = setting(
-        0.1, doc="sensitivity constraint of the fast optimiser and warning threshold: the sky "
+        0.5, doc="sensitivity constraint of the fast optimiser and warning threshold: the sky "
         "efficiency epsilon = E[S_sky] / (sum w^2 T_ant) must be at least this in every channel "
         "(0 = no constraint); superdirective weights have epsilon << 1", ge=0)
     sweep: Literal["down", "up"] = setting(

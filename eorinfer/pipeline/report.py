@@ -150,7 +150,8 @@ def _design_section(run_dir: Path, cfg: Any, sums: dict[str, Any], figs: _Figure
                  ("exact noise factor (largest) vs Appendix eta_max",
                   f"{sens['noise_factor_max']:.3g} at {sens['noise_factor_max_mhz']:g} MHz vs "
                   f"{sens['eta_max_max']:.3g}"),
-                 ("Delta_rel, exact (largest)", f"{pr.get('delta_rel_exact_max', float('nan')):.3g}")]
+                 ("Delta_rel, exact (largest)",
+                  f"{pr.get('delta_rel_exact_max', float('nan')):.3g}")]
     if "weight_change_max" in sens:
         rows.append(("largest channel-to-channel weight change",
                      f"{sens['weight_change_max']:.3g} at {sens['weight_change_max_mhz']:g} MHz "

@@ -123,6 +123,11 @@ def _stage_design(ctx: StageContext) -> StageOutput:
 
     sens = sensitivity_summary(product, cfg.design.min_sky_efficiency,
                                cfg.design.max_weight_change)
+    if "worst_channel_mhz" in sens:
+        ctx.log(f"  design sensitivity, worst channel {sens['worst_channel_mhz']:g} MHz: sky "
+                f"efficiency {sens['sky_efficiency_min']:.3g}, exact noise factor "
+                f"{sens['noise_factor_at_worst']:.3g} (Appendix eta_max "
+                f"{sens['eta_max_at_worst']:.3g})")
     for text in sens["warnings"]:
         ctx.log(f"  WARNING (design): {text}")
     return StageOutput(("design.nc",), {

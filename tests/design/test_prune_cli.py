@@ -76,6 +76,15 @@ def test_budget_with_design_writes_pruned_design(tmp_path, capsys):
     assert pruned.kept.sum() == 14 and check_coverage(p, q, pruned.kept)
     assert np.allclose(pruned.eta_max, eta_max(p, q, w, pruned.kept))
     assert payload["eta_max_worst"] == pytest.approx(pruned.eta_max.max(), rel=1e-12)
+    # the exact noise is that of the new kept set
+    from eorinfer.config import load_config
+    from eorinfer.design import exact_noise as xn
+
+    cfg = load_config(None)
+    cov = xn.sky_covariance_for(cfg, pruned, freq)
+    ex = xn.exact_noise_grid(p, q, w, cov, 250.0, pruned.kept)
+    assert np.allclose(pruned.noise_factor, ex.noise_factor, rtol=1e-10)
+    assert payload["noise_factor_worst"] == pytest.approx(ex.noise_factor.max(), rel=1e-10)
     record = json.loads((out_dir / "prune.json").read_text())
     assert record["provenance"]["eorinfer_version"]
     assert (out_dir / "pruning.png").stat().st_size > 0
