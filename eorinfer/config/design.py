@@ -69,6 +69,9 @@ class DesignConfig:
     weight_smoothness: float = setting(
         1e-7, doc="penalty nu on the relative weight change |w - w_prev|^2 / |w_prev|^2 from the "
         "neighbouring channel (warm_start, with min_sky_efficiency > 0)", ge=0)
+    noise_lst_bins: int = setting(
+        0, doc="exact noise from the 24 h mean sky (0), or the day mean of the variance over "
+        "this many LST bins (the exact 24 h figure; about n times slower)", ge=0)
     max_weight_change: float = setting(
         0.05, doc="bound on the channel-to-channel change of the weights, "
         "|w_c/|w_c| - w_c-1/|w_c-1|| per channel step; larger steps are reported", gt=0)

@@ -44,9 +44,10 @@ the receiver noise by 1/epsilon. For the correlation paradigm with R = T I (a sp
 no sky correlations) noise_factor equals the Appendix's eta_max, and for superdirective
 weights noise_factor ~ eta_max / epsilon.
 
-The 24 h mean sky stands in for the sky at every LST here: the exact variance of a 24 h
+By default the 24 h mean sky stands in for the sky at every LST: the exact variance of a 24 h
 average is the LST mean of tr(QR_tQR_t), larger by about sqrt(1 + (rms_t S_t / mean S_t)^2)
-than the figure given (a few per cent for the daily swing of the Galactic plane).
+for the DBF paradigm. ``sky_covariance_for(..., n_lst=n)`` gives the per-LST covariances
+(:func:`horizon_sky_lst`) and :func:`exact_noise_for` then averages the variance over the day.
 """
 
 from __future__ import annotations
@@ -146,6 +147,36 @@ def horizon_mean_sky(t_eq: FloatArray, nside: int, n: FloatArray,
     dec = np.arcsin(sin_dec)
     order = np.argsort(grid.dec_rad)
     return np.stack([np.interp(dec, grid.dec_rad[order], m[order]) for m in mean])
+
+
+def horizon_sky_lst(t_eq: FloatArray, nside: int, n: FloatArray, latitude_deg: float,
+                    lst_rad: float) -> FloatArray:
+    """Sky brightness seen in topocentric directions at one local sidereal time.
+
+    Parameters
+    ----------
+    t_eq : ndarray, shape (n_freq, 12 nside^2)
+        Sky in K, equatorial frame, RING order.
+    nside : int
+    n : ndarray, shape (n_pix, 3)
+        Topocentric unit vectors (east, north, up).
+    latitude_deg : float
+    lst_rad : float
+        Local sidereal time as an angle, rad (RA on the meridian).
+
+    Returns
+    -------
+    ndarray, shape (n_freq, n_pix)
+        Bilinear HEALPix interpolation of the map at (dec, RA = LST - H) of each direction.
+    """
+    import healpy as hp
+
+    from eorinfer.drift.brute import topocentric_matrix
+
+    h = np.asarray(n, float) @ topocentric_matrix(np.deg2rad(latitude_deg))
+    dec = np.arcsin(np.clip(h[:, 2], -1.0, 1.0))
+    ra = np.mod(lst_rad + np.arctan2(h[:, 1], h[:, 0]), 2 * np.pi)
+    return np.atleast_2d(hp.get_interp_val(np.atleast_2d(t_eq), np.pi / 2 - dec, ra))
 
 
 def lag_covariance(p: ArrayLike, q: ArrayLike, spacing_m: float, freq_mhz: ArrayLike,
@@ -456,16 +487,24 @@ def single_antenna(t_ant_k: ArrayLike, t_rcv_k: ArrayLike = 0.0) -> ExactNoise:
 
 
 def sky_covariance_for(cfg: Any, layout: Any, freq_mhz: FloatArray,
-                       element: Any | None = None) -> FloatArray:
+                       element: Any | None = None, n_lst: int = 0) -> FloatArray:
     """Sky covariance of a configuration's layout: 24 h mean sky through the element.
 
     Uses ``[sky]``, ``site.latitude_deg``, ``beam.element`` (or ``element``) and the HEALPix
     resolution ``design.nside`` for the hemisphere sum.
 
+    Parameters
+    ----------
+    n_lst : int
+        0: the 24 h mean sky. > 0: one covariance per LST bin (centres 2 pi (k + 1/2) / n_lst),
+        stacked on a leading axis, for :func:`exact_noise_for` to average the variance over
+        the day (the exact variance of a 24 h average).
+
     Returns
     -------
     ndarray of complex
-        :func:`lag_covariance` (grid layouts) or :func:`position_covariance` (others).
+        :func:`lag_covariance` (grid layouts) or :func:`position_covariance` (others), with a
+        leading LST axis when ``n_lst > 0``.
     """
     from eorinfer.geometry import hemisphere
     from eorinfer.sky.factory import make_sky
@@ -477,14 +516,24 @@ def sky_covariance_for(cfg: Any, layout: Any, freq_mhz: FloatArray,
     f = np.atleast_1d(np.asarray(freq_mhz, float))
     sky = make_sky(cfg.sky)
     hemi = hemisphere(int(cfg.design.nside))
-    t_h = horizon_mean_sky(sky.temperature(f), sky.nside, hemi.n, cfg.site.latitude_deg)
+    t_eq = sky.temperature(f)
     g2 = element.power(f, hemi.n)
-    if layout.p is not None and layout.spacing_m > 0 and np.allclose(
-            layout.x_m, layout.spacing_m * layout.p) and np.allclose(
-            layout.y_m, layout.spacing_m * layout.q):
-        return lag_covariance(layout.p, layout.q, layout.spacing_m, f, hemi.n, g2, t_h,
-                              hemi.domega_sr)
-    return position_covariance(layout.x_m, layout.y_m, f, hemi.n, g2, t_h, hemi.domega_sr)
+    grid = layout.p is not None and layout.spacing_m > 0 and np.allclose(
+        layout.x_m, layout.spacing_m * layout.p) and np.allclose(
+        layout.y_m, layout.spacing_m * layout.q)
+
+    def cov(t_h: FloatArray) -> FloatArray:
+        if grid:
+            return lag_covariance(layout.p, layout.q, layout.spacing_m, f, hemi.n, g2, t_h,
+                                  hemi.domega_sr)
+        return position_covariance(layout.x_m, layout.y_m, f, hemi.n, g2, t_h,
+                                   hemi.domega_sr)
+
+    if n_lst > 0:
+        lst = 2 * np.pi * (np.arange(n_lst) + 0.5) / n_lst
+        return np.stack([cov(horizon_sky_lst(t_eq, sky.nside, hemi.n, cfg.site.latitude_deg,
+                                              x)) for x in lst])
+    return cov(horizon_mean_sky(t_eq, sky.nside, hemi.n, cfg.site.latitude_deg))
 
 
 def exact_noise_for(layout: Any, weights: FloatArray, kept: np.ndarray | None,
@@ -502,10 +551,29 @@ def exact_noise_for(layout: Any, weights: FloatArray, kept: np.ndarray | None,
         From :func:`sky_covariance_for` (lag form for grids, full matrices otherwise).
     t_rcv_k : float or array_like
     paradigm : {"correlation", "dbf"}
+
+    Returns
+    -------
+    ExactNoise
+        With a leading LST axis on ``sky_cov`` (``sky_covariance_for(..., n_lst)``): E[S_sky]
+        and T_ant are the day means and the variance the day mean of tr(Q R_t Q R_t), the
+        exact statistics of a 24 h average of equal time per bin.
     """
-    if layout.p is not None and sky_cov.shape[1:] == grid_frame(layout.p, layout.q).lag_shape:
-        return exact_noise_grid(layout.p, layout.q, weights, sky_cov, t_rcv_k, kept, paradigm)
-    return exact_noise_positions(layout.x_m, layout.y_m, weights, sky_cov, t_rcv_k, paradigm)
+    grid = layout.p is not None and sky_cov.shape[-2:] == grid_frame(
+        layout.p, layout.q).lag_shape and sky_cov.shape[-1] != len(layout.x_m)
+
+    def one(cov: FloatArray) -> ExactNoise:
+        if grid:
+            return exact_noise_grid(layout.p, layout.q, weights, cov, t_rcv_k, kept, paradigm)
+        return exact_noise_positions(layout.x_m, layout.y_m, weights, cov, t_rcv_k, paradigm)
+
+    if sky_cov.ndim == 4:
+        parts = [one(c) for c in sky_cov]
+        return ExactNoise(paradigm, np.mean([x.e_sky for x in parts], axis=0),
+                          np.mean([x.variance for x in parts], axis=0),
+                          np.mean([x.t_ant_k for x in parts], axis=0), parts[0].t_rcv_k,
+                          parts[0].sum_w2, parts[0].eta_max)
+    return one(sky_cov)
 
 
 def sensitivity_summary(product: Any, min_sky_efficiency: float,

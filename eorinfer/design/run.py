@@ -310,8 +310,12 @@ def weight_change(weights: FloatArray) -> FloatArray:
 
 
 def design_noise(cfg: Any, layout: Any, weights: FloatArray, kept: np.ndarray,
-                 sky_cov: FloatArray, freq_mhz: FloatArray) -> dict[str, FloatArray]:
+                 sky_cov: FloatArray, freq_mhz: FloatArray,
+                 element: Beam | None = None) -> dict[str, FloatArray]:
     """Exact noise of a design: sky efficiency, noise factors of both paradigms, T_ant.
+
+    With ``design.noise_lst_bins`` = n > 0 the 24 h mean-sky ``sky_cov`` is replaced by n
+    per-LST covariances and the variance is their day mean (the exact 24 h figure).
 
     Returns
     -------
@@ -320,8 +324,15 @@ def design_noise(cfg: Any, layout: Any, weights: FloatArray, kept: np.ndarray,
         ``noise_factor_dbf`` (full DBF array), ``t_ant_k``, ``receiver_temperature_k``,
         each of shape (n_freq,).
     """
-    from eorinfer.design.exact_noise import exact_noise_for, receiver_temperature
+    from eorinfer.design.exact_noise import (
+        exact_noise_for,
+        receiver_temperature,
+        sky_covariance_for,
+    )
 
+    n_lst = int(getattr(cfg.design, "noise_lst_bins", 0))
+    if n_lst > 0:
+        sky_cov = sky_covariance_for(cfg, layout, freq_mhz, element, n_lst=n_lst)
     t_rcv = receiver_temperature(cfg.noise.receiver_temperature_k, freq_mhz)
     corr = exact_noise_for(layout, weights, kept, sky_cov, t_rcv, "correlation")
     dbf = exact_noise_for(layout, weights, kept, sky_cov, t_rcv, "dbf")
@@ -458,7 +469,7 @@ def run_design(cfg: Any, *, progress: bool = False, outdir: str | Path | None = 
     else:
         kept = kept_pre
     eta = _eta(layout, weights, kept)
-    noise = design_noise(cfg, layout, weights, kept, sky_cov, freq)
+    noise = design_noise(cfg, layout, weights, kept, sky_cov, freq, elem)
     t_prune = time.perf_counter() - tp
     settings = {"array": to_dict(cfg.array), "design": to_dict(dcfg),
                 "element": getattr(elem, "label", type(elem).__name__),

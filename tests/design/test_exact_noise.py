@@ -192,3 +192,46 @@ def test_bad_inputs(toy):
         xn.exact_noise_grid(toy["p"], toy["q"], toy["benign"], toy["lag"], paradigm="x")
     with pytest.raises(InputError, match="lag covariance"):
         xn.exact_noise_grid(toy["p"], toy["q"], toy["benign"], toy["lag"][:, :3])
+
+
+def test_lst_bins_average_the_variance(monkeypatch):
+    """A declination-only sky looks the same at every LST: the per-LST variance equals the
+    24 h mean-sky one. A sky with a bright spot: the DBF variance of the day is the day mean
+    of (w^T R_t w)^2, above (w^T R_mean w)^2 (Jensen), computed independently here."""
+    import healpy as hp
+
+    import eorinfer.sky.factory as factory
+    from eorinfer.config import load_config
+    from eorinfer.design.layouts import make_layout
+    from eorinfer.sky.model import SkyModel
+
+    cfg = load_config(None, ["array.size=5", "design.nside=16", "sky.nside=16",
+                             "beam.element='dipole'", "beam.height_m=1.0"])
+    layout = make_layout(cfg.array)
+    f = np.array([60.0])
+    w = np.exp(-(layout.p**2 + layout.q**2) / 8.0)[None, :]
+    nside = 16
+    theta, phi = hp.pix2ang(nside, np.arange(hp.nside2npix(nside)))
+
+    def covariances(t_eq):
+        sky = SkyModel(t_ref_k=t_eq, index=0.0, ref_freq_mhz=60.0, offset_k=0.0, nside=nside,
+                       label="test sky")
+        monkeypatch.setattr(factory, "make_sky", lambda _cfg: sky)
+        return xn.sky_covariance_for(cfg, layout, f), xn.sky_covariance_for(cfg, layout, f,
+                                                                            n_lst=48)
+
+    flat, flat_lst = covariances(1000.0 + 300.0 * np.cos(theta))
+    a = xn.exact_noise_for(layout, w, None, flat, 0.0, "dbf")
+    b = xn.exact_noise_for(layout, w, None, flat_lst, 0.0, "dbf")
+    assert np.allclose(a.noise_factor, b.noise_factor, rtol=1e-3)
+    assert np.allclose(a.e_sky, b.e_sky, rtol=1e-2)
+    spot = 1000.0 + 2e4 * np.exp(-((theta - 1.0) ** 2 + (phi - 2.0) ** 2) / 0.05)
+    mean, per = covariances(spot)
+    c = xn.exact_noise_for(layout, w, None, per, 0.0, "dbf")
+    s_t = np.array([xn.exact_noise_grid(layout.p, layout.q, w, x, 0.0, None, "dbf").e_sky[0]
+                    for x in per])
+    assert np.isclose(c.noise_factor[0], np.sqrt(np.mean(s_t**2)) / np.mean(s_t), rtol=1e-10)
+    assert c.noise_factor[0] > 1.01  # the spot's daily swing adds noise to the 24 h mean
+    d = xn.exact_noise_for(layout, w, None, mean, 0.0, "dbf")
+    assert np.isclose(d.noise_factor[0], 1.0)  # the mean-sky figure misses it
+    assert np.isclose(d.e_sky[0], c.e_sky[0], rtol=2e-2)  # the same mean power either way
