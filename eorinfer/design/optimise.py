@@ -547,19 +547,26 @@ class JointLM:
     """
 
     def __init__(self, problems: Sequence[ChannelProblem], basis: FloatArray,
-                 rtol: float = 1e-9) -> None:
+                 rtol: float = 1e-9,
+                 sensitivity: Sequence[SensitivityConstraint | None] | None = None,
+                 sensitivity_weight: float = 1.0) -> None:
         self.problems = list(problems)
         self.basis = np.asarray(basis, float)
         self.rtol = rtol
+        cons = [None] * len(self.problems) if sensitivity is None else list(sensitivity)
+        # per channel: Eq. fobj residuals plus the one-sided sensitivity residual
+        self.fns = [channel_residuals(p, sensitivity=c, sensitivity_weight=sensitivity_weight)
+                    if c is not None else (p.residuals, p.jacobian)
+                    for p, c in zip(self.problems, cons)]
 
     def thetas(self, coeffs: FloatArray) -> FloatArray:
         """Per-channel parameters, shape (n_chan, n_free)."""
         return self.basis @ coeffs.T
 
     def cost(self, coeffs: FloatArray) -> float:
-        """Total objective (sr)."""
+        """Total objective (sr), sensitivity penalties included."""
         th = self.thetas(coeffs)
-        return float(sum(p.objective(t) for p, t in zip(self.problems, th)))
+        return float(sum(float(r @ r) for r in (f(t) for (f, _), t in zip(self.fns, th))))
 
     def init(self, thetas: FloatArray) -> JointState:
         """Start from per-channel solutions projected onto the basis (least squares)."""
@@ -571,9 +578,9 @@ class JointLM:
         nf, nj = coeffs.shape
         h = np.zeros((nf * nj, nf * nj))
         g = np.zeros(nf * nj)
-        for prob, th, b in zip(self.problems, self.thetas(coeffs), self.basis):
-            jac = prob.jacobian(th)
-            r = prob.residuals(th)
+        for (fun, jfun), th, b in zip(self.fns, self.thetas(coeffs), self.basis):
+            jac = jfun(th)
+            r = fun(th)
             h += np.kron(jac.T @ jac, np.outer(b, b))
             g += np.kron(jac.T @ r, b)
         return h, g
@@ -610,7 +617,9 @@ class JointLM:
 
 
 def solve_joint(problems: Sequence[ChannelProblem], freq_mhz: FloatArray, start: FloatArray, *,
-                degree: int = 8, max_iterations: int = 100) -> tuple[FloatArray, JointState]:
+                degree: int = 8, max_iterations: int = 100,
+                sensitivity: Sequence[SensitivityConstraint | None] | None = None,
+                ) -> tuple[FloatArray, JointState]:
     """Weights as degree-``degree`` polynomials in frequency, fitted to all channels at once.
 
     Parameters
@@ -623,13 +632,17 @@ def solve_joint(problems: Sequence[ChannelProblem], freq_mhz: FloatArray, start:
     degree : int
         Polynomial degree; capped at n_chan - 1.
     max_iterations : int
+    sensitivity : sequence of SensitivityConstraint, optional
+        One per channel: the one-sided penalty of :func:`channel_residuals` with kappa = 1
+        (large against Eq. fobj) joins the joint fit.
 
     Returns
     -------
     thetas : ndarray, shape (n_chan, n_free)
     state : JointState
+        ``cost`` includes the sensitivity penalties.
     """
     nj = min(degree + 1, len(freq_mhz))
-    lm = JointLM(problems, legendre_basis(freq_mhz, nj))
+    lm = JointLM(problems, legendre_basis(freq_mhz, nj), sensitivity=sensitivity)
     state = lm.run(start, max_iterations)
     return lm.thetas(state.coeffs), state

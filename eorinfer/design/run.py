@@ -451,7 +451,8 @@ def run_design(cfg: Any, *, progress: bool = False, outdir: str | Path | None = 
             thetas = np.load(str(ckpt.path) + ".joint.npy")
         else:
             thetas, state = solve_joint(problems, freq, thetas, degree=dcfg.joint_degree,
-                                        max_iterations=dcfg.max_iterations)
+                                        max_iterations=dcfg.max_iterations,
+                                        sensitivity=None if sens[0] is None else sens)
             joint_info = {"iterations": state.iteration, "cost": state.cost,
                           "degree": min(dcfg.joint_degree, len(freq) - 1)}
             if ckpt.path is not None:

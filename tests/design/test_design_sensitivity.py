@@ -135,3 +135,10 @@ def test_config_validation():
         load_config(None, ["noise.radiometer='approx'"])
     with pytest.raises(ConfigError, match="min_sky_efficiency"):
         load_config(None, ["design.min_sky_efficiency=-1.0"])
+
+
+def test_joint_coupling_keeps_the_constraint():
+    prod = run_design(_cfg("design.coupling='joint'", "design.joint_degree=2",
+                           "design.min_sky_efficiency=0.3"))
+    assert prod.optimizer == "fast/joint"
+    assert np.all(prod.sky_efficiency >= 0.3 * (1 - 1e-2))
