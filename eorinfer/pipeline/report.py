@@ -25,7 +25,8 @@ from eorinfer.report.html import Code, FigureRef, Section, Table, Text, write_re
 REQUIRED_FIGURES = {
     "weights": "antenna weights on the grid at four channels",
     "beam_profiles": "E- and H-plane profiles of the designed station beam (dB)",
-    "eta_max": "noise factor eta_max(nu) of the kept antennas",
+    "eta_max": "noise factors of the kept antennas: eta_max(nu) (Appendix approximation), the "
+               "exact noise factor and the sky efficiency epsilon(nu)",
     "layout": "pruned layout: kept and removed antennas",
     "chromaticity": "degree-3 and degree-7 log-polynomial residuals, single element against "
                     "the array, same sky",

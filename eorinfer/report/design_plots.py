@@ -136,15 +136,24 @@ def plot_beam_profiles(product: Any, element: Any, channels: np.ndarray | None =
 
 
 def plot_eta_max(product: Any) -> Any:
-    """eta_max against frequency (with the per-channel worst sidelobe deviation)."""
+    """eta_max (Appendix) and, when present, the exact noise factor and the sky efficiency
+    against frequency, with the per-channel worst sidelobe deviation."""
     fig = _figure(6, 4)
     ax = fig.subplots()
     eta = np.asarray(product.eta_max, float)
     if np.any(np.isfinite(eta)):
-        ax.plot(product.freq_mhz, eta, "o-", ms=3, label="eta_max")
-        ax.set_ylabel("eta_max")
+        ax.plot(product.freq_mhz, eta, "o-", ms=3, label="eta_max (Appendix approximation)")
+        ax.set_ylabel("noise factor")
     else:
         ax.text(0.5, 0.5, "eta_max not computed", ha="center", transform=ax.transAxes)
+    exact = getattr(product, "noise_factor", None)
+    if exact is not None:
+        ax.plot(product.freq_mhz, exact, "s-", ms=3, label="exact noise factor")
+        ax.plot(product.freq_mhz, product.sky_efficiency, "^--", ms=3,
+                label="sky efficiency epsilon")
+        if np.nanmax(exact) / max(np.nanmin(exact), 1e-300) > 100:
+            ax.set_yscale("log")
+        ax.legend(fontsize=7)
     ax.set_xlabel("frequency (MHz)")
     ax2 = ax.twinx()
     ax2.plot(product.freq_mhz, product.max_dev_db, "r.", ms=4)
