@@ -136,8 +136,11 @@ def plot_beam_profiles(product: Any, element: Any, channels: np.ndarray | None =
 
 
 def plot_eta_max(product: Any) -> Any:
-    """eta_max (Appendix) and, when present, the exact noise factor and the sky efficiency
-    against frequency, with the per-channel worst sidelobe deviation."""
+    """Noise factors against frequency, with the per-channel worst sidelobe deviation.
+
+    eta_max (the Appendix's approximation) and, when the design carries them, the exact noise
+    factor and the sky efficiency.
+    """
     fig = _figure(6, 4)
     ax = fig.subplots()
     eta = np.asarray(product.eta_max, float)
