@@ -21,6 +21,7 @@ from typing import Any
 import tomli_w
 
 from eorinfer.config.core import apply_overrides, build_section, setting, to_dict
+from eorinfer.config.data import DataConfig
 from eorinfer.config.design import ArrayConfig, DesignConfig, PruneConfig
 from eorinfer.config.inference import (
     LikelihoodConfig,
@@ -76,6 +77,7 @@ class AnalysisConfig:
     tolerance: ToleranceConfig = setting(default_factory=ToleranceConfig)
     sbc: SbcConfig = setting(default_factory=SbcConfig)
     compare: CompareConfig = setting(default_factory=CompareConfig)
+    data: DataConfig = setting(default_factory=DataConfig)
     source: str | None = setting(None, doc="path of the TOML file this came from")
 
 
@@ -107,7 +109,7 @@ def config_from_dict(data: dict[str, Any], overrides: list[str] | tuple[str, ...
 
 _PATH_KEYS = {("sky", "map"), ("sky", "index_map"), ("beam", "design"), ("beam", "file"),
               ("beam", "cache_dir"), ("array", "positions_file"), ("design", "file"),
-              ("design", "target_file")}
+              ("design", "target_file"), ("data", "file")}
 
 
 def _resolve_paths(raw: dict[str, Any], base: Path) -> dict[str, Any]:

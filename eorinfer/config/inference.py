@@ -18,6 +18,12 @@ class NoiseConfig:
     temperature: Literal["model", "data"] = setting("data", doc="T in the radiometer equation")
     sigma_k: float | None = setting(None, doc="user-given constant sigma (overrides the rest)",
                                     unit="K", gt=0)
+    model: Literal["auto", "radiometer", "given", "fit"] = setting(
+        "auto", doc="noise model: 'radiometer' (sigma = T eta_max / sqrt(dnu tau)), 'given' "
+        "(noise.sigma_k, or a sigma column of the data), 'fit' (the level is a parameter "
+        "sigma0_k, see docs/measured.md); 'auto': given when sigma_k is set, else radiometer")
+    fit_index: bool = setting(False, doc="noise.model = 'fit': also fit a power law "
+                              "sigma(nu) = sigma0_k (nu / foreground.ref_freq_mhz)^sigma_index")
     inject: bool = setting(True, doc="add a noise realisation to the simulated data")
     seed: int = setting(1, doc="seed of the noise realisation")
 

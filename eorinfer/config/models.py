@@ -31,7 +31,9 @@ class SignalConfig:
 class ForegroundConfig:
     """Foreground model."""
 
-    model: Literal["logpoly", "linlog"] = setting("logpoly", doc="foreground family")
+    model: Literal["logpoly", "linlog", "edges_poly", "edges_physical"] = setting(
+        "logpoly", doc="foreground family ('edges_poly': sum a_i (nu/nu_0)^(beta + i); "
+        "'edges_physical': the linearised EDGES physical form, degree 4)")
     degree: int = setting(7, doc="polynomial degree n (n + 1 coefficients)", ge=0, le=15)
     ref_freq_mhz: float = setting(75.0, doc="reference frequency nu_0", unit="MHz", gt=0)
-    beta: float = setting(-2.5, doc="spectral index of 'linlog'")
+    beta: float = setting(-2.5, doc="spectral index of 'linlog' and the EDGES forms")

@@ -1,6 +1,7 @@
 """Foreground models: log-space polynomial and linear-in-coefficient families."""
 
 from eorinfer.foreground.base import Foreground, ForegroundFit
+from eorinfer.foreground.edges import EdgesPhysicalForeground, EdgesPolyForeground
 from eorinfer.foreground.factory import FOREGROUND_MODELS, make_foreground
 from eorinfer.foreground.linlog import LinLogForeground
 from eorinfer.foreground.logpoly import (
@@ -11,6 +12,8 @@ from eorinfer.foreground.logpoly import (
 )
 
 __all__ = [
+    "EdgesPhysicalForeground",
+    "EdgesPolyForeground",
     "FOREGROUND_MODELS",
     "Foreground",
     "ForegroundFit",

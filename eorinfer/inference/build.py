@@ -121,6 +121,10 @@ def build_problem(cfg: Any, data: ObservedSpectrum) -> Problem:
     sky = SkyModel(data.freq_mhz, fg, make_signal(cfg))
     fg_pri = foreground_priors(cfg, fg, data)
     names = set(sky.param_names) | {"foreground"}
+    if cfg.noise.model == "fit":
+        from eorinfer.inference.noisefit import noise_param_names
+
+        names |= set(noise_param_names(cfg.noise.fit_index))
     unknown = [k for k in cfg.priors if k not in names]
     if unknown:
         raise ConfigError(f"priors.{unknown[0]}", "", "a parameter of the model: "
@@ -133,6 +137,8 @@ def build_problem(cfg: Any, data: ObservedSpectrum) -> Problem:
                           "a prior for every 21 cm parameter (use dist = \"fixed\" to hold one): "
                           f"{', '.join(sky.signal_names)}")
     marg = bool(cfg.likelihood.marginalise_foreground)
+    if cfg.noise.model == "fit":
+        return _fitted_noise_problem(cfg, data, fg, sky, fg_pri, sig_pri, marg)
     temperature = cfg.noise.temperature
     sigma_given = cfg.noise.sigma_k is not None
     if marg:
@@ -140,16 +146,22 @@ def build_problem(cfg: Any, data: ObservedSpectrum) -> Problem:
             raise ConfigError("noise.temperature", "model", "'data' when "
                               "likelihood.marginalise_foreground = true (sigma must not "
                               "depend on the foreground coefficients)")
-        sigma = (np.full(data.t_k.shape, float(cfg.noise.sigma_k)) if sigma_given
-                 else data.t_k * data.rel_noise)
+        sigma = (np.full(data.t_k.shape, float(cfg.noise.sigma_k)) / _root_weights(data)
+                 if sigma_given else data.t_k * data.rel_noise)
+        if data.meta.get("measured") and data.meta.get("noise_model") == "given":
+            sigma = np.asarray(data.sigma_k, float)  # the file's sigma column, weighted
         like: Any = MarginalLikelihood(data.t_k, sky, sigma, fg_pri,
                                        cfg.likelihood.importance_samples,
                                        cfg.likelihood.importance_seed)
         priors = PriorSet(like.param_names, sig_pri)  # type: ignore[arg-type]
     else:
-        if sigma_given:
+        if data.meta.get("measured") and data.meta.get("noise_model") == "given":
             like = GaussianLikelihood(data.freq_mhz, data.t_k, sky,
-                                      sigma_k=np.full(data.t_k.shape, float(cfg.noise.sigma_k)))
+                                      sigma_k=np.asarray(data.sigma_k, float))
+        elif sigma_given:
+            like = GaussianLikelihood(data.freq_mhz, data.t_k, sky,
+                                      sigma_k=np.full(data.t_k.shape, float(cfg.noise.sigma_k))
+                                      / _root_weights(data))
         else:
             like = GaussianLikelihood(data.freq_mhz, data.t_k, sky, rel_noise=data.rel_noise,
                                       temperature=temperature)
@@ -158,5 +170,47 @@ def build_problem(cfg: Any, data: ObservedSpectrum) -> Problem:
         priors = PriorSet(sky.param_names, allp)
     resolved = PriorSet(sky.param_names, {**sig_pri, **dict(zip(fg.param_names, fg_pri,
                                                                  strict=True))}).describe()
+    return Problem(likelihood=like, priors=priors, sky_model=sky, data=data, marginalised=marg,
+                   fg_priors=tuple(fg_pri), resolved_priors=resolved)
+
+
+def _root_weights(data: ObservedSpectrum) -> np.ndarray:
+    from eorinfer.inference.measured import weights_of
+
+    return np.sqrt(weights_of(data))
+
+
+def noise_priors(cfg: Any) -> dict[str, Prior]:
+    """Priors of the fitted noise parameters: ``[priors.<name>]``, else the defaults.
+
+    See :data:`eorinfer.inference.noisefit.DEFAULT_NOISE_PRIORS`.
+    """
+    from eorinfer.inference.noisefit import DEFAULT_NOISE_PRIORS, noise_param_names
+
+    return {n: prior_from_spec(cfg.priors[n], f"priors.{n}") if n in cfg.priors
+            else DEFAULT_NOISE_PRIORS[n] for n in noise_param_names(cfg.noise.fit_index)}
+
+
+def _fitted_noise_problem(cfg: Any, data: ObservedSpectrum, fg: ForegroundBasis, sky: SkyModel,
+                          fg_pri: list[Prior], sig_pri: dict[str, Any], marg: bool) -> Problem:
+    """The likelihood and priors with the noise level as a parameter (noise.model = 'fit')."""
+    from eorinfer.inference.measured import weights_of
+    from eorinfer.inference.noisefit import FittedNoiseLikelihood, NoiseMarginalLikelihood
+
+    noise_pri = noise_priors(cfg)
+    w = weights_of(data)
+    ref = cfg.foreground.ref_freq_mhz
+    like: Any
+    if marg:
+        like = NoiseMarginalLikelihood(data.t_k, sky, w, fg_pri, ref, cfg.noise.fit_index)
+        priors = PriorSet(like.param_names, {**sig_pri, **noise_pri})  # type: ignore[dict-item]
+    else:
+        like = FittedNoiseLikelihood(data.freq_mhz, data.t_k, sky, w, ref, cfg.noise.fit_index)
+        allp: dict[str, Prior] = {**sig_pri, **dict(zip(fg.param_names, fg_pri, strict=True)),
+                                  **noise_pri}  # type: ignore[dict-item]
+        priors = PriorSet(like.param_names, allp)
+    names = tuple(sky.param_names) + tuple(noise_pri)
+    resolved = PriorSet(names, {**sig_pri, **dict(zip(fg.param_names, fg_pri, strict=True)),
+                                **noise_pri}).describe()  # type: ignore[dict-item]
     return Problem(likelihood=like, priors=priors, sky_model=sky, data=data, marginalised=marg,
                    fg_priors=tuple(fg_pri), resolved_priors=resolved)

@@ -26,6 +26,13 @@ from eorinfer.inference.likelihood import check_spectrum
 from eorinfer.utils.io import load_netcdf, write_netcdf
 
 
+#: Per-channel entries of ``meta`` stored as netCDF variables (weights: measured data).
+_PER_CHANNEL = ("rel_noise", "signal_mk", "t_fg_k", "weights")
+#: Entries of a measured spectrum's ``meta`` read back from the netCDF ``meta`` attribute.
+_MEASURED_KEYS = ("measured", "n_flagged", "flagged_mhz", "flagged_lines", "sigma_source",
+                  "noise_model", "columns", "units", "data_file")
+
+
 @dataclass(frozen=True)
 class ObservedSpectrum:
     """A spectrum to fit.
@@ -169,11 +176,10 @@ def write_observed_spectrum(data: ObservedSpectrum, path: str | os.PathLike[str]
 
     from eorinfer.utils.provenance import provenance
 
-    meta = {k: v for k, v in data.meta.items() if k not in ("rel_noise", "signal_mk",
-                                                            "t_fg_k")}
+    meta = {k: v for k, v in data.meta.items() if k not in _PER_CHANNEL}
     dvars: dict[str, Any] = {"t_k": (("freq",), np.asarray(data.t_k)),
                              "sigma_k": (("freq",), np.asarray(data.sigma_k))}
-    for key in ("rel_noise", "signal_mk", "t_fg_k"):
+    for key in _PER_CHANNEL:
         if key in data.meta:
             dvars[key] = (("freq",), np.asarray(data.meta[key], float))
     ds = xr.Dataset(dvars, coords={"freq_mhz": (("freq",), np.asarray(data.freq_mhz))},
@@ -222,9 +228,12 @@ def read_spectrum_data(path: str | os.PathLike[str], cfg: Any = None) -> Observe
             t = ds[key].values.astype(float)
             if "sigma_k" in ds:
                 sigma = ds["sigma_k"].values.astype(float)
-            for extra in ("rel_noise", "signal_mk", "t_fg_k"):
+            for extra in _PER_CHANNEL:
                 if extra in ds:
                     meta[extra] = ds[extra].values.astype(float).tolist()
+            if "meta" in ds.attrs:  # what a measured spectrum carries besides its channels
+                stored = json.loads(ds.attrs["meta"])
+                meta.update({k: stored[k] for k in _MEASURED_KEYS if k in stored})
             if "truth" in ds.attrs:
                 truth = json.loads(ds.attrs["truth"]) or None
     else:

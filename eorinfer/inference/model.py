@@ -10,6 +10,9 @@ Foreground families
     ln T_fg = sum_i a_i (ln(nu/nu_0))^i (the paper's; non-linear in a).
 ``linlog``
     T_fg = (nu/nu_0)^beta sum_i a_i (ln(nu/nu_0))^i, a_i in K (linear in a).
+``edges_poly``, ``edges_physical``
+    The EDGES linear polynomial and linearised physical forms
+    (:mod:`eorinfer.foreground.edges`; linear in a).
 """
 
 from __future__ import annotations
@@ -20,9 +23,13 @@ import numpy as np
 
 from eorinfer._typing import FloatArray, SpectralModel
 from eorinfer.errors import ConfigError, InputError
+from eorinfer.foreground.edges import EdgesPhysicalForeground, EdgesPolyForeground
 from eorinfer.foreground.logpoly import logpoly_design_matrix
 
 _F8 = np.dtype(np.float64)
+_EDGES = {"edges_poly": EdgesPolyForeground, "edges_physical": EdgesPhysicalForeground}
+#: Foreground families of the inference (see the module docstring).
+FAMILIES = ("logpoly", "linlog", "edges_poly", "edges_physical")
 
 
 class ForegroundBasis:
@@ -44,8 +51,8 @@ class ForegroundBasis:
 
     def __init__(self, freq_mhz: FloatArray, family: str = "logpoly", degree: int = 7,
                  ref_freq_mhz: float = 75.0, beta: float = -2.5) -> None:
-        if family not in ("logpoly", "linlog"):
-            raise ConfigError("foreground.model", family, "'logpoly' or 'linlog'")
+        if family not in FAMILIES:
+            raise ConfigError("foreground.model", family, "one of " + ", ".join(FAMILIES))
         self.freq_mhz = np.asarray(freq_mhz, float)
         self.family = family
         self.degree = int(degree)
@@ -54,14 +61,16 @@ class ForegroundBasis:
         self.poly = logpoly_design_matrix(self.freq_mhz, degree, ref_freq_mhz)
         if family == "linlog":
             self.matrix = (self.freq_mhz / ref_freq_mhz)[:, None] ** beta * self.poly
+        elif family in _EDGES:
+            self.matrix = _EDGES[family](degree, ref_freq_mhz, beta).basis(self.freq_mhz)
         else:
             self.matrix = self.poly
         self._matrix_t = np.ascontiguousarray(self.matrix.T)
 
     @property
     def is_linear(self) -> bool:
-        """True when T_fg is linear in the coefficients (``linlog``)."""
-        return self.family == "linlog"
+        """True when T_fg is linear in the coefficients (every family but ``logpoly``)."""
+        return self.family != "logpoly"
 
     @property
     def param_names(self) -> tuple[str, ...]:
@@ -71,12 +80,12 @@ class ForegroundBasis:
     def __call__(self, coeffs: FloatArray) -> FloatArray:
         """T_fg in K, coeffs shape (..., n + 1) -> (..., n_freq) (a new C-contiguous array)."""
         lin = np.dot(coeffs, self._matrix_t)  # np.dot: less call overhead than @ here
-        return lin if self.family == "linlog" else np.exp(lin, out=lin)
+        return np.exp(lin, out=lin) if self.family == "logpoly" else lin
 
     def least_squares(self, t_k: FloatArray, sigma_k: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Weighted least-squares coefficients and their covariance for data ``t_k``.
 
-        ``logpoly`` is fitted to ln T with sd sigma/T (first order), ``linlog`` to T.
+        ``logpoly`` is fitted to ln T with sd sigma/T (first order), the linear families to T.
 
         Returns
         -------

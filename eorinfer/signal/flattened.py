@@ -10,6 +10,9 @@ the bottom.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
+
 import numpy as np
 
 from eorinfer._typing import FloatArray
@@ -48,7 +51,50 @@ class FlattenedGaussianModel(SignalModel):
         big_b = 4.0 * ((freq_mhz[None, :] - nu0) / w) ** 2 * _flat_log(tau)
         return a * np.expm1(-tau * np.exp(big_b)) / -np.expm1(-tau)
 
+    def dtb_adder(self, freq_mhz: FloatArray) -> Callable[[FloatArray, FloatArray, float], None]:
+        """An unchecked ``add(out, theta, scale)``: ``out += scale * delta T_b`` on a fixed grid.
+
+        For the likelihood's hot loop (theta already bounded by the prior); one vector of
+        theta is evaluated with scalar constants and in-place array operations.
+
+        Parameters
+        ----------
+        freq_mhz : ndarray, shape (n_freq,)
+            Frequencies in MHz.
+
+        Returns
+        -------
+        callable
+            ``add(out, theta, scale)``, theta (4,) with out (n_freq,), or batched.
+        """
+        freq = np.asarray(freq_mhz, dtype=float)
+        self._check_freq(freq)
+        return _FlatAdder(self, freq)
+
     def turning_points(self, theta: FloatArray) -> dict[str, tuple[float, float] | None]:
         """C = (nu0, -A) exactly (None for A = 0); no B, no D."""
         a, nu0 = (float(v) for v in np.asarray(theta, dtype=float)[:2])
         return {"B": None, "C": (nu0, -a) if a > 0 else None, "D": None}
+
+
+class _FlatAdder:
+    """``out += scale * delta T_b(theta)`` on a fixed grid (see ``dtb_adder``)."""
+
+    def __init__(self, model: FlattenedGaussianModel, freq_mhz: FloatArray) -> None:
+        self.model = model
+        self.freq = freq_mhz
+
+    def __call__(self, out: FloatArray, theta: FloatArray, scale: float) -> None:
+        if theta.ndim != 1:
+            out += scale * self.model._dtb(self.freq, theta)
+            return
+        a, nu0, w, tau = theta.tolist()
+        c = 4.0 * math.log(-math.log1p(0.5 * math.expm1(-tau)) / tau) / (w * w)
+        b = self.freq - nu0
+        b *= b
+        b *= c
+        np.exp(b, out=b)
+        b *= -tau
+        np.expm1(b, out=b)
+        b *= scale * a / -math.expm1(-tau)
+        out += b
