@@ -17,6 +17,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "into --out (default chains/<name>/compare/).")
     add_config_arguments(parser, config_required=True)
     parser.add_argument("--quiet", action="store_true", help="no progress output")
+    parser.add_argument("--data", metavar="FILE", default=None,
+                        help="compare on this measured spectrum (text or netCDF; overrides "
+                             "data.file) instead of mock data")
     parser.set_defaults(func=run)
 
 
@@ -26,9 +29,17 @@ def run(args: argparse.Namespace) -> int:
     from eorinfer.pipeline.defaults import load_run_config
 
     cfg = load_run_config(args.config, list(args.overrides))
+    if args.data:
+        import dataclasses
+
+        cfg = dataclasses.replace(cfg, data=dataclasses.replace(cfg.data, file=args.data))
     out = compare_from_config(cfg, args.out, progress=not args.quiet)
     if args.json:
         print_json(out)
     else:
         log(open(out["files"]["md"], encoding="utf-8").read())
+        log("residual rms of the maximum-likelihood model [mK]: " + "; ".join(
+            f"{r['model']}: {r['residual_rms_mk']:.3g}" for r in out["rows"]))
+        if "bands" in out:
+            log(open(out["files"]["bands"].replace(".json", ".md"), encoding="utf-8").read())
     return 0

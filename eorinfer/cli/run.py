@@ -18,6 +18,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--force", action="store_true",
                         help="start over in a folder that holds a run of another configuration")
     parser.add_argument("--quiet", action="store_true", help="no progress output")
+    parser.add_argument("--data", metavar="FILE", default=None,
+                        help="run on this measured spectrum (overrides data.file): no design, "
+                             "simulation or injection; data -> fit -> report")
     parser.set_defaults(func=run)
 
 
@@ -27,6 +30,10 @@ def run(args: argparse.Namespace) -> int:
     from eorinfer.pipeline.run import run_pipeline
 
     cfg = load_run_config(args.config, list(args.overrides))
+    if args.data:
+        import dataclasses
+
+        cfg = dataclasses.replace(cfg, data=dataclasses.replace(cfg.data, file=args.data))
     result = run_pipeline(cfg, args.out, force=args.force, progress=not args.quiet,
                           log=None if not args.quiet else (lambda m: None))
     if args.json:

@@ -102,6 +102,14 @@ class CompareConfig:
     signal_models: tuple[Literal["none", "tanh", "gaussian", "flattened_gaussian",
                                  "physical"], ...] = setting(
         ("none", "tanh", "gaussian"), doc="21 cm models compared at the configured degree")
+    foreground_models: tuple[Literal["logpoly", "linlog", "edges_poly", "edges_physical"],
+                             ...] = setting(
+        (), doc="foreground families compared with the configured 21 cm model and degree "
+        "(each also against no signal); edges_physical always has degree 4")
+    bands_mhz: tuple[tuple[float, ...], ...] = setting(
+        (), doc="[min, max] bands: in each, the configured model against no signal (ln B of "
+        "different bands are not comparable: they are evidences of different data)",
+        unit="MHz")
     seeds: tuple[int, ...] = setting((1, 2, 3), doc="dynesty seeds per model (scatter of ln Z)")
     nlive: int | None = setting(None, doc="dynesty live points (unset: sampler.dynesty.nlive)",
                                 ge=10)

@@ -101,9 +101,11 @@ def fit(cfg: Any, sampler: str = "both", outdir: str | os.PathLike[str] | None =
     force : bool
         Delete earlier results and checkpoints of these samplers first.
     data : ObservedSpectrum, optional
-        The spectrum to fit (default: ``observed.nc`` when resuming, else :func:`mock_data`).
+        The spectrum to fit (default: ``data.file`` of the configuration, else
+        ``observed.nc`` when resuming, else :func:`mock_data`).
     data_path : path, optional
-        Read the spectrum from this file instead (:func:`read_spectrum_data`).
+        Read the spectrum from this file instead (overrides ``data.file``; text or netCDF,
+        :func:`eorinfer.inference.measured.load_measured`).
     plots : bool
         Write the corner and recovery plots.
     progress : bool, optional
@@ -118,7 +120,7 @@ def fit(cfg: Any, sampler: str = "both", outdir: str | os.PathLike[str] | None =
 
     names = _sampler_names(sampler)
     out = Path(outdir) if outdir is not None else Path("chains") / cfg.name / "fit"
-    if data is None and data_path is None:
+    if data is None and data_path is None and not cfg.data.file:
         cfg = with_station_design(cfg, out / "design", progress=bool(cfg.sampler.progress))
     pool = make_pool(cfg.sampler.pool)
     if isinstance(pool, MPIPool) and not pool.is_master():
@@ -179,11 +181,19 @@ def _load_data(cfg: Any, out: Path, resume: bool, data: ObservedSpectrum | None,
                data_path: str | os.PathLike[str] | None) -> ObservedSpectrum:
     if data is not None:
         return data
-    if data_path is not None:
-        return read_spectrum_data(data_path, cfg)
+    if data_path is not None or cfg.data.file:
+        from eorinfer.inference.measured import load_measured
+
+        return load_measured(cfg, data_path, log=_stderr)
     if resume and (out / "observed.nc").is_file():
         return read_spectrum_data(out / "observed.nc", cfg)
     return mock_data(cfg)
+
+
+def _stderr(message: str) -> None:
+    import sys
+
+    print(message, file=sys.stderr, flush=True)
 
 
 def _fit(cfg: Any, names: tuple[str, ...], out: Path, resume: bool, force: bool,
@@ -263,7 +273,8 @@ def posterior_signal_draws(problem: Problem, result: Result, n: int = 200,
     Returns
     -------
     dict
-        ``model_mk`` and ``residual_mk`` (n, n_freq), ``theta`` (n, n_param_full).
+        ``model_mk`` and ``residual_mk`` (n, n_freq), ``theta`` (n, n_param_full): 21 cm
+        parameters, foreground coefficients, then the fitted noise parameters if any.
     """
     gen = rng if rng is not None else np.random.default_rng(result.seed)
     eq = result.equal_weight()
@@ -275,11 +286,13 @@ def posterior_signal_draws(problem: Problem, result: Result, n: int = 200,
         for phi in full:
             mean, cov = problem.likelihood.conditional_foreground(phi)
             a = gen.multivariate_normal(mean, cov, method="cholesky")
-            thetas.append(np.concatenate([phi, a]))
+            # (21 cm, a, fitted noise) as in the full likelihood
+            thetas.append(np.concatenate([phi[:sky.n_signal], a, phi[sky.n_signal:]]))
         theta = np.array(thetas)
     else:
         theta = full
-    phi, a = theta[:, :sky.n_signal], theta[:, sky.n_signal:]
+    n_fg = len(sky.foreground.param_names)
+    phi, a = theta[:, :sky.n_signal], theta[:, sky.n_signal:sky.n_signal + n_fg]
     model_mk = 1e3 * sky.signal_k(phi)
     resid_mk = 1e3 * (problem.data.t_k[None, :] - sky.foreground(a))
     return {"model_mk": model_mk, "residual_mk": resid_mk, "theta": theta}

@@ -139,18 +139,10 @@ def load_measured(cfg: Any, path: str | os.PathLike[str] | None = None,
     p = Path(src)
     meta: dict[str, Any] = {"source": str(p), "data_file": str(p), "measured": True}
     if p.suffix in NETCDF_SUFFIXES:
-        nc = read_spectrum_data(p, None) if _nc_has_sigma(p) else None
-        if nc is None:
-            raise InputError(f"{str(p)!r}: a netCDF spectrum needs sigma_k (use a text file "
-                             "for data without sigma)")
-        freq, t = np.asarray(nc.freq_mhz), np.asarray(nc.t_k)
-        w = np.asarray(nc.meta.get("weights", np.ones(freq.size)), float)
-        sig_file: FloatArray | None = np.asarray(nc.sigma_k) * np.sqrt(w)
-        lines = np.arange(freq.size) + 1
-    else:
-        ts = read_text_spectrum(p, cfg.data.columns)
-        freq, t, w, sig_file, lines = ts.freq_mhz, ts.t_k, ts.weights, ts.sigma_k, ts.lines
-        meta.update({"columns": ts.columns, "units": ts.units})
+        return _netcdf_spectrum(p, cfg, log)
+    ts = read_text_spectrum(p, cfg.data.columns)
+    freq, t, w, sig_file, lines = ts.freq_mhz, ts.t_k, ts.weights, ts.sigma_k, ts.lines
+    meta.update({"columns": ts.columns, "units": ts.units})
     keep = _mask(freq, w, cfg)
     if int(keep.sum()) < 6:
         raise InputError(f"{str(p)!r}: {int(keep.sum())} channels left after flagging and "
@@ -184,13 +176,34 @@ def load_measured(cfg: Any, path: str | os.PathLike[str] | None = None,
     return ObservedSpectrum(freq_mhz=freq, t_k=t, sigma_k=sigma, truth=None, meta=meta)
 
 
-def _nc_has_sigma(p: Path) -> bool:
-    from eorinfer.utils.io import load_netcdf
+def _netcdf_spectrum(p: Path, cfg: Any, log: Callable[[str], None] | None) -> ObservedSpectrum:
+    """A netCDF spectrum (as today: truth and sigma kept) with the [data] band and flags."""
+    data = read_spectrum_data(p, cfg)
+    freq = np.asarray(data.freq_mhz)
+    keep = _mask(freq, weights_of(data), cfg)
+    if int(keep.sum()) < 6:
+        raise InputError(f"{str(p)!r}: {int(keep.sum())} channels left after flagging; at "
+                         "least 6 are needed")
+    check_grid(cfg, freq[keep], log)
+    return subset_spectrum(data, keep)
 
-    if not p.is_file():
-        raise InputError(f"data file {str(p)!r} does not exist")
-    with load_netcdf(p, "data file") as ds:
-        return "sigma_k" in ds
+
+def subset_spectrum(data: ObservedSpectrum, keep: np.ndarray) -> ObservedSpectrum:
+    """The channels ``keep`` (bool, shape (n_freq,)) of a spectrum; the others count as flagged.
+
+    Per-channel ``meta`` entries are cut the same way.
+    """
+    if np.all(keep):
+        return data
+    freq = np.asarray(data.freq_mhz)
+    meta = dict(data.meta)
+    for key in ("rel_noise", "signal_mk", "t_fg_k", "weights"):
+        if key in meta:
+            meta[key] = np.asarray(meta[key], float)[keep].tolist()
+    meta["n_flagged"] = int(meta.get("n_flagged", 0)) + int((~keep).sum())
+    meta["flagged_mhz"] = list(meta.get("flagged_mhz", [])) + [float(v) for v in freq[~keep]]
+    return ObservedSpectrum(freq_mhz=freq[keep], t_k=np.asarray(data.t_k)[keep],
+                            sigma_k=np.asarray(data.sigma_k)[keep], truth=data.truth, meta=meta)
 
 
 def weights_of(data: ObservedSpectrum) -> FloatArray:

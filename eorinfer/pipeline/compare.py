@@ -44,14 +44,17 @@ class ModelSpec:
     degree : int
         Foreground polynomial degree.
     scan : str
-        ``"signal"`` or ``"degree"`` (which scan the row belongs to; the reference model
-        belongs to both).
+        ``"signal"``, ``"degree"`` or ``"foreground"`` (which scan the row belongs to; the
+        reference model belongs to all).
+    foreground : str
+        Foreground family ("" = the configured one).
     """
 
     label: str
     signal_model: str
     degree: int
     scan: str = ""
+    foreground: str = ""
 
 
 @dataclass(frozen=True)
@@ -71,6 +74,8 @@ class EvidenceRun:
     n_data : int
         Number of channels n.
     wall_s : float
+    rms_mk : float
+        rms of T_obs minus the maximum-likelihood model, mK.
     """
 
     label: str
@@ -81,6 +86,7 @@ class EvidenceRun:
     n_params: int
     n_data: int
     wall_s: float = 0.0
+    rms_mk: float = float("nan")
 
 
 def information_criteria(max_logl: float, k: int, n: int) -> tuple[float, float]:
@@ -159,7 +165,8 @@ def compare_table(runs: Sequence[EvidenceRun], specs: Sequence[ModelSpec],
                      "max_logl": float(max_logl), "k": rs[0].n_params, "BIC": float(bic),
                      "AIC": float(aic), "dBIC_vs_reference": float(bic - ref_bic[0]),
                      "dAIC_vs_reference": float(aic - ref_bic[1]),
-                     "wall_s": float(sum(r.wall_s for r in rs))})
+                     "wall_s": float(sum(r.wall_s for r in rs)),
+                     "residual_rms_mk": float(min(r.rms_mk for r in rs))})
     return rows
 
 
@@ -244,9 +251,10 @@ def spec_config(cfg: Any, spec: ModelSpec) -> Any:
                               f"{spec.signal_model!r} model (see docs/pipeline.md)")
     fg_priors = {k: v for k, v in cfg.priors.items()
                  if k == "foreground" or (_is_coeff(k) and int(k[1:]) <= spec.degree)}
-    return dataclasses.replace(cfg, signal=signal,
-                               foreground=dataclasses.replace(cfg.foreground,
-                                                              degree=spec.degree),
+    fg = dataclasses.replace(cfg.foreground, degree=spec.degree)
+    if spec.foreground:
+        fg = dataclasses.replace(fg, model=spec.foreground)
+    return dataclasses.replace(cfg, signal=signal, foreground=fg,
                                priors={**sig_priors, **fg_priors})
 
 
@@ -254,11 +262,13 @@ def _is_coeff(name: str) -> bool:
     return len(name) > 1 and name[0] == "a" and name[1:].isdigit()
 
 
-def max_full_loglike(cfg: Any, data: Any, problem: Any, best: np.ndarray) -> float:
+def max_full_loglike(cfg: Any, data: Any, problem: Any, best: np.ndarray,
+                     return_theta: bool = False) -> Any:
     """Maximum of the full likelihood (foreground coefficients free) near the best sample.
 
     With the foreground marginalised, the coefficients start at their conditional best fit
     given the best 21 cm parameters; all parameters are then polished by Nelder-Mead.
+    With ``return_theta`` the maximising full parameter vector is returned too.
     """
     import dataclasses
 
@@ -272,7 +282,8 @@ def max_full_loglike(cfg: Any, data: Any, problem: Any, best: np.ndarray) -> flo
     phi_full = problem.priors.full(best) if problem.priors.ndim else np.zeros(0)
     if problem.marginalised:
         coeffs, _ = problem.likelihood.conditional_foreground(phi_full)
-        x0_all = np.concatenate([phi_full, coeffs])
+        ns = problem.sky_model.n_signal  # fitted noise parameters follow the coefficients
+        x0_all = np.concatenate([phi_full[:ns], coeffs, phi_full[ns:]])
     else:
         x0_all = problem.priors.full(best)
     like = full.likelihood
@@ -291,7 +302,12 @@ def max_full_loglike(cfg: Any, data: Any, problem: Any, best: np.ndarray) -> flo
     res = minimize(neg, x0, method="Nelder-Mead",
                    options={"initial_simplex": simplex, "maxiter": 4000 * max(1, x0.size),
                             "xatol": 1e-10, "fatol": 1e-6})
-    return float(max(-res.fun, -neg(x0)))
+    if not return_theta:
+        return float(max(-res.fun, -neg(x0)))
+    th = x0_all.copy()
+    if -res.fun >= -neg(x0):
+        th[free] = res.x
+    return float(max(-res.fun, -neg(x0))), th
 
 
 def compare_from_config(cfg: Any, outdir: str | os.PathLike[str] | None = None, *,
@@ -304,8 +320,9 @@ def compare_from_config(cfg: Any, outdir: str | os.PathLike[str] | None = None, 
     outdir : path, optional
         Default ``chains/<name>/compare``.
     data : ObservedSpectrum, optional
-        The spectrum (default: ``data.nc`` of the run folder ``chains/<name>`` if it exists,
-        else :func:`eorinfer.inference.data.mock_data` of ``cfg``).
+        The spectrum (default: the measured spectrum of ``[data]`` when ``data.file`` is set,
+        else ``data.nc`` of the run folder ``chains/<name>`` if it exists, else
+        :func:`eorinfer.inference.data.mock_data` of ``cfg``).
     progress : bool
         One log line per dynesty run on stderr.
 
@@ -322,11 +339,18 @@ def compare_from_config(cfg: Any, outdir: str | os.PathLike[str] | None = None, 
     from eorinfer.samplers.dynesty import DynestySampler
 
     out = Path(outdir) if outdir is not None else Path("chains") / cfg.name / "compare"
+    if data is None and cfg.data.file:
+        from eorinfer.inference.measured import load_measured
+
+        data = load_measured(cfg, log=lambda m: print(m, file=sys.stderr))
     if data is None:
         run_data = out.parent / "data.nc"
         data = read_spectrum_data(run_data, cfg) if run_data.is_file() else mock_data(cfg)
     specs = grid_specs(cfg.signal.model, cfg.foreground.degree, cfg.compare.signal_models,
                        cfg.compare.degrees)
+    from eorinfer.pipeline.compare_data import foreground_specs
+
+    specs += foreground_specs(cfg)
     nlive = cfg.compare.nlive or cfg.sampler.dynesty.nlive
     dlogz = cfg.compare.dlogz or cfg.sampler.dynesty.dlogz
     problems = {s.label: (spec_config(cfg, s), None) for s in specs}
@@ -336,7 +360,7 @@ def compare_from_config(cfg: Any, outdir: str | os.PathLike[str] | None = None, 
         if problem is None:
             problem = build_problem(scfg, data)
             problems[spec.label] = (scfg, problem)
-        n_fg = spec.degree + 1
+        n_fg = len(problem.sky_model.foreground.param_names)
         k = problem.priors.ndim + (n_fg if problem.marginalised else 0)
         t0 = time.perf_counter()
         if problem.priors.ndim == 0:  # nothing to sample: the marginal likelihood is Z
@@ -348,9 +372,11 @@ def compare_from_config(cfg: Any, outdir: str | os.PathLike[str] | None = None, 
                 problem.likelihood, problem.priors, seed=seed)
             logz, logzerr = float(res.logz), float(res.logzerr)
             best = np.asarray(res.samples)[int(np.argmax(res.log_likelihood))]
-        max_logl = max_full_loglike(scfg, data, problem, best)
+        max_logl, theta = max_full_loglike(scfg, data, problem, best, return_theta=True)
+        n_sky = len(problem.sky_model.param_names)
+        rms = 1e3 * float(np.sqrt(np.mean((data.t_k - problem.sky_model(theta[:n_sky])) ** 2)))
         return EvidenceRun(spec.label, seed, logz, logzerr, max_logl, int(k),
-                           int(np.size(data.freq_mhz)), time.perf_counter() - t0)
+                           int(np.size(data.freq_mhz)), time.perf_counter() - t0, rms)
 
     def log(message: str) -> None:
         if progress:
@@ -364,4 +390,10 @@ def compare_from_config(cfg: Any, outdir: str | os.PathLike[str] | None = None, 
     meta = {"config_hash": run_config_hash(cfg), "nlive": nlive, "dlogz": dlogz,
             "data": str(data.meta.get("source", "")), **provenance()}
     files = write_compare(rows, runs, out, meta)
-    return {"outdir": str(out), "rows": rows, "files": {k: str(v) for k, v in files.items()}}
+    result = {"outdir": str(out), "rows": rows, "files": {k: str(v) for k, v in files.items()}}
+    if cfg.compare.bands_mhz:
+        from eorinfer.pipeline.compare_data import band_scan
+
+        result["bands"] = band_scan(cfg, data, out, progress=progress)
+        result["files"]["bands"] = str(out / "compare_bands.json")
+    return result

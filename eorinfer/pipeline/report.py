@@ -184,7 +184,10 @@ def _inference_section(run_dir: Path, cfg: Any, sums: dict[str, Any], figs: _Fig
         return [Section("Inference", (Text("No fit in this run."),))]
     blocks: list[Any] = []
     inj = sums.get("inject", {})
-    if inj:
+    measured = bool(inj.get("measured"))
+    if measured:
+        blocks.extend(_measured_blocks(fit_dir, cfg, inj, figs))
+    elif inj:
         blocks.append(Text(f"Injected signal: {cfg.signal.model} model; noise sigma "
                            f"{inj.get('sigma_min_mk', float('nan')):.3g} to "
                            f"{inj.get('sigma_first_mk', float('nan')):.3g} mK "
@@ -208,8 +211,8 @@ def _inference_section(run_dir: Path, cfg: Any, sums: dict[str, Any], figs: _Fig
             from eorinfer.report.inference_plots import plot_corner_from_run
 
             return plot_corner_from_run(fit_dir, name, p)
-        blocks.append(figs.make(key, corner, f"posterior of the {name} run with the injected "
-                                             "values"))
+        blocks.append(figs.make(key, corner, f"posterior of the {name} run" + (
+            "" if measured else " with the injected values")))
     recovery = fit_dir / "recovery.png"
 
     def rec(p: Path) -> Any:
@@ -218,7 +221,9 @@ def _inference_section(run_dir: Path, cfg: Any, sums: dict[str, Any], figs: _Fig
         from eorinfer.report.inference_plots import plot_recovery_from_run
 
         return plot_recovery_from_run(fit_dir, p)
-    blocks.append(figs.make("recovery", rec))
+    blocks.append(figs.make("recovery", rec, "recovered 21 cm signal: posterior band of the "
+                            "model and of T_obs - T_fg (no injected signal: measured data)"
+                            if measured else ""))
     for fname, title in (("summary.csv", "posterior summary"),
                          ("comparison.csv", "sampler comparison (emcee against dynesty)")):
         tab = _read_csv(fit_dir / fname)
@@ -233,6 +238,36 @@ def _inference_section(run_dir: Path, cfg: Any, sums: dict[str, Any], figs: _Fig
         blocks.append(Table(("sampler", "samples", "ln Z", "ln Z error", "wall [s]",
                              "likelihood calls"), rows, caption="sampler runs"))
     return [Section("Inference", tuple(blocks))]
+
+
+def _measured_blocks(fit_dir: Path, cfg: Any, inj: dict[str, Any], figs: _Figures
+                     ) -> list[Any]:
+    """Measured-data mode: the data, the residuals (rms, chi^2/dof), the predictive band."""
+    blocks: list[Any] = [Text(
+        f"Measured spectrum {inj.get('data_file')}: {inj.get('n_channels')} channels "
+        f"({inj.get('freq_min_mhz', float('nan')):.2f}-{inj.get('freq_max_mhz', float('nan')):.2f}"
+        f" MHz) enter the likelihood, {inj.get('n_flagged')} flagged channels do not. No "
+        f"signal was injected and there are no true values. Noise: {inj.get('noise_model')} "
+        f"({inj.get('sigma_source')}). Foreground: {cfg.foreground.model} degree "
+        f"{cfg.foreground.degree}; 21 cm model: {cfg.signal.model}.")]
+    res_p = fit_dir / "residuals.json"
+    if res_p.is_file():
+        body = json.loads(res_p.read_text(encoding="utf-8"))
+        blocks.append(Table(("sampler", "residual rms [mK]", "chi^2", "dof", "chi^2/dof",
+                             "free parameters"),
+                            tuple((n, e["rms_mk"], e["chi2"], e["dof"], e["chi2_dof"], e["k"])
+                                  for n, e in body.items()),
+                            caption="residual T_obs - median posterior model; chi^2 with the "
+                                    "median posterior noise; chi^2/dof far from 1 means the "
+                                    "model (or the noise) does not describe the data",
+                            fmt="{:.3g}"))
+    else:
+        blocks.append(Text("Residuals: no residuals.json in fit/ (the fit ran without plots)."))
+    for png in sorted(fit_dir.glob("predictive_*.png")):
+        name = png.stem.removeprefix("predictive_")
+        blocks.append(figs.make(f"predictive_{name}", lambda p, png=png: png,
+                                f"{name}: residual with the 68/95 % posterior-predictive band"))
+    return blocks
 
 
 def _study_sections(run_dir: Path) -> list[Section]:
@@ -369,6 +404,9 @@ def _summary_section(cfg: Any, sums: dict[str, Any]) -> Section:
         if lab in rms:
             rows.append((f"degree-7 residual rms, {lab} [mK]", rms[lab].get("7", np.nan) * 1e3))
     inj = sums.get("inject", {})
+    if inj.get("measured"):
+        rows.append(("measured spectrum", f"{inj.get('data_file')} ({inj.get('n_channels')} "
+                                          f"channels, {inj.get('n_flagged')} flagged)"))
     if "snr_after_foreground" in inj:
         rows.append(("signal S/N, raw / after foreground projection",
                      f"{inj['snr_raw']:.1f} / {inj['snr_after_foreground']:.2f}"))

@@ -65,7 +65,7 @@ def check_inputs(cfg: AnalysisConfig) -> None:
     """
     refs = [("design.file", cfg.design.file), ("sky.map", cfg.sky.map),
             ("sky.index_map", cfg.sky.index_map), ("beam.file", cfg.beam.file),
-            ("array.positions_file", cfg.array.positions_file)]
+            ("array.positions_file", cfg.array.positions_file), ("data.file", cfg.data.file)]
     if cfg.beam.kind == "station" and cfg.beam.design:
         refs.append(("beam.design", cfg.beam.design))
     for key, value in refs:
@@ -90,8 +90,11 @@ def element_config(cfg: AnalysisConfig) -> AnalysisConfig:
 
 
 def fit_config(cfg: AnalysisConfig, outdir: Path) -> AnalysisConfig:
-    """The configuration the inference runs on: the station beam unless beam.kind says not."""
-    if cfg.beam.kind == "station":
+    """The configuration the inference runs on: the station beam unless beam.kind says not.
+
+    A measured spectrum (``data.file``) is fitted with the configuration as it is.
+    """
+    if cfg.beam.kind == "station" and not cfg.data.file:
         return station_config(cfg, outdir / "design_pruned.nc")
     return cfg
 
@@ -237,6 +240,28 @@ def _stage_inject(ctx: StageContext) -> StageOutput:
         "truth": {k: float(v) for k, v in (data.truth or {}).items()}, **det})
 
 
+def _stage_measured(ctx: StageContext) -> StageOutput:
+    """The 'inject' stage of a measured spectrum: read, flag and write ``data.nc``."""
+    from eorinfer.inference.data import write_observed_spectrum
+    from eorinfer.inference.measured import load_measured
+
+    data = load_measured(ctx.cfg, log=ctx.log)
+    write_observed_spectrum(data, ctx.path("data.nc"))
+    sigma = np.asarray(data.sigma_k, float)
+    return StageOutput(("data.nc",), {
+        "measured": True, "data_file": str(ctx.cfg.data.file), "n_channels":
+        int(np.size(data.t_k)), "n_flagged": int(data.meta.get("n_flagged", 0)),
+        "freq_min_mhz": float(np.min(data.freq_mhz)), "freq_max_mhz":
+        float(np.max(data.freq_mhz)), "noise_model": data.meta.get("noise_model"),
+        "sigma_source": data.meta.get("sigma_source"), "sigma_min_mk": float(sigma.min() * 1e3),
+        "sigma_first_mk": float(sigma[0] * 1e3)})
+
+
+#: Stages of a run on a measured spectrum (``data.file`` set): nothing is designed,
+#: simulated or injected.
+MEASURED_STAGES = ("inject", "fit", "report")
+
+
 def _stage_fit(ctx: StageContext) -> StageOutput:
     from eorinfer.inference import fit
     from eorinfer.inference.data import read_spectrum_data
@@ -361,6 +386,11 @@ def run_pipeline(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None = No
     h = run_config_hash(cfg)
     ctx = StageContext(cfg=cfg, outdir=out, progress=progress, log=log)
     stages = [STAGES[name] for name in cfg.run.stages]
+    if cfg.data.file:
+        log(f"measured spectrum {cfg.data.file}: stages design, prune and simulate do not "
+            "apply; 'inject' reads the data")
+        stages = [Stage("inject", _stage_measured, "measured spectrum read and flagged")
+                  if s.name == "inject" else s for s in stages if s.name in MEASURED_STAGES]
     ledger = run_stages(stages, ctx, h, ledger=Ledger(out))
     report = out / "report.html"
     return {"outdir": str(out), "report": str(report) if report.is_file() else None,

@@ -142,13 +142,45 @@ def write_fit_plots(results: Mapping[str, Any], problem: Any, outdir: str | os.P
     resid = _median_residual(problem, next(iter(draws.values())))
     paths.append(plot_recovery(draws, problem.data.freq_mhz, out / "recovery.png",
                                None if injected is None else np.asarray(injected, float), resid))
+    if problem.data.meta.get("measured"):
+        paths.extend(write_measured_outputs(results, problem, out))
+    return paths
+
+
+def write_measured_outputs(results: Mapping[str, Any], problem: Any,
+                           outdir: str | os.PathLike[str]) -> list[Path]:
+    """Measured-data mode: ``predictive_<sampler>.png`` and ``residuals.json``.
+
+    ``residuals.json`` holds, per sampler, the residual rms (mK), chi^2, dof, chi^2/dof
+    and the number of free parameters (see :mod:`eorinfer.inference.residuals`).
+    """
+    import json
+
+    from eorinfer.inference.residuals import posterior_predictive
+    from eorinfer.report.measured_plots import plot_predictive
+    from eorinfer.utils.io import atomic_write_text
+
+    out = Path(outdir)
+    paths, body = [], {}
+    for name, res in results.items():
+        pp = posterior_predictive(problem, res)
+        paths.append(plot_predictive(problem.data.freq_mhz, pp, out / f"predictive_{name}.png",
+                                     problem.data.meta.get("flagged_mhz"), name))
+        body[name] = {"rms_mk": pp["rms_k"] * 1e3, "chi2": pp["chi2"], "dof": pp["dof"],
+                      "chi2_dof": pp["chi2_dof"], "k": pp["k"],
+                      "n_channels": int(np.size(problem.data.t_k)),
+                      "n_flagged": int(problem.data.meta.get("n_flagged", 0))}
+    paths.append(atomic_write_text(out / "residuals.json", json.dumps(body, indent=1) + "\n"))
     return paths
 
 
 def _median_residual(problem: Any, draws: Mapping[str, np.ndarray]) -> np.ndarray:
     """Median over posterior draws of (T_obs - T_model) / sigma, shape (n_freq,)."""
-    models = problem.sky_model(np.asarray(draws["theta"]))
-    return np.median((problem.data.t_k[None, :] - models) / problem.data.sigma_k, axis=0)
+    from eorinfer.inference.residuals import draw_sigma
+
+    theta = np.asarray(draws["theta"])
+    models = problem.sky_model(theta[:, :len(problem.sky_model.param_names)])
+    return np.median((problem.data.t_k[None, :] - models) / draw_sigma(problem, theta), axis=0)
 
 
 def _problem_from_run(fit_dir: Path) -> Any:
