@@ -99,8 +99,14 @@ class ForegroundBasis:
         else:
             y, sd = t, s
         a = self.matrix / sd[:, None]
-        cov = np.linalg.inv(a.T @ a)
-        return cov @ (a.T @ (y / sd)), cov
+        # QR of the column-equilibrated matrix, not the normal equations: the EDGES bases
+        # are nearly collinear over a narrow band (condition numbers ~1e8)
+        scale = np.linalg.norm(a, axis=0)
+        scale[scale == 0] = 1.0
+        q, r = np.linalg.qr(a / scale)
+        r_inv = np.linalg.solve(r, np.eye(r.shape[0]))
+        coeffs = (r_inv @ (q.T @ (y / sd))) / scale
+        return coeffs, (r_inv @ r_inv.T) / np.outer(scale, scale)
 
 
 class SkyModel:

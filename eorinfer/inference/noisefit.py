@@ -18,7 +18,11 @@ Foreground marginalisation (linear families only): for each noise level the Gaus
 over the coefficients is closed form as in :mod:`eorinfer.inference.marginal`. With a
 constant level the foreground precision is G / s^2 + C^-1 (G = Q^T W Q); G and C^-1 are
 diagonalised together once (T^T G T = 1, T^T C^-1 T = diag(lambda)), so a call costs O(n m)
-with no matrix factorisation. With a power law the precision is refactorised per call.
+with no matrix factorisation. With a power law the precision is refactorised per call. The
+quadratic form is evaluated as |weighted least-squares residual|^2 plus a positive
+correction, not as the difference r^T N r - b^T P^-1 b of two large numbers (which loses
+~1e-4 in ln L when the prior mean of a ~1e3 K foreground is far from the data and sigma is
+~1e-2 K).
 """
 
 from __future__ import annotations
@@ -170,7 +174,7 @@ class NoiseMarginalLikelihood(MarginalLikelihood):
         g = q.T @ (q * w[:, None])
         lam, tmat = scipy.linalg.eigh(self.cinv_c, g)
         self._lam = np.clip(lam, 0.0, None)
-        self._mt = np.ascontiguousarray((q @ tmat).T * w[None, :])  # (m, n): T^T Q^T W
+        self._b_half = np.ascontiguousarray((q @ tmat) * np.sqrt(w)[:, None])  # W^1/2 Q T
         self._mt_half = np.ascontiguousarray((q @ tmat).T * np.sqrt(w)[None, :])
         self._sqrt_w = np.sqrt(w)
         self._lam_list = [float(v) for v in self._lam]
@@ -189,23 +193,30 @@ class NoiseMarginalLikelihood(MarginalLikelihood):
 
     def _constant_level(self, r: FloatArray, s0: FloatArray) -> FloatArray:
         s2 = s0 * s0
-        rwr = np.einsum("bf,f,bf->b", r, self.weights, r)
-        v = r @ self._mt.T  # (B, m)
-        d = 1.0 + s2[:, None] * self._lam
-        quad = (rwr - np.sum(v * v / d, axis=1)) / s2
+        rh = r * self._sqrt_w
+        v = rh @ self._mt_half.T  # (B, m): T^T Q^T W r
+        perp = rh - v @ self._b_half.T  # W^1/2 times the weighted least-squares residual
+        sl = s2[:, None] * self._lam
+        # r^T W r - sum v^2 / d = |perp|^2 + sum v^2 s2 lambda / d, without cancellation
+        quad = (np.einsum("bf,bf->b", perp, perp) + np.sum(v * v * sl / (1.0 + sl), axis=1)) / s2
         # -1/2 ln det P = ld_T + m ln s0 - 1/2 sum ln d ; ln det N^-1 / 2 -> -n ln s0
         return (self._c0 - 0.5 * quad + (self.m - self._n) * np.log(s0)
-                - 0.5 * np.sum(np.log(d), axis=1))
+                - 0.5 * np.sum(np.log1p(sl), axis=1))
 
     def _power_law(self, r: FloatArray, s0: FloatArray, idx: FloatArray) -> FloatArray:
         q = self.q
         ninv = self.weights[None, :] * np.exp(-2.0 * idx[:, None] * self._lnx) / (s0 * s0)[:,
                                                                                             None]
-        prec = np.einsum("fi,bf,fj->bij", q, ninv, q) + self.cinv_c
+        g = np.einsum("fi,bf,fj->bij", q, ninv, q)
+        prec = g + self.cinv_c
         b = (r * ninv) @ q
+        c_hat = np.linalg.solve(g, b[..., None])[..., 0]
+        perp = r - c_hat @ q.T
+        e = np.linalg.solve(prec, b[..., None])[..., 0]
+        # b^T G^-1 b - b^T P^-1 b = e^T C^-1 c_hat (no cancellation)
+        quad = (np.einsum("bf,bf,bf->b", perp, ninv, perp)
+                + np.einsum("bi,ij,bj->b", e, self.cinv_c, c_hat))
         chol = np.linalg.cholesky(prec)
-        z = np.linalg.solve(chol, b[..., None])[..., 0]
-        quad = np.einsum("bf,bf,bf->b", r, ninv, r) - np.sum(z * z, axis=1)
         logdet = 2.0 * np.sum(np.log(np.diagonal(chol, axis1=1, axis2=2)), axis=1)
         half_ln_ninv = 0.5 * np.sum(np.log(ninv), axis=1) - 0.5 * float(np.sum(np.log(
             self.weights)))
@@ -228,13 +239,15 @@ class NoiseMarginalLikelihood(MarginalLikelihood):
                 else:
                     r -= self.sky_model.signal_k(th[None, :ns])[0]
             r *= self._sqrt_w
+            v = np.dot(self._mt_half, r)
+            r -= np.dot(self._b_half, v)  # the weighted least-squares residual (stable)
             s2 = s0 * s0
             quad = float(np.dot(r, r))
             logd = 0.0
-            for vk, lk in zip(np.dot(self._mt_half, r).tolist(), self._lam_list, strict=True):
-                dk = 1.0 + s2 * lk
-                quad -= vk * vk / dk
-                logd += math.log(dk)
+            for vk, lk in zip(v.tolist(), self._lam_list, strict=True):
+                sl = s2 * lk
+                quad += vk * vk * sl / (1.0 + sl)
+                logd += math.log1p(sl)
             out = self._c0 - 0.5 * quad / s2 + self._m_n * math.log(s0) - 0.5 * logd
             return out if math.isfinite(out) else -math.inf
         single = th.ndim == 1

@@ -289,11 +289,11 @@ def read_text_spectrum(path: str | os.PathLike[str],
         if role not in found:
             raise InputError(f"{where_h}: no {role} column among {', '.join(names)}; expected "
                              f"one of {', '.join(ALIASES[role])} or data.columns.{role}")
+    labels = [c.strip() for c in names_raw] if names_raw else names  # as written, for errors
     exps: dict[str, int] = {}
     units: dict[str, str] = {}
     for role, i in found.items():
-        exps[role], units[role] = _unit_exponent(role, parsed[i][1], where_h, names_raw[i]
-                                                 if names_raw else names[i])
+        exps[role], units[role] = _unit_exponent(role, parsed[i][1], where_h, labels[i])
     ncol = len(names)
     values: dict[str, list[float]] = {r: [] for r in found}
     line_no: list[int] = []
@@ -304,9 +304,9 @@ def read_text_spectrum(path: str | os.PathLike[str],
         row = _split(ln, sep)
         if len(row) != ncol:
             raise InputError(f"{str(p)!r}, line {k + 1}: {len(row)} columns, expected {ncol} "
-                             f"({', '.join(names)})")
+                             f"({', '.join(labels)})")
         for role, i in found.items():
-            where = f"{str(p)!r}, line {k + 1}, column {names[i]!r}"
+            where = f"{str(p)!r}, line {k + 1}, column {labels[i]!r}"
             values[role].append(_value(row[i], exps[role], where))
         line_no.append(k + 1)
     if not line_no:
@@ -318,7 +318,7 @@ def read_text_spectrum(path: str | os.PathLike[str],
 
     def fail(mask: np.ndarray, role: str, what: str) -> None:
         j = int(np.flatnonzero(mask)[0])
-        raise InputError(f"{str(p)!r}, line {lines_arr[j]}, column {names[found[role]]!r}: "
+        raise InputError(f"{str(p)!r}, line {lines_arr[j]}, column {labels[found[role]]!r}: "
                          f"{what}")
 
     if not np.all(np.isfinite(weights)) or np.any(weights < 0):
@@ -346,5 +346,4 @@ def read_text_spectrum(path: str | os.PathLike[str],
     if not np.any(good):
         raise InputError(f"{str(p)!r}: every channel is flagged (weight 0)")
     return TextSpectrum(freq_mhz=freq, t_k=t, sigma_k=sigma, weights=weights, lines=lines_arr,
-                        columns={r: (names_raw[i] if names_raw else names[i])
-                                 for r, i in found.items()}, units=units)
+                        columns={r: labels[i] for r, i in found.items()}, units=units)
