@@ -240,7 +240,8 @@ def spec_config(cfg: Any, spec: ModelSpec) -> Any:
 
     if spec.signal_model == cfg.signal.model:
         sig_priors = {k: v for k, v in cfg.priors.items()
-                      if k != "foreground" and not _is_coeff(k)}
+                      if k != "foreground" and not _is_coeff(k)
+                      and k not in ("sigma0_k", "sigma_index")}
         signal = cfg.signal
     else:
         sig_priors = dict(cfg.compare.priors.get(spec.signal_model, {}))
@@ -251,6 +252,8 @@ def spec_config(cfg: Any, spec: ModelSpec) -> Any:
                               f"{spec.signal_model!r} model (see docs/pipeline.md)")
     fg_priors = {k: v for k, v in cfg.priors.items()
                  if k == "foreground" or (_is_coeff(k) and int(k[1:]) <= spec.degree)}
+    # fitted-noise priors are shared by every model (they must not differ between rows)
+    fg_priors.update({k: v for k, v in cfg.priors.items() if k in ("sigma0_k", "sigma_index")})
     fg = dataclasses.replace(cfg.foreground, degree=spec.degree)
     if spec.foreground:
         fg = dataclasses.replace(fg, model=spec.foreground)
@@ -279,7 +282,7 @@ def max_full_loglike(cfg: Any, data: Any, problem: Any, best: np.ndarray,
     full_cfg = dataclasses.replace(cfg, likelihood=dataclasses.replace(
         cfg.likelihood, marginalise_foreground=False))
     full = build_problem(full_cfg, data)
-    phi_full = problem.priors.full(best) if problem.priors.ndim else np.zeros(0)
+    phi_full = problem.priors.full(best)  # fixed values included (e.g. a fixed sigma0_k)
     if problem.marginalised:
         coeffs, _ = problem.likelihood.conditional_foreground(phi_full)
         ns = problem.sky_model.n_signal  # fitted noise parameters follow the coefficients
@@ -364,7 +367,7 @@ def compare_from_config(cfg: Any, outdir: str | os.PathLike[str] | None = None, 
         k = problem.priors.ndim + (n_fg if problem.marginalised else 0)
         t0 = time.perf_counter()
         if problem.priors.ndim == 0:  # nothing to sample: the marginal likelihood is Z
-            logz = float(problem.likelihood.log_likelihood(np.zeros(0)))
+            logz = float(problem.likelihood.log_likelihood(problem.priors.full(np.zeros(0))))
             logzerr, best = 0.0, np.zeros(0)
         else:
             res = DynestySampler(nlive=nlive, dlogz=dlogz, sample=cfg.sampler.dynesty.sample,
