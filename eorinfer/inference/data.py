@@ -25,7 +25,6 @@ from eorinfer.errors import ConfigError, InputError
 from eorinfer.inference.likelihood import check_spectrum
 from eorinfer.utils.io import load_netcdf, write_netcdf
 
-
 #: Per-channel entries of ``meta`` stored as netCDF variables (weights: measured data).
 _PER_CHANNEL = ("rel_noise", "signal_mk", "t_fg_k", "weights")
 #: Entries of a measured spectrum's ``meta`` read back from the netCDF ``meta`` attribute.

@@ -1,4 +1,4 @@
-"""noise.model = "fit": the noise level as a parameter, sampled or with the foreground marginalised."""
+"""noise.model = "fit": the noise level as a parameter (sampled, or foreground marginalised)."""
 
 import math
 from fractions import Fraction
@@ -167,16 +167,19 @@ def test_samplers_recover_trough_and_noise_and_agree_with_the_given_noise_poster
         "sampler.progress=false", "sampler.dynesty.nlive=200", "sampler.emcee.steps=2500"])
     res = fit(cfg, "both", tmp_path / "fitted", plots=False)
     truth = {**TRUTH.signal, "sigma0_k": TRUTH.sigma0_k}
+    def stats(r):
+        return dict(zip(r.param_names, r.mean())), dict(zip(r.param_names, r.std()))
+
     for name, r in res.items():
-        mean, sd = r.mean(), r.std()
+        mean, sd = stats(r)
         for p in ("A", "nu0", "w", "sigma0_k"):
             assert abs(mean[p] - truth[p]) < 2 * sd[p], (name, p, mean[p], sd[p])
     given = load_config("models/measured_example.toml", [
         "sampler.progress=false", "sampler.dynesty.nlive=200", 'noise.model="given"',
         f"noise.sigma_k={TRUTH.sigma0_k}", "priors.foreground.width=1000"])
-    g = fit(given, "dynesty", tmp_path / "given", plots=False)["dynesty"]
-    f = res["dynesty"]
+    (gm, gs), (fm, fs) = stats(fit(given, "dynesty", tmp_path / "given", plots=False)[
+        "dynesty"]), stats(res["dynesty"])
     for p in ("A", "nu0", "w", "tau_flat"):
-        err = math.hypot(f.std()[p], g.std()[p])
-        assert abs(f.mean()[p] - g.mean()[p]) < err, (p, f.mean()[p], g.mean()[p], err)
-        assert 0.6 < f.std()[p] / g.std()[p] < 1.6
+        err = math.hypot(fs[p], gs[p])
+        assert abs(fm[p] - gm[p]) < err, (p, fm[p], gm[p], err)
+        assert 0.6 < fs[p] / gs[p] < 1.6

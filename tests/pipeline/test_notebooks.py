@@ -1,4 +1,5 @@
-"""The three notebooks run headlessly (small settings) and their outputs are stripped in git."""
+"""The notebooks run headlessly (small settings); 01-03 are stripped in git, 04 carries its
+outputs from a full run, stamped with the eorinfer version that made them."""
 
 from __future__ import annotations
 
@@ -10,14 +11,19 @@ nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")
 
 NB_DIR = Path(__file__).resolve().parents[2] / "notebooks"
-NOTEBOOKS = ("01_array_design.ipynb", "02_inference.ipynb", "03_model_comparison.ipynb")
+NOTEBOOKS = ("01_array_design.ipynb", "02_inference.ipynb", "03_model_comparison.ipynb",
+             "04_measured_data.ipynb")
+STORED = ("04_measured_data.ipynb",)
 
 
 @pytest.mark.parametrize("name", NOTEBOOKS)
 def test_notebook_is_stripped_and_only_calls_eorinfer(name):
     nb = nbformat.read(NB_DIR / name, as_version=4)
     code = [c for c in nb.cells if c.cell_type == "code"]
-    assert code and all(not c.outputs and c.execution_count is None for c in code)
+    if name in STORED:
+        assert code and all(c.execution_count is not None for c in code)
+    else:
+        assert code and all(not c.outputs and c.execution_count is None for c in code)
     # no logic defined in the notebooks: no functions or classes of their own
     assert not any(line.lstrip().startswith(("def ", "class ")) for c in code
                    for line in c.source.splitlines())
@@ -35,3 +41,22 @@ def test_notebook_executes(name, tmp_path, monkeypatch):
     errors = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs
               if o.output_type == "error"]
     assert not errors
+
+
+@pytest.mark.parametrize("name", STORED)
+def test_stored_outputs_come_from_the_current_version_and_the_full_settings(name):
+    import eorinfer
+
+    nb = nbformat.read(NB_DIR / name, as_version=4)
+    assert nb.metadata.get("eorinfer_version") == eorinfer.__version__, (
+        f"{name} was executed with eorinfer {nb.metadata.get('eorinfer_version')}; rerun "
+        "python notebooks/make_notebooks.py --execute")
+    first = next(c for c in nb.cells if c.cell_type == "code")
+    text = "".join(o.get("text", "") for o in first.outputs)
+    assert f"eorinfer {eorinfer.__version__}" in text and "small settings: False" in text
+    errors = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs
+              if o.output_type == "error"]
+    assert not errors
+    images = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs
+              if "image/png" in o.get("data", {})]
+    assert len(images) >= 4  # spectrum, corner, predictive band, recovery
