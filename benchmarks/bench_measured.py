@@ -10,13 +10,15 @@ models/measured_example.toml) with its wall time, likelihood calls and the recov
 parameters. Process CPU time by default (``--wall`` for the wall clock).
 
     python benchmarks/bench_measured.py [--repeat 7] [--wall] [--no-fit]
+
+(from a worktree that is not the installed checkout: ``PYTHONPATH=. python benchmarks/...``)
 """
 
 import argparse
 import math
 import time
-import timeit
 
+import bench_likelihood  # noqa: E402  (the same median timer; run from benchmarks/ or the root)
 import numpy as np
 
 from eorinfer.inference.model import ForegroundBasis, SkyModel
@@ -25,13 +27,8 @@ from eorinfer.inference.priors import LogUniform, Normal, PriorSet, Uniform
 from eorinfer.inference.synthetic import SyntheticTruth, synthetic_spectrum
 from eorinfer.signal.flattened import FlattenedGaussianModel
 
-TIMER = time.perf_counter
 LN2PI = math.log(2 * math.pi)
-
-
-def median_us(fn, number, repeat):
-    t = timeit.repeat(fn, number=number, repeat=repeat, timer=TIMER)
-    return float(np.median(t) / number * 1e6)
+median_us = bench_likelihood.median_us
 
 
 def main():
@@ -40,8 +37,7 @@ def main():
     ap.add_argument("--wall", action="store_true")
     ap.add_argument("--no-fit", action="store_true", help="skip the dynesty fit")
     args = ap.parse_args()
-    global TIMER
-    TIMER = time.perf_counter if args.wall else time.process_time
+    bench_likelihood.TIMER = time.perf_counter if args.wall else time.process_time
     cols = synthetic_spectrum()
     keep = cols["weight"] > 0
     # 120 channels: the bundled file without its flags (every channel kept, weight 1 there)

@@ -381,8 +381,11 @@ def main() -> None:
     for name, cells in (("01_array_design.ipynb", DESIGN), ("02_inference.ipynb", INFERENCE),
                         ("03_model_comparison.ipynb", COMPARE),
                         ("04_measured_data.ipynb", MEASURED)):
-        if name in STORED and "--execute" not in sys.argv and (HERE / name).is_file():
+        execute = "--execute" in sys.argv
+        if name in STORED and not execute and (HERE / name).is_file():
             continue  # keep its stored outputs; rewrite it with --execute
+        if execute and name not in STORED:
+            continue  # --execute touches the stored-output notebooks only
         print(write(name, cells))
     if "--execute" in sys.argv:
         want = sys.argv[sys.argv.index("--execute") + 1:]

@@ -241,3 +241,58 @@ class Foreground(ABC):
         """Short description for JSON output and provenance."""
         return {"model": self.name, "degree": self.degree, "ref_freq_mhz": self.ref_freq_mhz,
                 "param_names": list(self.param_names), "is_linear": self.is_linear}
+
+
+class FixedIndexLinearForeground(Foreground):
+    """A linear family with a fixed spectral index beta: T = basis(nu) @ a in K.
+
+    Shared by :class:`~eorinfer.foreground.linlog.LinLogForeground` and the EDGES forms
+    (:mod:`eorinfer.foreground.edges`); subclasses define :meth:`basis`.
+
+    Parameters
+    ----------
+    degree : int
+        Polynomial degree n >= 0 (n + 1 coefficients).
+    ref_freq_mhz : float
+        Reference frequency nu_0 in MHz.
+    beta : float
+        Fixed spectral index (e.g. -2.5).
+    """
+
+    is_linear = True
+
+    def __init__(self, degree: int, ref_freq_mhz: float, beta: float = -2.5) -> None:
+        super().__init__(degree, ref_freq_mhz)
+        if not np.isfinite(beta):
+            raise ConfigError("foreground.beta", beta, "a finite spectral index")
+        self.beta = float(beta)
+
+    def __call__(self, freq_mhz: FloatArray, coeffs: FloatArray) -> FloatArray:
+        """T in K, shape (n_freq,) or (n_batch, n_freq)."""
+        return self.linear_part(freq_mhz, coeffs)
+
+    def fit(self, freq_mhz: FloatArray, t_k: FloatArray,
+            sigma_k: FloatArray | None = None) -> FloatArray:
+        """Weighted linear least squares, minimising sum ((T - basis @ a) / sigma)^2.
+
+        Parameters
+        ----------
+        freq_mhz : ndarray, shape (n_freq,)
+            Frequencies in MHz.
+        t_k : ndarray, shape (n_freq,)
+            Temperatures in K.
+        sigma_k : ndarray, shape (n_freq,), optional
+            Noise standard deviation in K (None: unweighted).
+
+        Returns
+        -------
+        ndarray, shape (degree + 1,)
+        """
+        freq, t = self._check_fit_inputs(freq_mhz, t_k)
+        return weighted_lstsq(self.basis(freq), t, sigma_k)
+
+    def describe(self) -> dict[str, object]:
+        """Short description including the fixed spectral index."""
+        out = super().describe()
+        out["beta"] = self.beta
+        return out

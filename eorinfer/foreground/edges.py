@@ -26,55 +26,13 @@ import numpy as np
 
 from eorinfer._typing import FloatArray
 from eorinfer.errors import ConfigError
-from eorinfer.foreground.base import Foreground, weighted_lstsq
+from eorinfer.foreground.base import FixedIndexLinearForeground
 
 #: Degree (number of terms - 1) of the linearised physical form.
 PHYSICAL_DEGREE = 4
 
 
-class _LinearForeground(Foreground):
-    """Shared pieces of the linear EDGES forms (fixed spectral index beta)."""
-
-    is_linear = True
-
-    def __init__(self, degree: int, ref_freq_mhz: float, beta: float = -2.5) -> None:
-        super().__init__(degree, ref_freq_mhz)
-        if not np.isfinite(beta):
-            raise ConfigError("foreground.beta", beta, "a finite spectral index")
-        self.beta = float(beta)
-
-    def __call__(self, freq_mhz: FloatArray, coeffs: FloatArray) -> FloatArray:
-        """T in K, shape (n_freq,) or (n_batch, n_freq)."""
-        return self.linear_part(freq_mhz, coeffs)
-
-    def fit(self, freq_mhz: FloatArray, t_k: FloatArray,
-            sigma_k: FloatArray | None = None) -> FloatArray:
-        """Weighted linear least squares, minimising sum ((T - basis @ a) / sigma)^2.
-
-        Parameters
-        ----------
-        freq_mhz : ndarray, shape (n_freq,)
-            Frequencies in MHz.
-        t_k : ndarray, shape (n_freq,)
-            Temperatures in K.
-        sigma_k : ndarray, shape (n_freq,), optional
-            Noise standard deviation in K (None: unweighted).
-
-        Returns
-        -------
-        ndarray, shape (n_coef,)
-        """
-        freq, t = self._check_fit_inputs(freq_mhz, t_k)
-        return weighted_lstsq(self.basis(freq), t, sigma_k)
-
-    def describe(self) -> dict[str, object]:
-        """Short description including the fixed spectral index."""
-        out = super().describe()
-        out["beta"] = self.beta
-        return out
-
-
-class EdgesPolyForeground(_LinearForeground):
+class EdgesPolyForeground(FixedIndexLinearForeground):
     """EDGES "linear polynomial": T = sum_i a_i (nu/nu_0)^(beta + i) in K.
 
     Parameters
@@ -101,7 +59,7 @@ class EdgesPolyForeground(_LinearForeground):
         return np.exp(np.outer(x, self.beta + np.arange(self.n_coef)))
 
 
-class EdgesPhysicalForeground(_LinearForeground):
+class EdgesPhysicalForeground(FixedIndexLinearForeground):
     """The linearised EDGES physical form (five terms; see the module docstring).
 
     Parameters

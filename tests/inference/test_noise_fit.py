@@ -1,5 +1,6 @@
 """noise.model = "fit": the noise level as a parameter (sampled, or foreground marginalised)."""
 
+import dataclasses
 import math
 from fractions import Fraction
 
@@ -177,6 +178,8 @@ def test_samplers_recover_trough_and_noise_and_agree_with_the_given_noise_poster
     given = load_config("models/measured_example.toml", [
         "sampler.progress=false", "sampler.dynesty.nlive=200", 'noise.model="given"',
         f"noise.sigma_k={TRUTH.sigma0_k}", "priors.foreground.width=1000"])
+    given = dataclasses.replace(given, priors={k: v for k, v in given.priors.items()
+                                               if k != "sigma0_k"})
     (gm, gs), (fm, fs) = stats(fit(given, "dynesty", tmp_path / "given", plots=False)[
         "dynesty"]), stats(res["dynesty"])
     for p in ("A", "nu0", "w", "tau_flat"):
