@@ -1,9 +1,8 @@
 """Write the walkthrough notebooks with nbformat.
 
 Run ``python notebooks/make_notebooks.py`` after editing the cells below; the notebooks
-only call eorinfer. Notebooks 01-03 are written with empty outputs and read
-``EORINFER_NB_SMALL`` (default ``1``: small, fast settings, as CI runs them; ``0`` for the
-full-size analysis). Notebook 04 (:data:`STORED`) runs the full settings by default
+only call eorinfer. Every notebook runs the full settings by default; ``EORINFER_NB_SMALL=1``
+(set by CI) selects small, fast ones. Notebooks 01-03 are written with empty outputs. Notebook 04 (:data:`STORED`) runs the full settings by default
 (``EORINFER_NB_SMALL=1`` only in CI) and is committed with its outputs:
 ``python notebooks/make_notebooks.py --execute 04`` rewrites it, executes it in place in full
 and stamps it with the eorinfer version that made the outputs (the tests check the stamp).
@@ -22,7 +21,8 @@ PARAMS = '''import os
 import tempfile
 from pathlib import Path
 
-SMALL = os.environ.get("EORINFER_NB_SMALL", "1") == "1"
+# Full settings unless EORINFER_NB_SMALL=1 (CI sets it to run the notebooks quickly).
+SMALL = os.environ.get("EORINFER_NB_SMALL", "0") == "1"
 OUT = Path(os.environ.get("EORINFER_NB_OUT") or tempfile.mkdtemp(prefix="eorinfer_nb_"))
 print("small settings:", SMALL, "| outputs in", OUT)'''
 
@@ -39,20 +39,41 @@ DESIGN = [
         "         'design.theta_b_deg=30.0']\n"
         "cfg = default_config(small if SMALL else [])\n"
         "cfg.array, cfg.design.theta_b_deg, cfg.beam.element"),
-    new_markdown_cell("## Design the weights (fast deterministic optimiser)"),
+    new_markdown_cell(
+        "## Design the weights (fast deterministic optimiser)\n\n"
+        "For every channel the complex weights of the antennas are chosen so that the "
+        "station beam matches a frequency-independent target (a Gaussian of width "
+        "`design.theta_b_deg`) as closely as possible: that is what removes the beam's "
+        "chromaticity from the measured spectrum. The printout gives the number of antennas "
+        "and how many survive redundant-baseline pruning (antennas whose baselines are all "
+        "measured by others), and the worst deviation from the target outside the main lobe "
+        "in dB: the more negative, the better the beam follows the target."),
     new_code_cell(
         "from eorinfer.design.run import element_beam, run_design\n\n"
         "product = run_design(cfg)\n"
         "print(product.n_antennas, 'antennas,', int(product.kept.sum()), 'kept after pruning')\n"
         "print('worst deviation outside the main lobe (dB):', product.max_dev_db.max())"),
-    new_markdown_cell("## eta_max and the relative noise Delta_rel for 10 days"),
+    new_markdown_cell(
+        "## eta_max and the relative noise Delta_rel for 10 days\n\n"
+        "Shaping the beam costs sensitivity: the weighted sum amplifies the receiver noise by "
+        "the factor eta_max(nu) >= 1. The radiometer equation then gives the relative noise "
+        "of the spectrum, Delta_rel = eta_max / sqrt(dnu tau) (channel width dnu, "
+        "integration time tau). The paper's numbers (eta_max ~ 2.5, 1 MHz, 10 days) give "
+        "Delta_rel ~ 2.7e-6, i.e. a few mK on a sky of a few thousand K; compare the table "
+        "with that."),
     new_code_cell(
         "from eorinfer.design.noise import delta_rel\n\n"
         "d_rel = delta_rel(product.eta_max, cfg.freqs.step_mhz * 1e6,\n"
         "                  cfg.observation.integration_days * 86400)\n"
         "for f, e, d in zip(product.freq_mhz, product.eta_max, d_rel):\n"
         "    print(f'{f:6.1f} MHz  eta_max = {e:.3f}  Delta_rel = {d:.2e}')"),
-    new_markdown_cell("## Figures: weights, beam profiles, eta_max, pruned layout"),
+    new_markdown_cell(
+        "## Figures: weights, beam profiles, eta_max, pruned layout\n\n"
+        "What to look at: (1) the weight maps change smoothly from channel to channel (a "
+        "jumpy solution would not be buildable); (2) the E- and H-plane profiles of the "
+        "station beam lie on top of each other at every frequency, unlike those of the bare "
+        "element; (3) eta_max is largest where the element is furthest from the target; "
+        "(4) the layout shows which antennas pruning keeps."),
     new_code_cell(
         "from eorinfer.report import design_plots\n\n"
         "design_plots.plot_weight_maps(product)"),
@@ -60,7 +81,15 @@ DESIGN = [
                   "theta_b_deg=cfg.design.theta_b_deg)"),
     new_code_cell("design_plots.plot_eta_max(product)"),
     new_code_cell("design_plots.plot_layout(product)"),
-    new_markdown_cell("## Chromaticity: the element alone against the array, same sky"),
+    new_markdown_cell(
+        "## Chromaticity: the element alone against the array, same sky\n\n"
+        "The test that matters for a global-signal experiment: simulate the 24 h drift-scan "
+        "spectrum of the same sky through the single element and through the designed "
+        "array, fit each with a smooth log-polynomial foreground and look at what is left. "
+        "A chromatic beam imprints spectral structure that no smooth foreground can absorb; "
+        "the array's residual should be far smaller than the element's, ideally below the "
+        "noise (compare with Delta_rel x T above). The numbers are the residual rms per "
+        "degree of the fit, in K."),
     new_code_cell(
         "import dataclasses\n\n"
         "from eorinfer.design.products import write_design\n"
@@ -97,7 +126,12 @@ INFERENCE = [
         "problem = build_problem(cfg, data)\n"
         "print('sampled parameters:', problem.priors.free_names)\n"
         "print('noise sigma (mK):', (data.sigma_k * 1e3).round(2))"),
-    new_markdown_cell("## Fit with emcee and dynesty"),
+    new_markdown_cell(
+        "## Fit with emcee and dynesty\n\n"
+        "emcee (an ensemble MCMC) and dynesty (nested sampling, which also gives the "
+        "evidence ln Z) run on the same likelihood and the same priors. Two samplers that "
+        "agree are the first check that a posterior is right; `comparison.csv` quantifies "
+        "the agreement (difference of means in pooled sd, ratio of sd, KS distance)."),
     new_code_cell(
         "from eorinfer.inference import fit\n\n"
         "results = fit(cfg, sampler='both', outdir=OUT / 'fit', data=data)\n"
@@ -107,8 +141,18 @@ INFERENCE = [
         "for row in summarise(list(results.values()), data.truth):\n"
         "    print(row)"),
     new_code_cell("print((OUT / 'fit' / 'comparison.csv').read_text())"),
+    new_markdown_cell(
+        "**The recovered signal.** The dashed line is the injected 21 cm signal; the bands "
+        "are the 95 % posterior of the 21 cm model and of T_obs - T_fg (the data minus the "
+        "posterior foreground, which carries the noise). The lower panel is the data "
+        "residual in units of sigma: it should scatter around 0 within +-2 with no "
+        "structure."),
     new_code_cell("from IPython.display import Image\n\n"
                   "Image(filename=OUT / 'fit' / 'recovery.png')"),
+    new_markdown_cell(
+        "**The corner plot** shows every pair of 21 cm parameters with the injected values "
+        "in red. A parameter the data do not constrain fills its prior; a banana-shaped "
+        "panel is a degeneracy (two parameters trading off to give the same spectrum)."),
     new_code_cell("Image(filename=OUT / 'fit' / 'corner_dynesty.png')"),
 ]
 
@@ -132,6 +176,13 @@ COMPARE = [
         "from eorinfer.pipeline.compare import compare_from_config\n\n"
         "out = compare_from_config(cfg, OUT / 'compare', progress=False)\n"
         "print(open(out['files']['md']).read())"),
+    new_markdown_cell(
+        "**Reading the table.** ln B > 0 favours the row's model over the reference (the "
+        "first row); on Jeffreys' scale |ln B| < 1 is inconclusive and > 5 strong. The "
+        "'scatter' column is the standard deviation of ln Z over seeds, the honest error of "
+        "a nested-sampling evidence; dynesty's own error estimate is next to it. BIC and AIC "
+        "penalise the number of parameters k instead of integrating over the prior: lower is "
+        "better. When evidence and BIC disagree, the prior widths are doing the work."),
     new_code_cell(
         "best = max(out['rows'], key=lambda r: r['logz_mean'])\n"
         "print('highest evidence:', best['model'])"),
