@@ -8,7 +8,9 @@ dynesty or both, and writes the results, summary, comparison and plots into ``--
 from __future__ import annotations
 
 import argparse
+import json
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -61,6 +63,9 @@ def run(args: argparse.Namespace) -> int:
             "params": list(res.param_names), "mean": res.mean(), "sd": res.std(),
             "logz": res.logz, "logzerr": res.logzerr,
             **{k: res.meta.get(k) for k in ("wall_s", "n_calls", "converged", "acceptance")}}
+    res_path = Path(outdir) / "residuals.json"
+    if res_path.is_file():  # measured data: the residual check of each sampler
+        payload["residuals"] = json.loads(res_path.read_text(encoding="utf-8"))
     if args.json:
         print_json(payload)
     else:
@@ -68,5 +73,8 @@ def run(args: argparse.Namespace) -> int:
             log(f"{name}: wall {entry['wall_s']:.1f} s, {entry['n_calls']} likelihood calls"
                 + (f", ln Z = {entry['logz']:.2f} +- {entry['logzerr']:.2f}"
                    if np.isfinite(entry["logz"]) else ""))
+        for name, r in payload.get("residuals", {}).items():
+            log(f"{name} residuals: rms {r['rms_mk']:.3g} mK, chi^2/dof = {r['chi2']:.1f}/"
+                f"{r['dof']} = {r['chi2_dof']:.2f}: {r['verdict']}")
         log(f"results in {outdir}")
     return 0

@@ -62,7 +62,8 @@ def posterior_predictive(problem: Any, result: Any, n: int = 200,
     dict
         ``model_k`` (n, n_freq), ``predictive_k`` (n, n_freq), ``residual_k`` (n_freq,),
         ``sigma_k`` (n_freq,: median noise), ``rms_k``, ``chi2``, ``dof``, ``chi2_dof``,
-        ``k`` (free parameters), ``signal_mk`` (n, n_freq).
+        ``k`` (free parameters), ``signal_mk`` (n, n_freq), ``verdict`` (see
+        :func:`chi2_verdict`).
     """
     from eorinfer.inference.fit import posterior_signal_draws
 
@@ -79,7 +80,21 @@ def posterior_predictive(problem: Any, result: Any, n: int = 200,
     k = int(problem.priors.ndim + (len(problem.fg_priors) if problem.marginalised else 0))
     chi2 = float(np.sum((resid / s_med) ** 2))
     dof = int(t.size - k)
-    return {"model_k": model, "predictive_k": pred, "residual_k": resid, "sigma_k": s_med,
+    out = {"model_k": model, "predictive_k": pred, "residual_k": resid, "sigma_k": s_med,
             "rms_k": float(np.sqrt(np.mean(resid**2))), "chi2": chi2, "dof": dof,
             "chi2_dof": chi2 / dof if dof > 0 else float("nan"), "k": k,
             "signal_mk": np.asarray(d["model_mk"])}
+    out["verdict"] = chi2_verdict(chi2, dof)
+    return out
+
+
+def chi2_verdict(chi2: float, dof: int) -> str:
+    """'consistent' when chi^2 is within 3 sd (sqrt(2 dof)) of dof, else a plain warning."""
+    if dof <= 0:
+        return "no degrees of freedom left"
+    z = (chi2 - dof) / np.sqrt(2.0 * dof)
+    if abs(z) <= 3.0:
+        return "consistent with the noise"
+    side = "above" if z > 0 else "below"
+    return (f"NOT consistent: chi^2 is {abs(z):.1f} sd {side} dof (the model or the noise "
+            "model does not describe the data)")

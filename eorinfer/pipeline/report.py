@@ -254,9 +254,9 @@ def _measured_blocks(fit_dir: Path, cfg: Any, inj: dict[str, Any], figs: _Figure
     if res_p.is_file():
         body = json.loads(res_p.read_text(encoding="utf-8"))
         blocks.append(Table(("sampler", "residual rms [mK]", "chi^2", "dof", "chi^2/dof",
-                             "free parameters"),
-                            tuple((n, e["rms_mk"], e["chi2"], e["dof"], e["chi2_dof"], e["k"])
-                                  for n, e in body.items()),
+                             "free parameters", "verdict"),
+                            tuple((n, e["rms_mk"], e["chi2"], e["dof"], e["chi2_dof"], e["k"],
+                                   e.get("verdict", "")) for n, e in body.items()),
                             caption="residual T_obs - median posterior model; chi^2 with the "
                                     "median posterior noise; chi^2/dof far from 1 means the "
                                     "model (or the noise) does not describe the data",

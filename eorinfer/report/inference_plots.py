@@ -167,7 +167,7 @@ def write_measured_outputs(results: Mapping[str, Any], problem: Any,
         paths.append(plot_predictive(problem.data.freq_mhz, pp, out / f"predictive_{name}.png",
                                      problem.data.meta.get("flagged_mhz"), name))
         body[name] = {"rms_mk": pp["rms_k"] * 1e3, "chi2": pp["chi2"], "dof": pp["dof"],
-                      "chi2_dof": pp["chi2_dof"], "k": pp["k"],
+                      "chi2_dof": pp["chi2_dof"], "k": pp["k"], "verdict": pp["verdict"],
                       "n_channels": int(np.size(problem.data.t_k)),
                       "n_flagged": int(problem.data.meta.get("n_flagged", 0))}
     paths.append(atomic_write_text(out / "residuals.json", json.dumps(body, indent=1) + "\n"))

@@ -24,6 +24,7 @@ def test_fit_on_the_example_writes_measured_outputs(tmp_path, capsys):
     res = json.loads((out / "residuals.json").read_text())["dynesty"]
     assert res["dof"] == 112 - 7 and res["k"] == 7  # A, sigma0 and 5 foreground coefficients
     assert 0.5 < res["chi2_dof"] < 2.0
+    assert payload["residuals"]["dynesty"]["verdict"] == "consistent with the noise"
     assert (out / "predictive_dynesty.png").is_file()
     from eorinfer.inference.data import read_spectrum_data
 
@@ -61,3 +62,11 @@ def test_run_on_the_example_is_data_fit_report(tmp_path):
     md = (out / "report.md").read_text()
     assert "no true values" in md and "chi^2/dof" in md and "predictive_dynesty" in md
     assert "NOT DRAWN" not in md
+
+
+def test_chi2_verdict_says_a_poor_fit_plainly():
+    from eorinfer.inference.residuals import chi2_verdict
+
+    assert chi2_verdict(103.0, 102) == "consistent with the noise"
+    assert chi2_verdict(300.0, 102).startswith("NOT consistent: chi^2 is 13.9 sd above")
+    assert chi2_verdict(40.0, 102).startswith("NOT consistent")
