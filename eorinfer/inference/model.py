@@ -99,6 +99,9 @@ class ForegroundBasis:
         else:
             y, sd = t, s
         a = self.matrix / sd[:, None]
+        if a.shape[1] > a.shape[0]:  # more coefficients than channels: minimum-norm solution
+            cov = np.linalg.pinv(a.T @ a)
+            return cov @ (a.T @ (y / sd)), cov
         # QR of the column-equilibrated matrix, not the normal equations: the EDGES bases
         # are nearly collinear over a narrow band (condition numbers ~1e8)
         scale = np.linalg.norm(a, axis=0)
