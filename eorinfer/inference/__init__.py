@@ -24,3 +24,14 @@ __all__ = [
     "Uniform", "ZeroLikelihood", "build_problem", "fit", "linear_gaussian_posterior",
     "mock_data", "posterior_signal_draws", "read_spectrum_data",
 ]
+
+# measured spectra and the fitted noise level (docs/measured.md)
+from eorinfer.inference.measured import load_measured  # noqa: E402
+from eorinfer.inference.noisefit import (  # noqa: E402
+    FittedNoiseLikelihood,
+    NoiseMarginalLikelihood,
+)
+from eorinfer.inference.textspec import read_text_spectrum  # noqa: E402
+
+__all__ += ["FittedNoiseLikelihood", "NoiseMarginalLikelihood", "load_measured",
+            "read_text_spectrum"]
