@@ -1,6 +1,10 @@
 """Measured-data likelihood: 120 channels, 5-term linear foreground marginalised, flattened
 Gaussian, fitted noise (targets: one call <= 20 us; a dynesty fit <= 60 s on 2 cores).
 
+The spectrum is the bundled synthetic sky (non-linear EDGES physical foreground, 500 mK
+flattened-Gaussian trough, 25 mK noise / sqrt(weight)) on all 120 channels, fitted with the
+five-term linearised EDGES physical form.
+
 Prints the median time per call of eorinfer's NoiseMarginalLikelihood (one vector), beside a
 plain numpy baseline of the same quantity in the same process: the public signal call, the
 foreground precision B^T N B + C^-1 formed and solved for each call (numpy.linalg.slogdet and
@@ -21,6 +25,7 @@ import time
 import bench_likelihood  # noqa: E402  (the same median timer; run from benchmarks/ or the root)
 import numpy as np
 
+from eorinfer.foreground.edges import physical_closed_form
 from eorinfer.inference.model import ForegroundBasis, SkyModel
 from eorinfer.inference.noisefit import NoiseMarginalLikelihood
 from eorinfer.inference.priors import LogUniform, Normal, PriorSet, Uniform
@@ -38,13 +43,15 @@ def main():
     ap.add_argument("--no-fit", action="store_true", help="skip the dynesty fit")
     args = ap.parse_args()
     bench_likelihood.TIMER = time.perf_counter if args.wall else time.process_time
-    cols = synthetic_spectrum()
-    keep = cols["weight"] > 0
-    # 120 channels: the bundled file without its flags (every channel kept, weight 1 there)
+    truth = SyntheticTruth()
+    cols = synthetic_spectrum(truth)
+    # 120 channels: the bundled file's sky with every channel kept (weight 1 where it flags)
     freq = cols["freq_mhz"]
-    t = np.where(keep, cols["t_k"], np.interp(freq, freq[keep], cols["t_k"][keep]))
-    w = np.where(keep, cols["weight"], 1.0)
-    fb = ForegroundBasis(freq, "edges_poly", 4, 75.0, -2.5)
+    w = np.where(cols["weight"] > 0, cols["weight"], 1.0)
+    noise = np.random.default_rng(truth.seed).standard_normal(freq.size) * truth.sigma0_k
+    t = (physical_closed_form(freq, truth.foreground_b) + cols["t21_k"]
+         + noise / np.sqrt(w))
+    fb = ForegroundBasis(freq, "edges_physical", 4, 75.0, -2.5)
     sig = FlattenedGaussianModel()
     sky = SkyModel(freq, fb, sig)
     coef, cov = fb.least_squares(t, 0.025 / np.sqrt(w))
@@ -66,7 +73,6 @@ def main():
         return (lnorm - 0.5 * freq.size * LN2PI + 0.5 * np.sum(np.log(ninv))
                 - 0.5 * logdet + 0.5 * basis.shape[1] * LN2PI - 0.5 * quad)
 
-    truth = SyntheticTruth()
     theta = np.array([*[truth.signal[n] for n in sig.param_names], truth.sigma0_k])
     rng = np.random.default_rng(3)
     diffs = []
@@ -76,13 +82,15 @@ def main():
     n = 4000
     t_fast = median_us(lambda: like(theta), n, args.repeat)
     t_base = median_us(lambda: baseline(theta), n // 4, args.repeat)
-    print(f"channels {freq.size}, foreground edges_poly (5 terms, marginalised), flattened "
+    print(f"channels {freq.size}, foreground edges_physical (5 terms, marginalised), flattened "
           f"Gaussian, fitted sigma0 ({'wall' if args.wall else 'process CPU'} time, median of "
           f"{args.repeat})")
     print(f"  eorinfer NoiseMarginalLikelihood, one vector: {t_fast:8.1f} us")
     print(f"  baseline (plain numpy, solve per call):       {t_base:8.1f} us   ratio "
           f"{t_base / t_fast:.1f}x")
-    print(f"  max |ln Z eorinfer - baseline| over 50 vectors: {max(diffs):.2e}")
+    print(f"  max |ln Z eorinfer - baseline| over 50 vectors: {max(diffs):.2e} (the baseline's "
+          "r^T N r - b^T P^-1 b cancels two ~1e12 numbers; eorinfer's form matches exact "
+          "rational arithmetic to 1e-6, tests/inference/test_noise_fit.py)")
     if args.no_fit:
         return
     from eorinfer.samplers.dynesty import DynestySampler
