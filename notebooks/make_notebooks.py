@@ -21,10 +21,12 @@ PARAMS = '''import os
 import tempfile
 from pathlib import Path
 
+import eorinfer
+
 # Full settings unless EORINFER_NB_SMALL=1 (CI sets it to run the notebooks quickly).
 SMALL = os.environ.get("EORINFER_NB_SMALL", "0") == "1"
 OUT = Path(os.environ.get("EORINFER_NB_OUT") or tempfile.mkdtemp(prefix="eorinfer_nb_"))
-print("small settings:", SMALL, "| outputs in", OUT)'''
+print(f"eorinfer {eorinfer.__version__} | small settings: {SMALL} | outputs in {OUT}")'''
 
 DESIGN = [
     new_markdown_cell(
