@@ -2,10 +2,10 @@
 
 Run ``python notebooks/make_notebooks.py`` after editing the cells below; the notebooks
 only call eorinfer. Every notebook runs the full settings by default; ``EORINFER_NB_SMALL=1``
-(set by CI) selects small, fast ones. Notebooks 01-03 are written with empty outputs. Notebook 04 (:data:`STORED`) runs the full settings by default
-(``EORINFER_NB_SMALL=1`` only in CI) and is committed with its outputs:
-``python notebooks/make_notebooks.py --execute 04`` rewrites it, executes it in place in full
-and stamps it with the eorinfer version that made the outputs (the tests check the stamp).
+(set by CI) selects small, fast ones. The notebooks of :data:`STORED` are committed with the
+outputs of one full run: ``python notebooks/make_notebooks.py --execute [NN ...]`` rewrites
+them, executes them in place and stamps them with the eorinfer version that made the outputs
+(the tests check the stamp); the others are committed with empty outputs.
 """
 
 from __future__ import annotations
@@ -77,21 +77,32 @@ DESIGN = [
         "element; (3) eta_max is largest where the element is furthest from the target; "
         "(4) the layout shows which antennas pruning keeps."),
     new_code_cell(
+        "from IPython.display import Image\n\n"
         "from eorinfer.report import design_plots\n\n"
-        "design_plots.plot_weight_maps(product)"),
-    new_code_cell("design_plots.plot_beam_profiles(product, element_beam(cfg), "
-                  "theta_b_deg=cfg.design.theta_b_deg)"),
-    new_code_cell("design_plots.plot_eta_max(product)"),
-    new_code_cell("design_plots.plot_layout(product)"),
+        "design_plots.plot_weight_maps(product).savefig(OUT / 'weights.png', dpi=90)\n"
+        "Image(filename=OUT / 'weights.png')"),
+    new_code_cell(
+        "design_plots.plot_beam_profiles(product, element_beam(cfg),\n"
+        "                                theta_b_deg=cfg.design.theta_b_deg).savefig(\n"
+        "    OUT / 'profiles.png', dpi=90)\n"
+        "Image(filename=OUT / 'profiles.png')"),
+    new_code_cell("design_plots.plot_eta_max(product).savefig(OUT / 'eta_max.png', dpi=90)\n"
+                  "Image(filename=OUT / 'eta_max.png')"),
+    new_code_cell("design_plots.plot_layout(product).savefig(OUT / 'layout.png', dpi=90)\n"
+                  "Image(filename=OUT / 'layout.png')"),
     new_markdown_cell(
         "## Chromaticity: the element alone against the array, same sky\n\n"
         "The test that matters for a global-signal experiment: simulate the 24 h drift-scan "
         "spectrum of the same sky through the single element and through the designed "
         "array, fit each with a smooth log-polynomial foreground and look at what is left. "
-        "A chromatic beam imprints spectral structure that no smooth foreground can absorb; "
-        "the array's residual should be far smaller than the element's, ideally below the "
-        "noise (compare with Delta_rel x T above). The numbers are the residual rms per "
-        "degree of the fit, in K."),
+        "A chromatic beam imprints spectral structure that no smooth foreground can absorb. "
+        "The numbers are the residual rms in K for a degree-3 and a degree-7 fit. Compare "
+        "the array with the element at the degree the inference uses (7): that residual "
+        "should be smaller for the array, and ideally below the noise, Delta_rel x T (a few "
+        "mK here). At degree 3 both residuals are dominated by the curvature of the sky "
+        "spectrum itself, which a cubic in (ln nu, ln T) cannot follow, so that column does "
+        "not measure the beam. The paper's 13 x 13 design (`models/paper_example.toml`) "
+        "shows a much larger gain than this small default array."),
     new_code_cell(
         "import dataclasses\n\n"
         "from eorinfer.design.products import write_design\n"
@@ -142,6 +153,14 @@ INFERENCE = [
         "from eorinfer.results.diagnostics import summarise\n\n"
         "for row in summarise(list(results.values()), data.truth):\n"
         "    print(row)"),
+    new_markdown_cell(
+        "**What to check before reading the numbers.** For emcee, `r_hat` must be close to "
+        "1 (below ~1.01) and the bulk/tail ESS in the hundreds; `tau` is the "
+        "autocorrelation time in steps, and the chain should be many tau long. With the "
+        "default 1500 steps the stored run has r_hat = 1.1-1.3: emcee has **not** "
+        "converged, so its means and sd are provisional (run longer with "
+        "`sampler.emcee.steps`). dynesty has no r_hat; its check is the agreement with "
+        "emcee below and the stability of ln Z over seeds (notebook 03)."),
     new_code_cell("print((OUT / 'fit' / 'comparison.csv').read_text())"),
     new_markdown_cell(
         "**The recovered signal.** The dashed line is the injected 21 cm signal; the bands "
@@ -392,7 +411,7 @@ MEASURED = [
 ]
 
 #: Notebooks committed with their outputs (executed in full, version-stamped).
-STORED = ("04_measured_data.ipynb",)
+STORED = ("01_array_design.ipynb", "02_inference.ipynb", "04_measured_data.ipynb")
 
 
 def execute_stored(name: str) -> Path:

@@ -1,5 +1,5 @@
-"""The notebooks run headlessly (small settings); 01-03 are stripped in git, 04 carries its
-outputs from a full run, stamped with the eorinfer version that made them."""
+"""The notebooks run headlessly (small settings); those of STORED carry the outputs of a full
+run, stamped with the eorinfer version that made them, the others are stripped in git."""
 
 from __future__ import annotations
 
@@ -13,7 +13,8 @@ nbclient = pytest.importorskip("nbclient")
 NB_DIR = Path(__file__).resolve().parents[2] / "notebooks"
 NOTEBOOKS = ("01_array_design.ipynb", "02_inference.ipynb", "03_model_comparison.ipynb",
              "04_measured_data.ipynb")
-STORED = ("04_measured_data.ipynb",)
+#: committed with the outputs of a full run, and the figures each must show
+STORED = {"01_array_design.ipynb": 5, "02_inference.ipynb": 2, "04_measured_data.ipynb": 4}
 
 
 @pytest.mark.parametrize("name", NOTEBOOKS)
@@ -43,7 +44,7 @@ def test_notebook_executes(name, tmp_path, monkeypatch):
     assert not errors
 
 
-@pytest.mark.parametrize("name", STORED)
+@pytest.mark.parametrize("name", sorted(STORED))
 def test_stored_outputs_come_from_the_current_version_and_the_full_settings(name):
     import eorinfer
 
@@ -59,4 +60,4 @@ def test_stored_outputs_come_from_the_current_version_and_the_full_settings(name
     assert not errors
     images = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs
               if "image/png" in o.get("data", {})]
-    assert len(images) >= 4  # spectrum, corner, predictive band, recovery
+    assert len(images) >= STORED[name]
