@@ -19,6 +19,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="start over in a folder that holds a run of another configuration")
     parser.add_argument("--quiet", action="store_true", help="no progress output")
     add_verbose_argument(parser)
+    parser.add_argument("--data", metavar="FILE", default=None,
+                        help="run on this measured spectrum (overrides data.file): no design, "
+                             "simulation or injection; data -> fit -> report")
     parser.set_defaults(func=run)
 
 
@@ -28,6 +31,10 @@ def run(args: argparse.Namespace) -> int:
     from eorinfer.pipeline.run import run_pipeline
 
     cfg = load_run_config(args.config, list(args.overrides))
+    if args.data:
+        import dataclasses
+
+        cfg = dataclasses.replace(cfg, data=dataclasses.replace(cfg.data, file=args.data))
     result = run_pipeline(cfg, args.out, force=args.force, progress=not args.quiet,
                           verbose=args.verbose and not args.quiet,
                           log=None if not args.quiet else (lambda m: None))
