@@ -207,6 +207,18 @@ COMPARE = [
     new_code_cell(
         "best = max(out['rows'], key=lambda r: r['logz_mean'])\n"
         "print('highest evidence:', best['model'])"),
+    new_markdown_cell(
+        "**What the stored full run says.** On this default analysis the injected tanh "
+        "signal is *not* detected: ln B(none vs tanh) is about 0 at degree 7 (inconclusive) "
+        "and BIC even prefers no signal. This is not a sampler failure: with ARES's default "
+        "tanh parameters the trough (about -109 mK at 67 MHz) is smooth enough for the "
+        "degree-7 log-polynomial to absorb almost all of it (`models/paper_example.toml` "
+        "explains this and uses a sharper heating step; the run report's 'Detectability' "
+        "line measures what is left). The degree scan has its highest evidence at degree 5: "
+        "fewer foreground terms absorb less of the trough. Degree 3 cannot fit the sky and is "
+        "rejected; degree 8 is penalised for its extra parameter. Before reading a Bayes "
+        "factor as a statement about the sky, check how much of the signal the foreground "
+        "model can absorb."),
 ]
 
 
@@ -411,7 +423,8 @@ MEASURED = [
 ]
 
 #: Notebooks committed with their outputs (executed in full, version-stamped).
-STORED = ("01_array_design.ipynb", "02_inference.ipynb", "04_measured_data.ipynb")
+STORED = ("01_array_design.ipynb", "02_inference.ipynb", "03_model_comparison.ipynb",
+          "04_measured_data.ipynb")
 
 
 def execute_stored(name: str) -> Path:
