@@ -55,15 +55,28 @@ def run(args: argparse.Namespace) -> int:
                   progress=cfg.sampler.progress and not args.json)
     if not is_master():
         return 0
-    payload = {"outdir": str(outdir), "wall_s": time.perf_counter() - t0, "samplers": {}}
+    import json
+    from pathlib import Path
+
+    vpath = Path(outdir) / "verdicts.json"
+    ver = json.loads(vpath.read_text(encoding="utf-8")) if vpath.is_file() else {}
+    payload = {"outdir": str(outdir), "wall_s": time.perf_counter() - t0, "samplers": {},
+               "converged": bool(ver.get("converged", False)),
+               "agreement": ver.get("agreement"), "referee": ver.get("referee"),
+               "remedy": ver.get("remedy")}
     for name, res in results.items():
+        entry = ver.get("samplers", {}).get(name, {})
         payload["samplers"][name] = {
             "params": list(res.param_names), "mean": res.mean(), "sd": res.std(),
             "logz": res.logz, "logzerr": res.logzerr,
-            **{k: res.meta.get(k) for k in ("wall_s", "n_calls", "converged", "acceptance")}}
+            **{k: res.meta.get(k) for k in ("wall_s", "n_calls", "acceptance")},
+            "converged": bool(entry.get("converged", False)),
+            "convergence": entry.get("convergence")}
     if args.json:
         print_json(payload)
     else:
+        for line in ver.get("lines", []):
+            log(line)
         for name, entry in payload["samplers"].items():
             log(f"{name}: wall {entry['wall_s']:.1f} s, {entry['n_calls']} likelihood calls"
                 + (f", ln Z = {entry['logz']:.2f} +- {entry['logzerr']:.2f}"

@@ -74,8 +74,21 @@ class PriorSpec:
 class EmceeConfig:
     """emcee settings."""
 
-    walkers: int = setting(32, doc="number of walkers", ge=2)
-    steps: int = setting(3000, doc="steps per walker (target length)", ge=1)
+    walkers: int = setting(32, doc="walkers per ensemble", ge=2)
+    steps: int = setting(3000, doc="maximum steps per walker (the exact length with "
+                         "until_converged = false)", ge=1)
+    ensembles: int = setting(4, doc="independent ensembles started over-dispersed (>= 2 for a "
+                             "between-ensemble R-hat)", ge=1)
+    until_converged: bool = setting(True, doc="run in chunks until the convergence verdict "
+                                    "holds (R-hat < 1.01, bulk/tail ESS >= 400, tau stable to "
+                                    "2 %, length > 50 tau_max), or steps / max_wall_s")
+    check_every: int = setting(500, doc="steps between convergence checks", ge=10)
+    max_wall_s: float | None = setting(None, doc="stop after this wall time (unset: no "
+                                       "limit)", unit="s", gt=0)
+    start: Literal["prior", "optimum"] = setting(
+        "prior", doc="'prior': every walker a prior draw (over-dispersed); 'optimum': a small "
+        "ball at the maximum a posteriori (faster burn-in, R-hat less meaningful)")
+    ess_min: float = setting(400.0, doc="bulk and tail ESS required for 'converged'", gt=0)
     burn: int | None = setting(None, doc="burn-in steps (unset: from the autocorrelation time)",
                                ge=0)
     thin: int | None = setting(None, doc="thinning (unset: from the autocorrelation time)", ge=1)
@@ -107,5 +120,14 @@ class SamplerConfig:
     pool: int = setting(1, doc="worker processes (1 = serial)", ge=1)
     progress: bool = setting(True)
     checkpoint_every_s: float = setting(60.0, doc="checkpoint interval", unit="s", gt=0)
+    referee: bool = setting(False, doc="also run the independent referee (defensive-mixture "
+                            "importance sampling with Pareto-smoothed weights, "
+                            "eorinfer.samplers.referee) and compare every sampler with it")
+    referee_draws: int = setting(40000, doc="proposal draws (likelihood calls) of the referee",
+                                 ge=100)
+    remedy: Literal["none", "rerun"] = setting(
+        "none", doc="when emcee and dynesty disagree: 'rerun' reruns the sampler with the worse "
+        "diagnostics once, stronger (dynesty: twice the live points and rslice; emcee: twice "
+        "the steps and DE moves), and recomputes the verdicts")
     emcee: EmceeConfig = setting(default_factory=EmceeConfig)
     dynesty: DynestyConfig = setting(default_factory=DynestyConfig)

@@ -8,7 +8,12 @@ Output folder (default ``chains/<name>/fit/``):
 - ``emcee.nc`` / ``dynesty.nc``: the results (arviz InferenceData, :mod:`eorinfer.results.io`);
 - ``emcee.h5`` / ``dynesty.pkl``: checkpoints (resume);
 - ``summary.csv``, ``comparison.csv`` / ``sampler_runs.csv`` / ``comparison.json`` (when both
-  samplers ran), ``corner_<sampler>.png``, ``recovery.png``.
+  samplers ran), ``corner_<sampler>.png``, ``recovery.png``;
+- ``verdicts.json``: every run's convergence verdict, the emcee-dynesty agreement verdict and,
+  with ``sampler.referee``, the referee's figures (``referee.nc``) and each sampler's agreement
+  with it (:func:`verdicts`);
+- with ``sampler.remedy = "rerun"`` and a failed agreement, the sampler with the worse
+  diagnostics is rerun once, stronger, and its first run kept as ``<sampler>_first.nc``.
 
 A finished run (its ``<sampler>.nc`` exists) is never overwritten unless ``force``; with
 ``resume`` it is read back, and an interrupted one continues from its checkpoint. Resuming
@@ -48,7 +53,9 @@ def make_sampler(name: str, cfg: Any) -> Any:
         e = sc.emcee
         return EmceeSampler(walkers=e.walkers, steps=e.steps, burn=e.burn, thin=e.thin,
                             checkpoint_every=sc.checkpoint_every_s, moves=e.moves,
-                            log_space=e.log_space)
+                            log_space=e.log_space, ensembles=e.ensembles,
+                            until_converged=e.until_converged, check_every=e.check_every,
+                            max_wall_s=e.max_wall_s, start=e.start, ess_min=e.ess_min)
     if name == "dynesty":
         from eorinfer.samplers.dynesty import DynestySampler
 
@@ -214,12 +221,135 @@ def _fit(cfg: Any, names: tuple[str, ...], out: Path, resume: bool, force: bool,
         res = _with_meta(res, problem)
         write_result(res, target)
         results[name] = res
-    write_tables(results, obs, out)
+    comp = write_tables(results, obs, out)
+    remedy = None
+    if comp and comp["agreement"]["verdict"] == "fail" and cfg.sampler.remedy == "rerun":
+        remedy = _rerun_worse(cfg, results, comp["agreement"], problem, out, chash, pool,
+                              progress)
+        comp = write_tables(results, obs, out)
+    referee = None
+    if cfg.sampler.referee:
+        referee = _referee(cfg, problem, out, chash, resume)
+    write_verdicts(results, comp.get("agreement") if comp else None, referee, out, remedy)
     if plots:
         from eorinfer.report.inference_plots import write_fit_plots
 
         write_fit_plots(results, problem, out)
     return results
+
+
+def _rerun_worse(cfg: Any, results: dict[str, Result], agree: dict[str, Any],
+                 problem: Problem, out: Path, chash: str, pool: Any,
+                 progress: bool) -> dict[str, Any]:
+    """The documented remedy: rerun the sampler with the worse diagnostics once, stronger."""
+    import dataclasses
+
+    from eorinfer.results.io import write_result
+
+    worse = "dynesty" if agree.get("better") == "emcee" else "emcee"
+    sc = cfg.sampler
+    if worse == "dynesty":
+        d = dataclasses.replace(sc.dynesty, nlive=2 * sc.dynesty.nlive, sample="rslice")
+        new_cfg = dataclasses.replace(cfg, sampler=dataclasses.replace(sc, dynesty=d))
+        change = f"nlive {sc.dynesty.nlive} -> {d.nlive}, sample {sc.dynesty.sample} -> rslice"
+    else:
+        e = dataclasses.replace(sc.emcee, steps=2 * sc.emcee.steps, moves="de")
+        new_cfg = dataclasses.replace(cfg, sampler=dataclasses.replace(sc, emcee=e))
+        change = f"steps {sc.emcee.steps} -> {e.steps}, moves {sc.emcee.moves} -> de"
+    write_result(results[worse], out / f"{worse}_first.nc")
+    (out / CHECKPOINTS[worse]).unlink(missing_ok=True)
+    seed = int(cfg.sampler.seed) + SAMPLERS.index(worse) + 100
+    res = make_sampler(worse, new_cfg).run(problem.likelihood, problem.priors, seed=seed,
+                                           outdir=out, pool=pool, progress=progress,
+                                           config_hash=chash)
+    res = _with_meta(res, problem)
+    meta = dict(res.meta)
+    meta["remedy"] = change
+    res = dataclasses.replace(res, meta=meta)
+    write_result(res, out / f"{worse}.nc")
+    results[worse] = res
+    return {"rerun": worse, "change": change, "first_run": f"{worse}_first.nc",
+            "first_agreement": agree["verdict"]}
+
+
+def _referee(cfg: Any, problem: Problem, out: Path, chash: str, resume: bool) -> Result:
+    """Run (or, when resuming, read) the independent referee and write ``referee.nc``."""
+    from eorinfer.results.io import read_result, write_result
+    from eorinfer.samplers.referee import ImportanceReferee
+
+    target = out / "referee.nc"
+    if resume and target.is_file():
+        return read_result(target)
+    ref = ImportanceReferee(n_draws=cfg.sampler.referee_draws).run(
+        problem.likelihood, problem.priors, seed=int(cfg.sampler.seed) + 7, config_hash=chash)
+    ref = _with_meta(ref, problem)
+    write_result(ref, target)
+    return ref
+
+
+def verdicts(results: dict[str, Result], agree: dict[str, Any] | None,
+             referee: Result | None = None, remedy: dict[str, Any] | None = None
+             ) -> dict[str, Any]:
+    """Every verdict of a fit in one JSON-ready dict.
+
+    Returns
+    -------
+    dict
+        ``samplers``: name -> ``{"converged", "convergence"}``; ``converged`` (all runs);
+        ``agreement`` (None for one sampler); ``referee`` (None unless run): its ln Z,
+        Pareto k, moments, and per sampler the agreement with it, tail masses beyond its 5 %
+        / 95 % quantiles and ln Z; ``remedy`` (what was rerun, if anything); ``lines``: the
+        plain-text verdict lines (report, console).
+    """
+    from eorinfer.results import agreement as agreement_mod
+    from eorinfer.results.convergence import one_line, verdict_of
+    from eorinfer.samplers.referee import tail_masses
+
+    out: dict[str, Any] = {"samplers": {}, "agreement": agree, "referee": None,
+                           "remedy": remedy}
+    lines = []
+    for name, res in results.items():
+        v = verdict_of(res.meta)
+        out["samplers"][name] = {"converged": bool(v["converged"]), "convergence": v}
+        lines.append(one_line(name, v))
+    out["converged"] = all(e["converged"] for e in out["samplers"].values())
+    if agree is not None:
+        lines.append(agreement_mod.one_line(agree))
+    if remedy is not None:
+        lines.append(f"remedy: {remedy['rerun']} rerun ({remedy['change']}); verdicts above "
+                     "are after the rerun")
+    if referee is not None:
+        rv = verdict_of(referee.meta)
+        entry: dict[str, Any] = {
+            "logz": float(referee.logz), "logzerr": float(referee.logzerr),
+            "pareto_k": referee.meta.get("pareto_k"), "kish_ess": referee.meta.get("kish_ess"),
+            "wall_s": referee.meta.get("wall_s"), "n_calls": referee.meta.get("n_calls"),
+            "converged": bool(rv["converged"]), "convergence": rv,
+            "mean": dict(zip(referee.param_names, referee.mean().tolist(), strict=True)),
+            "sd": dict(zip(referee.param_names, referee.std().tolist(), strict=True)),
+            "samplers": {}}
+        lines.append(one_line("referee", rv) + f" (Pareto k = {entry['pareto_k']:.2f})")
+        for name, res in results.items():
+            a = agreement_mod.compare_pair(res, referee)
+            entry["samplers"][name] = {"agreement": a, "tail_masses": tail_masses(res, referee),
+                                       "logz": float(res.logz), "logzerr": float(res.logzerr)}
+            lines.append(agreement_mod.one_line(a))
+        out["referee"] = entry
+    out["lines"] = lines
+    return out
+
+
+def write_verdicts(results: dict[str, Result], agree: dict[str, Any] | None,
+                   referee: Result | None, out: Path,
+                   remedy: dict[str, Any] | None = None) -> Path:
+    """Write :func:`verdicts` to ``verdicts.json`` atomically."""
+    import json
+
+    from eorinfer.utils.io import atomic_write_text
+
+    body = verdicts(results, agree, referee, remedy)
+    text = json.dumps(body, indent=1, default=float).replace("NaN", "null")
+    return atomic_write_text(out / "verdicts.json", text.replace("Infinity", "null") + "\n")
 
 
 def _with_meta(res: Result, problem: Problem) -> Result:
@@ -236,13 +366,14 @@ def write_tables(results: dict[str, Result], obs: ObservedSpectrum, out: Path) -
     from eorinfer.results.compare import compare_results, write_comparison
     from eorinfer.results.diagnostics import summarise, write_summary_csv
 
-    rows = summarise(list(results.values()), obs.truth)
-    write_summary_csv(rows, out / "summary.csv")
+    comp: dict[str, Any] = {}
     if len(results) == 2:
-        comp = compare_results(results["emcee"], results["dynesty"], rows)
+        comp = compare_results(results["emcee"], results["dynesty"])
         write_comparison(comp, out)
-        return comp
-    return {}
+    rows = summarise(list(results.values()), obs.truth,
+                     agreement=comp.get("agreement") if comp else None)
+    write_summary_csv(rows, out / "summary.csv")
+    return comp
 
 
 def posterior_signal_draws(problem: Problem, result: Result, n: int = 200,

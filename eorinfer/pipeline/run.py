@@ -258,7 +258,17 @@ def _stage_fit(ctx: StageContext) -> StageOutput:
             if key in meta:
                 entry[key] = meta[key]
         summary[name] = entry
-    return StageOutput(tuple(outputs), {"samplers": summary})
+    import json
+
+    vpath = outdir / "verdicts.json"
+    ver = json.loads(vpath.read_text(encoding="utf-8")) if vpath.is_file() else {}
+    for line in ver.get("lines", []):
+        ctx.log("  " + line)
+    return StageOutput(tuple(outputs), {"samplers": summary,
+                                        "verdict_lines": ver.get("lines", []),
+                                        "converged": bool(ver.get("converged", False)),
+                                        "agreement": (ver.get("agreement") or {}).get(
+                                            "verdict")})
 
 
 def _stage_report(ctx: StageContext) -> StageOutput:

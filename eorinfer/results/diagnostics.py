@@ -1,4 +1,11 @@
-"""Posterior summary tables (mean, sd, HDI, R-hat, ESS, emcee tau) and their CSV files."""
+"""Posterior summary tables (mean, sd, HDI, R-hat, ESS, emcee tau, verdicts) and their CSVs.
+
+R-hat and ESS come from each run's convergence verdict (:mod:`eorinfer.results.convergence`):
+for emcee the R-hat between independent ensembles and the bulk / tail ESS, for dynesty the
+Kish ESS of the weights; never an R-hat between the coupled walkers of one ensemble nor an
+ESS of a resampled copy. Every row carries its run's verdict (``converged``, ``convergence``)
+and, when two samplers ran, the agreement verdict of its parameter (``agreement``).
+"""
 
 from __future__ import annotations
 
@@ -14,11 +21,13 @@ from eorinfer.results.result import Result
 from eorinfer.utils.io import atomic_write_text
 
 SUMMARY_COLUMNS = ("sampler", "param", "mean", "sd", "hdi_low", "hdi_high", "r_hat",
-                   "ess_bulk", "ess_tail", "tau", "truth")
+                   "ess_bulk", "ess_tail", "tau", "truth", "converged", "convergence",
+                   "agreement")
 
 
 def summarise(results: Sequence[Result], truth: dict[str, float] | None = None,
-              hdi_prob: float = 0.94) -> list[dict[str, Any]]:
+              hdi_prob: float = 0.94, agreement: dict[str, Any] | None = None
+              ) -> list[dict[str, Any]]:
     """Rows of :data:`SUMMARY_COLUMNS` for every parameter of every result.
 
     Parameters
@@ -28,19 +37,43 @@ def summarise(results: Sequence[Result], truth: dict[str, float] | None = None,
         Injected values, added as a column.
     hdi_prob : float
         Mass of the highest-density interval.
+    agreement : dict, optional
+        An agreement verdict (:func:`eorinfer.results.agreement.agreement`) whose
+        per-parameter result fills the ``agreement`` column.
 
     Returns
     -------
     list of dict
     """
+    from eorinfer.results.convergence import verdict_of
+
     rows = []
     for res in results:
+        verdict = verdict_of(res.meta)
+        per = verdict.get("per_parameter", {})
         for row in summary_table(res, hdi_prob):
             row = {"sampler": res.sampler, **row}
             row.setdefault("tau", float("nan"))
+            d = per.get(row["param"])
+            if d is not None:
+                row["r_hat"], row["ess_bulk"], row["ess_tail"] = (float(d["rhat"]),
+                                                                  float(d["ess_bulk"]),
+                                                                  float(d["ess_tail"]))
             row["truth"] = float((truth or {}).get(row["param"], float("nan")))
+            row["converged"] = "yes" if verdict.get("converged") else "NO"
+            row["convergence"] = "; ".join(verdict.get("reasons", [])) or "all criteria met"
+            row["agreement"] = _agreement_cell(agreement, row["param"])
             rows.append(row)
     return rows
+
+
+def _agreement_cell(agreement: dict[str, Any] | None, name: str) -> str:
+    if not agreement:
+        return ""
+    entry = agreement.get("per_parameter", {}).get(name)
+    if entry is None:
+        return ""
+    return "pass" if entry["pass"] else "FAIL (" + ", ".join(entry["failed"]) + ")"
 
 
 def rows_to_csv(rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> str:

@@ -9,7 +9,8 @@ File layout of ``chains/<run>/<sampler>.nc``:
 - ``nested`` (dynesty only): the weighted samples ``samples (sample, param)``, ``weights``,
   ``log_likelihood``, ``log_prior``; attributes ``logz``, ``logzerr``.
 - attributes of every group: ``eorinfer_version``, ``format_version``, ``sampler``, ``seed``,
-  ``config_hash``, ``n_chains``, ``meta`` (JSON), ``param_names`` (JSON).
+  ``config_hash``, ``n_chains``, ``meta`` (JSON), ``param_names`` (JSON), ``converged``
+  ("true" / "false") and ``convergence`` (JSON: the verdict and its reasons).
 
 Files are written to a temporary name and renamed, so a killed run never leaves a
 half-written result.
@@ -49,7 +50,10 @@ def _jsonable(obj: Any) -> Any:
 
 
 def result_attrs(result: Result) -> dict[str, Any]:
-    """The attributes stored in every group."""
+    """The attributes stored in every group (``converged`` is "true" / "false")."""
+    from eorinfer.results.convergence import verdict_of
+
+    conv = verdict_of(result.meta)
     return {
         "eorinfer_version": __version__,
         "format_version": FORMAT_VERSION,
@@ -61,6 +65,8 @@ def result_attrs(result: Result) -> dict[str, Any]:
         "meta": json.dumps(result.meta, default=_jsonable),
         "logz": float(result.logz),
         "logzerr": float(result.logzerr),
+        "converged": "true" if conv.get("converged") else "false",
+        "convergence": json.dumps(conv, default=_jsonable),
     }
 
 

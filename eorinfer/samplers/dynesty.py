@@ -15,6 +15,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from eorinfer.inference.priors import PriorSet
+from eorinfer.results.convergence import nested_verdict
 from eorinfer.results.result import Result
 from eorinfer.samplers.base import Posterior, Sampler, checkpoint_path
 
@@ -23,7 +24,8 @@ class DynestySampler(Sampler):
     """Nested sampling with dynesty (Speagle 2020).
 
     ``default_kwargs``: ``nlive``, ``dynamic``, ``bound``, ``sample``, ``dlogz`` (static
-    stopping criterion), ``checkpoint_every`` (s), ``maxcall``.
+    stopping criterion), ``checkpoint_every`` (s), ``maxcall``, ``ess_min`` (Kish ESS needed for
+    the verdict ``converged``; see :func:`eorinfer.results.convergence.nested_verdict`).
 
     References
     ----------
@@ -35,7 +37,7 @@ class DynestySampler(Sampler):
     default_kwargs: ClassVar[dict[str, Any]] = {"nlive": 400, "dynamic": False,
                                                 "bound": "multi", "sample": "auto",
                                                 "dlogz": 0.1, "checkpoint_every": 60.0,
-                                                "maxcall": None}
+                                                "maxcall": None, "ess_min": 400.0}
 
     def run(self, likelihood: Any, priors: PriorSet, *, seed: int = 0,
             outdir: str | os.PathLike[str] | None = None, resume: bool = False,
@@ -73,10 +75,18 @@ class DynestySampler(Sampler):
         w /= np.sum(w)
         samples = np.asarray(res["samples"], float)
         prior = np.asarray(priors.ln_prob(samples), float)
+        n_calls = int(np.sum(res["ncall"]))
+        hit_cap = kw["maxcall"] is not None and n_calls >= int(kw["maxcall"])
+        verdict = nested_verdict(w, priors.free_names, stopped_by="maxcall" if hit_cap
+                                 else "dlogz", dlogz_final=float(kw["dlogz"]),
+                                 dlogz_target=float(kw["dlogz"]),
+                                 criteria={"ess_min": float(kw["ess_min"])})
         meta = {"wall_s": wall, "n_calls": int(np.sum(res["ncall"])),
                 "nlive": int(kw["nlive"]), "dynamic": bool(kw["dynamic"]),
                 "bound": kw["bound"], "sample": kw["sample"], "n_iter": int(res["niter"]),
-                "efficiency": float(res["eff"]), "resumed": restored}
+                "efficiency": float(res["eff"]), "resumed": restored,
+                "converged": bool(verdict["converged"]), "convergence": verdict,
+                "kish_ess": float(verdict["kish_ess"])}
         return Result(samples=samples, weights=w, log_likelihood=np.asarray(res["logl"], float),
                       log_prior=prior, param_names=priors.free_names, sampler="dynesty",
                       n_chains=1, logz=float(res["logz"][-1]), logzerr=float(res["logzerr"][-1]),

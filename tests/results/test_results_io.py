@@ -81,4 +81,5 @@ def test_comparison_detects_a_shift(rng):
     shifted = dataclasses.replace(_mcmc(rng, shift=0.5), sampler="dynesty")
     row = compare_results(a, shifted)["params"][0]
     assert row["dmean_over_sd"] == pytest.approx(-0.5, abs=0.1)
-    assert row["ks_pvalue"] < 1e-6
+    assert row["ecdf_pvalue"] < 1e-6
+    assert compare_results(a, shifted)["agreement"]["verdict"] == "fail"

@@ -50,7 +50,7 @@ def problem(slow=True):
 
 def make(name, slow=False):
     if name == "emcee":
-        return EmceeSampler(walkers=8, steps=600, checkpoint_every=0.2)
+        return EmceeSampler(walkers=8, steps=600, checkpoint_every=0.2, until_converged=False)
     return DynestySampler(nlive=60, dlogz=0.1, checkpoint_every=0.2, sample="unif")
 
 

@@ -63,7 +63,12 @@ def test_recovers_linear_gaussian(name):
         assert 0.1 < res.meta["acceptance"] < 0.9
         tau = np.asarray(res.meta["tau"])
         assert np.all(np.isfinite(tau)) and np.all(tau > 1)
-        assert res.meta["converged"] == (res.meta["n_steps"] > 50 * tau.max())
+        conv = res.meta["convergence"]
+        assert res.meta["converged"] == conv["converged"] == (not conv["reasons"])
+        if res.meta["converged"]:
+            assert res.meta["n_steps"] > 50 * tau.max()
+            assert all(d["rhat"] < 1.01 and d["ess_tail"] >= 400
+                       for d in conv["per_parameter"].values())
     else:
         assert abs(res.logz - exact.logz) < 4 * res.logzerr, (res.logz, exact.logz, res.logzerr)
 

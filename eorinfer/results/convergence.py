@@ -1,0 +1,219 @@
+"""Convergence verdicts: is a sampler's posterior fit to publish.
+
+Every result carries ``meta["convergence"]``: a dict with ``converged`` (bool), ``reasons``
+(plain sentences, one per failed criterion; empty when converged), ``criteria`` (the
+thresholds) and ``per_parameter`` (the diagnostics behind the verdict).
+
+MCMC (emcee, several independent ensembles)
+--------------------------------------------
+The walkers of one affine-invariant ensemble move together: an ensemble that has collapsed
+onto one mode has walkers that agree with each other, so an R-hat between them detects
+nothing. The adapter therefore runs ``n_ens >= 2`` ensembles started independently (over-
+dispersed, from prior draws), and:
+
+- **R-hat** is the rank-normalised split-R-hat of Vehtari et al. (2021) with one chain per
+  *ensemble* (its draws in step order, walkers interleaved; the split puts the first half of
+  the steps against the second);
+- **bulk and tail ESS** are arviz's (Vehtari et al. 2021) on one chain per walker of every
+  ensemble, and never more than the autocorrelation estimate n_steps n_walkers / tau (the
+  smaller is used);
+- **tau** is the integrated autocorrelation time, averaged over ensembles; it must be stable
+  (relative change below ``tau_rtol`` between two checks) and the chain longer than
+  ``tau_factor`` tau_max.
+
+Converged means all four hold: R-hat < ``rhat_max`` for every parameter, tail ESS >=
+``ess_min`` and bulk ESS >= ``ess_min``, tau stable, length > ``tau_factor`` tau_max.
+
+Nested sampling (dynesty)
+-------------------------
+The weighted samples are summarised by the Kish effective sample size 1 / sum w^2 (never by
+arviz's ESS on a resampled copy, whose duplicates inflate it). Converged means the run stopped
+on its ``dlogz`` criterion (not on a call limit) and Kish ESS >= ``ess_min``.
+
+References
+----------
+Vehtari A., Gelman A., Simpson D., Carpenter B., Buerkner P.-C., 2021, Bayesian Analysis 16,
+667 (rank-normalised R-hat, bulk and tail ESS). Kish L., 1965, Survey Sampling.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+RHAT_MAX = 1.01
+ESS_MIN = 400.0
+TAU_FACTOR = 50.0
+TAU_RTOL = 0.02
+
+
+def default_criteria() -> dict[str, float]:
+    """The thresholds of the verdict (see the module docstring)."""
+    return {"rhat_max": RHAT_MAX, "ess_min": ESS_MIN, "tau_factor": TAU_FACTOR,
+            "tau_rtol": TAU_RTOL}
+
+
+def _az() -> Any:
+    from eorinfer.results.io import _az as load
+
+    return load()
+
+
+def ensemble_diagnostics(chains: np.ndarray, tau: np.ndarray,
+                         param_names: Sequence[str]) -> dict[str, dict[str, float]]:
+    """Between-ensemble R-hat and bulk / tail ESS per parameter.
+
+    Parameters
+    ----------
+    chains : ndarray, shape (n_ens, n_steps, n_walkers, n_param)
+        Post-burn-in draws of each independent ensemble.
+    tau : ndarray, shape (n_param,)
+        Integrated autocorrelation time (steps) per parameter.
+    param_names : sequence of str
+
+    Returns
+    -------
+    dict
+        ``name -> {"rhat", "ess_bulk", "ess_tail", "tau"}``; R-hat is NaN for one ensemble.
+    """
+    az = _az()
+    c = np.asarray(chains, float)
+    n_ens, n_steps, n_walk, n_par = c.shape
+    out: dict[str, dict[str, float]] = {}
+    tau_ess = n_ens * n_walk * n_steps / np.maximum(np.asarray(tau, float), 1.0)
+    for j, name in enumerate(param_names):
+        by_ens = c[:, :, :, j].reshape(n_ens, n_steps * n_walk)
+        by_walker = np.swapaxes(c[:, :, :, j], 1, 2).reshape(n_ens * n_walk, n_steps)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            rhat = float(az.rhat(by_ens, method="rank")) if n_ens > 1 and n_steps >= 4 \
+                else float("nan")
+            bulk = float(az.ess(by_walker, method="bulk")) if n_steps >= 4 else 0.0
+            tail = float(az.ess(by_walker, method="tail")) if n_steps >= 4 else 0.0
+        cap = float(tau_ess[j])
+        out[name] = {"rhat": rhat, "ess_bulk": float(min(bulk, cap)),
+                     "ess_tail": float(min(tail, cap)), "tau": float(tau[j])}
+    return out
+
+
+def mcmc_verdict(per_param: dict[str, dict[str, float]], n_steps: int, n_ensembles: int,
+                 tau_history: Sequence[Sequence[float]], criteria: dict[str, float] | None = None,
+                 stopped_by: str = "") -> dict[str, Any]:
+    """The convergence verdict of a multi-ensemble MCMC run.
+
+    Parameters
+    ----------
+    per_param : dict
+        From :func:`ensemble_diagnostics`.
+    n_steps : int
+        Steps per walker (whole chain, burn-in included).
+    n_ensembles : int
+    tau_history : sequence of sequence of float
+        tau per parameter at each check, oldest first (the last is the current one).
+    criteria : dict, optional
+        Thresholds (default :func:`default_criteria`).
+    stopped_by : str
+        Why the run ended (``"converged"``, ``"steps"``, ``"wall_time"``, ``"fixed length"``).
+
+    Returns
+    -------
+    dict
+        ``converged``, ``reasons``, ``criteria``, ``per_parameter``, ``n_steps``,
+        ``n_ensembles``, ``tau_max``, ``tau_rel_change``, ``stopped_by``.
+    """
+    crit = {**default_criteria(), **(criteria or {})}
+    reasons: list[str] = []
+    taus = np.array([v["tau"] for v in per_param.values()], float)
+    tau_max = float(np.nanmax(taus)) if taus.size and np.any(np.isfinite(taus)) else float("inf")
+    if n_ensembles < 2:
+        reasons.append("one ensemble only: no between-ensemble R-hat (run >= 2 independent "
+                       "ensembles, sampler.emcee.ensembles)")
+    for name, d in per_param.items():
+        if n_ensembles >= 2 and not (d["rhat"] < crit["rhat_max"]):
+            reasons.append(f"R-hat({name}) = {d['rhat']:.3f} >= {crit['rhat_max']} between "
+                           f"{n_ensembles} ensembles")
+        low = min(d["ess_bulk"], d["ess_tail"])
+        if not low >= crit["ess_min"]:
+            reasons.append(f"ESS({name}) = {low:.0f} (bulk {d['ess_bulk']:.0f}, tail "
+                           f"{d['ess_tail']:.0f}) < {crit['ess_min']:.0f}")
+    if not n_steps > crit["tau_factor"] * tau_max:
+        reasons.append(f"chain of {n_steps} steps < {crit['tau_factor']:.0f} tau_max = "
+                       f"{crit['tau_factor'] * tau_max:.0f}")
+    rel = float("nan")
+    if len(tau_history) >= 2:
+        now, before = np.asarray(tau_history[-1], float), np.asarray(tau_history[-2], float)
+        rel = float(np.nanmax(np.abs(now - before) / np.maximum(now, 1e-12)))
+        if not rel < crit["tau_rtol"]:
+            reasons.append(f"tau changed by {100 * rel:.1f} % since the last check (needs < "
+                           f"{100 * crit['tau_rtol']:.0f} %)")
+    else:
+        reasons.append("tau checked once only: its stability is unknown")
+    return {"converged": not reasons, "reasons": reasons, "criteria": crit,
+            "per_parameter": per_param, "n_steps": int(n_steps),
+            "n_ensembles": int(n_ensembles), "tau_max": tau_max, "tau_rel_change": rel,
+            "stopped_by": stopped_by}
+
+
+def kish_ess(weights: np.ndarray) -> float:
+    """Kish effective sample size 1 / sum w^2 of normalised weights."""
+    w = np.asarray(weights, float)
+    w = w / np.sum(w)
+    return float(1.0 / np.sum(w**2))
+
+
+def nested_verdict(weights: np.ndarray, param_names: Sequence[str], *, stopped_by: str,
+                   dlogz_final: float, dlogz_target: float,
+                   criteria: dict[str, float] | None = None) -> dict[str, Any]:
+    """The convergence verdict of a nested-sampling run.
+
+    Parameters
+    ----------
+    weights : ndarray, shape (n,)
+        Posterior weights of the dead and live points.
+    param_names : sequence of str
+    stopped_by : str
+        ``"dlogz"`` when the run met its stopping criterion, ``"maxcall"`` otherwise.
+    dlogz_final : float
+        Estimated remaining ln Z at the end.
+    dlogz_target : float
+        The stopping criterion.
+    criteria : dict, optional
+        Thresholds (default :func:`default_criteria`; ``ess_min`` is used).
+
+    Returns
+    -------
+    dict
+        ``converged``, ``reasons``, ``criteria``, ``per_parameter`` (Kish ESS per parameter),
+        ``kish_ess``, ``stopped_by``.
+    """
+    crit = {**default_criteria(), **(criteria or {})}
+    ess = kish_ess(weights)
+    reasons = []
+    if stopped_by != "dlogz" or not dlogz_final <= dlogz_target * 1.000001 + 1e-12:
+        reasons.append(f"stopped by {stopped_by} with remaining dlogz = {dlogz_final:.3g} "
+                       f"(target {dlogz_target})")
+    if not ess >= crit["ess_min"]:
+        reasons.append(f"Kish ESS = {ess:.0f} < {crit['ess_min']:.0f} (more live points)")
+    per = {n: {"rhat": float("nan"), "ess_bulk": ess, "ess_tail": ess, "tau": float("nan")}
+           for n in param_names}
+    return {"converged": not reasons, "reasons": reasons, "criteria": crit,
+            "per_parameter": per, "kish_ess": ess, "stopped_by": stopped_by}
+
+
+def verdict_of(meta: dict[str, Any]) -> dict[str, Any]:
+    """The stored verdict of a result's meta, or an explicit 'unknown (not converged)' one."""
+    conv = meta.get("convergence")
+    if isinstance(conv, dict) and "converged" in conv:
+        return conv
+    return {"converged": False, "reasons": ["no convergence diagnostics stored with this "
+                                            "result"], "per_parameter": {}}
+
+
+def one_line(name: str, verdict: dict[str, Any]) -> str:
+    """A one-line human verdict, e.g. ``emcee: NOT CONVERGED: R-hat(zT) = 1.05 >= 1.01``."""
+    if verdict.get("converged"):
+        return f"{name}: converged"
+    return f"{name}: NOT CONVERGED: " + "; ".join(verdict.get("reasons", [])[:4])

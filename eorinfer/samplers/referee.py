@@ -1,0 +1,240 @@
+"""The referee: a posterior and ln Z found independently of emcee's and dynesty's exploration.
+
+Importance sampling from a heavy-tailed *defensive* mixture that covers the whole prior
+support, with Pareto-smoothed weights (PSIS, Vehtari et al. 2024) and the Pareto k reported.
+
+Coordinates: each free parameter is mapped to its prior CDF u in (0, 1) and then to
+z = logit(u), so the prior is exactly the product of standard logistic densities in z and the
+target is L(x(z)) p_logistic(z). The proposal is the mixture
+
+- ``prior_share`` of the prior itself (the logistic product): every region of the prior's
+  support, e.g. a low plateau out to a prior edge that both samplers missed, is proposed at
+  its prior rate, so no part of the posterior can be missed by construction;
+- the rest a multivariate Student t (``df`` = 3) centred on the maximum a posteriori that the
+  referee finds itself (best of ``n_search`` prior draws polished by Powell), with the Laplace
+  covariance widened by ``widen`` (``widen^2`` in variance).
+
+Nothing is fitted to the samplers' samples. ln Z = ln mean(w) and its error
+sd(w) / (mean(w) sqrt(N)) (delta method) hold when k < 0.7; k > 0.7 is flagged (the weights'
+variance is then effectively infinite: the moments and ln Z are unreliable; more draws or a
+better proposal are needed). The result is a weighted :class:`~eorinfer.results.result.Result`
+with ``sampler = "referee"``; its convergence verdict is k <= 0.7 and Kish ESS >= ``ess_min``.
+
+Cost: ``n_draws`` + about ``n_search`` + a few thousand likelihood calls (documented in the
+result's ``meta``: ``n_calls``, ``wall_s``).
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from typing import Any
+
+import numpy as np
+from scipy import optimize, special, stats
+
+from eorinfer.errors import ConfigError
+from eorinfer.inference.priors import LogUniform, Normal, PriorSet, Uniform
+from eorinfer.results.convergence import kish_ess
+from eorinfer.results.result import Result
+from eorinfer.samplers.base import Posterior
+
+PARETO_K_MAX = 0.7
+
+
+def prior_cdf(priors: PriorSet, x: np.ndarray) -> np.ndarray:
+    """Prior CDF of each free parameter, shape (..., ndim) -> (..., ndim).
+
+    Raises
+    ------
+    ConfigError
+        For a prior family without a CDF here.
+    """
+    x = np.asarray(x, float)
+    out = np.empty_like(x)
+    for j, name in enumerate(priors.free_names):
+        p = priors.priors[name]
+        if isinstance(p, Uniform):
+            out[..., j] = (x[..., j] - p.min) / (p.max - p.min)
+        elif isinstance(p, LogUniform):
+            out[..., j] = np.log(x[..., j] / p.min) / np.log(p.max / p.min)
+        elif isinstance(p, Normal):
+            out[..., j] = stats.norm.cdf(x[..., j], p.mean, p.sd)
+        else:
+            raise ConfigError(f"priors.{name}", type(p).__name__,
+                              "uniform, loguniform or normal for the referee")
+    return out
+
+
+class ImportanceReferee:
+    """Defensive-mixture importance sampling with PSIS (see the module docstring).
+
+    Parameters
+    ----------
+    n_draws : int
+        Proposal draws (likelihood calls).
+    prior_share : float
+        Share of the prior component in the mixture, in (0, 1).
+    df : float
+        Degrees of freedom of the Student t component.
+    widen : float
+        Scale factor of the Laplace covariance.
+    n_search : int
+        Prior draws searched for the starting point of the optimiser.
+    ess_min : float
+        Kish ESS required for the verdict ``converged``.
+    """
+
+    name = "referee"
+
+    def __init__(self, n_draws: int = 40000, prior_share: float = 0.3, df: float = 3.0,
+                 widen: float = 2.0, n_search: int = 2000, ess_min: float = 400.0) -> None:
+        if n_draws < 100:
+            raise ConfigError("sampler.referee_draws", n_draws, "an integer >= 100")
+        if not 0 < prior_share < 1:
+            raise ConfigError("referee.prior_share", prior_share, "a value in (0, 1)")
+        self.n_draws, self.prior_share, self.df = int(n_draws), float(prior_share), float(df)
+        self.widen, self.n_search, self.ess_min = float(widen), int(n_search), float(ess_min)
+
+    def _to_x(self, priors: PriorSet, z: np.ndarray) -> np.ndarray:
+        u = np.clip(special.expit(z), 1e-15, 1 - 1e-15)
+        return priors.rescale(u)
+
+    @staticmethod
+    def _log_logistic(z: np.ndarray) -> np.ndarray:
+        return np.sum(-z - 2.0 * np.logaddexp(0.0, -z), axis=-1)
+
+    def _target(self, post: Posterior, z: np.ndarray) -> np.ndarray:
+        ll = np.asarray(post.log_like(self._to_x(post.priors, np.atleast_2d(z))), float)
+        ll = np.where(np.isfinite(ll), ll, -np.inf)
+        return ll + self._log_logistic(np.atleast_2d(z))
+
+    def _laplace(self, post: Posterior, rng: np.random.Generator) -> tuple[np.ndarray,
+                                                                           np.ndarray]:
+        d = post.ndim
+        z0 = rng.logistic(size=(self.n_search, d))
+        f0 = self._target(post, z0)
+        best = z0[int(np.argmax(f0))]
+
+        def neg(z: np.ndarray) -> float:
+            v = float(self._target(post, z)[0])
+            return 1e300 if not np.isfinite(v) else -v
+
+        res = optimize.minimize(neg, best, method="Powell",
+                                options={"maxfev": 3000 * d, "xtol": 1e-6, "ftol": 1e-9})
+        mu = res.x if np.isfinite(-res.fun) else best
+        h = 1e-3
+        hess = np.empty((d, d))
+        f_mu = -neg(mu)
+        eye = np.eye(d) * h
+        for i in range(d):
+            for j in range(i, d):
+                fpp = -neg(mu + eye[i] + eye[j])
+                fpm = -neg(mu + eye[i] - eye[j])
+                fmp = -neg(mu - eye[i] + eye[j])
+                fmm = -neg(mu - eye[i] - eye[j])
+                hess[i, j] = hess[j, i] = (fpp - fpm - fmp + fmm) / (4 * h * h)
+        del f_mu
+        try:
+            cov = np.linalg.inv(-hess)
+            np.linalg.cholesky(cov)
+        except np.linalg.LinAlgError:
+            cov = np.eye(d)
+        # never narrower than 1 % of the logistic sd, never wider than the prior itself
+        w, v = np.linalg.eigh(0.5 * (cov + cov.T))
+        w = np.clip(w, 1e-4, np.pi**2 / 3)
+        return mu, (v * w) @ v.T
+
+    def run(self, likelihood: Any, priors: PriorSet, *, seed: int = 0,
+            config_hash: str = "") -> Result:
+        """Sample the posterior by importance sampling; returns a weighted Result.
+
+        Parameters
+        ----------
+        likelihood : object
+            ``param_names`` and a batch ``log_likelihood``.
+        priors : PriorSet
+        seed : int
+        config_hash : str
+
+        Returns
+        -------
+        Result
+            ``sampler = "referee"``; ``meta``: ``pareto_k``, ``pareto_k_flag``, ``kish_ess``,
+            ``n_calls``, ``wall_s``, ``convergence``.
+        """
+        from eorinfer.results.io import _az
+
+        post = Posterior(likelihood, priors)
+        rng = np.random.default_rng(seed)
+        t0 = time.perf_counter()
+        d = post.ndim
+        mu, cov = self._laplace(post, rng)
+        scale = self.widen**2 * cov
+        t_dist = stats.multivariate_t(loc=mu, shape=scale, df=self.df, seed=rng)
+        n_prior = rng.binomial(self.n_draws, self.prior_share)
+        z = np.vstack([rng.logistic(size=(n_prior, d)),
+                       np.asarray(t_dist.rvs(size=self.n_draws - n_prior)).reshape(-1, d)])
+        log_p = self._log_logistic(z)
+        log_q = np.logaddexp(np.log(self.prior_share) + log_p,
+                             np.log1p(-self.prior_share) + t_dist.logpdf(z))
+        x = self._to_x(priors, z)
+        ll = np.asarray(post.log_like(x), float)
+        ll = np.where(np.isfinite(ll), ll, -np.inf)
+        log_w = ll + log_p - log_q
+        n = log_w.size
+        logz = float(special.logsumexp(log_w) - np.log(n))
+        w_raw = np.exp(log_w - np.max(log_w))
+        logzerr = float(np.std(w_raw) / (np.mean(w_raw) * np.sqrt(n)))
+        az = _az()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            lw, k = az.psislw(np.where(np.isfinite(log_w), log_w, -1e300))
+        k = float(k)
+        w = np.exp(np.asarray(lw, float) - np.max(lw))
+        w /= np.sum(w)
+        ess = kish_ess(w)
+        reasons = []
+        if not k <= PARETO_K_MAX:
+            reasons.append(f"Pareto k = {k:.2f} > {PARETO_K_MAX}: importance weights unreliable")
+        if not ess >= self.ess_min:
+            reasons.append(f"Kish ESS = {ess:.0f} < {self.ess_min:.0f}")
+        per = {nm: {"rhat": float("nan"), "ess_bulk": ess, "ess_tail": ess,
+                    "tau": float("nan")} for nm in priors.free_names}
+        verdict = {"converged": not reasons, "reasons": reasons,
+                   "criteria": {"pareto_k_max": PARETO_K_MAX, "ess_min": self.ess_min},
+                   "per_parameter": per, "kish_ess": ess, "pareto_k": k,
+                   "stopped_by": "fixed number of draws"}
+        wall = time.perf_counter() - t0
+        meta = {"wall_s": wall, "n_calls": int(post.n_calls), "pareto_k": k,
+                "pareto_k_flag": bool(k > PARETO_K_MAX), "kish_ess": ess,
+                "n_draws": self.n_draws, "prior_share": self.prior_share, "df": self.df,
+                "widen": self.widen, "converged": not reasons, "convergence": verdict,
+                "method": "defensive-mixture importance sampling with PSIS"}
+        prior = np.asarray(priors.ln_prob(x), float)
+        return Result(samples=x, weights=w, log_likelihood=ll, log_prior=prior,
+                      param_names=priors.free_names, sampler="referee", n_chains=1,
+                      logz=logz, logzerr=logzerr, seed=seed, config_hash=config_hash, meta=meta)
+
+
+def tail_masses(result: Result, reference: Result) -> dict[str, dict[str, float]]:
+    """Mass of ``result`` below the reference's 5 % and above its 95 % quantile per parameter.
+
+    Parameters
+    ----------
+    result, reference : Result
+
+    Returns
+    -------
+    dict
+        ``name -> {"below_ref_q05", "above_ref_q95"}`` (a calibrated run gives 0.05 each).
+    """
+    from eorinfer.results.agreement import weighted_quantile
+
+    out = {}
+    for j, name in enumerate(result.param_names):
+        lo, hi = weighted_quantile(reference.samples[:, j], reference.weights, [0.05, 0.95])
+        x, w = result.samples[:, j], result.weights
+        out[name] = {"below_ref_q05": float(np.sum(w[x < lo])),
+                     "above_ref_q95": float(np.sum(w[x > hi]))}
+    return out
