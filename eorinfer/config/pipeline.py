@@ -82,10 +82,17 @@ class SbcConfig:
     seed: int = setting(11, doc="seed of the prior draws and noise realisations")
     samplers: tuple[Literal["emcee", "dynesty"], ...] = setting(
         ("emcee", "dynesty"), doc="samplers calibrated")
-    n_post: int = setting(100, doc="posterior draws per fit used for the ranks", ge=10)
-    walkers: int = setting(24, doc="emcee walkers", ge=2)
-    steps: int = setting(800, doc="emcee steps per walker", ge=10)
-    burn: int = setting(300, doc="emcee burn-in steps", ge=0)
+    n_post: int = setting(100, doc="near-independent posterior draws per fit used for the "
+                          "ranks (a fit with fewer is not counted)", ge=10)
+    foreground: Literal["prior", "fixed"] = setting(
+        "prior", doc="'prior': foreground coefficients drawn from their prior for every draw; "
+        "'fixed': the simulated sky projected onto the foreground family, for every draw")
+    walkers: int = setting(12, doc="emcee walkers per ensemble", ge=2)
+    ensembles: int = setting(4, doc="emcee independent ensembles", ge=1)
+    steps: int = setting(6000, doc="emcee maximum steps per walker (run to convergence)",
+                         ge=10)
+    check_every: int = setting(300, doc="emcee steps between convergence checks", ge=10)
+    burn: int | None = setting(None, doc="emcee burn-in steps (unset: from tau)", ge=0)
     nlive: int = setting(150, doc="dynesty live points", ge=10)
     dlogz: float = setting(0.5, doc="dynesty stopping criterion", gt=0)
     dynesty_sample: Literal["auto", "unif", "rwalk", "slice", "rslice"] = setting(

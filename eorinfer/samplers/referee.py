@@ -10,9 +10,12 @@ target is L(x(z)) p_logistic(z). The proposal is the mixture
 - ``prior_share`` of the prior itself (the logistic product): every region of the prior's
   support, e.g. a low plateau out to a prior edge that both samplers missed, is proposed at
   its prior rate, so no part of the posterior can be missed by construction;
-- the rest a multivariate Student t (``df`` = 3) centred on the maximum a posteriori that the
-  referee finds itself (best of ``n_search`` prior draws polished by Powell), with the Laplace
-  covariance widened by ``widen`` (``widen^2`` in variance).
+- the rest multivariate Student t components (``df`` = 3): one centred on the maximum a
+  posteriori that the referee finds itself (best of ``n_search`` prior draws polished by
+  Powell), with the Laplace covariance widened by ``widen``; then, over ``n_stages`` adaptive
+  stages, one more per stage fitted to the referee's own weighted draws so far (widened by
+  ``widen_fit``). Every draw is weighted against the deterministic mixture of all stages'
+  proposals (adaptive multiple importance sampling).
 
 Nothing is fitted to the samplers' samples. ln Z = ln mean(w) and its error
 sd(w) / (mean(w) sqrt(N)) (delta method) hold when k < 0.7; k > 0.7 is flagged (the weights'
@@ -81,6 +84,10 @@ class ImportanceReferee:
         Scale factor of the Laplace covariance.
     n_search : int
         Prior draws searched for the starting point of the optimiser.
+    n_stages : int
+        Adaptive stages; each after the first adds a t fitted to the weighted draws so far.
+    widen_fit : float
+        Scale factor of the fitted t components.
     ess_min : float
         Kish ESS required for the verdict ``converged``.
     """
@@ -88,17 +95,40 @@ class ImportanceReferee:
     name = "referee"
 
     def __init__(self, n_draws: int = 40000, prior_share: float = 0.3, df: float = 3.0,
-                 widen: float = 2.0, n_search: int = 2000, ess_min: float = 400.0) -> None:
+                 widen: float = 2.0, n_search: int = 2000, ess_min: float = 400.0,
+                 n_stages: int = 3, widen_fit: float = 1.5) -> None:
         if n_draws < 100:
             raise ConfigError("sampler.referee_draws", n_draws, "an integer >= 100")
         if not 0 < prior_share < 1:
             raise ConfigError("referee.prior_share", prior_share, "a value in (0, 1)")
         self.n_draws, self.prior_share, self.df = int(n_draws), float(prior_share), float(df)
         self.widen, self.n_search, self.ess_min = float(widen), int(n_search), float(ess_min)
+        self.n_stages, self.widen_fit = max(int(n_stages), 1), float(widen_fit)
 
     def _to_x(self, priors: PriorSet, z: np.ndarray) -> np.ndarray:
         u = np.clip(special.expit(z), 1e-15, 1 - 1e-15)
         return priors.rescale(u)
+
+    @staticmethod
+    def _mixture_logpdf(z: np.ndarray, log_p: np.ndarray,
+                        stages: list[tuple[int, list[tuple[float, Any]]]]) -> np.ndarray:
+        """ln of the deterministic mixture sum_s (N_s / N) q_s(z) of every stage's proposal."""
+        n_tot = sum(n for n, _ in stages)
+        cache: dict[int, np.ndarray] = {}
+        terms = []
+        for n_s, comps in stages:
+            parts = []
+            for share, comp in comps:
+                if comp is None:
+                    lp = log_p
+                else:
+                    key = id(comp)
+                    if key not in cache:
+                        cache[key] = comp.logpdf(z)
+                    lp = cache[key]
+                parts.append(np.log(share) + lp)
+            terms.append(np.log(n_s / n_tot) + special.logsumexp(np.stack(parts), axis=0))
+        return special.logsumexp(np.stack(terms), axis=0)
 
     @staticmethod
     def _log_logistic(z: np.ndarray) -> np.ndarray:
@@ -170,18 +200,47 @@ class ImportanceReferee:
         t0 = time.perf_counter()
         d = post.ndim
         mu, cov = self._laplace(post, rng)
-        scale = self.widen**2 * cov
-        t_dist = stats.multivariate_t(loc=mu, shape=scale, df=self.df, seed=rng)
-        n_prior = rng.binomial(self.n_draws, self.prior_share)
-        z = np.vstack([rng.logistic(size=(n_prior, d)),
-                       np.asarray(t_dist.rvs(size=self.n_draws - n_prior)).reshape(-1, d)])
-        log_p = self._log_logistic(z)
-        log_q = np.logaddexp(np.log(self.prior_share) + log_p,
-                             np.log1p(-self.prior_share) + t_dist.logpdf(z))
+        # Adaptive multiple importance sampling: stage 1 proposes from the prior and a t at
+        # the referee's own Laplace fit; each later stage adds a t fitted to the weighted
+        # draws so far. All draws are weighted against the deterministic mixture of every
+        # stage's proposal (each in proportion to its number of draws), which keeps the
+        # estimator unbiased and uses every likelihood call.
+        comps: list[Any] = [stats.multivariate_t(loc=mu, shape=self.widen**2 * cov,
+                                                 df=self.df, seed=rng)]
+        stage_n = np.full(self.n_stages, self.n_draws // self.n_stages)
+        stage_n[-1] += self.n_draws - stage_n.sum()
+        zs, lls, props = [], [], []
+        for s_i, n_s in enumerate(stage_n):
+            share_t = (1 - self.prior_share) / len(comps)
+            n_prior = rng.binomial(n_s, self.prior_share)
+            counts = rng.multinomial(n_s - n_prior, [1 / len(comps)] * len(comps))
+            parts = [rng.logistic(size=(n_prior, d))]
+            parts += [np.asarray(c.rvs(size=max(k, 1))).reshape(-1, d)[:k]
+                      for c, k in zip(comps, counts, strict=True)]
+            z_s = np.vstack(parts)
+            zs.append(z_s)
+            ll = np.asarray(post.log_like(self._to_x(priors, z_s)), float)
+            lls.append(np.where(np.isfinite(ll), ll, -np.inf))
+            props.append((n_s, [(self.prior_share, None)] + [(share_t, c) for c in comps]))
+            z = np.vstack(zs)
+            ll_all = np.concatenate(lls)
+            log_p = self._log_logistic(z)
+            log_q = self._mixture_logpdf(z, log_p, props)
+            log_w = ll_all + log_p - log_q
+            if s_i < self.n_stages - 1:
+                w = np.exp(log_w - np.max(log_w))
+                w /= w.sum()
+                m = w @ z
+                c = ((z - m) * w[:, None]).T @ (z - m) / max(1 - np.sum(w**2), 1e-12)
+                c = 0.5 * (c + c.T) + 1e-9 * np.eye(d)
+                try:
+                    np.linalg.cholesky(c)
+                    comps = comps + [stats.multivariate_t(loc=m, shape=self.widen_fit**2 * c,
+                                                          df=self.df, seed=rng)]
+                except np.linalg.LinAlgError:
+                    pass
         x = self._to_x(priors, z)
-        ll = np.asarray(post.log_like(x), float)
-        ll = np.where(np.isfinite(ll), ll, -np.inf)
-        log_w = ll + log_p - log_q
+        ll = ll_all
         n = log_w.size
         logz = float(special.logsumexp(log_w) - np.log(n))
         w_raw = np.exp(log_w - np.max(log_w))

@@ -68,3 +68,81 @@ def test_bad_n_is_an_error(rng):
 
     with pytest.raises(ConfigError, match="sbc.n"):
         run_sbc(_draw_prior, _simulate, _posterior(1.0), 0, rng, param_names=("a", "b"))
+
+
+def _shifted(shift):
+    """The exact posterior with its mean moved by ``shift`` posterior sd."""
+    def post(y, rng):
+        prec = 1 / PRIOR_SD**2 + N_OBS / NOISE_SD**2
+        mean = (y.sum(axis=0) / NOISE_SD**2) / prec + shift * np.sqrt(1 / prec)
+        return mean + np.sqrt(1 / prec) * rng.standard_normal((400, mean.size))
+    return post
+
+
+def _flag_rate(posterior, n, repeats, seed):
+    from eorinfer.pipeline.sbc import sbc_verdict
+
+    flags = 0
+    for r in range(repeats):
+        res = run_sbc(_draw_prior, _simulate, posterior, n, seed + r, param_names=("a", "b"),
+                      n_post=100, sampler="toy")
+        flags += sbc_verdict([res])["verdict"] == "fail"
+    return flags / repeats
+
+
+def test_verdict_passes_exact_and_flags_overconfident(rng):
+    from eorinfer.pipeline.sbc import sbc_verdict
+
+    ok = run_sbc(_draw_prior, _simulate, _posterior(1.0), 300, 5, param_names=("a", "b"),
+                 n_post=100, sampler="exact")
+    v = sbc_verdict([ok])
+    assert v["verdict"] == "pass", v["flagged"]
+    assert all(r["ecdf_inside_band"] for r in v["rows"])
+    bad = run_sbc(_draw_prior, _simulate, _posterior(0.5), 300, 5, param_names=("a", "b"),
+                  n_post=100, sampler="narrow")
+    v = sbc_verdict([bad])
+    assert v["verdict"] == "fail" and any("coverage" in f for f in v["flagged"])
+
+
+def test_unconverged_fits_are_not_ranked(rng):
+    calls = {"n": 0}
+
+    def post(y, r):
+        calls["n"] += 1
+        return _posterior(1.0)(y, r), calls["n"] % 3 != 0
+
+    res = run_sbc(_draw_prior, _simulate, post, 30, 1, param_names=("a", "b"), n_post=100)
+    assert res.n_skipped == 10 and res.n_draws == 20
+
+
+def test_independent_draws_thin_mcmc_and_respect_kish_ess(rng):
+    from eorinfer.pipeline.sbc import independent_draws
+    from eorinfer.results.result import Result
+
+    x = np.cumsum(rng.standard_normal((4 * 1000, 1)), axis=0)  # 4 chains of 1000
+    mc = Result(samples=x, weights=np.full(4000, 1 / 4000), log_likelihood=np.zeros(4000),
+                log_prior=np.zeros(4000), param_names=("a",), sampler="emcee", n_chains=4,
+                meta={"tau": [50.0], "thin": 1})
+    d, m = independent_draws(mc, 1000, rng)
+    assert m == 80  # 4 chains x 1000 / 50
+    w = np.zeros(4000)
+    w[:30] = 1 / 30
+    nest = Result(samples=x, weights=w, log_likelihood=np.zeros(4000),
+                  log_prior=np.zeros(4000), param_names=("a",), sampler="dynesty")
+    assert independent_draws(nest, 100, rng)[1] == 30  # Kish ESS
+
+
+N_POWER = 1000  # the slow suite's SBC size on the cheap exact problem
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", ["exact", "narrow10", "bias03"])
+def test_sbc_power_at_the_slow_n(case):
+    post = {"exact": _posterior(1.0), "narrow10": _posterior(0.9),
+            "bias03": _shifted(0.3)}[case]
+    rate = _flag_rate(post, N_POWER, 60, {"exact": 100, "narrow10": 200, "bias03": 300}[case])
+    print(f"\nSBC n = {N_POWER}, {case}: flagged in {100 * rate:.0f} % of 60 repeats")
+    if case == "exact":
+        assert rate <= 0.05
+    else:
+        assert rate >= 0.9
