@@ -37,10 +37,13 @@ class LikelihoodConfig:
 class PriorSpec:
     """One prior: ``{dist = "uniform", min = ..., max = ...}`` and friends."""
 
-    dist: Literal["uniform", "loguniform", "normal", "fixed", "auto_foreground"] = setting(
-        "uniform", doc="'auto_foreground' (only as [priors.foreground]): a normal prior on every "
-        "foreground coefficient centred on the least-squares fit to the data, sd = width x "
-        "the least-squares sd")
+    dist: Literal["uniform", "loguniform", "normal", "fixed", "auto_foreground",
+                  "smooth_foreground"] = setting(
+        "uniform", doc="only as [priors.foreground]: 'smooth_foreground' (data-independent, the "
+        "default of the shipped analyses): normal priors from the physics of a smooth sky "
+        "spectrum, sd scaled by width (see eorinfer.inference.build); 'auto_foreground': "
+        "normal priors centred on the least-squares fit to the same data, sd = width x the "
+        "least-squares sd (empirical Bayes: Bayes factors then follow width)")
     min: float | None = setting(None)
     max: float | None = setting(None)
     mean: float | None = setting(None)
@@ -62,12 +65,15 @@ class PriorSpec:
             raise ConfigError(prefix, {"dist": "normal"}, "both mean and sd")
         elif self.dist == "fixed" and self.value is None:
             raise ConfigError(prefix, {"dist": "fixed"}, "a value")
-        elif self.dist == "auto_foreground":
+        elif self.dist in ("auto_foreground", "smooth_foreground"):
             if not prefix.endswith("foreground"):
                 raise ConfigError(f"{prefix}.dist", self.dist,
-                                  "'auto_foreground' only in the [priors.foreground] table")
-            if self.width is None:
+                                  f"'{self.dist}' only in the [priors.foreground] table")
+            if self.width is None and self.dist == "auto_foreground":
                 raise ConfigError(prefix, {"dist": self.dist}, "a width (in least-squares sd)")
+            if self.mean is not None and self.dist == "smooth_foreground" and self.mean <= 0:
+                raise ConfigError(f"{prefix}.mean", self.mean, "a sky temperature > 0 K at "
+                                  "foreground.ref_freq_mhz")
 
 
 @dataclass(frozen=True)

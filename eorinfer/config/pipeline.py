@@ -109,7 +109,11 @@ class CompareConfig:
     signal_models: tuple[Literal["none", "tanh", "gaussian", "flattened_gaussian",
                                  "physical"], ...] = setting(
         ("none", "tanh", "gaussian"), doc="21 cm models compared at the configured degree")
-    seeds: tuple[int, ...] = setting((1, 2, 3), doc="dynesty seeds per model (scatter of ln Z)")
+    seeds: tuple[int, ...] = setting((1, 2, 3), doc="dynesty seeds per model (scatter of ln Z; "
+                                     ">= 3 for a trustworthy ln B error)")
+    width_factors: tuple[float, ...] = setting(
+        (0.1, 10.0), doc="foreground prior width factors at which every model is rerun (first "
+        "seed) to report the prior sensitivity of ln B (empty: no sensitivity runs)", gt=0)
     nlive: int | None = setting(None, doc="dynesty live points (unset: sampler.dynesty.nlive)",
                                 ge=10)
     dlogz: float | None = setting(None, doc="dynesty stopping criterion (unset: "

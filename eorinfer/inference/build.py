@@ -12,6 +12,26 @@ returned (``Problem.resolved_priors``) and stored in ``config_complete.toml`` un
 the data: it is an empirical-Bayes convenience; choose W large (the paper example uses 1000): the
 least-squares fit absorbs much of the 21 cm signal, so the true coefficients can lie a hundred or
 more standard errors away from it (with W = 30 a 150 mK trough came out at -76 +- 15 mK).
+Because that prior's centre and width follow the data, ln Z falls by about 2.3 nats per
+coefficient per decade of W, and degree comparisons follow W rather than the data.
+
+The data-independent default is ``[priors.foreground] dist = "smooth_foreground"`` (width
+W = 1 unless given, ``mean`` = T_ref, default 3000 K): physically motivated ranges for a
+smooth synchrotron-dominated sky spectrum, fixed before seeing the data (only the frequency
+grid enters, through x_max = max |ln(nu / nu_0)| over the band):
+
+========  =========================================  ======================================
+coeff.    logpoly (ln T = sum a_i x^i)               linlog (T = (nu/nu_0)^beta sum a_i x^i)
+========  =========================================  ======================================
+a0        N(ln T_ref, 2 W)  (T at nu_0 within e^2)   N(T_ref, T_ref W)  [K]
+a1        N(-2.5, 0.5 W)   (spectral index)          N(0, 0.5 T_ref W)  [K]
+a_i, i>1  N(0, 0.1 W / x_max^i)  (each term within   N(0, 0.1 T_ref W / x_max^i)  [K]
+          10 % of T across the band)
+========  =========================================  ======================================
+
+Both models of a Bayes factor between 21 cm models then share the same proper prior, whose
+Occam factor cancels as long as the data, not the prior, pin the coefficients;
+``eorinfer compare`` reports ln B at W / 10, W and 10 W to show whether that holds.
 """
 
 from __future__ import annotations
@@ -69,7 +89,10 @@ def make_signal(cfg: Any) -> Any:
 
 
 def foreground_priors(cfg: Any, fg: ForegroundBasis, data: ObservedSpectrum) -> list[Prior]:
-    """Priors of the foreground coefficients (explicit ones, else ``[priors.foreground]``).
+    """Priors of the foreground coefficients.
+
+    Explicit ones, else ``[priors.foreground]``, else the data-independent
+    ``smooth_foreground`` default with W = 1.
 
     Raises
     ------
@@ -78,12 +101,20 @@ def foreground_priors(cfg: Any, fg: ForegroundBasis, data: ObservedSpectrum) -> 
     """
     group = cfg.priors.get("foreground")
     auto: list[Prior] | None = None
-    if group is not None:
-        if group.dist != "auto_foreground":
-            raise ConfigError("priors.foreground.dist", group.dist, "'auto_foreground'")
-        coeffs, cov = fg.least_squares(data.t_k, data.sigma_k)
-        sd = np.sqrt(np.diag(cov))
-        auto = [Normal(float(m), float(group.width * s)) for m, s in zip(coeffs, sd, strict=True)]
+    if group is None:  # the documented, data-independent default
+        auto = smooth_foreground_priors(fg)
+    else:
+        if group.dist == "smooth_foreground":
+            auto = smooth_foreground_priors(fg, 1.0 if group.width is None else group.width,
+                                            3000.0 if group.mean is None else group.mean)
+        elif group.dist != "auto_foreground":
+            raise ConfigError("priors.foreground.dist", group.dist,
+                              "'smooth_foreground' or 'auto_foreground'")
+        else:
+            coeffs, cov = fg.least_squares(data.t_k, data.sigma_k)
+            sd = np.sqrt(np.diag(cov))
+            auto = [Normal(float(m), float(group.width * s))
+                    for m, s in zip(coeffs, sd, strict=True)]
     out: list[Prior] = []
     for i, name in enumerate(fg.param_names):
         if name in cfg.priors:
@@ -94,6 +125,38 @@ def foreground_priors(cfg: Any, fg: ForegroundBasis, data: ObservedSpectrum) -> 
             raise ConfigError(f"priors.{name}", None, "a prior for every foreground coefficient"
                               ": [priors.foreground] dist = \"auto_foreground\", width = 1000, "
                               f"or [priors.{name}] ...")
+    return out
+
+
+def smooth_foreground_priors(fg: ForegroundBasis, width: float = 1.0,
+                             t_ref_k: float = 3000.0) -> list[Prior]:
+    """The data-independent foreground priors of the module docstring's table.
+
+    Parameters
+    ----------
+    fg : ForegroundBasis
+        Family, degree, reference frequency and frequency grid.
+    width : float
+        W: every sd is multiplied by it.
+    t_ref_k : float
+        Typical sky temperature at ``fg.ref_freq_mhz`` (K), the centre of a0.
+
+    Returns
+    -------
+    list of Normal
+        One per coefficient a0..an.
+    """
+    x_max = float(np.max(np.abs(np.log(fg.freq_mhz / fg.ref_freq_mhz))))
+    x_max = max(x_max, 1e-3)
+    out: list[Prior] = []
+    for i in range(fg.degree + 1):
+        if fg.family == "logpoly":
+            mean, sd = ((np.log(t_ref_k), 2.0) if i == 0 else (-2.5, 0.5) if i == 1
+                        else (0.0, 0.1 / x_max**i))
+        else:
+            mean, sd = ((t_ref_k, t_ref_k) if i == 0 else (0.0, 0.5 * t_ref_k) if i == 1
+                        else (0.0, 0.1 * t_ref_k / x_max**i))
+        out.append(Normal(float(mean), float(sd * width)))
     return out
 
 

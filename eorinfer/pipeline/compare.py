@@ -15,6 +15,22 @@ included, k counts them) found by polishing the best dynesty sample.
 
 Jeffreys' scale for |ln B|: < 1 inconclusive, 1-2.5 weak, 2.5-5 moderate, > 5 strong
 ("decisive" in the sense used in the report).
+
+How trustworthy each ln B is:
+
+- **error**: the error of a model's seed-mean ln Z is the larger of two estimates of the same
+  run-to-run error, the seed scatter s / sqrt(n) and dynesty's own sqrt(mean(logzerr^2) / n)
+  (n seeds); ln B's error adds the two models' in quadrature. Fewer than 3 seeds is flagged
+  (``few_seeds``): a scatter of 2 runs says little.
+- **prior sensitivity**: every model is rerun (first seed) with the foreground prior width
+  multiplied by each of ``compare.width_factors`` (default 1/10 and 10), and ln B is reported
+  at each width; a verdict that flips across widths, or an ln B that moves by more than
+  1 nat, is flagged (``prior_sensitive``).
+- **a width-independent choice of the degree**: the 21 cm posterior (mean and sd of every
+  signal parameter, from the first seed's run) at each degree of the degree scan; the
+  ``posterior_stable_degree`` is the lowest degree whose 21 cm posterior means lie within
+  one posterior sd of those at every higher degree scanned. It does not depend on the prior
+  width (the posteriors are data-dominated) and is reported next to ln B.
 """
 
 from __future__ import annotations
@@ -71,6 +87,10 @@ class EvidenceRun:
     n_data : int
         Number of channels n.
     wall_s : float
+    width_factor : float
+        Foreground prior width relative to the configured one.
+    signal_mean, signal_sd : dict, optional
+        Posterior mean and sd of each sampled 21 cm parameter.
     """
 
     label: str
@@ -81,6 +101,9 @@ class EvidenceRun:
     n_params: int
     n_data: int
     wall_s: float = 0.0
+    width_factor: float = 1.0
+    signal_mean: dict[str, float] | None = None
+    signal_sd: dict[str, float] | None = None
 
 
 def information_criteria(max_logl: float, k: int, n: int) -> tuple[float, float]:
@@ -127,12 +150,19 @@ def compare_table(runs: Sequence[EvidenceRun], specs: Sequence[ModelSpec],
     """
     by: dict[str, list[EvidenceRun]] = {}
     for r in runs:
-        by.setdefault(r.label, []).append(r)
+        if r.width_factor == 1.0:
+            by.setdefault(r.label, []).append(r)
     if reference not in by:
         raise ConfigError("compare.reference", reference, f"one of {sorted(by)}")
     ref = by[reference]
-    ref_z = np.array([r.logz for r in ref])
+    ref_z, ref_err = _mean_and_error(ref)
     ref_bic = information_criteria(max(r.max_logl for r in ref), ref[0].n_params, ref[0].n_data)
+    by_width = {}
+    for r in runs:
+        if r.width_factor != 1.0:
+            by_width.setdefault((r.label, r.width_factor), []).append(r.logz)
+    factors = sorted({r.width_factor for r in runs if r.width_factor != 1.0})
+    stable = stable_degree(runs, specs)
     rows = []
     for spec in specs:
         rs = by.get(spec.label)
@@ -143,24 +173,88 @@ def compare_table(runs: Sequence[EvidenceRun], specs: Sequence[ModelSpec],
         max_logl = max(r.max_logl for r in rs)
         bic, aic = information_criteria(max_logl, rs[0].n_params, rs[0].n_data)
         scatter = float(z.std(ddof=1)) if z.size > 1 else float("nan")
-        ln_b = float(z.mean() - ref_z.mean())
-        # error of the difference of two seed-means (independent runs)
-        err_b = float(np.sqrt((z.var(ddof=1) / z.size if z.size > 1 else zerr.mean() ** 2)
-                              + (ref_z.var(ddof=1) / ref_z.size if ref_z.size > 1
-                                 else np.mean([r.logzerr for r in ref]) ** 2)))
-        if spec.label == reference:
-            err_b = 0.0
-        rows.append({"model": spec.label, "signal_model": spec.signal_model,
-                     "degree": spec.degree, "scan": spec.scan, "n_seeds": int(z.size),
-                     "logz_mean": float(z.mean()), "logz_scatter": scatter,
-                     "logzerr_mean": float(zerr.mean()),
-                     "ln_bayes_vs_reference": ln_b, "ln_bayes_err": err_b,
-                     "verdict": "reference" if spec.label == reference else jeffreys(ln_b),
-                     "max_logl": float(max_logl), "k": rs[0].n_params, "BIC": float(bic),
-                     "AIC": float(aic), "dBIC_vs_reference": float(bic - ref_bic[0]),
-                     "dAIC_vs_reference": float(aic - ref_bic[1]),
-                     "wall_s": float(sum(r.wall_s for r in rs))})
+        mean_z, err_z = _mean_and_error(rs)
+        ln_b = float(mean_z - ref_z)
+        err_b = 0.0 if spec.label == reference else float(np.hypot(err_z, ref_err))
+        row = {"model": spec.label, "signal_model": spec.signal_model,
+               "degree": spec.degree, "scan": spec.scan, "n_seeds": int(z.size),
+               "logz_mean": float(z.mean()), "logz_scatter": scatter,
+               "logzerr_mean": float(zerr.mean()),
+               "ln_bayes_vs_reference": ln_b, "ln_bayes_err": err_b,
+               "verdict": "reference" if spec.label == reference else jeffreys(ln_b),
+               "few_seeds": bool(z.size < 3 or len(ref) < 3),
+               "max_logl": float(max_logl), "k": rs[0].n_params, "BIC": float(bic),
+               "AIC": float(aic), "dBIC_vs_reference": float(bic - ref_bic[0]),
+               "dAIC_vs_reference": float(aic - ref_bic[1]),
+               "wall_s": float(sum(r.wall_s for r in runs if r.label == spec.label))}
+        sensitive = False
+        for f in factors:
+            zf, rf = by_width.get((spec.label, f)), by_width.get((reference, f))
+            val = float(np.mean(zf) - np.mean(rf)) if zf and rf else float("nan")
+            row[f"ln_bayes_width_x{f:g}"] = val
+            if spec.label != reference and np.isfinite(val):
+                sensitive |= jeffreys(val) != jeffreys(ln_b) or abs(val - ln_b) > 1.0
+        row["prior_sensitive"] = bool(sensitive)
+        row["posterior_shift_vs_higher_degrees"] = stable["shifts"].get(spec.degree) \
+            if spec.signal_model == specs[0].signal_model else None
+        row["posterior_stable_degree"] = stable["degree"]
+        rows.append(row)
     return rows
+
+
+def _mean_and_error(rs: Sequence[EvidenceRun]) -> tuple[np.ndarray, float]:
+    """Seed-mean ln Z and its error: max(scatter / sqrt(n), sqrt(mean(logzerr^2) / n))."""
+    z = np.array([r.logz for r in rs], float)
+    zerr = np.array([r.logzerr for r in rs], float)
+    n = z.size
+    scatter = float(z.std(ddof=1)) / np.sqrt(n) if n > 1 else 0.0
+    own = float(np.sqrt(np.mean(zerr**2) / n))
+    return np.asarray(z.mean()), float(max(scatter, own))
+
+
+def stable_degree(runs: Sequence[EvidenceRun], specs: Sequence[ModelSpec]) -> dict[str, Any]:
+    """The width-independent degree choice: stability of the 21 cm posterior across degrees.
+
+    Parameters
+    ----------
+    runs : sequence of EvidenceRun
+        Those of the reference signal model at width factor 1 with ``signal_mean`` /
+        ``signal_sd`` are used (first seed of each degree).
+    specs : sequence of ModelSpec
+        ``specs[0]`` is the reference (its signal model defines the degree scan).
+
+    Returns
+    -------
+    dict
+        ``degree`` (lowest degree whose posterior means are within 1 sd of every higher
+        degree's; None if undetermined), ``shifts`` (degree -> largest |d mean| / sd against
+        the higher degrees, over the signal parameters).
+    """
+    model = specs[0].signal_model
+    first: dict[int, EvidenceRun] = {}
+    for spec in specs:
+        if spec.signal_model != model:
+            continue
+        for r in runs:
+            if r.label == spec.label and r.width_factor == 1.0 and r.signal_mean:
+                first.setdefault(spec.degree, r)
+    degrees = sorted(first)
+    shifts: dict[int, float] = {}
+    for i, d in enumerate(degrees):
+        worst = 0.0
+        for d2 in degrees[i + 1:]:
+            a, b = first[d], first[d2]
+            for name, m in (a.signal_mean or {}).items():
+                sd = (b.signal_sd or {}).get(name, float("nan"))
+                if name in (b.signal_mean or {}) and sd > 0:
+                    worst = max(worst, abs(m - b.signal_mean[name]) / sd)
+        shifts[d] = float(worst) if i + 1 < len(degrees) else float("nan")
+    stable = None
+    for i, d in enumerate(degrees[:-1]):
+        if all(shifts[d2] < 1.0 for d2 in degrees[i:-1]):
+            stable = d
+            break
+    return {"degree": stable, "shifts": shifts}
 
 
 def run_grid(specs: Sequence[ModelSpec], seeds: Sequence[int],
@@ -202,16 +296,38 @@ def write_compare(rows: Sequence[dict[str, Any]], runs: Sequence[EvidenceRun],
     cols = list(rows[0]) if rows else []
     csv = [",".join(cols)] + [",".join(_csv_cell(r[c]) for c in cols) for r in rows]
     files = {"csv": atomic_write_text(out / "compare.csv", "\n".join(csv) + "\n")}
-    md = ["| model | seeds | ln Z (mean) | scatter | dynesty err | ln B vs ref | verdict | k | "
-          "dBIC | dAIC |", "|---|---|---|---|---|---|---|---|---|---|"]
+    wcols = [k for k in (rows[0] if rows else {}) if k.startswith("ln_bayes_width_x")]
+    stable = rows[0].get("posterior_stable_degree") if rows else None
+    md = [f"Foreground degree chosen by 21 cm posterior stability (independent of the prior "
+          f"width): {stable if stable is not None else 'undetermined (scan more degrees)'}.",
+          ""]
+    flagged = [r["model"] for r in rows if r.get("prior_sensitive")]
+    if flagged:
+        md += ["WARNING: ln B depends on the foreground prior width (verdict flips or moves > "
+               "1 nat between widths) for: " + "; ".join(flagged) + ".", ""]
+    if rows and rows[0].get("few_seeds"):
+        md += ["WARNING: fewer than 3 seeds per model: the ln B errors rest on dynesty's own "
+               "logzerr more than on a measured scatter.", ""]
+    md += ["| model | seeds | ln Z (mean) | scatter | dynesty err | ln B vs ref | verdict | "
+           + "".join(f"ln B at W x {c.removeprefix('ln_bayes_width_x')} | " for c in wcols)
+           + "prior-sensitive | 21 cm shift vs higher degrees [sd] | k | dBIC | dAIC |",
+           "|---|---|---|---|---|---|---|" + "---|" * len(wcols) + "---|---|---|---|---|"]
     for r in rows:
+        shift = r.get("posterior_shift_vs_higher_degrees")
         md.append(f"| {r['model']} | {r['n_seeds']} | {r['logz_mean']:.2f} | "
                   f"{r['logz_scatter']:.2f} | {r['logzerr_mean']:.2f} | "
                   f"{r['ln_bayes_vs_reference']:+.2f} +- {r['ln_bayes_err']:.2f} | "
-                  f"{r['verdict']} | {r['k']} | {r['dBIC_vs_reference']:+.1f} | "
+                  f"{r['verdict']} | "
+                  + "".join(f"{r[c]:+.2f} | " for c in wcols)
+                  + f"{'YES' if r.get('prior_sensitive') else 'no'} | "
+                  f"{'' if shift is None else f'{shift:.2f}'} | "
+                  f"{r['k']} | {r['dBIC_vs_reference']:+.1f} | "
                   f"{r['dAIC_vs_reference']:+.1f} |")
     md += ["", "ln B > 0 favours the row's model over the reference; BIC/AIC: lower is better "
-           "(dBIC < 0 favours the row). Scatter: standard deviation of ln Z over seeds."]
+           "(dBIC < 0 favours the row). Scatter: standard deviation of ln Z over seeds. The "
+           "ln B error is the quadrature sum of each model's seed-mean error, the larger of "
+           "scatter / sqrt(n) and sqrt(mean(logzerr^2) / n). W x f: ln B with the foreground "
+           "prior width multiplied by f (first seed)."]
     files["md"] = atomic_write_text(out / "compare.md", "\n".join(md) + "\n")
     body = {"rows": list(rows), "runs": [asdict(r) for r in runs], "meta": meta or {}}
     files["json"] = atomic_write_text(out / "compare.json",
@@ -248,6 +364,26 @@ def spec_config(cfg: Any, spec: ModelSpec) -> Any:
                                foreground=dataclasses.replace(cfg.foreground,
                                                               degree=spec.degree),
                                priors={**sig_priors, **fg_priors})
+
+
+def widen_foreground_prior(cfg: Any, factor: float) -> Any:
+    """``cfg`` with the ``[priors.foreground]`` width (and explicit normal a_i sds) x factor."""
+    import dataclasses
+
+    if factor == 1.0:
+        return cfg
+    from eorinfer.config.inference import PriorSpec
+
+    priors = dict(cfg.priors)
+    group = priors.get("foreground")
+    if group is None:
+        group = PriorSpec(dist="smooth_foreground", width=1.0)
+    base = 1.0 if group.width is None else group.width
+    priors["foreground"] = dataclasses.replace(group, width=base * factor)
+    for k, v in cfg.priors.items():
+        if _is_coeff(k) and v.dist == "normal" and v.sd is not None:
+            priors[k] = dataclasses.replace(v, sd=v.sd * factor)
+    return dataclasses.replace(cfg, priors=priors)
 
 
 def _is_coeff(name: str) -> bool:
@@ -329,34 +465,46 @@ def compare_from_config(cfg: Any, outdir: str | os.PathLike[str] | None = None, 
                        cfg.compare.degrees)
     nlive = cfg.compare.nlive or cfg.sampler.dynesty.nlive
     dlogz = cfg.compare.dlogz or cfg.sampler.dynesty.dlogz
-    problems = {s.label: (spec_config(cfg, s), None) for s in specs}
+    problems: dict[tuple[str, float], Any] = {}
 
-    def fit_one(spec: ModelSpec, seed: int) -> EvidenceRun:
-        scfg, problem = problems[spec.label]
-        if problem is None:
-            problem = build_problem(scfg, data)
-            problems[spec.label] = (scfg, problem)
+    def fit_one(spec: ModelSpec, seed: int, factor: float = 1.0) -> EvidenceRun:
+        key = (spec.label, factor)
+        if key not in problems:
+            scfg = widen_foreground_prior(spec_config(cfg, spec), factor)
+            problems[key] = (scfg, build_problem(scfg, data))
+        scfg, problem = problems[key]
         n_fg = spec.degree + 1
         k = problem.priors.ndim + (n_fg if problem.marginalised else 0)
         t0 = time.perf_counter()
         if problem.priors.ndim == 0:  # nothing to sample: the marginal likelihood is Z
             logz = float(problem.likelihood.log_likelihood(np.zeros(0)))
             logzerr, best = 0.0, np.zeros(0)
+            moments: tuple[dict[str, float], dict[str, float]] = ({}, {})
         else:
             res = DynestySampler(nlive=nlive, dlogz=dlogz, sample=cfg.sampler.dynesty.sample,
                                  bound=cfg.sampler.dynesty.bound).run(
                 problem.likelihood, problem.priors, seed=seed)
             logz, logzerr = float(res.logz), float(res.logzerr)
             best = np.asarray(res.samples)[int(np.argmax(res.log_likelihood))]
-        max_logl = max_full_loglike(scfg, data, problem, best)
+            moments = (dict(zip(res.param_names, res.mean().tolist(), strict=True)),
+                       dict(zip(res.param_names, res.std().tolist(), strict=True)))
+        max_logl = max_full_loglike(scfg, data, problem, best) if factor == 1.0 \
+            else float("nan")
         return EvidenceRun(spec.label, seed, logz, logzerr, max_logl, int(k),
-                           int(np.size(data.freq_mhz)), time.perf_counter() - t0)
+                           int(np.size(data.freq_mhz)), time.perf_counter() - t0,
+                           width_factor=float(factor),
+                           signal_mean=moments[0] if problem.priors.ndim else None,
+                           signal_sd=moments[1] if problem.priors.ndim else None)
 
     def log(message: str) -> None:
         if progress:
             print(message, file=sys.stderr, flush=True)
 
     runs = run_grid(specs, cfg.compare.seeds, fit_one, log)
+    for f in cfg.compare.width_factors:
+        if float(f) != 1.0:
+            runs += run_grid(specs, cfg.compare.seeds[:1],
+                             lambda spec, seed, f=float(f): fit_one(spec, seed, f), log)
     rows = compare_table(runs, specs, specs[0].label)
     from eorinfer.pipeline.run import run_config_hash
     from eorinfer.utils.provenance import provenance

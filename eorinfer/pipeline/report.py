@@ -240,15 +240,30 @@ def _study_sections(run_dir: Path) -> list[Section]:
     comp = run_dir / "compare" / "compare.json"
     if comp.is_file():
         rows = json.loads(comp.read_text(encoding="utf-8"))["rows"]
+        wcols = [k for k in (rows[0] if rows else {}) if k.startswith("ln_bayes_width_x")]
         table = Table(("model", "seeds", "ln Z (mean)", "scatter", "dynesty err",
-                       "ln B vs ref", "+-", "verdict", "k", "dBIC", "dAIC"),
+                       "ln B vs ref", "+-", "verdict",
+                       *(f"ln B, W x {c.removeprefix('ln_bayes_width_x')}" for c in wcols),
+                       "prior-sensitive", "k", "dBIC", "dAIC"),
                       tuple((r["model"], r["n_seeds"], r["logz_mean"], r["logz_scatter"],
                              r["logzerr_mean"], r["ln_bayes_vs_reference"], r["ln_bayes_err"],
-                             r["verdict"], r["k"], r["dBIC_vs_reference"],
-                             r["dAIC_vs_reference"]) for r in rows),
+                             r["verdict"], *(r[c] for c in wcols),
+                             "YES" if r.get("prior_sensitive") else "no", r["k"],
+                             r["dBIC_vs_reference"], r["dAIC_vs_reference"]) for r in rows),
                       caption="dynesty evidences; ln B > 0 favours the row over the reference "
-                              "(first row); lower BIC/AIC is better", fmt="{:.2f}")
-        out.append(Section("Model comparison", (table,)))
+                              "(first row); lower BIC/AIC is better; W x f: the foreground "
+                              "prior width multiplied by f", fmt="{:.2f}")
+        blocks_c: list[Any] = [table]
+        flagged = [r["model"] for r in rows if r.get("prior_sensitive")]
+        if flagged:
+            blocks_c.insert(0, Text("WARNING: these Bayes factors depend on the foreground "
+                                    "prior width (verdict flips or moves > 1 nat): "
+                                    + "; ".join(flagged)))
+        if rows:
+            blocks_c.append(Text("Foreground degree chosen by the stability of the 21 cm "
+                                 "posterior across degrees (independent of the prior width): "
+                                 f"{rows[0].get('posterior_stable_degree')}."))
+        out.append(Section("Model comparison", tuple(blocks_c)))
     else:
         out.append(Section("Model comparison", (Text(
             "Not run for this folder: `eorinfer compare CONFIG --out <this folder>/compare` "
@@ -263,6 +278,11 @@ def _study_sections(run_dir: Path) -> list[Section]:
                    r.get("err_68"), r.get("coverage_95"), r.get("err_95"),
                    r["rank_uniform_p"]) for r in body["rows"]), fmt="{:.3f}"),
             Text(body.get("note", ""))]
+        sv = body.get("verdict")
+        if sv:
+            blocks.insert(0, Text(f"SBC verdict: {sv['verdict'].upper()}"
+                                  + (": " + "; ".join(sv["flagged"]) if sv["flagged"] else
+                                     " (simultaneous ECDF bands, exact coverage intervals)")))
         for png in sorted((run_dir / "sbc").glob("sbc_*.png")):
             blocks.append(FigureRef(png.stem, _rel(png, run_dir), png.stem.replace("_", " ")))
         out.append(Section("Simulation-based calibration", tuple(blocks)))

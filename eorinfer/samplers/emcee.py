@@ -158,7 +158,7 @@ class EmceeSampler(Sampler):
                 todo = done + n - s.iteration
                 if todo <= 0:
                     continue
-                for _ in s.sample(states[k], iterations=todo, progress=progress and k == 0):
+                for _ in s.sample(states[k], iterations=todo):
                     if path is not None and time.perf_counter() - last > every:
                         _save_checkpoint(path, samplers, coords.mask)
                         last = time.perf_counter()
@@ -168,6 +168,12 @@ class EmceeSampler(Sampler):
             if until:
                 tau_history.append(self._tau(samplers).tolist())
                 long_enough = done > float(kw["tau_factor"]) * max(tau_history[-1])
+                if progress:
+                    import sys
+
+                    print(f"emcee: {done} steps x {n_ens} ensembles, tau_max = "
+                          f"{max(tau_history[-1]):.0f} (needs < {done / kw['tau_factor']:.0f})",
+                          file=sys.stderr, flush=True)
                 # the cheap length criterion first: R-hat and ESS only once it holds
                 if long_enough and self._verdict(samplers, post, tau_history, "")["converged"]:
                     stopped_by = "converged"

@@ -50,3 +50,36 @@ def test_write_compare(tmp_path):
     files = write_compare(compare_table(runs, specs, specs[0].label), runs, tmp_path)
     assert "none, degree 7" in files["md"].read_text()
     assert files["csv"].read_text().count("\n") == 3
+
+
+def test_prior_width_sensitivity_and_error_combination():
+    specs = grid_specs("tanh", 7, ("none",), ())
+    ref, none = specs[0].label, specs[1].label
+    runs = [EvidenceRun(ref, s, 10.0 + d, 0.3, 5.0, 12, 61) for s, d in enumerate((0, .1, -.1))]
+    runs += [EvidenceRun(none, s, 7.0, 0.0, 0.0, 8, 61) for s in range(3)]
+    # at W/10 the signal model loses 3 nats more than the no-signal model: the verdict flips
+    runs += [EvidenceRun(ref, 0, 20.0, 0.3, 5.0, 12, 61, width_factor=0.1),
+             EvidenceRun(none, 0, 20.0, 0.0, 0.0, 8, 61, width_factor=0.1),
+             EvidenceRun(ref, 0, 0.0, 0.3, 5.0, 12, 61, width_factor=10.0),
+             EvidenceRun(none, 0, -3.0, 0.0, 0.0, 8, 61, width_factor=10.0)]
+    rows = {r["model"]: r for r in compare_table(runs, specs, ref)}
+    r = rows[none]
+    assert r["ln_bayes_vs_reference"] == pytest.approx(-3.0)
+    assert r["ln_bayes_width_x0.1"] == pytest.approx(0.0)
+    assert r["ln_bayes_width_x10"] == pytest.approx(-3.0)
+    assert r["prior_sensitive"] and not rows[ref]["prior_sensitive"]
+    # the error of the reference mean is dynesty's 0.3 / sqrt(3), larger than the scatter
+    assert r["ln_bayes_err"] == pytest.approx(0.3 / np.sqrt(3))
+    assert not r["few_seeds"]
+
+
+def test_degree_chosen_by_posterior_stability():
+    from eorinfer.pipeline.compare import stable_degree
+
+    specs = grid_specs("tanh", 7, (), (3, 5, 7, 9))
+    means = {3: 2.0, 5: 1.2, 7: 1.02, 9: 1.0}  # degree 3 and 5 pull the 21 cm posterior
+    runs = [EvidenceRun(s.label, 1, 0.0, 0.1, 0.0, 10, 61, signal_mean={"zT": means[s.degree]},
+                        signal_sd={"zT": 0.1}) for s in specs]
+    out = stable_degree(runs, specs)
+    assert out["degree"] == 7
+    assert out["shifts"][3] == pytest.approx(10.0) and out["shifts"][7] == pytest.approx(0.2)

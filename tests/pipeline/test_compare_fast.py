@@ -35,3 +35,7 @@ def test_signal_and_degree_scans(tmp_path):
     assert min(rows, key=lambda m: rows[m]["AIC"]) == "gaussian, degree 4"
     assert np.isfinite(ref["max_logl"]) and ref["max_logl"] >= ref["logz_mean"]
     assert (tmp_path / "compare.md").is_file() and (tmp_path / "compare.csv").is_file()
+    # ln B at W/10 and 10 W: the decisive no-signal rejection does not depend on the width
+    for key in ("ln_bayes_width_x0.1", "ln_bayes_width_x10"):
+        assert none[key] < -20, (key, none[key])
+    assert "posterior_stable_degree" in ref and "W x 0.1" in (tmp_path / "compare.md").read_text()
