@@ -91,9 +91,10 @@ class EmceeConfig:
     check_every: int = setting(500, doc="steps between convergence checks", ge=10)
     max_wall_s: float | None = setting(None, doc="stop after this wall time (unset: no "
                                        "limit)", unit="s", gt=0)
-    start: Literal["prior", "optimum"] = setting(
-        "prior", doc="'prior': every walker a prior draw (over-dispersed); 'optimum': a small "
-        "ball at the maximum a posteriori (faster burn-in, R-hat less meaningful)")
+    start: Literal["prior", "widened", "optimum"] = setting(
+        "prior", doc="'prior': every walker a prior draw (over-dispersed over the whole prior); "
+        "'widened': the ball at the maximum a posteriori widened 10 x (over-dispersed about "
+        "that mode only; faster burn-in); 'optimum': that small ball (R-hat less meaningful)")
     ess_min: float = setting(400.0, doc="bulk and tail ESS required for 'converged'", gt=0)
     burn: int | None = setting(None, doc="burn-in steps (unset: from the autocorrelation time)",
                                ge=0)

@@ -18,11 +18,14 @@ dispersed, from prior draws), and:
   ensemble, and never more than the autocorrelation estimate n_steps n_walkers / tau (the
   smaller is used);
 - **tau** is the integrated autocorrelation time, averaged over ensembles; it must be stable
-  (relative change below ``tau_rtol`` between two checks) and the chain longer than
-  ``tau_factor`` tau_max.
+  (grown by less than ``tau_rtol`` since the previous check, for every parameter) and the
+  chain longer than ``tau_factor`` tau_max. The test is one-sided: a tau that is still growing
+  is the sign of a chain still finding new parts of the posterior (the paper example's tail);
+  a tau that falls by a few per cent between checks is the estimate's own noise (measured: 4 %
+  between checks 500 steps apart on the quick start, whose ESS was already > 4000).
 
 Converged means all four hold: R-hat < ``rhat_max`` for every parameter, tail ESS >=
-``ess_min`` and bulk ESS >= ``ess_min``, tau stable, length > ``tau_factor`` tau_max.
+``ess_min`` and bulk ESS >= ``ess_min``, tau not growing, length > ``tau_factor`` tau_max.
 
 Nested sampling (dynesty)
 -------------------------
@@ -145,9 +148,9 @@ def mcmc_verdict(per_param: dict[str, dict[str, float]], n_steps: int, n_ensembl
     rel = float("nan")
     if len(tau_history) >= 2:
         now, before = np.asarray(tau_history[-1], float), np.asarray(tau_history[-2], float)
-        rel = float(np.nanmax(np.abs(now - before) / np.maximum(now, 1e-12)))
+        rel = float(np.nanmax((now - before) / np.maximum(now, 1e-12)))
         if not rel < crit["tau_rtol"]:
-            reasons.append(f"tau changed by {100 * rel:.1f} % since the last check (needs < "
+            reasons.append(f"tau grew by {100 * rel:.1f} % since the last check (needs < "
                            f"{100 * crit['tau_rtol']:.0f} %)")
     else:
         reasons.append("tau checked once only: its stability is unknown")

@@ -101,8 +101,9 @@ class EmceeSampler(Sampler):
         n_ens = int(kw["ensembles"])
         if n_ens < 1:
             raise ConfigError("sampler.emcee.ensembles", n_ens, "an integer >= 1")
-        if kw["start"] not in ("prior", "optimum"):
-            raise ConfigError("sampler.emcee.start", kw["start"], "'prior' or 'optimum'")
+        if kw["start"] not in ("prior", "optimum", "widened"):
+            raise ConfigError("sampler.emcee.start", kw["start"],
+                              "'prior', 'widened' or 'optimum'")
         steps = int(kw["steps"])
         check = max(int(kw["check_every"]), 10)
         path = checkpoint_path(outdir, "emcee.h5")
@@ -197,8 +198,10 @@ class EmceeSampler(Sampler):
     def _start(self, post: Posterior, nwalk: int, n_ens: int,
                rng: np.random.Generator) -> list[np.ndarray]:
         """Starting positions (in x) of every ensemble, each shape (nwalk, ndim)."""
-        if self.kwargs["start"] == "optimum":
+        if self.kwargs["start"] in ("optimum", "widened"):
             ball = find_start(post, nwalk * n_ens, rng)
+            if self.kwargs["start"] == "widened":
+                ball = self._widen(post, ball, rng)
             return [ball[k * nwalk:(k + 1) * nwalk] for k in range(n_ens)]
         out = []
         for _ in range(n_ens):
@@ -217,6 +220,24 @@ class EmceeSampler(Sampler):
         return out
 
     @staticmethod
+    def _widen(post: Posterior, ball: np.ndarray, rng: np.random.Generator,
+               factor: float = 10.0) -> np.ndarray:
+        """The optimum's ball widened ``factor`` times about its centre, inside the support."""
+        centre = np.mean(ball, axis=0)
+        out = ball.copy()
+        todo = np.ones(ball.shape[0], bool)
+        for _ in range(200):
+            idx = np.flatnonzero(todo)
+            if idx.size == 0:
+                break
+            pick = ball[rng.integers(0, ball.shape[0], idx.size)]
+            cand = centre + factor * (pick - centre) * rng.uniform(0.2, 1.0, (idx.size, 1))
+            ok = np.isfinite(np.asarray(post.log_posterior(cand), float))
+            out[idx[ok]] = cand[ok]
+            todo[idx[ok]] = False
+        return out
+
+    @staticmethod
     def _tau(samplers: list[Any], upto: int | None = None) -> np.ndarray:
         """tau per parameter (mean over ensembles) on the chain after its first fifth."""
         import emcee
@@ -225,8 +246,9 @@ class EmceeSampler(Sampler):
         for s in samplers:
             chain = s.get_chain()
             chain = chain[:upto] if upto is not None else chain
-            taus.append(emcee.autocorr.integrated_time(chain[chain.shape[0] // 5:], tol=0,
-                                                       quiet=True))
+            with np.errstate(invalid="ignore", divide="ignore"):  # a stuck walker: NaN
+                taus.append(emcee.autocorr.integrated_time(chain[chain.shape[0] // 5:], tol=0,
+                                                           quiet=True))
         tau = np.mean(np.asarray(taus, float), axis=0)
         return np.where(np.isfinite(tau), tau, float(samplers[0].iteration))
 

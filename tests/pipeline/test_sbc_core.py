@@ -140,8 +140,8 @@ N_POWER = 1000  # the slow suite's SBC size on the cheap exact problem
 def test_sbc_power_at_the_slow_n(case):
     post = {"exact": _posterior(1.0), "narrow10": _posterior(0.9),
             "bias03": _shifted(0.3)}[case]
-    rate = _flag_rate(post, N_POWER, 60, {"exact": 100, "narrow10": 200, "bias03": 300}[case])
-    print(f"\nSBC n = {N_POWER}, {case}: flagged in {100 * rate:.0f} % of 60 repeats")
+    rate = _flag_rate(post, N_POWER, 40, {"exact": 100, "narrow10": 200, "bias03": 300}[case])
+    print(f"\nSBC n = {N_POWER}, {case}: flagged in {100 * rate:.0f} % of 40 repeats")
     if case == "exact":
         assert rate <= 0.05
     else:

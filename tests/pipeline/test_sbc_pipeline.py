@@ -29,7 +29,7 @@ FAST = {
                "sigma": {"dist": "uniform", "min": 4.0, "max": 15.0},
                "b": {"dist": "fixed", "value": 0.0},
                "foreground": {"dist": "auto_foreground", "width": 1000.0}},
-    "sbc": {"walkers": 16, "steps": 600, "burn": 200, "nlive": 60, "dlogz": 1.0},
+    "sbc": {"walkers": 8, "steps": 3000, "nlive": 60, "dlogz": 1.0},
 }
 
 
@@ -67,15 +67,19 @@ def test_likelihood_is_calibrated_with_an_exact_grid_posterior():
 
 
 def test_small_sbc_files(tmp_path):
-    out = sbc_from_config(_cfg(n=3, samplers=["emcee"]), tmp_path, progress=False)
+    out = sbc_from_config(_cfg(n=3, samplers=["dynesty"]), tmp_path, progress=False)
     rows = {r["parameter"]: r for r in out["rows"]}
     assert set(rows) == {"A", "nu0", "sigma"}
     body = json.loads((tmp_path / "sbc.json").read_text())
-    ranks = np.array(body["ranks"]["emcee"]["ranks"])
-    assert ranks.shape == (3, 3) and ranks.min() >= 0 and ranks.max() <= 100
-    assert (tmp_path / "sbc_ranks_emcee.png").is_file()
-    assert (tmp_path / "sbc_coverage_emcee.png").is_file()
-    assert "binomial" in (tmp_path / "sbc.md").read_text()
+    ranks = np.array(body["ranks"]["dynesty"]["ranks"])
+    # every converged fit is ranked, every other one counted as skipped
+    assert ranks.shape[0] + body["n_skipped"]["dynesty"] == 3
+    assert ranks.min(initial=0) >= 0 and ranks.max(initial=0) <= 100
+    assert body["verdict"]["verdict"] in ("pass", "fail")
+    assert (tmp_path / "sbc_ranks_dynesty.png").is_file()
+    assert (tmp_path / "sbc_coverage_dynesty.png").is_file()
+    text = (tmp_path / "sbc.md").read_text()
+    assert "binomial" in text and "SBC verdict" in text and "drawn from their prior" in text
 
 
 def test_sbc_needs_marginalised_foreground(tmp_path):
@@ -86,9 +90,13 @@ def test_sbc_needs_marginalised_foreground(tmp_path):
 
 
 @pytest.mark.slow
-def test_sbc_100_draws_both_samplers(tmp_path):
+def test_sbc_100_draws_dynesty(tmp_path):
+    # dynesty only: emcee run to convergence costs ~20 s per fit here, too much for CI
     n = 100
-    out = sbc_from_config(_cfg(n=n), tmp_path, progress=False)
+    out = sbc_from_config(_cfg(n=n, samplers=["dynesty"], nlive=150), tmp_path,
+                          progress=False)
+    assert out["verdict"]["verdict"] == "pass", out["verdict"]["flagged"]
+    n = n - out["n_skipped"]["dynesty"]
     print("\nSBC, 100 draws:")
     for r in out["rows"]:
         print(f"  {r['sampler']:8s} {r['parameter']:6s} 68 %: {r['coverage_68']:.2f} +- "

@@ -1,0 +1,86 @@
+"""The paper example with every check: both samplers to convergence, the referee, the verdicts.
+
+models/paper_example.toml with the Gaussian theta_b = 15 deg target beam standing in for the
+station and eta_max = 2.5 (as benchmarks/bench_fit.py). Printed: per sampler the wall time,
+likelihood calls, smallest (bulk, tail) ESS and ESS per second, the convergence verdict,
+sd(dzT) and P(dzT > 2.2); the referee's cost, Pareto k, ln Z and the same figures; every
+agreement verdict; the total wall time against the 5-minute target; and the mean cost of one
+likelihood call. ``--emcee-wall`` caps emcee's wall time (its verdict then says whether it
+converged in that time).
+
+    python benchmarks/bench_certified.py [--emcee-wall 200] [--out DIR]
+"""
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from eorinfer.config import load_config
+from eorinfer.inference import fit
+from eorinfer.inference.build import build_problem
+from eorinfer.inference.data import mock_data
+from eorinfer.results.io import read_result
+
+MODEL = Path(__file__).resolve().parents[1] / "models" / "paper_example.toml"
+SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "haslam408_nside64.fits"
+
+
+def _tail(res, name="dzT", cut=2.2):
+    j = res.param_names.index(name)
+    x, w = res.samples[:, j], res.weights
+    m = np.sum(w * x)
+    return float(np.sqrt(np.sum(w * (x - m) ** 2))), float(np.sum(w[x > cut]))
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--emcee-wall", type=float, default=200.0)
+    ap.add_argument("--haslam", default=str(SHARED))
+    ap.add_argument("--out", default=None)
+    args = ap.parse_args()
+    over = ["sampler.progress=false", 'beam.kind="gaussian"', "beam.theta_b_deg=15.0",
+            "noise.eta_max=2.5", f'sky.map="{args.haslam}"',
+            f"sampler.emcee.max_wall_s={args.emcee_wall}", "sampler.emcee.steps=200000"]
+    cfg = load_config(MODEL, over)
+    out = Path(args.out or tempfile.mkdtemp(prefix="bench_certified_"))
+    prob = build_problem(cfg, mock_data(cfg))
+    x = prob.priors.sample(200, np.random.default_rng(0))
+    full = prob.priors.full(x)
+    t0 = time.perf_counter()
+    for row in full:
+        prob.likelihood.log_likelihood(row)
+    per_call = (time.perf_counter() - t0) / len(full)
+    t0 = time.perf_counter()
+    fit(cfg, "both", out, force=True, plots=False)
+    total = time.perf_counter() - t0
+    ver = json.loads((out / "verdicts.json").read_text())
+    print(f"paper example, Gaussian stand-in beam; outputs in {out}")
+    print(f"  one likelihood call: {1e6 * per_call:.0f} us (median machine load applies)")
+    for name in ("emcee", "dynesty", "referee"):
+        res = read_result(out / f"{name}.nc")
+        per = res.meta["convergence"]["per_parameter"]
+        bulk = min(d["ess_bulk"] for d in per.values())
+        tail = min(d["ess_tail"] for d in per.values())
+        wall = res.meta["wall_s"]
+        sd, p = _tail(res)
+        extra = (f", ln Z {res.logz:.2f} +- {res.logzerr:.2f}" if np.isfinite(res.logz) else "")
+        if name == "referee":
+            extra += f", Pareto k {res.meta['pareto_k']:.2f}"
+        if name == "emcee":
+            extra += (f", {res.meta['n_steps']} steps x {res.meta['ensembles']} ensembles, "
+                      f"tau_max {res.meta['convergence']['tau_max']:.0f}")
+        print(f"  {name:8s}: wall {wall:7.1f} s, calls {res.meta['n_calls']}, min ESS bulk "
+              f"{bulk:.0f} / tail {tail:.0f}, ESS/s {min(bulk, tail) / wall:.2f}, converged="
+              f"{res.meta['converged']}{extra}")
+        print(f"            sd(dzT) = {sd:.3f}, P(dzT > 2.2) = {100 * p:.2f} %")
+    for line in ver["lines"]:
+        print("  " + line)
+    print(f"  total (both samplers + referee): {total:.0f} s (target <= 300 s on 2 cores)")
+
+
+if __name__ == "__main__":
+    main()
