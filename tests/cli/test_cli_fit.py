@@ -97,3 +97,54 @@ def test_missing_prior_is_a_clear_error(tmp_path, capsys):
     cfg.write_text(CONFIG.replace('nu0 = {dist = "uniform", min = 55.0, max = 95.0}\n', ""))
     assert main(["fit", str(cfg), "--out", str(tmp_path / "o")]) == 2
     assert "priors.nu0" in capsys.readouterr().err
+
+
+def test_verdicts_everywhere(fitted, capsys):
+    import csv
+
+    from eorinfer.results.io import read_inference_data
+
+    cfg, out, _ = fitted
+    capsys.readouterr()
+    assert main(["fit", str(cfg), "--sampler", "both", "--out", str(out), "--resume",
+                 "--json"]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    for name in ("emcee", "dynesty"):
+        entry = payload["samplers"][name]
+        assert isinstance(entry["converged"], bool)
+        assert entry["convergence"]["converged"] == entry["converged"]
+        assert entry["converged"] == (not entry["convergence"]["reasons"])
+    assert payload["agreement"]["verdict"] in ("pass", "fail")
+    assert set(payload["agreement"]["per_parameter"]) == {"A", "nu0", "sigma"}
+    assert payload["converged"] == all(e["converged"] for e in payload["samplers"].values())
+    with open(out / "summary.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert {r["converged"] for r in rows} <= {"yes", "NO"} and all(r["convergence"] for r in rows)
+    assert all(r["agreement"] for r in rows)
+    attrs = read_inference_data(out / "emcee.nc").posterior.attrs
+    assert attrs["converged"] in ("true", "false")
+    assert json.loads(attrs["convergence"])["converged"] == (attrs["converged"] == "true")
+    # the console (not --json) states every verdict plainly
+    assert main(["fit", str(cfg), "--sampler", "both", "--out", str(out), "--resume"]) == 0
+    err = capsys.readouterr().err
+    assert "emcee: " in err and ("converged" in err or "NOT CONVERGED" in err)
+    assert "agreement emcee vs dynesty" in err
+
+
+def test_short_emcee_is_flagged_and_the_remedy_reruns_it(tmp_path, capsys):
+    import tomllib
+
+    from eorinfer.config import config_from_dict
+    from eorinfer.inference.fit import fit
+
+    cfg = config_from_dict(tomllib.loads(CONFIG), ["sampler.emcee.until_converged=false",
+                                                "sampler.emcee.steps=40",
+                                                "sampler.emcee.start=\"optimum\"",
+                                                "sampler.remedy=\"rerun\""])
+    results = fit(cfg, "both", tmp_path, plots=False, progress=False)
+    ver = json.loads((tmp_path / "verdicts.json").read_text())
+    assert ver["samplers"]["emcee"]["converged"] is False
+    assert ver["remedy"]["rerun"] == "emcee" and ver["remedy"]["first_agreement"] == "fail"
+    assert (tmp_path / "emcee_first.nc").is_file()
+    assert results["emcee"].meta["n_steps"] == 80 and "remedy" in results["emcee"].meta
+    assert any(line.startswith("remedy: emcee rerun") for line in ver["lines"])

@@ -37,3 +37,39 @@ def test_report_embeds_figures_and_tables(tmp_path):
 def test_missing_figure_is_flagged(tmp_path):
     h, _ = write_report(tmp_path, "t", [Section("s", (FigureRef("gone", "gone.png"),))])
     assert "figure missing: gone.png" in h.read_text()
+
+
+def test_report_opens_with_the_verdicts(tmp_path):
+    import json as _json
+
+    import numpy as _np
+
+    from eorinfer.inference.fit import verdicts
+    from eorinfer.pipeline.report import _verdict_sections
+    from eorinfer.report.html import Code, Text
+    from eorinfer.results.agreement import agreement
+    from eorinfer.results.result import Result
+
+    rng = _np.random.default_rng(1)
+
+    def res(name, scale, conv):
+        x = scale * rng.standard_normal((4000, 1))
+        return Result(samples=x, weights=_np.full(4000, 1 / 4000),
+                      log_likelihood=_np.zeros(4000), log_prior=_np.zeros(4000),
+                      param_names=("a",), sampler=name,
+                      meta={"convergence": {"converged": conv, "reasons": [] if conv else
+                                            ["chain of 100 steps < 50 tau_max = 500"],
+                                            "per_parameter": {"a": {"rhat": 1.0,
+                                                                    "ess_bulk": 4000.0,
+                                                                    "ess_tail": 4000.0,
+                                                                    "tau": 1.0}}}})
+
+    results = {"emcee": res("emcee", 0.5, False), "dynesty": res("dynesty", 1.0, True)}
+    body = verdicts(results, agreement(list(results.values())))
+    (tmp_path / "fit").mkdir()
+    (tmp_path / "fit" / "verdicts.json").write_text(_json.dumps(body))
+    sec = _verdict_sections(tmp_path)[0]
+    first = sec.blocks[0]
+    assert isinstance(first, Text) and "NOT CONVERGED" in first.text and "DISAGREE" in first.text
+    lines = next(b for b in sec.blocks if isinstance(b, Code)).text
+    assert "emcee: NOT CONVERGED: chain of 100 steps" in lines and "FAIL on a (sd" in lines
