@@ -35,4 +35,6 @@ def run(args: argparse.Namespace) -> int:
         log(f"eorinfer run: report in {result['report'] or result['outdir']}")
         for name, wall in result["stages"].items():
             log(f"  {name:<9s} {wall:8.1f} s")
+        for line in result.get("summaries", {}).get("fit", {}).get("verdict_lines", []):
+            log(f"  {line}")
     return 0

@@ -38,6 +38,12 @@ def test_paper_example_prefers_signal_decisively(tmp_path, haslam_path):
     # decisive on Jeffreys' scale, and far beyond the seed scatter (measured: -24.4 +- 0.05)
     assert none["ln_bayes_vs_reference"] < -5
     assert abs(none["ln_bayes_vs_reference"]) > 5 * max(none["ln_bayes_err"], 0.1)
+    # with the data-independent foreground prior ln B(signal : none) moves by < 1 nat between
+    # W/10 and 10 W, or the table flags it (measured on the Gaussian stand-in beam: -5.58,
+    # -5.58, -5.54 at W/10, W, 10 W)
+    change = max(abs(none[k] - none["ln_bayes_vs_reference"])
+                 for k in ("ln_bayes_width_x0.1", "ln_bayes_width_x10"))
+    assert change < 1.0 or none["prior_sensitive"]
     # ... because the modified trough survives the degree-7 foreground (measured S/N 5.0),
     # while ARES's default tanh trough on the same data would not (measured S/N 0.35)
     data = read_spectrum_data(tmp_path / "run" / "data.nc")
@@ -53,7 +59,7 @@ def test_paper_example_prefers_signal_decisively(tmp_path, haslam_path):
 @pytest.mark.slow
 def test_single_element_degree_comparison_not_below_5(tmp_path, haslam_path):
     over = [*FAST, "beam.kind=lpda", "compare.seeds=[1]", "compare.degrees=[3, 4, 5, 6, 7, 8]",
-            "compare.signal_models=['tanh']"]
+            "compare.signal_models=['tanh']", "compare.width_factors=[]"]
     cfg = load_config(PAPER, over)
     out = compare_from_config(cfg, tmp_path / "compare", progress=False)
     print("\n" + (tmp_path / "compare" / "compare.md").read_text())
