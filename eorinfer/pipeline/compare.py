@@ -465,6 +465,8 @@ def compare_from_config(cfg: Any, outdir: str | os.PathLike[str] | None = None, 
                        cfg.compare.degrees)
     nlive = cfg.compare.nlive or cfg.sampler.dynesty.nlive
     dlogz = cfg.compare.dlogz or cfg.sampler.dynesty.dlogz
+    for s in specs:  # validate every model's configuration before running anything
+        spec_config(cfg, s)
     problems: dict[tuple[str, float], Any] = {}
 
     def fit_one(spec: ModelSpec, seed: int, factor: float = 1.0) -> EvidenceRun:

@@ -24,7 +24,8 @@ RESULT_SCHEMA: tuple[tuple[str, str, str, str], ...] = (
     ("logzerr", "float", "()", "its error (NaN for emcee)"),
     ("seed", "int", "()", "seed of the run"),
     ("config_hash", "str", "()", "hash of the resolved configuration ('' if none)"),
-    ("meta", "dict", "-", "wall_s, n_calls, tau, acceptance, converged, burn, thin, ..."),
+    ("meta", "dict", "-", "wall_s, n_calls, tau, acceptance, converged, convergence (the "
+     "verdict, eorinfer.results.convergence), burn, thin, ..."),
 )
 
 
