@@ -70,12 +70,23 @@ def run(args: argparse.Namespace) -> int:
     edges = edge_lines(results, cfg) if is_master() else []
     if not is_master():
         return 0
-    payload = {"outdir": str(outdir), "wall_s": time.perf_counter() - t0, "samplers": {}}
+    import json
+    from pathlib import Path
+
+    vpath = Path(outdir) / "verdicts.json"
+    ver = json.loads(vpath.read_text(encoding="utf-8")) if vpath.is_file() else {}
+    payload = {"outdir": str(outdir), "wall_s": time.perf_counter() - t0, "samplers": {},
+               "converged": bool(ver.get("converged", False)),
+               "agreement": ver.get("agreement"), "referee": ver.get("referee"),
+               "remedy": ver.get("remedy")}
     for name, res in results.items():
+        entry = ver.get("samplers", {}).get(name, {})
         payload["samplers"][name] = {
             "params": list(res.param_names), "mean": res.mean(), "sd": res.std(),
             "logz": res.logz, "logzerr": res.logzerr,
-            **{k: res.meta.get(k) for k in ("wall_s", "n_calls", "converged", "acceptance")}}
+            **{k: res.meta.get(k) for k in ("wall_s", "n_calls", "acceptance")},
+            "converged": bool(entry.get("converged", False)),
+            "convergence": entry.get("convergence")}
     payload["prior_edges"] = edges
     res_path = Path(outdir) / "residuals.json"
     if res_path.is_file():  # measured data: the residual check of each sampler
@@ -83,6 +94,8 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(payload)
     else:
+        for line in ver.get("lines", []):
+            log(line)
         for line in edges:
             log(line)
         for name, entry in payload["samplers"].items():

@@ -295,15 +295,30 @@ def _study_sections(run_dir: Path) -> list[Section]:
     comp = run_dir / "compare" / "compare.json"
     if comp.is_file():
         rows = json.loads(comp.read_text(encoding="utf-8"))["rows"]
+        wcols = [k for k in (rows[0] if rows else {}) if k.startswith("ln_bayes_width_x")]
         table = Table(("model", "seeds", "ln Z (mean)", "scatter", "dynesty err",
-                       "ln B vs ref", "+-", "verdict", "k", "dBIC", "dAIC"),
+                       "ln B vs ref", "+-", "verdict",
+                       *(f"ln B, W x {c.removeprefix('ln_bayes_width_x')}" for c in wcols),
+                       "prior-sensitive", "k", "dBIC", "dAIC"),
                       tuple((r["model"], r["n_seeds"], r["logz_mean"], r["logz_scatter"],
                              r["logzerr_mean"], r["ln_bayes_vs_reference"], r["ln_bayes_err"],
-                             r["verdict"], r["k"], r["dBIC_vs_reference"],
-                             r["dAIC_vs_reference"]) for r in rows),
+                             r["verdict"], *(r[c] for c in wcols),
+                             "YES" if r.get("prior_sensitive") else "no", r["k"],
+                             r["dBIC_vs_reference"], r["dAIC_vs_reference"]) for r in rows),
                       caption="dynesty evidences; ln B > 0 favours the row over the reference "
-                              "(first row); lower BIC/AIC is better", fmt="{:.2f}")
-        out.append(Section("Model comparison", (table,)))
+                              "(first row); lower BIC/AIC is better; W x f: the foreground "
+                              "prior width multiplied by f", fmt="{:.2f}")
+        blocks_c: list[Any] = [table]
+        flagged = [r["model"] for r in rows if r.get("prior_sensitive")]
+        if flagged:
+            blocks_c.insert(0, Text("WARNING: these Bayes factors depend on the foreground "
+                                    "prior width (verdict flips or moves > 1 nat): "
+                                    + "; ".join(flagged)))
+        if rows:
+            blocks_c.append(Text("Foreground degree chosen by the stability of the 21 cm "
+                                 "posterior across degrees (independent of the prior width): "
+                                 f"{rows[0].get('posterior_stable_degree')}."))
+        out.append(Section("Model comparison", tuple(blocks_c)))
     else:
         out.append(Section("Model comparison", (Text(
             "Not run for this folder: `eorinfer compare CONFIG --out <this folder>/compare` "
@@ -318,6 +333,11 @@ def _study_sections(run_dir: Path) -> list[Section]:
                    r.get("err_68"), r.get("coverage_95"), r.get("err_95"),
                    r["rank_uniform_p"]) for r in body["rows"]), fmt="{:.3f}"),
             Text(body.get("note", ""))]
+        sv = body.get("verdict")
+        if sv:
+            blocks.insert(0, Text(f"SBC verdict: {sv['verdict'].upper()}"
+                                  + (": " + "; ".join(sv["flagged"]) if sv["flagged"] else
+                                     " (simultaneous ECDF bands, exact coverage intervals)")))
         for png in sorted((run_dir / "sbc").glob("sbc_*.png")):
             blocks.append(FigureRef(png.stem, _rel(png, run_dir), png.stem.replace("_", " ")))
         out.append(Section("Simulation-based calibration", tuple(blocks)))
@@ -384,7 +404,7 @@ def build_run_report(run_dir: str | os.PathLike[str], cfg: Any, summaries: dict[
     run = Path(run_dir)
     log = log or (lambda message: None)
     figs = _Figures(run, log)
-    sections: list[Section] = [_summary_section(cfg, summaries)]
+    sections: list[Section] = [*_verdict_sections(run), _summary_section(cfg, summaries)]
     for build in (lambda: [_design_section(run, cfg, summaries, figs)],
                   lambda: [_chromaticity_section(run, summaries, figs)],
                   lambda: _inference_section(run, cfg, summaries, figs),
@@ -410,6 +430,54 @@ def atomic_json(path: Path, body: dict[str, Any]) -> Path:
     from eorinfer.utils.io import atomic_write_text
 
     return atomic_write_text(path, json.dumps(body, indent=1, default=str) + "\n")
+
+
+def _verdict_sections(run_dir: Path) -> list[Section]:
+    """The report's first lines: every convergence and agreement verdict, said plainly."""
+    path = run_dir / "fit" / "verdicts.json"
+    if not path.is_file():
+        if (run_dir / "fit").is_dir():
+            return [Section("Verdicts", (Text("NO VERDICTS: fit/verdicts.json is missing, so "
+                                              "no posterior of this run has been checked."),))]
+        return []
+    ver = json.loads(path.read_text(encoding="utf-8"))
+    head = ("Every posterior below passed its convergence check." if ver.get("converged")
+            else "WARNING: at least one posterior below is NOT CONVERGED; do not publish its "
+                 "figures.")
+    agree = ver.get("agreement")
+    if agree and agree.get("verdict") == "fail":
+        head += " WARNING: the samplers DISAGREE (see the agreement table)."
+    blocks: list[Any] = [Text(head), Code("\n".join(ver.get("lines", [])))]
+    if agree:
+        rows = tuple((n, e["z_mean"], e["sd_ratio"], e["sd_ratio_tolerance"], e["z_q05"],
+                      e["z_q95"], e["ecdf_pvalue"], "pass" if e["pass"] else
+                      "FAIL: " + ", ".join(e["failed"]))
+                     for n, e in agree["per_parameter"].items())
+        blocks.append(Table(("parameter", "d mean [MC err]", "sd ratio", "+- tolerance",
+                             "d q05 [MC err]", "d q95 [MC err]", "ECDF p (ESS-aware)",
+                             "verdict"), rows, fmt="{:.3g}",
+                            caption=f"{agree['samplers'][0]} against {agree['samplers'][1]}: "
+                                    f"each statistic fails beyond {agree['z_crit']:.2f} MC "
+                                    f"errors (family-wise alpha {agree['alpha']})"))
+    ref = ver.get("referee")
+    if ref:
+        rows = []
+        for name, e in ref["samplers"].items():
+            for p, tm in e["tail_masses"].items():
+                rows.append((name, p, tm["below_ref_q05"], tm["above_ref_q95"],
+                             e["agreement"]["per_parameter"][p]["sd_ratio"],
+                             "pass" if e["agreement"]["per_parameter"][p]["pass"] else "FAIL"))
+        flag = " (> 0.7: UNRELIABLE)" if ref["pareto_k"] > 0.7 else ""
+        blocks.append(Text(f"Referee (independent importance sampling, PSIS): ln Z = "
+                           f"{ref['logz']:.2f} +- {ref['logzerr']:.2f}, Pareto k = "
+                           f"{ref['pareto_k']:.2f}{flag}, "
+                           f"Kish ESS {ref['kish_ess']:.0f}, {ref['n_calls']} likelihood calls "
+                           f"in {ref['wall_s']:.1f} s."))
+        blocks.append(Table(("sampler", "parameter", "mass below referee q05",
+                             "mass above referee q95", "sd / referee sd", "agrees"),
+                            tuple(rows), fmt="{:.3g}",
+                            caption="a sampler that matches the referee has 0.05 in each tail"))
+    return [Section("Verdicts: convergence and sampler agreement", tuple(blocks))]
 
 
 def _summary_section(cfg: Any, sums: dict[str, Any]) -> Section:
