@@ -70,9 +70,6 @@ def run(args: argparse.Namespace) -> int:
     edges = edge_lines(results, cfg) if is_master() else []
     if not is_master():
         return 0
-    import json
-    from pathlib import Path
-
     vpath = Path(outdir) / "verdicts.json"
     ver = json.loads(vpath.read_text(encoding="utf-8")) if vpath.is_file() else {}
     payload = {"outdir": str(outdir), "wall_s": time.perf_counter() - t0, "samplers": {},
