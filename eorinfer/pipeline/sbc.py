@@ -427,6 +427,10 @@ def write_sbc(results: Sequence[SbcResult], outdir: str | os.PathLike[str],
                   f"{row.get('coverage_68', float('nan')):.3f} +- {row.get('err_68', 0):.3f} | "
                   f"{row.get('coverage_95', float('nan')):.3f} +- {row.get('err_95', 0):.3f} | "
                   f"{row['rank_uniform_p']:.3f} |")
+    md += ["", "The coverages in this table are those of the draws' sample-quantile intervals, "
+           "whose expected value for L draws is below nominal even when calibrated (95 % of 100 "
+           "draws: 0.931); the verdict uses the central rank intervals, whose probability is "
+           "exact, and their Clopper-Pearson intervals (sbc.json, verdict.rows)."]
     md += ["", "Skipped fits (not converged, or too few near-independent draws): "
            + ", ".join(f"{r.sampler} {r.n_skipped}" for r in results)]
     if note:
