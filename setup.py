@@ -1,7 +1,8 @@
 """Build of the optional compiled kernels; all other metadata is in pyproject.toml.
 
 ``eorinfer.signal._tanh_c`` (the tanh model) and ``eorinfer.inference._marginal_c`` (the
-one-vector fast path of the log-polynomial marginal likelihood) are plain CPython extensions
+one-vector fast path of the log-polynomial marginal likelihood) and
+``eorinfer.signal.physical._physical_c`` (the physical model's fast integrator) are plain CPython extensions
 (C API and buffer protocol only, no numpy headers). They are ``optional``: without a working C
 compiler the build prints a warning, the install still succeeds and the numpy code is used.
 """
@@ -23,6 +24,13 @@ setup(
         Extension(
             "eorinfer.signal._tanh_c",
             sources=["eorinfer/signal/_tanh_c.c"],
+            extra_compile_args=_CFLAGS,
+            libraries=_LIBS,
+            optional=True,
+        ),
+        Extension(
+            "eorinfer.signal.physical._physical_c",
+            sources=["eorinfer/signal/physical/_physical_c.c"],
             extra_compile_args=_CFLAGS,
             libraries=_LIBS,
             optional=True,

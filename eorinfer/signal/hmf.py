@@ -51,6 +51,8 @@ from eorinfer.utils.cache import cache_key, cached_arrays
 
 DELTA_C = 1.686
 ST_A, ST_a, ST_p = 0.3222, 0.707, 0.3
+DFDZ_WEIGHTS = {"total": 1.0, "fixed_mass": 0.0, "ares": 2.0}
+"""Weight of the M_min boundary term in :meth:`HMFTables.dfcoll_dz` for each ``kind``."""
 HMF_MODELS = ("ST", "PS")
 MU_ARES = 0.61
 
@@ -329,7 +331,7 @@ class HMFTables:
         -------
         ndarray
         """
-        weight = {"total": 1.0, "fixed_mass": 0.0, "ares": 2.0}.get(kind)
+        weight = DFDZ_WEIGHTS.get(kind)
         if weight is None:
             raise ConfigError("kind", kind, "one of total, fixed_mass, ares")
         lnm1, dlnm_dz, lnd, dlnd_dz = self._zfactors(np.asarray(z, dtype=float))

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,8 +28,10 @@ from eorinfer.signal.physical.solver import (
     bubble_step,
     build_grid,
     initial_state,
+    integrate_compiled,
     integrate_fast,
     integrate_reference,
+    resolve_kernel,
     time_between,
 )
 from eorinfer.signal.physical.sources import SourceModel
@@ -112,13 +114,21 @@ class PhysicalHistory:
         return out
 
 
-def _interp_rows(s_nodes: FloatArray, values: FloatArray, s_req: FloatArray) -> FloatArray:
-    """Linear interpolation in s of (n_nodes, n_batch) values onto s_req (n_req,)."""
+def _interp_rows(s_nodes: FloatArray, values: FloatArray, s_req: FloatArray,
+                 transform: Callable[[FloatArray], FloatArray] | None = None) -> FloatArray:
+    """Linear interpolation in s of (n_nodes, n_batch) values onto s_req (n_req,).
+
+    ``transform`` (e.g. ``np.log``) is applied to the two bracketing rows of each s_req
+    only, which gives the same numbers as interpolating ``transform(values)``.
+    """
     s_asc = s_nodes[::-1]
     v_asc = values[::-1]
     idx = np.clip(np.searchsorted(s_asc, s_req) - 1, 0, s_asc.size - 2)
     w = ((s_req - s_asc[idx]) / (s_asc[idx + 1] - s_asc[idx]))[:, None]
-    return v_asc[idx] * (1.0 - w) + v_asc[idx + 1] * w
+    lo, hi = v_asc[idx], v_asc[idx + 1]
+    if transform is not None:
+        lo, hi = transform(lo), transform(hi)
+    return lo * (1.0 - w) + hi * w
 
 
 class PhysicalModel(SignalModel):
@@ -171,6 +181,11 @@ class PhysicalModel(SignalModel):
         package's own recombination ODE and Eisenstein-Hu fit, or ``"auto"`` (CAMB's, and
         the built-in ones with a warning when camb would be needed and is missing). The
         sources used are in :attr:`table_sources`.
+    kernel : {"c", "numpy"}, optional
+        Kernel of the fast integrator: the compiled extension (the same numbers as the
+        Python-float path, for one vector or a batch) or Python/numpy; None takes
+        :data:`eorinfer.signal.physical.solver.KERNEL` ("c" when built, unless
+        ``EORINFER_PURE_PYTHON=1``).
 
     References
     ----------
@@ -185,7 +200,8 @@ class PhysicalModel(SignalModel):
                  cosmology: Cosmology | None = None, hmf_model: str = "ST",
                  alpha_x: float = -1.5, emin_x: float = 0.2, emax_x: float = 30.0,
                  z_initial: float = 60.0, z_final: float = 5.0, n_steps: int = 400,
-                 method: str = "fast", tables: str = "auto") -> None:
+                 method: str = "fast", tables: str = "auto", kernel: str | None = None
+                 ) -> None:
         self.convention = (convention if isinstance(convention, Convention)
                            else get_convention(convention))
         if parameterisation not in PARAMETERISATIONS:
@@ -202,6 +218,7 @@ class PhysicalModel(SignalModel):
         self.params = _DIRECT if parameterisation == "direct" else _XI
         self.cosmo = cosmology or DEFAULT_COSMOLOGY
         self.method = method
+        self.kernel = resolve_kernel(kernel)
         self.z_initial, self.z_final, self.n_steps = float(z_initial), float(z_final), n_steps
         self.sources = SourceModel.build(self.cosmo, hmf_model, self.convention.dfdz,
                                          alpha_x, emin_x, emax_x, tables=tables)
@@ -244,8 +261,11 @@ class PhysicalModel(SignalModel):
             return State(z=grid.z, **{k: np.concatenate([getattr(s, k) for s in states],
                                                         axis=1)
                                       for k in ("Q", "x_HII", "x_e", "T_K")})
+        if self.kernel == "c":
+            return integrate_compiled(self.convention, self.cosmo, grid,
+                                      self.sources.node_rates_c(grid.z, xi), t0, x0)
         rates = self.sources.rates(grid.z, xi)
-        return integrate_fast(self.convention, self.cosmo, grid, rates, t0, x0)
+        return integrate_fast(self.convention, self.cosmo, grid, rates, t0, x0, self.kernel)
 
     def _observables(self, z: FloatArray, xi: FloatArray, state: State
                      ) -> dict[str, FloatArray]:
@@ -261,7 +281,7 @@ class PhysicalModel(SignalModel):
         if inside.any():
             s_req = np.log1p(z[inside])
             s_nodes = np.log1p(state.z)
-            tk[inside] = np.exp(_interp_rows(s_nodes, np.log(state.T_K), s_req))
+            tk[inside] = np.exp(_interp_rows(s_nodes, state.T_K, s_req, np.log))
             xh[inside] = _interp_rows(s_nodes, state.x_HII, s_req)
             xe[inside] = _interp_rows(s_nodes, state.x_e, s_req)
             r = self.sources.rates(z[inside], xi)

@@ -9,7 +9,13 @@ Two methods share one set of equations (SIGNAL_MODEL.md section 6):
     Ly-alpha cooling stiffness costs nothing) and uses the trapezoidal average of (a, b)
     from the start of the step and an exponential-Euler predictor (second order).
     The same kernel runs on Python floats (one parameter vector: no numpy call overhead)
-    or on numpy arrays over a batch.
+    or on numpy arrays over a batch. The optional compiled extension
+    ``eorinfer.signal.physical._physical_c`` (``_physical_c.c``, built by setup.py when a C
+    compiler is present) runs the Python-float arithmetic vector by vector, for one vector
+    or a batch: the same numbers as the Python-float path to the last bits of libm, and each
+    vector's steps halved on its own (the numpy batch halves a step for the whole batch when
+    one vector needs it, so it agrees with the one-vector path to the integrator's
+    tolerance, not to rounding).
 ``reference``
     ``scipy.integrate.solve_ivp`` (LSODA, rtol = 1e-8) on the continuous equations, with
     the source terms evaluated at every requested z. For cross-checks only.
@@ -18,6 +24,7 @@ Two methods share one set of equations (SIGNAL_MODEL.md section 6):
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
@@ -28,7 +35,22 @@ from eorinfer._typing import FloatArray
 from eorinfer.signal.cosmology import E_HI_EV, K_BOLTZ, Cosmology
 from eorinfer.signal.physical.conventions import Convention
 from eorinfer.signal.physical.rates import alpha_a, alpha_b
+from eorinfer.errors import ConfigError
 from eorinfer.signal.physical.sources import E_X_EV, SourceModel, SourceRates
+
+try:
+    from eorinfer.signal.physical import _physical_c  # the optional compiled kernel (setup.py)
+except ImportError:  # pragma: no cover - depends on the build
+    _physical_c = None
+
+C_AVAILABLE: bool = _physical_c is not None
+"""Whether the compiled integrator ``eorinfer.signal.physical._physical_c`` is importable."""
+
+KERNEL: str = ("c" if C_AVAILABLE and os.environ.get("EORINFER_PURE_PYTHON", "") in ("", "0")
+               else "numpy")
+"""Default kernel of :func:`integrate_fast`: "c" when built, "numpy" without it or when the
+environment sets ``EORINFER_PURE_PYTHON=1`` (read at import)."""
+KERNELS = ("c", "numpy")
 
 T_BUBBLE = 1.0e4  # K
 Q_INITIAL = 1.0e-8
@@ -325,12 +347,90 @@ def initial_state(conv: Convention, y_he: float, t_k0: float, x_e0: float
     return Q_INITIAL, x_hii0, t_k0, x_e0 - x_hii0
 
 
+def resolve_kernel(kernel: str | None) -> str:
+    """The kernel to use: ``kernel``, else :data:`KERNEL`; "c" needs the extension."""
+    name = KERNEL if kernel is None else kernel
+    if name not in KERNELS:
+        raise ConfigError("signal.kernel", name, "'c' or 'numpy' (or None for the default)")
+    if name == "c" and _physical_c is None:
+        raise ConfigError("signal.kernel", name, "'numpy': the compiled kernel "
+                          "eorinfer.signal.physical._physical_c is not built (reinstall with "
+                          "a C compiler)")
+    return name
+
+
+def _integrate_c(conv: Convention, y_he: float, grid: Grid, src: FloatArray, q0: float,
+                 x0: float, t0: float, delta: float) -> FloatArray:
+    """The compiled kernel on src (>= 3, n_batch, n_z) -> Q, x_HII, T_K (3, n_batch, n_z)."""
+    out = np.empty((3,) + src.shape[1:])
+    params = (q0, x0, t0, delta, y_he, conv.q_max, float(conv.fixed_deposition),
+              float(conv.helium_particles), float(conv.bubble_neutral), _T_HOT,
+              SUBSTEP_TOL, float(MAX_DEPTH), _NION_ARES, _FHEAT_ARES, _SEC_FAC,
+              _TWO_THIRDS_K)
+    _physical_c.integrate(_packed_nodes(grid), np.ascontiguousarray(grid.dt),  # type: ignore[union-attr]
+                          np.ascontiguousarray(src[:3]), out, params)
+    return out
+
+
+def integrate_compiled(conv: Convention, cosmo: Cosmology, grid: Grid, node_src: FloatArray,
+                       t_k0: float, x_e0: float) -> State:
+    """:func:`integrate_fast` with the compiled kernel on vector-major source terms.
+
+    Parameters
+    ----------
+    conv, cosmo, grid
+        As for :func:`integrate_fast`.
+    node_src : ndarray, shape (4, n_batch, n_z)
+        ion_x, heat_x, k_cgm and dF/dt on the grid nodes
+        (:meth:`~eorinfer.signal.physical.sources.SourceModel.node_rates_c`).
+    t_k0, x_e0 : float
+        Initial T_K [K] and x_e at z_i.
+
+    Returns
+    -------
+    State
+        Arrays of shape (n_z, n_batch) (transposed views of the kernel's output).
+    """
+    resolve_kernel("c")
+    q0, x0, tk0, delta = initial_state(conv, cosmo.y_he, t_k0, x_e0)
+    out = _integrate_c(conv, cosmo.y_he, grid, node_src, q0, x0, tk0, delta)
+    return State(z=grid.z, Q=out[0].T, x_HII=out[1].T, x_e=out[1].T + delta, T_K=out[2].T,
+                 k_cgm=node_src[2].T)
+
+
+def _packed_nodes(grid: Grid) -> FloatArray:
+    """(5, n + 1) rows hub, n_H, T_gamma, Compton, r_bubble for the compiled kernel."""
+    return np.ascontiguousarray(np.stack([grid.hub, grid.n_h, grid.t_gamma, grid.compton,
+                                          grid.r_bubble]), dtype=float)
+
+
 def integrate_fast(conv: Convention, cosmo: Cosmology, grid: Grid, rates: SourceRates,
-                   t_k0: float, x_e0: float) -> State:
-    """Fixed-grid exponential integrator for a batch (rates arrays (n_z, n_batch))."""
+                   t_k0: float, x_e0: float, kernel: str | None = None) -> State:
+    """Fixed-grid exponential integrator for a batch (rates arrays (n_z, n_batch)).
+
+    Parameters
+    ----------
+    conv, cosmo, grid
+        Convention, cosmology and integration grid (:func:`build_grid`).
+    rates : SourceRates
+        Source terms on the grid nodes, arrays of shape (n_z, n_batch).
+    t_k0, x_e0 : float
+        Initial T_K [K] and x_e at z_i.
+    kernel : {"c", "numpy"}, optional
+        The compiled kernel or the Python/numpy one (None: :data:`KERNEL`). "numpy" runs
+        Python floats for one vector and numpy arrays for a batch.
+
+    Returns
+    -------
+    State
+    """
     q0, x0, tk0, delta = initial_state(conv, cosmo.y_he, t_k0, x_e0)
     nb = rates.ion_x.shape[1]
-    if nb == 1:
+    if resolve_kernel(kernel) == "c":
+        src = np.stack([rates.ion_x.T, rates.heat_x.T, rates.k_cgm.T])
+        q, x, t = (v.T for v in _integrate_c(conv, cosmo.y_he, grid, src, q0, x0, tk0,
+                                               delta))
+    elif nb == 1:
         src = (rates.ion_x[:, 0].tolist(), rates.heat_x[:, 0].tolist(),
                rates.k_cgm[:, 0].tolist())
         qs, xs, ts = _integrate(_Scalar, conv, cosmo.y_he, grid, src, q0, x0, tk0, delta)

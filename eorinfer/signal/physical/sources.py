@@ -30,7 +30,12 @@ from eorinfer.signal.cosmology import (
     YEAR_S,
     Cosmology,
 )
-from eorinfer.signal.hmf import HMFTables, hmf_tables, m_min
+from eorinfer.signal.hmf import DELTA_C, DFDZ_WEIGHTS, ST_A, HMFTables, ST_a, ST_p, hmf_tables, m_min
+
+try:
+    from eorinfer.signal.physical import _physical_c  # the optional compiled kernel (setup.py)
+except ImportError:  # pragma: no cover - depends on the build
+    _physical_c = None
 
 C_X = 2.6e39  # erg s^-1 (M_sun / yr)^-1, 0.5-8 keV (Mineo et al. 2012)
 E_X_EV = 500.0  # eV, ARES pop_Ex: the energy of the representative X-ray photon
@@ -141,3 +146,53 @@ class SourceModel:
         heat_x = 2.0 * eps_x / (3.0 * K_BOLTZ * nh)
         k_cgm = UV_FRACTION * (1.0 + c.y_he) * xi[:, 3] * dfdt
         return SourceRates(dfdt, j_alpha, eps_x, ion_x, heat_x, k_cgm)
+
+    def node_rates_c(self, z: FloatArray, xi: FloatArray) -> FloatArray:
+        """The integrator's source terms from the compiled kernel, vector-major.
+
+        The same expressions as :meth:`rates` (and :meth:`dfcoll_dt`,
+        :meth:`HMFTables.dfcoll_dz`) evaluated in one pass in C, without the (n_z, n_batch)
+        temporaries; they agree with :meth:`rates` to rounding (libm against numpy's exp).
+
+        Parameters
+        ----------
+        z : ndarray, shape (n_z,)
+            Redshifts.
+        xi : ndarray, shape (n_batch, 4)
+            (T_min, xi_LW, xi_X, xi_UV).
+
+        Returns
+        -------
+        ndarray, shape (4, n_batch, n_z)
+            ion_x [s^-1], heat_x [K s^-1], k_cgm [s^-1] and dF/dt [s^-1] (see
+            :class:`SourceRates`).
+
+        Raises
+        ------
+        ConfigError
+            If the compiled kernel is not built.
+        """
+        if _physical_c is None:
+            raise ConfigError("signal.kernel", "c", "'numpy': the compiled kernel "
+                              "eorinfer.signal.physical._physical_c is not built")
+        c, tab = self.cosmo, self.tables
+        z = np.ascontiguousarray(z, dtype=float)
+        xi = np.atleast_2d(np.asarray(xi, dtype=float))
+        lnm1, dlnm_dz, lnd, dlnd_dz = tab._zfactors(z)
+        t_floor = (M_MIN_FLOOR / m_min(1.0, z, c)) ** (2.0 / 3.0)
+        zp1 = 1.0 + z
+        nh = c.n_H(z)
+        zrows = np.stack([lnm1, dlnm_dz, lnd, dlnd_dz, np.log(t_floor), zp1, c.hubble(z),
+                          zp1**3, E_X_EV * EV * nh, 3.0 * K_BOLTZ * nh])
+        vrows = np.stack([np.log(xi[:, 0]), self.band_factor * C_X * xi[:, 2],
+                          UV_FRACTION * (1.0 + c.y_he) * xi[:, 3]])
+        weight = DFDZ_WEIGHTS[self.dfdz_kind]
+        ps = tab.model == "PS"
+        mult0 = math.sqrt(2.0 / math.pi) if ps else ST_A * math.sqrt(2.0 * ST_a / math.pi)
+        consts = (weight, DELTA_C, float(ps), ST_A, ST_a, ST_p, mult0, c.rho_b0,
+                  YEAR_S / MSUN_G)
+        spline = tab._lnsigma
+        out = np.empty((4, xi.shape[0], z.size))
+        _physical_c.node_rates(np.ascontiguousarray(spline.x), np.ascontiguousarray(spline.c),
+                               zrows, vrows, consts, out)
+        return out

@@ -1,0 +1,493 @@
+/*
+ * Optional compiled kernel of the physical model's fast integrator
+ * (eorinfer/signal/physical/solver.py).
+ *
+ * It runs, parameter vector by parameter vector, exactly the arithmetic of the Python-float
+ * path of solver.py (_integrate with _Scalar, _advance_scalar, _coefficients, _expstep):
+ * the same exponential predictor-corrector on the same grid, the same local-error test and
+ * the same recursive halving of a step, decided for each vector on its own.  Expressions are
+ * written in the same order as the Python ones, and setup.py builds it without fused
+ * multiply-add contraction, so it agrees with the Python path to the last bits of libm's
+ * exp/pow.  Only the CPython C API and the buffer protocol are used (no numpy headers).
+ *
+ * integrate(nodes, dt, src, out, params)
+ *   nodes   float64, C-contiguous, shape (5, n + 1): rows H [s^-1], n_H [cm^-3],
+ *           T_gamma [K], Compton prefactor [s^-1], bubble recombination rate [s^-1]
+ *   dt      float64, C-contiguous, shape (n,): proper time of each step [s]
+ *   src     float64, C-contiguous, shape (3, B, n + 1): ion_x, heat_x, k_cgm per vector
+ *   out     writable float64, C-contiguous, shape (3, B, n + 1): Q, x_HII, T_K
+ *   params  tuple of floats (q0, x0, t0, delta, y_he, q_max, fixed_deposition,
+ *           helium_particles, bubble_neutral, t_hot, substep_tol, max_depth,
+ *           ionisations per photon (fixed deposition), f_heat (fixed deposition),
+ *           secondary ionisations per unit f_ion, 2 / (3 k_B))
+ *           (the flags are 0.0 / 1.0; every constant comes from solver.py)
+ *
+ * node_rates(spl_x, spl_c, zrows, vrows, consts, out)
+ *   The source terms of sources.SourceModel.rates / dfcoll_dt / hmf.HMFTables.dfcoll_dz on a
+ *   redshift grid for a batch, with the same expressions in the same order (only the piece
+ *   search of the ln sigma spline differs: a bisection started at the previous redshift's
+ *   piece, which finds the same piece as numpy.searchsorted).
+ *   spl_x   float64 (n,): knots of ln sigma(ln M); spl_c float64 C-contiguous (4, n - 1)
+ *   zrows   float64 C-contiguous (10, nz): ln M_min(1 K), d ln M_min/dz, ln D, d ln D/dz,
+ *           ln T_floor, 1 + z, H(z), (1 + z)^3, E_X n_H [erg cm^-3], 3 k_B n_H
+ *   vrows   float64 C-contiguous (3, B): ln T_min, band C_X xi_X, 0.8188 (1 + y) xi_UV
+ *   consts  tuple (weight, delta_c, hmf_model: 0 ST / 1 PS, ST_A, ST_a, ST_p,
+ *           sqrt(2 ST_a / pi) ST_A or sqrt(2 / pi), rho_b0, yr / M_sun)
+ *   out     writable float64 C-contiguous (4, B, nz): ion_x, heat_x, k_cgm, dF/dt
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+
+#include <math.h>
+#include <string.h>
+
+enum { N_NODE_ROWS = 5, N_PARAMS = 16 };
+
+typedef struct {
+    double y_he, q_max, t_hot, tol, delta, nion, fheat, two_thirds_k, sec_fac;
+    int fixed_deposition, helium_particles, bubble_neutral, max_depth;
+} Conv;
+
+/* hub, n_h, t_gamma, compton, r_bubble, ion, heat, k_cgm */
+typedef struct {
+    double v[8];
+} Node;
+
+typedef struct {
+    double c[6];  /* kq, b_q, a_x, b_x, a_t, b_t */
+} Coef;
+
+static int
+get_f64(PyObject *obj, Py_buffer *view, int flags, const char *name)
+{
+    if (PyObject_GetBuffer(obj, view, flags | PyBUF_FORMAT) < 0) {
+        return -1;
+    }
+    if (view->itemsize != 8 || view->format == NULL || strcmp(view->format, "d") != 0) {
+        PyErr_Format(PyExc_TypeError, "%s must be a native float64 buffer", name);
+        PyBuffer_Release(view);
+        return -1;
+    }
+    return 0;
+}
+
+static inline double
+clip(double v, double lo, double hi)
+{
+    return v < lo ? lo : (v > hi ? hi : v);
+}
+
+/* _expstep: exact step of dy/dt = a - b y with frozen a, b */
+static inline double
+expstep(double y, double a, double b, double h)
+{
+    double u = b * h, e;
+    if (-1e-8 < u && u < 1e-8) {
+        return y + (a - b * y) * h;
+    }
+    e = exp(-u);
+    return y * e + a * (1.0 - e) / b;
+}
+
+/* _coefficients with the _Scalar ops */
+static void
+coefficients(const Conv *cv, const Node *nd, double x, double T, Coef *out)
+{
+    const double hub = nd->v[0], nh = nd->v[1], tg = nd->v[2], c0 = nd->v[3];
+    const double rq = nd->v[4], ion = nd->v[5], heat = nd->v[6], kq = nd->v[7];
+    const double xe = x + cv->delta;
+    const double ne = nh * xe;
+    const int hot = T > cv->t_hot;
+    const double sqt = hot ? sqrt(T) : 0.0;  /* only the hot terms use it */
+    const double alpha = 2.6e-13 * pow(T * 1e-4, -0.85);
+    double sq5 = 0.0, beta, g, fh, a_x, b_x, dxdt, ntf, comp, b_t, a_t;
+
+    if (hot) {
+        sq5 = 1.0 + sqrt(T * 1e-5);
+        beta = 5.85e-11 * sqt / sq5 * exp(-1.578e5 / T);
+    }
+    else {
+        beta = 0.0;
+    }
+    if (cv->fixed_deposition) {
+        g = ion * cv->nion;
+        fh = cv->fheat;
+    }
+    else {
+        const double xx = clip(xe, 1e-4, 1.0);
+        g = ion * (1.0 + 0.3908 * pow(1.0 - pow(xx, 0.4092), 1.7592) * cv->sec_fac);
+        fh = 0.9971 * (1.0 - pow(1.0 - pow(xx, 0.2663), 1.3163));
+    }
+    a_x = g + beta * ne;
+    b_x = (beta + alpha) * ne;
+    dxdt = a_x - b_x * x;
+    ntf = cv->helium_particles ? (1.0 + cv->y_he + xe) : (1.0 + xe);
+    comp = c0 * xe / ntf;
+    b_t = 2.0 * hub + comp + dxdt / ntf;
+    if (hot) {
+        const double zeta = 1.27e-21 * sqt / sq5 * exp(-1.58e5 / T);
+        const double psi = 7.5e-19 / sq5 * exp(-1.18e5 / T);
+        const double eta = 6.5e-27 * sqt * pow(T * 1e-3, -0.2) / (1.0 + pow(T * 1e-6, 0.7));
+        const double cool = cv->two_thirds_k * xe * ((1.0 - x) * (zeta + psi) + x * eta) * nh
+                            / ntf;
+        b_t = b_t + cool / T;
+    }
+    a_t = comp * tg + heat * fh / ntf;
+    out->c[0] = kq;
+    out->c[1] = cv->bubble_neutral ? kq + rq : rq;
+    out->c[2] = a_x;
+    out->c[3] = b_x;
+    out->c[4] = a_t;
+    out->c[5] = b_t;
+}
+
+/* _advance_scalar: one step from node a to b, halved recursively where not resolved */
+static void
+advance(const Conv *cv, const Node *na, const Node *nb, Coef *c, double st[3], double h,
+        int depth)
+{
+    const double Q = st[0], x = st[1], T = st[2];
+    const Coef ca = *c;
+    Coef c1;
+    double xp, tp, xn, tn, qn;
+
+    xp = clip(expstep(x, ca.c[2], ca.c[3], h), 0.0, 1.0);
+    tp = expstep(T, ca.c[4], ca.c[5], h);
+    coefficients(cv, nb, xp, tp, &c1);
+    xn = clip(expstep(x, 0.5 * (ca.c[2] + c1.c[2]), 0.5 * (ca.c[3] + c1.c[3]), h), 0.0, 1.0);
+    tn = expstep(T, 0.5 * (ca.c[4] + c1.c[4]), 0.5 * (ca.c[5] + c1.c[5]), h);
+    if (depth < cv->max_depth
+        && fabs((tn - tp) / tn) + fabs((xn - xp) / (xn + 1e-2)) > cv->tol) {
+        Node nm;
+        int k;
+        for (k = 0; k < 8; k++) {
+            nm.v[k] = 0.5 * (na->v[k] + nb->v[k]);
+        }
+        advance(cv, na, &nm, c, st, 0.5 * h, depth + 1);
+        advance(cv, &nm, nb, c, st, 0.5 * h, depth + 1);
+        return;
+    }
+    qn = clip(expstep(Q, 0.5 * (ca.c[0] + c1.c[0]), 0.5 * (ca.c[1] + c1.c[1]), h), 0.0,
+              cv->q_max);
+    st[0] = qn;
+    st[1] = xn;
+    st[2] = tn;
+    *c = c1;
+}
+
+static void
+integrate_one(const Conv *cv, const double *nodes, const double *dt, Py_ssize_t n,
+              const double *ion, const double *heat, const double *kq, double q0, double x0,
+              double t0, double *oq, double *ox, double *ot)
+{
+    const Py_ssize_t m = n + 1;
+    Node na, nb;
+    Coef c;
+    double st[3] = {q0, x0, t0};
+    Py_ssize_t j;
+    int k;
+
+    for (k = 0; k < N_NODE_ROWS; k++) {
+        na.v[k] = nodes[k * m];
+    }
+    na.v[5] = ion[0];
+    na.v[6] = heat[0];
+    na.v[7] = kq[0];
+    oq[0] = q0;
+    ox[0] = x0;
+    ot[0] = t0;
+    coefficients(cv, &na, x0, t0, &c);
+    for (j = 0; j < n; j++) {
+        for (k = 0; k < N_NODE_ROWS; k++) {
+            nb.v[k] = nodes[k * m + j + 1];
+        }
+        nb.v[5] = ion[j + 1];
+        nb.v[6] = heat[j + 1];
+        nb.v[7] = kq[j + 1];
+        advance(cv, &na, &nb, &c, st, dt[j], 0);
+        oq[j + 1] = st[0];
+        ox[j + 1] = st[1];
+        ot[j + 1] = st[2];
+        na = nb;
+    }
+}
+
+static PyObject *
+physical_integrate(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer nodes, dt, src, out;
+    double p[N_PARAMS];
+    Conv cv;
+    Py_ssize_t n, m, nb, b, i;
+    PyObject *result = NULL, *seq;
+
+    if (nargs != 5) {
+        PyErr_SetString(PyExc_TypeError, "integrate(nodes, dt, src, out, params)");
+        return NULL;
+    }
+    seq = PySequence_Fast(args[4], "params must be a sequence of 16 floats");
+    if (seq == NULL) {
+        return NULL;
+    }
+    if (PySequence_Fast_GET_SIZE(seq) != N_PARAMS) {
+        PyErr_SetString(PyExc_ValueError, "params must hold 16 floats");
+        Py_DECREF(seq);
+        return NULL;
+    }
+    for (i = 0; i < N_PARAMS; i++) {
+        p[i] = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(seq, i));
+        if (p[i] == -1.0 && PyErr_Occurred()) {
+            Py_DECREF(seq);
+            return NULL;
+        }
+    }
+    Py_DECREF(seq);
+    if (get_f64(args[0], &nodes, PyBUF_C_CONTIGUOUS, "nodes") < 0) {
+        return NULL;
+    }
+    if (get_f64(args[1], &dt, PyBUF_C_CONTIGUOUS, "dt") < 0) {
+        goto release_nodes;
+    }
+    if (get_f64(args[2], &src, PyBUF_C_CONTIGUOUS, "src") < 0) {
+        goto release_dt;
+    }
+    if (get_f64(args[3], &out, PyBUF_C_CONTIGUOUS | PyBUF_WRITABLE, "out") < 0) {
+        goto release_src;
+    }
+    n = dt.len / 8;
+    m = n + 1;
+    if (n < 1 || nodes.len != 8 * N_NODE_ROWS * m) {
+        PyErr_SetString(PyExc_ValueError, "nodes must hold 5 rows of len(dt) + 1 values");
+        goto release_out;
+    }
+    nb = src.len / 8 / (3 * m);
+    if (src.len != 8 * 3 * m * nb || out.len != src.len) {
+        PyErr_SetString(PyExc_ValueError,
+                        "src and out must both hold 3 x n_batch x (len(dt) + 1) values");
+        goto release_out;
+    }
+    cv.delta = p[3];
+    cv.y_he = p[4];
+    cv.q_max = p[5];
+    cv.fixed_deposition = p[6] != 0.0;
+    cv.helium_particles = p[7] != 0.0;
+    cv.bubble_neutral = p[8] != 0.0;
+    cv.t_hot = p[9];
+    cv.tol = p[10];
+    cv.max_depth = (int)p[11];
+    cv.nion = p[12];
+    cv.fheat = p[13];
+    cv.sec_fac = p[14];
+    cv.two_thirds_k = p[15];
+
+    Py_BEGIN_ALLOW_THREADS
+    for (b = 0; b < nb; b++) {
+        const double *s = (const double *)src.buf;
+        double *o = (double *)out.buf;
+        integrate_one(&cv, (const double *)nodes.buf, (const double *)dt.buf, n,
+                      s + b * m, s + (nb + b) * m, s + (2 * nb + b) * m, p[0], p[1], p[2],
+                      o + b * m, o + (nb + b) * m, o + (2 * nb + b) * m);
+    }
+    Py_END_ALLOW_THREADS
+    Py_INCREF(Py_None);
+    result = Py_None;
+
+release_out:
+    PyBuffer_Release(&out);
+release_src:
+    PyBuffer_Release(&src);
+release_dt:
+    PyBuffer_Release(&dt);
+release_nodes:
+    PyBuffer_Release(&nodes);
+    return result;
+}
+
+/* numpy.searchsorted(x[1:n-1], u, side="right") for the n - 1 pieces, starting at *hint */
+static inline Py_ssize_t
+piece(const double *x, Py_ssize_t n, double u, Py_ssize_t hint)
+{
+    Py_ssize_t lo, hi;
+    if (!(u == u)) {
+        return n - 2;  /* NaN sorts last */
+    }
+    if ((hint == 0 || x[hint] <= u) && (hint == n - 2 || u < x[hint + 1])) {
+        return hint;
+    }
+    if (hint + 1 <= n - 2 && x[hint + 1] <= u && (hint + 1 == n - 2 || u < x[hint + 2])) {
+        return hint + 1;
+    }
+    if (hint >= 1 && u < x[hint] && (hint - 1 == 0 || x[hint - 1] <= u)) {
+        return hint - 1;
+    }
+    /* largest k in [0, n - 2] with k == 0 or x[k] <= u */
+    lo = 0;
+    hi = n - 1;
+    while (hi - lo > 1) {
+        Py_ssize_t mid = (lo + hi) / 2;
+        if (x[mid] <= u) {
+            lo = mid;
+        }
+        else {
+            hi = mid;
+        }
+    }
+    return lo;
+}
+
+enum { ZR_LNM1, ZR_DLNM, ZR_LND, ZR_DLND, ZR_LNTF, ZR_ZP1, ZR_HUB, ZR_ZP1_3, ZR_IONDEN,
+       ZR_HEATDEN, N_ZROWS };
+enum { N_CONSTS = 9 };
+
+static PyObject *
+physical_node_rates(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer bx, bc, bz, bv, bo;
+    double k[N_CONSTS];
+    Py_ssize_t n, nz, nb, b, j, i;
+    PyObject *result = NULL, *seq;
+
+    if (nargs != 6) {
+        PyErr_SetString(PyExc_TypeError, "node_rates(spl_x, spl_c, zrows, vrows, consts, out)");
+        return NULL;
+    }
+    seq = PySequence_Fast(args[4], "consts must be a sequence of 9 floats");
+    if (seq == NULL) {
+        return NULL;
+    }
+    if (PySequence_Fast_GET_SIZE(seq) != N_CONSTS) {
+        PyErr_SetString(PyExc_ValueError, "consts must hold 9 floats");
+        Py_DECREF(seq);
+        return NULL;
+    }
+    for (i = 0; i < N_CONSTS; i++) {
+        k[i] = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(seq, i));
+        if (k[i] == -1.0 && PyErr_Occurred()) {
+            Py_DECREF(seq);
+            return NULL;
+        }
+    }
+    Py_DECREF(seq);
+    if (get_f64(args[0], &bx, PyBUF_C_CONTIGUOUS, "spl_x") < 0) {
+        return NULL;
+    }
+    if (get_f64(args[1], &bc, PyBUF_C_CONTIGUOUS, "spl_c") < 0) {
+        goto release_x;
+    }
+    if (get_f64(args[2], &bz, PyBUF_C_CONTIGUOUS, "zrows") < 0) {
+        goto release_c;
+    }
+    if (get_f64(args[3], &bv, PyBUF_C_CONTIGUOUS, "vrows") < 0) {
+        goto release_z;
+    }
+    if (get_f64(args[5], &bo, PyBUF_C_CONTIGUOUS | PyBUF_WRITABLE, "out") < 0) {
+        goto release_v;
+    }
+    n = bx.len / 8;
+    nz = bz.len / 8 / N_ZROWS;
+    nb = bv.len / 8 / 3;
+    if (n < 2 || bc.len != 8 * 4 * (n - 1) || bz.len != 8 * N_ZROWS * nz
+        || bv.len != 8 * 3 * nb || bo.len != 8 * 4 * nb * nz) {
+        PyErr_SetString(PyExc_ValueError, "node_rates: inconsistent buffer sizes");
+        goto release_o;
+    }
+
+    Py_BEGIN_ALLOW_THREADS
+    {
+        const double *x = (const double *)bx.buf, *c = (const double *)bc.buf;
+        const double *zr = (const double *)bz.buf, *vr = (const double *)bv.buf;
+        const double weight = k[0], delta_c = k[1], st_A = k[3], st_a = k[4], st_p = k[5];
+        const double mult0 = k[6], rho_b0 = k[7], ym = k[8];
+        const int ps = k[2] != 0.0;
+        const Py_ssize_t m = n - 1;
+        double *o = (double *)bo.buf;
+        (void)st_A;
+        for (b = 0; b < nb; b++) {
+            const double lnt_b = vr[b], cx = vr[nb + b], ck = vr[2 * nb + b];
+            double *ion = o + b * nz, *heat = o + (nb + b) * nz;
+            double *kq = o + (2 * nb + b) * nz, *dfdt = o + (3 * nb + b) * nz;
+            Py_ssize_t hint = 0;
+            for (j = 0; j < nz; j++) {
+                const double lntf = zr[ZR_LNTF * nz + j];
+                const double lt = lnt_b > lntf ? lnt_b : lntf;
+                const double lnm = zr[ZR_LNM1 * nz + j] + 1.5 * lt;
+                double t, c0, c1, c2, c3, lnsig, dlnsig, nu, dnu, mult, dfdz, f, rho, eps;
+                hint = piece(x, n, lnm, hint);
+                t = lnm - x[hint];
+                c0 = c[hint];
+                c1 = c[m + hint];
+                c2 = c[2 * m + hint];
+                c3 = c[3 * m + hint];
+                lnsig = ((c0 * t + c1) * t + c2) * t + c3;
+                dlnsig = (3.0 * c0 * t + 2.0 * c1) * t + c2;
+                nu = delta_c / exp(lnsig + zr[ZR_LND * nz + j]);
+                dnu = nu * (-zr[ZR_DLND * nz + j] - weight * dlnsig * zr[ZR_DLNM * nz + j]);
+                if (ps) {
+                    mult = mult0 * exp(-0.5 * nu * nu);
+                }
+                else {
+                    const double anu2 = st_a * nu * nu;
+                    mult = mult0 * (1.0 + pow(anu2, -st_p)) * exp(-0.5 * anu2);
+                }
+                dfdz = -mult * dnu;
+                f = -dfdz;
+                if (!(f >= 0.0) && f == f) {
+                    f = 0.0;
+                }
+                f = f * zr[ZR_ZP1 * nz + j] * zr[ZR_HUB * nz + j];
+                rho = rho_b0 * f;
+                eps = cx * rho * ym * zr[ZR_ZP1_3 * nz + j];
+                ion[j] = eps / zr[ZR_IONDEN * nz + j];
+                heat[j] = 2.0 * eps / zr[ZR_HEATDEN * nz + j];
+                kq[j] = ck * f;
+                dfdt[j] = f;
+            }
+        }
+    }
+    Py_END_ALLOW_THREADS
+    Py_INCREF(Py_None);
+    result = Py_None;
+
+release_o:
+    PyBuffer_Release(&bo);
+release_v:
+    PyBuffer_Release(&bv);
+release_z:
+    PyBuffer_Release(&bz);
+release_c:
+    PyBuffer_Release(&bc);
+release_x:
+    PyBuffer_Release(&bx);
+    return result;
+}
+
+static PyMethodDef physical_c_methods[] = {
+    {"integrate", (PyCFunction)(void (*)(void))physical_integrate, METH_FASTCALL,
+     "integrate(nodes, dt, src, out, params) -> None\n\n"
+     "Fast two-zone integration of a batch into ``out`` (Q, x_HII, T_K); see\n"
+     "eorinfer/signal/physical/solver.py for the layouts."},
+    {"node_rates", (PyCFunction)(void (*)(void))physical_node_rates, METH_FASTCALL,
+     "node_rates(spl_x, spl_c, zrows, vrows, consts, out) -> None\n\n"
+     "Source terms (ion_x, heat_x, k_cgm, dF/dt) of a batch on a redshift grid into\n"
+     "``out``; see eorinfer/signal/physical/sources.py for the layouts."},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef physical_c_module = {
+    PyModuleDef_HEAD_INIT,
+    "_physical_c",
+    "Compiled fast integrator of the physical 21 cm model (optional; "
+    "eorinfer.signal.physical.solver falls back to Python/numpy).",
+    0,
+    physical_c_methods,
+    NULL,
+    NULL,
+    NULL,
+    NULL,
+};
+
+PyMODINIT_FUNC
+PyInit__physical_c(void)
+{
+    return PyModule_Create(&physical_c_module);
+}
