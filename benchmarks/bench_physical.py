@@ -1,11 +1,20 @@
 """Benchmark of the physical 21 cm model: fast integrator vs the solve_ivp reference, and the
 wall time of the ``eorinfer signal --model physical --json`` command.
 
-Run: python benchmarks/bench_physical.py [--n-single 200] [--n-ref 5] [--batch 100]
-     [--cli-runs 7] [--cli-only]
+Run: python benchmarks/bench_physical.py [--n-single 200] [--n-ref 5] [--batch 1000]
+     [--repeats 5] [--cli-runs 7] [--cli-only] [--batch-only]
 
-Prints the median time per evaluation at 61 channels (50-110 MHz) for one parameter vector,
-the per-model time in a batch, the median time of the reference integration (solve_ivp
+Batch part (issue #12, item 5): the per-model CPU and wall time of a batch of ``--batch``
+parameter vectors (default 1000) with the default kernel (the compiled one when built),
+timed interleaved with the real baseline in the same process: the previous implementation
+(``kernel="numpy"``, the numpy batch integrator), and solve_ivp one vector at a time; the
+ratios; and the agreement of the batch with the one-vector Python path, the numpy batch
+and solve_ivp. A globalemu emulator (0.045 ms per model in the issue) is what a user would
+otherwise pick; it installs (with tensorflow) but needs a trained network, which is not
+available offline, so its figure is quoted and labelled as not measured.
+
+Single part: the median time per evaluation at 61 channels (50-110 MHz) for one parameter
+vector, the median time of the reference integration (solve_ivp
 LSODA, rtol 1e-8) run in the same process on the same parameter draws, their ratio, and the
 largest |fast - reference| difference in mK. Wall-clock and CPU (process) times are both
 shown, because the CPU may be shared.
@@ -103,22 +112,89 @@ def bench_cli(n_runs: int) -> None:
           f"warm run target: well under 1 s")
 
 
+GLOBALEMU_MS = 0.045
+"""Per-model time of a globalemu emulator quoted by issue #12 (not measured here: see below)."""
+
+
+def batch_times(model: PhysicalModel, th: np.ndarray, repeats: int) -> tuple[float, float, object]:
+    """Median wall and CPU seconds per model of ``repeats`` batch evaluations, and the output."""
+    wall, cpu = [], []
+    out = None
+    for _ in range(repeats):
+        w, c, out = timed(model, NU, th)
+        wall.append(w / len(th))
+        cpu.append(c / len(th))
+    return float(np.median(wall)), float(np.median(cpu)), out
+
+
+def bench_batch(conv: str, n_batch: int, repeats: int, n_ref: int, rng: np.random.Generator
+                ) -> None:
+    """The batch path (default kernel) against the previous numpy batch and solve_ivp."""
+    fast = PhysicalModel(convention=conv)
+    prev = PhysicalModel(convention=conv, kernel="numpy")
+    ref = PhysicalModel(convention=conv, method="reference")
+    th = draws(fast, n_batch, rng)
+    fast(NU, th[:2])  # build the cached tables outside the timing
+    prev(NU, th[:2])
+    walls = {"fast": [], "prev": []}
+    cpus = {"fast": [], "prev": []}
+    outs = {}
+    for _ in range(repeats):  # interleaved, so that machine load hits both alike
+        for key, model in (("fast", fast), ("prev", prev)):
+            w, c, outs[key] = batch_times(model, th, 1)
+            walls[key].append(w)
+            cpus[key].append(c)
+    mf, mp = (np.median(cpus[k]) * 1e3 for k in ("fast", "prev"))
+    wf, wp = (np.median(walls[k]) * 1e3 for k in ("fast", "prev"))
+    single = np.array([prev(NU, row) for row in th[:50]])  # Python-float one-vector path
+    rw, rc, diffs = [], [], []
+    for i in range(n_ref):
+        w, c, out = timed(ref, NU, th[i])
+        rw.append(w)
+        rc.append(c)
+        diffs.append(float(np.max(np.abs(out - outs["fast"][i]))))
+    rc_ms = float(np.median(rc)) * 1e3
+    print(f"[{conv}] batch of {n_batch} at {NU.size} channels, median of {repeats} "
+          f"interleaved runs, CPU (wall) ms per model:")
+    print(f"[{conv}]   this path (kernel={fast.kernel}): {mf:.4f} ({wf:.4f})   target <= 0.1")
+    print(f"[{conv}]   baseline, the previous numpy batch (kernel=numpy): {mp:.4f} ({wp:.4f})"
+          f"   ratio previous/this: {mp / mf:.1f}x")
+    print(f"[{conv}]   baseline, solve_ivp LSODA rtol 1e-8 one by one: {rc_ms:.0f} "
+          f"(n={n_ref})   ratio: {rc_ms / mf:.0f}x")
+    print(f"[{conv}]   globalemu emulator (issue #12's figure, NOT measured here): "
+          f"{GLOBALEMU_MS:.3f}   ratio this/globalemu: {mf / GLOBALEMU_MS:.1f}x")
+    print(f"[{conv}]   agreement: max |batch - one-vector Python path| = "
+          f"{np.max(np.abs(outs['fast'][:50] - single)):.1e} mK (50 draws); "
+          f"max |batch - previous numpy batch| = "
+          f"{np.max(np.abs(outs['fast'] - outs['prev'])):.1e} mK; "
+          f"max |batch - solve_ivp| = {max(diffs) if diffs else float('nan'):.4f} mK")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--n-single", type=int, default=200)
     ap.add_argument("--n-ref", type=int, default=5)
-    ap.add_argument("--batch", type=int, default=100)
+    ap.add_argument("--batch", type=int, default=1000)
+    ap.add_argument("--repeats", type=int, default=5, help="timed runs of each batch path")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--cli-runs", type=int, default=7,
                     help="runs per mode of the CLI wall-time measurement (0: skip it)")
     ap.add_argument("--cli-only", action="store_true", help="only the CLI wall time")
+    ap.add_argument("--batch-only", action="store_true", help="only the batch comparison")
     args = ap.parse_args()
-    if args.cli_runs > 0:
+    if args.cli_runs > 0 and not args.batch_only:
         bench_cli(args.cli_runs)
     if args.cli_only:
         return
     rng = as_rng(args.seed)
     print(f"physical model, {NU.size} channels {NU[0]:.0f}-{NU[-1]:.0f} MHz")
+    print("globalemu (pip-installable with tensorflow) needs a trained network; none is "
+          "available offline here and training one is out of scope, so its figure is the "
+          "issue's, not a measurement.")
+    for conv in ("ares", "consistent"):
+        bench_batch(conv, args.batch, args.repeats, min(args.n_ref, 2), rng)
+    if args.batch_only:
+        return
     for conv in ("ares", "consistent"):
         fast = PhysicalModel(convention=conv)
         ref = PhysicalModel(convention=conv, method="reference")
@@ -129,7 +205,6 @@ def main() -> None:
             w, c, _ = timed(fast, NU, row)
             wall.append(w)
             cpu.append(c)
-        wb, cb, _ = timed(fast, NU, th[: args.batch])
         rwall, rcpu, diffs = [], [], []
         for row in th[: args.n_ref]:
             w, c, out = timed(ref, NU, row)
@@ -140,8 +215,6 @@ def main() -> None:
         rw, rc = np.median(rwall) * 1e3, np.median(rcpu) * 1e3
         print(f"[{conv}] fast single: median {mw:.2f} ms wall, {mc:.2f} ms CPU "
               f"(n={len(th)}; target <= 10 ms)")
-        print(f"[{conv}] fast batch of {min(args.batch, len(th))}: {wb / args.batch * 1e3:.3f} ms"
-              f" wall, {cb / args.batch * 1e3:.3f} ms CPU per model")
         print(f"[{conv}] reference solve_ivp LSODA rtol 1e-8: median {rw:.0f} ms wall, "
               f"{rc:.0f} ms CPU (n={len(rwall)})")
         print(f"[{conv}] ratio reference/fast: {rw / mw:.0f}x wall, {rc / mc:.0f}x CPU; "

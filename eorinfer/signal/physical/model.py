@@ -23,6 +23,7 @@ from eorinfer.signal.cosmology import (
 )
 from eorinfer.signal.physical.conventions import Convention, get_convention
 from eorinfer.signal.physical.solver import (
+    C_AVAILABLE,
     State,
     bubble_recombination_rate,
     bubble_step,
@@ -227,6 +228,13 @@ class PhysicalModel(SignalModel):
                               "transfer": self.sources.tables.source}
         """Which recipe each table came from ("camb" or "builtin")."""
         self._cache: tuple[bytes, State] | None = None
+
+    def __setstate__(self, state: dict) -> None:
+        # a pickle made where the compiled kernel is built may be loaded where it is not
+        if state.get("kernel", "numpy") == "c" and not C_AVAILABLE:
+            state["kernel"] = "numpy"
+        state.setdefault("kernel", resolve_kernel(None))
+        self.__dict__.update(state)
 
     # --- parameters ------------------------------------------------------------------------
     def xi(self, theta: FloatArray) -> FloatArray:
