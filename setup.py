@@ -31,7 +31,10 @@ setup(
         Extension(
             "eorinfer.signal.physical._physical_c",
             sources=["eorinfer/signal/physical/_physical_c.c"],
-            extra_compile_args=_CFLAGS,
+            # errno is never read: sqrt becomes one instruction (the same correctly rounded
+            # value)
+            extra_compile_args=_CFLAGS + ([] if sys.platform == "win32" else
+                                          ["-fno-math-errno"]),
             libraries=_LIBS,
             optional=True,
         ),

@@ -180,3 +180,13 @@ def test_pickle_keeps_the_kernel_or_falls_back(monkeypatch):
     restored.__setstate__(state)
     assert restored.kernel == "numpy"
     np.testing.assert_allclose(restored(NU, restored.theta_from()), m(NU, m.theta_from()))
+
+
+@needs_c
+def test_rates_c_equals_rates():
+    m = PhysicalModel(parameterisation="xi")
+    xi = m.xi(_draws(m, 10, 5))
+    z = np.linspace(40.0, 6.0, 23)
+    ref, got = m.sources.rates(z, xi), m.sources.rates_c(z, xi)
+    for name in ref.__dataclass_fields__:
+        np.testing.assert_allclose(getattr(got, name), getattr(ref, name), rtol=1e-12, atol=0)

@@ -292,7 +292,8 @@ class PhysicalModel(SignalModel):
             tk[inside] = np.exp(_interp_rows(s_nodes, state.T_K, s_req, np.log))
             xh[inside] = _interp_rows(s_nodes, state.x_HII, s_req)
             xe[inside] = _interp_rows(s_nodes, state.x_e, s_req)
-            r = self.sources.rates(z[inside], xi)
+            rates = self.sources.rates_c if self.kernel == "c" else self.sources.rates
+            r = rates(z[inside], xi)
             jal[inside] = r.j_alpha
             dfdt[inside] = r.dfcoll_dt
             q[inside] = self._bubbles_between_nodes(z[inside], xi, state, r.k_cgm)

@@ -129,12 +129,17 @@ class SourceModel:
         dfdz = self.tables.dfcoll_dz(z2, t2, self.dfdz_kind)
         return np.maximum(-dfdz, 0.0) * (1.0 + z2) * self.cosmo.hubble(z2)
 
-    def rates(self, z: FloatArray, xi: FloatArray) -> SourceRates:
-        """Source terms for z (n_z,) and xi (n_batch, 4) = (T_min, xi_LW, xi_X, xi_UV)."""
+    def rates(self, z: FloatArray, xi: FloatArray, dfdt: FloatArray | None = None
+              ) -> SourceRates:
+        """Source terms for z (n_z,) and xi (n_batch, 4) = (T_min, xi_LW, xi_X, xi_UV).
+
+        ``dfdt`` (n_z, n_batch), when given, is :meth:`dfcoll_dt` computed elsewhere.
+        """
         c = self.cosmo
         z = np.asarray(z, dtype=float)
         xi = np.atleast_2d(np.asarray(xi, dtype=float))
-        dfdt = self.dfcoll_dt(z, xi[:, 0])
+        if dfdt is None:
+            dfdt = self.dfcoll_dt(z, xi[:, 0])
         zp1 = (1.0 + z)[:, None]
         hub = c.hubble(z)[:, None]
         nh = c.n_H(z)[:, None]
@@ -146,6 +151,10 @@ class SourceModel:
         heat_x = 2.0 * eps_x / (3.0 * K_BOLTZ * nh)
         k_cgm = UV_FRACTION * (1.0 + c.y_he) * xi[:, 3] * dfdt
         return SourceRates(dfdt, j_alpha, eps_x, ion_x, heat_x, k_cgm)
+
+    def rates_c(self, z: FloatArray, xi: FloatArray) -> SourceRates:
+        """:meth:`rates` with dF/dt from the compiled kernel (the same numbers to rounding)."""
+        return self.rates(z, xi, dfdt=self.node_rates_c(z, xi)[3].T)
 
     def node_rates_c(self, z: FloatArray, xi: FloatArray) -> FloatArray:
         """The integrator's source terms from the compiled kernel, vector-major.
