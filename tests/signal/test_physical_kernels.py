@@ -190,3 +190,22 @@ def test_rates_c_equals_rates():
     ref, got = m.sources.rates(z, xi), m.sources.rates_c(z, xi)
     for name in ref.__dataclass_fields__:
         np.testing.assert_allclose(getattr(got, name), getattr(ref, name), rtol=1e-12, atol=0)
+
+
+@needs_c
+def test_compiled_kernel_checks_its_buffers():
+    from eorinfer.signal.physical import _physical_c
+
+    dt = np.ones(4)
+    with pytest.raises(ValueError, match="nodes"):
+        _physical_c.integrate(np.ones((5, 4)), dt, np.ones((3, 1, 5)), np.ones((3, 1, 5)),
+                              (0.0,) * 16)
+    with pytest.raises(ValueError, match="params must hold 16"):
+        _physical_c.integrate(np.ones((5, 5)), dt, np.ones((3, 1, 5)), np.ones((3, 1, 5)),
+                              (0.0,) * 3)
+    with pytest.raises(TypeError, match="float64"):
+        _physical_c.integrate(np.ones((5, 5), np.float32), dt, np.ones((3, 1, 5)),
+                              np.ones((3, 1, 5)), (0.0,) * 16)
+    with pytest.raises(ValueError, match="inconsistent"):
+        _physical_c.node_rates(np.ones(4), np.ones((4, 3)), np.ones((10, 2)), np.ones((3, 1)),
+                               (0.0,) * 9, np.ones((4, 1, 3)))

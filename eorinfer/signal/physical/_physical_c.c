@@ -71,6 +71,32 @@ get_f64(PyObject *obj, Py_buffer *view, int flags, const char *name)
     return 0;
 }
 
+/* the n floats of a Python sequence into out; -1 with an exception set on failure */
+static int
+read_floats(PyObject *obj, Py_ssize_t n, double *out, const char *name)
+{
+    PyObject *seq = PySequence_Fast(obj, name);
+    Py_ssize_t i;
+
+    if (seq == NULL) {
+        return -1;
+    }
+    if (PySequence_Fast_GET_SIZE(seq) != n) {
+        PyErr_Format(PyExc_ValueError, "%s must hold %zd floats", name, n);
+        Py_DECREF(seq);
+        return -1;
+    }
+    for (i = 0; i < n; i++) {
+        out[i] = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(seq, i));
+        if (out[i] == -1.0 && PyErr_Occurred()) {
+            Py_DECREF(seq);
+            return -1;
+        }
+    }
+    Py_DECREF(seq);
+    return 0;
+}
+
 static inline double
 clip(double v, double lo, double hi)
 {
@@ -218,30 +244,16 @@ physical_integrate(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_
     Py_buffer nodes, dt, src, out;
     double p[N_PARAMS];
     Conv cv;
-    Py_ssize_t n, m, nb, b, i;
-    PyObject *result = NULL, *seq;
+    Py_ssize_t n, m, nb, b;
+    PyObject *result = NULL;
 
     if (nargs != 5) {
         PyErr_SetString(PyExc_TypeError, "integrate(nodes, dt, src, out, params)");
         return NULL;
     }
-    seq = PySequence_Fast(args[4], "params must be a sequence of 16 floats");
-    if (seq == NULL) {
+    if (read_floats(args[4], N_PARAMS, p, "params") < 0) {
         return NULL;
     }
-    if (PySequence_Fast_GET_SIZE(seq) != N_PARAMS) {
-        PyErr_SetString(PyExc_ValueError, "params must hold 16 floats");
-        Py_DECREF(seq);
-        return NULL;
-    }
-    for (i = 0; i < N_PARAMS; i++) {
-        p[i] = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(seq, i));
-        if (p[i] == -1.0 && PyErr_Occurred()) {
-            Py_DECREF(seq);
-            return NULL;
-        }
-    }
-    Py_DECREF(seq);
     if (get_f64(args[0], &nodes, PyBUF_C_CONTIGUOUS, "nodes") < 0) {
         return NULL;
     }
@@ -344,30 +356,16 @@ physical_node_rates(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize
 {
     Py_buffer bx, bc, bz, bv, bo;
     double k[N_CONSTS];
-    Py_ssize_t n, nz, nb, b, j, i;
-    PyObject *result = NULL, *seq;
+    Py_ssize_t n, nz, nb, b, j;
+    PyObject *result = NULL;
 
     if (nargs != 6) {
         PyErr_SetString(PyExc_TypeError, "node_rates(spl_x, spl_c, zrows, vrows, consts, out)");
         return NULL;
     }
-    seq = PySequence_Fast(args[4], "consts must be a sequence of 9 floats");
-    if (seq == NULL) {
+    if (read_floats(args[4], N_CONSTS, k, "consts") < 0) {
         return NULL;
     }
-    if (PySequence_Fast_GET_SIZE(seq) != N_CONSTS) {
-        PyErr_SetString(PyExc_ValueError, "consts must hold 9 floats");
-        Py_DECREF(seq);
-        return NULL;
-    }
-    for (i = 0; i < N_CONSTS; i++) {
-        k[i] = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(seq, i));
-        if (k[i] == -1.0 && PyErr_Occurred()) {
-            Py_DECREF(seq);
-            return NULL;
-        }
-    }
-    Py_DECREF(seq);
     if (get_f64(args[0], &bx, PyBUF_C_CONTIGUOUS, "spl_x") < 0) {
         return NULL;
     }
