@@ -7,7 +7,8 @@ Run: python benchmarks/bench_physical.py [--n-single 200] [--n-ref 5] [--batch 1
 Batch part (issue #12, item 5): the per-model CPU and wall time of a batch of ``--batch``
 parameter vectors (default 1000) with the default kernel (the compiled one when built),
 timed interleaved with the real baseline in the same process: the previous implementation
-(``kernel="numpy"``, the numpy batch integrator), and solve_ivp one vector at a time; the
+(``kernel="numpy"``, the numpy batch integrator; it shares this change's cheaper
+observables, so the pre-change code on main is ~10 % slower still), and solve_ivp one vector at a time; the
 ratios; and the agreement of the batch with the one-vector Python path, the numpy batch
 and solve_ivp. A globalemu emulator (0.045 ms per model in the issue) is what a user would
 otherwise pick; it installs (with tensorflow) but needs a trained network, which is not
@@ -145,6 +146,7 @@ def bench_batch(conv: str, n_batch: int, repeats: int, n_ref: int, rng: np.rando
             walls[key].append(w)
             cpus[key].append(c)
     mf, mp = (np.median(cpus[k]) * 1e3 for k in ("fast", "prev"))
+    lf, lp = (np.min(cpus[k]) * 1e3 for k in ("fast", "prev"))
     wf, wp = (np.median(walls[k]) * 1e3 for k in ("fast", "prev"))
     single = np.array([prev(NU, row) for row in th[:50]])  # Python-float one-vector path
     rw, rc, diffs = [], [], []
@@ -155,10 +157,12 @@ def bench_batch(conv: str, n_batch: int, repeats: int, n_ref: int, rng: np.rando
         diffs.append(float(np.max(np.abs(out - outs["fast"][i]))))
     rc_ms = float(np.median(rc)) * 1e3
     print(f"[{conv}] batch of {n_batch} at {NU.size} channels, median of {repeats} "
-          f"interleaved runs, CPU (wall) ms per model:")
-    print(f"[{conv}]   this path (kernel={fast.kernel}): {mf:.4f} ({wf:.4f})   target <= 0.1")
-    print(f"[{conv}]   baseline, the previous numpy batch (kernel=numpy): {mp:.4f} ({wp:.4f})"
-          f"   ratio previous/this: {mp / mf:.1f}x")
+          f"interleaved runs, CPU (wall) ms per model; load average "
+          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores:")
+    print(f"[{conv}]   this path (kernel={fast.kernel}): {mf:.4f} ({wf:.4f}), least-loaded "
+          f"run {lf:.4f}   target <= 0.1")
+    print(f"[{conv}]   baseline, the numpy batch integrator (kernel=numpy): {mp:.4f} "
+          f"({wp:.4f}), least-loaded run {lp:.4f}   ratio numpy/this: {mp / mf:.1f}x")
     print(f"[{conv}]   baseline, solve_ivp LSODA rtol 1e-8 one by one: {rc_ms:.0f} "
           f"(n={n_ref})   ratio: {rc_ms / mf:.0f}x")
     print(f"[{conv}]   globalemu emulator (issue #12's figure, NOT measured here): "

@@ -275,9 +275,13 @@ class PhysicalModel(SignalModel):
         rates = self.sources.rates(grid.z, xi)
         return integrate_fast(self.convention, self.cosmo, grid, rates, t0, x0, self.kernel)
 
-    def _observables(self, z: FloatArray, xi: FloatArray, state: State
+    def _observables(self, z: FloatArray, xi: FloatArray, state: State, couplings: bool = True
                      ) -> dict[str, FloatArray]:
-        """Gas state, couplings, T_S and delta T_b at redshifts z (n_z,) -> (n_z, n_batch)."""
+        """Gas state, couplings, T_S and delta T_b at redshifts z (n_z,) -> (n_z, n_batch).
+
+        ``couplings=False`` leaves out ``x_alpha`` and ``x_c`` (not needed for delta T_b
+        alone; :func:`delta_tb` computes them internally).
+        """
         c = self.cosmo
         nb = xi.shape[0]
         z = np.asarray(z, dtype=float)
@@ -287,16 +291,17 @@ class PhysicalModel(SignalModel):
         jal = np.zeros(shape)
         dfdt = np.zeros(shape)
         if inside.any():
-            s_req = np.log1p(z[inside])
+            sel = slice(None) if inside.all() else inside  # a slice copies faster than a mask
+            s_req = np.log1p(z[sel])
             s_nodes = np.log1p(state.z)
-            tk[inside] = np.exp(_interp_rows(s_nodes, state.T_K, s_req, np.log))
-            xh[inside] = _interp_rows(s_nodes, state.x_HII, s_req)
-            xe[inside] = _interp_rows(s_nodes, state.x_e, s_req)
+            tk[sel] = np.exp(_interp_rows(s_nodes, state.T_K, s_req, np.log))
+            xh[sel] = _interp_rows(s_nodes, state.x_HII, s_req)
+            xe[sel] = _interp_rows(s_nodes, state.x_e, s_req)
             rates = self.sources.rates_c if self.kernel == "c" else self.sources.rates
-            r = rates(z[inside], xi)
-            jal[inside] = r.j_alpha
-            dfdt[inside] = r.dfcoll_dt
-            q[inside] = self._bubbles_between_nodes(z[inside], xi, state, r.k_cgm)
+            r = rates(z[sel], xi)
+            jal[sel] = r.j_alpha
+            dfdt[sel] = r.dfcoll_dt
+            q[sel] = self._bubbles_between_nodes(z[sel], xi, state, r.k_cgm)
         if (~inside).any():
             zo = z[~inside]
             tk[~inside] = self._dark.T_gas(zo)[:, None]
@@ -308,11 +313,13 @@ class PhysicalModel(SignalModel):
         zz = z[:, None]
         x_bar = q + (1.0 - q) * xh
         ts, dtb = delta_tb(zz, tk, jal, x_HII=xh, x_e=xe, x_ion=x_bar, cosmo=c)
-        nh = c.n_H(zz)
-        return {"T_K": tk, "x_HII": xh, "x_e": xe, "Q": q, "x_bar": x_bar, "J_alpha": jal,
-                "T_S": ts, "dtb": dtb, "dfcoll_dt": dfdt,
-                "x_alpha": lya_coupling(zz, jal, cosmo=c),
-                "x_c": collisional_coupling(zz, tk, nh * (1 - xh), nh * xe, c)}
+        out = {"T_K": tk, "x_HII": xh, "x_e": xe, "Q": q, "x_bar": x_bar, "J_alpha": jal,
+               "T_S": ts, "dtb": dtb, "dfcoll_dt": dfdt}
+        if couplings:
+            nh = c.n_H(zz)
+            out["x_alpha"] = lya_coupling(zz, jal, cosmo=c)
+            out["x_c"] = collisional_coupling(zz, tk, nh * (1 - xh), nh * xe, c)
+        return out
 
     def _bubbles_between_nodes(self, z: FloatArray, xi: FloatArray, state: State,
                                k_req: FloatArray) -> FloatArray:
@@ -337,7 +344,7 @@ class PhysicalModel(SignalModel):
         else:
             xi = self.xi(theta)
             state = self.solve_state(xi)
-        return self._observables(z, xi, state)["dtb"].T
+        return self._observables(z, xi, state, couplings=False)["dtb"].T
 
     # --- full evaluation ---------------------------------------------------------------------
     def _single_state(self, theta: FloatArray) -> tuple[FloatArray, State]:
@@ -385,7 +392,7 @@ class PhysicalModel(SignalModel):
         """
         xi, state = self._single_state(theta)
         nu_nodes = z_to_freq(state.z)  # ascending (z decreasing)
-        dtb_nodes = self._observables(state.z, xi, state)["dtb"][:, 0]
+        dtb_nodes = self._observables(state.z, xi, state, couplings=False)["dtb"][:, 0]
         spline = PiecewiseCubic.not_a_knot(nu_nodes, dtb_nodes)
         nu_lo, nu_hi = float(nu_nodes[0]), float(nu_nodes[-1])
         grid = np.linspace(nu_lo, nu_hi, int(math.ceil((nu_hi - nu_lo) / 0.02)) + 1)
