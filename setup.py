@@ -1,10 +1,11 @@
 """Build of the optional compiled kernels; all other metadata is in pyproject.toml.
 
-``eorinfer.signal._tanh_c`` (the tanh model) and ``eorinfer.inference._marginal_c`` (the
+``eorinfer.signal._tanh_c`` (the tanh model), ``eorinfer.inference._marginal_c`` (the
 one-vector fast path of the log-polynomial marginal likelihood) and
-``eorinfer.signal.physical._physical_c`` (the physical model's fast integrator) are plain CPython extensions
-(C API and buffer protocol only, no numpy headers). They are ``optional``: without a working C
-compiler the build prints a warning, the install still succeeds and the numpy code is used.
+``eorinfer.signal.physical._physical_c`` (the physical model's fast integrator and source
+terms) are plain CPython extensions (C API and buffer protocol only, no numpy headers). They
+are ``optional``: without a working C compiler the build prints a warning, the install still
+succeeds and the numpy code is used.
 """
 
 import sys

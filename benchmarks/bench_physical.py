@@ -6,11 +6,11 @@ Run: python benchmarks/bench_physical.py [--n-single 200] [--n-ref 5] [--batch 1
 
 Batch part (issue #12, item 5): the per-model CPU and wall time of a batch of ``--batch``
 parameter vectors (default 1000) with the default kernel (the compiled one when built),
-timed interleaved with the real baseline in the same process: the previous implementation
-(``kernel="numpy"``, the numpy batch integrator; it shares this change's cheaper
-observables, so the pre-change code on main is ~10 % slower still), and solve_ivp one vector at a time; the
-ratios; and the agreement of the batch with the one-vector Python path, the numpy batch
-and solve_ivp. A globalemu emulator (0.045 ms per model in the issue) is what a user would
+timed interleaved with the real baselines in the same process: the numpy batch integrator
+(``kernel="numpy"``, the previous implementation; it shares this change's cheaper
+observables, so main's code is no faster) and solve_ivp one vector at a time; the ratios;
+and the agreement of the batch with the one-vector Python path, the numpy batch and
+solve_ivp. A globalemu emulator (0.045 ms per model in the issue) is what a user would
 otherwise pick; it installs (with tensorflow) but needs a trained network, which is not
 available offline, so its figure is quoted and labelled as not measured.
 

@@ -32,10 +32,10 @@ from typing import Any
 import numpy as np
 
 from eorinfer._typing import FloatArray
+from eorinfer.errors import ConfigError
 from eorinfer.signal.cosmology import E_HI_EV, K_BOLTZ, Cosmology
 from eorinfer.signal.physical.conventions import Convention
 from eorinfer.signal.physical.rates import alpha_a, alpha_b
-from eorinfer.errors import ConfigError
 from eorinfer.signal.physical.sources import E_X_EV, SourceModel, SourceRates
 
 try:

@@ -30,7 +30,16 @@ from eorinfer.signal.cosmology import (
     YEAR_S,
     Cosmology,
 )
-from eorinfer.signal.hmf import DELTA_C, DFDZ_WEIGHTS, ST_A, HMFTables, ST_a, ST_p, hmf_tables, m_min
+from eorinfer.signal.hmf import (
+    DELTA_C,
+    DFDZ_WEIGHTS,
+    ST_A,
+    HMFTables,
+    ST_a,
+    ST_p,
+    hmf_tables,
+    m_min,
+)
 
 try:
     from eorinfer.signal.physical import _physical_c  # the optional compiled kernel (setup.py)
