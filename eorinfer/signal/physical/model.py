@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,13 +23,16 @@ from eorinfer.signal.cosmology import (
 )
 from eorinfer.signal.physical.conventions import Convention, get_convention
 from eorinfer.signal.physical.solver import (
+    C_AVAILABLE,
     State,
     bubble_recombination_rate,
     bubble_step,
     build_grid,
     initial_state,
+    integrate_compiled,
     integrate_fast,
     integrate_reference,
+    resolve_kernel,
     time_between,
 )
 from eorinfer.signal.physical.sources import SourceModel
@@ -112,13 +115,21 @@ class PhysicalHistory:
         return out
 
 
-def _interp_rows(s_nodes: FloatArray, values: FloatArray, s_req: FloatArray) -> FloatArray:
-    """Linear interpolation in s of (n_nodes, n_batch) values onto s_req (n_req,)."""
+def _interp_rows(s_nodes: FloatArray, values: FloatArray, s_req: FloatArray,
+                 transform: Callable[[FloatArray], FloatArray] | None = None) -> FloatArray:
+    """Linear interpolation in s of (n_nodes, n_batch) values onto s_req (n_req,).
+
+    ``transform`` (e.g. ``np.log``) is applied to the two bracketing rows of each s_req
+    only, which gives the same numbers as interpolating ``transform(values)``.
+    """
     s_asc = s_nodes[::-1]
     v_asc = values[::-1]
     idx = np.clip(np.searchsorted(s_asc, s_req) - 1, 0, s_asc.size - 2)
     w = ((s_req - s_asc[idx]) / (s_asc[idx + 1] - s_asc[idx]))[:, None]
-    return v_asc[idx] * (1.0 - w) + v_asc[idx + 1] * w
+    lo, hi = v_asc[idx], v_asc[idx + 1]
+    if transform is not None:
+        lo, hi = transform(lo), transform(hi)
+    return lo * (1.0 - w) + hi * w
 
 
 class PhysicalModel(SignalModel):
@@ -171,6 +182,11 @@ class PhysicalModel(SignalModel):
         package's own recombination ODE and Eisenstein-Hu fit, or ``"auto"`` (CAMB's, and
         the built-in ones with a warning when camb would be needed and is missing). The
         sources used are in :attr:`table_sources`.
+    kernel : {"c", "numpy"}, optional
+        Kernel of the fast integrator: the compiled extension (the same numbers as the
+        Python-float path, for one vector or a batch) or Python/numpy; None takes
+        :data:`eorinfer.signal.physical.solver.KERNEL` ("c" when built, unless
+        ``EORINFER_PURE_PYTHON=1``).
 
     References
     ----------
@@ -185,7 +201,8 @@ class PhysicalModel(SignalModel):
                  cosmology: Cosmology | None = None, hmf_model: str = "ST",
                  alpha_x: float = -1.5, emin_x: float = 0.2, emax_x: float = 30.0,
                  z_initial: float = 60.0, z_final: float = 5.0, n_steps: int = 400,
-                 method: str = "fast", tables: str = "auto") -> None:
+                 method: str = "fast", tables: str = "auto", kernel: str | None = None
+                 ) -> None:
         self.convention = (convention if isinstance(convention, Convention)
                            else get_convention(convention))
         if parameterisation not in PARAMETERISATIONS:
@@ -202,6 +219,7 @@ class PhysicalModel(SignalModel):
         self.params = _DIRECT if parameterisation == "direct" else _XI
         self.cosmo = cosmology or DEFAULT_COSMOLOGY
         self.method = method
+        self.kernel = resolve_kernel(kernel)
         self.z_initial, self.z_final, self.n_steps = float(z_initial), float(z_final), n_steps
         self.sources = SourceModel.build(self.cosmo, hmf_model, self.convention.dfdz,
                                          alpha_x, emin_x, emax_x, tables=tables)
@@ -210,6 +228,13 @@ class PhysicalModel(SignalModel):
                               "transfer": self.sources.tables.source}
         """Which recipe each table came from ("camb" or "builtin")."""
         self._cache: tuple[bytes, State] | None = None
+
+    def __setstate__(self, state: dict) -> None:
+        # a pickle made where the compiled kernel is built may be loaded where it is not
+        if state.get("kernel", "numpy") == "c" and not C_AVAILABLE:
+            state["kernel"] = "numpy"
+        state.setdefault("kernel", resolve_kernel(None))
+        self.__dict__.update(state)
 
     # --- parameters ------------------------------------------------------------------------
     def xi(self, theta: FloatArray) -> FloatArray:
@@ -244,12 +269,19 @@ class PhysicalModel(SignalModel):
             return State(z=grid.z, **{k: np.concatenate([getattr(s, k) for s in states],
                                                         axis=1)
                                       for k in ("Q", "x_HII", "x_e", "T_K")})
+        if self.kernel == "c":
+            return integrate_compiled(self.convention, self.cosmo, grid,
+                                      self.sources.node_rates_c(grid.z, xi), t0, x0)
         rates = self.sources.rates(grid.z, xi)
-        return integrate_fast(self.convention, self.cosmo, grid, rates, t0, x0)
+        return integrate_fast(self.convention, self.cosmo, grid, rates, t0, x0, self.kernel)
 
-    def _observables(self, z: FloatArray, xi: FloatArray, state: State
+    def _observables(self, z: FloatArray, xi: FloatArray, state: State, couplings: bool = True
                      ) -> dict[str, FloatArray]:
-        """Gas state, couplings, T_S and delta T_b at redshifts z (n_z,) -> (n_z, n_batch)."""
+        """Gas state, couplings, T_S and delta T_b at redshifts z (n_z,) -> (n_z, n_batch).
+
+        ``couplings=False`` leaves out ``x_alpha`` and ``x_c`` (not needed for delta T_b
+        alone; :func:`delta_tb` computes them internally).
+        """
         c = self.cosmo
         nb = xi.shape[0]
         z = np.asarray(z, dtype=float)
@@ -259,15 +291,17 @@ class PhysicalModel(SignalModel):
         jal = np.zeros(shape)
         dfdt = np.zeros(shape)
         if inside.any():
-            s_req = np.log1p(z[inside])
+            sel = slice(None) if inside.all() else inside  # a slice copies faster than a mask
+            s_req = np.log1p(z[sel])
             s_nodes = np.log1p(state.z)
-            tk[inside] = np.exp(_interp_rows(s_nodes, np.log(state.T_K), s_req))
-            xh[inside] = _interp_rows(s_nodes, state.x_HII, s_req)
-            xe[inside] = _interp_rows(s_nodes, state.x_e, s_req)
-            r = self.sources.rates(z[inside], xi)
-            jal[inside] = r.j_alpha
-            dfdt[inside] = r.dfcoll_dt
-            q[inside] = self._bubbles_between_nodes(z[inside], xi, state, r.k_cgm)
+            tk[sel] = np.exp(_interp_rows(s_nodes, state.T_K, s_req, np.log))
+            xh[sel] = _interp_rows(s_nodes, state.x_HII, s_req)
+            xe[sel] = _interp_rows(s_nodes, state.x_e, s_req)
+            rates = self.sources.rates_c if self.kernel == "c" else self.sources.rates
+            r = rates(z[sel], xi)
+            jal[sel] = r.j_alpha
+            dfdt[sel] = r.dfcoll_dt
+            q[sel] = self._bubbles_between_nodes(z[sel], xi, state, r.k_cgm)
         if (~inside).any():
             zo = z[~inside]
             tk[~inside] = self._dark.T_gas(zo)[:, None]
@@ -279,11 +313,13 @@ class PhysicalModel(SignalModel):
         zz = z[:, None]
         x_bar = q + (1.0 - q) * xh
         ts, dtb = delta_tb(zz, tk, jal, x_HII=xh, x_e=xe, x_ion=x_bar, cosmo=c)
-        nh = c.n_H(zz)
-        return {"T_K": tk, "x_HII": xh, "x_e": xe, "Q": q, "x_bar": x_bar, "J_alpha": jal,
-                "T_S": ts, "dtb": dtb, "dfcoll_dt": dfdt,
-                "x_alpha": lya_coupling(zz, jal, cosmo=c),
-                "x_c": collisional_coupling(zz, tk, nh * (1 - xh), nh * xe, c)}
+        out = {"T_K": tk, "x_HII": xh, "x_e": xe, "Q": q, "x_bar": x_bar, "J_alpha": jal,
+               "T_S": ts, "dtb": dtb, "dfcoll_dt": dfdt}
+        if couplings:
+            nh = c.n_H(zz)
+            out["x_alpha"] = lya_coupling(zz, jal, cosmo=c)
+            out["x_c"] = collisional_coupling(zz, tk, nh * (1 - xh), nh * xe, c)
+        return out
 
     def _bubbles_between_nodes(self, z: FloatArray, xi: FloatArray, state: State,
                                k_req: FloatArray) -> FloatArray:
@@ -308,7 +344,7 @@ class PhysicalModel(SignalModel):
         else:
             xi = self.xi(theta)
             state = self.solve_state(xi)
-        return self._observables(z, xi, state)["dtb"].T
+        return self._observables(z, xi, state, couplings=False)["dtb"].T
 
     # --- full evaluation ---------------------------------------------------------------------
     def _single_state(self, theta: FloatArray) -> tuple[FloatArray, State]:
@@ -356,7 +392,7 @@ class PhysicalModel(SignalModel):
         """
         xi, state = self._single_state(theta)
         nu_nodes = z_to_freq(state.z)  # ascending (z decreasing)
-        dtb_nodes = self._observables(state.z, xi, state)["dtb"][:, 0]
+        dtb_nodes = self._observables(state.z, xi, state, couplings=False)["dtb"][:, 0]
         spline = PiecewiseCubic.not_a_knot(nu_nodes, dtb_nodes)
         nu_lo, nu_hi = float(nu_nodes[0]), float(nu_nodes[-1])
         grid = np.linspace(nu_lo, nu_hi, int(math.ceil((nu_hi - nu_lo) / 0.02)) + 1)
