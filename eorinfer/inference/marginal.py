@@ -41,21 +41,18 @@ Internally the basis is orthonormalised (A = Q R) so that degree-7 fits stay wel
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Sequence
 
 import numpy as np
-
-try:
-    from eorinfer.inference import _marginal_c  # the optional compiled kernel (setup.py)
-except ImportError:  # pragma: no cover - built without a C compiler
-    _marginal_c = None
 
 from eorinfer._typing import FloatArray
 from eorinfer.errors import ConfigError
 from eorinfer.inference.likelihood import LN2PI, check_spectrum
 from eorinfer.inference.model import SkyModel
 from eorinfer.inference.priors import Normal, Prior, Uniform
+from eorinfer.utils.kernels import default_kernel, optional_extension, resolve_kernel
+
+_marginal_c = optional_extension("eorinfer.inference._marginal_c")  # setup.py
 
 C_AVAILABLE: bool = _marginal_c is not None
 """Whether the compiled one-vector kernel ``eorinfer.inference._marginal_c`` is importable."""
@@ -153,14 +150,9 @@ class MarginalLikelihood:
         rng = np.random.default_rng(seed)
         self.n_is = int(importance_samples)
         self._z = rng.standard_normal((self.n_is, m)) if self.n_is else np.zeros((0, m))
-        if kernel not in ("auto", "c", "numpy"):
-            raise ConfigError("kernel", kernel, "auto, c or numpy")
-        if kernel == "c" and not C_AVAILABLE:
-            raise ConfigError("kernel", kernel, "numpy: eorinfer.inference._marginal_c is not "
-                              "built (reinstall with a C compiler)")
-        pure = os.environ.get("EORINFER_PURE_PYTHON", "") not in ("", "0")
-        self.kernel = "c" if kernel == "c" or (kernel == "auto" and C_AVAILABLE
-                                                and not pure) else "numpy"
+        self.kernel = resolve_kernel(None if kernel == "auto" else kernel,
+                                     default_kernel(_marginal_c), _marginal_c, "kernel",
+                                     "eorinfer.inference._marginal_c")
         self.importance_check: dict[str, float | bool] = {}
         self._fast = False
         self._apply_is = self.n_is > 0

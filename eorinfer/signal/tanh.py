@@ -34,7 +34,6 @@ Mirocha J., Harker G. J. A., Burns J. O., 2015, ApJ 813, 11.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -62,17 +61,14 @@ from eorinfer.signal.spin import (
     lya_coupling_constant,
     saturated_amplitude,
 )
+from eorinfer.utils.kernels import default_kernel, optional_extension, resolve_kernel
 
-try:
-    from eorinfer.signal import _tanh_c  # the optional compiled kernel (setup.py)
-except ImportError:  # pragma: no cover - depends on the build
-    _tanh_c = None
+_tanh_c = optional_extension("eorinfer.signal._tanh_c")  # the optional kernel (setup.py)
 
 C_AVAILABLE: bool = _tanh_c is not None
 """Whether the compiled kernel ``eorinfer.signal._tanh_c`` is built and importable."""
 
-KERNEL: str = ("c" if C_AVAILABLE and os.environ.get("EORINFER_PURE_PYTHON", "") in ("", "0")
-               else "numpy")
+KERNEL: str = default_kernel(_tanh_c)
 """Default kernel of :class:`TanhModel`: "c" when built, "numpy" without it or when the
 environment sets ``EORINFER_PURE_PYTHON=1`` (read at import)."""
 
@@ -242,13 +238,7 @@ def _dtb_c(g: _Grid, theta: FloatArray) -> FloatArray:
 
 def _resolve_kernel(kernel: str | None) -> str:
     """The kernel a model uses: ``kernel``, else :data:`KERNEL`; 'c' needs the extension."""
-    name = KERNEL if kernel is None else kernel
-    if name not in ("c", "numpy"):
-        raise ConfigError("signal.kernel", name, "'c' or 'numpy' (or None for the default)")
-    if name == "c" and _tanh_c is None:
-        raise ConfigError("signal.kernel", name, "'numpy': the compiled kernel "
-                          "eorinfer.signal._tanh_c is not built (reinstall with a C compiler)")
-    return name
+    return resolve_kernel(kernel, KERNEL, _tanh_c, "signal.kernel", "eorinfer.signal._tanh_c")
 
 
 class TanhModel(SignalModel):

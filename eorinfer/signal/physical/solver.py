@@ -24,7 +24,6 @@ Two methods share one set of equations (SIGNAL_MODEL.md section 6):
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
@@ -32,25 +31,21 @@ from typing import Any
 import numpy as np
 
 from eorinfer._typing import FloatArray
-from eorinfer.errors import ConfigError
 from eorinfer.signal.cosmology import E_HI_EV, K_BOLTZ, Cosmology
 from eorinfer.signal.physical.conventions import Convention
 from eorinfer.signal.physical.rates import alpha_a, alpha_b
 from eorinfer.signal.physical.sources import E_X_EV, SourceModel, SourceRates
+from eorinfer.utils.kernels import default_kernel, optional_extension
+from eorinfer.utils.kernels import resolve_kernel as _resolve
 
-try:
-    from eorinfer.signal.physical import _physical_c  # the optional compiled kernel (setup.py)
-except ImportError:  # pragma: no cover - depends on the build
-    _physical_c = None
+_physical_c = optional_extension("eorinfer.signal.physical._physical_c")  # setup.py
 
 C_AVAILABLE: bool = _physical_c is not None
 """Whether the compiled integrator ``eorinfer.signal.physical._physical_c`` is importable."""
 
-KERNEL: str = ("c" if C_AVAILABLE and os.environ.get("EORINFER_PURE_PYTHON", "") in ("", "0")
-               else "numpy")
+KERNEL: str = default_kernel(_physical_c)
 """Default kernel of :func:`integrate_fast`: "c" when built, "numpy" without it or when the
 environment sets ``EORINFER_PURE_PYTHON=1`` (read at import)."""
-KERNELS = ("c", "numpy")
 
 T_BUBBLE = 1.0e4  # K
 Q_INITIAL = 1.0e-8
@@ -349,14 +344,8 @@ def initial_state(conv: Convention, y_he: float, t_k0: float, x_e0: float
 
 def resolve_kernel(kernel: str | None) -> str:
     """The kernel to use: ``kernel``, else :data:`KERNEL`; "c" needs the extension."""
-    name = KERNEL if kernel is None else kernel
-    if name not in KERNELS:
-        raise ConfigError("signal.kernel", name, "'c' or 'numpy' (or None for the default)")
-    if name == "c" and _physical_c is None:
-        raise ConfigError("signal.kernel", name, "'numpy': the compiled kernel "
-                          "eorinfer.signal.physical._physical_c is not built (reinstall with "
-                          "a C compiler)")
-    return name
+    return _resolve(kernel, KERNEL, _physical_c, "signal.kernel",
+                    "eorinfer.signal.physical._physical_c")
 
 
 def _integrate_c(conv: Convention, y_he: float, grid: Grid, src: FloatArray, q0: float,

@@ -40,11 +40,9 @@ from eorinfer.signal.hmf import (
     hmf_tables,
     m_min,
 )
+from eorinfer.utils.kernels import optional_extension
 
-try:
-    from eorinfer.signal.physical import _physical_c  # the optional compiled kernel (setup.py)
-except ImportError:  # pragma: no cover - depends on the build
-    _physical_c = None
+_physical_c = optional_extension("eorinfer.signal.physical._physical_c")  # setup.py
 
 C_X = 2.6e39  # erg s^-1 (M_sun / yr)^-1, 0.5-8 keV (Mineo et al. 2012)
 E_X_EV = 500.0  # eV, ARES pop_Ex: the energy of the representative X-ray photon
