@@ -20,31 +20,21 @@ else:
     _CFLAGS = ["-O2", "-ffp-contract=off"]
     _LIBS = ["m"]
 
+
+def _kernel(name: str, extra_args: tuple[str, ...] = ()) -> Extension:
+    """An optional kernel ``eorinfer.<name>`` built from ``eorinfer/<name>.c``."""
+    return Extension(f"eorinfer.{name}", sources=[f"eorinfer/{name.replace('.', '/')}.c"],
+                     include_dirs=["eorinfer/include"],
+                     extra_compile_args=_CFLAGS + list(extra_args), libraries=_LIBS,
+                     optional=True)
+
+
 setup(
     ext_modules=[
-        Extension(
-            "eorinfer.signal._tanh_c",
-            sources=["eorinfer/signal/_tanh_c.c"],
-            extra_compile_args=_CFLAGS,
-            libraries=_LIBS,
-            optional=True,
-        ),
-        Extension(
-            "eorinfer.signal.physical._physical_c",
-            sources=["eorinfer/signal/physical/_physical_c.c"],
-            # errno is never read: sqrt becomes one instruction (the same correctly rounded
-            # value)
-            extra_compile_args=_CFLAGS + ([] if sys.platform == "win32" else
-                                          ["-fno-math-errno"]),
-            libraries=_LIBS,
-            optional=True,
-        ),
-        Extension(
-            "eorinfer.inference._marginal_c",
-            sources=["eorinfer/inference/_marginal_c.c"],
-            extra_compile_args=_CFLAGS,
-            libraries=_LIBS,
-            optional=True,
-        ),
+        _kernel("signal._tanh_c"),
+        # errno is never read: sqrt becomes one instruction (the same correctly rounded value)
+        _kernel("signal.physical._physical_c",
+                () if sys.platform == "win32" else ("-fno-math-errno",)),
+        _kernel("inference._marginal_c"),
     ]
 )

@@ -26,24 +26,13 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 
+#include "eorinfer_buffer.h"
+
 #include <math.h>
 #include <string.h>
 
 #define M_MAX 32
 
-static int
-get_f64(PyObject *obj, Py_buffer *view, int flags, const char *name)
-{
-    if (PyObject_GetBuffer(obj, view, flags | PyBUF_FORMAT | PyBUF_C_CONTIGUOUS) < 0) {
-        return -1;
-    }
-    if (view->itemsize != 8 || view->format == NULL || strcmp(view->format, "d") != 0) {
-        PyErr_Format(PyExc_TypeError, "%s must be a native float64 buffer", name);
-        PyBuffer_Release(view);
-        return -1;
-    }
-    return 0;
-}
 
 static void
 model(const double *q, const double *c, Py_ssize_t nf, Py_ssize_t m, double *t)
@@ -95,7 +84,7 @@ newton(PyObject *self, PyObject *args)
         return NULL;
     }
     for (got = 0; got < 13; got++) {
-        if (get_f64(o[got], &v[got], got == 12 ? PyBUF_WRITABLE : PyBUF_SIMPLE,
+        if (get_f64(o[got], &v[got], PyBUF_C_CONTIGUOUS | (got == 12 ? PyBUF_WRITABLE : 0),
                     names[got]) < 0) {
             goto done;
         }

@@ -29,6 +29,8 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 
+#include "eorinfer_buffer.h"
+
 #include <math.h>
 #include <string.h>
 
@@ -37,19 +39,6 @@ enum { TAB_T, TAB_HH, TAB_EH, TAB_SHH, TAB_SEH, N_TABLE_ROWS };
 
 #define EXP_CLIP 700.0
 
-static int
-get_f64(PyObject *obj, Py_buffer *view, int flags, const char *name)
-{
-    if (PyObject_GetBuffer(obj, view, flags | PyBUF_FORMAT) < 0) {
-        return -1;
-    }
-    if (view->itemsize != 8 || view->format == NULL || strcmp(view->format, "d") != 0) {
-        PyErr_Format(PyExc_TypeError, "%s must be a native float64 buffer", name);
-        PyBuffer_Release(view);
-        return -1;
-    }
-    return 0;
-}
 
 /*
  * np.interp(t, T, fp) for the two rates at once: clamped at both ends, exact at the knots.

@@ -99,10 +99,14 @@ def _tanh_sky(kernel, freq=FREQ):
     return SkyModel(freq, ForegroundBasis(freq, "logpoly", 7, 75.0), TanhModel(kernel=kernel))
 
 
-_TANH_KERNELS = [pytest.param("c", marks=pytest.mark.skipif(
-    not __import__("eorinfer.signal.tanh", fromlist=["C_AVAILABLE"]).C_AVAILABLE,
-    reason="compiled tanh kernel eorinfer.signal._tanh_c not built; numpy kernel tested")),
-    "numpy"]
+def _kernels(module: str, extension: str) -> list:
+    """["c", "numpy"], the compiled one skipped (saying so) where ``module`` lacks it."""
+    built = __import__(module, fromlist=["C_AVAILABLE"]).C_AVAILABLE
+    return [pytest.param("c", marks=pytest.mark.skipif(
+        not built, reason=f"compiled kernel {extension} not built; numpy path tested")), "numpy"]
+
+
+_TANH_KERNELS = _kernels("eorinfer.signal.tanh", "eorinfer.signal._tanh_c")
 
 
 @pytest.mark.parametrize("kernel", _TANH_KERNELS)
@@ -194,10 +198,7 @@ def _radiometer_logpoly(rng, degree=7, rel=3e-7):
     return sky, d, sig, pri, phi
 
 
-_MARGINAL_KERNELS = [pytest.param("c", marks=pytest.mark.skipif(
-    not __import__("eorinfer.inference.marginal", fromlist=["C_AVAILABLE"]).C_AVAILABLE,
-    reason="compiled kernel eorinfer.inference._marginal_c not built; numpy path tested")),
-    "numpy"]
+_MARGINAL_KERNELS = _kernels("eorinfer.inference.marginal", "eorinfer.inference._marginal_c")
 
 
 @pytest.mark.parametrize("kernel", _MARGINAL_KERNELS)

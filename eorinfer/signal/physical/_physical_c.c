@@ -38,6 +38,8 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 
+#include "eorinfer_buffer.h"
+
 #include <math.h>
 #include <string.h>
 
@@ -57,19 +59,6 @@ typedef struct {
     double c[6];  /* kq, b_q, a_x, b_x, a_t, b_t */
 } Coef;
 
-static int
-get_f64(PyObject *obj, Py_buffer *view, int flags, const char *name)
-{
-    if (PyObject_GetBuffer(obj, view, flags | PyBUF_FORMAT) < 0) {
-        return -1;
-    }
-    if (view->itemsize != 8 || view->format == NULL || strcmp(view->format, "d") != 0) {
-        PyErr_Format(PyExc_TypeError, "%s must be a native float64 buffer", name);
-        PyBuffer_Release(view);
-        return -1;
-    }
-    return 0;
-}
 
 /* the n floats of a Python sequence into out; -1 with an exception set on failure */
 static int
