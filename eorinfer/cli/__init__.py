@@ -52,6 +52,9 @@ def main(argv: list[str] | None = None) -> int:
         Exit status: 0 on success, 2 on bad input, 130 on interruption.
     """
     argv = sys.argv[1:] if argv is None else list(argv)
+    if argv == ["--version"]:  # no command module imported: instant
+        print(f"eorinfer {__version__}")
+        return 0
     parser = build_parser(argv[0] if argv and argv[0] in COMMANDS else None)
     args = parser.parse_args(argv)
     if getattr(args, "func", None) is None:

@@ -292,7 +292,7 @@ class SignalModel(ABC):
         """Turning points B, C, D (nu in MHz, delta T_b in mK; None where absent).
 
         The generic finder evaluates the model on :attr:`turning_search_mhz` and refines
-        each extremum with a bounded scalar search (see :mod:`eorinfer.signal.turning`).
+        each extremum with a golden-section search (see :mod:`eorinfer.signal.turning`).
         Models with analytic turning points override this.
         """
         theta = np.asarray(theta, dtype=float)

@@ -73,17 +73,44 @@ def _refine(func: Callable[[FloatArray], FloatArray] | None, x: FloatArray, y: F
             return float(x[i]), float(y[i])
         return float(nu), float(val)
 
-    from scipy.optimize import minimize_scalar  # lazy: keeps ``import eorinfer.signal`` light
-
     def f(nu: float) -> float:
         return sign * float(func(np.array([nu]))[0])
 
-    res = minimize_scalar(f, bounds=(lo, hi), method="bounded",
-                          options={"xatol": 1e-6 * max(1.0, abs(x[i]))})
-    nu, val = float(res.x), sign * float(res.fun)
+    nu, val = _golden_minimum(f, float(lo), float(hi), 1e-6 * max(1.0, abs(float(x[i]))))
+    val = sign * val
     if sign * val > sign * y[i]:  # never worse than the grid sample
         return float(x[i]), float(y[i])
     return nu, val
+
+
+_INV_PHI = (np.sqrt(5.0) - 1.0) / 2.0  # 1 / golden ratio
+
+
+def _golden_minimum(f: Callable[[float], float], lo: float, hi: float,
+                    xatol: float) -> tuple[float, float]:
+    """Minimum of a unimodal ``f`` on [lo, hi] by golden-section search to ``xatol``.
+
+    Plain Python (no scipy import on the CLI's path); the bracket shrinks by 0.618 per
+    evaluation, so two grid steps of 0.05 MHz reach 1e-6 relative in about 20 evaluations.
+
+    Returns
+    -------
+    (x, f(x)) at the best point evaluated.
+    """
+    a, b = lo, hi
+    c = b - _INV_PHI * (b - a)
+    d = a + _INV_PHI * (b - a)
+    fc, fd = f(c), f(d)
+    while b - a > xatol:
+        if fc <= fd:
+            b, d, fd = d, c, fc
+            c = b - _INV_PHI * (b - a)
+            fc = f(c)
+        else:
+            a, c, fc = c, d, fd
+            d = a + _INV_PHI * (b - a)
+            fd = f(d)
+    return (c, fc) if fc <= fd else (d, fd)
 
 
 def find_turning_points(freq_mhz: FloatArray, dtb_mk: FloatArray,
@@ -99,7 +126,7 @@ def find_turning_points(freq_mhz: FloatArray, dtb_mk: FloatArray,
         delta T_b in mK on that grid.
     func : callable, optional
         ``func(freq_mhz (m,)) -> dtb_mk (m,)``; when given, each extremum is refined to
-        ~1e-6 MHz by a bounded scalar search between its neighbouring samples, otherwise
+        ~1e-6 (relative) by a golden-section search between its neighbouring samples, otherwise
         by a parabola through three samples. A ``func`` with a method
         ``extremum(lo, hi, sign) -> (nu, dtb)`` (sign +1: minimum, -1: maximum), such as
         :class:`~eorinfer.signal.spline.PiecewiseCubic`, is refined by that method instead.

@@ -137,19 +137,22 @@ def test_physical_xi_parameterisation(capsys):
     np.testing.assert_allclose(xi["dtb_mk"], direct["dtb_mk"], atol=1e-6)
 
 
-def test_signal_command_imports_only_its_own_module():
-    """`eorinfer signal` must not pay for the imports of the heavy commands."""
+@pytest.mark.parametrize("argv", [["signal", "--model", "gaussian", "--json"],
+                                  ["signal", "--model", "tanh", "--json"], ["--version"]])
+def test_light_commands_import_no_heavy_module(argv):
+    """`eorinfer signal` (tanh: turning points refined without scipy) and `--version` must not
+    pay for scipy or the imports of the heavy commands."""
     import subprocess
     import sys
 
     code = ("import sys; from eorinfer.cli import main; "
-            "rc = main(['signal', '--model', 'gaussian', '--json']); "
+            f"rc = main({argv!r}); "
             "heavy = [m for m in ('eorinfer.cli.design', 'eorinfer.cli.run', "
-            "'eorinfer.cli.simulate', 'matplotlib') if m in sys.modules]; "
+            "'eorinfer.cli.simulate', 'matplotlib', 'scipy') if m in sys.modules]; "
             "print('HEAVY', heavy, rc, file=sys.stderr)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
-    assert "HEAVY [] 0" in out.stderr
+    assert "HEAVY [] 0" in out.stderr, out.stderr
 
 
 def test_physical_from_the_disk_cache_imports_no_scipy_and_gives_the_same_numbers(tmp_path):

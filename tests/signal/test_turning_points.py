@@ -92,3 +92,19 @@ def test_tanh_turning_points_match_a_brute_force_fine_grid():
             else:
                 assert tp[label][0] == pytest.approx(fine[idx], abs=2e-3)
                 assert tp[label][1] == pytest.approx(y[idx], abs=1e-5)
+
+
+def test_golden_section_finds_the_minimum_to_its_tolerance():
+    """The scipy-free refinement: a skewed smooth minimum on a bracket of two grid steps."""
+    from eorinfer.signal.turning import _golden_minimum
+
+    calls = []
+
+    def f(x):
+        calls.append(x)
+        return (x - 78.01234567) ** 2 + 0.3 * (x - 78.01234567) ** 3
+
+    x, fx = _golden_minimum(f, 77.95, 78.05, 1e-6 * 78.0)
+    assert abs(x - 78.01234567) < 1e-6 * 78.0
+    assert fx == pytest.approx(f(x)) and fx < 1e-9
+    assert len(calls) < 40
