@@ -63,6 +63,7 @@ from eorinfer._typing import FloatArray
 from eorinfer.design.baselines import autocorrelate, grid_frame
 from eorinfer.design.correlation import correlation_matrices
 from eorinfer.design.noise import eta_max_grid, eta_max_positions
+from eorinfer.drift.lst import lst_bin_centres
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.geometry import C_LIGHT_M_S
 
@@ -530,7 +531,7 @@ def sky_covariance_for(cfg: Any, layout: Any, freq_mhz: FloatArray,
                                    hemi.domega_sr)
 
     if n_lst > 0:
-        lst = 2 * np.pi * (np.arange(n_lst) + 0.5) / n_lst
+        lst = np.deg2rad(15.0 * lst_bin_centres(n_lst))  # hours -> rad
         return np.stack([cov(horizon_sky_lst(t_eq, sky.nside, hemi.n, cfg.site.latitude_deg,
                                               x)) for x in lst])
     return cov(horizon_mean_sky(t_eq, sky.nside, hemi.n, cfg.site.latitude_deg))

@@ -28,6 +28,7 @@ import numpy as np
 from numpy.polynomial import legendre
 
 from eorinfer._typing import FloatArray
+from eorinfer.design.exact_noise import EFFICIENCY_RTOL
 from eorinfer.design.layouts import Layout
 from eorinfer.design.objective import ChannelProblem
 from eorinfer.errors import InputError
@@ -177,7 +178,7 @@ class SensitivityConstraint:
         b = float(w @ w)
         return float(np.log(a / b)), (2 * rw / a - 2 * w / b) @ self.expansion
 
-    def satisfied(self, theta: FloatArray, rtol: float = 1e-3) -> bool:
+    def satisfied(self, theta: FloatArray, rtol: float = EFFICIENCY_RTOL) -> bool:
         """Whether epsilon >= minimum (1 - rtol)."""
         return self.efficiency(theta) >= self.minimum * (1 - rtol)
 

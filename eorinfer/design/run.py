@@ -290,7 +290,7 @@ def weight_change(weights: FloatArray) -> FloatArray:
     """Channel-to-channel change of the weights, |w_c/|w_c| - w_c-1/|w_c-1||, shape (n_freq,).
 
     The first channel gets 0. The weights are compared after normalising each channel to unit
-    norm (the overall scale is a gauge), and with the sign that matches its neighbour.
+    norm (the overall scale is a gauge).
 
     Parameters
     ----------
@@ -378,7 +378,6 @@ def run_design(cfg: Any, *, progress: bool = False, outdir: str | Path | None = 
     g2 = elem.power(freq, pixels.n)
     g2z = elem.power(freq, np.array([[0.0, 0.0, 1.0]]))[:, 0]
     target = target_fn(pixels.n)
-    t_setup = time.perf_counter() - t_start
 
     from eorinfer.design.exact_noise import sky_covariance_for
 

@@ -180,7 +180,7 @@ def nested_verdict(weights: np.ndarray, param_names: Sequence[str], *, stopped_b
     stopped_by : str
         ``"dlogz"`` when the run met its stopping criterion, ``"maxcall"`` otherwise.
     dlogz_final : float
-        Estimated remaining ln Z at the end.
+        ln Z added by the final live points (measured; NaN where not measurable).
     dlogz_target : float
         The stopping criterion.
     criteria : dict, optional
@@ -195,7 +195,9 @@ def nested_verdict(weights: np.ndarray, param_names: Sequence[str], *, stopped_b
     crit = {**default_criteria(), **(criteria or {})}
     ess = kish_ess(weights)
     reasons = []
-    if stopped_by != "dlogz" or not dlogz_final <= dlogz_target * 1.000001 + 1e-12:
+    measured = np.isfinite(dlogz_final)  # NaN: not measurable (dynamic runs)
+    if stopped_by != "dlogz" or (measured and not dlogz_final <= dlogz_target * 1.000001
+                                 + 1e-12):
         reasons.append(f"stopped by {stopped_by} with remaining dlogz = {dlogz_final:.3g} "
                        f"(target {dlogz_target})")
     if not ess >= crit["ess_min"]:

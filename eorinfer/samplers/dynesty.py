@@ -83,10 +83,10 @@ class DynestySampler(Sampler):
         n_calls = int(np.sum(res["ncall"]))
         hit_cap = kw["maxcall"] is not None and n_calls >= int(kw["maxcall"])
         verdict = nested_verdict(w, priors.free_names, stopped_by="maxcall" if hit_cap
-                                 else "dlogz", dlogz_final=float(kw["dlogz"]),
+                                 else "dlogz", dlogz_final=_remaining_dlogz(res, kw),
                                  dlogz_target=float(kw["dlogz"]),
                                  criteria={"ess_min": float(kw["ess_min"])})
-        meta = {"wall_s": wall, "n_calls": int(np.sum(res["ncall"])),
+        meta = {"wall_s": wall, "n_calls": n_calls,
                 "nlive": int(kw["nlive"]), "dynamic": bool(kw["dynamic"]),
                 "bound": kw["bound"], "sample": kw["sample"], "n_iter": int(res["niter"]),
                 "efficiency": float(res["eff"]), "resumed": restored,
@@ -110,3 +110,18 @@ def _save_on_interrupt(sampler: Any, path: os.PathLike[str] | str) -> os.PathLik
             s.nqueue = len(s.queue)
     sampler.save(str(path))
     return path
+
+
+def _remaining_dlogz(res: Any, kw: dict[str, Any]) -> float:
+    """The ln Z the final live points added: ln Z_total - ln Z_dead (static runs).
+
+    It is the measured counterpart of dynesty's stopping estimate (which bounds it from
+    above), so the verdict checks what the run did rather than restating its target. A dynamic
+    run has no final live set; its verdict rests on the Kish ESS and NaN is returned.
+    """
+    nlive = int(kw["nlive"])
+    logwt = np.asarray(res["logwt"], float)
+    if kw["dynamic"] or logwt.size <= nlive:
+        return float("nan") if kw["dynamic"] else float(kw["dlogz"])
+    dead = float(np.logaddexp.reduce(logwt[:-nlive]))
+    return float(np.asarray(res["logz"], float)[-1] - dead)
