@@ -39,7 +39,7 @@ class NoiseConfig:
         """The receiver temperature is >= 0 K, or a table with increasing frequencies."""
         t = self.receiver_temperature_k
         if isinstance(t, float):
-            ok = t >= 0 and t == t and t != float("inf")
+            ok = t >= 0  # finite already: config.core rejects inf and nan
         else:
             rows = [tuple(r) for r in t]
             ok = bool(rows) and all(len(r) == 2 and r[1] >= 0 for r in rows) and all(

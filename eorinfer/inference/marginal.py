@@ -241,12 +241,11 @@ class MarginalLikelihood:
         self._t0sq = t0 * t0
         self._cmu = self.cinv_c @ self.mu_c
         # the gradient at c0 as a linear map of y - T0 (the first Newton step needs no exp)
-        self._grad0_map = (t0 * self.ninv)[:, None] * self.q
+        self._grad0_map = np.ascontiguousarray((t0 * self.ninv)[:, None] * self.q)
         self._grad0_const = self._cmu - c0 @ self.cinv_c
         self._const_fast = (self._const_l + self.lnorm + 0.5 * self.m * LN2PI
                             - self.logdet_r)
         self._q_c = np.ascontiguousarray(self.q)
-        self._grad0_map = np.ascontiguousarray(self._grad0_map)
         self._cinv_c_c = np.ascontiguousarray(self.cinv_c)
         self._c_out = np.empty(self.m)
         self._fast = True

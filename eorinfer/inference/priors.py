@@ -270,7 +270,6 @@ class _VectorPriors:
         self.uni, self.log, self.nor = (np.array(i, dtype=int) for i in (uni, log, nor))
         lo = np.array([free[j].min for j in uni + log], float)  # type: ignore[attr-defined]
         hi = np.array([free[j].max for j in uni + log], float)  # type: ignore[attr-defined]
-        self.lo, self.hi = lo, hi
         k = len(uni)
         self.u_lo, self.u_span = lo[:k], hi[:k] - lo[:k]
         self.l_lo = np.log(lo[k:])

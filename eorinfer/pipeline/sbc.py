@@ -206,11 +206,6 @@ class SbcResult:
         """Binomial standard error of the coverage at the nominal level."""
         return float(np.sqrt(level * (1 - level) / self.n_draws))
 
-    def coverage_interval(self, level: float, alpha: float) -> FloatArray:
-        """Clopper-Pearson intervals of the coverage per parameter, shape (n_param, 2)."""
-        k = self.hits[level].sum(axis=0)
-        return np.array([clopper_pearson(int(kk), self.n_draws, alpha) for kk in k])
-
     def ecdf_min_tail_prob(self) -> FloatArray:
         """Smallest two-sided pointwise binomial tail probability of each rank ECDF."""
         return np.array([_min_tail_prob(self.ranks[:, j], self.n_post)

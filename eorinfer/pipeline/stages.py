@@ -212,13 +212,6 @@ class Ledger:
         """Location of ``stages.json``."""
         return self.outdir / LEDGER_NAME
 
-    def is_done(self, name: str, config_hash: str) -> bool:
-        """True if ``name`` finished with this configuration and its outputs are intact."""
-        rec = self.records.get(name)
-        if rec is None or rec.config_hash != config_hash:
-            return False
-        return not self.problems(name)
-
     def problems(self, name: str) -> list[str]:
         """``"<file> <why>"`` for each output of a recorded stage that cannot be trusted."""
         rec = self.records.get(name)

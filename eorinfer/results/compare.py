@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +30,7 @@ COMPARISON_COLUMNS = ("param", "mean_a", "mean_b", "dmean_over_sd", "z_mean", "s
                       "ecdf_n_eff", "ecdf_pvalue", "agrees")
 
 
-def compare_results(a: Result, b: Result, summary_rows: Sequence[dict[str, Any]] = (),
+def compare_results(a: Result, b: Result,
                     analytic_logz: float | None = None) -> dict[str, Any]:
     """Compare two runs on the same parameters.
 
@@ -39,8 +38,6 @@ def compare_results(a: Result, b: Result, summary_rows: Sequence[dict[str, Any]]
     ----------
     a, b : Result
         Usually emcee and dynesty.
-    summary_rows : sequence of dict, optional
-        Unused (kept for the call signature); the ESS comes from each run's verdict.
     analytic_logz : float, optional
         The exact ln Z where it exists.
 

@@ -37,36 +37,12 @@ import numpy as np
 from scipy import optimize, special, stats
 
 from eorinfer.errors import ConfigError
-from eorinfer.inference.priors import LogUniform, Normal, PriorSet, Uniform
+from eorinfer.inference.priors import PriorSet
 from eorinfer.results.convergence import kish_ess
 from eorinfer.results.result import Result
 from eorinfer.samplers.base import Posterior
 
 PARETO_K_MAX = 0.7
-
-
-def prior_cdf(priors: PriorSet, x: np.ndarray) -> np.ndarray:
-    """Prior CDF of each free parameter, shape (..., ndim) -> (..., ndim).
-
-    Raises
-    ------
-    ConfigError
-        For a prior family without a CDF here.
-    """
-    x = np.asarray(x, float)
-    out = np.empty_like(x)
-    for j, name in enumerate(priors.free_names):
-        p = priors.priors[name]
-        if isinstance(p, Uniform):
-            out[..., j] = (x[..., j] - p.min) / (p.max - p.min)
-        elif isinstance(p, LogUniform):
-            out[..., j] = np.log(x[..., j] / p.min) / np.log(p.max / p.min)
-        elif isinstance(p, Normal):
-            out[..., j] = stats.norm.cdf(x[..., j], p.mean, p.sd)
-        else:
-            raise ConfigError(f"priors.{name}", type(p).__name__,
-                              "uniform, loguniform or normal for the referee")
-    return out
 
 
 class ImportanceReferee:
@@ -155,7 +131,6 @@ class ImportanceReferee:
         mu = res.x if np.isfinite(-res.fun) else best
         h = 1e-3
         hess = np.empty((d, d))
-        f_mu = -neg(mu)
         eye = np.eye(d) * h
         for i in range(d):
             for j in range(i, d):
@@ -164,7 +139,6 @@ class ImportanceReferee:
                 fmp = -neg(mu - eye[i] + eye[j])
                 fmm = -neg(mu - eye[i] - eye[j])
                 hess[i, j] = hess[j, i] = (fpp - fpm - fmp + fmm) / (4 * h * h)
-        del f_mu
         try:
             cov = np.linalg.inv(-hess)
             np.linalg.cholesky(cov)

@@ -237,19 +237,6 @@ def release_all() -> None:
         release_lock(key)
 
 
-@contextlib.contextmanager
-def locked(outdir: str | os.PathLike[str], command: str,
-           log: Callable[[str], None] | None = None) -> Any:
-    """Context manager: :func:`acquire_lock` on entry, :func:`release_lock` on exit."""
-    held_before = str(Path(outdir).resolve()) in _HELD
-    path = acquire_lock(outdir, command, log)
-    try:
-        yield path
-    finally:
-        if not held_before:
-            release_lock(outdir)
-
-
 def remove_temp_files(folder: str | os.PathLike[str]) -> list[Path]:
     """Delete temporary files a killed writer left (``.<name>.*.tmp*``, ``*.part``).
 
