@@ -33,6 +33,10 @@ def free_parameters(cfg: Any) -> list[str]:
     names = list(model.param_names) if model is not None else []
     if not cfg.likelihood.marginalise_foreground:
         names += [f"a{i}" for i in range(cfg.foreground.degree + 1)]
+    if cfg.noise.model == "fit":  # the noise level is sampled too
+        from eorinfer.inference.noisefit import noise_param_names
+
+        names += list(noise_param_names(cfg.noise.fit_index))
     return [n for n in names if not (n in cfg.priors and cfg.priors[n].dist == "fixed")]
 
 

@@ -58,7 +58,8 @@ def band_scan(cfg: Any, data: Any, outdir: str | os.PathLike[str], *,
     -------
     list of dict
         One row per band: ``band_mhz``, ``n_channels``, ``ln_b_signal_vs_none``, ``ln_b_err``,
-        ``verdict``, ``dBIC_signal_vs_none``, ``rms_signal_mk``, ``rms_none_mk``.
+        ``verdict``, ``dBIC_signal_vs_none``, ``rms_signal_mk``, ``rms_none_mk``,
+        ``prior_sensitive`` and ``few_seeds`` (the band's own checks of its ln B).
     """
     from eorinfer.inference.measured import subset_spectrum
     from eorinfer.pipeline.compare import compare_from_config
@@ -82,12 +83,25 @@ def band_scan(cfg: Any, data: Any, outdir: str | os.PathLike[str], *,
                      "verdict": jeffreys(ln_b), "dBIC_signal_vs_none":
                      -float(none["dBIC_vs_reference"]),
                      "rms_signal_mk": ref.get("residual_rms_mk"),
-                     "rms_none_mk": none.get("residual_rms_mk")})
-    md = ["| band [MHz] | channels | ln B (signal vs none) | verdict | dBIC | rms signal / none "
-          "[mK] |", "|---|---|---|---|---|---|"]
+                     "rms_none_mk": none.get("residual_rms_mk"),
+                     # the band's own checks of this ln B (prior width, seeds)
+                     "prior_sensitive": bool(none.get("prior_sensitive", False)),
+                     "few_seeds": bool(none.get("few_seeds", False))})
+    md = []
+    flagged = [f"{r['band_mhz'][0]:g}-{r['band_mhz'][1]:g} MHz" for r in rows
+               if r["prior_sensitive"]]
+    if flagged:
+        md += ["WARNING: ln B depends on the foreground prior width (verdict flips or moves > 1 "
+               "nat between widths) in the bands " + "; ".join(flagged) + ".", ""]
+    if any(r["few_seeds"] for r in rows):
+        md += ["WARNING: fewer than 3 seeds per model: the ln B errors rest on dynesty's own "
+               "logzerr more than on a measured scatter.", ""]
+    md += ["| band [MHz] | channels | ln B (signal vs none) | verdict | prior-sensitive | dBIC | "
+           "rms signal / none [mK] |", "|---|---|---|---|---|---|---|"]
     for r in rows:
         md.append(f"| {r['band_mhz'][0]:g}-{r['band_mhz'][1]:g} | {r['n_channels']} | "
                   f"{r['ln_b_signal_vs_none']:+.2f} +- {r['ln_b_err']:.2f} | {r['verdict']} | "
+                  f"{'YES' if r['prior_sensitive'] else 'no'} | "
                   f"{r['dBIC_signal_vs_none']:+.1f} | {r['rms_signal_mk']:.3g} / "
                   f"{r['rms_none_mk']:.3g} |")
     md += ["", "Each band is its own data set: compare ln B(signal vs none) across bands, never "

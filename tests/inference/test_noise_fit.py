@@ -186,3 +186,22 @@ def test_samplers_recover_trough_and_noise_and_agree_with_the_given_noise_poster
         err = math.hypot(fs[p], gs[p])
         assert abs(fm[p] - gm[p]) < err, (p, fm[p], gm[p], err)
         assert 0.6 < fs[p] / gs[p] < 1.6
+
+
+def test_fitted_noise_parameters_count_as_free_in_the_sampling_checks():
+    """noise.model = "fit" samples sigma0_k (and sigma_index): the walker check counts them."""
+    from pathlib import Path
+
+    from eorinfer.config import load_config
+    from eorinfer.errors import ConfigError
+    from eorinfer.inference.checks import check_sampling, free_parameters
+
+    path = Path(__file__).resolve().parents[2] / "models" / "measured_example.toml"
+    base = free_parameters(load_config(path, ["noise.model=auto"]))
+    fitted = free_parameters(load_config(path, ["noise.model=fit", "noise.fit_index=true"]))
+    assert fitted == base + ["sigma0_k", "sigma_index"]
+    n = len(fitted)
+    cfg = load_config(path, ["noise.model=fit", "noise.fit_index=true", "sampler.name=emcee",
+                             f"sampler.emcee.walkers={2 * n - 2}"])
+    with pytest.raises(ConfigError, match=f"at least 2 x ndim = {2 * n}"):
+        check_sampling(cfg, channels=False, warn=False)
