@@ -147,6 +147,10 @@ def check_run(cfg: Any, *, log: Callable[[str], None] | None = None) -> None:
     from eorinfer.inference.checks import check_sampling
 
     stages = tuple(cfg.run.stages)
+    if cfg.data.file:  # a measured spectrum: only these stages run (pipeline.run)
+        from eorinfer.pipeline.run import MEASURED_STAGES
+
+        stages = tuple(s for s in stages if s in MEASURED_STAGES)
     check_memory(cfg, design="design" in stages and cfg.beam.kind == "station",
                  simulate="simulate" in stages)
     if "fit" in stages:
