@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from eorinfer.config import load_config
-from eorinfer.inference import fit
+from eorinfer.pipeline.fit import fit
 from eorinfer.inference.build import build_problem
 from eorinfer.inference.data import mock_data
 from eorinfer.results.io import read_result

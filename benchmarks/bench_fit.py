@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from eorinfer.config import load_config
-from eorinfer.inference import fit
+from eorinfer.pipeline.fit import fit
 from eorinfer.inference.build import make_signal
 from eorinfer.inference.derived import trough
 

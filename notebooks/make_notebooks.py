@@ -146,7 +146,7 @@ INFERENCE = [
         "agree are the first check that a posterior is right; `comparison.csv` quantifies "
         "the agreement (difference of means in pooled sd, ratio of sd, KS distance)."),
     new_code_cell(
-        "from eorinfer.inference import fit\n\n"
+        "from eorinfer.pipeline.fit import fit\n\n"
         "results = fit(cfg, sampler='both', outdir=OUT / 'fit', data=data)\n"
         "{name: (r.samples.shape, r.logz) for name, r in results.items()}"),
     new_code_cell(
@@ -342,7 +342,7 @@ MEASURED = [
         "the evidence ln Z used in section 7. The printout puts each posterior mean next to "
         "the value that went into the synthetic file, in units of the posterior sd."),
     new_code_cell(
-        "from eorinfer.inference import fit\n\n"
+        "from eorinfer.pipeline.fit import fit\n\n"
         "results = fit(cfg, sampler='both', outdir=OUT / 'fit', force=True)\n"
         "true = {**truth.signal, 'sigma0_k': truth.sigma0_k}\n"
         "for name, r in results.items():\n"

@@ -2,7 +2,7 @@
 
 Fits the configured foreground + 21 cm model to mock data (or ``--data FILE``) with emcee,
 dynesty or both, and writes the results, summary, comparison and plots into ``--out``
-(default ``chains/<name>/fit/``). See :mod:`eorinfer.inference.fit` for the files.
+(default ``chains/<name>/fit/``). See :mod:`eorinfer.pipeline.fit` for the files.
 """
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
     import dataclasses
 
     from eorinfer.inference.checks import check_sampling
-    from eorinfer.inference.fit import fit
+    from eorinfer.pipeline.fit import fit
     from eorinfer.pipeline.preflight import check_memory
     from eorinfer.results.edges import edge_lines
     from eorinfer.samplers.pool import is_master

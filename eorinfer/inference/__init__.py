@@ -1,14 +1,17 @@
-"""Inference: data, likelihoods, priors and the fit driver.
+"""Inference: data, likelihoods, priors and posterior draws of the signal.
+
+The fit driver that runs the samplers on these lives one layer up, in
+:mod:`eorinfer.pipeline.fit`:
 
 >>> from eorinfer.config import load_config
->>> from eorinfer.inference import fit, mock_data          # doctest: +SKIP
+>>> from eorinfer.pipeline.fit import fit                   # doctest: +SKIP
 >>> results = fit(load_config("models/paper_example.toml"), sampler="both")  # doctest: +SKIP
 """
 
 from eorinfer.inference.analytic import linear_gaussian_posterior
 from eorinfer.inference.build import Problem, build_problem
 from eorinfer.inference.data import ObservedSpectrum, mock_data, read_spectrum_data
-from eorinfer.inference.fit import fit, posterior_signal_draws
+from eorinfer.inference.draws import posterior_signal_draws
 from eorinfer.inference.likelihood import (
     GaussianLikelihood,
     LinearGaussianLikelihood,
@@ -21,7 +24,7 @@ from eorinfer.inference.priors import Fixed, LogUniform, Normal, PriorSet, Unifo
 __all__ = [
     "Fixed", "ForegroundBasis", "GaussianLikelihood", "LinearGaussianLikelihood", "LogUniform",
     "MarginalLikelihood", "Normal", "ObservedSpectrum", "PriorSet", "Problem", "SkyModel",
-    "Uniform", "ZeroLikelihood", "build_problem", "fit", "linear_gaussian_posterior",
+    "Uniform", "ZeroLikelihood", "build_problem", "linear_gaussian_posterior",
     "mock_data", "posterior_signal_draws", "read_spectrum_data",
 ]
 
@@ -35,3 +38,19 @@ from eorinfer.inference.textspec import read_text_spectrum  # noqa: E402
 
 __all__ += ["FittedNoiseLikelihood", "NoiseMarginalLikelihood", "load_measured",
             "read_text_spectrum"]
+
+
+def __getattr__(name: str) -> object:
+    """``eorinfer.inference.fit`` moved to :mod:`eorinfer.pipeline.fit` (deprecated alias).
+
+    The alias resolves by name at first use, so that this layer never imports the pipeline;
+    it is removed in the release after next (CHANGELOG).
+    """
+    if name == "fit":
+        import importlib
+        import warnings
+
+        warnings.warn("eorinfer.inference.fit moved to eorinfer.pipeline.fit; the old name is "
+                      "removed in the release after next", DeprecationWarning, stacklevel=2)
+        return importlib.import_module("eorinfer.pipeline.fit").fit
+    raise AttributeError(f"module 'eorinfer.inference' has no attribute {name!r}")

@@ -24,7 +24,7 @@ def draw_sigma(problem: Any, theta: FloatArray) -> FloatArray:
     ----------
     problem : Problem
     theta : ndarray, shape (n, n_sky + n_noise)
-        Draws in the order of :func:`eorinfer.inference.fit.posterior_signal_draws`.
+        Draws in the order of :func:`eorinfer.inference.draws.posterior_signal_draws`.
     """
     from eorinfer.inference.measured import weights_of
 
@@ -65,7 +65,7 @@ def posterior_predictive(problem: Any, result: Any, n: int = 200,
         ``k`` (free parameters), ``signal_mk`` (n, n_freq), ``verdict`` (see
         :func:`chi2_verdict`).
     """
-    from eorinfer.inference.fit import posterior_signal_draws
+    from eorinfer.inference.draws import posterior_signal_draws
 
     gen = rng if rng is not None else np.random.default_rng(int(result.seed) + 99)
     d = posterior_signal_draws(problem, result, n=n, rng=gen)

@@ -290,7 +290,7 @@ MEASURED_STAGES = ("inject", "fit", "report")
 
 
 def _stage_fit(ctx: StageContext) -> StageOutput:
-    from eorinfer.inference import fit
+    from eorinfer.pipeline.fit import fit
     from eorinfer.inference.data import read_spectrum_data
 
     fcfg = fit_config(ctx.cfg, ctx.outdir)

@@ -77,7 +77,7 @@ def plot_recovery(draws: Mapping[str, Mapping[str, np.ndarray]], freq_mhz: np.nd
     ----------
     draws : mapping sampler -> {"model_mk", "residual_mk"}
         Posterior draws, shape (n, n_freq) each (see
-        :func:`eorinfer.inference.fit.posterior_signal_draws`).
+        :func:`eorinfer.inference.draws.posterior_signal_draws`).
     freq_mhz : ndarray, shape (n_freq,)
     path : path
     injected_mk : ndarray, shape (n_freq,), optional
@@ -131,7 +131,7 @@ def write_fit_plots(results: Mapping[str, Any], problem: Any, outdir: str | os.P
     -------
     list of pathlib.Path
     """
-    from eorinfer.inference.fit import posterior_signal_draws
+    from eorinfer.inference.draws import posterior_signal_draws
 
     out = Path(outdir)
     truth = problem.data.truth or {}
@@ -209,7 +209,7 @@ def plot_corner_from_run(fit_dir: str | os.PathLike[str], sampler: str,
 def plot_recovery_from_run(fit_dir: str | os.PathLike[str], path: str | os.PathLike[str]
                            ) -> Path:
     """The recovered-signal plot of a finished fit folder."""
-    from eorinfer.inference.fit import posterior_signal_draws
+    from eorinfer.inference.draws import posterior_signal_draws
     from eorinfer.results.io import read_result
 
     d = Path(fit_dir)

@@ -135,7 +135,7 @@ def test_short_emcee_is_flagged_and_the_remedy_reruns_it(tmp_path, capsys):
     import tomllib
 
     from eorinfer.config import config_from_dict
-    from eorinfer.inference.fit import fit
+    from eorinfer.pipeline.fit import fit
 
     cfg = config_from_dict(tomllib.loads(CONFIG), ["sampler.emcee.until_converged=false",
                                                 "sampler.emcee.steps=40",

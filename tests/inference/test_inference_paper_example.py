@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from eorinfer.config import load_config
-from eorinfer.inference import fit
+from eorinfer.pipeline.fit import fit
 from eorinfer.inference.build import make_signal
 from eorinfer.inference.derived import trough
 

@@ -162,7 +162,7 @@ def test_configuration_rules_and_default_priors():
 @pytest.mark.slow
 def test_samplers_recover_trough_and_noise_and_agree_with_the_given_noise_posterior(tmp_path):
     """dynesty and emcee on the bundled file: the truth within 2 sd; fitted ~ given noise."""
-    from eorinfer.inference.fit import fit
+    from eorinfer.pipeline.fit import fit
 
     cfg = load_config("models/measured_example.toml", [
         "sampler.progress=false", "sampler.dynesty.nlive=200", "sampler.emcee.steps=2500"])

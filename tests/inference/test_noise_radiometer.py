@@ -9,7 +9,7 @@ from eorinfer.config import load_config
 from eorinfer.design.products import read_design, write_design
 from eorinfer.errors import ConfigError
 from eorinfer.inference.data import mock_data, noise_factor_for, relative_noise
-from eorinfer.inference.fit import with_station_design
+from eorinfer.pipeline.fit import with_station_design
 
 SMALL = ["beam.kind=station", "beam.element=gaussian", "array.size=3", "freqs.start_mhz=60",
          "freqs.stop_mhz=80", "freqs.step_mhz=10", "design.nside=8", "prune.strategy=greedy",

@@ -44,7 +44,7 @@ def test_report_opens_with_the_verdicts(tmp_path):
 
     import numpy as _np
 
-    from eorinfer.inference.fit import verdicts
+    from eorinfer.pipeline.fit import verdicts
     from eorinfer.pipeline.report import _verdict_sections
     from eorinfer.report.html import Code, Text
     from eorinfer.results.agreement import agreement
