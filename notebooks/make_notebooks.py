@@ -190,7 +190,8 @@ COMPARE = [
         "small = ['freqs.step_mhz=3.0', 'sky.nside=16', 'foreground.model=linlog',\n"
         "         'foreground.degree=5', 'compare.degrees=[4, 5]',\n"
         "         \"compare.signal_models=['none', 'tanh', 'gaussian']\", 'compare.seeds=[1]',\n"
-        "         'compare.nlive=40', 'compare.dlogz=1.0', 'sampler.dynesty.sample=unif']\n"
+        "         'compare.sampler.dynesty.nlive=40', 'compare.sampler.dynesty.dlogz=1.0',\n"
+        "         'sampler.dynesty.sample=unif']\n"
         "cfg = default_config(overrides + (small if SMALL else []))\n"
         "cfg.compare"),
     new_code_cell(
@@ -283,7 +284,8 @@ MEASURED = [
         "from eorinfer.inference.measured import load_measured\n\n"
         "small = ['sampler.emcee.steps=600', 'sampler.emcee.walkers=16',\n"
         "         'sampler.dynesty.nlive=60', 'sampler.dynesty.dlogz=1.0',\n"
-        "         'compare.seeds=[1]', 'compare.nlive=60', 'compare.dlogz=1.0',\n"
+        "         'compare.seeds=[1]', 'compare.sampler.dynesty.nlive=60',\n"
+        "         'compare.sampler.dynesty.dlogz=1.0',\n"
         "         'compare.foreground_models=[\"edges_physical\", \"linlog\"]']\n"
         "example = Path(eorinfer.__file__).parents[1] / 'models' / 'measured_example.toml'\n"
         "cfg = load_config(example, ['sampler.progress=false'] + (small if SMALL else []))\n"

@@ -22,6 +22,7 @@ import tomli_w
 
 from eorinfer.config.core import apply_overrides, build_section, setting, to_dict
 from eorinfer.config.data import DataConfig
+from eorinfer.config.deprecated import migrate, migrate_overrides
 from eorinfer.config.design import ArrayConfig, DesignConfig, PruneConfig
 from eorinfer.config.inference import (
     LikelihoodConfig,
@@ -109,7 +110,7 @@ def config_from_dict(data: dict[str, Any], overrides: list[str] | tuple[str, ...
     raw.pop("meta", None)  # provenance block of a config_complete.toml
     if base_dir is not None:
         raw = _resolve_paths(raw, Path(base_dir))
-    raw = apply_overrides(raw, list(overrides))
+    raw = apply_overrides(migrate(raw), migrate_overrides(list(overrides)))
     return build_section(AnalysisConfig, raw)
 
 

@@ -30,7 +30,8 @@ S = TypeVar("S")
 
 def setting(default: Any = dataclasses.MISSING, *, doc: str = "", unit: str = "",
             gt: float | None = None, ge: float | None = None, lt: float | None = None,
-            le: float | None = None, default_factory: Any = dataclasses.MISSING) -> Any:
+            le: float | None = None, default_factory: Any = dataclasses.MISSING,
+            merge: bool = False) -> Any:
     """Declare a configuration field with its documentation, unit and range.
 
     Parameters
@@ -45,12 +46,15 @@ def setting(default: Any = dataclasses.MISSING, *, doc: str = "", unit: str = ""
         Exclusive / inclusive bounds for numbers (applied elementwise to sequences).
     default_factory : callable, optional
         Factory for mutable defaults.
+    merge : bool
+        A table field whose given value is merged key by key (recursively) onto the default
+        table instead of replacing it (see :func:`deep_merge`).
 
     Returns
     -------
     dataclasses.Field
     """
-    meta = {"doc": doc, "unit": unit, "gt": gt, "ge": ge, "lt": lt, "le": le}
+    meta = {"doc": doc, "unit": unit, "gt": gt, "ge": ge, "lt": lt, "le": le, "merge": merge}
     if default_factory is not dataclasses.MISSING:
         return dataclasses.field(default_factory=default_factory, metadata=meta)
     return dataclasses.field(default=default, metadata=meta)
@@ -197,6 +201,8 @@ def build_section(cls: type[S], data: Mapping[str, Any], prefix: str = "") -> S:
     kwargs = {}
     for name, value in data.items():
         f = fields[name]
+        if f.metadata.get("merge") and isinstance(value, Mapping):
+            value = deep_merge(f.default_factory(), value)
         converted = _convert(value, hints[name], f"{dot}{name}")
         _check_range(converted, f.metadata, f"{dot}{name}")
         kwargs[name] = converted
@@ -211,6 +217,27 @@ def build_section(cls: type[S], data: Mapping[str, Any], prefix: str = "") -> S:
     if callable(check):
         check(prefix)
     return obj
+
+
+def deep_merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    """``base`` with ``over`` merged onto it, table by table (``over`` wins; new dicts).
+
+    Parameters
+    ----------
+    base, over : mapping
+        Nested tables (plain dicts, as read from TOML).
+
+    Returns
+    -------
+    dict
+    """
+    out = {k: (deep_merge(v, {}) if isinstance(v, Mapping) else v) for k, v in base.items()}
+    for k, v in over.items():
+        if isinstance(v, Mapping) and isinstance(out.get(k), Mapping):
+            out[k] = deep_merge(out[k], v)
+        else:
+            out[k] = deep_merge(v, {}) if isinstance(v, Mapping) else v
+    return out
 
 
 def to_dict(section: Any) -> Any:

@@ -1,11 +1,19 @@
-"""Configuration sections of the inference: noise, likelihood, priors, samplers."""
+"""Configuration sections of the inference: noise, likelihood, priors, samplers.
+
+The sampler settings are spelled once, in ``[sampler]``, and their defaults live here only:
+the adapters (:mod:`eorinfer.samplers`) take theirs from :meth:`SamplerConfig.kwargs_for`,
+and a study (``[sbc.sampler]``, ``[compare.sampler]``) overrides the same keys
+(:func:`resolve_sampler`).
+"""
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
-from eorinfer.config.core import setting
+from eorinfer.config.core import build_section, deep_merge, setting, to_dict
 from eorinfer.errors import ConfigError
 
 
@@ -156,6 +164,30 @@ class DynestyConfig:
     bound: Literal["multi", "single", "balls", "cubes", "none"] = setting("multi")
     sample: Literal["auto", "unif", "rwalk", "slice", "rslice"] = setting("auto")
     dlogz: float = setting(0.1, doc="stopping criterion", gt=0)
+    maxcall: int | None = setting(None, doc="stop after this many likelihood calls (unset: no "
+                                  "limit; the verdict then says the run was capped)", ge=1)
+    ess_min: float = setting(400.0, doc="Kish ESS of the weighted samples required for "
+                             "'converged'", gt=0)
+
+
+@dataclass(frozen=True)
+class RefereeConfig:
+    """The independent importance-sampling referee (:mod:`eorinfer.samplers.referee`)."""
+
+    run: bool = setting(False, doc="also run the referee (defensive-mixture importance "
+                        "sampling with Pareto-smoothed weights) and compare every sampler "
+                        "with it")
+    draws: int = setting(40000, doc="proposal draws (likelihood calls)", ge=100)
+    prior_share: float = setting(0.3, doc="share of the prior itself in the proposal mixture",
+                                 gt=0, lt=1)
+    df: float = setting(3.0, doc="degrees of freedom of the Student t components", gt=0)
+    widen: float = setting(2.0, doc="scale factor of the Laplace covariance of the first t "
+                           "component", gt=0)
+    widen_fit: float = setting(1.5, doc="scale factor of the t components fitted to the "
+                               "weighted draws of each adaptive stage", gt=0)
+    n_search: int = setting(2000, doc="prior draws searched for the optimiser's start", ge=1)
+    n_stages: int = setting(3, doc="adaptive importance-sampling stages", ge=1)
+    ess_min: float = setting(400.0, doc="Kish ESS required for 'converged'", gt=0)
 
 
 @dataclass(frozen=True)
@@ -167,14 +199,85 @@ class SamplerConfig:
     pool: int = setting(1, doc="worker processes (1 = serial)", ge=1)
     progress: bool = setting(True)
     checkpoint_every_s: float = setting(60.0, doc="checkpoint interval", unit="s", gt=0)
-    referee: bool = setting(False, doc="also run the independent referee (defensive-mixture "
-                            "importance sampling with Pareto-smoothed weights, "
-                            "eorinfer.samplers.referee) and compare every sampler with it")
-    referee_draws: int = setting(40000, doc="proposal draws (likelihood calls) of the referee",
-                                 ge=100)
     remedy: Literal["none", "rerun"] = setting(
         "none", doc="when emcee and dynesty disagree: 'rerun' reruns the sampler with the worse "
         "diagnostics once, stronger (dynesty: twice the live points and rslice; emcee: twice "
         "the steps and DE moves), and recomputes the verdicts")
     emcee: EmceeConfig = setting(default_factory=EmceeConfig)
     dynesty: DynestyConfig = setting(default_factory=DynestyConfig)
+    referee: RefereeConfig = setting(default_factory=RefereeConfig)
+
+    def kwargs_for(self, name: str) -> dict[str, Any]:
+        """The keyword arguments of the adapter ``name`` these settings give.
+
+        This is the one table from configuration keys to adapter arguments: the factory
+        (:func:`eorinfer.samplers.from_config`) builds adapters with it, and the adapters'
+        defaults are ``SamplerConfig().kwargs_for(name)``.
+
+        Parameters
+        ----------
+        name : {"emcee", "dynesty", "referee"}
+
+        Returns
+        -------
+        dict
+        """
+        if name in ("emcee", "dynesty"):
+            section = self.emcee if name == "emcee" else self.dynesty
+            return {**_fields(section), "checkpoint_every": self.checkpoint_every_s}
+        if name == "referee":
+            kw = _fields(self.referee)
+            del kw["run"]
+            kw["n_draws"] = kw.pop("draws")
+            return kw
+        raise ConfigError("sampler.name", name, "'emcee', 'dynesty' or 'referee'")
+
+
+STUDY_SAMPLER_KEYS = ("checkpoint_every_s", "dynesty", "emcee")
+
+
+def _fields(section: Any) -> dict[str, Any]:
+    return {f.name: getattr(section, f.name) for f in dataclasses.fields(section)}
+
+
+def resolve_sampler(base: SamplerConfig, overrides: Mapping[str, Any] | None = None,
+                    section: str = "sampler") -> SamplerConfig:
+    """``base`` with a study's overrides (same keys as ``[sampler]``) applied and validated.
+
+    Parameters
+    ----------
+    base : SamplerConfig
+        The ``[sampler]`` section.
+    overrides : mapping, optional
+        Nested tables, e.g. ``{"dynesty": {"nlive": 150}}``.
+    section : str
+        Dotted name of the overrides, used in error messages (e.g. ``"sbc.sampler"``).
+
+    Returns
+    -------
+    SamplerConfig
+
+    Raises
+    ------
+    ConfigError
+        Naming the first unknown key or bad value as ``<section>.<key>``.
+    """
+    if not overrides:
+        return base
+    return build_section(SamplerConfig, deep_merge(to_dict(base), overrides), section)
+
+
+def check_study_sampler(overrides: Mapping[str, Any], section: str) -> None:
+    """A study's ``[<study>.sampler]``: only the keys a study may override, each valid.
+
+    Raises
+    ------
+    ConfigError
+        Naming the key, e.g. ``sbc.sampler.emcee.walkerz``.
+    """
+    for key, value in overrides.items():
+        if key not in STUDY_SAMPLER_KEYS:
+            raise ConfigError(f"{section}.{key}", value, "a key a study may override: "
+                              f"{', '.join(STUDY_SAMPLER_KEYS)} (the rest of [sampler] "
+                              "applies as it is)")
+    resolve_sampler(SamplerConfig(), overrides, section)

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 from eorinfer.config.core import setting
-from eorinfer.config.inference import PriorSpec
+from eorinfer.config.inference import PriorSpec, check_study_sampler
 from eorinfer.errors import ConfigError
 
 _STAGES = ("design", "prune", "simulate", "inject", "fit", "report")
@@ -70,12 +71,21 @@ class ToleranceConfig:
                                   gt=0)
 
 
+SBC_SAMPLER: dict[str, Any] = {
+    "emcee": {"walkers": 12, "ensembles": 4, "steps": 6000, "check_every": 300},
+    "dynesty": {"nlive": 150, "dlogz": 0.5, "sample": "unif"},
+}
+"""The default ``[sbc.sampler]``: SBC needs many short fits (dynesty samples uniformly within
+the bounds, fastest in few dimensions). A given ``[sbc.sampler]`` is merged onto it."""
+
+
 @dataclass(frozen=True)
 class SbcConfig:
     """Simulation-based calibration (``eorinfer sbc``).
 
-    The sampler settings are those of ``[sampler]`` with the overrides below (SBC needs many
-    short fits, so they are small by default).
+    The sampler settings are those of ``[sampler]`` with the overrides of ``[sbc.sampler]``
+    (same keys; by default :data:`SBC_SAMPLER`, small settings for many short fits). Each
+    sampler's ``ess_min`` is ``n_post`` unless ``[sbc.sampler]`` sets it.
     """
 
     n: int = setting(100, doc="number of prior draws (simulations)", ge=1)
@@ -87,17 +97,14 @@ class SbcConfig:
     foreground: Literal["prior", "fixed"] = setting(
         "prior", doc="'prior': foreground coefficients drawn from their prior for every draw; "
         "'fixed': the simulated sky projected onto the foreground family, for every draw")
-    walkers: int = setting(12, doc="emcee walkers per ensemble", ge=2)
-    ensembles: int = setting(4, doc="emcee independent ensembles", ge=1)
-    steps: int = setting(6000, doc="emcee maximum steps per walker (run to convergence)",
-                         ge=10)
-    check_every: int = setting(300, doc="emcee steps between convergence checks", ge=10)
-    burn: int | None = setting(None, doc="emcee burn-in steps (unset: from tau)", ge=0)
-    nlive: int = setting(150, doc="dynesty live points", ge=10)
-    dlogz: float = setting(0.5, doc="dynesty stopping criterion", gt=0)
-    dynesty_sample: Literal["auto", "unif", "rwalk", "slice", "rslice"] = setting(
-        "unif", doc="dynesty sampling method (uniform within the bounds is fastest in few "
-        "dimensions)")
+    sampler: dict[str, Any] = setting(
+        default_factory=lambda: copy.deepcopy(SBC_SAMPLER), merge=True,
+        doc="overrides of [sampler] for the SBC fits (keys emcee, dynesty, "
+        "checkpoint_every_s; merged onto the small defaults)")
+
+    def check(self, prefix: str) -> None:
+        """``[sbc.sampler]`` holds valid ``[sampler]`` keys."""
+        check_study_sampler(self.sampler, f"{prefix}.sampler")
 
 
 @dataclass(frozen=True)
@@ -122,10 +129,13 @@ class CompareConfig:
     width_factors: tuple[float, ...] = setting(
         (0.1, 10.0), doc="foreground prior width factors at which every model is rerun (first "
         "seed) to report the prior sensitivity of ln B (empty: no sensitivity runs)", gt=0)
-    nlive: int | None = setting(None, doc="dynesty live points (unset: sampler.dynesty.nlive)",
-                                ge=10)
-    dlogz: float | None = setting(None, doc="dynesty stopping criterion (unset: "
-                                  "sampler.dynesty.dlogz)", gt=0)
+    sampler: dict[str, Any] = setting(
+        default_factory=dict, doc="overrides of [sampler] for the comparison's dynesty runs "
+        "(same keys, e.g. [compare.sampler.dynesty] nlive = 150)")
     priors: dict[str, dict[str, PriorSpec]] = setting(
         default_factory=dict, doc="priors of the 21 cm parameters of each compared model "
         "(table per model name); the configured model uses [priors]")
+
+    def check(self, prefix: str) -> None:
+        """``[compare.sampler]`` holds valid ``[sampler]`` keys."""
+        check_study_sampler(self.sampler, f"{prefix}.sampler")

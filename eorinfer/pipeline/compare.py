@@ -470,18 +470,18 @@ def compare_from_config(cfg: Any, outdir: str | os.PathLike[str] | None = None, 
     dict
         ``outdir``, ``rows``, ``files``.
     """
-    import sys
     import time
 
     from eorinfer.inference.build import build_problem
     from eorinfer.inference.data import mock_data, read_spectrum_data
-    from eorinfer.samplers.dynesty import DynestySampler
+    from eorinfer.samplers import from_config, sampler_settings
+    from eorinfer.utils.console import progress_log
 
     out = Path(outdir) if outdir is not None else Path("chains") / cfg.name / "compare"
     if data is None and cfg.data.file:
         from eorinfer.inference.measured import load_measured
 
-        data = load_measured(cfg, log=lambda m: print(m, file=sys.stderr))
+        data = load_measured(cfg, log=progress_log())
     if data is None:
         run_data = out.parent / "data.nc"
         data = read_spectrum_data(run_data, cfg) if run_data.is_file() else mock_data(cfg)
@@ -490,8 +490,9 @@ def compare_from_config(cfg: Any, outdir: str | os.PathLike[str] | None = None, 
     from eorinfer.pipeline.compare_data import foreground_specs
 
     specs += foreground_specs(cfg)
-    nlive = cfg.compare.nlive or cfg.sampler.dynesty.nlive
-    dlogz = cfg.compare.dlogz or cfg.sampler.dynesty.dlogz
+    dyn = sampler_settings(cfg, cfg.compare.sampler, section="compare.sampler").dynesty
+    nlive, dlogz = dyn.nlive, dyn.dlogz
+    sampler = from_config("dynesty", cfg, cfg.compare.sampler, section="compare.sampler")
     for s in specs:  # validate every model's configuration before running anything
         spec_config(cfg, s)
     problems: dict[tuple[str, float], Any] = {}
@@ -510,9 +511,7 @@ def compare_from_config(cfg: Any, outdir: str | os.PathLike[str] | None = None, 
             logzerr, best = 0.0, np.zeros(0)
             moments: tuple[dict[str, float], dict[str, float]] = ({}, {})
         else:
-            res = DynestySampler(nlive=nlive, dlogz=dlogz, sample=cfg.sampler.dynesty.sample,
-                                 bound=cfg.sampler.dynesty.bound).run(
-                problem.likelihood, problem.priors, seed=seed)
+            res = sampler.run(problem.likelihood, problem.priors, seed=seed)
             logz, logzerr = float(res.logz), float(res.logzerr)
             best = np.asarray(res.samples)[int(np.argmax(res.log_likelihood))]
             moments = (dict(zip(res.param_names, res.mean().tolist(), strict=True)),
@@ -529,10 +528,7 @@ def compare_from_config(cfg: Any, outdir: str | os.PathLike[str] | None = None, 
                            signal_mean=moments[0] if problem.priors.ndim else None,
                            signal_sd=moments[1] if problem.priors.ndim else None)
 
-    def log(message: str) -> None:
-        if progress:
-            print(message, file=sys.stderr, flush=True)
-
+    log = progress_log(progress)
     runs = run_grid(specs, cfg.compare.seeds, fit_one, log)
     for f in cfg.compare.width_factors:
         if float(f) != 1.0:

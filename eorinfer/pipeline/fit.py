@@ -10,7 +10,7 @@ Output folder (default ``chains/<name>/fit/``):
 - ``summary.csv``, ``comparison.csv`` / ``sampler_runs.csv`` / ``comparison.json`` (when both
   samplers ran), ``corner_<sampler>.png``, ``recovery.png``;
 - ``verdicts.json``: every run's convergence verdict, the emcee-dynesty agreement verdict and,
-  with ``sampler.referee``, the referee's figures (``referee.nc``) and each sampler's agreement
+  with ``sampler.referee.run``, the referee's figures (``referee.nc``) and each sampler's agreement
   with it (:func:`verdicts`);
 - with ``sampler.remedy = "rerun"`` and a failed agreement, the sampler with the worse
   diagnostics is rerun once, stronger, and its first run kept as ``<sampler>_first.nc``.
@@ -39,31 +39,12 @@ from eorinfer.inference.data import (
     write_observed_spectrum,
 )
 from eorinfer.results.result import Result
+from eorinfer.samplers.factory import from_config
+from eorinfer.utils.console import progress_log
 from eorinfer.utils.provenance import config_hash
 
 SAMPLERS = ("emcee", "dynesty")
 CHECKPOINTS = {"emcee": "emcee.h5", "dynesty": "dynesty.pkl"}
-
-
-def make_sampler(name: str, cfg: Any) -> Any:
-    """The configured sampler adapter ``name``."""
-    sc = cfg.sampler
-    if name == "emcee":
-        from eorinfer.samplers.emcee import EmceeSampler
-
-        e = sc.emcee
-        return EmceeSampler(walkers=e.walkers, steps=e.steps, burn=e.burn, thin=e.thin,
-                            checkpoint_every=sc.checkpoint_every_s, moves=e.moves,
-                            log_space=e.log_space, ensembles=e.ensembles,
-                            until_converged=e.until_converged, check_every=e.check_every,
-                            max_wall_s=e.max_wall_s, start=e.start, ess_min=e.ess_min)
-    if name == "dynesty":
-        from eorinfer.samplers.dynesty import DynestySampler
-
-        d = sc.dynesty
-        return DynestySampler(nlive=d.nlive, dynamic=d.dynamic, bound=d.bound, sample=d.sample,
-                              dlogz=d.dlogz, checkpoint_every=sc.checkpoint_every_s)
-    raise ConfigError("sampler.name", name, "'emcee', 'dynesty' or 'both'")
 
 
 def _sampler_names(sampler: str) -> tuple[str, ...]:
@@ -204,16 +185,10 @@ def _load_data(cfg: Any, out: Path, resume: bool, data: ObservedSpectrum | None,
     if data_path is not None or cfg.data.file:
         from eorinfer.inference.measured import load_measured
 
-        return load_measured(cfg, data_path, log=_stderr)
+        return load_measured(cfg, data_path, log=progress_log())
     if resume and (out / "observed.nc").is_file():
         return read_spectrum_data(out / "observed.nc", cfg)
     return mock_data(cfg)
-
-
-def _stderr(message: str) -> None:
-    import sys
-
-    print(message, file=sys.stderr, flush=True)
 
 
 def _fit(cfg: Any, names: tuple[str, ...], out: Path, resume: bool, force: bool,
@@ -240,9 +215,9 @@ def _fit(cfg: Any, names: tuple[str, ...], out: Path, resume: bool, force: bool,
             results[name] = read_result(target)
             continue
         seed = int(cfg.sampler.seed) + SAMPLERS.index(name)
-        res = make_sampler(name, cfg).run(problem.likelihood, problem.priors, seed=seed,
-                                          outdir=out, resume=resume, pool=pool,
-                                          progress=progress, config_hash=chash)
+        res = from_config(name, cfg).run(problem.likelihood, problem.priors, seed=seed,
+                                         outdir=out, resume=resume, pool=pool,
+                                         progress=progress, config_hash=chash)
         res = _with_meta(res, problem)
         write_result(res, target)
         results[name] = res
@@ -253,7 +228,7 @@ def _fit(cfg: Any, names: tuple[str, ...], out: Path, resume: bool, force: bool,
                               progress)
         comp = write_tables(results, obs, out)
     referee = None
-    if cfg.sampler.referee:
+    if cfg.sampler.referee.run:
         referee = _referee(cfg, problem, out, chash, resume)
     write_verdicts(results, comp.get("agreement") if comp else None, referee, out, remedy)
     if plots:
@@ -274,19 +249,18 @@ def _rerun_worse(cfg: Any, results: dict[str, Result], agree: dict[str, Any],
     worse = "dynesty" if agree.get("better") == "emcee" else "emcee"
     sc = cfg.sampler
     if worse == "dynesty":
-        d = dataclasses.replace(sc.dynesty, nlive=2 * sc.dynesty.nlive, sample="rslice")
-        new_cfg = dataclasses.replace(cfg, sampler=dataclasses.replace(sc, dynesty=d))
-        change = f"nlive {sc.dynesty.nlive} -> {d.nlive}, sample {sc.dynesty.sample} -> rslice"
+        stronger = {"dynesty": {"nlive": 2 * sc.dynesty.nlive, "sample": "rslice"}}
+        change = (f"nlive {sc.dynesty.nlive} -> {2 * sc.dynesty.nlive}, sample "
+                  f"{sc.dynesty.sample} -> rslice")
     else:
-        e = dataclasses.replace(sc.emcee, steps=2 * sc.emcee.steps, moves="de")
-        new_cfg = dataclasses.replace(cfg, sampler=dataclasses.replace(sc, emcee=e))
-        change = f"steps {sc.emcee.steps} -> {e.steps}, moves {sc.emcee.moves} -> de"
+        stronger = {"emcee": {"steps": 2 * sc.emcee.steps, "moves": "de"}}
+        change = f"steps {sc.emcee.steps} -> {2 * sc.emcee.steps}, moves {sc.emcee.moves} -> de"
     write_result(results[worse], out / f"{worse}_first.nc")
     (out / CHECKPOINTS[worse]).unlink(missing_ok=True)
     seed = int(cfg.sampler.seed) + SAMPLERS.index(worse) + 100
-    res = make_sampler(worse, new_cfg).run(problem.likelihood, problem.priors, seed=seed,
-                                           outdir=out, pool=pool, progress=progress,
-                                           config_hash=chash)
+    res = from_config(worse, cfg, stronger).run(problem.likelihood, problem.priors, seed=seed,
+                                                outdir=out, pool=pool, progress=progress,
+                                                config_hash=chash)
     res = _with_meta(res, problem)
     meta = dict(res.meta)
     meta["remedy"] = change
@@ -300,12 +274,11 @@ def _rerun_worse(cfg: Any, results: dict[str, Result], agree: dict[str, Any],
 def _referee(cfg: Any, problem: Problem, out: Path, chash: str, resume: bool) -> Result:
     """Run (or, when resuming, read) the independent referee and write ``referee.nc``."""
     from eorinfer.results.io import read_result, write_result
-    from eorinfer.samplers.referee import ImportanceReferee
 
     target = out / "referee.nc"
     if resume and target.is_file():
         return read_result(target)
-    ref = ImportanceReferee(n_draws=cfg.sampler.referee_draws).run(
+    ref = from_config("referee", cfg).run(
         problem.likelihood, problem.priors, seed=int(cfg.sampler.seed) + 7, config_hash=chash)
     ref = _with_meta(ref, problem)
     write_result(ref, target)

@@ -5,6 +5,7 @@ are imported on use, not here.
 """
 
 from eorinfer.samplers.base import Posterior, Sampler
+from eorinfer.samplers.factory import from_config, sampler_settings
 from eorinfer.samplers.pool import MPIPool, is_master, make_pool
 
 
@@ -23,4 +24,5 @@ def get_sampler(name: str) -> type[Sampler]:
     raise ConfigError("sampler.name", name, "'emcee' or 'dynesty'")
 
 
-__all__ = ["MPIPool", "Posterior", "Sampler", "get_sampler", "is_master", "make_pool"]
+__all__ = ["MPIPool", "Posterior", "Sampler", "from_config", "get_sampler", "is_master",
+           "make_pool", "sampler_settings"]

@@ -14,6 +14,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from eorinfer.config.inference import SamplerConfig
 from eorinfer.inference.priors import PriorSet
 from eorinfer.results.convergence import nested_verdict
 from eorinfer.results.result import Result
@@ -25,9 +26,11 @@ from eorinfer.utils.interrupt import checkpoint_on_interrupt
 class DynestySampler(Sampler):
     """Nested sampling with dynesty (Speagle 2020).
 
-    ``default_kwargs``: ``nlive``, ``dynamic``, ``bound``, ``sample``, ``dlogz`` (static
-    stopping criterion), ``checkpoint_every`` (s), ``maxcall``, ``ess_min`` (Kish ESS needed for
-    the verdict ``converged``; see :func:`eorinfer.results.convergence.nested_verdict`).
+    ``default_kwargs`` (those of ``[sampler.dynesty]`` and ``sampler.checkpoint_every_s``,
+    :meth:`~eorinfer.config.inference.SamplerConfig.kwargs_for`): ``nlive``, ``dynamic``,
+    ``bound``, ``sample``, ``dlogz`` (static stopping criterion), ``checkpoint_every`` (s),
+    ``maxcall``, ``ess_min`` (Kish ESS needed for the verdict ``converged``; see
+    :func:`eorinfer.results.convergence.nested_verdict`).
 
     References
     ----------
@@ -36,10 +39,7 @@ class DynestySampler(Sampler):
     """
 
     name: ClassVar[str] = "dynesty"
-    default_kwargs: ClassVar[dict[str, Any]] = {"nlive": 400, "dynamic": False,
-                                                "bound": "multi", "sample": "auto",
-                                                "dlogz": 0.1, "checkpoint_every": 60.0,
-                                                "maxcall": None, "ess_min": 400.0}
+    default_kwargs: ClassVar[dict[str, Any]] = SamplerConfig().kwargs_for("dynesty")
 
     def run(self, likelihood: Any, priors: PriorSet, *, seed: int = 0,
             outdir: str | os.PathLike[str] | None = None, resume: bool = False,

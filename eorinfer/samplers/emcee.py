@@ -43,6 +43,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from eorinfer.config.inference import SamplerConfig
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.inference.priors import PriorSet
 from eorinfer.results.convergence import ensemble_diagnostics, mcmc_verdict
@@ -77,11 +78,11 @@ class EmceeSampler(Sampler):
     """
 
     name: ClassVar[str] = "emcee"
+    # the configured defaults ([sampler.emcee], sampler.checkpoint_every_s) plus the verdict's
+    # thresholds, which only the adapter has
     default_kwargs: ClassVar[dict[str, Any]] = {
-        "walkers": 32, "steps": 3000, "ensembles": 4, "until_converged": True,
-        "check_every": 500, "max_wall_s": None, "start": "prior", "burn": None, "thin": None,
-        "checkpoint_every": 30.0, "moves": "stretch", "log_space": True, "rhat_max": 1.01,
-        "ess_min": 400.0, "tau_factor": float(CONVERGENCE_TAUS), "tau_rtol": 0.02}
+        **SamplerConfig().kwargs_for("emcee"), "rhat_max": 1.01,
+        "tau_factor": float(CONVERGENCE_TAUS), "tau_rtol": 0.02}
 
     def _criteria(self) -> dict[str, float]:
         return {k: float(self.kwargs[k]) for k in ("rhat_max", "ess_min", "tau_factor",

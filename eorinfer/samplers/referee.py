@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 from scipy import optimize, special, stats
 
+from eorinfer.config.inference import RefereeConfig
 from eorinfer.errors import ConfigError
 from eorinfer.inference.priors import PriorSet
 from eorinfer.results.convergence import kish_ess
@@ -43,6 +44,7 @@ from eorinfer.results.result import Result
 from eorinfer.samplers.base import Posterior
 
 PARETO_K_MAX = 0.7
+_DEFAULTS = RefereeConfig()  # the defaults live in the configuration ([sampler.referee])
 
 
 class ImportanceReferee:
@@ -70,13 +72,15 @@ class ImportanceReferee:
 
     name = "referee"
 
-    def __init__(self, n_draws: int = 40000, prior_share: float = 0.3, df: float = 3.0,
-                 widen: float = 2.0, n_search: int = 2000, ess_min: float = 400.0,
-                 n_stages: int = 3, widen_fit: float = 1.5) -> None:
+    def __init__(self, n_draws: int = _DEFAULTS.draws, prior_share: float = _DEFAULTS.prior_share,
+                 df: float = _DEFAULTS.df, widen: float = _DEFAULTS.widen,
+                 n_search: int = _DEFAULTS.n_search, ess_min: float = _DEFAULTS.ess_min,
+                 n_stages: int = _DEFAULTS.n_stages, widen_fit: float = _DEFAULTS.widen_fit
+                 ) -> None:
         if n_draws < 100:
-            raise ConfigError("sampler.referee_draws", n_draws, "an integer >= 100")
+            raise ConfigError("sampler.referee.draws", n_draws, "an integer >= 100")
         if not 0 < prior_share < 1:
-            raise ConfigError("referee.prior_share", prior_share, "a value in (0, 1)")
+            raise ConfigError("sampler.referee.prior_share", prior_share, "a value in (0, 1)")
         self.n_draws, self.prior_share, self.df = int(n_draws), float(prior_share), float(df)
         self.widen, self.n_search, self.ess_min = float(widen), int(n_search), float(ess_min)
         self.n_stages, self.widen_fit = max(int(n_stages), 1), float(widen_fit)

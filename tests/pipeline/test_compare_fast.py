@@ -20,7 +20,7 @@ def test_signal_and_degree_scans(tmp_path):
     raw["signal"]["params"] = {"A": -150.0, "nu0": 75.0, "sigma": 8.0, "b": 0.0}
     raw["sampler"] = {"dynesty": {"sample": "unif"}}
     raw["compare"] = {"degrees": [2, 4], "signal_models": ["none", "gaussian"], "seeds": [1],
-                      "nlive": 50, "dlogz": 1.0}
+                      "sampler": {"dynesty": {"nlive": 50, "dlogz": 1.0}}}
     out = compare_from_config(config_from_dict(raw), tmp_path, progress=False)
     rows = {r["model"]: r for r in out["rows"]}
     ref, none, low = rows["gaussian, degree 4"], rows["none, degree 4"], rows["gaussian, degree 2"]

@@ -13,7 +13,7 @@ from eorinfer.pipeline.compare import compare_from_config, spec_config
 from eorinfer.pipeline.compare_data import foreground_specs
 
 EXAMPLE = "models/measured_example.toml"
-SMALL = ["compare.seeds=[1]", "compare.nlive=100", 'compare.signal_models=["none"]',
+SMALL = ["compare.seeds=[1]", "compare.sampler.dynesty.nlive=100", 'compare.signal_models=["none"]',
          "compare.foreground_models=[]", "compare.bands_mhz=[]"]
 
 

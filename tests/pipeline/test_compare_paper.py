@@ -19,7 +19,8 @@ GAUSS = ['compare.priors.gaussian.A={dist="uniform",min=-400.0,max=0.0}',
          'compare.priors.gaussian.nu0={dist="uniform",min=55.0,max=100.0}',
          'compare.priors.gaussian.sigma={dist="uniform",min=2.0,max=30.0}',
          'compare.priors.gaussian.b={dist="fixed",value=0.0}']
-FAST = ["compare.nlive=100", "compare.dlogz=0.5", "sampler.progress=false"]
+FAST = ["compare.sampler.dynesty.nlive=100", "compare.sampler.dynesty.dlogz=0.5",
+        "sampler.progress=false"]
 
 
 @pytest.mark.slow

@@ -37,5 +37,5 @@ def test_compare_needs_priors_of_the_other_models(capsys, tmp_path):
                    '[priors.foreground]\ndist = "auto_foreground"\nwidth = 1000.0\n'
                    '[sky]\nnside = 8\n[freqs]\nstep_mhz = 5.0\n')  # 13 channels > 8 fg terms
     assert main(["compare", str(cfg), "--out", str(tmp_path / "o"), "--quiet",
-                 "--set", "compare.seeds=[1]", "--set", "compare.nlive=20"]) == 2
+                 "--set", "compare.seeds=[1]", "--set", "compare.sampler.dynesty.nlive=20"]) == 2
     assert "compare.priors.gaussian" in capsys.readouterr().err
