@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from eorinfer.errors import ConfigError, InputError
+from eorinfer.utils.console import progress_log
 
 _GIB = float(1 << 30)
 ASSUMED_FLOPS = 5e9  # rough sustained rate of one core on dense linear algebra, FLOP/s
@@ -129,10 +130,10 @@ def check_memory(cfg: Any, *, design: bool = True, simulate: bool = True,
             f"or use fewer channels (freqs.step_mhz, now {cfg.freqs.step_mhz:g})")
     hours = est.get("design_flops", 0.0) / ASSUMED_FLOPS / 3600.0
     if hours > 1.0:
-        _stderr(f"warning: the design may take up to {hours:.0f} h ({est['n_free']} free weights "
-                f"x {est['n_pix_design']} pixels x {est['n_freq']} channels, at "
-                f"{ASSUMED_FLOPS / 1e9:g} GFLOP/s); lower array.size or design.nside to be "
-                "faster")
+        progress_log()(f"warning: the design may take up to {hours:.0f} h ({est['n_free']} "
+                       f"free weights x {est['n_pix_design']} pixels x {est['n_freq']} "
+                       f"channels, at {ASSUMED_FLOPS / 1e9:g} GFLOP/s); lower array.size or "
+                       "design.nside to be faster")
     if est["simulate_bytes"] > avail:
         raise InputError(
             f"the simulation would need about {est['simulate_bytes'] / _GIB:.1f} GiB "
@@ -155,9 +156,3 @@ def check_run(cfg: Any, *, log: Callable[[str], None] | None = None) -> None:
                  simulate="simulate" in stages)
     if "fit" in stages:
         check_sampling(cfg, log=log)
-
-
-def _stderr(message: str) -> None:
-    import sys
-
-    print(message, file=sys.stderr, flush=True)

@@ -424,15 +424,12 @@ def run_pipeline(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None = No
     ConfigError
         For a folder holding another configuration's run (without ``force``).
     """
-    import sys
-
     from eorinfer.pipeline.preflight import check_run
+    from eorinfer.utils.console import progress_log
     from eorinfer.utils.outdir import claim_outdir, release_lock
 
     if log is None:
-        def log(message: str) -> None:
-            if progress:
-                print(message, file=sys.stderr, flush=True)
+        log = progress_log(progress)
     check_inputs(cfg)
     check_run(cfg, log=log)
     out = Path(outdir) if outdir is not None else default_outdir(cfg)

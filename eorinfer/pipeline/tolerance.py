@@ -48,7 +48,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -61,6 +60,7 @@ from eorinfer.beam.base import Beam
 from eorinfer.design.products import DesignProduct
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.geometry import C_LIGHT_M_S
+from eorinfer.utils.console import progress_log
 from eorinfer.utils.io import atomic_write_text
 
 KINDS = ("gain", "phase", "cable", "pattern", "bandpass")
@@ -766,9 +766,7 @@ def run_tolerance(cfg: Any, *, design: DesignProduct | None = None, element: Bea
     fit_names = tuple(tcfg.fit_params) or tuple(model.param_names)
     vf = tcfg.cable_velocity_factor
 
-    def log(msg: str) -> None:
-        if progress:
-            print(f"tolerance: {msg}", file=sys.stderr, flush=True)
+    log = progress_log(progress, "tolerance: ")
 
     signal_k = 1e-3 * np.asarray(model(freq, theta_true), float)
     n_fd = design.freq_mhz.size

@@ -22,7 +22,7 @@ import logging
 import sys
 import warnings
 from collections import Counter
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 KNOWN: tuple[tuple[str, str], ...] = (
@@ -161,3 +161,28 @@ class ProgressLine:
         dlogz = kwargs.get("dlogz")
         self(int(niter), f"{int(ncall)} likelihood calls" +
              (f", stop at dlogz < {dlogz:g}" if dlogz is not None else ""))
+
+
+def progress_log(enabled: bool = True, prefix: str = "") -> Callable[[str], None]:
+    """A progress logger: ``log(message)`` prints ``prefix + message`` on stderr, or nothing.
+
+    The drivers' one way to report progress (stdout stays clean for ``--json``).
+
+    Parameters
+    ----------
+    enabled : bool
+        False gives a logger that prints nothing (``--quiet``).
+    prefix : str
+        Put before every message, e.g. ``"tolerance: "``.
+
+    Returns
+    -------
+    callable
+        ``log(message: str) -> None``.
+    """
+
+    def log(message: str) -> None:
+        if enabled:
+            print(f"{prefix}{message}", file=sys.stderr, flush=True)
+
+    return log

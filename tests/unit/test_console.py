@@ -48,3 +48,12 @@ def test_progress_lines_are_periodic(capsys):
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and err[0].startswith("  emcee steps: 50/100 (50 %)")
     assert progress_bars() is False  # pytest's captured stderr is not a terminal
+
+
+def test_progress_log_prints_on_stderr_only_when_enabled(capsys):
+    from eorinfer.utils.console import progress_log
+
+    progress_log(True, "sbc emcee: ")("draw 1/3")
+    progress_log(False, "sbc emcee: ")("draw 2/3")
+    out = capsys.readouterr()
+    assert out.out == "" and out.err == "sbc emcee: draw 1/3\n"
