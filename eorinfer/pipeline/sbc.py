@@ -11,9 +11,9 @@ What counts, and how it is judged:
 - **only converged fits count**: a posterior callable may return ``(draws, converged)``; an
   unconverged fit is skipped and counted (``n_skipped``), never ranked;
 - **near-independent draws**: the ranks use ``n_post`` draws that are close to independent
-  (:func:`independent_draws`: MCMC chains thinned by their autocorrelation time, weighted
-  nested samples resampled multinomially no more often than their Kish ESS), since
-  autocorrelated or duplicated draws make rank histograms lumpy;
+  (:func:`~eorinfer.pipeline.sbc_ranks.independent_draws`: MCMC chains thinned by their
+  autocorrelation time, weighted nested samples resampled multinomially no more often than
+  their Kish ESS), since autocorrelated or duplicated draws make rank histograms lumpy;
 - **simultaneous ECDF band** (Saeilynoja, Buerkner & Vehtari 2022, the simulation method):
   the ECDF of the ranks must stay inside a band that holds for all rank thresholds at once
   with probability 1 - alpha_ecdf under uniformity (no binning choice);
@@ -22,220 +22,41 @@ What counts, and how it is judged:
   n_post draws, unlike sample-quantile intervals of finitely many draws), with
   Clopper-Pearson intervals at the Bonferroni-corrected level alpha_cov / (n_levels x n_param
   x n_samplers);
-- the verdict (:func:`sbc_verdict`) fails if any ECDF leaves its band (each at alpha_ecdf /
-  (n_param x n_samplers)) or any nominal level is outside its coverage interval. With the
-  defaults alpha_ecdf = alpha_cov = 0.025 a calibrated inference is flagged at most 5 % of
-  the time.
+- the verdict (:func:`~eorinfer.pipeline.sbc_verdict.sbc_verdict`) fails if any ECDF
+  leaves its band (each at alpha_ecdf / (n_param x n_samplers)) or any nominal level is
+  outside its coverage interval. With the defaults alpha_ecdf = alpha_cov = 0.025 a
+  calibrated inference is flagged at most 5 % of the time.
 
 :func:`sbc_from_config` plugs the package's own pieces into that kernel: each draw takes the
 free 21 cm parameters *and the foreground coefficients* from their priors, simulates the
-spectrum (foreground model + 21 cm model + radiometer noise) and fits it with each sampler.
+spectrum (foreground model + 21 cm model + radiometer noise) and fits it with each sampler
+built by :func:`eorinfer.samplers.from_config` from ``[sampler]`` and ``[sbc.sampler]``.
+
+The pieces live in one module each: ranks and coverage of draws in
+:mod:`~eorinfer.pipeline.sbc_ranks`, the verdict in :mod:`~eorinfer.pipeline.sbc_verdict`,
+the files in :mod:`~eorinfer.pipeline.sbc_files`.
 """
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from eorinfer._typing import FloatArray
 from eorinfer.errors import ConfigError, InputError
-from eorinfer.utils.io import atomic_write_text
+from eorinfer.pipeline.sbc_files import write_sbc
+from eorinfer.pipeline.sbc_ranks import LEVELS, SbcResult, covered, independent_draws, ranks_of
+from eorinfer.pipeline.sbc_verdict import sbc_verdict
 from eorinfer.utils.random import as_rng
 
-LEVELS = (0.5, 0.68, 0.9, 0.95)
-ALPHA_ECDF = 0.025
-ALPHA_COVERAGE = 0.025
-
-
-def independent_draws(result: Any, n: int, rng: np.random.Generator) -> tuple[FloatArray, int]:
-    """Up to ``n`` nearly independent posterior draws of a sampler result.
-
-    Weighted (nested) samples: a multinomial resample of min(n, Kish ESS) draws. MCMC draws
-    (chain-major, ``n_chains`` chains): each chain thinned by ceil(max tau / thin) steps, then
-    a random subset of n.
-
-    Parameters
-    ----------
-    result : Result
-    n : int
-    rng : numpy.random.Generator
-
-    Returns
-    -------
-    draws : ndarray, shape (m, n_param)
-    m : int
-        Number of draws, <= n.
-    """
-    x = np.asarray(result.samples)
-    if result.is_weighted:
-        m = int(min(n, max(1, np.floor(result.ess()))))
-        idx = rng.choice(x.shape[0], size=m, replace=True, p=result.weights)
-        return x[idx], m
-    tau = np.asarray(result.meta.get("tau") or [1.0], float)
-    thin_done = max(int(result.meta.get("thin", 1)), 1)
-    step = max(1, int(np.ceil(np.nanmax(tau) / thin_done)))
-    n_ch = max(int(result.n_chains), 1)
-    per = x.shape[0] // n_ch
-    kept = x[: n_ch * per].reshape(n_ch, per, -1)[:, ::step].reshape(-1, x.shape[1])
-    m = int(min(n, kept.shape[0]))
-    return kept[rng.choice(kept.shape[0], size=m, replace=False)], m
-
-
-_GAMMA_CACHE: dict[tuple[int, int, float, int, int], float] = {}
-
-
-def ecdf_band_gamma(n: int, n_post: int, alpha: float, seed: int = 0,
-                    n_sim: int = 2000) -> float:
-    """Adjusted pointwise level gamma of the simultaneous ECDF band (simulation method).
-
-    For ``n`` ranks uniform on 0..n_post, the band at threshold k is the central
-    (1 - gamma) binomial interval of n F_k ~ Binomial(n, k / (n_post + 1)); gamma is chosen
-    so that the whole ECDF stays inside with probability 1 - alpha. Deterministic for a given
-    ``seed`` (results are cached).
-    """
-    key = (int(n), int(n_post), float(alpha), int(seed), int(n_sim))
-    if key not in _GAMMA_CACHE:
-        sims = np.random.default_rng(seed).integers(0, n_post + 1, size=(n_sim, n))
-        _GAMMA_CACHE[key] = float(np.quantile([_min_tail_prob(r, n_post) for r in sims],
-                                              alpha))
-    return _GAMMA_CACHE[key]
-
-
-def _min_tail_prob(ranks: np.ndarray, n_post: int) -> float:
-    from scipy import stats
-
-    n = ranks.size
-    k = np.arange(1, n_post + 1)
-    z = k / (n_post + 1)
-    counts = np.searchsorted(np.sort(ranks), k, side="left")  # number of ranks < k
-    lo = stats.binom.cdf(counts, n, z)
-    hi = stats.binom.sf(counts - 1, n, z)
-    return float(np.min(2 * np.minimum(lo, hi)))
-
-
-def clopper_pearson(k: int, n: int, alpha: float) -> tuple[float, float]:
-    """Exact (Clopper-Pearson) 1 - alpha interval of a binomial proportion k / n."""
-    from scipy import stats
-
-    lo = 0.0 if k == 0 else float(stats.beta.ppf(alpha / 2, k, n - k + 1))
-    hi = 1.0 if k == n else float(stats.beta.ppf(1 - alpha / 2, k + 1, n - k))
-    return lo, hi
-
-
-def ranks_of(truth: FloatArray, draws: FloatArray) -> np.ndarray:
-    """Rank of each true value among posterior draws (number of draws below it).
-
-    Parameters
-    ----------
-    truth : ndarray, shape (n_param,)
-    draws : ndarray, shape (n_post, n_param)
-
-    Returns
-    -------
-    ndarray of int, shape (n_param,)
-        Values in 0..n_post.
-    """
-    return np.sum(np.asarray(draws) < np.asarray(truth)[None, :], axis=0).astype(np.int64)
-
-
-def covered(truth: FloatArray, draws: FloatArray, level: float) -> np.ndarray:
-    """Whether the central ``level`` credible interval of the draws contains the truth.
-
-    Parameters
-    ----------
-    truth : ndarray, shape (n_param,)
-    draws : ndarray, shape (n_post, n_param)
-    level : float
-        In (0, 1).
-
-    Returns
-    -------
-    ndarray of bool, shape (n_param,)
-    """
-    lo, hi = np.quantile(draws, [(1 - level) / 2, (1 + level) / 2], axis=0)
-    return (truth >= lo) & (truth <= hi)
-
-
-@dataclass(frozen=True)
-class SbcResult:
-    """Ranks and interval coverage of one sampler over ``n_draws`` simulations.
-
-    Attributes
-    ----------
-    sampler : str
-    param_names : tuple of str
-    ranks : ndarray of int, shape (n_draws, n_param)
-    n_post : int
-        Posterior draws per fit (ranks run 0..n_post).
-    hits : dict of float -> ndarray of bool, shape (n_draws, n_param)
-        Whether each level's central interval covered the truth.
-    truths : ndarray, shape (n_draws, n_param)
-    wall_s : float
-    meta : dict
-    n_skipped : int
-        Fits not counted (not converged, or fewer than n_post near-independent draws).
-    """
-
-    sampler: str
-    param_names: tuple[str, ...]
-    ranks: np.ndarray
-    n_post: int
-    hits: dict[float, np.ndarray]
-    truths: FloatArray
-    wall_s: float = 0.0
-    meta: dict[str, Any] = field(default_factory=dict)
-    n_skipped: int = 0
-
-    @property
-    def n_draws(self) -> int:
-        """Number of simulations."""
-        return int(self.ranks.shape[0])
-
-    def coverage(self, level: float) -> FloatArray:
-        """Empirical coverage per parameter, shape (n_param,)."""
-        return self.hits[level].mean(axis=0)
-
-    def coverage_error(self, level: float) -> float:
-        """Binomial standard error of the coverage at the nominal level."""
-        return float(np.sqrt(level * (1 - level) / self.n_draws))
-
-    def ecdf_min_tail_prob(self) -> FloatArray:
-        """Smallest two-sided pointwise binomial tail probability of each rank ECDF."""
-        return np.array([_min_tail_prob(self.ranks[:, j], self.n_post)
-                         for j in range(self.ranks.shape[1])])
-
-    def uniformity_pvalues(self, n_bins: int = 10) -> FloatArray:
-        """Chi-square p-value of the rank histogram against uniform, per parameter."""
-        from scipy import stats
-
-        edges = np.linspace(0, self.n_post + 1, n_bins + 1)
-        out = []
-        for j in range(self.ranks.shape[1]):
-            counts, _ = np.histogram(self.ranks[:, j], bins=edges)
-            out.append(stats.chisquare(counts).pvalue)
-        return np.array(out)
-
-    def table(self) -> list[dict[str, Any]]:
-        """One row per parameter: coverage at each level with its error, rank p-value."""
-        pv = self.uniformity_pvalues()
-        rows = []
-        for j, name in enumerate(self.param_names):
-            row: dict[str, Any] = {"sampler": self.sampler, "parameter": name,
-                                   "n_draws": self.n_draws}
-            for lv in LEVELS:
-                if lv in self.hits:
-                    row[f"coverage_{int(lv * 100)}"] = float(self.coverage(lv)[j])
-                    row[f"err_{int(lv * 100)}"] = self.coverage_error(lv)
-            row["rank_uniform_p"] = float(pv[j])
-            rows.append(row)
-        return rows
+if TYPE_CHECKING:
+    from eorinfer.config import AnalysisConfig
 
 
 def run_sbc(draw_prior: Callable[[np.random.Generator], FloatArray],
@@ -319,144 +140,21 @@ def run_sbc(draw_prior: Callable[[np.random.Generator], FloatArray],
                      n_skipped=skipped)
 
 
-def sbc_verdict(results: Sequence[SbcResult], alpha_ecdf: float = ALPHA_ECDF,
-                alpha_coverage: float = ALPHA_COVERAGE, seed: int = 0) -> dict[str, Any]:
-    """Pass / fail of a set of SBC results with the multiple-testing correction.
-
-    Parameters
-    ----------
-    results : sequence of SbcResult
-        One per sampler.
-    alpha_ecdf : float
-        Family-wise level of the simultaneous ECDF tests (Bonferroni over parameters and
-        samplers).
-    alpha_coverage : float
-        Family-wise level of the coverage tests (Bonferroni over levels, parameters,
-        samplers).
-    seed : int
-        Seed of the band simulation.
-
-    Returns
-    -------
-    dict
-        ``verdict`` ("pass" / "fail"), ``flagged`` (list of "sampler/parameter: reason"),
-        ``rows`` (per sampler and parameter: ECDF gamma and band check, coverage intervals),
-        ``alpha_ecdf``, ``alpha_coverage``.
-    """
-    n_tests = sum(len(r.param_names) for r in results) or 1
-    flagged, rows = [], []
-    for r in results:
-        if r.n_draws == 0:
-            flagged.append(f"{r.sampler}: no converged fit to rank ({r.n_skipped} skipped)")
-            continue
-        gamma = ecdf_band_gamma(r.n_draws, r.n_post, alpha_ecdf / n_tests, seed)
-        levels = sorted(r.hits)
-        a_cov = alpha_coverage / (n_tests * max(len(levels), 1))
-        p_min = r.ecdf_min_tail_prob()
-        for j, name in enumerate(r.param_names):
-            row: dict[str, Any] = {"sampler": r.sampler, "parameter": name,
-                                   "n_draws": r.n_draws, "n_skipped": r.n_skipped,
-                                   "ecdf_gamma": gamma, "ecdf_min_tail_p": float(p_min[j]),
-                                   "ecdf_inside_band": bool(p_min[j] >= gamma)}
-            if not row["ecdf_inside_band"]:
-                flagged.append(f"{r.sampler}/{name}: rank ECDF leaves the simultaneous "
-                               f"{100 * (1 - alpha_ecdf):.1f} % band")
-            for lv in levels:
-                # coverage of the central rank interval [a, L - a]: under calibration exactly
-                # (L - 2a + 1) / (L + 1), so finite n_post biases nothing
-                a = int(np.floor(0.5 * (1 - lv) * (r.n_post + 1)))
-                nominal = (r.n_post - 2 * a + 1) / (r.n_post + 1)
-                k = int(np.sum((r.ranks[:, j] >= a) & (r.ranks[:, j] <= r.n_post - a)))
-                lo, hi = clopper_pearson(k, r.n_draws, a_cov)
-                tag = f"{int(round(100 * lv))}"
-                row[f"coverage_{tag}"] = k / r.n_draws
-                row[f"nominal_{tag}"] = nominal
-                row[f"ci_{tag}"] = [float(lo), float(hi)]
-                if not lo <= nominal <= hi:
-                    flagged.append(f"{r.sampler}/{name}: {tag} % coverage {k / r.n_draws:.3f} "
-                                   f"(exact interval {lo:.3f}-{hi:.3f}) excludes the nominal "
-                                   f"{nominal:.3f}")
-            rows.append(row)
-    return {"verdict": "fail" if flagged else "pass", "flagged": flagged, "rows": rows,
-            "alpha_ecdf": alpha_ecdf, "alpha_coverage": alpha_coverage}
-
-
-def write_sbc(results: Sequence[SbcResult], outdir: str | os.PathLike[str],
-              note: str = "") -> dict[str, Path]:
-    """Write ``sbc.json``, ``sbc.csv``, ``sbc.md`` and the figures for each sampler.
-
-    Parameters
-    ----------
-    results : sequence of SbcResult
-    outdir : path
-    note : str
-        Caveat written into the Markdown table.
-
-    Returns
-    -------
-    dict of str -> pathlib.Path
-    """
-    from eorinfer.report.pipeline_plots import plot_coverage, plot_rank_histograms
-
-    out = Path(outdir)
-    rows = [row for r in results for row in r.table()]
-    verdict = sbc_verdict(results)
-    files: dict[str, Path] = {}
-    body = {"rows": rows, "note": note, "verdict": verdict,
-            "n_skipped": {r.sampler: r.n_skipped for r in results},
-            "ranks": {r.sampler: {"param_names": list(r.param_names), "n_post": r.n_post,
-                                  "ranks": r.ranks.tolist(), "wall_s": r.wall_s}
-                      for r in results}}
-    files["json"] = atomic_write_text(out / "sbc.json", json.dumps(body, indent=1) + "\n")
-    cols = list(rows[0]) if rows else []
-    csv = [",".join(cols)] + [",".join(str(row[c]) for c in cols) for row in rows]
-    files["csv"] = atomic_write_text(out / "sbc.csv", "\n".join(csv) + "\n")
-    md = [f"SBC verdict: {verdict['verdict'].upper()}"
-          + (": " + "; ".join(verdict["flagged"]) if verdict["flagged"] else
-             " (simultaneous ECDF bands and exact binomial coverage intervals, Bonferroni-"
-             "corrected)"),
-          "", "| sampler | parameter | draws | cov 68 % | cov 95 % | rank p |",
-          "|---|---|---|---|---|---|"]
-    for row in rows:
-        md.append(f"| {row['sampler']} | {row['parameter']} | {row['n_draws']} | "
-                  f"{row.get('coverage_68', float('nan')):.3f} +- {row.get('err_68', 0):.3f} | "
-                  f"{row.get('coverage_95', float('nan')):.3f} +- {row.get('err_95', 0):.3f} | "
-                  f"{row['rank_uniform_p']:.3f} |")
-    md += ["", "The coverages in this table are those of the draws' sample-quantile intervals, "
-           "whose expected value for L draws is below nominal even when calibrated (95 % of 100 "
-           "draws: 0.931); the verdict uses the central rank intervals, whose probability is "
-           "exact, and their Clopper-Pearson intervals (sbc.json, verdict.rows)."]
-    md += ["", "Skipped fits (not converged, or too few near-independent draws): "
-           + ", ".join(f"{r.sampler} {r.n_skipped}" for r in results)]
-    if note:
-        md += ["", note]
-    files["md"] = atomic_write_text(out / "sbc.md", "\n".join(md) + "\n")
-    for r in results:
-        files[f"ranks_{r.sampler}"] = plot_rank_histograms(
-            {n: r.ranks[:, j] for j, n in enumerate(r.param_names)}, r.n_post,
-            out / f"sbc_ranks_{r.sampler}.png", title=f"SBC ranks, {r.sampler}, {r.n_draws} draws")
-        levels = sorted(r.hits)
-        files[f"coverage_{r.sampler}"] = plot_coverage(
-            levels, {n: [r.coverage(lv)[j] for lv in levels] for j, n in enumerate(r.param_names)},
-            {n: [r.coverage_error(lv) for lv in levels] for n in r.param_names},
-            out / f"sbc_coverage_{r.sampler}.png", title=f"coverage, {r.sampler}")
-    return files
-
-
 # --------------------------------------------------------------------------- from a config
 
 
-def _sampler_for(name: str, sbc: Any) -> Any:
-    if name == "emcee":
-        from eorinfer.samplers.emcee import EmceeSampler
+def sbc_sampler(name: str, cfg: AnalysisConfig) -> Any:
+    """The adapter ``name`` of an SBC fit: ``[sampler]`` with ``[sbc.sampler]`` applied.
 
-        return EmceeSampler(walkers=sbc.walkers, steps=sbc.steps, burn=sbc.burn,
-                            ensembles=sbc.ensembles, check_every=sbc.check_every,
-                            ess_min=float(sbc.n_post))
-    from eorinfer.samplers.dynesty import DynestySampler
+    Each sampler's ``ess_min`` defaults to ``sbc.n_post`` (a fit must give that many
+    near-independent draws to be ranked) unless ``[sbc.sampler]`` sets it.
+    """
+    from eorinfer.config.core import deep_merge
+    from eorinfer.samplers import from_config
 
-    return DynestySampler(nlive=sbc.nlive, dlogz=sbc.dlogz, sample=sbc.dynesty_sample,
-                          ess_min=float(sbc.n_post))
+    ess = {"ess_min": float(cfg.sbc.n_post)}
+    over = deep_merge({"emcee": ess, "dynesty": ess}, cfg.sbc.sampler)
+    return from_config(name, cfg, over, section="sbc.sampler")
 
 
 @dataclass(frozen=True)
@@ -477,7 +175,7 @@ class SbcProblem:
     param_names: tuple[str, ...]
 
 
-def sbc_problem(cfg: Any) -> SbcProblem:
+def sbc_problem(cfg: AnalysisConfig) -> SbcProblem:
     """Prior draws and simulations of the configured inference (see :func:`sbc_from_config`).
 
     Raises
@@ -539,7 +237,7 @@ def sbc_problem(cfg: Any) -> SbcProblem:
     return SbcProblem(draw_prior, simulate_draw, tuple(priors.free_names))
 
 
-def sbc_from_config(cfg: Any, outdir: str | os.PathLike[str] | None = None, *,
+def sbc_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None = None, *,
                     progress: bool = True) -> dict[str, Any]:
     """SBC of the configured inference, for every sampler of ``cfg.sbc.samplers``.
 
@@ -554,7 +252,8 @@ def sbc_from_config(cfg: Any, outdir: str | os.PathLike[str] | None = None, *,
     Parameters
     ----------
     cfg : AnalysisConfig
-        ``[sbc]`` holds the number of draws, the seed and the small sampler settings.
+        ``[sbc]`` holds the number of draws and the seed, ``[sbc.sampler]`` the (small)
+        sampler settings that override ``[sampler]``.
     outdir : path, optional
         Default ``chains/<name>/sbc``.
     progress : bool
@@ -565,16 +264,14 @@ def sbc_from_config(cfg: Any, outdir: str | os.PathLike[str] | None = None, *,
     dict
         ``outdir``, ``rows`` (the table), ``files``.
     """
-    import sys
+    from eorinfer.utils.console import progress_log
 
     out = Path(outdir) if outdir is not None else Path("chains") / cfg.name / "sbc"
     out.mkdir(parents=True, exist_ok=True)
     prob = sbc_problem(cfg)
-    draw_prior, simulate_draw, names = prob.draw_prior, prob.simulate, prob.param_names
-
     results = []
     for name in cfg.sbc.samplers:
-        sampler = _sampler_for(name, cfg.sbc)
+        sampler = sbc_sampler(name, cfg)
 
         def posterior(problem: Any, rng: np.random.Generator, sampler: Any = sampler) -> Any:
             res = sampler.run(problem.likelihood, problem.priors,
@@ -582,13 +279,20 @@ def sbc_from_config(cfg: Any, outdir: str | os.PathLike[str] | None = None, *,
             draws, _ = independent_draws(res, cfg.sbc.n_post, rng)
             return draws, bool(res.meta.get("converged", False))
 
-        def tick(i: int, n: int, name: str = name) -> None:
-            if progress:
-                print(f"sbc {name}: draw {i}/{n}", file=sys.stderr, flush=True)
+        log = progress_log(progress, f"sbc {name}: ")
+        results.append(run_sbc(prob.draw_prior, prob.simulate, posterior, cfg.sbc.n,
+                               cfg.sbc.seed, param_names=prob.param_names,
+                               n_post=cfg.sbc.n_post, sampler=name,
+                               progress=lambda i, n, log=log: log(f"draw {i}/{n}")))
+    files = write_sbc(results, out, note=_note(cfg))
+    return {"outdir": str(out), "rows": [r for res in results for r in res.table()],
+            "verdict": sbc_verdict(results),
+            "n_skipped": {r.sampler: r.n_skipped for r in results},
+            "files": {k: str(v) for k, v in files.items()}}
 
-        results.append(run_sbc(draw_prior, simulate_draw, posterior, cfg.sbc.n, cfg.sbc.seed,
-                               param_names=names, n_post=cfg.sbc.n_post, sampler=name,
-                               progress=tick))
+
+def _note(cfg: AnalysisConfig) -> str:
+    """The caveat of an SBC table: how the foreground and the 21 cm parameters were drawn."""
     if cfg.sbc.foreground == "prior":
         fg_note = (f"Foreground ({cfg.foreground.model}, degree {cfg.foreground.degree}): "
                    "coefficients drawn from their prior for every draw")
@@ -601,12 +305,7 @@ def sbc_from_config(cfg: Any, outdir: str | os.PathLike[str] | None = None, *,
         fg_note = ("Foreground: the simulated sky spectrum projected onto the foreground "
                    f"model ({cfg.foreground.model}, degree {cfg.foreground.degree}), held "
                    "fixed across draws (sbc.foreground = 'fixed')")
-    note = (fg_note + "; 21 cm parameters drawn from their priors; fresh radiometer noise "
+    return (fg_note + "; 21 cm parameters drawn from their priors; fresh radiometer noise "
             "per draw. Only converged fits with n_post near-independent draws are ranked. "
             "Coverage errors are binomial, sqrt(l (1 - l) / n); the verdict uses exact "
             "Clopper-Pearson intervals and simultaneous ECDF bands, Bonferroni-corrected.")
-    files = write_sbc(results, out, note=note)
-    return {"outdir": str(out), "rows": [r for res in results for r in res.table()],
-            "verdict": sbc_verdict(results),
-            "n_skipped": {r.sampler: r.n_skipped for r in results},
-            "files": {k: str(v) for k, v in files.items()}}

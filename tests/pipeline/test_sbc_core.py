@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from eorinfer.pipeline.sbc import LEVELS, covered, ranks_of, run_sbc, write_sbc
+from eorinfer.pipeline.sbc import run_sbc
+from eorinfer.pipeline.sbc_files import write_sbc
+from eorinfer.pipeline.sbc_ranks import LEVELS, covered, ranks_of
 
 PRIOR_SD = np.array([1.0, 3.0])
 NOISE_SD = 0.7
@@ -80,7 +82,7 @@ def _shifted(shift):
 
 
 def _flag_rate(posterior, n, repeats, seed):
-    from eorinfer.pipeline.sbc import sbc_verdict
+    from eorinfer.pipeline.sbc_verdict import sbc_verdict
 
     flags = 0
     for r in range(repeats):
@@ -91,7 +93,7 @@ def _flag_rate(posterior, n, repeats, seed):
 
 
 def test_verdict_passes_exact_and_flags_overconfident(rng):
-    from eorinfer.pipeline.sbc import sbc_verdict
+    from eorinfer.pipeline.sbc_verdict import sbc_verdict
 
     ok = run_sbc(_draw_prior, _simulate, _posterior(1.0), 300, 5, param_names=("a", "b"),
                  n_post=100, sampler="exact")
@@ -116,7 +118,7 @@ def test_unconverged_fits_are_not_ranked(rng):
 
 
 def test_independent_draws_thin_mcmc_and_respect_kish_ess(rng):
-    from eorinfer.pipeline.sbc import independent_draws
+    from eorinfer.pipeline.sbc_ranks import independent_draws
     from eorinfer.results.result import Result
 
     x = np.cumsum(rng.standard_normal((4 * 1000, 1)), axis=0)  # 4 chains of 1000

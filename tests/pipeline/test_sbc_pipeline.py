@@ -29,7 +29,8 @@ FAST = {
                "sigma": {"dist": "uniform", "min": 4.0, "max": 15.0},
                "b": {"dist": "fixed", "value": 0.0},
                "foreground": {"dist": "auto_foreground", "width": 1000.0}},
-    "sbc": {"walkers": 8, "steps": 3000, "nlive": 60, "dlogz": 1.0},
+    "sbc": {"sampler": {"emcee": {"walkers": 8, "steps": 3000},
+                        "dynesty": {"nlive": 60, "dlogz": 1.0}}},
 }
 
 
