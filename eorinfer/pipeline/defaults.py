@@ -53,7 +53,7 @@ DEFAULT: dict[str, Any] = {
                 "emcee": {"walkers": 12, "steps": 4000, "start": "widened", "moves": "de"},
                 "dynesty": {"nlive": 100, "dlogz": 0.5}},
     "compare": {"degrees": [3, 5, 7, 8], "signal_models": ["none", "tanh", "gaussian"],
-                "seeds": [1, 2], "nlive": 100,
+                "seeds": [1, 2], "sampler": {"dynesty": {"nlive": 100}},
                 "priors": {"gaussian": {
                     "A": {"dist": "uniform", "min": -400.0, "max": 0.0},
                     "nu0": {"dist": "uniform", "min": 55.0, "max": 100.0},
