@@ -41,7 +41,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the command; returns 0 on success."""
     from eorinfer.config import check_same_config, write_config_complete
-    from eorinfer.foreground.logpoly import fit_logpoly
+    from eorinfer.foreground.chromaticity import residual_rms
     from eorinfer.pipeline.preflight import check_memory
     from eorinfer.simulate import simulate, write_spectrum
 
@@ -75,10 +75,7 @@ def run(args: argparse.Namespace) -> int:
     if beam_fig is not None:
         files.append(str(save_figure(beam_fig, outdir / "beam_profiles.png")))
     files.append(str(write_config_complete(cfg, outdir, {"command": "simulate"})))
-    residual = {}
-    for deg in (3, 7):
-        if spec.freq_mhz.size > deg + 1:
-            residual[str(deg)] = fit_logpoly(spec.freq_mhz, spec.t_ant_k, deg).rms_k
+    residual = {str(d): v for d, v in residual_rms(spec.freq_mhz, spec.t_ant_k).items()}
     if args.json:
         payload = {"freq_mhz": spec.freq_mhz, "t_ant_k": spec.t_ant_k,
                    "sky": spec.sky_label, "beam": spec.beam_label,

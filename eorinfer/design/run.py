@@ -557,7 +557,7 @@ def chromaticity_check(cfg: Any, product: DesignProduct, element: Beam | None = 
     """
     from eorinfer.beam.station import StationBeam
     from eorinfer.drift.average import drift_average
-    from eorinfer.foreground.logpoly import fit_logpoly
+    from eorinfer.foreground.chromaticity import residual_rms
     from eorinfer.sky.factory import make_sky
 
     elem = element if element is not None else element_beam(cfg)
@@ -567,6 +567,5 @@ def chromaticity_check(cfg: Any, product: DesignProduct, element: Beam | None = 
                            "latitude_deg": cfg.site.latitude_deg}
     for name, beam in (("array", station), ("element", elem)):
         t = drift_average(beam, sky, product.freq_mhz, cfg.site.latitude_deg)
-        out[name] = {str(d): fit_logpoly(product.freq_mhz, t, d).rms_k for d in degrees
-                     if product.freq_mhz.size > d + 1}
+        out[name] = {str(d): v for d, v in residual_rms(product.freq_mhz, t, degrees).items()}
     return out

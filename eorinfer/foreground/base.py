@@ -41,11 +41,42 @@ def check_freqs(freq_mhz: FloatArray, field: str = "freq_mhz") -> FloatArray:
     return freq
 
 
-def weighted_lstsq(basis: FloatArray, y: FloatArray, sigma: FloatArray | None) -> FloatArray:
-    """Weighted linear least squares through QR: argmin_a sum ((y - basis @ a) / sigma)^2.
+def equilibrated_lstsq(a: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Least squares argmin_x |a @ x - b|^2 and the covariance (a^T a)^-1 of x.
 
-    Columns are scaled to unit norm before the QR step (equilibration), so the result does
-    not depend on the scale of the basis functions.
+    The columns of ``a`` are scaled to unit norm before a QR step (equilibration), not solved
+    through the normal equations: foreground bases over a narrow band are nearly collinear
+    (condition numbers ~1e8), and the scaling makes the result independent of the columns'
+    units. With more columns than rows the minimum-norm solution is returned.
+
+    Parameters
+    ----------
+    a : ndarray, shape (n_data, n_coef)
+        Noise-weighted design matrix (each row divided by its data point's sd).
+    b : ndarray, shape (n_data,)
+        Noise-weighted data.
+
+    Returns
+    -------
+    coeffs : ndarray, shape (n_coef,)
+    cov : ndarray, shape (n_coef, n_coef)
+    """
+    if a.shape[1] > a.shape[0]:
+        cov = np.linalg.pinv(a.T @ a)
+        return cov @ (a.T @ b), cov
+    scale = np.linalg.norm(a, axis=0)
+    scale[scale == 0] = 1.0
+    q, r = np.linalg.qr(a / scale)
+    r_inv = np.linalg.solve(r, np.eye(r.shape[0]))
+    coeffs = (r_inv @ (q.T @ b)) / scale
+    return coeffs, (r_inv @ r_inv.T) / np.outer(scale, scale)
+
+
+def weighted_lstsq(basis: FloatArray, y: FloatArray, sigma: FloatArray | None) -> FloatArray:
+    """Weighted linear least squares: argmin_a sum ((y - basis @ a) / sigma)^2.
+
+    Solved by :func:`equilibrated_lstsq`, so the result does not depend on the scale of the
+    basis functions.
 
     Parameters
     ----------
@@ -65,11 +96,25 @@ def weighted_lstsq(basis: FloatArray, y: FloatArray, sigma: FloatArray | None) -
         if not np.all(np.isfinite(sigma)) or np.any(sigma <= 0):
             raise InputError("sigma must be finite and > 0 in every channel")
         w = 1.0 / sigma
-    a = basis * w[:, None]
-    scale = np.linalg.norm(a, axis=0)
-    scale[scale == 0] = 1.0
-    q, r = np.linalg.qr(a / scale)
-    return np.linalg.solve(r, q.T @ (y * w)) / scale
+    return equilibrated_lstsq(basis * w[:, None], y * w)[0]
+
+
+def tangent(basis: FloatArray, t_k: FloatArray, is_linear: bool) -> FloatArray:
+    """dT/da of a foreground family at T(nu), given its basis matrix.
+
+    Parameters
+    ----------
+    basis : ndarray, shape (n_freq, n_coef)
+        T = basis @ a (``is_linear``) or ln T = basis @ a.
+    t_k : ndarray, shape (n_freq,)
+        Foreground temperature in K where the model is linearised.
+    is_linear : bool
+
+    Returns
+    -------
+    ndarray, shape (n_freq, n_coef)
+    """
+    return basis if is_linear else basis * np.asarray(t_k, float)[:, None]
 
 
 @dataclass(frozen=True)
@@ -164,6 +209,23 @@ class Foreground(ABC):
         c = self._coeffs(coeffs)
         return c @ self.basis(freq_mhz).T
 
+    def tangent(self, freq_mhz: FloatArray, t_k: FloatArray) -> FloatArray:
+        """dT/da at a foreground T(nu): the basis (linear families) or T x basis (ln T = basis @ a).
+
+        Parameters
+        ----------
+        freq_mhz : ndarray, shape (n_freq,)
+            Frequencies in MHz.
+        t_k : ndarray, shape (n_freq,)
+            The foreground spectrum in K at which the model is linearised (any values for a
+            linear family).
+
+        Returns
+        -------
+        ndarray, shape (n_freq, n_coef)
+        """
+        return tangent(self.basis(freq_mhz), t_k, self.is_linear)
+
     @abstractmethod
     def __call__(self, freq_mhz: FloatArray, coeffs: FloatArray) -> FloatArray:
         """Foreground temperature in K, shape (n_freq,) or (n_batch, n_freq)."""
@@ -195,9 +257,7 @@ class Foreground(ABC):
         model = self(freq, coeffs)
         sig = np.ones_like(t) if sigma_k is None else np.broadcast_to(
             np.asarray(sigma_k, dtype=float), t.shape)
-        # sensitivity of T to a: basis for linear families, T * basis for ln T = basis @ a
-        jac = self.basis(freq) * (1.0 if self.is_linear else model[:, None])
-        a = jac / sig[:, None]
+        a = self.tangent(freq, model) / sig[:, None]
         _, r = np.linalg.qr(a)
         r_inv = np.linalg.solve(r, np.eye(r.shape[0]))
         resid = t - model

@@ -30,12 +30,33 @@ def make_foreground(cfg: ForegroundConfig) -> Foreground:
     ConfigError
         For an unknown model name or invalid degree / reference frequency.
     """
-    if cfg.model == "logpoly":
-        return LogPolyForeground(cfg.degree, cfg.ref_freq_mhz)
-    if cfg.model == "linlog":
-        return LinLogForeground(cfg.degree, cfg.ref_freq_mhz, cfg.beta)
-    if cfg.model == "edges_poly":
-        return EdgesPolyForeground(cfg.degree, cfg.ref_freq_mhz, cfg.beta)
-    if cfg.model == "edges_physical":
-        return EdgesPhysicalForeground(cfg.degree, cfg.ref_freq_mhz, cfg.beta)
-    raise ConfigError("foreground.model", cfg.model, "one of " + ", ".join(FOREGROUND_MODELS))
+    return foreground_family(cfg.model, cfg.degree, cfg.ref_freq_mhz, cfg.beta)
+
+
+def foreground_family(model: str, degree: int, ref_freq_mhz: float,
+                      beta: float = -2.5) -> Foreground:
+    """The :class:`Foreground` of one family by name (see :func:`make_foreground`).
+
+    Parameters
+    ----------
+    model : {'logpoly', 'linlog', 'edges_poly', 'edges_physical'}
+    degree : int
+        Polynomial degree (4 for 'edges_physical').
+    ref_freq_mhz : float
+        nu_0 in MHz.
+    beta : float
+        Spectral index of the linear families (unused by 'logpoly').
+
+    Returns
+    -------
+    Foreground
+    """
+    if model == "logpoly":
+        return LogPolyForeground(degree, ref_freq_mhz)
+    if model == "linlog":
+        return LinLogForeground(degree, ref_freq_mhz, beta)
+    if model == "edges_poly":
+        return EdgesPolyForeground(degree, ref_freq_mhz, beta)
+    if model == "edges_physical":
+        return EdgesPhysicalForeground(degree, ref_freq_mhz, beta)
+    raise ConfigError("foreground.model", model, "one of " + ", ".join(FOREGROUND_MODELS))

@@ -2,17 +2,9 @@
 
 T(nu; theta) = T_fg(nu; a) + 1e-3 dT_21(nu; phi)  [K], with theta = (phi, a): the 21 cm
 parameters first (in the signal model's order, mK model), then the foreground coefficients
-``a0 .. an``. Basis matrices are computed once, so an evaluation is a few array operations.
-
-Foreground families
--------------------
-``logpoly``
-    ln T_fg = sum_i a_i (ln(nu/nu_0))^i (the paper's; non-linear in a).
-``linlog``
-    T_fg = (nu/nu_0)^beta sum_i a_i (ln(nu/nu_0))^i, a_i in K (linear in a).
-``edges_poly``, ``edges_physical``
-    The EDGES linear polynomial and linearised physical forms
-    (:mod:`eorinfer.foreground.edges`; linear in a).
+``a0 .. an``. The foreground is a :class:`~eorinfer.foreground.grid.ForegroundBasis` (its
+families are listed there), whose basis is computed once, so an evaluation is a few array
+operations. ``ForegroundBasis`` is re-exported here for the inference API.
 """
 
 from __future__ import annotations
@@ -23,93 +15,11 @@ import numpy as np
 
 from eorinfer._typing import FloatArray, SpectralModel
 from eorinfer.errors import ConfigError, InputError
-from eorinfer.foreground.edges import EdgesPhysicalForeground, EdgesPolyForeground
-from eorinfer.foreground.logpoly import logpoly_design_matrix
+from eorinfer.foreground.grid import FAMILIES, ForegroundBasis
+
+__all__ = ["FAMILIES", "ForegroundBasis", "SkyModel"]
 
 _F8 = np.dtype(np.float64)
-_EDGES = {"edges_poly": EdgesPolyForeground, "edges_physical": EdgesPhysicalForeground}
-#: Foreground families of the inference (see the module docstring).
-FAMILIES = ("logpoly", "linlog", "edges_poly", "edges_physical")
-
-
-class ForegroundBasis:
-    """A log-polynomial or linlog foreground on a fixed frequency grid.
-
-    Parameters
-    ----------
-    freq_mhz : ndarray, shape (n_freq,)
-        Frequencies in MHz.
-    family : {"logpoly", "linlog"}
-        Foreground family (see the module docstring).
-    degree : int
-        Polynomial degree n (n + 1 coefficients).
-    ref_freq_mhz : float
-        nu_0 in MHz.
-    beta : float
-        Spectral index of ``linlog``.
-    """
-
-    def __init__(self, freq_mhz: FloatArray, family: str = "logpoly", degree: int = 7,
-                 ref_freq_mhz: float = 75.0, beta: float = -2.5) -> None:
-        if family not in FAMILIES:
-            raise ConfigError("foreground.model", family, "one of " + ", ".join(FAMILIES))
-        self.freq_mhz = np.asarray(freq_mhz, float)
-        self.family = family
-        self.degree = int(degree)
-        self.ref_freq_mhz = float(ref_freq_mhz)
-        self.beta = float(beta)
-        self.poly = logpoly_design_matrix(self.freq_mhz, degree, ref_freq_mhz)
-        if family == "linlog":
-            self.matrix = (self.freq_mhz / ref_freq_mhz)[:, None] ** beta * self.poly
-        elif family in _EDGES:
-            self.matrix = _EDGES[family](degree, ref_freq_mhz, beta).basis(self.freq_mhz)
-        else:
-            self.matrix = self.poly
-        self._matrix_t = np.ascontiguousarray(self.matrix.T)
-
-    @property
-    def is_linear(self) -> bool:
-        """True when T_fg is linear in the coefficients (every family but ``logpoly``)."""
-        return self.family != "logpoly"
-
-    @property
-    def param_names(self) -> tuple[str, ...]:
-        """``("a0", ..., "an")``."""
-        return tuple(f"a{i}" for i in range(self.degree + 1))
-
-    def __call__(self, coeffs: FloatArray) -> FloatArray:
-        """T_fg in K, coeffs shape (..., n + 1) -> (..., n_freq) (a new C-contiguous array)."""
-        lin = np.dot(coeffs, self._matrix_t)  # np.dot: less call overhead than @ here
-        return np.exp(lin, out=lin) if self.family == "logpoly" else lin
-
-    def least_squares(self, t_k: FloatArray, sigma_k: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Weighted least-squares coefficients and their covariance for data ``t_k``.
-
-        ``logpoly`` is fitted to ln T with sd sigma/T (first order), the linear families to T.
-
-        Returns
-        -------
-        coeffs : ndarray, shape (n + 1,)
-        cov : ndarray, shape (n + 1, n + 1)
-        """
-        t = np.asarray(t_k, float)
-        s = np.asarray(sigma_k, float)
-        if self.family == "logpoly":
-            y, sd = np.log(t), s / t
-        else:
-            y, sd = t, s
-        a = self.matrix / sd[:, None]
-        if a.shape[1] > a.shape[0]:  # more coefficients than channels: minimum-norm solution
-            cov = np.linalg.pinv(a.T @ a)
-            return cov @ (a.T @ (y / sd)), cov
-        # QR of the column-equilibrated matrix, not the normal equations: the EDGES bases
-        # are nearly collinear over a narrow band (condition numbers ~1e8)
-        scale = np.linalg.norm(a, axis=0)
-        scale[scale == 0] = 1.0
-        q, r = np.linalg.qr(a / scale)
-        r_inv = np.linalg.solve(r, np.eye(r.shape[0]))
-        coeffs = (r_inv @ (q.T @ (y / sd))) / scale
-        return coeffs, (r_inv @ r_inv.T) / np.outer(scale, scale)
 
 
 class SkyModel:

@@ -190,7 +190,7 @@ def _stage_prune(ctx: StageContext) -> StageOutput:
 
 
 def _stage_simulate(ctx: StageContext) -> StageOutput:
-    from eorinfer.report.pipeline_plots import chromaticity_residuals
+    from eorinfer.foreground.chromaticity import chromaticity_residuals
     from eorinfer.simulate import simulate, write_spectrum
 
     cfg = ctx.cfg

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from eorinfer._typing import FloatArray
+from eorinfer.foreground.chromaticity import chromaticity_residuals  # noqa: F401 (re-export)
 from eorinfer.foreground.logpoly import fit_logpoly
 from eorinfer.utils.io import atomic_write_with
 
@@ -36,27 +37,6 @@ def _scaled(residual_k: FloatArray) -> tuple[FloatArray, str]:
     if peak >= 1e-5:
         return residual_k * 1e3, "mK"
     return residual_k * 1e6, "uK"
-
-
-def chromaticity_residuals(freq_mhz: FloatArray, spectra_k: Mapping[str, FloatArray],
-                           degrees: Sequence[int] = (3, 7)) -> dict[str, dict[int, float]]:
-    """rms residual (K) of degree-n log-polynomial fits, per spectrum and degree.
-
-    Parameters
-    ----------
-    freq_mhz : ndarray, shape (n_freq,)
-        Frequencies, MHz.
-    spectra_k : mapping of str -> ndarray, shape (n_freq,)
-        Antenna temperatures in K, e.g. ``{"element": ..., "array": ...}``.
-    degrees : sequence of int
-
-    Returns
-    -------
-    dict
-        ``{label: {degree: rms_k}}``.
-    """
-    return {label: {int(d): fit_logpoly(freq_mhz, t, int(d)).rms_k for d in degrees}
-            for label, t in spectra_k.items()}
 
 
 def plot_chromaticity(freq_mhz: FloatArray, spectra_k: Mapping[str, FloatArray],
