@@ -42,7 +42,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the command; returns 0 on success."""
     from eorinfer.config import check_same_config, write_config_complete
-    from eorinfer.pipeline.tolerance import jsonable, run_tolerance, write_tolerance
+    from eorinfer.pipeline.tolerance import jsonable, run_tolerance
+    from eorinfer.pipeline.tolerance_io import write_tolerance
 
     cfg = config_from_args(args)
     outdir = Path(args.out) if args.out else default_outdir(cfg, "tolerance")

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from eorinfer._typing import FloatArray
-from eorinfer.foreground.base import FixedIndexLinearForeground
+from eorinfer.foreground.base import FixedIndexLinearForeground, check_freqs
 
 
 class LinLogForeground(FixedIndexLinearForeground):
@@ -44,5 +44,7 @@ class LinLogForeground(FixedIndexLinearForeground):
 
     def basis(self, freq_mhz: FloatArray) -> FloatArray:
         """Columns (nu/nu_0)^beta (ln(nu/nu_0))^i in K per unit a_i, shape (n_freq, n_coef)."""
-        x = self.log_ratio(freq_mhz)
-        return np.exp(self.beta * x)[:, None] * np.vander(x, self.n_coef, increasing=True)
+        freq = check_freqs(freq_mhz)
+        x = np.log(freq / self.ref_freq_mhz)
+        return ((freq / self.ref_freq_mhz) ** self.beta)[:, None] * np.vander(
+            x, self.n_coef, increasing=True)

@@ -35,17 +35,21 @@ How trustworthy each ln B is:
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from eorinfer.errors import ConfigError
-from eorinfer.utils.io import atomic_write_text
+from eorinfer.pipeline.compare_io import write_outputs
+
+if TYPE_CHECKING:
+    from eorinfer.config import AnalysisConfig
+    from eorinfer.inference.build import Problem
+    from eorinfer.inference.data import ObservedSpectrum
 
 
 @dataclass(frozen=True)
@@ -280,77 +284,10 @@ def run_grid(specs: Sequence[ModelSpec], seeds: Sequence[int],
     return runs
 
 
-def write_compare(rows: Sequence[dict[str, Any]], runs: Sequence[EvidenceRun],
-                  outdir: str | os.PathLike[str], meta: dict[str, Any] | None = None
-                  ) -> dict[str, Path]:
-    """Write ``compare.csv``, ``compare.md`` and ``compare.json`` atomically.
-
-    Parameters
-    ----------
-    rows : sequence of dict
-        From :func:`compare_table`.
-    runs : sequence of EvidenceRun
-        Every single run (stored in the JSON).
-    outdir : path
-    meta : dict, optional
-        Provenance (config hash, versions) for the JSON.
-
-    Returns
-    -------
-    dict of str -> pathlib.Path
-    """
-    out = Path(outdir)
-    cols = list(rows[0]) if rows else []
-    csv = [",".join(cols)] + [",".join(_csv_cell(r[c]) for c in cols) for r in rows]
-    files = {"csv": atomic_write_text(out / "compare.csv", "\n".join(csv) + "\n")}
-    wcols = [k for k in (rows[0] if rows else {}) if k.startswith("ln_bayes_width_x")]
-    stable = rows[0].get("posterior_stable_degree") if rows else None
-    md = [f"Foreground degree chosen by 21 cm posterior stability (independent of the prior "
-          f"width): {stable if stable is not None else 'undetermined (scan more degrees)'}.",
-          ""]
-    flagged = [r["model"] for r in rows if r.get("prior_sensitive")]
-    if flagged:
-        md += ["WARNING: ln B depends on the foreground prior width (verdict flips or moves > "
-               "1 nat between widths) for: " + "; ".join(flagged) + ".", ""]
-    if rows and rows[0].get("few_seeds"):
-        md += ["WARNING: fewer than 3 seeds per model: the ln B errors rest on dynesty's own "
-               "logzerr more than on a measured scatter.", ""]
-    md += ["| model | seeds | ln Z (mean) | scatter | dynesty err | ln B vs ref | verdict | "
-           + "".join(f"ln B at W x {c.removeprefix('ln_bayes_width_x')} | " for c in wcols)
-           + "prior-sensitive | 21 cm shift vs higher degrees [sd] | k | dBIC | dAIC |",
-           "|---|---|---|---|---|---|---|" + "---|" * len(wcols) + "---|---|---|---|---|"]
-    for r in rows:
-        shift = r.get("posterior_shift_vs_higher_degrees")
-        md.append(f"| {r['model']} | {r['n_seeds']} | {r['logz_mean']:.2f} | "
-                  f"{r['logz_scatter']:.2f} | {r['logzerr_mean']:.2f} | "
-                  f"{r['ln_bayes_vs_reference']:+.2f} +- {r['ln_bayes_err']:.2f} | "
-                  f"{r['verdict']} | "
-                  + "".join(f"{r[c]:+.2f} | " for c in wcols)
-                  + f"{'YES' if r.get('prior_sensitive') else 'no'} | "
-                  f"{'' if shift is None else f'{shift:.2f}'} | "
-                  f"{r['k']} | {r['dBIC_vs_reference']:+.1f} | "
-                  f"{r['dAIC_vs_reference']:+.1f} |")
-    md += ["", "ln B > 0 favours the row's model over the reference; BIC/AIC: lower is better "
-           "(dBIC < 0 favours the row). Scatter: standard deviation of ln Z over seeds. The "
-           "ln B error is the quadrature sum of each model's seed-mean error, the larger of "
-           "scatter / sqrt(n) and sqrt(mean(logzerr^2) / n). W x f: ln B with the foreground "
-           "prior width multiplied by f (first seed)."]
-    files["md"] = atomic_write_text(out / "compare.md", "\n".join(md) + "\n")
-    body = {"rows": list(rows), "runs": [asdict(r) for r in runs], "meta": meta or {}}
-    files["json"] = atomic_write_text(out / "compare.json",
-                                      json.dumps(body, indent=1, default=str) + "\n")
-    return files
-
-
-def _csv_cell(v: Any) -> str:
-    s = str(v)
-    return f'"{s}"' if "," in s else s
-
-
 # --------------------------------------------------------------------------- from a config
 
 
-def spec_config(cfg: Any, spec: ModelSpec) -> Any:
+def spec_config(cfg: AnalysisConfig, spec: ModelSpec) -> AnalysisConfig:
     """The configuration of one model of the grid (signal model, degree and their priors)."""
     import dataclasses
 
@@ -377,7 +314,7 @@ def spec_config(cfg: Any, spec: ModelSpec) -> Any:
                                priors={**sig_priors, **fg_priors})
 
 
-def widen_foreground_prior(cfg: Any, factor: float) -> Any:
+def widen_foreground_prior(cfg: AnalysisConfig, factor: float) -> AnalysisConfig:
     """``cfg`` with the ``[priors.foreground]`` width (and explicit normal a_i sds) x factor."""
     import dataclasses
 
@@ -401,56 +338,25 @@ def _is_coeff(name: str) -> bool:
     return len(name) > 1 and name[0] == "a" and name[1:].isdigit()
 
 
-def max_full_loglike(cfg: Any, data: Any, problem: Any, best: np.ndarray,
-                     return_theta: bool = False) -> Any:
-    """Maximum of the full likelihood (foreground coefficients free) near the best sample.
+def comparison_specs(cfg: AnalysisConfig) -> list[ModelSpec]:
+    """Every model of the comparison (the scans and the foreground families), reference first.
 
-    With the foreground marginalised, the coefficients start at their conditional best fit
-    given the best 21 cm parameters; all parameters are then polished by Nelder-Mead.
-    With ``return_theta`` the maximising full parameter vector is returned too.
+    Each model's configuration is built once here, so that an invalid one stops the
+    comparison before anything runs.
     """
-    import dataclasses
+    from eorinfer.pipeline.compare_data import foreground_specs
 
-    from scipy.optimize import minimize
-
-    from eorinfer.inference.build import build_problem
-
-    full_cfg = dataclasses.replace(cfg, likelihood=dataclasses.replace(
-        cfg.likelihood, marginalise_foreground=False))
-    full = build_problem(full_cfg, data)
-    phi_full = problem.priors.full(best)  # fixed values included (e.g. a fixed sigma0_k)
-    if problem.marginalised:
-        coeffs, _ = problem.likelihood.conditional_foreground(phi_full)
-        ns = problem.sky_model.n_signal  # fitted noise parameters follow the coefficients
-        x0_all = np.concatenate([phi_full[:ns], coeffs, phi_full[ns:]])
-    else:
-        x0_all = problem.priors.full(best)
-    like = full.likelihood
-    names = list(like.param_names)
-    free = [i for i, n in enumerate(names) if not full.priors.priors[n].is_fixed]
-
-    def neg(x: np.ndarray) -> float:
-        th = x0_all.copy()
-        th[free] = x
-        v = like.log_likelihood(th)
-        return -float(v) if np.isfinite(v) else 1e300
-
-    x0 = x0_all[free]
-    step = np.where(np.abs(x0) > 0, 1e-3 * np.abs(x0), 1e-3)
-    simplex = np.vstack([x0] + [x0 + np.eye(x0.size)[j] * step[j] for j in range(x0.size)])
-    res = minimize(neg, x0, method="Nelder-Mead",
-                   options={"initial_simplex": simplex, "maxiter": 4000 * max(1, x0.size),
-                            "xatol": 1e-10, "fatol": 1e-6})
-    if not return_theta:
-        return float(max(-res.fun, -neg(x0)))
-    th = x0_all.copy()
-    if -res.fun >= -neg(x0):
-        th[free] = res.x
-    return float(max(-res.fun, -neg(x0))), th
+    specs = grid_specs(cfg.signal.model, cfg.foreground.degree, cfg.compare.signal_models,
+                       cfg.compare.degrees)
+    specs += foreground_specs(cfg)
+    for s in specs:
+        spec_config(cfg, s)
+    return specs
 
 
-def compare_from_config(cfg: Any, outdir: str | os.PathLike[str] | None = None, *,
-                        data: Any = None, progress: bool = True) -> dict[str, Any]:
+def compare_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None = None,
+                        *, data: ObservedSpectrum | None = None,
+                        progress: bool = True) -> dict[str, Any]:
     """Run the comparison grid of ``cfg.compare`` with dynesty and write the tables.
 
     Parameters
@@ -474,26 +380,14 @@ def compare_from_config(cfg: Any, outdir: str | os.PathLike[str] | None = None, 
     import time
 
     from eorinfer.inference.build import build_problem
-    from eorinfer.inference.data import mock_data, read_spectrum_data
+    from eorinfer.pipeline.compare_data import comparison_data
     from eorinfer.samplers.dynesty import DynestySampler
 
     out = Path(outdir) if outdir is not None else Path("chains") / cfg.name / "compare"
-    if data is None and cfg.data.file:
-        from eorinfer.inference.measured import load_measured
-
-        data = load_measured(cfg, log=lambda m: print(m, file=sys.stderr))
-    if data is None:
-        run_data = out.parent / "data.nc"
-        data = read_spectrum_data(run_data, cfg) if run_data.is_file() else mock_data(cfg)
-    specs = grid_specs(cfg.signal.model, cfg.foreground.degree, cfg.compare.signal_models,
-                       cfg.compare.degrees)
-    from eorinfer.pipeline.compare_data import foreground_specs
-
-    specs += foreground_specs(cfg)
+    data = comparison_data(cfg, out) if data is None else data
+    specs = comparison_specs(cfg)
     nlive = cfg.compare.nlive or cfg.sampler.dynesty.nlive
     dlogz = cfg.compare.dlogz or cfg.sampler.dynesty.dlogz
-    for s in specs:  # validate every model's configuration before running anything
-        spec_config(cfg, s)
     problems: dict[tuple[str, float], Any] = {}
 
     def fit_one(spec: ModelSpec, seed: int, factor: float = 1.0) -> EvidenceRun:
@@ -517,12 +411,9 @@ def compare_from_config(cfg: Any, outdir: str | os.PathLike[str] | None = None, 
             best = np.asarray(res.samples)[int(np.argmax(res.log_likelihood))]
             moments = (dict(zip(res.param_names, res.mean().tolist(), strict=True)),
                        dict(zip(res.param_names, res.std().tolist(), strict=True)))
-        max_logl, rms = float("nan"), float("nan")
-        if factor == 1.0:  # the information criteria and the rms at the configured prior only
-            max_logl, theta = max_full_loglike(scfg, data, problem, best, return_theta=True)
-            n_sky = len(problem.sky_model.param_names)
-            rms = 1e3 * float(np.sqrt(np.mean((data.t_k - problem.sky_model(theta[:n_sky]))
-                                              ** 2)))
+        # the information criteria and the rms at the configured prior only
+        max_logl, rms = _best_fit(scfg, data, problem, best) if factor == 1.0 else (
+            float("nan"), float("nan"))
         return EvidenceRun(spec.label, seed, logz, logzerr, max_logl, int(k),
                            int(np.size(data.freq_mhz)), time.perf_counter() - t0, rms_mk=rms,
                            width_factor=float(factor),
@@ -539,16 +430,16 @@ def compare_from_config(cfg: Any, outdir: str | os.PathLike[str] | None = None, 
             runs += run_grid(specs, cfg.compare.seeds[:1],
                              lambda spec, seed, f=float(f): fit_one(spec, seed, f), log)
     rows = compare_table(runs, specs, specs[0].label)
-    from eorinfer.pipeline.run import run_config_hash
-    from eorinfer.utils.provenance import provenance
+    return write_outputs(cfg, data, out, rows, runs, {"nlive": nlive, "dlogz": dlogz},
+                          progress)
 
-    meta = {"config_hash": run_config_hash(cfg), "nlive": nlive, "dlogz": dlogz,
-            "data": str(data.meta.get("source", "")), **provenance()}
-    files = write_compare(rows, runs, out, meta)
-    result = {"outdir": str(out), "rows": rows, "files": {k: str(v) for k, v in files.items()}}
-    if cfg.compare.bands_mhz:
-        from eorinfer.pipeline.compare_data import band_scan
 
-        result["bands"] = band_scan(cfg, data, out, progress=progress)
-        result["files"]["bands"] = str(out / "compare_bands.json")
-    return result
+def _best_fit(cfg: AnalysisConfig, data: ObservedSpectrum, problem: Problem,
+              best: np.ndarray) -> tuple[float, float]:
+    """Maximum of the full likelihood near ``best`` and the rms (mK) of its residual."""
+    from eorinfer.inference.fitter import max_full_loglike
+
+    max_logl, theta = max_full_loglike(cfg, data, problem, best, return_theta=True)
+    n_sky = len(problem.sky_model.param_names)
+    rms = 1e3 * float(np.sqrt(np.mean((data.t_k - problem.sky_model(theta[:n_sky])) ** 2)))
+    return max_logl, rms

@@ -18,15 +18,38 @@ import dataclasses
 import json
 import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from eorinfer.pipeline.compare import ModelSpec, jeffreys
 from eorinfer.utils.io import atomic_write_text
 
+if TYPE_CHECKING:
+    from eorinfer.config import AnalysisConfig
+    from eorinfer.inference.data import ObservedSpectrum
 
-def foreground_specs(cfg: Any) -> list[ModelSpec]:
+
+def comparison_data(cfg: AnalysisConfig, out: Path) -> ObservedSpectrum:
+    """The spectrum a comparison runs on when none is given.
+
+    The measured spectrum of ``[data]`` when ``data.file`` is set, else ``data.nc`` of the run
+    folder above ``out`` if it exists, else :func:`eorinfer.inference.data.mock_data` of
+    ``cfg``.
+    """
+    import sys
+
+    from eorinfer.inference.data import mock_data, read_spectrum_data
+
+    if cfg.data.file:
+        from eorinfer.inference.measured import load_measured
+
+        return load_measured(cfg, log=lambda m: print(m, file=sys.stderr))
+    run_data = out.parent / "data.nc"
+    return read_spectrum_data(run_data, cfg) if run_data.is_file() else mock_data(cfg)
+
+
+def foreground_specs(cfg: AnalysisConfig) -> list[ModelSpec]:
     """Rows of the foreground-family scan (empty without ``compare.foreground_models``)."""
     from eorinfer.foreground.edges import PHYSICAL_DEGREE
 
@@ -41,7 +64,7 @@ def foreground_specs(cfg: Any) -> list[ModelSpec]:
     return out
 
 
-def band_scan(cfg: Any, data: Any, outdir: str | os.PathLike[str], *,
+def band_scan(cfg: AnalysisConfig, data: ObservedSpectrum, outdir: str | os.PathLike[str], *,
               progress: bool = True) -> list[dict[str, Any]]:
     """ln B(configured signal vs none) in each band of ``compare.bands_mhz``.
 

@@ -38,6 +38,7 @@ from eorinfer.config import (
     write_config_complete,
 )
 from eorinfer.errors import ConfigError, InputError
+from eorinfer.inference.fitter import detectability
 from eorinfer.pipeline.stages import Ledger, Stage, StageContext, StageOutput, run_stages
 from eorinfer.utils.outdir import LOCK_NAME
 from eorinfer.utils.provenance import config_hash
@@ -208,38 +209,6 @@ def _stage_simulate(ctx: StageContext) -> StageOutput:
         bool(getattr(arr, "is_approximation", False)),
         "residual_rms_k": {lab: {str(d): v for d, v in r.items()} for lab, r in rms.items()},
         "t_ant_first_k": float(arr.t_ant_k[0])})
-
-
-def detectability(freq_mhz: np.ndarray, t_fg_k: np.ndarray, signal_k: np.ndarray,
-                  sigma_k: np.ndarray, fg_cfg: Any) -> dict[str, float]:
-    """How much of the injected signal the foreground model cannot absorb.
-
-    The signal is projected (noise-weighted least squares) onto the tangent space of the
-    foreground model at the sky spectrum (the linearised log-polynomial, or the linear
-    family itself); what is left is what any fit can detect. SNR = sqrt(sum (r / sigma)^2).
-
-    Parameters
-    ----------
-    freq_mhz, t_fg_k, signal_k, sigma_k : ndarray, shape (n_freq,)
-        Frequencies (MHz), noiseless sky (K), injected signal (K), noise sd (K).
-    fg_cfg : ForegroundConfig
-
-    Returns
-    -------
-    dict
-        ``snr_raw``, ``snr_after_foreground``, ``rms_after_foreground_mk``.
-    """
-    from eorinfer.inference.model import ForegroundBasis
-
-    fg = ForegroundBasis(freq_mhz, fg_cfg.model, fg_cfg.degree, fg_cfg.ref_freq_mhz,
-                         fg_cfg.beta)
-    jac = fg.matrix * (t_fg_k[:, None] if fg_cfg.model == "logpoly" else 1.0)
-    w = 1.0 / np.asarray(sigma_k, float)
-    coef, *_ = np.linalg.lstsq(jac * w[:, None], signal_k * w, rcond=None)
-    left = signal_k - jac @ coef
-    return {"snr_raw": float(np.sqrt(np.sum((signal_k * w) ** 2))),
-            "snr_after_foreground": float(np.sqrt(np.sum((left * w) ** 2))),
-            "rms_after_foreground_mk": float(np.std(left) * 1e3)}
 
 
 def _stage_inject(ctx: StageContext) -> StageOutput:

@@ -11,8 +11,8 @@ from eorinfer.pipeline.compare import (
     grid_specs,
     information_criteria,
     jeffreys,
-    write_compare,
 )
+from eorinfer.pipeline.compare_io import write_compare
 
 
 def test_grid_is_two_scans_without_duplicates():

@@ -86,7 +86,8 @@ def test_different_config_in_the_folder_is_refused(tiny_run, capsys):
 
 
 def test_report_collects_studies_added_later(tiny_run, rng):
-    from eorinfer.pipeline.compare import EvidenceRun, compare_table, grid_specs, write_compare
+    from eorinfer.pipeline.compare import EvidenceRun, compare_table, grid_specs
+    from eorinfer.pipeline.compare_io import write_compare
     from eorinfer.pipeline.sbc import run_sbc, write_sbc
 
     out, args = tiny_run

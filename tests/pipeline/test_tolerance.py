@@ -13,17 +13,12 @@ from eorinfer.config import load_config
 from eorinfer.design.products import write_design
 from eorinfer.errors import ConfigError
 from eorinfer.geometry import hemisphere
+from eorinfer.beam.antenna_errors import InstrumentErrors, draw_errors, pattern_basis, zero_errors
+from eorinfer.beam.perturbed import PerturbedStationBeam
+from eorinfer.inference.fitter import SpectrumFitter
 from eorinfer.pipeline import tolerance as tol
-from eorinfer.pipeline.tolerance import (
-    InstrumentErrors,
-    PerturbedStationBeam,
-    SpectrumFitter,
-    draw_errors,
-    gaussian_taper_design,
-    pattern_basis,
-    run_tolerance,
-    zero_errors,
-)
+from eorinfer.pipeline.tolerance import run_tolerance
+from eorinfer.pipeline.tolerance_inputs import gaussian_taper_design
 
 FREQ = np.arange(50.0, 110.5, 1.0)
 

@@ -1,0 +1,103 @@
+"""Writing a model comparison: ``compare.csv``, ``compare.md`` and ``compare.json``."""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Sequence
+from dataclasses import asdict
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from eorinfer.utils.io import atomic_write_text
+
+if TYPE_CHECKING:
+    from eorinfer.config import AnalysisConfig
+    from eorinfer.inference.data import ObservedSpectrum
+    from eorinfer.pipeline.compare import EvidenceRun
+
+
+def write_compare(rows: Sequence[dict[str, Any]], runs: Sequence[EvidenceRun],
+                  outdir: str | os.PathLike[str], meta: dict[str, Any] | None = None
+                  ) -> dict[str, Path]:
+    """Write ``compare.csv``, ``compare.md`` and ``compare.json`` atomically.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        From :func:`compare_table`.
+    runs : sequence of EvidenceRun
+        Every single run (stored in the JSON).
+    outdir : path
+    meta : dict, optional
+        Provenance (config hash, versions) for the JSON.
+
+    Returns
+    -------
+    dict of str -> pathlib.Path
+    """
+    out = Path(outdir)
+    cols = list(rows[0]) if rows else []
+    csv = [",".join(cols)] + [",".join(_csv_cell(r[c]) for c in cols) for r in rows]
+    files = {"csv": atomic_write_text(out / "compare.csv", "\n".join(csv) + "\n")}
+    wcols = [k for k in (rows[0] if rows else {}) if k.startswith("ln_bayes_width_x")]
+    stable = rows[0].get("posterior_stable_degree") if rows else None
+    md = [f"Foreground degree chosen by 21 cm posterior stability (independent of the prior "
+          f"width): {stable if stable is not None else 'undetermined (scan more degrees)'}.",
+          ""]
+    flagged = [r["model"] for r in rows if r.get("prior_sensitive")]
+    if flagged:
+        md += ["WARNING: ln B depends on the foreground prior width (verdict flips or moves > "
+               "1 nat between widths) for: " + "; ".join(flagged) + ".", ""]
+    if rows and rows[0].get("few_seeds"):
+        md += ["WARNING: fewer than 3 seeds per model: the ln B errors rest on dynesty's own "
+               "logzerr more than on a measured scatter.", ""]
+    md += ["| model | seeds | ln Z (mean) | scatter | dynesty err | ln B vs ref | verdict | "
+           + "".join(f"ln B at W x {c.removeprefix('ln_bayes_width_x')} | " for c in wcols)
+           + "prior-sensitive | 21 cm shift vs higher degrees [sd] | k | dBIC | dAIC |",
+           "|---|---|---|---|---|---|---|" + "---|" * len(wcols) + "---|---|---|---|---|"]
+    for r in rows:
+        shift = r.get("posterior_shift_vs_higher_degrees")
+        md.append(f"| {r['model']} | {r['n_seeds']} | {r['logz_mean']:.2f} | "
+                  f"{r['logz_scatter']:.2f} | {r['logzerr_mean']:.2f} | "
+                  f"{r['ln_bayes_vs_reference']:+.2f} +- {r['ln_bayes_err']:.2f} | "
+                  f"{r['verdict']} | "
+                  + "".join(f"{r[c]:+.2f} | " for c in wcols)
+                  + f"{'YES' if r.get('prior_sensitive') else 'no'} | "
+                  f"{'' if shift is None else f'{shift:.2f}'} | "
+                  f"{r['k']} | {r['dBIC_vs_reference']:+.1f} | "
+                  f"{r['dAIC_vs_reference']:+.1f} |")
+    md += ["", "ln B > 0 favours the row's model over the reference; BIC/AIC: lower is better "
+           "(dBIC < 0 favours the row). Scatter: standard deviation of ln Z over seeds. The "
+           "ln B error is the quadrature sum of each model's seed-mean error, the larger of "
+           "scatter / sqrt(n) and sqrt(mean(logzerr^2) / n). W x f: ln B with the foreground "
+           "prior width multiplied by f (first seed)."]
+    files["md"] = atomic_write_text(out / "compare.md", "\n".join(md) + "\n")
+    body = {"rows": list(rows), "runs": [asdict(r) for r in runs], "meta": meta or {}}
+    files["json"] = atomic_write_text(out / "compare.json",
+                                      json.dumps(body, indent=1, default=str) + "\n")
+    return files
+
+
+def _csv_cell(v: Any) -> str:
+    s = str(v)
+    return f'"{s}"' if "," in s else s
+
+
+def write_outputs(cfg: AnalysisConfig, data: ObservedSpectrum, out: Path,
+                   rows: list[dict[str, Any]], runs: list[EvidenceRun],
+                   settings: dict[str, Any], progress: bool) -> dict[str, Any]:
+    """Write the tables (and the band scan of ``compare.bands_mhz``); the result dict."""
+    from eorinfer.pipeline.run import run_config_hash
+    from eorinfer.utils.provenance import provenance
+
+    meta = {"config_hash": run_config_hash(cfg), **settings,
+            "data": str(data.meta.get("source", "")), **provenance()}
+    files = write_compare(rows, runs, out, meta)
+    result = {"outdir": str(out), "rows": rows, "files": {k: str(v) for k, v in files.items()}}
+    if cfg.compare.bands_mhz:
+        from eorinfer.pipeline.compare_data import band_scan
+
+        result["bands"] = band_scan(cfg, data, out, progress=progress)
+        result["files"]["bands"] = str(out / "compare_bands.json")
+    return result
