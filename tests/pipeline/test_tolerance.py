@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 from eorinfer.beam.analytic import GaussianBeam
+from eorinfer.beam.antenna_errors import InstrumentErrors, draw_errors, pattern_basis, zero_errors
+from eorinfer.beam.perturbed import PerturbedStationBeam
 from eorinfer.config import load_config
 from eorinfer.design.products import write_design
 from eorinfer.errors import ConfigError
 from eorinfer.geometry import hemisphere
-from eorinfer.beam.antenna_errors import InstrumentErrors, draw_errors, pattern_basis, zero_errors
-from eorinfer.beam.perturbed import PerturbedStationBeam
 from eorinfer.inference.fitter import SpectrumFitter
 from eorinfer.pipeline import tolerance as tol
 from eorinfer.pipeline.tolerance import run_tolerance
