@@ -45,11 +45,15 @@ import numpy as np
 
 from eorinfer.errors import ConfigError
 from eorinfer.pipeline.compare_io import write_outputs
+from eorinfer.utils.deprecation import moved_names
 
 if TYPE_CHECKING:
     from eorinfer.config import AnalysisConfig
     from eorinfer.inference.build import Problem
     from eorinfer.inference.data import ObservedSpectrum
+
+__getattr__ = moved_names(__name__, {"max_full_loglike": "eorinfer.inference.fitter",
+                                     "write_compare": "eorinfer.pipeline.compare_io"})
 
 
 @dataclass(frozen=True)

@@ -50,9 +50,15 @@ from eorinfer.errors import ConfigError
 from eorinfer.inference.fitter import FitOutcome, SpectrumFitter
 from eorinfer.pipeline.tolerance_inputs import check_channels, drift_simulator, study_design
 from eorinfer.pipeline.tolerance_table import ToleranceResult, bias_row, quantity_names, summarise
+from eorinfer.utils.deprecation import moved_names
 from eorinfer.utils.io import atomic_write_text
 
 _row = bias_row  # the name the tests and older callers use
+__getattr__ = moved_names(__name__, {
+    "InstrumentErrors": "eorinfer.beam.antenna_errors", "N_BASIS": "eorinfer.beam.antenna_errors",
+    "pattern_basis": "eorinfer.beam.antenna_errors", "pair_coupling": "eorinfer.beam.perturbed",
+    "gaussian_taper_design": "eorinfer.pipeline.tolerance_inputs",
+    "write_tolerance": "eorinfer.pipeline.tolerance_io"})
 
 
 def _eta_max(cfg: AnalysisConfig, design: DesignProduct) -> FloatArray:
