@@ -8,8 +8,6 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 if TYPE_CHECKING:  # eorinfer.config loads every section (~0.1 s): commands import it on use
     from eorinfer.config import AnalysisConfig
 
@@ -41,12 +39,6 @@ def config_from_args(args: argparse.Namespace) -> AnalysisConfig:
     return load_config(args.config, list(args.overrides))
 
 
-def default_outdir(cfg: AnalysisConfig, sub: str = "") -> Path:
-    """``chains/<name>[/<sub>]`` relative to the working directory."""
-    base = Path("chains") / cfg.name
-    return base / sub if sub else base
-
-
 def claim(outdir: str | Path, command: str) -> Path:
     """Check, create and lock an output folder before the command computes anything.
 
@@ -69,20 +61,11 @@ def add_verbose_argument(parser: argparse.ArgumentParser) -> None:
                         help="print per-channel detail (one line per designed channel)")
 
 
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, Path):
-        return str(obj)
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
-
-
 def print_json(payload: dict[str, Any]) -> None:
-    """Print one JSON object (NaN becomes null) on stdout."""
-    text = json.dumps(payload, default=_jsonable)
-    text = text.replace("NaN", "null")
+    """Print one JSON object on stdout (strict JSON: NaN and infinities become null)."""
+    from eorinfer.utils.jsonable import jsonable
+
+    text = json.dumps(jsonable(payload), allow_nan=False)
     sys.stdout.write(text + "\n")
     sys.stdout.flush()
 

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from eorinfer.cli.common import add_config_arguments, claim, default_outdir, log, print_json
+from eorinfer.cli.common import add_config_arguments, claim, log, print_json
+from eorinfer.utils.outdir import default_outdir
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -33,7 +34,7 @@ def run(args: argparse.Namespace) -> int:
         import dataclasses
 
         cfg = dataclasses.replace(cfg, data=dataclasses.replace(cfg.data, file=args.data))
-    outdir = args.out or default_outdir(cfg, "compare")
+    outdir = args.out or default_outdir(cfg.name, "compare")
     claim(outdir, "compare")
     out = compare_from_config(cfg, outdir, progress=not args.quiet)
     if args.json:

@@ -20,10 +20,10 @@ from eorinfer.cli.common import (
     add_verbose_argument,
     claim,
     config_from_args,
-    default_outdir,
     log,
     print_json,
 )
+from eorinfer.utils.outdir import default_outdir
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -74,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
     from eorinfer.utils.provenance import config_hash
 
     cfg = config_from_args(args)
-    outdir = Path(args.out) if args.out else default_outdir(cfg, "design")
+    outdir = Path(args.out) if args.out else default_outdir(cfg.name, "design")
     check_memory(cfg, design=True, simulate=not args.no_check)
     claim(outdir, "design")
     if args.force:

@@ -18,10 +18,10 @@ from eorinfer.cli.common import (
     add_config_arguments,
     claim,
     config_from_args,
-    default_outdir,
     log,
     print_json,
 )
+from eorinfer.utils.outdir import default_outdir
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
 
     cfg = config_from_args(args)
     sampler = args.sampler or cfg.sampler.name
-    outdir = args.out or default_outdir(cfg, "fit")
+    outdir = args.out or default_outdir(cfg.name, "fit")
     if args.data is None:
         check_memory(cfg, design=cfg.beam.kind == "station" and not cfg.beam.design)
     check_sampling(dataclasses.replace(cfg, sampler=dataclasses.replace(cfg.sampler,

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from eorinfer.cli.common import add_config_arguments, claim, default_outdir, log, print_json
+from eorinfer.cli.common import add_config_arguments, claim, log, print_json
+from eorinfer.utils.outdir import default_outdir
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -27,8 +28,8 @@ def run(args: argparse.Namespace) -> int:
 
     overrides = list(args.overrides) + ([f"sbc.n={args.n}"] if args.n is not None else [])
     cfg = load_run_config(args.config, overrides)
-    claim(args.out or default_outdir(cfg, "sbc"), "sbc")
-    out = sbc_from_config(cfg, args.out or default_outdir(cfg, "sbc"), progress=not args.quiet)
+    claim(args.out or default_outdir(cfg.name, "sbc"), "sbc")
+    out = sbc_from_config(cfg, args.out or default_outdir(cfg.name, "sbc"), progress=not args.quiet)
     if args.json:
         print_json(out)
     else:

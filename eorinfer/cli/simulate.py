@@ -15,10 +15,10 @@ from eorinfer.cli.common import (
     add_config_arguments,
     claim,
     config_from_args,
-    default_outdir,
     log,
     print_json,
 )
+from eorinfer.utils.outdir import default_outdir
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -46,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
     from eorinfer.simulate import simulate, write_spectrum
 
     cfg = config_from_args(args)
-    outdir = Path(args.out) if args.out else default_outdir(cfg, "simulate")
+    outdir = Path(args.out) if args.out else default_outdir(cfg.name, "simulate")
     check_memory(cfg, design=False, simulate=True)
     claim(outdir, "simulate")  # before computing: writable, not another command's, locked
     if not args.force:

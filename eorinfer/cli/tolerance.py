@@ -18,10 +18,10 @@ from eorinfer.cli.common import (
     add_config_arguments,
     claim,
     config_from_args,
-    default_outdir,
     log,
     print_json,
 )
+from eorinfer.utils.outdir import default_outdir
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -42,10 +42,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the command; returns 0 on success."""
     from eorinfer.config import check_same_config, write_config_complete
-    from eorinfer.pipeline.tolerance import jsonable, run_tolerance, write_tolerance
+    from eorinfer.pipeline.tolerance import run_tolerance, write_tolerance
+    from eorinfer.utils.jsonable import jsonable
 
     cfg = config_from_args(args)
-    outdir = Path(args.out) if args.out else default_outdir(cfg, "tolerance")
+    outdir = Path(args.out) if args.out else default_outdir(cfg.name, "tolerance")
     claim(outdir, "tolerance")
     checkpoint = outdir / "tolerance_checkpoint.json"
     if args.force:

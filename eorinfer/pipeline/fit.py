@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from eorinfer.config import check_same_config, write_config_complete
+from eorinfer.config import AnalysisConfig, check_same_config, write_config_complete
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.inference.build import Problem, build_problem
 from eorinfer.inference.checks import check_sampling
@@ -39,6 +39,7 @@ from eorinfer.inference.data import (
     write_observed_spectrum,
 )
 from eorinfer.results.result import Result
+from eorinfer.utils.outdir import default_outdir, prepare_outdir
 from eorinfer.utils.provenance import config_hash
 
 SAMPLERS = ("emcee", "dynesty")
@@ -74,16 +75,17 @@ def _sampler_names(sampler: str) -> tuple[str, ...]:
     return (sampler,)
 
 
-def prepare_outdir(cfg: Any, outdir: Path, names: tuple[str, ...], *, resume: bool,
-                   force: bool) -> None:
+def prepare_fit_folder(cfg: AnalysisConfig, outdir: Path, names: tuple[str, ...], *,
+                       resume: bool, force: bool) -> None:
     """Apply the overwrite / resume rules (see the module docstring)."""
-    if force:
-        for name in names:
-            for f in (f"{name}.nc", CHECKPOINTS[name]):
-                (outdir / f).unlink(missing_ok=True)
-        for f in ("config_complete.toml", "observed.nc"):
-            (outdir / f).unlink(missing_ok=True)
-        return
+    stale = [f for name in names for f in (f"{name}.nc", CHECKPOINTS[name])]
+    prepare_outdir(outdir, force=force, start_over=[*stale, "config_complete.toml", "observed.nc"],
+                   check=lambda folder: _check_fit_folder(cfg, folder, names, resume))
+
+
+def _check_fit_folder(cfg: AnalysisConfig, outdir: Path, names: tuple[str, ...],
+                      resume: bool) -> None:
+    """Raise if ``outdir`` holds another configuration, or a finished run without resume."""
     check_same_config(cfg, outdir)
     finished = [n for n in names if (outdir / f"{n}.nc").is_file()]
     if finished and not resume:
@@ -127,7 +129,7 @@ def fit(cfg: Any, sampler: str = "both", outdir: str | os.PathLike[str] | None =
     from eorinfer.samplers.pool import MPIPool, make_pool
 
     names = _sampler_names(sampler)
-    out = Path(outdir) if outdir is not None else Path("chains") / cfg.name / "fit"
+    out = Path(outdir) if outdir is not None else default_outdir(cfg.name, "fit")
     if data is None and data_path is None and not cfg.data.file:
         check_sampling(cfg, warn=False)  # before the design below: fail in seconds
         planned = _station_design_path(cfg, out / "design")
@@ -223,7 +225,7 @@ def _fit(cfg: Any, names: tuple[str, ...], out: Path, resume: bool, force: bool,
     from eorinfer.results.io import read_result, write_result
 
     out.mkdir(parents=True, exist_ok=True)
-    prepare_outdir(cfg, out, names, resume=resume, force=force)
+    prepare_fit_folder(cfg, out, names, resume=resume, force=force)
     obs = _load_data(cfg, out, resume, data, data_path)
     check_sampling(cfg, n_channels=int(np.size(obs.freq_mhz)), warn=False)
     problem = build_problem(cfg, obs)

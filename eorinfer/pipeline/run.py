@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import shutil
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -39,7 +38,7 @@ from eorinfer.config import (
 )
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.pipeline.stages import Ledger, Stage, StageContext, StageOutput, run_stages
-from eorinfer.utils.outdir import LOCK_NAME
+from eorinfer.utils.outdir import LOCK_NAME, default_outdir, prepare_outdir
 from eorinfer.utils.provenance import config_hash
 
 ALL_STAGES = ("design", "prune", "simulate", "inject", "fit", "report")
@@ -290,8 +289,8 @@ MEASURED_STAGES = ("inject", "fit", "report")
 
 
 def _stage_fit(ctx: StageContext) -> StageOutput:
-    from eorinfer.pipeline.fit import fit
     from eorinfer.inference.data import read_spectrum_data
+    from eorinfer.pipeline.fit import fit
 
     fcfg = fit_config(ctx.cfg, ctx.outdir)
     outdir = ctx.path("fit")
@@ -350,23 +349,22 @@ STAGES: dict[str, Stage] = {
 # --------------------------------------------------------------------------- driver
 
 
-def default_outdir(cfg: AnalysisConfig) -> Path:
-    """``chains/<name>`` relative to the working directory."""
-    return Path("chains") / cfg.name
-
-
-def prepare_outdir(cfg: AnalysisConfig, outdir: Path, force: bool) -> None:
+def prepare_run_folder(cfg: AnalysisConfig, outdir: Path, force: bool) -> None:
     """Refuse a folder holding a different run (unless ``force``), then stamp this one.
 
     With ``force`` the old ledger is dropped, so every stage runs again; old files are
     overwritten stage by stage (each atomically).
     """
-    if force:
-        for name in ("stages.json", "config_complete.toml"):
-            (outdir / name).unlink(missing_ok=True)
-        if (outdir / "fit").is_dir():
-            shutil.rmtree(outdir / "fit")
-    elif outdir.is_dir() and any(p.name != LOCK_NAME for p in outdir.iterdir()) \
+    prepare_outdir(outdir, force=force, start_over=("stages.json", "config_complete.toml", "fit"),
+                   check=lambda folder: _check_run_folder(cfg, folder))
+    write_config_complete(dataclasses.replace(cfg, source=None), outdir,
+                          extra={"command": "eorinfer run", "source": cfg.source or "built-in",
+                                 "run_hash": run_config_hash(cfg)})
+
+
+def _check_run_folder(cfg: AnalysisConfig, outdir: Path) -> None:
+    """Raise unless ``outdir`` is empty or holds a run of this configuration."""
+    if outdir.is_dir() and any(p.name != LOCK_NAME for p in outdir.iterdir()) \
             and not (outdir / "stages.json").is_file() \
             and not (outdir / "config_complete.toml").is_file():
         raise InputError(f"output folder {str(outdir)!r} is not empty and holds no eorinfer run "
@@ -385,9 +383,6 @@ def prepare_outdir(cfg: AnalysisConfig, outdir: Path, force: bool) -> None:
                               f"the configuration of this run (hash {new}): the folder holds "
                               "a run of another configuration; use another --out folder, or "
                               "--force to start over")
-    write_config_complete(dataclasses.replace(cfg, source=None), outdir,
-                          extra={"command": "eorinfer run", "source": cfg.source or "built-in",
-                                 "run_hash": run_config_hash(cfg)})
 
 
 def run_pipeline(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None = None, *,
@@ -435,10 +430,10 @@ def run_pipeline(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None = No
                 print(message, file=sys.stderr, flush=True)
     check_inputs(cfg)
     check_run(cfg, log=log)
-    out = Path(outdir) if outdir is not None else default_outdir(cfg)
+    out = Path(outdir) if outdir is not None else default_outdir(cfg.name)
     claim_outdir(out, "run", log=log)  # checked, made and locked before any work
     try:
-        prepare_outdir(cfg, out, force)
+        prepare_run_folder(cfg, out, force)
         h = run_config_hash(cfg)
         ctx = StageContext(cfg=cfg, outdir=out, progress=progress, verbose=verbose, log=log)
         stages = [STAGES[name] for name in cfg.run.stages]

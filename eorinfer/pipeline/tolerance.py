@@ -62,6 +62,7 @@ from eorinfer.design.products import DesignProduct
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.geometry import C_LIGHT_M_S
 from eorinfer.utils.io import atomic_write_text
+from eorinfer.utils.jsonable import jsonable
 
 KINDS = ("gain", "phase", "cable", "pattern", "bandpass")
 LEVEL_FIELDS = {"gain": "gain_rms", "phase": "phase_rms_rad", "cable": "cable_rms_m",
@@ -877,17 +878,6 @@ def _write_csv(path: Path, rows: list[Mapping[str, Any]]) -> Path:
     for r in rows:
         writer.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
     return atomic_write_text(path, buf.getvalue())
-
-
-def jsonable(obj: Any) -> Any:
-    """A copy with non-finite floats replaced by None (strict JSON)."""
-    if isinstance(obj, dict):
-        return {k: jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, float | np.floating):
-        return float(obj) if np.isfinite(obj) else None
-    return obj
 
 
 def write_tolerance(result: ToleranceResult, outdir: str | os.PathLike[str]) -> dict[str, Path]:

@@ -30,6 +30,7 @@ from eorinfer._version import __version__
 from eorinfer.errors import InputError
 from eorinfer.results.result import Result
 from eorinfer.utils.io import atomic_write_with
+from eorinfer.utils.jsonable import jsonable
 
 FORMAT_VERSION = 1
 
@@ -42,14 +43,6 @@ def _az() -> Any:
 
     tame_arviz(az)  # a nested-sampling run is one chain: no "Shape validation failed" noise
     return az
-
-
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    return str(obj)
 
 
 def result_attrs(result: Result) -> dict[str, Any]:
@@ -65,11 +58,11 @@ def result_attrs(result: Result) -> dict[str, Any]:
         "config_hash": result.config_hash,
         "n_chains": int(result.n_chains),
         "param_names": json.dumps(list(result.param_names)),
-        "meta": json.dumps(result.meta, default=_jsonable),
+        "meta": json.dumps(jsonable(result.meta, finite=False), default=str),
         "logz": float(result.logz),
         "logzerr": float(result.logzerr),
         "converged": "true" if conv.get("converged") else "false",
-        "convergence": json.dumps(conv, default=_jsonable),
+        "convergence": json.dumps(jsonable(conv, finite=False), default=str),
     }
 
 

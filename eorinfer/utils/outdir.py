@@ -23,10 +23,11 @@ import datetime as _dt
 import json
 import os
 import re
+import shutil
 import socket
 import sys
 import tomllib
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -289,6 +290,54 @@ def claim_outdir(outdir: str | os.PathLike[str], command: str, *,
     acquire_lock(p, command, log)
     _MADE[str(p.resolve())] = [q.resolve() for q in made]
     return p
+
+
+def default_outdir(run_name: str, sub: str = "") -> Path:
+    """Where a command writes without ``--out``: ``chains/<run_name>[/<sub>]``.
+
+    Parameters
+    ----------
+    run_name : str
+        The configuration's ``name``.
+    sub : str
+        The command's folder inside the run (``"fit"``, ``"design"``...; empty: the run).
+
+    Returns
+    -------
+    pathlib.Path
+        Relative to the working directory.
+    """
+    base = Path("chains") / run_name
+    return base / sub if sub else base
+
+
+def prepare_outdir(outdir: Path, *, force: bool, start_over: Iterable[str],
+                   check: Callable[[Path], None]) -> None:
+    """Make a claimed folder ready for a run: start over, or check that it holds this run.
+
+    Parameters
+    ----------
+    outdir : pathlib.Path
+        The folder (claimed by :func:`claim_outdir`).
+    force : bool
+        Start over: remove every entry of ``start_over`` (a file, or a folder with everything
+        in it), so that the run computes everything again.
+    start_over : iterable of str
+        Names inside ``outdir`` that hold the state of an earlier run.
+    check : callable
+        Without ``force``: ``check(outdir)`` raises (:class:`~eorinfer.errors.InputError` or
+        :class:`~eorinfer.errors.ConfigError`) when the folder holds a run this one must not
+        reuse or overwrite.
+    """
+    if not force:
+        check(outdir)
+        return
+    for name in start_over:
+        path = outdir / name
+        if path.is_dir():
+            shutil.rmtree(path)
+        else:
+            path.unlink(missing_ok=True)
 
 
 def _stderr(message: str) -> None:
