@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import tomllib
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -58,7 +59,6 @@ class AnalysisConfig:
     """A whole analysis: every section, with defaults for the ones a file leaves out."""
 
     name: str = setting("default", doc="run label (output folder name under chains/)")
-    seed: int = setting(0, doc="master seed")
     freqs: FreqsConfig = setting(default_factory=FreqsConfig)
     sky: SkyConfig = setting(default_factory=SkyConfig)
     site: SiteConfig = setting(default_factory=SiteConfig)
@@ -110,6 +110,12 @@ def config_from_dict(data: dict[str, Any], overrides: list[str] | tuple[str, ...
     if base_dir is not None:
         raw = _resolve_paths(raw, Path(base_dir))
     raw = apply_overrides(raw, list(overrides))
+    if "seed" in raw:  # deprecated in 0.1.0: it set no random number
+        raw.pop("seed")
+        warnings.warn("the top-level 'seed' is not used (it never seeded anything) and will be "
+                      "rejected in the next release: set the seed of each step instead "
+                      "(noise.seed, sampler.seed, prune.seed, design.seed, array.seed, "
+                      "sbc.seed, tolerance.seed, compare.seeds)", FutureWarning, stacklevel=2)
     return build_section(AnalysisConfig, raw)
 
 
@@ -193,7 +199,6 @@ def write_config_complete(cfg: AnalysisConfig, outdir: str | os.PathLike[str],
     """
     body = config_to_dict(cfg)
     meta = provenance()
-    meta["seed"] = cfg.seed
     meta["config_hash"] = config_hash(body)
     if extra:
         meta.update(extra)

@@ -24,7 +24,6 @@ from eorinfer.config import AnalysisConfig, config_from_dict, load_config
 
 DEFAULT: dict[str, Any] = {
     "name": "default",
-    "seed": 0,
     "freqs": {"start_mhz": 50.0, "stop_mhz": 110.0, "step_mhz": 1.0},
     "sky": {"nside": 32, "spectral_index": -2.7},
     "site": {"latitude_deg": 45.0},

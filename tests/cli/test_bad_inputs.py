@@ -37,10 +37,10 @@ def _run_folder(tmp: Path) -> None:
 
 
 def _other_fit_folder(tmp: Path) -> None:
-    """A fit folder made with another configuration (another seed)."""
+    """A fit folder made with another configuration (another noise seed)."""
     from eorinfer.config import load_config, write_config_complete
 
-    cfg = load_config(tmp / "station.toml", ["seed=99"])
+    cfg = load_config(tmp / "station.toml", ["noise.seed=99"])
     write_config_complete(cfg, tmp / "out", {"command": "fit"})
 
 

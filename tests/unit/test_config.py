@@ -69,11 +69,19 @@ def test_priors_validated():
 
 
 def test_config_complete_roundtrip(tmp_path):
-    cfg = load_config(None, ["seed=5", "signal.params={J0=3.0}"])
+    cfg = load_config(None, ["noise.seed=5", "signal.params={J0=3.0}"])
     path = write_config_complete(cfg, tmp_path)
     back, meta = read_config_complete(path)
     assert back == cfg
-    assert meta["seed"] == 5 and meta["eorinfer_version"]
+    assert back.noise.seed == 5 and meta["eorinfer_version"]
     check_same_config(cfg, tmp_path)
     with pytest.raises(ConfigError, match="same configuration"):
-        check_same_config(load_config(None, ["seed=6"]), tmp_path)
+        check_same_config(load_config(None, ["noise.seed=6"]), tmp_path)
+
+
+def test_top_level_seed_is_deprecated_and_ignored():
+    """The old master seed seeded nothing: it is accepted for one release, with a warning."""
+    with pytest.warns(FutureWarning, match="top-level 'seed' is not used"):
+        cfg = load_config(None, ["seed=5"])
+    assert cfg == load_config(None)
+    assert not hasattr(cfg, "seed")
