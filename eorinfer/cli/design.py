@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -24,6 +25,9 @@ from eorinfer.cli.common import (
     print_json,
 )
 from eorinfer.utils.outdir import default_outdir
+
+if TYPE_CHECKING:
+    from eorinfer.config import AnalysisConfig
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -42,7 +46,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
-def _summary(product: object, cfg: object) -> dict:
+def _summary(product: object, cfg: AnalysisConfig) -> dict:
     from eorinfer.design.exact_noise import sensitivity_summary
 
     f = product.freq_mhz

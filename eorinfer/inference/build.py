@@ -37,7 +37,7 @@ Occam factor cancels as long as the data, not the prior, pin the coefficients;
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -47,6 +47,9 @@ from eorinfer.inference.likelihood import GaussianLikelihood
 from eorinfer.inference.marginal import MarginalLikelihood
 from eorinfer.inference.model import ForegroundBasis, SkyModel
 from eorinfer.inference.priors import Normal, Prior, PriorSet, prior_from_spec
+
+if TYPE_CHECKING:
+    from eorinfer.config import AnalysisConfig
 
 
 @dataclass(frozen=True)
@@ -78,7 +81,7 @@ class Problem:
     resolved_priors: dict[str, dict[str, Any]]
 
 
-def make_signal(cfg: Any) -> Any:
+def make_signal(cfg: AnalysisConfig) -> Any:
     """The configured 21 cm model (None for ``signal.model = "none"``)."""
     if cfg.signal.model == "none":
         return None
@@ -88,7 +91,8 @@ def make_signal(cfg: Any) -> Any:
     return model
 
 
-def foreground_priors(cfg: Any, fg: ForegroundBasis, data: ObservedSpectrum) -> list[Prior]:
+def foreground_priors(cfg: AnalysisConfig, fg: ForegroundBasis,
+                      data: ObservedSpectrum) -> list[Prior]:
     """Priors of the foreground coefficients.
 
     Explicit ones, else ``[priors.foreground]``, else the data-independent
@@ -160,7 +164,7 @@ def smooth_foreground_priors(fg: ForegroundBasis, width: float = 1.0,
     return out
 
 
-def build_problem(cfg: Any, data: ObservedSpectrum) -> Problem:
+def build_problem(cfg: AnalysisConfig, data: ObservedSpectrum) -> Problem:
     """The likelihood and priors of a configuration on a spectrum.
 
     Parameters
@@ -244,7 +248,7 @@ def _root_weights(data: ObservedSpectrum) -> np.ndarray:
     return np.sqrt(weights_of(data))
 
 
-def noise_priors(cfg: Any) -> dict[str, Prior]:
+def noise_priors(cfg: AnalysisConfig) -> dict[str, Prior]:
     """Priors of the fitted noise parameters: ``[priors.<name>]``, else the defaults.
 
     See :data:`eorinfer.inference.noisefit.DEFAULT_NOISE_PRIORS`.
@@ -255,7 +259,8 @@ def noise_priors(cfg: Any) -> dict[str, Prior]:
             else DEFAULT_NOISE_PRIORS[n] for n in noise_param_names(cfg.noise.fit_index)}
 
 
-def _fitted_noise_problem(cfg: Any, data: ObservedSpectrum, fg: ForegroundBasis, sky: SkyModel,
+def _fitted_noise_problem(cfg: AnalysisConfig, data: ObservedSpectrum, fg: ForegroundBasis,
+                          sky: SkyModel,
                           fg_pri: list[Prior], sig_pri: dict[str, Any], marg: bool) -> Problem:
     """The likelihood and priors with the noise level as a parameter (noise.model = 'fit')."""
     from eorinfer.inference.measured import weights_of

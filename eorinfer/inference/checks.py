@@ -13,12 +13,15 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from eorinfer.errors import ConfigError
 
+if TYPE_CHECKING:
+    from eorinfer.config import AnalysisConfig
 
-def _signal_model(cfg: Any) -> tuple[Any, dict[str, float]]:
+
+def _signal_model(cfg: AnalysisConfig) -> tuple[Any, dict[str, float]]:
     if cfg.signal.model == "none":
         return None, {}
     from eorinfer.signal.registry import signal_from_config
@@ -27,7 +30,7 @@ def _signal_model(cfg: Any) -> tuple[Any, dict[str, float]]:
     return model, {n: float(v) for n, v in zip(model.param_names, theta, strict=True)}
 
 
-def free_parameters(cfg: Any) -> list[str]:
+def free_parameters(cfg: AnalysisConfig) -> list[str]:
     """Names of the parameters the samplers explore (not fixed, foreground only if sampled)."""
     model, _ = _signal_model(cfg)
     names = list(model.param_names) if model is not None else []
@@ -40,7 +43,7 @@ def free_parameters(cfg: Any) -> list[str]:
     return [n for n in names if not (n in cfg.priors and cfg.priors[n].dist == "fixed")]
 
 
-def check_sampling(cfg: Any, *, n_channels: int | None = None,
+def check_sampling(cfg: AnalysisConfig, *, n_channels: int | None = None,
                    log: Callable[[str], None] | None = None, warn: bool = True,
                    channels: bool = True) -> list[str]:
     """Sampler and prior checks that need the model's parameter list.

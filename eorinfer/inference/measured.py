@@ -28,7 +28,7 @@ import dataclasses
 import os
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -36,6 +36,9 @@ from eorinfer._typing import FloatArray
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.inference.data import ObservedSpectrum, read_spectrum_data, relative_noise
 from eorinfer.inference.textspec import read_text_spectrum
+
+if TYPE_CHECKING:
+    from eorinfer.config import AnalysisConfig
 
 NETCDF_SUFFIXES = (".nc", ".h5", ".nc4")
 _D4 = np.array([1.0, -4.0, 6.0, -4.0, 1.0])
@@ -66,7 +69,7 @@ def estimate_noise_level(t_k: FloatArray, weights: FloatArray | None = None) -> 
     return float(1.4826 * np.median(np.abs(d) / np.sqrt(var)))
 
 
-def noise_mode(cfg: Any, has_sigma_column: bool) -> str:
+def noise_mode(cfg: AnalysisConfig, has_sigma_column: bool) -> str:
     """The effective noise model: 'fit', 'given' or 'radiometer' (see the module docstring)."""
     mode = cfg.noise.model
     if mode == "auto":
@@ -77,7 +80,7 @@ def noise_mode(cfg: Any, has_sigma_column: bool) -> str:
     return mode
 
 
-def _mask(freq: FloatArray, weights: FloatArray, cfg: Any) -> np.ndarray:
+def _mask(freq: FloatArray, weights: FloatArray, cfg: AnalysisConfig) -> np.ndarray:
     keep = weights > 0
     band = cfg.data.band_mhz
     if band is not None:
@@ -87,7 +90,8 @@ def _mask(freq: FloatArray, weights: FloatArray, cfg: Any) -> np.ndarray:
     return keep
 
 
-def check_grid(cfg: Any, freq_mhz: FloatArray, log: Callable[[str], None] | None = None) -> None:
+def check_grid(cfg: AnalysisConfig, freq_mhz: FloatArray,
+               log: Callable[[str], None] | None = None) -> None:
     """Compare ``[freqs]`` with the data grid (``data.freqs``: 'ignore' logs, 'error' raises)."""
     grid = cfg.freqs.grid()
     freq = np.asarray(freq_mhz, float)
@@ -105,7 +109,7 @@ def check_grid(cfg: Any, freq_mhz: FloatArray, log: Callable[[str], None] | None
         log(f"note: {text}; the data grid is used")
 
 
-def load_measured(cfg: Any, path: str | os.PathLike[str] | None = None,
+def load_measured(cfg: AnalysisConfig, path: str | os.PathLike[str] | None = None,
                   log: Callable[[str], None] | None = None) -> ObservedSpectrum:
     """The measured spectrum of ``cfg.data`` (or ``path``), flagged channels removed.
 
@@ -176,7 +180,8 @@ def load_measured(cfg: Any, path: str | os.PathLike[str] | None = None,
     return ObservedSpectrum(freq_mhz=freq, t_k=t, sigma_k=sigma, truth=None, meta=meta)
 
 
-def _netcdf_spectrum(p: Path, cfg: Any, log: Callable[[str], None] | None) -> ObservedSpectrum:
+def _netcdf_spectrum(p: Path, cfg: AnalysisConfig,
+                     log: Callable[[str], None] | None) -> ObservedSpectrum:
     """A netCDF spectrum (as today: truth and sigma kept) with the [data] band and flags."""
     data = read_spectrum_data(p, cfg)
     freq = np.asarray(data.freq_mhz)

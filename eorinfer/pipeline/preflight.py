@@ -13,11 +13,14 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from eorinfer.errors import ConfigError, InputError
+
+if TYPE_CHECKING:
+    from eorinfer.config import AnalysisConfig
 
 _GIB = float(1 << 30)
 ASSUMED_FLOPS = 5e9  # rough sustained rate of one core on dense linear algebra, FLOP/s
@@ -48,7 +51,8 @@ def available_memory_bytes() -> float:
         return float("inf")
 
 
-def estimate_memory(cfg: Any, *, design: bool = True, simulate: bool = True) -> dict[str, Any]:
+def estimate_memory(cfg: AnalysisConfig, *, design: bool = True,
+                    simulate: bool = True) -> dict[str, Any]:
     """Peak memory of the design and simulation steps, bytes (an upper-side estimate).
 
     Design: every channel keeps its real response matrices (cos and sin parts, float64) of
@@ -96,7 +100,7 @@ def estimate_memory(cfg: Any, *, design: bool = True, simulate: bool = True) -> 
     return out
 
 
-def check_memory(cfg: Any, *, design: bool = True, simulate: bool = True,
+def check_memory(cfg: AnalysisConfig, *, design: bool = True, simulate: bool = True,
                  available: float | None = None) -> dict[str, Any]:
     """Refuse work whose estimated memory exceeds what is available.
 
@@ -142,7 +146,7 @@ def check_memory(cfg: Any, *, design: bool = True, simulate: bool = True,
     return est
 
 
-def check_run(cfg: Any, *, log: Callable[[str], None] | None = None) -> None:
+def check_run(cfg: AnalysisConfig, *, log: Callable[[str], None] | None = None) -> None:
     """Every pre-flight check of ``eorinfer run`` (memory of the stages it runs, sampling)."""
     from eorinfer.inference.checks import check_sampling
 

@@ -15,11 +15,14 @@ import json
 import os
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from eorinfer.report.html import Code, FigureRef, Section, Table, Text, write_report
+
+if TYPE_CHECKING:
+    from eorinfer.config import AnalysisConfig
 
 #: Figures every complete run report carries (key: caption).
 REQUIRED_FIGURES = {
@@ -86,7 +89,8 @@ class _Figures:
                              f"{self.missing[key]}")
 
 
-def _design_section(run_dir: Path, cfg: Any, sums: dict[str, Any], figs: _Figures) -> Section:
+def _design_section(run_dir: Path, cfg: AnalysisConfig, sums: dict[str, Any],
+                    figs: _Figures) -> Section:
     from eorinfer.design.products import read_design
 
     blocks: list[Any] = []
@@ -194,7 +198,7 @@ def _chromaticity_section(run_dir: Path, sums: dict[str, Any], figs: _Figures) -
         figs.make("chromaticity", draw)))
 
 
-def _inference_section(run_dir: Path, cfg: Any, sums: dict[str, Any], figs: _Figures
+def _inference_section(run_dir: Path, cfg: AnalysisConfig, sums: dict[str, Any], figs: _Figures
                        ) -> list[Section]:
     fit_dir = run_dir / "fit"
     if not fit_dir.is_dir():
@@ -260,7 +264,7 @@ def _inference_section(run_dir: Path, cfg: Any, sums: dict[str, Any], figs: _Fig
     return [Section("Inference", tuple(blocks))]
 
 
-def _measured_blocks(fit_dir: Path, cfg: Any, inj: dict[str, Any], figs: _Figures
+def _measured_blocks(fit_dir: Path, cfg: AnalysisConfig, inj: dict[str, Any], figs: _Figures
                      ) -> list[Any]:
     """Measured-data mode: the data, the residuals (rms, chi^2/dof), the predictive band."""
     blocks: list[Any] = [Text(
@@ -381,7 +385,8 @@ def _provenance_section(run_dir: Path, figs: _Figures) -> list[Section]:
             Section("Versions", (Code(versions),))]
 
 
-def build_run_report(run_dir: str | os.PathLike[str], cfg: Any, summaries: dict[str, Any],
+def build_run_report(run_dir: str | os.PathLike[str], cfg: AnalysisConfig,
+                     summaries: dict[str, Any],
                      log: Callable[[str], None] | None = None) -> list[Path]:
     """Draw the figures of a run folder and write ``report.html`` and ``report.md``.
 
@@ -480,7 +485,7 @@ def _verdict_sections(run_dir: Path) -> list[Section]:
     return [Section("Verdicts: convergence and sampler agreement", tuple(blocks))]
 
 
-def _summary_section(cfg: Any, sums: dict[str, Any]) -> Section:
+def _summary_section(cfg: AnalysisConfig, sums: dict[str, Any]) -> Section:
     rows: list[tuple[str, Any]] = [("configuration", cfg.source or "built-in default")]
     pr = sums.get("prune", {})
     if pr:

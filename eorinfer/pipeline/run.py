@@ -108,12 +108,9 @@ def _stage_design(ctx: StageContext) -> StageOutput:
     cfg = ctx.cfg
     if cfg.design.file:
         product = read_design(cfg.design.file)
-        try:
-            from eorinfer.design.run import check_design_matches
-        except ImportError:  # pragma: no cover - older design module
-            check_design_matches = None
-        if check_design_matches is not None:
-            check_design_matches(product, cfg)
+        from eorinfer.design.run import check_design_matches
+
+        check_design_matches(product, cfg)
         source = str(cfg.design.file)
     else:
         from eorinfer.design.run import run_design

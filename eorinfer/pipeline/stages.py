@@ -23,10 +23,13 @@ import time
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.utils.io import atomic_write_text
+
+if TYPE_CHECKING:
+    from eorinfer.config import AnalysisConfig
 
 LEDGER_NAME = "stages.json"
 LEDGER_FORMAT = 2
@@ -143,7 +146,7 @@ class StageContext:
         Per-item detail (one line per designed channel).
     """
 
-    cfg: Any
+    cfg: AnalysisConfig
     outdir: Path
     progress: bool = True
     verbose: bool = False

@@ -14,9 +14,12 @@ value).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from eorinfer.config import AnalysisConfig
 
 BAND = 0.05
 THRESHOLD = 0.25
@@ -66,7 +69,7 @@ def prior_edges(result: Any, priors: dict[str, Any], *, band: float = BAND,
     return out
 
 
-def edge_lines(results: dict[str, Any], cfg: Any) -> list[str]:
+def edge_lines(results: dict[str, Any], cfg: AnalysisConfig) -> list[str]:
     """One plain line per sampler and parameter piled up at a prior edge.
 
     Parameters

@@ -24,12 +24,8 @@ CONVENTIONS = ("ares", "consistent")
 
 
 def _physical(convention: str, **kwargs: Any) -> SignalModel:
-    try:
-        from eorinfer.signal.physical import PhysicalModel
-    except ImportError as exc:  # the physical model is developed separately
-        raise ConfigError("signal.model", "physical",
-                          "one of " + ", ".join(SIGNAL_MODELS[1:]) +
-                          f" (the physical model is not available: {exc})") from exc
+    from eorinfer.signal.physical import PhysicalModel
+
     return PhysicalModel(convention=convention, **kwargs)
 
 
