@@ -5,7 +5,8 @@
 ``sbc/`` and ``tolerance/``), draws the figures into ``figures/`` and writes
 ``report.html`` (figures embedded, readable offline) and ``report.md`` (figures linked).
 Figures are drawn by the plotting modules of :mod:`eorinfer.report`; a figure that cannot be
-drawn is listed in the report as missing with the reason, never silently dropped.
+drawn is listed in the report as missing with the reason, never silently dropped. The
+report's first section, the verdicts, comes from :mod:`eorinfer.pipeline.report_verdicts`.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from eorinfer.pipeline.report_verdicts import verdict_sections
 from eorinfer.report.html import Code, FigureRef, Section, Table, Text, write_report
 
 if TYPE_CHECKING:
@@ -409,7 +411,7 @@ def build_run_report(run_dir: str | os.PathLike[str], cfg: AnalysisConfig,
     run = Path(run_dir)
     log = log or (lambda message: None)
     figs = _Figures(run, log)
-    sections: list[Section] = [*_verdict_sections(run), _summary_section(cfg, summaries)]
+    sections: list[Section] = [*verdict_sections(run), _summary_section(cfg, summaries)]
     for build in (lambda: [_design_section(run, cfg, summaries, figs)],
                   lambda: [_chromaticity_section(run, summaries, figs)],
                   lambda: _inference_section(run, cfg, summaries, figs),
@@ -435,54 +437,6 @@ def atomic_json(path: Path, body: dict[str, Any]) -> Path:
     from eorinfer.utils.io import atomic_write_text
 
     return atomic_write_text(path, json.dumps(body, indent=1, default=str) + "\n")
-
-
-def _verdict_sections(run_dir: Path) -> list[Section]:
-    """The report's first lines: every convergence and agreement verdict, said plainly."""
-    path = run_dir / "fit" / "verdicts.json"
-    if not path.is_file():
-        if (run_dir / "fit").is_dir():
-            return [Section("Verdicts", (Text("NO VERDICTS: fit/verdicts.json is missing, so "
-                                              "no posterior of this run has been checked."),))]
-        return []
-    ver = json.loads(path.read_text(encoding="utf-8"))
-    head = ("Every posterior below passed its convergence check." if ver.get("converged")
-            else "WARNING: at least one posterior below is NOT CONVERGED; do not publish its "
-                 "figures.")
-    agree = ver.get("agreement")
-    if agree and agree.get("verdict") == "fail":
-        head += " WARNING: the samplers DISAGREE (see the agreement table)."
-    blocks: list[Any] = [Text(head), Code("\n".join(ver.get("lines", [])))]
-    if agree:
-        rows = tuple((n, e["z_mean"], e["sd_ratio"], e["sd_ratio_tolerance"], e["z_q05"],
-                      e["z_q95"], e["ecdf_pvalue"], "pass" if e["pass"] else
-                      "FAIL: " + ", ".join(e["failed"]))
-                     for n, e in agree["per_parameter"].items())
-        blocks.append(Table(("parameter", "d mean [MC err]", "sd ratio", "+- tolerance",
-                             "d q05 [MC err]", "d q95 [MC err]", "ECDF p (ESS-aware)",
-                             "verdict"), rows, fmt="{:.3g}",
-                            caption=f"{agree['samplers'][0]} against {agree['samplers'][1]}: "
-                                    f"each statistic fails beyond {agree['z_crit']:.2f} MC "
-                                    f"errors (family-wise alpha {agree['alpha']})"))
-    ref = ver.get("referee")
-    if ref:
-        rows = []
-        for name, e in ref["samplers"].items():
-            for p, tm in e["tail_masses"].items():
-                rows.append((name, p, tm["below_ref_q05"], tm["above_ref_q95"],
-                             e["agreement"]["per_parameter"][p]["sd_ratio"],
-                             "pass" if e["agreement"]["per_parameter"][p]["pass"] else "FAIL"))
-        flag = " (> 0.7: UNRELIABLE)" if ref["pareto_k"] > 0.7 else ""
-        blocks.append(Text(f"Referee (independent importance sampling, PSIS): ln Z = "
-                           f"{ref['logz']:.2f} +- {ref['logzerr']:.2f}, Pareto k = "
-                           f"{ref['pareto_k']:.2f}{flag}, "
-                           f"Kish ESS {ref['kish_ess']:.0f}, {ref['n_calls']} likelihood calls "
-                           f"in {ref['wall_s']:.1f} s."))
-        blocks.append(Table(("sampler", "parameter", "mass below referee q05",
-                             "mass above referee q95", "sd / referee sd", "agrees"),
-                            tuple(rows), fmt="{:.3g}",
-                            caption="a sampler that matches the referee has 0.05 in each tail"))
-    return [Section("Verdicts: convergence and sampler agreement", tuple(blocks))]
 
 
 def _summary_section(cfg: AnalysisConfig, sums: dict[str, Any]) -> Section:

@@ -45,7 +45,7 @@ def test_report_opens_with_the_verdicts(tmp_path):
     import numpy as _np
 
     from eorinfer.pipeline.fit import verdicts
-    from eorinfer.pipeline.report import _verdict_sections
+    from eorinfer.pipeline.report_verdicts import verdict_sections
     from eorinfer.report.html import Code, Text
     from eorinfer.results.agreement import agreement
     from eorinfer.results.result import Result
@@ -68,7 +68,7 @@ def test_report_opens_with_the_verdicts(tmp_path):
     body = verdicts(results, agreement(list(results.values())))
     (tmp_path / "fit").mkdir()
     (tmp_path / "fit" / "verdicts.json").write_text(_json.dumps(body))
-    sec = _verdict_sections(tmp_path)[0]
+    sec = verdict_sections(tmp_path)[0]
     first = sec.blocks[0]
     assert isinstance(first, Text) and "NOT CONVERGED" in first.text and "DISAGREE" in first.text
     lines = next(b for b in sec.blocks if isinstance(b, Code)).text
