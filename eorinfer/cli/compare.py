@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from eorinfer.cli.common import add_config_arguments, claim, log, print_json
+from eorinfer.cli.common import add_command_arguments, add_deprecated, claim, log, print_json
 from eorinfer.utils.outdir import default_outdir
 
 
@@ -16,11 +16,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "models at the configured degree, foreground degrees with the configured 21 cm model), "
         "once per seed, on one mock data set; writes compare.csv, compare.md and compare.json "
         "into --out (default chains/<name>/compare/).")
-    add_config_arguments(parser, config_required=True)
-    parser.add_argument("--quiet", action="store_true", help="no progress output")
-    parser.add_argument("--data", metavar="FILE", default=None,
-                        help="compare on this measured spectrum (text or netCDF; overrides "
-                             "data.file) instead of mock data")
+    add_command_arguments(parser, config="required", out_default="compare")
+    add_deprecated(parser, "--data", dest="data", use="--set data.file={value}", value=True,
+                   metavar="FILE")
     parser.set_defaults(func=run)
 
 

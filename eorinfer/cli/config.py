@@ -11,7 +11,7 @@ import sys
 
 import tomli_w
 
-from eorinfer.cli.common import add_config_arguments
+from eorinfer.cli.common import add_command_arguments
 from eorinfer.config import config_to_dict
 
 
@@ -19,7 +19,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``config`` sub-command."""
     parser = subparsers.add_parser("config", help="validate a configuration and print it "
                                    "resolved (defaults and overrides applied)")
-    add_config_arguments(parser, out=False, json_flag=False)
+    add_command_arguments(parser, out=False, json_flag=False, quiet=False)
     parser.set_defaults(func=run)
 
 

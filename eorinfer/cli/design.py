@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from eorinfer.cli.common import (
-    add_config_arguments,
+    add_command_arguments,
     add_verbose_argument,
     claim,
     config_from_args,
@@ -36,8 +36,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "design", help="optimise the antenna weights of every channel (writes design.nc)",
         description="Design frequency-independent station beams: antenna weights per channel "
                     "(Eq. fobj) by the fast deterministic optimiser, PSO or the IDFT guess.")
-    add_config_arguments(parser)
-    parser.add_argument("--no-plot", action="store_true", help="do not write the figures")
+    add_command_arguments(parser, plots=True, resume="default", out_default="design")
     parser.add_argument("--no-check", action="store_true",
                         help="skip the 24 h spectrum residual check (array vs element)")
     parser.add_argument("--force", action="store_true",
@@ -87,15 +86,15 @@ def run(args: argparse.Namespace) -> int:
     check_same_config(cfg, outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     element = element_beam(cfg)
-    product = run_design(cfg, progress=args.verbose and not args.json, outdir=outdir,
-                         element=element)
+    product = run_design(cfg, progress=args.verbose and not (args.json or args.quiet),
+                         outdir=outdir, element=element)
     if mpi_rank() != 0:
         return 0
     from eorinfer.config import config_to_dict
 
     files = [str(write_design(product, outdir / "design.nc", config_hash(config_to_dict(cfg))))]
     files.append(str(write_config_complete(cfg, outdir, {"command": "design"})))
-    if not args.no_plot:
+    if not args.no_plots:
         from eorinfer.report.design_plots import write_design_figures
 
         files += [str(p) for p in write_design_figures(product, outdir, element=element)]

@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from eorinfer.cli.common import (
-    add_config_arguments,
+    add_command_arguments,
+    add_deprecated,
     claim,
     config_from_args,
     log,
@@ -30,17 +31,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "fit", help="fit foreground + 21 cm model with emcee and/or dynesty",
         description="Fit the configured model; writes <sampler>.nc, summary.csv, "
                     "comparison.csv, corner_<sampler>.png and recovery.png.")
-    add_config_arguments(parser, config_required=True)
-    parser.add_argument("--sampler", choices=("emcee", "dynesty", "both"), default=None,
-                        help="sampler(s) to run (default: sampler.name of the configuration)")
-    parser.add_argument("--resume", action="store_true",
-                        help="reuse finished runs and continue interrupted ones")
+    add_command_arguments(parser, config="required", plots=True, resume="flag",
+                          out_default="fit")
     parser.add_argument("--force", action="store_true",
                         help="overwrite an existing finished run")
-    parser.add_argument("--data", metavar="FILE", default=None,
-                        help="fit this spectrum (netCDF or text nu, T[, sigma]) instead of "
-                             "mock data")
-    parser.add_argument("--no-plots", action="store_true", help="skip the figures")
+    add_deprecated(parser, "--sampler", dest="sampler", use="--set sampler.name={value}",
+                   value=True, choices=("emcee", "dynesty", "both"), metavar="NAME")
+    add_deprecated(parser, "--data", dest="data", use="--set data.file={value}", value=True,
+                   metavar="FILE")
     parser.set_defaults(func=run)
 
 
@@ -57,16 +55,17 @@ def run(args: argparse.Namespace) -> int:
     cfg = config_from_args(args)
     sampler = args.sampler or cfg.sampler.name
     outdir = args.out or default_outdir(cfg.name, "fit")
-    if args.data is None:
+    measured = args.data is not None or bool(cfg.data.file)
+    if not measured:
         check_memory(cfg, design=cfg.beam.kind == "station" and not cfg.beam.design)
     check_sampling(dataclasses.replace(cfg, sampler=dataclasses.replace(cfg.sampler,
                                                                           name=sampler)),
-                   channels=args.data is None, warn=args.data is None)  # data: checked on read
+                   channels=not measured, warn=not measured)  # data: checked on read
     claim(outdir, "fit")
     t0 = time.perf_counter()
     results = fit(cfg, sampler=sampler, outdir=outdir, resume=args.resume, force=args.force,
                   data_path=args.data, plots=not args.no_plots,
-                  progress=cfg.sampler.progress and not args.json)
+                  progress=cfg.sampler.progress and not (args.json or args.quiet))
     edges = edge_lines(results, cfg) if is_master() else []
     if not is_master():
         return 0

@@ -17,7 +17,14 @@ from typing import Any
 
 import numpy as np
 
-from eorinfer.cli.common import add_config_arguments, claim, config_from_args, log, print_json
+from eorinfer.cli.common import (
+    add_command_arguments,
+    add_deprecated,
+    claim,
+    config_from_args,
+    log,
+    print_json,
+)
 from eorinfer.errors import ConfigError, InputError
 
 
@@ -28,30 +35,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "prune", help="remove redundant baselines (fewest antennas, or a correlator budget)",
         description="Keep few antennas while every baseline vector of the full grid is still "
-                    "measured (the correlation paradigm then equals the full DBF array).")
-    add_config_arguments(parser)
-    parser.add_argument("--grid", type=int, default=None, metavar="S",
-                        help="grid size s (odd, >= 3; default: array.size of the config)")
+                    "measured (the correlation paradigm then equals the full DBF array). "
+                    "Settings (--set KEY=VALUE): array.size (odd grid size s >= 3), "
+                    f"prune.strategy ({', '.join(STRATEGIES)}; 'none' means 'search' here), "
+                    f"prune.order ({', '.join(ORDERS)}), prune.budget (antennas kept by "
+                    "'budget'), prune.seed, prune.search_attempts, prune.search_iterations.")
+    add_command_arguments(parser, plots=True, out_default=None)
     parser.add_argument("--design", default=None, metavar="FILE",
                         help="design.nc: layout and weights (for eta_max and 'budget')")
-    parser.add_argument("--strategy", default=None, choices=None, metavar="NAME",
-                        help=f"one of {', '.join(STRATEGIES)} (default: prune.strategy, "
-                             "'search', the best available)")
-    parser.add_argument("--order", default=None, metavar="NAME",
-                        help=f"greedy removal order, one of {', '.join(ORDERS)} "
-                             "(default: prune.order = 'paper')")
-    parser.add_argument("--budget", type=int, default=None, metavar="N",
-                        help="antennas to keep with --strategy budget (e.g. 40 inputs)")
-    parser.add_argument("--seed", type=int, default=None, help="seed (default: prune.seed)")
-    parser.add_argument("--attempts", type=int, default=None,
-                        help="failed repair attempts of 'search' (default: "
-                             "prune.search_attempts)")
-    parser.add_argument("--iterations", type=int, default=None,
-                        help="swaps per repair attempt (default: prune.search_iterations)")
     parser.add_argument("--time-limit", type=float, default=None, metavar="SECONDS",
                         help="stop the search after this wall time (result then depends on "
                              "the machine)")
-    parser.add_argument("--no-plot", action="store_true", help="do not write pruning.png")
+    # the settings of [prune] and array.size: --set prune.strategy=budget, --set array.size=13
+    for flag, key, kind in (("--grid", "array.size", int), ("--strategy", "prune.strategy", str),
+                            ("--order", "prune.order", str), ("--budget", "prune.budget", int),
+                            ("--seed", "prune.seed", int),
+                            ("--attempts", "prune.search_attempts", int),
+                            ("--iterations", "prune.search_iterations", int)):
+        add_deprecated(parser, flag, dest=flag[2:], use=f"--set {key}={{value}}", value=True,
+                       type=kind, metavar=key.split(".")[-1].upper())
     parser.set_defaults(func=run)
 
 
@@ -145,7 +147,7 @@ def run(args: argparse.Namespace) -> int:
             payload["sky_efficiency_worst"] = float(np.min(noise["sky_efficiency"]))
             files.append(write_design(pruned, out / "design_pruned.nc",
                                       config_hash(config_to_dict(cfg))))
-        if not args.no_plot:
+        if not args.no_plots:
             from eorinfer.report.pruning_plots import save_pruning_figure
 
             files.append(save_pruning_figure(

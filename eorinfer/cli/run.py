@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import argparse
 
-from eorinfer.cli.common import add_config_arguments, add_verbose_argument, log, print_json
+from eorinfer.cli.common import (
+    add_command_arguments,
+    add_deprecated,
+    add_verbose_argument,
+    log,
+    print_json,
+)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -14,14 +20,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Run the whole chain into chains/<name>/ (or --out). With no CONFIG the "
         "built-in quick-start analysis runs (no data, no network). A rerun of the same "
         "configuration resumes after the last finished stage.")
-    add_config_arguments(parser)
+    add_command_arguments(parser, resume="default", out_default="")
     parser.add_argument("--force", action="store_true",
                         help="start over in a folder that holds a run of another configuration")
-    parser.add_argument("--quiet", action="store_true", help="no progress output")
     add_verbose_argument(parser)
-    parser.add_argument("--data", metavar="FILE", default=None,
-                        help="run on this measured spectrum (overrides data.file): no design, "
-                             "simulation or injection; data -> fit -> report")
+    add_deprecated(parser, "--data", dest="data", use="--set data.file={value}", value=True,
+                   metavar="FILE")
     parser.set_defaults(func=run)
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from eorinfer.cli.common import add_config_arguments, claim, log, print_json
+from eorinfer.cli.common import add_command_arguments, add_deprecated, claim, log, print_json
 from eorinfer.utils.outdir import default_outdir
 
 
@@ -15,9 +15,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Draws the 21 cm parameters from the prior, simulates data, fits with each "
         "sampler and ranks the truth among the posterior draws; writes sbc.csv/md/json and "
         "rank-histogram and coverage figures into --out (default chains/<name>/sbc/).")
-    add_config_arguments(parser, config_required=True)
-    parser.add_argument("--n", type=int, default=None, help="number of draws (default sbc.n)")
-    parser.add_argument("--quiet", action="store_true", help="no progress output")
+    add_command_arguments(parser, config="required", out_default="sbc")
+    add_deprecated(parser, "--n", dest="n", use="--set sbc.n={value}", value=True, type=int,
+                   metavar="N")
     parser.set_defaults(func=run)
 
 

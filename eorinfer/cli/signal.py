@@ -2,8 +2,8 @@
 
 Examples
 --------
-``eorinfer signal --model tanh --set J0=5 --freqs 40:200:1 --json``
-``eorinfer signal --model physical --plot signal.png``
+``eorinfer signal --set signal.model=tanh --param J0=5 --freqs 40:200:1 --json``
+``eorinfer signal --out chains/signal`` (writes ``signal.json`` and ``signal.png``)
 """
 
 from __future__ import annotations
@@ -19,7 +19,14 @@ import numpy as np
 
 from eorinfer._typing import FloatArray
 from eorinfer._version import __version__
-from eorinfer.cli.common import log, print_json
+from eorinfer.cli.common import (
+    add_command_arguments,
+    add_deprecated,
+    claim,
+    deprecated,
+    log,
+    print_json,
+)
 from eorinfer.errors import ConfigError
 from eorinfer.signal.registry import CONVENTIONS, SIGNAL_MODELS, get_signal_model
 
@@ -33,32 +40,92 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "signal", help="evaluate a global 21 cm model (spectrum, turning points, histories)",
         description="Evaluate a global 21 cm signal model on a frequency grid and report "
                     "delta T_b (mK), the turning points B, C, D and, for the physical model, "
-                    "tau_e.")
-    parser.add_argument("--model", default="physical", metavar="NAME",
-                        help=f"one of {', '.join(SIGNAL_MODELS)} (default: physical)")
-    parser.add_argument("--convention", default="ares", metavar="NAME",
-                        help=f"physical-model convention: {', '.join(CONVENTIONS)} "
-                             "(default: ares)")
-    parser.add_argument("--set", dest="params", action="append", default=[],
+                    "tau_e. The model is the [signal] section of CONFIG (without CONFIG: "
+                    "the physical model, ares convention); change it with --set, e.g. "
+                    f"--set signal.model=tanh (one of {', '.join(SIGNAL_MODELS)}), "
+                    f"signal.convention ({', '.join(CONVENTIONS)}), signal.nuisance=true "
+                    "(tanh), signal.parameterisation=xi and signal.hmf_model=PS (physical).")
+    add_command_arguments(parser, plots=True, out_default=None)
+    parser.add_argument("--param", dest="params", action="append", default=[],
                         metavar="NAME=VALUE",
-                        help="set a model parameter, e.g. --set J0=5 (repeatable)")
+                        help="set a model parameter, e.g. --param J0=5 (repeatable; over "
+                             "signal.params of the configuration)")
     parser.add_argument("--freqs", default=DEFAULT_FREQS, metavar="START:STOP:STEP",
                         help=f"frequency grid in MHz, stop inclusive (default {DEFAULT_FREQS})")
-    parser.add_argument("--parameterisation", default=None, choices=("direct", "xi"),
-                        help="physical model: direct (T_min, f_star, N_lw, f_X, N_ion, f_esc) "
-                             "or xi (T_min, xi_LW, xi_X, xi_UV)")
-    parser.add_argument("--hmf", default=None, choices=("ST", "PS"),
-                        help="physical model: halo mass function (default ST)")
-    parser.add_argument("--nuisance", action="store_true",
-                        help="tanh: add s_T, b_T, s_nu, b_nu (implied by --set of one of them)")
-    parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     parser.add_argument("--histories", action="store_true",
                         help="include the histories (z, J_alpha, T_K, ...) in the JSON")
     parser.add_argument("--describe", action="store_true",
                         help="list the model's parameters (default, unit, domain) and exit")
-    parser.add_argument("--plot", metavar="FILE", default=None,
-                        help="draw the spectrum and histories to FILE (.png, .pdf, .svg)")
+    for flag, key in (("--model", "model"), ("--convention", "convention"),
+                      ("--parameterisation", "parameterisation"), ("--hmf", "hmf_model")):
+        add_deprecated(parser, flag, dest=flag[2:], use=f"--set signal.{key}={{value}}",
+                       value=True, metavar=key.upper())
+    add_deprecated(parser, "--nuisance", dest="nuisance", use="--set signal.nuisance=true")
+    add_deprecated(parser, "--plot", dest="plot", use="--out DIR (writes DIR/signal.png)",
+                   value=True, metavar="FILE")
     parser.set_defaults(func=run)
+
+
+def signal_settings(args: argparse.Namespace) -> tuple[dict[str, Any], dict[str, str]]:
+    """The [signal] settings of the command, and the option to name in an error of each.
+
+    Without CONFIG and with ``--set`` keys of [signal] only, the configuration package is
+    not loaded (it costs ~0.1 s): the values are read as TOML like every override.
+
+    Returns
+    -------
+    settings : dict
+        ``model``, ``convention``, ``params``, ``nuisance``, ``parameterisation``,
+        ``hmf_model``.
+    names : dict
+        Setting -> the option that set it (``--model``...; ``signal.<key>`` otherwise).
+    """
+    names = {k: f"signal.{k}" for k in _DEFAULTS}
+    plain = [o for o in args.overrides if "." not in o.partition("=")[0]]
+    if plain:  # --set NAME=VALUE of a model parameter: the old spelling of --param
+        deprecated("--set NAME=VALUE for a model parameter", "--param NAME=VALUE")
+    config_sets = [o for o in args.overrides if o not in plain]
+    if args.config is None and all(o.startswith("signal.") for o in config_sets):
+        settings = {**_DEFAULTS, "params": {}}
+        for text in config_sets:
+            settings.update(_signal_override(text))
+    else:
+        from eorinfer.config import load_config
+
+        base = [] if args.config else ["signal.model=physical"]
+        scfg = load_config(args.config, base + config_sets).signal
+        settings = {k: getattr(scfg, k) for k in _DEFAULTS}
+    for flag, key in (("model", "model"), ("convention", "convention"),
+                      ("parameterisation", "parameterisation"), ("hmf", "hmf_model")):
+        if getattr(args, flag) is not None:
+            settings[key], names[key] = getattr(args, flag), f"--{flag}"
+    if args.nuisance:
+        settings["nuisance"], names["nuisance"] = True, "--nuisance"
+    settings["params"] = {**settings["params"], **parse_params(plain, "--set"),
+                          **parse_params(args.params, "--param")}
+    return settings, names
+
+
+_DEFAULTS: dict[str, Any] = {"model": "physical", "convention": "ares", "params": {},
+                             "nuisance": False, "parameterisation": "direct", "hmf_model": "ST"}
+
+
+def _signal_override(text: str) -> dict[str, Any]:
+    """One ``signal.<key>=<value>`` override, checked for its key and type."""
+    from eorinfer.utils.overrides import parse_override
+
+    path, value = parse_override(text)
+    field = ".".join(path)
+    if len(path) != 2 or path[1] not in _DEFAULTS:
+        raise ConfigError(field, value, "a key of [signal]: " +
+                          ", ".join(f"signal.{k}" for k in _DEFAULTS))
+    name = path[1]
+    want = dict if name == "params" else bool if name == "nuisance" else str
+    if not isinstance(value, want) or (name == "params" and not all(
+            isinstance(v, int | float) and not isinstance(v, bool) for v in value.values())):
+        raise ConfigError(field, value, {dict: "a table of numbers, e.g. {J0 = 5.0}",
+                                         bool: "true or false", str: "a name"}[want])
+    return {name: {k: float(v) for k, v in value.items()} if name == "params" else value}
 
 
 def parse_freqs(text: str) -> FloatArray:
@@ -88,7 +155,7 @@ def parse_freqs(text: str) -> FloatArray:
     return start + step * np.arange(n)
 
 
-def parse_params(items: list[str]) -> dict[str, float]:
+def parse_params(items: list[str], flag: str = "--param") -> dict[str, float]:
     """``NAME=VALUE`` strings to a dictionary of floats.
 
     Raises
@@ -101,11 +168,11 @@ def parse_params(items: list[str]) -> dict[str, float]:
         name, sep, value = item.partition("=")
         name = name.strip()
         if not sep or not name:
-            raise ConfigError("--set", item, "NAME=VALUE, e.g. J0=5")
+            raise ConfigError(flag, item, "NAME=VALUE, e.g. J0=5")
         try:
             out[name] = float(value)
         except ValueError:
-            raise ConfigError(f"--set {name}", value, "a number") from None
+            raise ConfigError(f"{flag} {name}", value, "a number") from None
     return out
 
 
@@ -130,69 +197,107 @@ def _describe(model: Any, as_json: bool) -> int:
     return 0
 
 
-def run(args: argparse.Namespace) -> int:
-    """Evaluate the model and print / plot the result."""
-    t0 = time.perf_counter()
+def _model(settings: dict[str, Any], names: dict[str, str]) -> Any:
+    """Build the model the settings name (errors name the option that set the value)."""
+    model_name = settings["model"]
+    kwargs: dict[str, Any] = {}
+    if model_name == "tanh" and (settings["nuisance"]
+                                 or any(k in settings["params"] for k in _TANH_NUISANCE)):
+        kwargs["nuisance"] = True
+    elif settings["nuisance"]:
+        raise ConfigError(names["nuisance"], True, "only with signal.model = 'tanh'")
+    for key in ("parameterisation", "hmf_model"):
+        if model_name == "physical":
+            kwargs[key] = settings[key]
+        elif settings[key] != _DEFAULTS[key]:
+            raise ConfigError(names[key], settings[key], "only with signal.model = 'physical'")
+    return get_signal_model(model_name, convention=settings["convention"], **kwargs)
+
+
+def _plot_path(args: argparse.Namespace) -> Path | None:
+    """Where the figure goes: ``--out DIR/signal.png``, the old ``--plot FILE``, or nowhere."""
     if args.plot:
         from eorinfer.report.signal_plots import PLOT_FORMATS
 
         if Path(args.plot).suffix.lstrip(".").lower() not in PLOT_FORMATS:
             raise ConfigError("--plot", args.plot, "a file name ending in " +
                               ", ".join(f".{f}" for f in PLOT_FORMATS))
+        return Path(args.plot)
+    if args.out and not args.no_plots:
+        return Path(args.out) / "signal.png"
+    return None
+
+
+def run(args: argparse.Namespace) -> int:
+    """Evaluate the model and print / plot / write the result."""
+    t0 = time.perf_counter()
+    plot_path = _plot_path(args)
     freqs = parse_freqs(args.freqs)
-    values = parse_params(args.params)
-    kwargs: dict[str, Any] = {}
-    if args.model == "tanh" and (args.nuisance or any(k in values for k in _TANH_NUISANCE)):
-        kwargs["nuisance"] = True
-    elif args.nuisance:
-        raise ConfigError("--nuisance", True, "only with --model tanh")
-    for flag, key in (("parameterisation", "parameterisation"), ("hmf", "hmf_model")):
-        value = getattr(args, flag)
-        if value is None:
-            continue
-        if args.model != "physical":
-            raise ConfigError(f"--{flag}", value, "only with --model physical")
-        kwargs[key] = value
-    model = get_signal_model(args.model, convention=args.convention, **kwargs)
+    settings, names = signal_settings(args)
+    model = _model(settings, names)
     t_built = time.perf_counter()
     if args.describe:
         return _describe(model, args.json)
-    theta = model.theta_from(values)
+    theta = model.theta_from(settings["params"])
     out = model.evaluate(freqs, theta)
     t_evaluated = time.perf_counter()
     params = {name: float(v) for name, v in zip(model.param_names, theta)}
-    if args.plot:
+    if args.out:
+        claim(args.out, "signal")
+    files = []
+    if plot_path is not None:
         from eorinfer.report.signal_plots import plot_signal
 
-        title = f"{args.model}" + (f" ({args.convention})" if args.model == "physical" else "")
-        path = plot_signal(out, args.plot, title=title)
-        log(f"wrote {path}")
+        title = settings["model"] + (f" ({settings['convention']})"
+                                     if settings["model"] == "physical" else "")
+        files.append(str(plot_signal(out, plot_path, title=title)))
     elapsed = time.perf_counter() - t0
     tp = _jsonable_points(out.turning_points)
     tables = getattr(model, "table_sources", None)  # "camb" or "builtin" (no-camb fallback)
+    payload: dict[str, Any] = {
+        "model": settings["model"], "convention": settings["convention"], "params": params,
+        "units": model.units, "freq_mhz": out.freq_mhz, "dtb_mk": out.dtb_mk,
+        "turning_points": tp, "tau_e": out.tau_e, "eorinfer_version": __version__,
+        "elapsed_s": elapsed, "build_s": t_built - t0, "evaluate_s": t_evaluated - t_built,
+    }
+    if tables is not None:
+        payload["tables"] = tables
+    if args.histories:
+        payload["histories"] = out.histories
+    if args.out:
+        files.append(str(_write_json(Path(args.out) / "signal.json",
+                                     {**payload, "signal": settings})))
+    if files and not args.quiet:
+        log(f"wrote {', '.join(files)}")
     if args.json:
-        payload: dict[str, Any] = {
-            "model": args.model, "convention": args.convention, "params": params,
-            "units": model.units, "freq_mhz": out.freq_mhz, "dtb_mk": out.dtb_mk,
-            "turning_points": tp, "tau_e": out.tau_e, "eorinfer_version": __version__,
-            "elapsed_s": elapsed, "build_s": t_built - t0, "evaluate_s": t_evaluated - t_built,
-        }
-        if tables is not None:
-            payload["tables"] = tables
-        if args.histories:
-            payload["histories"] = out.histories
         print_json(payload)
         return 0
+    _print_text(settings, freqs, elapsed, params, model.units, tp, out.tau_e, tables)
+    return 0
+
+
+def _write_json(path: Path, body: dict[str, Any]) -> Path:
+    import json
+
+    from eorinfer.utils.io import atomic_write_text
+    from eorinfer.utils.jsonable import jsonable
+
+    return atomic_write_text(path, json.dumps(jsonable(body), indent=1, allow_nan=False) + "\n")
+
+
+def _print_text(settings: dict[str, Any], freqs: FloatArray, elapsed: float,
+                params: dict[str, float], units: dict[str, str],
+                tp: dict[str, list[float] | None], tau_e: float | None,
+                tables: dict[str, str] | None) -> None:
     w = sys.stdout.write
-    w(f"model {args.model} ({args.convention}), {freqs.size} channels "
+    w(f"model {settings['model']} ({settings['convention']}), {freqs.size} channels "
       f"{freqs[0]:g}-{freqs[-1]:g} MHz, {elapsed * 1e3:.1f} ms\n")
     for name, v in params.items():
-        w(f"  {name:>10s} = {v:<12.6g} {model.units[name]}\n")
+        w(f"  {name:>10s} = {v:<12.6g} {units[name]}\n")
     for label, point in tp.items():
         text = "absent" if point is None else f"{point[0]:8.3f} MHz  {point[1]:9.3f} mK"
         w(f"  turning point {label}: {text}\n")
-    if out.tau_e is not None:
-        w(f"  tau_e = {out.tau_e:.5f}\n")
+    if tau_e is not None:
+        w(f"  tau_e = {tau_e:.5f}\n")
     if tables is not None:
         w("  tables: " + ", ".join(f"{k} from {v}" for k, v in tables.items()) + "\n")
-    return 0

@@ -12,7 +12,7 @@ import argparse
 from pathlib import Path
 
 from eorinfer.cli.common import (
-    add_config_arguments,
+    add_command_arguments,
     claim,
     config_from_args,
     log,
@@ -28,8 +28,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Simulate the 24 h average (and optionally LST-resolved) antenna "
                     "temperature of a zenith drift scan. Without a sky map the built-in "
                     "analytic sky (an approximation) is used.")
-    add_config_arguments(parser)
-    parser.add_argument("--no-plot", action="store_true", help="do not write spectrum.png")
+    add_command_arguments(parser, plots=True, out_default="simulate")
     parser.add_argument("--force", action="store_true",
                         help="overwrite a simulation of another configuration in --out")
     parser.add_argument("--beam-profiles", action="store_true",
@@ -51,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
     claim(outdir, "simulate")  # before computing: writable, not another command's, locked
     if not args.force:
         check_same_config(cfg, outdir)
-    spec = simulate(cfg, progress=not args.json)
+    spec = simulate(cfg, progress=not (args.json or args.quiet))
     fig = beam_fig = None
     from eorinfer.report.simulate_plots import save_figure
 
@@ -62,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
         freq = spec.freq_mhz
         picks = sorted({float(freq[0]), float(freq[freq.size // 2]), float(freq[-1])})
         beam_fig = plot_beam_profiles(make_beam(cfg), picks)
-    if not args.no_plot:  # build everything before writing anything
+    if not args.no_plots:  # build everything before writing anything
         from eorinfer.report.simulate_plots import plot_spectrum
 
         title = (f"sky: {spec.sky_label}\nbeam: {spec.beam_label}; "

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import argparse
 
-from eorinfer.cli.common import log, print_json
+from eorinfer.cli.common import add_command_arguments, log, print_json
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -29,7 +29,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     dl.add_argument("--allow-file-url", action="store_true",
                     help="accept a local file:// URL (copied into the cache after the same "
                          "HEALPix check)")
-    dl.add_argument("--json", action="store_true", help="print one JSON object")
+    add_command_arguments(dl, config=None, out=False)  # --cache is where it writes
     parser.set_defaults(func=run, _parser=parser)
 
 

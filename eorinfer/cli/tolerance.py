@@ -15,7 +15,7 @@ import argparse
 from pathlib import Path
 
 from eorinfer.cli.common import (
-    add_config_arguments,
+    add_command_arguments,
     claim,
     config_from_args,
     log,
@@ -32,10 +32,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "errors (and the spectrum's calibration error) through the simulator and "
                     "the fit; report the bias of the 21 cm parameters in posterior sd "
                     "against the error level ([tolerance] section).")
-    add_config_arguments(parser, config_required=True)
+    add_command_arguments(parser, config="required", plots=True, resume="default",
+                          out_default="tolerance")
     parser.add_argument("--force", action="store_true",
                         help="discard a checkpoint made with another configuration")
-    parser.add_argument("--no-plot", action="store_true", help="do not write tolerance.png")
     parser.set_defaults(func=run)
 
 
@@ -54,9 +54,9 @@ def run(args: argparse.Namespace) -> int:
     else:
         check_same_config(cfg, outdir)
     files = [str(write_config_complete(cfg, outdir, {"command": "tolerance"}))]
-    result = run_tolerance(cfg, checkpoint=checkpoint, progress=not args.json)
+    result = run_tolerance(cfg, checkpoint=checkpoint, progress=not (args.json or args.quiet))
     files += [str(p) for p in write_tolerance(result, outdir).values()]
-    if not args.no_plot:
+    if not args.no_plots:
         from eorinfer.report.tolerance_plots import plot_tolerance
 
         title = (f"{result.meta['signal_model']} ({', '.join(result.meta['fit_params'])}), "
