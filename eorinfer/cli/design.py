@@ -1,7 +1,7 @@
-"""``eorinfer design [CONFIG] [--out DIR] [--set k=v ...] [--json] [--no-plot] [--no-check]``.
+"""``eorinfer design [CONFIG] [--out DIR] [--set k=v ...] [--json] [--no-plots] [--no-check]``.
 
 Writes ``design.nc`` (weights, layout, kept antennas, eta_max, per-channel beam metrics,
-optimiser settings and timings), ``config_complete.toml`` and, unless ``--no-plot``, the four
+optimiser settings and timings), ``config_complete.toml`` and, unless ``--no-plots``, the four
 figures (``weights.png``, ``beam_profiles.png``, ``eta_max.png``, ``layout.png``) into
 ``--out`` (default ``chains/<name>/design``). A killed run resumes from the checkpoint in the
 same folder. Unless ``--no-check``, the 24 h spectrum through the designed beam and through

@@ -1,7 +1,7 @@
-"""``eorinfer fit CONFIG --sampler emcee|dynesty|both [--resume] [--force] [--out DIR] [--json]``.
+"""``eorinfer fit CONFIG [--set sampler.name=emcee|dynesty|both] [--resume] [--force] [--out DIR]``.
 
-Fits the configured foreground + 21 cm model to mock data (or ``--data FILE``) with emcee,
-dynesty or both, and writes the results, summary, comparison and plots into ``--out``
+Fits the configured foreground + 21 cm model to mock data (or ``--set data.file=FILE``) with
+emcee, dynesty or both, and writes the results, summary, comparison and plots into ``--out``
 (default ``chains/<name>/fit/``). See :mod:`eorinfer.pipeline.fit` for the files.
 """
 

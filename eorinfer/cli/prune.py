@@ -1,4 +1,4 @@
-"""``eorinfer prune [CONFIG] [--grid S | --design design.nc] [--strategy ...] [--json]``.
+"""``eorinfer prune [CONFIG] [--set array.size=S | --design design.nc] [--set prune.*] [--json]``.
 
 Removes redundant baselines from a grid layout and prints (or, with ``--json``, emits one JSON
 object with) the kept antennas ``[[p, q], ...]``. With ``--design`` the layout and weights come

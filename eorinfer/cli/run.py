@@ -1,4 +1,4 @@
-"""``eorinfer run [CONFIG] [--out DIR] [--force]``: the end-to-end pipeline, resumable."""
+"""``eorinfer run [CONFIG] [--out DIR] [--force] [--quiet] [--json]``: the pipeline, resumable."""
 
 from __future__ import annotations
 

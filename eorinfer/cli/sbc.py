@@ -1,4 +1,4 @@
-"""``eorinfer sbc CONFIG --n N``: simulation-based calibration of both samplers."""
+"""``eorinfer sbc CONFIG [--set sbc.n=N]``: simulation-based calibration of both samplers."""
 
 from __future__ import annotations
 
