@@ -20,7 +20,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Run the whole chain into chains/<name>/ (or --out). With no CONFIG the "
         "built-in quick-start analysis runs (no data, no network). A rerun of the same "
         "configuration resumes after the last finished stage.")
-    add_command_arguments(parser, resume="default", out_default="")
+    add_command_arguments(parser, plots=True, resume="default", out_default="")
     parser.add_argument("--force", action="store_true",
                         help="start over in a folder that holds a run of another configuration")
     add_verbose_argument(parser)
@@ -41,7 +41,8 @@ def run(args: argparse.Namespace) -> int:
         cfg = dataclasses.replace(cfg, data=dataclasses.replace(cfg.data, file=args.data))
     result = run_pipeline(cfg, args.out, force=args.force, progress=not args.quiet,
                           verbose=args.verbose and not args.quiet,
-                          log=None if not args.quiet else (lambda m: None))
+                          log=None if not args.quiet else (lambda m: None),
+                          plots=not args.no_plots)
     if args.json:
         print_json(result)
     else:

@@ -64,8 +64,9 @@ def _read_csv(path: Path) -> tuple[tuple[str, ...], tuple[tuple[Any, ...], ...]]
 class _Figures:
     """Draws figures into ``figures/``, recording failures instead of raising."""
 
-    def __init__(self, run_dir: Path, log: Callable[[str], None]) -> None:
+    def __init__(self, run_dir: Path, log: Callable[[str], None], draw: bool = True) -> None:
         self.run_dir = run_dir
+        self.draw = draw
         self.fig_dir = run_dir / "figures"
         self.fig_dir.mkdir(parents=True, exist_ok=True)
         self.missing: dict[str, str] = {}
@@ -75,6 +76,10 @@ class _Figures:
 
     def make(self, key: str, draw: Callable[[Path], Any], caption: str = "") -> FigureRef:
         path = self.fig_dir / f"{key}.png"
+        text = caption or REQUIRED_FIGURES.get(key, "")
+        if not self.draw:
+            self.missing[key] = "not drawn (--no-plots)"
+            return FigureRef(key, _rel(path, self.run_dir), f"{text} -- NOT DRAWN: --no-plots")
         try:
             out = draw(path)
             out = Path(out) if isinstance(out, str | os.PathLike) else path
@@ -82,13 +87,12 @@ class _Figures:
                 raise FileNotFoundError(f"{out} was not written")
             self.files.append(out)
             self.drawn[key] = _rel(out, self.run_dir)
-            return FigureRef(key, _rel(out, self.run_dir), caption or REQUIRED_FIGURES.get(key, ""))
+            return FigureRef(key, _rel(out, self.run_dir), text)
         except Exception as exc:  # noqa: BLE001 - one figure must not sink the report
             self.missing[key] = f"{type(exc).__name__}: {exc}"
             self.log(f"  figure {key!r} not drawn: {self.missing[key]}")
             return FigureRef(key, _rel(path, self.run_dir),
-                             f"{caption or REQUIRED_FIGURES.get(key, '')} -- NOT DRAWN: "
-                             f"{self.missing[key]}")
+                             f"{text} -- NOT DRAWN: {self.missing[key]}")
 
 
 def _design_section(run_dir: Path, cfg: AnalysisConfig, sums: dict[str, Any],
@@ -389,7 +393,7 @@ def _provenance_section(run_dir: Path, figs: _Figures) -> list[Section]:
 
 def build_run_report(run_dir: str | os.PathLike[str], cfg: AnalysisConfig,
                      summaries: dict[str, Any],
-                     log: Callable[[str], None] | None = None) -> list[Path]:
+                     log: Callable[[str], None] | None = None, plots: bool = True) -> list[Path]:
     """Draw the figures of a run folder and write ``report.html`` and ``report.md``.
 
     Parameters
@@ -402,6 +406,8 @@ def build_run_report(run_dir: str | os.PathLike[str], cfg: AnalysisConfig,
         Stage name -> summary (from the ledger).
     log : callable, optional
         Progress lines.
+    plots : bool
+        Draw the figures (False: each is listed as not drawn, tables and text stay).
 
     Returns
     -------
@@ -410,7 +416,7 @@ def build_run_report(run_dir: str | os.PathLike[str], cfg: AnalysisConfig,
     """
     run = Path(run_dir)
     log = log or (lambda message: None)
-    figs = _Figures(run, log)
+    figs = _Figures(run, log, draw=plots)
     sections: list[Section] = [*verdict_sections(run), _summary_section(cfg, summaries)]
     for build in (lambda: [_design_section(run, cfg, summaries, figs)],
                   lambda: [_chromaticity_section(run, summaries, figs)],

@@ -293,7 +293,7 @@ def _stage_fit(ctx: StageContext) -> StageOutput:
     outdir = ctx.path("fit")
     data = read_spectrum_data(ctx.path("data.nc"), fcfg)
     results = fit(fcfg, sampler=ctx.cfg.sampler.name, outdir=outdir, resume=True, data=data,
-                  progress=ctx.progress and ctx.cfg.sampler.progress)
+                  plots=ctx.plots, progress=ctx.progress and ctx.cfg.sampler.progress)
     from eorinfer.results.edges import edge_lines
 
     problem_lines = edge_lines(results, fcfg)
@@ -327,7 +327,7 @@ def _stage_fit(ctx: StageContext) -> StageOutput:
 def _stage_report(ctx: StageContext) -> StageOutput:
     from eorinfer.pipeline.report import build_run_report
 
-    files = build_run_report(ctx.outdir, ctx.cfg, ctx.summaries, log=ctx.log)
+    files = build_run_report(ctx.outdir, ctx.cfg, ctx.summaries, log=ctx.log, plots=ctx.plots)
     return StageOutput(tuple(str(Path(f).relative_to(ctx.outdir)) for f in files), {})
 
 
@@ -384,7 +384,7 @@ def _check_run_folder(cfg: AnalysisConfig, outdir: Path) -> None:
 
 def run_pipeline(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None = None, *,
                  force: bool = False, progress: bool = True, verbose: bool = False,
-                 log: Callable[[str], None] | None = None) -> dict[str, Any]:
+                 log: Callable[[str], None] | None = None, plots: bool = True) -> dict[str, Any]:
     """Run (or resume) the end-to-end pipeline.
 
     Parameters
@@ -401,6 +401,9 @@ def run_pipeline(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None = No
         One line per designed channel.
     log : callable, optional
         Where log lines go (default: stderr when ``progress``).
+    plots : bool
+        Draw the figures of the fit and of the report (the report stage runs every time, so
+        a later run with figures draws them).
 
     Returns
     -------
@@ -432,7 +435,8 @@ def run_pipeline(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None = No
     try:
         prepare_run_folder(cfg, out, force)
         h = run_config_hash(cfg)
-        ctx = StageContext(cfg=cfg, outdir=out, progress=progress, verbose=verbose, log=log)
+        ctx = StageContext(cfg=cfg, outdir=out, progress=progress, verbose=verbose, log=log,
+                           plots=plots)
         stages = [STAGES[name] for name in cfg.run.stages]
         if cfg.data.file:
             log(f"measured spectrum {cfg.data.file}: stages design, prune and simulate do not "

@@ -144,12 +144,15 @@ class StageContext:
         Hash of the configuration (set by :func:`run_stages`).
     verbose : bool
         Per-item detail (one line per designed channel).
+    plots : bool
+        Draw the figures (``--no-plots``: the report lists them as not drawn).
     """
 
     cfg: AnalysisConfig
     outdir: Path
     progress: bool = True
     verbose: bool = False
+    plots: bool = True
     summaries: dict[str, dict[str, Any]] = field(default_factory=dict)
     log: Callable[[str], None] = lambda message: None
     config_hash: str = ""

@@ -73,3 +73,23 @@ def test_report_opens_with_the_verdicts(tmp_path):
     assert isinstance(first, Text) and "NOT CONVERGED" in first.text and "DISAGREE" in first.text
     lines = next(b for b in sec.blocks if isinstance(b, Code)).text
     assert "emcee: NOT CONVERGED: chain of 100 steps" in lines and "FAIL on a (sd" in lines
+
+
+def test_no_plots_report_lists_every_figure_as_not_drawn(tmp_path):
+    """``eorinfer run --no-plots``: the report keeps its tables and names each figure it skipped."""
+    import json as _json
+
+    from eorinfer.pipeline.defaults import default_config
+    from eorinfer.pipeline.report import build_run_report
+
+    drawn = build_run_report(tmp_path / "with", default_config(), {}, plots=True)
+    assert (tmp_path / "with" / "figures" / "stage_times.png").is_file()
+    files = build_run_report(tmp_path / "without", default_config(), {}, plots=False)
+    info = _json.loads((tmp_path / "without" / "report.json").read_text())
+    assert info["figures"] == {} and not list((tmp_path / "without").rglob("*.png"))
+    assert info["missing"]["stage_times"] == "not drawn (--no-plots)"
+    assert set(info["missing"]) >= set(_json.loads(
+        (tmp_path / "with" / "report.json").read_text())["figures"])
+    html = (tmp_path / "without" / "report.html").read_text()
+    assert "NOT DRAWN: --no-plots" in html and "Stage timings" in html
+    assert len(files) == 3 and len(drawn) > 3
