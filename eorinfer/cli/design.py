@@ -1,7 +1,7 @@
-"""``eorinfer design [CONFIG] [--out DIR] [--set k=v ...] [--json] [--no-plot] [--no-check]``.
+"""``eorinfer design [CONFIG] [--out DIR] [--set k=v ...] [--json] [--no-plots] [--no-check]``.
 
 Writes ``design.nc`` (weights, layout, kept antennas, eta_max, per-channel beam metrics,
-optimiser settings and timings), ``config_complete.toml`` and, unless ``--no-plot``, the four
+optimiser settings and timings), ``config_complete.toml`` and, unless ``--no-plots``, the four
 figures (``weights.png``, ``beam_profiles.png``, ``eta_max.png``, ``layout.png``) into
 ``--out`` (default ``chains/<name>/design``). A killed run resumes from the checkpoint in the
 same folder. Unless ``--no-check``, the 24 h spectrum through the designed beam and through
@@ -12,18 +12,22 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from eorinfer.cli.common import (
-    add_config_arguments,
+    add_command_arguments,
     add_verbose_argument,
     claim,
     config_from_args,
-    default_outdir,
     log,
     print_json,
 )
+from eorinfer.utils.outdir import default_outdir
+
+if TYPE_CHECKING:
+    from eorinfer.config import AnalysisConfig
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -32,8 +36,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "design", help="optimise the antenna weights of every channel (writes design.nc)",
         description="Design frequency-independent station beams: antenna weights per channel "
                     "(Eq. fobj) by the fast deterministic optimiser, PSO or the IDFT guess.")
-    add_config_arguments(parser)
-    parser.add_argument("--no-plot", action="store_true", help="do not write the figures")
+    add_command_arguments(parser, plots=True, resume="default", out_default="design")
     parser.add_argument("--no-check", action="store_true",
                         help="skip the 24 h spectrum residual check (array vs element)")
     parser.add_argument("--force", action="store_true",
@@ -42,7 +45,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
-def _summary(product: object, cfg: object) -> dict:
+def _summary(product: object, cfg: AnalysisConfig) -> dict:
     from eorinfer.design.exact_noise import sensitivity_summary
 
     f = product.freq_mhz
@@ -74,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
     from eorinfer.utils.provenance import config_hash
 
     cfg = config_from_args(args)
-    outdir = Path(args.out) if args.out else default_outdir(cfg, "design")
+    outdir = Path(args.out) if args.out else default_outdir(cfg.name, "design")
     check_memory(cfg, design=True, simulate=not args.no_check)
     claim(outdir, "design")
     if args.force:
@@ -83,15 +86,15 @@ def run(args: argparse.Namespace) -> int:
     check_same_config(cfg, outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     element = element_beam(cfg)
-    product = run_design(cfg, progress=args.verbose and not args.json, outdir=outdir,
-                         element=element)
+    product = run_design(cfg, progress=args.verbose and not (args.json or args.quiet),
+                         outdir=outdir, element=element)
     if mpi_rank() != 0:
         return 0
     from eorinfer.config import config_to_dict
 
     files = [str(write_design(product, outdir / "design.nc", config_hash(config_to_dict(cfg))))]
     files.append(str(write_config_complete(cfg, outdir, {"command": "design"})))
-    if not args.no_plot:
+    if not args.no_plots:
         from eorinfer.report.design_plots import write_design_figures
 
         files += [str(p) for p in write_design_figures(product, outdir, element=element)]

@@ -1,10 +1,11 @@
-"""``eorinfer sbc CONFIG --n N``: simulation-based calibration of both samplers."""
+"""``eorinfer sbc CONFIG [--set sbc.n=N]``: simulation-based calibration of both samplers."""
 
 from __future__ import annotations
 
 import argparse
 
-from eorinfer.cli.common import add_config_arguments, claim, default_outdir, log, print_json
+from eorinfer.cli.common import add_command_arguments, add_deprecated, claim, log, print_json
+from eorinfer.utils.outdir import default_outdir
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -14,9 +15,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Draws the 21 cm parameters from the prior, simulates data, fits with each "
         "sampler and ranks the truth among the posterior draws; writes sbc.csv/md/json and "
         "rank-histogram and coverage figures into --out (default chains/<name>/sbc/).")
-    add_config_arguments(parser, config_required=True)
-    parser.add_argument("--n", type=int, default=None, help="number of draws (default sbc.n)")
-    parser.add_argument("--quiet", action="store_true", help="no progress output")
+    add_command_arguments(parser, config="required", out_default="sbc")
+    add_deprecated(parser, "--n", dest="n", use="--set sbc.n={value}", value=True, type=int,
+                   metavar="N")
     parser.set_defaults(func=run)
 
 
@@ -27,8 +28,8 @@ def run(args: argparse.Namespace) -> int:
 
     overrides = list(args.overrides) + ([f"sbc.n={args.n}"] if args.n is not None else [])
     cfg = load_run_config(args.config, overrides)
-    claim(args.out or default_outdir(cfg, "sbc"), "sbc")
-    out = sbc_from_config(cfg, args.out or default_outdir(cfg, "sbc"), progress=not args.quiet)
+    claim(args.out or default_outdir(cfg.name, "sbc"), "sbc")
+    out = sbc_from_config(cfg, args.out or default_outdir(cfg.name, "sbc"), progress=not args.quiet)
     if args.json:
         print_json(out)
     else:

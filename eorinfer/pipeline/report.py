@@ -5,7 +5,8 @@
 ``sbc/`` and ``tolerance/``), draws the figures into ``figures/`` and writes
 ``report.html`` (figures embedded, readable offline) and ``report.md`` (figures linked).
 Figures are drawn by the plotting modules of :mod:`eorinfer.report`; a figure that cannot be
-drawn is listed in the report as missing with the reason, never silently dropped.
+drawn is listed in the report as missing with the reason, never silently dropped. The
+report's first section, the verdicts, comes from :mod:`eorinfer.pipeline.report_verdicts`.
 """
 
 from __future__ import annotations
@@ -15,11 +16,15 @@ import json
 import os
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from eorinfer.pipeline.report_verdicts import verdict_sections
 from eorinfer.report.html import Code, FigureRef, Section, Table, Text, write_report
+
+if TYPE_CHECKING:
+    from eorinfer.config import AnalysisConfig
 
 #: Figures every complete run report carries (key: caption).
 REQUIRED_FIGURES = {
@@ -59,8 +64,9 @@ def _read_csv(path: Path) -> tuple[tuple[str, ...], tuple[tuple[Any, ...], ...]]
 class _Figures:
     """Draws figures into ``figures/``, recording failures instead of raising."""
 
-    def __init__(self, run_dir: Path, log: Callable[[str], None]) -> None:
+    def __init__(self, run_dir: Path, log: Callable[[str], None], draw: bool = True) -> None:
         self.run_dir = run_dir
+        self.draw = draw
         self.fig_dir = run_dir / "figures"
         self.fig_dir.mkdir(parents=True, exist_ok=True)
         self.missing: dict[str, str] = {}
@@ -70,6 +76,10 @@ class _Figures:
 
     def make(self, key: str, draw: Callable[[Path], Any], caption: str = "") -> FigureRef:
         path = self.fig_dir / f"{key}.png"
+        text = caption or REQUIRED_FIGURES.get(key, "")
+        if not self.draw:
+            self.missing[key] = "not drawn (--no-plots)"
+            return FigureRef(key, _rel(path, self.run_dir), f"{text} -- NOT DRAWN: --no-plots")
         try:
             out = draw(path)
             out = Path(out) if isinstance(out, str | os.PathLike) else path
@@ -77,16 +87,16 @@ class _Figures:
                 raise FileNotFoundError(f"{out} was not written")
             self.files.append(out)
             self.drawn[key] = _rel(out, self.run_dir)
-            return FigureRef(key, _rel(out, self.run_dir), caption or REQUIRED_FIGURES.get(key, ""))
+            return FigureRef(key, _rel(out, self.run_dir), text)
         except Exception as exc:  # noqa: BLE001 - one figure must not sink the report
             self.missing[key] = f"{type(exc).__name__}: {exc}"
             self.log(f"  figure {key!r} not drawn: {self.missing[key]}")
             return FigureRef(key, _rel(path, self.run_dir),
-                             f"{caption or REQUIRED_FIGURES.get(key, '')} -- NOT DRAWN: "
-                             f"{self.missing[key]}")
+                             f"{text} -- NOT DRAWN: {self.missing[key]}")
 
 
-def _design_section(run_dir: Path, cfg: Any, sums: dict[str, Any], figs: _Figures) -> Section:
+def _design_section(run_dir: Path, cfg: AnalysisConfig, sums: dict[str, Any],
+                    figs: _Figures) -> Section:
     from eorinfer.design.products import read_design
 
     blocks: list[Any] = []
@@ -194,7 +204,7 @@ def _chromaticity_section(run_dir: Path, sums: dict[str, Any], figs: _Figures) -
         figs.make("chromaticity", draw)))
 
 
-def _inference_section(run_dir: Path, cfg: Any, sums: dict[str, Any], figs: _Figures
+def _inference_section(run_dir: Path, cfg: AnalysisConfig, sums: dict[str, Any], figs: _Figures
                        ) -> list[Section]:
     fit_dir = run_dir / "fit"
     if not fit_dir.is_dir():
@@ -260,7 +270,7 @@ def _inference_section(run_dir: Path, cfg: Any, sums: dict[str, Any], figs: _Fig
     return [Section("Inference", tuple(blocks))]
 
 
-def _measured_blocks(fit_dir: Path, cfg: Any, inj: dict[str, Any], figs: _Figures
+def _measured_blocks(fit_dir: Path, cfg: AnalysisConfig, inj: dict[str, Any], figs: _Figures
                      ) -> list[Any]:
     """Measured-data mode: the data, the residuals (rms, chi^2/dof), the predictive band."""
     blocks: list[Any] = [Text(
@@ -381,8 +391,9 @@ def _provenance_section(run_dir: Path, figs: _Figures) -> list[Section]:
             Section("Versions", (Code(versions),))]
 
 
-def build_run_report(run_dir: str | os.PathLike[str], cfg: Any, summaries: dict[str, Any],
-                     log: Callable[[str], None] | None = None) -> list[Path]:
+def build_run_report(run_dir: str | os.PathLike[str], cfg: AnalysisConfig,
+                     summaries: dict[str, Any],
+                     log: Callable[[str], None] | None = None, plots: bool = True) -> list[Path]:
     """Draw the figures of a run folder and write ``report.html`` and ``report.md``.
 
     Parameters
@@ -395,6 +406,8 @@ def build_run_report(run_dir: str | os.PathLike[str], cfg: Any, summaries: dict[
         Stage name -> summary (from the ledger).
     log : callable, optional
         Progress lines.
+    plots : bool
+        Draw the figures (False: each is listed as not drawn, tables and text stay).
 
     Returns
     -------
@@ -403,8 +416,8 @@ def build_run_report(run_dir: str | os.PathLike[str], cfg: Any, summaries: dict[
     """
     run = Path(run_dir)
     log = log or (lambda message: None)
-    figs = _Figures(run, log)
-    sections: list[Section] = [*_verdict_sections(run), _summary_section(cfg, summaries)]
+    figs = _Figures(run, log, draw=plots)
+    sections: list[Section] = [*verdict_sections(run), _summary_section(cfg, summaries)]
     for build in (lambda: [_design_section(run, cfg, summaries, figs)],
                   lambda: [_chromaticity_section(run, summaries, figs)],
                   lambda: _inference_section(run, cfg, summaries, figs),
@@ -432,55 +445,7 @@ def atomic_json(path: Path, body: dict[str, Any]) -> Path:
     return atomic_write_text(path, json.dumps(body, indent=1, default=str) + "\n")
 
 
-def _verdict_sections(run_dir: Path) -> list[Section]:
-    """The report's first lines: every convergence and agreement verdict, said plainly."""
-    path = run_dir / "fit" / "verdicts.json"
-    if not path.is_file():
-        if (run_dir / "fit").is_dir():
-            return [Section("Verdicts", (Text("NO VERDICTS: fit/verdicts.json is missing, so "
-                                              "no posterior of this run has been checked."),))]
-        return []
-    ver = json.loads(path.read_text(encoding="utf-8"))
-    head = ("Every posterior below passed its convergence check." if ver.get("converged")
-            else "WARNING: at least one posterior below is NOT CONVERGED; do not publish its "
-                 "figures.")
-    agree = ver.get("agreement")
-    if agree and agree.get("verdict") == "fail":
-        head += " WARNING: the samplers DISAGREE (see the agreement table)."
-    blocks: list[Any] = [Text(head), Code("\n".join(ver.get("lines", [])))]
-    if agree:
-        rows = tuple((n, e["z_mean"], e["sd_ratio"], e["sd_ratio_tolerance"], e["z_q05"],
-                      e["z_q95"], e["ecdf_pvalue"], "pass" if e["pass"] else
-                      "FAIL: " + ", ".join(e["failed"]))
-                     for n, e in agree["per_parameter"].items())
-        blocks.append(Table(("parameter", "d mean [MC err]", "sd ratio", "+- tolerance",
-                             "d q05 [MC err]", "d q95 [MC err]", "ECDF p (ESS-aware)",
-                             "verdict"), rows, fmt="{:.3g}",
-                            caption=f"{agree['samplers'][0]} against {agree['samplers'][1]}: "
-                                    f"each statistic fails beyond {agree['z_crit']:.2f} MC "
-                                    f"errors (family-wise alpha {agree['alpha']})"))
-    ref = ver.get("referee")
-    if ref:
-        rows = []
-        for name, e in ref["samplers"].items():
-            for p, tm in e["tail_masses"].items():
-                rows.append((name, p, tm["below_ref_q05"], tm["above_ref_q95"],
-                             e["agreement"]["per_parameter"][p]["sd_ratio"],
-                             "pass" if e["agreement"]["per_parameter"][p]["pass"] else "FAIL"))
-        flag = " (> 0.7: UNRELIABLE)" if ref["pareto_k"] > 0.7 else ""
-        blocks.append(Text(f"Referee (independent importance sampling, PSIS): ln Z = "
-                           f"{ref['logz']:.2f} +- {ref['logzerr']:.2f}, Pareto k = "
-                           f"{ref['pareto_k']:.2f}{flag}, "
-                           f"Kish ESS {ref['kish_ess']:.0f}, {ref['n_calls']} likelihood calls "
-                           f"in {ref['wall_s']:.1f} s."))
-        blocks.append(Table(("sampler", "parameter", "mass below referee q05",
-                             "mass above referee q95", "sd / referee sd", "agrees"),
-                            tuple(rows), fmt="{:.3g}",
-                            caption="a sampler that matches the referee has 0.05 in each tail"))
-    return [Section("Verdicts: convergence and sampler agreement", tuple(blocks))]
-
-
-def _summary_section(cfg: Any, sums: dict[str, Any]) -> Section:
+def _summary_section(cfg: AnalysisConfig, sums: dict[str, Any]) -> Section:
     rows: list[tuple[str, Any]] = [("configuration", cfg.source or "built-in default")]
     pr = sums.get("prune", {})
     if pr:

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import shutil
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -40,7 +39,7 @@ from eorinfer.config import (
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.inference.fitter import detectability
 from eorinfer.pipeline.stages import Ledger, Stage, StageContext, StageOutput, run_stages
-from eorinfer.utils.outdir import LOCK_NAME
+from eorinfer.utils.outdir import LOCK_NAME, default_outdir, prepare_outdir
 from eorinfer.utils.provenance import config_hash
 
 ALL_STAGES = ("design", "prune", "simulate", "inject", "fit", "report")
@@ -110,12 +109,9 @@ def _stage_design(ctx: StageContext) -> StageOutput:
     cfg = ctx.cfg
     if cfg.design.file:
         product = read_design(cfg.design.file)
-        try:
-            from eorinfer.design.run import check_design_matches
-        except ImportError:  # pragma: no cover - older design module
-            check_design_matches = None
-        if check_design_matches is not None:
-            check_design_matches(product, cfg)
+        from eorinfer.design.run import check_design_matches
+
+        check_design_matches(product, cfg)
         source = str(cfg.design.file)
     else:
         from eorinfer.design.run import run_design
@@ -266,7 +262,7 @@ def _stage_fit(ctx: StageContext) -> StageOutput:
     outdir = ctx.path("fit")
     data = read_spectrum_data(ctx.path("data.nc"), fcfg)
     results = fit(fcfg, sampler=ctx.cfg.sampler.name, outdir=outdir, resume=True, data=data,
-                  progress=ctx.progress and ctx.cfg.sampler.progress)
+                  plots=ctx.plots, progress=ctx.progress and ctx.cfg.sampler.progress)
     from eorinfer.results.edges import edge_lines
 
     problem_lines = edge_lines(results, fcfg)
@@ -300,7 +296,7 @@ def _stage_fit(ctx: StageContext) -> StageOutput:
 def _stage_report(ctx: StageContext) -> StageOutput:
     from eorinfer.pipeline.report import build_run_report
 
-    files = build_run_report(ctx.outdir, ctx.cfg, ctx.summaries, log=ctx.log)
+    files = build_run_report(ctx.outdir, ctx.cfg, ctx.summaries, log=ctx.log, plots=ctx.plots)
     return StageOutput(tuple(str(Path(f).relative_to(ctx.outdir)) for f in files), {})
 
 
@@ -319,23 +315,22 @@ STAGES: dict[str, Stage] = {
 # --------------------------------------------------------------------------- driver
 
 
-def default_outdir(cfg: AnalysisConfig) -> Path:
-    """``chains/<name>`` relative to the working directory."""
-    return Path("chains") / cfg.name
-
-
-def prepare_outdir(cfg: AnalysisConfig, outdir: Path, force: bool) -> None:
+def prepare_run_folder(cfg: AnalysisConfig, outdir: Path, force: bool) -> None:
     """Refuse a folder holding a different run (unless ``force``), then stamp this one.
 
     With ``force`` the old ledger is dropped, so every stage runs again; old files are
     overwritten stage by stage (each atomically).
     """
-    if force:
-        for name in ("stages.json", "config_complete.toml"):
-            (outdir / name).unlink(missing_ok=True)
-        if (outdir / "fit").is_dir():
-            shutil.rmtree(outdir / "fit")
-    elif outdir.is_dir() and any(p.name != LOCK_NAME for p in outdir.iterdir()) \
+    prepare_outdir(outdir, force=force, start_over=("stages.json", "config_complete.toml", "fit"),
+                   check=lambda folder: _check_run_folder(cfg, folder))
+    write_config_complete(dataclasses.replace(cfg, source=None), outdir,
+                          extra={"command": "eorinfer run", "source": cfg.source or "built-in",
+                                 "run_hash": run_config_hash(cfg)})
+
+
+def _check_run_folder(cfg: AnalysisConfig, outdir: Path) -> None:
+    """Raise unless ``outdir`` is empty or holds a run of this configuration."""
+    if outdir.is_dir() and any(p.name != LOCK_NAME for p in outdir.iterdir()) \
             and not (outdir / "stages.json").is_file() \
             and not (outdir / "config_complete.toml").is_file():
         raise InputError(f"output folder {str(outdir)!r} is not empty and holds no eorinfer run "
@@ -354,14 +349,11 @@ def prepare_outdir(cfg: AnalysisConfig, outdir: Path, force: bool) -> None:
                               f"the configuration of this run (hash {new}): the folder holds "
                               "a run of another configuration; use another --out folder, or "
                               "--force to start over")
-    write_config_complete(dataclasses.replace(cfg, source=None), outdir,
-                          extra={"command": "eorinfer run", "source": cfg.source or "built-in",
-                                 "run_hash": run_config_hash(cfg)})
 
 
 def run_pipeline(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None = None, *,
                  force: bool = False, progress: bool = True, verbose: bool = False,
-                 log: Callable[[str], None] | None = None) -> dict[str, Any]:
+                 log: Callable[[str], None] | None = None, plots: bool = True) -> dict[str, Any]:
     """Run (or resume) the end-to-end pipeline.
 
     Parameters
@@ -378,6 +370,9 @@ def run_pipeline(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None = No
         One line per designed channel.
     log : callable, optional
         Where log lines go (default: stderr when ``progress``).
+    plots : bool
+        Draw the figures of the fit and of the report (the report stage runs every time, so
+        a later run with figures draws them).
 
     Returns
     -------
@@ -401,12 +396,13 @@ def run_pipeline(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None = No
         log = progress_log(progress)
     check_inputs(cfg)
     check_run(cfg, log=log)
-    out = Path(outdir) if outdir is not None else default_outdir(cfg)
+    out = Path(outdir) if outdir is not None else default_outdir(cfg.name)
     claim_outdir(out, "run", log=log)  # checked, made and locked before any work
     try:
-        prepare_outdir(cfg, out, force)
+        prepare_run_folder(cfg, out, force)
         h = run_config_hash(cfg)
-        ctx = StageContext(cfg=cfg, outdir=out, progress=progress, verbose=verbose, log=log)
+        ctx = StageContext(cfg=cfg, outdir=out, progress=progress, verbose=verbose, log=log,
+                           plots=plots)
         stages = [STAGES[name] for name in cfg.run.stages]
         if cfg.data.file:
             log(f"measured spectrum {cfg.data.file}: stages design, prune and simulate do not "

@@ -23,10 +23,13 @@ import time
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.utils.io import atomic_write_text
+
+if TYPE_CHECKING:
+    from eorinfer.config import AnalysisConfig
 
 LEDGER_NAME = "stages.json"
 LEDGER_FORMAT = 2
@@ -141,12 +144,15 @@ class StageContext:
         Hash of the configuration (set by :func:`run_stages`).
     verbose : bool
         Per-item detail (one line per designed channel).
+    plots : bool
+        Draw the figures (``--no-plots``: the report lists them as not drawn).
     """
 
-    cfg: Any
+    cfg: AnalysisConfig
     outdir: Path
     progress: bool = True
     verbose: bool = False
+    plots: bool = True
     summaries: dict[str, dict[str, Any]] = field(default_factory=dict)
     log: Callable[[str], None] = lambda message: None
     config_hash: str = ""

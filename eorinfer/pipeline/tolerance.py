@@ -309,12 +309,3 @@ def run_tolerance(cfg: AnalysisConfig, *, design: DesignProduct | None = None,
 
 
 # --------------------------------------------------------------------------- output
-def jsonable(obj: Any) -> Any:
-    """A copy with non-finite floats replaced by None (strict JSON)."""
-    if isinstance(obj, dict):
-        return {k: jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, float | np.floating):
-        return float(obj) if np.isfinite(obj) else None
-    return obj

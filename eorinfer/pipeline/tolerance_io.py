@@ -8,9 +8,9 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from eorinfer.pipeline.tolerance import jsonable
 from eorinfer.pipeline.tolerance_table import ToleranceResult
 from eorinfer.utils.io import atomic_write_text
+from eorinfer.utils.jsonable import jsonable
 
 
 def _write_csv(path: Path, rows: list[Mapping[str, Any]]) -> Path:
