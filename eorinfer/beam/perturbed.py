@@ -5,7 +5,7 @@ P = |g_el|^2 |sum_i g_i w_i (1 + sum_k c_ik b_k) e^{i k r_i.n}|^2 (g_i, c_ik and
 :mod:`eorinfer.beam.antenna_errors`); for a pruned design measured in the correlation paradigm
 (only the kept antennas have receivers, each baseline's correlation is the mean over its kept
 pairs) P = |g_el|^2 sum_ij c_ij a_i conj(a_j) over kept antennas (:func:`pair_coupling`, whose
-redundant-baseline groups are those of :func:`eorinfer.design.baselines.position_groups`).
+redundant-baseline groups are those of :func:`eorinfer.geometry.position_groups`).
 """
 
 from __future__ import annotations
@@ -18,9 +18,8 @@ from eorinfer._typing import FloatArray
 from eorinfer.beam.antenna_errors import N_BASIS, InstrumentErrors, pattern_basis
 from eorinfer.beam.base import Beam
 from eorinfer.beam.station import StationBeam
-from eorinfer.design.baselines import position_groups
 from eorinfer.errors import ConfigError, InputError
-from eorinfer.geometry import C_LIGHT_M_S
+from eorinfer.geometry import C_LIGHT_M_S, position_groups
 
 
 class StationLayout(Protocol):

@@ -29,8 +29,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.signal import fftconvolve
 
-from eorinfer._typing import FloatArray
 from eorinfer.errors import ConfigError, InputError
+from eorinfer.geometry import PositionGroups, position_groups  # noqa: F401 (re-exported)
 
 
 def grid_indices(size: int) -> tuple[np.ndarray, np.ndarray]:
@@ -251,68 +251,3 @@ def missing_baselines(frame: GridFrame, kept: ArrayLike) -> np.ndarray:
     kp, kq = np.nonzero(full & ~have)
     cp, cq = frame.centre
     return np.stack([kp - cp, kq - cq], axis=1)
-
-
-@dataclass(frozen=True)
-class PositionGroups:
-    """Redundant-baseline groups of an arbitrary layout.
-
-    Attributes
-    ----------
-    group : ndarray of int, shape (n_ant, n_ant)
-        Group id of the ordered pair (i, j); group 0 holds the zero vector (i = j).
-    vectors_m : ndarray, shape (n_groups, 2)
-        Representative baseline vector (east, north) of each group in m.
-    tol_m : float
-        Tolerance used to decide that two baselines coincide, m.
-    """
-
-    group: np.ndarray
-    vectors_m: FloatArray
-    tol_m: float
-
-    @property
-    def n_groups(self) -> int:
-        """Number of distinct directed vectors, including the zero vector."""
-        return int(self.vectors_m.shape[0])
-
-
-def position_groups(x_m: ArrayLike, y_m: ArrayLike, tol_m: float = 1e-6) -> PositionGroups:
-    """Group ordered antenna pairs whose position differences coincide within ``tol_m``.
-
-    Differences are rounded to the nearest multiple of ``tol_m`` before comparison, so two
-    differences closer than ``tol_m`` can still fall on either side of a rounding boundary;
-    choose ``tol_m`` well below the smallest distinct separation and well above the position
-    errors. For a random layout every non-zero baseline is then its own group (r(k) = 1).
-
-    Parameters
-    ----------
-    x_m, y_m : array_like, shape (n_ant,)
-        Positions east / north in m.
-    tol_m : float
-        Coincidence tolerance in m (> 0).
-
-    Returns
-    -------
-    PositionGroups
-    """
-    x, y = np.asarray(x_m, float), np.asarray(y_m, float)
-    if x.ndim != 1 or x.shape != y.shape or x.size < 1:
-        raise InputError(f"positions x_m, y_m must be 1-D of equal length, got {x.shape}, "
-                         f"{y.shape}")
-    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
-        raise InputError("positions x_m, y_m must be finite")
-    if not (np.isfinite(tol_m) and tol_m > 0):
-        raise ConfigError("tol_m", tol_m, "a tolerance > 0 m")
-    dx = np.rint((x[:, None] - x[None, :]) / tol_m).astype(np.int64)
-    dy = np.rint((y[:, None] - y[None, :]) / tol_m).astype(np.int64)
-    keys = np.stack([dx.ravel(), dy.ravel()], axis=1)
-    keys[np.eye(x.size, dtype=bool).ravel()] = 0
-    # put the zero vector first so that it is group 0
-    uniq, inverse = np.unique(keys, axis=0, return_inverse=True)
-    zero = int(np.flatnonzero((uniq == 0).all(axis=1))[0])
-    order = np.r_[zero, np.delete(np.arange(len(uniq)), zero)]
-    relabel = np.empty_like(order)
-    relabel[order] = np.arange(len(order))
-    group = relabel[inverse.ravel()].reshape(x.size, x.size)
-    return PositionGroups(group=group, vectors_m=uniq[order] * tol_m, tol_m=float(tol_m))

@@ -243,4 +243,6 @@ def test_unfittable_spectra_become_failed_rows_and_cross_the_line():
     assert all(r["flagged"] and r["max_abs_z"] == np.inf for r in rows[:3])
     summary, line = tol.summarise(rows, 1.0)
     assert line["gain"] == 1e-3
-    assert json.loads(json.dumps(tol.jsonable(rows)))[0]["max_abs_z"] is None
+    from eorinfer.utils.jsonable import jsonable
+
+    assert json.loads(json.dumps(jsonable(rows)))[0]["max_abs_z"] is None
