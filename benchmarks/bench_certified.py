@@ -23,7 +23,7 @@ from eorinfer.config import load_config
 from eorinfer.pipeline.fit import fit
 from eorinfer.inference.build import build_problem
 from eorinfer.inference.data import mock_data
-from eorinfer.results.io import read_result
+from eorinfer.products.result_io import read_result
 
 MODEL = Path(__file__).resolve().parents[1] / "models" / "paper_example.toml"
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "haslam408_nside64.fits"

@@ -36,7 +36,7 @@ from eorinfer.design.optimise import (
     solve_sequence,
 )
 from eorinfer.design.parallel import imap_channels
-from eorinfer.design.products import DesignProduct
+from eorinfer.products.design import DesignProduct
 from eorinfer.design.pso import PSO
 from eorinfer.design.run import build_setup, chromaticity_check
 

@@ -83,7 +83,7 @@ def main() -> None:
         print(f"T_24h(50 MHz) = {t24[0]:.0f} K, T_24h(110 MHz) = {t24[-1]:.0f} K")
         if args.design:
             from eorinfer.beam.station import StationBeam
-            from eorinfer.design.products import read_design
+            from eorinfer.products.design import read_design
 
             d = read_design(args.design)
             # the beam uses every antenna's weight (pruning removes redundant baselines,

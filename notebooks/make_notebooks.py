@@ -105,7 +105,7 @@ DESIGN = [
         "shows a much larger gain than this small default array."),
     new_code_cell(
         "import dataclasses\n\n"
-        "from eorinfer.design.products import write_design\n"
+        "from eorinfer.products.design import write_design\n"
         "from eorinfer.pipeline.run import element_config, station_config\n"
         "from eorinfer.report.pipeline_plots import chromaticity_residuals, plot_chromaticity\n"
         "from eorinfer.simulate import simulate\n\n"

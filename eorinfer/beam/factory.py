@@ -62,7 +62,7 @@ def make_beam(cfg: AnalysisConfig | BeamConfig) -> Beam:
     ----------
     cfg : AnalysisConfig or BeamConfig
         With ``beam.kind == "station"`` the weights are read from ``beam.design`` (a
-        design.nc, :func:`eorinfer.design.products.read_design`) and the element is
+        design.nc, :func:`eorinfer.products.design.read_design`) and the element is
         ``beam.element``.
 
     Returns

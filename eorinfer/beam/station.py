@@ -71,7 +71,7 @@ class StationBeam(Beam):
         Parameters
         ----------
         design : DesignProduct or path
-            Weights, positions and channels (:mod:`eorinfer.design.products`).
+            Weights, positions and channels (:mod:`eorinfer.products.design`).
         element : Beam
             Element power pattern.
         kept_only : bool
@@ -82,7 +82,7 @@ class StationBeam(Beam):
         -------
         StationBeam
         """
-        from eorinfer.design.products import DesignProduct, read_design
+        from eorinfer.products.design import DesignProduct, read_design
 
         product = design if isinstance(design, DesignProduct) else read_design(design)
         weights = np.asarray(product.weights)

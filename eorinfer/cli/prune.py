@@ -59,7 +59,7 @@ def _layout(args: argparse.Namespace, size_default: int) -> tuple[Any, Any, Any,
     from eorinfer.design.baselines import check_grid_size, grid_indices
 
     if args.design is not None:
-        from eorinfer.design.products import read_design
+        from eorinfer.products.design import read_design
 
         product = read_design(args.design)
         if product.p is None or product.q is None:
@@ -131,7 +131,7 @@ def run(args: argparse.Namespace) -> int:
         files.append(write_config_complete(cfg, out, {"command": "prune"}))
         if product is not None:
             from eorinfer.design.exact_noise import sky_covariance_for
-            from eorinfer.design.products import write_design
+            from eorinfer.products.design import write_design
             from eorinfer.design.run import design_noise
 
             eta = np.asarray(eta_max(p, q, weights, res.kept), float)

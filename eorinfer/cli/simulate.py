@@ -43,7 +43,8 @@ def run(args: argparse.Namespace) -> int:
     from eorinfer.config import check_same_config, write_config_complete
     from eorinfer.foreground.logpoly import fit_logpoly
     from eorinfer.pipeline.preflight import check_memory
-    from eorinfer.simulate import simulate, write_spectrum
+    from eorinfer.products.spectrum import write_spectrum
+    from eorinfer.simulate import simulate
 
     cfg = config_from_args(args)
     outdir = Path(args.out) if args.out else default_outdir(cfg, "simulate")

@@ -1,5 +1,5 @@
 """Array design (preprocessing): layouts, antenna weights, baseline pruning, eta_max.
 
-Its products are files (``design.nc``, see :mod:`eorinfer.design.products`) read by the
+Its products are files (``design.nc``, see :mod:`eorinfer.products.design`) read by the
 simulator's station beam and by the likelihood's noise model.
 """

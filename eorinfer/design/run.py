@@ -1,4 +1,4 @@
-"""Design driver: a configuration in, a :class:`~eorinfer.design.products.DesignProduct` out.
+"""Design driver: a configuration in, a :class:`~eorinfer.products.design.DesignProduct` out.
 
 :func:`run_design` builds the layout, the target and the element pattern, optimises the
 weights of every channel (IDFT, PSO or the fast optimiser, see ``design.optimizer`` and
@@ -49,7 +49,7 @@ from eorinfer.design.optimise import (
     solve_sequence,
 )
 from eorinfer.design.parallel import imap_channels
-from eorinfer.design.products import DesignProduct, read_design
+from eorinfer.products.design import DesignProduct, read_design
 from eorinfer.design.targets import make_target
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.geometry import hemisphere

@@ -10,7 +10,7 @@ The fit driver that runs the samplers on these lives one layer up, in
 
 from eorinfer.inference.analytic import linear_gaussian_posterior
 from eorinfer.inference.build import Problem, build_problem
-from eorinfer.inference.data import ObservedSpectrum, mock_data, read_spectrum_data
+from eorinfer.inference.data import mock_data, read_spectrum_data
 from eorinfer.inference.draws import posterior_signal_draws
 from eorinfer.inference.likelihood import (
     GaussianLikelihood,
@@ -20,6 +20,7 @@ from eorinfer.inference.likelihood import (
 from eorinfer.inference.marginal import MarginalLikelihood
 from eorinfer.inference.model import ForegroundBasis, SkyModel
 from eorinfer.inference.priors import Fixed, LogUniform, Normal, PriorSet, Uniform
+from eorinfer.products.observed import ObservedSpectrum
 
 __all__ = [
     "Fixed", "ForegroundBasis", "GaussianLikelihood", "LinearGaussianLikelihood", "LogUniform",

@@ -42,11 +42,11 @@ from typing import Any
 import numpy as np
 
 from eorinfer.errors import ConfigError
-from eorinfer.inference.data import ObservedSpectrum
 from eorinfer.inference.likelihood import GaussianLikelihood
 from eorinfer.inference.marginal import MarginalLikelihood
 from eorinfer.inference.model import ForegroundBasis, SkyModel
 from eorinfer.inference.priors import Normal, Prior, PriorSet, prior_from_spec
+from eorinfer.products.observed import ObservedSpectrum
 
 
 @dataclass(frozen=True)

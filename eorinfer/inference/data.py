@@ -15,10 +15,8 @@ numbers: eta_max = 2.5, tau = 10 days, dnu = 1 MHz give Delta_rel = 2.7e-6.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import os
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -26,54 +24,7 @@ import numpy as np
 
 from eorinfer._typing import FloatArray
 from eorinfer.errors import ConfigError, InputError
-from eorinfer.inference.likelihood import check_spectrum
-from eorinfer.utils.io import load_netcdf, write_netcdf
-
-#: Per-channel entries of ``meta`` stored as netCDF variables (weights: measured data).
-_PER_CHANNEL = ("rel_noise", "signal_mk", "t_fg_k", "weights")
-#: Entries of a measured spectrum's ``meta`` read back from the netCDF ``meta`` attribute.
-_MEASURED_KEYS = ("measured", "n_flagged", "flagged_mhz", "flagged_lines", "sigma_source",
-                  "noise_model", "columns", "units", "data_file")
-
-
-@dataclass(frozen=True)
-class ObservedSpectrum:
-    """A spectrum to fit.
-
-    Attributes
-    ----------
-    freq_mhz : ndarray, shape (n_freq,)
-        Channel centres in MHz.
-    t_k : ndarray, shape (n_freq,)
-        Measured (or mock) antenna temperature in K.
-    sigma_k : ndarray, shape (n_freq,)
-        Noise sd in K (the one used to draw the mock noise, or given with the data).
-    truth : dict or None
-        Injected values (signal parameters by name, foreground ``a0..an`` of the noiseless
-        spectrum's least-squares fit); None for real data.
-    meta : dict
-        ``rel_noise`` (Delta_rel, shape (n_freq,)), ``signal_mk`` (injected dT_b),
-        ``t_fg_k`` (noiseless sky), labels.
-    """
-
-    freq_mhz: FloatArray
-    t_k: FloatArray
-    sigma_k: FloatArray
-    truth: dict[str, float] | None = None
-    meta: dict[str, Any] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        check_spectrum(self.freq_mhz, self.t_k, "data")
-        s = np.broadcast_to(np.asarray(self.sigma_k, float), np.shape(self.t_k)).copy()
-        if not np.all(np.isfinite(s)) or np.any(s <= 0):
-            raise InputError("data: sigma_k must be finite and > 0 K in every channel")
-        object.__setattr__(self, "sigma_k", s)
-
-    @property
-    def rel_noise(self) -> FloatArray:
-        """Delta_rel(nu) (from meta, else sigma / T)."""
-        rel = self.meta.get("rel_noise")
-        return np.asarray(rel, float) if rel is not None else self.sigma_k / self.t_k
+from eorinfer.products.observed import ObservedSpectrum, read_observed_fields
 
 
 def eta_max_for(cfg: Any, freq_mhz: FloatArray, name: str = "eta_max") -> FloatArray:
@@ -90,7 +41,7 @@ def eta_max_for(cfg: Any, freq_mhz: FloatArray, name: str = "eta_max") -> FloatA
         return np.full(freq.shape, float(cfg.noise.eta_max))
     path = getattr(cfg.beam, "design", None) or getattr(cfg.design, "file", None)
     if path:
-        from eorinfer.design.products import read_design
+        from eorinfer.products.design import read_design
 
         prod = read_design(path)
         f_d = np.asarray(prod.freq_mhz, float)
@@ -201,32 +152,10 @@ def mock_data(cfg: Any, sky_k: FloatArray | None = None,
                          cfg.foreground.ref_freq_mhz, cfg.foreground.beta)
     coeffs, _ = fg.least_squares(sky, sigma)
     truth.update({n: float(v) for n, v in zip(fg.param_names, coeffs, strict=True)})
-    meta = {"rel_noise": (rel if rel is not None else sigma / t_true).tolist(),
-            "signal_mk": sig_mk.tolist(), "t_fg_k": sky.tolist(),
+    meta = {"signal_mk": sig_mk.tolist(), "t_fg_k": sky.tolist(),
             "noise_seed": int(cfg.noise.seed), "source": "mock", **labels}
     return ObservedSpectrum(freq_mhz=freq, t_k=t_true + noise, sigma_k=sigma, truth=truth,
-                            meta=meta)
-
-
-def write_observed_spectrum(data: ObservedSpectrum, path: str | os.PathLike[str]) -> Path:
-    """Write an :class:`ObservedSpectrum` to netCDF atomically.
-
-    Read it back with :func:`read_spectrum_data`.
-    """
-    import xarray as xr
-
-    from eorinfer.utils.provenance import provenance
-
-    meta = {k: v for k, v in data.meta.items() if k not in _PER_CHANNEL}
-    dvars: dict[str, Any] = {"t_k": (("freq",), np.asarray(data.t_k)),
-                             "sigma_k": (("freq",), np.asarray(data.sigma_k))}
-    for key in _PER_CHANNEL:
-        if key in data.meta:
-            dvars[key] = (("freq",), np.asarray(data.meta[key], float))
-    ds = xr.Dataset(dvars, coords={"freq_mhz": (("freq",), np.asarray(data.freq_mhz))},
-                    attrs={"truth": json.dumps(data.truth), "meta": json.dumps(meta, default=str),
-                           "eorinfer_version": provenance()["eorinfer_version"]})
-    return write_netcdf(ds, path)
+                            meta=meta, delta_rel=rel if rel is not None else sigma / t_true)
 
 
 def read_spectrum_data(path: str | os.PathLike[str], cfg: Any = None) -> ObservedSpectrum:
@@ -252,49 +181,17 @@ def read_spectrum_data(path: str | os.PathLike[str], cfg: Any = None) -> Observe
         Missing file, unknown layout, NaN or non-positive temperatures, or no sigma and
         no configuration to derive it from.
     """
-    p = Path(path)
-    if not p.is_file():
-        raise InputError(f"data file {str(p)!r} does not exist")
-    truth = None
-    meta: dict[str, Any] = {"source": str(p)}
-    sigma = None
-    if p.suffix in (".nc", ".h5", ".nc4"):
-        with load_netcdf(p, "data file") as ds:
-            if "freq_mhz" not in ds.coords and "freq_mhz" not in ds:
-                raise InputError(f"{str(p)!r} has no freq_mhz")
-            freq = ds["freq_mhz"].values.astype(float)
-            key = "t_k" if "t_k" in ds else "t_ant_k" if "t_ant_k" in ds else None
-            if key is None:
-                raise InputError(f"{str(p)!r} has neither t_k nor t_ant_k")
-            t = ds[key].values.astype(float)
-            if "sigma_k" in ds:
-                sigma = ds["sigma_k"].values.astype(float)
-            for extra in _PER_CHANNEL:
-                if extra in ds:
-                    meta[extra] = ds[extra].values.astype(float).tolist()
-            if "meta" in ds.attrs:  # what a measured spectrum carries besides its channels
-                stored = json.loads(ds.attrs["meta"])
-                meta.update({k: stored[k] for k in _MEASURED_KEYS if k in stored})
-            if "truth" in ds.attrs:
-                truth = json.loads(ds.attrs["truth"]) or None
-    else:
-        try:
-            arr = np.loadtxt(p, ndmin=2)
-        except ValueError as exc:
-            raise InputError(f"{str(p)!r} is not a numeric table nu, T[, sigma]: {exc}") from exc
-        if arr.shape[1] not in (2, 3):
-            raise InputError(f"{str(p)!r} has {arr.shape[1]} columns; expected nu, T[, sigma]")
-        freq, t = arr[:, 0], arr[:, 1]
-        sigma = arr[:, 2] if arr.shape[1] == 3 else None
-    check_spectrum(freq, t, str(p))
-    if sigma is None:
+    fields = read_observed_fields(path)
+    if fields["sigma_k"] is None:
         if cfg is None:
-            raise InputError(f"{str(p)!r} has no sigma column; give a configuration")
+            raise InputError(f"{str(Path(path))!r} has no sigma column; give a configuration")
+        freq, t = fields["freq_mhz"], fields["t_k"]
         rel = relative_noise(cfg, freq, t) if cfg.noise.sigma_k is None else None
-        sigma = t * rel if rel is not None else np.full(freq.shape, float(cfg.noise.sigma_k))
+        fields["sigma_k"] = t * rel if rel is not None else np.full(freq.shape,
+                                                                    float(cfg.noise.sigma_k))
         if rel is not None:
-            meta["rel_noise"] = rel.tolist()
-    return ObservedSpectrum(freq_mhz=freq, t_k=t, sigma_k=sigma, truth=truth, meta=meta)
+            fields["delta_rel"] = rel
+    return ObservedSpectrum(**fields)
 
 
 def replace_data(data: ObservedSpectrum, **changes: Any) -> ObservedSpectrum:

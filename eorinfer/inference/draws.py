@@ -1,7 +1,7 @@
 """Posterior draws of the 21 cm model and of the foreground-subtracted spectrum.
 
 Used by the report's signal-recovery figures and by the residual checks; it needs only a
-:class:`~eorinfer.inference.build.Problem` and a :class:`~eorinfer.results.result.Result`.
+:class:`~eorinfer.inference.build.Problem` and a :class:`~eorinfer.products.result.Result`.
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from eorinfer.inference.build import Problem
-from eorinfer.results.result import Result
+from eorinfer.products.result import Result
 
 
 def posterior_signal_draws(problem: Problem, result: Result, n: int = 200,

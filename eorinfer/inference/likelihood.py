@@ -25,6 +25,7 @@ import numpy as np
 
 from eorinfer._typing import FloatArray
 from eorinfer.errors import ConfigError, InputError
+from eorinfer.products.observed import check_spectrum
 
 LN2PI = math.log(2.0 * math.pi)
 _F8 = np.dtype(np.float64)
@@ -38,23 +39,6 @@ class Likelihood(Protocol):
     def log_likelihood(self, theta: FloatArray) -> FloatArray | float:
         """ln L for theta of shape (n_param,) or (B, n_param)."""
         ...
-
-
-def check_spectrum(freq_mhz: FloatArray, t_k: FloatArray, field: str = "data") -> None:
-    """Raise :class:`InputError` on NaN / non-positive temperatures or a bad grid."""
-    freq = np.asarray(freq_mhz, float)
-    t = np.asarray(t_k, float)
-    if freq.ndim != 1 or t.shape != freq.shape:
-        raise InputError(f"{field}: temperature shape {t.shape} does not match the "
-                         f"frequency grid {freq.shape}")
-    if not np.all(np.isfinite(t)):
-        bad = freq[~np.isfinite(t)]
-        raise InputError(f"{field}: temperatures must be finite; NaN/inf at {bad[:5]} MHz")
-    if np.any(t <= 0):
-        bad = freq[t <= 0]
-        raise InputError(f"{field}: temperatures must be > 0 K; non-positive at {bad[:5]} MHz")
-    if not np.all(np.isfinite(freq)) or np.any(freq <= 0) or np.any(np.diff(freq) <= 0):
-        raise InputError(f"{field}: frequencies must be finite, > 0 MHz and increasing")
 
 
 class GaussianLikelihood:

@@ -47,9 +47,10 @@ import numpy as np
 
 from eorinfer._typing import FloatArray
 from eorinfer.errors import ConfigError
-from eorinfer.inference.likelihood import LN2PI, check_spectrum
+from eorinfer.inference.likelihood import LN2PI
 from eorinfer.inference.model import SkyModel
 from eorinfer.inference.priors import Normal, Prior, Uniform
+from eorinfer.products.observed import check_spectrum
 from eorinfer.utils.kernels import default_kernel, optional_extension, resolve_kernel
 
 _marginal_c = optional_extension("eorinfer.inference._marginal_c")  # setup.py

@@ -18,7 +18,7 @@ auto          given when the file has a sigma column or ``noise.sigma_k`` is set
               radiometer
 ============  =====================================================================
 
-The weights of the kept channels are stored in ``meta["weights"]``; the frequencies and line
+The weights of the kept channels are stored in ``weights`` (typed); the frequencies and line
 numbers of every dropped channel in ``meta["flagged_mhz"]`` / ``meta["n_flagged"]``.
 """
 
@@ -34,10 +34,10 @@ import numpy as np
 
 from eorinfer._typing import FloatArray
 from eorinfer.errors import ConfigError, InputError
-from eorinfer.inference.data import ObservedSpectrum, read_spectrum_data, relative_noise
+from eorinfer.inference.data import read_spectrum_data, relative_noise
 from eorinfer.inference.textspec import read_text_spectrum
+from eorinfer.products.observed import META_PER_CHANNEL, NETCDF_SUFFIXES, ObservedSpectrum
 
-NETCDF_SUFFIXES = (".nc", ".h5", ".nc4")
 _D4 = np.array([1.0, -4.0, 6.0, -4.0, 1.0])
 
 
@@ -155,6 +155,7 @@ def load_measured(cfg: Any, path: str | os.PathLike[str] | None = None,
     check_grid(cfg, freq, log)
     mode = noise_mode(cfg, sig_file is not None)
     root_w = np.sqrt(w)
+    rel = None
     if mode == "fit":
         sigma = estimate_noise_level(t, w) / root_w
         meta["sigma_source"] = "estimate (fourth differences; the fit treats it as a parameter)"
@@ -169,11 +170,10 @@ def load_measured(cfg: Any, path: str | os.PathLike[str] | None = None,
         rcfg = dataclasses.replace(cfg, freqs=dataclasses.replace(cfg.freqs, step_mhz=step))
         rel = relative_noise(rcfg, freq) / root_w
         sigma = t * rel
-        meta["rel_noise"] = rel.tolist()
         meta["sigma_source"] = f"radiometer (dnu = {step:g} MHz)"
     meta["noise_model"] = mode
-    meta["weights"] = w.tolist()
-    return ObservedSpectrum(freq_mhz=freq, t_k=t, sigma_k=sigma, truth=None, meta=meta)
+    return ObservedSpectrum(freq_mhz=freq, t_k=t, sigma_k=sigma, truth=None, meta=meta,
+                            delta_rel=rel, weights=w)
 
 
 def _netcdf_spectrum(p: Path, cfg: Any, log: Callable[[str], None] | None) -> ObservedSpectrum:
@@ -197,19 +197,20 @@ def subset_spectrum(data: ObservedSpectrum, keep: np.ndarray) -> ObservedSpectru
         return data
     freq = np.asarray(data.freq_mhz)
     meta = dict(data.meta)
-    for key in ("rel_noise", "signal_mk", "t_fg_k", "weights"):
+    for key in META_PER_CHANNEL:
         if key in meta:
             meta[key] = np.asarray(meta[key], float)[keep].tolist()
     meta["n_flagged"] = int(meta.get("n_flagged", 0)) + int((~keep).sum())
     meta["flagged_mhz"] = list(meta.get("flagged_mhz", [])) + [float(v) for v in freq[~keep]]
     return ObservedSpectrum(freq_mhz=freq[keep], t_k=np.asarray(data.t_k)[keep],
-                            sigma_k=np.asarray(data.sigma_k)[keep], truth=data.truth, meta=meta)
+                            sigma_k=np.asarray(data.sigma_k)[keep], truth=data.truth, meta=meta,
+                            delta_rel=None if data.delta_rel is None else data.delta_rel[keep],
+                            weights=None if data.weights is None else data.weights[keep])
 
 
 def weights_of(data: ObservedSpectrum) -> FloatArray:
     """Channel weights of a spectrum (ones for mock data), shape (n_freq,)."""
-    w = data.meta.get("weights")
-    return np.ones(np.shape(data.t_k)) if w is None else np.asarray(w, float)
+    return data.channel_weights
 
 
 def is_measured(data: ObservedSpectrum) -> bool:

@@ -35,10 +35,11 @@ import scipy.linalg
 
 from eorinfer._typing import FloatArray
 from eorinfer.errors import ConfigError
-from eorinfer.inference.likelihood import LN2PI, check_spectrum
+from eorinfer.inference.likelihood import LN2PI
 from eorinfer.inference.marginal import MarginalLikelihood
 from eorinfer.inference.model import SkyModel
 from eorinfer.inference.priors import LogUniform, Prior, Uniform
+from eorinfer.products.observed import check_spectrum
 
 NOISE_PARAMS = ("sigma0_k", "sigma_index")
 #: Default priors of the noise parameters (see the module docstring).

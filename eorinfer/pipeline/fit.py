@@ -5,7 +5,8 @@ Output folder (default ``chains/<name>/fit/``):
 - ``config_complete.toml``: the resolved configuration, with the resolved priors in
   ``[meta.resolved_priors]``;
 - ``observed.nc``: the spectrum that was fitted (mock data with its truth);
-- ``emcee.nc`` / ``dynesty.nc``: the results (arviz InferenceData, :mod:`eorinfer.results.io`);
+- ``emcee.nc`` / ``dynesty.nc``: the results (arviz InferenceData,
+  :mod:`eorinfer.products.result_io`);
 - ``emcee.h5`` / ``dynesty.pkl``: checkpoints (resume);
 - ``summary.csv``, ``comparison.csv`` / ``sampler_runs.csv`` / ``comparison.json`` (when both
   samplers ran), ``corner_<sampler>.png``, ``recovery.png``;
@@ -32,13 +33,9 @@ from eorinfer.config import check_same_config, write_config_complete
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.inference.build import Problem, build_problem
 from eorinfer.inference.checks import check_sampling
-from eorinfer.inference.data import (
-    ObservedSpectrum,
-    mock_data,
-    read_spectrum_data,
-    write_observed_spectrum,
-)
-from eorinfer.results.result import Result
+from eorinfer.inference.data import mock_data, read_spectrum_data
+from eorinfer.products.observed import ObservedSpectrum, write_observed_spectrum
+from eorinfer.products.result import Result
 from eorinfer.utils.provenance import config_hash
 
 SAMPLERS = ("emcee", "dynesty")
@@ -179,8 +176,8 @@ def with_station_design(cfg: Any, design_dir: Path, *, progress: bool = False) -
         return cfg
     if not cfg.design.file:
         from eorinfer.config import config_to_dict
-        from eorinfer.design.products import read_design, write_design
         from eorinfer.design.run import check_design_matches, run_design
+        from eorinfer.products.design import read_design, write_design
 
         if path.is_file():
             check_design_matches(read_design(path), cfg)
@@ -220,7 +217,7 @@ def _fit(cfg: Any, names: tuple[str, ...], out: Path, resume: bool, force: bool,
          data: ObservedSpectrum | None, data_path: Any, plots: bool, progress: bool,
          pool: Any) -> dict[str, Result]:
     from eorinfer.config import config_to_dict
-    from eorinfer.results.io import read_result, write_result
+    from eorinfer.products.result_io import read_result, write_result
 
     out.mkdir(parents=True, exist_ok=True)
     prepare_outdir(cfg, out, names, resume=resume, force=force)
@@ -269,7 +266,7 @@ def _rerun_worse(cfg: Any, results: dict[str, Result], agree: dict[str, Any],
     """The documented remedy: rerun the sampler with the worse diagnostics once, stronger."""
     import dataclasses
 
-    from eorinfer.results.io import write_result
+    from eorinfer.products.result_io import write_result
 
     worse = "dynesty" if agree.get("better") == "emcee" else "emcee"
     sc = cfg.sampler
@@ -299,7 +296,7 @@ def _rerun_worse(cfg: Any, results: dict[str, Result], agree: dict[str, Any],
 
 def _referee(cfg: Any, problem: Problem, out: Path, chash: str, resume: bool) -> Result:
     """Run (or, when resuming, read) the independent referee and write ``referee.nc``."""
-    from eorinfer.results.io import read_result, write_result
+    from eorinfer.products.result_io import read_result, write_result
     from eorinfer.samplers.referee import ImportanceReferee
 
     target = out / "referee.nc"

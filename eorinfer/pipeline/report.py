@@ -87,7 +87,7 @@ class _Figures:
 
 
 def _design_section(run_dir: Path, cfg: Any, sums: dict[str, Any], figs: _Figures) -> Section:
-    from eorinfer.design.products import read_design
+    from eorinfer.products.design import read_design
 
     blocks: list[Any] = []
     path = run_dir / "design_pruned.nc"
@@ -169,7 +169,7 @@ def _design_section(run_dir: Path, cfg: Any, sums: dict[str, Any], figs: _Figure
 
 def _chromaticity_section(run_dir: Path, sums: dict[str, Any], figs: _Figures) -> Section:
     from eorinfer.report.pipeline_plots import plot_chromaticity
-    from eorinfer.simulate import read_spectrum
+    from eorinfer.products.spectrum import read_spectrum
 
     arr_p, el_p = run_dir / "spectrum_array.nc", run_dir / "spectrum_element.nc"
     if not (arr_p.is_file() and el_p.is_file()):

@@ -104,7 +104,7 @@ def fit_config(cfg: AnalysisConfig, outdir: Path) -> AnalysisConfig:
 
 
 def _stage_design(ctx: StageContext) -> StageOutput:
-    from eorinfer.design.products import read_design, write_design
+    from eorinfer.products.design import read_design, write_design
 
     cfg = ctx.cfg
     if cfg.design.file:
@@ -144,8 +144,8 @@ def _stage_design(ctx: StageContext) -> StageOutput:
 
 def _stage_prune(ctx: StageContext) -> StageOutput:
     from eorinfer.design.noise import delta_rel, eta_max
-    from eorinfer.design.products import read_design, write_design
     from eorinfer.design.pruning import prune
+    from eorinfer.products.design import read_design, write_design
 
     cfg = ctx.cfg
     product = read_design(ctx.path("design.nc"))
@@ -190,8 +190,9 @@ def _stage_prune(ctx: StageContext) -> StageOutput:
 
 
 def _stage_simulate(ctx: StageContext) -> StageOutput:
+    from eorinfer.products.spectrum import write_spectrum
     from eorinfer.report.pipeline_plots import chromaticity_residuals
-    from eorinfer.simulate import simulate, write_spectrum
+    from eorinfer.simulate import simulate
 
     cfg = ctx.cfg
     arr_cfg = station_config(cfg, ctx.path("design_pruned.nc"))
@@ -243,8 +244,9 @@ def detectability(freq_mhz: np.ndarray, t_fg_k: np.ndarray, signal_k: np.ndarray
 
 
 def _stage_inject(ctx: StageContext) -> StageOutput:
-    from eorinfer.inference.data import mock_data, write_observed_spectrum
-    from eorinfer.simulate import read_spectrum
+    from eorinfer.inference.data import mock_data
+    from eorinfer.products.observed import write_observed_spectrum
+    from eorinfer.products.spectrum import read_spectrum
 
     fcfg = fit_config(ctx.cfg, ctx.outdir)
     name = "spectrum_array.nc" if ctx.cfg.beam.kind == "station" else "spectrum_element.nc"
@@ -269,8 +271,8 @@ def _stage_inject(ctx: StageContext) -> StageOutput:
 
 def _stage_measured(ctx: StageContext) -> StageOutput:
     """The 'inject' stage of a measured spectrum: read, flag and write ``data.nc``."""
-    from eorinfer.inference.data import write_observed_spectrum
     from eorinfer.inference.measured import load_measured
+    from eorinfer.products.observed import write_observed_spectrum
 
     data = load_measured(ctx.cfg, log=ctx.log)
     write_observed_spectrum(data, ctx.path("data.nc"))
@@ -290,8 +292,8 @@ MEASURED_STAGES = ("inject", "fit", "report")
 
 
 def _stage_fit(ctx: StageContext) -> StageOutput:
-    from eorinfer.pipeline.fit import fit
     from eorinfer.inference.data import read_spectrum_data
+    from eorinfer.pipeline.fit import fit
 
     fcfg = fit_config(ctx.cfg, ctx.outdir)
     outdir = ctx.path("fit")

@@ -58,7 +58,7 @@ import numpy as np
 
 from eorinfer._typing import FloatArray
 from eorinfer.beam.base import Beam
-from eorinfer.design.products import DesignProduct
+from eorinfer.products.design import DesignProduct
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.geometry import C_LIGHT_M_S
 from eorinfer.utils.io import atomic_write_text
@@ -741,7 +741,7 @@ def run_tolerance(cfg: Any, *, design: DesignProduct | None = None, element: Bea
                           "'logpoly' for the tolerance study")
     if design is None:
         if cfg.beam.design is not None:
-            from eorinfer.design.products import read_design
+            from eorinfer.products.design import read_design
 
             design = read_design(cfg.beam.design)
         else:

@@ -197,7 +197,7 @@ def plot_corner_from_run(fit_dir: str | os.PathLike[str], sampler: str,
                          path: str | os.PathLike[str]) -> Path:
     """Corner plot of ``<fit_dir>/<sampler>.nc`` with the truths of ``observed.nc``."""
     from eorinfer.inference.data import read_spectrum_data
-    from eorinfer.results.io import read_result
+    from eorinfer.products.result_io import read_result
 
     d = Path(fit_dir)
     res = read_result(d / f"{sampler}.nc")
@@ -210,7 +210,7 @@ def plot_recovery_from_run(fit_dir: str | os.PathLike[str], path: str | os.PathL
                            ) -> Path:
     """The recovered-signal plot of a finished fit folder."""
     from eorinfer.inference.draws import posterior_signal_draws
-    from eorinfer.results.io import read_result
+    from eorinfer.products.result_io import read_result
 
     d = Path(fit_dir)
     problem = _problem_from_run(d)

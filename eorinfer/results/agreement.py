@@ -29,8 +29,8 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
+from eorinfer.products.result import Result
 from eorinfer.results.convergence import verdict_of
-from eorinfer.results.result import Result
 
 ALPHA = 0.01
 N_STATS = 5

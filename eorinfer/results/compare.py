@@ -19,10 +19,10 @@ from typing import Any
 
 import numpy as np
 
+from eorinfer.products.result import Result
 from eorinfer.results.agreement import agreement, effective_sizes
 from eorinfer.results.convergence import verdict_of
 from eorinfer.results.diagnostics import rows_to_csv
-from eorinfer.results.result import Result
 from eorinfer.utils.io import atomic_write_text
 
 COMPARISON_COLUMNS = ("param", "mean_a", "mean_b", "dmean_over_sd", "z_mean", "sd_ratio",

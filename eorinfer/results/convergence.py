@@ -47,6 +47,8 @@ from typing import Any
 
 import numpy as np
 
+from eorinfer.products.result import verdict_of as verdict_of  # the stored verdict
+
 RHAT_MAX = 1.01
 ESS_MIN = 400.0
 TAU_FACTOR = 50.0
@@ -60,7 +62,7 @@ def default_criteria() -> dict[str, float]:
 
 
 def _az() -> Any:
-    from eorinfer.results.io import _az as load
+    from eorinfer.products.result_io import _az as load
 
     return load()
 
@@ -206,15 +208,6 @@ def nested_verdict(weights: np.ndarray, param_names: Sequence[str], *, stopped_b
            for n in param_names}
     return {"converged": not reasons, "reasons": reasons, "criteria": crit,
             "per_parameter": per, "kish_ess": ess, "stopped_by": stopped_by}
-
-
-def verdict_of(meta: dict[str, Any]) -> dict[str, Any]:
-    """The stored verdict of a result's meta, or an explicit 'unknown (not converged)' one."""
-    conv = meta.get("convergence")
-    if isinstance(conv, dict) and "converged" in conv:
-        return conv
-    return {"converged": False, "reasons": ["no convergence diagnostics stored with this "
-                                            "result"], "per_parameter": {}}
 
 
 def one_line(name: str, verdict: dict[str, Any]) -> str:

@@ -12,12 +12,13 @@ from __future__ import annotations
 import csv
 import io
 import os
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from eorinfer.results.io import summary_table
-from eorinfer.results.result import Result
+from eorinfer.products.result import Result
+from eorinfer.products.result_io import _az, to_inference_data
 from eorinfer.utils.io import atomic_write_text
 
 SUMMARY_COLUMNS = ("sampler", "param", "mean", "sd", "hdi_low", "hdi_high", "r_hat",
@@ -90,3 +91,44 @@ def rows_to_csv(rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> str:
 def write_summary_csv(rows: Sequence[dict[str, Any]], path: str | os.PathLike[str]) -> Path:
     """Write the summary table atomically."""
     return atomic_write_text(path, rows_to_csv(rows, SUMMARY_COLUMNS))
+
+
+def summary_table(result: Result, hdi_prob: float = 0.94) -> list[dict[str, Any]]:
+    """Per-parameter mean, sd, HDI, R-hat, bulk ESS (and emcee tau), via arviz.
+
+    Parameters
+    ----------
+    result : Result
+    hdi_prob : float
+        Probability mass of the highest-density interval.
+
+    Returns
+    -------
+    list of dict
+        One row per parameter: ``param, mean, sd, hdi_low, hdi_high, r_hat, ess_bulk,
+        ess_tail`` and ``tau`` where known.
+    """
+    az = _az()
+    idata = to_inference_data(result)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        table = az.summary(idata, hdi_prob=hdi_prob, kind="all", round_to="none")
+    taus = result.meta.get("tau") or []
+    mean, sd = result.mean(), result.std()
+    rows = []
+    for j, name in enumerate(result.param_names):
+        row = table.loc[name]
+        lo_key = [k for k in table.columns if k.startswith("hdi_")][0]
+        hi_key = [k for k in table.columns if k.startswith("hdi_")][1]
+        entry: dict[str, Any] = {
+            "param": name, "mean": float(mean[j]), "sd": float(sd[j]),
+            "hdi_low": float(row[lo_key]), "hdi_high": float(row[hi_key]),
+            "r_hat": float(row["r_hat"]) if result.n_chains > 1 and not result.is_weighted
+            else float("nan"),
+            "ess_bulk": float(row["ess_bulk"]) if not result.is_weighted else result.ess(),
+            "ess_tail": float(row["ess_tail"]) if not result.is_weighted else float("nan"),
+        }
+        if len(taus) == len(result.param_names):
+            entry["tau"] = float(taus[j])
+        rows.append(entry)
+    return rows

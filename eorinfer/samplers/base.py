@@ -17,7 +17,7 @@ import numpy as np
 
 from eorinfer._typing import FloatArray
 from eorinfer.inference.priors import PriorSet
-from eorinfer.results.result import Result
+from eorinfer.products.result import Result
 
 
 class Posterior:
@@ -95,7 +95,7 @@ class Sampler(ABC):
     def run(self, likelihood: Any, priors: PriorSet, *, seed: int = 0,
             outdir: str | os.PathLike[str] | None = None, resume: bool = False,
             pool: Any = None, progress: bool = False, config_hash: str = "") -> Result:
-        """Sample the posterior and return a :class:`~eorinfer.results.result.Result`.
+        """Sample the posterior and return a :class:`~eorinfer.products.result.Result`.
 
         Parameters
         ----------

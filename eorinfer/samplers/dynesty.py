@@ -16,7 +16,7 @@ import numpy as np
 
 from eorinfer.inference.priors import PriorSet
 from eorinfer.results.convergence import nested_verdict
-from eorinfer.results.result import Result
+from eorinfer.products.result import Result
 from eorinfer.samplers.base import Posterior, Sampler, checkpoint_path
 from eorinfer.utils.console import ProgressLine, progress_bars
 from eorinfer.utils.interrupt import checkpoint_on_interrupt

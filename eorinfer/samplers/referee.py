@@ -20,7 +20,7 @@ target is L(x(z)) p_logistic(z). The proposal is the mixture
 Nothing is fitted to the samplers' samples. ln Z = ln mean(w) and its error
 sd(w) / (mean(w) sqrt(N)) (delta method) hold when k < 0.7; k > 0.7 is flagged (the weights'
 variance is then effectively infinite: the moments and ln Z are unreliable; more draws or a
-better proposal are needed). The result is a weighted :class:`~eorinfer.results.result.Result`
+better proposal are needed). The result is a weighted :class:`~eorinfer.products.result.Result`
 with ``sampler = "referee"``; its convergence verdict is k <= 0.7 and Kish ESS >= ``ess_min``.
 
 Cost: ``n_draws`` + about ``n_search`` + a few thousand likelihood calls (documented in the
@@ -39,7 +39,7 @@ from scipy import optimize, special, stats
 from eorinfer.errors import ConfigError
 from eorinfer.inference.priors import PriorSet
 from eorinfer.results.convergence import kish_ess
-from eorinfer.results.result import Result
+from eorinfer.products.result import Result
 from eorinfer.samplers.base import Posterior
 
 PARETO_K_MAX = 0.7
@@ -167,7 +167,7 @@ class ImportanceReferee:
             ``sampler = "referee"``; ``meta``: ``pareto_k``, ``pareto_k_flag``, ``kish_ess``,
             ``n_calls``, ``wall_s``, ``convergence``.
         """
-        from eorinfer.results.io import _az
+        from eorinfer.products.result_io import _az
 
         post = Posterior(likelihood, priors)
         rng = np.random.default_rng(seed)

@@ -60,7 +60,7 @@ def tame_arviz(az: Any) -> None:
     """Drop arviz's known messages from its logger.
 
     arviz's logger is not in :mod:`logging`'s registry, so the filter is attached where arviz
-    is imported (:mod:`eorinfer.results.io`).
+    is imported (:mod:`eorinfer.products.result_io`).
     """
     log = getattr(az, "_log", None)
     if isinstance(log, logging.Logger) and not any(isinstance(f, _DropKnown)

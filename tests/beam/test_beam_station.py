@@ -8,9 +8,9 @@ import pytest
 from eorinfer.beam import StationBeam, make_beam
 from eorinfer.beam.analytic import GaussianBeam, IsotropicBeam
 from eorinfer.config import load_config
-from eorinfer.design.products import DesignProduct, write_design
 from eorinfer.errors import InputError
 from eorinfer.geometry import C_LIGHT_M_S, hemisphere
+from eorinfer.products.design import DesignProduct, write_design
 
 FREQ = np.array([50.0, 80.0, 110.0])
 

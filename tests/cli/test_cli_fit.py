@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from eorinfer.cli import main
-from eorinfer.results.io import read_result
+from eorinfer.products.result_io import read_result
 
 CONFIG = """
 name = "clifit"
@@ -102,7 +102,7 @@ def test_missing_prior_is_a_clear_error(tmp_path, capsys):
 def test_verdicts_everywhere(fitted, capsys):
     import csv
 
-    from eorinfer.results.io import read_inference_data
+    from eorinfer.products.result_io import read_inference_data
 
     cfg, out, _ = fitted
     capsys.readouterr()

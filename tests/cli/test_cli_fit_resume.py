@@ -10,7 +10,7 @@ import pytest
 from test_cli_fit import CONFIG
 
 from eorinfer.cli import main
-from eorinfer.results.io import read_result
+from eorinfer.products.result_io import read_result
 
 
 @pytest.mark.slow

@@ -10,7 +10,7 @@ import pytest
 from astropy.io import fits
 
 from eorinfer.cli import main
-from eorinfer.simulate import read_spectrum
+from eorinfer.products.spectrum import read_spectrum
 
 
 def _run(capsys, *argv):

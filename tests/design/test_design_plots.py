@@ -3,7 +3,7 @@ import numpy as np
 from eorinfer.beam.analytic import DipoleBeam
 from eorinfer.design.layouts import grid_layout
 from eorinfer.design.objective import array_factor
-from eorinfer.design.products import DesignProduct
+from eorinfer.products.design import DesignProduct
 from eorinfer.report.design_plots import beam_profiles, pick_channels, write_design_figures
 
 

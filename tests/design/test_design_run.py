@@ -6,9 +6,9 @@ import pytest
 import eorinfer.design.run as drun
 from eorinfer.cli import main
 from eorinfer.config import load_config
-from eorinfer.design.products import read_design, write_design
 from eorinfer.design.run import check_design_matches, run_design
 from eorinfer.errors import ConfigError
+from eorinfer.products.design import read_design, write_design
 
 SMALL = ["freqs.start_mhz=60.0", "freqs.stop_mhz=64.0", "array.size=5", "design.nside=8",
          "beam.element='dipole'", "beam.height_m=1.0", "design.workers=1",

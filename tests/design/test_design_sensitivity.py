@@ -12,9 +12,9 @@ from eorinfer.config import load_config
 from eorinfer.design import exact_noise as xn
 from eorinfer.design.layouts import make_layout
 from eorinfer.design.optimise import SensitivityConstraint
-from eorinfer.design.products import read_design, write_design
 from eorinfer.design.run import run_design, weight_change
 from eorinfer.errors import ConfigError
+from eorinfer.products.design import read_design, write_design
 
 # 7 x 7 at 1.5 m, 50-54 MHz (d ~ lambda / 4, a 9 m aperture): a 10 deg beam needs
 # cancellation here, so without the constraint the optimiser lands on superdirective weights

@@ -10,8 +10,8 @@ import pytest
 from eorinfer.cli import main
 from eorinfer.design.baselines import grid_indices
 from eorinfer.design.noise import eta_max
-from eorinfer.design.products import DesignProduct, read_design, write_design
 from eorinfer.design.pruning import check_coverage
+from eorinfer.products.design import DesignProduct, read_design, write_design
 
 
 def _run(capsys, argv):

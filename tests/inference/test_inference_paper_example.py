@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from eorinfer.config import load_config
-from eorinfer.pipeline.fit import fit
 from eorinfer.inference.build import make_signal
 from eorinfer.inference.derived import trough
+from eorinfer.pipeline.fit import fit
 
 MODEL = Path(__file__).resolve().parents[2] / "models" / "paper_example.toml"
 

@@ -3,8 +3,8 @@
 import numpy as np
 
 from eorinfer.config import load_config
-from eorinfer.design.products import read_design
 from eorinfer.pipeline.fit import with_station_design
+from eorinfer.products.design import read_design
 
 SMALL = ["beam.kind=station", "beam.element=gaussian", "array.size=3", "freqs.start_mhz=60",
          "freqs.stop_mhz=80", "freqs.step_mhz=10", "design.nside=8", "prune.strategy=greedy"]

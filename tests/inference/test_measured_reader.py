@@ -10,10 +10,11 @@ import pytest
 from eorinfer.config import load_config
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.inference.build import build_problem
-from eorinfer.inference.data import read_spectrum_data, write_observed_spectrum
+from eorinfer.inference.data import read_spectrum_data
 from eorinfer.inference.measured import estimate_noise_level, load_measured, weights_of
 from eorinfer.inference.synthetic import bundled_path, synthetic_spectrum, write_synthetic
 from eorinfer.inference.textspec import read_text_spectrum
+from eorinfer.products.observed import write_observed_spectrum
 
 FREQ = ["50.2", "50.6", "51.0", "51.4", "51.8", "52.2", "52.6", "53.0"]
 T = ["4600.125", "4500.5", "0", "4330.25", "4250.0625", "4170.75", "NaN", "4020.5"]

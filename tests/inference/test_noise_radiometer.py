@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from eorinfer.config import load_config
-from eorinfer.design.products import read_design, write_design
 from eorinfer.errors import ConfigError
 from eorinfer.inference.data import mock_data, noise_factor_for, relative_noise
 from eorinfer.pipeline.fit import with_station_design
+from eorinfer.products.design import read_design, write_design
 
 SMALL = ["beam.kind=station", "beam.element=gaussian", "array.size=3", "freqs.start_mhz=60",
          "freqs.stop_mhz=80", "freqs.step_mhz=10", "design.nside=8", "prune.strategy=greedy",
@@ -38,7 +38,7 @@ def test_exact_is_the_default_and_reads_noise_factor(station):
 def test_mock_noise_follows_the_exact_factor(station):
     data = mock_data(station)
     prod = read_design(station.beam.design)
-    np.testing.assert_allclose(data.meta["rel_noise"], prod.noise_factor / ROOT, rtol=1e-12)
+    np.testing.assert_allclose(data.delta_rel, prod.noise_factor / ROOT, rtol=1e-12)
 
 
 def test_a_design_without_exact_noise_is_refused_in_exact_mode(station, tmp_path):

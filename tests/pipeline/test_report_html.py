@@ -46,9 +46,9 @@ def test_report_opens_with_the_verdicts(tmp_path):
 
     from eorinfer.pipeline.fit import verdicts
     from eorinfer.pipeline.report import _verdict_sections
+    from eorinfer.products.result import Result
     from eorinfer.report.html import Code, Text
     from eorinfer.results.agreement import agreement
-    from eorinfer.results.result import Result
 
     rng = _np.random.default_rng(1)
 

@@ -38,7 +38,7 @@ def _ledger(out: Path) -> dict:
 def _values(path: Path) -> dict[str, np.ndarray]:
     """The numbers of a product (netCDF variables; a fit result's samples and weights)."""
     if path.parent.name == "fit" and path.stem in ("emcee", "dynesty"):
-        from eorinfer.results.io import read_result
+        from eorinfer.products.result_io import read_result
 
         res = read_result(path)
         return {"samples": np.asarray(res.samples), "weights": np.asarray(res.weights)}

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from eorinfer.design.layouts import grid_layout
-from eorinfer.design.products import DesignProduct, write_design
 from eorinfer.errors import ConfigError
 from eorinfer.pipeline.defaults import default_config
 from eorinfer.pipeline.run import run_pipeline
+from eorinfer.products.design import DesignProduct, write_design
 
 SMALL = ["freqs.step_mhz=3.0", "sky.nside=16", "array.size=5"]
 

@@ -117,7 +117,7 @@ def test_unconverged_fits_are_not_ranked(rng):
 
 def test_independent_draws_thin_mcmc_and_respect_kish_ess(rng):
     from eorinfer.pipeline.sbc import independent_draws
-    from eorinfer.results.result import Result
+    from eorinfer.products.result import Result
 
     x = np.cumsum(rng.standard_normal((4 * 1000, 1)), axis=0)  # 4 chains of 1000
     mc = Result(samples=x, weights=np.full(4000, 1 / 4000), log_likelihood=np.zeros(4000),

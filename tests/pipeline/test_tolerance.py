@@ -10,7 +10,6 @@ import pytest
 
 from eorinfer.beam.analytic import GaussianBeam
 from eorinfer.config import load_config
-from eorinfer.design.products import write_design
 from eorinfer.errors import ConfigError
 from eorinfer.geometry import hemisphere
 from eorinfer.pipeline import tolerance as tol
@@ -24,6 +23,7 @@ from eorinfer.pipeline.tolerance import (
     run_tolerance,
     zero_errors,
 )
+from eorinfer.products.design import write_design
 
 FREQ = np.arange(50.0, 110.5, 1.0)
 

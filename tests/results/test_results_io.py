@@ -5,10 +5,10 @@ import pytest
 from scipy import stats
 
 from eorinfer._version import __version__
+from eorinfer.products.result import RESULT_SCHEMA, Result
+from eorinfer.products.result_io import read_inference_data, read_result, write_result
 from eorinfer.results.compare import compare_results
 from eorinfer.results.diagnostics import summarise
-from eorinfer.results.io import read_inference_data, read_result, write_result
-from eorinfer.results.result import RESULT_SCHEMA, Result
 
 
 def _mcmc(rng, n_chain=4, n_draw=500, shift=0.0):

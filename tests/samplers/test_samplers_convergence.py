@@ -77,7 +77,7 @@ def test_short_emcee_run_is_not_converged_and_disagrees_with_the_referee():
 
 def test_agreement_passes_on_two_exact_samples_and_scales_with_ess():
     rng = np.random.default_rng(4)
-    from eorinfer.results.result import Result
+    from eorinfer.products.result import Result
 
     def res(x, name):
         n = x.shape[0]

@@ -12,7 +12,7 @@ import pytest
 
 from eorinfer.inference.likelihood import LinearGaussianLikelihood
 from eorinfer.inference.priors import Normal, PriorSet
-from eorinfer.results.io import read_result, write_result
+from eorinfer.products.result_io import read_result, write_result
 from eorinfer.samplers.dynesty import DynestySampler
 from eorinfer.samplers.emcee import EmceeSampler
 
@@ -23,7 +23,7 @@ SCRIPT = textwrap.dedent("""
     from test_samplers_resume import problem, make
     like, priors = problem()
     res = make({name!r}, slow=True).run(like, priors, seed=4, outdir={outdir!r})
-    from eorinfer.results.io import write_result
+    from eorinfer.products.result_io import write_result
     write_result(res, {outdir!r} + "/result.nc")
 """)
 

@@ -33,7 +33,7 @@ def test_other_warnings_show_once_per_place(capsys):
 
 
 def test_arviz_shape_message_is_dropped(capsys):
-    from eorinfer.results.io import _az
+    from eorinfer.products.result_io import _az
 
     az = _az()
     az._log.warning("Shape validation failed: input_shape: (1, 900), minimum_shape: (2, 4)")

@@ -1,4 +1,4 @@
-"""Results to and from netCDF (arviz InferenceData); the only module that imports arviz.
+"""Results to and from netCDF (arviz InferenceData); the product format of a sampler run.
 
 File layout of ``chains/<run>/<sampler>.nc``:
 
@@ -28,7 +28,7 @@ import numpy as np
 
 from eorinfer._version import __version__
 from eorinfer.errors import InputError
-from eorinfer.results.result import Result
+from eorinfer.products.result import Result, verdict_of
 from eorinfer.utils.io import atomic_write_with
 
 FORMAT_VERSION = 1
@@ -54,8 +54,6 @@ def _jsonable(obj: Any) -> Any:
 
 def result_attrs(result: Result) -> dict[str, Any]:
     """The attributes stored in every group (``converged`` is "true" / "false")."""
-    from eorinfer.results.convergence import verdict_of
-
     conv = verdict_of(result.meta)
     return {
         "eorinfer_version": __version__,
@@ -183,44 +181,3 @@ def read_inference_data(path: str | os.PathLike[str]) -> Any:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return az.from_netcdf(str(path), engine="h5netcdf")
-
-
-def summary_table(result: Result, hdi_prob: float = 0.94) -> list[dict[str, Any]]:
-    """Per-parameter mean, sd, HDI, R-hat, bulk ESS (and emcee tau), via arviz.
-
-    Parameters
-    ----------
-    result : Result
-    hdi_prob : float
-        Probability mass of the highest-density interval.
-
-    Returns
-    -------
-    list of dict
-        One row per parameter: ``param, mean, sd, hdi_low, hdi_high, r_hat, ess_bulk,
-        ess_tail`` and ``tau`` where known.
-    """
-    az = _az()
-    idata = to_inference_data(result)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        table = az.summary(idata, hdi_prob=hdi_prob, kind="all", round_to="none")
-    taus = result.meta.get("tau") or []
-    mean, sd = result.mean(), result.std()
-    rows = []
-    for j, name in enumerate(result.param_names):
-        row = table.loc[name]
-        lo_key = [k for k in table.columns if k.startswith("hdi_")][0]
-        hi_key = [k for k in table.columns if k.startswith("hdi_")][1]
-        entry: dict[str, Any] = {
-            "param": name, "mean": float(mean[j]), "sd": float(sd[j]),
-            "hdi_low": float(row[lo_key]), "hdi_high": float(row[hi_key]),
-            "r_hat": float(row["r_hat"]) if result.n_chains > 1 and not result.is_weighted
-            else float("nan"),
-            "ess_bulk": float(row["ess_bulk"]) if not result.is_weighted else result.ess(),
-            "ess_tail": float(row["ess_tail"]) if not result.is_weighted else float("nan"),
-        }
-        if len(taus) == len(result.param_names):
-            entry["tau"] = float(taus[j])
-        rows.append(entry)
-    return rows

@@ -118,3 +118,12 @@ class Result:
 
 
 Result.__doc__ = (Result.__doc__ or "") + "\n\n    " + _schema_doc()
+
+
+def verdict_of(meta: dict[str, Any]) -> dict[str, Any]:
+    """The stored verdict of a result's meta, or an explicit 'unknown (not converged)' one."""
+    conv = meta.get("convergence")
+    if isinstance(conv, dict) and "converged" in conv:
+        return conv
+    return {"converged": False, "reasons": ["no convergence diagnostics stored with this "
+                                            "result"], "per_parameter": {}}

@@ -1,0 +1,213 @@
+"""The observed-spectrum product: a spectrum to fit, its noise contract, and its file formats.
+
+An :class:`ObservedSpectrum` carries the frequencies, temperatures and noise sd of a spectrum,
+and, typed, the two per-channel quantities the noise model is built from: the relative
+radiometer noise ``delta_rel`` (Delta_rel(nu), sigma = T Delta_rel) and the channel
+``weights`` of a measured spectrum (sigma scales as 1 / sqrt(weight)).
+
+netCDF layout (``data.nc``, engine h5netcdf):
+
+=============  ========  =============================================================
+variable       dims      meaning
+=============  ========  =============================================================
+freq_mhz       (freq,)   channel centres, MHz (coordinate)
+t_k            (freq,)   measured (or mock) antenna temperature, K
+sigma_k        (freq,)   noise sd, K
+rel_noise      (freq,)   Delta_rel (optional; :attr:`ObservedSpectrum.delta_rel`)
+weights        (freq,)   channel weights (optional; measured spectra)
+signal_mk      (freq,)   injected 21 cm signal, mK (optional; mock data)
+t_fg_k         (freq,)   noiseless sky, K (optional; mock data)
+=============  ========  =============================================================
+
+Attributes: ``truth`` (JSON), ``meta`` (JSON), ``eorinfer_version``. A netCDF with
+``t_ant_k`` instead of ``t_k`` (a simulated spectrum) and a text table nu [MHz], T [K][,
+sigma [K]] read too; both may lack sigma, which the inference layer then derives from a
+configuration (:func:`eorinfer.inference.data.read_spectrum_data`).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from eorinfer._typing import FloatArray
+from eorinfer.errors import InputError
+from eorinfer.utils.io import load_netcdf, write_netcdf
+
+#: Per-channel entries of ``meta`` stored as netCDF variables (the injection's truth).
+META_PER_CHANNEL = ("signal_mk", "t_fg_k")
+#: Entries of a measured spectrum's ``meta`` read back from the netCDF ``meta`` attribute.
+MEASURED_KEYS = ("measured", "n_flagged", "flagged_mhz", "flagged_lines", "sigma_source",
+                 "noise_model", "columns", "units", "data_file")
+NETCDF_SUFFIXES = (".nc", ".h5", ".nc4")
+
+
+def check_spectrum(freq_mhz: FloatArray, t_k: FloatArray, field: str = "data") -> None:
+    """Raise :class:`InputError` on NaN / non-positive temperatures or a bad grid."""
+    freq = np.asarray(freq_mhz, float)
+    t = np.asarray(t_k, float)
+    if freq.ndim != 1 or t.shape != freq.shape:
+        raise InputError(f"{field}: temperature shape {t.shape} does not match the "
+                         f"frequency grid {freq.shape}")
+    if not np.all(np.isfinite(t)):
+        bad = freq[~np.isfinite(t)]
+        raise InputError(f"{field}: temperatures must be finite; NaN/inf at {bad[:5]} MHz")
+    if np.any(t <= 0):
+        bad = freq[t <= 0]
+        raise InputError(f"{field}: temperatures must be > 0 K; non-positive at {bad[:5]} MHz")
+    if not np.all(np.isfinite(freq)) or np.any(freq <= 0) or np.any(np.diff(freq) <= 0):
+        raise InputError(f"{field}: frequencies must be finite, > 0 MHz and increasing")
+
+
+def _per_channel(value: Any, n: int, name: str) -> FloatArray | None:
+    if value is None:
+        return None
+    arr = np.asarray(value, float)
+    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+        raise InputError(f"data: {name} must be finite with shape ({n},), got shape {arr.shape}")
+    return arr
+
+
+@dataclass(frozen=True)
+class ObservedSpectrum:
+    """A spectrum to fit.
+
+    Attributes
+    ----------
+    freq_mhz : ndarray, shape (n_freq,)
+        Channel centres in MHz.
+    t_k : ndarray, shape (n_freq,)
+        Measured (or mock) antenna temperature in K.
+    sigma_k : ndarray, shape (n_freq,)
+        Noise sd in K (the one used to draw the mock noise, or given with the data).
+    truth : dict or None
+        Injected values (signal parameters by name, foreground ``a0..an`` of the noiseless
+        spectrum's least-squares fit); None for real data.
+    meta : dict
+        ``signal_mk`` (injected dT_b, mK, shape (n_freq,)), ``t_fg_k`` (noiseless sky, K),
+        labels and, for measured data, the flagging record.
+    delta_rel : ndarray, shape (n_freq,), or None
+        Relative radiometer noise Delta_rel(nu) (dimensionless, sigma = T Delta_rel); None
+        when sigma was given directly.
+    weights : ndarray, shape (n_freq,), or None
+        Channel weights of a measured spectrum (sigma scales as 1 / sqrt(weight)); None for
+        mock data (all channels weigh 1).
+    """
+
+    freq_mhz: FloatArray
+    t_k: FloatArray
+    sigma_k: FloatArray
+    truth: dict[str, float] | None = None
+    meta: dict[str, Any] = field(default_factory=dict)
+    delta_rel: FloatArray | None = None
+    weights: FloatArray | None = None
+
+    def __post_init__(self) -> None:
+        check_spectrum(self.freq_mhz, self.t_k, "data")
+        s = np.broadcast_to(np.asarray(self.sigma_k, float), np.shape(self.t_k)).copy()
+        if not np.all(np.isfinite(s)) or np.any(s <= 0):
+            raise InputError("data: sigma_k must be finite and > 0 K in every channel")
+        object.__setattr__(self, "sigma_k", s)
+        n = int(np.size(self.t_k))
+        object.__setattr__(self, "delta_rel", _per_channel(self.delta_rel, n, "delta_rel"))
+        object.__setattr__(self, "weights", _per_channel(self.weights, n, "weights"))
+
+    @property
+    def rel_noise(self) -> FloatArray:
+        """Delta_rel(nu), shape (n_freq,): :attr:`delta_rel`, else sigma / T."""
+        return self.delta_rel if self.delta_rel is not None else self.sigma_k / self.t_k
+
+    @property
+    def channel_weights(self) -> FloatArray:
+        """Channel weights, shape (n_freq,) (ones for mock data)."""
+        return np.ones(np.shape(self.t_k)) if self.weights is None else self.weights
+
+
+def write_observed_spectrum(data: ObservedSpectrum, path: str | os.PathLike[str]) -> Path:
+    """Write an :class:`ObservedSpectrum` to netCDF atomically (layout: module docstring).
+
+    Read it back with :func:`read_observed_fields` (or
+    :func:`eorinfer.inference.data.read_spectrum_data`).
+    """
+    import xarray as xr
+
+    from eorinfer.utils.provenance import provenance
+
+    meta = {k: v for k, v in data.meta.items() if k not in META_PER_CHANNEL}
+    dvars: dict[str, Any] = {"t_k": (("freq",), np.asarray(data.t_k)),
+                             "sigma_k": (("freq",), np.asarray(data.sigma_k))}
+    typed = {"rel_noise": data.delta_rel, "weights": data.weights}
+    for key, value in typed.items():
+        if value is not None:
+            dvars[key] = (("freq",), np.asarray(value, float))
+    for key in META_PER_CHANNEL:
+        if key in data.meta:
+            dvars[key] = (("freq",), np.asarray(data.meta[key], float))
+    ds = xr.Dataset(dvars, coords={"freq_mhz": (("freq",), np.asarray(data.freq_mhz))},
+                    attrs={"truth": json.dumps(data.truth), "meta": json.dumps(meta, default=str),
+                           "eorinfer_version": provenance()["eorinfer_version"]})
+    return write_netcdf(ds, path)
+
+
+def _read_netcdf(p: Path) -> dict[str, Any]:
+    out: dict[str, Any] = {"truth": None, "meta": {"source": str(p)}, "sigma_k": None}
+    with load_netcdf(p, "data file") as ds:
+        if "freq_mhz" not in ds.coords and "freq_mhz" not in ds:
+            raise InputError(f"{str(p)!r} has no freq_mhz")
+        out["freq_mhz"] = ds["freq_mhz"].values.astype(float)
+        key = "t_k" if "t_k" in ds else "t_ant_k" if "t_ant_k" in ds else None
+        if key is None:
+            raise InputError(f"{str(p)!r} has neither t_k nor t_ant_k")
+        out["t_k"] = ds[key].values.astype(float)
+        if "sigma_k" in ds:
+            out["sigma_k"] = ds["sigma_k"].values.astype(float)
+        for var, name in (("rel_noise", "delta_rel"), ("weights", "weights")):
+            if var in ds:
+                out[name] = ds[var].values.astype(float)
+        for extra in META_PER_CHANNEL:
+            if extra in ds:
+                out["meta"][extra] = ds[extra].values.astype(float).tolist()
+        if "meta" in ds.attrs:  # what a measured spectrum carries besides its channels
+            stored = json.loads(ds.attrs["meta"])
+            out["meta"].update({k: stored[k] for k in MEASURED_KEYS if k in stored})
+        if "truth" in ds.attrs:
+            out["truth"] = json.loads(ds.attrs["truth"]) or None
+    return out
+
+
+def _read_table(p: Path) -> dict[str, Any]:
+    try:
+        arr = np.loadtxt(p, ndmin=2)
+    except ValueError as exc:
+        raise InputError(f"{str(p)!r} is not a numeric table nu, T[, sigma]: {exc}") from exc
+    if arr.shape[1] not in (2, 3):
+        raise InputError(f"{str(p)!r} has {arr.shape[1]} columns; expected nu, T[, sigma]")
+    return {"freq_mhz": arr[:, 0], "t_k": arr[:, 1],
+            "sigma_k": arr[:, 2] if arr.shape[1] == 3 else None,
+            "truth": None, "meta": {"source": str(p)}}
+
+
+def read_observed_fields(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """The fields of an :class:`ObservedSpectrum` stored in a file (layouts: module docstring).
+
+    Returns
+    -------
+    dict
+        The constructor's keyword arguments; ``sigma_k`` is None when the file has none.
+
+    Raises
+    ------
+    InputError
+        Missing file, unknown layout, NaN or non-positive temperatures.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"data file {str(p)!r} does not exist")
+    fields = _read_netcdf(p) if p.suffix in NETCDF_SUFFIXES else _read_table(p)
+    check_spectrum(fields["freq_mhz"], fields["t_k"], str(p))
+    return fields
