@@ -38,7 +38,8 @@ from eorinfer.design.optimise import (
 from eorinfer.design.parallel import imap_channels
 from eorinfer.products.design import DesignProduct
 from eorinfer.design.pso import PSO
-from eorinfer.design.run import build_setup, chromaticity_check
+from eorinfer.design.run import chromaticity_check
+from eorinfer.design.setup import build_setup
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -29,7 +29,8 @@ from eorinfer.config import load_config
 from eorinfer.design import exact_noise as xn
 from eorinfer.design.layouts import make_layout
 from eorinfer.design.pruning import prune
-from eorinfer.design.run import element_beam, run_design
+from eorinfer.design.element import element_beam
+from eorinfer.design.run import run_design
 
 REPO = Path(__file__).resolve().parents[1]
 OLD = ["design.min_sky_efficiency=0.0", "design.sweep='up'", "design.weight_smoothness=0.0"]

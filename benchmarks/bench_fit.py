@@ -30,7 +30,7 @@ def main():
     args = ap.parse_args()
     over = ["sampler.progress=false"]
     if args.design:
-        over.append(f'beam.design="{args.design}"')
+        over.append(f'design.file="{args.design}"')
     else:
         over += ['beam.kind="gaussian"', "beam.theta_b_deg=15.0", "noise.eta_max=2.5"]
     cfg = load_config(MODEL, over)

@@ -18,9 +18,11 @@ from eorinfer.products.spectrum import SimulatedSpectrum
 
 if TYPE_CHECKING:
     from eorinfer.config import AnalysisConfig
+    from eorinfer.products.design import DesignProduct
 
 
-def simulate(cfg: AnalysisConfig, *, progress: bool = False) -> SimulatedSpectrum:
+def simulate(cfg: AnalysisConfig, *, progress: bool = False,
+             design: DesignProduct | None = None) -> SimulatedSpectrum:
     """Simulate the drift-scan spectrum an analysis configuration describes.
 
     Parameters
@@ -31,6 +33,8 @@ def simulate(cfg: AnalysisConfig, *, progress: bool = False) -> SimulatedSpectru
         the mean of ``observation.lst_samples_per_bin`` instants).
     progress : bool
         Print progress messages on stderr.
+    design : DesignProduct, optional
+        The design product of a station beam (default: the file ``design.file`` names).
 
     Returns
     -------
@@ -47,7 +51,7 @@ def simulate(cfg: AnalysisConfig, *, progress: bool = False) -> SimulatedSpectru
     if progress:
         print(f"simulate: {freq.size} channels {freq[0]:g}-{freq[-1]:g} MHz", file=sys.stderr)
     sky = make_sky(cfg.sky)
-    beam = make_beam(cfg)
+    beam = make_beam(cfg, design)
     if progress:
         print(f"simulate: sky {sky.label}; beam {beam.label}", file=sys.stderr)
     lat = cfg.site.latitude_deg

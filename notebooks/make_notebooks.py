@@ -51,7 +51,8 @@ DESIGN = [
         "measured by others), and the worst deviation from the target outside the main lobe "
         "in dB: the more negative, the better the beam follows the target."),
     new_code_cell(
-        "from eorinfer.design.run import element_beam, run_design\n\n"
+        "from eorinfer.design.element import element_beam\n"
+        "from eorinfer.design.run import run_design\n\n"
         "product = run_design(cfg)\n"
         "print(product.n_antennas, 'antennas,', int(product.kept.sum()), 'kept after pruning')\n"
         "print('worst deviation outside the main lobe (dB):', product.max_dev_db.max())"),
@@ -110,7 +111,7 @@ DESIGN = [
         "from eorinfer.report.pipeline_plots import chromaticity_residuals, plot_chromaticity\n"
         "from eorinfer.simulate import simulate\n\n"
         "design_path = write_design(product, OUT / 'design.nc')\n"
-        "array = simulate(station_config(cfg, design_path))\n"
+        "array = simulate(station_config(cfg), design=product)\n"
         "element = simulate(element_config(cfg))\n"
         "spectra = {'element': element.t_ant_k, 'array': array.t_ant_k}\n"
         "print(chromaticity_residuals(array.freq_mhz, spectra))\n"

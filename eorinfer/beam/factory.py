@@ -12,6 +12,7 @@ from eorinfer.errors import ConfigError
 
 if TYPE_CHECKING:
     from eorinfer.config import AnalysisConfig
+    from eorinfer.products.design import DesignProduct
 
 ELEMENT_KINDS = ("gaussian", "dipole", "halfwave_dipole", "isotropic", "lpda", "file")
 
@@ -55,15 +56,17 @@ def make_element(bcfg: BeamConfig, kind: str | None = None) -> Beam:
                       f"one of {ELEMENT_KINDS}")
 
 
-def make_beam(cfg: AnalysisConfig | BeamConfig) -> Beam:
+def make_beam(cfg: AnalysisConfig | BeamConfig, design: DesignProduct | None = None) -> Beam:
     """The beam of an analysis configuration.
 
     Parameters
     ----------
     cfg : AnalysisConfig or BeamConfig
-        With ``beam.kind == "station"`` the weights are read from ``beam.design`` (a
-        design.nc, :func:`eorinfer.products.design.read_design`) and the element is
-        ``beam.element``.
+        With ``beam.kind == "station"`` the element is ``beam.element`` and the weights come
+        from ``design``, else from the design.nc ``design.file`` names
+        (:func:`eorinfer.products.design.read_design`).
+    design : DesignProduct, optional
+        The design product of a station beam.
 
     Returns
     -------
@@ -72,11 +75,17 @@ def make_beam(cfg: AnalysisConfig | BeamConfig) -> Beam:
     bcfg = cfg if isinstance(cfg, BeamConfig) else cfg.beam
     if bcfg.kind != "station":
         return make_element(bcfg)
-    if bcfg.design is None:
-        raise ConfigError("beam.design", None, "a design.nc path when beam.kind = 'station'")
+    if design is None:
+        path = None if isinstance(cfg, BeamConfig) else cfg.design.file
+        if not path:
+            raise ConfigError("design.file", None, "a design.nc path when beam.kind = 'station' "
+                              "(the key that replaces the deprecated beam.design)")
+        from eorinfer.products.design import read_design
+
+        design = read_design(path)
     if bcfg.element == "station" or bcfg.element not in ELEMENT_KINDS:
         raise ConfigError("beam.element", bcfg.element, f"one of {ELEMENT_KINDS}")
     from eorinfer.beam.station import StationBeam
 
     element = make_element(dataclasses.replace(bcfg, kind=bcfg.element))
-    return StationBeam.from_design(bcfg.design, element)
+    return StationBeam.from_design(design, element)

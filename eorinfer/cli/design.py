@@ -67,9 +67,10 @@ def _summary(product: object, cfg: object) -> dict:
 def run(args: argparse.Namespace) -> int:
     """Run the command; returns 0 on success."""
     from eorinfer.config import check_same_config, write_config_complete
-    from eorinfer.products.design import write_design
-    from eorinfer.design.run import CHECKPOINT, chromaticity_check, element_beam, run_design
+    from eorinfer.design.element import element_beam
+    from eorinfer.design.run import CHECKPOINT, chromaticity_check, run_design
     from eorinfer.pipeline.preflight import check_memory
+    from eorinfer.products.design import write_design
     from eorinfer.utils.mpi import mpi_rank
     from eorinfer.utils.provenance import config_hash
 

@@ -58,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
     sampler = args.sampler or cfg.sampler.name
     outdir = args.out or default_outdir(cfg, "fit")
     if args.data is None:
-        check_memory(cfg, design=cfg.beam.kind == "station" and not cfg.beam.design)
+        check_memory(cfg, design=cfg.beam.kind == "station" and not cfg.design.file)
     check_sampling(dataclasses.replace(cfg, sampler=dataclasses.replace(cfg.sampler,
                                                                           name=sampler)),
                    channels=args.data is None, warn=args.data is None)  # data: checked on read

@@ -75,16 +75,11 @@ def _layout(args: argparse.Namespace, size_default: int) -> tuple[Any, Any, Any,
     return p, q, None, None, size
 
 
-def run(args: argparse.Namespace) -> int:
-    """Run the command; returns 0 on success."""
-    from eorinfer.config import config_to_dict, write_config_complete
-    from eorinfer.design.noise import eta_max
-    from eorinfer.design.pruning import ORDERS, STRATEGIES, prune
-    from eorinfer.utils.io import atomic_write_text
-    from eorinfer.utils.provenance import config_hash, provenance
+def _spec(args: argparse.Namespace, pc: Any) -> Any:
+    """The prune settings of the flags over ``[prune]``, each checked (ConfigError)."""
+    from eorinfer.design.pruned import PruneSpec
+    from eorinfer.design.pruning import ORDERS, STRATEGIES
 
-    cfg = config_from_args(args)
-    pc = cfg.prune
     strategy = args.strategy or (pc.strategy if pc.strategy != "none" else "search")
     if strategy not in STRATEGIES:
         raise ConfigError("--strategy", strategy, "one of " + ", ".join(STRATEGIES))
@@ -104,66 +99,88 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("--iterations", iterations, "an integer >= 1")
     if args.time_limit is not None and not args.time_limit > 0:
         raise ConfigError("--time-limit", args.time_limit, "a number of seconds > 0")
-    seed = pc.seed if args.seed is None else args.seed
-    p, q, weights, product, size = _layout(args, cfg.array.size)
-    if args.out:
-        claim(args.out, "prune")
-    res = prune(p, q, strategy, order=order, budget=budget, weights=weights, seed=seed,
-                search_kwargs={"attempts": attempts, "iterations": iterations,
-                               "time_limit_s": args.time_limit})
-    payload: dict[str, Any] = {
-        "grid": size, "n": res.n, "antennas": res.antennas(), "strategy": strategy,
-        "order": order, "seed": seed, "coverage_ok": res.coverage_ok,
+    return PruneSpec(strategy, order, budget, pc.seed if args.seed is None else args.seed,
+                     {"attempts": attempts, "iterations": iterations,
+                      "time_limit_s": args.time_limit})
+
+
+def _payload(spec: Any, res: Any, size: int, has_weights: bool) -> dict[str, Any]:
+    return {
+        "grid": size, "n": res.n, "antennas": res.antennas(), "strategy": spec.strategy,
+        "order": spec.order, "seed": spec.seed, "coverage_ok": res.coverage_ok,
         "n_baselines": res.n_baselines, "n_antennas_full": int(res.kept.size),
         "lower_bound": res.lower_bound,
         "eta_max_worst": None if np.isnan(res.eta_worst) else res.eta_worst,
-        "weights": "design" if weights is not None else
-        ("uniform" if strategy == "budget" else None),
+        "weights": "design" if has_weights else
+        ("uniform" if spec.strategy == "budget" else None),
         "info": {k: (float(v) if isinstance(v, float | np.floating) else v)
                  for k, v in res.info.items()},
     }
+
+
+def _write(args: argparse.Namespace, cfg: Any, payload: dict[str, Any], spec: Any, outcome: Any,
+           product: Any, size: int) -> list[Path]:
+    """``prune.json``, ``config_complete.toml``, ``design_pruned.nc`` and ``pruning.png``."""
+    from eorinfer.config import config_to_dict, write_config_complete
+    from eorinfer.utils.io import atomic_write_text
+    from eorinfer.utils.provenance import config_hash, provenance
+
+    out, res = Path(args.out), outcome.result
+    record = dict(payload, kept=res.kept.astype(int).tolist(), p=res.p.tolist(),
+                  q=res.q.tolist(), provenance=provenance())
+    files = [atomic_write_text(out / "prune.json", json.dumps(record, indent=1)),
+             write_config_complete(cfg, out, {"command": "prune"})]
+    if product is not None:
+        from eorinfer.design.pruned import prune_design
+        from eorinfer.products.design import write_design
+
+        # eta_max and the exact noise of the new kept set (the sky, site, element and
+        # receiver of this configuration)
+        pruned = prune_design(cfg, product, spec, outcome=outcome).product
+        payload["noise_factor_worst"] = float(np.max(pruned.noise_factor))
+        payload["sky_efficiency_worst"] = float(np.min(pruned.sky_efficiency))
+        files.append(write_design(pruned, out / "design_pruned.nc",
+                                  config_hash(config_to_dict(cfg))))
+    if not args.no_plot:
+        from eorinfer.report.pruning_plots import save_pruning_figure
+
+        files.append(save_pruning_figure(
+            out / "pruning.png", res.p, res.q, res.kept,
+            f"{size} x {size} grid, {outcome.strategy}: {res.n} antennas kept"))
+    return files
+
+
+def _report(payload: dict[str, Any], size: int) -> None:
+    log(f"prune: {size} x {size} grid, strategy {payload['strategy']} (order "
+        f"{payload['order']}): {payload['n']} of {payload['n_antennas_full']} antennas kept, "
+        f"{payload['n_baselines']} baseline vectors (incl. zero), coverage "
+        f"{'complete' if payload['coverage_ok'] else 'INCOMPLETE'}")
+    if payload["eta_max_worst"] is not None:
+        log(f"  worst-channel eta_max: {payload['eta_max_worst']:.4f} (Appendix)")
+    if "noise_factor_worst" in payload:
+        log(f"  worst-channel exact noise factor {payload['noise_factor_worst']:.4g}, "
+            f"lowest sky efficiency {payload['sky_efficiency_worst']:.3g}")
+    print(" ".join(f"({a},{b})" for a, b in payload["antennas"]))
+    for f in payload.get("files", []):
+        log(f"  wrote {f}")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the command; returns 0 on success."""
+    from eorinfer.design.pruned import kept_antennas
+
+    cfg = config_from_args(args)
+    spec = _spec(args, cfg.prune)
+    p, q, weights, product, size = _layout(args, cfg.array.size)
     if args.out:
-        out = Path(args.out)
-        files = []
-        record = dict(payload, kept=res.kept.astype(int).tolist(), p=res.p.tolist(),
-                      q=res.q.tolist(), provenance=provenance())
-        files.append(atomic_write_text(out / "prune.json", json.dumps(record, indent=1)))
-        files.append(write_config_complete(cfg, out, {"command": "prune"}))
-        if product is not None:
-            from eorinfer.design.exact_noise import sky_covariance_for
-            from eorinfer.products.design import write_design
-            from eorinfer.design.run import design_noise
-
-            eta = np.asarray(eta_max(p, q, weights, res.kept), float)
-            # the exact noise of the new kept set (the sky, site, element and receiver of
-            # this configuration)
-            noise = design_noise(cfg, product, weights, res.kept,
-                                 sky_covariance_for(cfg, product, product.freq_mhz),
-                                 product.freq_mhz)
-            pruned = product.replace(kept=res.kept, eta_max=eta, **noise)
-            payload["noise_factor_worst"] = float(np.max(noise["noise_factor"]))
-            payload["sky_efficiency_worst"] = float(np.min(noise["sky_efficiency"]))
-            files.append(write_design(pruned, out / "design_pruned.nc",
-                                      config_hash(config_to_dict(cfg))))
-        if not args.no_plot:
-            from eorinfer.report.pruning_plots import save_pruning_figure
-
-            files.append(save_pruning_figure(
-                out / "pruning.png", p, q, res.kept,
-                f"{size} x {size} grid, {strategy}: {res.n} antennas kept"))
+        claim(args.out, "prune")
+    outcome = kept_antennas(p, q, spec, weights)
+    payload = _payload(spec, outcome.result, size, weights is not None)
+    if args.out:
+        files = _write(args, cfg, payload, spec, outcome, product, size)
         payload["files"] = [str(f) for f in files]
     if args.json:
         print_json(payload)
     else:
-        log(f"prune: {size} x {size} grid, strategy {strategy} (order {order}): {res.n} of "
-            f"{res.kept.size} antennas kept, {res.n_baselines} baseline vectors (incl. zero), "
-            f"coverage {'complete' if res.coverage_ok else 'INCOMPLETE'}")
-        if payload["eta_max_worst"] is not None:
-            log(f"  worst-channel eta_max: {payload['eta_max_worst']:.4f} (Appendix)")
-        if "noise_factor_worst" in payload:
-            log(f"  worst-channel exact noise factor {payload['noise_factor_worst']:.4g}, "
-                f"lowest sky efficiency {payload['sky_efficiency_worst']:.3g}")
-        print(" ".join(f"({a},{b})" for a, b in res.antennas()))
-        for f in payload.get("files", []):
-            log(f"  wrote {f}")
+        _report(payload, size)
     return 0

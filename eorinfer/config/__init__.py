@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import tomllib
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -110,7 +111,34 @@ def config_from_dict(data: dict[str, Any], overrides: list[str] | tuple[str, ...
     if base_dir is not None:
         raw = _resolve_paths(raw, Path(base_dir))
     raw = apply_overrides(raw, list(overrides))
-    return build_section(AnalysisConfig, raw)
+    return build_section(AnalysisConfig, _renamed_keys(raw))
+
+
+def _renamed_keys(raw: dict[str, Any]) -> dict[str, Any]:
+    """Move a deprecated key to the key that replaced it, with a warning (one release).
+
+    ``beam.design`` (the station weights) and ``design.file`` (reuse a design instead of
+    designing) both named a design.nc; ``design.file`` is now the one key.
+
+    Raises
+    ------
+    ConfigError
+        When both keys are set to different files.
+    """
+    beam = raw.get("beam")
+    if not isinstance(beam, dict) or beam.get("design") is None:
+        return raw
+    beam = dict(beam)
+    old = beam.pop("design")
+    design = dict(raw.get("design") or {})
+    if design.get("file") not in (None, "", old):
+        raise ConfigError("beam.design", old, f"the file design.file names ({design['file']!r}), "
+                          "or leave beam.design out: design.file is the one key for the design")
+    warnings.warn(f"beam.design = {old!r} is deprecated and will be removed in the next "
+                  "release: use design.file (the one key naming a design.nc)", FutureWarning,
+                  stacklevel=4)
+    design["file"] = old
+    return {**raw, "beam": beam, "design": design}
 
 
 _PATH_KEYS = {("sky", "map"), ("sky", "index_map"), ("beam", "design"), ("beam", "file"),

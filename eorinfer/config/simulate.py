@@ -84,7 +84,6 @@ class BeamConfig:
                                      gt=0)
     element: Literal["gaussian", "dipole", "halfwave_dipole", "isotropic", "lpda",
                      "file"] = setting("lpda", doc="element pattern of a 'station' beam")
-    design: str | None = setting(None, doc="design.nc with the station weights ('station')")
     file: str | None = setting(None, doc="beam cube (HEALPix FITS, one map per frequency)")
     lpda_longest_dipole_m: float = setting(1.236, doc="longest LPDA dipole", unit="m", gt=0)
     lpda_tau: float = setting(0.88, doc="LPDA scale factor tau", gt=0, lt=1)

@@ -48,6 +48,9 @@ By default the 24 h mean sky stands in for the sky at every LST: the exact varia
 average is the LST mean of tr(QR_tQR_t), larger by about sqrt(1 + (rms_t S_t / mean S_t)^2)
 for the DBF paradigm. ``sky_covariance_for(..., n_lst=n)`` gives the per-LST covariances
 (:func:`horizon_sky_lst`) and :func:`exact_noise_for` then averages the variance over the day.
+
+The sky covariance itself (horizon sky, lag and position covariances, ``sky_covariance_for``)
+lives in :mod:`eorinfer.design.sky_covariance` and is re-exported here.
 """
 
 from __future__ import annotations
@@ -63,9 +66,19 @@ from eorinfer._typing import FloatArray
 from eorinfer.design.baselines import autocorrelate, grid_frame
 from eorinfer.design.correlation import correlation_matrices
 from eorinfer.design.noise import eta_max_grid, eta_max_positions
-from eorinfer.drift.lst import lst_bin_centres
+from eorinfer.design.sky_covariance import (  # the covariance the moments are taken of
+    horizon_mean_sky,
+    horizon_sky_lst,
+    lag_covariance,
+    position_covariance,
+    sky_covariance_for,
+)
 from eorinfer.errors import ConfigError, InputError
-from eorinfer.geometry import C_LIGHT_M_S
+
+__all__ = ["DEFAULT_RECEIVER_K", "EFFICIENCY_RTOL", "PARADIGMS", "ExactNoise", "exact_noise_for",
+           "exact_noise_grid", "exact_noise_matrix", "exact_noise_positions", "horizon_mean_sky",
+           "horizon_sky_lst", "lag_covariance", "position_covariance", "receiver_temperature",
+           "sensitivity_summary", "single_antenna", "sky_covariance_for"]
 
 PARADIGMS = ("correlation", "dbf")
 #: Relative tolerance of the sensitivity constraint (optimiser and warning alike).
@@ -114,162 +127,6 @@ def receiver_temperature(value: float | Sequence[Sequence[float]],
         raise ConfigError(field, value, "a temperature >= 0 K or a table of [freq_mhz, T_K] "
                           "rows with increasing frequencies and T >= 0")
     return np.interp(f, table[:, 0], table[:, 1])
-
-
-def horizon_mean_sky(t_eq: FloatArray, nside: int, n: FloatArray,
-                     latitude_deg: float) -> FloatArray:
-    """24 h mean sky brightness seen in topocentric directions.
-
-    Over a sidereal day a fixed direction n sees every right ascension of its declination,
-    so the 24 h mean is the mean of the equatorial map over the iso-declination ring at
-    dec(n), sin dec = n_north cos(lat) + n_up sin(lat) (linear in dec between HEALPix rings).
-
-    Parameters
-    ----------
-    t_eq : ndarray, shape (n_freq, 12 nside^2)
-        Sky in K, equatorial frame, RING order.
-    nside : int
-        Its HEALPix resolution.
-    n : ndarray, shape (n_pix, 3)
-        Topocentric unit vectors (east, north, up).
-    latitude_deg : float
-        Site latitude, deg.
-
-    Returns
-    -------
-    ndarray, shape (n_freq, n_pix)
-    """
-    from eorinfer.drift.rings import ring_sums, rings
-
-    grid = rings(nside)
-    mean = ring_sums(np.atleast_2d(t_eq), grid) / grid.count[None, :]
-    lat = np.deg2rad(latitude_deg)
-    sin_dec = np.clip(n[:, 1] * np.cos(lat) + n[:, 2] * np.sin(lat), -1.0, 1.0)
-    dec = np.arcsin(sin_dec)
-    order = np.argsort(grid.dec_rad)
-    return np.stack([np.interp(dec, grid.dec_rad[order], m[order]) for m in mean])
-
-
-def horizon_sky_lst(t_eq: FloatArray, nside: int, n: FloatArray, latitude_deg: float,
-                    lst_rad: float) -> FloatArray:
-    """Sky brightness seen in topocentric directions at one local sidereal time.
-
-    Parameters
-    ----------
-    t_eq : ndarray, shape (n_freq, 12 nside^2)
-        Sky in K, equatorial frame, RING order.
-    nside : int
-    n : ndarray, shape (n_pix, 3)
-        Topocentric unit vectors (east, north, up).
-    latitude_deg : float
-    lst_rad : float
-        Local sidereal time as an angle, rad (RA on the meridian).
-
-    Returns
-    -------
-    ndarray, shape (n_freq, n_pix)
-        Bilinear HEALPix interpolation of the map at (dec, RA = LST - H) of each direction.
-    """
-    import healpy as hp
-
-    from eorinfer.drift.brute import topocentric_matrix
-
-    h = np.asarray(n, float) @ topocentric_matrix(np.deg2rad(latitude_deg))
-    dec = np.arcsin(np.clip(h[:, 2], -1.0, 1.0))
-    ra = np.mod(lst_rad + np.arctan2(h[:, 1], h[:, 0]), 2 * np.pi)
-    return np.atleast_2d(hp.get_interp_val(np.atleast_2d(t_eq), np.pi / 2 - dec, ra))
-
-
-def lag_covariance(p: ArrayLike, q: ArrayLike, spacing_m: float, freq_mhz: ArrayLike,
-                   n: FloatArray, g2: FloatArray, t_sky: FloatArray,
-                   omega: ArrayLike) -> FloatArray:
-    """Sky covariance C(k) of a grid per directed lag, normalised so that C(0) = T_ant.
-
-    Parameters
-    ----------
-    p, q : array_like of int, shape (n_ant,)
-        Grid indices (positions x = d p, y = d q).
-    spacing_m : float
-        Grid spacing d, m.
-    freq_mhz : array_like, shape (n_freq,)
-    n : ndarray, shape (n_pix, 3)
-        Hemisphere directions.
-    g2 : ndarray, shape (n_freq, n_pix)
-        Element power pattern (any scale).
-    t_sky : ndarray, shape (n_freq, n_pix)
-        Sky brightness in K at ``n``.
-    omega : array_like, shape (n_pix,) or float
-        Pixel solid angles, sr.
-
-    Returns
-    -------
-    ndarray of complex, shape (n_freq, 2 L_p - 1, 2 L_q - 1)
-        Lag array with the zero lag at the centre (as :func:`~eorinfer.design.baselines.
-        autocorrelate`); R_sky,ij = C(k_ij).
-    """
-    frame = grid_frame(p, q)
-    f = np.atleast_1d(np.asarray(freq_mhz, float))
-    n = np.asarray(n, float)
-    om = np.broadcast_to(np.asarray(omega, float), (n.shape[0],))
-    hp_, hq = frame.shape[0] - 1, frame.shape[1] - 1
-    out = np.empty((f.size,) + frame.lag_shape, complex)
-    for c, fc in enumerate(f):
-        a = 2 * np.pi * float(spacing_m) * fc * 1e6 / C_LIGHT_M_S
-        b = om * g2[c]
-        bt = b * t_sky[c] / b.sum()
-        # real form on lags k >= 0 (cos / sin by the Chebyshev recurrence); k < 0 by parity
-        cpx, spx = _cos_sin(a * n[:, 0], hp_)
-        cqy, sqy = _cos_sin(a * n[:, 1], hq)
-        cc, ss = (cpx * bt) @ cqy.T, (spx * bt) @ sqy.T
-        sc, cs = (spx * bt) @ cqy.T, (cpx * bt) @ sqy.T
-        up = (cc - ss) + 1j * (sc + cs)  # (kp >= 0, kq >= 0)
-        dn = (cc + ss) + 1j * (sc - cs)  # (kp >= 0, kq <= 0), column j is kq = -j
-        half = out[c, hp_:, :]
-        half[:, hq:] = up
-        half[:, :hq + 1] = dn[:, ::-1]
-        out[c, :hp_ + 1, :] = np.conj(half[::-1, ::-1])  # C(-k) = conj C(k)
-    return out
-
-
-def _cos_sin(x: FloatArray, k_max: int) -> tuple[FloatArray, FloatArray]:
-    """cos(k x) and sin(k x) for k = 0..k_max, shape (k_max + 1, n) each."""
-    c = np.empty((k_max + 1, x.size))
-    s = np.empty_like(c)
-    c[0], s[0] = 1.0, 0.0
-    if k_max >= 1:
-        c[1], s[1] = np.cos(x), np.sin(x)
-    two_c = 2 * c[min(1, k_max)]
-    for k in range(2, k_max + 1):
-        c[k] = two_c * c[k - 1] - c[k - 2]
-        s[k] = two_c * s[k - 1] - s[k - 2]
-    return c, s
-
-
-def position_covariance(x_m: ArrayLike, y_m: ArrayLike, freq_mhz: ArrayLike, n: FloatArray,
-                        g2: FloatArray, t_sky: FloatArray, omega: ArrayLike) -> FloatArray:
-    """Sky covariance R_sky of an arbitrary layout (direct sum), R_ii = T_ant.
-
-    Parameters
-    ----------
-    x_m, y_m : array_like, shape (n_ant,)
-        Positions, m.
-    freq_mhz, n, g2, t_sky, omega
-        As :func:`lag_covariance`.
-
-    Returns
-    -------
-    ndarray of complex, shape (n_freq, n_ant, n_ant)
-    """
-    x, y = np.asarray(x_m, float), np.asarray(y_m, float)
-    f = np.atleast_1d(np.asarray(freq_mhz, float))
-    om = np.broadcast_to(np.asarray(omega, float), (np.shape(n)[0],))
-    out = np.empty((f.size, x.size, x.size), complex)
-    for c, fc in enumerate(f):
-        k = 2 * np.pi * fc * 1e6 / C_LIGHT_M_S
-        e = np.exp(1j * k * (np.outer(x, n[:, 0]) + np.outer(y, n[:, 1])))
-        b = om * g2[c]
-        out[c] = ((e * (b * t_sky[c])) @ e.conj().T) / b.sum()
-    return out
 
 
 @dataclass(frozen=True)
@@ -485,56 +342,6 @@ def single_antenna(t_ant_k: ArrayLike, t_rcv_k: ArrayLike = 0.0) -> ExactNoise:
     """
     t = np.atleast_1d(np.asarray(t_ant_k, float))
     return exact_noise_matrix(np.ones((t.size, 1)), t[:, None, None].astype(complex), t_rcv_k)
-
-
-def sky_covariance_for(cfg: Any, layout: Any, freq_mhz: FloatArray,
-                       element: Any | None = None, n_lst: int = 0) -> FloatArray:
-    """Sky covariance of a configuration's layout: 24 h mean sky through the element.
-
-    Uses ``[sky]``, ``site.latitude_deg``, ``beam.element`` (or ``element``) and the HEALPix
-    resolution ``design.nside`` for the hemisphere sum.
-
-    Parameters
-    ----------
-    n_lst : int
-        0: the 24 h mean sky. > 0: one covariance per LST bin (centres 2 pi (k + 1/2) / n_lst),
-        stacked on a leading axis, for :func:`exact_noise_for` to average the variance over
-        the day (the exact variance of a 24 h average).
-
-    Returns
-    -------
-    ndarray of complex
-        :func:`lag_covariance` (grid layouts) or :func:`position_covariance` (others), with a
-        leading LST axis when ``n_lst > 0``.
-    """
-    from eorinfer.geometry import hemisphere
-    from eorinfer.sky.factory import make_sky
-
-    if element is None:
-        from eorinfer.design.run import element_beam
-
-        element = element_beam(cfg)
-    f = np.atleast_1d(np.asarray(freq_mhz, float))
-    sky = make_sky(cfg.sky)
-    hemi = hemisphere(int(cfg.design.nside))
-    t_eq = sky.temperature(f)
-    g2 = element.power(f, hemi.n)
-    grid = layout.p is not None and layout.spacing_m > 0 and np.allclose(
-        layout.x_m, layout.spacing_m * layout.p) and np.allclose(
-        layout.y_m, layout.spacing_m * layout.q)
-
-    def cov(t_h: FloatArray) -> FloatArray:
-        if grid:
-            return lag_covariance(layout.p, layout.q, layout.spacing_m, f, hemi.n, g2, t_h,
-                                  hemi.domega_sr)
-        return position_covariance(layout.x_m, layout.y_m, f, hemi.n, g2, t_h,
-                                   hemi.domega_sr)
-
-    if n_lst > 0:
-        lst = np.deg2rad(15.0 * lst_bin_centres(n_lst))  # hours -> rad
-        return np.stack([cov(horizon_sky_lst(t_eq, sky.nside, hemi.n, cfg.site.latitude_deg,
-                                              x)) for x in lst])
-    return cov(horizon_mean_sky(t_eq, sky.nside, hemi.n, cfg.site.latitude_deg))
 
 
 def exact_noise_for(layout: Any, weights: FloatArray, kept: np.ndarray | None,

@@ -261,80 +261,6 @@ def _losses(frame: GridFrame, kept: np.ndarray, cnt: np.ndarray, full: np.ndarra
     return idx, loss
 
 
-def _gains(frame: GridFrame, kept: np.ndarray, missing: np.ndarray) -> np.ndarray:
-    """Approximate (weighted) number of missing directed vectors each antenna would cover."""
-    from scipy.signal import fftconvolve
-
-    kgrid = frame.to_grid(kept.astype(float))
-    conv = fftconvolve(missing.astype(float), kgrid)
-    cp, cq = frame.centre
-    return conv[cp + frame.ip, cq + frame.iq]
-
-
-def repair_at_fixed_n(frame: GridFrame, kept: np.ndarray, rng: np.random.Generator,
-                      iterations: int, tabu: int = 10,
-                      deadline: float | None = None) -> np.ndarray | None:
-    """Tabu swap search with breakout weights for a cover of exactly ``kept.sum()`` antennas.
-
-    Each swap drops the kept antenna whose removal uncovers the least weight of baseline
-    vectors and adds the antenna that covers the most weight of missing vectors; the weight of
-    every vector still missing grows by one per swap, so that persistent holes dominate.
-
-    Parameters
-    ----------
-    frame : GridFrame
-        The layout.
-    kept : ndarray of bool, shape (n_ant,)
-        Starting set (need not cover).
-    rng : numpy.random.Generator
-        Random tie-breaking.
-    iterations : int
-        Maximum number of swaps.
-    tabu : int
-        Swaps during which a moved antenna may not move back.
-    deadline : float, optional
-        ``time.perf_counter()`` value after which the search gives up.
-
-    Returns
-    -------
-    ndarray of bool or None
-        A cover of the same size, or None when none was found.
-    """
-    k = kept.copy()
-    full = pair_counts(frame) > 0
-    weight = np.ones(frame.lag_shape)
-    n_all = frame.n_antennas
-    banned_in = np.full(n_all, -1)
-    banned_out = np.full(n_all, -1)
-    cnt = pair_counts(frame, k)
-    for it in range(iterations):
-        missing = full & (cnt == 0)
-        if not missing.any():
-            return k
-        if deadline is not None and it % 50 == 0 and time.perf_counter() > deadline:
-            return None
-        weight[missing] += 1.0
-        idx, loss = _losses(frame, k, cnt, full, weight)
-        score = loss + np.where(banned_in[idx] > it, np.inf, 0.0)
-        ia = rng.choice(np.flatnonzero(score <= score.min()))
-        a = idx[ia]
-        k[a] = False
-        cnt = cnt - _through(frame, frame.to_grid(k.astype(np.int64)), frame.ip[a], frame.iq[a])
-        cnt[frame.centre] -= 1
-        missing = full & (cnt == 0)
-        gain = _gains(frame, k, missing * weight)
-        gain[k] = -np.inf
-        gain[a] = -np.inf
-        gain[banned_out > it] -= 1e12
-        b = rng.choice(np.flatnonzero(gain >= gain.max() - 1e-9))
-        cnt = cnt + _through(frame, frame.to_grid(k.astype(np.int64)), frame.ip[b], frame.iq[b])
-        cnt[frame.centre] += 1
-        k[b] = True
-        banned_out[a] = it + tabu
-        banned_in[b] = it + tabu
-    return k if np.all(pair_counts(frame, k)[full] > 0) else None
-
-
 def l_antidiagonal(frame: GridFrame) -> np.ndarray | None:
     """A covering construction for a full square grid: an edge column, a row and a diagonal.
 
@@ -363,227 +289,10 @@ def l_antidiagonal(frame: GridFrame) -> np.ndarray | None:
     return kept if _covers(frame, kept) else None
 
 
-def search_prune(frame: GridFrame, order: str = "paper", seed: SeedLike = 0, *,
-                 restarts: int = 8, attempts: int = 4, iterations: int = 1000,
-                 time_limit_s: float | None = None) -> tuple[np.ndarray, dict[str, Any]]:
-    """Greedy passes plus tabu repair: a cover with fewer antennas than one greedy pass.
-
-    Two lineages of covers are improved in turn: the best of the greedy pass in ``order`` and
-    ``restarts`` passes in random orders, and a greedy pass from the :func:`l_antidiagonal`
-    construction (3 s - 3 antennas for a square grid). Two attempts in three drop, from the
-    construction lineage, an antenna whose removal uncovers the fewest vectors; every third
-    drops a random antenna of the greedy lineage. :func:`repair_at_fixed_n` then looks for a
-    cover of that size; a success is followed by another greedy pass. The smallest cover is
-    returned.
-
-    Parameters
-    ----------
-    frame : GridFrame
-        The layout.
-    order : str
-        Order of the first greedy pass.
-    seed : int or Generator
-        Seed (the result is reproducible for a given seed and budget).
-    restarts : int
-        Greedy passes in random orders besides the first.
-    attempts : int
-        Failed repair attempts allowed before the search stops.
-    iterations : int
-        Swaps per repair attempt.
-    time_limit_s : float, optional
-        Stop starting new attempts after this wall time (makes the result time dependent).
-
-    Returns
-    -------
-    kept : ndarray of bool, shape (n_ant,)
-    info : dict
-        ``greedy_n`` (first pass), ``best_greedy_n`` (best random-order pass), ``start_n``
-        (best start, including the construction), ``attempts``, ``successes``, ``time_s``.
-    """
-    rng = as_rng(seed)
-    t0 = time.perf_counter()
-    first = greedy_prune(frame, antenna_order(frame.p, frame.q, order, rng))
-    greedy_best = first
-    for _ in range(restarts):
-        cand = greedy_prune(frame, rng.permutation(frame.n_antennas))
-        if cand.sum() < greedy_best.sum():
-            greedy_best = cand
-    # two lineages improved in turn: the best greedy pass and the construction
-    lineages = [greedy_best]
-    construction = l_antidiagonal(frame)
-    if construction is not None:
-        built = construction
-        for _ in range(max(1, restarts // 2)):
-            cand = greedy_prune(frame, rng.permutation(frame.n_antennas), start=construction)
-            if cand.sum() < built.sum() or built is construction:
-                built = cand
-        lineages.append(built)
-    info: dict[str, Any] = {"greedy_n": int(first.sum()), "best_greedy_n": int(greedy_best.sum()),
-                            "start_n": int(min(k.sum() for k in lineages)), "attempts": 0,
-                            "successes": 0}
-    bound = lower_bound(frame)
-    full = pair_counts(frame) > 0
-    deadline = None if time_limit_s is None else t0 + time_limit_s
-    failures = 0
-    while failures < attempts and min(k.sum() for k in lineages) > bound:
-        if deadline is not None and time.perf_counter() > deadline:
-            break
-        info["attempts"] += 1
-        # every third attempt: greedy lineage, random drop; otherwise: construction lineage,
-        # least-harmful drop (the mix that did best on 13 x 13 and 31 x 31)
-        random_drop = info["attempts"] % 3 == 0
-        line = 0 if random_drop or len(lineages) == 1 else 1
-        start = lineages[line].copy()
-        if start.sum() <= bound:
-            failures += 1
-            continue
-        if random_drop:
-            start[rng.choice(np.flatnonzero(start))] = False
-        else:  # drop one of the antennas whose removal uncovers the fewest vectors
-            idx, loss = _losses(frame, start, pair_counts(frame, start), full)
-            start[idx[rng.choice(np.flatnonzero(loss == loss.min()))]] = False
-        found = repair_at_fixed_n(frame, start, rng, iterations, deadline=deadline)
-        if found is None:
-            failures += 1
-            continue
-        lineages[line] = greedy_prune(frame, rng.permutation(frame.n_antennas), start=found)
-        info["successes"] += 1
-    best = min(lineages, key=lambda k: int(k.sum()))
-    info["time_s"] = time.perf_counter() - t0
-    return best, info
-
-
-# ----------------------------------------------------------------------------- budget
-
 def _worst_eta(frame: GridFrame, weights: np.ndarray, kept: np.ndarray,
                full: np.ndarray) -> float:
+    """max over channels of eta_max of the kept set."""
     return float(np.max(eta_max_grid(frame, weights, kept, full=full)))
-
-
-def budget_prune(frame: GridFrame, budget: int, weights: np.ndarray, seed: SeedLike = 0, *,
-                 start: np.ndarray | None = None, exchanges: int = 5, swaps: int = 200,
-                 search_kwargs: dict[str, Any] | None = None
-                 ) -> tuple[np.ndarray, dict[str, Any]]:
-    """Exactly ``budget`` antennas covering every vector, with a low worst-channel eta_max.
-
-    Parameters
-    ----------
-    frame : GridFrame
-        The layout.
-    budget : int
-        Number of antennas to keep.
-    weights : ndarray, shape (n_freq, n_ant)
-        Weights of the full layout.
-    seed : int or Generator
-        Seed of the search and of the swap proposals.
-    start : ndarray of bool, optional
-        A cover to start from (default: :func:`search_prune`).
-    exchanges : int
-        Best-exchange steps (drop the least useful removable antenna, add the best one) in
-        the improvement phase; they stop at the first that does not lower the worst eta_max.
-    swaps : int
-        Random swap proposals after the exchanges.
-    search_kwargs : dict, optional
-        Passed to :func:`search_prune`.
-
-    Returns
-    -------
-    kept : ndarray of bool, shape (n_ant,)
-    info : dict
-        ``cover_n`` (start), ``eta_worst_start``, ``eta_worst``, ``exchanges_accepted``,
-        ``swaps_accepted``.
-    """
-    rng = as_rng(seed)
-    n_ant = frame.n_antennas
-    if isinstance(budget, bool) or not isinstance(budget, int | np.integer):
-        raise ConfigError("prune.budget", budget, "an integer number of antennas")
-    bound = lower_bound(frame)
-    if budget < bound:
-        raise ConfigError("prune.budget", budget,
-                          f"at least {bound}: N (N - 1) must reach the "
-                          f"{int(np.count_nonzero(pair_counts(frame) > 0)) - 1} directed "
-                          "baseline vectors")
-    if budget > n_ant:
-        raise ConfigError("prune.budget", budget, f"at most the {n_ant} antennas of the layout")
-    full = pair_counts(frame) > 0
-    if start is None:
-        start, _ = search_prune(frame, seed=rng, **(search_kwargs or {}))
-    kept = start.copy()
-    info: dict[str, Any] = {"cover_n": int(kept.sum())}
-    if kept.sum() > budget:
-        found = None
-        for _ in range(4):
-            trial = kept.copy()
-            while trial.sum() > budget:
-                on = np.flatnonzero(trial)
-                trial[rng.choice(on)] = False
-            found = repair_at_fixed_n(frame, trial, rng, 3000)
-            if found is not None:
-                break
-        if found is None:
-            raise ConfigError("prune.budget", budget,
-                              f"a number of antennas >= {int(kept.sum())}, the smallest cover "
-                              "the search found (no cover with fewer antennas was found)")
-        kept = found
-    info["eta_worst_start"] = _worst_eta(frame, weights, kept, full)
-    while kept.sum() < budget:
-        cand = np.flatnonzero(~kept)
-        scores = np.empty(cand.size)
-        for i, b in enumerate(cand):
-            kept[b] = True
-            scores[i] = _worst_eta(frame, weights, kept, full)
-            kept[b] = False
-        kept[cand[int(np.argmin(scores))]] = True
-    current = _worst_eta(frame, weights, kept, full)
-    accepted = 0
-    exchanges_done = 0
-    for _ in range(exchanges if budget < n_ant else 0):
-        # best exchange: drop the removable antenna that raises the worst eta_max least, then
-        # add the antenna that lowers it most (candidates sampled on large grids)
-        on = np.flatnonzero(kept)
-        on = on if on.size <= 60 else rng.choice(on, 60, replace=False)
-        best_drop, best_value = -1, np.inf
-        for a in on:
-            kept[a] = False
-            if _covers(frame, kept):
-                value = _worst_eta(frame, weights, kept, full)
-                if value < best_value:
-                    best_drop, best_value = a, value
-            kept[a] = True
-        if best_drop < 0:
-            break
-        kept[best_drop] = False
-        off = np.flatnonzero(~kept)
-        off = off[off != best_drop]
-        off = off if off.size <= 60 else rng.choice(off, 60, replace=False)
-        scores = np.empty(off.size)
-        for i, b in enumerate(off):
-            kept[b] = True
-            scores[i] = _worst_eta(frame, weights, kept, full)
-            kept[b] = False
-        j = int(np.argmin(scores)) if off.size else -1
-        if j >= 0 and scores[j] < current - 1e-12:
-            kept[off[j]] = True
-            current = float(scores[j])
-            exchanges_done += 1
-        else:
-            kept[best_drop] = True
-            break
-    for _ in range(swaps if budget < n_ant else 0):
-        a = rng.choice(np.flatnonzero(kept))
-        b = rng.choice(np.flatnonzero(~kept))
-        kept[a], kept[b] = False, True
-        if _covers(frame, kept):
-            value = _worst_eta(frame, weights, kept, full)
-            if value < current:
-                current = value
-                accepted += 1
-                continue
-        kept[a], kept[b] = True, False
-    info["eta_worst"] = current
-    info["exchanges_accepted"] = exchanges_done
-    info["swaps_accepted"] = accepted
-    return kept, info
 
 
 # ----------------------------------------------------------------------------- entry point
@@ -609,7 +318,8 @@ def prune(p: ArrayLike, q: ArrayLike, strategy: str = DEFAULT_STRATEGY, *,
     seed : int or Generator
         Seed of the randomised strategies.
     search_kwargs : dict, optional
-        Passed to :func:`search_prune` (``restarts``, ``attempts``, ``iterations``,
+        Passed to :func:`~eorinfer.design.prune_search.search_prune` (``restarts``,
+        ``attempts``, ``iterations``,
         ``time_limit_s``).
 
     Returns
@@ -635,6 +345,9 @@ def prune(p: ArrayLike, q: ArrayLike, strategy: str = DEFAULT_STRATEGY, *,
         if w.ndim != 2 or w.shape[1] != frame.n_antennas or not np.all(np.isfinite(w)):
             raise InputError(f"weights must be finite with shape (n_freq, {frame.n_antennas}),"
                              f" got {np.shape(weights)}")
+    from eorinfer.design.prune_budget import budget_prune
+    from eorinfer.design.prune_search import search_prune
+
     if strategy == "budget":
         if budget is None:
             raise ConfigError("prune.budget", budget, "a number of antennas for strategy "

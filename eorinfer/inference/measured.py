@@ -24,7 +24,6 @@ numbers of every dropped channel in ``meta["flagged_mhz"]`` / ``meta["n_flagged"
 
 from __future__ import annotations
 
-import dataclasses
 import os
 from collections.abc import Callable
 from pathlib import Path
@@ -167,8 +166,7 @@ def load_measured(cfg: Any, path: str | os.PathLike[str] | None = None,
             meta["sigma_source"] = "noise.sigma_k"
     else:
         step = float(np.median(np.diff(freq)))
-        rcfg = dataclasses.replace(cfg, freqs=dataclasses.replace(cfg.freqs, step_mhz=step))
-        rel = relative_noise(rcfg, freq) / root_w
+        rel = relative_noise(cfg, freq, step_mhz=step) / root_w
         sigma = t * rel
         meta["sigma_source"] = f"radiometer (dnu = {step:g} MHz)"
     meta["noise_model"] = mode

@@ -29,11 +29,12 @@ from typing import Any
 
 import numpy as np
 
-from eorinfer.config import check_same_config, write_config_complete
+from eorinfer.config import AnalysisConfig, check_same_config, write_config_complete
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.inference.build import Problem, build_problem
 from eorinfer.inference.checks import check_sampling
 from eorinfer.inference.data import mock_data, read_spectrum_data
+from eorinfer.products.design import DesignProduct
 from eorinfer.products.observed import ObservedSpectrum, write_observed_spectrum
 from eorinfer.products.result import Result
 from eorinfer.utils.provenance import config_hash
@@ -91,7 +92,7 @@ def prepare_outdir(cfg: Any, outdir: Path, names: tuple[str, ...], *, resume: bo
 def fit(cfg: Any, sampler: str = "both", outdir: str | os.PathLike[str] | None = None, *,
         resume: bool = False, force: bool = False, data: ObservedSpectrum | None = None,
         data_path: str | os.PathLike[str] | None = None, plots: bool = True,
-        progress: bool | None = None) -> dict[str, Result]:
+        progress: bool | None = None, design: DesignProduct | None = None) -> dict[str, Result]:
     """Fit a configuration with one or both samplers and write every output file.
 
     Parameters
@@ -115,6 +116,8 @@ def fit(cfg: Any, sampler: str = "both", outdir: str | os.PathLike[str] | None =
         Write the corner and recovery plots.
     progress : bool, optional
         Progress bars (default ``cfg.sampler.progress``).
+    design : DesignProduct, optional
+        The design of a station beam for the mock data (default: :func:`station_design`).
 
     Returns
     -------
@@ -128,33 +131,32 @@ def fit(cfg: Any, sampler: str = "both", outdir: str | os.PathLike[str] | None =
     if data is None and data_path is None and not cfg.data.file:
         check_sampling(cfg, warn=False)  # before the design below: fail in seconds
         planned = _station_design_path(cfg, out / "design")
-        if planned is not None and not force:  # refuse another configuration's folder first
-            import dataclasses
-
-            check_same_config(dataclasses.replace(
-                cfg, beam=dataclasses.replace(cfg.beam, design=str(planned))), out)
-        cfg = with_station_design(cfg, out / "design", progress=False)
+        if design is None and planned is not None:
+            if not force:  # refuse another configuration's folder first
+                check_same_config(cfg, out)
+            design = station_design(cfg, out / "design", progress=False)
     pool = make_pool(cfg.sampler.pool)
     if isinstance(pool, MPIPool) and not pool.is_master():
         pool.wait()
         return {}
     try:
         return _fit(cfg, names, out, resume, force, data, data_path, plots,
-                    cfg.sampler.progress if progress is None else progress, pool)
+                    cfg.sampler.progress if progress is None else progress, pool, design)
     finally:
         if pool is not None:
             pool.close()
 
 
-def with_station_design(cfg: Any, design_dir: Path, *, progress: bool = False) -> Any:
-    """Give a ``beam.kind = "station"`` configuration the design.nc its beam needs.
+def station_design(cfg: AnalysisConfig, design_dir: Path, *,
+                   progress: bool = False) -> DesignProduct | None:
+    """The design product a ``beam.kind = "station"`` configuration's beam needs.
 
-    Simulating the data through a station beam needs the antenna weights. When neither
-    ``beam.design`` nor ``design.file`` names a design.nc, the weights are designed here
+    Simulating the data through a station beam needs the antenna weights. When
+    ``design.file`` names a design.nc, that is read; else the weights are designed here
     (:func:`eorinfer.design.run.run_design`, resumable through its checkpoint) and written to
     ``design_dir / "design.nc"``; an existing file there is reused after checking it against
-    the configuration. The returned configuration points ``beam.design`` at the file, so
-    ``config_complete.toml`` records which design the data came from.
+    the configuration. The product travels typed to the data (:func:`fit`), not as a path in
+    the configuration.
 
     Parameters
     ----------
@@ -166,36 +168,37 @@ def with_station_design(cfg: Any, design_dir: Path, *, progress: bool = False) -
 
     Returns
     -------
-    AnalysisConfig
-        ``cfg`` itself when nothing was needed.
+    DesignProduct or None
+        None for a configuration that needs no design.
     """
-    import dataclasses
+    from eorinfer.config import config_to_dict
+    from eorinfer.design.run import check_design_matches, run_design
+    from eorinfer.products.design import read_design, write_design
 
     path = _station_design_path(cfg, design_dir)
     if path is None:
-        return cfg
-    if not cfg.design.file:
-        from eorinfer.config import config_to_dict
-        from eorinfer.design.run import check_design_matches, run_design
-        from eorinfer.products.design import read_design, write_design
-
-        if path.is_file():
-            check_design_matches(read_design(path), cfg)
-        else:
-            product = run_design(cfg, progress=progress, outdir=design_dir)
-            write_design(product, path, config_hash(config_to_dict(cfg)))
-    return dataclasses.replace(cfg, beam=dataclasses.replace(cfg.beam, design=str(path)))
+        return None
+    if cfg.design.file:
+        return read_design(path)  # as given (its channels must cover the data's)
+    if path.is_file():
+        product = read_design(path)
+        check_design_matches(product, cfg)
+        return product
+    product = run_design(cfg, progress=progress, outdir=design_dir)
+    write_design(product, path, config_hash(config_to_dict(cfg)))
+    return product
 
 
-def _station_design_path(cfg: Any, design_dir: Path) -> Path | None:
-    """The design.nc :func:`with_station_design` uses (None when it changes nothing)."""
-    if cfg.beam.kind != "station" or cfg.beam.design:
+def _station_design_path(cfg: AnalysisConfig, design_dir: Path) -> Path | None:
+    """The design.nc :func:`station_design` uses (None when none is needed)."""
+    if cfg.beam.kind != "station":
         return None
     return Path(cfg.design.file) if cfg.design.file else Path(design_dir) / "design.nc"
 
 
-def _load_data(cfg: Any, out: Path, resume: bool, data: ObservedSpectrum | None,
-               data_path: str | os.PathLike[str] | None) -> ObservedSpectrum:
+def _load_data(cfg: AnalysisConfig, out: Path, resume: bool, data: ObservedSpectrum | None,
+               data_path: str | os.PathLike[str] | None,
+               design: DesignProduct | None = None) -> ObservedSpectrum:
     if data is not None:
         return data
     if data_path is not None or cfg.data.file:
@@ -203,8 +206,8 @@ def _load_data(cfg: Any, out: Path, resume: bool, data: ObservedSpectrum | None,
 
         return load_measured(cfg, data_path, log=_stderr)
     if resume and (out / "observed.nc").is_file():
-        return read_spectrum_data(out / "observed.nc", cfg)
-    return mock_data(cfg)
+        return read_spectrum_data(out / "observed.nc", cfg, design=design)
+    return mock_data(cfg, design=design)
 
 
 def _stderr(message: str) -> None:
@@ -215,13 +218,13 @@ def _stderr(message: str) -> None:
 
 def _fit(cfg: Any, names: tuple[str, ...], out: Path, resume: bool, force: bool,
          data: ObservedSpectrum | None, data_path: Any, plots: bool, progress: bool,
-         pool: Any) -> dict[str, Result]:
+         pool: Any, design: DesignProduct | None = None) -> dict[str, Result]:
     from eorinfer.config import config_to_dict
     from eorinfer.products.result_io import read_result, write_result
 
     out.mkdir(parents=True, exist_ok=True)
     prepare_outdir(cfg, out, names, resume=resume, force=force)
-    obs = _load_data(cfg, out, resume, data, data_path)
+    obs = _load_data(cfg, out, resume, data, data_path, design)
     check_sampling(cfg, n_channels=int(np.size(obs.freq_mhz)), warn=False)
     problem = build_problem(cfg, obs)
     chash = config_hash(config_to_dict(cfg))

@@ -107,7 +107,7 @@ def _design_section(run_dir: Path, cfg: Any, sums: dict[str, Any], figs: _Figure
         return save(design_plots.plot_weight_maps(product), p)
 
     def profiles(p: Path) -> Any:
-        from eorinfer.design.run import element_beam
+        from eorinfer.design.element import element_beam
 
         theta_b = cfg.design.theta_b_deg if cfg.design.target == "gaussian" else None
         return save(design_plots.plot_beam_profiles(product, element_beam(cfg),
@@ -168,8 +168,8 @@ def _design_section(run_dir: Path, cfg: Any, sums: dict[str, Any], figs: _Figure
 
 
 def _chromaticity_section(run_dir: Path, sums: dict[str, Any], figs: _Figures) -> Section:
-    from eorinfer.report.pipeline_plots import plot_chromaticity
     from eorinfer.products.spectrum import read_spectrum
+    from eorinfer.report.pipeline_plots import plot_chromaticity
 
     arr_p, el_p = run_dir / "spectrum_array.nc", run_dir / "spectrum_element.nc"
     if not (arr_p.is_file() and el_p.is_file()):

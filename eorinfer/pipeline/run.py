@@ -39,6 +39,7 @@ from eorinfer.config import (
 )
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.pipeline.stages import Ledger, Stage, StageContext, StageOutput, run_stages
+from eorinfer.products.design import DesignProduct
 from eorinfer.utils.outdir import LOCK_NAME
 from eorinfer.utils.provenance import config_hash
 
@@ -67,8 +68,6 @@ def check_inputs(cfg: AnalysisConfig) -> None:
     refs = [("design.file", cfg.design.file), ("sky.map", cfg.sky.map),
             ("sky.index_map", cfg.sky.index_map), ("beam.file", cfg.beam.file),
             ("array.positions_file", cfg.array.positions_file), ("data.file", cfg.data.file)]
-    if cfg.beam.kind == "station" and cfg.beam.design:
-        refs.append(("beam.design", cfg.beam.design))
     for key, value in refs:
         if value and not Path(value).is_file():
             raise InputError(f"{key} = {value!r}: no such file (the configuration references "
@@ -78,53 +77,46 @@ def check_inputs(cfg: AnalysisConfig) -> None:
         raise ConfigError("run.stages", unknown[0], f"stage names among {', '.join(ALL_STAGES)}")
 
 
-def station_config(cfg: AnalysisConfig, design_path: Path) -> AnalysisConfig:
-    """The configuration seen through the designed, pruned station beam."""
-    return dataclasses.replace(cfg, beam=dataclasses.replace(cfg.beam, kind="station",
-                                                             design=str(design_path)))
+def station_config(cfg: AnalysisConfig) -> AnalysisConfig:
+    """The configuration seen through the designed station beam (its design passed typed)."""
+    return dataclasses.replace(cfg, beam=dataclasses.replace(cfg.beam, kind="station"))
 
 
 def element_config(cfg: AnalysisConfig) -> AnalysisConfig:
     """The configuration seen through the single element alone."""
-    return dataclasses.replace(cfg, beam=dataclasses.replace(cfg.beam, kind=cfg.beam.element,
-                                                             design=None))
+    return dataclasses.replace(cfg, beam=dataclasses.replace(cfg.beam, kind=cfg.beam.element))
 
 
-def fit_config(cfg: AnalysisConfig, outdir: Path) -> AnalysisConfig:
-    """The configuration the inference runs on: the station beam unless beam.kind says not.
+def pruned_design(ctx: StageContext) -> DesignProduct:
+    """The pruned design product of the run (``design_pruned.nc``)."""
+    from eorinfer.products.design import read_design
+
+    return read_design(ctx.path("design_pruned.nc"))
+
+
+def fit_design(ctx: StageContext) -> DesignProduct | None:
+    """The design the inference sees: the pruned one for a station beam, else None.
 
     A measured spectrum (``data.file``) is fitted with the configuration as it is.
     """
-    if cfg.beam.kind == "station" and not cfg.data.file:
-        return station_config(cfg, outdir / "design_pruned.nc")
-    return cfg
+    if ctx.cfg.beam.kind == "station" and not ctx.cfg.data.file:
+        return pruned_design(ctx)
+    return None
 
 
 # --------------------------------------------------------------------------- stages
 
 
 def _stage_design(ctx: StageContext) -> StageOutput:
-    from eorinfer.products.design import read_design, write_design
+    from eorinfer.design.exact_noise import sensitivity_summary
+    from eorinfer.design.run import run_design
+    from eorinfer.products.design import write_design
 
     cfg = ctx.cfg
-    if cfg.design.file:
-        product = read_design(cfg.design.file)
-        try:
-            from eorinfer.design.run import check_design_matches
-        except ImportError:  # pragma: no cover - older design module
-            check_design_matches = None
-        if check_design_matches is not None:
-            check_design_matches(product, cfg)
-        source = str(cfg.design.file)
-    else:
-        from eorinfer.design.run import run_design
-
-        product = run_design(cfg, progress=ctx.verbose)
-        source = "designed"
+    product = run_design(cfg, progress=ctx.verbose)  # reads and checks design.file when set
+    source = str(cfg.design.file) if cfg.design.file else "designed"
     write_design(product, ctx.path("design.nc"), config_hash=ctx.config_hash)
     dev = np.asarray(product.max_dev_db if product.max_dev_db is not None else [np.nan])
-    from eorinfer.design.exact_noise import sensitivity_summary
-
     sens = sensitivity_summary(product, cfg.design.min_sky_efficiency,
                                cfg.design.max_weight_change)
     if "worst_channel_mhz" in sens:
@@ -142,51 +134,43 @@ def _stage_design(ctx: StageContext) -> StageOutput:
         "timings": product.timings})
 
 
+def prune_summary(cfg: AnalysisConfig, product: DesignProduct) -> dict[str, Any]:
+    """Numbers of a pruned design for the ledger and the report (eta_max, Delta_rel)."""
+    from eorinfer.design.radiometer import delta_rel_for
+
+    eta = np.asarray(product.eta_max, float)
+    freq = product.freq_mhz
+    drel = delta_rel_for(cfg, eta)
+    i_max = int(np.nanargmax(eta)) if np.any(np.isfinite(eta)) else 0
+    exact = np.asarray(product.noise_factor, float)
+    j_max = int(np.nanargmax(exact))
+    return {"noise_factor_max": float(exact[j_max]),
+            "freq_noise_factor_max_mhz": float(freq[j_max]),
+            "delta_rel_exact_max": float(delta_rel_for(cfg, exact[j_max : j_max + 1])[0]),
+            "n_kept": int(product.kept.sum()), "n_antennas": int(product.kept.size),
+            "eta_max_first": float(eta[0]), "freq_first_mhz": float(freq[0]),
+            "eta_max_max": float(eta[i_max]), "freq_eta_max_mhz": float(freq[i_max]),
+            "delta_rel_max": float(drel[i_max]),
+            "integration_days": cfg.observation.integration_days}
+
+
 def _stage_prune(ctx: StageContext) -> StageOutput:
-    from eorinfer.design.noise import delta_rel, eta_max
-    from eorinfer.design.pruning import prune
+    from eorinfer.design.exact_noise import sensitivity_summary
+    from eorinfer.design.pruned import prune_design
     from eorinfer.products.design import read_design, write_design
 
     cfg = ctx.cfg
-    product = read_design(ctx.path("design.nc"))
-    if product.p is None or product.q is None:
-        kept = np.ones(product.n_antennas, bool)  # arbitrary layout: nothing is redundant
-        strategy = "none (arbitrary layout)"
-    elif cfg.prune.strategy == "none":
-        kept = np.ones(product.n_antennas, bool)
-        strategy = "none"
-    else:
-        res = prune(product.p, product.q, cfg.prune.strategy, order=cfg.prune.order,
-                    budget=cfg.prune.budget, weights=product.weights, seed=cfg.prune.seed)
-        kept = np.asarray(res.kept, bool)
-        strategy = cfg.prune.strategy
-    eta = np.asarray(eta_max(product.p, product.q, product.weights, kept), float) \
-        if product.p is not None else np.asarray(product.eta_max, float)
-    from eorinfer.design.exact_noise import sensitivity_summary, sky_covariance_for
-    from eorinfer.design.run import design_noise
-
-    sky_cov = sky_covariance_for(cfg, product, product.freq_mhz)
-    pruned = product.replace(kept=kept, eta_max=eta, **design_noise(
-        cfg, product, product.weights, kept, sky_cov, product.freq_mhz))
-    sens = sensitivity_summary(pruned, cfg.design.min_sky_efficiency,
+    pruned = prune_design(cfg, read_design(ctx.path("design.nc")))
+    if pruned.reused:
+        ctx.log("  the design stage pruned this design already (same settings): kept as it is")
+    sens = sensitivity_summary(pruned.product, cfg.design.min_sky_efficiency,
                                cfg.design.max_weight_change)
     for text in sens["warnings"]:
         ctx.log(f"  WARNING (pruned design): {text}")
-    write_design(pruned, ctx.path("design_pruned.nc"), config_hash=ctx.config_hash)
-    dnu_hz = cfg.freqs.step_mhz * 1e6
-    tau_s = cfg.observation.integration_days * 86400.0
-    drel = np.asarray(delta_rel(eta, dnu_hz, tau_s), float)
-    i_max = int(np.nanargmax(eta)) if np.any(np.isfinite(eta)) else 0
-    exact = np.asarray(pruned.noise_factor, float)
-    j_max = int(np.nanargmax(exact))
+    write_design(pruned.product, ctx.path("design_pruned.nc"), config_hash=ctx.config_hash)
     return StageOutput(("design_pruned.nc",), {
-        "sensitivity": sens, "noise_factor_max": float(exact[j_max]),
-        "freq_noise_factor_max_mhz": float(product.freq_mhz[j_max]),
-        "delta_rel_exact_max": float(exact[j_max] / np.sqrt(dnu_hz * tau_s)),
-        "strategy": strategy, "n_kept": int(kept.sum()), "n_antennas": int(kept.size),
-        "eta_max_first": float(eta[0]), "freq_first_mhz": float(product.freq_mhz[0]),
-        "eta_max_max": float(eta[i_max]), "freq_eta_max_mhz": float(product.freq_mhz[i_max]),
-        "delta_rel_max": float(drel[i_max]), "integration_days": cfg.observation.integration_days})
+        "sensitivity": sens, "strategy": pruned.strategy, "pruned_now": not pruned.reused,
+        **prune_summary(cfg, pruned.product)})
 
 
 def _stage_simulate(ctx: StageContext) -> StageOutput:
@@ -195,10 +179,10 @@ def _stage_simulate(ctx: StageContext) -> StageOutput:
     from eorinfer.simulate import simulate
 
     cfg = ctx.cfg
-    arr_cfg = station_config(cfg, ctx.path("design_pruned.nc"))
+    arr_cfg = station_config(cfg)
     el_cfg = element_config(cfg)
     ctx.log("  simulating the 24 h spectrum through the station beam")
-    arr = simulate(arr_cfg, progress=ctx.progress)
+    arr = simulate(arr_cfg, progress=ctx.progress, design=pruned_design(ctx))
     write_spectrum(arr, ctx.path("spectrum_array.nc"), arr_cfg)
     ctx.log(f"  simulating the 24 h spectrum through the single element ({cfg.beam.element})")
     el = simulate(el_cfg, progress=ctx.progress)
@@ -248,14 +232,14 @@ def _stage_inject(ctx: StageContext) -> StageOutput:
     from eorinfer.products.observed import write_observed_spectrum
     from eorinfer.products.spectrum import read_spectrum
 
-    fcfg = fit_config(ctx.cfg, ctx.outdir)
+    fcfg, design = ctx.cfg, fit_design(ctx)
     name = "spectrum_array.nc" if ctx.cfg.beam.kind == "station" else "spectrum_element.nc"
     if ctx.cfg.beam.kind not in ("station", ctx.cfg.beam.element):
         spec = None  # the fit's beam is neither spectrum of the simulate stage
     else:
         spec = read_spectrum(ctx.path(name))
-    data = mock_data(fcfg) if spec is None else mock_data(fcfg, sky_k=spec.t_ant_k,
-                                                          freq_mhz=spec.freq_mhz)
+    data = mock_data(fcfg, design=design) if spec is None else mock_data(
+        fcfg, sky_k=spec.t_ant_k, freq_mhz=spec.freq_mhz, design=design)
     write_observed_spectrum(data, ctx.path("data.nc"))
     sigma = np.asarray(data.sigma_k, float)
     sig = np.asarray(data.meta.get("signal_mk", np.zeros(1)), float)
@@ -295,9 +279,9 @@ def _stage_fit(ctx: StageContext) -> StageOutput:
     from eorinfer.inference.data import read_spectrum_data
     from eorinfer.pipeline.fit import fit
 
-    fcfg = fit_config(ctx.cfg, ctx.outdir)
+    fcfg = ctx.cfg
     outdir = ctx.path("fit")
-    data = read_spectrum_data(ctx.path("data.nc"), fcfg)
+    data = read_spectrum_data(ctx.path("data.nc"), fcfg, design=fit_design(ctx))
     results = fit(fcfg, sampler=ctx.cfg.sampler.name, outdir=outdir, resume=True, data=data,
                   progress=ctx.progress and ctx.cfg.sampler.progress)
     from eorinfer.results.edges import edge_lines

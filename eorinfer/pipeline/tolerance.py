@@ -58,9 +58,9 @@ import numpy as np
 
 from eorinfer._typing import FloatArray
 from eorinfer.beam.base import Beam
-from eorinfer.products.design import DesignProduct
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.geometry import C_LIGHT_M_S
+from eorinfer.products.design import DesignProduct
 from eorinfer.utils.io import atomic_write_text
 
 KINDS = ("gain", "phase", "cable", "pattern", "bandpass")
@@ -668,27 +668,9 @@ def summarise(rows: list[dict[str, Any]], threshold: float) -> tuple[list[dict[s
 
 
 def _eta_max(cfg: Any, design: DesignProduct) -> FloatArray:
-    nf = design.freq_mhz.size
-    if cfg.noise.eta_max is not None:
-        return np.full(nf, float(cfg.noise.eta_max))
-    if getattr(cfg.noise, "radiometer", "appendix") == "exact":
-        if design.noise_factor is not None and np.all(np.isfinite(design.noise_factor)):
-            return np.asarray(design.noise_factor, float)
-        from eorinfer.design.exact_noise import sky_covariance_for
-        from eorinfer.design.run import design_noise
+    from eorinfer.design.radiometer import noise_factor_for
 
-        cov = sky_covariance_for(cfg, design, design.freq_mhz)
-        return np.asarray(design_noise(cfg, design, design.weights, design.kept, cov,
-                                       design.freq_mhz)["noise_factor"], float)
-    if np.all(np.isfinite(design.eta_max)):
-        return np.asarray(design.eta_max, float)
-    try:
-        from eorinfer.design.noise import eta_max_positions
-    except ImportError as exc:
-        raise ConfigError("noise.eta_max", None, "a value (the design has no eta_max and "
-                          f"eorinfer.design.noise is unavailable: {exc})") from exc
-    return np.atleast_1d(eta_max_positions(design.x_m, design.y_m, design.weights,
-                                           design.kept)).astype(float)
+    return noise_factor_for(cfg, design.freq_mhz, design=design, derive_missing=True)
 
 
 def _levels(tcfg: Any) -> list[tuple[str, float]]:
@@ -716,7 +698,7 @@ def run_tolerance(cfg: Any, *, design: DesignProduct | None = None, element: Bea
         ``element``), ``array``/``design`` (for the analytic fallback design), ``signal``,
         ``foreground``, ``noise`` and ``observation.integration_days``.
     design : DesignProduct, optional
-        Weights and positions; default ``read_design(cfg.beam.design)``, or without one the
+        Weights and positions; default ``read_design(cfg.design.file)``, or without one the
         analytic Gaussian-taper grid of :func:`gaussian_taper_design`.
     element : Beam, optional
         Element pattern; default the configured ``beam.element``.
@@ -740,10 +722,10 @@ def run_tolerance(cfg: Any, *, design: DesignProduct | None = None, element: Bea
         raise ConfigError("foreground.model", cfg.foreground.model,
                           "'logpoly' for the tolerance study")
     if design is None:
-        if cfg.beam.design is not None:
+        if cfg.design.file is not None:
             from eorinfer.products.design import read_design
 
-            design = read_design(cfg.beam.design)
+            design = read_design(cfg.design.file)
         else:
             design = gaussian_taper_design(cfg.array.size, cfg.array.spacing_m, freq,
                                            cfg.design.theta_b_deg)
@@ -785,9 +767,9 @@ def run_tolerance(cfg: Any, *, design: DesignProduct | None = None, element: Bea
         base = t_ref
     data_ref = base + signal_k
     eta = _eta_max(cfg, design)[idx]
-    dnu_hz = cfg.freqs.step_mhz * 1e6
-    tau_s = cfg.observation.integration_days * 86400.0
-    sigma = t_ref * eta / np.sqrt(dnu_hz * tau_s)
+    from eorinfer.design.radiometer import delta_rel_for
+
+    sigma = t_ref * delta_rel_for(cfg, eta)
     fitter = SpectrumFitter(freq, sigma, model, theta_true, fit_names, cfg.foreground.degree,
                             cfg.foreground.ref_freq_mhz)
     ref = fitter.fit(data_ref)

@@ -15,8 +15,8 @@ from typing import Any, ClassVar
 import numpy as np
 
 from eorinfer.inference.priors import PriorSet
-from eorinfer.results.convergence import nested_verdict
 from eorinfer.products.result import Result
+from eorinfer.results.convergence import nested_verdict
 from eorinfer.samplers.base import Posterior, Sampler, checkpoint_path
 from eorinfer.utils.console import ProgressLine, progress_bars
 from eorinfer.utils.interrupt import checkpoint_on_interrupt

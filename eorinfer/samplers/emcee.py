@@ -45,8 +45,8 @@ import numpy as np
 
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.inference.priors import PriorSet
-from eorinfer.results.convergence import ensemble_diagnostics, mcmc_verdict
 from eorinfer.products.result import Result
+from eorinfer.results.convergence import ensemble_diagnostics, mcmc_verdict
 from eorinfer.samplers.base import Posterior, Sampler, checkpoint_path
 from eorinfer.samplers.start import find_start
 from eorinfer.utils.interrupt import checkpoint_on_interrupt

@@ -38,8 +38,8 @@ from scipy import optimize, special, stats
 
 from eorinfer.errors import ConfigError
 from eorinfer.inference.priors import PriorSet
-from eorinfer.results.convergence import kish_ess
 from eorinfer.products.result import Result
+from eorinfer.results.convergence import kish_ess
 from eorinfer.samplers.base import Posterior
 
 PARETO_K_MAX = 0.7

@@ -92,7 +92,7 @@ def test_make_beam_reads_design_nc(tmp_path, rng):
                             kept=np.ones(x.size, bool), eta_max=np.full(3, np.nan), p=p, q=q,
                             layout="grid", size=5, spacing_m=1.5, optimizer="test")
     path = write_design(product, tmp_path / "design.nc")
-    cfg = load_config(None, ["beam.kind=station", f"beam.design={path}",
+    cfg = load_config(None, ["beam.kind=station", f"design.file={path}",
                              "beam.element=gaussian", "beam.theta_b_deg=30"])
     beam = make_beam(cfg)
     n = hemisphere(8).n

@@ -2,15 +2,14 @@ import numpy as np
 import pytest
 
 from eorinfer.beam.base import Beam
+from eorinfer.design.joint import legendre_basis, solve_joint
 from eorinfer.design.layouts import grid_layout, positions_layout
 from eorinfer.design.objective import build_problem, fold_quadrant, full_pixels
 from eorinfer.design.optimise import (
     LevenbergMarquardt,
     amplitude_lstsq,
     idft_guess,
-    legendre_basis,
     solve_channel,
-    solve_joint,
     solve_sequence,
 )
 from eorinfer.design.pso import PSO

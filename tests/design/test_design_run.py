@@ -3,6 +3,7 @@ import json
 import numpy as np
 import pytest
 
+import eorinfer.design.channels as dchan
 import eorinfer.design.run as drun
 from eorinfer.cli import main
 from eorinfer.config import load_config
@@ -47,7 +48,7 @@ def test_fast_not_worse_than_pso_and_idft_through_run_design():
 def test_checkpoint_resume_skips_finished_channels(tmp_path, monkeypatch):
     cfg = _cfg("design.coupling='independent'")
     reference = run_design(cfg)
-    real = drun._fast_job
+    real = dchan._fast_job
     calls = []
 
     def dying(*args):
@@ -56,12 +57,12 @@ def test_checkpoint_resume_skips_finished_channels(tmp_path, monkeypatch):
         calls.append(args[1])
         return real(*args)
 
-    monkeypatch.setattr(drun, "_fast_job", dying)
+    monkeypatch.setattr(dchan, "_fast_job", dying)
     with pytest.raises(KeyboardInterrupt):
         run_design(cfg, outdir=tmp_path)
     assert (tmp_path / drun.CHECKPOINT).is_file()
     calls.clear()
-    monkeypatch.setattr(drun, "_fast_job", lambda *a: (calls.append(a[1]), real(*a))[1])
+    monkeypatch.setattr(dchan, "_fast_job", lambda *a: (calls.append(a[1]), real(*a))[1])
     resumed = run_design(cfg, outdir=tmp_path)
     assert calls == [62.0, 63.0, 64.0]  # 60 and 61 MHz came from the checkpoint
     np.testing.assert_allclose(resumed.weights, reference.weights, rtol=1e-12)
@@ -121,7 +122,7 @@ def test_cli_design_writes_product_and_figures(tmp_path, capsys):
 
 
 def test_joint_coupling_gives_polynomial_weights_and_resumes(tmp_path):
-    from eorinfer.design.optimise import legendre_basis
+    from eorinfer.design.joint import legendre_basis
 
     cfg = _cfg("design.coupling='joint'", "design.joint_degree=2")
     prod = run_design(cfg, outdir=tmp_path)

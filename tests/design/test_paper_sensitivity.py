@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from eorinfer.config import load_config
+from eorinfer.design.element import element_beam
 from eorinfer.design.exact_noise import EFFICIENCY_RTOL, sensitivity_summary
-from eorinfer.design.run import element_beam, run_design
+from eorinfer.design.run import run_design
 
 REPO = Path(__file__).resolve().parents[2]
 

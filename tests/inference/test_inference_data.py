@@ -29,14 +29,14 @@ def _design(tmp_path, freqs):
 
 def test_eta_max_from_the_design_and_its_coverage(tmp_path):
     path = _design(tmp_path, np.arange(50.0, 111.0, 5.0))
-    cfg = load_config(None, ['beam.kind="station"', f'beam.design="{path}"',
+    cfg = load_config(None, ['beam.kind="station"', f'design.file="{path}"',
                              'noise.radiometer="appendix"'])
     rel = relative_noise(cfg, FREQ)
     assert rel[0] * np.sqrt(864000e6) == pytest.approx(2.5)
     assert rel[-1] * np.sqrt(864000e6) == pytest.approx(1.5)
     assert rel[30] * np.sqrt(864000e6) == pytest.approx(2.0)  # 80 MHz, linear in between
     short = _design(tmp_path, np.arange(60.0, 101.0, 5.0))
-    cfg = load_config(None, ['beam.kind="station"', f'beam.design="{short}"',
+    cfg = load_config(None, ['beam.kind="station"', f'design.file="{short}"',
                              'noise.radiometer="appendix"'])
     with pytest.raises(ConfigError, match="cover"):
         relative_noise(cfg, FREQ)

@@ -3,7 +3,7 @@
 import numpy as np
 
 from eorinfer.config import load_config
-from eorinfer.pipeline.fit import with_station_design
+from eorinfer.pipeline.fit import station_design
 from eorinfer.products.design import read_design
 
 SMALL = ["beam.kind=station", "beam.element=gaussian", "array.size=3", "freqs.start_mhz=60",
@@ -12,18 +12,21 @@ SMALL = ["beam.kind=station", "beam.element=gaussian", "array.size=3", "freqs.st
 
 def test_station_design_is_made_once_and_recorded(tmp_path):
     cfg = load_config(None, SMALL)
-    out = with_station_design(cfg, tmp_path / "design")
+    out = station_design(cfg, tmp_path / "design")
     path = tmp_path / "design" / "design.nc"
-    assert out.beam.design == str(path) and path.is_file()
+    assert path.is_file()
     product = read_design(path)
+    np.testing.assert_array_equal(out.weights, product.weights)  # the product travels typed
     np.testing.assert_allclose(product.freq_mhz, [60.0, 70.0, 80.0])
     assert product.kept.sum() < product.n_antennas and np.all(np.isfinite(product.eta_max))
     stamp = path.stat().st_mtime_ns
-    again = with_station_design(cfg, tmp_path / "design")
-    assert again == out and path.stat().st_mtime_ns == stamp  # reused, not redesigned
+    again = station_design(cfg, tmp_path / "design")
+    assert path.stat().st_mtime_ns == stamp  # reused, not redesigned
+    np.testing.assert_array_equal(again.weights, out.weights)
+    np.testing.assert_array_equal(again.kept, out.kept)
 
 
 def test_non_station_configs_are_untouched(tmp_path):
     cfg = load_config(None, ["beam.kind=gaussian"])
-    assert with_station_design(cfg, tmp_path) is cfg
+    assert station_design(cfg, tmp_path) is None
     assert not any(tmp_path.iterdir())

@@ -8,7 +8,7 @@ import pytest
 from eorinfer.config import load_config
 from eorinfer.errors import ConfigError
 from eorinfer.inference.data import mock_data, noise_factor_for, relative_noise
-from eorinfer.pipeline.fit import with_station_design
+from eorinfer.pipeline.fit import station_design
 from eorinfer.products.design import read_design, write_design
 
 SMALL = ["beam.kind=station", "beam.element=gaussian", "array.size=3", "freqs.start_mhz=60",
@@ -20,16 +20,17 @@ ROOT = math.sqrt(10e6 * 10 * 86400.0)  # dnu tau for 10 MHz channels and the def
 @pytest.fixture(scope="module")
 def station(tmp_path_factory):
     d = tmp_path_factory.mktemp("design")
-    return with_station_design(load_config(None, SMALL), d / "design")
+    station_design(load_config(None, SMALL), d / "design")
+    return load_config(None, SMALL + [f"design.file='{d / 'design' / 'design.nc'}'"])
 
 
 def test_exact_is_the_default_and_reads_noise_factor(station):
-    prod = read_design(station.beam.design)
+    prod = read_design(station.design.file)
     assert station.noise.radiometer == "exact"
     rel = relative_noise(station, prod.freq_mhz)
     np.testing.assert_allclose(rel, prod.noise_factor / ROOT, rtol=1e-12)
     app = load_config(None, SMALL + ["noise.radiometer='appendix'",
-                                     f"beam.design='{station.beam.design}'"])
+                                     f"design.file='{station.design.file}'"])
     np.testing.assert_allclose(relative_noise(app, prod.freq_mhz), prod.eta_max / ROOT,
                                rtol=1e-12)
     assert not np.allclose(prod.noise_factor, prod.eta_max)
@@ -37,17 +38,17 @@ def test_exact_is_the_default_and_reads_noise_factor(station):
 
 def test_mock_noise_follows_the_exact_factor(station):
     data = mock_data(station)
-    prod = read_design(station.beam.design)
+    prod = read_design(station.design.file)
     np.testing.assert_allclose(data.delta_rel, prod.noise_factor / ROOT, rtol=1e-12)
 
 
 def test_a_design_without_exact_noise_is_refused_in_exact_mode(station, tmp_path):
-    old = read_design(station.beam.design).replace(noise_factor=None, sky_efficiency=None)
+    old = read_design(station.design.file).replace(noise_factor=None, sky_efficiency=None)
     path = write_design(old, tmp_path / "old.nc")
-    cfg = load_config(None, SMALL + [f"beam.design='{path}'"])
+    cfg = load_config(None, SMALL + [f"design.file='{path}'"])
     with pytest.raises(ConfigError, match="noise.radiometer"):
         relative_noise(cfg, old.freq_mhz)
-    app = load_config(None, SMALL + [f"beam.design='{path}'", "noise.radiometer='appendix'"])
+    app = load_config(None, SMALL + [f"design.file='{path}'", "noise.radiometer='appendix'"])
     np.testing.assert_allclose(relative_noise(app, old.freq_mhz), old.eta_max / ROOT)
 
 

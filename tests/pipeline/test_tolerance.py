@@ -55,7 +55,7 @@ def test_zero_errors_reproduce_the_error_free_fit_exactly(haslam_path, tmp_path)
     design = gaussian_taper_design(3, 1.5, FREQ, 15.0)
     path = write_design(design, tmp_path / "design.nc")
     scfg = load_config(None, [f"sky.map={haslam_path}", "sky.nside=16", "beam.kind=station",
-                              f"beam.design={path}", "beam.element=gaussian"])
+                              f"design.file={path}", "beam.element=gaussian"])
     t_sim = simulate(scfg).t_ant_k
     assert np.allclose(t_sim, res.reference["t_ref_k"], rtol=1e-12, atol=0)
     model, theta = signal_from_config(cfg.signal)

@@ -1,0 +1,126 @@
+"""What a design optimises over: channels, layout, element, objective pixels and problems.
+
+:func:`build_setup` is the one place that turns a configuration into the per-channel
+problems (Eq. fobj): the design driver, benchmarks, tests and notebooks use it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from eorinfer._typing import FloatArray
+from eorinfer.beam.base import Beam
+from eorinfer.config import AnalysisConfig
+from eorinfer.design.element import element_beam
+from eorinfer.design.layouts import Layout, make_layout
+from eorinfer.design.objective import (
+    ChannelProblem,
+    PixelSet,
+    build_problem,
+    fold_quadrant,
+    full_pixels,
+)
+from eorinfer.design.targets import make_target
+from eorinfer.errors import ConfigError, InputError
+from eorinfer.geometry import hemisphere
+
+NORMALISATION = ("P~ = P / P(zenith) and the target = 1 at the zenith; f = sum_k Omega_k "
+                 "(P~_k - P_hat_k)^2 over the upper hemisphere (sr)")
+
+
+def _check_freqs(freq_mhz: FloatArray) -> FloatArray:
+    f = np.atleast_1d(np.asarray(freq_mhz, float))
+    if f.size == 0 or not np.all(np.isfinite(f)) or np.any(f <= 0):
+        raise ConfigError("freqs", f.tolist(), "channel frequencies > 0 MHz")
+    return f
+
+
+def _pixels(layout: Layout, element: Beam, freq_mhz: FloatArray,
+            nside: int) -> tuple[PixelSet, bool]:
+    """Objective pixels, folded to one quadrant when layout and element allow it exactly."""
+    hemi = hemisphere(nside)
+    if not (layout.kind in ("grid", "line") and layout.symmetric):
+        return full_pixels(hemi.n, hemi.domega_sr), False
+    probe = freq_mhz[[0, len(freq_mhz) // 2, -1]]
+    n = hemi.n
+    mirrors = [n * np.array([-1, 1, 1]), n * np.array([1, -1, 1])]
+    g = element.power(probe, n)
+    for m in mirrors:
+        if not np.allclose(element.power(probe, m), g, rtol=1e-6, atol=1e-9 * g.max()):
+            return full_pixels(hemi.n, hemi.domega_sr), False
+    return fold_quadrant(hemi.n, hemi.domega_sr)[0], True
+
+
+def channel_problem(layout: Layout, freq: float, pixels: PixelSet, g2: FloatArray,
+                    g2z: float, target: FloatArray) -> ChannelProblem:
+    """The problem of one channel (element power ``g2`` on the pixels, ``g2z`` at zenith)."""
+    if not g2z > 0:
+        raise InputError(f"design: the element power at the zenith is {g2z} at {freq} MHz; "
+                         "the objective normalises to the zenith value and needs it > 0")
+    return build_problem(layout, freq, pixels, g2, g2z, target)
+
+
+@dataclass(frozen=True)
+class DesignSetup:
+    """Everything a design run optimises over (for benchmarks, tests and notebooks).
+
+    Attributes
+    ----------
+    freq_mhz : ndarray, shape (n_chan,)
+    layout : Layout
+    element : Beam
+    pixels : PixelSet
+    problems : list of ChannelProblem
+        One per channel.
+    folded : bool
+        Whether the quadrant fold is used.
+    g2 : ndarray, shape (n_chan, n_pix)
+        Element power on the pixels.
+    g2z : ndarray, shape (n_chan,)
+        Element power at the zenith.
+    target : ndarray, shape (n_pix,)
+        Target pattern on the pixels.
+    target_label : str
+        Description of the target.
+    """
+
+    freq_mhz: FloatArray
+    layout: Layout
+    element: Beam
+    pixels: PixelSet
+    problems: list
+    folded: bool
+    g2: FloatArray | None = None
+    g2z: FloatArray | None = None
+    target: FloatArray | None = None
+    target_label: str = ""
+
+    def job_args(self, i: int) -> tuple:
+        """The picklable inputs of channel ``i``'s problem (for worker processes)."""
+        return (self.layout, float(self.freq_mhz[i]), self.pixels, self.g2[i],
+                float(self.g2z[i]), self.target)
+
+    def settings(self) -> dict:
+        """What the design product records about the setup."""
+        return {"element": getattr(self.element, "label", type(self.element).__name__),
+                "target": self.target_label, "normalisation": NORMALISATION,
+                "n_free": self.layout.n_free, "n_pixels": len(self.pixels.omega),
+                "quadrant_fold": self.folded}
+
+
+def build_setup(cfg: AnalysisConfig, element: Beam | None = None) -> DesignSetup:
+    """Layout, element, pixels and per-channel problems of ``cfg`` (no optimisation)."""
+    freq = _check_freqs(cfg.freqs.grid())
+    layout = make_layout(cfg.array)
+    elem = element if element is not None else element_beam(cfg)
+    pixels, folded = _pixels(layout, elem, freq, cfg.design.nside)
+    g2 = elem.power(freq, pixels.n)
+    g2z = elem.power(freq, np.array([[0.0, 0.0, 1.0]]))[:, 0]
+    target_fn = make_target(cfg.design)
+    target = target_fn(pixels.n)
+    problems = [channel_problem(layout, float(f), pixels, g2[i], float(g2z[i]), target)
+                for i, f in enumerate(freq)]
+    return DesignSetup(freq, layout, elem, pixels, problems, folded, g2, g2z, target,
+                       target_fn.label)
