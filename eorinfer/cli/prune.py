@@ -13,12 +13,19 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from eorinfer.cli.common import add_config_arguments, claim, config_from_args, log, print_json
 from eorinfer.errors import ConfigError, InputError
+
+if TYPE_CHECKING:
+    from eorinfer.config import AnalysisConfig
+    from eorinfer.config.design import PruneConfig
+    from eorinfer.design.pruned import PruneOutcome, PruneSpec
+    from eorinfer.design.pruning import PruneResult
+    from eorinfer.products.design import DesignProduct
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -75,7 +82,7 @@ def _layout(args: argparse.Namespace, size_default: int) -> tuple[Any, Any, Any,
     return p, q, None, None, size
 
 
-def _spec(args: argparse.Namespace, pc: Any) -> Any:
+def _spec(args: argparse.Namespace, pc: PruneConfig) -> PruneSpec:
     """The prune settings of the flags over ``[prune]``, each checked (ConfigError)."""
     from eorinfer.design.pruned import PruneSpec
     from eorinfer.design.pruning import ORDERS, STRATEGIES
@@ -104,7 +111,7 @@ def _spec(args: argparse.Namespace, pc: Any) -> Any:
                       "time_limit_s": args.time_limit})
 
 
-def _payload(spec: Any, res: Any, size: int, has_weights: bool) -> dict[str, Any]:
+def _payload(spec: PruneSpec, res: PruneResult, size: int, has_weights: bool) -> dict[str, Any]:
     return {
         "grid": size, "n": res.n, "antennas": res.antennas(), "strategy": spec.strategy,
         "order": spec.order, "seed": spec.seed, "coverage_ok": res.coverage_ok,
@@ -118,8 +125,9 @@ def _payload(spec: Any, res: Any, size: int, has_weights: bool) -> dict[str, Any
     }
 
 
-def _write(args: argparse.Namespace, cfg: Any, payload: dict[str, Any], spec: Any, outcome: Any,
-           product: Any, size: int) -> list[Path]:
+def _write(args: argparse.Namespace, cfg: AnalysisConfig, payload: dict[str, Any],
+           spec: PruneSpec, outcome: PruneOutcome, product: DesignProduct | None,
+           size: int) -> list[Path]:
     """``prune.json``, ``config_complete.toml``, ``design_pruned.nc`` and ``pruning.png``."""
     from eorinfer.config import config_to_dict, write_config_complete
     from eorinfer.utils.io import atomic_write_text

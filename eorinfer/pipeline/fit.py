@@ -89,7 +89,7 @@ def prepare_outdir(cfg: Any, outdir: Path, names: tuple[str, ...], *, resume: bo
                          "to reuse it, --force to start over, or another --out")
 
 
-def fit(cfg: Any, sampler: str = "both", outdir: str | os.PathLike[str] | None = None, *,
+def fit(cfg: AnalysisConfig, sampler: str = "both", outdir: str | os.PathLike[str] | None = None, *,
         resume: bool = False, force: bool = False, data: ObservedSpectrum | None = None,
         data_path: str | os.PathLike[str] | None = None, plots: bool = True,
         progress: bool | None = None, design: DesignProduct | None = None) -> dict[str, Result]:
@@ -216,7 +216,7 @@ def _stderr(message: str) -> None:
     print(message, file=sys.stderr, flush=True)
 
 
-def _fit(cfg: Any, names: tuple[str, ...], out: Path, resume: bool, force: bool,
+def _fit(cfg: AnalysisConfig, names: tuple[str, ...], out: Path, resume: bool, force: bool,
          data: ObservedSpectrum | None, data_path: Any, plots: bool, progress: bool,
          pool: Any, design: DesignProduct | None = None) -> dict[str, Result]:
     from eorinfer.config import config_to_dict
