@@ -161,8 +161,6 @@ def _stage_prune(ctx: StageContext) -> StageOutput:
 
     cfg = ctx.cfg
     pruned = prune_design(cfg, read_design(ctx.path("design.nc")))
-    if pruned.reused:
-        ctx.log("  the design stage pruned this design already (same settings): kept as it is")
     sens = sensitivity_summary(pruned.product, cfg.design.min_sky_efficiency,
                                cfg.design.max_weight_change)
     for text in sens["warnings"]:
