@@ -23,7 +23,9 @@ Three strategies:
     try best exchanges (drop the least useful removable antenna, add the best) and random swaps
     that keep the coverage and lower it further.
 
-Coverage is always verified before a result is returned.
+Coverage is always verified before a result is returned. This module holds the orders, the
+coverage checks, the greedy pass and :func:`prune`; ``search`` is
+:mod:`eorinfer.design.prune_search`, ``budget`` :mod:`eorinfer.design.prune_budget`.
 """
 
 from __future__ import annotations
@@ -319,8 +321,7 @@ def prune(p: ArrayLike, q: ArrayLike, strategy: str = DEFAULT_STRATEGY, *,
         Seed of the randomised strategies.
     search_kwargs : dict, optional
         Passed to :func:`~eorinfer.design.prune_search.search_prune` (``restarts``,
-        ``attempts``, ``iterations``,
-        ``time_limit_s``).
+        ``attempts``, ``iterations``, ``time_limit_s``).
 
     Returns
     -------
