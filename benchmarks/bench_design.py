@@ -36,10 +36,10 @@ from eorinfer.design.optimise import (
     solve_sequence,
 )
 from eorinfer.design.parallel import imap_channels
-from eorinfer.products.design import DesignProduct
 from eorinfer.design.pso import PSO
 from eorinfer.design.run import chromaticity_check
 from eorinfer.design.setup import build_setup
+from eorinfer.products.design import DesignProduct
 
 REPO = Path(__file__).resolve().parents[1]
 

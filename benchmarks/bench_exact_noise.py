@@ -27,9 +27,9 @@ import numpy as np
 
 from eorinfer.config import load_config
 from eorinfer.design import exact_noise as xn
+from eorinfer.design.element import element_beam
 from eorinfer.design.layouts import make_layout
 from eorinfer.design.pruning import prune
-from eorinfer.design.element import element_beam
 from eorinfer.design.run import run_design
 
 REPO = Path(__file__).resolve().parents[1]
