@@ -36,9 +36,10 @@ from eorinfer.design.optimise import (
     solve_sequence,
 )
 from eorinfer.design.parallel import imap_channels
-from eorinfer.design.products import DesignProduct
 from eorinfer.design.pso import PSO
-from eorinfer.design.run import build_setup, chromaticity_check
+from eorinfer.design.run import chromaticity_check
+from eorinfer.design.setup import build_setup
+from eorinfer.products.design import DesignProduct
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -60,10 +60,7 @@ ALLOWED: dict[str, tuple[str, ...]] = {
 
 #: upward imports still present, each with who removes it; an entry that no longer matches an
 #: import fails the test, so the list only shrinks (the lead empties it after merging #10)
-TEMPORARY_ALLOWED: dict[tuple[str, str], str] = {
-    ("beam/station.py", "eorinfer.design.products"):
-        "developer B moves the design product to eorinfer/products/ (#10)",
-}
+TEMPORARY_ALLOWED: dict[tuple[str, str], str] = {}
 
 #: third-party packages that only these places may import (a package or one file)
 THIRD_PARTY_OWNERS: dict[str, tuple[str, ...]] = {

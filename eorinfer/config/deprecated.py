@@ -4,7 +4,7 @@ Sampler settings used to be spelled in three sections; they now live in ``[sampl
 study overrides the same keys in its own ``[<study>.sampler]`` table. :func:`migrate` rewrites
 a raw configuration (a TOML file's tables) and :func:`migrate_overrides` the ``--set``
 strings, each with one :class:`FutureWarning` line naming every old key it mapped. Giving a
-key in both spellings is an error.
+key in both spellings, with different values, is an error.
 """
 
 from __future__ import annotations
@@ -29,6 +29,8 @@ RENAMED: dict[tuple[str, ...], tuple[str, ...]] = {
     ("compare", "nlive"): ("compare", "sampler", "dynesty", "nlive"),
     ("compare", "dlogz"): ("compare", "sampler", "dynesty", "dlogz"),
     ("sampler", "referee_draws"): ("sampler", "referee", "draws"),
+    # beam.design (the station weights) and design.file (reuse a design) both named a design.nc
+    ("beam", "design"): ("design", "file"),
 }
 """Old key path -> new key path (the value is unchanged)."""
 
@@ -64,7 +66,7 @@ def migrate(raw: dict[str, Any]) -> dict[str, Any]:
     Raises
     ------
     ConfigError
-        When a key is given in both its old and its new spelling.
+        When a key is given in both its old and its new spelling, with different values.
     """
     out = copy.deepcopy(raw)
     moved = []
@@ -83,7 +85,7 @@ def migrate(raw: dict[str, Any]) -> dict[str, Any]:
             if not isinstance(child, dict):
                 raise ConfigError(".".join(new[:new.index(part) + 1]), child, "a table")
             node = child
-        if new[-1] in node:
+        if new[-1] in node and node[new[-1]] != value:
             raise ConfigError(".".join(old), value, f"only one of {'.'.join(old)} (deprecated) "
                               f"and {'.'.join(new)}")
         node[new[-1]] = value
@@ -105,13 +107,19 @@ def migrate_overrides(overrides: Sequence[str]) -> list[str]:
     list of str
     """
     out, moved = [], []
+    direct = {}
     for text in overrides:
         path, value = parse_override(text)
         new = _new_path(tuple(path), value)
         if new is None:
+            direct[tuple(path)] = value
             out.append(text)
             continue
         out.append(".".join(new) + "=" + text.split("=", 1)[1])
-        moved.append((tuple(path), new))
-    _warn(moved)
+        moved.append((tuple(path), new, value))
+    for old, new, value in moved:
+        if new in direct and direct[new] != value:
+            raise ConfigError(".".join(old), value, f"only one of {'.'.join(old)} (deprecated) "
+                              f"and {'.'.join(new)}")
+    _warn([(old, new) for old, new, _ in moved])
     return out

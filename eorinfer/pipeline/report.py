@@ -97,7 +97,7 @@ class _Figures:
 
 def _design_section(run_dir: Path, cfg: AnalysisConfig, sums: dict[str, Any],
                     figs: _Figures) -> Section:
-    from eorinfer.design.products import read_design
+    from eorinfer.products.design import read_design
 
     blocks: list[Any] = []
     path = run_dir / "design_pruned.nc"
@@ -117,7 +117,7 @@ def _design_section(run_dir: Path, cfg: AnalysisConfig, sums: dict[str, Any],
         return save(design_plots.plot_weight_maps(product), p)
 
     def profiles(p: Path) -> Any:
-        from eorinfer.design.run import element_beam
+        from eorinfer.design.element import element_beam
 
         theta_b = cfg.design.theta_b_deg if cfg.design.target == "gaussian" else None
         return save(design_plots.plot_beam_profiles(product, element_beam(cfg),
@@ -178,8 +178,8 @@ def _design_section(run_dir: Path, cfg: AnalysisConfig, sums: dict[str, Any],
 
 
 def _chromaticity_section(run_dir: Path, sums: dict[str, Any], figs: _Figures) -> Section:
+    from eorinfer.products.spectrum import read_spectrum
     from eorinfer.report.pipeline_plots import plot_chromaticity
-    from eorinfer.simulate import read_spectrum
 
     arr_p, el_p = run_dir / "spectrum_array.nc", run_dir / "spectrum_element.nc"
     if not (arr_p.is_file() and el_p.is_file()):

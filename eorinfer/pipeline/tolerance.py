@@ -44,11 +44,11 @@ from eorinfer.beam.base import Beam
 from eorinfer.beam.perturbed import PerturbedStationBeam
 from eorinfer.config import AnalysisConfig
 from eorinfer.config.pipeline import ToleranceConfig
-from eorinfer.design.products import DesignProduct
 from eorinfer.errors import ConfigError
 from eorinfer.inference.fitter import FitOutcome, SpectrumFitter
 from eorinfer.pipeline.tolerance_inputs import check_channels, drift_simulator, study_design
 from eorinfer.pipeline.tolerance_table import ToleranceResult, bias_row, quantity_names, summarise
+from eorinfer.products.design import DesignProduct
 from eorinfer.utils.console import progress_log
 from eorinfer.utils.deprecation import moved_names
 from eorinfer.utils.io import atomic_write_text
@@ -62,24 +62,9 @@ __getattr__ = moved_names(__name__, {
 
 
 def _eta_max(cfg: AnalysisConfig, design: DesignProduct) -> FloatArray:
-    nf = design.freq_mhz.size
-    if cfg.noise.eta_max is not None:
-        return np.full(nf, float(cfg.noise.eta_max))
-    if getattr(cfg.noise, "radiometer", "appendix") == "exact":
-        if design.noise_factor is not None and np.all(np.isfinite(design.noise_factor)):
-            return np.asarray(design.noise_factor, float)
-        from eorinfer.design.exact_noise import sky_covariance_for
-        from eorinfer.design.run import design_noise
+    from eorinfer.design.radiometer import noise_factor_for
 
-        cov = sky_covariance_for(cfg, design, design.freq_mhz)
-        return np.asarray(design_noise(cfg, design, design.weights, design.kept, cov,
-                                       design.freq_mhz)["noise_factor"], float)
-    if np.all(np.isfinite(design.eta_max)):
-        return np.asarray(design.eta_max, float)
-    from eorinfer.design.noise import eta_max_positions
-
-    return np.atleast_1d(eta_max_positions(design.x_m, design.y_m, design.weights,
-                                           design.kept)).astype(float)
+    return noise_factor_for(cfg, design.freq_mhz, design=design, derive_missing=True)
 
 
 
@@ -151,9 +136,9 @@ def _error_free(cfg: AnalysisConfig, design: DesignProduct, element: Beam,
     else:
         base = t_ref
     eta = _eta_max(cfg, design)[idx]
-    dnu_hz = cfg.freqs.step_mhz * 1e6
-    tau_s = cfg.observation.integration_days * 86400.0
-    sigma = t_ref * eta / np.sqrt(dnu_hz * tau_s)
+    from eorinfer.design.radiometer import delta_rel_for
+
+    sigma = t_ref * delta_rel_for(cfg, eta)
     fit_names = tuple(tcfg.fit_params) or tuple(model.param_names)
     fitter = SpectrumFitter(freq, sigma, model, theta_true, fit_names, cfg.foreground.degree,
                             cfg.foreground.ref_freq_mhz, fit_field="tolerance.fit_params")
@@ -259,7 +244,7 @@ def run_tolerance(cfg: AnalysisConfig, *, design: DesignProduct | None = None,
         ``element``), ``array``/``design`` (for the analytic fallback design), ``signal``,
         ``foreground``, ``noise`` and ``observation.integration_days``.
     design : DesignProduct, optional
-        Weights and positions; default ``read_design(cfg.beam.design)``, or without one the
+        Weights and positions; default ``read_design(cfg.design.file)``, or without one the
         analytic Gaussian-taper grid of :func:`gaussian_taper_design`.
     element : Beam, optional
         Element pattern; default the configured ``beam.element``.

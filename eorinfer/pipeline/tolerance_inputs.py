@@ -1,6 +1,6 @@
 """Inputs of the tolerance study: the design, its channels and the drift-scan simulator.
 
-Without ``beam.design`` the study runs on a small analytic design,
+Without ``design.file`` the study runs on a small analytic design,
 :func:`gaussian_taper_design`.
 """
 
@@ -13,9 +13,9 @@ import numpy as np
 from eorinfer._typing import FloatArray
 from eorinfer.beam.base import Beam
 from eorinfer.config import AnalysisConfig
-from eorinfer.design.products import DesignProduct
 from eorinfer.errors import ConfigError
 from eorinfer.geometry import C_LIGHT_M_S
+from eorinfer.products.design import DesignProduct
 
 
 def gaussian_taper_design(size: int, spacing_m: float, freq_mhz: FloatArray,
@@ -62,11 +62,11 @@ def gaussian_taper_design(size: int, spacing_m: float, freq_mhz: FloatArray,
 
 
 def study_design(cfg: AnalysisConfig, freq: FloatArray) -> DesignProduct:
-    """``beam.design`` if set, else the analytic Gaussian-taper grid; checked against ``freqs``."""
-    if cfg.beam.design is not None:
-        from eorinfer.design.products import read_design
+    """``design.file`` if set, else the analytic Gaussian-taper grid; checked against ``freqs``."""
+    if cfg.design.file is not None:
+        from eorinfer.products.design import read_design
 
-        design = read_design(cfg.beam.design)
+        design = read_design(cfg.design.file)
     else:
         design = gaussian_taper_design(cfg.array.size, cfg.array.spacing_m, freq,
                                        cfg.design.theta_b_deg)

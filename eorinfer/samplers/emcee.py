@@ -46,8 +46,8 @@ import numpy as np
 from eorinfer.config.inference import SamplerConfig
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.inference.priors import PriorSet
+from eorinfer.products.result import Result
 from eorinfer.results.convergence import ensemble_diagnostics, mcmc_verdict
-from eorinfer.results.result import Result
 from eorinfer.samplers.base import Posterior, Sampler, checkpoint_path
 from eorinfer.samplers.start import find_start
 from eorinfer.utils.interrupt import checkpoint_on_interrupt

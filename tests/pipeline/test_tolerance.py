@@ -12,13 +12,13 @@ from eorinfer.beam.analytic import GaussianBeam
 from eorinfer.beam.antenna_errors import InstrumentErrors, draw_errors, pattern_basis, zero_errors
 from eorinfer.beam.perturbed import PerturbedStationBeam
 from eorinfer.config import load_config
-from eorinfer.design.products import write_design
 from eorinfer.errors import ConfigError
 from eorinfer.geometry import hemisphere
 from eorinfer.inference.fitter import SpectrumFitter
 from eorinfer.pipeline import tolerance as tol
 from eorinfer.pipeline.tolerance import run_tolerance
 from eorinfer.pipeline.tolerance_inputs import gaussian_taper_design
+from eorinfer.products.design import write_design
 
 FREQ = np.arange(50.0, 110.5, 1.0)
 
@@ -50,7 +50,7 @@ def test_zero_errors_reproduce_the_error_free_fit_exactly(haslam_path, tmp_path)
     design = gaussian_taper_design(3, 1.5, FREQ, 15.0)
     path = write_design(design, tmp_path / "design.nc")
     scfg = load_config(None, [f"sky.map={haslam_path}", "sky.nside=16", "beam.kind=station",
-                              f"beam.design={path}", "beam.element=gaussian"])
+                              f"design.file={path}", "beam.element=gaussian"])
     t_sim = simulate(scfg).t_ant_k
     assert np.allclose(t_sim, res.reference["t_ref_k"], rtol=1e-12, atol=0)
     model, theta = signal_from_config(cfg.signal)
