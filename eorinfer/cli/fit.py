@@ -30,7 +30,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "fit", help="fit foreground + 21 cm model with emcee and/or dynesty",
         description="Fit the configured model; writes <sampler>.nc, summary.csv, "
-                    "comparison.csv, corner_<sampler>.png and recovery.png.")
+                    "comparison.csv, corner_<sampler>.png and recovery.png. The samplers are "
+                    "sampler.name (--set sampler.name=emcee|dynesty|both); a measured "
+                    "spectrum is data.file (--set data.file=FILE).")
     add_command_arguments(parser, config="required", plots=True, resume="flag",
                           out_default="fit")
     parser.add_argument("--force", action="store_true",
