@@ -9,6 +9,7 @@ import pytest
 from scipy import stats
 
 from eorinfer.config import config_from_dict
+from eorinfer.config.core import deep_merge
 from eorinfer.errors import ConfigError
 from eorinfer.pipeline.sbc import run_sbc, sbc_from_config, sbc_problem
 
@@ -36,7 +37,7 @@ FAST = {
 
 def _cfg(**sbc):
     raw = json.loads(json.dumps(FAST))
-    raw["sbc"].update(sbc)
+    raw["sbc"] = deep_merge(raw["sbc"], sbc)
     return config_from_dict(raw)
 
 
@@ -94,8 +95,8 @@ def test_sbc_needs_marginalised_foreground(tmp_path):
 def test_sbc_100_draws_dynesty(tmp_path):
     # dynesty only: emcee run to convergence costs ~20 s per fit here, too much for CI
     n = 100
-    out = sbc_from_config(_cfg(n=n, samplers=["dynesty"], nlive=150), tmp_path,
-                          progress=False)
+    cfg = _cfg(n=n, samplers=["dynesty"], sampler={"dynesty": {"nlive": 150}})
+    out = sbc_from_config(cfg, tmp_path, progress=False)
     assert out["verdict"]["verdict"] == "pass", out["verdict"]["flagged"]
     n = n - out["n_skipped"]["dynesty"]
     print("\nSBC, 100 draws:")
