@@ -8,7 +8,19 @@ agreement verdict; the total wall time against the 5-minute target; and the mean
 likelihood call. ``--emcee-wall`` caps emcee's wall time (its verdict then says whether it
 converged in that time).
 
-    python benchmarks/bench_certified.py [--emcee-wall 200] [--out DIR]
+First, the cost of one emcee step of the 4 ensembles x 32 walkers with DE moves (the paper
+example's setting), median of ``--repeats`` timings taken alternately in this process:
+
+- baseline: what a user would write, 4 plain ``emcee.EnsembleSampler`` (vectorize=True) with
+  the same DE (80 %) / snooker (20 %) moves, one after another, on a hand-written vectorised
+  numpy log-probability (box prior in ln-coordinates for the log-uniform parameters, the fixed
+  parameters inserted, the same marginal-likelihood object);
+- eorinfer: ``EmceeSampler(..., until_converged=False)`` for the same number of steps, its
+  run time (start and final checkpoint-free bookkeeping included) per step.
+
+``--step-only`` prints only that.
+
+    python benchmarks/bench_certified.py [--emcee-wall 200] [--out DIR] [--step-only]
 """
 
 import argparse
@@ -36,11 +48,66 @@ def _tail(res, name="dzT", cut=2.2):
     return float(np.sqrt(np.sum(w * (x - m) ** 2))), float(np.sum(w[x > cut]))
 
 
+def _baseline_logp(prob):
+    """The hand-written vectorised log-probability in walker coordinates (ln x for log-uniform)."""
+    pri = prob.priors
+    mask = pri.log_uniform_mask
+    b = pri.bounds()
+    lo = np.where(mask, np.log(b[:, 0]), b[:, 0])
+    hi = np.where(mask, np.log(b[:, 1]), b[:, 1])
+    template = pri.full(np.mean(b, axis=1))
+    idx = [pri.names.index(n) for n in pri.free_names]
+    like = prob.likelihood.log_likelihood
+
+    def logp(y):
+        out = np.full(y.shape[0], -np.inf)
+        inside = np.all((y >= lo) & (y <= hi), axis=1)
+        if inside.any():
+            full = np.tile(template, (int(inside.sum()), 1))
+            full[:, idx] = np.where(mask, np.exp(y[inside]), y[inside])
+            out[inside] = like(full)
+        return out
+
+    return logp, mask
+
+
+def step_bench(prob, steps=300, repeats=3, walkers=32, ensembles=4):
+    """Seconds per step (all ensembles) of the baseline and of EmceeSampler; prints both."""
+    import emcee
+
+    from eorinfer.samplers.emcee import EmceeSampler
+
+    logp, mask = _baseline_logp(prob)
+    rng = np.random.default_rng(1)
+    start = prob.priors.sample(walkers * ensembles, rng)
+    start[:, mask] = np.log(start[:, mask])
+    base, ours = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for k in range(ensembles):
+            moves = [(emcee.moves.DEMove(), 0.8), (emcee.moves.DESnookerMove(), 0.2)]
+            s = emcee.EnsembleSampler(walkers, prob.priors.ndim, logp, vectorize=True,
+                                      moves=moves)
+            s.run_mcmc(start[k * walkers:(k + 1) * walkers], steps)
+        base.append((time.perf_counter() - t0) / steps)
+        t0 = time.perf_counter()
+        EmceeSampler(walkers=walkers, ensembles=ensembles, steps=steps, moves="de",
+                     until_converged=False).run(prob.likelihood, prob.priors, seed=1)
+        ours.append((time.perf_counter() - t0) / steps)
+    b, o = float(np.median(base)), float(np.median(ours))
+    print(f"  one emcee step, {ensembles} ensembles x {walkers} walkers, DE moves ({steps} "
+          f"steps, median of {repeats}): plain emcee + numpy log-prob {1e3 * b:.2f} ms, "
+          f"eorinfer {1e3 * o:.2f} ms, ratio eorinfer / plain {o / b:.2f}")
+    return b, o
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--emcee-wall", type=float, default=200.0)
     ap.add_argument("--haslam", default=str(SHARED))
     ap.add_argument("--out", default=None)
+    ap.add_argument("--step-only", action="store_true")
+    ap.add_argument("--steps", type=int, default=300)
     args = ap.parse_args()
     over = ["sampler.progress=false", 'beam.kind="gaussian"', "beam.theta_b_deg=15.0",
             "noise.eta_max=2.5", f'sky.map="{args.haslam}"',
@@ -54,6 +121,9 @@ def main():
     for row in full:
         prob.likelihood.log_likelihood(row)
     per_call = (time.perf_counter() - t0) / len(full)
+    step_bench(prob, steps=args.steps)
+    if args.step_only:
+        return
     t0 = time.perf_counter()
     fit(cfg, "both", out, force=True, plots=False)
     total = time.perf_counter() - t0

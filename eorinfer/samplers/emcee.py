@@ -9,7 +9,10 @@ over-dispersed (``start = "prior"``: every walker a prior draw) and run in chunk
 ``rhat_max``, bulk and tail ESS >= ``ess_min``, tau stable to ``tau_rtol`` between checks,
 length > ``tau_factor`` tau_max), or ``steps`` (now a maximum) or ``max_wall_s`` is reached.
 ``until_converged = False`` runs exactly ``steps`` steps (the verdict is still computed and
-stored). Walkers of one ensemble are not independent chains (an ensemble that collapsed onto
+stored). The ensembles are the walker blocks of one :class:`emcee.EnsembleSampler` whose moves
+(:class:`EnsembleMove`) act inside each block only, so every step makes one likelihood call
+for all ensembles (its fixed cost paid once, not ``ensembles`` times). The DE snooker move is
+this module's own (:func:`_snooker_move`): emcee 3.1.6's does not keep its target. Walkers of one ensemble are not independent chains (an ensemble that collapsed onto
 one mode still has walkers that agree), which is why R-hat is computed between ensembles.
 The result holds the post-burn-in draws of every ensemble, ``meta["convergence"]`` the
 verdict and its reasons.
@@ -37,7 +40,9 @@ max(1, min(tau) / 2) from the integrated autocorrelation time tau (averaged over
 from __future__ import annotations
 
 import os
+import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -49,6 +54,7 @@ from eorinfer.results.convergence import ensemble_diagnostics, mcmc_verdict
 from eorinfer.results.result import Result
 from eorinfer.samplers.base import Posterior, Sampler, checkpoint_path
 from eorinfer.samplers.start import find_start
+from eorinfer.samplers.walkers import WalkerCoordinates
 from eorinfer.utils.interrupt import checkpoint_on_interrupt
 from eorinfer.utils.io import atomic_write_with
 
@@ -93,114 +99,110 @@ class EmceeSampler(Sampler):
         """Run (or resume) the ensembles; see :meth:`Sampler.run`."""
         import emcee
 
-        kw = self.kwargs
         post = Posterior(likelihood, priors)
-        coords = WalkerCoordinates(post, bool(kw["log_space"]))
-        ndim = post.ndim
+        coords = WalkerCoordinates(post, bool(self.kwargs["log_space"]))
+        nwalk, n_ens = self._shape(post.ndim)
+        path = checkpoint_path(outdir, "emcee.h5")
+        backend = emcee.backends.Backend()
+        if resume and path is not None and path.is_file():
+            backend = _restore(path, n_ens, nwalk, post.ndim, coords.mask)
+        sampler = emcee.EnsembleSampler(n_ens * nwalk, post.ndim, coords, pool=pool,
+                                        backend=backend, vectorize=pool is None,
+                                        moves=self._moves(n_ens))
+        rng = np.random.default_rng(seed)
+        t0 = time.perf_counter()
+        fresh = coords.to_walker(np.concatenate(self._start(post, nwalk, n_ens, rng)))
+        resumed_from = sampler.iteration
+        state: Any = sampler.get_last_sample() if resumed_from else fresh
+        if not resumed_from:
+            sampler.random_state = np.random.RandomState(  # noqa: NPY002 - emcee's own RNG
+                int(rng.integers(0, 2**31 - 1))).get_state()
+        calls_before = post.n_calls
+
+        def save() -> Path | None:
+            if path is not None:
+                _save_checkpoint(path, sampler, n_ens, coords.mask)
+            return path
+
+        with checkpoint_on_interrupt(save):
+            tau_history, stopped_by, ran = self._advance(sampler, state, post, n_ens, save,
+                                                         t0, progress)
+        save()
+        wall = time.perf_counter() - t0
+        if pool is not None:  # the workers' calls are not counted here
+            post.n_calls = calls_before + nwalk * n_ens * ran
+        if len(tau_history) < 2:  # fixed length, or one check: tau now and a chunk earlier
+            n_all = sampler.iteration
+            cut = n_all - min(int(self.kwargs["check_every"]), n_all // 4)
+            tau_history = [self._tau(sampler, n_ens, upto=cut).tolist(),
+                           self._tau(sampler, n_ens).tolist()]
+        verdict = self._verdict(sampler, n_ens, post, tau_history, stopped_by)
+        return self._result(sampler, n_ens, post, coords, seed, config_hash, wall,
+                            resumed_from, verdict)
+
+    def _shape(self, ndim: int) -> tuple[int, int]:
+        """Walkers per ensemble (made even) and the number of ensembles, validated."""
+        kw = self.kwargs
         nwalk = int(kw["walkers"])
         if nwalk < 2 * ndim:  # never raised silently: the user asked for this many
             raise ConfigError("sampler.emcee.walkers", nwalk, f"at least 2 x ndim = {2 * ndim}")
-        nwalk += nwalk % 2  # the stretch move splits the ensemble in two halves
         n_ens = int(kw["ensembles"])
         if n_ens < 1:
             raise ConfigError("sampler.emcee.ensembles", n_ens, "an integer >= 1")
         if kw["start"] not in ("prior", "optimum", "widened"):
             raise ConfigError("sampler.emcee.start", kw["start"],
                               "'prior', 'widened' or 'optimum'")
-        steps = int(kw["steps"])
-        check = max(int(kw["check_every"]), 10)
-        path = checkpoint_path(outdir, "emcee.h5")
-        backends = [emcee.backends.Backend() for _ in range(n_ens)]
-        done = 0
-        if resume and path is not None and path.is_file():
-            backends = _load_checkpoint(path)
-            shapes = {b.shape for b in backends if getattr(b, "iteration", 0)}
-            if len(backends) != n_ens or shapes - {(nwalk, ndim)}:
-                raise InputError(f"{path} holds {len(backends)} ensemble(s) of shape "
-                                 f"{sorted(shapes)}, this run needs {n_ens} of "
-                                 f"{(nwalk, ndim)}; start again without --resume")
-            stored = getattr(backends[0], "log_mask", None)
-            if stored is not None and not np.array_equal(stored, coords.mask):
-                raise InputError(f"{path} was walked with log coordinates {stored.tolist()}, "
-                                 f"this run uses {coords.mask.tolist()} "
-                                 "(sampler.emcee.log_space changed); start again without "
-                                 "--resume")
-        moves: Any = None
-        if kw["moves"] == "de":
-            moves = [(emcee.moves.DEMove(), 0.8), (emcee.moves.DESnookerMove(), 0.2)]
-        elif kw["moves"] != "stretch":
+        if kw["moves"] not in ("stretch", "de"):
             raise ConfigError("sampler.emcee.moves", kw["moves"], "'stretch' or 'de'")
-        samplers = [emcee.EnsembleSampler(nwalk, ndim, coords, pool=pool, backend=b,
-                                          vectorize=pool is None, moves=moves)
-                    for b in backends]
-        done = min(s.iteration for s in samplers)
-        rng = np.random.default_rng(seed)
-        t0 = time.perf_counter()
-        fresh = coords.to_walker(np.stack(self._start(post, nwalk, n_ens, rng)))
-        states: list[Any] = []
-        for k, s in enumerate(samplers):
-            if s.iteration:
-                states.append(s.get_last_sample())
-            else:
-                states.append(fresh[k])
-                s.random_state = np.random.RandomState(  # noqa: NPY002 - emcee's own RNG
-                    int(rng.integers(0, 2**31 - 1)) + k).get_state()
-        calls_before = post.n_calls
-        resumed_from = max(s.iteration for s in samplers)  # steps restored (longest ensemble)
+        return nwalk + nwalk % 2, n_ens  # the red-blue moves split an ensemble in halves
+
+    def _moves(self, n_ens: int) -> list[tuple[Any, float]]:
+        """emcee's moves, each applied inside every ensemble separately (:class:`EnsembleMove`)."""
+        import emcee
+
+        if self.kwargs["moves"] == "de":
+            return [(EnsembleMove(emcee.moves.DEMove(), n_ens), 0.8),
+                    (EnsembleMove(_snooker_move(), n_ens), 0.2)]
+        return [(EnsembleMove(emcee.moves.StretchMove(), n_ens), 1.0)]
+
+    def _advance(self, sampler: Any, state: Any, post: Posterior, n_ens: int,
+                 save: Callable[[], object], t0: float,
+                 progress: bool) -> tuple[list[list[float]], str, int]:
+        """Step in chunks of ``check_every`` until converged or a limit; checkpoint by time.
+
+        Returns the tau history (one entry per check), why the run stopped and the steps run.
+        """
+        kw = self.kwargs
+        steps, check = int(kw["steps"]), max(int(kw["check_every"]), 10)
         every = float(kw["checkpoint_every"])
         max_wall = None if kw["max_wall_s"] is None else float(kw["max_wall_s"])
-        last = time.perf_counter()
         until = bool(kw["until_converged"])
         tau_history: list[list[float]] = []
-        stopped_by = "fixed length" if not until else "steps"
-        ran = 0
-        with checkpoint_on_interrupt(
-                lambda: path and (_save_checkpoint(path, samplers, coords.mask) or path)):
-            while done < steps:
-                # every ensemble advances to the same length, chunk by chunk (a killed run
-                # leaves ensembles of nearly equal length in its checkpoint)
-                n = min(check, steps - done)
-                for k, s in enumerate(samplers):
-                    todo = done + n - s.iteration
-                    if todo <= 0:
-                        continue
-                    for _ in s.sample(states[k], iterations=todo):
-                        if path is not None and time.perf_counter() - last > every:
-                            _save_checkpoint(path, samplers, coords.mask)
-                            last = time.perf_counter()
-                    states[k] = s.get_last_sample()
-                done += n
-                ran += n
-                if until:
-                    tau_history.append(self._tau(samplers).tolist())
-                    long_enough = done > float(kw["tau_factor"]) * max(tau_history[-1])
-                    if progress:
-                        import sys
-
-                        print(f"emcee: {done} steps x {n_ens} ensembles, tau_max = "
-                              f"{max(tau_history[-1]):.0f} "
-                              f"(needs < {done / kw['tau_factor']:.0f})",
-                              file=sys.stderr, flush=True)
-                    # the cheap length criterion first: R-hat and ESS only once it holds
-                    if long_enough and self._verdict(samplers, post, tau_history,
-                                                     "")["converged"]:
-                        stopped_by = "converged"
-                        break
-                    if max_wall is not None and time.perf_counter() - t0 > max_wall:
-                        stopped_by = "wall_time"
-                        break
-        if path is not None:
-            _save_checkpoint(path, samplers, coords.mask)
-        wall = time.perf_counter() - t0
-        if pool is not None:  # the workers' calls are not counted here
-            post.n_calls = calls_before + nwalk * n_ens * ran
-        if not until or len(tau_history) < 2:
-            n_all = samplers[0].iteration
-            cut = n_all - min(check, n_all // 4)
-            tau_history = [self._tau(samplers, upto=cut).tolist(), self._tau(samplers).tolist()]
-        verdict = self._verdict(samplers, post, tau_history, stopped_by)
-        return self._result(samplers, post, coords, seed, config_hash, wall,
-                            resumed_from, verdict)
+        stopped_by = "steps" if until else "fixed length"
+        ran, last = 0, time.perf_counter()
+        while sampler.iteration < steps:
+            n = min(check, steps - sampler.iteration)
+            for _ in sampler.sample(state, iterations=n):
+                if time.perf_counter() - last > every:
+                    save()
+                    last = time.perf_counter()
+            state = sampler.get_last_sample()
+            ran += n
+            if not until:
+                continue
+            done = sampler.iteration
+            tau_history.append(self._tau(sampler, n_ens).tolist())
+            if progress:
+                print(f"emcee: {done} steps x {n_ens} ensembles, tau_max = "
+                      f"{max(tau_history[-1]):.0f} (needs < {done / kw['tau_factor']:.0f})",
+                      file=sys.stderr, flush=True)
+            # the cheap length criterion first: R-hat and ESS only once it holds
+            if done > float(kw["tau_factor"]) * max(tau_history[-1]) and self._verdict(
+                    sampler, n_ens, post, tau_history, "")["converged"]:
+                return tau_history, "converged", ran
+            if max_wall is not None and time.perf_counter() - t0 > max_wall:
+                return tau_history, "wall_time", ran
+        return tau_history, stopped_by, ran
 
     def _start(self, post: Posterior, nwalk: int, n_ens: int,
                rng: np.random.Generator) -> list[np.ndarray]:
@@ -245,19 +247,18 @@ class EmceeSampler(Sampler):
         return out
 
     @staticmethod
-    def _tau(samplers: list[Any], upto: int | None = None) -> np.ndarray:
+    def _tau(sampler: Any, n_ens: int, upto: int | None = None) -> np.ndarray:
         """tau per parameter (mean over ensembles) on the chain after its first fifth."""
         import emcee
 
         taus = []
-        for s in samplers:
-            chain = s.get_chain()
+        for chain in _ensembles(sampler.get_chain(), n_ens):
             chain = chain[:upto] if upto is not None else chain
             with np.errstate(invalid="ignore", divide="ignore"):  # a stuck walker: NaN
                 taus.append(emcee.autocorr.integrated_time(chain[chain.shape[0] // 5:], tol=0,
                                                            quiet=True))
         tau = np.mean(np.asarray(taus, float), axis=0)
-        return np.where(np.isfinite(tau), tau, float(samplers[0].iteration))
+        return np.where(np.isfinite(tau), tau, float(sampler.iteration))
 
     def _burn_thin(self, n_steps: int, tau: np.ndarray) -> tuple[int, int]:
         burn = self.kwargs["burn"]
@@ -267,41 +268,37 @@ class EmceeSampler(Sampler):
         thin = max(1, int(np.min(tau) / 2)) if thin is None else int(thin)
         return int(burn), int(thin)
 
-    def _verdict(self, samplers: list[Any], post: Posterior, tau_history: list[list[float]],
-                 stopped_by: str) -> dict[str, Any]:
-        n_steps = samplers[0].iteration
+    def _verdict(self, sampler: Any, n_ens: int, post: Posterior,
+                 tau_history: list[list[float]], stopped_by: str) -> dict[str, Any]:
+        n_steps = sampler.iteration
         tau = np.asarray(tau_history[-1], float)
         burn, _ = self._burn_thin(n_steps, tau)
         # thinned by a quarter of the shortest tau: the ESS is unchanged, the cost much less
         step = max(1, int(np.min(tau) / 4))
-        chains = np.stack([s.get_chain(discard=burn, thin=step) for s in samplers])
+        chains = _ensembles(sampler.get_chain(discard=burn, thin=step), n_ens)
         per = ensemble_diagnostics(chains, tau / step, post.priors.free_names)
         for d in per.values():
             d["tau"] *= step
-        return mcmc_verdict(per, n_steps, len(samplers), tau_history, self._criteria(),
-                            stopped_by)
+        return mcmc_verdict(per, n_steps, n_ens, tau_history, self._criteria(), stopped_by)
 
-    def _result(self, samplers: list[Any], post: Posterior, coords: WalkerCoordinates,
+    def _result(self, sampler: Any, n_ens: int, post: Posterior, coords: WalkerCoordinates,
                 seed: int, config_hash: str, wall: float, resumed_from: int,
                 verdict: dict[str, Any]) -> Result:
-        n_steps = samplers[0].iteration
+        n_steps = sampler.iteration
         tau = np.array([verdict["per_parameter"][n]["tau"] for n in post.priors.free_names])
         burn, thin = self._burn_thin(n_steps, tau)
-        walked, lps = [], []
-        for s in samplers:
-            kept = s.get_chain(discard=burn, thin=thin)  # (draw, walker, p)
-            walked.append(np.swapaxes(kept, 0, 1).reshape(-1, kept.shape[2]))
-            lps.append(np.swapaxes(s.get_log_prob(discard=burn, thin=thin), 0, 1).reshape(-1))
-        y = np.concatenate(walked)
+        kept = sampler.get_chain(discard=burn, thin=thin)  # (draw, walker, p)
+        # walker-major, ensemble by ensemble (the walkers of ensemble k are a block)
+        y = np.swapaxes(kept, 0, 1).reshape(-1, kept.shape[2])
         samples = coords.to_x(y)
-        lpf = np.concatenate(lps) - coords.log_jacobian(y)
+        lpf = (np.swapaxes(sampler.get_log_prob(discard=burn, thin=thin), 0, 1).reshape(-1)
+               - coords.log_jacobian(y))
         prior = np.asarray(post.priors.ln_prob(samples), float)
         n = samples.shape[0]
-        nwalk = samplers[0].nwalkers
+        nwalk = sampler.nwalkers // n_ens
         meta = {"wall_s": wall, "n_calls": int(post.n_calls), "tau": tau.tolist(),
                 "burn": burn, "thin": thin, "n_steps": n_steps, "walkers": nwalk,
-                "ensembles": len(samplers),
-                "acceptance": float(np.mean([s.acceptance_fraction for s in samplers])),
+                "ensembles": n_ens, "acceptance": float(np.mean(sampler.acceptance_fraction)),
                 "converged": bool(verdict["converged"]), "convergence": verdict,
                 "convergence_rule": ("between-ensemble rank-normalised split-R-hat, bulk/tail "
                                      "ESS, tau stability and n_steps > "
@@ -310,122 +307,199 @@ class EmceeSampler(Sampler):
                 "resumed_from_step": int(resumed_from)}
         return Result(samples=samples, weights=np.full(n, 1.0 / n), log_likelihood=lpf - prior,
                       log_prior=prior, param_names=post.priors.free_names, sampler="emcee",
-                      n_chains=nwalk * len(samplers), seed=seed, config_hash=config_hash,
+                      n_chains=nwalk * n_ens, seed=seed, config_hash=config_hash,
                       meta=meta)
 
 
-class WalkerCoordinates:
-    """The log target density of emcee in walker coordinates y (picklable, for pools).
+class EnsembleMove:
+    """An emcee red-blue move applied inside each of ``n_ens`` independent ensembles at once.
 
-    y_j = ln x_j where ``mask[j]`` (log-uniform priors when ``log_space``), y_j = x_j
-    elsewhere; ln p_y(y) = ln p_x(x(y)) + sum_j mask_j y_j (the Jacobian |dx/dy| = prod x_j).
+    The walkers of one :class:`emcee.EnsembleSampler` are ``n_ens`` blocks of equal size; the
+    block k is ensemble k. Each ensemble is split into its own halves (or ``nsplits`` sets),
+    and the proposal of a walker uses only the complementary walkers of its own ensemble, by
+    the wrapped move's own ``get_proposal``: so every ensemble is exactly the red-blue ensemble
+    sampler of that move, and the ensembles never see each other. What is shared is one
+    likelihood call for the proposals of every ensemble (a batch ``n_ens`` times larger, whose
+    fixed cost is paid once) and emcee's per-step bookkeeping; the random numbers come from the
+    sampler's one generator, the choice of move (DE or snooker) is common to all ensembles at a
+    step (it does not depend on their states).
 
     Parameters
     ----------
-    posterior : Posterior
-        The target in x.
-    log_space : bool
-        False: y = x (no parameter is transformed).
+    move : emcee.moves.RedBlueMove
+        The move of every ensemble (stretch, DE, DE snooker).
+    n_ens : int
+        Number of ensembles (blocks of walkers).
     """
 
-    def __init__(self, posterior: Posterior, log_space: bool = True) -> None:
-        self.posterior = posterior
-        self.mask = (posterior.priors.log_uniform_mask if log_space
-                     else np.zeros(posterior.ndim, dtype=bool))
-        self._any = bool(np.any(self.mask))
+    def __init__(self, move: Any, n_ens: int) -> None:
+        self.move = move
+        self.n_ens = int(n_ens)
 
-    def to_x(self, y: np.ndarray) -> np.ndarray:
-        """Walker coordinates -> parameters, shape (..., ndim)."""
-        if not self._any:
-            return np.asarray(y, float)
-        x = np.array(y, dtype=float)
-        x[..., self.mask] = np.exp(x[..., self.mask])
-        return x
+    def tune(self, state: Any, accepted: np.ndarray) -> None:
+        """No tuning (emcee calls it only with ``tune=True``)."""
 
-    def to_walker(self, x: np.ndarray) -> np.ndarray:
-        """Parameters -> walker coordinates, shape (..., ndim)."""
-        if not self._any:
-            return np.asarray(x, float)
-        y = np.array(x, dtype=float)
-        y[..., self.mask] = np.log(y[..., self.mask])
-        return y
+    def propose(self, model: Any, state: Any) -> tuple[Any, np.ndarray]:
+        """One step of every ensemble: emcee's ``Move.propose`` protocol."""
+        from emcee.state import State
 
-    def log_jacobian(self, y: np.ndarray) -> np.ndarray | float:
-        """ln |dx/dy| = sum of the log coordinates, shape (...)."""
-        y = np.asarray(y, float)
-        return np.sum(y[..., self.mask], axis=-1) if self._any else np.zeros(y.shape[:-1])
+        mv = self.move
+        n_all = state.coords.shape[0]
+        nwalk = n_all // self.n_ens
+        mv.setup(state.coords[:nwalk])
+        sets = np.tile(np.arange(nwalk) % mv.nsplits, self.n_ens)  # the split, per ensemble
+        if mv.randomize_split:
+            for k in range(self.n_ens):
+                model.random.shuffle(sets[k * nwalk:(k + 1) * nwalk])
+        accepted = np.zeros(n_all, dtype=bool)
+        for split in range(mv.nsplits):
+            moving = sets == split
+            q, factors = [], []
+            for k in range(self.n_ens):
+                block = slice(k * nwalk, (k + 1) * nwalk)
+                mine = [state.coords[block][sets[block] == j] for j in range(mv.nsplits)]
+                qk, fk = mv.get_proposal(mine[split], mine[:split] + mine[split + 1:],
+                                         model.random)
+                q.append(qk)
+                factors.append(fk)
+            q_all = np.concatenate(q)  # rows in walker order: block by block, ascending
+            new_lp, blobs = model.compute_log_prob_fn(q_all)
+            diff = np.concatenate(factors) + new_lp - state.log_prob[moving]
+            accepted[moving] = diff > np.log(model.random.rand(q_all.shape[0]))
+            state = mv.update(state, State(q_all, log_prob=new_lp, blobs=blobs), accepted,
+                              moving)
+        return state, accepted
 
-    def __call__(self, y: np.ndarray) -> np.ndarray | float:
-        """ln p_y of one walker (ndim,) -> float or of a batch (B, ndim) -> (B,)."""
-        lp = self.posterior.log_posterior(self.to_x(y))
-        if not self._any:
-            return lp
-        out = lp + self.log_jacobian(y)
-        return float(out) if np.ndim(out) == 0 else out
+
+def _snooker_move() -> Any:
+    """The DE snooker move of ter Braak & Vrugt (2008), vectorised over walkers.
+
+    emcee 3.1.6 (the newest release) scales the snooker step by |x - z| too much (it divides
+    by sqrt|x - z| where the unit vector needs |x - z|) and takes half the Jacobian exponent;
+    its stationary distribution is then not the target (measured: variance 0.90 instead of 1
+    per dimension on a 2-d standard normal, 32 walkers x 20000 steps; fixed upstream by
+    dfm/emcee pull request 531, not released). Here, for a walker x and three distinct walkers
+    z, z1, z2 of its complementary sets (one from each, in random order): e = (x - z) / |x - z|,
+    q = x + gamma (e . (z1 - z2)) e, accepted with the factor (|q - z| / |x - z|)^(ndim - 1).
+    gamma = 1.7 as in emcee.
+    """
+    import emcee
+
+    class DESnooker(emcee.moves.DESnookerMove):  # type: ignore[misc]
+        def get_proposal(self, s: np.ndarray, c: list[np.ndarray],
+                         random: Any) -> tuple[np.ndarray, np.ndarray]:
+            ns, ndim = s.shape
+            w = np.stack([cj[random.randint(cj.shape[0], size=ns)] for cj in c[:3]], axis=1)
+            order = np.argsort(random.rand(ns, 3), axis=1)
+            w = np.take_along_axis(w, order[:, :, None], axis=1)
+            z, z1, z2 = w[:, 0], w[:, 1], w[:, 2]
+            delta = s - z
+            norm = np.linalg.norm(delta, axis=1)
+            ok = norm > 0  # coinciding walkers (never in practice): the proposal is rejected
+            e = delta / np.where(ok, norm, 1.0)[:, None]
+            q = s + self.gammas * np.sum(e * (z1 - z2), axis=1)[:, None] * e
+            with np.errstate(divide="ignore"):
+                factor = (ndim - 1.0) * (np.log(np.linalg.norm(q - z, axis=1))
+                                         - np.log(np.where(ok, norm, 1.0)))
+            return q, np.where(ok, factor, -np.inf)
+
+    return DESnooker()
+
+
+def _ensembles(chain: np.ndarray, n_ens: int) -> np.ndarray:
+    """(draw, n_ens * walker, p) -> (n_ens, draw, walker, p), a view."""
+    n, n_all, p = chain.shape
+    return np.swapaxes(chain.reshape(n, n_ens, n_all // n_ens, p), 0, 1)
 
 
 def _group(k: int) -> str:
     return "mcmc" if k == 0 else f"mcmc_{k}"
 
 
-def _save_checkpoint(path: Path, samplers: list[Any], log_mask: np.ndarray | None = None) -> None:
+def _save_checkpoint(path: Path, sampler: Any, n_ens: int,
+                     log_mask: np.ndarray | None = None) -> None:
     """Write every ensemble's chain so far atomically, in emcee's HDFBackend layout."""
     import emcee
     import h5py
 
+    b = sampler.backend
+    it = b.iteration
+    nwalk = b.nwalkers // n_ens
+
     def _write(tmp: Path) -> None:
         with h5py.File(tmp, "w") as f:
-            for k, sampler in enumerate(samplers):
-                b = sampler.backend
-                it = b.iteration
+            for k in range(n_ens):
+                block = slice(k * nwalk, (k + 1) * nwalk)
                 g = f.create_group(_group(k))
                 g.attrs["version"] = emcee.__version__
-                g.attrs["nwalkers"] = b.nwalkers
+                g.attrs["nwalkers"] = nwalk
                 g.attrs["ndim"] = b.ndim
                 g.attrs["has_blobs"] = False
                 g.attrs["iteration"] = it
-                g.attrs["eorinfer_n_ensembles"] = len(samplers)
+                g.attrs["eorinfer_n_ensembles"] = n_ens
                 if log_mask is not None:
                     g.attrs["eorinfer_log_mask"] = np.asarray(log_mask, dtype=np.int8)
-                g.create_dataset("accepted", data=b.accepted)
-                g.create_dataset("chain", data=b.chain[:it],
-                                 maxshape=(None, b.nwalkers, b.ndim))
-                g.create_dataset("log_prob", data=b.log_prob[:it], maxshape=(None, b.nwalkers))
-                for i, v in enumerate(sampler.random_state):
+                g.create_dataset("accepted", data=b.accepted[block])
+                g.create_dataset("chain", data=b.chain[:it, block],
+                                 maxshape=(None, nwalk, b.ndim))
+                g.create_dataset("log_prob", data=b.log_prob[:it, block],
+                                 maxshape=(None, nwalk))
+                for i, v in enumerate(sampler.random_state):  # one generator for all
                     g.attrs[f"random_state_{i}"] = v
 
     atomic_write_with(path, _write)
 
 
-def _load_checkpoint(path: Path) -> list[Any]:
-    """In-memory emcee backends holding the checkpointed chain of every ensemble."""
+def _restore(path: Path, n_ens: int, nwalk: int, ndim: int, log_mask: np.ndarray) -> Any:
+    """The checkpointed backend, checked against this run's shape and log coordinates."""
+    backend, stored_ens, stored_mask = _load_checkpoint(path)
+    shape = (n_ens * nwalk, ndim)
+    if backend.iteration and (stored_ens != n_ens or backend.shape != shape):
+        raise InputError(f"{path} holds {stored_ens} ensemble(s) of "
+                         f"{backend.shape[0] // max(stored_ens, 1)} walkers in {backend.ndim} "
+                         f"dimensions, this run needs {n_ens} of {(nwalk, ndim)}; start again "
+                         "without --resume")
+    if stored_mask is not None and not np.array_equal(stored_mask, log_mask):
+        raise InputError(f"{path} was walked with log coordinates {stored_mask.tolist()}, "
+                         f"this run uses {log_mask.tolist()} (sampler.emcee.log_space "
+                         "changed); start again without --resume")
+    return backend
+
+
+def _load_checkpoint(path: Path) -> tuple[Any, int, np.ndarray | None]:
+    """An in-memory emcee backend holding every checkpointed ensemble (walker blocks).
+
+    Returns the backend (empty when no step was saved), the number of ensembles and the
+    stored log-coordinate mask (None if absent).
+    """
     import emcee
     import h5py
 
-    out = []
     try:
         with h5py.File(path, "r") as f:
             n_ens = int(f["mcmc"].attrs.get("eorinfer_n_ensembles", 1))
-        for k in range(n_ens):
-            with h5py.File(path, "r") as f:
-                started = int(f[_group(k)].attrs.get("iteration", 0)) > 0
-            if not started:  # killed before this ensemble took a step: it starts afresh
-                out.append(emcee.backends.Backend())
-                continue
-            hdf = emcee.backends.HDFBackend(str(path), name=_group(k), read_only=True)
-            nwalk, ndim = hdf.shape
-            mem = emcee.backends.Backend()
-            mem.reset(nwalk, ndim)
-            mem.chain = np.array(hdf.get_chain())
-            mem.log_prob = np.array(hdf.get_log_prob())
-            mem.accepted = np.array(hdf.accepted)
-            mem.iteration = int(hdf.iteration)
-            mem.random_state = hdf.random_state
-            with hdf.open() as f:
-                stored = f[_group(k)].attrs.get("eorinfer_log_mask")
-            mem.log_mask = None if stored is None else np.asarray(stored, dtype=bool)
-            out.append(mem)
-    except (OSError, KeyError, AttributeError) as exc:
+            iters = [int(f[_group(k)].attrs.get("iteration", 0)) for k in range(n_ens)]
+            stored = f["mcmc"].attrs.get("eorinfer_log_mask")
+        if len(set(iters)) > 1:
+            raise InputError(f"cannot resume from {str(path)!r}: its ensembles have "
+                             f"different lengths {iters} (written by an older version); start "
+                             "again without --resume")
+        mask = None if stored is None else np.asarray(stored, dtype=bool)
+        mem = emcee.backends.Backend()
+        if iters[0] == 0:  # killed before the first step: start afresh
+            return mem, n_ens, mask
+        hdfs = [emcee.backends.HDFBackend(str(path), name=_group(k), read_only=True)
+                for k in range(n_ens)]
+        nwalk, ndim = hdfs[0].shape
+        mem.reset(n_ens * nwalk, ndim)
+        mem.chain = np.concatenate([np.array(h.get_chain()) for h in hdfs], axis=1)
+        mem.log_prob = np.concatenate([np.array(h.get_log_prob()) for h in hdfs], axis=1)
+        mem.accepted = np.concatenate([np.array(h.accepted) for h in hdfs])
+        mem.iteration = iters[0]
+        mem.random_state = hdfs[0].random_state
+    except InputError:
+        raise
+    except (OSError, KeyError, AttributeError, ValueError) as exc:
         raise InputError(f"cannot resume from {str(path)!r}: {exc}; start again without "
                          "--resume") from exc
-    return out
+    return mem, n_ens, mask
