@@ -32,9 +32,9 @@ from pathlib import Path
 import numpy as np
 
 from eorinfer.config import load_config
-from eorinfer.pipeline.fit import fit
 from eorinfer.inference.build import build_problem
 from eorinfer.inference.data import mock_data
+from eorinfer.pipeline.fit import fit
 from eorinfer.results.io import read_result
 
 MODEL = Path(__file__).resolve().parents[1] / "models" / "paper_example.toml"

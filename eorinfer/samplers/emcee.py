@@ -12,8 +12,9 @@ length > ``tau_factor`` tau_max), or ``steps`` (now a maximum) or ``max_wall_s``
 stored). The ensembles are the walker blocks of one :class:`emcee.EnsembleSampler` whose moves
 (:class:`EnsembleMove`) act inside each block only, so every step makes one likelihood call
 for all ensembles (its fixed cost paid once, not ``ensembles`` times). The DE snooker move is
-this module's own (:func:`_snooker_move`): emcee 3.1.6's does not keep its target. Walkers of one ensemble are not independent chains (an ensemble that collapsed onto
-one mode still has walkers that agree), which is why R-hat is computed between ensembles.
+this module's own (:func:`_snooker_move`): emcee 3.1.6's does not keep its target. Walkers
+of one ensemble are not independent chains (an ensemble that collapsed onto one mode still has
+walkers that agree), which is why R-hat is computed between ensembles.
 The result holds the post-burn-in draws of every ensemble, ``meta["convergence"]`` the
 verdict and its reasons.
 
@@ -53,10 +54,10 @@ from eorinfer.inference.priors import PriorSet
 from eorinfer.results.convergence import ensemble_diagnostics, mcmc_verdict
 from eorinfer.results.result import Result
 from eorinfer.samplers.base import Posterior, Sampler, checkpoint_path
+from eorinfer.samplers.emcee_h5 import read_ensembles, write_ensembles
 from eorinfer.samplers.start import find_start
 from eorinfer.samplers.walkers import WalkerCoordinates
 from eorinfer.utils.interrupt import checkpoint_on_interrupt
-from eorinfer.utils.io import atomic_write_with
 
 CONVERGENCE_TAUS = 50
 
@@ -412,94 +413,41 @@ def _ensembles(chain: np.ndarray, n_ens: int) -> np.ndarray:
     return np.swapaxes(chain.reshape(n, n_ens, n_all // n_ens, p), 0, 1)
 
 
-def _group(k: int) -> str:
-    return "mcmc" if k == 0 else f"mcmc_{k}"
-
-
 def _save_checkpoint(path: Path, sampler: Any, n_ens: int,
                      log_mask: np.ndarray | None = None) -> None:
-    """Write every ensemble's chain so far atomically, in emcee's HDFBackend layout."""
+    """Write every ensemble's chain so far atomically (:mod:`~eorinfer.samplers.emcee_h5`)."""
     import emcee
-    import h5py
 
     b = sampler.backend
     it = b.iteration
-    nwalk = b.nwalkers // n_ens
-
-    def _write(tmp: Path) -> None:
-        with h5py.File(tmp, "w") as f:
-            for k in range(n_ens):
-                block = slice(k * nwalk, (k + 1) * nwalk)
-                g = f.create_group(_group(k))
-                g.attrs["version"] = emcee.__version__
-                g.attrs["nwalkers"] = nwalk
-                g.attrs["ndim"] = b.ndim
-                g.attrs["has_blobs"] = False
-                g.attrs["iteration"] = it
-                g.attrs["eorinfer_n_ensembles"] = n_ens
-                if log_mask is not None:
-                    g.attrs["eorinfer_log_mask"] = np.asarray(log_mask, dtype=np.int8)
-                g.create_dataset("accepted", data=b.accepted[block])
-                g.create_dataset("chain", data=b.chain[:it, block],
-                                 maxshape=(None, nwalk, b.ndim))
-                g.create_dataset("log_prob", data=b.log_prob[:it, block],
-                                 maxshape=(None, nwalk))
-                for i, v in enumerate(sampler.random_state):  # one generator for all
-                    g.attrs[f"random_state_{i}"] = v
-
-    atomic_write_with(path, _write)
+    # the generator's state after the last completed step (an interrupt can land mid-step,
+    # after some of the next step's draws): a resumed run then repeats the uninterrupted one
+    state = b.random_state if it and b.random_state is not None else sampler.random_state
+    write_ensembles(path, b.chain[:it], b.log_prob[:it], b.accepted, n_ens, state,
+                    emcee.__version__, log_mask)
 
 
 def _restore(path: Path, n_ens: int, nwalk: int, ndim: int, log_mask: np.ndarray) -> Any:
-    """The checkpointed backend, checked against this run's shape and log coordinates."""
-    backend, stored_ens, stored_mask = _load_checkpoint(path)
-    shape = (n_ens * nwalk, ndim)
-    if backend.iteration and (stored_ens != n_ens or backend.shape != shape):
-        raise InputError(f"{path} holds {stored_ens} ensemble(s) of "
-                         f"{backend.shape[0] // max(stored_ens, 1)} walkers in {backend.ndim} "
+    """The checkpointed chain as an in-memory emcee backend, checked against this run."""
+    import emcee
+
+    got = read_ensembles(path)
+    backend = emcee.backends.Backend()
+    if got["iteration"] == 0:  # killed before the first step: start afresh
+        return backend
+    chain = got["chain"]
+    if got["n_ens"] != n_ens or chain.shape[1:] != (n_ens * nwalk, ndim):
+        raise InputError(f"{path} holds {got['n_ens']} ensemble(s) of "
+                         f"{chain.shape[1] // got['n_ens']} walkers in {chain.shape[2]} "
                          f"dimensions, this run needs {n_ens} of {(nwalk, ndim)}; start again "
                          "without --resume")
-    if stored_mask is not None and not np.array_equal(stored_mask, log_mask):
-        raise InputError(f"{path} was walked with log coordinates {stored_mask.tolist()}, "
+    stored = got["log_mask"]
+    if stored is not None and not np.array_equal(stored, log_mask):
+        raise InputError(f"{path} was walked with log coordinates {stored.tolist()}, "
                          f"this run uses {log_mask.tolist()} (sampler.emcee.log_space "
                          "changed); start again without --resume")
+    backend.reset(n_ens * nwalk, ndim)
+    backend.chain, backend.log_prob = chain, got["log_prob"]
+    backend.accepted, backend.iteration = got["accepted"], got["iteration"]
+    backend.random_state = got["random_state"]
     return backend
-
-
-def _load_checkpoint(path: Path) -> tuple[Any, int, np.ndarray | None]:
-    """An in-memory emcee backend holding every checkpointed ensemble (walker blocks).
-
-    Returns the backend (empty when no step was saved), the number of ensembles and the
-    stored log-coordinate mask (None if absent).
-    """
-    import emcee
-    import h5py
-
-    try:
-        with h5py.File(path, "r") as f:
-            n_ens = int(f["mcmc"].attrs.get("eorinfer_n_ensembles", 1))
-            iters = [int(f[_group(k)].attrs.get("iteration", 0)) for k in range(n_ens)]
-            stored = f["mcmc"].attrs.get("eorinfer_log_mask")
-        if len(set(iters)) > 1:
-            raise InputError(f"cannot resume from {str(path)!r}: its ensembles have "
-                             f"different lengths {iters} (written by an older version); start "
-                             "again without --resume")
-        mask = None if stored is None else np.asarray(stored, dtype=bool)
-        mem = emcee.backends.Backend()
-        if iters[0] == 0:  # killed before the first step: start afresh
-            return mem, n_ens, mask
-        hdfs = [emcee.backends.HDFBackend(str(path), name=_group(k), read_only=True)
-                for k in range(n_ens)]
-        nwalk, ndim = hdfs[0].shape
-        mem.reset(n_ens * nwalk, ndim)
-        mem.chain = np.concatenate([np.array(h.get_chain()) for h in hdfs], axis=1)
-        mem.log_prob = np.concatenate([np.array(h.get_log_prob()) for h in hdfs], axis=1)
-        mem.accepted = np.concatenate([np.array(h.accepted) for h in hdfs])
-        mem.iteration = iters[0]
-        mem.random_state = hdfs[0].random_state
-    except InputError:
-        raise
-    except (OSError, KeyError, AttributeError, ValueError) as exc:
-        raise InputError(f"cannot resume from {str(path)!r}: {exc}; start again without "
-                         "--resume") from exc
-    return mem, n_ens, mask

@@ -167,87 +167,110 @@ class ImportanceReferee:
             ``sampler = "referee"``; ``meta``: ``pareto_k``, ``pareto_k_flag``, ``kish_ess``,
             ``n_calls``, ``wall_s``, ``convergence``.
         """
-        from eorinfer.results.io import _az
-
         post = Posterior(likelihood, priors)
         rng = np.random.default_rng(seed)
         t0 = time.perf_counter()
-        d = post.ndim
         mu, cov = self._laplace(post, rng)
-        # Adaptive multiple importance sampling: stage 1 proposes from the prior and a t at
-        # the referee's own Laplace fit; each later stage adds a t fitted to the weighted
-        # draws so far. All draws are weighted against the deterministic mixture of every
-        # stage's proposal (each in proportion to its number of draws), which keeps the
-        # estimator unbiased and uses every likelihood call.
-        comps: list[Any] = [stats.multivariate_t(loc=mu, shape=self.widen**2 * cov,
-                                                 df=self.df, seed=rng)]
-        stage_n = np.full(self.n_stages, self.n_draws // self.n_stages)
-        stage_n[-1] += self.n_draws - stage_n.sum()
-        zs, lls, props = [], [], []
-        for s_i, n_s in enumerate(stage_n):
-            share_t = (1 - self.prior_share) / len(comps)
-            n_prior = rng.binomial(n_s, self.prior_share)
-            counts = rng.multinomial(n_s - n_prior, [1 / len(comps)] * len(comps))
-            parts = [rng.logistic(size=(n_prior, d))]
-            parts += [np.asarray(c.rvs(size=max(k, 1))).reshape(-1, d)[:k]
-                      for c, k in zip(comps, counts, strict=True)]
-            z_s = np.vstack(parts)
-            zs.append(z_s)
-            ll = np.asarray(post.log_like(self._to_x(priors, z_s)), float)
-            lls.append(np.where(np.isfinite(ll), ll, -np.inf))
-            props.append((n_s, [(self.prior_share, None)] + [(share_t, c) for c in comps]))
-            z = np.vstack(zs)
-            ll_all = np.concatenate(lls)
-            log_p = self._log_logistic(z)
-            log_q = self._mixture_logpdf(z, log_p, props)
-            log_w = ll_all + log_p - log_q
-            if s_i < self.n_stages - 1:
-                w = np.exp(log_w - np.max(log_w))
-                w /= w.sum()
-                m = w @ z
-                c = ((z - m) * w[:, None]).T @ (z - m) / max(1 - np.sum(w**2), 1e-12)
-                c = 0.5 * (c + c.T) + 1e-9 * np.eye(d)
-                try:
-                    np.linalg.cholesky(c)
-                    comps = comps + [stats.multivariate_t(loc=m, shape=self.widen_fit**2 * c,
-                                                          df=self.df, seed=rng)]
-                except np.linalg.LinAlgError:
-                    pass
+        z, ll, log_w = self._sample(post, rng, mu, cov)
         x = self._to_x(priors, z)
-        ll = ll_all
         n = log_w.size
         logz = float(special.logsumexp(log_w) - np.log(n))
         w_raw = np.exp(log_w - np.max(log_w))
         logzerr = float(np.std(w_raw) / (np.mean(w_raw) * np.sqrt(n)))
-        az = _az()
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            lw, k = az.psislw(np.where(np.isfinite(log_w), log_w, -1e300))
-        k = float(k)
-        w = np.exp(np.asarray(lw, float) - np.max(lw))
-        w /= np.sum(w)
+        w, k = _psis_weights(log_w)
         ess = kish_ess(w)
+        verdict = self._verdict(k, ess, priors.free_names)
+        meta = {"wall_s": time.perf_counter() - t0, "n_calls": int(post.n_calls),
+                "pareto_k": k, "pareto_k_flag": bool(k > PARETO_K_MAX), "kish_ess": ess,
+                "n_draws": self.n_draws, "prior_share": self.prior_share, "df": self.df,
+                "widen": self.widen, "converged": verdict["converged"],
+                "convergence": verdict,
+                "method": "defensive-mixture importance sampling with PSIS"}
+        prior = np.asarray(priors.ln_prob(x), float)
+        return Result(samples=x, weights=w, log_likelihood=ll, log_prior=prior,
+                      param_names=priors.free_names, sampler="referee", n_chains=1,
+                      logz=logz, logzerr=logzerr, seed=seed, config_hash=config_hash, meta=meta)
+
+    def _sample(self, post: Posterior, rng: np.random.Generator, mu: np.ndarray,
+                cov: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every stage's draws z (N, d), their ln L (N,) and log weights (N,).
+
+        Adaptive multiple importance sampling: stage 1 proposes from the prior and a t at the
+        referee's own Laplace fit; each later stage adds a t fitted to the weighted draws so
+        far. All draws are weighted against the deterministic mixture of every stage's
+        proposal (each in proportion to its number of draws), which keeps the estimator
+        unbiased and uses every likelihood call.
+        """
+        d = post.ndim
+        comps: list[Any] = [stats.multivariate_t(loc=mu, shape=self.widen**2 * cov,
+                                                 df=self.df, seed=rng)]
+        stage_n = np.full(self.n_stages, self.n_draws // self.n_stages)
+        stage_n[-1] += self.n_draws - stage_n.sum()
+        zs: list[np.ndarray] = []
+        lls: list[np.ndarray] = []
+        props: list[tuple[int, list[tuple[float, Any]]]] = []
+        for s_i, n_s in enumerate(stage_n):
+            z_s = self._draw(rng, comps, int(n_s), d)
+            zs.append(z_s)
+            ll = np.asarray(post.log_like(self._to_x(post.priors, z_s)), float)
+            lls.append(np.where(np.isfinite(ll), ll, -np.inf))
+            share_t = (1 - self.prior_share) / len(comps)
+            props.append((n_s, [(self.prior_share, None)] + [(share_t, c) for c in comps]))
+            z = np.vstack(zs)
+            ll_all = np.concatenate(lls)
+            log_p = self._log_logistic(z)
+            log_w = ll_all + log_p - self._mixture_logpdf(z, log_p, props)
+            if s_i < self.n_stages - 1:
+                comps = comps + self._fitted(z, log_w, rng)
+        return z, ll_all, log_w
+
+    def _draw(self, rng: np.random.Generator, comps: list[Any], n_s: int, d: int) -> np.ndarray:
+        """n_s draws from the stage's mixture: the prior (logistic) and the t components."""
+        n_prior = rng.binomial(n_s, self.prior_share)
+        counts = rng.multinomial(n_s - n_prior, [1 / len(comps)] * len(comps))
+        parts = [rng.logistic(size=(n_prior, d))]
+        parts += [np.asarray(c.rvs(size=max(k, 1))).reshape(-1, d)[:k]
+                  for c, k in zip(comps, counts, strict=True)]
+        return np.vstack(parts)
+
+    def _fitted(self, z: np.ndarray, log_w: np.ndarray, rng: np.random.Generator) -> list[Any]:
+        """A t fitted to the weighted draws (a one-element list; empty if not positive)."""
+        d = z.shape[1]
+        w = np.exp(log_w - np.max(log_w))
+        w /= w.sum()
+        m = w @ z
+        c = ((z - m) * w[:, None]).T @ (z - m) / max(1 - np.sum(w**2), 1e-12)
+        c = 0.5 * (c + c.T) + 1e-9 * np.eye(d)
+        try:
+            np.linalg.cholesky(c)
+        except np.linalg.LinAlgError:
+            return []
+        return [stats.multivariate_t(loc=m, shape=self.widen_fit**2 * c, df=self.df, seed=rng)]
+
+    def _verdict(self, k: float, ess: float, names: Any) -> dict[str, Any]:
+        """Converged: Pareto k <= 0.7 and Kish ESS >= ``ess_min``."""
         reasons = []
         if not k <= PARETO_K_MAX:
             reasons.append(f"Pareto k = {k:.2f} > {PARETO_K_MAX}: importance weights unreliable")
         if not ess >= self.ess_min:
             reasons.append(f"Kish ESS = {ess:.0f} < {self.ess_min:.0f}")
         per = {nm: {"rhat": float("nan"), "ess_bulk": ess, "ess_tail": ess,
-                    "tau": float("nan")} for nm in priors.free_names}
-        verdict = {"converged": not reasons, "reasons": reasons,
-                   "criteria": {"pareto_k_max": PARETO_K_MAX, "ess_min": self.ess_min},
-                   "per_parameter": per, "kish_ess": ess, "pareto_k": k,
-                   "stopped_by": "fixed number of draws"}
-        wall = time.perf_counter() - t0
-        meta = {"wall_s": wall, "n_calls": int(post.n_calls), "pareto_k": k,
-                "pareto_k_flag": bool(k > PARETO_K_MAX), "kish_ess": ess,
-                "n_draws": self.n_draws, "prior_share": self.prior_share, "df": self.df,
-                "widen": self.widen, "converged": not reasons, "convergence": verdict,
-                "method": "defensive-mixture importance sampling with PSIS"}
-        prior = np.asarray(priors.ln_prob(x), float)
-        return Result(samples=x, weights=w, log_likelihood=ll, log_prior=prior,
-                      param_names=priors.free_names, sampler="referee", n_chains=1,
-                      logz=logz, logzerr=logzerr, seed=seed, config_hash=config_hash, meta=meta)
+                    "tau": float("nan")} for nm in names}
+        return {"converged": not reasons, "reasons": reasons,
+                "criteria": {"pareto_k_max": PARETO_K_MAX, "ess_min": self.ess_min},
+                "per_parameter": per, "kish_ess": ess, "pareto_k": k,
+                "stopped_by": "fixed number of draws"}
+
+
+def _psis_weights(log_w: np.ndarray) -> tuple[np.ndarray, float]:
+    """Pareto-smoothed normalised weights (arviz ``psislw``) and the Pareto k."""
+    from eorinfer.results.io import _az
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        lw, k = _az().psislw(np.where(np.isfinite(log_w), log_w, -1e300))
+    w = np.exp(np.asarray(lw, float) - np.max(lw))
+    return w / np.sum(w), float(k)
 
 
 def tail_masses(result: Result, reference: Result) -> dict[str, dict[str, float]]:

@@ -56,6 +56,10 @@ def test_emcee_interrupt_checkpoints_then_resumes(exc, tmp_path):
     assert 0 < done < 400  # the steps finished before the interrupt were kept
     res = sampler.run(plain, priors, seed=3, outdir=tmp_path, resume=True)
     assert res.meta["resumed_from_step"] == done and res.meta["n_steps"] == 400
+    # bitwise the run that was never interrupted (the checkpoint keeps the generator's state
+    # at the last completed step, not mid-step where the interrupt landed)
+    whole = sampler.run(plain, priors, seed=3, outdir=tmp_path / "whole")
+    np.testing.assert_array_equal(res.samples, whole.samples)
 
 
 def test_dynesty_interrupt_checkpoints_then_resumes(tmp_path):
