@@ -104,7 +104,7 @@ class EmceeSampler(Sampler):
         coords = WalkerCoordinates(post, bool(self.kwargs["log_space"]))
         nwalk, n_ens = self._shape(post.ndim)
         path = checkpoint_path(outdir, "emcee.h5")
-        backend = emcee.backends.Backend()
+        backend = _backend()
         if resume and path is not None and path.is_file():
             backend = _restore(path, n_ens, nwalk, post.ndim, coords.mask)
         sampler = emcee.EnsembleSampler(n_ens * nwalk, post.ndim, coords, pool=pool,
@@ -182,7 +182,8 @@ class EmceeSampler(Sampler):
         stopped_by = "steps" if until else "fixed length"
         ran, last = 0, time.perf_counter()
         while sampler.iteration < steps:
-            n = min(check, steps - sampler.iteration)
+            # checks at growing intervals (10 % of the length so far): O(log n) checks
+            n = min(max(check, sampler.iteration // 10), steps - sampler.iteration)
             for _ in sampler.sample(state, iterations=n):
                 if time.perf_counter() - last > every:
                     save()
@@ -192,7 +193,8 @@ class EmceeSampler(Sampler):
             if not until:
                 continue
             done = sampler.iteration
-            tau_history.append(self._tau(sampler, n_ens).tolist())
+            thin = max(1, int(min(tau_history[-1]) / 20)) if tau_history else 1
+            tau_history.append(self._tau(sampler, n_ens, thin=thin).tolist())
             if progress:
                 print(f"emcee: {done} steps x {n_ens} ensembles, tau_max = "
                       f"{max(tau_history[-1]):.0f} (needs < {done / kw['tau_factor']:.0f})",
@@ -248,16 +250,21 @@ class EmceeSampler(Sampler):
         return out
 
     @staticmethod
-    def _tau(sampler: Any, n_ens: int, upto: int | None = None) -> np.ndarray:
-        """tau per parameter (mean over ensembles) on the chain after its first fifth."""
+    def _tau(sampler: Any, n_ens: int, upto: int | None = None, thin: int = 1) -> np.ndarray:
+        """tau per parameter (steps; mean over ensembles) on the chain after its first fifth.
+
+        ``thin``: estimated on every ``thin``-th step and multiplied by ``thin`` (the
+        convergence checks thin by a twentieth of the smallest tau of the previous check:
+        the estimate changes by ~(thin / tau)^2 / 3, < 0.1 %, at a twentieth of the cost).
+        """
         import emcee
 
         taus = []
-        for chain in _ensembles(sampler.get_chain(), n_ens):
-            chain = chain[:upto] if upto is not None else chain
+        for chain in _ensembles(sampler.get_chain()[:upto], n_ens):
+            chain = chain[thin - 1::thin]
             with np.errstate(invalid="ignore", divide="ignore"):  # a stuck walker: NaN
-                taus.append(emcee.autocorr.integrated_time(chain[chain.shape[0] // 5:], tol=0,
-                                                           quiet=True))
+                taus.append(thin * emcee.autocorr.integrated_time(
+                    chain[chain.shape[0] // 5:], tol=0, quiet=True))
         tau = np.mean(np.asarray(taus, float), axis=0)
         return np.where(np.isfinite(tau), tau, float(sampler.iteration))
 
@@ -407,6 +414,26 @@ def _snooker_move() -> Any:
     return DESnooker()
 
 
+def _backend() -> Any:
+    """emcee's in-memory backend, its storage grown geometrically.
+
+    emcee's ``Backend.grow`` concatenates the whole chain with the new space at every
+    ``sample`` call, i.e. at every convergence check: a copy of the whole chain (150 MB at
+    25000 steps of 128 walkers) each time. This one reserves half as much again when it runs
+    out; what is stored and read is the same (emcee reads ``chain[:iteration]``).
+    """
+    import emcee
+
+    class Backend(emcee.backends.Backend):  # type: ignore[misc]
+        def grow(self, ngrow: int, blobs: Any) -> None:
+            need = self.iteration + int(ngrow)
+            if blobs is None and len(self.chain) >= need:
+                return
+            super().grow(max(need, need + len(self.chain) // 2) - self.iteration, blobs)
+
+    return Backend()
+
+
 def _ensembles(chain: np.ndarray, n_ens: int) -> np.ndarray:
     """(draw, n_ens * walker, p) -> (n_ens, draw, walker, p), a view."""
     n, n_all, p = chain.shape
@@ -429,10 +456,8 @@ def _save_checkpoint(path: Path, sampler: Any, n_ens: int,
 
 def _restore(path: Path, n_ens: int, nwalk: int, ndim: int, log_mask: np.ndarray) -> Any:
     """The checkpointed chain as an in-memory emcee backend, checked against this run."""
-    import emcee
-
     got = read_ensembles(path)
-    backend = emcee.backends.Backend()
+    backend = _backend()
     if got["iteration"] == 0:  # killed before the first step: start afresh
         return backend
     chain = got["chain"]
