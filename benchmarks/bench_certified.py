@@ -71,7 +71,7 @@ def _baseline_logp(prob):
     return logp, mask
 
 
-def step_bench(prob, steps=300, repeats=3, walkers=32, ensembles=4):
+def step_bench(prob, steps=300, repeats=5, walkers=32, ensembles=4):
     """Seconds per step (all ensembles) of the baseline and of EmceeSampler; prints both."""
     import emcee
 
@@ -83,21 +83,22 @@ def step_bench(prob, steps=300, repeats=3, walkers=32, ensembles=4):
     start[:, mask] = np.log(start[:, mask])
     base, ours = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for k in range(ensembles):
             moves = [(emcee.moves.DEMove(), 0.8), (emcee.moves.DESnookerMove(), 0.2)]
             s = emcee.EnsembleSampler(walkers, prob.priors.ndim, logp, vectorize=True,
                                       moves=moves)
             s.run_mcmc(start[k * walkers:(k + 1) * walkers], steps)
-        base.append((time.perf_counter() - t0) / steps)
-        t0 = time.perf_counter()
+        base.append(((time.perf_counter() - t0) / steps, (time.process_time() - c0) / steps))
+        t0, c0 = time.perf_counter(), time.process_time()
         EmceeSampler(walkers=walkers, ensembles=ensembles, steps=steps, moves="de",
                      until_converged=False).run(prob.likelihood, prob.priors, seed=1)
-        ours.append((time.perf_counter() - t0) / steps)
-    b, o = float(np.median(base)), float(np.median(ours))
+        ours.append(((time.perf_counter() - t0) / steps, (time.process_time() - c0) / steps))
+    (b, bc), (o, oc) = np.median(base, axis=0), np.median(ours, axis=0)
     print(f"  one emcee step, {ensembles} ensembles x {walkers} walkers, DE moves ({steps} "
-          f"steps, median of {repeats}): plain emcee + numpy log-prob {1e3 * b:.2f} ms, "
-          f"eorinfer {1e3 * o:.2f} ms, ratio eorinfer / plain {o / b:.2f}")
+          f"steps, median of {repeats}): plain emcee + numpy log-prob {1e3 * b:.2f} ms wall / "
+          f"{1e3 * bc:.2f} ms CPU, eorinfer {1e3 * o:.2f} ms wall / {1e3 * oc:.2f} ms CPU; "
+          f"ratio eorinfer / plain {o / b:.2f} wall, {oc / bc:.2f} CPU")
     return b, o
 
 

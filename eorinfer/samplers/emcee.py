@@ -10,9 +10,10 @@ over-dispersed (``start = "prior"``: every walker a prior draw) and run in chunk
 length > ``tau_factor`` tau_max), or ``steps`` (now a maximum) or ``max_wall_s`` is reached.
 ``until_converged = False`` runs exactly ``steps`` steps (the verdict is still computed and
 stored). The ensembles are the walker blocks of one :class:`emcee.EnsembleSampler` whose moves
-(:class:`EnsembleMove`) act inside each block only, so every step makes one likelihood call
-for all ensembles (its fixed cost paid once, not ``ensembles`` times). The DE snooker move is
-this module's own (:func:`_snooker_move`): emcee 3.1.6's does not keep its target. Walkers
+(:mod:`eorinfer.samplers.moves`) act inside each block only, so every step makes one
+likelihood call per set for all ensembles (its fixed cost paid once, not ``ensembles``
+times). The moves are that module's, vectorised (emcee 3.1.6's DE snooker does not keep its
+target). Walkers
 of one ensemble are not independent chains (an ensemble that collapsed onto one mode still has
 walkers that agree), which is why R-hat is computed between ensembles.
 The result holds the post-burn-in draws of every ensemble, ``meta["convergence"]`` the
@@ -55,6 +56,7 @@ from eorinfer.results.convergence import ensemble_diagnostics, mcmc_verdict
 from eorinfer.results.result import Result
 from eorinfer.samplers.base import Posterior, Sampler, checkpoint_path
 from eorinfer.samplers.emcee_h5 import read_ensembles, write_ensembles
+from eorinfer.samplers.moves import DifferentialEvolution, Snooker, Stretch
 from eorinfer.samplers.start import find_start
 from eorinfer.samplers.walkers import WalkerCoordinates
 from eorinfer.utils.interrupt import checkpoint_on_interrupt
@@ -158,13 +160,10 @@ class EmceeSampler(Sampler):
         return nwalk + nwalk % 2, n_ens  # the red-blue moves split an ensemble in halves
 
     def _moves(self, n_ens: int) -> list[tuple[Any, float]]:
-        """emcee's moves, each applied inside every ensemble separately (:class:`EnsembleMove`)."""
-        import emcee
-
+        """The moves, each inside every ensemble separately (:mod:`eorinfer.samplers.moves`)."""
         if self.kwargs["moves"] == "de":
-            return [(EnsembleMove(emcee.moves.DEMove(), n_ens), 0.8),
-                    (EnsembleMove(_snooker_move(), n_ens), 0.2)]
-        return [(EnsembleMove(emcee.moves.StretchMove(), n_ens), 1.0)]
+            return [(DifferentialEvolution(n_ens), 0.8), (Snooker(n_ens), 0.2)]
+        return [(Stretch(n_ens), 1.0)]
 
     def _advance(self, sampler: Any, state: Any, post: Posterior, n_ens: int,
                  save: Callable[[], object], t0: float,
@@ -317,101 +316,6 @@ class EmceeSampler(Sampler):
                       log_prior=prior, param_names=post.priors.free_names, sampler="emcee",
                       n_chains=nwalk * n_ens, seed=seed, config_hash=config_hash,
                       meta=meta)
-
-
-class EnsembleMove:
-    """An emcee red-blue move applied inside each of ``n_ens`` independent ensembles at once.
-
-    The walkers of one :class:`emcee.EnsembleSampler` are ``n_ens`` blocks of equal size; the
-    block k is ensemble k. Each ensemble is split into its own halves (or ``nsplits`` sets),
-    and the proposal of a walker uses only the complementary walkers of its own ensemble, by
-    the wrapped move's own ``get_proposal``: so every ensemble is exactly the red-blue ensemble
-    sampler of that move, and the ensembles never see each other. What is shared is one
-    likelihood call for the proposals of every ensemble (a batch ``n_ens`` times larger, whose
-    fixed cost is paid once) and emcee's per-step bookkeeping; the random numbers come from the
-    sampler's one generator, the choice of move (DE or snooker) is common to all ensembles at a
-    step (it does not depend on their states).
-
-    Parameters
-    ----------
-    move : emcee.moves.RedBlueMove
-        The move of every ensemble (stretch, DE, DE snooker).
-    n_ens : int
-        Number of ensembles (blocks of walkers).
-    """
-
-    def __init__(self, move: Any, n_ens: int) -> None:
-        self.move = move
-        self.n_ens = int(n_ens)
-
-    def tune(self, state: Any, accepted: np.ndarray) -> None:
-        """No tuning (emcee calls it only with ``tune=True``)."""
-
-    def propose(self, model: Any, state: Any) -> tuple[Any, np.ndarray]:
-        """One step of every ensemble: emcee's ``Move.propose`` protocol."""
-        from emcee.state import State
-
-        mv = self.move
-        n_all = state.coords.shape[0]
-        nwalk = n_all // self.n_ens
-        mv.setup(state.coords[:nwalk])
-        sets = np.tile(np.arange(nwalk) % mv.nsplits, self.n_ens)  # the split, per ensemble
-        if mv.randomize_split:
-            for k in range(self.n_ens):
-                model.random.shuffle(sets[k * nwalk:(k + 1) * nwalk])
-        accepted = np.zeros(n_all, dtype=bool)
-        for split in range(mv.nsplits):
-            moving = sets == split
-            q, factors = [], []
-            for k in range(self.n_ens):
-                block = slice(k * nwalk, (k + 1) * nwalk)
-                mine = [state.coords[block][sets[block] == j] for j in range(mv.nsplits)]
-                qk, fk = mv.get_proposal(mine[split], mine[:split] + mine[split + 1:],
-                                         model.random)
-                q.append(qk)
-                factors.append(fk)
-            q_all = np.concatenate(q)  # rows in walker order: block by block, ascending
-            new_lp, blobs = model.compute_log_prob_fn(q_all)
-            diff = np.concatenate(factors) + new_lp - state.log_prob[moving]
-            accepted[moving] = diff > np.log(model.random.rand(q_all.shape[0]))
-            state = mv.update(state, State(q_all, log_prob=new_lp, blobs=blobs), accepted,
-                              moving)
-        return state, accepted
-
-
-def _snooker_move() -> Any:
-    """The DE snooker move of ter Braak & Vrugt (2008), vectorised over walkers.
-
-    emcee 3.1.6 (the newest release) scales the snooker step by |x - z| too much (it divides
-    by sqrt|x - z| where the unit vector needs |x - z|) and takes half the Jacobian exponent;
-    its stationary distribution is then not the target (measured: variance 0.90 instead of 1
-    per dimension on a 2-d standard normal, 32 walkers x 20000 steps; fixed upstream by
-    dfm/emcee pull request 531, not released). Here, for a walker x and three distinct walkers
-    z, z1, z2 of its complementary sets (one from each, in random order): e = (x - z) / |x - z|,
-    q = x + gamma (e . (z1 - z2)) e, accepted with the factor (|q - z| / |x - z|)^(ndim - 1).
-    gamma = 1.7 as in emcee.
-    """
-    import emcee
-
-    class DESnooker(emcee.moves.DESnookerMove):  # type: ignore[misc]
-        def get_proposal(self, s: np.ndarray, c: list[np.ndarray],
-                         random: Any) -> tuple[np.ndarray, np.ndarray]:
-            ns, ndim = s.shape
-            w = np.stack([cj[random.randint(cj.shape[0], size=ns)] for cj in c[:3]], axis=1)
-            order = np.argsort(random.rand(ns, 3), axis=1)
-            w = np.take_along_axis(w, order[:, :, None], axis=1)
-            z, z1, z2 = w[:, 0], w[:, 1], w[:, 2]
-            delta = s - z
-            norm = np.linalg.norm(delta, axis=1)
-            ok = norm > 0  # coinciding walkers (never in practice): the proposal is rejected
-            e = delta / np.where(ok, norm, 1.0)[:, None]
-            q = s + self.gammas * np.sum(e * (z1 - z2), axis=1)[:, None] * e
-            with np.errstate(divide="ignore"):
-                factor = (ndim - 1.0) * (np.log(np.linalg.norm(q - z, axis=1))
-                                         - np.log(np.where(ok, norm, 1.0)))
-            return q, np.where(ok, factor, -np.inf)
-
-    return DESnooker()
 
 
 def _backend() -> Any:

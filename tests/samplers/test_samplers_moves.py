@@ -1,20 +1,21 @@
-"""The emcee adapter's moves: the snooker move keeps its target, ensembles never mix."""
+"""The emcee adapter's moves keep their target; ensembles in one sampler never mix."""
 
 import emcee
 import numpy as np
 import pytest
 
-from eorinfer.samplers.emcee import EnsembleMove, _snooker_move
+from eorinfer.samplers.moves import DifferentialEvolution, Snooker, Stretch, StudentT
 
 
 def _normal(x):
     return -0.5 * np.sum(x * x, axis=1)
 
 
-def test_snooker_move_samples_a_standard_normal():
-    """6-d N(0, 1), snooker move alone: every variance 1 (emcee 3.1.6's own gives ~0.67)."""
+@pytest.mark.parametrize("move", [Stretch, DifferentialEvolution, Snooker, StudentT])
+def test_each_move_samples_a_standard_normal(move):
+    """6-d N(0, 1), one move alone: every variance 1 (emcee 3.1.6's snooker gives ~0.67)."""
     ndim, nwalk = 6, 32
-    s = emcee.EnsembleSampler(nwalk, ndim, _normal, vectorize=True, moves=[_snooker_move()])
+    s = emcee.EnsembleSampler(nwalk, ndim, _normal, vectorize=True, moves=[move(1)])
     s.random_state = np.random.RandomState(5).get_state()  # noqa: NPY002 - emcee's RNG
     s.run_mcmc(np.random.default_rng(5).standard_normal((nwalk, ndim)), 4000)
     draws = s.get_chain(discard=500).reshape(-1, ndim)
@@ -26,15 +27,15 @@ def test_snooker_move_samples_a_standard_normal():
     assert np.all(np.abs(np.mean(draws, axis=0)) < 6 / np.sqrt(ess))
 
 
-@pytest.mark.parametrize("move", ["stretch", "de", "snooker"])
+@pytest.mark.parametrize("move", ["stretch", "de", "snooker", "t"])
 def test_ensembles_in_one_sampler_never_use_each_others_walkers(move):
     """Ensemble 0 about 0, ensemble 1 about 1000: every proposal stays by its own ensemble.
 
     A proposal built from a walker of the other ensemble would land hundreds of units away.
     """
     ndim, nwalk, n_ens = 3, 16, 2
-    inner = {"stretch": emcee.moves.StretchMove(), "de": emcee.moves.DEMove(),
-             "snooker": _snooker_move()}[move]
+    block_move = {"stretch": Stretch, "de": DifferentialEvolution, "snooker": Snooker,
+                  "t": StudentT}[move]
     seen = []
 
     def two_modes(x):  # N(0, 1) about 0 or about 1000 (whichever is nearer)
@@ -43,7 +44,7 @@ def test_ensembles_in_one_sampler_never_use_each_others_walkers(move):
         return -0.5 * np.sum((x - c) ** 2, axis=1)
 
     s = emcee.EnsembleSampler(n_ens * nwalk, ndim, two_modes, vectorize=True,
-                              moves=[EnsembleMove(inner, n_ens)])
+                              moves=[block_move(n_ens)])
     rng = np.random.default_rng(2)
     start = rng.standard_normal((n_ens * nwalk, ndim))
     start[nwalk:] += 1000.0

@@ -1,0 +1,213 @@
+"""Ensemble moves for several independent emcee ensembles held in one sampler.
+
+The emcee adapter runs ``n_ens`` independent ensembles as the walker blocks of one
+:class:`emcee.EnsembleSampler` (block k = walkers ``k * nwalk`` to ``(k + 1) * nwalk - 1``).
+:class:`BlockMove` is emcee's red-blue scheme (Foreman-Mackey et al. 2013) applied inside every
+block at once: each ensemble is split into ``nsplits`` sets at random, and the walkers of one
+set move using only the other sets *of their own ensemble*. The ensembles never see each other;
+what they share is one likelihood call per set (a batch ``n_ens`` times larger, whose fixed
+cost is paid once), emcee's per-step bookkeeping, the sampler's one random generator and the
+choice of move at a step (which does not depend on their states). The proposals are vectorised
+over walkers and ensembles (emcee's own loop over walkers, or over ensembles, is what this
+replaces):
+
+- :class:`Stretch`: the affine-invariant stretch move (Goodman & Weare 2010), z ~ g(z) on
+  [1/a, a] with g ~ 1/sqrt(z), a = 2, factor z^(ndim - 1);
+- :class:`DifferentialEvolution`: q = x + gamma (z1 - z2) for two distinct complementary
+  walkers, gamma = gamma0 (1 + 1e-5 N(0, 1)), gamma0 = 2.38 / sqrt(2 ndim) (ter Braak 2006;
+  Nelson et al. 2014; emcee's ``DEMove``);
+- :class:`Snooker`: the DE snooker move (ter Braak & Vrugt 2008): three distinct walkers z,
+  z1, z2 (one from each other set), e = (x - z) / |x - z|, q = x + gamma (e . (z1 - z2)) e,
+  gamma = 1.7, factor (|q - z| / |x - z|)^(ndim - 1). emcee 3.1.6's ``DESnookerMove`` (the
+  newest release) divides by sqrt|x - z| where the unit vector needs |x - z| and halves the
+  exponent: its stationary distribution is not the target (measured: variance 0.67 instead of
+  1 per dimension on a 6-d standard normal; fixed upstream in dfm/emcee pull request 531, not
+  released).
+
+No emcee import: the moves follow emcee's ``Move`` protocol (``propose(model, state)``,
+``tune``) and build their states with ``type(state)``.
+
+References
+----------
+Goodman J., Weare J., 2010, CAMCoS 5, 65. ter Braak C. J. F., 2006, Stat. Comput. 16, 239.
+ter Braak C. J. F., Vrugt J. A., 2008, Stat. Comput. 18, 435. Nelson B. et al., 2014, ApJS
+210, 11. Foreman-Mackey D. et al., 2013, PASP 125, 306.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+
+class BlockMove:
+    """The red-blue scheme inside each of ``n_ens`` walker blocks (see the module docstring).
+
+    Parameters
+    ----------
+    n_ens : int
+        Number of ensembles (equal blocks of walkers).
+    nsplits : int
+        Sets each ensemble is split into per step.
+    """
+
+    nsplits_default = 2
+
+    def __init__(self, n_ens: int, nsplits: int | None = None) -> None:
+        self.n_ens = int(n_ens)
+        self.nsplits = int(nsplits or self.nsplits_default)
+
+    def tune(self, state: Any, accepted: np.ndarray) -> None:
+        """No tuning (emcee calls it only with ``tune=True``)."""
+
+    def proposal(self, s: np.ndarray, others: list[np.ndarray],
+                 random: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Proposals (n_ens, m, ndim) and ln factors (n_ens, m) for the moving set ``s``.
+
+        ``others``: the other sets of every ensemble, each (n_ens, m_i, ndim).
+        """
+        raise NotImplementedError
+
+    def propose(self, model: Any, state: Any) -> tuple[Any, np.ndarray]:
+        """One step of every ensemble (emcee's ``Move.propose``); the state is updated in place."""
+        n_all, ndim = state.coords.shape
+        nwalk = n_all // self.n_ens
+        labels = np.arange(nwalk) % self.nsplits
+        perm = np.argsort(model.random.rand(self.n_ens, nwalk), axis=1)
+        sets = labels[perm].reshape(-1)  # a random split of every ensemble
+        accepted = np.zeros(n_all, dtype=bool)
+        for split in range(self.nsplits):
+            blocks = state.coords.reshape(self.n_ens, nwalk, ndim)
+            groups = [_members(blocks, sets, j, self.n_ens) for j in range(self.nsplits)]
+            q, factors = self.proposal(groups[split], groups[:split] + groups[split + 1:],
+                                       model.random)
+            q = q.reshape(-1, ndim)  # walker order: block by block, ascending in each
+            new_lp, blobs = model.compute_log_prob_fn(q)
+            moving = sets == split
+            diff = factors.reshape(-1) + new_lp - state.log_prob[moving]
+            take = diff > np.log(model.random.rand(q.shape[0]))
+            accepted[moving] = take
+            rows = np.flatnonzero(moving)[take]
+            state.coords[rows] = q[take]
+            state.log_prob[rows] = new_lp[take]
+            if blobs is not None:
+                state.blobs[rows] = blobs[take]
+        return state, accepted
+
+
+def _members(blocks: np.ndarray, sets: np.ndarray, j: int, n_ens: int) -> np.ndarray:
+    """The walkers of set ``j`` in every ensemble, shape (n_ens, m_j, ndim)."""
+    mask = (sets == j).reshape(n_ens, -1)
+    return blocks[mask].reshape(n_ens, -1, blocks.shape[2])
+
+
+def _pick(c: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """c[k, idx[k, i]] for every ensemble k: (n_ens, n, ndim) from (n_ens, m) indices."""
+    return np.take_along_axis(c, idx[:, :, None], axis=1)
+
+
+class Stretch(BlockMove):
+    """The stretch move (Goodman & Weare 2010), scale ``a`` = 2."""
+
+    def __init__(self, n_ens: int, a: float = 2.0) -> None:
+        super().__init__(n_ens)
+        self.a = float(a)
+
+    def proposal(self, s: np.ndarray, others: list[np.ndarray],
+                 random: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Stretch about a random complementary walker (see :meth:`BlockMove.proposal`)."""
+        c = np.concatenate(others, axis=1)
+        n_ens, m, ndim = s.shape
+        z = ((self.a - 1.0) * random.rand(n_ens, m) + 1.0) ** 2 / self.a
+        partner = _pick(c, random.randint(c.shape[1], size=(n_ens, m)))
+        return partner + z[:, :, None] * (s - partner), (ndim - 1.0) * np.log(z)
+
+
+class DifferentialEvolution(BlockMove):
+    """Differential evolution (ter Braak 2006), gamma0 = 2.38 / sqrt(2 ndim), sigma 1e-5."""
+
+    def __init__(self, n_ens: int, sigma: float = 1e-5) -> None:
+        super().__init__(n_ens)
+        self.sigma = float(sigma)
+
+    def proposal(self, s: np.ndarray, others: list[np.ndarray],
+                 random: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Step along the difference of two complementary walkers (:meth:`BlockMove.proposal`)."""
+        c = np.concatenate(others, axis=1)
+        n_ens, m, ndim = s.shape
+        first = random.randint(c.shape[1], size=(n_ens, m))
+        second = random.randint(c.shape[1] - 1, size=(n_ens, m))
+        second += second >= first  # a distinct second walker, uniform
+        gamma = 2.38 / np.sqrt(2 * ndim) * (1.0 + self.sigma * random.randn(n_ens, m, 1))
+        q = s + gamma * (_pick(c, second) - _pick(c, first))
+        return q, np.zeros((n_ens, m))
+
+
+class Snooker(BlockMove):
+    """The DE snooker move (ter Braak & Vrugt 2008), gamma = 1.7, four sets per ensemble."""
+
+    nsplits_default = 4
+
+    def __init__(self, n_ens: int, gamma: float = 1.7) -> None:
+        super().__init__(n_ens)
+        self.gamma = float(gamma)
+
+    def proposal(self, s: np.ndarray, others: list[np.ndarray],
+                 random: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Snooker update along x - z (see :meth:`BlockMove.proposal`)."""
+        n_ens, m, ndim = s.shape
+        w = np.stack([_pick(c, random.randint(c.shape[1], size=(n_ens, m)))
+                      for c in others[:3]], axis=2)  # (n_ens, m, 3, ndim)
+        order = np.argsort(random.rand(n_ens, m, 3), axis=2)
+        w = np.take_along_axis(w, order[..., None], axis=2)
+        z, z1, z2 = w[:, :, 0], w[:, :, 1], w[:, :, 2]
+        delta = s - z
+        norm = np.linalg.norm(delta, axis=2)
+        ok = norm > 0  # coinciding walkers (never in practice): the proposal is rejected
+        safe = np.where(ok, norm, 1.0)
+        e = delta / safe[..., None]
+        q = s + self.gamma * np.sum(e * (z1 - z2), axis=2)[..., None] * e
+        with np.errstate(divide="ignore"):
+            factor = (ndim - 1.0) * (np.log(np.linalg.norm(q - z, axis=2)) - np.log(safe))
+        return q, np.where(ok, factor, -np.inf)
+
+
+class StudentT(BlockMove):
+    """An independence proposal fitted to the complementary walkers of the same ensemble.
+
+    q ~ t_df(mean, widen^2 cov) with the mean and covariance of the other half of the
+    walker's own ensemble (fixed while this half moves, as in every red-blue move), accepted
+    with the factor t(x) / t(q). The proposal does not depend on x, so one accepted step is a
+    jump across the whole ensemble's extent: between a peak and a plateau of the posterior as
+    often as the ensemble's own spread covers both, where the local moves need hundreds of
+    steps. df = 3 and widen = 1.5 as the referee's proposal (heavy tails, wider than the
+    ensemble).
+    """
+
+    def __init__(self, n_ens: int, df: float = 3.0, widen: float = 1.5) -> None:
+        super().__init__(n_ens)
+        self.df, self.widen = float(df), float(widen)
+
+    def proposal(self, s: np.ndarray, others: list[np.ndarray],
+                 random: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Independent t draws and ln t(x) - ln t(q) (see :meth:`BlockMove.proposal`)."""
+        c = np.concatenate(others, axis=1)
+        n_ens, m, ndim = s.shape
+        mu = c.mean(axis=1, keepdims=True)  # (n_ens, 1, ndim)
+        dev = c - mu
+        cov = self.widen**2 * np.einsum("eni,enj->eij", dev, dev) / max(c.shape[1] - 1, 1)
+        jitter = 1e-12 * np.trace(cov, axis1=1, axis2=2)[:, None, None] + 1e-300
+        try:
+            chol = np.linalg.cholesky(cov + jitter * np.eye(ndim))
+        except np.linalg.LinAlgError:  # a degenerate ensemble: no independence step
+            return s.copy(), np.full((n_ens, m), -np.inf)
+        z = random.randn(n_ens, m, ndim)
+        scale = np.sqrt(random.chisquare(self.df, size=(n_ens, m)) / self.df)
+        q = mu + np.einsum("eij,emj->emi", chol, z) / scale[..., None]
+
+        def log_t(x: np.ndarray) -> np.ndarray:  # up to the constant, which cancels
+            r = np.linalg.solve(chol, np.swapaxes(x - mu, 1, 2))  # (n_ens, ndim, m)
+            return -0.5 * (self.df + ndim) * np.log1p(np.sum(r * r, axis=1) / self.df)
+
+        return q, log_t(s) - log_t(q)
