@@ -4,14 +4,14 @@ import emcee
 import numpy as np
 import pytest
 
-from eorinfer.samplers.moves import DifferentialEvolution, Snooker, Stretch, StudentT
+from eorinfer.samplers.moves import DifferentialEvolution, Snooker, Stretch
 
 
 def _normal(x):
     return -0.5 * np.sum(x * x, axis=1)
 
 
-@pytest.mark.parametrize("move", [Stretch, DifferentialEvolution, Snooker, StudentT])
+@pytest.mark.parametrize("move", [Stretch, DifferentialEvolution, Snooker])
 def test_each_move_samples_a_standard_normal(move):
     """6-d N(0, 1), one move alone: every variance 1 (emcee 3.1.6's snooker gives ~0.67)."""
     ndim, nwalk = 6, 32
@@ -27,15 +27,14 @@ def test_each_move_samples_a_standard_normal(move):
     assert np.all(np.abs(np.mean(draws, axis=0)) < 6 / np.sqrt(ess))
 
 
-@pytest.mark.parametrize("move", ["stretch", "de", "snooker", "t"])
+@pytest.mark.parametrize("move", ["stretch", "de", "snooker"])
 def test_ensembles_in_one_sampler_never_use_each_others_walkers(move):
     """Ensemble 0 about 0, ensemble 1 about 1000: every proposal stays by its own ensemble.
 
     A proposal built from a walker of the other ensemble would land hundreds of units away.
     """
     ndim, nwalk, n_ens = 3, 16, 2
-    block_move = {"stretch": Stretch, "de": DifferentialEvolution, "snooker": Snooker,
-                  "t": StudentT}[move]
+    block_move = {"stretch": Stretch, "de": DifferentialEvolution, "snooker": Snooker}[move]
     seen = []
 
     def two_modes(x):  # N(0, 1) about 0 or about 1000 (whichever is nearer)
