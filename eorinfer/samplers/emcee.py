@@ -4,7 +4,7 @@ Several independent ensembles, run to convergence
 -------------------------------------------------
 By default ``ensembles = 4`` independent ensembles of ``walkers`` walkers each are started
 over-dispersed (``start = "prior"``: every walker a prior draw) and run in chunks of
-``check_every`` steps until the convergence verdict of
+``check_every`` steps (later 10 % of the length so far) until the convergence verdict of
 :mod:`eorinfer.results.convergence` holds (between-ensemble rank-normalised split-R-hat <
 ``rhat_max``, bulk and tail ESS >= ``ess_min``, tau stable to ``tau_rtol`` between checks,
 length > ``tau_factor`` tau_max), or ``steps`` (now a maximum) or ``max_wall_s`` is reached.
@@ -13,9 +13,8 @@ stored). The ensembles are the walker blocks of one :class:`emcee.EnsembleSample
 (:mod:`eorinfer.samplers.moves`) act inside each block only, so every step makes one
 likelihood call per set for all ensembles (its fixed cost paid once, not ``ensembles``
 times). The moves are that module's, vectorised (emcee 3.1.6's DE snooker does not keep its
-target). Walkers
-of one ensemble are not independent chains (an ensemble that collapsed onto one mode still has
-walkers that agree), which is why R-hat is computed between ensembles.
+target). Walkers of one ensemble are not independent chains (an ensemble that collapsed onto
+one mode still has walkers that agree), which is why R-hat is computed between ensembles.
 The result holds the post-burn-in draws of every ensemble, ``meta["convergence"]`` the
 verdict and its reasons.
 
