@@ -137,8 +137,10 @@ def test_short_emcee_is_flagged_and_the_remedy_reruns_it(tmp_path, capsys):
     from eorinfer.config import config_from_dict
     from eorinfer.pipeline.fit import fit
 
+    # 20 steps from the optimum's ball: too narrow on every seed tried (42, 1-4; at 40 steps
+    # the agreement verdict caught it on 3 seeds in 5)
     cfg = config_from_dict(tomllib.loads(CONFIG), ["sampler.emcee.until_converged=false",
-                                                "sampler.emcee.steps=40",
+                                                "sampler.emcee.steps=20",
                                                 "sampler.emcee.start=\"optimum\"",
                                                 "sampler.remedy=\"rerun\""])
     results = fit(cfg, "both", tmp_path, plots=False, progress=False)
@@ -146,5 +148,5 @@ def test_short_emcee_is_flagged_and_the_remedy_reruns_it(tmp_path, capsys):
     assert ver["samplers"]["emcee"]["converged"] is False
     assert ver["remedy"]["rerun"] == "emcee" and ver["remedy"]["first_agreement"] == "fail"
     assert (tmp_path / "emcee_first.nc").is_file()
-    assert results["emcee"].meta["n_steps"] == 80 and "remedy" in results["emcee"].meta
+    assert results["emcee"].meta["n_steps"] == 40 and "remedy" in results["emcee"].meta
     assert any(line.startswith("remedy: emcee rerun") for line in ver["lines"])
