@@ -4,12 +4,16 @@ Several independent ensembles, run to convergence
 -------------------------------------------------
 By default ``ensembles = 4`` independent ensembles of ``walkers`` walkers each are started
 over-dispersed (``start = "prior"``: every walker a prior draw) and run in chunks of
-``check_every`` steps until the convergence verdict of
+``check_every`` steps (later 10 % of the length so far) until the convergence verdict of
 :mod:`eorinfer.results.convergence` holds (between-ensemble rank-normalised split-R-hat <
 ``rhat_max``, bulk and tail ESS >= ``ess_min``, tau stable to ``tau_rtol`` between checks,
 length > ``tau_factor`` tau_max), or ``steps`` (now a maximum) or ``max_wall_s`` is reached.
 ``until_converged = False`` runs exactly ``steps`` steps (the verdict is still computed and
-stored). Walkers of one ensemble are not independent chains (an ensemble that collapsed onto
+stored). The ensembles are the walker blocks of one :class:`emcee.EnsembleSampler` whose moves
+(:mod:`eorinfer.samplers.moves`) act inside each block only, so every step makes one
+likelihood call per set for all ensembles (its fixed cost paid once, not ``ensembles``
+times). The moves are that module's, vectorised (emcee 3.1.6's DE snooker does not keep its
+target). Walkers of one ensemble are not independent chains (an ensemble that collapsed onto
 one mode still has walkers that agree), which is why R-hat is computed between ensembles.
 The result holds the post-burn-in draws of every ensemble, ``meta["convergence"]`` the
 verdict and its reasons.
@@ -37,7 +41,9 @@ max(1, min(tau) / 2) from the integrated autocorrelation time tau (averaged over
 from __future__ import annotations
 
 import os
+import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -49,9 +55,11 @@ from eorinfer.inference.priors import PriorSet
 from eorinfer.products.result import Result
 from eorinfer.results.convergence import ensemble_diagnostics, mcmc_verdict
 from eorinfer.samplers.base import Posterior, Sampler, checkpoint_path
+from eorinfer.samplers.emcee_h5 import read_ensembles, write_ensembles
+from eorinfer.samplers.moves import DifferentialEvolution, Snooker, Stretch
 from eorinfer.samplers.start import find_start
+from eorinfer.samplers.walkers import WalkerCoordinates
 from eorinfer.utils.interrupt import checkpoint_on_interrupt
-from eorinfer.utils.io import atomic_write_with
 
 CONVERGENCE_TAUS = 50
 
@@ -94,114 +102,109 @@ class EmceeSampler(Sampler):
         """Run (or resume) the ensembles; see :meth:`Sampler.run`."""
         import emcee
 
-        kw = self.kwargs
         post = Posterior(likelihood, priors)
-        coords = WalkerCoordinates(post, bool(kw["log_space"]))
-        ndim = post.ndim
+        coords = WalkerCoordinates(post, bool(self.kwargs["log_space"]))
+        nwalk, n_ens = self._shape(post.ndim)
+        path = checkpoint_path(outdir, "emcee.h5")
+        backend = _backend()
+        if resume and path is not None and path.is_file():
+            backend = _restore(path, n_ens, nwalk, post.ndim, coords.mask)
+        sampler = emcee.EnsembleSampler(n_ens * nwalk, post.ndim, coords, pool=pool,
+                                        backend=backend, vectorize=pool is None,
+                                        moves=self._moves(n_ens))
+        rng = np.random.default_rng(seed)
+        t0 = time.perf_counter()
+        fresh = coords.to_walker(np.concatenate(self._start(post, nwalk, n_ens, rng)))
+        resumed_from = sampler.iteration
+        state: Any = sampler.get_last_sample() if resumed_from else fresh
+        if not resumed_from:
+            sampler.random_state = np.random.RandomState(  # noqa: NPY002 - emcee's own RNG
+                int(rng.integers(0, 2**31 - 1))).get_state()
+        calls_before = post.n_calls
+
+        def save() -> Path | None:
+            if path is not None:
+                _save_checkpoint(path, sampler, n_ens, coords.mask)
+            return path
+
+        with checkpoint_on_interrupt(save):
+            tau_history, stopped_by, ran = self._advance(sampler, state, post, n_ens, save,
+                                                         t0, progress)
+        save()
+        wall = time.perf_counter() - t0
+        if pool is not None:  # the workers' calls are not counted here
+            post.n_calls = calls_before + nwalk * n_ens * ran
+        if len(tau_history) < 2:  # fixed length, or one check: tau now and a chunk earlier
+            n_all = sampler.iteration
+            cut = n_all - min(int(self.kwargs["check_every"]), n_all // 4)
+            tau_history = [self._tau(sampler, n_ens, upto=cut).tolist(),
+                           self._tau(sampler, n_ens).tolist()]
+        verdict = self._verdict(sampler, n_ens, post, tau_history, stopped_by)
+        return self._result(sampler, n_ens, post, coords, seed, config_hash, wall,
+                            resumed_from, verdict)
+
+    def _shape(self, ndim: int) -> tuple[int, int]:
+        """Walkers per ensemble (made even) and the number of ensembles, validated."""
+        kw = self.kwargs
         nwalk = int(kw["walkers"])
         if nwalk < 2 * ndim:  # never raised silently: the user asked for this many
             raise ConfigError("sampler.emcee.walkers", nwalk, f"at least 2 x ndim = {2 * ndim}")
-        nwalk += nwalk % 2  # the stretch move splits the ensemble in two halves
         n_ens = int(kw["ensembles"])
         if n_ens < 1:
             raise ConfigError("sampler.emcee.ensembles", n_ens, "an integer >= 1")
         if kw["start"] not in ("prior", "optimum", "widened"):
             raise ConfigError("sampler.emcee.start", kw["start"],
                               "'prior', 'widened' or 'optimum'")
-        steps = int(kw["steps"])
-        check = max(int(kw["check_every"]), 10)
-        path = checkpoint_path(outdir, "emcee.h5")
-        backends = [emcee.backends.Backend() for _ in range(n_ens)]
-        done = 0
-        if resume and path is not None and path.is_file():
-            backends = _load_checkpoint(path)
-            shapes = {b.shape for b in backends if getattr(b, "iteration", 0)}
-            if len(backends) != n_ens or shapes - {(nwalk, ndim)}:
-                raise InputError(f"{path} holds {len(backends)} ensemble(s) of shape "
-                                 f"{sorted(shapes)}, this run needs {n_ens} of "
-                                 f"{(nwalk, ndim)}; start again without --resume")
-            stored = getattr(backends[0], "log_mask", None)
-            if stored is not None and not np.array_equal(stored, coords.mask):
-                raise InputError(f"{path} was walked with log coordinates {stored.tolist()}, "
-                                 f"this run uses {coords.mask.tolist()} "
-                                 "(sampler.emcee.log_space changed); start again without "
-                                 "--resume")
-        moves: Any = None
-        if kw["moves"] == "de":
-            moves = [(emcee.moves.DEMove(), 0.8), (emcee.moves.DESnookerMove(), 0.2)]
-        elif kw["moves"] != "stretch":
+        if kw["moves"] not in ("stretch", "de"):
             raise ConfigError("sampler.emcee.moves", kw["moves"], "'stretch' or 'de'")
-        samplers = [emcee.EnsembleSampler(nwalk, ndim, coords, pool=pool, backend=b,
-                                          vectorize=pool is None, moves=moves)
-                    for b in backends]
-        done = min(s.iteration for s in samplers)
-        rng = np.random.default_rng(seed)
-        t0 = time.perf_counter()
-        fresh = coords.to_walker(np.stack(self._start(post, nwalk, n_ens, rng)))
-        states: list[Any] = []
-        for k, s in enumerate(samplers):
-            if s.iteration:
-                states.append(s.get_last_sample())
-            else:
-                states.append(fresh[k])
-                s.random_state = np.random.RandomState(  # noqa: NPY002 - emcee's own RNG
-                    int(rng.integers(0, 2**31 - 1)) + k).get_state()
-        calls_before = post.n_calls
-        resumed_from = max(s.iteration for s in samplers)  # steps restored (longest ensemble)
+        return nwalk + nwalk % 2, n_ens  # the red-blue moves split an ensemble in halves
+
+    def _moves(self, n_ens: int) -> list[tuple[Any, float]]:
+        """The moves, each inside every ensemble separately (:mod:`eorinfer.samplers.moves`)."""
+        if self.kwargs["moves"] == "de":
+            return [(DifferentialEvolution(n_ens), 0.8), (Snooker(n_ens), 0.2)]
+        return [(Stretch(n_ens), 1.0)]
+
+    def _advance(self, sampler: Any, state: Any, post: Posterior, n_ens: int,
+                 save: Callable[[], object], t0: float,
+                 progress: bool) -> tuple[list[list[float]], str, int]:
+        """Step in chunks of ``check_every`` until converged or a limit; checkpoint by time.
+
+        Returns the tau history (one entry per check), why the run stopped and the steps run.
+        """
+        kw = self.kwargs
+        steps, check = int(kw["steps"]), max(int(kw["check_every"]), 10)
         every = float(kw["checkpoint_every"])
         max_wall = None if kw["max_wall_s"] is None else float(kw["max_wall_s"])
-        last = time.perf_counter()
         until = bool(kw["until_converged"])
         tau_history: list[list[float]] = []
-        stopped_by = "fixed length" if not until else "steps"
-        ran = 0
-        with checkpoint_on_interrupt(
-                lambda: path and (_save_checkpoint(path, samplers, coords.mask) or path)):
-            while done < steps:
-                # every ensemble advances to the same length, chunk by chunk (a killed run
-                # leaves ensembles of nearly equal length in its checkpoint)
-                n = min(check, steps - done)
-                for k, s in enumerate(samplers):
-                    todo = done + n - s.iteration
-                    if todo <= 0:
-                        continue
-                    for _ in s.sample(states[k], iterations=todo):
-                        if path is not None and time.perf_counter() - last > every:
-                            _save_checkpoint(path, samplers, coords.mask)
-                            last = time.perf_counter()
-                    states[k] = s.get_last_sample()
-                done += n
-                ran += n
-                if until:
-                    tau_history.append(self._tau(samplers).tolist())
-                    long_enough = done > float(kw["tau_factor"]) * max(tau_history[-1])
-                    if progress:
-                        import sys
-
-                        print(f"emcee: {done} steps x {n_ens} ensembles, tau_max = "
-                              f"{max(tau_history[-1]):.0f} "
-                              f"(needs < {done / kw['tau_factor']:.0f})",
-                              file=sys.stderr, flush=True)
-                    # the cheap length criterion first: R-hat and ESS only once it holds
-                    if long_enough and self._verdict(samplers, post, tau_history,
-                                                     "")["converged"]:
-                        stopped_by = "converged"
-                        break
-                    if max_wall is not None and time.perf_counter() - t0 > max_wall:
-                        stopped_by = "wall_time"
-                        break
-        if path is not None:
-            _save_checkpoint(path, samplers, coords.mask)
-        wall = time.perf_counter() - t0
-        if pool is not None:  # the workers' calls are not counted here
-            post.n_calls = calls_before + nwalk * n_ens * ran
-        if not until or len(tau_history) < 2:
-            n_all = samplers[0].iteration
-            cut = n_all - min(check, n_all // 4)
-            tau_history = [self._tau(samplers, upto=cut).tolist(), self._tau(samplers).tolist()]
-        verdict = self._verdict(samplers, post, tau_history, stopped_by)
-        return self._result(samplers, post, coords, seed, config_hash, wall,
-                            resumed_from, verdict)
+        stopped_by = "steps" if until else "fixed length"
+        ran, last = 0, time.perf_counter()
+        while sampler.iteration < steps:
+            # checks at growing intervals (10 % of the length so far): O(log n) checks
+            n = min(max(check, sampler.iteration // 10), steps - sampler.iteration)
+            for _ in sampler.sample(state, iterations=n):
+                if time.perf_counter() - last > every:
+                    save()
+                    last = time.perf_counter()
+            state = sampler.get_last_sample()
+            ran += n
+            if not until:
+                continue
+            done = sampler.iteration
+            thin = max(1, int(min(tau_history[-1]) / 20)) if tau_history else 1
+            tau_history.append(self._tau(sampler, n_ens, thin=thin).tolist())
+            if progress:
+                print(f"emcee: {done} steps x {n_ens} ensembles, tau_max = "
+                      f"{max(tau_history[-1]):.0f} (needs < {done / kw['tau_factor']:.0f})",
+                      file=sys.stderr, flush=True)
+            # the cheap length criterion first: R-hat and ESS only once it holds
+            if done > float(kw["tau_factor"]) * max(tau_history[-1]) and self._verdict(
+                    sampler, n_ens, post, tau_history, "")["converged"]:
+                return tau_history, "converged", ran
+            if max_wall is not None and time.perf_counter() - t0 > max_wall:
+                return tau_history, "wall_time", ran
+        return tau_history, stopped_by, ran
 
     def _start(self, post: Posterior, nwalk: int, n_ens: int,
                rng: np.random.Generator) -> list[np.ndarray]:
@@ -246,19 +249,23 @@ class EmceeSampler(Sampler):
         return out
 
     @staticmethod
-    def _tau(samplers: list[Any], upto: int | None = None) -> np.ndarray:
-        """tau per parameter (mean over ensembles) on the chain after its first fifth."""
+    def _tau(sampler: Any, n_ens: int, upto: int | None = None, thin: int = 1) -> np.ndarray:
+        """tau per parameter (steps; mean over ensembles) on the chain after its first fifth.
+
+        ``thin``: estimated on every ``thin``-th step and multiplied by ``thin`` (the
+        convergence checks thin by a twentieth of the smallest tau of the previous check:
+        the estimate changes by ~(thin / tau)^2 / 3, < 0.1 %, at a twentieth of the cost).
+        """
         import emcee
 
         taus = []
-        for s in samplers:
-            chain = s.get_chain()
-            chain = chain[:upto] if upto is not None else chain
+        for chain in _ensembles(sampler.get_chain()[:upto], n_ens):
+            chain = chain[thin - 1::thin]
             with np.errstate(invalid="ignore", divide="ignore"):  # a stuck walker: NaN
-                taus.append(emcee.autocorr.integrated_time(chain[chain.shape[0] // 5:], tol=0,
-                                                           quiet=True))
+                taus.append(thin * emcee.autocorr.integrated_time(
+                    chain[chain.shape[0] // 5:], tol=0, quiet=True))
         tau = np.mean(np.asarray(taus, float), axis=0)
-        return np.where(np.isfinite(tau), tau, float(samplers[0].iteration))
+        return np.where(np.isfinite(tau), tau, float(sampler.iteration))
 
     def _burn_thin(self, n_steps: int, tau: np.ndarray) -> tuple[int, int]:
         burn = self.kwargs["burn"]
@@ -268,41 +275,37 @@ class EmceeSampler(Sampler):
         thin = max(1, int(np.min(tau) / 2)) if thin is None else int(thin)
         return int(burn), int(thin)
 
-    def _verdict(self, samplers: list[Any], post: Posterior, tau_history: list[list[float]],
-                 stopped_by: str) -> dict[str, Any]:
-        n_steps = samplers[0].iteration
+    def _verdict(self, sampler: Any, n_ens: int, post: Posterior,
+                 tau_history: list[list[float]], stopped_by: str) -> dict[str, Any]:
+        n_steps = sampler.iteration
         tau = np.asarray(tau_history[-1], float)
         burn, _ = self._burn_thin(n_steps, tau)
         # thinned by a quarter of the shortest tau: the ESS is unchanged, the cost much less
         step = max(1, int(np.min(tau) / 4))
-        chains = np.stack([s.get_chain(discard=burn, thin=step) for s in samplers])
+        chains = _ensembles(sampler.get_chain(discard=burn, thin=step), n_ens)
         per = ensemble_diagnostics(chains, tau / step, post.priors.free_names)
         for d in per.values():
             d["tau"] *= step
-        return mcmc_verdict(per, n_steps, len(samplers), tau_history, self._criteria(),
-                            stopped_by)
+        return mcmc_verdict(per, n_steps, n_ens, tau_history, self._criteria(), stopped_by)
 
-    def _result(self, samplers: list[Any], post: Posterior, coords: WalkerCoordinates,
+    def _result(self, sampler: Any, n_ens: int, post: Posterior, coords: WalkerCoordinates,
                 seed: int, config_hash: str, wall: float, resumed_from: int,
                 verdict: dict[str, Any]) -> Result:
-        n_steps = samplers[0].iteration
+        n_steps = sampler.iteration
         tau = np.array([verdict["per_parameter"][n]["tau"] for n in post.priors.free_names])
         burn, thin = self._burn_thin(n_steps, tau)
-        walked, lps = [], []
-        for s in samplers:
-            kept = s.get_chain(discard=burn, thin=thin)  # (draw, walker, p)
-            walked.append(np.swapaxes(kept, 0, 1).reshape(-1, kept.shape[2]))
-            lps.append(np.swapaxes(s.get_log_prob(discard=burn, thin=thin), 0, 1).reshape(-1))
-        y = np.concatenate(walked)
+        kept = sampler.get_chain(discard=burn, thin=thin)  # (draw, walker, p)
+        # walker-major, ensemble by ensemble (the walkers of ensemble k are a block)
+        y = np.swapaxes(kept, 0, 1).reshape(-1, kept.shape[2])
         samples = coords.to_x(y)
-        lpf = np.concatenate(lps) - coords.log_jacobian(y)
+        lpf = (np.swapaxes(sampler.get_log_prob(discard=burn, thin=thin), 0, 1).reshape(-1)
+               - coords.log_jacobian(y))
         prior = np.asarray(post.priors.ln_prob(samples), float)
         n = samples.shape[0]
-        nwalk = samplers[0].nwalkers
+        nwalk = sampler.nwalkers // n_ens
         meta = {"wall_s": wall, "n_calls": int(post.n_calls), "tau": tau.tolist(),
                 "burn": burn, "thin": thin, "n_steps": n_steps, "walkers": nwalk,
-                "ensembles": len(samplers),
-                "acceptance": float(np.mean([s.acceptance_fraction for s in samplers])),
+                "ensembles": n_ens, "acceptance": float(np.mean(sampler.acceptance_fraction)),
                 "converged": bool(verdict["converged"]), "convergence": verdict,
                 "convergence_rule": ("between-ensemble rank-normalised split-R-hat, bulk/tail "
                                      "ESS, tau stability and n_steps > "
@@ -311,122 +314,69 @@ class EmceeSampler(Sampler):
                 "resumed_from_step": int(resumed_from)}
         return Result(samples=samples, weights=np.full(n, 1.0 / n), log_likelihood=lpf - prior,
                       log_prior=prior, param_names=post.priors.free_names, sampler="emcee",
-                      n_chains=nwalk * len(samplers), seed=seed, config_hash=config_hash,
+                      n_chains=nwalk * n_ens, seed=seed, config_hash=config_hash,
                       meta=meta)
 
 
-class WalkerCoordinates:
-    """The log target density of emcee in walker coordinates y (picklable, for pools).
+def _backend() -> Any:
+    """emcee's in-memory backend, its storage grown geometrically.
 
-    y_j = ln x_j where ``mask[j]`` (log-uniform priors when ``log_space``), y_j = x_j
-    elsewhere; ln p_y(y) = ln p_x(x(y)) + sum_j mask_j y_j (the Jacobian |dx/dy| = prod x_j).
-
-    Parameters
-    ----------
-    posterior : Posterior
-        The target in x.
-    log_space : bool
-        False: y = x (no parameter is transformed).
+    emcee's ``Backend.grow`` concatenates the whole chain with the new space at every
+    ``sample`` call, i.e. at every convergence check: a copy of the whole chain (150 MB at
+    25000 steps of 128 walkers) each time. This one reserves half as much again when it runs
+    out; what is stored and read is the same (emcee reads ``chain[:iteration]``).
     """
-
-    def __init__(self, posterior: Posterior, log_space: bool = True) -> None:
-        self.posterior = posterior
-        self.mask = (posterior.priors.log_uniform_mask if log_space
-                     else np.zeros(posterior.ndim, dtype=bool))
-        self._any = bool(np.any(self.mask))
-
-    def to_x(self, y: np.ndarray) -> np.ndarray:
-        """Walker coordinates -> parameters, shape (..., ndim)."""
-        if not self._any:
-            return np.asarray(y, float)
-        x = np.array(y, dtype=float)
-        x[..., self.mask] = np.exp(x[..., self.mask])
-        return x
-
-    def to_walker(self, x: np.ndarray) -> np.ndarray:
-        """Parameters -> walker coordinates, shape (..., ndim)."""
-        if not self._any:
-            return np.asarray(x, float)
-        y = np.array(x, dtype=float)
-        y[..., self.mask] = np.log(y[..., self.mask])
-        return y
-
-    def log_jacobian(self, y: np.ndarray) -> np.ndarray | float:
-        """ln |dx/dy| = sum of the log coordinates, shape (...)."""
-        y = np.asarray(y, float)
-        return np.sum(y[..., self.mask], axis=-1) if self._any else np.zeros(y.shape[:-1])
-
-    def __call__(self, y: np.ndarray) -> np.ndarray | float:
-        """ln p_y of one walker (ndim,) -> float or of a batch (B, ndim) -> (B,)."""
-        lp = self.posterior.log_posterior(self.to_x(y))
-        if not self._any:
-            return lp
-        out = lp + self.log_jacobian(y)
-        return float(out) if np.ndim(out) == 0 else out
-
-
-def _group(k: int) -> str:
-    return "mcmc" if k == 0 else f"mcmc_{k}"
-
-
-def _save_checkpoint(path: Path, samplers: list[Any], log_mask: np.ndarray | None = None) -> None:
-    """Write every ensemble's chain so far atomically, in emcee's HDFBackend layout."""
     import emcee
-    import h5py
 
-    def _write(tmp: Path) -> None:
-        with h5py.File(tmp, "w") as f:
-            for k, sampler in enumerate(samplers):
-                b = sampler.backend
-                it = b.iteration
-                g = f.create_group(_group(k))
-                g.attrs["version"] = emcee.__version__
-                g.attrs["nwalkers"] = b.nwalkers
-                g.attrs["ndim"] = b.ndim
-                g.attrs["has_blobs"] = False
-                g.attrs["iteration"] = it
-                g.attrs["eorinfer_n_ensembles"] = len(samplers)
-                if log_mask is not None:
-                    g.attrs["eorinfer_log_mask"] = np.asarray(log_mask, dtype=np.int8)
-                g.create_dataset("accepted", data=b.accepted)
-                g.create_dataset("chain", data=b.chain[:it],
-                                 maxshape=(None, b.nwalkers, b.ndim))
-                g.create_dataset("log_prob", data=b.log_prob[:it], maxshape=(None, b.nwalkers))
-                for i, v in enumerate(sampler.random_state):
-                    g.attrs[f"random_state_{i}"] = v
+    class Backend(emcee.backends.Backend):  # type: ignore[misc]
+        def grow(self, ngrow: int, blobs: Any) -> None:
+            need = self.iteration + int(ngrow)
+            if blobs is None and len(self.chain) >= need:
+                return
+            super().grow(max(need, need + len(self.chain) // 2) - self.iteration, blobs)
 
-    atomic_write_with(path, _write)
+    return Backend()
 
 
-def _load_checkpoint(path: Path) -> list[Any]:
-    """In-memory emcee backends holding the checkpointed chain of every ensemble."""
+def _ensembles(chain: np.ndarray, n_ens: int) -> np.ndarray:
+    """(draw, n_ens * walker, p) -> (n_ens, draw, walker, p), a view."""
+    n, n_all, p = chain.shape
+    return np.swapaxes(chain.reshape(n, n_ens, n_all // n_ens, p), 0, 1)
+
+
+def _save_checkpoint(path: Path, sampler: Any, n_ens: int,
+                     log_mask: np.ndarray | None = None) -> None:
+    """Write every ensemble's chain so far atomically (:mod:`~eorinfer.samplers.emcee_h5`)."""
     import emcee
-    import h5py
 
-    out = []
-    try:
-        with h5py.File(path, "r") as f:
-            n_ens = int(f["mcmc"].attrs.get("eorinfer_n_ensembles", 1))
-        for k in range(n_ens):
-            with h5py.File(path, "r") as f:
-                started = int(f[_group(k)].attrs.get("iteration", 0)) > 0
-            if not started:  # killed before this ensemble took a step: it starts afresh
-                out.append(emcee.backends.Backend())
-                continue
-            hdf = emcee.backends.HDFBackend(str(path), name=_group(k), read_only=True)
-            nwalk, ndim = hdf.shape
-            mem = emcee.backends.Backend()
-            mem.reset(nwalk, ndim)
-            mem.chain = np.array(hdf.get_chain())
-            mem.log_prob = np.array(hdf.get_log_prob())
-            mem.accepted = np.array(hdf.accepted)
-            mem.iteration = int(hdf.iteration)
-            mem.random_state = hdf.random_state
-            with hdf.open() as f:
-                stored = f[_group(k)].attrs.get("eorinfer_log_mask")
-            mem.log_mask = None if stored is None else np.asarray(stored, dtype=bool)
-            out.append(mem)
-    except (OSError, KeyError, AttributeError) as exc:
-        raise InputError(f"cannot resume from {str(path)!r}: {exc}; start again without "
-                         "--resume") from exc
-    return out
+    b = sampler.backend
+    it = b.iteration
+    # the generator's state after the last completed step (an interrupt can land mid-step,
+    # after some of the next step's draws): a resumed run then repeats the uninterrupted one
+    state = b.random_state if it and b.random_state is not None else sampler.random_state
+    write_ensembles(path, b.chain[:it], b.log_prob[:it], b.accepted, n_ens, state,
+                    emcee.__version__, log_mask)
+
+
+def _restore(path: Path, n_ens: int, nwalk: int, ndim: int, log_mask: np.ndarray) -> Any:
+    """The checkpointed chain as an in-memory emcee backend, checked against this run."""
+    got = read_ensembles(path)
+    backend = _backend()
+    if got["iteration"] == 0:  # killed before the first step: start afresh
+        return backend
+    chain = got["chain"]
+    if got["n_ens"] != n_ens or chain.shape[1:] != (n_ens * nwalk, ndim):
+        raise InputError(f"{path} holds {got['n_ens']} ensemble(s) of "
+                         f"{chain.shape[1] // got['n_ens']} walkers in {chain.shape[2]} "
+                         f"dimensions, this run needs {n_ens} of {(nwalk, ndim)}; start again "
+                         "without --resume")
+    stored = got["log_mask"]
+    if stored is not None and not np.array_equal(stored, log_mask):
+        raise InputError(f"{path} was walked with log coordinates {stored.tolist()}, "
+                         f"this run uses {log_mask.tolist()} (sampler.emcee.log_space "
+                         "changed); start again without --resume")
+    backend.reset(n_ens * nwalk, ndim)
+    backend.chain, backend.log_prob = chain, got["log_prob"]
+    backend.accepted, backend.iteration = got["accepted"], got["iteration"]
+    backend.random_state = got["random_state"]
+    return backend
