@@ -71,7 +71,7 @@ def _camb(what: str) -> Any:
     return camb
 
 
-def camb_params(cosmo: Cosmology, what: str = "a CAMB table") -> Any:
+def camb_params(cosmo: Cosmology, what: str = "a CAMB table", mnu_ev: float = 0.0) -> Any:
     """``camb.CAMBparams`` for ``cosmo`` (flat, massless neutrinos, Recfast, no reionisation).
 
     Parameters
@@ -79,6 +79,9 @@ def camb_params(cosmo: Cosmology, what: str = "a CAMB table") -> Any:
     cosmo : Cosmology
     what : str
         Named in the :class:`CambMissingError` if camb is absent.
+    mnu_ev : float
+        Mass of one massive neutrino, eV, on top of Omega_m (0: all massless; the ARES recipe
+        of :mod:`eorinfer.signal.ares_hmf` uses the ``hmf`` package's 0.06 eV).
 
     Returns
     -------
@@ -88,10 +91,12 @@ def camb_params(cosmo: Cosmology, what: str = "a CAMB table") -> Any:
     h = cosmo.h
     pars = camb.CAMBparams(WantCls=False, DoLensing=False, Want_CMB=False,
                            Want_CMB_lensing=False)
+    massive = ({"num_massive_neutrinos": 1, "neutrino_hierarchy": "degenerate",
+                "standard_neutrino_neff": cosmo.N_eff} if mnu_ev > 0
+               else {"num_massive_neutrinos": 0})
     pars.set_cosmology(H0=100.0 * h, ombh2=cosmo.omega_b * h * h,
-                       omch2=(cosmo.omega_m - cosmo.omega_b) * h * h, omk=0.0, mnu=0.0,
-                       num_massive_neutrinos=0, nnu=cosmo.N_eff, YHe=cosmo.Y,
-                       TCMB=cosmo.T_cmb)
+                       omch2=(cosmo.omega_m - cosmo.omega_b) * h * h, omk=0.0, mnu=mnu_ev,
+                       nnu=cosmo.N_eff, YHe=cosmo.Y, TCMB=cosmo.T_cmb, **massive)
     pars.InitPower.set_params(ns=cosmo.ns, As=2.1e-9)  # amplitude irrelevant: sigma8 rescales
     pars.Reion.Reionization = False
     return pars
@@ -122,11 +127,16 @@ def thermal_history(cosmo: Cosmology, z: FloatArray) -> tuple[FloatArray, FloatA
     return np.array(ev[:, 0]), np.array(ev[:, 1])
 
 
-def linear_results(cosmo: Cosmology, kmax: float = K_MAX_CAMB) -> Any:
-    """CAMB results with the z = 0 linear matter transfer function up to ``kmax`` [Mpc^-1]."""
+def linear_results(cosmo: Cosmology, kmax: float = K_MAX_CAMB, mnu_ev: float = 0.0,
+                   k_per_logint: int = 0) -> Any:
+    """CAMB results with the z = 0 linear matter transfer function up to ``kmax`` [Mpc^-1].
+
+    ``mnu_ev`` as in :func:`camb_params`; ``k_per_logint`` is CAMB's k sampling (0: CAMB's
+    default).
+    """
     camb = _camb("the matter power spectrum")
-    pars = camb_params(cosmo, "the matter power spectrum")
-    pars.set_matter_power(redshifts=[0.0], kmax=kmax)
+    pars = camb_params(cosmo, "the matter power spectrum", mnu_ev)
+    pars.set_matter_power(redshifts=[0.0], kmax=kmax, k_per_logint=k_per_logint)
     return camb.get_results(pars)
 
 

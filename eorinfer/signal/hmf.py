@@ -44,8 +44,9 @@ import numpy as np
 from eorinfer._typing import FloatArray
 from eorinfer._version import __version__
 from eorinfer.errors import ConfigError
-from eorinfer.signal import camb_backend
+from eorinfer.signal import ares_hmf, camb_backend
 from eorinfer.signal.cosmology import DEFAULT_COSMOLOGY, Cosmology
+from eorinfer.signal.eh98 import eh98_transfer
 from eorinfer.signal.spline import PiecewiseCubic
 from eorinfer.utils.cache import cache_key, cached_arrays
 
@@ -68,70 +69,6 @@ ZP1_MAX = 2001.0  # the growth spline covers 1 + z < ZP1_MAX
 
 
 # --- linear power spectrum -------------------------------------------------------------------
-def eh98_transfer(k_mpc: FloatArray, cosmo: Cosmology = DEFAULT_COSMOLOGY) -> FloatArray:
-    """Eisenstein & Hu (1998) matter transfer function with baryon acoustic wiggles.
-
-    Parameters
-    ----------
-    k_mpc : ndarray
-        Comoving wavenumber, Mpc^-1 (no h).
-    cosmo : Cosmology
-
-    Returns
-    -------
-    ndarray
-        T(k), -> 1 as k -> 0.
-    """
-    k = np.asarray(k_mpc, dtype=float)
-    h2 = cosmo.h**2
-    om, ob = cosmo.omega_m * h2, cosmo.omega_b * h2
-    fb = cosmo.omega_b / cosmo.omega_m
-    fc = 1.0 - fb
-    th = cosmo.T_cmb / 2.7
-    z_eq = 2.50e4 * om * th**-4
-    k_eq = 7.46e-2 * om * th**-2
-    b1 = 0.313 * om**-0.419 * (1.0 + 0.607 * om**0.674)
-    b2 = 0.238 * om**0.223
-    z_d = 1291.0 * om**0.251 / (1.0 + 0.659 * om**0.828) * (1.0 + b1 * ob**b2)
-    r_d = 31.5 * ob * th**-4 * (1.0e3 / z_d)
-    r_eq = 31.5 * ob * th**-4 * (1.0e3 / z_eq)
-    s = (2.0 / (3.0 * k_eq) * math.sqrt(6.0 / r_eq)
-         * math.log((math.sqrt(1.0 + r_d) + math.sqrt(r_d + r_eq)) / (1.0 + math.sqrt(r_eq))))
-    k_silk = 1.6 * ob**0.52 * om**0.73 * (1.0 + (10.4 * om) ** -0.95)
-    q = k / (13.41 * k_eq)
-
-    a1 = (46.9 * om) ** 0.670 * (1.0 + (32.1 * om) ** -0.532)
-    a2 = (12.0 * om) ** 0.424 * (1.0 + (45.0 * om) ** -0.582)
-    alpha_c = a1**-fb * a2 ** (-(fb**3))
-    bb1 = 0.944 / (1.0 + (458.0 * om) ** -0.708)
-    bb2 = (0.395 * om) ** -0.0266
-    beta_c = 1.0 / (1.0 + bb1 * (fc**bb2 - 1.0))
-
-    def t0(alpha: float, beta: float) -> FloatArray:
-        lg = np.log(math.e + 1.8 * beta * q)
-        cc = 14.2 / alpha + 386.0 / (1.0 + 69.9 * q**1.08)
-        return lg / (lg + cc * q * q)
-
-    ks = k * s
-    f = 1.0 / (1.0 + (ks / 5.4) ** 4)
-    t_c = f * t0(1.0, beta_c) + (1.0 - f) * t0(alpha_c, beta_c)
-
-    yy = (1.0 + z_eq) / (1.0 + z_d)
-    sq = math.sqrt(1.0 + yy)
-    g_y = yy * (-6.0 * sq + (2.0 + 3.0 * yy) * math.log((sq + 1.0) / (sq - 1.0)))
-    alpha_b = 2.07 * k_eq * s * (1.0 + r_d) ** -0.75 * g_y
-    beta_node = 8.41 * om**0.435
-    beta_b = 0.5 + fb + (3.0 - 2.0 * fb) * math.sqrt((17.2 * om) ** 2 + 1.0)
-    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
-        s_tilde = s / (1.0 + (beta_node / ks) ** 3) ** (1.0 / 3.0)
-        x = k * s_tilde
-        j0 = np.where(x > 1e-8, np.sin(x) / np.where(x > 1e-8, x, 1.0), 1.0)
-        t_b = (t0(1.0, 1.0) / (1.0 + (ks / 5.2) ** 2)
-               + alpha_b / (1.0 + (beta_b / ks) ** 3) * np.exp(-((k / k_silk) ** 1.4))) * j0
-    t_b = np.where(k > 0, t_b, 1.0)
-    return fb * t_b + fc * t_c
-
-
 def _tophat(x: FloatArray) -> FloatArray:
     small = x < 1e-3
     xs = np.where(small, 1.0, x)
@@ -139,7 +76,8 @@ def _tophat(x: FloatArray) -> FloatArray:
     return np.where(small, 1.0 - x * x / 10.0, w)
 
 
-def transfer_function(cosmo: Cosmology, source: str = "builtin") -> tuple[FloatArray, FloatArray]:
+def transfer_function(cosmo: Cosmology, source: str = "builtin",
+                      recipe: str = "full") -> tuple[FloatArray, FloatArray]:
     """The matter transfer function on the quadrature nodes of sigma(M).
 
     Parameters
@@ -149,6 +87,9 @@ def transfer_function(cosmo: Cosmology, source: str = "builtin") -> tuple[FloatA
         CAMB's z = 0 total-matter transfer function (evolved to
         :data:`~eorinfer.signal.camb_backend.K_MAX_CAMB`, continued with the Eisenstein-Hu
         shape beyond), or :func:`eh98_transfer`.
+    recipe : {"full", "ares"}
+        With ``source="camb"``: ``"ares"`` is ARES's table recipe
+        (:func:`eorinfer.signal.ares_hmf.transfer`).
 
     Returns
     -------
@@ -158,6 +99,8 @@ def transfer_function(cosmo: Cosmology, source: str = "builtin") -> tuple[FloatA
     """
     lnk = np.linspace(*LNK_GRID)
     k = np.exp(lnk)
+    if source == "camb" and recipe == "ares":
+        return lnk, ares_hmf.transfer(cosmo, k)
     if source == "camb":
         k_c, t_c = camb_backend.matter_transfer(camb_backend.linear_results(cosmo), cosmo)
         return lnk, camb_backend.transfer_on(k, k_c, t_c, lambda q: eh98_transfer(q, cosmo))
@@ -175,11 +118,12 @@ def _sigma_unnormalised(radius_mpc: FloatArray, cosmo: Cosmology,
 
 
 # --- growth ------------------------------------------------------------------------------------
-def _growth_spline(cosmo: Cosmology) -> PiecewiseCubic:
-    """ln D against ln(1 + z), D(0) = 1."""
+def _growth_spline(cosmo: Cosmology, recipe: str = "full") -> PiecewiseCubic:
+    """ln D against ln(1 + z), D(0) = 1 (``recipe="ares"``: E(z) of ``hmf``'s cosmology)."""
     lna = np.linspace(*LNA_GRID)
     a = np.exp(lna)
-    e = cosmo.efunc_rad(1.0 / a - 1.0)
+    efunc = (lambda z: ares_hmf.efunc(cosmo, z)) if recipe == "ares" else cosmo.efunc_rad
+    e = efunc(1.0 / a - 1.0)
     integrand = 1.0 / (a * a * e**3)  # d lna / (a^2 E^3) = da / (a E)^3
     cum = np.concatenate([[0.0], np.cumsum(0.5 * (integrand[1:] + integrand[:-1])
                                            * np.diff(lna))])
@@ -264,6 +208,7 @@ class HMFTables:
     _lngrowth: PiecewiseCubic  # ln D against ln(1 + z)
     _zcache: dict = field(default_factory=dict, compare=False, hash=False, repr=False)
     source: str = "builtin"  # where the transfer function came from: "camb" or "builtin"
+    recipe: str = "full"  # "full" or ARES's table recipe "ares" (only with source "camb")
 
     def sigma(self, mass_msun: FloatArray | float) -> FloatArray:
         """rms linear fluctuation today in top-hat spheres of mass ``mass_msun`` [M_sun]."""
@@ -346,20 +291,22 @@ class HMFTables:
 _SPLINE_NAMES = ("lnsigma_x", "lnsigma_c", "lngrowth_x", "lngrowth_c")
 
 
-def _build_arrays(cosmo: Cosmology, source: str = "builtin") -> dict[str, FloatArray]:
+def _build_arrays(cosmo: Cosmology, source: str = "builtin",
+                  recipe: str = "full") -> dict[str, FloatArray]:
     """Knots and coefficients of the ln sigma(ln M) and ln D(ln(1+z)) splines.
 
     ~0.4 s with the built-in transfer function; with ``source="camb"`` the CAMB run to
-    k = 500 Mpc^-1 dominates (5-30 s).
+    k = 500 Mpc^-1 dominates (5-30 s). ``recipe="ares"`` (with ``"camb"``): ARES's tables
+    (:mod:`eorinfer.signal.ares_hmf`, a few seconds).
     """
-    transfer = transfer_function(cosmo, source)
+    transfer = transfer_function(cosmo, source, recipe)
     lnm = np.linspace(*LNM_GRID)
     radius = (3.0 * np.exp(lnm) / (4.0 * math.pi * cosmo.rho_m0_msun_mpc3)) ** (1.0 / 3.0)
     sig = _sigma_unnormalised(radius, cosmo, transfer)
     r8 = 8.0 / cosmo.h
     norm = cosmo.sigma8 / _sigma_unnormalised(np.array([r8]), cosmo, transfer)[0]
     lnsigma = PiecewiseCubic.not_a_knot(lnm, np.log(sig * norm))
-    lngrowth = _growth_spline(cosmo)
+    lngrowth = _growth_spline(cosmo, recipe if source == "camb" else "full")
     return {"lnsigma_x": lnsigma.x, "lnsigma_c": lnsigma.c,
             "lngrowth_x": lngrowth.x, "lngrowth_c": lngrowth.c}
 
@@ -375,7 +322,7 @@ def _valid_arrays(arrays: dict[str, FloatArray]) -> bool:
     return arrays["lnsigma_x"].size == LNM_GRID[2]
 
 
-def tables_cache_key(cosmo: Cosmology, source: str = "camb") -> str:
+def tables_cache_key(cosmo: Cosmology, source: str = "camb", recipe: str = "full") -> str:
     """Disk-cache key of the HMF tables: cosmology, grids, recipe version, package version.
 
     Parameters
@@ -383,7 +330,14 @@ def tables_cache_key(cosmo: Cosmology, source: str = "camb") -> str:
     cosmo : Cosmology
     source : {"camb", "builtin"}
         The transfer function's source (the two recipes have different keys).
+    recipe : {"full", "ares"}
+        With ``"camb"``: the full CAMB tables or ARES's recipe (different keys).
     """
+    if source == "camb" and recipe == "ares":
+        return "hmf-" + cache_key("hmf-camb-ares", CAMB_TABLE_VERSION, __version__,
+                                  dataclasses.astuple(cosmo), LNM_GRID, LNK_GRID, LNA_GRID,
+                                  ZP1_MAX, DELTA_C, ares_hmf.ARES_CAMB_KMAX,
+                                  ares_hmf.HMF_M_NU_EV, ares_hmf.HMF_N_EFF, ares_hmf.HMF_T_CMB)
     if source == "camb":
         return "hmf-" + cache_key("hmf-camb", CAMB_TABLE_VERSION, __version__,
                                   dataclasses.astuple(cosmo), LNM_GRID, LNK_GRID, LNA_GRID,
@@ -397,7 +351,7 @@ FALLBACK_ACCURACY = "Eisenstein-Hu transfer function: f_coll 9-20 % high at z = 
 
 @lru_cache(maxsize=32)
 def hmf_tables(cosmo: Cosmology = DEFAULT_COSMOLOGY, model: str = "ST",
-               use_cache: bool = True, source: str = "auto") -> HMFTables:
+               use_cache: bool = True, source: str = "auto", recipe: str = "full") -> HMFTables:
     """Build (once per cosmology and model) the sigma(M) and growth splines.
 
     Parameters
@@ -415,18 +369,23 @@ def hmf_tables(cosmo: Cosmology = DEFAULT_COSMOLOGY, model: str = "ST",
         ``"builtin"`` (Eisenstein-Hu) or ``"auto"`` (``"camb"``, falling back to
         ``"builtin"`` with a :class:`~eorinfer.signal.camb_backend.CambFallbackWarning` when
         camb is needed and missing).
+    recipe : {"full", "ares"}
+        ``"ares"``: ARES's table recipe (:mod:`eorinfer.signal.ares_hmf`) when the source is
+        CAMB; the built-in fallback is the same for both.
 
     Returns
     -------
     HMFTables
-        ``.source`` says which transfer function was used.
+        ``.source`` says which transfer function was used, ``.recipe`` which recipe.
     """
     if model not in HMF_MODELS:
         raise ConfigError("hmf_model", model, "one of " + ", ".join(HMF_MODELS))
+    if recipe not in ares_hmf.RECIPES:
+        raise ConfigError("hmf_recipe", recipe, "one of " + ", ".join(ares_hmf.RECIPES))
 
     def load(src: str) -> dict[str, FloatArray]:
-        return cached_arrays("signal", tables_cache_key(cosmo, src), _SPLINE_NAMES,
-                             lambda: _build_arrays(cosmo, src), check=_valid_arrays,
+        return cached_arrays("signal", tables_cache_key(cosmo, src, recipe), _SPLINE_NAMES,
+                             lambda: _build_arrays(cosmo, src, recipe), check=_valid_arrays,
                              use_cache=use_cache)
 
     used, arrays = camb_backend.load_with_fallback("the halo mass function", FALLBACK_ACCURACY,
@@ -434,7 +393,7 @@ def hmf_tables(cosmo: Cosmology = DEFAULT_COSMOLOGY, model: str = "ST",
     return HMFTables(cosmo=cosmo, model=model,
                      _lnsigma=PiecewiseCubic(arrays["lnsigma_x"], arrays["lnsigma_c"]),
                      _lngrowth=PiecewiseCubic(arrays["lngrowth_x"], arrays["lngrowth_c"]),
-                     source=used)
+                     source=used, recipe=recipe if used == "camb" else "full")
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,7 @@
 """The precomputed tables shipped with the package (``eorinfer/tables/signal/``).
 
-The sigma(M) / growth splines (:func:`eorinfer.signal.hmf.hmf_tables`) and the dark-ages
+The sigma(M) / growth splines (:func:`eorinfer.signal.hmf.hmf_tables`, the full CAMB recipe and
+ARES's recipe of :mod:`eorinfer.signal.ares_hmf`) and the dark-ages
 history (:func:`eorinfer.signal.recombination.dark_ages_history`) of the default cosmology,
 both built from CAMB, are stored with the package under the same keys as the user cache, so
 that a default run needs neither camb nor the seconds it takes to build them. The keys include
@@ -24,9 +25,16 @@ from eorinfer.utils.cache import SHIPPED_TABLES, store_arrays
 
 
 def shipped_paths() -> dict[str, Path]:
-    """Where the default cosmology's tables are expected: ``{"hmf": path, "dark_ages": path}``."""
+    """Where the default cosmology's tables are expected.
+
+    Returns
+    -------
+    dict of str to pathlib.Path
+        ``{"hmf": path, "hmf_ares": path, "dark_ages": path}``.
+    """
     folder = SHIPPED_TABLES / "signal"
     return {"hmf": folder / f"{hmf.tables_cache_key(DEFAULT_COSMOLOGY)}.npz",
+            "hmf_ares": folder / f"{hmf.tables_cache_key(DEFAULT_COSMOLOGY, 'camb', 'ares')}.npz",
             "dark_ages": folder / f"{recombination.history_cache_key(DEFAULT_COSMOLOGY)}.npz"}
 
 
@@ -44,9 +52,11 @@ def refresh_shipped_tables() -> dict[str, Path]:
     for old in folder.glob("*.npz"):
         if old not in paths.values():
             old.unlink()
-    tables = hmf._build_arrays(DEFAULT_COSMOLOGY, "camb")
-    store_arrays(paths["hmf"], {**{n: tables[n] for n in hmf._SPLINE_NAMES},
-                                "_key": np.str_(hmf.tables_cache_key(DEFAULT_COSMOLOGY))})
+    for name, recipe in (("hmf", "full"), ("hmf_ares", "ares")):
+        tables = hmf._build_arrays(DEFAULT_COSMOLOGY, "camb", recipe)
+        key = hmf.tables_cache_key(DEFAULT_COSMOLOGY, "camb", recipe)
+        store_arrays(paths[name], {**{n: tables[n] for n in hmf._SPLINE_NAMES},
+                                   "_key": np.str_(key)})
     hist = recombination._build_arrays(DEFAULT_COSMOLOGY, 1e-8, "camb")
     store_arrays(paths["dark_ages"], {
         **{n: hist[n] for n in recombination._NAMES},

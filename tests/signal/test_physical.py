@@ -80,8 +80,9 @@ def test_default_model_inside_ares_test_brackets(ares, default_eval):
                                                          marks=pytest.mark.camb_fallback)])
 def test_spec_reference_numbers(tables):
     """Differences from the spec's ARES numbers follow the f_coll offset against ARES's table:
-    J_alpha and the SFRD are in the ratio f_coll(ours) / f_coll(ARES) to within 2 % (CAMB:
-    0.915 at z = 30 ... 0.994 at z = 10; Eisenstein-Hu fallback: 1.10 ... 1.02)."""
+    J_alpha and the SFRD are in the ratio f_coll(ours) / f_coll(ARES) to within 2 % (CAMB with
+    ARES's table recipe, the ``ares`` convention's: 1 to 0.2 %; Eisenstein-Hu fallback:
+    1.10 at z = 30 ... 1.02 at z = 10)."""
     model = PhysicalModel(tables=tables)
     assert model.table_sources == {"dark_ages": tables, "transfer": tables}
     z = np.array([30.0, 25, 20, 15, 10])
@@ -95,7 +96,10 @@ def test_spec_reference_numbers(tables):
     sfrd = 0.1 * model.cosmo.rho_b0 * obs["dfcoll_dt"][:, 0] * YEAR_S * MPC_CM**3 / MSUN_G
     ratio_s = sfrd / np.array([9.15e-6, 2.37e-4, 3.28e-3, 2.29e-2, 7.23e-2])
     np.testing.assert_allclose(ratio_s, ratio_f, rtol=0.02)
-    assert abs(ratio_f[0] - 1.0) > 0.08 and abs(ratio_f[-1] - 1.0) < 0.025  # largest at z=30
+    if tables == "camb":
+        np.testing.assert_allclose(ratio_f, 1.0, atol=2e-3)  # ARES's own table recipe
+    else:
+        assert abs(ratio_f[0] - 1.0) > 0.08 and abs(ratio_f[-1] - 1.0) < 0.025  # max at z=30
     # the reionisation figures hold within their stated precision with either table
     out = model.evaluate(np.arange(50.0, 111.0))
     h = out.histories

@@ -114,7 +114,7 @@ def test_cached_hmf_tables_equal_fresh_ones_bit_for_bit(cache, monkeypatch, fres
     assert [f.name for f in files] == [hmf.tables_cache_key(C, "builtin") + ".npz"]
     hmf.hmf_tables.cache_clear()
 
-    def no_build(cosmo, source):  # noqa: ANN001, ANN202
+    def no_build(cosmo, source, recipe="full"):  # noqa: ANN001, ANN202
         raise AssertionError("the tables were rebuilt although they are cached")
 
     monkeypatch.setattr(hmf, "_build_arrays", no_build)
@@ -137,7 +137,7 @@ def test_cached_hmf_tables_equal_fresh_ones_bit_for_bit(cache, monkeypatch, fres
 def test_damaged_hmf_cache_file_is_rebuilt(cache, damage, monkeypatch, fresh_arrays):
     builds = []
 
-    def build(cosmo, source):  # noqa: ANN001, ANN202 - the real builder's output, counted
+    def build(cosmo, source, recipe="full"):  # noqa: ANN001, ANN202 - real output, counted
         builds.append(cosmo)
         return {k: v.copy() for k, v in fresh_arrays.items()}
 
@@ -173,7 +173,7 @@ def test_damaged_hmf_cache_file_is_rebuilt(cache, damage, monkeypatch, fresh_arr
 
 
 def test_inconsistent_arrays_are_rejected_and_rebuilt(cache, monkeypatch, fresh_arrays):
-    monkeypatch.setattr(hmf, "_build_arrays", lambda cosmo, source: dict(fresh_arrays))
+    monkeypatch.setattr(hmf, "_build_arrays", lambda *args: dict(fresh_arrays))
     hmf.hmf_tables(C, "ST", source="builtin")
     hmf.hmf_tables.cache_clear()
     path = cache / (hmf.tables_cache_key(C, "builtin") + ".npz")
@@ -187,7 +187,7 @@ def test_inconsistent_arrays_are_rejected_and_rebuilt(cache, monkeypatch, fresh_
 
 
 def test_no_cache_env_and_unwritable_folder(cache, monkeypatch, tmp_path, fresh_arrays):
-    monkeypatch.setattr(hmf, "_build_arrays", lambda cosmo, source: dict(fresh_arrays))
+    monkeypatch.setattr(hmf, "_build_arrays", lambda *args: dict(fresh_arrays))
     monkeypatch.setenv("EORINFER_NO_CACHE", "1")
     assert cache_disabled()
     hmf.hmf_tables(C, "ST", source="builtin")

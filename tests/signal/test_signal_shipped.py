@@ -24,11 +24,14 @@ def test_shipped_tables_are_current():
     got = load_arrays(paths["hmf"], (*hmf._SPLINE_NAMES, "_key"))
     assert str(got.pop("_key")) == hmf.tables_cache_key(DEFAULT_COSMOLOGY, "camb")
     assert hmf._valid_arrays(got)
+    got = load_arrays(paths["hmf_ares"], (*hmf._SPLINE_NAMES, "_key"))
+    assert str(got.pop("_key")) == hmf.tables_cache_key(DEFAULT_COSMOLOGY, "camb", "ares")
+    assert hmf._valid_arrays(got)
     got = load_arrays(paths["dark_ages"], (*recombination._NAMES, "_key"))
     assert (str(got.pop("_key"))
             == recombination.history_cache_key(DEFAULT_COSMOLOGY, source="camb"))
     assert recombination._valid_arrays(got)
-    assert len(list(paths["hmf"].parent.glob("*.npz"))) == 2  # no stale tables shipped
+    assert len(list(paths["hmf"].parent.glob("*.npz"))) == 3  # no stale tables shipped
 
 
 def test_shipped_dark_ages_equal_a_fresh_camb_build():
@@ -49,10 +52,11 @@ def test_a_stale_shipped_table_is_detected_and_not_used(monkeypatch):
     assert not any(p.is_file() for p in paths.values())
     # the files that are there carry their own (old) key, which no longer matches
     shipped = sorted(paths["hmf"].parent.glob("*.npz"))
-    assert len(shipped) == 2
+    assert len(shipped) == 3
     for path in shipped:
         stored = str(load_arrays(path, ("_key",))["_key"])
         assert stored not in (hmf.tables_cache_key(DEFAULT_COSMOLOGY),
+                              hmf.tables_cache_key(DEFAULT_COSMOLOGY, "camb", "ares"),
                               recombination.history_cache_key(DEFAULT_COSMOLOGY))
 
 

@@ -22,6 +22,10 @@ field                  ``ares``                                  ``consistent``
                        (1 + y): x_e - x_HII fixed offset
 ``time``               t(z) of a matter-only universe            dt = -dz / [(1+z) H], with Lambda
 ``q_max``              Q stops at 0.999                          Q stops at 1
+``hmf_recipe``         ARES's f_coll tables: CAMB to             full CAMB transfer function
+                       k = ln 100 Mpc^-1 + Eisenstein-Hu,        (to 500 Mpc^-1), massless
+                       hmf's 0.06 eV neutrino                    neutrinos
+                       (:mod:`eorinfer.signal.ares_hmf`)
 =====================  ========================================  ==================================
 
 Both keep the local (no radiative transfer) backgrounds, S_alpha = 1, no Ly-alpha heating,
@@ -51,11 +55,12 @@ class Convention:
     xe_offset: bool
     matter_only_time: bool
     q_max: float
+    hmf_recipe: str = "full"  # "full" or "ares" (see eorinfer.signal.hmf.hmf_tables)
 
 
-ARES = Convention("ares", "ares", True, True, True, False, False, True, True, 0.999)
+ARES = Convention("ares", "ares", True, True, True, False, False, True, True, 0.999, "ares")
 CONSISTENT = Convention("consistent", "total", False, False, False, True, True, False, False,
-                        1.0)
+                        1.0, "full")
 
 
 def get_convention(name: str) -> Convention:

@@ -181,7 +181,10 @@ class PhysicalModel(SignalModel):
         CAMB's (shipped for the default cosmology; built with camb for others), the
         package's own recombination ODE and Eisenstein-Hu fit, or ``"auto"`` (CAMB's, and
         the built-in ones with a warning when camb would be needed and is missing). The
-        sources used are in :attr:`table_sources`.
+        sources used are in :attr:`table_sources`. The CAMB f_coll tables follow the
+        convention's ``hmf_recipe``: ARES's table recipe for ``ares``
+        (:mod:`eorinfer.signal.ares_hmf`), the full CAMB transfer function for
+        ``consistent``.
     kernel : {"c", "numpy"}, optional
         Kernel of the fast integrator: the compiled extension (the same numbers as the
         Python-float path, for one vector or a batch) or Python/numpy; None takes
@@ -222,7 +225,8 @@ class PhysicalModel(SignalModel):
         self.kernel = resolve_kernel(kernel)
         self.z_initial, self.z_final, self.n_steps = float(z_initial), float(z_final), n_steps
         self.sources = SourceModel.build(self.cosmo, hmf_model, self.convention.dfdz,
-                                         alpha_x, emin_x, emax_x, tables=tables)
+                                         alpha_x, emin_x, emax_x, tables=tables,
+                                         recipe=self.convention.hmf_recipe)
         self._dark = dark_ages_history(self.cosmo, source=tables)
         self.table_sources = {"dark_ages": self._dark.source,
                               "transfer": self.sources.tables.source}

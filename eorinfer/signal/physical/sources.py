@@ -117,13 +117,13 @@ class SourceModel:
     @classmethod
     def build(cls, cosmo: Cosmology, hmf_model: str = "ST", dfdz_kind: str = "ares",
               alpha_x: float = -1.5, emin_x: float = 0.2, emax_x: float = 30.0,
-              tables: str = "auto") -> SourceModel:
+              tables: str = "auto", recipe: str = "full") -> SourceModel:
         """Assemble from options.
 
-        The HMF tables are cached per cosmology; ``tables`` is their source (see
-        :func:`~eorinfer.signal.hmf.hmf_tables`).
+        The HMF tables are cached per cosmology; ``tables`` is their source and ``recipe``
+        their recipe (see :func:`~eorinfer.signal.hmf.hmf_tables`).
         """
-        return cls(cosmo, hmf_tables(cosmo, hmf_model, source=tables), dfdz_kind,
+        return cls(cosmo, hmf_tables(cosmo, hmf_model, source=tables, recipe=recipe), dfdz_kind,
                    xray_band_factor(alpha_x, emin_x, emax_x))
 
     def dfcoll_dt(self, z: FloatArray, t_min: FloatArray) -> FloatArray:
