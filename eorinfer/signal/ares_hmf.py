@@ -41,8 +41,6 @@ HMF_M_NU_EV = 0.06
 """The massive neutrino of ``hmf``'s default astropy cosmology, eV."""
 HMF_T_CMB, HMF_N_EFF = 2.7255, 3.046
 """``hmf``'s default astropy cosmology's CMB temperature (K) and N_eff (ARES does not pass them)."""
-RECIPES = ("full", "ares")
-"""HMF table recipes: ``full`` (CAMB to 500 Mpc^-1, massless neutrinos) and ``ares``."""
 
 
 def hmf_cosmology(cosmo: Cosmology) -> Cosmology:

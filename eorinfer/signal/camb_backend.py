@@ -176,6 +176,41 @@ def camb_sigma_r(results: Any, cosmo: Cosmology, radius_mpc: FloatArray) -> Floa
     return sig * cosmo.sigma8 / float(results.get_sigma8_0())
 
 
+GROWTH_RADIUS_MPC = 0.1
+"""Top-hat radius (Mpc, ~2e8 M_sun) of CAMB's growth factor sigma(R, z) / sigma(R, 0); the
+ratio is scale-independent to 2e-4 from 11.8 Mpc to 50 kpc at z <= 30."""
+GROWTH_ZP1_MAX, GROWTH_N_Z = 401.0, 121
+"""CAMB's growth factor is tabulated at GROWTH_N_Z redshifts uniform in ln(1 + z) up to
+1 + z = GROWTH_ZP1_MAX (the physical model starts at z <= 200)."""
+
+
+def camb_growth(cosmo: Cosmology) -> tuple[FloatArray, FloatArray]:
+    """CAMB's linear growth of the total matter, D(z) = sigma(R, z) / sigma(R, 0).
+
+    A solution of the perturbation equations with radiation and baryons (the growing mode
+    gets the Meszaros term during matter domination), unlike the integral
+    D ~ E(a) int da / (a E)^3 that ``hmf`` and ARES use, which is exact only without
+    radiation: CAMB's is 0.45, 0.76, 1.54, 2.32 % higher at z = 6, 10, 20, 30.
+
+    Returns
+    -------
+    zp1 : ndarray, shape (GROWTH_N_Z,)
+        1 + z, increasing from 1.
+    D : ndarray, shape (GROWTH_N_Z,)
+        D(0) = 1.
+    """
+    camb = _camb("the growth factor")
+    pars = camb_params(cosmo, "the growth factor")
+    zp1 = np.exp(np.linspace(0.0, np.log(GROWTH_ZP1_MAX), GROWTH_N_Z))
+    pars.set_matter_power(redshifts=list(zp1[::-1] - 1.0), kmax=50.0)
+    res = camb.get_results(pars)
+    sig = np.asarray(res.get_sigmaR(np.array([GROWTH_RADIUS_MPC]), hubble_units=False),
+                     dtype=float).ravel()  # in the order of res.transfer_redshifts
+    order = np.argsort(np.asarray(res.transfer_redshifts, dtype=float))
+    sig = sig[order]
+    return 1.0 + np.asarray(res.transfer_redshifts, dtype=float)[order], sig / sig[0]
+
+
 def transfer_on(k_mpc: FloatArray, k_camb: FloatArray, t_camb: FloatArray,
                 shape: Callable[[FloatArray], FloatArray]) -> FloatArray:
     """Interpolate CAMB's transfer function onto ``k_mpc``, continuing it outside CAMB's range.

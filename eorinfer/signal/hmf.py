@@ -9,8 +9,10 @@ The package's replacement for the ``hmf`` + CAMB table ARES downloads:
   f_coll 9-20 % high at z = 20-30, docs/physical_model.md); P(k) ~ k^ns T^2(k), normalised to
   sigma8; top-hat sigma(M) with M = 4 pi rho_m0 R^3 / 3;
 * linear growth D(a) ~ E(a) int_0^a da' / [a' E(a')]^3 with radiation in E(a), D(1) = 1
-  (what ``hmf``, hence ARES, uses; not CAMB's own growth, which is 1.5 % higher at z = 20 and
-  2.3 % at z = 30: docs/physical_model.md);
+  (what ``hmf``, hence ARES, uses), or CAMB's own growth (recipe ``"camb-growth"``, the
+  ``consistent`` convention's: 1.5 % higher at z = 20 and 2.3 % at z = 30;
+  docs/physical_model.md); recipe ``"ares"`` is ARES's table recipe
+  (:mod:`eorinfer.signal.ares_hmf`);
 * Press-Schechter or Sheth-Tormen collapsed fraction in closed form at
   nu_min = delta_c / [sigma(M_min) D(z)];
 * M_min(T_min, z) of Barkana & Loeb (2001, eq. 26) with mu = 0.61 and Bryan-Norman Delta_c.
@@ -55,6 +57,10 @@ ST_A, ST_a, ST_p = 0.3222, 0.707, 0.3
 DFDZ_WEIGHTS = {"total": 1.0, "fixed_mass": 0.0, "ares": 2.0}
 """Weight of the M_min boundary term in :meth:`HMFTables.dfcoll_dz` for each ``kind``."""
 HMF_MODELS = ("ST", "PS")
+HMF_RECIPES = ("full", "ares", "camb-growth")
+"""Recipes of the CAMB tables: ``full`` (CAMB's transfer function to 500 Mpc^-1, the growth
+integral), ``ares`` (ARES's tables, :mod:`eorinfer.signal.ares_hmf`), ``camb-growth`` (the
+full transfer function and CAMB's own growth factor)."""
 MU_ARES = 0.61
 
 TABLE_VERSION = 1
@@ -119,7 +125,14 @@ def _sigma_unnormalised(radius_mpc: FloatArray, cosmo: Cosmology,
 
 # --- growth ------------------------------------------------------------------------------------
 def _growth_spline(cosmo: Cosmology, recipe: str = "full") -> PiecewiseCubic:
-    """ln D against ln(1 + z), D(0) = 1 (``recipe="ares"``: E(z) of ``hmf``'s cosmology)."""
+    """ln D against ln(1 + z), D(0) = 1.
+
+    ``recipe``: ``"full"`` the integral with the package's E(z), ``"ares"`` with the E(z) of
+    ``hmf``'s cosmology, ``"camb-growth"`` CAMB's growth (:func:`camb_backend.camb_growth`).
+    """
+    if recipe == "camb-growth":
+        zp1, d = camb_backend.camb_growth(cosmo)
+        return PiecewiseCubic.not_a_knot(np.log(zp1), np.log(d))
     lna = np.linspace(*LNA_GRID)
     a = np.exp(lna)
     efunc = (lambda z: ares_hmf.efunc(cosmo, z)) if recipe == "ares" else cosmo.efunc_rad
@@ -208,7 +221,7 @@ class HMFTables:
     _lngrowth: PiecewiseCubic  # ln D against ln(1 + z)
     _zcache: dict = field(default_factory=dict, compare=False, hash=False, repr=False)
     source: str = "builtin"  # where the transfer function came from: "camb" or "builtin"
-    recipe: str = "full"  # "full" or ARES's table recipe "ares" (only with source "camb")
+    recipe: str = "full"  # one of HMF_RECIPES ("full" whenever the source is "builtin")
 
     def sigma(self, mass_msun: FloatArray | float) -> FloatArray:
         """rms linear fluctuation today in top-hat spheres of mass ``mass_msun`` [M_sun]."""
@@ -330,9 +343,14 @@ def tables_cache_key(cosmo: Cosmology, source: str = "camb", recipe: str = "full
     cosmo : Cosmology
     source : {"camb", "builtin"}
         The transfer function's source (the two recipes have different keys).
-    recipe : {"full", "ares"}
-        With ``"camb"``: the full CAMB tables or ARES's recipe (different keys).
+    recipe : {"full", "ares", "camb-growth"}
+        With ``"camb"``: the recipe (:data:`HMF_RECIPES`; different keys).
     """
+    if source == "camb" and recipe == "camb-growth":
+        return "hmf-" + cache_key("hmf-camb-growth", CAMB_TABLE_VERSION, __version__,
+                                  dataclasses.astuple(cosmo), LNM_GRID, LNK_GRID, DELTA_C,
+                                  camb_backend.K_MAX_CAMB, camb_backend.GROWTH_RADIUS_MPC,
+                                  camb_backend.GROWTH_ZP1_MAX, camb_backend.GROWTH_N_Z)
     if source == "camb" and recipe == "ares":
         return "hmf-" + cache_key("hmf-camb-ares", CAMB_TABLE_VERSION, __version__,
                                   dataclasses.astuple(cosmo), LNM_GRID, LNK_GRID, LNA_GRID,
@@ -369,9 +387,10 @@ def hmf_tables(cosmo: Cosmology = DEFAULT_COSMOLOGY, model: str = "ST",
         ``"builtin"`` (Eisenstein-Hu) or ``"auto"`` (``"camb"``, falling back to
         ``"builtin"`` with a :class:`~eorinfer.signal.camb_backend.CambFallbackWarning` when
         camb is needed and missing).
-    recipe : {"full", "ares"}
-        ``"ares"``: ARES's table recipe (:mod:`eorinfer.signal.ares_hmf`) when the source is
-        CAMB; the built-in fallback is the same for both.
+    recipe : {"full", "ares", "camb-growth"}
+        When the source is CAMB: ``"ares"`` is ARES's table recipe
+        (:mod:`eorinfer.signal.ares_hmf`), ``"camb-growth"`` takes D(z) from CAMB (see
+        :data:`HMF_RECIPES`); the built-in fallback is the same for all.
 
     Returns
     -------
@@ -380,8 +399,8 @@ def hmf_tables(cosmo: Cosmology = DEFAULT_COSMOLOGY, model: str = "ST",
     """
     if model not in HMF_MODELS:
         raise ConfigError("hmf_model", model, "one of " + ", ".join(HMF_MODELS))
-    if recipe not in ares_hmf.RECIPES:
-        raise ConfigError("hmf_recipe", recipe, "one of " + ", ".join(ares_hmf.RECIPES))
+    if recipe not in HMF_RECIPES:
+        raise ConfigError("hmf_recipe", recipe, "one of " + ", ".join(HMF_RECIPES))
 
     def load(src: str) -> dict[str, FloatArray]:
         return cached_arrays("signal", tables_cache_key(cosmo, src, recipe), _SPLINE_NAMES,

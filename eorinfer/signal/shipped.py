@@ -1,7 +1,7 @@
 """The precomputed tables shipped with the package (``eorinfer/tables/signal/``).
 
-The sigma(M) / growth splines (:func:`eorinfer.signal.hmf.hmf_tables`, the full CAMB recipe and
-ARES's recipe of :mod:`eorinfer.signal.ares_hmf`) and the dark-ages
+The sigma(M) / growth splines (:func:`eorinfer.signal.hmf.hmf_tables`, in its three recipes
+``full``, ``ares`` and ``camb-growth``) and the dark-ages
 history (:func:`eorinfer.signal.recombination.dark_ages_history`) of the default cosmology,
 both built from CAMB, are stored with the package under the same keys as the user cache, so
 that a default run needs neither camb nor the seconds it takes to build them. The keys include
@@ -30,11 +30,13 @@ def shipped_paths() -> dict[str, Path]:
     Returns
     -------
     dict of str to pathlib.Path
-        ``{"hmf": path, "hmf_ares": path, "dark_ages": path}``.
+        ``{"hmf": path, "hmf_ares": path, "hmf_camb-growth": path, "dark_ages": path}``
+        (the HMF tables of the recipes ``full``, ``ares``, ``camb-growth``).
     """
     folder = SHIPPED_TABLES / "signal"
     return {"hmf": folder / f"{hmf.tables_cache_key(DEFAULT_COSMOLOGY)}.npz",
-            "hmf_ares": folder / f"{hmf.tables_cache_key(DEFAULT_COSMOLOGY, 'camb', 'ares')}.npz",
+            **{f"hmf_{r}": folder / f"{hmf.tables_cache_key(DEFAULT_COSMOLOGY, 'camb', r)}.npz"
+               for r in ("ares", "camb-growth")},
             "dark_ages": folder / f"{recombination.history_cache_key(DEFAULT_COSMOLOGY)}.npz"}
 
 
@@ -52,7 +54,8 @@ def refresh_shipped_tables() -> dict[str, Path]:
     for old in folder.glob("*.npz"):
         if old not in paths.values():
             old.unlink()
-    for name, recipe in (("hmf", "full"), ("hmf_ares", "ares")):
+    for name, recipe in (("hmf", "full"), ("hmf_ares", "ares"),
+                         ("hmf_camb-growth", "camb-growth")):
         tables = hmf._build_arrays(DEFAULT_COSMOLOGY, "camb", recipe)
         key = hmf.tables_cache_key(DEFAULT_COSMOLOGY, "camb", recipe)
         store_arrays(paths[name], {**{n: tables[n] for n in hmf._SPLINE_NAMES},

@@ -19,6 +19,7 @@ from eorinfer.signal.cosmology import DEFAULT_COSMOLOGY as C
 from eorinfer.signal.physical import PhysicalModel
 from eorinfer.signal.physical.conventions import ARES
 from eorinfer.signal.shipped import shipped_paths
+from eorinfer.signal.spline import PiecewiseCubic
 from eorinfer.utils.cache import load_arrays
 
 # ARES (hmf + CAMB, Sheth-Tormen, T_min = 1e4 K), as in tests/signal/test_hmf.py
@@ -48,7 +49,7 @@ def test_recipe_differences_have_the_documented_size_and_sign():
 
 def test_conventions_pick_their_recipe():
     assert PhysicalModel(convention="ares").sources.tables.recipe == "ares"
-    assert PhysicalModel(convention="consistent").sources.tables.recipe == "full"
+    assert PhysicalModel(convention="consistent").sources.tables.recipe == "camb-growth"
     # a custom convention may take the other recipe; the history moves by ~1.5 mK (f_coll)
     nu = np.linspace(50.0, 110.0, 61)
     full = PhysicalModel(convention=dataclasses.replace(ARES, hmf_recipe="full"))
@@ -57,7 +58,7 @@ def test_conventions_pick_their_recipe():
 
 
 def test_recipe_is_validated():
-    with pytest.raises(ConfigError, match="hmf_recipe"):
+    with pytest.raises(ConfigError, match="hmf_recipe.*full, ares, camb-growth"):
         hmf.hmf_tables(C, recipe="hmf")
 
 
@@ -65,7 +66,38 @@ def test_builtin_fallback_ignores_the_recipe():
     tab = hmf.hmf_tables(C, source="builtin", recipe="ares")
     assert (tab.source, tab.recipe) == ("builtin", "full")
     assert hmf.tables_cache_key(C, "builtin", "ares") == hmf.tables_cache_key(C, "builtin")
-    assert hmf.tables_cache_key(C, "camb", "ares") != hmf.tables_cache_key(C, "camb")
+    keys = {hmf.tables_cache_key(C, "camb", r) for r in hmf.HMF_RECIPES}
+    assert len(keys) == len(hmf.HMF_RECIPES)
+
+
+def test_camb_growth_recipe_is_camb_growth_on_the_full_transfer_function():
+    """The consistent convention's D(z) is CAMB's; its sigma(M) is the full recipe's."""
+    full, cg = hmf.hmf_tables(C), hmf.hmf_tables(C, recipe="camb-growth")
+    masses = np.array(MASSES)
+    np.testing.assert_array_equal(cg.sigma(masses), full.sigma(masses))
+    z = np.array([0.0, 1.0, 6.0, 10.0, 20.0, 30.0])
+    ratio = cg.growth(z) / full.growth(z)
+    # the same today and where radiation is negligible; the integral falls behind the
+    # perturbation equations' growing mode as radiation matters (SIGNAL_MODEL 4.2's formula)
+    assert ratio[0] == pytest.approx(1.0, abs=1e-12)
+    assert ratio[1] == pytest.approx(1.0, abs=1e-3)
+    np.testing.assert_allclose(ratio[2:], [1.00447, 1.00759, 1.01541, 1.02322], atol=2e-4)
+
+
+def test_camb_growth_spline_matches_camb_between_its_knots():
+    camb_backend = pytest.importorskip("eorinfer.signal.camb_backend")
+    pytest.importorskip("camb")
+    zp1, d = camb_backend.camb_growth(C)
+    tab = hmf.hmf_tables(C, recipe="camb-growth")  # the shipped table: equal to a fresh one
+    fresh = hmf._growth_spline(C, "camb-growth")
+    np.testing.assert_array_equal(tab._lngrowth.x, fresh.x)
+    np.testing.assert_array_equal(tab._lngrowth.c, fresh.c)
+    np.testing.assert_allclose(tab.growth(zp1 - 1.0), d, rtol=1e-12)
+    # between the knots: a spline through every other knot misses the skipped ones by
+    # < 1e-5 (measured 5e-6), so the full spline (half the spacing, error ~ h^4) is good
+    # to better than 1e-6
+    half = PiecewiseCubic.not_a_knot(np.log(zp1[::2]), np.log(d[::2]))
+    assert np.max(np.abs(half(np.log(zp1[1::2])) - np.log(d[1::2]))) < 1e-5
 
 
 def test_shipped_ares_table_equals_a_fresh_build():

@@ -24,14 +24,15 @@ def test_shipped_tables_are_current():
     got = load_arrays(paths["hmf"], (*hmf._SPLINE_NAMES, "_key"))
     assert str(got.pop("_key")) == hmf.tables_cache_key(DEFAULT_COSMOLOGY, "camb")
     assert hmf._valid_arrays(got)
-    got = load_arrays(paths["hmf_ares"], (*hmf._SPLINE_NAMES, "_key"))
-    assert str(got.pop("_key")) == hmf.tables_cache_key(DEFAULT_COSMOLOGY, "camb", "ares")
-    assert hmf._valid_arrays(got)
+    for recipe in ("ares", "camb-growth"):
+        got = load_arrays(paths[f"hmf_{recipe}"], (*hmf._SPLINE_NAMES, "_key"))
+        assert str(got.pop("_key")) == hmf.tables_cache_key(DEFAULT_COSMOLOGY, "camb", recipe)
+        assert hmf._valid_arrays(got)
     got = load_arrays(paths["dark_ages"], (*recombination._NAMES, "_key"))
     assert (str(got.pop("_key"))
             == recombination.history_cache_key(DEFAULT_COSMOLOGY, source="camb"))
     assert recombination._valid_arrays(got)
-    assert len(list(paths["hmf"].parent.glob("*.npz"))) == 3  # no stale tables shipped
+    assert len(list(paths["hmf"].parent.glob("*.npz"))) == 4  # no stale tables shipped
 
 
 def test_shipped_dark_ages_equal_a_fresh_camb_build():
@@ -52,12 +53,11 @@ def test_a_stale_shipped_table_is_detected_and_not_used(monkeypatch):
     assert not any(p.is_file() for p in paths.values())
     # the files that are there carry their own (old) key, which no longer matches
     shipped = sorted(paths["hmf"].parent.glob("*.npz"))
-    assert len(shipped) == 3
+    assert len(shipped) == 4
+    current = [hmf.tables_cache_key(DEFAULT_COSMOLOGY, "camb", r) for r in hmf.HMF_RECIPES]
     for path in shipped:
         stored = str(load_arrays(path, ("_key",))["_key"])
-        assert stored not in (hmf.tables_cache_key(DEFAULT_COSMOLOGY),
-                              hmf.tables_cache_key(DEFAULT_COSMOLOGY, "camb", "ares"),
-                              recombination.history_cache_key(DEFAULT_COSMOLOGY))
+        assert stored not in (*current, recombination.history_cache_key(DEFAULT_COSMOLOGY))
 
 
 def test_first_run_on_an_empty_cache_uses_the_shipped_tables(tmp_path):

@@ -23,8 +23,9 @@ field                  ``ares``                                  ``consistent``
 ``time``               t(z) of a matter-only universe            dt = -dz / [(1+z) H], with Lambda
 ``q_max``              Q stops at 0.999                          Q stops at 1
 ``hmf_recipe``         ARES's f_coll tables: CAMB to             full CAMB transfer function
-                       k = ln 100 Mpc^-1 + Eisenstein-Hu,        (to 500 Mpc^-1), massless
-                       hmf's 0.06 eV neutrino                    neutrinos
+                       k = ln 100 Mpc^-1 + Eisenstein-Hu,        (to 500 Mpc^-1) and CAMB's
+                       hmf's 0.06 eV neutrino, growth            growth factor D(z) (1.5 %
+                       integral with radiation                   higher at z = 20)
                        (:mod:`eorinfer.signal.ares_hmf`)
 =====================  ========================================  ==================================
 
@@ -55,12 +56,12 @@ class Convention:
     xe_offset: bool
     matter_only_time: bool
     q_max: float
-    hmf_recipe: str = "full"  # "full" or "ares" (see eorinfer.signal.hmf.hmf_tables)
+    hmf_recipe: str = "full"  # one of eorinfer.signal.hmf.HMF_RECIPES
 
 
 ARES = Convention("ares", "ares", True, True, True, False, False, True, True, 0.999, "ares")
 CONSISTENT = Convention("consistent", "total", False, False, False, True, True, False, False,
-                        1.0, "full")
+                        1.0, "camb-growth")
 
 
 def get_convention(name: str) -> Convention:

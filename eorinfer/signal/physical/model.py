@@ -22,6 +22,7 @@ from eorinfer.signal.cosmology import (
     Cosmology,
 )
 from eorinfer.signal.physical.conventions import Convention, get_convention
+from eorinfer.signal.physical.reference import integrate_reference
 from eorinfer.signal.physical.solver import (
     C_AVAILABLE,
     State,
@@ -31,7 +32,6 @@ from eorinfer.signal.physical.solver import (
     initial_state,
     integrate_compiled,
     integrate_fast,
-    integrate_reference,
     resolve_kernel,
     time_between,
 )

@@ -18,7 +18,8 @@ Two methods share one set of equations (SIGNAL_MODEL.md section 6):
     tolerance, not to rounding).
 ``reference``
     ``scipy.integrate.solve_ivp`` (LSODA, rtol = 1e-8) on the continuous equations, with
-    the source terms evaluated at every requested z. For cross-checks only.
+    the source terms evaluated at every requested z. For cross-checks only; in
+    :mod:`eorinfer.signal.physical.reference`.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from eorinfer._typing import FloatArray
 from eorinfer.signal.cosmology import E_HI_EV, K_BOLTZ, Cosmology
 from eorinfer.signal.physical.conventions import Convention
 from eorinfer.signal.physical.rates import alpha_a, alpha_b
-from eorinfer.signal.physical.sources import E_X_EV, SourceModel, SourceRates
+from eorinfer.signal.physical.sources import E_X_EV, SourceRates
 from eorinfer.utils.kernels import default_kernel, optional_extension
 from eorinfer.utils.kernels import resolve_kernel as _resolve
 
@@ -431,89 +432,3 @@ def integrate_fast(conv: Convention, cosmo: Cosmology, grid: Grid, rates: Source
                                 tk0 * ones, delta)
         q, x, t = (np.asarray(v, dtype=float) for v in (qs, xs, ts))
     return State(z=grid.z, Q=q, x_HII=x, x_e=x + delta, T_K=t, k_cgm=rates.k_cgm)
-
-
-def integrate_reference(conv: Convention, cosmo: Cosmology, sources: SourceModel,
-                        xi: FloatArray, z_out: FloatArray, t_k0: float, x_e0: float,
-                        rtol: float = 1e-8) -> State:
-    """solve_ivp (LSODA) integration of one parameter vector, output at ``z_out`` (decreasing).
-
-    Parameters
-    ----------
-    conv, cosmo, sources
-        As for the fast method.
-    xi : ndarray, shape (4,)
-        (T_min, xi_LW, xi_X, xi_UV).
-    z_out : ndarray, shape (n_z,)
-        Output redshifts, decreasing, starting at z_i.
-    t_k0, x_e0 : float
-        Initial T_K [K] and x_e at z_out[0].
-    rtol : float
-
-    Returns
-    -------
-    State
-    """
-    from scipy.integrate import solve_ivp  # lazy: the fast method does not need scipy
-
-    q0, x0, tk0, delta = initial_state(conv, cosmo.y_he, t_k0, x_e0)
-    xi2 = np.asarray(xi, dtype=float)[None, :]
-    y_he = cosmo.y_he
-    if conv.bubble_case_b:
-        r_per_nh = float(alpha_b(T_BUBBLE)) * (1.0 + y_he)
-    else:
-        r_per_nh = float(alpha_a(T_BUBBLE))
-
-    caps = (conv.q_max, 1.0)
-
-    def rhs(s: float, y: FloatArray, frozen: tuple[bool, bool]) -> list[float]:
-        z = math.expm1(s)
-        qv, xv, tv = min(max(y[0], 0.0), caps[0]), min(max(y[1], 0.0), 1.0), max(y[2], 1e-3)
-        r = sources.rates(np.array([z]), xi2)
-        nh = float(cosmo.n_H(z))
-        c = _coefficients(_Scalar, conv, y_he, delta, float(cosmo.hubble(z)), nh,
-                          float(cosmo.T_gamma(z)), float(cosmo.compton_rate(z)),
-                          r_per_nh * nh, float(r.ion_x[0, 0]), float(r.heat_x[0, 0]),
-                          float(r.k_cgm[0, 0]), xv, tv)
-        dq = 0.0 if frozen[0] else c[0] - c[1] * qv
-        dx = 0.0 if frozen[1] else c[2] - c[3] * xv
-        dtemp = c[4] - c[5] * tv
-        if conv.matter_only_time:
-            dtds = -1.0 / (cosmo.H0 * math.sqrt(cosmo.omega_m) * math.exp(1.5 * s))
-        else:
-            dtds = -1.0 / float(cosmo.hubble(z))
-        return [dq * dtds, dx * dtds, dtemp * dtds]
-
-    def make_event(i: int):  # noqa: ANN202 - solve_ivp event
-        def hit_cap(s: float, y: FloatArray, frozen: tuple[bool, bool]) -> float:
-            return 1.0 if frozen[i] else y[i] - caps[i]
-
-        hit_cap.terminal = True  # type: ignore[attr-defined]
-        return hit_cap
-
-    events = [make_event(0), make_event(1)]
-    s_out = np.log1p(np.asarray(z_out, dtype=float))
-    opts = {"method": "LSODA", "rtol": rtol, "atol": [1e-14, 1e-14, 1e-10]}
-    # Q and x_HII are capped (q_max, 1): integrate until one reaches its cap, then continue
-    # with it frozen (a clipped right-hand side would stall LSODA at the discontinuity)
-    frozen = [False, False]
-    s_start, y_start, todo, ys = s_out[0], [q0, x0, tk0], s_out, []
-    while True:
-        sol = solve_ivp(rhs, (s_start, todo[-1]), y_start, t_eval=todo, events=events,
-                        args=(tuple(frozen),), **opts)
-        if not sol.success:  # pragma: no cover
-            raise RuntimeError(f"reference integration failed: {sol.message}")
-        ys.append(sol.y)
-        todo = todo[sol.t.size:]
-        if sol.status != 1 or todo.size == 0:
-            break
-        i_ev = next(i for i, ev in enumerate(sol.t_events) if len(ev))
-        frozen[i_ev] = True
-        s_start = float(sol.t_events[i_ev][0])
-        y_start = sol.y_events[i_ev][0].copy()
-        y_start[i_ev] = caps[i_ev]
-    yy = np.concatenate(ys, axis=1)
-    q, x, t = (yy[i][:, None] for i in range(3))
-    q = np.clip(q, 0.0, conv.q_max)
-    x = np.clip(x, 0.0, 1.0)
-    return State(z=np.asarray(z_out, float), Q=q, x_HII=x, x_e=x + delta, T_K=t)
