@@ -1,6 +1,7 @@
 """Build of the optional compiled kernels; all other metadata is in pyproject.toml.
 
-``eorinfer.signal._tanh_c`` (the tanh model), ``eorinfer.inference._marginal_c`` (the
+``eorinfer.signal._tanh_c`` (the tanh model), ``eorinfer.signal._profiles_c`` (the Gaussian
+and flattened-Gaussian models), ``eorinfer.inference._marginal_c`` (the
 one-vector fast path of the log-polynomial marginal likelihood) and
 ``eorinfer.signal.physical._physical_c`` (the physical model's fast integrator and source
 terms) are plain CPython extensions (C API and buffer protocol only, no numpy headers). They
@@ -32,6 +33,7 @@ def _kernel(name: str, extra_args: tuple[str, ...] = ()) -> Extension:
 setup(
     ext_modules=[
         _kernel("signal._tanh_c"),
+        _kernel("signal._profiles_c"),
         # errno is never read: sqrt becomes one instruction (the same correctly rounded value)
         _kernel("signal.physical._physical_c",
                 () if sys.platform == "win32" else ("-fno-math-errno",)),

@@ -5,17 +5,20 @@ B = 4 (nu - nu_0)^2 / w^2 * ln[-(1/tau) ln((1 + e^-tau) / 2)]  (mK).
 
 Properties used by the tests: the trough is exactly (nu_0, -A); the full width at half
 depth is exactly w for every tau; tau -> 0 gives a Gaussian of FWHM w; larger tau flattens
-the bottom.
+the bottom. Evaluated by the compiled kernel of :mod:`eorinfer.signal.profiles` where built,
+else numpy.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
 from eorinfer._typing import FloatArray
+from eorinfer.signal import profiles
 from eorinfer.signal.base import ParamSpec, SignalModel
 
 
@@ -32,6 +35,12 @@ class FlattenedGaussianModel(SignalModel):
     ``w`` (MHz, > 0, full width at half depth), ``tau_flat`` (> 0, flattening). Defaults
     are the EDGES best fit: A = 500 mK, nu0 = 78 MHz, w = 19 MHz, tau = 7.
 
+    Parameters
+    ----------
+    kernel : {"c", "numpy"}, optional
+        Evaluation kernel; None takes :data:`eorinfer.signal.profiles.KERNEL` ("c" when the
+        compiled extension is built).
+
     References
     ----------
     Bowman J. D., Rogers A. E. E., Monsalve R. A., Mozdzen T. J., Mahesh N., 2018,
@@ -46,7 +55,16 @@ class FlattenedGaussianModel(SignalModel):
         ParamSpec("tau_flat", 7.0, "", lower=0.0, open_lower=True, doc="flattening factor"),
     )
 
+    def __init__(self, kernel: str | None = None) -> None:
+        self.kernel = profiles.resolve(kernel)
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        state["kernel"] = profiles.available(state.get("kernel", profiles.KERNEL))
+        self.__dict__.update(state)
+
     def _dtb(self, freq_mhz: FloatArray, theta: FloatArray) -> FloatArray:
+        if self.kernel == "c":
+            return profiles.evaluate_c("flattened", freq_mhz, theta)
         if theta.shape[0] == 1:  # one vector: the scalar factors in Python floats
             a, nu0, w, tau = theta[0].tolist()
             flat = math.log(-math.log1p(0.5 * math.expm1(-tau)) / tau)
@@ -70,12 +88,12 @@ class FlattenedGaussianModel(SignalModel):
 
         Returns
         -------
-        callable
+        ProfileAdder
             ``add(out, theta, scale)``, theta (4,) with out (n_freq,), or batched.
         """
         freq = np.asarray(freq_mhz, dtype=float)
         self._check_freq(freq)
-        return _FlatAdder(self, freq)
+        return profiles.ProfileAdder(self, freq, "flattened", _add_one)
 
     def turning_points(self, theta: FloatArray) -> dict[str, tuple[float, float] | None]:
         """C = (nu0, -A) exactly (None for A = 0); no B, no D."""
@@ -83,24 +101,15 @@ class FlattenedGaussianModel(SignalModel):
         return {"B": None, "C": (nu0, -a) if a > 0 else None, "D": None}
 
 
-class _FlatAdder:
-    """``out += scale * delta T_b(theta)`` on a fixed grid (see ``dtb_adder``)."""
-
-    def __init__(self, model: FlattenedGaussianModel, freq_mhz: FloatArray) -> None:
-        self.model = model
-        self.freq = freq_mhz
-
-    def __call__(self, out: FloatArray, theta: FloatArray, scale: float) -> None:
-        if theta.ndim != 1:
-            out += scale * self.model._dtb(self.freq, theta)
-            return
-        a, nu0, w, tau = theta.tolist()
-        c = 4.0 * math.log(-math.log1p(0.5 * math.expm1(-tau)) / tau) / (w * w)
-        b = self.freq - nu0
-        b *= b
-        b *= c
-        np.exp(b, out=b)
-        b *= -tau
-        np.expm1(b, out=b)
-        b *= scale * a / -math.expm1(-tau)
-        out += b
+def _add_one(freq: FloatArray, theta: FloatArray, out: FloatArray, scale: float) -> None:
+    """numpy: out += scale * delta T_b for one theta (4,)."""
+    a, nu0, w, tau = theta.tolist()
+    c = 4.0 * math.log(-math.log1p(0.5 * math.expm1(-tau)) / tau) / (w * w)
+    b = freq - nu0
+    b *= b
+    b *= c
+    np.exp(b, out=b)
+    b *= -tau
+    np.expm1(b, out=b)
+    b *= scale * a / -math.expm1(-tau)
+    out += b

@@ -3,14 +3,33 @@
 delta T_b(nu) = A exp[-(nu - nu_0)^2 / (2 sigma^2)] + b  (mK).
 
 The trough (turning point C) is exactly (nu_0, A + b); the model has no B and no D.
+Evaluated by the compiled kernel of :mod:`eorinfer.signal.profiles` where built, else numpy.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 
 from eorinfer._typing import FloatArray
+from eorinfer.signal import profiles
 from eorinfer.signal.base import ParamSpec, SignalModel
+
+
+def _add_one(freq: FloatArray, theta: FloatArray, out: FloatArray, scale: float) -> None:
+    """numpy: out += scale * delta T_b for one theta (4,)."""
+    a, nu0, sigma, b = theta.tolist()
+    u = freq - nu0
+    u *= np.sqrt(0.5) / sigma
+    u *= u
+    np.negative(u, out=u)
+    np.exp(u, out=u)
+    u *= a
+    u += b
+    u *= scale
+    out += u
 
 
 class GaussianModel(SignalModel):
@@ -19,6 +38,12 @@ class GaussianModel(SignalModel):
     Parameters (``theta`` order): ``A`` (mK, <= 0, depth), ``nu0`` (MHz, > 0, centre),
     ``sigma`` (MHz, > 0, width), ``b`` (mK, constant offset). Defaults are ARES's:
     A = -100 mK, nu0 = 70 MHz, sigma = 10 MHz, b = 0.
+
+    Parameters
+    ----------
+    kernel : {"c", "numpy"}, optional
+        Evaluation kernel; None takes :data:`eorinfer.signal.profiles.KERNEL` ("c" when the
+        compiled extension is built).
 
     References
     ----------
@@ -33,7 +58,16 @@ class GaussianModel(SignalModel):
         ParamSpec("b", 0.0, "mK", doc="constant offset"),
     )
 
+    def __init__(self, kernel: str | None = None) -> None:
+        self.kernel = profiles.resolve(kernel)
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        state["kernel"] = profiles.available(state.get("kernel", profiles.KERNEL))
+        self.__dict__.update(state)
+
     def _dtb(self, freq_mhz: FloatArray, theta: FloatArray) -> FloatArray:
+        if self.kernel == "c":
+            return profiles.evaluate_c("gaussian", freq_mhz, theta)
         if theta.shape[0] == 1:  # 1-D path: fewer broadcast dimensions, faster
             a, nu0, sigma, b = theta[0].tolist()
             u = (freq_mhz - nu0) * (np.sqrt(0.5) / sigma)
@@ -41,6 +75,25 @@ class GaussianModel(SignalModel):
         a, nu0, sigma, b = (theta[:, i : i + 1] for i in range(4))
         u = (freq_mhz[None, :] - nu0) / sigma
         return a * np.exp(-0.5 * u * u) + b
+
+    def dtb_adder(self, freq_mhz: FloatArray) -> Callable[[FloatArray, FloatArray, float], None]:
+        """An unchecked ``add(out, theta, scale)``: ``out += scale * delta T_b`` on a fixed grid.
+
+        For the likelihood's hot loop (theta already bounded by the prior).
+
+        Parameters
+        ----------
+        freq_mhz : ndarray, shape (n_freq,)
+            Frequencies in MHz.
+
+        Returns
+        -------
+        ProfileAdder
+            ``add(out, theta, scale)``, theta (4,) with out (n_freq,), or batched.
+        """
+        freq = np.asarray(freq_mhz, dtype=float)
+        self._check_freq(freq)
+        return profiles.ProfileAdder(self, freq, "gaussian", _add_one)
 
     def turning_points(self, theta: FloatArray) -> dict[str, tuple[float, float] | None]:
         """C = (nu0, A + b) exactly (None for A = 0, a flat spectrum); no B, no D."""

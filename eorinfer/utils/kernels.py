@@ -1,7 +1,8 @@
 """The optional compiled kernels: load them where built, and choose one per call site.
 
 Each kernel is a plain CPython extension declared ``optional`` in ``setup.py``
-(``eorinfer.signal._tanh_c``, ``eorinfer.signal.physical._physical_c``,
+(``eorinfer.signal._tanh_c``, ``eorinfer.signal._profiles_c``,
+``eorinfer.signal.physical._physical_c``,
 ``eorinfer.inference._marginal_c``); without a C compiler it is missing and the numpy code
 runs. ``EORINFER_PURE_PYTHON=1`` (read at import of the module that asks) makes "numpy" the
 default even where a kernel is built.
