@@ -25,6 +25,7 @@ import numpy as np
 
 from eorinfer._typing import FloatArray
 from eorinfer.errors import ConfigError, InputError
+from eorinfer.signal import fused
 
 LN2PI = math.log(2.0 * math.pi)
 _F8 = np.dtype(np.float64)
@@ -108,6 +109,11 @@ class GaussianLikelihood:
         self._const_rel = -0.5 * self.t_obs_k.size * LN2PI - float(np.sum(np.log(self.rel_noise)))
         self._model_is_batch = True
         self._fixed_sigma = temperature == "data"
+        # one compiled call for a sky model whose signal offers one (eorinfer.signal.fused)
+        fg = getattr(model, "foreground", None)
+        self._fused = fused.build(getattr(model, "signal", None), self.freq_mhz, fg,
+                                  self.t_obs_k, self._inv_sigma, self._const) if (
+            self._fixed_sigma and hasattr(fg, "param_names")) else None
 
     def log_likelihood(self, theta: FloatArray) -> FloatArray | float:
         """ln L, theta shape (n_param,) -> float or (B, n_param) -> (B,).
@@ -119,6 +125,8 @@ class GaussianLikelihood:
         th = theta if type(theta) is np.ndarray and theta.dtype is _F8 else np.asarray(
             theta, dtype=float)
         if th.ndim == 1:  # fast path: no batch bookkeeping
+            if self._fused is not None and th.shape[0] == self._fused.n_param:
+                return self._fused(th)
             t1 = self.model(th)  # type: ignore[operator]
             if self._fixed_sigma:
                 z1 = self.t_obs_k - t1

@@ -7,6 +7,7 @@
  * protocol are used (no numpy headers).
  */
 #include "eorinfer_buffer.h"
+#include "eorinfer_loglike.h"
 
 #include <math.h>
 
@@ -127,6 +128,52 @@ release_freq:
     return result;
 }
 
+/* loglike(freq, t_fg, data, inv_sigma, theta, c0): see eorinfer_loglike.h */
+static PyObject *
+run_loglike(row_fn row, PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer freq;
+    Fused fu;
+    double th[4];
+    int i;
+
+    if (nargs != 6) {
+        PyErr_SetString(PyExc_TypeError, "(freq, t_fg, data, inv_sigma, theta, c0)");
+        return NULL;
+    }
+    if (get_f64(args[0], &freq, PyBUF_C_CONTIGUOUS, "freq") < 0) {
+        return NULL;
+    }
+    if (fused_acquire(args, 1, 4, &fu) < 0) {
+        PyBuffer_Release(&freq);
+        return NULL;
+    }
+    if (freq.len != 8 * fu.nf) {
+        PyErr_SetString(PyExc_ValueError, "freq and data must have the same length");
+        fused_release(&fu, 4);
+        PyBuffer_Release(&freq);
+        return NULL;
+    }
+    for (i = 0; i < 4; i++) {
+        th[i] = fused_theta(&fu, i);
+    }
+    row((const double *)freq.buf, fu.nf, th, (double *)fu.t.buf, 1e-3, 1);
+    PyBuffer_Release(&freq);
+    return fused_finish(&fu);
+}
+
+static PyObject *
+gaussian_loglike(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t nargs)
+{
+    return run_loglike(gaussian_row, args, nargs);
+}
+
+static PyObject *
+flattened_loglike(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t nargs)
+{
+    return run_loglike(flattened_row, args, nargs);
+}
+
 static PyObject *
 gaussian(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t nargs)
 {
@@ -147,6 +194,12 @@ static PyMethodDef profiles_c_methods[] = {
     {"flattened", (PyCFunction)(void (*)(void))flattened, METH_FASTCALL,
      "flattened(freq, theta, out, scale=1.0, accumulate=False) -> None\n\n"
      "The flattened Gaussian (mK) for theta (A, nu0, w, tau), as ``gaussian``."},
+    {"gaussian_loglike", (PyCFunction)(void (*)(void))gaussian_loglike, METH_FASTCALL,
+     "gaussian_loglike(freq, t_fg, data, inv_sigma, theta, c0) -> float\n\n"
+     "Gaussian ln L of t_fg + 1e-3 x the Gaussian trough (eorinfer_loglike.h)."},
+    {"flattened_loglike", (PyCFunction)(void (*)(void))flattened_loglike, METH_FASTCALL,
+     "flattened_loglike(freq, t_fg, data, inv_sigma, theta, c0) -> float\n\n"
+     "As gaussian_loglike, with the flattened Gaussian."},
     {NULL, NULL, 0, NULL},
 };
 

@@ -30,6 +30,7 @@
 #include <Python.h>
 
 #include "eorinfer_buffer.h"
+#include "eorinfer_loglike.h"
 
 #include <math.h>
 #include <string.h>
@@ -236,11 +237,62 @@ release_grid:
     return result;
 }
 
+/* loglike(grid, table, t_fg, data, inv_sigma, theta, c0): the Gaussian ln L of
+ * t_fg + 1e-3 dT_b (theta: the 9 tanh parameters first; eorinfer_loglike.h) */
+static PyObject *
+tanh_loglike(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t nargs)
+{
+    Py_buffer grid, table;
+    Fused fu;
+    double th[9];
+    Py_ssize_t nf, nt;
+    int i;
+
+    if (nargs != 7) {
+        PyErr_SetString(PyExc_TypeError,
+                        "loglike(grid, table, t_fg, data, inv_sigma, theta, c0)");
+        return NULL;
+    }
+    if (get_f64(args[0], &grid, PyBUF_C_CONTIGUOUS, "grid") < 0) {
+        return NULL;
+    }
+    if (get_f64(args[1], &table, PyBUF_C_CONTIGUOUS, "table") < 0) {
+        PyBuffer_Release(&grid);
+        return NULL;
+    }
+    if (fused_acquire(args, 2, 9, &fu) < 0) {
+        goto fail;
+    }
+    nf = grid.len / 8 / N_GRID_ROWS;
+    nt = table.len / 8 / N_TABLE_ROWS;
+    if (nf != fu.nf || grid.len != (Py_ssize_t)(8 * N_GRID_ROWS) * nf
+        || table.len != (Py_ssize_t)(8 * N_TABLE_ROWS) * nt || nt < 2) {
+        PyErr_SetString(PyExc_ValueError, "grid (7, n_freq) and table (5, >= 2) expected");
+        fused_release(&fu, 4);
+        goto fail;
+    }
+    for (i = 0; i < 9; i++) {
+        th[i] = fused_theta(&fu, i);
+    }
+    dtb_row((const double *)grid.buf, nf, (const double *)table.buf, nt, th,
+            (double *)fu.t.buf, 1e-3, 1);
+    PyBuffer_Release(&table);
+    PyBuffer_Release(&grid);
+    return fused_finish(&fu);
+fail:
+    PyBuffer_Release(&table);
+    PyBuffer_Release(&grid);
+    return NULL;
+}
+
 static PyMethodDef tanh_c_methods[] = {
     {"dtb", (PyCFunction)(void (*)(void))tanh_dtb, METH_FASTCALL,
      "dtb(grid, table, theta, out, scale=1.0, accumulate=False) -> None\n\n"
      "delta T_b of the tanh model (mK) into ``out`` (times ``scale``; added when\n"
      "``accumulate``). See eorinfer/signal/tanh.py for the layout of grid and table."},
+    {"loglike", (PyCFunction)(void (*)(void))tanh_loglike, METH_FASTCALL,
+     "loglike(grid, table, t_fg, data, inv_sigma, theta, c0) -> float\n\n"
+     "Gaussian ln L of t_fg plus 1e-3 x the tanh dT_b (eorinfer_loglike.h)."},
     {NULL, NULL, 0, NULL},
 };
 

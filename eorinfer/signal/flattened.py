@@ -95,6 +95,10 @@ class FlattenedGaussianModel(SignalModel):
         self._check_freq(freq)
         return profiles.ProfileAdder(self, freq, "flattened", _add_one)
 
+    def loglike_kernel(self, freq_mhz: FloatArray) -> tuple[Callable[..., float], tuple] | None:
+        """The compiled fused Gaussian ln L (:mod:`eorinfer.signal.fused`), or None."""
+        return profiles.loglike_kernel(self, freq_mhz, "flattened")
+
     def turning_points(self, theta: FloatArray) -> dict[str, tuple[float, float] | None]:
         """C = (nu0, -A) exactly (None for A = 0); no B, no D."""
         a, nu0 = (float(v) for v in np.asarray(theta, dtype=float)[:2])

@@ -95,6 +95,10 @@ class GaussianModel(SignalModel):
         self._check_freq(freq)
         return profiles.ProfileAdder(self, freq, "gaussian", _add_one)
 
+    def loglike_kernel(self, freq_mhz: FloatArray) -> tuple[Callable[..., float], tuple] | None:
+        """The compiled fused Gaussian ln L (:mod:`eorinfer.signal.fused`), or None."""
+        return profiles.loglike_kernel(self, freq_mhz, "gaussian")
+
     def turning_points(self, theta: FloatArray) -> dict[str, tuple[float, float] | None]:
         """C = (nu0, A + b) exactly (None for A = 0, a flat spectrum); no B, no D."""
         a, nu0, _, b = (float(v) for v in np.asarray(theta, dtype=float))

@@ -62,6 +62,20 @@ def evaluate_c(name: str, freq_mhz: FloatArray, theta: FloatArray) -> FloatArray
     return out
 
 
+def loglike_kernel(model: Any, freq_mhz: FloatArray, name: str
+                   ) -> tuple[Callable[..., float], tuple[FloatArray]] | None:
+    """``(fn, (freq,))`` of profile ``name``'s compiled fused ln L, or None (numpy kernel).
+
+    See :mod:`eorinfer.signal.fused`.
+    """
+    fn = getattr(_profiles_c, f"{name}_loglike", None)
+    if available(model.kernel) != "c" or fn is None:
+        return None
+    freq = np.ascontiguousarray(freq_mhz, dtype=float)
+    model._check_freq(freq)
+    return fn, (freq,)
+
+
 class ProfileAdder:
     """``add(out, theta, scale)``: ``out += scale * delta T_b(theta)`` on a fixed grid.
 

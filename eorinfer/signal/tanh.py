@@ -333,6 +333,18 @@ class TanhModel(SignalModel):
         self._check_freq(freq)
         return _TanhAdder(self, freq)
 
+    def loglike_kernel(self, freq_mhz: FloatArray) -> tuple[Callable[..., float], tuple] | None:
+        """The compiled fused Gaussian ln L (:mod:`eorinfer.signal.fused`), or None.
+
+        None with the numpy kernel or the nuisance parameters.
+        """
+        fn = getattr(_tanh_c, "loglike", None)  # None in an extension built before it
+        if self.kernel != "c" or self.nuisance or fn is None:
+            return None
+        freq = np.asarray(freq_mhz, dtype=float)
+        self._check_freq(freq)
+        return fn, (self._grid(freq).packed, _KAPPA_TABLE)
+
     def tau_e(self, theta: FloatArray) -> float:
         """Thomson optical depth of the tanh ionization history.
 

@@ -1,0 +1,83 @@
+"""The fused compiled Gaussian ln L (eorinfer.signal.fused) against the numpy path."""
+
+from __future__ import annotations
+
+import math
+import pickle
+
+import numpy as np
+import pytest
+
+from eorinfer.errors import InputError
+from eorinfer.inference.likelihood import GaussianLikelihood
+from eorinfer.inference.model import ForegroundBasis, SkyModel
+from eorinfer.signal import profiles
+from eorinfer.signal import tanh as tanh_module
+from eorinfer.signal.flattened import FlattenedGaussianModel
+from eorinfer.signal.gaussian import GaussianModel
+from eorinfer.signal.tanh import TanhModel
+
+FREQ = np.arange(50.0, 111.0)
+SIGNALS = [(TanhModel, tanh_module.C_AVAILABLE), (GaussianModel, profiles.C_AVAILABLE),
+           (FlattenedGaussianModel, profiles.C_AVAILABLE)]
+FAMILIES = {"logpoly": np.r_[np.log(3000.0), -2.6, 0.01, 0.0, 0.0, 0.0, 0.0, 0.0],
+            "linlog": np.r_[3000.0, 30.0, -5.0, 1.0, 0.0, 0.0, 0.0, 0.0]}
+
+
+def _pair(cls, family):  # noqa: ANN001, ANN202 - the compiled and the numpy likelihood
+    fb = ForegroundBasis(FREQ, family, 7, 75.0)
+    skies = {k: SkyModel(FREQ, fb, cls(kernel=k)) for k in ("c", "numpy")}
+    phi = cls().theta_from({})
+    theta = np.r_[phi, FAMILIES[family]]
+    t = skies["numpy"](theta)
+    sigma = np.abs(t) * 1e-4 + 1e-3
+    data = t + sigma * np.random.default_rng(1).standard_normal(FREQ.size)
+    likes = {k: GaussianLikelihood(FREQ, data, skies[k], sigma_k=sigma) for k in skies}
+    return likes, theta
+
+
+@pytest.mark.parametrize("family", sorted(FAMILIES))
+@pytest.mark.parametrize("cls, built", SIGNALS)
+def test_fused_loglike_equals_the_numpy_path(cls, built, family):
+    if not built:
+        pytest.skip("compiled kernel not built")
+    likes, theta = _pair(cls, family)
+    assert likes["c"]._fused is not None and likes["numpy"]._fused is None
+    rng = np.random.default_rng(5)
+    draws = theta * (1.0 + 1e-3 * rng.standard_normal((100, theta.size)))
+    draws[:, 0] = theta[0] if cls is GaussianModel else np.abs(draws[:, 0])
+    for th in draws:
+        lc, ln = likes["c"](th), likes["numpy"](th)
+        assert lc == pytest.approx(ln, rel=1e-11, abs=1e-8)
+    # the batch path is the sky model's (and agrees); a strided theta works
+    np.testing.assert_allclose(likes["c"](draws), likes["numpy"](draws), rtol=1e-11, atol=1e-8)
+    strided = np.asfortranarray(draws[:2])[0]  # a row of a Fortran-ordered array
+    assert not strided.flags.c_contiguous
+    assert likes["c"](strided) == pytest.approx(likes["numpy"](draws[0]), rel=1e-11)
+
+
+@pytest.mark.skipif(not tanh_module.C_AVAILABLE, reason="_tanh_c not built")
+def test_fused_path_keeps_the_checks_and_the_minus_inf():
+    likes, theta = _pair(TanhModel, "logpoly")
+    with pytest.raises(InputError, match="theta of shape"):
+        likes["c"](theta[:-1])
+    bad = theta.copy()
+    bad[-8] = 1e6  # exp overflows: T = inf
+    with np.errstate(over="ignore"):
+        assert likes["c"](bad) == -math.inf == likes["numpy"](bad)
+    bad[-8] = np.nan
+    assert likes["c"](bad) == -math.inf == likes["numpy"](bad)
+    clone = pickle.loads(pickle.dumps(likes["c"]))
+    assert clone(theta) == likes["c"](theta)
+
+
+def test_no_fused_path_where_it_does_not_apply():
+    fb = ForegroundBasis(FREQ, "logpoly", 7, 75.0)
+    sky = SkyModel(FREQ, fb, TanhModel(nuisance=True))
+    t = sky(np.r_[sky.signal.theta_from({}), FAMILIES["logpoly"]])
+    assert GaussianLikelihood(FREQ, t, sky, sigma_k=np.full(FREQ.size, 0.1))._fused is None
+    fg_only = SkyModel(FREQ, fb, None)
+    assert GaussianLikelihood(FREQ, t, fg_only, sigma_k=np.full(FREQ.size, 0.1))._fused is None
+    model_t = GaussianLikelihood(FREQ, t, SkyModel(FREQ, fb, GaussianModel()),
+                                 rel_noise=np.full(FREQ.size, 1e-4), temperature="model")
+    assert model_t._fused is None
