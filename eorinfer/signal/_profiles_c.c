@@ -49,26 +49,17 @@ static PyObject *
 run_profile(row_fn row, PyObject *const *args, Py_ssize_t nargs)
 {
     Py_buffer freq, theta, out;
-    double scale = 1.0;
-    int accumulate = 0;
-    Py_ssize_t nf, n_batch, n_param, s_row, s_col, b;
+    double scale;
+    int accumulate;
+    Py_ssize_t nf, n_batch, s_row, s_col, b;
     PyObject *result = NULL;
 
     if (nargs < 3 || nargs > 5) {
         PyErr_SetString(PyExc_TypeError, "(freq, theta, out, scale=1.0, accumulate=False)");
         return NULL;
     }
-    if (nargs > 3) {
-        scale = PyFloat_AsDouble(args[3]);
-        if (scale == -1.0 && PyErr_Occurred()) {
-            return NULL;
-        }
-    }
-    if (nargs > 4) {
-        accumulate = PyObject_IsTrue(args[4]);
-        if (accumulate < 0) {
-            return NULL;
-        }
+    if (scale_accumulate(args, nargs, 3, &scale, &accumulate) < 0) {
+        return NULL;
     }
     if (get_f64(args[0], &freq, PyBUF_C_CONTIGUOUS, "freq") < 0) {
         return NULL;
@@ -80,31 +71,8 @@ run_profile(row_fn row, PyObject *const *args, Py_ssize_t nargs)
         goto release_theta;
     }
     nf = freq.len / 8;
-    if (theta.ndim == 1) {
-        n_batch = 1;
-        n_param = theta.shape[0];
-        s_row = 0;
-        s_col = theta.strides[0];
-    }
-    else if (theta.ndim == 2) {
-        n_batch = theta.shape[0];
-        n_param = theta.shape[1];
-        s_row = theta.strides[0];
-        s_col = theta.strides[1];
-    }
-    else {
-        PyErr_Format(PyExc_ValueError, "theta must be 1-D or 2-D, got %d dimensions",
-                     theta.ndim);
-        goto release_out;
-    }
-    if (n_param != 4) {
-        PyErr_Format(PyExc_ValueError, "theta must hold 4 parameters in its last axis, got %zd",
-                     n_param);
-        goto release_out;
-    }
-    if (out.len != 8 * n_batch * nf) {
-        PyErr_Format(PyExc_ValueError, "out must hold n_batch * n_freq = %zd values, got %zd",
-                     n_batch * nf, out.len / 8);
+    if (theta_rows(&theta, 4, 1, "4 parameters", out.len, nf, &n_batch, &s_row,
+                   &s_col) < 0) {
         goto release_out;
     }
     for (b = 0; b < n_batch; b++) {
@@ -162,29 +130,18 @@ run_loglike(row_fn row, PyObject *const *args, Py_ssize_t nargs)
     return fused_finish(&fu);
 }
 
-static PyObject *
-gaussian_loglike(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t nargs)
-{
-    return run_loglike(gaussian_row, args, nargs);
-}
+/* the module's functions: name(args) = runner(row, args) */
+#define PROFILE_FUNCTION(name, runner, row)                                               \
+    static PyObject *name(PyObject *Py_UNUSED(module), PyObject *const *args,            \
+                          Py_ssize_t nargs)                                              \
+    {                                                                                    \
+        return runner(row, args, nargs);                                                 \
+    }
 
-static PyObject *
-flattened_loglike(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t nargs)
-{
-    return run_loglike(flattened_row, args, nargs);
-}
-
-static PyObject *
-gaussian(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t nargs)
-{
-    return run_profile(gaussian_row, args, nargs);
-}
-
-static PyObject *
-flattened(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t nargs)
-{
-    return run_profile(flattened_row, args, nargs);
-}
+PROFILE_FUNCTION(gaussian, run_profile, gaussian_row)
+PROFILE_FUNCTION(flattened, run_profile, flattened_row)
+PROFILE_FUNCTION(gaussian_loglike, run_loglike, gaussian_row)
+PROFILE_FUNCTION(flattened_loglike, run_loglike, flattened_row)
 
 static PyMethodDef profiles_c_methods[] = {
     {"gaussian", (PyCFunction)(void (*)(void))gaussian, METH_FASTCALL,

@@ -139,9 +139,9 @@ static PyObject *
 tanh_dtb(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t nargs)
 {
     Py_buffer grid, table, theta, out;
-    double scale = 1.0;
-    int accumulate = 0;
-    Py_ssize_t nf, nt, n_batch, n_param, s_row, s_col, b;
+    double scale;
+    int accumulate;
+    Py_ssize_t nf, nt, n_batch, s_row, s_col, b;
     PyObject *result = NULL;
 
     if (nargs < 4 || nargs > 6) {
@@ -149,17 +149,8 @@ tanh_dtb(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t nargs)
                         "dtb(grid, table, theta, out, scale=1.0, accumulate=False)");
         return NULL;
     }
-    if (nargs > 4) {
-        scale = PyFloat_AsDouble(args[4]);
-        if (scale == -1.0 && PyErr_Occurred()) {
-            return NULL;
-        }
-    }
-    if (nargs > 5) {
-        accumulate = PyObject_IsTrue(args[5]);
-        if (accumulate < 0) {
-            return NULL;
-        }
+    if (scale_accumulate(args, nargs, 4, &scale, &accumulate) < 0) {
+        return NULL;
     }
     if (get_f64(args[0], &grid, PyBUF_C_CONTIGUOUS, "grid") < 0) {
         return NULL;
@@ -184,32 +175,8 @@ tanh_dtb(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t nargs)
         PyErr_SetString(PyExc_ValueError, "table must hold 5 rows of >= 2 values");
         goto release_out;
     }
-    if (theta.ndim == 1) {
-        n_batch = 1;
-        n_param = theta.shape[0];
-        s_row = 0;
-        s_col = theta.strides[0];
-    }
-    else if (theta.ndim == 2) {
-        n_batch = theta.shape[0];
-        n_param = theta.shape[1];
-        s_row = theta.strides[0];
-        s_col = theta.strides[1];
-    }
-    else {
-        PyErr_Format(PyExc_ValueError, "theta must be 1-D or 2-D, got %d dimensions",
-                     theta.ndim);
-        goto release_out;
-    }
-    if (n_param < 9) {
-        PyErr_Format(PyExc_ValueError,
-                     "theta must hold the 9 tanh parameters in its last axis, got %zd",
-                     n_param);
-        goto release_out;
-    }
-    if (out.len != 8 * n_batch * nf) {
-        PyErr_Format(PyExc_ValueError, "out must hold n_batch * n_freq = %zd values, got %zd",
-                     n_batch * nf, out.len / 8);
+    if (theta_rows(&theta, 9, 0, "the 9 tanh parameters", out.len, nf, &n_batch, &s_row,
+                   &s_col) < 0) {
         goto release_out;
     }
 

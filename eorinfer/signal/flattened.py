@@ -12,8 +12,6 @@ else numpy.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from typing import Any
 
 import numpy as np
 
@@ -28,7 +26,21 @@ def _flat_log(tau: FloatArray) -> FloatArray:
     return np.log(inner)
 
 
-class FlattenedGaussianModel(SignalModel):
+def _add_one(freq: FloatArray, theta: FloatArray, out: FloatArray, scale: float) -> None:
+    """numpy: out += scale * delta T_b for one theta (4,)."""
+    a, nu0, w, tau = theta.tolist()
+    c = 4.0 * math.log(-math.log1p(0.5 * math.expm1(-tau)) / tau) / (w * w)
+    b = freq - nu0
+    b *= b
+    b *= c
+    np.exp(b, out=b)
+    b *= -tau
+    np.expm1(b, out=b)
+    b *= scale * a / -math.expm1(-tau)
+    out += b
+
+
+class FlattenedGaussianModel(profiles.ProfileKernels, SignalModel):
     """EDGES flattened Gaussian.
 
     Parameters (``theta`` order): ``A`` (mK, >= 0, depth of the trough), ``nu0`` (MHz, > 0),
@@ -48,6 +60,8 @@ class FlattenedGaussianModel(SignalModel):
     """
 
     name = "flattened_gaussian"
+    profile = "flattened"
+    add_one = staticmethod(_add_one)
     params = (
         ParamSpec("A", 500.0, "mK", lower=0.0, doc="trough depth (delta T_b(nu0) = -A)"),
         ParamSpec("nu0", 78.0, "MHz", lower=0.0, open_lower=True, doc="trough centre"),
@@ -55,16 +69,10 @@ class FlattenedGaussianModel(SignalModel):
         ParamSpec("tau_flat", 7.0, "", lower=0.0, open_lower=True, doc="flattening factor"),
     )
 
-    def __init__(self, kernel: str | None = None) -> None:
-        self.kernel = profiles.resolve(kernel)
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        state["kernel"] = profiles.available(state.get("kernel", profiles.KERNEL))
-        self.__dict__.update(state)
-
     def _dtb(self, freq_mhz: FloatArray, theta: FloatArray) -> FloatArray:
-        if self.kernel == "c":
-            return profiles.evaluate_c("flattened", freq_mhz, theta)
+        out = self._compiled_dtb(freq_mhz, theta)
+        if out is not None:
+            return out
         if theta.shape[0] == 1:  # one vector: the scalar factors in Python floats
             a, nu0, w, tau = theta[0].tolist()
             flat = math.log(-math.log1p(0.5 * math.expm1(-tau)) / tau)
@@ -75,45 +83,8 @@ class FlattenedGaussianModel(SignalModel):
         big_b = 4.0 * ((freq_mhz[None, :] - nu0) / w) ** 2 * _flat_log(tau)
         return a * np.expm1(-tau * np.exp(big_b)) / -np.expm1(-tau)
 
-    def dtb_adder(self, freq_mhz: FloatArray) -> Callable[[FloatArray, FloatArray, float], None]:
-        """An unchecked ``add(out, theta, scale)``: ``out += scale * delta T_b`` on a fixed grid.
-
-        For the likelihood's hot loop (theta already bounded by the prior); one vector of
-        theta is evaluated with scalar constants and in-place array operations.
-
-        Parameters
-        ----------
-        freq_mhz : ndarray, shape (n_freq,)
-            Frequencies in MHz.
-
-        Returns
-        -------
-        ProfileAdder
-            ``add(out, theta, scale)``, theta (4,) with out (n_freq,), or batched.
-        """
-        freq = np.asarray(freq_mhz, dtype=float)
-        self._check_freq(freq)
-        return profiles.ProfileAdder(self, freq, "flattened", _add_one)
-
-    def loglike_kernel(self, freq_mhz: FloatArray) -> tuple[Callable[..., float], tuple] | None:
-        """The compiled fused Gaussian ln L (:mod:`eorinfer.signal.fused`), or None."""
-        return profiles.loglike_kernel(self, freq_mhz, "flattened")
-
     def turning_points(self, theta: FloatArray) -> dict[str, tuple[float, float] | None]:
         """C = (nu0, -A) exactly (None for A = 0); no B, no D."""
         a, nu0 = (float(v) for v in np.asarray(theta, dtype=float)[:2])
         return {"B": None, "C": (nu0, -a) if a > 0 else None, "D": None}
 
-
-def _add_one(freq: FloatArray, theta: FloatArray, out: FloatArray, scale: float) -> None:
-    """numpy: out += scale * delta T_b for one theta (4,)."""
-    a, nu0, w, tau = theta.tolist()
-    c = 4.0 * math.log(-math.log1p(0.5 * math.expm1(-tau)) / tau) / (w * w)
-    b = freq - nu0
-    b *= b
-    b *= c
-    np.exp(b, out=b)
-    b *= -tau
-    np.expm1(b, out=b)
-    b *= scale * a / -math.expm1(-tau)
-    out += b

@@ -8,9 +8,6 @@ Evaluated by the compiled kernel of :mod:`eorinfer.signal.profiles` where built,
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any
-
 import numpy as np
 
 from eorinfer._typing import FloatArray
@@ -32,7 +29,7 @@ def _add_one(freq: FloatArray, theta: FloatArray, out: FloatArray, scale: float)
     out += u
 
 
-class GaussianModel(SignalModel):
+class GaussianModel(profiles.ProfileKernels, SignalModel):
     """Gaussian absorption trough.
 
     Parameters (``theta`` order): ``A`` (mK, <= 0, depth), ``nu0`` (MHz, > 0, centre),
@@ -51,6 +48,8 @@ class GaussianModel(SignalModel):
     """
 
     name = "gaussian"
+    profile = "gaussian"
+    add_one = staticmethod(_add_one)
     params = (
         ParamSpec("A", -100.0, "mK", upper=0.0, doc="trough amplitude (absorption, <= 0)"),
         ParamSpec("nu0", 70.0, "MHz", lower=0.0, open_lower=True, doc="trough centre"),
@@ -58,16 +57,10 @@ class GaussianModel(SignalModel):
         ParamSpec("b", 0.0, "mK", doc="constant offset"),
     )
 
-    def __init__(self, kernel: str | None = None) -> None:
-        self.kernel = profiles.resolve(kernel)
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        state["kernel"] = profiles.available(state.get("kernel", profiles.KERNEL))
-        self.__dict__.update(state)
-
     def _dtb(self, freq_mhz: FloatArray, theta: FloatArray) -> FloatArray:
-        if self.kernel == "c":
-            return profiles.evaluate_c("gaussian", freq_mhz, theta)
+        out = self._compiled_dtb(freq_mhz, theta)
+        if out is not None:
+            return out
         if theta.shape[0] == 1:  # 1-D path: fewer broadcast dimensions, faster
             a, nu0, sigma, b = theta[0].tolist()
             u = (freq_mhz - nu0) * (np.sqrt(0.5) / sigma)
@@ -75,29 +68,6 @@ class GaussianModel(SignalModel):
         a, nu0, sigma, b = (theta[:, i : i + 1] for i in range(4))
         u = (freq_mhz[None, :] - nu0) / sigma
         return a * np.exp(-0.5 * u * u) + b
-
-    def dtb_adder(self, freq_mhz: FloatArray) -> Callable[[FloatArray, FloatArray, float], None]:
-        """An unchecked ``add(out, theta, scale)``: ``out += scale * delta T_b`` on a fixed grid.
-
-        For the likelihood's hot loop (theta already bounded by the prior).
-
-        Parameters
-        ----------
-        freq_mhz : ndarray, shape (n_freq,)
-            Frequencies in MHz.
-
-        Returns
-        -------
-        ProfileAdder
-            ``add(out, theta, scale)``, theta (4,) with out (n_freq,), or batched.
-        """
-        freq = np.asarray(freq_mhz, dtype=float)
-        self._check_freq(freq)
-        return profiles.ProfileAdder(self, freq, "gaussian", _add_one)
-
-    def loglike_kernel(self, freq_mhz: FloatArray) -> tuple[Callable[..., float], tuple] | None:
-        """The compiled fused Gaussian ln L (:mod:`eorinfer.signal.fused`), or None."""
-        return profiles.loglike_kernel(self, freq_mhz, "gaussian")
 
     def turning_points(self, theta: FloatArray) -> dict[str, tuple[float, float] | None]:
         """C = (nu0, A + b) exactly (None for A = 0, a flat spectrum); no B, no D."""

@@ -76,6 +76,59 @@ def loglike_kernel(model: Any, freq_mhz: FloatArray, name: str
     return fn, (freq,)
 
 
+class ProfileKernels:
+    """Mixin of the profile models: the kernel choice, the adder and the fused ln L.
+
+    A subclass sets ``profile`` ("gaussian" or "flattened", the compiled functions' name) and
+    ``add_one`` (its numpy one-vector adder, a staticmethod), and calls
+    :meth:`_compiled_dtb` first in its ``_dtb``.
+
+    Parameters
+    ----------
+    kernel : {"c", "numpy"}, optional
+        Evaluation kernel; None takes :data:`KERNEL` ("c" when the compiled extension is
+        built).
+    """
+
+    profile: str
+    add_one: NumpyOne
+
+    def __init__(self, kernel: str | None = None) -> None:
+        self.kernel = resolve(kernel)
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        state["kernel"] = available(state.get("kernel", KERNEL))
+        self.__dict__.update(state)
+
+    def _compiled_dtb(self, freq_mhz: FloatArray, theta: FloatArray) -> FloatArray | None:
+        """delta T_b (B, n) with the compiled kernel, or None with numpy."""
+        return evaluate_c(self.profile, freq_mhz, theta) if self.kernel == "c" else None
+
+    def dtb_adder(self, freq_mhz: FloatArray) -> ProfileAdder:
+        """An unchecked ``add(out, theta, scale)``: ``out += scale * delta T_b`` on a fixed grid.
+
+        For the likelihood's hot loop (theta already bounded by the prior).
+
+        Parameters
+        ----------
+        freq_mhz : ndarray, shape (n_freq,)
+            Frequencies in MHz.
+
+        Returns
+        -------
+        ProfileAdder
+            ``add(out, theta, scale)``, theta (4,) with out (n_freq,), or batched.
+        """
+        freq = np.asarray(freq_mhz, dtype=float)
+        self._check_freq(freq)  # type: ignore[attr-defined]
+        return ProfileAdder(self, freq, self.profile, type(self).add_one)
+
+    def loglike_kernel(self, freq_mhz: FloatArray
+                       ) -> tuple[Callable[..., float], tuple[FloatArray]] | None:
+        """The compiled fused Gaussian ln L (:mod:`eorinfer.signal.fused`), or None."""
+        return loglike_kernel(self, freq_mhz, self.profile)
+
+
 class ProfileAdder:
     """``add(out, theta, scale)``: ``out += scale * delta T_b(theta)`` on a fixed grid.
 
