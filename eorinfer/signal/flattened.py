@@ -5,17 +5,18 @@ B = 4 (nu - nu_0)^2 / w^2 * ln[-(1/tau) ln((1 + e^-tau) / 2)]  (mK).
 
 Properties used by the tests: the trough is exactly (nu_0, -A); the full width at half
 depth is exactly w for every tau; tau -> 0 gives a Gaussian of FWHM w; larger tau flattens
-the bottom.
+the bottom. Evaluated by the compiled kernel of :mod:`eorinfer.signal.profiles` where built,
+else numpy.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 
 import numpy as np
 
 from eorinfer._typing import FloatArray
+from eorinfer.signal import profiles
 from eorinfer.signal.base import ParamSpec, SignalModel
 
 
@@ -25,12 +26,32 @@ def _flat_log(tau: FloatArray) -> FloatArray:
     return np.log(inner)
 
 
-class FlattenedGaussianModel(SignalModel):
+def _add_one(freq: FloatArray, theta: FloatArray, out: FloatArray, scale: float) -> None:
+    """numpy: out += scale * delta T_b for one theta (4,)."""
+    a, nu0, w, tau = theta.tolist()
+    c = 4.0 * math.log(-math.log1p(0.5 * math.expm1(-tau)) / tau) / (w * w)
+    b = freq - nu0
+    b *= b
+    b *= c
+    np.exp(b, out=b)
+    b *= -tau
+    np.expm1(b, out=b)
+    b *= scale * a / -math.expm1(-tau)
+    out += b
+
+
+class FlattenedGaussianModel(profiles.ProfileKernels, SignalModel):
     """EDGES flattened Gaussian.
 
     Parameters (``theta`` order): ``A`` (mK, >= 0, depth of the trough), ``nu0`` (MHz, > 0),
     ``w`` (MHz, > 0, full width at half depth), ``tau_flat`` (> 0, flattening). Defaults
     are the EDGES best fit: A = 500 mK, nu0 = 78 MHz, w = 19 MHz, tau = 7.
+
+    Parameters
+    ----------
+    kernel : {"c", "numpy"}, optional
+        Evaluation kernel; None takes :data:`eorinfer.signal.profiles.KERNEL` ("c" when the
+        compiled extension is built).
 
     References
     ----------
@@ -39,6 +60,8 @@ class FlattenedGaussianModel(SignalModel):
     """
 
     name = "flattened_gaussian"
+    profile = "flattened"
+    add_one = staticmethod(_add_one)
     params = (
         ParamSpec("A", 500.0, "mK", lower=0.0, doc="trough depth (delta T_b(nu0) = -A)"),
         ParamSpec("nu0", 78.0, "MHz", lower=0.0, open_lower=True, doc="trough centre"),
@@ -47,6 +70,9 @@ class FlattenedGaussianModel(SignalModel):
     )
 
     def _dtb(self, freq_mhz: FloatArray, theta: FloatArray) -> FloatArray:
+        out = self._compiled_dtb(freq_mhz, theta)
+        if out is not None:
+            return out
         if theta.shape[0] == 1:  # one vector: the scalar factors in Python floats
             a, nu0, w, tau = theta[0].tolist()
             flat = math.log(-math.log1p(0.5 * math.expm1(-tau)) / tau)
@@ -57,50 +83,8 @@ class FlattenedGaussianModel(SignalModel):
         big_b = 4.0 * ((freq_mhz[None, :] - nu0) / w) ** 2 * _flat_log(tau)
         return a * np.expm1(-tau * np.exp(big_b)) / -np.expm1(-tau)
 
-    def dtb_adder(self, freq_mhz: FloatArray) -> Callable[[FloatArray, FloatArray, float], None]:
-        """An unchecked ``add(out, theta, scale)``: ``out += scale * delta T_b`` on a fixed grid.
-
-        For the likelihood's hot loop (theta already bounded by the prior); one vector of
-        theta is evaluated with scalar constants and in-place array operations.
-
-        Parameters
-        ----------
-        freq_mhz : ndarray, shape (n_freq,)
-            Frequencies in MHz.
-
-        Returns
-        -------
-        callable
-            ``add(out, theta, scale)``, theta (4,) with out (n_freq,), or batched.
-        """
-        freq = np.asarray(freq_mhz, dtype=float)
-        self._check_freq(freq)
-        return _FlatAdder(self, freq)
-
     def turning_points(self, theta: FloatArray) -> dict[str, tuple[float, float] | None]:
         """C = (nu0, -A) exactly (None for A = 0); no B, no D."""
         a, nu0 = (float(v) for v in np.asarray(theta, dtype=float)[:2])
         return {"B": None, "C": (nu0, -a) if a > 0 else None, "D": None}
 
-
-class _FlatAdder:
-    """``out += scale * delta T_b(theta)`` on a fixed grid (see ``dtb_adder``)."""
-
-    def __init__(self, model: FlattenedGaussianModel, freq_mhz: FloatArray) -> None:
-        self.model = model
-        self.freq = freq_mhz
-
-    def __call__(self, out: FloatArray, theta: FloatArray, scale: float) -> None:
-        if theta.ndim != 1:
-            out += scale * self.model._dtb(self.freq, theta)
-            return
-        a, nu0, w, tau = theta.tolist()
-        c = 4.0 * math.log(-math.log1p(0.5 * math.expm1(-tau)) / tau) / (w * w)
-        b = self.freq - nu0
-        b *= b
-        b *= c
-        np.exp(b, out=b)
-        b *= -tau
-        np.expm1(b, out=b)
-        b *= scale * a / -math.expm1(-tau)
-        out += b

@@ -3,6 +3,7 @@
 delta T_b(nu) = A exp[-(nu - nu_0)^2 / (2 sigma^2)] + b  (mK).
 
 The trough (turning point C) is exactly (nu_0, A + b); the model has no B and no D.
+Evaluated by the compiled kernel of :mod:`eorinfer.signal.profiles` where built, else numpy.
 """
 
 from __future__ import annotations
@@ -10,15 +11,36 @@ from __future__ import annotations
 import numpy as np
 
 from eorinfer._typing import FloatArray
+from eorinfer.signal import profiles
 from eorinfer.signal.base import ParamSpec, SignalModel
 
 
-class GaussianModel(SignalModel):
+def _add_one(freq: FloatArray, theta: FloatArray, out: FloatArray, scale: float) -> None:
+    """numpy: out += scale * delta T_b for one theta (4,)."""
+    a, nu0, sigma, b = theta.tolist()
+    u = freq - nu0
+    u *= np.sqrt(0.5) / sigma
+    u *= u
+    np.negative(u, out=u)
+    np.exp(u, out=u)
+    u *= a
+    u += b
+    u *= scale
+    out += u
+
+
+class GaussianModel(profiles.ProfileKernels, SignalModel):
     """Gaussian absorption trough.
 
     Parameters (``theta`` order): ``A`` (mK, <= 0, depth), ``nu0`` (MHz, > 0, centre),
     ``sigma`` (MHz, > 0, width), ``b`` (mK, constant offset). Defaults are ARES's:
     A = -100 mK, nu0 = 70 MHz, sigma = 10 MHz, b = 0.
+
+    Parameters
+    ----------
+    kernel : {"c", "numpy"}, optional
+        Evaluation kernel; None takes :data:`eorinfer.signal.profiles.KERNEL` ("c" when the
+        compiled extension is built).
 
     References
     ----------
@@ -26,6 +48,8 @@ class GaussianModel(SignalModel):
     """
 
     name = "gaussian"
+    profile = "gaussian"
+    add_one = staticmethod(_add_one)
     params = (
         ParamSpec("A", -100.0, "mK", upper=0.0, doc="trough amplitude (absorption, <= 0)"),
         ParamSpec("nu0", 70.0, "MHz", lower=0.0, open_lower=True, doc="trough centre"),
@@ -34,6 +58,9 @@ class GaussianModel(SignalModel):
     )
 
     def _dtb(self, freq_mhz: FloatArray, theta: FloatArray) -> FloatArray:
+        out = self._compiled_dtb(freq_mhz, theta)
+        if out is not None:
+            return out
         if theta.shape[0] == 1:  # 1-D path: fewer broadcast dimensions, faster
             a, nu0, sigma, b = theta[0].tolist()
             u = (freq_mhz - nu0) * (np.sqrt(0.5) / sigma)
