@@ -238,14 +238,57 @@ def read_text_spectrum(path: str | os.PathLike[str],
         sigma in an unflagged channel, frequencies not increasing.
     """
     p = Path(path)
+    lines = _text_lines(p)
+    layout = _table_layout(p, lines, dict(columns or {}))
+    arr, lines_arr = _table_rows(p, lines, layout)
+    return _checked_spectrum(p, arr, lines_arr, layout)
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """Where the table of a text spectrum starts and which column holds which role."""
+
+    sep: str | None
+    start: int
+    labels: list[str]
+    found: dict[str, int]
+    exps: dict[str, int]
+    units: dict[str, str]
+
+
+def _text_lines(p: Path) -> list[str]:
+    """The lines of a UTF-8 text file (a BOM is dropped)."""
     if not p.is_file():
         raise InputError(f"data file {str(p)!r} does not exist")
     try:
         text = p.read_text(encoding="utf-8-sig")
     except UnicodeDecodeError as exc:
         raise InputError(f"{str(p)!r} is not a text file ({exc})") from exc
-    lines = text.splitlines()
-    cols = dict(columns or {})
+    return text.splitlines()
+
+
+def _header(lines: list[str], first: int, sep: str | None,
+            cells: list[str]) -> tuple[list[str], int | None, int]:
+    """The header cells, the header's line index (or None) and the first data line index.
+
+    The header is the first table line when it is not all numbers, else a ``#`` comment just
+    before the first line with one non-numeric name per column.
+    """
+    sample = lines[first]
+    if not all(_is_number(c) for c in cells if c != ""):
+        return _header_cells(sample, sep), first, first + 1
+    prev = first - 1
+    while prev >= 0 and not lines[prev].strip():
+        prev -= 1
+    if prev >= 0 and lines[prev].lstrip().startswith("#"):
+        cand = _header_cells(lines[prev].lstrip()[1:], sep)
+        if len(cand) == len(cells) and not any(_is_number(c) for c in cand):
+            return cand, prev, first
+    return [], None, first
+
+
+def _table_layout(p: Path, lines: list[str], cols: dict[str, str | int]) -> _Layout:
+    """Separator, header, the column of each role and its unit (see the module docstring)."""
     # first table line (not blank, not a comment) and the comment just before it
     first = next((i for i, ln in enumerate(lines) if ln.strip() and not
                   ln.lstrip().startswith("#")), None)
@@ -254,21 +297,7 @@ def read_text_spectrum(path: str | os.PathLike[str],
     sample = lines[first]
     sep = "," if "," in sample else "\t" if "\t" in sample else None
     cells = _split(sample, sep)
-    header_line: int | None = None
-    if not all(_is_number(c) for c in cells if c != ""):
-        header_line = first
-        names_raw = _header_cells(sample, sep)
-        start = first + 1
-    else:
-        names_raw = []
-        start = first
-        prev = first - 1
-        while prev >= 0 and not lines[prev].strip():
-            prev -= 1
-        if prev >= 0 and lines[prev].lstrip().startswith("#"):
-            cand = _header_cells(lines[prev].lstrip()[1:], sep)
-            if len(cand) == len(cells) and not any(_is_number(c) for c in cand):
-                names_raw, header_line = cand, prev
+    names_raw, header_line, start = _header(lines, first, sep, cells)
     where_h = f"{str(p)!r}, line {header_line + 1}" if header_line is not None else str(p)
     if names_raw:
         parsed = [parse_name(c) for c in names_raw]
@@ -294,32 +323,42 @@ def read_text_spectrum(path: str | os.PathLike[str],
     units: dict[str, str] = {}
     for role, i in found.items():
         exps[role], units[role] = _unit_exponent(role, parsed[i][1], where_h, labels[i])
-    ncol = len(names)
-    values: dict[str, list[float]] = {r: [] for r in found}
+    return _Layout(sep, start, labels, found, exps, units)
+
+
+def _table_rows(p: Path, lines: list[str],
+                lay: _Layout) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The values of each role in SI-scaled units and the 1-based line number of each row."""
+    ncol = len(lay.labels)
+    values: dict[str, list[float]] = {r: [] for r in lay.found}
     line_no: list[int] = []
-    for k in range(start, len(lines)):
+    for k in range(lay.start, len(lines)):
         ln = lines[k]
         if not ln.strip() or ln.lstrip().startswith("#"):
             continue
-        row = _split(ln, sep)
+        row = _split(ln, lay.sep)
         if len(row) != ncol:
             raise InputError(f"{str(p)!r}, line {k + 1}: {len(row)} columns, expected {ncol} "
-                             f"({', '.join(labels)})")
-        for role, i in found.items():
-            where = f"{str(p)!r}, line {k + 1}, column {labels[i]!r}"
-            values[role].append(_value(row[i], exps[role], where))
+                             f"({', '.join(lay.labels)})")
+        for role, i in lay.found.items():
+            where = f"{str(p)!r}, line {k + 1}, column {lay.labels[i]!r}"
+            values[role].append(_value(row[i], lay.exps[role], where))
         line_no.append(k + 1)
     if not line_no:
         raise InputError(f"{str(p)!r} has a header but no data rows")
-    arr = {r: np.asarray(v, dtype=float) for r, v in values.items()}
-    nrow = len(line_no)
+    return {r: np.asarray(v, dtype=float) for r, v in values.items()}, np.asarray(line_no)
+
+
+def _checked_spectrum(p: Path, arr: dict[str, np.ndarray], lines_arr: np.ndarray,
+                      lay: _Layout) -> TextSpectrum:
+    """The spectrum, after checking weights, frequencies, T and sigma row by row."""
+    nrow = lines_arr.size
     weights = arr.get("weight", np.ones(nrow))
-    lines_arr = np.asarray(line_no)
 
     def fail(mask: np.ndarray, role: str, what: str) -> None:
         j = int(np.flatnonzero(mask)[0])
-        raise InputError(f"{str(p)!r}, line {lines_arr[j]}, column {labels[found[role]]!r}: "
-                         f"{what}")
+        raise InputError(f"{str(p)!r}, line {lines_arr[j]}, column "
+                         f"{lay.labels[lay.found[role]]!r}: {what}")
 
     if not np.all(np.isfinite(weights)) or np.any(weights < 0):
         fail(~(np.isfinite(weights) & (weights >= 0)), "weight",
@@ -346,4 +385,5 @@ def read_text_spectrum(path: str | os.PathLike[str],
     if not np.any(good):
         raise InputError(f"{str(p)!r}: every channel is flagged (weight 0)")
     return TextSpectrum(freq_mhz=freq, t_k=t, sigma_k=sigma, weights=weights, lines=lines_arr,
-                        columns={r: labels[i] for r, i in found.items()}, units=units)
+                        columns={r: lay.labels[i] for r, i in lay.found.items()},
+                        units=lay.units)

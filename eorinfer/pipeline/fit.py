@@ -240,7 +240,7 @@ def _fit(cfg: AnalysisConfig, names: tuple[str, ...], out: Path, resume: bool, f
     return results
 
 
-def _rerun_worse(cfg: Any, results: dict[str, Result], agree: dict[str, Any],
+def _rerun_worse(cfg: AnalysisConfig, results: dict[str, Result], agree: dict[str, Any],
                  problem: Problem, out: Path, chash: str, pool: Any,
                  progress: bool) -> dict[str, Any]:
     """The documented remedy: rerun the sampler with the worse diagnostics once, stronger."""
@@ -273,7 +273,7 @@ def _rerun_worse(cfg: Any, results: dict[str, Result], agree: dict[str, Any],
             "first_agreement": agree["verdict"]}
 
 
-def _referee(cfg: Any, problem: Problem, out: Path, chash: str, resume: bool) -> Result:
+def _referee(cfg: AnalysisConfig, problem: Problem, out: Path, chash: str, resume: bool) -> Result:
     """Run (or, when resuming, read) the independent referee and write ``referee.nc``."""
     from eorinfer.products.result_io import read_result, write_result
 

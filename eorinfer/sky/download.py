@@ -130,13 +130,34 @@ def download_map(url: str = REMAZEILLES_URL, *, sha256: str | None = None,
     if folder.exists() and not folder.is_dir():
         raise InputError(f"cache folder {str(folder)!r} is a file")
     target = folder / name
-    if target.is_file() and not force:
-        if expected is None or sha256_file(target) == expected:
-            try:
-                _check_healpix(target, url)
-                return target, True
-            except InputError:
-                pass  # a damaged or foreign file in the cache: fetch it again
+    if not force and _cached_is_good(target, expected, url):
+        return target, True
+    got = _fetch_into(url, folder, name, expected, timeout_s)
+    from eorinfer.utils.io import atomic_write_text
+
+    atomic_write_text(folder / f"{name}.sha256", f"{got}  {name}\n")
+    return target, False
+
+
+def _cached_is_good(target: Path, expected: str | None, url: str) -> bool:
+    """The cache holds ``target`` with the expected digest and it reads as a HEALPix map."""
+    if not target.is_file():
+        return False
+    if expected is not None and sha256_file(target) != expected:
+        return False
+    try:
+        _check_healpix(target, url)
+    except InputError:
+        return False  # a damaged or foreign file in the cache: fetch it again
+    return True
+
+
+def _fetch_into(url: str, folder: Path, name: str, expected: str | None,
+                timeout_s: float) -> str:
+    """Download ``url`` to ``folder / name`` atomically (temp file, check, rename).
+
+    Returns the file's SHA-256 hex digest; on any failure nothing is left in the cache.
+    """
     try:
         folder.mkdir(parents=True, exist_ok=True)
         fd, tmp_name = tempfile.mkstemp(prefix=f".{name}.", suffix=".part", dir=folder)
@@ -164,12 +185,9 @@ def download_map(url: str = REMAZEILLES_URL, *, sha256: str | None = None,
         from eorinfer.utils.io import apply_umask
 
         apply_umask(tmp)
-        os.replace(tmp, target)
+        os.replace(tmp, folder / name)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
         raise
-    from eorinfer.utils.io import atomic_write_text
-
-    atomic_write_text(folder / f"{name}.sha256", f"{got}  {name}\n")
-    return target, False
+    return got
