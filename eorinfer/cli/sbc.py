@@ -15,7 +15,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Draws the 21 cm parameters from the prior, simulates data, fits with each "
         "sampler and ranks the truth among the posterior draws; writes sbc.csv/md/json and "
         "rank-histogram and coverage figures into --out (default chains/<name>/sbc/).")
-    add_command_arguments(parser, config="required", out_default="sbc")
+    add_command_arguments(parser, config="required", plots=True, out_default="sbc")
     add_deprecated(parser, "--n", dest="n", use="--set sbc.n={value}", value=True, type=int,
                    metavar="N")
     parser.set_defaults(func=run)
@@ -29,7 +29,8 @@ def run(args: argparse.Namespace) -> int:
     overrides = list(args.overrides) + ([f"sbc.n={args.n}"] if args.n is not None else [])
     cfg = load_run_config(args.config, overrides)
     claim(args.out or default_outdir(cfg.name, "sbc"), "sbc")
-    out = sbc_from_config(cfg, args.out or default_outdir(cfg.name, "sbc"), progress=not args.quiet)
+    out = sbc_from_config(cfg, args.out or default_outdir(cfg.name, "sbc"), progress=not args.quiet,
+                          plots=not args.no_plots)
     if args.json:
         print_json(out)
     else:

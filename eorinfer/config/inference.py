@@ -136,7 +136,9 @@ class EmceeConfig:
     until_converged: bool = setting(True, doc="run in chunks until the convergence verdict "
                                     "holds (R-hat < 1.01, bulk/tail ESS >= 400, tau stable to "
                                     "2 %, length > 50 tau_max), or steps / max_wall_s")
-    check_every: int = setting(500, doc="steps between convergence checks", ge=10)
+    check_every: int = setting(500, doc="steps before the first convergence check and the "
+                               "smallest interval between checks (later ones come every 10 % "
+                               "of the length so far)", ge=10)
     max_wall_s: float | None = setting(None, doc="stop after this wall time (unset: no "
                                        "limit)", unit="s", gt=0)
     start: Literal["prior", "widened", "optimum"] = setting(

@@ -238,7 +238,7 @@ def sbc_problem(cfg: AnalysisConfig) -> SbcProblem:
 
 
 def sbc_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None = None, *,
-                    progress: bool = True) -> dict[str, Any]:
+                    progress: bool = True, plots: bool = True) -> dict[str, Any]:
     """SBC of the configured inference, for every sampler of ``cfg.sbc.samplers``.
 
     The noiseless sky spectrum is simulated once with the configured beam and projected onto
@@ -258,6 +258,9 @@ def sbc_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None =
         Default ``chains/<name>/sbc``.
     progress : bool
         Log one line per draw on stderr.
+    plots : bool
+        Draw the rank-histogram and coverage figures (the tables and the verdict are written
+        either way).
 
     Returns
     -------
@@ -284,7 +287,7 @@ def sbc_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None =
                                cfg.sbc.seed, param_names=prob.param_names,
                                n_post=cfg.sbc.n_post, sampler=name,
                                progress=lambda i, n, log=log: log(f"draw {i}/{n}")))
-    files = write_sbc(results, out, note=_note(cfg))
+    files = write_sbc(results, out, note=_note(cfg), plots=plots)
     return {"outdir": str(out), "rows": [r for res in results for r in res.table()],
             "verdict": sbc_verdict(results),
             "n_skipped": {r.sampler: r.n_skipped for r in results},

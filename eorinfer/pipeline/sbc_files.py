@@ -13,7 +13,7 @@ from eorinfer.utils.io import atomic_write_text
 
 
 def write_sbc(results: Sequence[SbcResult], outdir: str | os.PathLike[str],
-              note: str = "") -> dict[str, Path]:
+              note: str = "", plots: bool = True) -> dict[str, Path]:
     """Write ``sbc.json``, ``sbc.csv``, ``sbc.md`` and the figures for each sampler.
 
     Parameters
@@ -22,6 +22,9 @@ def write_sbc(results: Sequence[SbcResult], outdir: str | os.PathLike[str],
     outdir : path
     note : str
         Caveat written into the Markdown table.
+    plots : bool
+        Draw ``sbc_ranks_<sampler>.png`` and ``sbc_coverage_<sampler>.png`` (``--no-plots``
+        leaves them out; the Markdown then says so).
 
     Returns
     -------
@@ -61,8 +64,10 @@ def write_sbc(results: Sequence[SbcResult], outdir: str | os.PathLike[str],
            + ", ".join(f"{r.sampler} {r.n_skipped}" for r in results)]
     if note:
         md += ["", note]
+    if not plots:
+        md += ["", "Figures not drawn (--no-plots)."]
     files["md"] = atomic_write_text(out / "sbc.md", "\n".join(md) + "\n")
-    for r in results:
+    for r in results if plots else ():
         files[f"ranks_{r.sampler}"] = plot_rank_histograms(
             {n: r.ranks[:, j] for j, n in enumerate(r.param_names)}, r.n_post,
             out / f"sbc_ranks_{r.sampler}.png", title=f"SBC ranks, {r.sampler}, {r.n_draws} draws")

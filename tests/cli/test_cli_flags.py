@@ -16,7 +16,7 @@ from eorinfer.config import AnalysisConfig
 #: commands that write files (and so take --out, --json, --quiet)
 WRITERS = ("simulate", "design", "prune", "signal", "fit", "run", "compare", "tolerance", "sbc")
 #: commands that draw figures the command itself can skip
-PLOTTERS = ("simulate", "design", "prune", "signal", "fit", "run", "tolerance")
+PLOTTERS = ("simulate", "design", "prune", "signal", "fit", "run", "tolerance", "sbc")
 #: commands that continue an earlier run (fit on request, the others always)
 RESUMERS = ("fit", "run", "design", "tolerance")
 #: visible flags whose name is also a config key, and why they stay

@@ -63,6 +63,11 @@ def test_write_sbc_files(tmp_path, rng):
         assert files[key].is_file() and files[key].stat().st_size > 0
     assert "coverage" in (tmp_path / "sbc.md").read_text() or "cov 68" in (
         tmp_path / "sbc.md").read_text()
+    # --no-plots: the same tables and verdict, no figures, and the Markdown says so
+    bare = write_sbc([res], tmp_path / "bare", plots=False)
+    assert set(bare) == {"json", "csv", "md"} and not list((tmp_path / "bare").glob("*.png"))
+    assert (tmp_path / "bare" / "sbc.csv").read_text() == (tmp_path / "sbc.csv").read_text()
+    assert "not drawn (--no-plots)" in (tmp_path / "bare" / "sbc.md").read_text()
 
 
 def test_bad_n_is_an_error(rng):
