@@ -12,7 +12,6 @@ pipeline's prune stage and ``eorinfer prune`` all call it.
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -25,7 +24,7 @@ from eorinfer.design.exact_noise import exact_noise_for, receiver_temperature, s
 from eorinfer.design.noise import eta_max, eta_max_positions
 from eorinfer.design.pruning import PruneResult, prune
 from eorinfer.products.design import DesignProduct
-from eorinfer.utils.provenance import config_hash
+from eorinfer.utils.provenance import array_digest, config_hash
 
 if TYPE_CHECKING:
     from eorinfer.config import AnalysisConfig
@@ -199,19 +198,12 @@ def design_noise(cfg: AnalysisConfig, layout: Any, weights: FloatArray, kept: np
             "receiver_temperature_k": t_rcv}
 
 
-def _digest(*arrays: Any) -> str:
-    h = hashlib.sha256()
-    for a in arrays:
-        h.update(b"-" if a is None else np.ascontiguousarray(a, dtype=float).tobytes())
-    return h.hexdigest()[:16]
-
-
 def prune_key(cfg: AnalysisConfig, product: DesignProduct, spec: PruneSpec,
               custom_element: bool = False) -> str:
     """Hash of every input of :func:`prune_design`: the design's arrays and the settings."""
     body = {"spec": {"strategy": spec.strategy, "order": spec.order, "budget": spec.budget,
                      "seed": spec.seed, "search": spec.search_kwargs},
-            "product": _digest(product.freq_mhz, product.weights, product.x_m, product.y_m,
+            "product": array_digest(product.freq_mhz, product.weights, product.x_m, product.y_m,
                                product.p, product.q),
             "noise": to_dict(cfg.noise), "nside": cfg.design.nside,
             "noise_lst_bins": cfg.design.noise_lst_bins, "sky": to_dict(cfg.sky),

@@ -172,6 +172,21 @@ def station_design(cfg: AnalysisConfig, design_dir: Path, *,
     return product
 
 
+def _design_record(design: DesignProduct | None) -> dict[str, Any]:
+    """Which design the mock data's beam and noise came from, for ``config_complete.toml``.
+
+    The design travels as an object (``eorinfer run`` passes its pruned design), so the
+    configuration may name no file: the digest of its weights, positions, kept antennas and
+    noise factors identifies it.
+    """
+    if design is None:
+        return {}
+    from eorinfer.utils.provenance import array_digest
+
+    return {"design_digest": array_digest(design.freq_mhz, design.weights, design.x_m,
+                                          design.y_m, design.kept, design.noise_factor)}
+
+
 def _station_design_path(cfg: AnalysisConfig, design_dir: Path) -> Path | None:
     """The design.nc :func:`station_design` uses (None when none is needed)."""
     if cfg.beam.kind != "station":
@@ -208,7 +223,8 @@ def _fit(cfg: AnalysisConfig, names: tuple[str, ...], out: Path, resume: bool, f
     write_config_complete(cfg, out, extra={"command": "fit",
                                            "resolved_priors": problem.resolved_priors,
                                            "marginalised": problem.marginalised,
-                                           "data_source": str(obs.meta.get("source", ""))})
+                                           "data_source": str(obs.meta.get("source", "")),
+                                           **_design_record(design)})
     write_observed_spectrum(obs, out / "observed.nc")
     results: dict[str, Result] = {}
     for name in names:

@@ -245,11 +245,12 @@ def _stage_fit(ctx: StageContext) -> StageOutput:
     from eorinfer.inference.data import read_spectrum_data
     from eorinfer.pipeline.fit import fit
 
-    fcfg = ctx.cfg
+    fcfg, design = ctx.cfg, fit_design(ctx)
     outdir = ctx.path("fit")
-    data = read_spectrum_data(ctx.path("data.nc"), fcfg, design=fit_design(ctx))
+    data = read_spectrum_data(ctx.path("data.nc"), fcfg, design=design)
     results = fit(fcfg, sampler=ctx.cfg.sampler.name, outdir=outdir, resume=True, data=data,
-                  plots=ctx.plots, progress=ctx.progress and ctx.cfg.sampler.progress)
+                  plots=ctx.plots, progress=ctx.progress and ctx.cfg.sampler.progress,
+                  design=design)
     from eorinfer.results.edges import edge_lines
 
     problem_lines = edge_lines(results, fcfg)

@@ -60,3 +60,17 @@ def config_hash(config: dict[str, Any]) -> str:
     """SHA-256 (first 16 hex digits) of a configuration dictionary, key-order independent."""
     blob = json.dumps(config, sort_keys=True, default=str).encode("utf-8")
     return hashlib.sha256(blob).hexdigest()[:16]
+
+
+def array_digest(*arrays: Any) -> str:
+    """SHA-256 (first 16 hex digits) of arrays' float64 values in order; None counts as absent.
+
+    Two products with this digest equal hold the same numbers (shapes aside), so a run can record
+    which design it used without its path.
+    """
+    import numpy as np
+
+    h = hashlib.sha256()
+    for a in arrays:
+        h.update(b"-" if a is None else np.ascontiguousarray(a, dtype=float).tobytes())
+    return h.hexdigest()[:16]

@@ -120,3 +120,23 @@ def test_report_in_a_real_browser(tiny_run, tmp_path):
             assert (out / href).exists(), href
     assert verdict["errors"] == []
     assert not re.search(r"CONSOLE.*(Uncaught|Error)", log), log[-2000:]
+
+
+def test_fit_records_the_pruned_design_it_used(tiny_run):
+    """The design travels as an object; the fit's config_complete.toml names it by digest."""
+    import numpy as np
+
+    from eorinfer.config import read_config_complete
+    from eorinfer.products.design import read_design
+    from eorinfer.utils.provenance import array_digest
+
+    out, _ = tiny_run
+    _, meta = read_config_complete(out / "fit" / "config_complete.toml")
+    d = read_design(out / "design_pruned.nc")
+    assert meta["design_digest"] == array_digest(d.freq_mhz, d.weights, d.x_m, d.y_m, d.kept,
+                                                 d.noise_factor)
+    # one antenna more or less is another design, hence another digest
+    kept = d.kept.copy()
+    kept[int(np.flatnonzero(~kept)[0])] = True
+    assert meta["design_digest"] != array_digest(d.freq_mhz, d.weights, d.x_m, d.y_m, kept,
+                                                 d.noise_factor)
