@@ -2,10 +2,10 @@
 
 from eorinfer.products.result import RESULT_SCHEMA, Result
 from eorinfer.products.result_io import (
-           read_inference_data,
-           read_result,
-           to_inference_data,
-           write_result,
+    read_inference_data,
+    read_result,
+    to_inference_data,
+    write_result,
 )
 from eorinfer.results.compare import compare_results, write_comparison
 from eorinfer.results.diagnostics import summarise, write_summary_csv
