@@ -49,7 +49,7 @@ DEFAULT: dict[str, Any] = {
         "foreground": {"dist": "smooth_foreground", "width": 1.0},
     },
     "sampler": {"name": "both", "seed": 42, "progress": True,
-                "emcee": {"walkers": 12, "steps": 4000, "start": "widened", "moves": "de"},
+                "emcee": {"walkers": 12, "steps": 8000, "start": "widened", "moves": "de"},
                 "dynesty": {"nlive": 100, "dlogz": 0.5}},
     "compare": {"degrees": [3, 5, 7, 8], "signal_models": ["none", "tanh", "gaussian"],
                 "seeds": [1, 2], "sampler": {"dynesty": {"nlive": 100}},
