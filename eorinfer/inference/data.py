@@ -8,10 +8,8 @@ factor behind it from :mod:`eorinfer.design.radiometer` (``noise_factor_for`` an
 
 from __future__ import annotations
 
-import dataclasses
 import os
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -22,8 +20,7 @@ from eorinfer.errors import InputError
 from eorinfer.products.design import DesignProduct
 from eorinfer.products.observed import ObservedSpectrum, read_observed_fields
 
-__all__ = ["mock_data", "noise_factor_for", "read_spectrum_data", "relative_noise",
-           "replace_data"]
+__all__ = ["mock_data", "noise_factor_for", "read_spectrum_data", "relative_noise"]
 
 
 def mock_data(cfg: AnalysisConfig, sky_k: FloatArray | None = None,
@@ -120,7 +117,3 @@ def read_spectrum_data(path: str | os.PathLike[str], cfg: AnalysisConfig | None 
             fields["delta_rel"] = rel
     return ObservedSpectrum(**fields)
 
-
-def replace_data(data: ObservedSpectrum, **changes: Any) -> ObservedSpectrum:
-    """A copy with some fields changed."""
-    return dataclasses.replace(data, **changes)
