@@ -5,8 +5,8 @@ Gaussian or flattened Gaussian. Prints, per model, the median CPU time of one
 ``GaussianLikelihood`` call
 
 - with the compiled kernels (``kernel="c"``: the fused ``loglike`` of
-  :mod:`eorinfer.signal.fused`: the foreground by the basis's numpy call, then one C call
-  for signal + residual + chi^2),
+  :mod:`eorinfer.signal.fused`: one C call for foreground (from the basis matrix) + signal +
+  residual + chi^2),
 - with the numpy kernels (``kernel="numpy"``, the path without a compiler),
 
 against the real baseline a user would write for speed: the same ln L as one numba
@@ -17,7 +17,9 @@ random parameter vectors. The numba tanh baseline looks the collision rates up w
 Target: <= 6 us per call (issue #12). numba is needed for the baseline only
 (``pip install numba``; not a dependency of the package).
 
-    python benchmarks/bench_compiled.py [--repeat 7] [--wall]
+    PYTHONPATH=. python benchmarks/bench_compiled.py [--repeat 7] [--wall]
+
+(``PYTHONPATH=.`` from a checkout other than the installed one, so that its code is timed.)
 """
 
 import argparse

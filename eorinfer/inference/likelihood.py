@@ -98,6 +98,9 @@ class GaussianLikelihood:
         self._fused = fused.build(getattr(model, "signal", None), self.freq_mhz, fg,
                                   self.t_obs_k, self._inv_sigma, self._const) if (
             self._fixed_sigma and hasattr(fg, "param_names")) else None
+        # bound once for the hot path: the compiled call and the theta length it serves
+        self._fused_call = self._fused.call if self._fused is not None else None
+        self._fused_n = self._fused.n_param if self._fused is not None else -1
 
     def log_likelihood(self, theta: FloatArray) -> FloatArray | float:
         """ln L, theta shape (n_param,) -> float or (B, n_param) -> (B,).
@@ -108,9 +111,9 @@ class GaussianLikelihood:
         """
         th = theta if type(theta) is np.ndarray and theta.dtype is _F8 else np.asarray(
             theta, dtype=float)
+        if th.shape == (self._fused_n,):  # one compiled call (eorinfer.signal.fused)
+            return self._fused_call(th)  # type: ignore[misc]
         if th.ndim == 1:  # fast path: no batch bookkeeping
-            if self._fused is not None and th.shape[0] == self._fused.n_param:
-                return self._fused(th)
             t1 = self.model(th)  # type: ignore[operator]
             if self._fixed_sigma:
                 z1 = self.t_obs_k - t1

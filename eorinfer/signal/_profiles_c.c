@@ -96,7 +96,7 @@ release_freq:
     return result;
 }
 
-/* loglike(freq, t_fg, data, inv_sigma, theta, c0): see eorinfer_loglike.h */
+/* loglike(freq, basis_t, log_fg, data, inv_sigma, c0, theta): see eorinfer_loglike.h */
 static PyObject *
 run_loglike(row_fn row, PyObject *const *args, Py_ssize_t nargs)
 {
@@ -105,8 +105,9 @@ run_loglike(row_fn row, PyObject *const *args, Py_ssize_t nargs)
     double th[4];
     int i;
 
-    if (nargs != 6) {
-        PyErr_SetString(PyExc_TypeError, "(freq, t_fg, data, inv_sigma, theta, c0)");
+    if (nargs != 7) {
+        PyErr_SetString(PyExc_TypeError,
+                        "(freq, basis_t, log_fg, data, inv_sigma, c0, theta)");
         return NULL;
     }
     if (get_f64(args[0], &freq, PyBUF_C_CONTIGUOUS, "freq") < 0) {
@@ -125,7 +126,7 @@ run_loglike(row_fn row, PyObject *const *args, Py_ssize_t nargs)
     for (i = 0; i < 4; i++) {
         th[i] = fused_theta(&fu, i);
     }
-    row((const double *)freq.buf, fu.nf, th, (double *)fu.t.buf, 1e-3, 1);
+    row((const double *)freq.buf, fu.nf, th, fu.t, 1e-3, 1);
     PyBuffer_Release(&freq);
     return fused_finish(&fu);
 }
@@ -152,10 +153,11 @@ static PyMethodDef profiles_c_methods[] = {
      "flattened(freq, theta, out, scale=1.0, accumulate=False) -> None\n\n"
      "The flattened Gaussian (mK) for theta (A, nu0, w, tau), as ``gaussian``."},
     {"gaussian_loglike", (PyCFunction)(void (*)(void))gaussian_loglike, METH_FASTCALL,
-     "gaussian_loglike(freq, t_fg, data, inv_sigma, theta, c0) -> float\n\n"
-     "Gaussian ln L of t_fg + 1e-3 x the Gaussian trough (eorinfer_loglike.h)."},
+     "gaussian_loglike(freq, basis_t, log_fg, data, inv_sigma, c0, theta) -> float\n\n"
+     "Gaussian ln L of the foreground basis_t^T a (exp of it where log_fg) + 1e-3 x the\n"
+     "Gaussian trough (eorinfer_loglike.h)."},
     {"flattened_loglike", (PyCFunction)(void (*)(void))flattened_loglike, METH_FASTCALL,
-     "flattened_loglike(freq, t_fg, data, inv_sigma, theta, c0) -> float\n\n"
+     "flattened_loglike(freq, basis_t, log_fg, data, inv_sigma, c0, theta) -> float\n\n"
      "As gaussian_loglike, with the flattened Gaussian."},
     {NULL, NULL, 0, NULL},
 };

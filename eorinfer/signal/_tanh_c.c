@@ -204,8 +204,8 @@ release_grid:
     return result;
 }
 
-/* loglike(grid, table, t_fg, data, inv_sigma, theta, c0): the Gaussian ln L of
- * t_fg + 1e-3 dT_b (theta: the 9 tanh parameters first; eorinfer_loglike.h) */
+/* loglike(grid, table, basis_t, log_fg, data, inv_sigma, c0, theta): the Gaussian ln L of
+ * the foreground + 1e-3 dT_b (theta: the 9 tanh parameters first; eorinfer_loglike.h) */
 static PyObject *
 tanh_loglike(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t nargs)
 {
@@ -215,9 +215,9 @@ tanh_loglike(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t narg
     Py_ssize_t nf, nt;
     int i;
 
-    if (nargs != 7) {
+    if (nargs != 8) {
         PyErr_SetString(PyExc_TypeError,
-                        "loglike(grid, table, t_fg, data, inv_sigma, theta, c0)");
+                        "loglike(grid, table, basis_t, log_fg, data, inv_sigma, c0, theta)");
         return NULL;
     }
     if (get_f64(args[0], &grid, PyBUF_C_CONTIGUOUS, "grid") < 0) {
@@ -242,7 +242,7 @@ tanh_loglike(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t narg
         th[i] = fused_theta(&fu, i);
     }
     dtb_row((const double *)grid.buf, nf, (const double *)table.buf, nt, th,
-            (double *)fu.t.buf, 1e-3, 1);
+            fu.t, 1e-3, 1);
     PyBuffer_Release(&table);
     PyBuffer_Release(&grid);
     return fused_finish(&fu);
@@ -258,8 +258,9 @@ static PyMethodDef tanh_c_methods[] = {
      "delta T_b of the tanh model (mK) into ``out`` (times ``scale``; added when\n"
      "``accumulate``). See eorinfer/signal/tanh.py for the layout of grid and table."},
     {"loglike", (PyCFunction)(void (*)(void))tanh_loglike, METH_FASTCALL,
-     "loglike(grid, table, t_fg, data, inv_sigma, theta, c0) -> float\n\n"
-     "Gaussian ln L of t_fg plus 1e-3 x the tanh dT_b (eorinfer_loglike.h)."},
+     "loglike(grid, table, basis_t, log_fg, data, inv_sigma, c0, theta) -> float\n\n"
+     "Gaussian ln L of the foreground basis_t^T a (exp of it where log_fg) plus 1e-3 x\n"
+     "the tanh dT_b (eorinfer_loglike.h)."},
     {NULL, NULL, 0, NULL},
 };
 

@@ -22,6 +22,7 @@ from eorinfer.inference.noisefit import (
 from eorinfer.inference.priors import Normal
 from eorinfer.inference.synthetic import SyntheticTruth, bundled_path
 from eorinfer.signal.flattened import FlattenedGaussianModel
+from tests.conftest import lnl_rounding
 
 TRUTH = SyntheticTruth()
 PHI = np.array([TRUTH.signal[n] for n in ("A", "nu0", "w", "tau_flat")])
@@ -50,8 +51,14 @@ def test_full_likelihood_is_the_gaussian_at_that_sigma(fit_index):
         s0, idx = rng.uniform(0.01, 0.05), rng.uniform(-1, 1) if fit_index else 0.0
         th = np.concatenate([PHI + rng.normal(0, 1, 4), a, [s0] + ([idx] if fit_index else [])])
         sigma = s0 * (d.freq_mhz / 75.0) ** idx / np.sqrt(w)
-        ref = GaussianLikelihood(d.freq_mhz, d.t_k, sky, sigma_k=sigma)(th[:9])
-        assert like(th) == pytest.approx(ref, abs=1e-9)
+        gauss = GaussianLikelihood(d.freq_mhz, d.t_k, sky, sigma_k=sigma)
+        ref = gauss(th[:9])
+        # two code paths (the fused compiled ln L against numpy's): equal up to the rounding
+        # of the 6000 K foreground sums (tests/conftest.py: lnl_rounding, ~1e-7 here, while
+        # the fixed 1e-9 was 2.5e-13 of |ln L| ~ 4e3, below that rounding)
+        tol = lnl_rounding(sky.foreground.matrix, th[4:9], sky(th[:9]), d.t_k, sigma,
+                           gauss._const)
+        assert like(th) == pytest.approx(ref, rel=0, abs=tol)
         batch.append(th)
     assert np.allclose(like(np.array(batch)), [like(t) for t in batch], atol=1e-9)
     bad = batch[0].copy()

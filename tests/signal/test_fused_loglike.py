@@ -20,19 +20,23 @@ from eorinfer.signal.tanh import TanhModel
 FREQ = np.arange(50.0, 111.0)
 SIGNALS = [(TanhModel, tanh_module.C_AVAILABLE), (GaussianModel, profiles.C_AVAILABLE),
            (FlattenedGaussianModel, profiles.C_AVAILABLE)]
-FAMILIES = {"logpoly": np.r_[np.log(3000.0), -2.6, 0.01, 0.0, 0.0, 0.0, 0.0, 0.0],
-            "linlog": np.r_[3000.0, 30.0, -5.0, 1.0, 0.0, 0.0, 0.0, 0.0]}
+FAMILIES = {"logpoly": 7, "linlog": 7, "edges_poly": 5, "edges_physical": 4}  # degree
+SKY_K = 3000.0 * (FREQ / 75.0) ** (-2.6 + 0.05 * np.log(FREQ / 75.0))  # a curved power law
 
 
-def _pair(cls, family):  # noqa: ANN001, ANN202 - the compiled and the numpy likelihood
-    fb = ForegroundBasis(FREQ, family, 7, 75.0)
-    skies = {k: SkyModel(FREQ, fb, cls(kernel=k)) for k in ("c", "numpy")}
+def _coeffs(fb):  # noqa: ANN001, ANN202 - the family's least-squares fit of SKY_K
+    return fb.least_squares(SKY_K, 1e-3 * SKY_K)[0]
+
+
+def _pair(cls, family, freq=FREQ):  # noqa: ANN001, ANN202 - the compiled and numpy likelihood
+    fb = ForegroundBasis(freq, family, FAMILIES[family], 75.0)
+    skies = {k: SkyModel(freq, fb, cls(kernel=k)) for k in ("c", "numpy")}
     phi = cls().theta_from({})
-    theta = np.r_[phi, FAMILIES[family]]
+    theta = np.r_[phi, _coeffs(ForegroundBasis(FREQ, family, FAMILIES[family], 75.0))]
     t = skies["numpy"](theta)
     sigma = np.abs(t) * 1e-4 + 1e-3
-    data = t + sigma * np.random.default_rng(1).standard_normal(FREQ.size)
-    likes = {k: GaussianLikelihood(FREQ, data, skies[k], sigma_k=sigma) for k in skies}
+    data = t + sigma * np.random.default_rng(1).standard_normal(freq.size)
+    likes = {k: GaussianLikelihood(freq, data, skies[k], sigma_k=sigma) for k in skies}
     return likes, theta
 
 
@@ -74,10 +78,40 @@ def test_fused_path_keeps_the_checks_and_the_minus_inf():
 def test_no_fused_path_where_it_does_not_apply():
     fb = ForegroundBasis(FREQ, "logpoly", 7, 75.0)
     sky = SkyModel(FREQ, fb, TanhModel(nuisance=True))
-    t = sky(np.r_[sky.signal.theta_from({}), FAMILIES["logpoly"]])
+    t = sky(np.r_[sky.signal.theta_from({}), _coeffs(fb)])
     assert GaussianLikelihood(FREQ, t, sky, sigma_k=np.full(FREQ.size, 0.1))._fused is None
     fg_only = SkyModel(FREQ, fb, None)
     assert GaussianLikelihood(FREQ, t, fg_only, sigma_k=np.full(FREQ.size, 0.1))._fused is None
     model_t = GaussianLikelihood(FREQ, t, SkyModel(FREQ, fb, GaussianModel()),
                                  rel_noise=np.full(FREQ.size, 1e-4), temperature="model")
     assert model_t._fused is None
+
+
+@pytest.mark.skipif(not profiles.C_AVAILABLE, reason="_profiles_c not built")
+def test_fused_foreground_beyond_the_stack_buffer():
+    """701 channels: the model temperature is allocated on the heap (FUSED_STACK = 512)."""
+    freq = np.linspace(50.0, 110.0, 701)
+    likes, theta = _pair(GaussianModel, "logpoly", freq)
+    assert likes["c"]._fused is not None
+    for th in theta * (1.0 + 1e-4 * np.random.default_rng(2).standard_normal((5, theta.size))):
+        assert likes["c"](th) == pytest.approx(likes["numpy"](th), rel=1e-11, abs=1e-8)
+
+
+@pytest.mark.skipif(not profiles.C_AVAILABLE, reason="_profiles_c not built")
+def test_fused_kernel_checks_its_arguments():
+    likes, theta = _pair(GaussianModel, "linlog")
+    fn = profiles._profiles_c.gaussian_loglike
+    basis_t = np.ascontiguousarray(likes["c"].model.foreground.matrix.T)
+    data, inv = likes["c"].t_obs_k, likes["c"]._inv_sigma
+    assert fn(FREQ, basis_t, False, data, inv, 0.0, theta) == pytest.approx(
+        likes["c"](theta) - likes["c"]._const, rel=1e-12)
+    with pytest.raises(ValueError, match="n_signal"):
+        fn(FREQ, basis_t, False, data, inv, 0.0, theta[:-1])  # one coefficient short
+    with pytest.raises(ValueError, match="basis_t"):
+        fn(FREQ, np.ascontiguousarray(basis_t[:, :-1]), False, data, inv, 0.0, theta)
+    with pytest.raises(ValueError, match="contiguous"):
+        fn(FREQ, basis_t[:, :-1], False, data, inv, 0.0, theta)
+    with pytest.raises(TypeError, match="float64"):
+        fn(FREQ, basis_t, False, data, inv, 0.0, theta.astype(np.float32))
+    with pytest.raises(TypeError):
+        fn(FREQ, basis_t, False, data, inv, 0.0)
