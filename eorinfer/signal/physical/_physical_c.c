@@ -45,6 +45,8 @@
 
 enum { N_NODE_ROWS = 5, N_PARAMS = 16 };
 
+#define LN10 2.302585092994045684  /* ln 10, math.log(10.0) in solver.py */
+
 typedef struct {
     double y_he, q_max, t_hot, tol, delta, nion, fheat, two_thirds_k, sec_fac;
     int fixed_deposition, helium_particles, bubble_neutral, max_depth;
@@ -114,7 +116,9 @@ coefficients(const Conv *cv, const Node *nd, double x, double T, Coef *out)
     const double ne = nh * xe;
     const int hot = T > cv->t_hot;
     const double sqt = hot ? sqrt(T) : 0.0;  /* only the hot terms use it */
-    const double alpha = 2.6e-13 * pow(T * 1e-4, -0.85);
+    /* ln(T / 1e4): alpha, and the hot terms' powers of T, from one log (as solver.py) */
+    const double lt4 = log(T * 1e-4);
+    const double alpha = 2.6e-13 * exp(-0.85 * lt4);
     double sq5 = 0.0, beta, g, fh, a_x, b_x, dxdt, ntf, comp, b_t, a_t;
 
     if (hot) {
@@ -129,9 +133,10 @@ coefficients(const Conv *cv, const Node *nd, double x, double T, Coef *out)
         fh = cv->fheat;
     }
     else {
-        const double xx = clip(xe, 1e-4, 1.0);
-        g = ion * (1.0 + 0.3908 * pow(1.0 - pow(xx, 0.4092), 1.7592) * cv->sec_fac);
-        fh = 0.9971 * (1.0 - pow(1.0 - pow(xx, 0.2663), 1.3163));
+        /* xx^0.4092 and xx^0.2663 through one shared ln xx (as solver.py) */
+        const double lnx = log(clip(xe, 1e-4, 1.0));
+        g = ion * (1.0 + 0.3908 * pow(1.0 - exp(0.4092 * lnx), 1.7592) * cv->sec_fac);
+        fh = 0.9971 * (1.0 - pow(1.0 - exp(0.2663 * lnx), 1.3163));
     }
     a_x = g + beta * ne;
     b_x = (beta + alpha) * ne;
@@ -142,7 +147,8 @@ coefficients(const Conv *cv, const Node *nd, double x, double T, Coef *out)
     if (hot) {
         const double zeta = 1.27e-21 * sqt / sq5 * exp(-1.58e5 / T);
         const double psi = 7.5e-19 / sq5 * exp(-1.18e5 / T);
-        const double eta = 6.5e-27 * sqt * pow(T * 1e-3, -0.2) / (1.0 + pow(T * 1e-6, 0.7));
+        const double eta = 6.5e-27 * sqt * exp(-0.2 * (lt4 + LN10))
+                           / (1.0 + exp(0.7 * (lt4 - 2.0 * LN10)));
         const double cool = cv->two_thirds_k * xe * ((1.0 - x) * (zeta + psi) + x * eta) * nh
                             / ntf;
         b_t = b_t + cool / T;

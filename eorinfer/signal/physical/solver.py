@@ -55,6 +55,7 @@ _SEC_FAC = (E_X_EV - E_HI_EV) / E_HI_EV  # secondary ionisations per unit f_ion
 _NION_ARES = (1.0 + 0.3908) * _SEC_FAC  # 49.7 ionisations per 500 eV photon
 _FHEAT_ARES = 0.15
 _T_HOT = 2000.0  # K: collisional ionisation and cooling are evaluated above this
+_LN10 = math.log(10.0)  # the C kernel's LN10
 SUBSTEP_TOL = 0.01  # local-error estimate above which a step is halved
 MAX_DEPTH = 8
 
@@ -142,6 +143,7 @@ def build_grid(cosmo: Cosmology, conv: Convention, z_i: float = 60.0, z_f: float
 # --- the kernel, generic over float / ndarray ------------------------------------------------
 class _Scalar:
     exp = staticmethod(math.exp)
+    log = staticmethod(math.log)
     sqrt = staticmethod(math.sqrt)
 
     maxabs = staticmethod(abs)
@@ -165,6 +167,7 @@ class _Scalar:
 
 class _Array:
     exp = staticmethod(np.exp)
+    log = staticmethod(np.log)
     sqrt = staticmethod(np.sqrt)
     clip = staticmethod(np.clip)
 
@@ -192,7 +195,8 @@ def _coefficients(ops: Any, conv: Convention, y_he: float, delta: Any, hub: floa
     xe = x + delta
     ne = nh * xe
     sqt = ops.sqrt(T)
-    alpha = 2.6e-13 * (T * 1e-4) ** -0.85
+    lt4 = ops.log(T * 1e-4)  # alpha and the hot terms' powers of T from one log
+    alpha = 2.6e-13 * ops.exp(-0.85 * lt4)
     hot = ops.hot(T)
     if hot:
         sq5 = 1.0 + ops.sqrt(T * 1e-5)
@@ -203,9 +207,9 @@ def _coefficients(ops: Any, conv: Convention, y_he: float, delta: Any, hub: floa
         g = ion * _NION_ARES
         fh = _FHEAT_ARES
     else:
-        xx = ops.clip(xe, 1e-4, 1.0)
-        g = ion * (1.0 + 0.3908 * (1.0 - xx**0.4092) ** 1.7592 * _SEC_FAC)
-        fh = 0.9971 * (1.0 - (1.0 - xx**0.2663) ** 1.3163)
+        lnx = ops.log(ops.clip(xe, 1e-4, 1.0))  # xx^0.4092, xx^0.2663 share one log
+        g = ion * (1.0 + 0.3908 * (1.0 - ops.exp(0.4092 * lnx)) ** 1.7592 * _SEC_FAC)
+        fh = 0.9971 * (1.0 - (1.0 - ops.exp(0.2663 * lnx)) ** 1.3163)
     a_x = g + beta * ne
     b_x = (beta + alpha) * ne
     dxdt = a_x - b_x * x
@@ -215,7 +219,8 @@ def _coefficients(ops: Any, conv: Convention, y_he: float, delta: Any, hub: floa
     if hot:
         zeta = 1.27e-21 * sqt / sq5 * ops.exp(-1.58e5 / T)
         psi = 7.5e-19 / sq5 * ops.exp(-1.18e5 / T)
-        eta = 6.5e-27 * sqt * (T * 1e-3) ** -0.2 / (1.0 + (T * 1e-6) ** 0.7)
+        eta = 6.5e-27 * sqt * ops.exp(-0.2 * (lt4 + _LN10)) / (
+            1.0 + ops.exp(0.7 * (lt4 - 2.0 * _LN10)))
         cool = _TWO_THIRDS_K * xe * ((1.0 - x) * (zeta + psi) + x * eta) * nh / ntf  # K/s
         b_t = b_t + cool / T
     a_t = comp * tg + heat * fh / ntf
