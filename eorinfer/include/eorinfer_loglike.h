@@ -1,5 +1,5 @@
 /*
- * Shared by the signal kernels' fused Gaussian log-likelihood (``loglike``): the foreground
+ * Shared by the signal kernels' fused Gaussian log-likelihood (``loglike_fg``): the foreground
  * T_fg = B^T a (or exp(B^T a) for the log-polynomial) from its precomputed basis, the 21 cm
  * term 1e-3 dT_b added by the signal kernel, and ln L = c0 - 0.5 sum ((d - T) / sigma)^2:
  * the one-vector path of eorinfer.inference.likelihood.GaussianLikelihood in one call.
@@ -104,7 +104,7 @@ fused_acquire(PyObject *const *args, Py_ssize_t first, Py_ssize_t n_signal, Fuse
     if (fu->nf < 1 || fu->n_coef < 1 || fu->views[0].len != 8 * fu->n_coef * fu->nf
         || fu->views[2].len != fu->views[1].len || fu->views[3].ndim != 1
         || fu->views[3].shape[0] != n_signal + fu->n_coef) {
-        PyErr_SetString(PyExc_ValueError, "loglike: basis_t (n_coef, n_freq), data and "
+        PyErr_SetString(PyExc_ValueError, "loglike_fg: basis_t (n_coef, n_freq), data and "
                         "inv_sigma (n_freq,), theta (n_signal + n_coef,)");
         fused_release(fu, 4);
         return -1;

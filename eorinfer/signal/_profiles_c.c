@@ -96,7 +96,7 @@ release_freq:
     return result;
 }
 
-/* loglike(freq, basis_t, log_fg, data, inv_sigma, c0, theta): see eorinfer_loglike.h */
+/* NAME_loglike_fg(freq, basis_t, log_fg, data, inv_sigma, c0, theta): see eorinfer_loglike.h */
 static PyObject *
 run_loglike(row_fn row, PyObject *const *args, Py_ssize_t nargs)
 {
@@ -141,8 +141,8 @@ run_loglike(row_fn row, PyObject *const *args, Py_ssize_t nargs)
 
 PROFILE_FUNCTION(gaussian, run_profile, gaussian_row)
 PROFILE_FUNCTION(flattened, run_profile, flattened_row)
-PROFILE_FUNCTION(gaussian_loglike, run_loglike, gaussian_row)
-PROFILE_FUNCTION(flattened_loglike, run_loglike, flattened_row)
+PROFILE_FUNCTION(gaussian_loglike_fg, run_loglike, gaussian_row)
+PROFILE_FUNCTION(flattened_loglike_fg, run_loglike, flattened_row)
 
 static PyMethodDef profiles_c_methods[] = {
     {"gaussian", (PyCFunction)(void (*)(void))gaussian, METH_FASTCALL,
@@ -152,13 +152,13 @@ static PyMethodDef profiles_c_methods[] = {
     {"flattened", (PyCFunction)(void (*)(void))flattened, METH_FASTCALL,
      "flattened(freq, theta, out, scale=1.0, accumulate=False) -> None\n\n"
      "The flattened Gaussian (mK) for theta (A, nu0, w, tau), as ``gaussian``."},
-    {"gaussian_loglike", (PyCFunction)(void (*)(void))gaussian_loglike, METH_FASTCALL,
-     "gaussian_loglike(freq, basis_t, log_fg, data, inv_sigma, c0, theta) -> float\n\n"
+    {"gaussian_loglike_fg", (PyCFunction)(void (*)(void))gaussian_loglike_fg, METH_FASTCALL,
+     "gaussian_loglike_fg(freq, basis_t, log_fg, data, inv_sigma, c0, theta) -> float\n\n"
      "Gaussian ln L of the foreground basis_t^T a (exp of it where log_fg) + 1e-3 x the\n"
      "Gaussian trough (eorinfer_loglike.h)."},
-    {"flattened_loglike", (PyCFunction)(void (*)(void))flattened_loglike, METH_FASTCALL,
-     "flattened_loglike(freq, basis_t, log_fg, data, inv_sigma, c0, theta) -> float\n\n"
-     "As gaussian_loglike, with the flattened Gaussian."},
+    {"flattened_loglike_fg", (PyCFunction)(void (*)(void))flattened_loglike_fg, METH_FASTCALL,
+     "flattened_loglike_fg(freq, basis_t, log_fg, data, inv_sigma, c0, theta) -> float\n\n"
+     "As gaussian_loglike_fg, with the flattened Gaussian."},
     {NULL, NULL, 0, NULL},
 };
 

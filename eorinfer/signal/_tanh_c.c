@@ -204,7 +204,7 @@ release_grid:
     return result;
 }
 
-/* loglike(grid, table, basis_t, log_fg, data, inv_sigma, c0, theta): the Gaussian ln L of
+/* loglike_fg(grid, table, basis_t, log_fg, data, inv_sigma, c0, theta): the Gaussian ln L of
  * the foreground + 1e-3 dT_b (theta: the 9 tanh parameters first; eorinfer_loglike.h) */
 static PyObject *
 tanh_loglike(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t nargs)
@@ -217,7 +217,7 @@ tanh_loglike(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t narg
 
     if (nargs != 8) {
         PyErr_SetString(PyExc_TypeError,
-                        "loglike(grid, table, basis_t, log_fg, data, inv_sigma, c0, theta)");
+                        "loglike_fg(grid, table, basis_t, log_fg, data, inv_sigma, c0, theta)");
         return NULL;
     }
     if (get_f64(args[0], &grid, PyBUF_C_CONTIGUOUS, "grid") < 0) {
@@ -257,8 +257,8 @@ static PyMethodDef tanh_c_methods[] = {
      "dtb(grid, table, theta, out, scale=1.0, accumulate=False) -> None\n\n"
      "delta T_b of the tanh model (mK) into ``out`` (times ``scale``; added when\n"
      "``accumulate``). See eorinfer/signal/tanh.py for the layout of grid and table."},
-    {"loglike", (PyCFunction)(void (*)(void))tanh_loglike, METH_FASTCALL,
-     "loglike(grid, table, basis_t, log_fg, data, inv_sigma, c0, theta) -> float\n\n"
+    {"loglike_fg", (PyCFunction)(void (*)(void))tanh_loglike, METH_FASTCALL,
+     "loglike_fg(grid, table, basis_t, log_fg, data, inv_sigma, c0, theta) -> float\n\n"
      "Gaussian ln L of the foreground basis_t^T a (exp of it where log_fg) plus 1e-3 x\n"
      "the tanh dT_b (eorinfer_loglike.h)."},
     {NULL, NULL, 0, NULL},

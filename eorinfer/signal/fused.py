@@ -3,8 +3,8 @@
 For a sky model T = T_fg(a) + 1e-3 dT_21(phi) and fixed noise sigma, the one-vector
 ln L = c0 - 0.5 sum ((d - T) / sigma)^2 is what
 :class:`eorinfer.inference.likelihood.GaussianLikelihood` evaluates millions of times. Here
-one call of the signal kernel (``_tanh_c.loglike``, ``_profiles_c.gaussian_loglike`` /
-``flattened_loglike``, sharing ``eorinfer/include/eorinfer_loglike.h``) computes the
+one call of the signal kernel (``_tanh_c.loglike_fg``, ``_profiles_c.gaussian_loglike_fg`` /
+``flattened_loglike_fg``, sharing ``eorinfer/include/eorinfer_loglike.h``) computes the
 foreground from the basis's precomputed matrix (T_fg = B a for the linear families,
 exp(B a) for ``logpoly``), adds the signal and returns ln L, without the numpy temporaries
 and their call overhead. Signal models offer their kernel through ``loglike_kernel(freq)``;
@@ -31,7 +31,7 @@ class FusedGaussianLoglike:
     Parameters
     ----------
     fn : callable
-        The compiled ``loglike(*signal_args, basis_t, log_fg, data, inv_sigma, c0, theta)``.
+        The compiled ``loglike_fg(*signal_args, basis_t, log_fg, data, inv_sigma, c0, theta)``.
     signal_args : tuple
         Its leading (signal) arguments.
     basis_t : ndarray, shape (n_coef, n_freq)

@@ -68,7 +68,8 @@ def loglike_kernel(model: Any, freq_mhz: FloatArray, name: str
 
     See :mod:`eorinfer.signal.fused`.
     """
-    fn = getattr(_profiles_c, f"{name}_loglike", None)
+    # None in an extension built before the foreground moved into C (it had {name}_loglike)
+    fn = getattr(_profiles_c, f"{name}_loglike_fg", None)
     if available(model.kernel) != "c" or fn is None:
         return None
     freq = np.ascontiguousarray(freq_mhz, dtype=float)

@@ -338,7 +338,7 @@ class TanhModel(SignalModel):
 
         None with the numpy kernel or the nuisance parameters.
         """
-        fn = getattr(_tanh_c, "loglike", None)  # None in an extension built before it
+        fn = getattr(_tanh_c, "loglike_fg", None)  # None in an extension built before it
         if self.kernel != "c" or self.nuisance or fn is None:
             return None
         freq = np.asarray(freq_mhz, dtype=float)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import pickle
+import types
 
 import numpy as np
 import pytest
@@ -100,7 +101,7 @@ def test_fused_foreground_beyond_the_stack_buffer():
 @pytest.mark.skipif(not profiles.C_AVAILABLE, reason="_profiles_c not built")
 def test_fused_kernel_checks_its_arguments():
     likes, theta = _pair(GaussianModel, "linlog")
-    fn = profiles._profiles_c.gaussian_loglike
+    fn = profiles._profiles_c.gaussian_loglike_fg
     basis_t = np.ascontiguousarray(likes["c"].model.foreground.matrix.T)
     data, inv = likes["c"].t_obs_k, likes["c"]._inv_sigma
     assert fn(FREQ, basis_t, False, data, inv, 0.0, theta) == pytest.approx(
@@ -115,3 +116,20 @@ def test_fused_kernel_checks_its_arguments():
         fn(FREQ, basis_t, False, data, inv, 0.0, theta.astype(np.float32))
     with pytest.raises(TypeError):
         fn(FREQ, basis_t, False, data, inv, 0.0)
+
+
+@pytest.mark.parametrize("cls, module, names", [
+    (TanhModel, tanh_module, ("dtb",)),
+    (GaussianModel, profiles, ("gaussian", "flattened")),
+])
+def test_extension_built_before_the_fused_foreground_falls_back(cls, module, names,
+                                                                 monkeypatch):
+    """A stale build (its loglike took T_fg; no ``*_loglike_fg``) gives the numpy path."""
+    ext = getattr(module, "_tanh_c" if module is tanh_module else "_profiles_c")
+    if ext is None:
+        pytest.skip("compiled kernel not built")
+    stale = types.SimpleNamespace(**{n: getattr(ext, n) for n in names})
+    monkeypatch.setattr(module, "_tanh_c" if module is tanh_module else "_profiles_c", stale)
+    likes, theta = _pair(cls, "logpoly")
+    assert likes["c"]._fused is None
+    assert likes["c"](theta) == likes["numpy"](theta)
