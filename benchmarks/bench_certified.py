@@ -20,7 +20,10 @@ example's setting), median of ``--repeats`` timings taken alternately in this pr
 
 ``--step-only`` prints only that.
 
+``--independence S`` sets ``sampler.emcee.independence`` (0: off, the default).
+
     python benchmarks/bench_certified.py [--emcee-wall 200] [--out DIR] [--step-only]
+        [--independence 0.2]
 """
 
 import argparse
@@ -109,10 +112,13 @@ def main():
     ap.add_argument("--out", default=None)
     ap.add_argument("--step-only", action="store_true")
     ap.add_argument("--steps", type=int, default=300)
+    ap.add_argument("--independence", type=float, default=0.0,
+                    help="sampler.emcee.independence (share of independence MH steps)")
     args = ap.parse_args()
     over = ["sampler.progress=false", 'beam.kind="gaussian"', "beam.theta_b_deg=15.0",
             "noise.eta_max=2.5", f'sky.map="{args.haslam}"',
-            f"sampler.emcee.max_wall_s={args.emcee_wall}", "sampler.emcee.steps=200000"]
+            f"sampler.emcee.max_wall_s={args.emcee_wall}", "sampler.emcee.steps=200000",
+            f"sampler.emcee.independence={args.independence}"]
     cfg = load_config(MODEL, over)
     out = Path(args.out or tempfile.mkdtemp(prefix="bench_certified_"))
     prob = build_problem(cfg, mock_data(cfg))
@@ -143,7 +149,9 @@ def main():
             extra += f", Pareto k {res.meta['pareto_k']:.2f}"
         if name == "emcee":
             extra += (f", {res.meta['n_steps']} steps x {res.meta['ensembles']} ensembles, "
-                      f"tau_max {res.meta['convergence']['tau_max']:.0f}")
+                      f"tau_max {res.meta['convergence']['tau_max']:.0f}, acceptance "
+                      f"{res.meta['acceptance']:.3f}; reasons: "
+                      f"{res.meta['convergence']['reasons']}")
         print(f"  {name:8s}: wall {wall:7.1f} s, calls {res.meta['n_calls']}, min ESS bulk "
               f"{bulk:.0f} / tail {tail:.0f}, ESS/s {min(bulk, tail) / wall:.2f}, converged="
               f"{res.meta['converged']}{extra}")

@@ -155,6 +155,16 @@ class EmceeConfig:
     log_space: bool = setting(
         True, doc="walk in ln x for parameters with a log-uniform prior (the stretch move is "
         "affine-invariant, not invariant under ln; results are reported in x)")
+    independence: float = setting(
+        0.0, doc="share of steps that are an independence Metropolis-Hastings move from a "
+        "proposal frozen after the pilot (prior + Student t fitted to each ensemble's own pilot "
+        "walkers); 0: off", ge=0, lt=1)
+    independence_pilot: int = setting(2000, doc="steps of block moves only before the "
+                                      "independence proposals are fitted and frozen (always "
+                                      "discarded as burn-in)", ge=10)
+    independence_prior_share: float = setting(0.3, doc="share of the prior in each independence "
+                                              "proposal (covers the whole prior support)",
+                                              gt=0, lt=1)
 
 
 @dataclass(frozen=True)

@@ -56,7 +56,7 @@ from eorinfer.products.result import Result
 from eorinfer.results.convergence import ensemble_diagnostics, mcmc_verdict
 from eorinfer.samplers.base import Posterior, Sampler, checkpoint_path
 from eorinfer.samplers.emcee_h5 import read_ensembles, write_ensembles
-from eorinfer.samplers.moves import DifferentialEvolution, Snooker, Stretch
+from eorinfer.samplers.moves import DifferentialEvolution, Independence, Snooker, Stretch
 from eorinfer.samplers.start import find_start
 from eorinfer.samplers.walkers import WalkerCoordinates
 from eorinfer.utils.interrupt import checkpoint_on_interrupt
@@ -109,9 +109,9 @@ class EmceeSampler(Sampler):
         backend = _backend()
         if resume and path is not None and path.is_file():
             backend = _restore(path, n_ens, nwalk, post.ndim, coords.mask)
+        moves = self._moves(n_ens, coords)
         sampler = emcee.EnsembleSampler(n_ens * nwalk, post.ndim, coords, pool=pool,
-                                        backend=backend, vectorize=pool is None,
-                                        moves=self._moves(n_ens))
+                                        backend=backend, vectorize=pool is None, moves=moves)
         rng = np.random.default_rng(seed)
         t0 = time.perf_counter()
         fresh = coords.to_walker(np.concatenate(self._start(post, nwalk, n_ens, rng)))
@@ -128,8 +128,10 @@ class EmceeSampler(Sampler):
             return path
 
         with checkpoint_on_interrupt(save):
-            tau_history, stopped_by, ran = self._advance(sampler, state, post, n_ens, save,
-                                                         t0, progress)
+            ran, state = self._pilot(sampler, state, moves, save)
+            tau_history, stopped_by, ran_more = self._advance(sampler, state, post, n_ens,
+                                                              save, t0, progress)
+        ran += ran_more
         save()
         wall = time.perf_counter() - t0
         if pool is not None:  # the workers' calls are not counted here
@@ -137,8 +139,8 @@ class EmceeSampler(Sampler):
         if len(tau_history) < 2:  # fixed length, or one check: tau now and a chunk earlier
             n_all = sampler.iteration
             cut = n_all - min(int(self.kwargs["check_every"]), n_all // 4)
-            tau_history = [self._tau(sampler, n_ens, upto=cut).tolist(),
-                           self._tau(sampler, n_ens).tolist()]
+            tau_history = [self._tau(sampler, n_ens, upto=cut, skip=self._pilot_steps).tolist(),
+                           self._tau(sampler, n_ens, skip=self._pilot_steps).tolist()]
         verdict = self._verdict(sampler, n_ens, post, tau_history, stopped_by)
         return self._result(sampler, n_ens, post, coords, seed, config_hash, wall,
                             resumed_from, verdict)
@@ -157,13 +159,70 @@ class EmceeSampler(Sampler):
                               "'prior', 'widened' or 'optimum'")
         if kw["moves"] not in ("stretch", "de"):
             raise ConfigError("sampler.emcee.moves", kw["moves"], "'stretch' or 'de'")
+        share = float(kw["independence"])
+        if not 0 <= share < 1:
+            raise ConfigError("sampler.emcee.independence", share, "a share in [0, 1)")
+        if not 0 < float(kw["independence_prior_share"]) < 1:
+            raise ConfigError("sampler.emcee.independence_prior_share",
+                              kw["independence_prior_share"], "a share in (0, 1)")
+        if share and not 10 <= int(kw["independence_pilot"]) < int(kw["steps"]):
+            raise ConfigError("sampler.emcee.independence_pilot", kw["independence_pilot"],
+                              f"an integer in [10, steps = {kw['steps']}) when independence > 0")
         return nwalk + nwalk % 2, n_ens  # the red-blue moves split an ensemble in halves
 
-    def _moves(self, n_ens: int) -> list[tuple[Any, float]]:
-        """The moves, each inside every ensemble separately (:mod:`eorinfer.samplers.moves`)."""
+    def _moves(self, n_ens: int, coords: WalkerCoordinates) -> list[tuple[Any, float]]:
+        """The moves, each inside every ensemble separately (:mod:`eorinfer.samplers.moves`).
+
+        With ``independence`` > 0 that share of the steps is an :class:`Independence` move
+        (the block moves share the rest in their usual ratio); it acts as the first block move
+        until :meth:`_pilot` freezes its proposals.
+        """
         if self.kwargs["moves"] == "de":
-            return [(DifferentialEvolution(n_ens), 0.8), (Snooker(n_ens), 0.2)]
-        return [(Stretch(n_ens), 1.0)]
+            base: list[tuple[Any, float]] = [(DifferentialEvolution(n_ens), 0.8),
+                                             (Snooker(n_ens), 0.2)]
+        else:
+            base = [(Stretch(n_ens), 1.0)]
+        share = float(self.kwargs["independence"])
+        if not share:
+            return base
+        post = coords.posterior
+
+        def prior_logpdf(y: np.ndarray) -> np.ndarray:
+            return np.asarray(post.priors.ln_prob(coords.to_x(y)), float) + coords.log_jacobian(y)
+
+        move = Independence(n_ens, base[0][0],
+                            lambda u: coords.to_walker(post.priors.rescale(u)), prior_logpdf,
+                            float(self.kwargs["independence_prior_share"]))
+        return [(m, (1.0 - share) * w) for m, w in base] + [(move, share)]
+
+    @property
+    def _pilot_steps(self) -> int:
+        """Steps before the independence proposals are frozen (0 without that move)."""
+        return int(self.kwargs["independence_pilot"]) if self.kwargs["independence"] else 0
+
+    def _pilot(self, sampler: Any, state: Any, moves: list[tuple[Any, float]],
+               save: Callable[[], object]) -> tuple[int, Any]:
+        """Run the pilot (block moves only) and freeze the independence proposals.
+
+        Each ensemble's proposal is fitted to its own walkers over the pilot's second half.
+        The chain after the pilot is then a time-homogeneous Markov chain; the pilot is
+        always inside the discarded burn-in (:meth:`_burn_thin`). A resumed run past the pilot
+        refits the same proposals from its checkpointed chain (the fit is deterministic).
+        Returns the steps run and the state.
+        """
+        pilot = self._pilot_steps
+        if not pilot:
+            return 0, state
+        ran = max(0, pilot - sampler.iteration)
+        if ran:
+            last = time.perf_counter()
+            for _ in sampler.sample(state, iterations=ran):
+                if time.perf_counter() - last > float(self.kwargs["checkpoint_every"]):
+                    save()
+                    last = time.perf_counter()
+            state = sampler.get_last_sample()
+        moves[-1][0].freeze(sampler.get_chain()[pilot // 2:pilot])
+        return ran, state
 
     def _advance(self, sampler: Any, state: Any, post: Posterior, n_ens: int,
                  save: Callable[[], object], t0: float,
@@ -193,7 +252,8 @@ class EmceeSampler(Sampler):
                 continue
             done = sampler.iteration
             thin = max(1, int(min(tau_history[-1]) / 20)) if tau_history else 1
-            tau_history.append(self._tau(sampler, n_ens, thin=thin).tolist())
+            tau_history.append(self._tau(sampler, n_ens, thin=thin,
+                                         skip=self._pilot_steps).tolist())
             if progress:
                 print(f"emcee: {done} steps x {n_ens} ensembles, tau_max = "
                       f"{max(tau_history[-1]):.0f} (needs < {done / kw['tau_factor']:.0f})",
@@ -249,8 +309,12 @@ class EmceeSampler(Sampler):
         return out
 
     @staticmethod
-    def _tau(sampler: Any, n_ens: int, upto: int | None = None, thin: int = 1) -> np.ndarray:
+    def _tau(sampler: Any, n_ens: int, upto: int | None = None, thin: int = 1,
+             skip: int = 0) -> np.ndarray:
         """tau per parameter (steps; mean over ensembles) on the chain after its first fifth.
+
+        ``skip``: never use the first ``skip`` steps (the independence move's pilot), unless
+        that leaves fewer than half the steps.
 
         ``thin``: estimated on every ``thin``-th step and multiplied by ``thin`` (the
         convergence checks thin by a twentieth of the smallest tau of the previous check:
@@ -261,9 +325,10 @@ class EmceeSampler(Sampler):
         taus = []
         for chain in _ensembles(sampler.get_chain()[:upto], n_ens):
             chain = chain[thin - 1::thin]
+            first, cut = chain.shape[0] // 5, -(-skip // thin)
+            chain = chain[cut if first < cut <= chain.shape[0] // 2 else first:]
             with np.errstate(invalid="ignore", divide="ignore"):  # a stuck walker: NaN
-                taus.append(thin * emcee.autocorr.integrated_time(
-                    chain[chain.shape[0] // 5:], tol=0, quiet=True))
+                taus.append(thin * emcee.autocorr.integrated_time(chain, tol=0, quiet=True))
         tau = np.mean(np.asarray(taus, float), axis=0)
         return np.where(np.isfinite(tau), tau, float(sampler.iteration))
 
@@ -271,6 +336,8 @@ class EmceeSampler(Sampler):
         burn = self.kwargs["burn"]
         if burn is None:
             burn = max(n_steps // 5, min(int(2 * np.max(tau)), n_steps // 2))
+        # the independence move's pilot (an adaptive phase) is never kept
+        burn = max(int(burn), min(self._pilot_steps, n_steps - 1))
         thin = self.kwargs["thin"]
         thin = max(1, int(np.min(tau) / 2)) if thin is None else int(thin)
         return int(burn), int(thin)

@@ -172,3 +172,106 @@ class Snooker(BlockMove):
             factor = (ndim - 1.0) * (np.log(np.linalg.norm(q - z, axis=2)) - np.log(safe))
         return q, np.where(ok, factor, -np.inf)
 
+
+
+class Independence:
+    """Independence Metropolis-Hastings, one frozen proposal per ensemble.
+
+    Every walker proposes y' ~ q_k independently of its position y and accepts with
+    min(1, p(y') q_k(y) / (p(y) q_k(y'))): for a fixed q_k it is a valid, time-homogeneous
+    Metropolis-Hastings kernel that keeps p, and its mixing is set by sup p / q_k, not by the
+    ensemble's spread. q_k is the defensive mixture (the referee's, :mod:`eorinfer.samplers.
+    referee`) ``prior_share`` x the prior in walker coordinates + (1 - ``prior_share``) x a
+    Student t (``df`` = 3, scale widened 1.5 x) fitted to the positions of ensemble k's own
+    walkers during a pilot (:meth:`freeze`); the prior share proposes every part of the
+    prior's support at its prior rate (a plateau out to a prior edge included). Each ensemble's
+    q_k comes from its own walkers only, so the ensembles stay independent chains (their
+    between-ensemble R-hat keeps its meaning). Until :meth:`freeze` the move is ``fallback``
+    (a block move): the pilot steps use the block moves only and are discarded as burn-in.
+
+    Parameters
+    ----------
+    n_ens : int
+        Number of ensembles (equal walker blocks).
+    fallback : BlockMove
+        The move used before the proposal is frozen.
+    prior_draw : callable
+        Uniform draws u (n, ndim) in [0, 1) -> prior draws in walker coordinates (n, ndim).
+    prior_logpdf : callable
+        Walker coordinates (n, ndim) -> ln prior density in walker coordinates (n,).
+    prior_share : float
+        Share of the prior in every q_k, in (0, 1).
+    df, widen : float
+        Degrees of freedom and scale factor of the fitted t.
+    """
+
+    def __init__(self, n_ens: int, fallback: BlockMove, prior_draw: Any, prior_logpdf: Any,
+                 prior_share: float, df: float = 3.0, widen: float = 1.5) -> None:
+        self.n_ens, self.fallback = int(n_ens), fallback
+        self.prior_draw, self.prior_logpdf = prior_draw, prior_logpdf
+        self.prior_share, self.df, self.widen = float(prior_share), float(df), float(widen)
+        self.proposals: list[list[Any]] | None = None  # per ensemble: [] or [t]
+
+    @property
+    def frozen(self) -> bool:
+        """True once :meth:`freeze` has fixed the proposals."""
+        return self.proposals is not None
+
+    def freeze(self, pilot: np.ndarray) -> None:
+        """Fit q_k to the walkers of ensemble k in ``pilot`` (steps, n_ens * walkers, ndim).
+
+        Deterministic in ``pilot``: a resumed run refits the same proposals from its
+        checkpointed chain.
+        """
+        from eorinfer.samplers.referee import fit_t
+
+        steps, n_all, ndim = pilot.shape
+        nwalk = n_all // self.n_ens
+        self.proposals = []
+        for k in range(self.n_ens):
+            pts = pilot[:, k * nwalk:(k + 1) * nwalk].reshape(-1, ndim)
+            self.proposals.append(fit_t(pts, np.zeros(pts.shape[0]), self.df, self.widen))
+
+    def log_q(self, k: int, y: np.ndarray) -> np.ndarray:
+        """ln q_k at walker coordinates y (n, ndim) -> (n,)."""
+        from eorinfer.samplers.referee import mixture_logpdf
+
+        assert self.proposals is not None
+        comps = self.proposals[k]
+        share = self.prior_share if comps else 1.0
+        parts = [(share, None)] + [(1.0 - share, c) for c in comps]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return mixture_logpdf(y, np.asarray(self.prior_logpdf(y), float), [(1, parts)])
+
+    def _draw(self, k: int, n: int, ndim: int, random: Any) -> np.ndarray:
+        assert self.proposals is not None
+        comps = self.proposals[k]
+        y = np.asarray(self.prior_draw(random.rand(n, ndim)), float)
+        if comps:
+            t = np.asarray(comps[0].rvs(size=n, random_state=random), float).reshape(n, ndim)
+            y = np.where((random.rand(n) < self.prior_share)[:, None], y, t)
+        return y
+
+    def tune(self, state: Any, accepted: np.ndarray) -> None:
+        """No tuning (emcee calls it only with ``tune=True``)."""
+
+    def propose(self, model: Any, state: Any) -> tuple[Any, np.ndarray]:
+        """One step of every walker (emcee's ``Move.propose``); the state is updated in place."""
+        if self.proposals is None:
+            return self.fallback.propose(model, state)
+        n_all, ndim = state.coords.shape
+        nwalk = n_all // self.n_ens
+        blocks = [slice(k * nwalk, (k + 1) * nwalk) for k in range(self.n_ens)]
+        q = np.concatenate([self._draw(k, nwalk, ndim, model.random)
+                            for k in range(self.n_ens)])
+        ratio = np.concatenate([self.log_q(k, state.coords[b]) - self.log_q(k, q[b])
+                                for k, b in enumerate(blocks)])
+        new_lp, blobs = model.compute_log_prob_fn(q)
+        with np.errstate(invalid="ignore"):
+            diff = ratio + new_lp - state.log_prob
+        take = np.isfinite(new_lp) & (diff > np.log(model.random.rand(n_all)))
+        state.coords[take] = q[take]
+        state.log_prob[take] = new_lp[take]
+        if blobs is not None:
+            state.blobs[take] = blobs[take]
+        return state, take

@@ -90,27 +90,6 @@ class ImportanceReferee:
         return priors.rescale(u)
 
     @staticmethod
-    def _mixture_logpdf(z: np.ndarray, log_p: np.ndarray,
-                        stages: list[tuple[int, list[tuple[float, Any]]]]) -> np.ndarray:
-        """ln of the deterministic mixture sum_s (N_s / N) q_s(z) of every stage's proposal."""
-        n_tot = sum(n for n, _ in stages)
-        cache: dict[int, np.ndarray] = {}
-        terms = []
-        for n_s, comps in stages:
-            parts = []
-            for share, comp in comps:
-                if comp is None:
-                    lp = log_p
-                else:
-                    key = id(comp)
-                    if key not in cache:
-                        cache[key] = comp.logpdf(z)
-                    lp = cache[key]
-                parts.append(np.log(share) + lp)
-            terms.append(np.log(n_s / n_tot) + special.logsumexp(np.stack(parts), axis=0))
-        return special.logsumexp(np.stack(terms), axis=0)
-
-    @staticmethod
     def _log_logistic(z: np.ndarray) -> np.ndarray:
         return np.sum(-z - 2.0 * np.logaddexp(0.0, -z), axis=-1)
 
@@ -223,7 +202,7 @@ class ImportanceReferee:
             z = np.vstack(zs)
             ll_all = np.concatenate(lls)
             log_p = self._log_logistic(z)
-            log_w = ll_all + log_p - self._mixture_logpdf(z, log_p, props)
+            log_w = ll_all + log_p - mixture_logpdf(z, log_p, props)
             if s_i < self.n_stages - 1:
                 comps = comps + self._fitted(z, log_w, rng)
         return z, ll_all, log_w
@@ -239,17 +218,7 @@ class ImportanceReferee:
 
     def _fitted(self, z: np.ndarray, log_w: np.ndarray, rng: np.random.Generator) -> list[Any]:
         """A t fitted to the weighted draws (a one-element list; empty if not positive)."""
-        d = z.shape[1]
-        w = np.exp(log_w - np.max(log_w))
-        w /= w.sum()
-        m = w @ z
-        c = ((z - m) * w[:, None]).T @ (z - m) / max(1 - np.sum(w**2), 1e-12)
-        c = 0.5 * (c + c.T) + 1e-9 * np.eye(d)
-        try:
-            np.linalg.cholesky(c)
-        except np.linalg.LinAlgError:
-            return []
-        return [stats.multivariate_t(loc=m, shape=self.widen_fit**2 * c, df=self.df, seed=rng)]
+        return fit_t(z, log_w, self.df, self.widen_fit, rng)
 
     def _verdict(self, k: float, ess: float, names: Any) -> dict[str, Any]:
         """Converged: Pareto k <= 0.7 and Kish ESS >= ``ess_min``."""
@@ -264,6 +233,76 @@ class ImportanceReferee:
                 "criteria": {"pareto_k_max": PARETO_K_MAX, "ess_min": self.ess_min},
                 "per_parameter": per, "kish_ess": ess, "pareto_k": k,
                 "stopped_by": "fixed number of draws"}
+
+
+def mixture_logpdf(z: np.ndarray, log_p: np.ndarray,
+                   stages: list[tuple[int, list[tuple[float, Any]]]]) -> np.ndarray:
+    """ln of the deterministic mixture sum_s (N_s / N) q_s(z) of every stage's proposal.
+
+    Parameters
+    ----------
+    z : ndarray, shape (N, d)
+    log_p : ndarray, shape (N,)
+        ln density of the defensive component (a component given as None) at ``z``.
+    stages : list of (N_s, [(share, component), ...])
+        Each stage's number of draws and its mixture: shares summing to 1, components with a
+        ``logpdf`` (a frozen scipy distribution) or None for the defensive one.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+    """
+    n_tot = sum(n for n, _ in stages)
+    cache: dict[int, np.ndarray] = {}
+    terms = []
+    for n_s, comps in stages:
+        parts = []
+        for share, comp in comps:
+            if comp is None:
+                lp = log_p
+            else:
+                key = id(comp)
+                if key not in cache:
+                    cache[key] = comp.logpdf(z)
+                lp = cache[key]
+            parts.append(np.log(share) + lp)
+        terms.append(np.log(n_s / n_tot) + special.logsumexp(np.stack(parts), axis=0))
+    return special.logsumexp(np.stack(terms), axis=0)
+
+
+def fit_t(z: np.ndarray, log_w: np.ndarray, df: float, widen: float,
+          rng: Any = None) -> list[Any]:
+    """A multivariate Student t fitted to weighted points: [t], or [] if the fit is degenerate.
+
+    Parameters
+    ----------
+    z : ndarray, shape (N, d)
+        Points.
+    log_w : ndarray, shape (N,)
+        Their log weights (zeros: equal weights).
+    df : float
+        Degrees of freedom.
+    widen : float
+        Factor on the scale: shape = widen^2 x the weighted covariance.
+    rng : Generator or RandomState, optional
+        The t's own generator (``rvs`` without ``random_state``).
+
+    Returns
+    -------
+    list
+        Zero or one ``scipy.stats.multivariate_t``, located at the weighted mean.
+    """
+    d = z.shape[1]
+    w = np.exp(log_w - np.max(log_w))
+    w /= w.sum()
+    m = w @ z
+    c = ((z - m) * w[:, None]).T @ (z - m) / max(1 - np.sum(w**2), 1e-12)
+    c = 0.5 * (c + c.T) + 1e-9 * np.eye(d)
+    try:
+        np.linalg.cholesky(c)
+    except np.linalg.LinAlgError:
+        return []
+    return [stats.multivariate_t(loc=m, shape=widen**2 * c, df=df, seed=rng)]
 
 
 def _psis_weights(log_w: np.ndarray) -> tuple[np.ndarray, float]:
