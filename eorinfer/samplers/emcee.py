@@ -34,6 +34,14 @@ is walked in y = ln x, where its prior is flat; the target density in y carries 
 decades of x (a log-uniform prior the data constrain from one side) mixes far faster in ln x.
 The checkpoint stores y; the result and its log densities are in x.
 
+Independence move (opt-in, ``independence`` > 0): after a pilot of ``independence_pilot``
+steps of block moves, every ensemble gets a frozen proposal (its prior share plus a Student t
+fitted to that ensemble's own pilot walkers) and that share of the later steps proposes from it
+independently of the walker's position. The chain after the pilot is a time-homogeneous
+Markov chain whose mixing does not depend on the ensemble's spread; the pilot is always
+discarded (burn-in >= pilot) and the proposal is refitted from the checkpointed chain on
+resume (deterministic), so resume stays bitwise.
+
 Burn-in and thinning default to max(n_steps / 5, min(2 max(tau), n_steps / 2)) and
 max(1, min(tau) / 2) from the integrated autocorrelation time tau (averaged over ensembles).
 """
@@ -75,7 +83,11 @@ class EmceeSampler(Sampler):
     maximum a posteriori, not over-dispersed), ``burn`` / ``thin`` (None: from tau),
     ``checkpoint_every`` (s), ``moves`` ("stretch" or "de": differential evolution with a
     snooker share, ter Braak & Vrugt 2008), ``log_space`` (walk log-uniform parameters in
-    ln x), and the verdict's thresholds ``rhat_max``, ``ess_min``, ``tau_factor``,
+    ln x), ``independence`` (share of steps that are an independence Metropolis-Hastings move,
+    :class:`~eorinfer.samplers.moves.Independence`; 0: off), ``independence_pilot`` (steps of
+    block moves before its proposals are fitted and frozen; always discarded as burn-in),
+    ``independence_prior_share`` (the prior's share in each proposal), and the verdict's
+    thresholds ``rhat_max``, ``ess_min``, ``tau_factor``,
     ``tau_rtol`` (see :mod:`eorinfer.results.convergence`).
 
     References

@@ -5,14 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy import stats
+from test_samplers_convergence import PeakPlateauLikelihood
+from test_samplers_interrupt import _problem
 
 from eorinfer.errors import ConfigError
 from eorinfer.inference.priors import PriorSet, Uniform
 from eorinfer.results.agreement import quantile_mcse
 from eorinfer.samplers.emcee import EmceeSampler
 from eorinfer.samplers.moves import Independence, Stretch
-from test_samplers_convergence import PeakPlateauLikelihood
-from test_samplers_interrupt import _problem
 
 BOX = 8.0  # the prior: uniform on [-8, 8]^2
 PEAK = (0.8, 0.0, 0.05)  # weight, centre, sd per coordinate
