@@ -154,8 +154,15 @@ class EmceeSampler(Sampler):
             tau_history = [self._tau(sampler, n_ens, upto=cut, skip=self._pilot_steps).tolist(),
                            self._tau(sampler, n_ens, skip=self._pilot_steps).tolist()]
         verdict = self._verdict(sampler, n_ens, post, tau_history, stopped_by)
-        return self._result(sampler, n_ens, post, coords, seed, config_hash, wall,
-                            resumed_from, verdict)
+        res = self._result(sampler, n_ens, post, coords, seed, config_hash, wall,
+                           resumed_from, verdict)
+        if isinstance(moves[-1][0], Independence):
+            n_prop, n_acc = (int(c) for c in moves[-1][0].counts)
+            res.meta["independence"] = {
+                "share": float(self.kwargs["independence"]), "pilot": self._pilot_steps,
+                "prior_share": float(self.kwargs["independence_prior_share"]),
+                "proposed": n_prop, "acceptance": n_acc / n_prop if n_prop else float("nan")}
+        return res
 
     def _shape(self, ndim: int) -> tuple[int, int]:
         """Walkers per ensemble (made even) and the number of ensembles, validated."""

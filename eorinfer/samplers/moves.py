@@ -211,6 +211,7 @@ class Independence:
         self.prior_draw, self.prior_logpdf = prior_draw, prior_logpdf
         self.prior_share, self.df, self.widen = float(prior_share), float(df), float(widen)
         self.proposals: list[list[Any]] | None = None  # per ensemble: [] or [t]
+        self.counts = np.zeros(2, dtype=np.int64)  # proposed, accepted (this process)
 
     @property
     def frozen(self) -> bool:
@@ -274,4 +275,5 @@ class Independence:
         state.log_prob[take] = new_lp[take]
         if blobs is not None:
             state.blobs[take] = blobs[take]
+        self.counts += (n_all, int(np.sum(take)))
         return state, take

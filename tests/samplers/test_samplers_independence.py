@@ -98,12 +98,15 @@ def test_frozen_move_keeps_the_exact_target_from_exact_draws():
     assert abs(far - exact_far) < 4 * np.sqrt(exact_far * (1 - exact_far) / chain.shape[1])
 
 
+@pytest.mark.slow
 def test_emcee_with_the_move_gets_the_exact_tail_quantiles():
     res = EmceeSampler(walkers=8, steps=30000, check_every=1000, independence=0.3,
                        independence_pilot=1000).run(PeakPlateauLikelihood(), _priors(), seed=5)
     conv = res.meta["convergence"]
     assert res.meta["converged"], conv["reasons"]
     assert res.meta["burn"] >= 1000  # the pilot is never kept
+    ind = res.meta["independence"]
+    assert ind["proposed"] > 0 and 0 < ind["acceptance"] < 1
     ess = conv["per_parameter"]["x"]["ess_tail"]
     for p in (0.05, 0.5, 0.95):
         q, err = quantile_mcse(res.samples[:, 0], res.weights, p, ess)
