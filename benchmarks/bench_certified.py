@@ -20,8 +20,8 @@ example's setting), median of ``--repeats`` timings taken alternately in this pr
 
 ``--step-only`` prints only that.
 
-``--independence S`` sets ``sampler.emcee.independence`` (0: off, the default); ``--seed N``
-sets ``sampler.seed``.
+``--independence S`` sets ``sampler.emcee.independence`` (default: the model's, 0.2 in
+``models/paper_example.toml``; 0 turns the move off); ``--seed N`` sets ``sampler.seed``.
 
     python benchmarks/bench_certified.py [--emcee-wall 200] [--out DIR] [--step-only]
         [--independence 0.2]
@@ -113,14 +113,16 @@ def main():
     ap.add_argument("--out", default=None)
     ap.add_argument("--step-only", action="store_true")
     ap.add_argument("--steps", type=int, default=300)
-    ap.add_argument("--independence", type=float, default=0.0,
-                    help="sampler.emcee.independence (share of independence MH steps)")
+    ap.add_argument("--independence", type=float, default=None,
+                    help="sampler.emcee.independence (share of independence MH steps; "
+                         "default: the model's)")
     ap.add_argument("--seed", type=int, default=None, help="sampler.seed (default: the model's)")
     args = ap.parse_args()
     over = ["sampler.progress=false", 'beam.kind="gaussian"', "beam.theta_b_deg=15.0",
             "noise.eta_max=2.5", f'sky.map="{args.haslam}"',
-            f"sampler.emcee.max_wall_s={args.emcee_wall}", "sampler.emcee.steps=200000",
-            f"sampler.emcee.independence={args.independence}"]
+            f"sampler.emcee.max_wall_s={args.emcee_wall}", "sampler.emcee.steps=200000"]
+    if args.independence is not None:
+        over.append(f"sampler.emcee.independence={args.independence}")
     if args.seed is not None:
         over.append(f"sampler.seed={args.seed}")
     cfg = load_config(MODEL, over)
