@@ -4,9 +4,9 @@ Run: ``python benchmarks/bench_cli.py [--runs 9]``
 
 Times, as subprocesses interleaved so that machine load hits them alike,
 ``eorinfer --version``, ``eorinfer signal --set signal.model=tanh --json`` and
-``eorinfer signal --set signal.model=physical --json`` (target <= 0.5 s each on an idle machine), and
-the floor a user cannot go below: ``python -c "import numpy"``. Prints the medians, the
-ratio to the floor, and whether scipy was imported on each path.
+``eorinfer signal --set signal.model=physical --json`` (target <= 0.5 s each on an idle
+machine), and the floor a user cannot go below: ``python -c "import numpy"``. Prints the
+medians, the ratio to the floor, and whether scipy was imported on each path.
 """
 
 from __future__ import annotations

@@ -25,6 +25,7 @@ marginalised one).
 import argparse
 import time
 import tomllib
+from functools import partial
 from pathlib import Path
 
 import dynesty
@@ -98,6 +99,20 @@ def plain_functions(problem, data):
     return loglike, prior_transform
 
 
+def plain_run(loglike, transform, ndim, nlive, seed):
+    """Plain dynesty on the hand-written functions: (likelihood calls, ln Z)."""
+    s = dynesty.NestedSampler(loglike, transform, ndim, nlive=nlive, sample="rwalk",
+                              bound="multi", rstate=np.random.default_rng(seed))
+    s.run_nested(dlogz=0.5, print_progress=False)
+    return int(np.sum(s.results.ncall)), float(s.results.logz[-1])
+
+
+def eorinfer_run(problem, cfg, seed):
+    """The same problem through the package's sampler factory: (likelihood calls, ln Z)."""
+    res = from_config("dynesty", cfg).run(problem.likelihood, problem.priors, seed=seed)
+    return int(res.meta.get("n_calls", 0)), float(res.logz)
+
+
 def cpu_run(fn):
     t0 = time.process_time()
     out = fn()
@@ -133,25 +148,14 @@ def main():
             if diff > 1e-6 * max(1.0, float(np.max(np.abs(ours)))):
                 raise SystemExit("bench_sampling: the baseline is not the same problem")
 
-        def plain():
-            s = dynesty.NestedSampler(loglike, transform, prob.priors.ndim, nlive=args.nlive,
-                                      sample="rwalk", bound="multi",
-                                      rstate=np.random.default_rng(seed))
-            s.run_nested(dlogz=0.5, print_progress=False)
-            r = s.results
-            return int(np.sum(r.ncall)), float(r.logz[-1])
-
-        def ours_run(problem, c):
-            res = from_config("dynesty", c).run(problem.likelihood, problem.priors, seed=seed)
-            return int(res.meta.get("n_calls", 0)), float(res.logz)
-
-        cpu, (calls, logz) = cpu_run(plain)
+        cpu, (calls, logz) = cpu_run(partial(plain_run, loglike, transform, prob.priors.ndim,
+                                             args.nlive, seed))
         rows["baseline"].append((cpu, calls, logz))
-        cpu, (calls, logz) = cpu_run(lambda p=prob, c=cfg: ours_run(p, c))
+        cpu, (calls, logz) = cpu_run(partial(eorinfer_run, prob, cfg, seed))
         rows["eorinfer"].append((cpu, calls, logz))
         mcfg = problem_config(args.nlive, seed, marginalise=True)
         mprob = build_problem(mcfg, load_measured(mcfg))
-        cpu, (calls, logz) = cpu_run(lambda p=mprob, c=mcfg: ours_run(p, c))
+        cpu, (calls, logz) = cpu_run(partial(eorinfer_run, mprob, mcfg, seed))
         rows["eorinfer, marginalised"].append((cpu, calls, logz))
 
     base_cpu = float(np.median([r[0] for r in rows["baseline"]]))
