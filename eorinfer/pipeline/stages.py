@@ -15,7 +15,6 @@ products removed first), so an interrupted or damaged run resumes from the last 
 from __future__ import annotations
 
 import datetime as _dt
-import hashlib
 import json
 import os
 import shutil
@@ -33,18 +32,14 @@ if TYPE_CHECKING:
 
 LEDGER_NAME = "stages.json"
 LEDGER_FORMAT = 2
-_BLOCK = 1 << 20
 
 
 def file_checksum(path: str | os.PathLike[str]) -> str:
     """``"<size in bytes>:<SHA-256 hex>"`` of a file."""
-    digest = hashlib.sha256()
-    size = 0
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(_BLOCK), b""):
-            digest.update(block)
-            size += len(block)
-    return f"{size}:{digest.hexdigest()}"
+    from eorinfer.utils.io import sha256_file
+
+    hexdigest, size = sha256_file(path)
+    return f"{size}:{hexdigest}"
 
 
 def product_problem(path: Path, checksum: str | None) -> str | None:

@@ -47,12 +47,10 @@ def default_cache_dir() -> Path:
 
 
 def sha256_file(path: str | os.PathLike[str]) -> str:
-    """SHA-256 hex digest of a file."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(_BLOCK), b""):
-            digest.update(block)
-    return digest.hexdigest()
+    """SHA-256 hex digest of a file (:func:`eorinfer.utils.io.sha256_file`)."""
+    from eorinfer.utils.io import sha256_file as digest_and_size
+
+    return digest_and_size(path)[0]
 
 
 def _check_hex(sha256: str | None) -> str | None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import os
 import tempfile
 from collections.abc import Callable, Iterator
@@ -188,3 +189,14 @@ def load_netcdf(path: str | os.PathLike[str], what: str) -> object:
             return ds.load()
     except (OSError, ValueError) as exc:
         raise InputError(f"{what} {str(p)!r} is not a readable netCDF file: {exc}") from exc
+
+
+def sha256_file(path: str | os.PathLike[str], block: int = 1 << 20) -> tuple[str, int]:
+    """SHA-256 hex digest and size in bytes of a file, read in blocks of ``block`` bytes."""
+    digest = hashlib.sha256()
+    size = 0
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(block), b""):
+            digest.update(chunk)
+            size += len(chunk)
+    return digest.hexdigest(), size
