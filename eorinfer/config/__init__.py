@@ -14,7 +14,6 @@ from __future__ import annotations
 import dataclasses
 import os
 import tomllib
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -23,7 +22,7 @@ import tomli_w
 
 from eorinfer.config.core import apply_overrides, build_section, setting, to_dict
 from eorinfer.config.data import DataConfig
-from eorinfer.config.deprecated import migrate, migrate_overrides
+from eorinfer.config.deprecated import drop_removed, migrate, migrate_overrides
 from eorinfer.config.design import ArrayConfig, DesignConfig, PruneConfig
 from eorinfer.config.inference import (
     LikelihoodConfig,
@@ -110,13 +109,7 @@ def config_from_dict(data: dict[str, Any], overrides: list[str] | tuple[str, ...
     raw.pop("meta", None)  # provenance block of a config_complete.toml
     if base_dir is not None:
         raw = _resolve_paths(raw, Path(base_dir))
-    raw = apply_overrides(migrate(raw), migrate_overrides(list(overrides)))
-    if "seed" in raw:  # deprecated in 0.1.0: it set no random number
-        raw.pop("seed")
-        warnings.warn("the top-level 'seed' is not used (it never seeded anything) and will be "
-                      "rejected in the next release: set the seed of each step instead "
-                      "(noise.seed, sampler.seed, prune.seed, design.seed, array.seed, "
-                      "sbc.seed, tolerance.seed, compare.seeds)", FutureWarning, stacklevel=2)
+    raw = drop_removed(apply_overrides(migrate(raw), migrate_overrides(list(overrides))))
     return build_section(AnalysisConfig, raw)
 
 

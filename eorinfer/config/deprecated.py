@@ -34,6 +34,13 @@ RENAMED: dict[tuple[str, ...], tuple[str, ...]] = {
 }
 """Old key path -> new key path (the value is unchanged)."""
 
+REMOVED: dict[str, str] = {
+    "seed": "the top-level 'seed' is not used (it never seeded anything) and will be rejected "
+            "in the next release: set the seed of each step instead (noise.seed, sampler.seed, "
+            "prune.seed, design.seed, array.seed, sbc.seed, tolerance.seed, compare.seeds)",
+}
+"""Top-level keys that no longer mean anything: ignored for one release, with this warning."""
+
 _REFEREE = ("sampler", "referee")  # a bool once, now the table [sampler.referee]
 _REFEREE_RUN = ("sampler", "referee", "run")
 
@@ -123,3 +130,15 @@ def migrate_overrides(overrides: Sequence[str]) -> list[str]:
                               f"and {'.'.join(new)}")
     _warn([(old, new) for old, new, _ in moved])
     return out
+
+
+def drop_removed(raw: dict[str, Any]) -> dict[str, Any]:
+    """A raw configuration without the keys of :data:`REMOVED`, each with its warning line.
+
+    Called after the ``--set`` overrides are applied, so a removed key given either way is
+    dropped.
+    """
+    gone = [key for key in REMOVED if key in raw]
+    for key in gone:
+        warnings.warn(REMOVED[key], FutureWarning, stacklevel=3)
+    return {k: v for k, v in raw.items() if k not in gone} if gone else raw
