@@ -178,8 +178,11 @@ class DynestyConfig:
     dlogz: float = setting(0.1, doc="stopping criterion", gt=0)
     maxcall: int | None = setting(None, doc="stop after this many likelihood calls (unset: no "
                                   "limit; the verdict then says the run was capped)", ge=1)
-    ess_min: float = setting(400.0, doc="Kish ESS of the weighted samples required for "
-                             "'converged'", gt=0)
+    ess_min: float = setting(400.0, doc="effective sample size (bulk and tail, from the "
+                             "replicate-run MC errors) required for 'converged'", gt=0)
+    mcse_replicates: int = setting(100, doc="simulated replicate runs (dynesty's "
+                                   "resample_run + jitter_run) behind the MC errors and ESS",
+                                   ge=2)
 
 
 @dataclass(frozen=True)

@@ -1,19 +1,21 @@
 """Sampler agreement: do two posteriors of the same problem agree, in their own MC errors.
 
 For each parameter the two runs (a, b) are compared by five statistics, each in units of its
-Monte Carlo error computed from the effective sample sizes E_a, E_b (bulk ESS for moments,
-tail ESS for quantiles; Kish ESS for weighted nested samples):
+Monte Carlo error. The errors are each run's own (``meta["mcse"]``, :mod:`eorinfer.results.mcse`:
+replicate runs for nested sampling, the delta method for importance sampling); where a run
+stores none (MCMC), they follow from its bulk ESS (moments) and tail ESS (quantiles):
 
-- **mean**: z = (m_a - m_b) / sqrt(s_a^2 / E_a + s_b^2 / E_b);
-- **sd**: z = ln(s_a / s_b) / sqrt(r_a^2 + r_b^2), with r = sqrt((kappa - 1) / (4 E)) the
-  relative error of an sd estimate (kappa = m4 / m2^2, 3 for a Gaussian, where r = 1/sqrt(2E);
-  for equal ESS the tolerance is then the issue's 1 +- 3/sqrt(ESS) at z = 3);
-- **5 % and 95 % quantiles**: z = (q_a - q_b) / sqrt(e_a^2 + e_b^2), e = (Q(p + d) - Q(p - d)) / 2
-  with d = sqrt(p (1 - p) / E) (the binomial MC error of a quantile, transformed by the
-  sample's own inverse CDF);
+- **mean**: z = (m_a - m_b) / sqrt(e_a^2 + e_b^2), with e = s / sqrt(E) from an ESS E;
+- **sd**: z = ln(s_a / s_b) / sqrt(r_a^2 + r_b^2), with r = e_sd / s the relative error of the
+  sd (from an ESS, r = sqrt((kappa - 1) / (4 E)), kappa = m4 / m2^2: 3 for a Gaussian, where
+  r = 1/sqrt(2E); for equal ESS the tolerance is then the issue's 1 +- 3/sqrt(ESS) at z = 3);
+- **5 % and 95 % quantiles**: z = (q_a - q_b) / sqrt(e_a^2 + e_b^2); from an ESS,
+  e = (Q(p + d) - Q(p - d)) / 2 with d = sqrt(p (1 - p) / E) (the binomial MC error of a
+  quantile, transformed by the sample's own inverse CDF);
 - **two-sample ECDF distance**: the Kolmogorov distance D between the (weighted) ECDFs,
-  judged against the Kolmogorov distribution with the effective size E_a E_b / (E_a + E_b),
-  not the raw number of (autocorrelated, or duplicated) draws.
+  judged against the Kolmogorov distribution with the effective size E_a E_b / (E_a + E_b)
+  (each run's smallest per-parameter ESS, equivalent to its MC errors), not the raw number of
+  (autocorrelated, or duplicated) draws.
 
 A statistic fails when its two-sided p-value is below alpha / m (Bonferroni over the m = 5 x
 n_param tests of a pair; the family-wise alpha defaults to 0.01). The verdict is ``"pass"``
@@ -31,25 +33,21 @@ from scipy import stats
 
 from eorinfer.products.result import Result
 from eorinfer.results.convergence import verdict_of
+from eorinfer.results.mcse import (
+    STATISTICS,
+    ess_mcse,
+    mcmc_mcse,
+    point_statistics,
+    quantile_mcse,
+    weighted_quantile,
+)
+
+__all__ = ["agreement", "better_of", "compare_pair", "ecdf_distance", "effective_sizes",
+           "errors_of", "one_line", "quantile_mcse", "weighted_quantile"]
 
 ALPHA = 0.01
 N_STATS = 5
 QUANTILES = (0.05, 0.95)
-
-
-def weighted_quantile(x: np.ndarray, w: np.ndarray, p: np.ndarray | float) -> np.ndarray:
-    """Quantile(s) ``p`` of samples ``x`` (n,) with weights ``w`` (n,) (mid-point ECDF)."""
-    order = np.argsort(x, kind="stable")
-    xs, ws = np.asarray(x, float)[order], np.asarray(w, float)[order]
-    cdf = (np.cumsum(ws) - 0.5 * ws) / np.sum(ws)
-    return np.interp(p, cdf, xs)
-
-
-def quantile_mcse(x: np.ndarray, w: np.ndarray, p: float, ess: float) -> tuple[float, float]:
-    """(quantile, its MC standard error) at probability ``p`` for effective size ``ess``."""
-    d = np.sqrt(p * (1 - p) / max(ess, 1.0))
-    lo, q, hi = weighted_quantile(x, w, np.clip([p - d, p, p + d], 0.0, 1.0))
-    return float(q), float(0.5 * (hi - lo))
 
 
 def ecdf_distance(xa: np.ndarray, wa: np.ndarray, xb: np.ndarray, wb: np.ndarray) -> float:
@@ -81,11 +79,36 @@ def effective_sizes(result: Result) -> dict[str, tuple[float, float]]:
     return out
 
 
-def _kappa(x: np.ndarray, w: np.ndarray) -> float:
-    m = np.sum(w * x) / np.sum(w)
-    m2 = np.sum(w * (x - m) ** 2) / np.sum(w)
-    m4 = np.sum(w * (x - m) ** 4) / np.sum(w)
-    return float(m4 / m2**2) if m2 > 0 else 3.0
+def errors_of(result: Result) -> dict[str, dict[str, float]]:
+    """Each parameter's MC errors of :data:`~eorinfer.results.mcse.STATISTICS`.
+
+    The run's own (``meta["mcse"]``: nested sampling, importance sampling) where it stores
+    them; for an unweighted (MCMC) run :func:`eorinfer.results.mcse.mcmc_mcse` (its bulk and
+    tail ESS, or the spread of its half-ensembles where larger); else the ESS formulas.
+    """
+    stored = result.meta.get("mcse") or {}
+    sizes = effective_sizes(result)
+    n_ens = int(result.meta.get("ensembles") or 1)
+    n_walk = int(result.meta.get("walkers") or 1)
+    out = {}
+    for j, name in enumerate(result.param_names):
+        if name in stored:
+            out[name] = {k: float(stored[name][k]) for k in STATISTICS}
+        elif not result.is_weighted:
+            out[name] = mcmc_mcse(result.samples[:, j], *sizes[name], n_ens, n_walk)
+        else:
+            out[name] = ess_mcse(result.samples[:, j], result.weights, *sizes[name])
+    return out
+
+
+def _ecdf_size(result: Result, bulk: float, tail: float) -> float:
+    """The effective size behind a run's ECDF: its smaller ESS (and at most its Kish ESS)."""
+    size = min(bulk, tail)
+    return min(size, result.ess()) if result.is_weighted else size
+
+
+def _z(diff: float, err: float) -> float:
+    return float(diff / err) if err > 0 else 0.0
 
 
 def compare_pair(a: Result, b: Result, alpha: float = ALPHA) -> dict[str, Any]:
@@ -109,37 +132,36 @@ def compare_pair(a: Result, b: Result, alpha: float = ALPHA) -> dict[str, Any]:
     a_each = alpha / n_tests
     z_crit = float(stats.norm.isf(a_each / 2))
     ea, eb = effective_sizes(a), effective_sizes(b)
+    erra, errb = errors_of(a), errors_of(b)
     per: dict[str, Any] = {}
     failing = []
     for j, name in enumerate(a.param_names):
         xa, xb = a.samples[:, j], b.samples[:, j]
         wa, wb = a.weights, b.weights
         (ba, ta), (bb, tb) = ea[name], eb[name]
-        ma, mb = float(np.sum(wa * xa)), float(np.sum(wb * xb))
-        sa, sb = float(np.sqrt(np.sum(wa * (xa - ma) ** 2))), float(np.sqrt(np.sum(wb * (xb - mb)
-                                                                                   ** 2)))
-        se_m = np.sqrt(sa**2 / max(ba, 1) + sb**2 / max(bb, 1))
-        z_mean = (ma - mb) / se_m if se_m > 0 else 0.0
-        ra = np.sqrt(max(_kappa(xa, wa) - 1, 0.5) / (4 * max(ba, 1)))
-        rb = np.sqrt(max(_kappa(xb, wb) - 1, 0.5) / (4 * max(bb, 1)))
-        z_sd = float(np.log(sa / sb) / np.hypot(ra, rb)) if sa > 0 and sb > 0 else 0.0
+        sta, stb = point_statistics(xa, wa), point_statistics(xb, wb)
+        ua, ub = erra[name], errb[name]
+        ma, mb, sa, sb = sta["mean"], stb["mean"], sta["sd"], stb["sd"]
+        z_mean = _z(ma - mb, float(np.hypot(ua["mean"], ub["mean"])))
+        ra = ua["sd"] / sa if sa > 0 else 0.0
+        rb = ub["sd"] / sb if sb > 0 else 0.0
+        z_sd = _z(float(np.log(sa / sb)), float(np.hypot(ra, rb))) if sa > 0 and sb > 0 else 0.0
         entry: dict[str, Any] = {
-            "mean_a": ma, "mean_b": mb, "mcse_mean_a": sa / np.sqrt(max(ba, 1)),
-            "mcse_mean_b": sb / np.sqrt(max(bb, 1)), "z_mean": float(z_mean),
-            "sd_a": sa, "sd_b": sb, "sd_ratio": sa / sb if sb > 0 else float("nan"),
+            "mean_a": ma, "mean_b": mb, "mcse_mean_a": ua["mean"], "mcse_mean_b": ub["mean"],
+            "z_mean": z_mean, "sd_a": sa, "sd_b": sb,
+            "sd_ratio": sa / sb if sb > 0 else float("nan"),
             "sd_ratio_tolerance": float(np.expm1(z_crit * np.hypot(ra, rb))), "z_sd": z_sd,
-            "ess_a": ba, "ess_b": bb}
+            "mcse_sd_a": ua["sd"], "mcse_sd_b": ub["sd"], "ess_a": ba, "ess_b": bb}
         zs = [abs(z_mean), abs(z_sd)]
         for p in QUANTILES:
-            qa, ua = quantile_mcse(xa, wa, p, ta)
-            qb, ub = quantile_mcse(xb, wb, p, tb)
-            z = (qa - qb) / np.hypot(ua, ub) if np.hypot(ua, ub) > 0 else 0.0
             key = f"q{int(round(100 * p)):02d}"
-            entry.update({f"{key}_a": qa, f"{key}_b": qb, f"{key}_mcse_a": ua,
-                          f"{key}_mcse_b": ub, f"z_{key}": float(z)})
+            z = _z(sta[key] - stb[key], float(np.hypot(ua[key], ub[key])))
+            entry.update({f"{key}_a": sta[key], f"{key}_b": stb[key], f"{key}_mcse_a": ua[key],
+                          f"{key}_mcse_b": ub[key], f"z_{key}": z})
             zs.append(abs(z))
         d = ecdf_distance(xa, wa, xb, wb)
-        n_eff = min(ba, ta) * min(bb, tb) / max(min(ba, ta) + min(bb, tb), 1e-12)
+        na, nb = _ecdf_size(a, ba, ta), _ecdf_size(b, bb, tb)
+        n_eff = na * nb / max(na + nb, 1e-12)
         p_ks = float(stats.kstwobign.sf(np.sqrt(n_eff) * d))
         entry.update({"ecdf_distance": d, "ecdf_n_eff": float(n_eff), "ecdf_pvalue": p_ks})
         failed = [k for k, z in zip(("mean", "sd", "q05", "q95"), zs, strict=True) if z > z_crit]

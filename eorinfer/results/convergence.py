@@ -29,9 +29,13 @@ Converged means all four hold: R-hat < ``rhat_max`` for every parameter, tail ES
 
 Nested sampling (dynesty)
 -------------------------
-The weighted samples are summarised by the Kish effective sample size 1 / sum w^2 (never by
-arviz's ESS on a resampled copy, whose duplicates inflate it). Converged means the run stopped
-on its ``dlogz`` criterion (not on a call limit) and Kish ESS >= ``ess_min``.
+The weighted samples' MC errors come from simulated replicate runs (dynesty's threads
+resampled and their volumes jittered, :mod:`eorinfer.results.mcse`); the per-parameter bulk and
+tail ESS are the sizes that give the same errors. The Kish effective sample size 1 / sum w^2 is
+reported beside them but overstates the precision (it treats the weights as exact: 1.6-2.2
+times too small errors on an exact toy); arviz's ESS on a resampled copy, whose duplicates
+inflate it, is never used. Converged means the run stopped on its ``dlogz`` criterion (not on
+a call limit) and every bulk and tail ESS >= ``ess_min``.
 
 References
 ----------
@@ -48,6 +52,7 @@ from typing import Any
 import numpy as np
 
 from eorinfer.products.result import verdict_of as verdict_of  # the stored verdict
+from eorinfer.results.mcse import equivalent_ess
 
 RHAT_MAX = 1.01
 ESS_MIN = 400.0
@@ -171,7 +176,9 @@ def kish_ess(weights: np.ndarray) -> float:
 
 def nested_verdict(weights: np.ndarray, param_names: Sequence[str], *, stopped_by: str,
                    dlogz_final: float, dlogz_target: float,
-                   criteria: dict[str, float] | None = None) -> dict[str, Any]:
+                   criteria: dict[str, float] | None = None,
+                   samples: np.ndarray | None = None,
+                   mcse: dict[str, dict[str, float]] | None = None) -> dict[str, Any]:
     """The convergence verdict of a nested-sampling run.
 
     Parameters
@@ -187,12 +194,18 @@ def nested_verdict(weights: np.ndarray, param_names: Sequence[str], *, stopped_b
         The stopping criterion.
     criteria : dict, optional
         Thresholds (default :func:`default_criteria`; ``ess_min`` is used).
+    samples : ndarray, shape (n, n_param), optional
+        The weighted samples; with ``mcse``, the per-parameter ESS is the one equivalent to
+        the replicate-run MC errors (:func:`eorinfer.results.mcse.equivalent_ess`).
+    mcse : dict, optional
+        ``name -> {statistic -> MC error}`` from replicate runs. Without it the per-parameter
+        ESS is the Kish ESS, which ignores the randomness of the weights themselves.
 
     Returns
     -------
     dict
-        ``converged``, ``reasons``, ``criteria``, ``per_parameter`` (Kish ESS per parameter),
-        ``kish_ess``, ``stopped_by``.
+        ``converged``, ``reasons``, ``criteria``, ``per_parameter`` (bulk and tail ESS per
+        parameter), ``kish_ess``, ``stopped_by``.
     """
     crit = {**default_criteria(), **(criteria or {})}
     ess = kish_ess(weights)
@@ -202,10 +215,20 @@ def nested_verdict(weights: np.ndarray, param_names: Sequence[str], *, stopped_b
                                  + 1e-12):
         reasons.append(f"stopped by {stopped_by} with remaining dlogz = {dlogz_final:.3g} "
                        f"(target {dlogz_target})")
-    if not ess >= crit["ess_min"]:
-        reasons.append(f"Kish ESS = {ess:.0f} < {crit['ess_min']:.0f} (more live points)")
     per = {n: {"rhat": float("nan"), "ess_bulk": ess, "ess_tail": ess, "tau": float("nan")}
            for n in param_names}
+    if mcse is not None and samples is not None:
+        for j, name in enumerate(param_names):
+            bulk, tail = equivalent_ess(samples[:, j], weights, mcse[name])
+            per[name].update(ess_bulk=bulk, ess_tail=tail)
+        for name, d in per.items():
+            low = min(d["ess_bulk"], d["ess_tail"])
+            if not low >= crit["ess_min"]:
+                reasons.append(f"ESS({name}) = {low:.0f} from replicate runs (bulk "
+                               f"{d['ess_bulk']:.0f}, tail {d['ess_tail']:.0f}; Kish {ess:.0f})"
+                               f" < {crit['ess_min']:.0f} (more live points)")
+    elif not ess >= crit["ess_min"]:
+        reasons.append(f"Kish ESS = {ess:.0f} < {crit['ess_min']:.0f} (more live points)")
     return {"converged": not reasons, "reasons": reasons, "criteria": crit,
             "per_parameter": per, "kish_ess": ess, "stopped_by": stopped_by}
 

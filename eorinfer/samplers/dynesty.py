@@ -18,6 +18,7 @@ from eorinfer.config.inference import SamplerConfig
 from eorinfer.inference.priors import PriorSet
 from eorinfer.products.result import Result
 from eorinfer.results.convergence import nested_verdict
+from eorinfer.results.mcse import point_statistics, replicate_mcse
 from eorinfer.samplers.base import Posterior, Sampler, checkpoint_path
 from eorinfer.utils.console import ProgressLine, progress_bars
 from eorinfer.utils.interrupt import checkpoint_on_interrupt
@@ -29,8 +30,9 @@ class DynestySampler(Sampler):
     ``default_kwargs`` (those of ``[sampler.dynesty]`` and ``sampler.checkpoint_every_s``,
     :meth:`~eorinfer.config.inference.SamplerConfig.kwargs_for`): ``nlive``, ``dynamic``,
     ``bound``, ``sample``, ``dlogz`` (static stopping criterion), ``checkpoint_every`` (s),
-    ``maxcall``, ``ess_min`` (Kish ESS needed for the verdict ``converged``; see
-    :func:`eorinfer.results.convergence.nested_verdict`).
+    ``maxcall``, ``ess_min`` (bulk and tail ESS needed for the verdict ``converged``; see
+    :func:`eorinfer.results.convergence.nested_verdict`), ``mcse_replicates`` (simulated
+    replicate runs behind the MC errors, :func:`replicate_errors`).
 
     References
     ----------
@@ -82,20 +84,60 @@ class DynestySampler(Sampler):
         prior = np.asarray(priors.ln_prob(samples), float)
         n_calls = int(np.sum(res["ncall"]))
         hit_cap = kw["maxcall"] is not None and n_calls >= int(kw["maxcall"])
+        mcse = replicate_errors(res, priors.free_names, int(kw["mcse_replicates"]), seed)
         verdict = nested_verdict(w, priors.free_names, stopped_by="maxcall" if hit_cap
                                  else "dlogz", dlogz_final=_remaining_dlogz(res, kw),
                                  dlogz_target=float(kw["dlogz"]),
-                                 criteria={"ess_min": float(kw["ess_min"])})
+                                 criteria={"ess_min": float(kw["ess_min"])},
+                                 samples=samples, mcse=mcse)
         meta = {"wall_s": wall, "n_calls": n_calls,
                 "nlive": int(kw["nlive"]), "dynamic": bool(kw["dynamic"]),
                 "bound": kw["bound"], "sample": kw["sample"], "n_iter": int(res["niter"]),
                 "efficiency": float(res["eff"]), "resumed": restored,
                 "converged": bool(verdict["converged"]), "convergence": verdict,
-                "kish_ess": float(verdict["kish_ess"])}
+                "kish_ess": float(verdict["kish_ess"]), "mcse": mcse,
+                "mcse_method": f"sd over {int(kw['mcse_replicates'])} simulated replicate runs "
+                               "(dynesty resample_run + jitter_run)"}
         return Result(samples=samples, weights=w, log_likelihood=np.asarray(res["logl"], float),
                       log_prior=prior, param_names=priors.free_names, sampler="dynesty",
                       n_chains=1, logz=float(res["logz"][-1]), logzerr=float(res["logzerr"][-1]),
                       seed=seed, config_hash=config_hash, meta=meta)
+
+
+def replicate_errors(res: Any, names: Any, n_rep: int, seed: int) -> dict[str, dict[str, float]]:
+    """MC errors of each parameter's mean, sd, 5 % and 95 % quantiles over replicate runs.
+
+    Each replicate is ``dynesty.utils.jitter_run(resample_run(res))``: the run's threads
+    resampled with replacement, then new prior volumes drawn (Higson et al. 2018). It costs no
+    likelihood call; about 15-40 ms per replicate for 10^4 dead points.
+
+    Parameters
+    ----------
+    res : dynesty Results
+    names : sequence of str
+        The free parameters, in the samples' column order.
+    n_rep : int
+        Replicates (>= 2).
+    seed : int
+        The run's seed; the replicates use their own stream derived from it.
+
+    Returns
+    -------
+    dict
+        ``name -> {statistic -> MC standard error}`` (:data:`eorinfer.results.mcse.STATISTICS`).
+    """
+    from dynesty import utils as dyfunc
+
+    rng = np.random.default_rng([int(seed), 0x6D637365])  # "mcse": apart from the run's stream
+    reps: dict[str, list[dict[str, float]]] = {n: [] for n in names}
+    for _ in range(int(n_rep)):
+        rep = dyfunc.jitter_run(dyfunc.resample_run(res, rstate=rng), rstate=rng)
+        logwt = np.asarray(rep["logwt"], float)
+        w = np.exp(logwt - np.max(logwt))
+        x = np.asarray(rep["samples"], float)
+        for j, name in enumerate(names):
+            reps[name].append(point_statistics(x[:, j], w))
+    return {name: replicate_mcse(r) for name, r in reps.items()}
 
 
 def _save_on_interrupt(sampler: Any, path: os.PathLike[str] | str) -> os.PathLike[str] | str:

@@ -20,8 +20,11 @@ target is L(x(z)) p_logistic(z). The proposal is the mixture
 Nothing is fitted to the samplers' samples. ln Z = ln mean(w) and its error
 sd(w) / (mean(w) sqrt(N)) (delta method) hold when k < 0.7; k > 0.7 is flagged (the weights'
 variance is then effectively infinite: the moments and ln Z are unreliable; more draws or a
-better proposal are needed). The result is a weighted :class:`~eorinfer.products.result.Result`
-with ``sampler = "referee"``; its convergence verdict is k <= 0.7 and Kish ESS >= ``ess_min``.
+better proposal are needed). The MC errors of the moments and quantiles are the delta-method
+errors of the self-normalised estimates (:func:`eorinfer.results.mcse.importance_mcse`), and
+the per-parameter ESS the sizes equivalent to them. The result is a weighted
+:class:`~eorinfer.products.result.Result` with ``sampler = "referee"``; its convergence verdict
+is k <= 0.7 and Kish ESS >= ``ess_min`` (the Kish ESS is the more cautious one here).
 
 Cost: ``n_draws`` + about ``n_search`` + a few thousand likelihood calls (documented in the
 result's ``meta``: ``n_calls``, ``wall_s``).
@@ -41,6 +44,7 @@ from eorinfer.errors import ConfigError
 from eorinfer.inference.priors import PriorSet
 from eorinfer.products.result import Result
 from eorinfer.results.convergence import kish_ess
+from eorinfer.results.mcse import equivalent_ess, importance_mcse, weighted_quantile
 from eorinfer.samplers.base import Posterior
 
 PARETO_K_MAX = 0.7
@@ -162,12 +166,18 @@ class ImportanceReferee:
         logzerr = float(np.std(w_raw) / (np.mean(w_raw) * np.sqrt(n)))
         w, k = _psis_weights(log_w)
         ess = kish_ess(w)
+        mcse = {name: importance_mcse(x[:, j], w) for j, name in enumerate(priors.free_names)}
         verdict = self._verdict(k, ess, priors.free_names)
+        for j, name in enumerate(priors.free_names):
+            bulk, tail = equivalent_ess(x[:, j], w, mcse[name])
+            verdict["per_parameter"][name].update(ess_bulk=bulk, ess_tail=tail)
         meta = {"wall_s": time.perf_counter() - t0, "n_calls": int(post.n_calls),
                 "pareto_k": k, "pareto_k_flag": bool(k > PARETO_K_MAX), "kish_ess": ess,
                 "n_draws": self.n_draws, "prior_share": self.prior_share, "df": self.df,
                 "widen": self.widen, "converged": verdict["converged"],
-                "convergence": verdict,
+                "convergence": verdict, "mcse": mcse,
+                "mcse_method": "delta method of the self-normalised importance-sampling "
+                               "estimates (Pareto-smoothed weights)",
                 "method": "defensive-mixture importance sampling with PSIS"}
         prior = np.asarray(priors.ln_prob(x), float)
         return Result(samples=x, weights=w, log_likelihood=ll, log_prior=prior,
@@ -328,8 +338,6 @@ def tail_masses(result: Result, reference: Result) -> dict[str, dict[str, float]
     dict
         ``name -> {"below_ref_q05", "above_ref_q95"}`` (a calibrated run gives 0.05 each).
     """
-    from eorinfer.results.agreement import weighted_quantile
-
     out = {}
     for j, name in enumerate(result.param_names):
         lo, hi = weighted_quantile(reference.samples[:, j], reference.weights, [0.05, 0.95])
