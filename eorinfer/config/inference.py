@@ -180,6 +180,9 @@ class DynestyConfig:
                                   "limit; the verdict then says the run was capped)", ge=1)
     ess_min: float = setting(400.0, doc="effective sample size (bulk and tail, from the "
                              "replicate-run MC errors) required for 'converged'", gt=0)
+    runs: int = setting(1, doc="independent runs of nlive / runs live points each, merged; "
+                        "with >= 2 the MC errors include their spread (sees correlated live "
+                        "points that the replicate runs miss)", ge=1)
     mcse_replicates: int = setting(100, doc="simulated replicate runs (dynesty's "
                                    "resample_run + jitter_run) behind the MC errors and ESS",
                                    ge=2)

@@ -9,12 +9,15 @@ every weighted sample, ln Z and its error.
 from __future__ import annotations
 
 import os
+import pickle
 import time
+from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 
 from eorinfer.config.inference import SamplerConfig
+from eorinfer.errors import ConfigError
 from eorinfer.inference.priors import PriorSet
 from eorinfer.products.result import Result
 from eorinfer.results.convergence import nested_verdict
@@ -22,6 +25,7 @@ from eorinfer.results.mcse import point_statistics, replicate_mcse
 from eorinfer.samplers.base import Posterior, Sampler, checkpoint_path
 from eorinfer.utils.console import ProgressLine, progress_bars
 from eorinfer.utils.interrupt import checkpoint_on_interrupt
+from eorinfer.utils.io import atomic_write_bytes
 
 
 class DynestySampler(Sampler):
@@ -46,62 +50,147 @@ class DynestySampler(Sampler):
     def run(self, likelihood: Any, priors: PriorSet, *, seed: int = 0,
             outdir: str | os.PathLike[str] | None = None, resume: bool = False,
             pool: Any = None, progress: bool = False, config_hash: str = "") -> Result:
-        """Run (or resume) nested sampling; see :meth:`Sampler.run`."""
-        import dynesty
+        """Run (or resume) nested sampling; see :meth:`Sampler.run`.
+
+        With ``runs`` = K > 1, K independent static runs of ``nlive`` / K live points each
+        (seeds ``[seed, k]``) are merged (``dynesty.utils.merge_runs``) into one run; each
+        finished run is kept in ``dynesty_run{k}.done.pkl`` (run 0's checkpoint is
+        ``dynesty.pkl``, run k's ``dynesty_run{k}.pkl``), so a resumed fit redoes none of them.
+        """
+        from dynesty import utils as dyfunc
 
         post = Posterior(likelihood, priors)
         kw = self.kwargs
-        path = checkpoint_path(outdir, "dynesty.pkl")
-        cls = dynesty.DynamicNestedSampler if kw["dynamic"] else dynesty.NestedSampler
+        n_runs = int(kw["runs"])
+        if n_runs > 1 and kw["dynamic"]:
+            raise ConfigError("sampler.dynesty.runs", n_runs, "1 for a dynamic run")
+        per_run = int(kw["nlive"]) // n_runs
+        if per_run < 2 * post.ndim + 2:
+            raise ConfigError("sampler.dynesty.runs", n_runs, f"at most nlive / "
+                              f"{2 * post.ndim + 2} (each run needs >= {2 * post.ndim + 2} live "
+                              f"points for {post.ndim} parameters; nlive = {kw['nlive']})")
+        if not resume:
+            _remove_sub_runs(outdir)
         t0 = time.perf_counter()
+        runs, restored = [], False
+        for k in range(n_runs):
+            res_k, was_restored = self._one_run(post, k, per_run, seed, outdir, resume, pool,
+                                                progress)
+            runs.append(res_k)
+            restored = restored or was_restored
+        res = runs[0] if n_runs == 1 else dyfunc.merge_runs(runs, print_progress=False)
+        return self._result(res, runs, priors, seed, time.perf_counter() - t0, restored,
+                            config_hash)
+
+    def _one_run(self, post: Posterior, k: int, nlive: int, seed: int,
+                 outdir: str | os.PathLike[str] | None, resume: bool, pool: Any,
+                 progress: bool) -> tuple[Any, bool]:
+        """Run (or resume, or reload) independent run ``k``; (its dynesty Results, restored)."""
+        import dynesty
+
+        kw = self.kwargs
+        done = checkpoint_path(outdir, f"dynesty_run{k}.done.pkl") if kw["runs"] > 1 else None
+        if resume and done is not None and done.is_file():
+            with open(done, "rb") as fh:
+                return pickle.load(fh), True
+        path = checkpoint_path(outdir, "dynesty.pkl" if k == 0 else f"dynesty_run{k}.pkl")
+        cls = dynesty.DynamicNestedSampler if kw["dynamic"] else dynesty.NestedSampler
         restored = bool(resume and path is not None and path.is_file())
+        rng = np.random.default_rng(seed if k == 0 else [int(seed), k])
         if restored:
             sampler = cls.restore(str(path), pool=pool)
         else:
-            sampler = cls(post.log_like, post.prior_transform, post.ndim, nlive=int(kw["nlive"]),
-                          bound=kw["bound"], sample=kw["sample"],
-                          rstate=np.random.default_rng(seed), pool=pool,
+            sampler = cls(post.log_like, post.prior_transform, post.ndim, nlive=nlive,
+                          bound=kw["bound"], sample=kw["sample"], rstate=rng, pool=pool,
                           queue_size=getattr(pool, "size", None) if pool is not None else None)
         run_kw: dict[str, Any] = {"print_progress": progress, "maxcall": kw["maxcall"],
                                   "checkpoint_file": str(path) if path else None,
                                   "checkpoint_every": float(kw["checkpoint_every"]),
                                   "resume": restored}
         if progress and not progress_bars():  # a log: one line now and then, no bar
-            run_kw["print_func"] = ProgressLine("dynesty iterations").dynesty
+            label = "dynesty iterations" + (f" (run {k + 1}/{kw['runs']})" if kw["runs"] > 1
+                                            else "")
+            run_kw["print_func"] = ProgressLine(label).dynesty
         if kw["dynamic"]:
-            run_kw["nlive_init"] = int(kw["nlive"])
+            run_kw["nlive_init"] = nlive
             run_kw["dlogz_init"] = float(kw["dlogz"])
         else:
             run_kw["dlogz"] = float(kw["dlogz"])
         with checkpoint_on_interrupt(lambda: path and _save_on_interrupt(sampler, path)):
             sampler.run_nested(**run_kw)
-        wall = time.perf_counter() - t0
         res = sampler.results
+        if done is not None:
+            atomic_write_bytes(done, pickle.dumps(res))
+        return res, restored
+
+    def _result(self, res: Any, runs: list[Any], priors: PriorSet, seed: int, wall: float,
+                restored: bool, config_hash: str) -> Result:
+        """The merged run as a :class:`Result` with its MC errors and verdict."""
+        kw = self.kwargs
         logwt = np.asarray(res["logwt"], float)
         w = np.exp(logwt - np.max(logwt))
         w /= np.sum(w)
         samples = np.asarray(res["samples"], float)
         prior = np.asarray(priors.ln_prob(samples), float)
         n_calls = int(np.sum(res["ncall"]))
-        hit_cap = kw["maxcall"] is not None and n_calls >= int(kw["maxcall"])
+        hit_cap = kw["maxcall"] is not None and n_calls >= int(kw["maxcall"]) * len(runs)
         mcse = replicate_errors(res, priors.free_names, int(kw["mcse_replicates"]), seed)
+        method = (f"sd over {int(kw['mcse_replicates'])} simulated replicate runs (dynesty "
+                  "resample_run + jitter_run)")
+        logz, logzerr = float(res["logz"][-1]), float(res["logzerr"][-1])
+        extra: dict[str, Any] = {}
+        if len(runs) > 1:
+            between = between_run_errors(runs, priors.free_names)
+            mcse = {n: {k: max(mcse[n][k], between[n][k]) for k in mcse[n]} for n in mcse}
+            method += (f", or the spread of the {len(runs)} independent runs / sqrt"
+                       f"({len(runs)}) where larger")
+            logz_k = [float(r["logz"][-1]) for r in runs]
+            logzerr = max(logzerr, float(np.std(logz_k, ddof=1) / np.sqrt(len(runs))))
+            extra = {"runs": len(runs), "logz_runs": logz_k}
+        per_run = int(kw["nlive"]) // len(runs)
+        dlogz_final = max(_remaining_dlogz(r, kw, per_run) for r in runs)
         verdict = nested_verdict(w, priors.free_names, stopped_by="maxcall" if hit_cap
-                                 else "dlogz", dlogz_final=_remaining_dlogz(res, kw),
+                                 else "dlogz", dlogz_final=dlogz_final,
                                  dlogz_target=float(kw["dlogz"]),
                                  criteria={"ess_min": float(kw["ess_min"])},
                                  samples=samples, mcse=mcse)
         meta = {"wall_s": wall, "n_calls": n_calls,
                 "nlive": int(kw["nlive"]), "dynamic": bool(kw["dynamic"]),
                 "bound": kw["bound"], "sample": kw["sample"], "n_iter": int(res["niter"]),
-                "efficiency": float(res["eff"]), "resumed": restored,
+                "efficiency": float(np.mean([r["eff"] for r in runs])), "resumed": restored,
                 "converged": bool(verdict["converged"]), "convergence": verdict,
-                "kish_ess": float(verdict["kish_ess"]), "mcse": mcse,
-                "mcse_method": f"sd over {int(kw['mcse_replicates'])} simulated replicate runs "
-                               "(dynesty resample_run + jitter_run)"}
+                "kish_ess": float(verdict["kish_ess"]), "mcse": mcse, "mcse_method": method,
+                **extra}
         return Result(samples=samples, weights=w, log_likelihood=np.asarray(res["logl"], float),
                       log_prior=prior, param_names=priors.free_names, sampler="dynesty",
-                      n_chains=1, logz=float(res["logz"][-1]), logzerr=float(res["logzerr"][-1]),
-                      seed=seed, config_hash=config_hash, meta=meta)
+                      n_chains=1, logz=logz, logzerr=logzerr, seed=seed,
+                      config_hash=config_hash, meta=meta)
+
+
+def _remove_sub_runs(outdir: str | os.PathLike[str] | None) -> None:
+    """Delete the checkpoints and finished sub-runs of an earlier multi-run fit."""
+    if outdir is None:
+        return
+    for f in Path(outdir).glob("dynesty_run*.pkl"):
+        f.unlink(missing_ok=True)
+
+
+def between_run_errors(runs: list[Any], names: Any) -> dict[str, dict[str, float]]:
+    """MC errors of the merged run from the spread of K independent runs: sd_k / sqrt(K).
+
+    The merged run holds about K times each run's live points, so its variance is about
+    1 / K of one run's; the spread sees every source of error (correlated live points of a
+    random walk included), with K - 1 degrees of freedom.
+    """
+    reps: dict[str, list[dict[str, float]]] = {n: [] for n in names}
+    for r in runs:
+        logwt = np.asarray(r["logwt"], float)
+        w = np.exp(logwt - np.max(logwt))
+        x = np.asarray(r["samples"], float)
+        for j, name in enumerate(names):
+            reps[name].append(point_statistics(x[:, j], w))
+    k = np.sqrt(len(runs))
+    return {name: {s: v / k for s, v in replicate_mcse(r).items()} for name, r in reps.items()}
 
 
 def replicate_errors(res: Any, names: Any, n_rep: int, seed: int) -> dict[str, dict[str, float]]:
@@ -154,14 +243,13 @@ def _save_on_interrupt(sampler: Any, path: os.PathLike[str] | str) -> os.PathLik
     return path
 
 
-def _remaining_dlogz(res: Any, kw: dict[str, Any]) -> float:
+def _remaining_dlogz(res: Any, kw: dict[str, Any], nlive: int) -> float:
     """The ln Z the final live points added: ln Z_total - ln Z_dead (static runs).
 
     It is the measured counterpart of dynesty's stopping estimate (which bounds it from
     above), so the verdict checks what the run did rather than restating its target. A dynamic
     run has no final live set; its verdict rests on the Kish ESS and NaN is returned.
     """
-    nlive = int(kw["nlive"])
     logwt = np.asarray(res["logwt"], float)
     if kw["dynamic"] or logwt.size <= nlive:
         return float("nan") if kw["dynamic"] else float(kw["dlogz"])
