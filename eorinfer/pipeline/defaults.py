@@ -50,7 +50,7 @@ DEFAULT: dict[str, Any] = {
     },
     "sampler": {"name": "both", "seed": 42, "progress": True,
                 "emcee": {"walkers": 12, "steps": 8000, "start": "widened", "moves": "de"},
-                "dynesty": {"nlive": 100, "dlogz": 0.5}},
+                "dynesty": {"nlive": 400, "dlogz": 0.5}},
     "compare": {"degrees": [3, 5, 7, 8], "signal_models": ["none", "tanh", "gaussian"],
                 "seeds": [1, 2], "sampler": {"dynesty": {"nlive": 100}},
                 "priors": {"gaussian": {
