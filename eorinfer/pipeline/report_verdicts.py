@@ -37,6 +37,12 @@ def verdict_sections(run_dir: Path) -> list[Section]:
     head = ("Every posterior below passed its convergence check." if ver.get("converged")
             else "WARNING: at least one posterior below is NOT CONVERGED; do not publish its "
                  "figures.")
+    imprecise = [n for n, e in ver.get("samplers", {}).items()
+                 if e.get("convergence", {}).get("precision")]
+    if imprecise:
+        head += (f" Note: {', '.join(imprecise)} is IMPRECISE for some parameters (an ESS from "
+                 "its MC errors below the threshold; see the lines below): its figures carry "
+                 "large MC errors.")
     agree = ver.get("agreement")
     if agree and agree.get("verdict") == "fail":
         head += " WARNING: the samplers DISAGREE (see the agreement table)."

@@ -35,7 +35,11 @@ tail ESS are the sizes that give the same errors. The Kish effective sample size
 reported beside them but overstates the precision (it treats the weights as exact: 1.6-2.2
 times too small errors on an exact toy); arviz's ESS on a resampled copy, whose duplicates
 inflate it, is never used. Converged means the run stopped on its ``dlogz`` criterion (not on
-a call limit) and every bulk and tail ESS >= ``ess_min``.
+a call limit) and the Kish ESS >= ``ess_min``: the run finished with enough distinct weighted
+samples. Its precision is stated apart (``precision``: one sentence per parameter whose ESS
+from the MC errors is below ``ess_min``; printed as IMPRECISE beside "converged"), because a
+nested run that met its stopping rule can still carry large MC errors: on the paper example,
+dz_T's 95 % quantile from 1600 live points (8 runs) has the error of 28 independent draws.
 
 References
 ----------
@@ -221,20 +225,22 @@ def nested_verdict(weights: np.ndarray, param_names: Sequence[str], *, stopped_b
         for j, name in enumerate(param_names):
             bulk, tail = equivalent_ess(samples[:, j], weights, mcse[name])
             per[name].update(ess_bulk=bulk, ess_tail=tail)
-        for name, d in per.items():
-            low = min(d["ess_bulk"], d["ess_tail"])
-            if not low >= crit["ess_min"]:
-                reasons.append(f"ESS({name}) = {low:.0f} from replicate runs (bulk "
-                               f"{d['ess_bulk']:.0f}, tail {d['ess_tail']:.0f}; Kish {ess:.0f})"
-                               f" < {crit['ess_min']:.0f} (more live points)")
-    elif not ess >= crit["ess_min"]:
+    if not ess >= crit["ess_min"]:
         reasons.append(f"Kish ESS = {ess:.0f} < {crit['ess_min']:.0f} (more live points)")
-    return {"converged": not reasons, "reasons": reasons, "criteria": crit,
-            "per_parameter": per, "kish_ess": ess, "stopped_by": stopped_by}
+    precision = []
+    for name, d in per.items():
+        low = min(d["ess_bulk"], d["ess_tail"])
+        if mcse is not None and not low >= crit["ess_min"]:
+            precision.append(f"ESS({name}) = {low:.0f} (bulk {d['ess_bulk']:.0f}, tail "
+                             f"{d['ess_tail']:.0f}) from its MC errors < {crit['ess_min']:.0f} "
+                             "(more live points)")
+    return {"converged": not reasons, "reasons": reasons, "precision": precision,
+            "criteria": crit, "per_parameter": per, "kish_ess": ess, "stopped_by": stopped_by}
 
 
 def one_line(name: str, verdict: dict[str, Any]) -> str:
     """A one-line human verdict, e.g. ``emcee: NOT CONVERGED: R-hat(zT) = 1.05 >= 1.01``."""
     if verdict.get("converged"):
-        return f"{name}: converged"
+        low = verdict.get("precision") or []
+        return f"{name}: converged" + (f"; IMPRECISE: {'; '.join(low[:3])}" if low else "")
     return f"{name}: NOT CONVERGED: " + "; ".join(verdict.get("reasons", [])[:4])

@@ -63,6 +63,8 @@ def summarise(results: Sequence[Result], truth: dict[str, float] | None = None,
             row["truth"] = float((truth or {}).get(row["param"], float("nan")))
             row["converged"] = "yes" if verdict.get("converged") else "NO"
             row["convergence"] = "; ".join(verdict.get("reasons", [])) or "all criteria met"
+            if verdict.get("precision"):
+                row["convergence"] += "; IMPRECISE: " + "; ".join(verdict["precision"])
             row["agreement"] = _agreement_cell(agreement, row["param"])
             rows.append(row)
     return rows

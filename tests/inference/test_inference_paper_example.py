@@ -22,7 +22,7 @@ MODEL = Path(__file__).resolve().parents[2] / "models" / "paper_example.toml"
 def test_paper_example_recovery(tmp_path, haslam_path):
     cfg = load_config(MODEL, ['beam.kind="gaussian"', "beam.theta_b_deg=15.0",
                               "noise.eta_max=2.5", "sampler.progress=false",
-                              f'sky.map="{haslam_path}"', "sampler.emcee.max_wall_s=300"])
+                              f'sky.map="{haslam_path}"', "sampler.emcee.max_wall_s=600"])
     results = fit(cfg, "both", tmp_path, plots=True)
     sig = make_signal(cfg)
     truth_c = trough(sig, sig.theta_from(cfg.signal.params)[None, :])
@@ -52,8 +52,25 @@ def test_paper_example_recovery(tmp_path, haslam_path):
     assert emcee_conv["stopped_by"] in ("converged", "wall_time", "steps")
     if emcee_conv["stopped_by"] != "converged":
         assert not ver["samplers"]["emcee"]["converged"]
-    assert ver["agreement"]["verdict"] in ("pass", "fail")
-    assert ver["referee"]["pareto_k"] < 0.7  # measured 0.43-0.49
+    # certified: every run converged, and emcee, dynesty and the referee agree pairwise in
+    # their own MC errors (dynesty as 8 independent runs: a single run's errors are too
+    # small here, docs/inference.md "Monte Carlo errors")
+    assert ver["converged"], ver["lines"]
+    assert ver["agreement"]["verdict"] == "pass", ver["lines"]
+    for name in ("emcee", "dynesty"):
+        assert ver["referee"]["samplers"][name]["agreement"]["verdict"] == "pass", ver["lines"]
+    # the two published tail figures, sd(dz_T) and P(dz_T > 2.2), agree within MC errors
+    sd_dzt = ver["agreement"]["per_parameter"]["dzT"]
+    assert abs(sd_dzt["z_sd"]) < ver["agreement"]["z_crit"], sd_dzt
+    tails = {}
+    for name, res in results.items():
+        j = res.param_names.index("dzT")
+        p = float(np.sum(res.weights[res.samples[:, j] > 2.2]) / np.sum(res.weights))
+        ess = res.meta["convergence"]["per_parameter"]["dzT"]["ess_tail"]
+        tails[name] = (p, np.sqrt(p * (1 - p) / ess))
+    (pe, ee), (pd, ed) = tails["emcee"], tails["dynesty"]
+    assert abs(pe - pd) < 4 * np.hypot(ee, ed), tails
+    assert ver["referee"]["pareto_k"] < 0.7  # measured 0.13-0.45
     # the referee's ln Z agrees with dynesty's (measured 136.85-136.89 against 136.79 +- 0.11)
     dyn = results["dynesty"]
     assert abs(ver["referee"]["logz"] - dyn.logz) < 4 * np.hypot(dyn.logzerr,
