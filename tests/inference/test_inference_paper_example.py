@@ -75,3 +75,18 @@ def test_paper_example_recovery(tmp_path, haslam_path):
     dyn = results["dynesty"]
     assert abs(ver["referee"]["logz"] - dyn.logz) < 4 * np.hypot(dyn.logzerr,
                                                                  ver["referee"]["logzerr"])
+    # the power of the verdicts: a deliberately short emcee run (1000 steps from the optimum,
+    # ensemble moves only) is not converged and disagrees with the referee (measured: zT's mean
+    # and 5 % quantile, |z| = 4.0; a 3000-step run from prior draws is not converged either but
+    # agrees within its larger MC errors, as an unbiased short run should)
+    from eorinfer.inference.build import build_problem
+    from eorinfer.inference.data import mock_data
+    from eorinfer.products.result_io import read_result
+    from eorinfer.results.agreement import compare_pair
+    from eorinfer.samplers.emcee import EmceeSampler
+
+    prob = build_problem(cfg, mock_data(cfg))
+    short = EmceeSampler(walkers=32, steps=1000, until_converged=False, start="optimum",
+                         moves="de").run(prob.likelihood, prob.priors, seed=3)
+    assert short.meta["converged"] is False
+    assert compare_pair(short, read_result(tmp_path / "referee.nc"))["verdict"] == "fail"
