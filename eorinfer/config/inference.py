@@ -203,8 +203,10 @@ class RefereeConfig:
                            "component", gt=0)
     widen_fit: float = setting(1.5, doc="scale factor of the t components fitted to the "
                                "weighted draws of each adaptive stage", gt=0)
-    n_search: int = setting(2000, doc="prior draws searched for the optimiser's start", ge=1)
+    n_search: int = setting(10000, doc="prior draws searched for the optimisers' starts", ge=1)
     n_stages: int = setting(3, doc="adaptive importance-sampling stages", ge=1)
+    n_starts: int = setting(4, doc="distinct starts (the best far-apart search draws) polished "
+                            "into local optima, one t component at each", ge=1)
     ess_min: float = setting(400.0, doc="Kish ESS required for 'converged'", gt=0)
 
 

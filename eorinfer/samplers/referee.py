@@ -10,11 +10,11 @@ target is L(x(z)) p_logistic(z). The proposal is the mixture
 - ``prior_share`` of the prior itself (the logistic product): every region of the prior's
   support, e.g. a low plateau out to a prior edge that both samplers missed, is proposed at
   its prior rate, so no part of the posterior can be missed by construction;
-- the rest multivariate Student t components (``df`` = 3): one centred on the maximum a
-  posteriori that the referee finds itself (best of ``n_search`` prior draws polished by
-  Powell), with the Laplace covariance widened by ``widen``; then, over ``n_stages`` adaptive
-  stages, one more per stage fitted to the referee's own weighted draws so far (widened by
-  ``widen_fit``). Every draw is weighted against the deterministic mixture of all stages'
+- the rest multivariate Student t components (``df`` = 3): one at each local maximum that the
+  referee finds itself (up to ``n_starts`` far-apart best of ``n_search`` prior draws, each
+  polished by Powell), with its Laplace covariance widened by ``widen``; then, over ``n_stages``
+  adaptive stages, one more per stage fitted to the referee's own weighted draws so far (widened
+  by ``widen_fit``). Every draw is weighted against the deterministic mixture of all stages'
   proposals (adaptive multiple importance sampling).
 
 Nothing is fitted to the samplers' samples. ln Z = ln mean(w) and its error
@@ -70,6 +70,8 @@ class ImportanceReferee:
         Adaptive stages; each after the first adds a t fitted to the weighted draws so far.
     widen_fit : float
         Scale factor of the fitted t components.
+    n_starts : int
+        Distinct starting points polished into local optima (one t component each).
     ess_min : float
         Kish ESS required for the verdict ``converged``.
     """
@@ -79,8 +81,8 @@ class ImportanceReferee:
     def __init__(self, n_draws: int = _DEFAULTS.draws, prior_share: float = _DEFAULTS.prior_share,
                  df: float = _DEFAULTS.df, widen: float = _DEFAULTS.widen,
                  n_search: int = _DEFAULTS.n_search, ess_min: float = _DEFAULTS.ess_min,
-                 n_stages: int = _DEFAULTS.n_stages, widen_fit: float = _DEFAULTS.widen_fit
-                 ) -> None:
+                 n_stages: int = _DEFAULTS.n_stages, widen_fit: float = _DEFAULTS.widen_fit,
+                 n_starts: int = _DEFAULTS.n_starts) -> None:
         if n_draws < 100:
             raise ConfigError("sampler.referee.draws", n_draws, "an integer >= 100")
         if not 0 < prior_share < 1:
@@ -88,6 +90,9 @@ class ImportanceReferee:
         self.n_draws, self.prior_share, self.df = int(n_draws), float(prior_share), float(df)
         self.widen, self.n_search, self.ess_min = float(widen), int(n_search), float(ess_min)
         self.n_stages, self.widen_fit = max(int(n_stages), 1), float(widen_fit)
+        if int(n_starts) < 1:
+            raise ConfigError("sampler.referee.n_starts", n_starts, "an integer >= 1")
+        self.n_starts = int(n_starts)
 
     def _to_x(self, priors: PriorSet, z: np.ndarray) -> np.ndarray:
         u = np.clip(special.expit(z), 1e-15, 1 - 1e-15)
@@ -102,12 +107,36 @@ class ImportanceReferee:
         ll = np.where(np.isfinite(ll), ll, -np.inf)
         return ll + self._log_logistic(np.atleast_2d(z))
 
-    def _laplace(self, post: Posterior, rng: np.random.Generator) -> tuple[np.ndarray,
-                                                                           np.ndarray]:
+    def _optima(self, post: Posterior, rng: np.random.Generator
+                ) -> list[tuple[np.ndarray, np.ndarray]]:
+        """(mode, Laplace covariance) in z of up to ``n_starts`` distinct local maxima.
+
+        The starts are the best of ``n_search`` prior draws, taken greedily so that each is more
+        than 1 (in z, about half a logistic sd) from those already taken: a narrow peak that
+        one prior draw happened to land in is polished as well as the broad mode that most
+        draws sit on. Optima closer than 0.1 to an earlier one are dropped.
+        """
         d = post.ndim
         z0 = rng.logistic(size=(self.n_search, d))
         f0 = self._target(post, z0)
-        best = z0[int(np.argmax(f0))]
+        starts: list[np.ndarray] = []
+        for i in np.argsort(-np.where(np.isfinite(f0), f0, -np.inf), kind="stable"):
+            if not np.isfinite(f0[i]) and starts:
+                break
+            if all(np.linalg.norm(z0[i] - s) > 1.0 for s in starts):
+                starts.append(z0[i])
+            if len(starts) == self.n_starts:
+                break
+        optima: list[tuple[np.ndarray, np.ndarray]] = []
+        for start in starts:
+            mu, cov = self._polish(post, start)
+            if all(np.linalg.norm(mu - m) > 0.1 for m, _ in optima):
+                optima.append((mu, cov))
+        return optima
+
+    def _polish(self, post: Posterior, best: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Powell from ``best`` to a local maximum, and its Laplace covariance (clipped)."""
+        d = post.ndim
 
         def neg(z: np.ndarray) -> float:
             v = float(self._target(post, z)[0])
@@ -157,8 +186,7 @@ class ImportanceReferee:
         post = Posterior(likelihood, priors)
         rng = np.random.default_rng(seed)
         t0 = time.perf_counter()
-        mu, cov = self._laplace(post, rng)
-        z, ll, log_w = self._sample(post, rng, mu, cov)
+        z, ll, log_w = self._sample(post, rng, self._optima(post, rng))
         x = self._to_x(priors, z)
         n = log_w.size
         logz = float(special.logsumexp(log_w) - np.log(n))
@@ -184,19 +212,20 @@ class ImportanceReferee:
                       param_names=priors.free_names, sampler="referee", n_chains=1,
                       logz=logz, logzerr=logzerr, seed=seed, config_hash=config_hash, meta=meta)
 
-    def _sample(self, post: Posterior, rng: np.random.Generator, mu: np.ndarray,
-                cov: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _sample(self, post: Posterior, rng: np.random.Generator,
+                optima: list[tuple[np.ndarray, np.ndarray]]
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every stage's draws z (N, d), their ln L (N,) and log weights (N,).
 
-        Adaptive multiple importance sampling: stage 1 proposes from the prior and a t at the
-        referee's own Laplace fit; each later stage adds a t fitted to the weighted draws so
-        far. All draws are weighted against the deterministic mixture of every stage's
-        proposal (each in proportion to its number of draws), which keeps the estimator
-        unbiased and uses every likelihood call.
+        Adaptive multiple importance sampling: stage 1 proposes from the prior and a t at each
+        of the referee's own local optima (Laplace fits); each later stage adds a t fitted to
+        the weighted draws so far. All draws are weighted against the deterministic mixture of
+        every stage's proposal (each in proportion to its number of draws), which keeps the
+        estimator unbiased and uses every likelihood call.
         """
         d = post.ndim
         comps: list[Any] = [stats.multivariate_t(loc=mu, shape=self.widen**2 * cov,
-                                                 df=self.df, seed=rng)]
+                                                 df=self.df, seed=rng) for mu, cov in optima]
         stage_n = np.full(self.n_stages, self.n_draws // self.n_stages)
         stage_n[-1] += self.n_draws - stage_n.sum()
         zs: list[np.ndarray] = []
