@@ -13,7 +13,7 @@ Printed per error recipe:
 - referee: the Kish-ESS formulas against the package's delta-method errors (runs with Pareto
   k > 0.7, which the verdict flags as unreliable, are counted apart).
 
-    python benchmarks/calibrate_mcse.py --sampler dynesty --runs 30
+    python benchmarks/calibrate_mcse.py --sampler dynesty --runs 30 [--dynesty-runs 4]
 """
 
 import argparse
@@ -60,7 +60,7 @@ def exact_summaries():
     return {"mean": mean, "sd": np.sqrt(second - mean**2), **q}
 
 
-def one_run(sampler, seed):
+def one_run(sampler, seed, dynesty_runs=1):
     """(estimates, {recipe: errors}, flagged) of one run."""
     from eorinfer.samplers.dynesty import DynestySampler
     from eorinfer.samplers.emcee import EmceeSampler
@@ -69,7 +69,8 @@ def one_run(sampler, seed):
     priors = PriorSet(("x", "y"), {"x": Uniform(-BOX, BOX), "y": Uniform(-BOX, BOX)})
     like = PeakPlateau()
     if sampler == "dynesty":
-        res = DynestySampler(nlive=400, sample="rwalk").run(like, priors, seed=seed)
+        res = DynestySampler(nlive=400, sample="rwalk", runs=dynesty_runs).run(like, priors,
+                                                                              seed=seed)
     elif sampler == "emcee":
         res = EmceeSampler(walkers=8, steps=200000, check_every=400, independence=0.2,
                            independence_pilot=1000).run(like, priors, seed=seed)
@@ -91,13 +92,15 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--sampler", choices=("dynesty", "emcee", "referee"), default="dynesty")
     ap.add_argument("--runs", type=int, default=30)
+    ap.add_argument("--dynesty-runs", type=int, default=1,
+                    help="sampler.dynesty.runs: independent runs of 400 / K live points each")
     args = ap.parse_args()
     truth = exact_summaries()
     z: dict[str, list[list[float]]] = {}
     flagged = 0
     t0 = time.perf_counter()
     for seed in range(args.runs):
-        est, recipes, bad = one_run(args.sampler, seed)
+        est, recipes, bad = one_run(args.sampler, seed, args.dynesty_runs)
         if bad:
             flagged += 1
             continue
