@@ -144,8 +144,10 @@ INFERENCE = [
         "## Fit with emcee and dynesty\n\n"
         "emcee (an ensemble MCMC) and dynesty (nested sampling, which also gives the "
         "evidence ln Z) run on the same likelihood and the same priors. Two samplers that "
-        "agree are the first check that a posterior is right; `comparison.csv` quantifies "
-        "the agreement (difference of means in pooled sd, ratio of sd, KS distance)."),
+        "agree are the first check that a posterior is right; the agreement verdict "
+        "(`verdicts.json`, the summary's `agreement` column) compares means, sds and the 5 % "
+        "and 95 % quantiles in units of each run's own Monte Carlo errors, and an ECDF "
+        "distance judged with the effective sample sizes."),
     new_code_cell(
         "from eorinfer.pipeline.fit import fit\n\n"
         "results = fit(cfg, sampler='both', outdir=OUT / 'fit', data=data)\n"
@@ -155,13 +157,17 @@ INFERENCE = [
         "for row in summarise(list(results.values()), data.truth):\n"
         "    print(row)"),
     new_markdown_cell(
-        "**What to check before reading the numbers.** For emcee, `r_hat` must be close to "
-        "1 (below ~1.01) and the bulk/tail ESS in the hundreds; `tau` is the "
-        "autocorrelation time in steps, and the chain should be many tau long. With the "
-        "default 1500 steps the stored run has r_hat = 1.1-1.3: emcee has **not** "
-        "converged, so its means and sd are provisional (run longer with "
-        "`sampler.emcee.steps`). dynesty has no r_hat; its check is the agreement with "
-        "emcee below and the stability of ln Z over seeds (notebook 03)."),
+        "**What to check before reading the numbers.** Every row carries its run's verdict "
+        "(`converged`, and `convergence`: the reasons, or IMPRECISE where an ESS from the MC "
+        "errors is below 400). emcee runs 4 independent ensembles: `r_hat` is between "
+        "ensembles (below 1.01 to converge), the bulk and tail ESS must be >= 400, and the "
+        "chain > 50 tau. dynesty's ESS is the size equivalent to its MC errors from "
+        "simulated replicate runs, not the Kish ESS of its weights (which overstates the "
+        "precision). The `agreement` column is the sampler-agreement verdict per parameter. "
+        "A run that fails any of these says so here, in the report and in `--json`."),
+    new_code_cell("import json\n"
+                  "print('\\n'.join(json.loads((OUT / 'fit' / 'verdicts.json').read_text())"
+                  "['lines']))"),
     new_code_cell("print((OUT / 'fit' / 'comparison.csv').read_text())"),
     new_markdown_cell(
         "**The recovered signal.** The dashed line is the injected 21 cm signal; the bands "
