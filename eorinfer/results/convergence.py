@@ -26,6 +26,10 @@ dispersed, from prior draws), and:
 
 Converged means all four hold: R-hat < ``rhat_max`` for every parameter, tail ESS >=
 ``ess_min`` and bulk ESS >= ``ess_min``, tau not growing, length > ``tau_factor`` tau_max.
+Beside them, ``ess_bulk_mc`` / ``ess_tail_mc`` are the sizes equivalent to the MC errors
+(:func:`eorinfer.results.mcse.mcmc_mcse`: the half-ensemble spread where it is larger than the
+ESS formula's error); a converged run whose ``*_mc`` sizes fall below ``ess_min`` is listed
+in ``precision`` (printed as IMPRECISE).
 
 Nested sampling (dynesty)
 -------------------------
@@ -56,7 +60,7 @@ from typing import Any
 import numpy as np
 
 from eorinfer.products.result import verdict_of as verdict_of  # the stored verdict
-from eorinfer.results.mcse import equivalent_ess
+from eorinfer.results.mcse import equivalent_ess, mcmc_mcse
 
 RHAT_MAX = 1.01
 ESS_MIN = 400.0
@@ -110,6 +114,13 @@ def ensemble_diagnostics(chains: np.ndarray, tau: np.ndarray,
         cap = float(tau_ess[j])
         out[name] = {"rhat": rhat, "ess_bulk": float(min(bulk, cap)),
                      "ess_tail": float(min(tail, cap)), "tau": float(tau[j])}
+        # the sizes equivalent to the MC errors (the half-ensemble spread where it is larger)
+        flat = np.swapaxes(c[:, :, :, j], 1, 2).reshape(-1)  # walker-major per ensemble
+        if n_steps >= 4:
+            err = mcmc_mcse(flat, out[name]["ess_bulk"], out[name]["ess_tail"], n_ens, n_walk)
+            mc_bulk, mc_tail = equivalent_ess(flat, np.ones(flat.size), err)
+            out[name].update(ess_bulk_mc=float(min(mc_bulk, out[name]["ess_bulk"])),
+                             ess_tail_mc=float(min(mc_tail, out[name]["ess_tail"])))
     return out
 
 
@@ -153,6 +164,12 @@ def mcmc_verdict(per_param: dict[str, dict[str, float]], n_steps: int, n_ensembl
         if not low >= crit["ess_min"]:
             reasons.append(f"ESS({name}) = {low:.0f} (bulk {d['ess_bulk']:.0f}, tail "
                            f"{d['ess_tail']:.0f}) < {crit['ess_min']:.0f}")
+    precision = []
+    for name, d in per_param.items():
+        low = min(d.get("ess_bulk_mc", np.inf), d.get("ess_tail_mc", np.inf))
+        if min(d["ess_bulk"], d["ess_tail"]) >= crit["ess_min"] > low:
+            precision.append(f"ESS({name}) = {low:.0f} from its MC errors (the spread of the "
+                             f"half-ensembles) < {crit['ess_min']:.0f} (a longer run)")
     if not n_steps > crit["tau_factor"] * tau_max:
         reasons.append(f"chain of {n_steps} steps < {crit['tau_factor']:.0f} tau_max = "
                        f"{crit['tau_factor'] * tau_max:.0f}")
@@ -165,8 +182,8 @@ def mcmc_verdict(per_param: dict[str, dict[str, float]], n_steps: int, n_ensembl
                            f"{100 * crit['tau_rtol']:.0f} %)")
     else:
         reasons.append("tau checked once only: its stability is unknown")
-    return {"converged": not reasons, "reasons": reasons, "criteria": crit,
-            "per_parameter": per_param, "n_steps": int(n_steps),
+    return {"converged": not reasons, "reasons": reasons, "precision": precision,
+            "criteria": crit, "per_parameter": per_param, "n_steps": int(n_steps),
             "n_ensembles": int(n_ensembles), "tau_max": tau_max, "tau_rel_change": rel,
             "stopped_by": stopped_by}
 

@@ -134,3 +134,23 @@ def test_agreement_uses_each_runs_own_errors():
               _weighted(x + 0.05, np.ones(x.size), "referee", large))
     assert compare_pair(a2, b2)["per_parameter"]["a"]["z_mean"] == pytest.approx(
         -0.05 / np.hypot(0.05, 0.05), rel=1e-3)
+
+
+def test_mcmc_sizes_from_mc_errors_and_the_imprecise_statement():
+    """ensemble_diagnostics gives the sizes equivalent to the MC errors (never above the ESS);
+    a run that meets every criterion but whose MC-error sizes are below 400 stays 'converged'
+    and is called IMPRECISE."""
+    from eorinfer.results.convergence import ensemble_diagnostics, mcmc_verdict, one_line
+
+    rng = np.random.default_rng(21)
+    x = _switching_chains(rng, n_ens=4, n_walk=8, n_draw=400, dwell=150.0)
+    chains = np.swapaxes(x.reshape(4, 8, 400), 1, 2)[..., None]  # (ens, step, walker, 1)
+    d = ensemble_diagnostics(chains, np.array([1.0]), ("a",))["a"]
+    assert d["ess_bulk_mc"] <= d["ess_bulk"] and d["ess_tail_mc"] <= d["ess_tail"]
+    per = {"a": {"rhat": 1.0, "ess_bulk": 1000.0, "ess_tail": 900.0, "tau": 1.0,
+                 "ess_bulk_mc": 150.0, "ess_tail_mc": 120.0}}
+    v = mcmc_verdict(per, 400, 4, [[1.0], [1.0]])
+    assert v["converged"] and len(v["precision"]) == 1
+    assert "IMPRECISE" in one_line("emcee", v) and "ESS(a) = 120" in one_line("emcee", v)
+    per["a"].update(ess_bulk_mc=800.0, ess_tail_mc=500.0)
+    assert not mcmc_verdict(per, 400, 4, [[1.0], [1.0]])["precision"]
