@@ -209,3 +209,41 @@ def test_compiled_kernel_checks_its_buffers():
     with pytest.raises(ValueError, match="inconsistent"):
         _physical_c.node_rates(np.ones(4), np.ones((4, 3)), np.ones((10, 2)), np.ones((3, 1)),
                                (0.0,) * 9, np.ones((4, 1, 3)))
+
+
+@needs_c
+@pytest.mark.parametrize("convention", CONVENTIONS)
+def test_compiled_lanes_keep_each_vector_its_own_steps(convention):
+    """The kernels run vectors side by side in lanes of solver-defined width: a vector whose
+    steps are halved, placed inside a full lane group next to vectors that are not, and
+    batches of every size around the lane width, give each vector bit for bit its one-vector
+    integration and source terms."""
+    m = PhysicalModel(convention=convention, parameterisation="xi")
+    cool = m.xi(_draws(m, 12, 6))[:7]
+    halved = [HOT[1], np.array([2e3, 1e4, 3e4, 40.0])]  # both halve steps in both conventions
+    xi = np.vstack([cool[:1], halved[0], cool[1:5], halved[1], cool[5:]])  # lanes 1 and 6
+    assert _substeps(m, xi[1]) and _substeps(m, xi[6])
+    grid = m._grid()
+    t0, x0 = m._initial()
+    single = [solver.integrate_compiled(m.convention, m.cosmo, grid,
+                                        m.sources.node_rates_c(grid.z, row[None, :]), t0, x0)
+              for row in xi]
+    for n in range(1, xi.shape[0] + 1):
+        src = m.sources.node_rates_c(grid.z, xi[:n])
+        for i in range(n):
+            np.testing.assert_array_equal(
+                src[:, i], m.sources.node_rates_c(grid.z, xi[i:i + 1])[:, 0])
+        batch = solver.integrate_compiled(m.convention, m.cosmo, grid, src, t0, x0)
+        for key in ("Q", "x_HII", "T_K"):
+            np.testing.assert_array_equal(getattr(batch, key),
+                                          np.hstack([getattr(s, key) for s in single[:n]]))
+
+
+def test_row_gather_of_transposed_arrays_equals_fancy_indexing():
+    from eorinfer.signal.physical.model import _take_rows
+
+    vals = np.random.default_rng(7).normal(size=(3, 9, 11))[1]  # a C-ordered (9, 11)
+    rows = np.array([10, 3, 3, 0])
+    for arr in (vals.T, vals.T.copy(), vals[:, :1], vals.T[:, :1]):
+        got = _take_rows(arr, rows % arr.shape[0])
+        np.testing.assert_array_equal(got, arr[rows % arr.shape[0]])

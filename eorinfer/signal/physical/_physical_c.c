@@ -10,6 +10,11 @@
  * multiply-add contraction, so it agrees with the Python path to the last bits of libm's
  * exp/pow.  Only the CPython C API and the buffer protocol are used (no numpy headers).
  *
+ * Speed: within one vector every step waits on the previous one (a chain of libm calls), so
+ * both kernels run LANES vectors side by side, stage by stage: each vector still does exactly
+ * its own scalar arithmetic (bit for bit the one-vector numbers, tested), but the processor
+ * overlaps one vector's exp/log/pow latency with the others' work.
+ *
  * integrate(nodes, dt, src, out, params)
  *   nodes   float64, C-contiguous, shape (5, n + 1): rows H [s^-1], n_H [cm^-3],
  *           T_gamma [K], Compton prefactor [s^-1], bubble recombination rate [s^-1]
@@ -43,7 +48,7 @@
 #include <math.h>
 #include <string.h>
 
-enum { N_NODE_ROWS = 5, N_PARAMS = 16 };
+enum { N_NODE_ROWS = 5, N_PARAMS = 16, LANES = 4 };
 
 #define LN10 2.302585092994045684  /* ln 10, math.log(10.0) in solver.py */
 
@@ -60,6 +65,10 @@ typedef struct {
 typedef struct {
     double c[6];  /* kq, b_q, a_x, b_x, a_t, b_t */
 } Coef;
+
+typedef struct {
+    double q, x, t;  /* Q, x_HII, T_K */
+} State;
 
 
 /* the n floats of a Python sequence into out; -1 with an exception set on failure */
@@ -106,130 +115,201 @@ expstep(double y, double a, double b, double h)
     return y * e + a * (1.0 - e) / b;
 }
 
-/* _coefficients with the _Scalar ops */
-static void
-coefficients(const Conv *cv, const Node *nd, double x, double T, Coef *out)
-{
-    const double hub = nd->v[0], nh = nd->v[1], tg = nd->v[2], c0 = nd->v[3];
-    const double rq = nd->v[4], ion = nd->v[5], heat = nd->v[6], kq = nd->v[7];
-    const double xe = x + cv->delta;
-    const double ne = nh * xe;
-    const int hot = T > cv->t_hot;
-    const double sqt = hot ? sqrt(T) : 0.0;  /* only the hot terms use it */
-    /* ln(T / 1e4): alpha, and the hot terms' powers of T, from one log (as solver.py) */
-    const double lt4 = log(T * 1e-4);
-    const double alpha = 2.6e-13 * exp(-0.85 * lt4);
-    double sq5 = 0.0, beta, g, fh, a_x, b_x, dxdt, ntf, comp, b_t, a_t;
+/* expstep, with the last exp(-u) kept in *memo: the lanes of the consistent convention share
+ * the bubbles' b (a grid quantity), so their Q steps need one exp, not one per lane (exp is a
+ * pure function, so the numbers are those of expstep) */
+typedef struct {
+    double u, e;
+} Memo;
 
-    if (hot) {
-        sq5 = 1.0 + sqrt(T * 1e-5);
-        beta = 5.85e-11 * sqt / sq5 * exp(-1.578e5 / T);
+static inline double
+expstep_memo(double y, double a, double b, double h, Memo *memo)
+{
+    double u = b * h;
+    if (-1e-8 < u && u < 1e-8) {
+        return y + (a - b * y) * h;
     }
-    else {
-        beta = 0.0;
+    if (u != memo->u) {
+        memo->u = u;
+        memo->e = exp(-u);
+    }
+    return y * memo->e + a * (1.0 - memo->e) / b;
+}
+
+/* _coefficients with the _Scalar ops, for nl independent vectors ("lanes") side by side:
+ * lane l has the node nd[l] and the state (x[l], T[l]).  Every lane runs exactly the scalar
+ * expressions, in the same order; the lanes only interleave, stage by stage, so that the
+ * processor overlaps the latency of one lane's exp/log/pow with the others' (the chain of
+ * libm calls within one vector is serial).  nl = 1 is the one-vector case. */
+static void
+coefficients(const Conv *cv, const Node *nd, const double *x, const double *T, Coef *out,
+             int nl)
+{
+    double xe[LANES], lt4[LANES], alpha[LANES], lnx[LANES], e1[LANES], e2[LANES];
+    double g[LANES], fh[LANES];
+    int l;
+
+    for (l = 0; l < nl; l++) {
+        xe[l] = x[l] + cv->delta;
+        /* ln(T / 1e4): alpha, and the hot terms' powers of T, from one log (as solver.py) */
+        lt4[l] = log(T[l] * 1e-4);
+    }
+    if (!cv->fixed_deposition) {
+        /* xx^0.4092 and xx^0.2663 through one shared ln xx (as solver.py) */
+        for (l = 0; l < nl; l++) {
+            lnx[l] = log(clip(xe[l], 1e-4, 1.0));
+        }
+    }
+    for (l = 0; l < nl; l++) {
+        alpha[l] = 2.6e-13 * exp(-0.85 * lt4[l]);
     }
     if (cv->fixed_deposition) {
-        g = ion * cv->nion;
-        fh = cv->fheat;
+        for (l = 0; l < nl; l++) {
+            g[l] = nd[l].v[5] * cv->nion;
+            fh[l] = cv->fheat;
+        }
     }
     else {
-        /* xx^0.4092 and xx^0.2663 through one shared ln xx (as solver.py) */
-        const double lnx = log(clip(xe, 1e-4, 1.0));
-        g = ion * (1.0 + 0.3908 * pow(1.0 - exp(0.4092 * lnx), 1.7592) * cv->sec_fac);
-        fh = 0.9971 * (1.0 - pow(1.0 - exp(0.2663 * lnx), 1.3163));
-    }
-    a_x = g + beta * ne;
-    b_x = (beta + alpha) * ne;
-    dxdt = a_x - b_x * x;
-    ntf = cv->helium_particles ? (1.0 + cv->y_he + xe) : (1.0 + xe);
-    comp = c0 * xe / ntf;
-    b_t = 2.0 * hub + comp + dxdt / ntf;
-    if (hot) {
-        const double zeta = 1.27e-21 * sqt / sq5 * exp(-1.58e5 / T);
-        const double psi = 7.5e-19 / sq5 * exp(-1.18e5 / T);
-        const double eta = 6.5e-27 * sqt * exp(-0.2 * (lt4 + LN10))
-                           / (1.0 + exp(0.7 * (lt4 - 2.0 * LN10)));
-        const double cool = cv->two_thirds_k * xe * ((1.0 - x) * (zeta + psi) + x * eta) * nh
-                            / ntf;
-        b_t = b_t + cool / T;
-    }
-    a_t = comp * tg + heat * fh / ntf;
-    out->c[0] = kq;
-    out->c[1] = cv->bubble_neutral ? kq + rq : rq;
-    out->c[2] = a_x;
-    out->c[3] = b_x;
-    out->c[4] = a_t;
-    out->c[5] = b_t;
-}
-
-/* _advance_scalar: one step from node a to b, halved recursively where not resolved */
-static void
-advance(const Conv *cv, const Node *na, const Node *nb, Coef *c, double st[3], double h,
-        int depth)
-{
-    const double Q = st[0], x = st[1], T = st[2];
-    const Coef ca = *c;
-    Coef c1;
-    double xp, tp, xn, tn, qn;
-
-    xp = clip(expstep(x, ca.c[2], ca.c[3], h), 0.0, 1.0);
-    tp = expstep(T, ca.c[4], ca.c[5], h);
-    coefficients(cv, nb, xp, tp, &c1);
-    xn = clip(expstep(x, 0.5 * (ca.c[2] + c1.c[2]), 0.5 * (ca.c[3] + c1.c[3]), h), 0.0, 1.0);
-    tn = expstep(T, 0.5 * (ca.c[4] + c1.c[4]), 0.5 * (ca.c[5] + c1.c[5]), h);
-    if (depth < cv->max_depth
-        && fabs((tn - tp) / tn) + fabs((xn - xp) / (xn + 1e-2)) > cv->tol) {
-        Node nm;
-        int k;
-        for (k = 0; k < 8; k++) {
-            nm.v[k] = 0.5 * (na->v[k] + nb->v[k]);
+        for (l = 0; l < nl; l++) {
+            e1[l] = exp(0.4092 * lnx[l]);
+            e2[l] = exp(0.2663 * lnx[l]);
         }
-        advance(cv, na, &nm, c, st, 0.5 * h, depth + 1);
-        advance(cv, &nm, nb, c, st, 0.5 * h, depth + 1);
-        return;
+        for (l = 0; l < nl; l++) {
+            g[l] = nd[l].v[5] * (1.0 + 0.3908 * pow(1.0 - e1[l], 1.7592) * cv->sec_fac);
+            fh[l] = 0.9971 * (1.0 - pow(1.0 - e2[l], 1.3163));
+        }
     }
-    qn = clip(expstep(Q, 0.5 * (ca.c[0] + c1.c[0]), 0.5 * (ca.c[1] + c1.c[1]), h), 0.0,
-              cv->q_max);
-    st[0] = qn;
-    st[1] = xn;
-    st[2] = tn;
-    *c = c1;
+    for (l = 0; l < nl; l++) {
+        const double hub = nd[l].v[0], nh = nd[l].v[1], tg = nd[l].v[2], c0 = nd[l].v[3];
+        const double rq = nd[l].v[4], heat = nd[l].v[6], kq = nd[l].v[7];
+        const double Tl = T[l], xl = x[l], xel = xe[l];
+        const double ne = nh * xel;
+        const int hot = Tl > cv->t_hot;
+        const double sqt = hot ? sqrt(Tl) : 0.0;  /* only the hot terms use it */
+        double sq5 = 0.0, beta, a_x, b_x, dxdt, ntf, comp, b_t, a_t;
+
+        if (hot) {
+            sq5 = 1.0 + sqrt(Tl * 1e-5);
+            beta = 5.85e-11 * sqt / sq5 * exp(-1.578e5 / Tl);
+        }
+        else {
+            beta = 0.0;
+        }
+        a_x = g[l] + beta * ne;
+        b_x = (beta + alpha[l]) * ne;
+        dxdt = a_x - b_x * xl;
+        ntf = cv->helium_particles ? (1.0 + cv->y_he + xel) : (1.0 + xel);
+        comp = c0 * xel / ntf;
+        b_t = 2.0 * hub + comp + dxdt / ntf;
+        if (hot) {
+            const double zeta = 1.27e-21 * sqt / sq5 * exp(-1.58e5 / Tl);
+            const double psi = 7.5e-19 / sq5 * exp(-1.18e5 / Tl);
+            const double eta = 6.5e-27 * sqt * exp(-0.2 * (lt4[l] + LN10))
+                               / (1.0 + exp(0.7 * (lt4[l] - 2.0 * LN10)));
+            const double cool = cv->two_thirds_k * xel * ((1.0 - xl) * (zeta + psi) + xl * eta)
+                                * nh / ntf;
+            b_t = b_t + cool / Tl;
+        }
+        a_t = comp * tg + heat * fh[l] / ntf;
+        out[l].c[0] = kq;
+        out[l].c[1] = cv->bubble_neutral ? kq + rq : rq;
+        out[l].c[2] = a_x;
+        out[l].c[3] = b_x;
+        out[l].c[4] = a_t;
+        out[l].c[5] = b_t;
+    }
 }
 
+/* _advance_scalar for nl lanes: one step from node a to b for each lane.  A lane whose step
+ * is not resolved is halved recursively on its own (as one lane), so every lane takes
+ * exactly the steps of the one-vector integration. */
 static void
-integrate_one(const Conv *cv, const double *nodes, const double *dt, Py_ssize_t n,
-              const double *ion, const double *heat, const double *kq, double q0, double x0,
-              double t0, double *oq, double *ox, double *ot)
+advance(const Conv *cv, const Node *na, const Node *nb, Coef *c, State *st, double h,
+        int depth, int nl)
+{
+    double xp[LANES] = {0.0}, tp[LANES] = {0.0}, xn[LANES], tn[LANES];
+    Coef c1[LANES];
+    Memo memo = {0.0, 1.0};  /* exp(-0) */
+    int l;
+
+    for (l = 0; l < nl; l++) {
+        xp[l] = clip(expstep(st[l].x, c[l].c[2], c[l].c[3], h), 0.0, 1.0);
+        tp[l] = expstep(st[l].t, c[l].c[4], c[l].c[5], h);
+    }
+    coefficients(cv, nb, xp, tp, c1, nl);
+    for (l = 0; l < nl; l++) {
+        xn[l] = clip(expstep(st[l].x, 0.5 * (c[l].c[2] + c1[l].c[2]),
+                             0.5 * (c[l].c[3] + c1[l].c[3]), h), 0.0, 1.0);
+        tn[l] = expstep(st[l].t, 0.5 * (c[l].c[4] + c1[l].c[4]),
+                        0.5 * (c[l].c[5] + c1[l].c[5]), h);
+    }
+    for (l = 0; l < nl; l++) {
+        if (depth < cv->max_depth
+            && fabs((tn[l] - tp[l]) / tn[l]) + fabs((xn[l] - xp[l]) / (xn[l] + 1e-2))
+               > cv->tol) {
+            Node nm;
+            int k;
+            for (k = 0; k < 8; k++) {
+                nm.v[k] = 0.5 * (na[l].v[k] + nb[l].v[k]);
+            }
+            advance(cv, &na[l], &nm, &c[l], &st[l], 0.5 * h, depth + 1, 1);
+            advance(cv, &nm, &nb[l], &c[l], &st[l], 0.5 * h, depth + 1, 1);
+            continue;
+        }
+        st[l].q = clip(expstep_memo(st[l].q, 0.5 * (c[l].c[0] + c1[l].c[0]),
+                                    0.5 * (c[l].c[1] + c1[l].c[1]), h, &memo), 0.0,
+                       cv->q_max);
+        st[l].x = xn[l];
+        st[l].t = tn[l];
+        c[l] = c1[l];
+    }
+}
+
+/* Vectors b0 .. b0 + nl - 1 of the batch, side by side (src and out as in integrate()). */
+static void
+integrate_lanes(const Conv *cv, const double *nodes, const double *dt, Py_ssize_t n,
+                Py_ssize_t nb, Py_ssize_t b0, int nl, const double *src, double *out,
+                double q0, double x0, double t0)
 {
     const Py_ssize_t m = n + 1;
-    Node na, nb;
-    Coef c;
-    double st[3] = {q0, x0, t0};
-    Py_ssize_t j;
-    int k;
+    Node na[LANES], nn[LANES];
+    Coef c[LANES];
+    State st[LANES];
+    double xs[LANES], ts[LANES];
+    Py_ssize_t j, r;
+    int k, l;
 
-    for (k = 0; k < N_NODE_ROWS; k++) {
-        na.v[k] = nodes[k * m];
-    }
-    na.v[5] = ion[0];
-    na.v[6] = heat[0];
-    na.v[7] = kq[0];
-    oq[0] = q0;
-    ox[0] = x0;
-    ot[0] = t0;
-    coefficients(cv, &na, x0, t0, &c);
-    for (j = 0; j < n; j++) {
+    for (l = 0; l < nl; l++) {
         for (k = 0; k < N_NODE_ROWS; k++) {
-            nb.v[k] = nodes[k * m + j + 1];
+            na[l].v[k] = nodes[k * m];
         }
-        nb.v[5] = ion[j + 1];
-        nb.v[6] = heat[j + 1];
-        nb.v[7] = kq[j + 1];
-        advance(cv, &na, &nb, &c, st, dt[j], 0);
-        oq[j + 1] = st[0];
-        ox[j + 1] = st[1];
-        ot[j + 1] = st[2];
-        na = nb;
+        for (r = 0; r < 3; r++) {  /* ion, heat, k_cgm */
+            na[l].v[5 + r] = src[(r * nb + b0 + l) * m];
+            out[(r * nb + b0 + l) * m] = r == 0 ? q0 : (r == 1 ? x0 : t0);
+        }
+        st[l].q = q0;
+        st[l].x = x0;
+        st[l].t = t0;
+        xs[l] = x0;
+        ts[l] = t0;
+    }
+    coefficients(cv, na, xs, ts, c, nl);
+    for (j = 0; j < n; j++) {
+        for (l = 0; l < nl; l++) {
+            for (k = 0; k < N_NODE_ROWS; k++) {
+                nn[l].v[k] = nodes[k * m + j + 1];
+            }
+            for (r = 0; r < 3; r++) {
+                nn[l].v[5 + r] = src[(r * nb + b0 + l) * m + j + 1];
+            }
+        }
+        advance(cv, na, nn, c, st, dt[j], 0, nl);
+        for (l = 0; l < nl; l++) {
+            out[(b0 + l) * m + j + 1] = st[l].q;
+            out[(nb + b0 + l) * m + j + 1] = st[l].x;
+            out[(2 * nb + b0 + l) * m + j + 1] = st[l].t;
+            na[l] = nn[l];
+        }
     }
 }
 
@@ -288,12 +368,10 @@ physical_integrate(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_
     cv.two_thirds_k = p[15];
 
     Py_BEGIN_ALLOW_THREADS
-    for (b = 0; b < nb; b++) {
-        const double *s = (const double *)src.buf;
-        double *o = (double *)out.buf;
-        integrate_one(&cv, (const double *)nodes.buf, (const double *)dt.buf, n,
-                      s + b * m, s + (nb + b) * m, s + (2 * nb + b) * m, p[0], p[1], p[2],
-                      o + b * m, o + (nb + b) * m, o + (2 * nb + b) * m);
+    for (b = 0; b < nb; b += LANES) {
+        integrate_lanes(&cv, (const double *)nodes.buf, (const double *)dt.buf, n, nb, b,
+                        nb - b < LANES ? (int)(nb - b) : LANES, (const double *)src.buf,
+                        (double *)out.buf, p[0], p[1], p[2]);
     }
     Py_END_ALLOW_THREADS
     Py_INCREF(Py_None);
@@ -346,12 +424,72 @@ enum { ZR_LNM1, ZR_DLNM, ZR_LND, ZR_DLND, ZR_LNTF, ZR_ZP1, ZR_HUB, ZR_ZP1_3, ZR_
        ZR_HEATDEN, N_ZROWS };
 enum { N_CONSTS = 9 };
 
+/* node_rates for the vectors b0 .. b0 + nl - 1, side by side (as the integrator's lanes: the
+ * chain spline -> exp -> multiplicity of one redshift is serial, the lanes overlap it). */
+static void
+rates_lanes(const double *k, const double *x, Py_ssize_t n, const double *c, const double *zr,
+            Py_ssize_t nz, const double *vr, Py_ssize_t nb, Py_ssize_t b0, int nl, double *o)
+{
+    const double weight = k[0], delta_c = k[1], st_a = k[4], st_p = k[5];
+    const double mult0 = k[6], rho_b0 = k[7], ym = k[8];
+    const int ps = k[2] != 0.0;
+    const Py_ssize_t m = n - 1;
+    Py_ssize_t hint[LANES], j;
+    double lns[LANES], nu[LANES], dnu[LANES], mult[LANES];
+    int l;
+
+    for (l = 0; l < nl; l++) {
+        hint[l] = 0;
+    }
+    for (j = 0; j < nz; j++) {
+        for (l = 0; l < nl; l++) {
+            const double lntf = zr[ZR_LNTF * nz + j], lnt_b = vr[b0 + l];
+            const double lt = lnt_b > lntf ? lnt_b : lntf;
+            const double lnm = zr[ZR_LNM1 * nz + j] + 1.5 * lt;
+            const Py_ssize_t h = piece(x, n, lnm, hint[l]);
+            const double t = lnm - x[h];
+            const double c0 = c[h], c1 = c[m + h], c2 = c[2 * m + h], c3 = c[3 * m + h];
+            const double lnsig = ((c0 * t + c1) * t + c2) * t + c3;
+            hint[l] = h;
+            lns[l] = lnsig + zr[ZR_LND * nz + j];
+            /* d ln sigma / d ln M, kept in dnu until nu is known */
+            dnu[l] = (3.0 * c0 * t + 2.0 * c1) * t + c2;
+        }
+        for (l = 0; l < nl; l++) {
+            nu[l] = delta_c / exp(lns[l]);
+        }
+        for (l = 0; l < nl; l++) {
+            dnu[l] = nu[l] * (-zr[ZR_DLND * nz + j] - weight * dnu[l] * zr[ZR_DLNM * nz + j]);
+            if (ps) {
+                mult[l] = mult0 * exp(-0.5 * nu[l] * nu[l]);
+            }
+            else {
+                const double anu2 = st_a * nu[l] * nu[l];
+                mult[l] = mult0 * (1.0 + pow(anu2, -st_p)) * exp(-0.5 * anu2);
+            }
+        }
+        for (l = 0; l < nl; l++) {
+            const Py_ssize_t bl = b0 + l;
+            double f = mult[l] * dnu[l], eps;  /* -dF/dz */
+            if (!(f >= 0.0) && f == f) {
+                f = 0.0;
+            }
+            f = f * zr[ZR_ZP1 * nz + j] * zr[ZR_HUB * nz + j];
+            eps = vr[nb + bl] * (rho_b0 * f) * ym * zr[ZR_ZP1_3 * nz + j];
+            o[bl * nz + j] = eps / zr[ZR_IONDEN * nz + j];
+            o[(nb + bl) * nz + j] = 2.0 * eps / zr[ZR_HEATDEN * nz + j];
+            o[(2 * nb + bl) * nz + j] = vr[2 * nb + bl] * f;
+            o[(3 * nb + bl) * nz + j] = f;
+        }
+    }
+}
+
 static PyObject *
 physical_node_rates(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t nargs)
 {
     Py_buffer bx, bc, bz, bv, bo;
     double k[N_CONSTS];
-    Py_ssize_t n, nz, nb, b, j;
+    Py_ssize_t n, nz, nb, b;
     PyObject *result = NULL;
 
     if (nargs != 6) {
@@ -386,56 +524,10 @@ physical_node_rates(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize
     }
 
     Py_BEGIN_ALLOW_THREADS
-    {
-        const double *x = (const double *)bx.buf, *c = (const double *)bc.buf;
-        const double *zr = (const double *)bz.buf, *vr = (const double *)bv.buf;
-        const double weight = k[0], delta_c = k[1], st_A = k[3], st_a = k[4], st_p = k[5];
-        const double mult0 = k[6], rho_b0 = k[7], ym = k[8];
-        const int ps = k[2] != 0.0;
-        const Py_ssize_t m = n - 1;
-        double *o = (double *)bo.buf;
-        (void)st_A;
-        for (b = 0; b < nb; b++) {
-            const double lnt_b = vr[b], cx = vr[nb + b], ck = vr[2 * nb + b];
-            double *ion = o + b * nz, *heat = o + (nb + b) * nz;
-            double *kq = o + (2 * nb + b) * nz, *dfdt = o + (3 * nb + b) * nz;
-            Py_ssize_t hint = 0;
-            for (j = 0; j < nz; j++) {
-                const double lntf = zr[ZR_LNTF * nz + j];
-                const double lt = lnt_b > lntf ? lnt_b : lntf;
-                const double lnm = zr[ZR_LNM1 * nz + j] + 1.5 * lt;
-                double t, c0, c1, c2, c3, lnsig, dlnsig, nu, dnu, mult, dfdz, f, rho, eps;
-                hint = piece(x, n, lnm, hint);
-                t = lnm - x[hint];
-                c0 = c[hint];
-                c1 = c[m + hint];
-                c2 = c[2 * m + hint];
-                c3 = c[3 * m + hint];
-                lnsig = ((c0 * t + c1) * t + c2) * t + c3;
-                dlnsig = (3.0 * c0 * t + 2.0 * c1) * t + c2;
-                nu = delta_c / exp(lnsig + zr[ZR_LND * nz + j]);
-                dnu = nu * (-zr[ZR_DLND * nz + j] - weight * dlnsig * zr[ZR_DLNM * nz + j]);
-                if (ps) {
-                    mult = mult0 * exp(-0.5 * nu * nu);
-                }
-                else {
-                    const double anu2 = st_a * nu * nu;
-                    mult = mult0 * (1.0 + pow(anu2, -st_p)) * exp(-0.5 * anu2);
-                }
-                dfdz = -mult * dnu;
-                f = -dfdz;
-                if (!(f >= 0.0) && f == f) {
-                    f = 0.0;
-                }
-                f = f * zr[ZR_ZP1 * nz + j] * zr[ZR_HUB * nz + j];
-                rho = rho_b0 * f;
-                eps = cx * rho * ym * zr[ZR_ZP1_3 * nz + j];
-                ion[j] = eps / zr[ZR_IONDEN * nz + j];
-                heat[j] = 2.0 * eps / zr[ZR_HEATDEN * nz + j];
-                kq[j] = ck * f;
-                dfdt[j] = f;
-            }
-        }
+    for (b = 0; b < nb; b += LANES) {
+        rates_lanes(k, (const double *)bx.buf, n, (const double *)bc.buf,
+                    (const double *)bz.buf, nz, (const double *)bv.buf, nb, b,
+                    nb - b < LANES ? (int)(nb - b) : LANES, (double *)bo.buf);
     }
     Py_END_ALLOW_THREADS
     Py_INCREF(Py_None);

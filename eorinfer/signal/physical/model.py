@@ -115,6 +115,18 @@ class PhysicalHistory:
         return out
 
 
+def _take_rows(values: FloatArray, rows: np.ndarray) -> FloatArray:
+    """``values[rows]`` for (n_nodes, n_batch) values, gathered along the memory order.
+
+    The compiled integrator returns vector-major arrays seen transposed; gathering their
+    rows one vector at a time reads each vector's nodes from one stretch of memory (the
+    same numbers as ``values[rows]``, in an F-ordered array).
+    """
+    if values.ndim == 2 and values.shape[1] > 1 and values.T.flags.c_contiguous:
+        return values.T[:, rows].T
+    return values[rows]
+
+
 def _interp_rows(s_nodes: FloatArray, values: FloatArray, s_req: FloatArray,
                  transform: Callable[[FloatArray], FloatArray] | None = None) -> FloatArray:
     """Linear interpolation in s of (n_nodes, n_batch) values onto s_req (n_req,).
@@ -123,10 +135,10 @@ def _interp_rows(s_nodes: FloatArray, values: FloatArray, s_req: FloatArray,
     only, which gives the same numbers as interpolating ``transform(values)``.
     """
     s_asc = s_nodes[::-1]
-    v_asc = values[::-1]
     idx = np.clip(np.searchsorted(s_asc, s_req) - 1, 0, s_asc.size - 2)
     w = ((s_req - s_asc[idx]) / (s_asc[idx + 1] - s_asc[idx]))[:, None]
-    lo, hi = v_asc[idx], v_asc[idx + 1]
+    last = s_nodes.size - 1  # node i of the ascending order is row last - i of values
+    lo, hi = _take_rows(values, last - idx), _take_rows(values, last - idx - 1)
     if transform is not None:
         lo, hi = transform(lo), transform(hi)
     return lo * (1.0 - w) + hi * w
@@ -335,7 +347,8 @@ class PhysicalModel(SignalModel):
         dt = time_between(c, conv, zn[left], z)[:, None]
         r0 = bubble_recombination_rate(conv, c, zn[left])[:, None]
         r1 = bubble_recombination_rate(conv, c, z)[:, None]
-        return bubble_step(conv, state.Q[left], k_nodes[left], r0, k_req, r1, dt)
+        return bubble_step(conv, _take_rows(state.Q, left), _take_rows(k_nodes, left), r0,
+                           k_req, r1, dt)
 
     def _dtb(self, freq_mhz: FloatArray, theta: FloatArray) -> FloatArray:
         z = freq_to_z(freq_mhz)

@@ -12,7 +12,8 @@ Two methods share one set of equations (SIGNAL_MODEL.md section 6):
     or on numpy arrays over a batch. The optional compiled extension
     ``eorinfer.signal.physical._physical_c`` (``_physical_c.c``, built by setup.py when a C
     compiler is present) runs the Python-float arithmetic vector by vector, for one vector
-    or a batch: the same numbers as the Python-float path to the last bits of libm, and each
+    or a batch (four vectors interleaved, so that their libm calls overlap in the
+    processor): the same numbers as the Python-float path to the last bits of libm, and each
     vector's steps halved on its own (the numpy batch halves a step for the whole batch when
     one vector needs it, so it agrees with the one-vector path to the integrator's
     tolerance, not to rounding).

@@ -147,21 +147,35 @@ class SourceModel:
         xi = np.atleast_2d(np.asarray(xi, dtype=float))
         if dfdt is None:
             dfdt = self.dfcoll_dt(z, xi[:, 0])
-        zp1 = (1.0 + z)[:, None]
-        hub = c.hubble(z)[:, None]
         nh = c.n_H(z)[:, None]
-        rho_dot = c.rho_b0 * dfdt  # g s^-1 cm^-3 (comoving) per unit f_star
-        j_alpha = (C_LIGHT / (4.0 * math.pi) * zp1**2 / hub / DELTA_NU_LW
-                   * xi[:, 1] * rho_dot / c.mean_baryon_mass)
-        eps_x = self.band_factor * C_X * xi[:, 2] * rho_dot * (YEAR_S / MSUN_G) * zp1**3
+        j_alpha, eps_x = self._radiation(z, xi, dfdt)
         ion_x = eps_x / (E_X_EV * EV * nh)
         heat_x = 2.0 * eps_x / (3.0 * K_BOLTZ * nh)
         k_cgm = UV_FRACTION * (1.0 + c.y_he) * xi[:, 3] * dfdt
         return SourceRates(dfdt, j_alpha, eps_x, ion_x, heat_x, k_cgm)
 
+    def _radiation(self, z: FloatArray, xi: FloatArray, dfdt: FloatArray
+                   ) -> tuple[FloatArray, FloatArray]:
+        """J_alpha [photon units] and eps_X [erg s^-1 cm^-3], (n_z, n_batch), from dF/dt."""
+        c = self.cosmo
+        zp1 = (1.0 + z)[:, None]
+        hub = c.hubble(z)[:, None]
+        rho_dot = c.rho_b0 * dfdt  # g s^-1 cm^-3 (comoving) per unit f_star
+        j_alpha = (C_LIGHT / (4.0 * math.pi) * zp1**2 / hub / DELTA_NU_LW
+                   * xi[:, 1] * rho_dot / c.mean_baryon_mass)
+        eps_x = self.band_factor * C_X * xi[:, 2] * rho_dot * (YEAR_S / MSUN_G) * zp1**3
+        return j_alpha, eps_x
+
     def rates_c(self, z: FloatArray, xi: FloatArray) -> SourceRates:
-        """:meth:`rates` with dF/dt from the compiled kernel (the same numbers to rounding)."""
-        return self.rates(z, xi, dfdt=self.node_rates_c(z, xi)[3].T)
+        """:meth:`rates` with the compiled kernel (the same numbers to rounding).
+
+        ion_x, heat_x, k_cgm and dF/dt are the kernel's (transposed views of
+        :meth:`node_rates_c`); J_alpha and eps_X follow from dF/dt as in :meth:`rates`.
+        """
+        z = np.asarray(z, dtype=float)
+        xi = np.atleast_2d(np.asarray(xi, dtype=float))
+        ion_x, heat_x, k_cgm, dfdt = self.node_rates_c(z, xi).transpose(0, 2, 1)
+        return SourceRates(dfdt, *self._radiation(z, xi, dfdt), ion_x, heat_x, k_cgm)
 
     def node_rates_c(self, z: FloatArray, xi: FloatArray) -> FloatArray:
         """The integrator's source terms from the compiled kernel, vector-major.
