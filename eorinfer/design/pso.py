@@ -13,9 +13,14 @@ seeds that generator globally. Instead
 
 - the initial positions are drawn from our own :class:`numpy.random.Generator` (a Gaussian
   cloud around the IDFT guess) and passed as ``init_pos``, and
-- every call into pyswarms runs inside :func:`_legacy_state`, which saves the global legacy
-  state, installs a state derived from our Generator, and restores the caller's state
-  afterwards.
+- pyswarms' own draws (the velocity update) come from a private legacy stream,
+  :class:`_LegacyStream`, seeded once per swarm from our Generator: while pyswarms moves the
+  swarm, the stream's state is swapped into the global generator and the caller's state is
+  swapped back afterwards. :meth:`PSO.step` swaps once per step; :meth:`PSO.run`, which runs
+  no caller code between steps, swaps once per run (the same stream, so the same numbers as
+  stepping through :meth:`PSO.iterate`). Swapping costs about four state copies; re-seeding a
+  ``RandomState`` every step, as this driver did before, cost more than pyswarms' own
+  arithmetic (the driver took 1.6-1.8x the time of plain ``GlobalBestPSO.optimize``).
 
 A run is therefore a deterministic function of the seed, and code outside this module sees
 the global generator untouched. (Threads that use the global generator concurrently would
@@ -60,16 +65,29 @@ def _quiet_pyswarms() -> Iterator[None]:
             os.environ["LOG_CFG"] = saved
 
 
-@contextlib.contextmanager
-def _legacy_state(rng: np.random.Generator) -> Iterator[None]:
-    """Run pyswarms with a global legacy RNG state drawn from ``rng``; restore it after."""
-    saved = np.random.get_state()  # noqa: NPY002 - save, never seed, the global state
-    seed = int(rng.integers(0, 2**32 - 1))
-    np.random.set_state(np.random.RandomState(seed).get_state())  # noqa: NPY002 - local, restored
-    try:
-        yield
-    finally:
-        np.random.set_state(saved)  # noqa: NPY002 - restore the caller state
+class _LegacyStream:
+    """A private stream for pyswarms' draws from numpy's global legacy generator.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        Seeds the stream (one draw).
+    """
+
+    def __init__(self, rng: np.random.Generator) -> None:
+        seed = int(rng.integers(0, 2**32 - 1))
+        self._state = np.random.RandomState(seed).get_state()  # noqa: NPY002 - private
+
+    @contextlib.contextmanager
+    def active(self) -> Iterator[None]:
+        """Make the stream the global legacy state; keep its progress and restore the caller's."""
+        saved = np.random.get_state()  # noqa: NPY002 - save, never seed, the global state
+        np.random.set_state(self._state)  # noqa: NPY002 - local, restored below
+        try:
+            yield
+        finally:
+            self._state = np.random.get_state()  # noqa: NPY002
+            np.random.set_state(saved)  # noqa: NPY002 - restore the caller state
 
 
 @dataclass
@@ -139,9 +157,11 @@ class PSO:
     def __init__(self, problem: ChannelProblem, *, n_particles: int = 40, c1: float = 0.5,
                  c2: float = 0.3, w: float = 0.9, spread: float = 0.1) -> None:
         with _quiet_pyswarms():
+            import pyswarms.backend as psb
             from pyswarms.backend.topology import Star
 
             self.topology = Star()
+        self._psb = psb
         self.problem = problem
         self.n_particles = int(n_particles)
         self.options = {"c1": float(c1), "c2": float(c2), "w": float(w)}
@@ -149,17 +169,14 @@ class PSO:
 
     def init(self, guess: FloatArray, rng: SeedLike = None) -> PSOState:
         """Create the swarm around ``guess`` (particle 0 sits exactly on it)."""
-        with _quiet_pyswarms():
-            import pyswarms.backend as psb
-
         gen = as_rng(rng)
         guess = np.asarray(guess, float)
         scale = self.spread * max(float(np.sqrt(np.mean(guess**2))), 1e-3)
         pos = guess + scale * gen.standard_normal((self.n_particles, guess.size))
         pos[0] = guess
-        self._rng = gen
-        with _legacy_state(gen):
-            swarm = psb.create_swarm(n_particles=self.n_particles, dimensions=guess.size,
+        self._stream = _LegacyStream(gen)
+        with self._stream.active():
+            swarm = self._psb.create_swarm(n_particles=self.n_particles, dimensions=guess.size,
                                      options=self.options, init_pos=pos)
         swarm.current_cost = self.problem.objective(swarm.position)
         swarm.pbest_pos, swarm.pbest_cost = swarm.position.copy(), swarm.current_cost.copy()
@@ -168,15 +185,16 @@ class PSO:
 
     def step(self, state: PSOState) -> PSOState:
         """Move the particles once, evaluate, update personal and global bests."""
-        with _quiet_pyswarms():
-            import pyswarms.backend as psb
+        with self._stream.active():
+            return self._step(state)
 
+    def _step(self, state: PSOState) -> PSOState:
+        """:meth:`step` inside an active stream (pyswarms draws from the global generator)."""
         swarm = state.swarm
-        with _legacy_state(self._rng):
-            swarm.velocity = self.topology.compute_velocity(swarm)
-            swarm.position = self.topology.compute_position(swarm)
+        swarm.velocity = self.topology.compute_velocity(swarm)
+        swarm.position = self.topology.compute_position(swarm)
         swarm.current_cost = self.problem.objective(swarm.position)
-        swarm.pbest_pos, swarm.pbest_cost = psb.compute_pbest(swarm)
+        swarm.pbest_pos, swarm.pbest_cost = self._psb.compute_pbest(swarm)
         best_pos, best_cost = self.topology.compute_gbest(swarm)
         if best_cost < swarm.best_cost:
             swarm.best_pos, swarm.best_cost = best_pos, best_cost
@@ -189,12 +207,18 @@ class PSO:
             yield state
 
     def run(self, guess: FloatArray, iterations: int = 200, rng: SeedLike = None) -> PSOResult:
-        """Drive :meth:`iterate` from ``guess`` and return the best point."""
+        """Run ``iterations`` steps from ``guess`` and return the best point.
+
+        The same states as :meth:`iterate`, with the legacy stream swapped in once for the
+        whole loop rather than once per step.
+        """
         t0 = time.perf_counter()
         state = self.init(guess, rng)
         history = []
-        for state in self.iterate(state, iterations):  # noqa: B020 - state is re-bound on purpose
-            history.append(state.best_cost)
+        with self._stream.active():  # no caller code runs until the loop ends: one swap
+            for _ in range(iterations):
+                state = self._step(state)
+                history.append(state.best_cost)
         theta = state.best_pos
         return PSOResult(theta=theta, objective=float(self.problem.objective(theta)),
                          history=np.asarray(history), nfev=state.nfev,

@@ -102,6 +102,28 @@ def test_pso_is_reproducible_and_leaves_global_rng_alone():
     assert np.all(np.diff(a.history) <= 0) and a.nfev == 10 * 21
 
 
+def test_pso_run_equals_stepping_and_steps_leave_global_rng_alone():
+    """run() swaps pyswarms' private stream in once per run, step() once per step: the same
+    stream, so the same swarm; between steps the caller's global generator is its own."""
+    layout = grid_layout(3, 1.5)
+    prob = _problems(layout, [70.0])[0][0]
+    guess = idft_guess(prob)
+    ran = PSO(prob, n_particles=10).run(guess, 15, rng=5)
+    pso = PSO(prob, n_particles=10)
+    state = pso.init(guess, rng=5)
+    history = []
+    for _ in range(15):
+        np.random.random(3)  # noqa: NPY002 - the caller uses the global generator meanwhile
+        caller = np.random.get_state()  # noqa: NPY002
+        state = pso.step(state)
+        after = np.random.get_state()  # noqa: NPY002
+        assert after[2] == caller[2]  # the caller's position in its stream, untouched
+        np.testing.assert_array_equal(after[1], caller[1])
+        history.append(state.best_cost)
+    np.testing.assert_array_equal(state.best_pos, ran.theta)
+    np.testing.assert_array_equal(history, ran.history)
+
+
 def test_warm_sequence_and_smoothness_penalty():
     layout = grid_layout(5, 1.5)
     freqs = np.arange(60.0, 66.0)
