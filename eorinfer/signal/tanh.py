@@ -128,7 +128,8 @@ def _kappa_tables() -> tuple[FloatArray, NDArray[np.complex128], FloatArray]:
         The compiled kernel's table: rows T, kappa_HH, kappa_eH and their slopes per
         interval (the last column of the slopes is 0 and unused).
     """
-    t_k = np.union1d(KAPPA_HH_T, KAPPA_EH_T)
+    both = np.sort(np.concatenate([KAPPA_HH_T, KAPPA_EH_T]))
+    t_k = both[np.concatenate([[True], both[1:] != both[:-1]])]  # union1d: no numpy.ma import
     hh = np.interp(t_k, KAPPA_HH_T, KAPPA_HH)
     eh = np.interp(t_k, KAPPA_EH_T, KAPPA_EH)
     slopes = np.zeros((2, t_k.size))

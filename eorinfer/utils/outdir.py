@@ -24,7 +24,6 @@ import json
 import os
 import re
 import shutil
-import socket
 import sys
 import tomllib
 from collections.abc import Callable, Iterable
@@ -141,6 +140,13 @@ def check_owner(outdir: str | os.PathLike[str], command: str) -> None:
                          "--out")
 
 
+def _hostname() -> str:
+    """Host name of this machine (socket is imported here: the light commands never lock)."""
+    import socket
+
+    return socket.gethostname()
+
+
 def _pid_alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
@@ -200,13 +206,13 @@ def acquire_lock(outdir: str | os.PathLike[str], command: str,
                          "or choose another --out") from None
     old = _read_lock(path)
     if old.get("pid") is not None:
-        same_host = old.get("host") == socket.gethostname()
+        same_host = old.get("host") == _hostname()
         state = "no longer running" if same_host and not _pid_alive(int(old["pid"])) \
             else "its lock was released without clean-up"
         (log or _stderr)(f"eorinfer: stale lock in {key} from process {old['pid']} "
                          f"(`eorinfer {old.get('command', '?')}`, started "
                          f"{old.get('started_utc', '?')}; {state}): taken over")
-    body = {"pid": os.getpid(), "host": socket.gethostname(), "command": command,
+    body = {"pid": os.getpid(), "host": _hostname(), "command": command,
             "started_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")}
     os.ftruncate(fd, 0)
     os.pwrite(fd, (json.dumps(body) + "\n").encode(), 0)
