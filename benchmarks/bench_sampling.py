@@ -13,16 +13,31 @@ one process, with the same priors, live points, sampling method, stopping rule a
 - **eorinfer, marginalised**: the five foreground coefficients integrated out analytically
   (``likelihood.marginalise_foreground = true``), 4 sampled parameters.
 
+- **bilby** (where it runs): ``bilby.run_sampler(sampler="dynesty")`` with the same
+  hand-written numpy log-likelihood in a ``bilby.core.likelihood.Likelihood`` (it reads the
+  parameter dict), the same priors as bilby priors, the same ``nlive`` and ``dlogz``, the
+  seed as ``rstate``; once per ``--bilby-sample`` method (default bilby's own ``rwalk``;
+  bilby's default ``act-walk`` makes about 13x the calls here; bilby with dynesty >= 3 runs
+  neither dynesty's ``rwalk`` nor ``bound="multi"``, so its call counts differ from plain
+  dynesty's: the per-call CPU ratio is the wrapper cost).
+  These runs come after all the others, so nothing bilby changes in the process can touch
+  them. bilby is not a dependency of eorinfer (``pip install eorinfer[bench]``); bilby 2.8.2
+  imports names that dynesty 3.2 removed (``dynesty.utils.apply_reflect``), so with dynesty
+  3.2 the script prints why and skips bilby: run it where dynesty 3.1 is installed.
+
 Before timing, the baseline log-likelihood is checked against eorinfer's at random prior draws
 (largest difference printed), so the two runs sample the same posterior. Printed per run, as
 medians over ``--repeat`` seeds: process CPU time, likelihood calls, CPU per call, ln Z, and
 the CPU ratio to the baseline (issue targets: <= 1.05 for the full problem, <= 0.5 for the
 marginalised one).
 
-    python benchmarks/bench_sampling.py [--repeat 3] [--nlive 200]
+    python benchmarks/bench_sampling.py [--repeat 3] [--nlive 200] [--bilby-repeat N]
+        [--bilby-sample act-walk rwalk] [--no-bilby]
 """
 
 import argparse
+import logging
+import tempfile
 import time
 import tomllib
 from functools import partial
@@ -107,6 +122,69 @@ def plain_run(loglike, transform, ndim, nlive, seed):
     return int(np.sum(s.results.ncall)), float(s.results.logz[-1])
 
 
+def bilby_problem(problem, loglike):
+    """The same problem as bilby objects: (likelihood, priors), with the hand-written ln L."""
+    import bilby
+
+    names = list(problem.priors.free_names)
+
+    class HandWritten(bilby.core.likelihood.Likelihood):
+        """The hand-written numpy log-likelihood on bilby's parameter dict (bilby 2.8's
+        parameters-as-argument interface, without the deprecated per-call warnings)."""
+
+        def log_likelihood(self, parameters=None):
+            return loglike(np.array([parameters[n] for n in names]))
+
+        def log_likelihood_ratio(self, parameters=None):
+            return self.log_likelihood(parameters)
+
+    priors = bilby.core.prior.PriorDict()
+    for name in names:
+        prior = problem.priors.priors[name]
+        if isinstance(prior, Uniform):
+            priors[name] = bilby.core.prior.Uniform(prior.min, prior.max, name)
+        elif isinstance(prior, LogUniform):
+            priors[name] = bilby.core.prior.LogUniform(prior.min, prior.max, name)
+        elif isinstance(prior, Normal):
+            priors[name] = bilby.core.prior.Gaussian(prior.mean, prior.sd, name)
+        else:
+            raise SystemExit(f"bench_sampling: no bilby prior for {prior!r}")
+    return HandWritten(), priors
+
+
+def bilby_unavailable():
+    """None where bilby's dynesty interface imports, else the reason it does not."""
+    try:
+        import bilby
+        import dynesty
+
+        bilby.core.utils.logger.setLevel(logging.WARNING)
+        if hasattr(dynesty, "internal_samplers"):  # dynesty >= 3: bilby's dynesty-3 layer
+            from bilby.core.sampler import dynesty3_utils  # noqa: F401
+        return None
+    except ImportError as exc:  # bilby missing, or built against another dynesty
+        found = []
+        for mod in ("bilby", "dynesty"):
+            try:
+                found.append(f"{mod} {__import__(mod).__version__}")
+            except ImportError:
+                found.append(f"{mod} not installed")
+        return f"{exc} ({', '.join(found)})"
+
+
+def bilby_run(problem, loglike, nlive, seed, sample):
+    """bilby + dynesty on the same problem: (likelihood calls, ln Z)."""
+    import bilby
+
+    likelihood, priors = bilby_problem(problem, loglike)
+    with tempfile.TemporaryDirectory(prefix="eorinfer-bench-bilby-") as out:
+        res = bilby.run_sampler(likelihood, priors, sampler="dynesty", nlive=nlive,
+                                sample=sample, dlogz=0.5, rstate=np.random.default_rng(seed),
+                                outdir=out, label="bench", save=False, plot=False,
+                                check_point=False, resume=False, print_method="interval-1e9")
+    return int(res.num_likelihood_evaluations), float(res.log_evidence)
+
+
 def eorinfer_run(problem, cfg, seed):
     """The same problem through the package's sampler factory: (likelihood calls, ln Z)."""
     res = from_config("dynesty", cfg).run(problem.likelihood, problem.priors, seed=seed)
@@ -123,7 +201,14 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=3, help="seeds per run (medians)")
     ap.add_argument("--nlive", type=int, default=200)
+    ap.add_argument("--bilby-sample", nargs="+", default=["rwalk"],
+                    help="bilby's dynesty sample methods to time (bilby's own; its default "
+                    "act-walk makes about 13x the calls of rwalk here: slow)")
+    ap.add_argument("--bilby-repeat", type=int, default=None,
+                    help="seeds per bilby run (default --repeat; bilby is slow)")
+    ap.add_argument("--no-bilby", action="store_true", help="skip the bilby baseline")
     args = ap.parse_args()
+    why_not = "--no-bilby" if args.no_bilby else bilby_unavailable()
 
     rows = {"baseline": [], "eorinfer": [], "eorinfer, marginalised": []}
     for rep in range(args.repeat):
@@ -158,7 +243,21 @@ def main():
         cpu, (calls, logz) = cpu_run(partial(eorinfer_run, mprob, mcfg, seed))
         rows["eorinfer, marginalised"].append((cpu, calls, logz))
 
+    n_bilby = args.repeat if args.bilby_repeat is None else min(args.bilby_repeat, args.repeat)
+    for sample in args.bilby_sample if why_not is None else []:
+        rows[f"bilby, {sample}"] = []
+        for rep in range(n_bilby):  # after every other run: bilby cannot touch them
+            seed = 100 + rep
+            cfg = problem_config(args.nlive, seed, marginalise=False)
+            data = load_measured(cfg)
+            prob = build_problem(cfg, data)
+            loglike, _ = plain_functions(prob, data)
+            cpu, (calls, logz) = cpu_run(partial(bilby_run, prob, loglike, args.nlive, seed,
+                                                 sample))
+            rows[f"bilby, {sample}"].append((cpu, calls, logz))
+
     base_cpu = float(np.median([r[0] for r in rows["baseline"]]))
+    base_call = base_cpu / float(np.median([r[1] for r in rows["baseline"]]))
     print(f"  medians over {args.repeat} seeds (process CPU time):")
     for name, runs in rows.items():
         cpu = float(np.median([r[0] for r in runs]))
@@ -168,7 +267,13 @@ def main():
         target = {"eorinfer": " (target <= 1.05)",
                   "eorinfer, marginalised": " (target <= 0.5)"}.get(name, "")
         print(f"    {name:24s} CPU {cpu:7.2f} s, calls {calls:8.0f}, {per_call:6.1f} us/call, "
-              f"ln Z {logz:9.2f}, CPU ratio to baseline {cpu / base_cpu:5.2f}{target}")
+              f"ln Z {logz:9.2f}, CPU ratio to baseline {cpu / base_cpu:5.2f}, per call "
+              f"{1e-6 * per_call / base_call:5.2f}{target}  (n={len(runs)})")
+    if why_not is not None:
+        print(f"    bilby baseline skipped: {why_not}")
+    import dynesty
+
+    print(f"    dynesty {dynesty.__version__}")
 
 
 if __name__ == "__main__":
