@@ -135,8 +135,11 @@ def bilby_problem(problem, loglike):
         def log_likelihood(self, parameters=None):
             return loglike(np.array([parameters[n] for n in names]))
 
+        def noise_log_likelihood(self):
+            return 0.0  # so that bilby's ln Z (ln Bayes factor + this) is the plain ln Z
+
         def log_likelihood_ratio(self, parameters=None):
-            return self.log_likelihood(parameters)
+            return self.log_likelihood(parameters) - self.noise_log_likelihood()
 
     priors = bilby.core.prior.PriorDict()
     for name in names:
