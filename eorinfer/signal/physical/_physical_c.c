@@ -141,7 +141,7 @@ expstep_memo(double y, double a, double b, double h, Memo *memo)
  * expressions, in the same order; the lanes only interleave, stage by stage, so that the
  * processor overlaps the latency of one lane's exp/log/pow with the others' (the chain of
  * libm calls within one vector is serial).  nl = 1 is the one-vector case. */
-static void
+static inline __attribute__((always_inline)) void
 coefficients(const Conv *cv, const Node *nd, const double *x, const double *T, Coef *out,
              int nl)
 {
@@ -223,7 +223,10 @@ coefficients(const Conv *cv, const Node *nd, const double *x, const double *T, C
 /* _advance_scalar for nl lanes: one step from node a to b for each lane.  A lane whose step
  * is not resolved is halved recursively on its own (as one lane), so every lane takes
  * exactly the steps of the one-vector integration. */
-static void
+static void advance_one(const Conv *cv, const Node *na, const Node *nb, Coef *c, State *st,
+                        double h, int depth);
+
+static inline __attribute__((always_inline)) void
 advance(const Conv *cv, const Node *na, const Node *nb, Coef *c, State *st, double h,
         int depth, int nl)
 {
@@ -252,8 +255,8 @@ advance(const Conv *cv, const Node *na, const Node *nb, Coef *c, State *st, doub
             for (k = 0; k < 8; k++) {
                 nm.v[k] = 0.5 * (na[l].v[k] + nb[l].v[k]);
             }
-            advance(cv, &na[l], &nm, &c[l], &st[l], 0.5 * h, depth + 1, 1);
-            advance(cv, &nm, &nb[l], &c[l], &st[l], 0.5 * h, depth + 1, 1);
+            advance_one(cv, &na[l], &nm, &c[l], &st[l], 0.5 * h, depth + 1);
+            advance_one(cv, &nm, &nb[l], &c[l], &st[l], 0.5 * h, depth + 1);
             continue;
         }
         st[l].q = clip(expstep_memo(st[l].q, 0.5 * (c[l].c[0] + c1[l].c[0]),
@@ -263,6 +266,28 @@ advance(const Conv *cv, const Node *na, const Node *nb, Coef *c, State *st, doub
         st[l].t = tn[l];
         c[l] = c1[l];
     }
+}
+
+/* advance() compiled for one lane and for LANES lanes (constant trip counts: the one-vector
+ * path pays nothing for the lanes); other widths (a batch's remainder) take the generic one */
+static void
+advance_one(const Conv *cv, const Node *na, const Node *nb, Coef *c, State *st, double h,
+            int depth)
+{
+    advance(cv, na, nb, c, st, h, depth, 1);
+}
+
+static void
+advance_full(const Conv *cv, const Node *na, const Node *nb, Coef *c, State *st, double h)
+{
+    advance(cv, na, nb, c, st, h, 0, LANES);
+}
+
+static void
+advance_some(const Conv *cv, const Node *na, const Node *nb, Coef *c, State *st, double h,
+             int nl)
+{
+    advance(cv, na, nb, c, st, h, 0, nl);
 }
 
 /* Vectors b0 .. b0 + nl - 1 of the batch, side by side (src and out as in integrate()). */
@@ -303,7 +328,15 @@ integrate_lanes(const Conv *cv, const double *nodes, const double *dt, Py_ssize_
                 nn[l].v[5 + r] = src[(r * nb + b0 + l) * m + j + 1];
             }
         }
-        advance(cv, na, nn, c, st, dt[j], 0, nl);
+        if (nl == LANES) {
+            advance_full(cv, na, nn, c, st, dt[j]);
+        }
+        else if (nl == 1) {
+            advance_one(cv, na, nn, c, st, dt[j], 0);
+        }
+        else {
+            advance_some(cv, na, nn, c, st, dt[j], nl);
+        }
         for (l = 0; l < nl; l++) {
             out[(b0 + l) * m + j + 1] = st[l].q;
             out[(nb + b0 + l) * m + j + 1] = st[l].x;
