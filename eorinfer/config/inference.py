@@ -157,14 +157,17 @@ class EmceeConfig:
         "affine-invariant, not invariant under ln; results are reported in x)")
     independence: float = setting(
         0.0, doc="share of steps that are an independence Metropolis-Hastings move from a "
-        "proposal frozen after the pilot (prior + Student t fitted to each ensemble's own pilot "
-        "walkers); 0: off", ge=0, lt=1)
+        "proposal frozen after the pilot (prior + a Student-t mixture fitted to each ensemble's "
+        "own pilot walkers); 0: off", ge=0, lt=1)
     independence_pilot: int = setting(2000, doc="steps of block moves only before the "
                                       "independence proposals are fitted and frozen (always "
                                       "discarded as burn-in)", ge=10)
     independence_prior_share: float = setting(0.3, doc="share of the prior in each independence "
                                               "proposal (covers the whole prior support)",
                                               gt=0, lt=1)
+    independence_components: int = setting(8, doc="Student t components of each independence "
+                                           "proposal, fitted by EM to the pilot (1: one t)",
+                                           ge=1)
 
 
 @dataclass(frozen=True)
@@ -209,6 +212,9 @@ class SamplerConfig:
     name: Literal["emcee", "dynesty", "both"] = setting("both")
     seed: int = setting(42)
     pool: int = setting(1, doc="worker processes (1 = serial)", ge=1)
+    concurrent: bool = setting(True, doc="when both samplers run (and pool = 1), run dynesty "
+                               "and the referee in a second process beside emcee if a second "
+                               "core is usable; the results are the same as one after another")
     progress: bool = setting(True)
     checkpoint_every_s: float = setting(60.0, doc="checkpoint interval", unit="s", gt=0)
     remedy: Literal["none", "rerun"] = setting(

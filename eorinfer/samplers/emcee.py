@@ -157,11 +157,8 @@ class EmceeSampler(Sampler):
         res = self._result(sampler, n_ens, post, coords, seed, config_hash, wall,
                            resumed_from, verdict)
         if isinstance(moves[-1][0], Independence):
-            n_prop, n_acc = (int(c) for c in moves[-1][0].counts)
-            res.meta["independence"] = {
-                "share": float(self.kwargs["independence"]), "pilot": self._pilot_steps,
-                "prior_share": float(self.kwargs["independence_prior_share"]),
-                "proposed": n_prop, "acceptance": n_acc / n_prop if n_prop else float("nan")}
+            res.meta["independence"] = _independence_meta(moves[-1][0], self.kwargs,
+                                                          self._pilot_steps)
         return res
 
     def _shape(self, ndim: int) -> tuple[int, int]:
@@ -181,6 +178,9 @@ class EmceeSampler(Sampler):
         share = float(kw["independence"])
         if not 0 <= share < 1:
             raise ConfigError("sampler.emcee.independence", share, "a share in [0, 1)")
+        if int(kw["independence_components"]) < 1:
+            raise ConfigError("sampler.emcee.independence_components",
+                              kw["independence_components"], "an integer >= 1")
         if not 0 < float(kw["independence_prior_share"]) < 1:
             raise ConfigError("sampler.emcee.independence_prior_share",
                               kw["independence_prior_share"], "a share in (0, 1)")
@@ -211,7 +211,8 @@ class EmceeSampler(Sampler):
 
         move = Independence(n_ens, base[0][0],
                             lambda u: coords.to_walker(post.priors.rescale(u)), prior_logpdf,
-                            float(self.kwargs["independence_prior_share"]))
+                            float(self.kwargs["independence_prior_share"]),
+                            components=int(self.kwargs["independence_components"]))
         return [(m, (1.0 - share) * w) for m, w in base] + [(move, share)]
 
     @property
@@ -402,6 +403,22 @@ class EmceeSampler(Sampler):
                       log_prior=prior, param_names=post.priors.free_names, sampler="emcee",
                       n_chains=nwalk * n_ens, seed=seed, config_hash=config_hash,
                       meta=meta)
+
+
+def _independence_meta(move: Independence, kw: dict[str, Any], pilot: int) -> dict[str, Any]:
+    """The independence move's settings and its acceptance (all, from the prior, fitted)."""
+    def rate(n: int, acc: int) -> float:
+        return acc / n if n else float("nan")
+
+    (n_prop, n_acc), (n_pri, a_pri) = move.counts.tolist(), move.prior_counts.tolist()
+    comps = (np.sum(np.isfinite(move.mixture.log_weights), axis=1).tolist()
+             if move.mixture is not None else [])
+    return {"share": float(kw["independence"]), "pilot": pilot,
+            "prior_share": float(kw["independence_prior_share"]),
+            "components": int(kw["independence_components"]), "fitted_components": comps,
+            "proposed": n_prop, "acceptance": rate(n_prop, n_acc),
+            "acceptance_prior": rate(n_pri, a_pri),
+            "acceptance_fitted": rate(n_prop - n_pri, n_acc - a_pri)}
 
 
 def _backend() -> Any:

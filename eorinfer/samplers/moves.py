@@ -180,12 +180,15 @@ class Independence:
     Every walker proposes y' ~ q_k independently of its position y and accepts with
     min(1, p(y') q_k(y) / (p(y) q_k(y'))): for a fixed q_k it is a valid, time-homogeneous
     Metropolis-Hastings kernel that keeps p, and its mixing is set by sup p / q_k, not by the
-    ensemble's spread. q_k is the defensive mixture (the referee's, :mod:`eorinfer.samplers.
-    referee`) ``prior_share`` x the prior in walker coordinates + (1 - ``prior_share``) x a
-    Student t (``df`` = 3, scale widened 1.5 x) fitted to the positions of ensemble k's own
-    walkers during a pilot (:meth:`freeze`); the prior share proposes every part of the
-    prior's support at its prior rate (a plateau out to a prior edge included). Each ensemble's
-    q_k comes from its own walkers only, so the ensembles stay independent chains (their
+    ensemble's spread. q_k is the defensive mixture ``prior_share`` x the prior in walker
+    coordinates + (1 - ``prior_share``) x a mixture of ``components`` Student t (``df`` = 3,
+    scales ``widen`` x the fitted ones), fitted by EM to the positions of ensemble k's own
+    walkers during a pilot (:meth:`freeze`, :func:`eorinfer.samplers.mixture.fit_t_mixture`);
+    the prior share proposes every part of the prior's support at its prior rate (a plateau
+    out to a prior edge included). A single t (``components = 1``) cannot follow a curved
+    degeneracy or a peak plus plateau: on the paper example's pilot it is accepted < 1 % of
+    the time, the 8-component mixture about 6-8 % (docs/inference.md). Each ensemble's q_k
+    comes from its own walkers only, so the ensembles stay independent chains (their
     between-ensemble R-hat keeps its meaning). Until :meth:`freeze` the move is ``fallback``
     (a block move): the pilot steps use the block moves only and are discarded as burn-in.
 
@@ -201,22 +204,28 @@ class Independence:
         Walker coordinates (n, ndim) -> ln prior density in walker coordinates (n,).
     prior_share : float
         Share of the prior in every q_k, in (0, 1).
+    components : int
+        Student t components fitted per ensemble (1: one t at the pilot's mean and
+        covariance).
     df, widen : float
-        Degrees of freedom and scale factor of the fitted t.
+        Degrees of freedom and scale factor of the fitted t components.
     """
 
     def __init__(self, n_ens: int, fallback: BlockMove, prior_draw: Any, prior_logpdf: Any,
-                 prior_share: float, df: float = 3.0, widen: float = 1.5) -> None:
+                 prior_share: float, components: int = 8, df: float = 3.0,
+                 widen: float = 1.2) -> None:
         self.n_ens, self.fallback = int(n_ens), fallback
         self.prior_draw, self.prior_logpdf = prior_draw, prior_logpdf
         self.prior_share, self.df, self.widen = float(prior_share), float(df), float(widen)
-        self.proposals: list[list[Any]] | None = None  # per ensemble: [] or [t]
+        self.components = int(components)
+        self.mixture: Any = None  # a TMixture with one mixture per ensemble, once frozen
         self.counts = np.zeros(2, dtype=np.int64)  # proposed, accepted (this process)
+        self.prior_counts = np.zeros(2, dtype=np.int64)  # of those, from the prior share
 
     @property
     def frozen(self) -> bool:
         """True once :meth:`freeze` has fixed the proposals."""
-        return self.proposals is not None
+        return self.mixture is not None
 
     def freeze(self, pilot: np.ndarray) -> None:
         """Fit q_k to the walkers of ensemble k in ``pilot`` (steps, n_ens * walkers, ndim).
@@ -224,49 +233,50 @@ class Independence:
         Deterministic in ``pilot``: a resumed run refits the same proposals from its
         checkpointed chain.
         """
-        from eorinfer.samplers.referee import fit_t
+        from eorinfer.samplers.mixture import TMixture, fit_t_mixture
 
         steps, n_all, ndim = pilot.shape
         nwalk = n_all // self.n_ens
-        self.proposals = []
-        for k in range(self.n_ens):
-            pts = pilot[:, k * nwalk:(k + 1) * nwalk].reshape(-1, ndim)
-            self.proposals.append(fit_t(pts, np.zeros(pts.shape[0]), self.df, self.widen))
+        parts = [fit_t_mixture(pilot[:, k * nwalk:(k + 1) * nwalk].reshape(-1, ndim),
+                               self.components, widen=self.widen)
+                 for k in range(self.n_ens)]
+        self.mixture = TMixture.stack(parts, ndim, self.df)
 
-    def log_q(self, k: int, y: np.ndarray) -> np.ndarray:
-        """ln q_k at walker coordinates y (n, ndim) -> (n,)."""
-        from eorinfer.samplers.referee import mixture_logpdf
-
-        assert self.proposals is not None
-        comps = self.proposals[k]
-        share = self.prior_share if comps else 1.0
-        parts = [(share, None)] + [(1.0 - share, c) for c in comps]
+    def log_q(self, y: np.ndarray) -> np.ndarray:
+        """ln q_k at walker coordinates y (n_ens, m, ndim) of every ensemble -> (n_ens, m)."""
+        assert self.mixture is not None
+        n_ens, m, ndim = y.shape
+        share = np.where(self.mixture.empty, 1.0, self.prior_share)[:, None]
         with np.errstate(divide="ignore", invalid="ignore"):
-            return mixture_logpdf(y, np.asarray(self.prior_logpdf(y), float), [(1, parts)])
+            lp = np.asarray(self.prior_logpdf(y.reshape(-1, ndim)), float).reshape(n_ens, m)
+            return np.logaddexp(np.log(share) + lp,
+                                np.log1p(-share) + self.mixture.logpdf(y))
 
-    def _draw(self, k: int, n: int, ndim: int, random: Any) -> np.ndarray:
-        assert self.proposals is not None
-        comps = self.proposals[k]
-        y = np.asarray(self.prior_draw(random.rand(n, ndim)), float)
-        if comps:
-            t = np.asarray(comps[0].rvs(size=n, random_state=random), float).reshape(n, ndim)
-            y = np.where((random.rand(n) < self.prior_share)[:, None], y, t)
-        return y
+    def _draw(self, nwalk: int, ndim: int, random: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Proposals (n_ens, nwalk, ndim) and which came from the prior share."""
+        assert self.mixture is not None
+        y = np.asarray(self.prior_draw(random.rand(self.n_ens * nwalk, ndim)), float)
+        y = y.reshape(self.n_ens, nwalk, ndim)
+        t = self.mixture.rvs(nwalk, random)
+        share = np.where(self.mixture.empty, 1.0, self.prior_share)[:, None]
+        from_prior = random.rand(self.n_ens, nwalk) < share
+        return np.where(from_prior[..., None], y, t), from_prior
 
     def tune(self, state: Any, accepted: np.ndarray) -> None:
         """No tuning (emcee calls it only with ``tune=True``)."""
 
     def propose(self, model: Any, state: Any) -> tuple[Any, np.ndarray]:
         """One step of every walker (emcee's ``Move.propose``); the state is updated in place."""
-        if self.proposals is None:
+        if self.mixture is None:
             return self.fallback.propose(model, state)
         n_all, ndim = state.coords.shape
         nwalk = n_all // self.n_ens
-        blocks = [slice(k * nwalk, (k + 1) * nwalk) for k in range(self.n_ens)]
-        q = np.concatenate([self._draw(k, nwalk, ndim, model.random)
-                            for k in range(self.n_ens)])
-        ratio = np.concatenate([self.log_q(k, state.coords[b]) - self.log_q(k, q[b])
-                                for k, b in enumerate(blocks)])
+        q, from_prior = self._draw(nwalk, ndim, model.random)
+        # ln q at the current and the proposed positions in one evaluation
+        both = self.log_q(np.concatenate([state.coords.reshape(self.n_ens, nwalk, ndim), q],
+                                         axis=1))
+        ratio = (both[:, :nwalk] - both[:, nwalk:]).reshape(-1)
+        q = q.reshape(-1, ndim)
         new_lp, blobs = model.compute_log_prob_fn(q)
         with np.errstate(invalid="ignore"):
             diff = ratio + new_lp - state.log_prob
@@ -275,5 +285,7 @@ class Independence:
         state.log_prob[take] = new_lp[take]
         if blobs is not None:
             state.blobs[take] = blobs[take]
+        fp = from_prior.reshape(-1)
         self.counts += (n_all, int(np.sum(take)))
+        self.prior_counts += (int(np.sum(fp)), int(np.sum(take & fp)))
         return state, take
