@@ -32,6 +32,10 @@ class ConfigError(EorinferError, ValueError):
         self.allowed = allowed
         super().__init__(f"{field} = {value!r} is not allowed: expected {allowed}")
 
+    def __reduce__(self) -> tuple[Any, tuple[str, Any, str]]:
+        """Picklable (a fit's second process hands its errors back)."""
+        return type(self), (self.field, self.value, self.allowed)
+
 
 class InputError(EorinferError, ValueError):
     """An input file or array is invalid (missing, malformed or inconsistent)."""

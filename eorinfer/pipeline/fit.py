@@ -226,34 +226,79 @@ def _fit(cfg: AnalysisConfig, names: tuple[str, ...], out: Path, resume: bool, f
                                            "data_source": str(obs.meta.get("source", "")),
                                            **_design_record(design)})
     write_observed_spectrum(obs, out / "observed.nc")
-    results: dict[str, Result] = {}
-    for name in names:
+    def run_one(name: str) -> Result:
         target = out / f"{name}.nc"
         if resume and target.is_file():
-            results[name] = read_result(target)
-            continue
+            return read_result(target)
         seed = int(cfg.sampler.seed) + SAMPLERS.index(name)
         res = from_config(name, cfg).run(problem.likelihood, problem.priors, seed=seed,
                                          outdir=out, resume=resume, pool=pool,
                                          progress=progress, config_hash=chash)
         res = _with_meta(res, problem)
         write_result(res, target)
-        results[name] = res
+        return res
+
+    def run_referee() -> Result | None:
+        return _referee(cfg, problem, out, chash, resume) if cfg.sampler.referee.run else None
+
+    results: dict[str, Result] = {}
+    if concurrent_plan(cfg, names, pool):
+        results, referee = _run_beside_emcee(run_one, run_referee, out, cfg.sampler.referee.run)
+    else:
+        results = {name: run_one(name) for name in names}
     comp = write_tables(results, obs, out)
     remedy = None
     if comp and comp["agreement"]["verdict"] == "fail" and cfg.sampler.remedy == "rerun":
         remedy = _rerun_worse(cfg, results, comp["agreement"], problem, out, chash, pool,
                               progress)
         comp = write_tables(results, obs, out)
-    referee = None
-    if cfg.sampler.referee.run:
-        referee = _referee(cfg, problem, out, chash, resume)
+    if not concurrent_plan(cfg, names, pool):
+        referee = run_referee()
     write_verdicts(results, comp.get("agreement") if comp else None, referee, out, remedy)
     if plots:
         from eorinfer.report.inference_plots import write_fit_plots
 
         write_fit_plots(results, problem, out)
     return results
+
+
+def concurrent_plan(cfg: AnalysisConfig, names: tuple[str, ...], pool: Any) -> bool:
+    """True when dynesty and the referee run in a second process beside emcee.
+
+    That needs ``sampler.concurrent``, both samplers, no likelihood pool (a pool already
+    spreads the work) and at least two usable cores (:func:`~eorinfer.pipeline.beside.
+    usable_cores`); otherwise everything runs one after another in this process.
+    """
+    from eorinfer.pipeline.beside import usable_cores
+
+    return (bool(cfg.sampler.concurrent) and set(names) == set(SAMPLERS) and pool is None
+            and usable_cores() >= 2)
+
+
+def _run_beside_emcee(run_one: Any, run_referee: Any, out: Path,
+                      with_referee: bool) -> tuple[dict[str, Result], Result | None]:
+    """emcee here, dynesty then the referee in a forked child; both results read back.
+
+    The child writes ``dynesty.nc`` (and ``referee.nc``) as the serial path does; every
+    sampler has its own seed, so the results are the serial path's. An interrupt stops the
+    child too (it checkpoints dynesty on SIGTERM).
+    """
+    from eorinfer.pipeline.beside import start_beside
+    from eorinfer.products.result_io import read_result
+
+    def side() -> None:
+        run_one("dynesty")
+        run_referee()
+
+    child = start_beside(side, "dynesty and the referee" if with_referee else "dynesty")
+    try:
+        emcee_res = run_one("emcee")
+    except BaseException:
+        child.stop()
+        raise
+    child.wait()
+    referee = read_result(out / "referee.nc") if with_referee else None
+    return {"emcee": emcee_res, "dynesty": read_result(out / "dynesty.nc")}, referee
 
 
 def _rerun_worse(cfg: AnalysisConfig, results: dict[str, Result], agree: dict[str, Any],

@@ -1,0 +1,86 @@
+"""Run one job in a second process beside the main one (the fit's dynesty and referee).
+
+When a fit runs both samplers, emcee (the longest) stays in this process and dynesty, then
+the referee, run in a forked child on the second core (:func:`start_beside`). Every sampler
+has its own seed and its own generator, and the child writes its results through the same
+atomic writers as the serial path, so the files are the same as when the samplers run one
+after another; only the wall time changes. :func:`usable_cores` decides whether a second core
+is there (``os.sched_getaffinity``: the cores this process may use).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import pickle
+from collections.abc import Callable
+from typing import Any
+
+
+def usable_cores() -> int:
+    """The CPU cores this process may run on (its affinity mask; ``os.cpu_count()`` else)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def _child(job: Callable[[], object], conn: Any) -> None:
+    try:
+        job()
+    except BaseException as exc:  # noqa: BLE001 - handed to the parent, which raises it
+        try:
+            blob = pickle.dumps(exc)
+            pickle.loads(blob)
+        except Exception:  # noqa: BLE001 - an exception that does not pickle
+            blob = pickle.dumps(RuntimeError(f"{type(exc).__name__}: {exc}"))
+        conn.send(blob)
+        return
+    conn.send(None)
+
+
+class Beside:
+    """A job running in a forked child process; :meth:`wait` joins it and re-raises its error.
+
+    Parameters
+    ----------
+    job : callable
+        Called without arguments in the child; what it returns is dropped (it writes files).
+    name : str
+        What the job is, for the error message (e.g. ``"dynesty and the referee"``).
+    """
+
+    def __init__(self, job: Callable[[], object], name: str) -> None:
+        ctx = multiprocessing.get_context("fork")
+        self.name = name
+        self._recv, send = ctx.Pipe(duplex=False)
+        self._proc = ctx.Process(target=_child, args=(job, send), daemon=True)
+        self._proc.start()
+        send.close()
+
+    def wait(self) -> None:
+        """Wait for the child; raise its exception here if it failed."""
+        got: Any = None
+        try:
+            got = self._recv.recv()
+        except EOFError:  # the child died without a word (killed)
+            self._proc.join()
+            raise RuntimeError(f"{self.name} (run in a second process) stopped with exit code "
+                               f"{self._proc.exitcode}") from None
+        self._proc.join()
+        if got is not None:
+            raise pickle.loads(got)
+
+    def stop(self) -> None:
+        """Interrupt the child (SIGTERM: it checkpoints like the main process) and reap it."""
+        if self._proc.is_alive():
+            self._proc.terminate()
+        self._proc.join(timeout=60)
+        if self._proc.is_alive():
+            self._proc.kill()
+            self._proc.join()
+
+
+def start_beside(job: Callable[[], object], name: str) -> Beside:
+    """Start ``job`` in a forked child process (see :class:`Beside`)."""
+    return Beside(job, name)

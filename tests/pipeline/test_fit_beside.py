@@ -1,0 +1,124 @@
+"""dynesty and the referee beside emcee in a second process: the same files as one by one."""
+
+import json
+import os
+import time
+import tomllib
+
+import numpy as np
+import pytest
+
+from eorinfer.config import config_from_dict
+from eorinfer.errors import ConfigError
+from eorinfer.pipeline.beside import start_beside, usable_cores
+from eorinfer.pipeline.fit import concurrent_plan, fit
+from eorinfer.products.result_io import read_result
+
+CONFIG = """
+name = "beside"
+[beam]
+kind = "gaussian"
+[sky]
+nside = 8
+[noise]
+eta_max = 2.5
+[signal]
+model = "gaussian"
+params = {A = -150.0, nu0 = 75.0, sigma = 10.0, b = 0.0}
+[foreground]
+model = "logpoly"
+degree = 5
+[likelihood]
+marginalise_foreground = true
+[priors.foreground]
+dist = "auto_foreground"
+width = 1000
+[priors]
+A = {dist = "uniform", min = -400.0, max = 0.0}
+nu0 = {dist = "uniform", min = 55.0, max = 95.0}
+sigma = {dist = "uniform", min = 3.0, max = 30.0}
+b = {dist = "fixed", value = 0.0}
+[sampler]
+progress = false
+[sampler.referee]
+run = true
+draws = 4000
+[sampler.emcee]
+walkers = 12
+steps = 400
+independence = 0.2
+independence_pilot = 100
+[sampler.dynesty]
+nlive = 60
+dlogz = 0.5
+"""
+
+
+def _cfg(*over):
+    return config_from_dict(tomllib.loads(CONFIG), list(over))
+
+
+def _without_timings(obj):
+    """verdicts.json without its wall times (the only thing that may differ)."""
+    if isinstance(obj, dict):
+        return {k: _without_timings(v) for k, v in obj.items() if k != "wall_s"}
+    if isinstance(obj, list):
+        return [_without_timings(v) for v in obj]
+    return obj
+
+
+@pytest.mark.skipif(usable_cores() < 2, reason="needs two usable cores")
+def test_beside_gives_the_serial_files_bitwise(tmp_path):
+    cfg = _cfg()
+    assert concurrent_plan(cfg, ("emcee", "dynesty"), None)
+    par = fit(cfg, "both", tmp_path / "par", plots=False, progress=False)
+    ser = fit(_cfg("sampler.concurrent=false"), "both", tmp_path / "ser", plots=False,
+              progress=False)
+    for name in ("emcee", "dynesty"):
+        np.testing.assert_array_equal(par[name].samples, ser[name].samples)
+        np.testing.assert_array_equal(par[name].weights, ser[name].weights)
+        np.testing.assert_array_equal(par[name].log_likelihood, ser[name].log_likelihood)
+    ref_p, ref_s = (read_result(tmp_path / d / "referee.nc") for d in ("par", "ser"))
+    np.testing.assert_array_equal(ref_p.samples, ref_s.samples)
+    np.testing.assert_array_equal(ref_p.weights, ref_s.weights)
+    ver_p, ver_s = (json.loads((tmp_path / d / "verdicts.json").read_text())
+                    for d in ("par", "ser"))
+    assert _without_timings(ver_p) == _without_timings(ver_s)
+    assert ver_p["referee"] is not None and ver_p["lines"] == ver_s["lines"]
+    # and the same again for the same seed (deterministic)
+    again = fit(cfg, "both", tmp_path / "again", plots=False, progress=False)
+    np.testing.assert_array_equal(again["dynesty"].samples, par["dynesty"].samples)
+    np.testing.assert_array_equal(again["emcee"].samples, par["emcee"].samples)
+
+
+def test_the_plan_needs_both_samplers_no_pool_and_the_setting():
+    both = ("emcee", "dynesty")
+    assert not concurrent_plan(_cfg("sampler.concurrent=false"), both, None)
+    assert not concurrent_plan(_cfg(), ("emcee",), None)
+    assert not concurrent_plan(_cfg(), ("dynesty",), None)
+    assert not concurrent_plan(_cfg(), both, object())  # a likelihood pool already spreads
+    assert concurrent_plan(_cfg(), both, None) == (usable_cores() >= 2)
+
+
+def _fails():
+    raise ConfigError("sampler.dynesty.nlive", 1, "an integer >= 2")
+
+
+def test_an_error_in_the_second_process_is_raised_here():
+    child = start_beside(_fails, "dynesty")
+    with pytest.raises(ConfigError, match="sampler.dynesty.nlive"):
+        child.wait()
+
+
+def test_stop_ends_the_second_process():
+    child = start_beside(lambda: time.sleep(60), "sleeper")
+    t0 = time.perf_counter()
+    child.stop()
+    assert time.perf_counter() - t0 < 30
+    assert not child._proc.is_alive() and child._proc.exitcode != 0
+    with pytest.raises(RuntimeError, match="sleeper"):
+        child.wait()
+
+
+def test_usable_cores_is_the_affinity():
+    assert usable_cores() == len(os.sched_getaffinity(0))
