@@ -20,15 +20,23 @@ example's setting), median of ``--repeats`` timings taken alternately in this pr
 
 ``--step-only`` prints only that.
 
+The fit runs dynesty and the referee in a second process beside emcee when two cores are
+usable (``sampler.concurrent``); ``--serial`` runs them one after another.
+
+Run it with this tree's package first on the path (``PYTHONPATH=.``): a script's own folder,
+not the current one, heads ``sys.path``, so without it the installed eorinfer runs.
+
 ``--independence S`` sets ``sampler.emcee.independence`` (default: the model's, 0.2 in
 ``models/paper_example.toml``; 0 turns the move off); ``--seed N`` sets ``sampler.seed``.
 
-    python benchmarks/bench_certified.py [--emcee-wall 200] [--out DIR] [--step-only]
-        [--independence 0.2]
+    PYTHONPATH=. python benchmarks/bench_certified.py [--emcee-wall 200] [--out DIR]
+        [--step-only] [--independence 0.2] [--seed 42] [--serial] [--set KEY=VALUE ...]
 """
 
 import argparse
 import json
+import os
+import resource
 import tempfile
 import time
 from pathlib import Path
@@ -38,11 +46,17 @@ import numpy as np
 from eorinfer.config import load_config
 from eorinfer.inference.build import build_problem
 from eorinfer.inference.data import mock_data
-from eorinfer.pipeline.fit import fit
+from eorinfer.pipeline.fit import concurrent_plan, fit
 from eorinfer.products.result_io import read_result
 
 MODEL = Path(__file__).resolve().parents[1] / "models" / "paper_example.toml"
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "haslam408_nside64.fits"
+
+
+def _cpu():
+    """CPU seconds of this process and of its finished children (the fit's second process)."""
+    use = [resource.getrusage(who) for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)]
+    return sum(u.ru_utime + u.ru_stime for u in use)
 
 
 def _tail(res, name="dzT", cut=2.2):
@@ -117,6 +131,10 @@ def main():
                     help="sampler.emcee.independence (share of independence MH steps; "
                          "default: the model's)")
     ap.add_argument("--seed", type=int, default=None, help="sampler.seed (default: the model's)")
+    ap.add_argument("--serial", action="store_true",
+                    help="sampler.concurrent = false: the samplers one after another")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="any further configuration override")
     args = ap.parse_args()
     over = ["sampler.progress=false", 'beam.kind="gaussian"', "beam.theta_b_deg=15.0",
             "noise.eta_max=2.5", f'sky.map="{args.haslam}"',
@@ -125,6 +143,9 @@ def main():
         over.append(f"sampler.emcee.independence={args.independence}")
     if args.seed is not None:
         over.append(f"sampler.seed={args.seed}")
+    if args.serial:
+        over.append("sampler.concurrent=false")
+    over += args.set
     cfg = load_config(MODEL, over)
     out = Path(args.out or tempfile.mkdtemp(prefix="bench_certified_"))
     prob = build_problem(cfg, mock_data(cfg))
@@ -137,9 +158,11 @@ def main():
     step_bench(prob, steps=args.steps)
     if args.step_only:
         return
-    t0 = time.perf_counter()
+    load0 = os.getloadavg()
+    t0, c0 = time.perf_counter(), _cpu()
     fit(cfg, "both", out, force=True, plots=False)
-    total = time.perf_counter() - t0
+    total, cpu = time.perf_counter() - t0, _cpu() - c0
+    load1 = os.getloadavg()
     ver = json.loads((out / "verdicts.json").read_text())
     print(f"paper example, Gaussian stand-in beam; outputs in {out}")
     print(f"  one likelihood call: {1e6 * per_call:.0f} us (median machine load applies)")
@@ -164,7 +187,11 @@ def main():
         print(f"            sd(dzT) = {sd:.3f}, P(dzT > 2.2) = {100 * p:.2f} %")
     for line in ver["lines"]:
         print("  " + line)
-    print(f"  total (both samplers + referee): {total:.0f} s (target <= 300 s on 2 cores)")
+    side = ("dynesty + referee in a second process beside emcee"
+            if concurrent_plan(cfg, ("emcee", "dynesty"), None) else "one after another")
+    print(f"  total (both samplers + referee, {side}): {total:.0f} s wall, {cpu:.0f} s CPU "
+          f"(this process and its children); load average {load0[0]:.1f} before, "
+          f"{load1[0]:.1f} after (target <= 300 s wall on 2 cores)")
 
 
 if __name__ == "__main__":

@@ -112,8 +112,6 @@ class EmceeSampler(Sampler):
             outdir: str | os.PathLike[str] | None = None, resume: bool = False,
             pool: Any = None, progress: bool = False, config_hash: str = "") -> Result:
         """Run (or resume) the ensembles; see :meth:`Sampler.run`."""
-        import emcee
-
         post = Posterior(likelihood, priors)
         coords = WalkerCoordinates(post, bool(self.kwargs["log_space"]))
         nwalk, n_ens = self._shape(post.ndim)
@@ -122,8 +120,8 @@ class EmceeSampler(Sampler):
         if resume and path is not None and path.is_file():
             backend = _restore(path, n_ens, nwalk, post.ndim, coords.mask)
         moves = self._moves(n_ens, coords)
-        sampler = emcee.EnsembleSampler(n_ens * nwalk, post.ndim, coords, pool=pool,
-                                        backend=backend, vectorize=pool is None, moves=moves)
+        sampler = _sampler_class()(n_ens * nwalk, post.ndim, coords, pool=pool,
+                                   backend=backend, vectorize=pool is None, moves=moves)
         rng = np.random.default_rng(seed)
         t0 = time.perf_counter()
         fresh = coords.to_walker(np.concatenate(self._start(post, nwalk, n_ens, rng)))
@@ -187,6 +185,12 @@ class EmceeSampler(Sampler):
         if share and not 10 <= int(kw["independence_pilot"]) < int(kw["steps"]):
             raise ConfigError("sampler.emcee.independence_pilot", kw["independence_pilot"],
                               f"an integer in [10, steps = {kw['steps']}) when independence > 0")
+        refits = int(kw["independence_refits"])
+        if share and (refits < 0 or (1 + refits) * int(kw["independence_pilot"])
+                      >= int(kw["steps"])):
+            raise ConfigError("sampler.emcee.independence_refits", refits,
+                              "an integer >= 0 with (1 + refits) x independence_pilot < steps "
+                              f"= {kw['steps']}")
         return nwalk + nwalk % 2, n_ens  # the red-blue moves split an ensemble in halves
 
     def _moves(self, n_ens: int, coords: WalkerCoordinates) -> list[tuple[Any, float]]:
@@ -217,31 +221,53 @@ class EmceeSampler(Sampler):
 
     @property
     def _pilot_steps(self) -> int:
-        """Steps before the independence proposals are frozen (0 without that move)."""
-        return int(self.kwargs["independence_pilot"]) if self.kwargs["independence"] else 0
+        """Steps before the independence proposals are final (0 without that move).
+
+        The pilot plus ``independence_refits`` stages of the same length, each ending in a
+        refit; all of it is adaptive and never kept.
+        """
+        if not self.kwargs["independence"]:
+            return 0
+        pilot, refits = (int(self.kwargs[k]) for k in ("independence_pilot", "independence_refits"))
+        return pilot * (1 + refits)
+
+    def _fit_windows(self) -> list[tuple[int, int]]:
+        """(first, end) steps of the chain each successive proposal fit uses.
+
+        The first fit uses the pilot's second half (block moves only); each refit uses the
+        whole stage before it, run with the previous proposal, whose independence jumps have
+        carried walkers across the posterior (onto a plateau the pilot's walkers may not
+        have reached).
+        """
+        pilot, refits = (int(self.kwargs[k]) for k in ("independence_pilot", "independence_refits"))
+        return [(pilot // 2, pilot)] + [(s * pilot, (s + 1) * pilot)
+                                        for s in range(1, 1 + refits)]
 
     def _pilot(self, sampler: Any, state: Any, moves: list[tuple[Any, float]],
                save: Callable[[], object]) -> tuple[int, Any]:
-        """Run the pilot (block moves only) and freeze the independence proposals.
+        """Run the pilot (block moves only), freeze the independence proposals, refit them.
 
-        Each ensemble's proposal is fitted to its own walkers over the pilot's second half.
-        The chain after the pilot is then a time-homogeneous Markov chain; the pilot is
-        always inside the discarded burn-in (:meth:`_burn_thin`). A resumed run past the pilot
-        refits the same proposals from its checkpointed chain (the fit is deterministic).
-        Returns the steps run and the state.
+        Each ensemble's proposal is fitted to its own walkers over the pilot's second half,
+        then refitted at the end of every refit stage to that stage's walkers
+        (:meth:`_fit_windows`). The chain after the last fit is a time-homogeneous Markov
+        chain; everything before it is inside the discarded burn-in (:meth:`_burn_thin`).
+        A resumed run refits the same proposals from its checkpointed chain (the fit is
+        deterministic). Returns the steps run and the state.
         """
-        pilot = self._pilot_steps
-        if not pilot:
+        if not self._pilot_steps:
             return 0, state
-        ran = max(0, pilot - sampler.iteration)
-        if ran:
-            last = time.perf_counter()
-            for _ in sampler.sample(state, iterations=ran):
-                if time.perf_counter() - last > float(self.kwargs["checkpoint_every"]):
-                    save()
-                    last = time.perf_counter()
-            state = sampler.get_last_sample()
-        moves[-1][0].freeze(sampler.get_chain()[pilot // 2:pilot])
+        ran = 0
+        for first, end in self._fit_windows():
+            todo = max(0, end - sampler.iteration)
+            if todo:
+                last = time.perf_counter()
+                for _ in sampler.sample(state, iterations=todo):
+                    if time.perf_counter() - last > float(self.kwargs["checkpoint_every"]):
+                        save()
+                        last = time.perf_counter()
+                state = sampler.get_last_sample()
+                ran += todo
+            moves[-1][0].freeze(sampler.get_chain()[first:end])
         return ran, state
 
     def _advance(self, sampler: Any, state: Any, post: Posterior, n_ens: int,
@@ -413,12 +439,41 @@ def _independence_meta(move: Independence, kw: dict[str, Any], pilot: int) -> di
     (n_prop, n_acc), (n_pri, a_pri) = move.counts.tolist(), move.prior_counts.tolist()
     comps = (np.sum(np.isfinite(move.mixture.log_weights), axis=1).tolist()
              if move.mixture is not None else [])
-    return {"share": float(kw["independence"]), "pilot": pilot,
+    return {"share": float(kw["independence"]), "pilot": int(kw["independence_pilot"]),
+            "refits": int(kw["independence_refits"]), "adaptive_steps": pilot,
             "prior_share": float(kw["independence_prior_share"]),
             "components": int(kw["independence_components"]), "fitted_components": comps,
             "proposed": n_prop, "acceptance": rate(n_prop, n_acc),
             "acceptance_prior": rate(n_pri, a_pri),
             "acceptance_fitted": rate(n_prop - n_pri, n_acc - a_pri)}
+
+
+def _sampler_class() -> Any:
+    """:class:`emcee.EnsembleSampler` with a direct vectorised log-probability call.
+
+    emcee 3.1.6's ``compute_log_prob`` turns a vectorised result into floats one element
+    at a time while looking for blobs (about 0.1 ms per call for 64 walkers, 5-8 % of a
+    step here). The log target here returns a float array and no blobs, so that path is
+    ``np.asarray``; emcee's checks (no infinite or NaN position, no NaN log probability) are
+    kept, and a pool or named parameters go to emcee's own method.
+    """
+    import emcee
+
+    class Sampler(emcee.EnsembleSampler):  # type: ignore[misc]
+        def compute_log_prob(self, coords: np.ndarray) -> tuple[np.ndarray, Any]:
+            if not self.vectorize or self.params_are_named:
+                return super().compute_log_prob(coords)
+            if not np.all(np.isfinite(coords)):
+                return super().compute_log_prob(coords)  # emcee raises its ValueError
+            lp = np.asarray(self.log_prob_fn(coords), dtype=float).reshape(-1)
+            if lp.shape != (coords.shape[0],):
+                raise ValueError(f"the log probability of {coords.shape[0]} walkers has "
+                                 f"{lp.size} values")
+            if np.any(np.isnan(lp)):
+                raise ValueError("Probability function returned NaN")
+            return lp, None
+
+    return Sampler
 
 
 def _backend() -> Any:

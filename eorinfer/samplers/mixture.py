@@ -163,8 +163,7 @@ def fit_t_mixture(points: np.ndarray, n_components: int, *, widen: float = 1.2,
             return np.zeros(0), np.zeros((0, d)), np.zeros((0, d, d))
         if not np.all(keep):
             w, mu, cov = w[keep] / np.sum(w[keep]), mu[keep], cov[keep]
-        mix = TMixture.stack([(w, mu, cov)], d, np.inf)
-        lp = _gauss_logpdf(x, w, mu, mix.chol[0])
+        lp = _gauss_logpdf(x, w, mu, np.linalg.cholesky(cov))
         total = special.logsumexp(lp, axis=1)
         resp = np.exp(lp - total[:, None])
         now = float(np.mean(total))
@@ -199,12 +198,10 @@ def _m_step(x: np.ndarray, resp: np.ndarray,
 def _gauss_logpdf(x: np.ndarray, w: np.ndarray, mu: np.ndarray,
                   chol: np.ndarray) -> np.ndarray:
     """ln (w_j N(x; mu_j, L_j L_j^T)) per point and component, shape (N, K)."""
-    from scipy.linalg import solve_triangular
-
     n, d = x.shape
     out = np.empty((n, len(w)))
     for j in range(len(w)):
-        z = solve_triangular(chol[j], (x - mu[j]).T, lower=True)
-        out[:, j] = (np.log(w[j]) - 0.5 * np.sum(z * z, axis=0)
+        z = (x - mu[j]) @ np.linalg.inv(chol[j]).T  # L^-1 (x - mu) for every point
+        out[:, j] = (np.log(w[j]) - 0.5 * np.sum(z * z, axis=1)
                      - np.sum(np.log(np.diag(chol[j]))) - 0.5 * d * np.log(2 * np.pi))
     return out
