@@ -165,7 +165,7 @@ class EmceeConfig:
     independence_prior_share: float = setting(0.3, doc="share of the prior in each independence "
                                               "proposal (covers the whole prior support)",
                                               gt=0, lt=1)
-    independence_refits: int = setting(1, doc="stages of independence_pilot steps after the "
+    independence_refits: int = setting(0, doc="stages of independence_pilot steps after the "
                                        "pilot, each run with the proposal so far and ending in "
                                        "a refit to its walkers (all discarded as burn-in)", ge=0)
     independence_components: int = setting(8, doc="Student t components of each independence "

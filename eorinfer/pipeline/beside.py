@@ -5,7 +5,8 @@ the referee, run in a forked child on the second core (:func:`start_beside`). Ev
 has its own seed and its own generator, and the child writes its results through the same
 atomic writers as the serial path, so the files are the same as when the samplers run one
 after another; only the wall time changes. :func:`usable_cores` decides whether a second core
-is there (``os.sched_getaffinity``: the cores this process may use).
+is there (``os.sched_getaffinity``: the cores this process may use). The child gets SIGTERM
+when its parent dies, even by SIGKILL (it checkpoints and stops; no orphan writes on).
 """
 
 from __future__ import annotations
@@ -25,7 +26,32 @@ def usable_cores() -> int:
         return os.cpu_count() or 1
 
 
-def _child(job: Callable[[], object], conn: Any) -> None:
+def _die_with_parent(parent: int) -> None:
+    """SIGTERM to this child when its parent dies (even by SIGKILL), so no orphan goes on.
+
+    Linux's ``prctl(PR_SET_PDEATHSIG)`` where it exists, and a thread that checks the
+    parent's pid every half second everywhere.
+    """
+    import ctypes
+    import signal
+    import threading
+    import time
+
+    try:
+        ctypes.CDLL(None).prctl(1, int(signal.SIGTERM))  # 1 = PR_SET_PDEATHSIG
+    except (OSError, AttributeError):  # not Linux
+        pass
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
+def _child(job: Callable[[], object], conn: Any, parent: int) -> None:
+    _die_with_parent(parent)
     try:
         job()
     except BaseException as exc:  # noqa: BLE001 - handed to the parent, which raises it
@@ -54,7 +80,7 @@ class Beside:
         ctx = multiprocessing.get_context("fork")
         self.name = name
         self._recv, send = ctx.Pipe(duplex=False)
-        self._proc = ctx.Process(target=_child, args=(job, send), daemon=True)
+        self._proc = ctx.Process(target=_child, args=(job, send, os.getpid()), daemon=True)
         self._proc.start()
         send.close()
 

@@ -119,7 +119,8 @@ def fit_t_mixture(points: np.ndarray, n_components: int, *, widen: float = 1.2,
 
     Start: the points sorted along their first principal axis and cut into
     ``n_components`` groups of equal size (deterministic). Components that end with fewer
-    than d + 1 points' weight, or a singular covariance, are dropped.
+    than d + 1 points' weight, or a singular covariance, are dropped; points without spread
+    in some coordinate give no component.
 
     Parameters
     ----------
@@ -147,7 +148,7 @@ def fit_t_mixture(points: np.ndarray, n_components: int, *, widen: float = 1.2,
     x = x[::max(1, -(-x.shape[0] // int(max_points)))]
     n, d = x.shape
     k = max(1, min(int(n_components), n // (2 * (d + 1))))
-    if n < d + 1:
+    if n < d + 1 or np.any(np.var(x, axis=0) == 0):  # too few, or flat in a direction
         return np.zeros(0), np.zeros((0, d)), np.zeros((0, d, d))
     ridge = 1e-9 * np.eye(d) * max(1.0, float(np.max(np.var(x, axis=0))))
     centred = x - x.mean(axis=0)

@@ -122,3 +122,33 @@ def test_stop_ends_the_second_process():
 
 def test_usable_cores_is_the_affinity():
     assert usable_cores() == len(os.sched_getaffinity(0))
+
+
+def test_the_second_process_dies_with_its_parent(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    script = tmp_path / "parent.py"
+    script.write_text(
+        "import time\n"
+        "from eorinfer.pipeline.beside import start_beside\n"
+        "child = start_beside(lambda: time.sleep(120), 'sleeper')\n"
+        "print(child._proc.pid, flush=True)\n"
+        "time.sleep(120)\n")
+    env = {**os.environ, "PYTHONPATH": str(os.getcwd())}
+    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True,
+                            env=env)
+    pid = int(proc.stdout.readline())
+    os.kill(pid, 0)  # the child runs
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < 20:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return
+        time.sleep(0.1)
+    os.kill(pid, signal.SIGKILL)
+    pytest.fail("the second process outlived its killed parent by 20 s")

@@ -124,16 +124,18 @@ def test_the_move_shortens_the_autocorrelation_time_on_peak_plus_plateau():
     assert np.max(mixed.meta["tau"]) < 0.6 * np.min(plain.meta["tau"])
 
 
-@pytest.mark.parametrize("calls", [40, 300], ids=["in_pilot", "after_pilot"])
-def test_interrupted_run_with_the_move_resumes_bitwise(calls, tmp_path):
+@pytest.mark.parametrize("calls, lo, hi", [(40, 0, 60), (150, 60, 120), (300, 120, 400)],
+                         ids=["in_pilot", "in_refit", "after_refit"])
+def test_interrupted_run_with_the_move_resumes_bitwise(calls, lo, hi, tmp_path):
     like, plain, priors = _problem(calls, KeyboardInterrupt())
     sampler = EmceeSampler(walkers=8, steps=400, checkpoint_every=3600.0, independence=0.3,
-                           independence_pilot=60)
+                           independence_pilot=60, independence_refits=1)
     with pytest.raises(KeyboardInterrupt):
         sampler.run(like, priors, seed=3, outdir=tmp_path)
     res = sampler.run(plain, priors, seed=3, outdir=tmp_path, resume=True)
     done = res.meta["resumed_from_step"]
-    assert (done < 60) if calls == 40 else (done > 60)
+    assert lo < done < hi  # pilot 60 steps, one refit stage to 120
+    assert res.meta["independence"]["adaptive_steps"] == 120 and res.meta["burn"] >= 120
     whole = sampler.run(plain, priors, seed=3, outdir=tmp_path / "whole")
     np.testing.assert_array_equal(res.samples, whole.samples)
     again = sampler.run(plain, priors, seed=3)
@@ -144,7 +146,11 @@ def test_interrupted_run_with_the_move_resumes_bitwise(calls, tmp_path):
     ({"independence": 1.0}, "independence"),
     ({"independence": -0.1}, "independence"),
     ({"independence": 0.2, "independence_pilot": 3000}, "independence_pilot"),
-    ({"independence": 0.2, "independence_prior_share": 0.0}, "independence_prior_share")])
+    ({"independence": 0.2, "independence_prior_share": 0.0}, "independence_prior_share"),
+    ({"independence": 0.2, "independence_pilot": 1500, "independence_refits": 1},
+     "independence_refits"),
+    ({"independence": 0.2, "independence_refits": -1}, "independence_refits"),
+    ({"independence": 0.2, "independence_components": 0}, "independence_components")])
 def test_bad_independence_settings_are_one_line_config_errors(kw, field):
     with pytest.raises(ConfigError, match=f"sampler.emcee.{field}") as info:
         EmceeSampler(walkers=8, steps=3000, **kw).run(PeakPlateauLikelihood(), _priors())
