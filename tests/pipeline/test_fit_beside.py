@@ -3,10 +3,10 @@
 import json
 import os
 import time
-import tomllib
 
 import numpy as np
 import pytest
+from test_sbc_pipeline import FAST
 
 from eorinfer.config import config_from_dict
 from eorinfer.errors import ConfigError
@@ -14,48 +14,15 @@ from eorinfer.pipeline.beside import start_beside, usable_cores
 from eorinfer.pipeline.fit import concurrent_plan, fit
 from eorinfer.products.result_io import read_result
 
-CONFIG = """
-name = "beside"
-[beam]
-kind = "gaussian"
-[sky]
-nside = 8
-[noise]
-eta_max = 2.5
-[signal]
-model = "gaussian"
-params = {A = -150.0, nu0 = 75.0, sigma = 10.0, b = 0.0}
-[foreground]
-model = "logpoly"
-degree = 5
-[likelihood]
-marginalise_foreground = true
-[priors.foreground]
-dist = "auto_foreground"
-width = 1000
-[priors]
-A = {dist = "uniform", min = -400.0, max = 0.0}
-nu0 = {dist = "uniform", min = 55.0, max = 95.0}
-sigma = {dist = "uniform", min = 3.0, max = 30.0}
-b = {dist = "fixed", value = 0.0}
-[sampler]
-progress = false
-[sampler.referee]
-run = true
-draws = 4000
-[sampler.emcee]
-walkers = 12
-steps = 400
-independence = 0.2
-independence_pilot = 100
-[sampler.dynesty]
-nlive = 60
-dlogz = 0.5
-"""
+# the SBC tests' fast problem, fitted with both samplers, the independence move and the referee
+SETTINGS = ["sampler.progress=false", "sampler.referee.run=true", "sampler.referee.draws=4000",
+            "sampler.emcee.walkers=12", "sampler.emcee.steps=400",
+            "sampler.emcee.independence=0.2", "sampler.emcee.independence_pilot=100",
+            "sampler.dynesty.nlive=60", "sampler.dynesty.dlogz=0.5"]
 
 
 def _cfg(*over):
-    return config_from_dict(tomllib.loads(CONFIG), list(over))
+    return config_from_dict(json.loads(json.dumps(FAST)), [*SETTINGS, *over])
 
 
 def _without_timings(obj):
