@@ -52,6 +52,9 @@ def test_paper_example_recovery(tmp_path, haslam_path):
     assert emcee_conv["stopped_by"] in ("converged", "wall_time", "steps")
     if emcee_conv["stopped_by"] != "converged":
         assert not ver["samplers"]["emcee"]["converged"]
+    # #14's target: every sampler converged (emcee within the 300 s cap; measured 20878 steps,
+    # 70 s on seed 42, with the independence move at a 40 % share)
+    assert ver["converged"], [ver["samplers"][n]["convergence"]["reasons"] for n in results]
     assert ver["agreement"]["verdict"] in ("pass", "fail")
     assert ver["referee"]["pareto_k"] < 0.7  # measured 0.43-0.49
     # the referee's ln Z agrees with dynesty's (measured 136.85-136.89 against 136.79 +- 0.11)

@@ -119,3 +119,21 @@ def test_the_second_process_dies_with_its_parent(tmp_path):
         time.sleep(0.1)
     os.kill(pid, signal.SIGKILL)
     pytest.fail("the second process outlived its killed parent by 20 s")
+
+
+def test_on_one_core_the_samplers_run_one_after_another(tmp_path):
+    import subprocess
+    import sys
+
+    script = tmp_path / "one_core.py"
+    script.write_text(
+        "import os, sys\n"
+        "sys.path.insert(0, os.path.join(os.getcwd(), 'tests', 'pipeline'))\n"
+        "os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})\n"
+        "from test_fit_beside import _cfg\n"
+        "from eorinfer.pipeline.fit import concurrent_plan\n"
+        "print(concurrent_plan(_cfg(), ('emcee', 'dynesty'), None))\n")
+    env = {**os.environ, "PYTHONPATH": str(os.getcwd())}
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                         env=env, timeout=120, check=True)
+    assert out.stdout.strip() == "False"
