@@ -65,7 +65,7 @@ from eorinfer.results.convergence import ensemble_diagnostics, mcmc_verdict
 from eorinfer.samplers.base import Posterior, Sampler, checkpoint_path
 from eorinfer.samplers.emcee_h5 import read_ensembles, write_ensembles
 from eorinfer.samplers.moves import DifferentialEvolution, Independence, Snooker, Stretch
-from eorinfer.samplers.start import find_start
+from eorinfer.samplers.start import ensemble_starts
 from eorinfer.samplers.walkers import WalkerCoordinates
 from eorinfer.utils.interrupt import checkpoint_on_interrupt
 
@@ -124,7 +124,8 @@ class EmceeSampler(Sampler):
                                    backend=backend, vectorize=pool is None, moves=moves)
         rng = np.random.default_rng(seed)
         t0 = time.perf_counter()
-        fresh = coords.to_walker(np.concatenate(self._start(post, nwalk, n_ens, rng)))
+        fresh = coords.to_walker(np.concatenate(ensemble_starts(
+            post, str(self.kwargs["start"]), nwalk, n_ens, rng)))
         resumed_from = sampler.iteration
         state: Any = sampler.get_last_sample() if resumed_from else fresh
         if not resumed_from:
@@ -155,8 +156,12 @@ class EmceeSampler(Sampler):
         res = self._result(sampler, n_ens, post, coords, seed, config_hash, wall,
                            resumed_from, verdict)
         if isinstance(moves[-1][0], Independence):
-            res.meta["independence"] = _independence_meta(moves[-1][0], self.kwargs,
-                                                          self._pilot_steps)
+            kw = self.kwargs
+            res.meta["independence"] = {
+                "share": float(kw["independence"]), "pilot": int(kw["independence_pilot"]),
+                "refits": int(kw["independence_refits"]), "adaptive_steps": self._pilot_steps,
+                "prior_share": float(kw["independence_prior_share"]),
+                "components": int(kw["independence_components"]), **moves[-1][0].summary()}
         return res
 
     def _shape(self, ndim: int) -> tuple[int, int]:
@@ -312,48 +317,6 @@ class EmceeSampler(Sampler):
                 return tau_history, "wall_time", ran
         return tau_history, stopped_by, ran
 
-    def _start(self, post: Posterior, nwalk: int, n_ens: int,
-               rng: np.random.Generator) -> list[np.ndarray]:
-        """Starting positions (in x) of every ensemble, each shape (nwalk, ndim)."""
-        if self.kwargs["start"] in ("optimum", "widened"):
-            ball = find_start(post, nwalk * n_ens, rng)
-            if self.kwargs["start"] == "widened":
-                ball = self._widen(post, ball, rng)
-            return [ball[k * nwalk:(k + 1) * nwalk] for k in range(n_ens)]
-        out = []
-        for _ in range(n_ens):
-            got = np.empty((0, post.ndim))
-            for _ in range(50):
-                draws = post.priors.sample(4 * nwalk, rng)
-                ok = np.isfinite(np.asarray(post.log_posterior(draws), float))
-                got = np.vstack([got, draws[ok]])
-                if got.shape[0] >= nwalk:
-                    break
-            if got.shape[0] < nwalk:
-                raise RuntimeError("fewer than one prior draw in 50 has a finite posterior; "
-                                   "check the priors and data, or use "
-                                   "sampler.emcee.start = 'optimum'")
-            out.append(got[:nwalk])
-        return out
-
-    @staticmethod
-    def _widen(post: Posterior, ball: np.ndarray, rng: np.random.Generator,
-               factor: float = 10.0) -> np.ndarray:
-        """The optimum's ball widened ``factor`` times about its centre, inside the support."""
-        centre = np.mean(ball, axis=0)
-        out = ball.copy()
-        todo = np.ones(ball.shape[0], bool)
-        for _ in range(200):
-            idx = np.flatnonzero(todo)
-            if idx.size == 0:
-                break
-            pick = ball[rng.integers(0, ball.shape[0], idx.size)]
-            cand = centre + factor * (pick - centre) * rng.uniform(0.2, 1.0, (idx.size, 1))
-            ok = np.isfinite(np.asarray(post.log_posterior(cand), float))
-            out[idx[ok]] = cand[ok]
-            todo[idx[ok]] = False
-        return out
-
     @staticmethod
     def _tau(sampler: Any, n_ens: int, upto: int | None = None, thin: int = 1,
              skip: int = 0) -> np.ndarray:
@@ -429,23 +392,6 @@ class EmceeSampler(Sampler):
                       log_prior=prior, param_names=post.priors.free_names, sampler="emcee",
                       n_chains=nwalk * n_ens, seed=seed, config_hash=config_hash,
                       meta=meta)
-
-
-def _independence_meta(move: Independence, kw: dict[str, Any], pilot: int) -> dict[str, Any]:
-    """The independence move's settings and its acceptance (all, from the prior, fitted)."""
-    def rate(n: int, acc: int) -> float:
-        return acc / n if n else float("nan")
-
-    (n_prop, n_acc), (n_pri, a_pri) = move.counts.tolist(), move.prior_counts.tolist()
-    comps = (np.sum(np.isfinite(move.mixture.log_weights), axis=1).tolist()
-             if move.mixture is not None else [])
-    return {"share": float(kw["independence"]), "pilot": int(kw["independence_pilot"]),
-            "refits": int(kw["independence_refits"]), "adaptive_steps": pilot,
-            "prior_share": float(kw["independence_prior_share"]),
-            "components": int(kw["independence_components"]), "fitted_components": comps,
-            "proposed": n_prop, "acceptance": rate(n_prop, n_acc),
-            "acceptance_prior": rate(n_pri, a_pri),
-            "acceptance_fitted": rate(n_prop - n_pri, n_acc - a_pri)}
 
 
 def _sampler_class() -> Any:

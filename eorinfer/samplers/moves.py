@@ -262,6 +262,18 @@ class Independence:
         from_prior = random.rand(self.n_ens, nwalk) < share
         return np.where(from_prior[..., None], y, t), from_prior
 
+    def summary(self) -> dict[str, Any]:
+        """Components fitted per ensemble and the acceptance: all, from the prior, fitted."""
+        def rate(n: int, acc: int) -> float:
+            return acc / n if n else float("nan")
+
+        (n_prop, n_acc), (n_pri, a_pri) = self.counts.tolist(), self.prior_counts.tolist()
+        comps = (np.sum(np.isfinite(self.mixture.log_weights), axis=1).tolist()
+                 if self.mixture is not None else [])
+        return {"fitted_components": comps, "proposed": n_prop,
+                "acceptance": rate(n_prop, n_acc), "acceptance_prior": rate(n_pri, a_pri),
+                "acceptance_fitted": rate(n_prop - n_pri, n_acc - a_pri)}
+
     def tune(self, state: Any, accepted: np.ndarray) -> None:
         """No tuning (emcee calls it only with ``tune=True``)."""
 

@@ -79,3 +79,62 @@ def find_start(posterior: Posterior, n_walkers: int, rng: np.random.Generator,
             return out
         scale = scale * 0.5
     raise RuntimeError("could not place the walkers inside the prior support")
+
+
+def ensemble_starts(posterior: Posterior, kind: str, nwalk: int, n_ens: int,
+                    rng: np.random.Generator) -> list[FloatArray]:
+    """Starting positions (in x) of ``n_ens`` ensembles, each shape (nwalk, ndim).
+
+    Parameters
+    ----------
+    posterior : Posterior
+    kind : {"prior", "optimum", "widened"}
+        "prior": every walker a prior draw with a finite posterior (over-dispersed);
+        "optimum": the ball of :func:`find_start`; "widened": that ball widened 10 x about its
+        centre (:func:`widen_ball`).
+    nwalk, n_ens : int
+        Walkers per ensemble and ensembles.
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    list of ndarray
+    """
+    if kind in ("optimum", "widened"):
+        ball = find_start(posterior, nwalk * n_ens, rng)
+        if kind == "widened":
+            ball = widen_ball(posterior, ball, rng)
+        return [ball[k * nwalk:(k + 1) * nwalk] for k in range(n_ens)]
+    out = []
+    for _ in range(n_ens):
+        got = np.empty((0, posterior.ndim))
+        for _ in range(50):
+            draws = posterior.priors.sample(4 * nwalk, rng)
+            ok = np.isfinite(np.asarray(posterior.log_posterior(draws), float))
+            got = np.vstack([got, draws[ok]])
+            if got.shape[0] >= nwalk:
+                break
+        if got.shape[0] < nwalk:
+            raise RuntimeError("fewer than one prior draw in 50 has a finite posterior; "
+                               "check the priors and data, or use "
+                               "sampler.emcee.start = 'optimum'")
+        out.append(got[:nwalk])
+    return out
+
+
+def widen_ball(posterior: Posterior, ball: FloatArray, rng: np.random.Generator,
+               factor: float = 10.0) -> FloatArray:
+    """The optimum's ball widened ``factor`` times about its centre, inside the support."""
+    centre = np.mean(ball, axis=0)
+    out = ball.copy()
+    todo = np.ones(ball.shape[0], bool)
+    for _ in range(200):
+        idx = np.flatnonzero(todo)
+        if idx.size == 0:
+            break
+        pick = ball[rng.integers(0, ball.shape[0], idx.size)]
+        cand = centre + factor * (pick - centre) * rng.uniform(0.2, 1.0, (idx.size, 1))
+        ok = np.isfinite(np.asarray(posterior.log_posterior(cand), float))
+        out[idx[ok]] = cand[ok]
+        todo[idx[ok]] = False
+    return out
