@@ -54,3 +54,28 @@ def test_ensembles_in_one_sampler_never_use_each_others_walkers(move):
     chain = s.get_chain()
     assert np.all(chain[:, :nwalk, 0] < 500.0) and np.all(chain[:, nwalk:, 0] > 500.0)
     assert np.mean(s.acceptance_fraction) > 0.1
+
+
+def test_the_direct_log_prob_call_equals_emcee_own():
+    """The adapter's EnsembleSampler skips emcee's per-element conversion, not its checks."""
+    from eorinfer.samplers.emcee import _sampler_class
+
+    def logp(x):
+        return -0.5 * np.sum(x**2, axis=1)
+
+    x = np.random.default_rng(0).normal(size=(16, 3))
+    ours = _sampler_class()(16, 3, logp, vectorize=True)
+    plain = emcee.EnsembleSampler(16, 3, logp, vectorize=True)
+    (a, blob_a), (b, blob_b) = ours.compute_log_prob(x), plain.compute_log_prob(x)
+    np.testing.assert_array_equal(a, b)
+    assert blob_a is None and blob_b is None
+    bad = x.copy()
+    bad[0, 0] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        ours.compute_log_prob(bad)
+    nan = _sampler_class()(16, 3, lambda y: np.full(y.shape[0], np.nan), vectorize=True)
+    with pytest.raises(ValueError, match="NaN"):
+        nan.compute_log_prob(x)
+    short = _sampler_class()(16, 3, lambda y: np.zeros(3), vectorize=True)
+    with pytest.raises(ValueError, match="16 walkers"):
+        short.compute_log_prob(x)
