@@ -65,7 +65,7 @@ from eorinfer.results.convergence import ensemble_diagnostics, mcmc_verdict
 from eorinfer.samplers.base import Posterior, Sampler, checkpoint_path
 from eorinfer.samplers.emcee_h5 import read_ensembles, write_ensembles
 from eorinfer.samplers.moves import DifferentialEvolution, Independence, Snooker, Stretch
-from eorinfer.samplers.start import find_start
+from eorinfer.samplers.start import ensemble_starts
 from eorinfer.samplers.walkers import WalkerCoordinates
 from eorinfer.utils.interrupt import checkpoint_on_interrupt
 
@@ -112,8 +112,6 @@ class EmceeSampler(Sampler):
             outdir: str | os.PathLike[str] | None = None, resume: bool = False,
             pool: Any = None, progress: bool = False, config_hash: str = "") -> Result:
         """Run (or resume) the ensembles; see :meth:`Sampler.run`."""
-        import emcee
-
         post = Posterior(likelihood, priors)
         coords = WalkerCoordinates(post, bool(self.kwargs["log_space"]))
         nwalk, n_ens = self._shape(post.ndim)
@@ -122,11 +120,12 @@ class EmceeSampler(Sampler):
         if resume and path is not None and path.is_file():
             backend = _restore(path, n_ens, nwalk, post.ndim, coords.mask)
         moves = self._moves(n_ens, coords)
-        sampler = emcee.EnsembleSampler(n_ens * nwalk, post.ndim, coords, pool=pool,
-                                        backend=backend, vectorize=pool is None, moves=moves)
+        sampler = _sampler_class()(n_ens * nwalk, post.ndim, coords, pool=pool,
+                                   backend=backend, vectorize=pool is None, moves=moves)
         rng = np.random.default_rng(seed)
         t0 = time.perf_counter()
-        fresh = coords.to_walker(np.concatenate(self._start(post, nwalk, n_ens, rng)))
+        fresh = coords.to_walker(np.concatenate(ensemble_starts(
+            post, str(self.kwargs["start"]), nwalk, n_ens, rng)))
         resumed_from = sampler.iteration
         state: Any = sampler.get_last_sample() if resumed_from else fresh
         if not resumed_from:
@@ -157,11 +156,12 @@ class EmceeSampler(Sampler):
         res = self._result(sampler, n_ens, post, coords, seed, config_hash, wall,
                            resumed_from, verdict)
         if isinstance(moves[-1][0], Independence):
-            n_prop, n_acc = (int(c) for c in moves[-1][0].counts)
+            kw = self.kwargs
             res.meta["independence"] = {
-                "share": float(self.kwargs["independence"]), "pilot": self._pilot_steps,
-                "prior_share": float(self.kwargs["independence_prior_share"]),
-                "proposed": n_prop, "acceptance": n_acc / n_prop if n_prop else float("nan")}
+                "share": float(kw["independence"]), "pilot": int(kw["independence_pilot"]),
+                "refits": int(kw["independence_refits"]), "adaptive_steps": self._pilot_steps,
+                "prior_share": float(kw["independence_prior_share"]),
+                "components": int(kw["independence_components"]), **moves[-1][0].summary()}
         return res
 
     def _shape(self, ndim: int) -> tuple[int, int]:
@@ -181,12 +181,21 @@ class EmceeSampler(Sampler):
         share = float(kw["independence"])
         if not 0 <= share < 1:
             raise ConfigError("sampler.emcee.independence", share, "a share in [0, 1)")
+        if int(kw["independence_components"]) < 1:
+            raise ConfigError("sampler.emcee.independence_components",
+                              kw["independence_components"], "an integer >= 1")
         if not 0 < float(kw["independence_prior_share"]) < 1:
             raise ConfigError("sampler.emcee.independence_prior_share",
                               kw["independence_prior_share"], "a share in (0, 1)")
         if share and not 10 <= int(kw["independence_pilot"]) < int(kw["steps"]):
             raise ConfigError("sampler.emcee.independence_pilot", kw["independence_pilot"],
                               f"an integer in [10, steps = {kw['steps']}) when independence > 0")
+        refits = int(kw["independence_refits"])
+        if share and (refits < 0 or (1 + refits) * int(kw["independence_pilot"])
+                      >= int(kw["steps"])):
+            raise ConfigError("sampler.emcee.independence_refits", refits,
+                              "an integer >= 0 with (1 + refits) x independence_pilot < steps "
+                              f"= {kw['steps']}")
         return nwalk + nwalk % 2, n_ens  # the red-blue moves split an ensemble in halves
 
     def _moves(self, n_ens: int, coords: WalkerCoordinates) -> list[tuple[Any, float]]:
@@ -211,36 +220,59 @@ class EmceeSampler(Sampler):
 
         move = Independence(n_ens, base[0][0],
                             lambda u: coords.to_walker(post.priors.rescale(u)), prior_logpdf,
-                            float(self.kwargs["independence_prior_share"]))
+                            float(self.kwargs["independence_prior_share"]),
+                            components=int(self.kwargs["independence_components"]))
         return [(m, (1.0 - share) * w) for m, w in base] + [(move, share)]
 
     @property
     def _pilot_steps(self) -> int:
-        """Steps before the independence proposals are frozen (0 without that move)."""
-        return int(self.kwargs["independence_pilot"]) if self.kwargs["independence"] else 0
+        """Steps before the independence proposals are final (0 without that move).
+
+        The pilot plus ``independence_refits`` stages of the same length, each ending in a
+        refit; all of it is adaptive and never kept.
+        """
+        if not self.kwargs["independence"]:
+            return 0
+        pilot, refits = (int(self.kwargs[k]) for k in ("independence_pilot", "independence_refits"))
+        return pilot * (1 + refits)
+
+    def _fit_windows(self) -> list[tuple[int, int]]:
+        """(first, end) steps of the chain each successive proposal fit uses.
+
+        The first fit uses the pilot's second half (block moves only); each refit uses the
+        whole stage before it, run with the previous proposal, whose independence jumps have
+        carried walkers across the posterior (onto a plateau the pilot's walkers may not
+        have reached).
+        """
+        pilot, refits = (int(self.kwargs[k]) for k in ("independence_pilot", "independence_refits"))
+        return [(pilot // 2, pilot)] + [(s * pilot, (s + 1) * pilot)
+                                        for s in range(1, 1 + refits)]
 
     def _pilot(self, sampler: Any, state: Any, moves: list[tuple[Any, float]],
                save: Callable[[], object]) -> tuple[int, Any]:
-        """Run the pilot (block moves only) and freeze the independence proposals.
+        """Run the pilot (block moves only), freeze the independence proposals, refit them.
 
-        Each ensemble's proposal is fitted to its own walkers over the pilot's second half.
-        The chain after the pilot is then a time-homogeneous Markov chain; the pilot is
-        always inside the discarded burn-in (:meth:`_burn_thin`). A resumed run past the pilot
-        refits the same proposals from its checkpointed chain (the fit is deterministic).
-        Returns the steps run and the state.
+        Each ensemble's proposal is fitted to its own walkers over the pilot's second half,
+        then refitted at the end of every refit stage to that stage's walkers
+        (:meth:`_fit_windows`). The chain after the last fit is a time-homogeneous Markov
+        chain; everything before it is inside the discarded burn-in (:meth:`_burn_thin`).
+        A resumed run refits the same proposals from its checkpointed chain (the fit is
+        deterministic). Returns the steps run and the state.
         """
-        pilot = self._pilot_steps
-        if not pilot:
+        if not self._pilot_steps:
             return 0, state
-        ran = max(0, pilot - sampler.iteration)
-        if ran:
-            last = time.perf_counter()
-            for _ in sampler.sample(state, iterations=ran):
-                if time.perf_counter() - last > float(self.kwargs["checkpoint_every"]):
-                    save()
-                    last = time.perf_counter()
-            state = sampler.get_last_sample()
-        moves[-1][0].freeze(sampler.get_chain()[pilot // 2:pilot])
+        ran = 0
+        for first, end in self._fit_windows():
+            todo = max(0, end - sampler.iteration)
+            if todo:
+                last = time.perf_counter()
+                for _ in sampler.sample(state, iterations=todo):
+                    if time.perf_counter() - last > float(self.kwargs["checkpoint_every"]):
+                        save()
+                        last = time.perf_counter()
+                state = sampler.get_last_sample()
+                ran += todo
+            moves[-1][0].freeze(sampler.get_chain()[first:end])
         return ran, state
 
     def _advance(self, sampler: Any, state: Any, post: Posterior, n_ens: int,
@@ -284,48 +316,6 @@ class EmceeSampler(Sampler):
             if max_wall is not None and time.perf_counter() - t0 > max_wall:
                 return tau_history, "wall_time", ran
         return tau_history, stopped_by, ran
-
-    def _start(self, post: Posterior, nwalk: int, n_ens: int,
-               rng: np.random.Generator) -> list[np.ndarray]:
-        """Starting positions (in x) of every ensemble, each shape (nwalk, ndim)."""
-        if self.kwargs["start"] in ("optimum", "widened"):
-            ball = find_start(post, nwalk * n_ens, rng)
-            if self.kwargs["start"] == "widened":
-                ball = self._widen(post, ball, rng)
-            return [ball[k * nwalk:(k + 1) * nwalk] for k in range(n_ens)]
-        out = []
-        for _ in range(n_ens):
-            got = np.empty((0, post.ndim))
-            for _ in range(50):
-                draws = post.priors.sample(4 * nwalk, rng)
-                ok = np.isfinite(np.asarray(post.log_posterior(draws), float))
-                got = np.vstack([got, draws[ok]])
-                if got.shape[0] >= nwalk:
-                    break
-            if got.shape[0] < nwalk:
-                raise RuntimeError("fewer than one prior draw in 50 has a finite posterior; "
-                                   "check the priors and data, or use "
-                                   "sampler.emcee.start = 'optimum'")
-            out.append(got[:nwalk])
-        return out
-
-    @staticmethod
-    def _widen(post: Posterior, ball: np.ndarray, rng: np.random.Generator,
-               factor: float = 10.0) -> np.ndarray:
-        """The optimum's ball widened ``factor`` times about its centre, inside the support."""
-        centre = np.mean(ball, axis=0)
-        out = ball.copy()
-        todo = np.ones(ball.shape[0], bool)
-        for _ in range(200):
-            idx = np.flatnonzero(todo)
-            if idx.size == 0:
-                break
-            pick = ball[rng.integers(0, ball.shape[0], idx.size)]
-            cand = centre + factor * (pick - centre) * rng.uniform(0.2, 1.0, (idx.size, 1))
-            ok = np.isfinite(np.asarray(post.log_posterior(cand), float))
-            out[idx[ok]] = cand[ok]
-            todo[idx[ok]] = False
-        return out
 
     @staticmethod
     def _tau(sampler: Any, n_ens: int, upto: int | None = None, thin: int = 1,
@@ -402,6 +392,34 @@ class EmceeSampler(Sampler):
                       log_prior=prior, param_names=post.priors.free_names, sampler="emcee",
                       n_chains=nwalk * n_ens, seed=seed, config_hash=config_hash,
                       meta=meta)
+
+
+def _sampler_class() -> Any:
+    """:class:`emcee.EnsembleSampler` with a direct vectorised log-probability call.
+
+    emcee 3.1.6's ``compute_log_prob`` turns a vectorised result into floats one element
+    at a time while looking for blobs (about 0.1 ms per call for 64 walkers, 5-8 % of a
+    step here). The log target here returns a float array and no blobs, so that path is
+    ``np.asarray``; emcee's checks (no infinite or NaN position, no NaN log probability) are
+    kept, and a pool or named parameters go to emcee's own method.
+    """
+    import emcee
+
+    class Sampler(emcee.EnsembleSampler):  # type: ignore[misc]
+        def compute_log_prob(self, coords: np.ndarray) -> tuple[np.ndarray, Any]:
+            if not self.vectorize or self.params_are_named:
+                return super().compute_log_prob(coords)
+            if not np.all(np.isfinite(coords)):
+                return super().compute_log_prob(coords)  # emcee raises its ValueError
+            lp = np.asarray(self.log_prob_fn(coords), dtype=float).reshape(-1)
+            if lp.shape != (coords.shape[0],):
+                raise ValueError(f"the log probability of {coords.shape[0]} walkers has "
+                                 f"{lp.size} values")
+            if np.any(np.isnan(lp)):
+                raise ValueError("Probability function returned NaN")
+            return lp, None
+
+    return Sampler
 
 
 def _backend() -> Any:

@@ -55,7 +55,7 @@ def test_paper_example_recovery(tmp_path, haslam_path):
     # certified: every run converged, and emcee, dynesty and the referee agree pairwise in
     # their own MC errors (dynesty as 8 independent runs: a single run's errors are too
     # small here, docs/inference.md "Monte Carlo errors")
-    assert ver["converged"], ver["lines"]
+    assert ver["converged"], [ver["samplers"][n]["convergence"]["reasons"] for n in results]
     assert ver["agreement"]["verdict"] == "pass", ver["lines"]
     for name in ("emcee", "dynesty"):
         assert ver["referee"]["samplers"][name]["agreement"]["verdict"] == "pass", ver["lines"]
