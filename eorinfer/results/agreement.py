@@ -180,19 +180,22 @@ def compare_pair(a: Result, b: Result, alpha: float = ALPHA) -> dict[str, Any]:
 def better_of(results: Sequence[Result]) -> tuple[str, str]:
     """(name, reason) of the run whose own diagnostics are better.
 
-    A converged run beats an unconverged one; between equals, the larger smallest ESS wins.
+    A converged run beats an unconverged one; then the run with fewer failed criteria wins
+    (a 20-step chain fails several, and its ESS estimate means little); then the one with fewer
+    imprecise parameters; between equals, the larger smallest ESS.
     """
-    def score(r: Result) -> tuple[int, float]:
+    def score(r: Result) -> tuple[int, int, int, float]:
         v = verdict_of(r.meta)
         ess = min((min(e) for e in effective_sizes(r).values()), default=0.0)
-        return int(bool(v.get("converged"))), ess
+        return (int(bool(v.get("converged"))), -len(v.get("reasons") or []),
+                -len(v.get("precision") or []), ess)
 
     ranked = sorted(results, key=score, reverse=True)
-    best = ranked[0]
-    c, e = score(best)
-    words = "converged" if c else "not converged either"
-    return best.sampler, (f"{best.sampler} has the better diagnostics ({words}, smallest ESS "
-                          f"{e:.0f} against {score(ranked[1])[1]:.0f} for {ranked[1].sampler})")
+    (c, fb, _, e), (_, fo, _, eo) = score(ranked[0]), score(ranked[1])
+    best, other = ranked[0].sampler, ranked[1].sampler
+    words = "converged" if c else f"not converged either: {-fb} failed criteria against {-fo}"
+    return best, (f"{best} has the better diagnostics ({words}; smallest ESS {e:.0f} against "
+                  f"{eo:.0f} for {other})")
 
 
 def agreement(results: Sequence[Result], alpha: float = ALPHA) -> dict[str, Any]:
