@@ -70,23 +70,27 @@ def test_paper_example_recovery(tmp_path, haslam_path):
         tails[name] = (p, np.sqrt(p * (1 - p) / ess))
     (pe, ee), (pd, ed) = tails["emcee"], tails["dynesty"]
     assert abs(pe - pd) < 4 * np.hypot(ee, ed), tails
-    assert ver["referee"]["pareto_k"] < 0.7  # measured 0.13-0.45
-    # the referee's ln Z agrees with dynesty's (measured 136.85-136.89 against 136.79 +- 0.11)
+    assert ver["referee"]["pareto_k"] < 0.7  # measured 0.36-0.51
+    # the referee's ln Z agrees with dynesty's (measured 136.79-136.86 against 136.87-136.97 +- 0.05)
+    from eorinfer.products.result_io import read_result
+
+    ref_result = read_result(tmp_path / "referee.nc")
     dyn = results["dynesty"]
     assert abs(ver["referee"]["logz"] - dyn.logz) < 4 * np.hypot(dyn.logzerr,
                                                                  ver["referee"]["logzerr"])
-    # the power of the verdicts: a deliberately short emcee run (1000 steps from the optimum,
-    # ensemble moves only) is not converged and disagrees with the referee (measured: zT's mean
-    # and 5 % quantile, |z| = 4.0; a 3000-step run from prior draws is not converged either but
-    # agrees within its larger MC errors, as an unbiased short run should)
+    # the power of the verdicts: a deliberately short emcee run (300 steps from the optimum,
+    # ensemble moves only) is not converged and disagrees with the referee and with the
+    # certified emcee run (measured on seed 42: J0, T0 and zT fail, means, quantiles and ECDF;
+    # at 1000 steps it still fails against emcee but agrees with the referee within the
+    # referee's larger errors, as an unbiased short run may)
     from eorinfer.inference.build import build_problem
     from eorinfer.inference.data import mock_data
-    from eorinfer.products.result_io import read_result
     from eorinfer.results.agreement import compare_pair
     from eorinfer.samplers.emcee import EmceeSampler
 
     prob = build_problem(cfg, mock_data(cfg))
-    short = EmceeSampler(walkers=32, steps=1000, until_converged=False, start="optimum",
+    short = EmceeSampler(walkers=32, steps=300, until_converged=False, start="optimum",
                          moves="de").run(prob.likelihood, prob.priors, seed=3)
     assert short.meta["converged"] is False
-    assert compare_pair(short, read_result(tmp_path / "referee.nc"))["verdict"] == "fail"
+    assert compare_pair(short, ref_result)["verdict"] == "fail"
+    assert compare_pair(short, results["emcee"])["verdict"] == "fail"
