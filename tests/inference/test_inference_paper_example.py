@@ -71,7 +71,8 @@ def test_paper_example_recovery(tmp_path, haslam_path):
     (pe, ee), (pd, ed) = tails["emcee"], tails["dynesty"]
     assert abs(pe - pd) < 4 * np.hypot(ee, ed), tails
     assert ver["referee"]["pareto_k"] < 0.7  # measured 0.36-0.51
-    # the referee's ln Z agrees with dynesty's (measured 136.79-136.86 against 136.87-136.97 +- 0.05)
+    # the referee's ln Z agrees with dynesty's (measured 136.79-136.86 against 136.87-136.97,
+    # +- 0.05)
     from eorinfer.products.result_io import read_result
 
     ref_result = read_result(tmp_path / "referee.nc")
