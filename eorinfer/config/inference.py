@@ -184,8 +184,9 @@ class DynestyConfig:
     dlogz: float = setting(0.1, doc="stopping criterion", gt=0)
     maxcall: int | None = setting(None, doc="stop after this many likelihood calls (unset: no "
                                   "limit; the verdict then says the run was capped)", ge=1)
-    ess_min: float = setting(400.0, doc="effective sample size (bulk and tail, from the "
-                             "replicate-run MC errors) required for 'converged'", gt=0)
+    ess_min: float = setting(400.0, doc="Kish ESS required for 'converged'; a parameter "
+                             "whose ESS from its MC errors is below it is called IMPRECISE",
+                             gt=0)
     runs: int = setting(1, doc="independent runs of nlive / runs live points each, merged; "
                         "with >= 2 the MC errors include their spread (sees correlated live "
                         "points that the replicate runs miss)", ge=1)
