@@ -195,6 +195,21 @@ class DynestyConfig:
                                    ge=2)
 
 
+def check_dynesty_runs(nlive: int, runs: int, dynamic: bool, ndim: int,
+                       key: str = "sampler.dynesty.runs") -> None:
+    """Refuse ``runs`` independent runs that leave a run too few live points (or are dynamic).
+
+    Each of the ``runs`` runs gets nlive // runs live points, at least 2 ndim + 2 for ``ndim``
+    sampled parameters. Called before any work (the fit's preflight) and by the adapter.
+    """
+    if runs > 1 and dynamic:
+        raise ConfigError(key, runs, "1 for a dynamic run")
+    need = 2 * ndim + 2
+    if nlive // runs < need:
+        raise ConfigError(key, runs, f"at most nlive / {need} (each run needs >= {need} live "
+                          f"points for {ndim} parameters; nlive = {nlive})")
+
+
 @dataclass(frozen=True)
 class RefereeConfig:
     """The independent importance-sampling referee (:mod:`eorinfer.samplers.referee`)."""

@@ -16,8 +16,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from eorinfer.config.inference import SamplerConfig
-from eorinfer.errors import ConfigError
+from eorinfer.config.inference import SamplerConfig, check_dynesty_runs
 from eorinfer.inference.priors import PriorSet
 from eorinfer.products.result import Result
 from eorinfer.results.convergence import nested_verdict
@@ -62,13 +61,8 @@ class DynestySampler(Sampler):
         post = Posterior(likelihood, priors)
         kw = self.kwargs
         n_runs = int(kw["runs"])
-        if n_runs > 1 and kw["dynamic"]:
-            raise ConfigError("sampler.dynesty.runs", n_runs, "1 for a dynamic run")
+        check_dynesty_runs(int(kw["nlive"]), n_runs, bool(kw["dynamic"]), post.ndim)
         per_run = int(kw["nlive"]) // n_runs
-        if per_run < 2 * post.ndim + 2:
-            raise ConfigError("sampler.dynesty.runs", n_runs, f"at most nlive / "
-                              f"{2 * post.ndim + 2} (each run needs >= {2 * post.ndim + 2} live "
-                              f"points for {post.ndim} parameters; nlive = {kw['nlive']})")
         if not resume:
             _remove_sub_runs(outdir)
         t0 = time.perf_counter()

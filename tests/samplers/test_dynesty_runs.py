@@ -63,3 +63,15 @@ def test_too_many_runs_for_the_live_points_is_refused_before_sampling():
         DynestySampler(nlive=20, runs=4).run(Forbidden(), priors, seed=1)
     with pytest.raises(ConfigError, match="dynamic"):
         DynestySampler(nlive=200, runs=2, dynamic=True).run(Forbidden(), priors, seed=1)
+
+
+def test_the_fit_preflight_refuses_too_many_runs_before_any_work():
+    from pathlib import Path
+
+    from eorinfer.config import load_config
+    from eorinfer.inference.checks import check_sampling
+
+    model = Path(__file__).resolve().parents[2] / "models" / "paper_example.toml"
+    check_sampling(load_config(model), warn=False)  # 8 runs of 200: allowed
+    with pytest.raises(ConfigError, match="sampler.dynesty.runs = 200"):
+        check_sampling(load_config(model, ["sampler.dynesty.runs=200"]), warn=False)
