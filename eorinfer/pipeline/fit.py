@@ -241,8 +241,9 @@ def _fit(cfg: AnalysisConfig, names: tuple[str, ...], out: Path, resume: bool, f
     def run_referee() -> Result | None:
         return _referee(cfg, problem, out, chash, resume) if cfg.sampler.referee.run else None
 
-    results: dict[str, Result] = {}
-    if concurrent_plan(cfg, names, pool):
+    beside = concurrent_plan(cfg, names, pool)
+    referee: Result | None = None
+    if beside:
         results, referee = _run_beside_emcee(run_one, run_referee, out, cfg.sampler.referee.run)
     else:
         results = {name: run_one(name) for name in names}
@@ -252,7 +253,7 @@ def _fit(cfg: AnalysisConfig, names: tuple[str, ...], out: Path, resume: bool, f
         remedy = _rerun_worse(cfg, results, comp["agreement"], problem, out, chash, pool,
                               progress)
         comp = write_tables(results, obs, out)
-    if not concurrent_plan(cfg, names, pool):
+    if not beside:
         referee = run_referee()
     write_verdicts(results, comp.get("agreement") if comp else None, referee, out, remedy)
     if plots:

@@ -34,6 +34,7 @@ from scipy import stats
 from eorinfer.products.result import Result
 from eorinfer.results.convergence import verdict_of
 from eorinfer.results.mcse import (
+    QUANTILES,
     STATISTICS,
     ess_mcse,
     mcmc_mcse,
@@ -47,7 +48,6 @@ __all__ = ["agreement", "better_of", "compare_pair", "ecdf_distance", "effective
 
 ALPHA = 0.01
 N_STATS = 5
-QUANTILES = (0.05, 0.95)
 
 
 def ecdf_distance(xa: np.ndarray, wa: np.ndarray, xb: np.ndarray, wb: np.ndarray) -> float:
@@ -63,7 +63,11 @@ def ecdf_distance(xa: np.ndarray, wa: np.ndarray, xb: np.ndarray, wb: np.ndarray
 
 
 def effective_sizes(result: Result) -> dict[str, tuple[float, float]]:
-    """(bulk, tail) ESS per parameter from the stored verdict (Kish ESS for weighted runs)."""
+    """(bulk, tail) ESS per parameter from the stored verdict.
+
+    For weighted runs they are the sizes equivalent to the run's MC errors; the Kish ESS only
+    for an old result whose verdict has no per-parameter entry.
+    """
     per = verdict_of(result.meta).get("per_parameter", {})
     out = {}
     for j, name in enumerate(result.param_names):
@@ -153,8 +157,7 @@ def compare_pair(a: Result, b: Result, alpha: float = ALPHA) -> dict[str, Any]:
             "sd_ratio_tolerance": float(np.expm1(z_crit * np.hypot(ra, rb))), "z_sd": z_sd,
             "mcse_sd_a": ua["sd"], "mcse_sd_b": ub["sd"], "ess_a": ba, "ess_b": bb}
         zs = [abs(z_mean), abs(z_sd)]
-        for p in QUANTILES:
-            key = f"q{int(round(100 * p)):02d}"
+        for key in QUANTILES:
             z = _z(sta[key] - stb[key], float(np.hypot(ua[key], ub[key])))
             entry.update({f"{key}_a": sta[key], f"{key}_b": stb[key], f"{key}_mcse_a": ua[key],
                           f"{key}_mcse_b": ub[key], f"z_{key}": z})
@@ -164,7 +167,7 @@ def compare_pair(a: Result, b: Result, alpha: float = ALPHA) -> dict[str, Any]:
         n_eff = na * nb / max(na + nb, 1e-12)
         p_ks = float(stats.kstwobign.sf(np.sqrt(n_eff) * d))
         entry.update({"ecdf_distance": d, "ecdf_n_eff": float(n_eff), "ecdf_pvalue": p_ks})
-        failed = [k for k, z in zip(("mean", "sd", "q05", "q95"), zs, strict=True) if z > z_crit]
+        failed = [k for k, z in zip(STATISTICS, zs, strict=True) if z > z_crit]
         if p_ks < a_each:
             failed.append("ecdf")
         entry["failed"] = failed
