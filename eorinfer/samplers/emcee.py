@@ -34,12 +34,12 @@ is walked in y = ln x, where its prior is flat; the target density in y carries 
 decades of x (a log-uniform prior the data constrain from one side) mixes far faster in ln x.
 The checkpoint stores y; the result and its log densities are in x.
 
-Independence move (opt-in, ``independence`` > 0): after a pilot of ``independence_pilot``
-steps of block moves, every ensemble gets a frozen proposal (its prior share plus a Student t
-fitted to that ensemble's own pilot walkers) and that share of the later steps proposes from it
-independently of the walker's position. The chain after the pilot is a time-homogeneous
-Markov chain whose mixing does not depend on the ensemble's spread; the pilot is always
-discarded (burn-in >= pilot) and the proposal is refitted from the checkpointed chain on
+Independence move (opt-in, ``independence`` > 0): after a pilot of ``independence_pilot`` steps
+of block moves, every ensemble gets a frozen proposal (its prior share plus a mixture of
+Student t fitted by EM to that ensemble's own pilot walkers) and that share of the later steps
+proposes from it independently of the walker's position. The chain after the pilot is a
+time-homogeneous Markov chain whose mixing does not depend on the ensemble's spread; the pilot is
+always discarded (burn-in >= pilot) and the proposal is refitted from the checkpointed chain on
 resume (deterministic), so resume stays bitwise.
 
 Burn-in and thinning default to max(n_steps / 5, min(2 max(tau), n_steps / 2)) and
