@@ -61,12 +61,14 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     from eorinfer.utils.console import quiet_console
-    from eorinfer.utils.interrupt import Interrupted, handle_termination
+    from eorinfer.utils.interrupt import Interrupted, handle_termination, raise_pending
     from eorinfer.utils.outdir import release_all
 
     try:
         with quiet_console(), handle_termination():
-            return int(args.func(args) or 0)
+            status = int(args.func(args) or 0)
+            raise_pending()  # a swallowed interrupt is not a success
+            return status
     except EorinferError as exc:
         print(f"eorinfer {args.command}: error: {exc}", file=sys.stderr)
         return 2

@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from eorinfer.errors import ConfigError, InputError
+from eorinfer.utils.interrupt import raise_pending
 from eorinfer.utils.io import atomic_write_text
 
 if TYPE_CHECKING:
@@ -305,6 +306,7 @@ def run_stages(stages: list[Stage], ctx: StageContext, config_hash: str, *,
     rerun = False
     n = len(stages)
     for i, stage in enumerate(stages):
+        raise_pending()  # a swallowed interrupt stops here, the finished stages recorded
         rec = ledger.records.get(stage.name)
         if not rerun and rec is not None and not stage.always and rec.config_hash == config_hash:
             bad = ledger.problems(stage.name)

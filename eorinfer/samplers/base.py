@@ -18,6 +18,7 @@ import numpy as np
 from eorinfer._typing import FloatArray
 from eorinfer.inference.priors import PriorSet
 from eorinfer.products.result import Result
+from eorinfer.utils.interrupt import raise_pending
 
 
 class Posterior:
@@ -46,6 +47,7 @@ class Posterior:
 
     def log_like(self, x: FloatArray) -> FloatArray | float:
         """ln L of sampled vector(s) x, shape (ndim,) or (B, ndim)."""
+        raise_pending()  # an interrupt that C code swallowed stops the sampler here
         x = np.asarray(x, float)
         self.n_calls += 1 if x.ndim == 1 else x.shape[0]
         return self.likelihood.log_likelihood(self.priors.full(x))

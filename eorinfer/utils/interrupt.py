@@ -9,6 +9,13 @@ interrupt passes through, the given ``save()`` runs before the exception goes on
 it wrote is recorded on the exception (the CLI prints it). The sampler adapters use it, so an
 interrupted fit resumes from the moment it was stopped rather than from the last periodic
 checkpoint.
+
+A signal can arrive while Python code runs as a callback of C code (numba compiling through
+llvmlite, which arviz triggers, is the case that was seen): there the raised exception is
+printed as "Exception ignored" and dropped, and the run would go on as if nothing happened.
+The handler therefore also records the signal as *pending*; :func:`raise_pending`, called at
+safe points (every likelihood call of a sampler, between pipeline stages, when a command
+returns), raises it again until it has really been delivered.
 """
 
 from __future__ import annotations
@@ -36,21 +43,60 @@ class Interrupted(BaseException):  # noqa: N818 - it is not an error, like Keybo
         self.checkpoints: list[str] = []
 
 
+# the signal received but not yet seen to unwind the stack ("SIGINT" / "SIGTERM"), or None
+_pending: str | None = None
+
+
+def _exception_for(name: str) -> BaseException:
+    """``KeyboardInterrupt`` for SIGINT (as Python raises it), :class:`Interrupted` otherwise."""
+    return KeyboardInterrupt() if name == "SIGINT" else Interrupted(name)
+
+
+def pending() -> str | None:
+    """The name of a received signal whose exception has not been delivered yet, or None."""
+    return _pending
+
+
+def acknowledge() -> None:
+    """Mark the pending signal delivered: its exception is unwinding the stack now."""
+    global _pending
+    _pending = None
+
+
+def raise_pending() -> None:
+    """Raise the interrupt again if its first exception was swallowed (see the module doc).
+
+    Cheap (one global read) so that it can sit in every likelihood call.
+    """
+    if _pending is not None:
+        name = _pending
+        acknowledge()
+        raise _exception_for(name)
+
+
 @contextlib.contextmanager
 def handle_termination() -> Iterator[None]:
-    """Raise :class:`Interrupted` on SIGTERM inside the block (main thread only)."""
+    """Raise :class:`Interrupted` on SIGTERM (and ``KeyboardInterrupt`` on SIGINT) in the block.
+
+    Both signals are also recorded as pending, so that :func:`raise_pending` repeats an
+    exception that C code swallowed. Main thread only (elsewhere the block runs unchanged).
+    """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
 
     def _raise(signum: int, frame: Any) -> None:
-        raise Interrupted(signal.Signals(signum).name)
+        global _pending
+        _pending = signal.Signals(signum).name
+        raise _exception_for(_pending)
 
-    previous = signal.signal(signal.SIGTERM, _raise)
+    previous = {sig: signal.signal(sig, _raise) for sig in (signal.SIGTERM, signal.SIGINT)}
+    acknowledge()
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 @contextlib.contextmanager
@@ -66,6 +112,7 @@ def checkpoint_on_interrupt(save: Callable[[], object]) -> Iterator[None]:
     try:
         yield
     except (KeyboardInterrupt, Interrupted) as exc:
+        acknowledge()  # delivered: the save below must not see it again
         main = threading.current_thread() is threading.main_thread()
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
         try:  # a second Ctrl-C during the save is ignored

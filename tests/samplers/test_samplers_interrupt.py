@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import signal
+
 import numpy as np
 import pytest
 
@@ -9,7 +11,7 @@ from eorinfer.inference.likelihood import LinearGaussianLikelihood
 from eorinfer.inference.priors import Normal, PriorSet
 from eorinfer.samplers.dynesty import DynestySampler
 from eorinfer.samplers.emcee import EmceeSampler
-from eorinfer.utils.interrupt import Interrupted
+from eorinfer.utils.interrupt import Interrupted, handle_termination, pending, raise_pending
 
 
 class InterruptAfter(LinearGaussianLikelihood):
@@ -75,3 +77,71 @@ def test_dynesty_interrupt_checkpoints_then_resumes(tmp_path):
     # the resumed run is a valid run: its evidence agrees with an uninterrupted one
     err = np.hypot(res.logzerr, full.logzerr)
     assert abs(res.logz - full.logz) < 4 * err
+
+
+def _signal_inside_c_callback(sig: int) -> None:
+    """Send ``sig`` to this process while Python runs as a C callback (libc's qsort).
+
+    The handler's exception is raised inside the callback, where ctypes prints "Exception
+    ignored" and drops it: the situation of a SIGTERM landing in numba's compiler (arviz
+    calls it), which once let an interrupted ``eorinfer run`` finish with exit code 0.
+    """
+    import ctypes
+    import ctypes.util
+    import os
+
+    libc = ctypes.CDLL(ctypes.util.find_library("c"))
+    cmp_type = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p)
+    sent = []
+
+    def compare(a, b):
+        if not sent:
+            sent.append(True)
+            os.kill(os.getpid(), sig)
+            for _ in range(1000):  # bytecodes for the handler to run on
+                pass
+        return 0
+
+    values = (ctypes.c_int * 4)(4, 3, 2, 1)
+    libc.qsort(values, 4, ctypes.sizeof(ctypes.c_int), cmp_type(compare))
+
+
+class SwallowedSignalAt(LinearGaussianLikelihood):
+    """Receives ``sig`` inside a C callback on the ``n``-th call (the exception is lost there)."""
+
+    def __init__(self, *args, n: int, sig: int, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.left = n
+        self.sig = sig
+
+    def log_likelihood(self, theta):
+        self.left -= 1
+        if self.left == 0:
+            _signal_inside_c_callback(self.sig)
+        return super().log_likelihood(theta)
+
+
+@pytest.mark.parametrize("sig,exc", [(signal.SIGTERM, Interrupted),
+                                     (signal.SIGINT, KeyboardInterrupt)],
+                         ids=["SIGTERM", "SIGINT"])
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+def test_a_signal_swallowed_by_c_code_still_stops_the_sampler(sig, exc, tmp_path):
+    _, plain, priors = _problem(10**9, Interrupted())
+    like = SwallowedSignalAt(plain.design, plain.y, plain.sigma, n=150, sig=sig)
+    sampler = EmceeSampler(walkers=8, steps=400, checkpoint_every=3600.0)
+    with handle_termination(), pytest.raises(exc) as info:
+        sampler.run(like, priors, seed=3, outdir=tmp_path)
+    assert info.value.checkpoints == [str(tmp_path / "emcee.h5")]
+    assert like.left == 0  # stopped at the very next call, not at the end of the run (400 steps)
+    assert pending() is None  # delivered now
+
+
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+def test_without_the_repeat_the_swallowed_signal_is_lost():
+    """The power of the check above: outside a likelihood call nothing raises it again."""
+    with handle_termination():
+        _signal_inside_c_callback(signal.SIGTERM)
+        assert pending() == "SIGTERM"  # the exception is gone, the record is not
+        with pytest.raises(Interrupted):
+            raise_pending()
+        assert pending() is None
