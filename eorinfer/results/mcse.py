@@ -161,6 +161,34 @@ def replicate_mcse(replicates: Sequence[dict[str, float]]) -> dict[str, float]:
     return {k: float(np.std([r[k] for r in replicates], ddof=1)) for k in STATISTICS}
 
 
+def spread_mcse(runs: Sequence[tuple[np.ndarray, np.ndarray]],
+                names: Sequence[str]) -> dict[str, dict[str, float]]:
+    """MC errors of K merged independent runs from their spread: sd over runs / sqrt(K).
+
+    Merged, the runs hold about K times one run's information, so the merged estimate's
+    variance is about 1 / K of one run's; the spread sees every source of error (correlated
+    draws, an adapted proposal) with K - 1 degrees of freedom.
+
+    Parameters
+    ----------
+    runs : sequence of (samples (n_k, P), weights (n_k,))
+        Each run's draws and weights (any positive scale), at least two runs.
+    names : sequence of str
+        The P parameter names.
+
+    Returns
+    -------
+    dict
+        ``name -> {statistic: error}`` for :data:`STATISTICS`.
+    """
+    reps: dict[str, list[dict[str, float]]] = {n: [] for n in names}
+    for x, w in runs:
+        for j, name in enumerate(names):
+            reps[name].append(point_statistics(np.asarray(x, float)[:, j], w))
+    k = np.sqrt(len(runs))
+    return {name: {s: v / k for s, v in replicate_mcse(r).items()} for name, r in reps.items()}
+
+
 def equivalent_ess(x: np.ndarray, w: np.ndarray, mcse: dict[str, float]) -> tuple[float, float]:
     """(bulk, tail) ESS for which :func:`ess_mcse` reproduces the errors ``mcse``.
 

@@ -20,7 +20,7 @@ from eorinfer.config.inference import SamplerConfig, check_dynesty_runs
 from eorinfer.inference.priors import PriorSet
 from eorinfer.products.result import Result
 from eorinfer.results.convergence import nested_verdict
-from eorinfer.results.mcse import point_statistics, replicate_mcse
+from eorinfer.results.mcse import point_statistics, replicate_mcse, spread_mcse
 from eorinfer.samplers.base import Posterior, Sampler, checkpoint_path
 from eorinfer.utils.console import ProgressLine, progress_bars
 from eorinfer.utils.interrupt import checkpoint_on_interrupt
@@ -170,21 +170,17 @@ def _remove_sub_runs(outdir: str | os.PathLike[str] | None) -> None:
 
 
 def between_run_errors(runs: list[Any], names: Any) -> dict[str, dict[str, float]]:
-    """MC errors of the merged run from the spread of K independent runs: sd_k / sqrt(K).
+    """MC errors of the merged run from the spread of K independent runs (dynesty Results).
 
-    The merged run holds about K times each run's live points, so its variance is about
-    1 / K of one run's; the spread sees every source of error (correlated live points of a
-    random walk included), with K - 1 degrees of freedom.
+    See :func:`eorinfer.results.mcse.spread_mcse`: the merged run holds about K times each
+    run's live points; the spread sees every source of error, correlated live points of a
+    random walk included.
     """
-    reps: dict[str, list[dict[str, float]]] = {n: [] for n in names}
+    parts = []
     for r in runs:
         logwt = np.asarray(r["logwt"], float)
-        w = np.exp(logwt - np.max(logwt))
-        x = np.asarray(r["samples"], float)
-        for j, name in enumerate(names):
-            reps[name].append(point_statistics(x[:, j], w))
-    k = np.sqrt(len(runs))
-    return {name: {s: v / k for s, v in replicate_mcse(r).items()} for name, r in reps.items()}
+        parts.append((np.asarray(r["samples"], float), np.exp(logwt - np.max(logwt))))
+    return spread_mcse(parts, names)
 
 
 def replicate_errors(res: Any, names: Any, n_rep: int, seed: int) -> dict[str, dict[str, float]]:
