@@ -217,18 +217,25 @@ class RefereeConfig:
     run: bool = setting(False, doc="also run the referee (defensive-mixture importance "
                         "sampling with Pareto-smoothed weights) and compare every sampler "
                         "with it")
-    draws: int = setting(40000, doc="proposal draws (likelihood calls)", ge=100)
+    draws: int = setting(80000, doc="proposal draws (likelihood calls)", ge=100)
     prior_share: float = setting(0.3, doc="share of the prior itself in the proposal mixture",
                                  gt=0, lt=1)
     df: float = setting(3.0, doc="degrees of freedom of the Student t components", gt=0)
-    widen: float = setting(2.0, doc="scale factor of the Laplace covariance of the first t "
-                           "component", gt=0)
-    widen_fit: float = setting(1.5, doc="scale factor of the t components fitted to the "
+    widen: float = setting(2.0, doc="scale factor of the Laplace covariance of the first "
+                           "stage's t components", gt=0)
+    widen_fit: float = setting(1.3, doc="scale factor of the t components fitted to the "
                                "weighted draws of each adaptive stage", gt=0)
     n_search: int = setting(10000, doc="prior draws searched for the optimisers' starts", ge=1)
-    n_stages: int = setting(3, doc="adaptive importance-sampling stages", ge=1)
+    n_stages: int = setting(8, doc="adaptive importance-sampling stages", ge=1)
     n_starts: int = setting(4, doc="distinct starts (the best far-apart search draws) polished "
                             "into local optima, one t component at each", ge=1)
+    components: int = setting(8, doc="most t components of the mixture fitted in each "
+                              "adaptive stage", ge=1)
+    anneal_ess: float = setting(0.1, doc="Kish ESS, as a share of one stage's draws, that the "
+                                "tempered weights of each stage's fit keep (sets beta)",
+                                gt=0, le=1)
+    runs: int = setting(1, doc="independent runs sharing the draws, merged; their spread bounds "
+                        "the MC errors of the moments and ln Z from below", ge=1)
     ess_min: float = setting(400.0, doc="Kish ESS required for 'converged'", gt=0)
 
 

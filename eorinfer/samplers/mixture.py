@@ -113,14 +113,16 @@ class TMixture:
 
 
 def fit_t_mixture(points: np.ndarray, n_components: int, *, widen: float = 1.2,
-                  max_points: int = 8000, iters: int = 200,
-                  tol: float = 1e-5) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                  max_points: int = 8000, iters: int = 200, tol: float = 1e-5,
+                  weights: np.ndarray | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Fit a Gaussian mixture by EM; return its weights, locations and widened shapes.
 
     Start: the points sorted along their first principal axis and cut into
-    ``n_components`` groups of equal size (deterministic). Components that end with fewer
-    than d + 1 points' weight, or a singular covariance, are dropped; points without spread
-    in some coordinate give no component.
+    ``n_components`` groups of equal size (equal weight when weighted; deterministic).
+    Components that end with fewer than d + 1 points' weight (effective points when
+    weighted), or a singular covariance, are dropped; points without spread in some
+    coordinate give no component.
 
     Parameters
     ----------
@@ -131,10 +133,17 @@ def fit_t_mixture(points: np.ndarray, n_components: int, *, widen: float = 1.2,
     widen : float
         Each shape is ``widen**2`` x the component's covariance.
     max_points : int
-        Largest number of points used (every ``ceil(N / max_points)``-th point).
+        Largest number of points used: every ``ceil(N / max_points)``-th point, or, when
+        weighted, about ``max_points`` thinned in proportion to weight (heavy points all
+        kept, light ones standing for their neighbours in weight; the weighted moments are
+        kept).
     iters, tol : int, float
         EM stops after ``iters`` iterations or when the mean ln likelihood per point
         changes by less than ``tol``.
+    weights : ndarray, shape (N,), optional
+        Importance weights of the points (any positive scale; zero and non-finite ones drop
+        the point). Each point then counts in proportion to its weight, and the total count
+        is the Kish effective sample size of the points used.
 
     Returns
     -------
@@ -144,22 +153,35 @@ def fit_t_mixture(points: np.ndarray, n_components: int, *, widen: float = 1.2,
         K' <= K components; K' = 0 when no component is usable.
     """
     x = np.asarray(points, float)
-    x = x[np.all(np.isfinite(x), axis=1)]
-    x = x[::max(1, -(-x.shape[0] // int(max_points)))]
+    if weights is None:
+        x = x[np.all(np.isfinite(x), axis=1)]
+        x = x[::max(1, -(-x.shape[0] // int(max_points)))]
+        count = None
+        n_eff = float(x.shape[0])
+    else:
+        x, count = _thinned(x, np.asarray(weights, float), int(max_points))
+        n_eff = float(np.sum(count))
     n, d = x.shape
-    k = max(1, min(int(n_components), n // (2 * (d + 1))))
-    if n < d + 1 or np.any(np.var(x, axis=0) == 0):  # too few, or flat in a direction
+    k = max(1, min(int(n_components), int(n_eff) // (2 * (d + 1))))
+    if n_eff < d + 1 or np.any(np.var(x, axis=0) == 0):  # too few, or flat in a direction
         return np.zeros(0), np.zeros((0, d)), np.zeros((0, d, d))
     ridge = 1e-9 * np.eye(d) * max(1.0, float(np.max(np.var(x, axis=0))))
-    centred = x - x.mean(axis=0)
-    axis = np.linalg.svd(centred, full_matrices=False)[2][0]
-    groups = np.array_split(np.argsort(centred @ axis, kind="stable"), k)
+    if count is None:
+        centred = x - x.mean(axis=0)
+        axis = np.linalg.svd(centred, full_matrices=False)[2][0]
+        groups = np.array_split(np.argsort(centred @ axis, kind="stable"), k)
+    else:
+        centred = x - (count @ x) / n_eff
+        axis = np.linalg.svd(centred * np.sqrt(count)[:, None], full_matrices=False)[2][0]
+        order = np.argsort(centred @ axis, kind="stable")
+        cut = np.searchsorted(np.cumsum(count[order]), n_eff * np.arange(1, k) / k)
+        groups = np.split(order, cut)
     resp = np.zeros((n, k))
     for j, g in enumerate(groups):
         resp[g, j] = 1.0
     last = -np.inf
     for _ in range(int(iters)):
-        w, mu, cov, keep = _m_step(x, resp, ridge)
+        w, mu, cov, keep = _m_step(*_counted(x, resp, count), ridge, n if count is None else n_eff)
         if not np.any(keep):
             return np.zeros(0), np.zeros((0, d)), np.zeros((0, d, d))
         if not np.all(keep):
@@ -167,23 +189,30 @@ def fit_t_mixture(points: np.ndarray, n_components: int, *, widen: float = 1.2,
         lp = _gauss_logpdf(x, w, mu, np.linalg.cholesky(cov))
         total = special.logsumexp(lp, axis=1)
         resp = np.exp(lp - total[:, None])
-        now = float(np.mean(total))
+        now = float(np.mean(total)) if count is None else float(count @ total / n_eff)
         if now - last < tol:
             break
         last = now
-    w, mu, cov, keep = _m_step(x, resp, ridge)
+    w, mu, cov, keep = _m_step(*_counted(x, resp, count), ridge, n if count is None else n_eff)
     w, mu, cov = w[keep] / np.sum(w[keep]) if np.any(keep) else w[keep], mu[keep], cov[keep]
     return w, mu, float(widen) ** 2 * cov
 
 
-def _m_step(x: np.ndarray, resp: np.ndarray,
-            ridge: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Weights, means and covariances from responsibilities, and which components are usable."""
+def _m_step(x: np.ndarray, resp: np.ndarray, ridge: np.ndarray,
+            total: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Weights, means, covariances and usability of the components from responsibilities.
+
+    ``resp`` is in counts (weighted: each point's count times its responsibility) that sum
+    to ``total``.
+    """
     n, d = x.shape
     nk = resp.sum(axis=0)
     mu = (resp.T @ x) / np.where(nk > 0, nk, 1.0)[:, None]
     cov = np.empty((resp.shape[1], d, d))
-    keep = nk > d + 1
+    # enough weight, spread over enough distinct points (the same rule when unweighted)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        distinct = nk**2 / np.sum(resp * resp, axis=0)
+    keep = (nk > d + 1) & (distinct > d + 1)
     for j in range(resp.shape[1]):
         dx = x - mu[j]
         c = (resp[:, j, None] * dx).T @ dx / max(nk[j], 1e-300)
@@ -193,7 +222,41 @@ def _m_step(x: np.ndarray, resp: np.ndarray,
                 np.linalg.cholesky(cov[j])
             except np.linalg.LinAlgError:
                 keep[j] = False
-    return nk / n, mu, cov, keep
+    return nk / total, mu, cov, keep
+
+
+def _counted(x: np.ndarray, resp: np.ndarray,
+             count: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """The points and their responsibilities in counts (times each point's count if weighted)."""
+    return x, resp if count is None else resp * count[:, None]
+
+
+def _thinned(x: np.ndarray, weights: np.ndarray, n_max: int) -> tuple[np.ndarray, np.ndarray]:
+    """At most ~``n_max`` weighted points standing for all of them, and their counts.
+
+    Deterministic systematic thinning in proportion to weight: a point is kept with
+    "probability" p_i = min(1, c w_i), c set so that sum p_i = n_max, at the points where the
+    running sum of p crosses k + 1/2, and a kept point carries w_i / p_i. Heavy points are all
+    kept with their own weight; light ones are thinned without biasing the weighted moments
+    (keeping only the heaviest points would cut every component's tails). The counts sum to
+    the Kish ESS of the kept points.
+    """
+    ok = np.all(np.isfinite(x), axis=1) & np.isfinite(weights) & (weights > 0)
+    x, wt = x[ok], weights[ok] / np.max(weights[ok]) if np.any(ok) else weights[ok]
+    if wt.size > n_max:
+        # ln c with sum min(1, c w) = n_max lies in [ln n_max - ln sum w, -ln min w]
+        lo, hi = np.log(n_max) - np.log(np.sum(wt)), -np.log(np.min(wt))
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if np.sum(np.minimum(1.0, np.exp(mid) * wt)) < n_max else (lo, mid)
+        prob = np.minimum(1.0, np.exp(hi) * wt)
+        run = np.cumsum(prob)
+        keep = np.floor(run + 0.5) > np.floor(run - prob + 0.5)
+        x, wt = x[keep], wt[keep] / prob[keep]
+    if wt.size == 0:
+        return x, wt
+    wt = wt / np.max(wt)
+    return x, wt * (np.sum(wt) / np.sum(wt * wt))  # sum = (sum w)^2 / sum w^2
 
 
 def _gauss_logpdf(x: np.ndarray, w: np.ndarray, mu: np.ndarray,

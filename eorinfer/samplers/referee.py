@@ -10,12 +10,23 @@ target is L(x(z)) p_logistic(z). The proposal is the mixture
 - ``prior_share`` of the prior itself (the logistic product): every region of the prior's
   support, e.g. a low plateau out to a prior edge that both samplers missed, is proposed at
   its prior rate, so no part of the posterior can be missed by construction;
-- the rest multivariate Student t components (``df`` = 3): one at each local maximum that the
-  referee finds itself (up to ``n_starts`` far-apart best of ``n_search`` prior draws, each
-  polished by Powell), with its Laplace covariance widened by ``widen``; then, over ``n_stages``
-  adaptive stages, one more per stage fitted to the referee's own weighted draws so far (widened
-  by ``widen_fit``). Every draw is weighted against the deterministic mixture of all stages'
-  proposals (adaptive multiple importance sampling).
+- the rest multivariate Student t components (``df`` = 3). In the first stage there is one at
+  each local maximum that the referee finds itself (up to ``n_starts`` far-apart best of
+  ``n_search`` prior draws, each polished by Powell), with its Laplace covariance widened by
+  ``widen``. Each of the ``n_stages - 1`` later stages draws from a mixture of up to
+  ``components`` t fitted by weighted EM (:func:`eorinfer.samplers.mixture.fit_t_mixture`) to
+  all the draws so far, widened by ``widen_fit``.
+
+The fits are *annealed*: a stage's mixture is fitted to the draws weighted for the tempered
+target prior x L^beta, with beta the largest value in (0, 1] at which those weights keep a Kish
+ESS of at least ``anneal_ess`` x the draws of a stage. A fit to the full posterior from a first
+stage whose Kish ESS is a handful of draws (a narrow ridge among prior-wide directions, as on
+the paper example's station beam) follows those few draws; the tempered targets lead the
+proposal there in steps, each fitted to enough draws, and beta reaches 1 once the weights
+allow it (``meta["stages"]`` records every stage's beta and ESS). Every draw is weighted
+against the deterministic mixture of all stages' proposals (adaptive multiple importance
+sampling, Cornuet et al. 2012), which keeps the estimator consistent and uses every
+likelihood call.
 
 Nothing is fitted to the samplers' samples. ln Z = ln mean(w) and its error
 sd(w) / (mean(w) sqrt(N)) (delta method) hold when k < 0.7; k > 0.7 is flagged (the weights'
@@ -28,6 +39,11 @@ is k <= 0.7 and Kish ESS >= ``ess_min`` (the Kish ESS is the more cautious one h
 
 Cost: ``n_draws`` + about ``n_search`` + a few thousand likelihood calls (documented in the
 result's ``meta``: ``n_calls``, ``wall_s``).
+
+References
+----------
+Cornuet J.-M., Marin J.-M., Mira A., Robert C. P., 2012, Scand. J. Stat. 39, 798.
+Vehtari A., Simpson D., Gelman A., Yao Y., Gabry J., 2024, JMLR 25, 72.
 """
 
 from __future__ import annotations
@@ -44,10 +60,12 @@ from eorinfer.errors import ConfigError
 from eorinfer.inference.priors import PriorSet
 from eorinfer.products.result import Result
 from eorinfer.results.convergence import kish_ess
-from eorinfer.results.mcse import equivalent_ess, importance_mcse, weighted_quantile
+from eorinfer.results.mcse import equivalent_ess, importance_mcse, spread_mcse, weighted_quantile
 from eorinfer.samplers.base import Posterior
+from eorinfer.samplers.mixture import fit_t_mixture
 
 PARETO_K_MAX = 0.7
+EM_ITERS = 50  # a proposal needs the mixture's shape, not EM's last digits
 _DEFAULTS = RefereeConfig()  # the defaults live in the configuration ([sampler.referee])
 
 
@@ -74,6 +92,13 @@ class ImportanceReferee:
         Distinct starting points polished into local optima (one t component each).
     ess_min : float
         Kish ESS required for the verdict ``converged``.
+    components : int
+        Most t components of each fitted stage.
+    anneal_ess : float
+        Kish ESS, as a share of a stage's draws, that the tempered weights of a fit keep.
+    runs : int
+        Independent runs sharing ``n_draws``; merged, with MC errors from their spread where
+        it is larger than the delta method's.
     """
 
     name = "referee"
@@ -82,7 +107,8 @@ class ImportanceReferee:
                  df: float = _DEFAULTS.df, widen: float = _DEFAULTS.widen,
                  n_search: int = _DEFAULTS.n_search, ess_min: float = _DEFAULTS.ess_min,
                  n_stages: int = _DEFAULTS.n_stages, widen_fit: float = _DEFAULTS.widen_fit,
-                 n_starts: int = _DEFAULTS.n_starts) -> None:
+                 n_starts: int = _DEFAULTS.n_starts, components: int = _DEFAULTS.components,
+                 anneal_ess: float = _DEFAULTS.anneal_ess, runs: int = _DEFAULTS.runs) -> None:
         if n_draws < 100:
             raise ConfigError("sampler.referee.draws", n_draws, "an integer >= 100")
         if not 0 < prior_share < 1:
@@ -93,6 +119,16 @@ class ImportanceReferee:
         if int(n_starts) < 1:
             raise ConfigError("sampler.referee.n_starts", n_starts, "an integer >= 1")
         self.n_starts = int(n_starts)
+        if int(components) < 1:
+            raise ConfigError("sampler.referee.components", components, "an integer >= 1")
+        if not 0 < anneal_ess <= 1:
+            raise ConfigError("sampler.referee.anneal_ess", anneal_ess, "a share in (0, 1]")
+        self.components, self.anneal_ess = int(components), float(anneal_ess)
+        if int(runs) < 1 or int(n_draws) < 100 * int(runs):
+            raise ConfigError("sampler.referee.runs", runs,
+                              f"an integer >= 1 with at least 100 draws per run (draws = "
+                              f"{n_draws})")
+        self.runs = int(runs)
 
     def _to_x(self, priors: PriorSet, z: np.ndarray) -> np.ndarray:
         u = np.clip(special.expit(z), 1e-15, 1 - 1e-15)
@@ -184,80 +220,121 @@ class ImportanceReferee:
             ``n_calls``, ``wall_s``, ``convergence``.
         """
         post = Posterior(likelihood, priors)
-        rng = np.random.default_rng(seed)
         t0 = time.perf_counter()
-        z, ll, log_w = self._sample(post, rng, self._optima(post, rng))
+        gens = ([np.random.default_rng(seed)] if self.runs == 1 else
+                [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(self.runs)])
+        per_run = [self.n_draws // self.runs + (i < self.n_draws % self.runs)
+                   for i in range(self.runs)]
+        parts = [self._sample(post, rng, self._optima(post, rng), n)
+                 for rng, n in zip(gens, per_run, strict=True)]
+        z = np.vstack([q[0] for q in parts])
+        ll = np.concatenate([q[1] for q in parts])
+        log_w = np.concatenate([q[2] for q in parts])
+        stages = [{"run": i + 1, **rec} for i, q in enumerate(parts) for rec in q[3]]
         x = self._to_x(priors, z)
-        n = log_w.size
-        logz = float(special.logsumexp(log_w) - np.log(n))
-        w_raw = np.exp(log_w - np.max(log_w))
-        logzerr = float(np.std(w_raw) / (np.mean(w_raw) * np.sqrt(n)))
+        names = priors.free_names
+        logz, logzerr = _log_evidence(log_w)
         w, k = _psis_weights(log_w)
         ess = kish_ess(w)
-        mcse = {name: importance_mcse(x[:, j], w) for j, name in enumerate(priors.free_names)}
-        verdict = self._verdict(k, ess, priors.free_names)
-        for j, name in enumerate(priors.free_names):
+        mcse = {name: importance_mcse(x[:, j], w) for j, name in enumerate(names)}
+        method = ("delta method of the self-normalised importance-sampling estimates "
+                  "(Pareto-smoothed weights)")
+        extra: dict[str, Any] = {}
+        if self.runs > 1:  # the spread of independent runs sees the adaptation's variance too
+            own = [(self._to_x(priors, q[0]), _psis_weights(q[2])[0]) for q in parts]
+            between = spread_mcse(own, names)
+            mcse = {n: {s: max(mcse[n][s], between[n][s]) for s in mcse[n]} for n in names}
+            logz_k = [_log_evidence(q[2])[0] for q in parts]
+            logzerr = max(logzerr, float(np.std(logz_k, ddof=1) / np.sqrt(self.runs)))
+            method += (f", or the spread of the {self.runs} independent runs / sqrt"
+                       f"({self.runs}) where larger")
+            extra = {"runs": self.runs, "logz_runs": logz_k}
+        verdict = self._verdict(k, ess, names)
+        for j, name in enumerate(names):
             bulk, tail = equivalent_ess(x[:, j], w, mcse[name])
             verdict["per_parameter"][name].update(ess_bulk=bulk, ess_tail=tail)
         meta = {"wall_s": time.perf_counter() - t0, "n_calls": int(post.n_calls),
                 "pareto_k": k, "pareto_k_flag": bool(k > PARETO_K_MAX), "kish_ess": ess,
                 "n_draws": self.n_draws, "prior_share": self.prior_share, "df": self.df,
-                "widen": self.widen, "converged": verdict["converged"],
-                "convergence": verdict, "mcse": mcse,
-                "mcse_method": "delta method of the self-normalised importance-sampling "
-                               "estimates (Pareto-smoothed weights)",
-                "method": "defensive-mixture importance sampling with PSIS"}
+                "widen": self.widen, "converged": verdict["converged"], "stages": stages,
+                "convergence": verdict, "mcse": mcse, "mcse_method": method,
+                "method": "annealed adaptive defensive-mixture importance sampling with PSIS",
+                **extra}
         prior = np.asarray(priors.ln_prob(x), float)
         return Result(samples=x, weights=w, log_likelihood=ll, log_prior=prior,
                       param_names=priors.free_names, sampler="referee", n_chains=1,
                       logz=logz, logzerr=logzerr, seed=seed, config_hash=config_hash, meta=meta)
 
     def _sample(self, post: Posterior, rng: np.random.Generator,
-                optima: list[tuple[np.ndarray, np.ndarray]]
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Every stage's draws z (N, d), their ln L (N,) and log weights (N,).
+                optima: list[tuple[np.ndarray, np.ndarray]], n_draws: int
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, float]]]:
+        """Every stage's draws z (N, d), their ln L (N,), log weights (N,) and stage records.
 
-        Adaptive multiple importance sampling: stage 1 proposes from the prior and a t at each
-        of the referee's own local optima (Laplace fits); each later stage adds a t fitted to
-        the weighted draws so far. All draws are weighted against the deterministic mixture of
-        every stage's proposal (each in proportion to its number of draws), which keeps the
-        estimator unbiased and uses every likelihood call.
+        Annealed adaptive multiple importance sampling (see the module docstring): stage 1
+        proposes from the prior and a t at each of the referee's own local optima; each later
+        stage from the prior and a t mixture fitted to all draws so far, weighted for the
+        tempered target. All draws are weighted against the deterministic mixture of every
+        stage's proposal (each in proportion to its number of draws).
         """
         d = post.ndim
-        comps: list[Any] = [stats.multivariate_t(loc=mu, shape=self.widen**2 * cov,
-                                                 df=self.df, seed=rng) for mu, cov in optima]
-        stage_n = np.full(self.n_stages, self.n_draws // self.n_stages)
-        stage_n[-1] += self.n_draws - stage_n.sum()
+        comps = self._components([(1.0, mu, self.widen**2 * cov) for mu, cov in optima], rng)
+        stage_n = np.full(self.n_stages, n_draws // self.n_stages)
+        stage_n[-1] += n_draws - stage_n.sum()
         zs: list[np.ndarray] = []
         lls: list[np.ndarray] = []
         props: list[tuple[int, list[tuple[float, Any]]]] = []
+        records: list[dict[str, float]] = []
+        cache: dict[int, np.ndarray] = {}  # each component's ln density at the draws so far
+        beta = 0.0
         for s_i, n_s in enumerate(stage_n):
-            z_s = self._draw(rng, comps, int(n_s), d)
-            zs.append(z_s)
-            ll = np.asarray(post.log_like(self._to_x(post.priors, z_s)), float)
+            zs.append(self._draw(rng, comps, int(n_s), d))
+            ll = np.asarray(post.log_like(self._to_x(post.priors, zs[-1])), float)
             lls.append(np.where(np.isfinite(ll), ll, -np.inf))
-            share_t = (1 - self.prior_share) / len(comps)
-            props.append((n_s, [(self.prior_share, None)] + [(share_t, c) for c in comps]))
+            share0 = self.prior_share if comps else 1.0  # no t component: the prior alone
+            props.append((n_s, [(share0, None)]
+                          + [((1 - self.prior_share) * a, c) for a, c in comps]))
             z = np.vstack(zs)
             ll_all = np.concatenate(lls)
             log_p = self._log_logistic(z)
-            log_w = ll_all + log_p - mixture_logpdf(z, log_p, props)
+            log_base = log_p - mixture_logpdf(z, log_p, props, cache)
+            log_w = ll_all + log_base
+            records.append({"draws": int(n_s), "components": len(comps), "fit_beta": beta,
+                            "kish_ess": kish_ess(np.exp(log_w - np.max(log_w)))})
             if s_i < self.n_stages - 1:
-                comps = comps + self._fitted(z, log_w, rng)
-        return z, ll_all, log_w
+                beta = tempered_beta(ll_all, log_base, self.anneal_ess * n_s)
+                lw_beta = beta * np.where(np.isfinite(ll_all), ll_all, -1e300) + log_base
+                fitted = fit_t_mixture(z, self.components, widen=self.widen_fit, iters=EM_ITERS,
+                                       weights=np.exp(lw_beta - np.max(lw_beta)))
+                comps = self._components(list(zip(*fitted, strict=True)), rng) or comps
+        return z, ll_all, log_w, records
 
-    def _draw(self, rng: np.random.Generator, comps: list[Any], n_s: int, d: int) -> np.ndarray:
+    def _components(self, parts: list[tuple[float, np.ndarray, np.ndarray]],
+                    rng: np.random.Generator) -> list[tuple[float, Any]]:
+        """(share, frozen t) per usable (weight, location, shape); shares sum to 1.
+
+        A shape that scipy finds singular (a component fitted to a few near-collinear
+        points) is left out.
+        """
+        out = []
+        for weight, loc, shape in parts:
+            try:
+                out.append((float(weight), stats.multivariate_t(loc=loc, shape=shape,
+                                                                df=self.df, seed=rng)))
+            except (np.linalg.LinAlgError, ValueError):
+                continue
+        total = sum(a for a, _ in out)
+        return [(a / total, c) for a, c in out]
+
+    def _draw(self, rng: np.random.Generator, comps: list[tuple[float, Any]], n_s: int,
+              d: int) -> np.ndarray:
         """n_s draws from the stage's mixture: the prior (logistic) and the t components."""
-        n_prior = rng.binomial(n_s, self.prior_share)
-        counts = rng.multinomial(n_s - n_prior, [1 / len(comps)] * len(comps))
+        n_prior = rng.binomial(n_s, self.prior_share) if comps else n_s
         parts = [rng.logistic(size=(n_prior, d))]
-        parts += [np.asarray(c.rvs(size=max(k, 1))).reshape(-1, d)[:k]
-                  for c, k in zip(comps, counts, strict=True)]
+        if comps:
+            counts = rng.multinomial(n_s - n_prior, [a for a, _ in comps])
+            parts += [np.asarray(c.rvs(size=max(k, 1))).reshape(-1, d)[:k]
+                      for (_, c), k in zip(comps, counts, strict=True)]
         return np.vstack(parts)
-
-    def _fitted(self, z: np.ndarray, log_w: np.ndarray, rng: np.random.Generator) -> list[Any]:
-        """A t fitted to the weighted draws (a one-element list; empty if not positive)."""
-        return fit_t(z, log_w, self.df, self.widen_fit, rng)
 
     def _verdict(self, k: float, ess: float, names: Any) -> dict[str, Any]:
         """Converged: Pareto k <= 0.7 and Kish ESS >= ``ess_min``."""
@@ -275,7 +352,8 @@ class ImportanceReferee:
 
 
 def mixture_logpdf(z: np.ndarray, log_p: np.ndarray,
-                   stages: list[tuple[int, list[tuple[float, Any]]]]) -> np.ndarray:
+                   stages: list[tuple[int, list[tuple[float, Any]]]],
+                   cache: dict[int, np.ndarray] | None = None) -> np.ndarray:
     """ln of the deterministic mixture sum_s (N_s / N) q_s(z) of every stage's proposal.
 
     Parameters
@@ -286,13 +364,16 @@ def mixture_logpdf(z: np.ndarray, log_p: np.ndarray,
     stages : list of (N_s, [(share, component), ...])
         Each stage's number of draws and its mixture: shares summing to 1, components with a
         ``logpdf`` (a frozen scipy distribution) or None for the defensive one.
+    cache : dict, optional
+        ``id(component) -> ln density at the first rows of z``, kept by the caller between
+        calls on a growing ``z`` (rows only appended): only the new rows are evaluated.
 
     Returns
     -------
     ndarray, shape (N,)
     """
     n_tot = sum(n for n, _ in stages)
-    cache: dict[int, np.ndarray] = {}
+    cache = {} if cache is None else cache
     terms = []
     for n_s, comps in stages:
         parts = []
@@ -300,48 +381,55 @@ def mixture_logpdf(z: np.ndarray, log_p: np.ndarray,
             if comp is None:
                 lp = log_p
             else:
-                key = id(comp)
-                if key not in cache:
-                    cache[key] = comp.logpdf(z)
-                lp = cache[key]
+                done = cache.get(id(comp), np.zeros(0))
+                if done.size < z.shape[0]:
+                    done = np.concatenate([done, np.atleast_1d(comp.logpdf(z[done.size:]))])
+                    cache[id(comp)] = done
+                lp = done
             parts.append(np.log(share) + lp)
         terms.append(np.log(n_s / n_tot) + special.logsumexp(np.stack(parts), axis=0))
     return special.logsumexp(np.stack(terms), axis=0)
 
 
-def fit_t(z: np.ndarray, log_w: np.ndarray, df: float, widen: float,
-          rng: Any = None) -> list[Any]:
-    """A multivariate Student t fitted to weighted points: [t], or [] if the fit is degenerate.
+def tempered_beta(log_like: np.ndarray, log_base: np.ndarray, ess_target: float) -> float:
+    """The largest beta in [0, 1] whose weights L^beta x base keep a Kish ESS >= ess_target.
 
     Parameters
     ----------
-    z : ndarray, shape (N, d)
-        Points.
-    log_w : ndarray, shape (N,)
-        Their log weights (zeros: equal weights).
-    df : float
-        Degrees of freedom.
-    widen : float
-        Factor on the scale: shape = widen^2 x the weighted covariance.
-    rng : Generator or RandomState, optional
-        The t's own generator (``rvs`` without ``random_state``).
+    log_like : ndarray, shape (N,)
+        ln L of the draws (-inf allowed).
+    log_base : ndarray, shape (N,)
+        ln (prior / proposal) of the draws.
+    ess_target : float
+        Kish ESS the tempered weights must keep.
 
     Returns
     -------
-    list
-        Zero or one ``scipy.stats.multivariate_t``, located at the weighted mean.
+    float
+        1 when the untempered weights already keep it; otherwise found by bisection to
+        1e-6 (the ESS falls as beta grows on all but contrived draws).
     """
-    d = z.shape[1]
+    ll = np.where(np.isfinite(log_like), log_like, -1e300)
+
+    def ess(beta: float) -> float:
+        lw = beta * ll + log_base
+        return kish_ess(np.exp(lw - np.max(lw)))
+
+    if ess(1.0) >= ess_target:
+        return 1.0
+    lo, hi = 0.0, 1.0
+    while hi - lo > 1e-6:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if ess(mid) >= ess_target else (lo, mid)
+    return lo
+
+
+def _log_evidence(log_w: np.ndarray) -> tuple[float, float]:
+    """ln Z = ln mean(w) of raw log weights, and its delta-method error sd(w) / (mean(w) sqrt N)."""
+    n = log_w.size
     w = np.exp(log_w - np.max(log_w))
-    w /= w.sum()
-    m = w @ z
-    c = ((z - m) * w[:, None]).T @ (z - m) / max(1 - np.sum(w**2), 1e-12)
-    c = 0.5 * (c + c.T) + 1e-9 * np.eye(d)
-    try:
-        np.linalg.cholesky(c)
-    except np.linalg.LinAlgError:
-        return []
-    return [stats.multivariate_t(loc=m, shape=widen**2 * c, df=df, seed=rng)]
+    return (float(special.logsumexp(log_w) - np.log(n)),
+            float(np.std(w) / (np.mean(w) * np.sqrt(n))))
 
 
 def _psis_weights(log_w: np.ndarray) -> tuple[np.ndarray, float]:

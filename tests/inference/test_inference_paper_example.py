@@ -95,3 +95,36 @@ def test_paper_example_recovery(tmp_path, haslam_path):
     assert short.meta["converged"] is False
     assert compare_pair(short, ref_result)["verdict"] == "fail"
     assert compare_pair(short, results["emcee"])["verdict"] == "fail"
+
+
+def test_the_referee_converges_on_the_designed_station_beam(tmp_path, haslam_path):
+    """The paper example's own data (designed 13 x 13 station beam, not the stand-in).
+
+    The earlier referee (one t per stage, untempered fits) ended NOT CONVERGED here: Kish ESS
+    213-288, Pareto k 0.53-0.66. Its first stage's Kish ESS is a handful of draws (J0, zJ,
+    dzJ and T0 nearly prior-wide, z_T and dz_T on a narrow ridge); the annealed fits lead
+    the proposal onto the ridge. One run of 80000 draws here (12 seeds: Kish ESS 1866-4360,
+    k 0.34-0.60). The paper example's own 4 runs x 40000 draws: ``eorinfer run
+    models/paper_example.toml`` and ``benchmarks/calibrate_referee.py``.
+    """
+    from eorinfer.inference.build import build_problem
+    from eorinfer.inference.data import read_spectrum_data
+    from eorinfer.pipeline.run import run_pipeline
+    from eorinfer.samplers.referee import ImportanceReferee
+
+    cfg = load_config(MODEL, ["sampler.progress=false", f'sky.map="{haslam_path}"',
+                              "run.stages=['design', 'prune', 'simulate', 'inject']"])
+    run_pipeline(cfg, tmp_path / "run", progress=False)
+    problem = build_problem(cfg, read_spectrum_data(tmp_path / "run" / "data.nc", cfg))
+    res = ImportanceReferee(n_draws=80000).run(problem.likelihood, problem.priors, seed=49)
+    assert res.meta["converged"], res.meta["convergence"]["reasons"]
+    assert res.meta["pareto_k"] < 0.7 and res.meta["kish_ess"] > 1000
+    stages = res.meta["stages"]
+    assert stages[0]["kish_ess"] < 50  # the first stage alone: the case the annealing is for
+    betas = [s["fit_beta"] for s in stages]
+    assert betas[0] == 0.0 and np.all(np.diff(betas) >= 0)
+    # against a referee of 8 runs x 120000 draws on the same data: dz_T mean 1.718 (its error
+    # 0.001), ln Z 176.112 +- 0.006
+    j = res.param_names.index("dzT")
+    assert abs(res.mean()[j] - 1.718) < 4 * np.hypot(res.meta["mcse"]["dzT"]["mean"], 0.001)
+    assert abs(res.logz - 176.112) < 4 * np.hypot(res.logzerr, 0.006)
