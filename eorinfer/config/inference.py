@@ -210,6 +210,16 @@ def check_dynesty_runs(nlive: int, runs: int, dynamic: bool, ndim: int,
                           f"points for {ndim} parameters; nlive = {nlive})")
 
 
+def check_referee_runs(draws: int, runs: int, key: str = "sampler.referee.runs") -> None:
+    """Refuse ``runs`` independent referee runs that leave a run fewer than 100 draws.
+
+    Called before any work (the fit's preflight) and by the referee itself.
+    """
+    if int(runs) < 1 or int(draws) < 100 * int(runs):
+        raise ConfigError(key, runs, f"an integer >= 1 with at least 100 draws per run "
+                          f"(draws = {draws})")
+
+
 @dataclass(frozen=True)
 class RefereeConfig:
     """The independent importance-sampling referee (:mod:`eorinfer.samplers.referee`)."""

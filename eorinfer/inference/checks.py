@@ -15,7 +15,7 @@ import sys
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
-from eorinfer.config.inference import check_dynesty_runs
+from eorinfer.config.inference import check_dynesty_runs, check_referee_runs
 from eorinfer.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -69,8 +69,8 @@ def check_sampling(cfg: AnalysisConfig, *, n_channels: int | None = None,
     Raises
     ------
     ConfigError
-        Too few walkers, too many dynesty runs for its live points, or too few channels for
-        the foreground degree.
+        Too few walkers, too many dynesty runs for its live points, too many referee runs for
+        its draws, or too few channels for the foreground degree.
     """
     free = free_parameters(cfg)
     ndim = len(free)
@@ -82,6 +82,8 @@ def check_sampling(cfg: AnalysisConfig, *, n_channels: int | None = None,
     if cfg.sampler.name in ("dynesty", "both"):
         dyn = cfg.sampler.dynesty
         check_dynesty_runs(dyn.nlive, dyn.runs, dyn.dynamic, ndim)
+    if cfg.sampler.referee.run:
+        check_referee_runs(cfg.sampler.referee.draws, cfg.sampler.referee.runs)
     n_chan = int(cfg.freqs.grid().size) if n_channels is None else int(n_channels)
     n_coef = cfg.foreground.degree + 1
     coefs = {f"a{i}" for i in range(n_coef)}

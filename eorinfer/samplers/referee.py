@@ -55,7 +55,7 @@ from typing import Any
 import numpy as np
 from scipy import optimize, special, stats
 
-from eorinfer.config.inference import RefereeConfig
+from eorinfer.config.inference import RefereeConfig, check_referee_runs
 from eorinfer.errors import ConfigError
 from eorinfer.inference.priors import PriorSet
 from eorinfer.products.result import Result
@@ -124,10 +124,7 @@ class ImportanceReferee:
         if not 0 < anneal_ess <= 1:
             raise ConfigError("sampler.referee.anneal_ess", anneal_ess, "a share in (0, 1]")
         self.components, self.anneal_ess = int(components), float(anneal_ess)
-        if int(runs) < 1 or int(n_draws) < 100 * int(runs):
-            raise ConfigError("sampler.referee.runs", runs,
-                              f"an integer >= 1 with at least 100 draws per run (draws = "
-                              f"{n_draws})")
+        check_referee_runs(int(n_draws), int(runs))
         self.runs = int(runs)
 
     def _to_x(self, priors: PriorSet, z: np.ndarray) -> np.ndarray:

@@ -75,3 +75,17 @@ def test_the_fit_preflight_refuses_too_many_runs_before_any_work():
     check_sampling(load_config(model), warn=False)  # 8 runs of 200: allowed
     with pytest.raises(ConfigError, match="sampler.dynesty.runs = 200"):
         check_sampling(load_config(model, ["sampler.dynesty.runs=200"]), warn=False)
+
+
+def test_the_fit_preflight_refuses_too_many_referee_runs_before_any_work():
+    from pathlib import Path
+
+    from eorinfer.config import load_config
+    from eorinfer.inference.checks import check_sampling
+
+    model = Path(__file__).resolve().parents[2] / "models" / "paper_example.toml"
+    with pytest.raises(ConfigError, match="sampler.referee.runs = 5000"):
+        check_sampling(load_config(model, ["sampler.referee.runs=5000"]), warn=False)
+    # the same rule with the referee off is not checked (it never runs)
+    check_sampling(load_config(model, ["sampler.referee.runs=5000",
+                                       "sampler.referee.run=false"]), warn=False)
