@@ -181,7 +181,7 @@ def fit_t_mixture(points: np.ndarray, n_components: int, *, widen: float = 1.2,
         resp[g, j] = 1.0
     last = -np.inf
     for _ in range(int(iters)):
-        w, mu, cov, keep = _m_step(*_counted(x, resp, count), ridge, n if count is None else n_eff)
+        w, mu, cov, keep = _m_step(x, _in_counts(resp, count), ridge, n_eff)
         if not np.any(keep):
             return np.zeros(0), np.zeros((0, d)), np.zeros((0, d, d))
         if not np.all(keep):
@@ -193,7 +193,7 @@ def fit_t_mixture(points: np.ndarray, n_components: int, *, widen: float = 1.2,
         if now - last < tol:
             break
         last = now
-    w, mu, cov, keep = _m_step(*_counted(x, resp, count), ridge, n if count is None else n_eff)
+    w, mu, cov, keep = _m_step(x, _in_counts(resp, count), ridge, n_eff)
     w, mu, cov = w[keep] / np.sum(w[keep]) if np.any(keep) else w[keep], mu[keep], cov[keep]
     return w, mu, float(widen) ** 2 * cov
 
@@ -225,10 +225,9 @@ def _m_step(x: np.ndarray, resp: np.ndarray, ridge: np.ndarray,
     return nk / total, mu, cov, keep
 
 
-def _counted(x: np.ndarray, resp: np.ndarray,
-             count: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-    """The points and their responsibilities in counts (times each point's count if weighted)."""
-    return x, resp if count is None else resp * count[:, None]
+def _in_counts(resp: np.ndarray, count: np.ndarray | None) -> np.ndarray:
+    """Responsibilities in counts: as they are, or times each weighted point's count."""
+    return resp if count is None else resp * count[:, None]
 
 
 def _thinned(x: np.ndarray, weights: np.ndarray, n_max: int) -> tuple[np.ndarray, np.ndarray]:
