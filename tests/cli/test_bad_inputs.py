@@ -5,7 +5,8 @@ call; ``{out}`` the output folder), a fragment the one-line message must contain
 optional set-up step. After the call, nothing outside ``{out}`` may have changed, and files
 that existed inside it before must be unchanged (a refused command damages nothing).
 
-New inputs extend :data:`CASES`.
+New inputs extend :data:`CASES`, here or in a topic module ``tests/cli/bad_inputs_<topic>.py``
+beside this file whose own ``CASES`` list (same row shape) is appended below.
 """
 
 from __future__ import annotations
@@ -156,6 +157,22 @@ def _snapshot(root: Path) -> dict[str, str]:
         elif p.is_dir():
             out[str(p.relative_to(root)) + "/"] = "dir"
     return out
+
+
+def _topic_cases() -> list[tuple]:
+    """The rows of every ``bad_inputs_<topic>.py`` beside this file, in file-name order."""
+    import importlib.util
+
+    rows: list[tuple] = []
+    for path in sorted(Path(__file__).parent.glob("bad_inputs_*.py")):
+        spec = importlib.util.spec_from_file_location(f"_bad_inputs_{path.stem}", path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        rows.extend(module.CASES)
+    return rows
+
+
+CASES += _topic_cases()
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
