@@ -134,11 +134,12 @@ def claim(outdir: str | Path, command: str) -> Path:
     ends (:func:`eorinfer.cli.main`).
     """
     from eorinfer.utils.mpi import mpi_rank
-    from eorinfer.utils.outdir import check_owner, check_writable, claim_outdir
+    from eorinfer.utils.outdir import check_foreign, check_owner, check_writable, claim_outdir
 
     if mpi_rank() != 0:  # MPI workers write nothing; rank 0 holds the lock
         check_writable(outdir)
         check_owner(outdir, command)
+        check_foreign(outdir)
         return Path(outdir)
     return claim_outdir(outdir, command, log=log)
 

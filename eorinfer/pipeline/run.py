@@ -40,7 +40,7 @@ from eorinfer.errors import ConfigError, InputError
 from eorinfer.inference.fitter import detectability
 from eorinfer.pipeline.stages import Ledger, Stage, StageContext, StageOutput, run_stages
 from eorinfer.products.design import DesignProduct
-from eorinfer.utils.outdir import LOCK_NAME, default_outdir, prepare_outdir
+from eorinfer.utils.outdir import LOCK_NAME, OWNER_MARK, default_outdir, prepare_outdir
 from eorinfer.utils.provenance import config_hash
 
 ALL_STAGES = ("design", "prune", "simulate", "inject", "fit", "report")
@@ -318,7 +318,7 @@ def prepare_run_folder(cfg: AnalysisConfig, outdir: Path, force: bool) -> None:
 
 def _check_run_folder(cfg: AnalysisConfig, outdir: Path) -> None:
     """Raise unless ``outdir`` is empty or holds a run of this configuration."""
-    if outdir.is_dir() and any(p.name != LOCK_NAME for p in outdir.iterdir()) \
+    if outdir.is_dir() and any(p.name not in (LOCK_NAME, OWNER_MARK) for p in outdir.iterdir()) \
             and not (outdir / "stages.json").is_file() \
             and not (outdir / "config_complete.toml").is_file():
         raise InputError(f"output folder {str(outdir)!r} is not empty and holds no eorinfer run "

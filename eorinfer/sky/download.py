@@ -34,6 +34,7 @@ from pathlib import Path
 
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.utils.cache import cache_root
+from eorinfer.utils.io import TEMP_INFIX
 
 REMAZEILLES_URL = ("https://lambda.gsfc.nasa.gov/data/foregrounds/haslam_2014/"
                    "haslam408_dsds_Remazeilles2014.fits")
@@ -158,7 +159,8 @@ def _fetch_into(url: str, folder: Path, name: str, expected: str | None,
     """
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{name}.", suffix=".part", dir=folder)
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{name}{TEMP_INFIX}", suffix=".part",
+                                        dir=folder)
     except OSError as exc:
         raise InputError(f"cache folder {str(folder)!r} cannot be written: "
                          f"{exc.strerror or exc}") from exc

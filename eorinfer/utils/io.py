@@ -9,6 +9,9 @@ import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
+#: The infix of every temporary name made here; :func:`eorinfer.utils.outdir.remove_temp_files`
+#: removes only names that carry it (``.<name>.eorinfer-<8 chars>.tmp``).
+TEMP_INFIX = ".eorinfer-"
 _UMASK: int | None = None
 
 
@@ -50,7 +53,8 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     """
     final = Path(path)
     final.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{final.name}{TEMP_INFIX}", suffix=".tmp",
+                                    dir=final.parent)
     os.close(fd)
     tmp = Path(tmp_name)
     try:
@@ -125,7 +129,8 @@ def atomic_write_with(path: str | os.PathLike[str], writer: Callable[[Path], obj
     """
     final = Path(path)
     final.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{final.stem}.", suffix=f".tmp{final.suffix}",
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{final.stem}{TEMP_INFIX}",
+                                    suffix=f".tmp{final.suffix}",
                                     dir=final.parent)
     os.close(fd)
     tmp = Path(tmp_name)

@@ -9,8 +9,15 @@ Every command that writes a folder calls :func:`claim_outdir` before it computes
   same time. The lock is an advisory ``flock`` held for the life of the process, so a process
   that is killed releases it; the file it leaves (with the dead process's id) is reported as a
   stale lock and taken over;
-- temporary files left by a killed writer (``.<name>.*.tmp*``) are removed once the lock is
-  held (nobody else can be writing them);
+- a folder that is not empty and holds no eorinfer products (no ``config_complete.toml``,
+  ``stages.json``, lock or ownership mark) is refused: ``--out ~``, ``--out .`` or ``--out /``
+  never become an eorinfer folder, so nothing below them is ever touched;
+- a folder the claim makes (or finds empty) gets an ownership mark, ``.eorinfer-owned``;
+- temporary files left by a killed writer are removed once the lock is held (nobody else can be
+  writing them): only the names eorinfer's own atomic writer makes
+  (:data:`TEMP_PATTERN`, ``.<name>.eorinfer-<8 chars>.tmp[.suffix]`` or ``.part``), only in
+  the claimed folder and in the sub-folders eorinfer writes there (:data:`OWN_SUBFOLDERS`),
+  never through a symbolic link and never deeper;
 - a folder the claim made is removed again at release if the command wrote nothing into it.
 
 Run names (the folder under ``chains/``) are checked by :func:`check_run_name`.
@@ -31,11 +38,22 @@ from pathlib import Path
 from typing import Any
 
 from eorinfer.errors import ConfigError, InputError
+from eorinfer.utils.io import TEMP_INFIX
 
 LOCK_NAME = ".eorinfer.lock"
+OWNER_MARK = ".eorinfer-owned"
+#: A temporary file of eorinfer's own writer: ``.<final name><TEMP_INFIX><mkstemp's 8 chars>``
+#: followed by ``.tmp``, ``.tmp<suffix>`` or ``.part``. Nothing else is ever removed.
+TEMP_PATTERN = re.compile(r"^\..+" + re.escape(TEMP_INFIX)
+                          + r"[a-z0-9_]{8}\.(tmp(\.[A-Za-z0-9]+)?|part)$")
+#: The sub-folders eorinfer's commands write inside their own output folder.
+OWN_SUBFOLDERS = ("fit", "design", "figures", "compare", "sbc", "tolerance")
+#: Files that show a folder holds eorinfer products.
+_PRODUCT_MARKS = ("config_complete.toml", "stages.json", LOCK_NAME, OWNER_MARK)
 _NAME_OK = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._+-]*$")
 _HELD: dict[str, Any] = {}
 _MADE: dict[str, list[Path]] = {}
+_MARKED: dict[str, Path] = {}
 
 
 def check_run_name(name: str, field: str = "name") -> str:
@@ -231,6 +249,9 @@ def release_lock(outdir: str | os.PathLike[str]) -> None:
     with contextlib.suppress(FileNotFoundError):
         (Path(key) / LOCK_NAME).unlink()
     os.close(fd)
+    mark = _MARKED.pop(key, None)
+    if mark is not None and not any(e.name != OWNER_MARK for e in os.scandir(key)):
+        mark.unlink(missing_ok=True)  # the mark this claim wrote, in a folder left empty
     for folder in _MADE.pop(key, []):  # made by claim_outdir and still empty: a refused
         try:                           # or failed command leaves no trace
             folder.rmdir()
@@ -244,24 +265,83 @@ def release_all() -> None:
         release_lock(key)
 
 
-def remove_temp_files(folder: str | os.PathLike[str]) -> list[Path]:
-    """Delete temporary files a killed writer left (``.<name>.*.tmp*``, ``*.part``).
+def _own_temp_files(folder: Path) -> list[Path]:
+    """The regular files directly in ``folder`` whose names match :data:`TEMP_PATTERN`."""
+    found = []
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return found
+    for entry in entries:
+        if TEMP_PATTERN.match(entry.name) and entry.is_file(follow_symlinks=False):
+            found.append(Path(entry.path))
+    return found
 
-    Only call it while holding the folder's lock. Sub-folders are searched too.
+
+def remove_temp_files(folder: str | os.PathLike[str]) -> list[Path]:
+    """Delete the temporary files eorinfer's own writer left in a folder it owns.
+
+    Only names that match :data:`TEMP_PATTERN` are removed, only directly in ``folder`` and in
+    its sub-folders named in :data:`OWN_SUBFOLDERS` that are real folders (a symbolic link is
+    never followed), and nothing deeper. Another program's ``.x.tmp`` or ``.y.part`` never
+    matches. Only call it while holding the folder's lock.
+
+    Parameters
+    ----------
+    folder : path
+        The claimed output folder.
 
     Returns
     -------
     list of pathlib.Path
         The files removed.
     """
+    root = Path(folder)
+    if root.is_symlink() or not root.is_dir():
+        return []
+    folders = [root] + [root / name for name in OWN_SUBFOLDERS
+                        if (root / name).is_dir() and not (root / name).is_symlink()]
     removed = []
-    for p in Path(folder).rglob(".*"):
-        if p.is_file() and p.name != LOCK_NAME and (".tmp" in p.name or
-                                                    p.name.endswith(".part")):
+    for sub in folders:
+        for p in _own_temp_files(sub):
             with contextlib.suppress(OSError):
                 p.unlink()
                 removed.append(p)
     return removed
+
+
+def holds_products(outdir: str | os.PathLike[str]) -> bool:
+    """True if ``outdir`` is a folder with a mark of eorinfer products in it."""
+    p = Path(outdir)
+    return any((p / name).is_file() for name in _PRODUCT_MARKS)
+
+
+def check_foreign(outdir: str | os.PathLike[str], field: str = "--out") -> None:
+    """Refuse a folder that is not empty and holds no eorinfer products.
+
+    Parameters
+    ----------
+    outdir : path
+    field : str
+        Name of the option for the message.
+
+    Raises
+    ------
+    InputError
+        If ``outdir`` exists, has entries, and none of them marks eorinfer products.
+    """
+    p = Path(outdir)
+    if not p.is_dir() or holds_products(p):
+        return
+    try:
+        with os.scandir(p) as it:
+            empty = next(it, None) is None
+    except OSError as exc:
+        raise InputError(f"{field} {str(p)!r} cannot be read: {exc.strerror or exc}") from exc
+    if not empty:
+        raise InputError(f"{field} {str(p)!r} is not empty and holds no eorinfer products; "
+                         "eorinfer writes only into a new or empty folder or one it made: "
+                         f"choose another {field} (for example {str(p / 'eorinfer-out')!r})")
 
 
 def claim_outdir(outdir: str | os.PathLike[str], command: str, *,
@@ -288,12 +368,17 @@ def claim_outdir(outdir: str | os.PathLike[str], command: str, *,
     """
     p = check_writable(outdir)
     check_owner(p, command)
+    check_foreign(p)
     made = [q for q in (p, *p.parents) if not q.exists()]
     try:
         p.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(f"--out {str(p)!r} cannot be made: {exc.strerror or exc}") from exc
     acquire_lock(p, command, log)
+    mark = p / OWNER_MARK
+    if not mark.exists():
+        mark.write_text(f"made by eorinfer {command}\n", encoding="utf-8")
+        _MARKED[str(p.resolve())] = mark.resolve()
     _MADE[str(p.resolve())] = [q.resolve() for q in made]
     return p
 

@@ -68,17 +68,83 @@ def test_lock_refuses_a_second_holder_and_reports_a_stale_one(tmp_path):
         lines[0] and "no longer running" in lines[0]
 
 
-def test_claim_removes_temp_files_of_a_killed_writer(tmp_path):
+def _killed_writer_leftovers(folder):
+    """Temporary files of eorinfer's own writer, as a killed process would leave them.
+
+    The writer makes the name; a hard link keeps the file when the writer cleans up after the
+    exception, and it is moved back to the writer's name.
+    """
+    from eorinfer.utils import io
+
+    left = []
+    for target in (folder / "design.nc", folder / "fit" / "emcee.h5"):
+        with pytest.raises(KeyboardInterrupt), io.atomic_path(target) as tmp:
+            tmp.write_text("half")
+            os.link(tmp, target.parent / "held")
+            name = tmp
+            raise KeyboardInterrupt
+        left.append((target.parent / "held").rename(name))
+    return left
+
+
+def test_claim_removes_only_the_temp_files_of_its_own_writer(tmp_path):
+    from eorinfer.config import load_config, write_config_complete
+
+    write_config_complete(load_config(None), tmp_path, {"command": "run"})
     (tmp_path / "fit").mkdir()
-    left = [tmp_path / ".design.abc123.tmp.nc", tmp_path / "fit" / ".emcee.h5.x.tmp",
-            tmp_path / ".map.fits.q.part"]
-    for p in left:
-        p.write_text("half")
+    left = _killed_writer_leftovers(tmp_path)
+    assert all(".eorinfer-" in p.name for p in left)
+    # another program's hidden temporary files, here and below a symlink to another folder
+    other = tmp_path.parent / (tmp_path.name + "-other")
+    (other / "thesis").mkdir(parents=True)
+    foreign = [tmp_path / ".ubuntu.iso.part", tmp_path / ".chapter3.tex.tmp",
+               tmp_path / "fit" / ".x.tmp", tmp_path / ".design.abc123.tmp.nc",
+               other / ".y.part", other / "thesis" / ".z.tmp",
+               other / ".design.nc.eorinfer-abcdefgh.tmp"]
+    for p in foreign:
+        p.write_text("not ours")
+    (tmp_path / "figures").symlink_to(other, target_is_directory=True)
+    (tmp_path / "deep" / "fit").mkdir(parents=True)
+    deep = tmp_path / "deep" / "fit" / ".emcee.h5.eorinfer-abcdefgh.tmp"
+    deep.write_text("below a folder eorinfer does not write")
     keep = tmp_path / "design.nc"
     keep.write_text("whole")
     claim_outdir(tmp_path, "run")
     release_lock(tmp_path)
-    assert not any(p.exists() for p in left) and keep.exists()
+    assert not any(p.exists() for p in left)
+    assert all(p.read_text() == "not ours" for p in foreign) and deep.exists() and keep.exists()
+
+
+@pytest.mark.parametrize("setup", ["file", "hidden", "subfolder"])
+def test_a_foreign_folder_is_refused_and_left_alone(tmp_path, setup):
+    home = tmp_path / "home"
+    (home / "projects").mkdir(parents=True)
+    part = home / "projects" / ".ubuntu.iso.part"
+    part.write_text("x")
+    if setup == "file":
+        (home / "notes.txt").write_text("mine")
+    elif setup == "hidden":
+        (home / ".bashrc").write_text("mine")
+    before = sorted(str(p) for p in home.rglob("*"))
+    with pytest.raises(InputError, match="is not empty and holds no eorinfer products"):
+        claim_outdir(home, "simulate")
+    assert sorted(str(p) for p in home.rglob("*")) == before and part.read_text() == "x"
+
+
+def test_an_empty_folder_is_claimed_and_marked_then_unmarked_if_unused(tmp_path):
+    from eorinfer.utils.outdir import OWNER_MARK, holds_products
+
+    (tmp_path / "out").mkdir()
+    claim_outdir(tmp_path / "out", "simulate")
+    assert holds_products(tmp_path / "out") and (tmp_path / "out" / OWNER_MARK).is_file()
+    (tmp_path / "out" / "spectrum.nc").write_text("a product")
+    release_lock(tmp_path / "out")
+    assert (tmp_path / "out" / OWNER_MARK).is_file()  # it now holds products: the mark stays
+    claim_outdir(tmp_path / "out", "simulate")  # and it is ours on the next call
+    release_lock(tmp_path / "out")
+    claim_outdir(tmp_path / "empty", "simulate")
+    release_lock(tmp_path / "empty")
+    assert not (tmp_path / "empty").exists()
 
 
 def test_claim_makes_nothing_it_does_not_use(tmp_path):
