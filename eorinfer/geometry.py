@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import healpy as hp
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -64,6 +63,8 @@ def hemisphere(nside: int) -> Hemisphere:
     -------
     Hemisphere
     """
+    import healpy as hp  # here, not at module import: only a map needs healpy (~1 s)
+
     if not hp.isnsideok(nside):
         raise ConfigError("nside", nside, "a power of two (1, 2, 4, ..., 8192)")
     npix = hp.nside2npix(nside)

@@ -24,10 +24,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the grid and print the table."""
-    from eorinfer.pipeline.compare import compare_from_config
     from eorinfer.pipeline.defaults import load_run_config
 
-    cfg = load_run_config(args.config, list(args.overrides))
+    cfg = load_run_config(args.config, list(args.overrides))  # errors before heavy imports
+    from eorinfer.pipeline.compare import compare_from_config
+
     if args.data:
         import dataclasses
 

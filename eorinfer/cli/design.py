@@ -69,6 +69,7 @@ def _summary(product: object, cfg: AnalysisConfig) -> dict:
 
 def run(args: argparse.Namespace) -> int:
     """Run the command; returns 0 on success."""
+    cfg = config_from_args(args)  # configuration errors before the heavy imports
     from eorinfer.config import check_same_config, write_config_complete
     from eorinfer.design.element import element_beam
     from eorinfer.design.run import CHECKPOINT, chromaticity_check, run_design
@@ -77,7 +78,6 @@ def run(args: argparse.Namespace) -> int:
     from eorinfer.utils.mpi import mpi_rank
     from eorinfer.utils.provenance import config_hash
 
-    cfg = config_from_args(args)
     outdir = Path(args.out) if args.out else default_outdir(cfg.name, "design")
     check_memory(cfg, design=True, simulate=not args.no_check)
     claim(outdir, "design")

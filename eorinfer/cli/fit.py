@@ -48,13 +48,10 @@ def run(args: argparse.Namespace) -> int:
     """Run the command."""
     import dataclasses
 
+    cfg = config_from_args(args)  # a configuration error is reported before the heavy imports
     from eorinfer.inference.checks import check_sampling
-    from eorinfer.pipeline.fit import fit
     from eorinfer.pipeline.preflight import check_memory
-    from eorinfer.results.edges import edge_lines
-    from eorinfer.samplers.pool import is_master
 
-    cfg = config_from_args(args)
     sampler = args.sampler or cfg.sampler.name
     outdir = args.out or default_outdir(cfg.name, "fit")
     measured = args.data is not None or bool(cfg.data.file)
@@ -64,6 +61,10 @@ def run(args: argparse.Namespace) -> int:
                                                                           name=sampler)),
                    channels=not measured, warn=not measured)  # data: checked on read
     claim(outdir, "fit")
+    from eorinfer.pipeline.fit import fit
+    from eorinfer.results.edges import edge_lines
+    from eorinfer.samplers.pool import is_master
+
     t0 = time.perf_counter()
     results = fit(cfg, sampler=sampler, outdir=outdir, resume=args.resume, force=args.force,
                   data_path=args.data, plots=not args.no_plots,

@@ -177,10 +177,10 @@ def _report(payload: dict[str, Any], size: int) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the command; returns 0 on success."""
+    cfg = config_from_args(args)  # configuration errors before the heavy imports
+    spec = _spec(args, cfg.prune)
     from eorinfer.design.pruned import kept_antennas
 
-    cfg = config_from_args(args)
-    spec = _spec(args, cfg.prune)
     p, q, weights, product, size = _layout(args, cfg.array.size)
     if args.out:
         claim(args.out, "prune")

@@ -32,9 +32,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the pipeline and print where the report is."""
     from eorinfer.pipeline.defaults import load_run_config
+
+    cfg = load_run_config(args.config, list(args.overrides))  # errors before heavy imports
     from eorinfer.pipeline.run import run_pipeline
 
-    cfg = load_run_config(args.config, list(args.overrides))
     if args.data:
         import dataclasses
 

@@ -24,10 +24,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run SBC and print the table."""
     from eorinfer.pipeline.defaults import load_run_config
-    from eorinfer.pipeline.sbc import sbc_from_config
 
     overrides = list(args.overrides) + ([f"sbc.n={args.n}"] if args.n is not None else [])
-    cfg = load_run_config(args.config, overrides)
+    cfg = load_run_config(args.config, overrides)  # configuration errors before the heavy imports
+    from eorinfer.pipeline.sbc import sbc_from_config
+
     claim(args.out or default_outdir(cfg.name, "sbc"), "sbc")
     out = sbc_from_config(cfg, args.out or default_outdir(cfg.name, "sbc"), progress=not args.quiet,
                           plots=not args.no_plots)

@@ -41,12 +41,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the command; returns 0 on success."""
+    cfg = config_from_args(args)  # configuration errors before the heavy imports
     from eorinfer.config import check_same_config, write_config_complete
     from eorinfer.pipeline.tolerance import run_tolerance
     from eorinfer.pipeline.tolerance_io import write_tolerance
     from eorinfer.utils.jsonable import jsonable
 
-    cfg = config_from_args(args)
     outdir = Path(args.out) if args.out else default_outdir(cfg.name, "tolerance")
     claim(outdir, "tolerance")
     checkpoint = outdir / "tolerance_checkpoint.json"

@@ -27,7 +27,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.signal import fftconvolve
 
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.geometry import PositionGroups, position_groups  # noqa: F401 (re-exported)
@@ -206,6 +205,8 @@ def autocorrelate(grid: np.ndarray) -> np.ndarray:
         Lag array with the zero vector at ``(L_p - 1, L_q - 1)``. Integer input gives
         integer output (rounded from the FFT).
     """
+    from scipy.signal import fftconvolve  # on use: scipy.signal costs ~0.8 s to import
+
     g = np.asarray(grid)
     flipped = g[..., ::-1, ::-1]
     out = fftconvolve(g.astype(float), flipped.astype(float), axes=(-2, -1))

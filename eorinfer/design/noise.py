@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.signal import fftconvolve
 
 from eorinfer._typing import FloatArray
 from eorinfer.design.baselines import (
@@ -168,6 +167,8 @@ def eta_max_grad(p: ArrayLike, q: ArrayLike, weights: ArrayLike,
     grad : ndarray, shape (n_freq, n_ant)
         d eta / d w_i.
     """
+    from scipy.signal import fftconvolve  # on use: scipy.signal costs ~0.8 s to import
+
     frame = grid_frame(p, q)
     w, _ = _as_weights(weights, frame.n_antennas)
     k = _as_kept(kept, frame.n_antennas)
