@@ -364,14 +364,14 @@ def verdicts(results: dict[str, Result], agree: dict[str, Any] | None,
         plain-text verdict lines (report, console).
     """
     from eorinfer.results import agreement as agreement_mod
-    from eorinfer.results.convergence import one_line, verdict_of
+    from eorinfer.results.convergence import one_line, verdict_of, with_precision
     from eorinfer.samplers.referee import tail_masses
 
     out: dict[str, Any] = {"samplers": {}, "agreement": agree, "referee": None,
                            "remedy": remedy}
     lines = []
     for name, res in results.items():
-        v = verdict_of(res.meta)
+        v = with_precision(verdict_of(res.meta))
         out["samplers"][name] = {"converged": bool(v["converged"]), "convergence": v}
         lines.append(one_line(name, v))
     out["converged"] = all(e["converged"] for e in out["samplers"].values())
@@ -381,7 +381,7 @@ def verdicts(results: dict[str, Result], agree: dict[str, Any] | None,
         lines.append(f"remedy: {remedy['rerun']} rerun ({remedy['change']}); verdicts above "
                      "are after the rerun")
     if referee is not None:
-        rv = verdict_of(referee.meta)
+        rv = with_precision(verdict_of(referee.meta))
         entry: dict[str, Any] = {
             "logz": float(referee.logz), "logzerr": float(referee.logzerr),
             "pareto_k": referee.meta.get("pareto_k"), "kish_ess": referee.meta.get("kish_ess"),

@@ -14,6 +14,20 @@ from typing import Any
 from eorinfer.report.html import Code, Section, Table, Text
 
 
+def imprecise_runs(ver: dict[str, Any]) -> list[str]:
+    """The runs of a ``verdicts.json`` body, the referee included, that are IMPRECISE.
+
+    Converged or not: each run's precision statement
+    (:func:`eorinfer.results.convergence.precision_of`).
+    """
+    from eorinfer.results.convergence import precision_of
+
+    runs = {n: e.get("convergence") or {} for n, e in ver.get("samplers", {}).items()}
+    if ver.get("referee"):
+        runs["referee"] = ver["referee"].get("convergence") or {}
+    return [n for n, v in runs.items() if precision_of(v)]
+
+
 def verdict_sections(run_dir: Path) -> list[Section]:
     """The report's first lines: every convergence and agreement verdict, said plainly.
 
@@ -37,12 +51,12 @@ def verdict_sections(run_dir: Path) -> list[Section]:
     head = ("Every posterior below passed its convergence check." if ver.get("converged")
             else "WARNING: at least one posterior below is NOT CONVERGED; do not publish its "
                  "figures.")
-    imprecise = [n for n, e in ver.get("samplers", {}).items()
-                 if e.get("convergence", {}).get("precision")]
+    imprecise = imprecise_runs(ver)
     if imprecise:
-        head += (f" Note: {', '.join(imprecise)} is IMPRECISE for some parameters (an ESS from "
-                 "its MC errors below the threshold; see the lines below): its figures carry "
-                 "large MC errors.")
+        head += (f" Note: {', '.join(imprecise)} {'is' if len(imprecise) == 1 else 'are'} "
+                 "IMPRECISE for some parameters (an ESS from the MC errors below the "
+                 "threshold; see the lines below, which state every run's precision, "
+                 "converged or not): those figures carry large MC errors.")
     agree = ver.get("agreement")
     if agree and agree.get("verdict") == "fail":
         head += " WARNING: the samplers DISAGREE (see the agreement table)."

@@ -20,7 +20,8 @@ stores none (MCMC), they follow from its bulk ESS (moments) and tail ESS (quanti
 A statistic fails when its two-sided p-value is below alpha / m (Bonferroni over the m = 5 x
 n_param tests of a pair; the family-wise alpha defaults to 0.01). The verdict is ``"pass"``
 when no statistic fails, else ``"fail"`` with the failing parameters listed. On failure
-:func:`better_of` says which run's own diagnostics are better.
+:func:`better_of` says which run's own diagnostics are better (converged first, then the
+larger worst-parameter ESS over the required ESS).
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ from eorinfer.results.mcse import (
 )
 
 __all__ = ["agreement", "better_of", "compare_pair", "ecdf_distance", "effective_sizes",
-           "errors_of", "one_line", "quantile_mcse", "weighted_quantile"]
+           "errors_of", "ess_ratio", "one_line", "quantile_mcse", "weighted_quantile"]
 
 ALPHA = 0.01
 N_STATS = 5
@@ -180,25 +181,64 @@ def compare_pair(a: Result, b: Result, alpha: float = ALPHA) -> dict[str, Any]:
             "per_parameter": per}
 
 
+def ess_ratio(result: Result) -> tuple[float, float, str]:
+    """(ratio, ESS, parameter) of a run's worst parameter: its ESS over the required ESS.
+
+    The ESS of a parameter is the smallest size known for it: bulk and tail ESS, the sizes
+    equivalent to its MC errors (``ess_bulk_mc``, ``ess_tail_mc``, MCMC) and, for a weighted
+    run, never more than its Kish ESS (a run of 5 distinct weighted draws carries at most 5
+    draws' information, whatever its replicate errors say). The required ESS is the verdict's
+    ``criteria["ess_min"]`` (default :data:`~eorinfer.results.convergence.ESS_MIN`). A run
+    without per-parameter diagnostics has ratio 0.
+    """
+    from eorinfer.results.convergence import ESS_MIN
+
+    v = verdict_of(result.meta)
+    need = float((v.get("criteria") or {}).get("ess_min") or ESS_MIN)
+    per = v.get("per_parameter") or {}
+    kish = result.ess() if result.is_weighted else np.inf
+    keys = ("ess_bulk", "ess_tail", "ess_bulk_mc", "ess_tail_mc")
+    worst, name = np.inf, ""
+    for n in result.param_names:
+        d = per.get(n)
+        e = 0.0 if d is None else min([float(d[k]) for k in keys if d.get(k) is not None]
+                                      + [kish])
+        e = e if np.isfinite(e) else 0.0
+        if e < worst:
+            worst, name = e, n
+    worst = worst if np.isfinite(worst) else 0.0
+    return worst / need, worst, name
+
+
 def better_of(results: Sequence[Result]) -> tuple[str, str]:
     """(name, reason) of the run whose own diagnostics are better.
 
-    A converged run beats an unconverged one; then the run with fewer failed criteria wins
-    (a 20-step chain fails several, and its ESS estimate means little); then the one with fewer
-    imprecise parameters; between equals, the larger smallest ESS.
-    """
-    def score(r: Result) -> tuple[int, int, int, float]:
-        v = verdict_of(r.meta)
-        ess = min((min(e) for e in effective_sizes(r).values()), default=0.0)
-        return (int(bool(v.get("converged"))), -len(v.get("reasons") or []),
-                -len(v.get("precision") or []), ess)
+    The rule is lexicographic and monotone in each run's own diagnostics:
 
-    ranked = sorted(results, key=score, reverse=True)
-    (c, fb, _, e), (_, fo, _, eo) = score(ranked[0]), score(ranked[1])
-    best, other = ranked[0].sampler, ranked[1].sampler
-    words = "converged" if c else f"not converged either: {-fb} failed criteria against {-fo}"
-    return best, (f"{best} has the better diagnostics ({words}; smallest ESS {e:.0f} against "
-                  f"{eo:.0f} for {other})")
+    1. a converged run beats an unconverged one;
+    2. then the larger worst-parameter ESS ratio (:func:`ess_ratio`: the smallest ESS over
+       the parameters, capped by the Kish ESS of a weighted run, over the required ESS);
+    3. then fewer failed criteria, then fewer imprecise parameters.
+
+    Raising a run's ESS (all else equal) can only move it up. Counting failed criteria first
+    (the earlier rule) did not: every parameter's ESS is its own criterion, so a dynesty run
+    collapsed onto 5 weighted draws (one failed criterion, Kish ESS 5) ranked above an emcee
+    run with ESS 207 in each of several parameters.
+    """
+    def score(r: Result) -> tuple[int, float, int, int]:
+        v = verdict_of(r.meta)
+        return (int(bool(v.get("converged"))), ess_ratio(r)[0],
+                -len(v.get("reasons") or []), -len(v.get("precision") or []))
+
+    best, other = sorted(results, key=score, reverse=True)[:2]
+    cb, co = score(best)[0], score(other)[0]
+    (rb, eb, nb), (ro, eo, no) = ess_ratio(best), ess_ratio(other)
+    words = (f"converged, {other.sampler} not" if cb and not co else
+             "both converged" if cb else "neither converged")
+    return best.sampler, (
+        f"{best.sampler} has the better diagnostics ({words}; worst-parameter ESS {eb:.0f} "
+        f"({nb}) = {rb:.2f} of the required, against {eo:.0f} ({no}) = {ro:.2f} for "
+        f"{other.sampler})")
 
 
 def agreement(results: Sequence[Result], alpha: float = ALPHA) -> dict[str, Any]:

@@ -28,8 +28,8 @@ Converged means all four hold: R-hat < ``rhat_max`` for every parameter, tail ES
 ``ess_min`` and bulk ESS >= ``ess_min``, tau not growing, length > ``tau_factor`` tau_max.
 Beside them, ``ess_bulk_mc`` / ``ess_tail_mc`` are the sizes equivalent to the MC errors
 (:func:`eorinfer.results.mcse.mcmc_mcse`: the half-ensemble spread where it is larger than the
-ESS formula's error); a converged run whose ``*_mc`` sizes fall below ``ess_min`` is listed
-in ``precision`` (printed as IMPRECISE).
+ESS formula's error); every parameter whose ``*_mc`` size falls below ``ess_min`` is listed
+in ``precision`` (printed as IMPRECISE), whether the run converged or not.
 
 Nested sampling (dynesty)
 -------------------------
@@ -41,9 +41,18 @@ times too small errors on an exact toy); arviz's ESS on a resampled copy, whose 
 inflate it, is never used. Converged means the run stopped on its ``dlogz`` criterion (not on
 a call limit) and the Kish ESS >= ``ess_min``: the run finished with enough distinct weighted
 samples. Its precision is stated apart (``precision``: one sentence per parameter whose ESS
-from the MC errors is below ``ess_min``; printed as IMPRECISE beside "converged"), because a
+from the MC errors is below ``ess_min``; printed as IMPRECISE beside the verdict), because a
 nested run that met its stopping rule can still carry large MC errors: on the paper example,
 dz_T's 95 % quantile from 1600 live points (8 runs) has the error of 28 independent draws.
+
+Precision beside every verdict
+------------------------------
+:func:`one_line` puts the precision statement (:func:`precision_text`) beside every verdict,
+converged or not: ``IMPRECISE: ...`` naming the parameters whose ESS from their MC errors is
+below ``ess_min``, or ``precise: ...`` with the smallest such ESS. An unconverged run is not
+to be published either way; its precision still says how far it is from being usable.
+:func:`with_precision` stores the same statement (``precision``, ``precise``) in the verdict
+written to ``verdicts.json`` and printed by ``--json``, the referee's included.
 
 References
 ----------
@@ -166,8 +175,9 @@ def mcmc_verdict(per_param: dict[str, dict[str, float]], n_steps: int, n_ensembl
                            f"{d['ess_tail']:.0f}) < {crit['ess_min']:.0f}")
     precision = []
     for name, d in per_param.items():
-        low = min(d.get("ess_bulk_mc", np.inf), d.get("ess_tail_mc", np.inf))
-        if min(d["ess_bulk"], d["ess_tail"]) >= crit["ess_min"] > low:
+        low = min(d.get("ess_bulk_mc", np.inf), d.get("ess_tail_mc", np.inf),
+                  d["ess_bulk"], d["ess_tail"])
+        if not low >= crit["ess_min"]:
             precision.append(f"ESS({name}) = {low:.0f} from its MC errors (the spread of the "
                              f"half-ensembles) < {crit['ess_min']:.0f} (a longer run)")
     if not n_steps > crit["tau_factor"] * tau_max:
@@ -255,9 +265,63 @@ def nested_verdict(weights: np.ndarray, param_names: Sequence[str], *, stopped_b
             "criteria": crit, "per_parameter": per, "kish_ess": ess, "stopped_by": stopped_by}
 
 
+def precision_of(verdict: dict[str, Any]) -> list[str]:
+    """The MC precision statement of any verdict, converged or not.
+
+    One sentence per parameter whose ESS from its MC errors is below ``ess_min`` (empty:
+    every parameter is precise). The verdict's own ``precision`` where it has one (emcee,
+    dynesty); else (the referee, an old result) from its per-parameter sizes: ``ess_bulk_mc``
+    / ``ess_tail_mc`` where stored, else ``ess_bulk`` / ``ess_tail`` (for importance and
+    nested sampling the sizes equivalent to the MC errors).
+    """
+    if "precision" in verdict:
+        return list(verdict["precision"] or [])
+    need = float((verdict.get("criteria") or {}).get("ess_min") or ESS_MIN)
+    out = []
+    for name, d in (verdict.get("per_parameter") or {}).items():
+        low = _mc_size(d)
+        if not low >= need:
+            out.append(f"ESS({name}) = {low:.0f} from its MC errors < {need:.0f}")
+    return out
+
+
+def _mc_size(d: dict[str, Any]) -> float:
+    """The smaller of a parameter's sizes equivalent to its MC errors (NaN: none stored)."""
+    keys = [k for k in ("ess_bulk_mc", "ess_tail_mc") if d.get(k) is not None] or \
+        [k for k in ("ess_bulk", "ess_tail") if d.get(k) is not None]
+    return float(min(float(d[k]) for k in keys)) if keys else float("nan")
+
+
+def with_precision(verdict: dict[str, Any]) -> dict[str, Any]:
+    """A copy of ``verdict`` with ``precision`` (:func:`precision_of`) and ``precise`` set."""
+    low = precision_of(verdict)
+    return {**verdict, "precision": low, "precise": not low}
+
+
+def precision_text(verdict: dict[str, Any]) -> str:
+    """``IMPRECISE: ...`` or ``precise: ...``: the clause put beside every verdict."""
+    low = precision_of(verdict)
+    if low:
+        more = f"; and {len(low) - 3} more" if len(low) > 3 else ""
+        return "IMPRECISE: " + "; ".join(low[:3]) + more
+    per = verdict.get("per_parameter") or {}
+    sizes = {n: _mc_size(d) for n, d in per.items()}
+    sizes = {n: e for n, e in sizes.items() if np.isfinite(e)}
+    if not sizes:
+        return "precision unknown (no per-parameter MC errors stored)"
+    name = min(sizes, key=sizes.__getitem__)
+    need = float((verdict.get("criteria") or {}).get("ess_min") or ESS_MIN)
+    return (f"precise: every ESS from the MC errors >= {need:.0f} (smallest "
+            f"{sizes[name]:.0f}, {name})")
+
+
 def one_line(name: str, verdict: dict[str, Any]) -> str:
-    """A one-line human verdict, e.g. ``emcee: NOT CONVERGED: R-hat(zT) = 1.05 >= 1.01``."""
+    """A one-line human verdict with its precision beside it, converged or not.
+
+    e.g. ``emcee: NOT CONVERGED: R-hat(zT) = 1.05 >= 1.01; IMPRECISE: ESS(zT) = 120 ...``
+    or ``dynesty: converged; precise: every ESS from the MC errors >= 400 (smallest 900, J0)``.
+    """
+    tail = "; " + precision_text(verdict)
     if verdict.get("converged"):
-        low = verdict.get("precision") or []
-        return f"{name}: converged" + (f"; IMPRECISE: {'; '.join(low[:3])}" if low else "")
-    return f"{name}: NOT CONVERGED: " + "; ".join(verdict.get("reasons", [])[:4])
+        return f"{name}: converged" + tail
+    return f"{name}: NOT CONVERGED: " + "; ".join(verdict.get("reasons", [])[:4]) + tail
