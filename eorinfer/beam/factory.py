@@ -1,20 +1,111 @@
-"""Build the beam a configuration asks for (``[beam]`` section)."""
+"""Build the beam a configuration asks for (``[beam]`` section).
+
+The built-in element kinds register themselves in :data:`eorinfer.utils.registry.beams` here; a
+plug-in beam (a :class:`~eorinfer.beam.base.Beam` subclass named by ``"package.module:Name"``
+or an ``eorinfer.beams`` entry point) is built with ``cls.from_config(beam_config)`` when it
+has that class method, else ``cls()``, and checked against :func:`check_beam_contract`.
+"""
 
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from eorinfer.beam.analytic import DipoleBeam, GaussianBeam, IsotropicBeam
 from eorinfer.beam.base import Beam
 from eorinfer.config.simulate import BeamConfig
 from eorinfer.errors import ConfigError
+from eorinfer.utils.registry import beams
 
 if TYPE_CHECKING:
     from eorinfer.config import AnalysisConfig
     from eorinfer.products.design import DesignProduct
 
 ELEMENT_KINDS = ("gaussian", "dipole", "halfwave_dipole", "isotropic", "lpda", "file")
+"""Built-in single-element kinds (``station`` combines one of them with a design's weights)."""
+
+
+def _gaussian(bcfg: BeamConfig) -> Beam:
+    return GaussianBeam(bcfg.theta_b_deg, bcfg.ref_freq_mhz, bcfg.width_index)
+
+
+def _isotropic(bcfg: BeamConfig) -> Beam:
+    return IsotropicBeam()
+
+
+def _dipole(bcfg: BeamConfig) -> Beam:
+    return DipoleBeam(bcfg.dipole_length_m, bcfg.height_m)
+
+
+def _halfwave_dipole(bcfg: BeamConfig) -> Beam:
+    return DipoleBeam(None, bcfg.height_m)
+
+
+def _file(bcfg: BeamConfig) -> Beam:
+    if bcfg.file is None:
+        raise ConfigError("beam.file", None, "a beam-cube FITS path when the beam kind is 'file'")
+    from eorinfer.beam.cube import CubeBeam
+
+    return CubeBeam.from_fits(bcfg.file)
+
+
+def _lpda(bcfg: BeamConfig) -> Beam:
+    from eorinfer.beam.lpda import LPDABeam  # NEC engine: imported only when asked for
+
+    return LPDABeam.from_config(bcfg)
+
+
+_BUILDERS = {"gaussian": _gaussian, "dipole": _dipole, "halfwave_dipole": _halfwave_dipole,
+             "isotropic": _isotropic, "lpda": _lpda, "file": _file}
+for _kind in ELEMENT_KINDS:
+    beams.register(_kind, _BUILDERS[_kind], builtin=True)
+beams.register("station", "eorinfer.beam.station:StationBeam", builtin=True)
+
+PROBE_FREQ_MHZ = np.array([50.0, 75.0, 100.0])
+"""Frequencies (MHz) of the probe call that checks a plug-in beam's contract."""
+
+PROBE_DIRECTIONS = np.array([[0.0, 0.0, 1.0], [0.6, 0.0, 0.8], [0.0, 0.6, 0.8],
+                             [0.0, 0.0, -1.0]])
+"""Topocentric unit vectors (east, north, up) of the probe call: zenith, two at 36.9 deg
+zenith angle, nadir (must give zero)."""
+
+
+def build_plugin_beam(cls: Any, bcfg: BeamConfig) -> Beam:
+    """A plug-in beam: ``cls.from_config(bcfg)`` when the class has it, else ``cls()``."""
+    make = getattr(cls, "from_config", None)
+    return make(bcfg) if callable(make) else cls()
+
+
+def check_beam_contract(obj: Any, key: str, name: str) -> None:
+    """Raise :class:`ConfigError` unless ``obj`` is a working :class:`Beam` class.
+
+    It must subclass :class:`Beam`, build (see :func:`build_plugin_beam`, with the default
+    ``[beam]`` settings), and give a finite, non-negative power of shape (n_freq, n_dir) on
+    :data:`PROBE_FREQ_MHZ` x :data:`PROBE_DIRECTIONS`, zero below the horizon.
+    """
+    what = "a subclass of eorinfer.beam.base.Beam"
+    if not (isinstance(obj, type) and issubclass(obj, Beam)):
+        raise ConfigError(key, name, f"{what} (got {type(obj).__name__} {obj!r})")
+    if getattr(obj, "__abstractmethods__", ()):
+        raise ConfigError(key, name, f"{what} with a method power(freq_mhz, n) (missing)")
+    try:
+        power = np.asarray(build_plugin_beam(obj, BeamConfig()).power(PROBE_FREQ_MHZ,
+                                                                      PROBE_DIRECTIONS), float)
+    except Exception as exc:  # noqa: BLE001 - the plug-in's failure is reported
+        raise ConfigError(key, name, f"{what} whose power(freq_mhz, n) runs "
+                          f"({type(exc).__name__}: {exc})") from exc
+    want = (PROBE_FREQ_MHZ.size, PROBE_DIRECTIONS.shape[0])
+    if power.shape != want:
+        raise ConfigError(key, name, f"{what} whose power(freq_mhz, n) has shape (n_freq, "
+                          f"n_dir) = {want} (got {power.shape})")
+    if not np.all(np.isfinite(power)) or np.any(power < 0) or np.any(power[:, -1] != 0):
+        raise ConfigError(key, name, f"{what} whose power is finite, >= 0 and zero below the "
+                          "horizon")
+
+
+beams.set_contract(check_beam_contract)
 
 
 def make_element(bcfg: BeamConfig, kind: str | None = None) -> Beam:
@@ -26,34 +117,21 @@ def make_element(bcfg: BeamConfig, kind: str | None = None) -> Beam:
         The beam settings (``theta_b_deg``, ``ref_freq_mhz``, ``width_index``, ``height_m``,
         ``dipole_length_m``, ``file``, ``lpda_*``, ``cache_dir``).
     kind : str, optional
-        One of ``ELEMENT_KINDS``.
+        One of ``ELEMENT_KINDS``, a registered name, an ``eorinfer.beams`` entry-point name or
+        ``"package.module:Name"`` of a :class:`Beam` subclass.
 
     Returns
     -------
     Beam
     """
     kind = bcfg.kind if kind is None else kind
-    if kind == "gaussian":
-        return GaussianBeam(bcfg.theta_b_deg, bcfg.ref_freq_mhz, bcfg.width_index)
-    if kind == "isotropic":
-        return IsotropicBeam()
-    if kind == "dipole":
-        return DipoleBeam(bcfg.dipole_length_m, bcfg.height_m)
-    if kind == "halfwave_dipole":
-        return DipoleBeam(None, bcfg.height_m)
-    if kind == "file":
-        if bcfg.file is None:
-            raise ConfigError("beam.file", None, "a beam-cube FITS path when the beam kind is "
-                              "'file'")
-        from eorinfer.beam.cube import CubeBeam
-
-        return CubeBeam.from_fits(bcfg.file)
-    if kind == "lpda":
-        from eorinfer.beam.lpda import LPDABeam  # NEC engine: imported only when asked for
-
-        return LPDABeam.from_config(bcfg)
-    raise ConfigError("beam.kind" if kind == bcfg.kind else "beam.element", kind,
-                      f"one of {ELEMENT_KINDS}")
+    key = "beam.kind" if kind == bcfg.kind else "beam.element"
+    if kind == "station":
+        raise ConfigError(key, kind, f"one of {ELEMENT_KINDS} or 'package.module:Name'")
+    target = beams.load(kind, key)
+    if beams.is_builtin(kind):
+        return target(bcfg)
+    return build_plugin_beam(target, bcfg)
 
 
 def make_beam(cfg: AnalysisConfig | BeamConfig, design: DesignProduct | None = None) -> Beam:

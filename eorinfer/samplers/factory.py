@@ -5,6 +5,11 @@ Every driver builds its samplers here: the fit (``[sampler]``), the comparison
 (``[sampler.referee]``). The keyword arguments come from
 :meth:`~eorinfer.config.inference.SamplerConfig.kwargs_for`, the one table from configuration
 keys to adapter arguments. emcee and dynesty are imported when an adapter is built, not here.
+
+The built-in adapters register themselves in :data:`eorinfer.utils.registry.samplers` here; a
+plug-in adapter (a :class:`~eorinfer.samplers.base.Sampler` subclass named by
+``"package.module:Name"`` or an ``eorinfer.samplers`` entry point) is checked against
+:func:`check_sampler_contract` when first looked up and built with its own ``default_kwargs``.
 """
 
 from __future__ import annotations
@@ -13,6 +18,8 @@ from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 from eorinfer.config.inference import SamplerConfig, resolve_sampler
+from eorinfer.errors import ConfigError
+from eorinfer.utils.registry import samplers
 
 if TYPE_CHECKING:
     from eorinfer.config import AnalysisConfig
@@ -20,6 +27,57 @@ if TYPE_CHECKING:
     from eorinfer.samplers.referee import ImportanceReferee
 
 NAMES = ("emcee", "dynesty", "referee")
+"""Adapters :func:`from_config` builds from ``[sampler]`` (``referee``: the importance referee)."""
+
+samplers.register("emcee", "eorinfer.samplers.emcee:EmceeSampler", builtin=True)
+samplers.register("dynesty", "eorinfer.samplers.dynesty:DynestySampler", builtin=True)
+
+
+def check_sampler_contract(obj: Any, key: str, name: str) -> None:
+    """Raise :class:`ConfigError` unless ``obj`` is a sampler adapter class.
+
+    It must subclass :class:`~eorinfer.samplers.base.Sampler`, implement ``run`` and build
+    without arguments (its ``default_kwargs``). That ``run`` returns a
+    :class:`~eorinfer.products.result.Result` is checked on every run by
+    :func:`eorinfer.sample`.
+    """
+    from eorinfer.samplers.base import Sampler
+
+    what = "a subclass of eorinfer.samplers.Sampler"
+    if not (isinstance(obj, type) and issubclass(obj, Sampler)):
+        raise ConfigError(key, name, f"{what} (got {type(obj).__name__} {obj!r})")
+    if getattr(obj, "__abstractmethods__", ()):
+        raise ConfigError(key, name, f"{what} with a method run(likelihood, priors, ...) "
+                          "(missing)")
+    try:
+        obj()
+    except Exception as exc:  # noqa: BLE001 - the plug-in's failure is reported
+        raise ConfigError(key, name, f"{what} that builds without arguments "
+                          f"({type(exc).__name__}: {exc})") from exc
+
+
+samplers.set_contract(check_sampler_contract)
+
+
+def get_sampler(name: str) -> type[Sampler]:
+    """The adapter class called ``name``: ``"emcee"``, ``"dynesty"`` or a plug-in.
+
+    Parameters
+    ----------
+    name : str
+        A built-in or registered name, an ``eorinfer.samplers`` entry-point name or
+        ``"package.module:Name"``.
+
+    Returns
+    -------
+    type of Sampler
+
+    Raises
+    ------
+    ConfigError
+        For an unknown name or an adapter that breaks the contract.
+    """
+    return samplers.load(name)
 
 
 def sampler_settings(cfg: AnalysisConfig, overrides: Mapping[str, Any] | None = None, *,
@@ -47,7 +105,9 @@ def from_config(name: str, cfg: AnalysisConfig, overrides: Mapping[str, Any] | N
 
     Parameters
     ----------
-    name : {"emcee", "dynesty", "referee"}
+    name : str
+        ``"emcee"``, ``"dynesty"``, ``"referee"`` or a plug-in adapter (see
+        :func:`get_sampler`; built with its own ``default_kwargs``).
     cfg : AnalysisConfig
     overrides : mapping, optional
         A study's overrides with the keys of ``[sampler]``, e.g. ``cfg.compare.sampler``.
@@ -56,7 +116,7 @@ def from_config(name: str, cfg: AnalysisConfig, overrides: Mapping[str, Any] | N
 
     Returns
     -------
-    EmceeSampler, DynestySampler or ImportanceReferee
+    EmceeSampler, DynestySampler, ImportanceReferee or the plug-in adapter
 
     Raises
     ------
@@ -64,15 +124,11 @@ def from_config(name: str, cfg: AnalysisConfig, overrides: Mapping[str, Any] | N
         For an unknown name, or an override key or value that ``[sampler]`` does not allow
         (one line naming ``<section>.<key>``).
     """
-    from eorinfer.errors import ConfigError
-
     if name not in NAMES:
-        raise ConfigError("sampler.name", name, "'emcee', 'dynesty' or 'referee'")
+        return get_sampler(name)()
     kwargs = sampler_settings(cfg, overrides, section=section).kwargs_for(name)
     if name == "referee":
         from eorinfer.samplers.referee import ImportanceReferee
 
         return ImportanceReferee(**kwargs)
-    from eorinfer.samplers import get_sampler
-
     return get_sampler(name)(**kwargs)

@@ -10,7 +10,6 @@ has them.
 from __future__ import annotations
 
 import operator
-from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -91,10 +90,14 @@ class SignalOutput:
     histories: dict[str, FloatArray] = field(default_factory=dict)
 
 
-class SignalModel(ABC):
-    """Base class of global 21 cm models.
+class SignalModel:
+    """Base class of global 21 cm models: the public contract of a signal model.
 
-    Subclasses set ``name`` and ``params`` and implement :meth:`_dtb`.
+    A subclass sets ``name`` and ``params`` (a tuple of :class:`ParamSpec`: names, defaults,
+    units, bounds) and implements :meth:`dtb` for one parameter vector; it may also implement
+    :meth:`dtb_batch` for a batch (the default loops over :meth:`dtb`). The built-in models
+    implement the batch kernel ``_dtb`` instead, which :meth:`dtb` and :meth:`dtb_batch` use.
+    See docs/extending.md.
     """
 
     name: str = "signal"
@@ -244,12 +247,58 @@ class SignalModel(ABC):
             self._check_freq(freq)
             self._check_theta(theta)
         if theta.ndim == 1:
+            if type(self).dtb is not SignalModel.dtb:
+                return _checked_row(self, self.dtb(freq, theta), freq.size)
             return self._dtb(freq, theta[None, :])[0]
         return self._dtb(freq, theta)
 
-    @abstractmethod
+    def dtb(self, freq_mhz: FloatArray, theta: FloatArray) -> FloatArray:
+        """delta T_b in mK for one parameter vector (the method a plug-in implements).
+
+        Parameters
+        ----------
+        freq_mhz : ndarray, shape (n_freq,)
+            Observed frequencies in MHz (finite, > 0; already checked).
+        theta : ndarray, shape (n_param,)
+            Parameters in the order of :attr:`param_names`, inside their bounds.
+
+        Returns
+        -------
+        ndarray, shape (n_freq,)
+            delta T_b in mK.
+        """
+        cls = type(self)
+        if cls._dtb is SignalModel._dtb and cls.dtb_batch is SignalModel.dtb_batch:
+            raise NotImplementedError(f"{cls.__name__} must implement dtb(freq_mhz, theta)")
+        theta = np.asarray(theta, dtype=float)
+        return self._dtb(np.asarray(freq_mhz, dtype=float), theta[None, :])[0]
+
+    def dtb_batch(self, freq_mhz: FloatArray, theta: FloatArray) -> FloatArray:
+        """delta T_b in mK for a batch of parameter vectors (default: :meth:`dtb` per row).
+
+        Parameters
+        ----------
+        freq_mhz : ndarray, shape (n_freq,)
+            Observed frequencies in MHz.
+        theta : ndarray, shape (n_batch, n_param)
+
+        Returns
+        -------
+        ndarray, shape (n_batch, n_freq)
+        """
+        freq = np.asarray(freq_mhz, dtype=float)
+        out = np.empty((theta.shape[0], freq.size))
+        for i, row in enumerate(np.asarray(theta, dtype=float)):
+            out[i] = _checked_row(self, self.dtb(freq, row), freq.size)
+        return out
+
     def _dtb(self, freq_mhz: FloatArray, theta: FloatArray) -> FloatArray:
-        """delta T_b in mK for a batch, theta shape (n_batch, n_param) -> (n_batch, n_freq)."""
+        """Batch kernel, theta (n_batch, n_param) -> (n_batch, n_freq) mK: :meth:`dtb_batch`.
+
+        The built-in models override this; a plug-in implements :meth:`dtb` (and optionally
+        :meth:`dtb_batch`) instead.
+        """
+        return self.dtb_batch(freq_mhz, theta)
 
     def _as_theta(self, theta: FloatArray | Mapping[str, float] | None) -> FloatArray:
         if theta is None or isinstance(theta, Mapping):
@@ -313,3 +362,12 @@ class SignalModel(ABC):
         return {p.name: {"default": p.default, "unit": p.unit, "lower": p.lower,
                          "upper": p.upper, "doc": p.doc, "open_lower": p.open_lower,
                          "open_upper": p.open_upper} for p in self.params}
+
+
+def _checked_row(model: SignalModel, row: Any, n_freq: int) -> FloatArray:
+    """A model's one-vector output as a float array of shape (n_freq,), else InputError."""
+    out = np.asarray(row, dtype=float)
+    if out.shape != (n_freq,):
+        raise InputError(f"the {model.name!r} signal model's dtb returned shape {out.shape}; "
+                         f"its contract is shape ({n_freq},), one value per channel")
+    return out
