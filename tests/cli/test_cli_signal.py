@@ -157,8 +157,13 @@ def test_light_commands_import_no_heavy_module(argv):
 
 def test_physical_from_the_disk_cache_imports_no_scipy_and_gives_the_same_numbers(tmp_path):
     """`eorinfer signal --model physical` on an empty user cache reads the tables shipped with
-    the package: the same numbers bit for bit as a run that builds them (EORINFER_NO_CACHE=1)
-    and no scipy, matplotlib or xarray import."""
+    the package: the same numbers as a run that builds them (EORINFER_NO_CACHE=1), to rtol
+    1e-12, and no scipy, matplotlib or xarray import.
+
+    The shipped tables were built on another machine (another CAMB/scipy/libm build), so the
+    two runs may differ by a unit or two in the last place: not bit for bit. A last-place change
+    can flip one comparison of the turning points' golden-section search, so those are compared
+    to the search's own tolerance (1e-6 relative)."""
     import json as _json_mod
     import os
     import subprocess
@@ -184,6 +189,10 @@ def test_physical_from_the_disk_cache_imports_no_scipy_and_gives_the_same_number
     assert not list(tmp_path.rglob("*.npz"))  # nothing built, so nothing stored
     assert "HEAVY [] 0" in runs[1].stderr, runs[1].stderr
     assert "scipy" in runs[0].stderr  # the uncached run built the tables (solve_ivp)
-    assert warm["dtb_mk"] == cold["dtb_mk"] and warm["tau_e"] == cold["tau_e"]
-    assert warm["turning_points"] == cold["turning_points"]
+    scale = float(np.max(np.abs(cold["dtb_mk"])))
+    np.testing.assert_allclose(warm["dtb_mk"], cold["dtb_mk"], rtol=1e-12, atol=1e-12 * scale)
+    assert warm["tau_e"] == pytest.approx(cold["tau_e"], rel=1e-12, abs=0.0)
+    assert warm["turning_points"].keys() == cold["turning_points"].keys()
+    for name, point in cold["turning_points"].items():
+        np.testing.assert_allclose(warm["turning_points"][name], point, rtol=1e-6, err_msg=name)
     assert -140.0 < warm["turning_points"]["C"][1] < -120.0  # the default ARES-like trough

@@ -90,8 +90,11 @@ def test_camb_growth_spline_matches_camb_between_its_knots():
     zp1, d = camb_backend.camb_growth(C)
     tab = hmf.hmf_tables(C, recipe="camb-growth")  # the shipped table: equal to a fresh one
     fresh = hmf._growth_spline(C, "camb-growth")
-    np.testing.assert_array_equal(tab._lngrowth.x, fresh.x)
-    np.testing.assert_array_equal(tab._lngrowth.c, fresh.c)
+    # the shipped table was built by another CAMB/libm build: equal to rounding (a last-place
+    # difference or two), not bit for bit
+    np.testing.assert_allclose(tab._lngrowth.x, fresh.x, rtol=1e-12, atol=0.0)
+    np.testing.assert_allclose(tab._lngrowth.c, fresh.c, rtol=1e-12,
+                               atol=1e-12 * np.max(np.abs(fresh.c)))
     np.testing.assert_allclose(tab.growth(zp1 - 1.0), d, rtol=1e-12)
     # between the knots: a spline through every other knot misses the skipped ones by
     # < 1e-5 (measured 5e-6), so the full spline (half the spacing, error ~ h^4) is good
@@ -104,8 +107,12 @@ def test_shipped_ares_table_equals_a_fresh_build():
     pytest.importorskip("camb")
     fresh = hmf._build_arrays(C, "camb", "ares")
     got = load_arrays(shipped_paths()["hmf_ares"], hmf._SPLINE_NAMES)
+    # the shipped table was built on another machine (another CAMB/libm build): equal to
+    # rounding, rtol 1e-12 (atol 1e-12 of the array's largest entry, for entries near zero),
+    # not bit for bit
     for name in hmf._SPLINE_NAMES:
-        np.testing.assert_array_equal(got[name], fresh[name])
+        np.testing.assert_allclose(got[name], fresh[name], rtol=1e-12,
+                                   atol=1e-12 * np.max(np.abs(fresh[name])), err_msg=name)
 
 
 @pytest.mark.slow

@@ -88,8 +88,8 @@ def test_shipped_sigma_reproduces_camb_sigma8_and_sigma_r(camb_to_100):
 
 @pytest.mark.slow
 def test_shipped_hmf_table_equals_a_fresh_camb_build_and_small_scale_sigma(monkeypatch):
-    """One CAMB run to K_MAX_CAMB (~20-60 s): the fresh build equals the shipped table bit for
-    bit, and sigma(R) follows CAMB's own down to R = 5 kpc (M = 2e4 M_sun)."""
+    """One CAMB run to K_MAX_CAMB (~20-60 s): the fresh build equals the shipped table to
+    rounding (rtol 1e-12), and sigma(R) follows CAMB's own down to R = 5 kpc (M = 2e4 M_sun)."""
     pytest.importorskip("camb")
     from eorinfer.signal.shipped import shipped_paths
     from eorinfer.utils.cache import load_arrays
@@ -98,8 +98,12 @@ def test_shipped_hmf_table_equals_a_fresh_camb_build_and_small_scale_sigma(monke
     monkeypatch.setattr(camb_backend, "linear_results", lambda cosmo, kmax=None: res)
     fresh = hmf._build_arrays(C, "camb")
     got = load_arrays(shipped_paths()["hmf"], hmf._SPLINE_NAMES)
+    # the shipped table was built on another machine (another CAMB/libm build): equal to
+    # rounding, rtol 1e-12 (atol 1e-12 of the array's largest entry, for entries near zero),
+    # not bit for bit
     for name in hmf._SPLINE_NAMES:
-        np.testing.assert_array_equal(got[name], fresh[name])
+        np.testing.assert_allclose(got[name], fresh[name], rtol=1e-12,
+                                   atol=1e-12 * np.max(np.abs(fresh[name])), err_msg=name)
     radius = np.array([0.02, 0.01, 0.005])
     ref = camb_backend.camb_sigma_r(res, C, radius)
     np.testing.assert_allclose(hmf.hmf_tables(C).sigma(_m_of_r(radius)), ref, rtol=1e-3)

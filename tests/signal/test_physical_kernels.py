@@ -1,8 +1,10 @@
 """The physical model's batch paths against the one-vector path and solve_ivp.
 
 The compiled kernel (``_physical_c``) must reproduce the Python-float integrator vector by
-vector (to rounding: libm is shared, so in practice bit for bit) for one vector and for a
-batch, including vectors whose steps are halved; its grid source terms must equal
+vector to rounding (rtol 1e-12: the C build's compiler may contract or reorder floating-point
+operations differently from CPython's, so a last-place difference per step can accumulate over
+the integration; not bit for bit) for one vector and for a batch, including vectors whose steps
+are halved; its grid source terms must equal
 :meth:`SourceModel.rates`; the numpy batch fallback agrees with both to the integrator's
 tolerance (it halves a step for the whole batch when one vector needs it).
 """
@@ -77,10 +79,12 @@ def test_compiled_integrator_equals_python_float_path(convention):
         ref = solver.integrate_fast(m.convention, m.cosmo, grid, one, t0, x0, kernel="numpy")
         one_c = solver.integrate_fast(m.convention, m.cosmo, grid, one, t0, x0, kernel="c")
         for key in ("Q", "x_HII", "x_e", "T_K"):
+            # C against Python floats: two builds of the same arithmetic, equal to rounding
+            # (rtol 1e-12, see the module docstring), never bit for bit
             r = getattr(ref, key)[:, 0]
             for other in (batch, compiled):
-                np.testing.assert_allclose(getattr(other, key)[:, i], r, rtol=1e-13, atol=0)
-            np.testing.assert_allclose(getattr(one_c, key)[:, 0], r, rtol=1e-13, atol=0)
+                np.testing.assert_allclose(getattr(other, key)[:, i], r, rtol=1e-12, atol=0)
+            np.testing.assert_allclose(getattr(one_c, key)[:, 0], r, rtol=1e-12, atol=0)
 
 
 @needs_c

@@ -39,8 +39,12 @@ def test_shipped_dark_ages_equal_a_fresh_camb_build():
     pytest.importorskip("camb")
     fresh = recombination._build_arrays(DEFAULT_COSMOLOGY, 1e-8, "camb")
     got = load_arrays(shipped_paths()["dark_ages"], recombination._NAMES)
+    # the shipped table was built on another machine (another CAMB/libm build): equal to
+    # rounding, rtol 1e-12 (atol 1e-12 of the array's largest entry, for entries near zero),
+    # not bit for bit
     for name in recombination._NAMES:
-        np.testing.assert_array_equal(got[name], fresh[name])
+        np.testing.assert_allclose(got[name], fresh[name], rtol=1e-12,
+                                   atol=1e-12 * np.max(np.abs(fresh[name])), err_msg=name)
 
 
 def test_a_stale_shipped_table_is_detected_and_not_used(monkeypatch):
