@@ -161,8 +161,9 @@ def make_beam(cfg: AnalysisConfig | BeamConfig, design: DesignProduct | None = N
         from eorinfer.products.design import read_design
 
         design = read_design(path)
-    if bcfg.element == "station" or bcfg.element not in ELEMENT_KINDS:
-        raise ConfigError("beam.element", bcfg.element, f"one of {ELEMENT_KINDS}")
+    if bcfg.element == "station":
+        raise ConfigError("beam.element", bcfg.element,
+                          f"one of {ELEMENT_KINDS} or 'package.module:Name'")
     from eorinfer.beam.station import StationBeam
 
     element = make_element(dataclasses.replace(bcfg, kind=bcfg.element))

@@ -38,7 +38,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--force", action="store_true",
                         help="overwrite an existing finished run")
     add_deprecated(parser, "--sampler", dest="sampler", use="--set sampler.name={value}",
-                   value=True, choices=("emcee", "dynesty", "both"), metavar="NAME")
+                   value=True, metavar="NAME")
     add_deprecated(parser, "--data", dest="data", use="--set data.file={value}", value=True,
                    metavar="FILE")
     parser.set_defaults(func=run)

@@ -15,6 +15,7 @@ from typing import Any, Literal
 
 from eorinfer.config.core import build_section, deep_merge, setting, to_dict
 from eorinfer.errors import ConfigError
+from eorinfer.utils.registry import samplers
 
 
 @dataclass(frozen=True)
@@ -253,7 +254,8 @@ class RefereeConfig:
 class SamplerConfig:
     """Sampler selection and shared settings."""
 
-    name: Literal["emcee", "dynesty", "both"] = setting("both")
+    name: str = setting("both", doc="emcee, dynesty, both (emcee and dynesty), an "
+                        "eorinfer.samplers entry point or 'package.module:Name'")
     seed: int = setting(42)
     pool: int = setting(1, doc="worker processes (1 = serial)", ge=1)
     concurrent: bool = setting(True, doc="when both samplers run (and pool = 1), run dynesty "
@@ -268,6 +270,10 @@ class SamplerConfig:
     emcee: EmceeConfig = setting(default_factory=EmceeConfig)
     dynesty: DynestyConfig = setting(default_factory=DynestyConfig)
     referee: RefereeConfig = setting(default_factory=RefereeConfig)
+
+    def check(self, prefix: str) -> None:
+        """``name``: emcee, dynesty, both (free) or a plug-in adapter keeping the contract."""
+        samplers.validate(self.name, f"{prefix}.name" if prefix else "name", also=("both",))
 
     def kwargs_for(self, name: str) -> dict[str, Any]:
         """The keyword arguments of the adapter ``name`` these settings give.

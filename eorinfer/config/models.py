@@ -6,14 +6,16 @@ from dataclasses import dataclass
 from typing import Literal
 
 from eorinfer.config.core import setting
+from eorinfer.utils.registry import foregrounds, signals
 
 
 @dataclass(frozen=True)
 class SignalConfig:
     """Global 21 cm signal model and its (injected) parameters."""
 
-    model: Literal["physical", "tanh", "gaussian", "flattened_gaussian", "none"] = setting(
-        "tanh", doc="21 cm model")
+    model: str = setting(
+        "tanh", doc="21 cm model: physical, tanh, gaussian, flattened_gaussian, none, an "
+        "eorinfer.signal_models entry point or 'package.module:Name'")
     convention: Literal["ares", "consistent"] = setting(
         "ares", doc="physical model conventions (see eorinfer.signal.physical)")
     params: dict[str, float] = setting(default_factory=dict,
@@ -26,14 +28,23 @@ class SignalConfig:
     hmf_model: Literal["ST", "PS"] = setting(
         "ST", doc="physical model: halo mass function (Sheth-Tormen or Press-Schechter)")
 
+    def check(self, prefix: str) -> None:
+        """A built-in model name (free), or a plug-in that imports and keeps the contract."""
+        signals.validate(self.model, f"{prefix}.model" if prefix else "model")
+
 
 @dataclass(frozen=True)
 class ForegroundConfig:
     """Foreground model."""
 
-    model: Literal["logpoly", "linlog", "edges_poly", "edges_physical"] = setting(
-        "logpoly", doc="foreground family ('edges_poly': sum a_i (nu/nu_0)^(beta + i); "
-        "'edges_physical': the linearised EDGES physical form, degree 4)")
+    model: str = setting(
+        "logpoly", doc="foreground family: logpoly, linlog, edges_poly (sum a_i "
+        "(nu/nu_0)^(beta + i)), edges_physical (the linearised EDGES physical form, degree 4), "
+        "an eorinfer.foregrounds entry point or 'package.module:Name'")
     degree: int = setting(7, doc="polynomial degree n (n + 1 coefficients)", ge=0, le=15)
     ref_freq_mhz: float = setting(75.0, doc="reference frequency nu_0", unit="MHz", gt=0)
     beta: float = setting(-2.5, doc="spectral index of 'linlog' and the EDGES forms")
+
+    def check(self, prefix: str) -> None:
+        """A built-in family name (free), or a plug-in that imports and keeps the contract."""
+        foregrounds.validate(self.model, f"{prefix}.model" if prefix else "model")

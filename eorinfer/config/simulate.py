@@ -9,6 +9,7 @@ import numpy as np
 
 from eorinfer.config.core import require_power_of_two, setting
 from eorinfer.errors import ConfigError
+from eorinfer.utils.registry import beams
 
 
 @dataclass(frozen=True)
@@ -72,8 +73,9 @@ class SiteConfig:
 class BeamConfig:
     """Beam of the instrument (single element or designed station)."""
 
-    kind: Literal["gaussian", "dipole", "halfwave_dipole", "isotropic", "lpda", "station",
-                  "file"] = setting("gaussian", doc="beam model")
+    kind: str = setting("gaussian", doc="beam model: gaussian, dipole, halfwave_dipole, "
+                        "isotropic, lpda, station, file, an eorinfer.beams entry point or "
+                        "'package.module:Name'")
     theta_b_deg: float = setting(15.0, doc="Gaussian width (sigma) in zenith angle at ref freq",
                                  unit="deg", gt=0, lt=90)
     ref_freq_mhz: float = setting(75.0, doc="reference frequency of theta_b", unit="MHz", gt=0)
@@ -82,8 +84,8 @@ class BeamConfig:
                               "each frequency)", unit="m", ge=0)
     dipole_length_m: float = setting(1.0, doc="short-dipole length (for 'dipole')", unit="m",
                                      gt=0)
-    element: Literal["gaussian", "dipole", "halfwave_dipole", "isotropic", "lpda",
-                     "file"] = setting("lpda", doc="element pattern of a 'station' beam")
+    element: str = setting("lpda", doc="element pattern of a 'station' beam (a beam kind "
+                           "other than station)")
     file: str | None = setting(None, doc="beam cube (HEALPix FITS, one map per frequency)")
     lpda_longest_dipole_m: float = setting(1.236, doc="longest LPDA dipole", unit="m", gt=0)
     lpda_tau: float = setting(0.88, doc="LPDA scale factor tau", gt=0, lt=1)
@@ -106,6 +108,17 @@ class BeamConfig:
     lpda_phi_step_deg: float = setting(2.0, doc="azimuth step of the NEC pattern grid (must "
                                        "divide 90)", unit="deg", gt=0, le=30)
     cache_dir: str | None = setting(None, doc="cache for NEC patterns (default: user cache)")
+
+    def check(self, prefix: str) -> None:
+        """``kind`` and ``element``: built-in names (free) or plug-ins keeping the contract."""
+        dot = f"{prefix}." if prefix else ""
+        beams.validate(self.kind, f"{dot}kind")
+        if self.element == "station":
+            raise ConfigError(f"{dot}element", self.element, "a single-element beam kind: "
+                              f"{', '.join(n for n in beams.names() if n != 'station')} or "
+                              "'package.module:Name'")
+        if self.kind == "station":
+            beams.validate(self.element, f"{dot}element")
 
 
 @dataclass(frozen=True)

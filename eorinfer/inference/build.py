@@ -45,7 +45,7 @@ from eorinfer.errors import ConfigError
 from eorinfer.inference.likelihood import GaussianLikelihood
 from eorinfer.inference.marginal import MarginalLikelihood
 from eorinfer.inference.model import ForegroundBasis, SkyModel
-from eorinfer.inference.priors import Normal, Prior, PriorSet, prior_from_spec
+from eorinfer.inference.priors import Normal, Prior, PriorSet, Uniform, prior_from_spec
 from eorinfer.products.observed import ObservedSpectrum
 
 if TYPE_CHECKING:
@@ -89,6 +89,50 @@ def make_signal(cfg: AnalysisConfig) -> Any:
 
     model, _ = signal_from_config(cfg.signal)
     return model
+
+
+def signal_priors(cfg: AnalysisConfig, signal: Any) -> dict[str, Prior]:
+    """Priors of the 21 cm parameters: ``[priors.<name>]``, else (plug-ins) their bounds.
+
+    A built-in model needs a prior for every parameter. A plug-in model's parameter without
+    one gets a uniform prior over its declared bounds (``ParamSpec.lower`` / ``upper``) when
+    both are finite, so a plug-in's own parameter table is enough to fit it.
+
+    Parameters
+    ----------
+    cfg : AnalysisConfig
+        ``priors`` and ``signal.model``.
+    signal : SignalModel or None
+        The configured model (None: no 21 cm term).
+
+    Returns
+    -------
+    dict of str -> Prior
+        In the model's parameter order.
+
+    Raises
+    ------
+    ConfigError
+        Naming the first parameter without a prior.
+    """
+    from eorinfer.utils.registry import signals
+
+    specs = tuple(getattr(signal, "params", ())) if signal is not None else ()
+    plugin = not signals.is_builtin(cfg.signal.model)
+    out: dict[str, Prior] = {}
+    for spec in specs:
+        if spec.name in cfg.priors:
+            out[spec.name] = prior_from_spec(cfg.priors[spec.name], f"priors.{spec.name}")
+        elif plugin and np.isfinite(spec.lower) and np.isfinite(spec.upper):
+            out[spec.name] = Uniform(float(spec.lower), float(spec.upper))
+        else:
+            names = ", ".join(p.name for p in specs)
+            raise ConfigError(f"priors.{spec.name}", None,
+                              "a prior for every 21 cm parameter (use dist = \"fixed\" to hold "
+                              f"one): {names}" + ("" if not plugin else
+                                                  " (a plug-in's parameter with finite "
+                                                  "bounds defaults to uniform over them)"))
+    return out
 
 
 def foreground_priors(cfg: AnalysisConfig, fg: ForegroundBasis,
@@ -154,7 +198,7 @@ def smooth_foreground_priors(fg: ForegroundBasis, width: float = 1.0,
     x_max = max(x_max, 1e-3)
     out: list[Prior] = []
     for i in range(fg.degree + 1):
-        if fg.family == "logpoly":
+        if not fg.is_linear:  # logpoly, or a log-linear plug-in family
             mean, sd = ((np.log(t_ref_k), 2.0) if i == 0 else (-2.5, 0.5) if i == 1
                         else (0.0, 0.1 / x_max**i))
         else:
@@ -196,13 +240,7 @@ def build_problem(cfg: AnalysisConfig, data: ObservedSpectrum) -> Problem:
     if unknown:
         raise ConfigError(f"priors.{unknown[0]}", "", "a parameter of the model: "
                           f"{', '.join(sky.param_names)} (or 'foreground')")
-    sig_pri = {n: prior_from_spec(cfg.priors[n], f"priors.{n}") if n in cfg.priors else None
-               for n in sky.signal_names}
-    missing = [n for n, p in sig_pri.items() if p is None]
-    if missing:
-        raise ConfigError(f"priors.{missing[0]}", None,
-                          "a prior for every 21 cm parameter (use dist = \"fixed\" to hold one): "
-                          f"{', '.join(sky.signal_names)}")
+    sig_pri = signal_priors(cfg, sky.signal)
     marg = bool(cfg.likelihood.marginalise_foreground)
     if cfg.noise.model == "fit":
         return _fitted_noise_problem(cfg, data, fg, sky, fg_pri, sig_pri, marg)

@@ -30,14 +30,14 @@ from typing import Any
 import numpy as np
 
 from eorinfer.config import AnalysisConfig, check_same_config, write_config_complete
-from eorinfer.errors import ConfigError, InputError
+from eorinfer.errors import InputError
 from eorinfer.inference.build import Problem, build_problem
 from eorinfer.inference.checks import check_sampling
 from eorinfer.inference.data import mock_data, read_spectrum_data
 from eorinfer.products.design import DesignProduct
 from eorinfer.products.observed import ObservedSpectrum, write_observed_spectrum
 from eorinfer.products.result import Result
-from eorinfer.samplers.factory import from_config
+from eorinfer.samplers.factory import from_config, result_stem, run_checked
 from eorinfer.utils.console import progress_log
 from eorinfer.utils.outdir import default_outdir, prepare_outdir
 from eorinfer.utils.provenance import config_hash
@@ -50,14 +50,21 @@ def _sampler_names(sampler: str) -> tuple[str, ...]:
     if sampler == "both":
         return SAMPLERS
     if sampler not in SAMPLERS:
-        raise ConfigError("--sampler", sampler, "emcee, dynesty or both")
+        from eorinfer.utils.registry import samplers
+
+        samplers.validate(sampler, also=("both",))  # a plug-in adapter, checked
     return (sampler,)
+
+
+def _seed_offset(name: str) -> int:
+    return SAMPLERS.index(name) if name in SAMPLERS else len(SAMPLERS)
 
 
 def prepare_fit_folder(cfg: AnalysisConfig, outdir: Path, names: tuple[str, ...], *,
                        resume: bool, force: bool) -> None:
     """Apply the overwrite / resume rules (see the module docstring)."""
-    stale = [f for name in names for f in (f"{name}.nc", CHECKPOINTS[name])]
+    stale = [f for name in names for f in (f"{result_stem(name)}.nc", CHECKPOINTS.get(name))
+             if f]
     prepare_outdir(outdir, force=force, start_over=[*stale, "config_complete.toml", "observed.nc"],
                    check=lambda folder: _check_fit_folder(cfg, folder, names, resume))
 
@@ -66,7 +73,7 @@ def _check_fit_folder(cfg: AnalysisConfig, outdir: Path, names: tuple[str, ...],
                       resume: bool) -> None:
     """Raise if ``outdir`` holds another configuration, or a finished run without resume."""
     check_same_config(cfg, outdir)
-    finished = [n for n in names if (outdir / f"{n}.nc").is_file()]
+    finished = [n for n in names if (outdir / f"{result_stem(n)}.nc").is_file()]
     if finished and not resume:
         raise InputError(f"{outdir} already holds a finished {finished[0]} run; use --resume "
                          "to reuse it, --force to start over, or another --out")
@@ -227,13 +234,13 @@ def _fit(cfg: AnalysisConfig, names: tuple[str, ...], out: Path, resume: bool, f
                                            **_design_record(design)})
     write_observed_spectrum(obs, out / "observed.nc")
     def run_one(name: str) -> Result:
-        target = out / f"{name}.nc"
+        target = out / f"{result_stem(name)}.nc"
         if resume and target.is_file():
             return read_result(target)
-        seed = int(cfg.sampler.seed) + SAMPLERS.index(name)
-        res = from_config(name, cfg).run(problem.likelihood, problem.priors, seed=seed,
-                                         outdir=out, resume=resume, pool=pool,
-                                         progress=progress, config_hash=chash)
+        seed = int(cfg.sampler.seed) + _seed_offset(name)
+        res = run_checked(from_config(name, cfg), problem.likelihood, problem.priors, name,
+                          seed=seed, outdir=out, resume=resume, pool=pool,
+                          progress=progress, config_hash=chash)
         res = _with_meta(res, problem)
         write_result(res, target)
         return res
@@ -246,7 +253,7 @@ def _fit(cfg: AnalysisConfig, names: tuple[str, ...], out: Path, resume: bool, f
     if beside:
         results, referee = _run_beside_emcee(run_one, run_referee, out, cfg.sampler.referee.run)
     else:
-        results = {name: run_one(name) for name in names}
+        results = {result_stem(name): run_one(name) for name in names}
     comp = write_tables(results, obs, out)
     remedy = None
     if comp and comp["agreement"]["verdict"] == "fail" and cfg.sampler.remedy == "rerun":

@@ -14,6 +14,7 @@ plug-in adapter (a :class:`~eorinfer.samplers.base.Sampler` subclass named by
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
@@ -23,6 +24,7 @@ from eorinfer.utils.registry import samplers
 
 if TYPE_CHECKING:
     from eorinfer.config import AnalysisConfig
+    from eorinfer.products.result import Result
     from eorinfer.samplers.base import Sampler
     from eorinfer.samplers.referee import ImportanceReferee
 
@@ -132,3 +134,72 @@ def from_config(name: str, cfg: AnalysisConfig, overrides: Mapping[str, Any] | N
 
         return ImportanceReferee(**kwargs)
     return get_sampler(name)(**kwargs)
+
+
+_SAFE = re.compile(r"[A-Za-z0-9_-]+")
+
+
+def result_stem(name: str) -> str:
+    """The file stem of the runs of sampler ``name`` (``<stem>.nc``, ``corner_<stem>.png``).
+
+    The built-ins keep their names. A plug-in named by a registered or entry-point name keeps
+    it when it is a safe file name; one named by ``"package.module:Name"`` uses the
+    adapter's ``name`` attribute, else the class name in lower case. A stem that would be a
+    built-in's gets ``_plugin`` appended.
+
+    Parameters
+    ----------
+    name : str
+        A sampler name as in ``sampler.name`` (not ``"both"``).
+
+    Returns
+    -------
+    str
+    """
+    if samplers.is_builtin(name):
+        return name
+    stem = name
+    if not _SAFE.fullmatch(stem):
+        cls = get_sampler(name)
+        stem = str(getattr(cls, "name", "") or "") or cls.__name__.lower()
+        if not _SAFE.fullmatch(stem):
+            stem = re.sub(r"[^A-Za-z0-9_-]", "_", name)
+    return f"{stem}_plugin" if stem in (*NAMES, "both") else stem
+
+
+def run_checked(adapter: Any, likelihood: Any, priors: Any, name: str,
+                **run_kwargs: Any) -> Result:
+    """``adapter.run(likelihood, priors, **run_kwargs)``, its return checked to be a Result.
+
+    Parameters
+    ----------
+    adapter : Sampler
+        A built adapter.
+    likelihood : object
+        ``param_names`` and a batch ``log_likelihood``.
+    priors : PriorSet
+        On ``likelihood.param_names``.
+    name : str
+        The sampler's configured name (error messages).
+    **run_kwargs
+        ``seed``, ``outdir``, ``resume``, ``pool``, ``progress``, ``config_hash``.
+
+    Returns
+    -------
+    Result
+
+    Raises
+    ------
+    ConfigError
+        When the adapter returns something else, or a Result on other parameters.
+    """
+    from eorinfer.products.result import Result
+
+    res = adapter.run(likelihood, priors, **run_kwargs)
+    what = "an adapter whose run() returns an eorinfer Result"
+    if not isinstance(res, Result):
+        raise ConfigError("sampler.name", name, f"{what} (got {type(res).__name__})")
+    if tuple(res.param_names) != tuple(priors.free_names):
+        raise ConfigError("sampler.name", name, f"{what} on the free parameters "
+                          f"{', '.join(priors.free_names)} (got {', '.join(res.param_names)})")
+    return res

@@ -47,14 +47,20 @@ class Registry:
         The entry-point group installed distributions register members in.
     home : str
         The module that registers the built-ins (and installs the contract); imported the
-        first time a name is looked up.
+        first time a member is loaded.
+    builtins : tuple of str
+        The names shipped with eorinfer (the home module registers each of them); known
+        here without importing anything, so that a configuration naming one is validated
+        for free (:meth:`validate`).
     """
 
-    def __init__(self, family: str, key: str, group: str, home: str) -> None:
+    def __init__(self, family: str, key: str, group: str, home: str,
+                 builtins: tuple[str, ...] = ()) -> None:
         self.family = family
         self.key = key
         self.group = group
         self.home = home
+        self.builtins = tuple(builtins)
         self._entries: dict[str, Any] = {}
         self._builtin: set[str] = set()
         self._contract: Contract | None = None
@@ -99,21 +105,65 @@ class Registry:
         importlib.import_module(self.home)
 
     def builtin_names(self) -> tuple[str, ...]:
-        """The names shipped with eorinfer, in registration order."""
-        self._ensure_home()
-        return tuple(n for n in self._entries if n in self._builtin)
+        """The names shipped with eorinfer (nothing is imported)."""
+        return self.builtins
+
+    def plugin_names(self) -> tuple[str, ...]:
+        """Names registered in this session and installed entry points (not built-in)."""
+        out = [n for n in self._entries if n not in self._builtin and n not in self.builtins]
+        out += [n for n in sorted(_entry_points(self.group)) if n not in out]
+        return tuple(n for n in out if n not in self.builtins)
 
     def names(self) -> tuple[str, ...]:
         """Every name: built-in, registered in this session, then installed entry points."""
-        self._ensure_home()
-        out = list(self._entries)
-        out += [n for n in sorted(_entry_points(self.group)) if n not in out]
-        return tuple(out)
+        return self.builtins + self.plugin_names()
 
     def is_builtin(self, name: str) -> bool:
-        """True for a name shipped with eorinfer."""
-        self._ensure_home()
-        return name in self._builtin
+        """True for a name shipped with eorinfer (nothing is imported)."""
+        return name in self.builtins
+
+    def plugins(self) -> dict[str, str]:
+        """Plug-in names and where they come from (``"entry point pkg.mod:Name"`` etc.).
+
+        Nothing is imported: an entry point is described by its value.
+        """
+        eps = _entry_points(self.group)
+        out = {}
+        for name in self.plugin_names():
+            if name in self._entries:
+                target = self._entries[name]
+                where = target if isinstance(target, str) else \
+                    f"{getattr(target, '__module__', '?')}:{getattr(target, '__qualname__', '?')}"
+                out[name] = f"registered {where}"
+            else:
+                out[name] = f"entry point {eps[name].value} ({self.group})"
+        return out
+
+    def validate(self, name: Any, key: str | None = None, also: tuple[str, ...] = ()) -> None:
+        """Check a configured name: free for a built-in, a full :meth:`load` otherwise.
+
+        Parameters
+        ----------
+        name : str
+            The configured value.
+        key : str, optional
+            The configuration key in error messages (default ``self.key``).
+        also : tuple of str
+            Further names the key accepts that are not members (e.g. ``"both"`` samplers).
+
+        Raises
+        ------
+        ConfigError
+            For an unknown name (with the closest known one), a path that does not import,
+            or a member that breaks the family's contract.
+        """
+        if isinstance(name, str) and name in self.builtins + tuple(also):
+            return
+        if (isinstance(name, str) and name and ":" not in name and name not in self._entries
+                and name not in _entry_points(self.group)):
+            raise ConfigError(self.key if key is None else key, name,
+                              self._unknown(name, tuple(also)))
+        self.load(name, key)
 
     def load(self, name: str, key: str | None = None) -> Any:
         """The member called ``name``, its contract checked (plug-ins only).
@@ -159,8 +209,8 @@ class Registry:
     def _listing(self) -> str:
         return ", ".join(self.names()) + " or 'package.module:Name'"
 
-    def _unknown(self, name: str) -> str:
-        names = self.names()
+    def _unknown(self, name: str, also: tuple[str, ...] = ()) -> str:
+        names = self.names() + also
         close = difflib.get_close_matches(name, names, n=1)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
         return f"a {self.family}: one of {', '.join(names)}, or 'package.module:Name'{hint}"
@@ -197,8 +247,10 @@ def import_path(path: str, key: str) -> Any:
 
 
 def _entry_points(group: str) -> dict[str, Any]:
-    """Installed entry points of ``group`` by name (read on each call: cheap, and new
-    distributions on ``sys.path`` are seen)."""
+    """Installed entry points of ``group`` by name.
+
+    Read on each call (cheap), so that distributions added to ``sys.path`` are seen.
+    """
     from importlib.metadata import entry_points
 
     return {ep.name: ep for ep in entry_points(group=group)}
@@ -219,18 +271,26 @@ def require_method(obj: Any, method: str, key: str, name: str, what: str) -> Non
 
 
 signals = Registry("signal model", "signal.model", "eorinfer.signal_models",
-                   "eorinfer.signal.registry")
+                   "eorinfer.signal.registry",
+                   ("physical", "tanh", "gaussian", "flattened_gaussian", "none"))
 """Signal models: subclasses of :class:`eorinfer.signal.SignalModel`."""
 
 foregrounds = Registry("foreground family", "foreground.model", "eorinfer.foregrounds",
-                       "eorinfer.foreground.factory")
+                       "eorinfer.foreground.factory",
+                       ("logpoly", "linlog", "edges_poly", "edges_physical"))
 """Foreground families: subclasses of :class:`eorinfer.foreground.Foreground`."""
 
-beams = Registry("beam", "beam.kind", "eorinfer.beams", "eorinfer.beam.factory")
+beams = Registry("beam", "beam.kind", "eorinfer.beams", "eorinfer.beam.factory",
+                 ("gaussian", "dipole", "halfwave_dipole", "isotropic", "lpda", "file",
+                  "station"))
 """Beams: subclasses of :class:`eorinfer.beam.base.Beam`."""
 
-samplers = Registry("sampler", "sampler.name", "eorinfer.samplers", "eorinfer.samplers.factory")
+samplers = Registry("sampler", "sampler.name", "eorinfer.samplers", "eorinfer.samplers.factory",
+                    ("emcee", "dynesty"))
 """Sampler adapters: subclasses of :class:`eorinfer.samplers.Sampler`."""
 
 FAMILIES: dict[str, Registry] = {r.key: r for r in (signals, foregrounds, beams, samplers)}
 """The registries by configuration key."""
+
+GROUPS: dict[str, str] = {r.group: r.family for r in (signals, foregrounds, beams, samplers)}
+"""The entry-point groups installed distributions register plug-ins in, and their family."""
