@@ -1,19 +1,27 @@
 """Results to and from netCDF (arviz InferenceData); the product format of a sampler run.
 
-File layout of ``chains/<run>/<sampler>.nc``:
+File layout of ``chains/<run>/<sampler>.nc`` (format 2; docs/results.md):
 
 - ``posterior``: one variable per parameter, dims (chain, draw). emcee: the walkers after
-  burn-in and thinning; dynesty: an equal-weight resample (seeded) of the weighted run.
+  burn-in and thinning. A weighted run (dynesty, the referee): an equal-weight resample
+  (seeded, systematic) whose size is the run's reported effective sample size
+  (:meth:`~eorinfer.products.result.Result.reported_ess`), so ``az.ess`` on it tells the
+  information the run holds, not the number of points. Its attributes say which
+  (``posterior_kind``, ``posterior_draws``, ``reported_ess``, ``kish_ess``, ``weighted_group``).
 - ``sample_stats``: ``lp`` (ln posterior) and ``log_likelihood``, dims (chain, draw).
 - ``log_likelihood``: ``spectrum`` = ln L of the whole spectrum, dims (chain, draw).
-- ``nested`` (dynesty only): the weighted samples ``samples (sample, param)``, ``weights``,
-  ``log_likelihood``, ``log_prior``; attributes ``logz``, ``logzerr``.
+- ``observed_data`` (when the fitted spectrum is known): ``spectrum`` (T, K) and
+  ``spectrum_sigma`` (its noise sd, K), dims (freq,); ``constant_data``: ``freq_mhz`` (MHz).
+- ``nested`` (weighted runs only): every weighted sample, ``samples (sample, param)``,
+  ``weights``, ``log_likelihood``, ``log_prior`` and, for nested sampling, ``logl_birth``,
+  ``nlive`` and ``run_id`` (dims (sample,)); :func:`read_result` reads the run from here.
+- every variable carries ``units`` and a LaTeX ``long_name``;
 - attributes of every group: ``eorinfer_version``, ``format_version``, ``sampler``, ``seed``,
   ``config_hash``, ``n_chains``, ``meta`` (JSON), ``param_names`` (JSON), ``converged``
   ("true" / "false") and ``convergence`` (JSON: the verdict and its reasons).
 
 Files are written to a temporary name and renamed, so a killed run never leaves a
-half-written result.
+half-written result. Format-1 files (no birth contours, a posterior of n draws) read too.
 """
 
 from __future__ import annotations
@@ -32,7 +40,35 @@ from eorinfer.products.result import Result, verdict_of
 from eorinfer.utils.io import atomic_write_with
 from eorinfer.utils.jsonable import jsonable
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+
+#: LaTeX label and unit of the built-in parameters (signal models, noise fit). Foreground
+#: coefficients ``a<i>`` are labelled by :func:`param_labels`; other names are set in roman.
+PARAM_LABELS: dict[str, tuple[str, str]] = {
+    "A": (r"$A$", "mK"), "nu0": (r"$\nu_0$", "MHz"), "w": (r"$w$", "MHz"),
+    "tau_flat": (r"$\tau$", "1"), "sigma": (r"$\sigma_\nu$", "MHz"), "b": (r"$b$", "mK"),
+    "J0": (r"$J_0$", "J21"), "zJ": (r"$z_J$", "1"), "dzJ": (r"$\Delta z_J$", "1"),
+    "T0": (r"$T_0$", "K"), "zT": (r"$z_T$", "1"), "dzT": (r"$\Delta z_T$", "1"),
+    "x0": (r"$x_0$", "1"), "zx": (r"$z_x$", "1"), "dzx": (r"$\Delta z_x$", "1"),
+    "s_T": (r"$s_T$", "1"), "b_T": (r"$b_T$", "mK"), "s_nu": (r"$s_\nu$", "1"),
+    "b_nu": (r"$b_\nu$", "MHz"), "f_star": (r"$f_\star$", "1"), "f_esc": (r"$f_\mathrm{esc}$", "1"),
+    "f_X": (r"$f_X$", "1"), "T_min": (r"$T_\mathrm{min}$", "K"),
+    "N_ion": (r"$N_\mathrm{ion}$", "photons/baryon"), "N_lw": (r"$N_\mathrm{LW}$",
+                                                                 "photons/baryon"),
+    "xi_UV": (r"$\xi_\mathrm{UV}$", "photons/baryon"), "xi_LW": (r"$\xi_\mathrm{LW}$",
+                                                                 "photons/baryon"),
+    "xi_X": (r"$\xi_X$", "1"), "sigma0_k": (r"$\sigma_0$", "K"),
+    "sigma_index": (r"$\beta_\sigma$", "1"),
+}
+#: Labels of the statistics stored beside the parameters.
+STAT_LABELS: dict[str, tuple[str, str]] = {
+    "lp": (r"$\ln[\pi(\theta)\,\mathcal{L}(\theta)]$", "1"),
+    "log_likelihood": (r"$\ln \mathcal{L}$", "1"), "spectrum": (r"$\ln \mathcal{L}$", "1"),
+    "weights": (r"$w$", "1"), "log_prior": (r"$\ln \pi(\theta)$", "1"),
+    "logl_birth": (r"$\ln \mathcal{L}_\mathrm{birth}$", "1"),
+    "nlive": (r"$n_\mathrm{live}$", "1"), "run_id": (r"$\mathrm{run}$", "1"),
+    "freq_mhz": (r"$\nu$", "MHz"), "spectrum_sigma": (r"$\sigma_T$", "K"),
+}
 
 
 def _az() -> Any:
@@ -43,6 +79,38 @@ def _az() -> Any:
 
     tame_arviz(az)  # a nested-sampling run is one chain: no "Shape validation failed" noise
     return az
+
+
+def param_labels(names: Any, foreground_model: str | None = None,
+                 meta: dict[str, Any] | None = None) -> dict[str, tuple[str, str]]:
+    """LaTeX label and unit of each parameter.
+
+    Parameters
+    ----------
+    names : sequence of str
+    foreground_model : str, optional
+        ``foreground.model``: the coefficients ``a<i>`` of ``"logpoly"`` (ln T = sum a_i x^i)
+        are dimensionless, those of the linear families are in K; unknown: unit ``""``.
+    meta : dict, optional
+        A result's meta; ``param_labels`` / ``param_units`` there (name -> str) win.
+
+    Returns
+    -------
+    dict
+        ``name -> (LaTeX long_name, units)``.
+    """
+    meta = meta or {}
+    own_labels, own_units = meta.get("param_labels") or {}, meta.get("param_units") or {}
+    out = {}
+    for name in names:
+        label, unit = PARAM_LABELS.get(name, (r"$\mathrm{" + name.replace("_", r"\_") + "}$",
+                                              ""))
+        if name.startswith("a") and name[1:].isdigit():
+            label = f"$a_{{{name[1:]}}}$"
+            unit = ("" if foreground_model is None
+                    else "1" if foreground_model == "logpoly" else "K")
+        out[name] = (str(own_labels.get(name, label)), str(own_units.get(name, unit)))
+    return out
 
 
 def result_attrs(result: Result) -> dict[str, Any]:
@@ -64,44 +132,148 @@ def result_attrs(result: Result) -> dict[str, Any]:
     }
 
 
-def to_inference_data(result: Result) -> Any:
-    """Build an arviz InferenceData of a result (see the module docstring)."""
-    az = _az()
+def posterior_size(result: Result) -> int:
+    """Draws of the ``posterior`` group: all of an unweighted run, else its reported ESS."""
+    n = result.samples.shape[0]
+    if not result.is_weighted:
+        return n
+    return int(min(n, max(2, round(result.reported_ess()))))
+
+
+def _posterior_attrs(result: Result, m: int) -> dict[str, Any]:
+    if not result.is_weighted:
+        return {"posterior_kind": "draws of the sampler (every draw, equal weights)",
+                "posterior_draws": m, "weighted_group": ""}
+    return {"posterior_kind": "equal-weight systematic resample of the weighted run, as many "
+                              "draws as its reported effective sample size; the full weighted "
+                              "samples are in the 'nested' group",
+            "posterior_draws": m, "reported_ess": float(result.reported_ess()),
+            "kish_ess": float(result.ess()), "weighted_group": "nested",
+            "resample_seed": int(result.seed)}
+
+
+def _weighted_group(result: Result, attrs: dict[str, Any]) -> Any:
     import xarray as xr
 
+    data = {"samples": (("sample", "param"), np.asarray(result.samples)),
+            "weights": (("sample",), np.asarray(result.weights)),
+            "log_likelihood": (("sample",), np.asarray(result.log_likelihood)),
+            "log_prior": (("sample",), np.asarray(result.log_prior))}
+    for name in ("logl_birth", "nlive", "run_id"):
+        value = getattr(result, name)
+        if value is not None:
+            data[name] = (("sample",), np.asarray(value))
+    ds = xr.Dataset(data, coords={"param": list(result.param_names)}, attrs=attrs)
+    for name in ds.data_vars:
+        if name != "samples":
+            label, unit = STAT_LABELS[name]
+            ds[name].attrs.update(units=unit, long_name=label)
+    ds["samples"].attrs.update(units=json.dumps([u for _, u in _labels(result).values()]),
+                               long_name="weighted samples of the parameters (param)")
+    return ds
+
+
+def _labels(result: Result, foreground_model: str | None = None) -> dict[str, tuple[str, str]]:
+    return param_labels(result.param_names, foreground_model or
+                        result.meta.get("foreground_model"), result.meta)
+
+
+def _observed_groups(observed: Any) -> dict[str, Any]:
+    """``observed_data`` and ``constant_data`` of a fitted spectrum (fields or a product)."""
+    import xarray as xr
+
+    get = (observed.get if isinstance(observed, dict)
+           else lambda k, d=None: getattr(observed, k, d))
+    freq = np.asarray(get("freq_mhz"), float)
+    obs = {"spectrum": (("freq",), np.asarray(get("t_k"), float))}
+    sigma = get("sigma_k")
+    if sigma is not None:
+        obs["spectrum_sigma"] = (("freq",), np.asarray(sigma, float))
+    od = xr.Dataset(obs, coords={"freq": np.arange(freq.size)})
+    od["spectrum"].attrs.update(units="K", long_name=r"$T_\mathrm{obs}$")
+    if "spectrum_sigma" in od:
+        od["spectrum_sigma"].attrs.update(units="K", long_name=r"$\sigma_T$")
+    cd = xr.Dataset({"freq_mhz": (("freq",), freq)}, coords={"freq": np.arange(freq.size)})
+    cd["freq_mhz"].attrs.update(units="MHz", long_name=r"$\nu$")
+    return {"observed_data": od, "constant_data": cd}
+
+
+def to_inference_data(result: Result, observed: Any = None,
+                      foreground_model: str | None = None) -> Any:
+    """Build an arviz InferenceData of a result (see the module docstring).
+
+    Parameters
+    ----------
+    result : Result
+    observed : ObservedSpectrum or dict, optional
+        The fitted spectrum (``freq_mhz`` MHz, ``t_k`` K, ``sigma_k`` K, shape (n_freq,)):
+        the ``observed_data`` and ``constant_data`` groups.
+    foreground_model : str, optional
+        ``foreground.model``, for the units of the coefficients (:func:`param_labels`).
+    """
+    az = _az()
+    m = posterior_size(result)
     if result.is_weighted:
-        idx = result.equal_weight_index()
+        idx = result.equal_weight_index(size=m)
         post, ll, lp = result.samples[idx], result.log_likelihood[idx], result.log_prior[idx]
         n_chains = 1
     else:
         post, ll, lp = result.samples, result.log_likelihood, result.log_prior
         n_chains = result.n_chains
     n_draw = post.shape[0] // n_chains
-    post = post[: n_chains * n_draw]
+    keep = n_chains * n_draw
     shape = (n_chains, n_draw)
-    posterior = {name: post[:, j].reshape(shape) for j, name in enumerate(result.param_names)}
-    stats = {"lp": (ll + lp)[: n_chains * n_draw].reshape(shape),
-             "log_likelihood": ll[: n_chains * n_draw].reshape(shape)}
+    posterior = {name: post[:keep, j].reshape(shape) for j, name in enumerate(result.param_names)}
+    stats = {"lp": (ll + lp)[:keep].reshape(shape), "log_likelihood": ll[:keep].reshape(shape)}
     attrs = result_attrs(result)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         idata = az.from_dict(posterior=posterior, sample_stats=stats,
                              log_likelihood={"spectrum": stats["log_likelihood"]},
                              attrs=attrs)
+        extra = _observed_groups(observed) if observed is not None else {}
         if result.is_weighted:
-            nested = xr.Dataset(
-                {"samples": (("sample", "param"), np.asarray(result.samples)),
-                 "weights": (("sample",), np.asarray(result.weights)),
-                 "log_likelihood": (("sample",), np.asarray(result.log_likelihood)),
-                 "log_prior": (("sample",), np.asarray(result.log_prior))},
-                coords={"param": list(result.param_names)}, attrs=attrs)
-            idata.add_groups({"nested": nested})
+            extra["nested"] = _weighted_group(result, attrs)
+        if extra:
+            idata.add_groups(extra)
+    for name, (label, unit) in _labels(result, foreground_model).items():
+        idata.posterior[name].attrs.update(units=unit, long_name=label)
+    for group in ("sample_stats", "log_likelihood"):
+        for name in getattr(idata, group).data_vars:
+            label, unit = STAT_LABELS[name]
+            getattr(idata, group)[name].attrs.update(units=unit, long_name=label)
     for group in idata.groups():
         getattr(idata, group).attrs.update(attrs)
+    idata.posterior.attrs.update(_posterior_attrs(result, keep))
     return idata
 
 
-def write_result(result: Result, path: str | os.PathLike[str]) -> Path:
+def _beside(path: Path) -> tuple[Any, str | None]:
+    """The fitted spectrum and ``foreground.model`` of a fit folder, where present.
+
+    They are ``observed.nc`` and ``config_complete.toml`` next to the result.
+    """
+    import tomllib
+
+    from eorinfer.products.observed import read_observed_fields
+
+    observed, fg = None, None
+    if (path.parent / "observed.nc").is_file():
+        try:
+            observed = read_observed_fields(path.parent / "observed.nc")
+        except InputError:
+            observed = None
+    cfg = path.parent / "config_complete.toml"
+    if cfg.is_file():
+        try:
+            model = tomllib.loads(cfg.read_text(encoding="utf-8")).get("foreground", {})
+            fg = model.get("model") if isinstance(model, dict) else None
+        except (OSError, tomllib.TOMLDecodeError):
+            fg = None
+    return observed, fg if isinstance(fg, str) else None
+
+
+def write_result(result: Result, path: str | os.PathLike[str], observed: Any = None) -> Path:
     """Write a result to netCDF atomically.
 
     Parameters
@@ -109,12 +281,17 @@ def write_result(result: Result, path: str | os.PathLike[str]) -> Path:
     result : Result
     path : path
         Destination, e.g. ``chains/run/fit/emcee.nc``.
+    observed : ObservedSpectrum or dict, optional
+        The fitted spectrum (``observed_data`` / ``constant_data``); default the
+        ``observed.nc`` beside ``path`` where there is one. ``config_complete.toml`` beside it
+        gives ``foreground.model`` for the coefficients' units.
 
     Returns
     -------
     pathlib.Path
     """
-    idata = to_inference_data(result)
+    found, fg = _beside(Path(path))
+    idata = to_inference_data(result, observed if observed is not None else found, fg)
 
     def _write(tmp: Path) -> None:
         with warnings.catch_warnings():
@@ -155,9 +332,10 @@ def read_result(path: str | os.PathLike[str]) -> Result:
                   meta=meta)
     if "nested" in idata.groups():
         ds = idata["nested"]
+        birth = {k: ds[k].values for k in ("logl_birth", "nlive", "run_id") if k in ds}
         return Result(samples=ds["samples"].values, weights=ds["weights"].values,
                       log_likelihood=ds["log_likelihood"].values,
-                      log_prior=ds["log_prior"].values, n_chains=1, **common)
+                      log_prior=ds["log_prior"].values, n_chains=1, **common, **birth)
     post = idata.posterior
     n_chain, n_draw = post.sizes["chain"], post.sizes["draw"]
     samples = np.column_stack([post[n].values.reshape(-1) for n in names])

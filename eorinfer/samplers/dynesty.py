@@ -155,10 +155,108 @@ class DynestySampler(Sampler):
                 "converged": bool(verdict["converged"]), "convergence": verdict,
                 "kish_ess": float(verdict["kish_ess"]), "mcse": mcse, "mcse_method": method,
                 **extra}
+        birth, nlive, run_id, how = dead_point_table(res, runs, bool(kw["dynamic"]))
+        meta["logl_birth_from"] = how
         return Result(samples=samples, weights=w, log_likelihood=np.asarray(res["logl"], float),
                       log_prior=prior, param_names=priors.free_names, sampler="dynesty",
                       n_chains=1, logz=logz, logzerr=logzerr, seed=seed,
-                      config_hash=config_hash, meta=meta)
+                      config_hash=config_hash, meta=meta, logl_birth=birth, nlive=nlive,
+                      run_id=run_id)
+
+
+def dead_point_table(res: Any, runs: list[Any],
+                     dynamic: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
+    """Birth contour, live-point count and run id of every point of a (merged) dynesty run.
+
+    Each of the K independent runs gets its birth contours (:func:`birth_contours`); the
+    merged run is their union sorted by ln L (as ``dynesty.utils.merge_runs`` orders it), so
+    its live-point count is the sum of the runs' counts. anesthetic's ``NestedSamples(logL=...,
+    logL_birth=...)`` rebuilds the run from these alone.
+
+    Parameters
+    ----------
+    res : dynesty Results
+        The merged run (``runs[0]`` for a single run).
+    runs : list of dynesty Results
+        The independent runs, in run-id order.
+    dynamic : bool
+        True for ``DynamicNestedSampler`` runs.
+
+    Returns
+    -------
+    logl_birth : ndarray, shape (n,)
+        ln L of the contour each point was born in (-inf: drawn from the prior).
+    nlive : ndarray of int, shape (n,)
+        Live points when each point died, counted from the birth contours.
+    run_id : ndarray of int, shape (n,)
+    how : str
+        ``"samples_it"`` (dynesty's record of the iteration that made each point) or
+        ``"samples_n"`` (contours rebuilt from dynesty's live-point counts; dynamic runs).
+
+    Raises
+    ------
+    RuntimeError
+        If the merged run's points are not the runs' points sorted by ln L.
+    """
+    parts = [birth_contours(r, dynamic) for r in runs]
+    logl = np.concatenate([np.asarray(r["logl"], float) for r in runs])
+    order = np.argsort(logl, kind="stable")
+    merged = np.asarray(res["logl"], float)
+    x = np.concatenate([np.asarray(r["samples"], float) for r in runs])[order]
+    if not (np.array_equal(logl[order], merged) and np.allclose(x, res["samples"])):
+        raise RuntimeError("the merged dynesty run is not its runs sorted by ln L")
+    birth = np.concatenate([b for b, _ in parts])[order]
+    run_id = np.concatenate([np.full(len(b), k) for k, (b, _) in enumerate(parts)])[order]
+    how = "samples_it" if all(h == "samples_it" for _, h in parts) else "samples_n"
+    return birth, live_counts(merged, birth), run_id, how
+
+
+def live_counts(logl: np.ndarray, logl_birth: np.ndarray) -> np.ndarray:
+    """Live points when each point died: born below its ln L, not yet dead (sorted ``logl``)."""
+    born = np.searchsorted(np.sort(logl_birth), logl, side="left")
+    return (born - np.arange(logl.size)).astype(np.int64)
+
+
+def _samples_n(res: Any) -> np.ndarray:
+    """dynesty's live-point count at each point (a static run's is rebuilt from ``nlive``)."""
+    if "samples_n" in res.keys():
+        return np.asarray(res["samples_n"], np.int64)
+    n, nlive, niter = len(res["logl"]), int(res["nlive"]), int(res["niter"])
+    if n == niter + nlive:  # the final live points were added
+        return np.minimum(np.arange(n, 0, -1), nlive).astype(np.int64)
+    return np.full(n, nlive, np.int64)
+
+
+def birth_contours(res: Any, dynamic: bool) -> tuple[np.ndarray, str]:
+    """The birth contour of every point of one dynesty run, and where it came from.
+
+    A static run records the iteration that made each point (``samples_it``: 0 for the first
+    live points, drawn from the prior; i for the point that replaced the i-th dead point, born
+    in that point's contour). Where that record does not reproduce dynesty's live-point
+    counts (dynamic runs, whose batches start from their own contours), contours are rebuilt
+    from the counts: at each death, as many points as the count grows by plus one are born
+    in the contour just passed, the earliest-dying unborn points first. Either way the counts
+    :func:`live_counts` gives equal dynesty's ``samples_n``.
+
+    Returns
+    -------
+    logl_birth : ndarray, shape (n,)
+    how : str
+        ``"samples_it"`` or ``"samples_n"``.
+    """
+    logl = np.asarray(res["logl"], float)
+    counts = _samples_n(res)
+    if not dynamic and "samples_it" in res.keys():
+        it = np.asarray(res["samples_it"], np.int64)
+        birth = np.where(it > 0, logl[np.clip(it - 1, 0, None)], -np.inf)
+        if np.all(birth < logl) and np.array_equal(live_counts(logl, birth), counts):
+            return birth, "samples_it"
+    new = np.diff(counts) + 1  # points born at each death after the first
+    if counts.size and (np.any(new < 0) or counts[0] + new.sum() != counts.size):
+        raise RuntimeError("dynesty's live-point counts do not describe one nested run")
+    contour = np.concatenate([[-np.inf], logl[:-1]]) if logl.size else logl
+    birth = np.repeat(contour, np.concatenate([[counts[0]], new]) if counts.size else [])
+    return birth.astype(float), "samples_n"
 
 
 def _remove_sub_runs(outdir: str | os.PathLike[str] | None) -> None:
