@@ -16,7 +16,7 @@ import numpy as np
 from eorinfer._typing import FloatArray
 from eorinfer.config import AnalysisConfig
 from eorinfer.design.radiometer import noise_factor_for, relative_noise
-from eorinfer.errors import InputError
+from eorinfer.errors import InputError, plain
 from eorinfer.products.design import DesignProduct
 from eorinfer.products.observed import ObservedSpectrum, read_observed_fields
 
@@ -108,7 +108,7 @@ def read_spectrum_data(path: str | os.PathLike[str], cfg: AnalysisConfig | None 
     fields = read_observed_fields(path)
     if fields["sigma_k"] is None:
         if cfg is None:
-            raise InputError(f"{str(Path(path))!r} has no sigma column; give a configuration")
+            raise InputError(f"{plain(str(Path(path)))} has no sigma column; give a configuration")
         freq, t = fields["freq_mhz"], fields["t_k"]
         rel = relative_noise(cfg, freq, t, design) if cfg.noise.sigma_k is None else None
         fields["sigma_k"] = t * rel if rel is not None else np.full(freq.shape,

@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from eorinfer._typing import FloatArray
-from eorinfer.errors import ConfigError, InputError
+from eorinfer.errors import ConfigError, InputError, plain
 from eorinfer.inference.data import read_spectrum_data, relative_noise
 from eorinfer.inference.textspec import read_text_spectrum
 from eorinfer.products.observed import META_PER_CHANNEL, NETCDF_SUFFIXES, ObservedSpectrum
@@ -148,8 +148,8 @@ def load_measured(cfg: AnalysisConfig, path: str | os.PathLike[str] | None = Non
     meta.update({"columns": ts.columns, "units": ts.units})
     keep = _mask(freq, w, cfg)
     if int(keep.sum()) < 6:
-        raise InputError(f"{str(p)!r}: {int(keep.sum())} channels left after flagging and "
-                         f"data.band_mhz = {cfg.data.band_mhz}; at least 6 are needed")
+        raise InputError(f"{plain(str(p))}: {int(keep.sum())} channels left after flagging and "
+                         f"data.band_mhz = {plain(cfg.data.band_mhz)}; at least 6 are needed")
     meta["n_flagged"] = int((~keep).sum())
     meta["flagged_mhz"] = [float(v) for v in freq[~keep]]
     meta["flagged_lines"] = [int(v) for v in lines[~keep]]
@@ -185,7 +185,7 @@ def _netcdf_spectrum(p: Path, cfg: AnalysisConfig,
     freq = np.asarray(data.freq_mhz)
     keep = _mask(freq, weights_of(data), cfg)
     if int(keep.sum()) < 6:
-        raise InputError(f"{str(p)!r}: {int(keep.sum())} channels left after flagging; at "
+        raise InputError(f"{plain(str(p))}: {int(keep.sum())} channels left after flagging; at "
                          "least 6 are needed")
     check_grid(cfg, freq[keep], log)
     return subset_spectrum(data, keep)

@@ -18,7 +18,7 @@ import healpy as hp
 import numpy as np
 
 from eorinfer._typing import FloatArray
-from eorinfer.errors import ConfigError, InputError
+from eorinfer.errors import ConfigError, InputError, plain
 
 FRAMES = {"G": "galactic", "C": "equatorial", "Q": "equatorial", "E": "ecliptic"}
 FILL_POLICIES = ("error", "mean", "neighbours")
@@ -50,17 +50,32 @@ class HealpixMap:
 
 
 def _healpix_hdu(path: Path) -> tuple[int, dict[str, Any]]:
+    """Index and header cards of the first binary table; astropy's warnings go into errors."""
     from astropy.io import fits
 
-    try:
-        with fits.open(path, memmap=False) as hdul:
-            for i, hdu in enumerate(hdul):
-                if isinstance(hdu, fits.BinTableHDU):
-                    return i, {k: hdu.header[k] for k in hdu.header if k}
-    except OSError as exc:
-        raise InputError(f"{str(path)!r} is not a readable FITS file: {exc}") from exc
-    raise InputError(f"{str(path)!r} is not a HEALPix map: it has no binary-table extension "
-                     "(HEALPix FITS maps store pixels in a BINTABLE)")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            with fits.open(path, memmap=False) as hdul:
+                for i, hdu in enumerate(hdul):
+                    if isinstance(hdu, fits.BinTableHDU):
+                        return i, {k: hdu.header[k] for k in hdu.header if k}
+        except OSError as exc:
+            raise InputError(f"{plain(str(path))} is not a readable FITS file: "
+                             f"{_one_line(str(exc))}{_fits_notes(caught)}") from exc
+    raise InputError(f"{plain(str(path))} is not a HEALPix map: it has no binary-table "
+                     f"extension (HEALPix FITS maps store pixels in a BINTABLE)"
+                     f"{_fits_notes(caught)}")
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
+
+
+def _fits_notes(caught: list[warnings.WarningMessage]) -> str:
+    """``"; astropy: <warning>; <warning>"`` of the distinct warnings, on one line."""
+    notes = list(dict.fromkeys(_one_line(str(w.message)) for w in caught))
+    return "; astropy: " + "; ".join(notes) if notes else ""
 
 
 def read_healpix_map(path: str | os.PathLike[str], *, ordering: str = "auto",
@@ -95,23 +110,24 @@ def read_healpix_map(path: str | os.PathLike[str], *, ordering: str = "auto",
     """
     p = Path(path).expanduser()
     if not p.is_file():
-        raise InputError(f"{field}: file {str(p)!r} does not exist")
+        raise InputError(f"{field}: file {plain(str(p))} does not exist")
     if fill not in FILL_POLICIES:
         raise ConfigError("sky.fill", fill, f"one of {FILL_POLICIES}")
     hdu_index, header = _healpix_hdu(p)
     pixtype = str(header.get("PIXTYPE", "")).strip().upper()
     if pixtype and pixtype != "HEALPIX":
-        raise InputError(f"{field}: {str(p)!r} is not a HEALPix map (PIXTYPE = {pixtype!r})")
+        raise InputError(f"{field}: {plain(str(p))} is not a HEALPix map (PIXTYPE = "
+                         f"{plain(pixtype)})")
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             raw = hp.read_map(str(p), field=None, nest=None, hdu=hdu_index, dtype=np.float64)
     except Exception as exc:  # healpy raises many types for malformed tables
-        raise InputError(f"{field}: {str(p)!r} is not a HEALPix map: {exc}") from exc
+        raise InputError(f"{field}: {plain(str(p))} is not a HEALPix map: {exc}") from exc
     data = np.atleast_2d(np.asarray(raw, dtype=float))
     npix = data.shape[1]
     if not hp.isnpixok(npix):
-        raise InputError(f"{field}: {str(p)!r} is not a HEALPix map: {npix} pixels is not "
+        raise InputError(f"{field}: {plain(str(p))} is not a HEALPix map: {npix} pixels is not "
                          "12 nside^2 for a power-of-two nside")
     nside = hp.npix2nside(npix)
     order = _ordering(ordering, header, p, field)
@@ -131,8 +147,9 @@ def _ordering(setting_value: str, header: dict[str, Any], path: Path, field: str
         return "NESTED"
     if order == "RING":
         return "RING"
-    raise InputError(f"{field}: {str(path)!r} has no usable ORDERING keyword ({order!r}); set "
-                     "the ordering explicitly (sky.ordering = 'RING' or 'NESTED')")
+    raise InputError(f"{field}: {plain(str(path))} has no usable ORDERING keyword "
+                     f"({plain(order)}); set the ordering explicitly (sky.ordering = 'RING' or "
+                     "'NESTED')")
 
 
 def _frame(setting_value: str, header: dict[str, Any], default: str) -> str:
@@ -148,13 +165,13 @@ def _fill(data: FloatArray, nside: int, policy: str, path: Path, field: str) -> 
         return data
     if policy == "error":
         n_bad = int(bad.sum())
-        raise InputError(f"{field}: {str(path)!r} has {n_bad} UNSEEN/NaN pixel(s) of "
+        raise InputError(f"{field}: {plain(str(path))} has {n_bad} UNSEEN/NaN pixel(s) of "
                          f"{data.size}; choose a fill policy (sky.fill = 'mean' or "
                          "'neighbours') or give a complete map")
     out = np.where(bad, np.nan, data)
     for row, mask in zip(out, bad):
         if mask.all():
-            raise InputError(f"{field}: {str(path)!r} has no valid pixel in a column")
+            raise InputError(f"{field}: {plain(str(path))} has no valid pixel in a column")
         if policy == "mean":
             row[mask] = np.nanmean(row)
         else:
