@@ -9,6 +9,7 @@ from typing import Any, Literal
 from eorinfer.config.core import setting
 from eorinfer.config.inference import PriorSpec, check_study_sampler
 from eorinfer.errors import ConfigError
+from eorinfer.utils.registry import foregrounds, signals
 
 _STAGES = ("design", "prune", "simulate", "inject", "fit", "report")
 
@@ -113,11 +114,10 @@ class CompareConfig:
 
     degrees: tuple[int, ...] = setting((3, 4, 5, 6, 7, 8), doc="foreground degrees scanned "
                                        "with the configured 21 cm model", ge=0, le=15)
-    signal_models: tuple[Literal["none", "tanh", "gaussian", "flattened_gaussian",
-                                 "physical"], ...] = setting(
-        ("none", "tanh", "gaussian"), doc="21 cm models compared at the configured degree")
-    foreground_models: tuple[Literal["logpoly", "linlog", "edges_poly", "edges_physical"],
-                             ...] = setting(
+    signal_models: tuple[str, ...] = setting(
+        ("none", "tanh", "gaussian"), doc="21 cm models compared at the configured degree "
+        "(names as signal.model takes them, plug-ins too)")
+    foreground_models: tuple[str, ...] = setting(
         (), doc="foreground families compared with the configured 21 cm model and degree "
         "(each also against no signal); edges_physical always has degree 4")
     bands_mhz: tuple[tuple[float, ...], ...] = setting(
@@ -137,5 +137,9 @@ class CompareConfig:
         "(table per model name); the configured model uses [priors]")
 
     def check(self, prefix: str) -> None:
-        """``[compare.sampler]`` holds valid ``[sampler]`` keys."""
+        """``[compare.sampler]`` holds valid ``[sampler]`` keys; the models are known."""
         check_study_sampler(self.sampler, f"{prefix}.sampler")
+        for i, name in enumerate(self.signal_models):
+            signals.validate(name, f"{prefix}.signal_models[{i}]")
+        for i, name in enumerate(self.foreground_models):
+            foregrounds.validate(name, f"{prefix}.foreground_models[{i}]")

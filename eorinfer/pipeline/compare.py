@@ -46,6 +46,7 @@ import numpy as np
 from eorinfer.errors import ConfigError
 from eorinfer.pipeline.compare_io import write_outputs
 from eorinfer.utils.deprecation import moved_names
+from eorinfer.utils.registry import signals
 
 if TYPE_CHECKING:
     from eorinfer.config import AnalysisConfig
@@ -303,7 +304,8 @@ def spec_config(cfg: AnalysisConfig, spec: ModelSpec) -> AnalysisConfig:
     else:
         sig_priors = dict(cfg.compare.priors.get(spec.signal_model, {}))
         signal = dataclasses.replace(cfg.signal, model=spec.signal_model, params={})
-        if spec.signal_model != "none" and not sig_priors:
+        if (spec.signal_model != "none" and not sig_priors  # a plug-in: priors from bounds
+                and signals.is_builtin(spec.signal_model)):
             raise ConfigError(f"compare.priors.{spec.signal_model}", None,
                               f"a table of priors for the parameters of the "
                               f"{spec.signal_model!r} model (see docs/pipeline.md)")
