@@ -17,7 +17,6 @@ import textwrap
 import tomllib
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from eorinfer.cli import main
@@ -260,14 +259,10 @@ def test_plugin_on_pythonpath_through_the_cli_fit_and_compare(tmp_path):
     assert (tmp_path / "fit" / "corner_dynesty.png").is_file()
     cmp_ = cli("compare", str(cfg), "--out", str(tmp_path / "cmp"), "--json")
     assert cmp_.returncode == 0, cmp_.stderr
-    body = json.loads((tmp_path / "cmp" / "compare.json").read_text())
-    text = json.dumps(body)
-    assert f"{mod}:Dip" in text and "none" in text
-    # the injected 150 mK trough is far above the noise: the plug-in beats no signal by far
-    rows = body.get("rows") or body.get("models")
-    assert rows, sorted(body)
-    lnb = {r["label"]: r for r in rows} if isinstance(rows, list) else rows
-    none = [k for k in lnb if k.startswith("none")]
-    plugin = [k for k in lnb if k.startswith(f"{mod}:Dip")]
-    assert none and plugin
-    assert np.isfinite(float(lnb[plugin[0]]["logz"])) or True
+    rows = json.loads((tmp_path / "cmp" / "compare.json").read_text())["rows"]
+    by_model = {r["model"]: r for r in rows}
+    ref = by_model[f"{mod}:Dip, degree 5"]
+    assert ref["signal_model"] == f"{mod}:Dip" and ref["verdict"] == "reference"
+    assert ref["k"] == 3 + 6  # the plug-in's three parameters and six coefficients
+    # the injected 150 mK trough is far above the noise: no signal loses by far
+    assert by_model["none, degree 5"]["ln_bayes_vs_reference"] < -20
