@@ -42,7 +42,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "delta T_b (mK), the turning points B, C, D and, for the physical model, "
                     "tau_e. The model is the [signal] section of CONFIG (without CONFIG: "
                     "the physical model, ares convention); change it with --set, e.g. "
-                    f"--set signal.model=tanh (one of {', '.join(SIGNAL_MODELS)}), "
+                    f"--set signal.model=tanh (one of {', '.join(SIGNAL_MODELS)}, an "
+                    "installed eorinfer.signal_models entry point, or package.module:Name), "
                     f"signal.convention ({', '.join(CONVENTIONS)}), signal.nuisance=true "
                     "(tanh), signal.parameterisation=xi and signal.hmf_model=PS (physical).")
     add_command_arguments(parser, plots=True, out_default=None)
@@ -181,12 +182,18 @@ def _jsonable_points(tp: dict[str, Any]) -> dict[str, list[float] | None]:
 
 
 def _describe(model: Any, as_json: bool) -> int:
+    from eorinfer.utils.registry import signals
+
     table = model.describe()
+    available = {"builtin": list(signals.builtin_names()), "plugins": signals.plugins()}
     if as_json:  # JSON has no infinities: an unbounded side is null
         clean = {name: {k: (None if isinstance(v, float) and math.isinf(v) else v)
                         for k, v in d.items()} for name, d in table.items()}
-        print_json({"model": model.name, "params": clean})
+        print_json({"model": model.name, "params": clean, "available": available})
         return 0
+    plugins = "; ".join(f"{n} ({w})" for n, w in available["plugins"].items()) or "none"
+    sys.stdout.write(f"signal models: {', '.join(available['builtin'])}; plug-ins "
+                     f"(entry points {signals.group}, or 'package.module:Name'): {plugins}\n")
     sys.stdout.write(f"{model.name}: {len(table)} parameters\n")
     for name, d in table.items():
         lo = "(" if d.get("open_lower") else "["

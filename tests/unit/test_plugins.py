@@ -199,3 +199,33 @@ def test_cli_refuses_a_wrong_shape_from_toml(plugdir):
     assert proc.returncode == 2, proc.stderr
     assert "signal.model" in proc.stderr and "shape (6,)" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_config_plugins_and_signal_describe_list_entry_point_plugins(tmp_path, monkeypatch,
+                                                                     capsys):
+    import json
+
+    from eorinfer.cli import main
+
+    mod = f"epdist_{tmp_path.name.replace('-', '_')}"
+    (tmp_path / f"{mod}.py").write_text(PLUGINS)
+    info = tmp_path / f"{mod}-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {mod}\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text(f"[eorinfer.signal_models]\ndip_{mod} = {mod}:Dip\n"
+                                           f"\n[eorinfer.beams]\nflat_{mod} = {mod}:FlatBeam\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    assert main(["config", "--plugins"]) == 0
+    text = capsys.readouterr().out
+    assert f"  plug-in dip_{mod}: entry point {mod}:Dip (eorinfer.signal_models)" in text
+    assert f"  plug-in flat_{mod}: entry point {mod}:FlatBeam (eorinfer.beams)" in text
+    assert "  built-in: emcee, dynesty, both" in text
+    assert f"{mod}" not in sys.modules  # listed without importing the distribution
+    assert main(["signal", "--set", f"signal.model=dip_{mod}", "--describe", "--json"]) == 0
+    body = json.loads(capsys.readouterr().out)
+    assert list(body["params"]) == ["amp", "centre", "width"]
+    assert body["available"]["plugins"] == {
+        f"dip_{mod}": f"entry point {mod}:Dip (eorinfer.signal_models)"}
+    assert body["available"]["builtin"][:2] == ["physical", "tanh"]
+    with pytest.raises(ConfigError, match=f"beam.kind = 'flat_{mod}'.*zero below the horizon"):
+        config_from_dict({"beam": {"kind": f"flat_{mod}"}})
