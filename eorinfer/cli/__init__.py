@@ -15,7 +15,7 @@ from eorinfer._version import __version__
 from eorinfer.errors import EorinferError
 
 COMMANDS = ("simulate", "sky", "design", "prune", "signal", "fit", "run", "compare",
-            "tolerance", "sbc", "config")
+            "tolerance", "sbc", "config", "export")
 
 
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:

@@ -47,7 +47,7 @@ OWNER_MARK = ".eorinfer-owned"
 TEMP_PATTERN = re.compile(r"^\..+" + re.escape(TEMP_INFIX)
                           + r"[a-z0-9_]{8}\.(tmp(\.[A-Za-z0-9]+)?|part)$")
 #: The sub-folders eorinfer's commands write inside their own output folder.
-OWN_SUBFOLDERS = ("fit", "design", "figures", "compare", "sbc", "tolerance")
+OWN_SUBFOLDERS = ("fit", "design", "figures", "compare", "sbc", "tolerance", "export")
 #: Files that show a folder holds eorinfer products.
 _PRODUCT_MARKS = ("config_complete.toml", "stages.json", LOCK_NAME, OWNER_MARK)
 _NAME_OK = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._+-]*$")

@@ -28,6 +28,24 @@ TINY_TOML = ('[beam]\nkind = "gaussian"\n[noise]\neta_max = 1.0\n[sky]\nnside = 
              '[foreground]\ndegree = 3\n'
              '[priors.foreground]\ndist = "auto_foreground"\nwidth = 1000.0\n')
 
+class _FitFolder(str):
+    """``export``'s RUN: formatted like the other arguments, it writes a small fit folder (one
+    emcee result) beside the tiny configuration and gives its path."""
+
+    def format(self, cfg: Path) -> str:  # type: ignore[override]
+        import numpy as np
+
+        from eorinfer.products.result import Result
+        from eorinfer.products.result_io import write_result
+
+        x = np.random.default_rng(0).standard_normal((40, 2))
+        res = Result(samples=x, weights=np.full(40, 0.025), log_likelihood=np.zeros(40),
+                     log_prior=np.zeros(40), param_names=("a0", "a1"), sampler="emcee",
+                     n_chains=4)
+        write_result(res, Path(cfg).parent / "run_fit" / "emcee.nc")
+        return str(Path(cfg).parent / "run_fit")
+
+
 #: command name -> argument list (``{cfg}``: the tiny configuration)
 COMMANDS = {
     "simulate": ["simulate", *SMALL, "--no-plots"],
@@ -39,6 +57,7 @@ COMMANDS = {
     "compare": ["compare", "{cfg}"],
     "sbc": ["sbc", "{cfg}", "--no-plots"],
     "tolerance": ["tolerance", "{cfg}", "--no-plots"],
+    "export": ["export", _FitFolder("{cfg}"), "--to", "csv"],
 }
 #: the commands fast enough to run to the end in the default suite
 FAST = ("simulate", "signal")
