@@ -36,11 +36,13 @@ Occam factor cancels as long as the data, not the prior, pin the coefficients;
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from eorinfer._typing import FloatArray
 from eorinfer.errors import ConfigError
 from eorinfer.inference.likelihood import GaussianLikelihood
 from eorinfer.inference.marginal import MarginalLikelihood
@@ -54,7 +56,10 @@ if TYPE_CHECKING:
 
 @dataclass(frozen=True)
 class Problem:
-    """Everything a sampler run needs.
+    """Everything a sampler run needs: data, signal, foreground, noise, priors and likelihood.
+
+    Build one from a configuration with :meth:`from_config` or from objects with
+    :meth:`from_objects`, and run a sampler on it with :func:`eorinfer.sample`.
 
     Attributes
     ----------
@@ -79,6 +84,99 @@ class Problem:
     marginalised: bool
     fg_priors: tuple[Prior, ...]
     resolved_priors: dict[str, dict[str, Any]]
+
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        """The parameters the samplers explore (the free ones, fixed priors left out)."""
+        return tuple(self.priors.free_names)
+
+    @classmethod
+    def from_config(cls, cfg: AnalysisConfig, data: ObservedSpectrum | None = None, *,
+                    design: Any = None) -> Problem:
+        """The problem a configuration describes, on ``data``.
+
+        Parameters
+        ----------
+        cfg : AnalysisConfig
+            ``foreground``, ``signal``, ``noise``, ``likelihood``, ``priors`` (and, without
+            ``data``, everything the simulator needs).
+        data : ObservedSpectrum, optional
+            The spectrum to fit; default: the mock data of the configuration
+            (:func:`eorinfer.inference.data.mock_data`: simulated sky, injected signal,
+            seeded noise).
+        design : DesignProduct, optional
+            The station design the mock data's beam needs (``beam.kind = "station"``); the
+            design is an input here, never run.
+
+        Returns
+        -------
+        Problem
+        """
+        if data is None:
+            from eorinfer.inference.data import mock_data
+
+            data = mock_data(cfg, design=design)
+        return build_problem(cfg, data)
+
+    @classmethod
+    def from_objects(cls, data: ObservedSpectrum, foreground: ForegroundBasis,
+                     signal: Any = None, *, priors: Mapping[str, Prior],
+                     foreground_priors: Sequence[Prior] | None = None,
+                     sigma_k: FloatArray | None = None, marginalise: bool = True) -> Problem:
+        """A problem from objects: a spectrum, a foreground basis, a signal model, priors.
+
+        Parameters
+        ----------
+        data : ObservedSpectrum
+            ``freq_mhz`` (MHz), ``t_k`` (K) and, unless ``sigma_k`` is given, ``sigma_k`` (K).
+        foreground : ForegroundBasis
+            The family on ``data.freq_mhz``, e.g. ``ForegroundBasis(freq, "linlog", 5)`` (a
+            plug-in family by its name or ``"package.module:Name"``).
+        signal : SignalModel, optional
+            The 21 cm model (built-in or plug-in); None fits the foreground alone.
+        priors : mapping of str -> Prior
+            A prior for every signal parameter (``Fixed`` holds one); without
+            ``marginalise``, also for the coefficients not in ``foreground_priors``.
+        foreground_priors : sequence of Prior, optional
+            Priors of a0..an (default: the data-independent ``smooth_foreground`` ones,
+            :func:`smooth_foreground_priors`). Normal priors are integrated out exactly when
+            the family is linear.
+        sigma_k : ndarray, shape (n_freq,), optional
+            Noise sd per channel in K (default ``data.sigma_k``).
+        marginalise : bool
+            Integrate the foreground coefficients out (the samplers then explore only the
+            signal parameters).
+
+        Returns
+        -------
+        Problem
+        """
+        sky = SkyModel(data.freq_mhz, foreground, signal)
+        fg_pri = (list(foreground_priors) if foreground_priors is not None
+                  else smooth_foreground_priors(foreground))
+        if len(fg_pri) != len(foreground.param_names):
+            raise ConfigError("foreground_priors", len(fg_pri),
+                              f"{len(foreground.param_names)} priors (a0..a{foreground.degree})")
+        sig_pri = {n: priors[n] for n in sky.signal_names if n in priors}
+        missing = [n for n in sky.signal_names if n not in sig_pri]
+        if missing:
+            raise ConfigError(f"priors.{missing[0]}", None, "a prior for every 21 cm "
+                              f"parameter: {', '.join(sky.signal_names)}")
+        sigma = np.asarray(data.sigma_k if sigma_k is None else sigma_k, float)
+        named_fg = dict(zip(foreground.param_names, fg_pri, strict=True))
+        like: Any
+        if marginalise:
+            like = MarginalLikelihood(data.t_k, sky, sigma, fg_pri)
+            prior_set = PriorSet(like.param_names, sig_pri)
+        else:
+            like = GaussianLikelihood(data.freq_mhz, data.t_k, sky, sigma_k=sigma)
+            prior_set = PriorSet(sky.param_names, {**sig_pri, **named_fg,
+                                                   **{k: v for k, v in priors.items()
+                                                      if k in named_fg}})
+        resolved = PriorSet(sky.param_names, {**sig_pri, **named_fg}).describe()
+        return cls(likelihood=like, priors=prior_set, sky_model=sky, data=data,
+                   marginalised=bool(marginalise), fg_priors=tuple(fg_pri),
+                   resolved_priors=resolved)
 
 
 def make_signal(cfg: AnalysisConfig) -> Any:

@@ -14,10 +14,11 @@ from typing import Any
 _LAZY = {"Posterior": "eorinfer.samplers.base", "Sampler": "eorinfer.samplers.base",
          "from_config": "eorinfer.samplers.factory", "get_sampler": "eorinfer.samplers.factory",
          "sampler_settings": "eorinfer.samplers.factory", "MPIPool": "eorinfer.samplers.pool",
-         "is_master": "eorinfer.samplers.pool", "make_pool": "eorinfer.samplers.pool"}
+         "is_master": "eorinfer.samplers.pool", "make_pool": "eorinfer.samplers.pool",
+         "sample": "eorinfer.samplers.factory"}
 
 __all__ = ["MPIPool", "Posterior", "Sampler", "from_config", "get_sampler", "is_master",
-           "make_pool", "sampler_settings"]
+           "make_pool", "sample", "sampler_settings"]
 
 
 def __getattr__(name: str) -> Any:

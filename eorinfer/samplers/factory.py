@@ -14,6 +14,7 @@ plug-in adapter (a :class:`~eorinfer.samplers.base.Sampler` subclass named by
 
 from __future__ import annotations
 
+import os
 import re
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
@@ -24,6 +25,7 @@ from eorinfer.utils.registry import samplers
 
 if TYPE_CHECKING:
     from eorinfer.config import AnalysisConfig
+    from eorinfer.inference.build import Problem
     from eorinfer.products.result import Result
     from eorinfer.samplers.base import Sampler
     from eorinfer.samplers.referee import ImportanceReferee
@@ -203,3 +205,60 @@ def run_checked(adapter: Any, likelihood: Any, priors: Any, name: str,
         raise ConfigError("sampler.name", name, f"{what} on the free parameters "
                           f"{', '.join(priors.free_names)} (got {', '.join(res.param_names)})")
     return res
+
+
+def sample(problem: Problem, sampler: str = "dynesty", *, seed: int = 0,
+           outdir: str | os.PathLike[str] | None = None, resume: bool = False,
+           progress: bool = False, pool: Any = None, **settings: Any) -> Result:
+    """Run one sampler on a :class:`~eorinfer.inference.build.Problem`: the one call.
+
+    Parameters
+    ----------
+    problem : Problem
+        Likelihood and priors (:meth:`Problem.from_config` or :meth:`Problem.from_objects`).
+    sampler : str
+        ``"emcee"``, ``"dynesty"`` or a plug-in adapter (a registered or entry-point name,
+        or ``"package.module:Name"``).
+    seed : int
+        Seed of the run (same seed, same result).
+    outdir : path, optional
+        Folder of the adapter's checkpoint (none without it).
+    resume : bool
+        Continue from the checkpoint in ``outdir``.
+    progress : bool
+        Progress output.
+    pool : object, optional
+        With ``map`` (:func:`eorinfer.samplers.pool.make_pool`).
+    **settings
+        The adapter's keyword arguments, e.g. ``nlive=200, dlogz=0.5`` (dynesty) or
+        ``walkers=16, steps=4000`` (emcee): the keys of ``[sampler.<name>]``; the rest take
+        the adapter's defaults.
+
+    Returns
+    -------
+    Result
+        With the problem's resolved priors and foreground treatment in ``meta``.
+
+    Raises
+    ------
+    ConfigError
+        For an unknown sampler or setting, or an adapter that returns no Result.
+
+    Examples
+    --------
+    >>> import eorinfer
+    >>> problem = eorinfer.Problem.from_config(cfg)              # doctest: +SKIP
+    >>> result = eorinfer.sample(problem, "dynesty", nlive=200)  # doctest: +SKIP
+    """
+    import dataclasses
+
+    if sampler == "both":
+        raise ConfigError("sampler", sampler, "one sampler per call: emcee, dynesty or a "
+                          "plug-in (eorinfer fit runs both)")
+    adapter = get_sampler(sampler)(**settings)
+    res = run_checked(adapter, problem.likelihood, problem.priors, sampler, seed=seed,
+                      outdir=outdir, resume=resume, pool=pool, progress=progress,
+                      config_hash="")
+    meta = {**res.meta, "marginalised_foreground": problem.marginalised,
+            "resolved_priors": problem.resolved_priors}
+    return dataclasses.replace(res, meta=meta)

@@ -17,6 +17,7 @@ import textwrap
 import tomllib
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from eorinfer.cli import main
@@ -266,3 +267,62 @@ def test_plugin_on_pythonpath_through_the_cli_fit_and_compare(tmp_path):
     assert ref["k"] == 3 + 6  # the plug-in's three parameters and six coefficients
     # the injected 150 mK trough is far above the noise: no signal loses by far
     assert by_model["none, degree 5"]["ln_bayes_vs_reference"] < -20
+
+
+@pytest.fixture
+def plugin_problem(tmp_path, monkeypatch):
+    """The plug-in module on sys.path, its configuration (linlog, marginalised), mock data."""
+    import eorinfer
+    from eorinfer.config import load_config
+    from eorinfer.inference.data import mock_data
+
+    mod = _unique(tmp_path, "apimodels")
+    (tmp_path / f"{mod}.py").write_text(MODULE)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    (tmp_path / "fit.toml").write_text(toml_text(f"{mod}:Dip", foreground="linlog"))
+    cfg = load_config(tmp_path / "fit.toml", ["priors.foreground.dist=smooth_foreground",
+                                              "priors.foreground.width=1.0"])
+    data = mock_data(cfg)
+    return mod, cfg, data, eorinfer.Problem.from_config(cfg, data)
+
+
+def test_problem_from_objects_equals_problem_from_config_bitwise(plugin_problem):
+    import importlib
+
+    import eorinfer
+    from eorinfer.inference.model import ForegroundBasis
+    from eorinfer.inference.priors import Uniform
+
+    mod, cfg, data, from_cfg = plugin_problem
+    dip = importlib.import_module(mod).Dip()
+    fg = ForegroundBasis(data.freq_mhz, "linlog", 5, 75.0, -2.5)
+    by_hand = eorinfer.Problem.from_objects(
+        data, fg, dip, priors={"amp": Uniform(-300.0, 0.0), "centre": Uniform(60.0, 90.0),
+                               "width": Uniform(3.0, 20.0)},
+        sigma_k=data.t_k * data.rel_noise)  # what [noise] temperature = "data" gives
+    assert by_hand.param_names == from_cfg.param_names == ("amp", "centre", "width")
+    assert by_hand.resolved_priors == from_cfg.resolved_priors
+    theta = np.random.default_rng(5).uniform([-300, 60, 3], [0, 90, 20], size=(16, 3))
+    np.testing.assert_array_equal(by_hand.likelihood.log_likelihood(theta),
+                                  from_cfg.likelihood.log_likelihood(theta))
+
+
+def test_sample_runs_dynesty_and_a_plugin_adapter_on_a_problem(plugin_problem):
+    import eorinfer
+    from eorinfer.errors import ConfigError
+    from eorinfer.products.result import Result
+
+    mod, cfg, data, problem = plugin_problem
+    first = eorinfer.sample(problem, "dynesty", seed=3, nlive=50)
+    again = eorinfer.sample(problem, "dynesty", seed=3, nlive=50)
+    assert isinstance(first, Result) and first.sampler == "dynesty"
+    np.testing.assert_array_equal(first.samples, again.samples)  # same seed, same run
+    assert first.meta["marginalised_foreground"] is True
+    _assert_recovered(first)
+    plug = eorinfer.sample(problem, f"{mod}:AdaptiveImportance", seed=1, n_draws=8000)
+    assert plug.sampler == "adaptive_is" and plug.meta["convergence"]["converged"]
+    _assert_recovered(plug)
+    with pytest.raises(ConfigError, match="sampler.dynesty.nlivee"):
+        eorinfer.sample(problem, "dynesty", nlivee=50)
+    with pytest.raises(ConfigError, match="sampler.name = 'dynestyy'"):
+        eorinfer.sample(problem, "dynestyy")
