@@ -98,7 +98,8 @@ def run(args: argparse.Namespace) -> int:
         for line in edges:
             log(line)
         for name, entry in payload["samplers"].items():
-            log(f"{name}: wall {entry['wall_s']:.1f} s, {entry['n_calls']} likelihood calls"
+            log(f"{name}: wall {entry['wall_s'] or np.nan:.1f} s, {entry['n_calls']} "
+                "likelihood calls"
                 + (f", ln Z = {entry['logz']:.2f} +- {entry['logzerr']:.2f}"
                    if np.isfinite(entry["logz"]) else ""))
         for name, r in payload.get("residuals", {}).items():

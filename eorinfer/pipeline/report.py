@@ -230,7 +230,9 @@ def _inference_section(run_dir: Path, cfg: AnalysisConfig, sums: dict[str, Any],
     edges = sums.get("fit", {}).get("prior_edges") or []
     blocks.append(Text("Prior edges: " + ("; ".join(edges) if edges else
                        "no posterior piles up at the edge of its prior.")))
-    samplers = sorted(p.stem for p in fit_dir.glob("*.nc") if p.stem in ("emcee", "dynesty"))
+    from eorinfer.report.inference_plots import fit_sampler_stems
+
+    samplers = sorted(fit_sampler_stems(fit_dir))
     for i, name in enumerate(samplers):
         existing = fit_dir / f"corner_{name}.png"
         key = "corner" if i == 0 else f"corner_{name}"

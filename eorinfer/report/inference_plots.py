@@ -193,6 +193,22 @@ def _problem_from_run(fit_dir: Path) -> Any:
     return build_problem(cfg, data)
 
 
+def fit_sampler_stems(fit_dir: str | os.PathLike[str]) -> list[str]:
+    """The samplers' result stems of a fit folder (``<stem>.nc``), plug-ins included.
+
+    Read from ``verdicts.json`` when the fit wrote one, else the built-in ``emcee`` /
+    ``dynesty`` files present.
+    """
+    import json
+
+    d = Path(fit_dir)
+    ver = d / "verdicts.json"
+    if ver.is_file():
+        names = list(json.loads(ver.read_text(encoding="utf-8")).get("samplers", {}))
+        return [n for n in names if (d / f"{n}.nc").is_file()]
+    return [n for n in ("dynesty", "emcee") if (d / f"{n}.nc").is_file()]
+
+
 def plot_corner_from_run(fit_dir: str | os.PathLike[str], sampler: str,
                          path: str | os.PathLike[str]) -> Path:
     """Corner plot of ``<fit_dir>/<sampler>.nc`` with the truths of ``observed.nc``."""
@@ -214,8 +230,7 @@ def plot_recovery_from_run(fit_dir: str | os.PathLike[str], path: str | os.PathL
 
     d = Path(fit_dir)
     problem = _problem_from_run(d)
-    results = {p.stem: read_result(p) for p in sorted(d.glob("*.nc"))
-               if p.stem in ("emcee", "dynesty")}
+    results = {n: read_result(d / f"{n}.nc") for n in sorted(fit_sampler_stems(d))}
     draws = {n: posterior_signal_draws(problem, r) for n, r in results.items()}
     injected = problem.data.meta.get("signal_mk")
     resid = _median_residual(problem, next(iter(draws.values())))
