@@ -30,7 +30,6 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from scipy import stats
 
 from eorinfer.products.result import Result
 from eorinfer.results.convergence import verdict_of
@@ -131,6 +130,8 @@ def compare_pair(a: Result, b: Result, alpha: float = ALPHA) -> dict[str, Any]:
         ``verdict`` ("pass" / "fail"), ``failing`` (parameter names), ``samplers``,
         ``alpha``, ``z_crit``, ``per_parameter`` (name -> statistics and ``pass``).
     """
+    from scipy import stats  # here, not at import: a one-sampler fit never loads scipy.stats
+
     if tuple(a.param_names) != tuple(b.param_names):
         raise ValueError(f"different parameters: {a.param_names} vs {b.param_names}")
     n_tests = N_STATS * max(len(a.param_names), 1)

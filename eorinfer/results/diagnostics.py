@@ -17,8 +17,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from eorinfer.products.result import Result
-from eorinfer.products.result_io import _az, to_inference_data
+from eorinfer.products.result_io import _az, posterior_size, to_inference_data
 from eorinfer.utils.io import atomic_write_text
 
 SUMMARY_COLUMNS = ("sampler", "param", "mean", "sd", "hdi_low", "hdi_high", "r_hat",
@@ -95,8 +97,51 @@ def write_summary_csv(rows: Sequence[dict[str, Any]], path: str | os.PathLike[st
     return atomic_write_text(path, rows_to_csv(rows, SUMMARY_COLUMNS))
 
 
+def draws_hdi(x: np.ndarray, hdi_prob: float) -> tuple[float, float]:
+    """Highest-density interval of equal-weight draws (the estimator of ``arviz.hdi``).
+
+    Parameters
+    ----------
+    x : ndarray, shape (n,)
+        Draws of one parameter.
+    hdi_prob : float
+        Fraction of the draws inside.
+
+    Returns
+    -------
+    (float, float)
+        The narrowest interval between two sorted draws ``floor(hdi_prob n)`` apart.
+    """
+    a = np.sort(np.asarray(x, float).ravel())
+    k = int(np.floor(hdi_prob * a.size))
+    if k >= a.size:
+        raise ValueError(f"{a.size} draws are too few for a {hdi_prob:g} interval")
+    i = int(np.argmin(a[k:] - a[: a.size - k]))
+    return float(a[i]), float(a[i + k])
+
+
+def _weighted_table(result: Result, hdi_prob: float) -> list[dict[str, Any]]:
+    """:func:`summary_table` of a weighted (nested) run, without arviz.
+
+    The HDI is that of the file's posterior draws (the equal-weight resample of
+    :func:`eorinfer.products.result_io.posterior_size` draws), the ESS the Kish ESS.
+    """
+    draws = result.samples[result.equal_weight_index(size=posterior_size(result))]
+    mean, sd = result.mean(), result.std()
+    rows = []
+    for j, name in enumerate(result.param_names):
+        lo, hi = draws_hdi(draws[:, j], hdi_prob)
+        rows.append({"param": name, "mean": float(mean[j]), "sd": float(sd[j]),
+                     "hdi_low": lo, "hdi_high": hi, "r_hat": float("nan"),
+                     "ess_bulk": result.ess(), "ess_tail": float("nan")})
+    return rows
+
+
 def summary_table(result: Result, hdi_prob: float = 0.94) -> list[dict[str, Any]]:
     """Per-parameter mean, sd, HDI, R-hat, bulk ESS (and emcee tau), via arviz.
+
+    A weighted (nested) run needs no arviz (:func:`_weighted_table`); arviz, which imports
+    matplotlib and scipy.signal, is imported only for the R-hat and ESS of MCMC draws.
 
     Parameters
     ----------
@@ -110,6 +155,8 @@ def summary_table(result: Result, hdi_prob: float = 0.94) -> list[dict[str, Any]
         One row per parameter: ``param, mean, sd, hdi_low, hdi_high, r_hat, ess_bulk,
         ess_tail`` and ``tau`` where known.
     """
+    if result.is_weighted:
+        return _weighted_table(result, hdi_prob)
     az = _az()
     idata = to_inference_data(result)
     with warnings.catch_warnings():
