@@ -49,8 +49,11 @@ def main(argv: list[str] | None = None) -> int:
     Returns
     -------
     int
-        Exit status: 0 on success, 2 on bad input, 130 on interruption.
+        Exit status: 0 on success, 2 on bad input, 130 on SIGINT, 143 on SIGTERM (called
+        as the process's entry point, ``argv`` None, an interrupted command ends the process
+        at once with that status: :func:`_leave_now`).
     """
+    entry = argv is None  # the process's entry point (not a call from Python code)
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv == ["--version"]:  # no command module imported: instant
         print(f"eorinfer {__version__}")
@@ -61,9 +64,15 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     from eorinfer.utils.console import quiet_console
-    from eorinfer.utils.interrupt import Interrupted, handle_termination, raise_pending
+    from eorinfer.utils.interrupt import (
+        Interrupted,
+        handle_termination,
+        interrupt_line,
+        raise_pending,
+    )
     from eorinfer.utils.outdir import release_all
 
+    held: dict[int, object] = {}
     try:
         with quiet_console(), handle_termination():
             status = int(args.func(args) or 0)
@@ -73,13 +82,56 @@ def main(argv: list[str] | None = None) -> int:
         print(f"eorinfer {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except (KeyboardInterrupt, Interrupted) as exc:
-        how = getattr(exc, "signal_name", "SIGINT")
-        saved = getattr(exc, "checkpoints", None)
-        note = f"; checkpoint written: {', '.join(saved)}" if saved else ""
-        print(f"eorinfer {args.command}: interrupted ({how}){note}", file=sys.stderr)
-        return 130 if how == "SIGINT" else 143
+        held = _hold_signals()  # a second signal now: still one line, no traceback
+        print(interrupt_line(args.command, exc), file=sys.stderr)
+        code = 130 if getattr(exc, "signal_name", "SIGINT") == "SIGINT" else 143
+        if entry:
+            _leave_now(code)
+        return code
     finally:
         release_all()
+        _restore_signals(held)
+
+
+def _leave_now(code: int) -> None:
+    """End the interrupted process at once, without the interpreter's slow teardown.
+
+    Unloading numpy, scipy, astropy, matplotlib and the samplers takes up to a second on a
+    loaded machine, which would push the stop past the 2 s a signal is promised. By now every
+    product was written atomically and closed, checkpoints are saved and a second process of
+    the fit is reaped; the locks are released and the streams flushed here.
+    """
+    import logging
+    import os
+
+    from eorinfer.utils.outdir import release_all
+
+    release_all()
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code)
+
+
+def _hold_signals() -> dict[int, object]:
+    """Ignore SIGINT / SIGTERM (main thread only); the handlers they had, to restore."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    return {sig: signal.signal(sig, signal.SIG_IGN) for sig in (signal.SIGINT, signal.SIGTERM)}
+
+
+def _restore_signals(held: dict[int, object]) -> None:
+    """Put back the handlers :func:`_hold_signals` replaced."""
+    import signal
+
+    for sig, handler in held.items():
+        signal.signal(sig, handler)  # type: ignore[arg-type]
 
 
 if __name__ == "__main__":  # pragma: no cover

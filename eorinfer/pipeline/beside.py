@@ -97,14 +97,26 @@ class Beside:
         if got is not None:
             raise pickle.loads(got)
 
-    def stop(self) -> None:
-        """Interrupt the child (SIGTERM: it checkpoints like the main process) and reap it."""
+    def stop(self, into: BaseException | None = None) -> None:
+        """Interrupt the child (SIGTERM: it checkpoints like the main process) and reap it.
+
+        The checkpoints and remarks of the child's interrupt are added to those of ``into``
+        (the interrupt of this process), so one message names them all.
+        """
         if self._proc.is_alive():
             self._proc.terminate()
         self._proc.join(timeout=60)
         if self._proc.is_alive():
             self._proc.kill()
             self._proc.join()
+        if into is not None and self._recv.poll():
+            try:
+                got = pickle.loads(self._recv.recv())
+            except (EOFError, OSError, pickle.UnpicklingError):
+                return
+            for key in ("checkpoints", "remarks"):
+                if getattr(got, key, None):
+                    setattr(into, key, [*(getattr(into, key, None) or []), *getattr(got, key)])
 
 
 def start_beside(job: Callable[[], object], name: str) -> Beside:

@@ -301,10 +301,10 @@ def _run_beside_emcee(run_one: Any, run_referee: Any, out: Path,
     child = start_beside(side, "dynesty and the referee" if with_referee else "dynesty")
     try:
         emcee_res = run_one("emcee")
-    except BaseException:
-        child.stop()
+        child.wait()
+    except BaseException as exc:
+        child.stop(exc)
         raise
-    child.wait()
     referee = read_result(out / "referee.nc") if with_referee else None
     return {"emcee": emcee_res, "dynesty": read_result(out / "dynesty.nc")}, referee
 

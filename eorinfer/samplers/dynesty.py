@@ -23,7 +23,12 @@ from eorinfer.results.convergence import nested_verdict
 from eorinfer.results.mcse import point_statistics, replicate_mcse, spread_mcse
 from eorinfer.samplers.base import Posterior, Sampler, checkpoint_path
 from eorinfer.utils.console import ProgressLine, progress_bars
-from eorinfer.utils.interrupt import checkpoint_on_interrupt
+from eorinfer.utils.interrupt import (
+    DEFER_MAX_S,
+    checkpoint_on_interrupt,
+    deferred,
+    safe_point,
+)
 from eorinfer.utils.io import atomic_write_bytes
 
 
@@ -97,21 +102,29 @@ class DynestySampler(Sampler):
             sampler = cls(post.log_like, post.prior_transform, post.ndim, nlive=nlive,
                           bound=kw["bound"], sample=kw["sample"], rstate=rng, pool=pool,
                           queue_size=getattr(pool, "size", None) if pool is not None else None)
-        run_kw: dict[str, Any] = {"print_progress": progress, "maxcall": kw["maxcall"],
+        pbar, printer = _printer(progress, k, int(kw["runs"]), sampler)
+        # print_progress is always on: the printer is where an interrupt is let through,
+        # between two iterations (see _IterationEnd)
+        run_kw: dict[str, Any] = {"print_progress": True, "maxcall": kw["maxcall"],
+                                  "print_func": _IterationEnd(sampler, printer),
                                   "checkpoint_file": str(path) if path else None,
                                   "checkpoint_every": float(kw["checkpoint_every"]),
                                   "resume": restored}
-        if progress and not progress_bars():  # a log: one line now and then, no bar
-            label = "dynesty iterations" + (f" (run {k + 1}/{kw['runs']})" if kw["runs"] > 1
-                                            else "")
-            run_kw["print_func"] = ProgressLine(label).dynesty
         if kw["dynamic"]:
             run_kw["nlive_init"] = nlive
             run_kw["dlogz_init"] = float(kw["dlogz"])
         else:
             run_kw["dlogz"] = float(kw["dlogz"])
-        with checkpoint_on_interrupt(lambda: path and _save_on_interrupt(sampler, path)):
-            sampler.run_nested(**run_kw)
+        saved: list[str] = []  # a remark of the save on interrupt, if any
+        try:
+            with checkpoint_on_interrupt(
+                    lambda: path and _save_on_interrupt(sampler, path, saved),
+                    mid_step=lambda: _mid_iteration_remark(path),
+                    remark=lambda: saved[0] if saved else None), deferred():
+                sampler.run_nested(**run_kw)
+        finally:
+            if pbar is not None:
+                pbar.close()
         res = sampler.results
         if done is not None:
             atomic_write_bytes(done, pickle.dumps(res))
@@ -317,16 +330,77 @@ def replicate_errors(res: Any, names: Any, n_rep: int, seed: int) -> dict[str, d
     return {name: replicate_mcse(r) for name, r in reps.items()}
 
 
-def _save_on_interrupt(sampler: Any, path: os.PathLike[str] | str) -> os.PathLike[str] | str:
-    """Checkpoint a sampler stopped by an interrupt (SIGINT/SIGTERM) mid-iteration.
+class _IterationEnd:
+    """dynesty's ``print_func``: lets a held-back interrupt through, then prints progress.
 
-    The interrupt lands in a likelihood call, most often while dynesty fills its queue of
-    proposals; the proposals counted but not yet made are dropped (``nqueue`` set to the
-    queue's length), so the restored sampler proposes afresh. Finished iterations are kept.
+    dynesty calls it right after each iteration, at the point where it writes its periodic
+    checkpoint, so an interrupt raised here (:func:`~eorinfer.utils.interrupt.safe_point`)
+    leaves the sampler exactly as a periodic checkpoint would: the generator's state and the
+    proposal queue belong to finished iterations only, and the resumed run is bitwise the
+    uninterrupted one. Not while the final live points are added (a static run's
+    ``add_live_it``, a dynamic run's ``*ADDLIVE`` / ``BATCH_DONE`` states), where dynesty
+    writes no checkpoint either: the interrupt waits for the next safe point.
+
+    Parameters
+    ----------
+    sampler : dynesty sampler
+    printer : callable or None
+        The progress printer (dynesty's ``print_func`` signature), or None for none.
+    """
+
+    _UNSAFE_STATES = ("INBASEADDLIVE", "INBATCHADDLIVE", "BATCH_DONE")
+
+    def __init__(self, sampler: Any, printer: Any) -> None:
+        self.sampler = sampler
+        self.printer = printer
+
+    def __call__(self, results: Any, niter: int, ncall: int, **kwargs: Any) -> None:
+        state = getattr(getattr(self.sampler, "internal_state", None), "name", None)
+        if "add_live_it" not in kwargs and state not in self._UNSAFE_STATES:
+            safe_point()
+        if self.printer is not None:
+            self.printer(results, niter, ncall, **kwargs)
+
+
+def _printer(progress: bool, k: int, n_runs: int, sampler: Any) -> tuple[Any, Any]:
+    """(tqdm bar to close or None, progress printer or None) for run ``k`` of ``n_runs``."""
+    if not progress:
+        return None, None
+    if not progress_bars():  # a log: one line now and then, no bar
+        label = "dynesty iterations" + (f" (run {k + 1}/{n_runs})" if n_runs > 1 else "")
+        return None, ProgressLine(label).dynesty
+    from dynesty.utils import get_print_func
+
+    return get_print_func(None, True, initial=max(int(getattr(sampler, "it", 1)) - 1, 0))
+
+
+def _mid_iteration_remark(path: os.PathLike[str] | str | None) -> str:
+    """Why no checkpoint was written for an interrupt raised inside an iteration."""
+    why = (f"dynesty stopped inside an iteration (none ended within {DEFER_MAX_S:g} s of the "
+           "signal), so no checkpoint was written now (it would not resume exactly)")
+    if path is not None and Path(path).is_file():
+        return f"{why}: a resume continues from the last periodic checkpoint {path}"
+    return f"{why}: a resume starts this sampler again"
+
+
+def _save_on_interrupt(sampler: Any, path: os.PathLike[str] | str,
+                       remarks: list[str]) -> os.PathLike[str] | str:
+    """Checkpoint a sampler stopped by an interrupt (SIGINT/SIGTERM).
+
+    An interrupt of the CLI is let through only where dynesty writes its periodic checkpoint
+    (:class:`_IterationEnd`), so this is that checkpoint, written now. One raised elsewhere
+    (a ``KeyboardInterrupt`` of a session that did not install
+    :func:`~eorinfer.utils.interrupt.handle_termination`) can land while dynesty fills its
+    queue of proposals: those counted but not made are dropped (``nqueue`` set to the queue's
+    length) so that the restored sampler proposes afresh, a valid run but not bitwise the
+    uninterrupted one, which is added to ``remarks``.
     """
     for s in (sampler, getattr(sampler, "sampler", None)):
-        if s is not None and hasattr(s, "queue") and hasattr(s, "nqueue"):
+        if s is not None and hasattr(s, "queue") and getattr(s, "nqueue", 0) != len(s.queue):
             s.nqueue = len(s.queue)
+            if not remarks:
+                remarks.append("dynesty was stopped inside an iteration: its checkpoint "
+                               "resumes to a valid run, not bitwise the uninterrupted one")
     sampler.save(str(path))
     return path
 

@@ -67,7 +67,7 @@ from eorinfer.samplers.emcee_h5 import read_ensembles, write_ensembles
 from eorinfer.samplers.moves import DifferentialEvolution, Independence, Snooker, Stretch
 from eorinfer.samplers.start import ensemble_starts
 from eorinfer.samplers.walkers import WalkerCoordinates
-from eorinfer.utils.interrupt import checkpoint_on_interrupt
+from eorinfer.utils.interrupt import checkpoint_on_interrupt, deferred, safe_point
 
 CONVERGENCE_TAUS = 50
 
@@ -138,7 +138,9 @@ class EmceeSampler(Sampler):
                 _save_checkpoint(path, sampler, n_ens, coords.mask)
             return path
 
-        with checkpoint_on_interrupt(save):
+        # an interrupt is let through between two steps (safe_point in the step loops), so no
+        # library code prints a traceback of it; the checkpoint is exact either way
+        with checkpoint_on_interrupt(save), deferred():
             ran, state = self._pilot(sampler, state, moves, save)
             tau_history, stopped_by, ran_more = self._advance(sampler, state, post, n_ens,
                                                               save, t0, progress)
@@ -267,6 +269,7 @@ class EmceeSampler(Sampler):
             if todo:
                 last = time.perf_counter()
                 for _ in sampler.sample(state, iterations=todo):
+                    safe_point()
                     if time.perf_counter() - last > float(self.kwargs["checkpoint_every"]):
                         save()
                         last = time.perf_counter()
@@ -294,6 +297,7 @@ class EmceeSampler(Sampler):
             # checks at growing intervals (10 % of the length so far): O(log n) checks
             n = min(max(check, sampler.iteration // 10), steps - sampler.iteration)
             for _ in sampler.sample(state, iterations=n):
+                safe_point()
                 if time.perf_counter() - last > every:
                     save()
                     last = time.perf_counter()

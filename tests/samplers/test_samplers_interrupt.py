@@ -132,7 +132,9 @@ def test_a_signal_swallowed_by_c_code_still_stops_the_sampler(sig, exc, tmp_path
     with handle_termination(), pytest.raises(exc) as info:
         sampler.run(like, priors, seed=3, outdir=tmp_path)
     assert info.value.checkpoints == [str(tmp_path / "emcee.h5")]
-    assert like.left == 0  # stopped at the very next call, not at the end of the run (400 steps)
+    # stopped at the end of the step it landed in (a red-blue step calls the likelihood once
+    # per half-ensemble), not at the end of the run (400 steps)
+    assert -1 <= like.left <= 0
     assert pending() is None  # delivered now
 
 

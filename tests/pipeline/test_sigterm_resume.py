@@ -1,0 +1,211 @@
+"""SIGTERM stops every stage of `eorinfer run` at once; a resume gives the uninterrupted products.
+
+The fast cases run the dynesty adapter in this process with a real SIGTERM sent from inside
+a likelihood call (the moment a signal most often lands). The slow case stops a real
+`eorinfer run` in the design, the simulation and the fit, resumes it each time, and compares
+every product with those of a run that was never stopped.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from eorinfer.inference.likelihood import LinearGaussianLikelihood
+from eorinfer.inference.priors import Normal, PriorSet
+from eorinfer.samplers.dynesty import DynestySampler
+from eorinfer.utils.interrupt import DEFER_MAX_S, Interrupted, handle_termination
+
+STOP_S = 2.0  # the promise: any stage stops within 2 s of the signal
+
+
+class SignalAt(LinearGaussianLikelihood):
+    """Sends SIGTERM to this process on the ``n``-th call; after it, optionally never accepts.
+
+    ``stall=True`` returns ln L = -inf from then on, so no iteration of a nested sampler can
+    end (no proposal passes the contour): the case of a likelihood too slow to finish one.
+    """
+
+    def __init__(self, *args, n: int, stall: bool = False, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.left = n
+        self.stall = stall
+        self.sent_at: float | None = None
+
+    def log_likelihood(self, theta):
+        self.left -= 1
+        if self.left == 0:
+            self.sent_at = time.monotonic()
+            os.kill(os.getpid(), signal.SIGTERM)
+        if self.stall and self.sent_at is not None:
+            return np.full(np.shape(theta)[:-1], -np.inf) if np.ndim(theta) > 1 else -np.inf
+        return super().log_likelihood(theta)
+
+    __call__ = log_likelihood
+
+
+def _problem(n: int, stall: bool = False):
+    rng = np.random.default_rng(5)
+    x = np.linspace(-0.4, 0.4, 30)
+    design = np.vander(x, 2, increasing=True)
+    y = design @ np.array([1.0, -2.0]) + 0.05 * rng.standard_normal(30)
+    args = (design, y, np.full(30, 0.05))
+    plain = LinearGaussianLikelihood(*args)
+    priors = PriorSet(plain.param_names, {k: Normal(0.0, 5.0) for k in plain.param_names})
+    return SignalAt(*args, n=n, stall=stall), plain, priors
+
+
+def _stopped(sampler, like, priors, outdir):
+    """Run until the SIGTERM that ``like`` sends; (the Interrupted, seconds to the stop)."""
+    with handle_termination(), pytest.raises(Interrupted) as info:
+        sampler.run(like, priors, seed=3, outdir=outdir)
+    return info.value, time.monotonic() - like.sent_at
+
+
+def _same_run(a, b):
+    np.testing.assert_array_equal(a.samples, b.samples)
+    np.testing.assert_array_equal(a.weights, b.weights)
+    np.testing.assert_array_equal(a.log_likelihood, b.log_likelihood)
+    assert a.logz == b.logz and a.logzerr == b.logzerr
+    assert a.meta["n_calls"] == b.meta["n_calls"]
+
+
+def test_dynesty_sigterm_checkpoint_resumes_bitwise(tmp_path):
+    like, plain, priors = _problem(500)
+    sampler = DynestySampler(nlive=30, dlogz=1.0, checkpoint_every=3600.0, sample="unif")
+    exc, took = _stopped(sampler, like, priors, tmp_path / "a")
+    assert took < STOP_S
+    assert exc.checkpoints == [str(tmp_path / "a" / "dynesty.pkl")] and not exc.mid_step
+    resumed = sampler.run(plain, priors, seed=3, outdir=tmp_path / "a", resume=True)
+    assert resumed.meta["resumed"]
+    whole = sampler.run(plain, priors, seed=3, outdir=tmp_path / "b")
+    # bitwise, call counts included: the checkpoint is the state between two iterations,
+    # generator state and proposal queue included, as a periodic checkpoint would hold it
+    # (the checkpoint written mid-iteration before gave ln Z and call counts of another run)
+    _same_run(resumed, whole)
+
+
+def test_dynesty_stuck_in_an_iteration_stops_and_says_why(tmp_path, capfd):
+    like, plain, priors = _problem(500, stall=True)
+    sampler = DynestySampler(nlive=30, dlogz=1.0, checkpoint_every=3600.0, sample="unif")
+    exc, took = _stopped(sampler, like, priors, tmp_path / "a")
+    assert DEFER_MAX_S <= took < STOP_S  # waited for the iteration's end, then stopped anyway
+    assert exc.mid_step and exc.checkpoints == []  # a mid-iteration state is not saved
+    assert not (tmp_path / "a" / "dynesty.pkl").exists()
+    assert len(exc.remarks) == 1 and "starts this sampler again" in exc.remarks[0]
+    out, err = capfd.readouterr()
+    assert "Traceback" not in out + err and "Exception while calling" not in out + err
+    resumed = sampler.run(plain, priors, seed=3, outdir=tmp_path / "a", resume=True)
+    whole = sampler.run(plain, priors, seed=3, outdir=tmp_path / "b")
+    _same_run(resumed, whole)
+
+
+# --------------------------------------------------------------------------- eorinfer run
+
+# tests/pipeline/test_run_end_to_end.py's TINY, with a finer sky map so that the simulation
+# lasts long enough (about 4 s) to be stopped in the middle
+RUN = ["freqs.step_mhz=5.0", "sky.nside=128", "array.size=5", "design.nside=8",
+       "design.theta_b_deg=30.0", "foreground.model=linlog", "foreground.degree=4",
+       "sampler.progress=false", "sampler.emcee.walkers=12", "sampler.emcee.steps=200",
+       "sampler.emcee.burn=50", "sampler.dynesty.nlive=40", "sampler.dynesty.dlogz=2.0",
+       "sampler.dynesty.sample=unif"]
+
+
+def _cmd(out):
+    cmd = [sys.executable, "-m", "eorinfer", "run", "--out", str(out), "--quiet"]
+    for o in RUN:
+        cmd += ["--set", o]
+    return cmd
+
+
+def _env():
+    return {**os.environ, "MPLBACKEND": "Agg"}
+
+
+def _ledger(out):
+    try:
+        return [s["name"] for s in json.loads((out / "stages.json").read_text())["stages"]]
+    except (FileNotFoundError, ValueError):
+        return []
+
+
+def _stop_in(out, stage, after, delay_s):
+    """Start the run, SIGTERM it ``delay_s`` after ``after`` is done, check how it stopped.
+
+    Returns the stderr of the stopped process.
+    """
+    proc = subprocess.Popen(_cmd(out), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True, env=_env())
+    t0 = time.monotonic()
+    while proc.poll() is None and time.monotonic() - t0 < 600:
+        if after is None and (out / "config_complete.toml").is_file() or \
+                after is not None and after in _ledger(out):
+            break
+        time.sleep(0.02)
+    time.sleep(delay_s)
+    assert proc.poll() is None, f"the run ended before the signal meant for {stage}"
+    sent = time.monotonic()
+    proc.send_signal(signal.SIGTERM)
+    err = proc.stderr.read()
+    proc.wait()
+    took = time.monotonic() - sent
+    assert proc.returncode == 143, err
+    assert stage not in _ledger(out), f"{stage} finished before the signal"
+    assert took < STOP_S, f"{stage}: stopped {took:.2f} s after SIGTERM"
+    assert "Traceback" not in err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("eorinfer run: interrupted (SIGTERM)"), err
+    return lines[0]
+
+
+def _products(out):
+    from eorinfer.products.design import read_design
+    from eorinfer.products.result_io import read_result
+    from eorinfer.products.spectrum import read_spectrum
+
+    got = {"design": read_design(out / "design.nc").weights,
+           "pruned": read_design(out / "design_pruned.nc").kept,
+           "t_array": read_spectrum(out / "spectrum_array.nc").t_ant_k,
+           "t_element": read_spectrum(out / "spectrum_element.nc").t_ant_k}
+    import xarray as xr
+
+    with xr.open_dataset(out / "data.nc") as ds:
+        got["data"] = {k: np.asarray(v) for k, v in ds.data_vars.items()}
+    for name in ("emcee", "dynesty"):
+        res = read_result(out / "fit" / f"{name}.nc")
+        got[name] = {"samples": res.samples, "weights": res.weights, "logz": res.logz,
+                     "logzerr": res.logzerr, "n_calls": res.meta.get("n_calls")}
+    return got
+
+
+def _assert_equal(a, b, where=""):
+    if isinstance(a, dict):
+        assert a.keys() == b.keys(), where
+        for k in a:
+            _assert_equal(a[k], b[k], f"{where}/{k}")
+    else:
+        np.testing.assert_array_equal(a, b, err_msg=where)
+
+
+@pytest.mark.slow
+def test_sigterm_in_design_simulation_and_fit_then_resume(tmp_path):
+    whole = tmp_path / "whole"
+    ran = subprocess.run(_cmd(whole), capture_output=True, text=True, env=_env(), timeout=900)
+    assert ran.returncode == 0, ran.stderr[-2000:]
+    out = tmp_path / "stopped"
+    _stop_in(out, "design", None, 1.0)
+    _stop_in(out, "simulate", "prune", 1.0)
+    line = _stop_in(out, "fit", "inject", 3.0)
+    assert "checkpoint written:" in line and "fit/" in line
+    ran = subprocess.run(_cmd(out), capture_output=True, text=True, env=_env(), timeout=900)
+    assert ran.returncode == 0, ran.stderr[-2000:]
+    assert _ledger(out) == _ledger(whole)
+    # every product bitwise: samples, weights, ln Z, its error and the call counts included
+    _assert_equal(_products(out), _products(whole))
