@@ -33,6 +33,9 @@ def run(args: argparse.Namespace) -> int:
         import dataclasses
 
         cfg = dataclasses.replace(cfg, data=dataclasses.replace(cfg.data, file=args.data))
+    from eorinfer.pipeline.preflight import check_memory
+
+    check_memory(cfg, design=False, simulate=not cfg.data.file, steps=("compare",))
     outdir = args.out or default_outdir(cfg.name, "compare")
     claim(outdir, "compare")
     out = compare_from_config(cfg, outdir, progress=not args.quiet)

@@ -1,8 +1,9 @@
 """``eorinfer prune [CONFIG] [--set array.size=S | --design design.nc] [--set prune.*] [--json]``.
 
 Removes redundant baselines from a grid layout and prints (or, with ``--json``, emits one JSON
-object with) the kept antennas ``[[p, q], ...]``. With ``--design`` the layout and weights come
-from a ``design.nc``: every strategy reports the worst-channel eta_max for those weights and
+object with) the kept antennas ``[[p, q], ...]``. With ``--design`` (or the configuration's
+``design.file``, which must be for its ``array``) the layout and weights come from a
+``design.nc``: every strategy reports the worst-channel eta_max for those weights and
 ``budget`` minimises it. ``--out DIR`` writes ``prune.json``, ``config_complete.toml``,
 ``pruning.png`` and, with ``--design``, ``design_pruned.nc`` (kept antennas and eta_max
 filled in).
@@ -64,15 +65,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
-def _layout(args: argparse.Namespace, size_default: int) -> tuple[Any, Any, Any, Any, int]:
+def _layout(args: argparse.Namespace, cfg: AnalysisConfig) -> tuple[Any, Any, Any, Any, int]:
     from eorinfer.design.baselines import check_grid_size, grid_indices
 
-    if args.design is not None:
-        from eorinfer.products.design import read_design
+    size_default = cfg.array.size
+    path = args.design if args.design is not None else cfg.design.file
+    if path is not None:
+        from eorinfer.products.design import check_design_for, read_design
 
-        product = read_design(args.design)
+        product = read_design(path)  # a truncated or foreign file is an InputError
+        if args.design is None:  # design.file of the configuration: it must be for its array
+            check_design_for(product, cfg, path, cover=True)
         if product.p is None or product.q is None:
-            raise InputError(f"design file {args.design!r} has no grid indices p, q: pruning "
+            raise InputError(f"design file {str(path)!r} has no grid indices p, q: pruning "
                              "needs a grid layout (arbitrary layouts have no redundant "
                              "baselines)")
         if args.grid is not None and args.grid != product.size:
@@ -181,7 +186,7 @@ def run(args: argparse.Namespace) -> int:
     spec = _spec(args, cfg.prune)
     from eorinfer.design.pruned import kept_antennas
 
-    p, q, weights, product, size = _layout(args, cfg.array.size)
+    p, q, weights, product, size = _layout(args, cfg)
     if args.out:
         claim(args.out, "prune")
     outcome = kept_antennas(p, q, spec, weights)

@@ -27,6 +27,9 @@ def run(args: argparse.Namespace) -> int:
 
     overrides = list(args.overrides) + ([f"sbc.n={args.n}"] if args.n is not None else [])
     cfg = load_run_config(args.config, overrides)  # configuration errors before the heavy imports
+    from eorinfer.pipeline.preflight import check_memory
+
+    check_memory(cfg, design=False, simulate=not cfg.data.file, steps=("sbc",))
     from eorinfer.pipeline.sbc import sbc_from_config
 
     claim(args.out or default_outdir(cfg.name, "sbc"), "sbc")

@@ -42,6 +42,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the command; returns 0 on success."""
     cfg = config_from_args(args)  # configuration errors before the heavy imports
+    from eorinfer.pipeline.preflight import check_memory
+
+    check_memory(cfg, design=False, simulate=True, steps=("tolerance",))
     from eorinfer.config import check_same_config, write_config_complete
     from eorinfer.pipeline.tolerance import run_tolerance
     from eorinfer.pipeline.tolerance_io import write_tolerance

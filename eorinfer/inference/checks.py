@@ -15,6 +15,8 @@ import sys
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from eorinfer.config.inference import check_dynesty_runs, check_referee_runs
 from eorinfer.errors import ConfigError
 
@@ -84,7 +86,9 @@ def check_sampling(cfg: AnalysisConfig, *, n_channels: int | None = None,
         check_dynesty_runs(dyn.nlive, dyn.runs, dyn.dynamic, ndim)
     if cfg.sampler.referee.run:
         check_referee_runs(cfg.sampler.referee.draws, cfg.sampler.referee.runs)
-    n_chan = int(cfg.freqs.grid().size) if n_channels is None else int(n_channels)
+    f = cfg.freqs  # counted, not built: the size pre-flight may not have run yet
+    n_grid = int(np.floor((f.stop_mhz - f.start_mhz) / f.step_mhz + 1e-9)) + 1
+    n_chan = n_grid if n_channels is None else int(n_channels)
     n_coef = cfg.foreground.degree + 1
     coefs = {f"a{i}" for i in range(n_coef)}
     n_sig = len([n for n in free if n not in coefs])

@@ -212,3 +212,59 @@ def read_design(path: str | os.PathLike[str]) -> DesignProduct:
               "config_hash": ds.attrs.get("config_hash", ""),
               **json.loads(ds.attrs.get("meta", "{}"))},
     )
+
+
+def _mismatch(src: str, key: str, theirs: Any, ours: Any, what: str) -> InputError:
+    return InputError(f"design.file {src} was made for another {what}: its {key} is {theirs}, "
+                      f"the configuration's {key} = {ours}; set {key} = {theirs} or design "
+                      "again for this configuration")
+
+
+def check_design_for(product: DesignProduct, cfg: Any, src: str | os.PathLike[str],
+                     *, cover: bool = False) -> None:
+    """Raise unless ``product`` is a design of the configured array and channels.
+
+    Parameters
+    ----------
+    product : DesignProduct
+    cfg : AnalysisConfig
+        Its ``array`` (layout, size, spacing_m, n_antennas) and ``freqs`` are compared.
+    src : path
+        The file's name, for the message.
+    cover : bool
+        A measured spectrum is fitted: its channels, not ``freqs``, are checked later (the
+        design must cover them); else the channels must be those of ``freqs``.
+
+    Raises
+    ------
+    InputError
+        One line naming the setting, the file's value and the configuration's value.
+    """
+    a, s = cfg.array, str(src)
+    if product.layout != a.layout:
+        raise _mismatch(s, "array.layout", repr(product.layout), repr(a.layout), "layout")
+    if a.layout in ("grid", "grid_free", "line"):
+        if product.size != a.size:
+            raise _mismatch(s, "array.size", product.size, a.size,
+                            f"array ({product.n_antennas} antennas)")
+        if not np.isclose(product.spacing_m, a.spacing_m):
+            raise _mismatch(s, "array.spacing_m", f"{product.spacing_m:g}",
+                            f"{a.spacing_m:g}", "array")
+    elif a.layout == "random_circle" and product.n_antennas != a.n_antennas:
+        raise _mismatch(s, "array.n_antennas", product.n_antennas, a.n_antennas, "array")
+    f = cfg.freqs
+    n = int(np.floor((f.stop_mhz - f.start_mhz) / f.step_mhz + 1e-9)) + 1
+    have = np.asarray(product.freq_mhz, float)
+    if have.size == 0:
+        raise InputError(f"design.file {s} holds no channels")
+    step = float(np.median(np.diff(have))) if have.size > 1 else f.step_mhz
+    lo, hi = float(have.min()), float(have.max())
+    if cover:  # the data decide the channels; read_observed checks they are covered
+        return
+    top = f.start_mhz + (n - 1) * f.step_mhz
+    if not (np.isclose(lo, f.start_mhz) and np.isclose(hi, top)):
+        raise _mismatch(s, "freqs.start_mhz / stop_mhz", f"{lo:g} / {hi:g} MHz",
+                        f"{f.start_mhz:g} / {top:g} MHz", "band")
+    if have.size != n:
+        raise _mismatch(s, "freqs.step_mhz", f"{step:g} ({have.size} channels)",
+                        f"{f.step_mhz:g} ({n} channels)", "channel grid")
