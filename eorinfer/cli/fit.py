@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
     outdir = args.out or default_outdir(cfg.name, "fit")
     measured = args.data is not None or bool(cfg.data.file)
     if not measured:
-        check_memory(cfg, design=cfg.beam.kind == "station" and not cfg.design.file)
+        check_memory(cfg, design=cfg.beam.kind == "station" and not cfg.design.file, steps=("fit",))
     check_sampling(dataclasses.replace(cfg, sampler=dataclasses.replace(cfg.sampler,
                                                                           name=sampler)),
                    channels=not measured, warn=not measured)  # data: checked on read

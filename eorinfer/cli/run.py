@@ -45,7 +45,9 @@ def run(args: argparse.Namespace) -> int:
                           log=None if not args.quiet else (lambda m: None),
                           plots=not args.no_plots)
     if args.json:
-        print_json(result)
+        from eorinfer.inference.checks import prior_warnings  # a prior that excludes the truth
+
+        print_json({**result, "warnings": [] if cfg.data.file else prior_warnings(cfg)})
     else:
         log(f"eorinfer run: report in {result['report'] or result['outdir']}")
         for name, wall in result["stages"].items():

@@ -99,20 +99,34 @@ def check_sampling(cfg: AnalysisConfig, *, n_channels: int | None = None,
                           f"degree {cfg.foreground.degree} ({n_coef} coefficients) and "
                           f"{n_sig} free 21 cm parameters (need at least {need} channels); "
                           "lower foreground.degree or add channels")
-    warnings = []
+    warnings = prior_warnings(cfg)
+    for line in warnings if warn else ():
+        (log or _stderr)(line)
+    return warnings
+
+
+def prior_warnings(cfg: AnalysisConfig) -> list[str]:
+    """One line per uniform or log-uniform prior that excludes the injected value.
+
+    A warning, not an error: the fit runs, but cannot recover that parameter. Shown on the
+    console (:func:`check_sampling`), in ``eorinfer run --json`` and in the run report.
+
+    Returns
+    -------
+    list of str
+        ``"warning: the prior of zJ [22, 26] excludes the injected value zJ = 20: ..."``.
+    """
+    out = []
     _, truth = _signal_model(cfg)
     for name, value in truth.items():
         spec = cfg.priors.get(name)
         if spec is None or spec.dist not in ("uniform", "loguniform"):
             continue
         if not spec.min <= value <= spec.max:
-            warnings.append(f"warning: the prior of {name} [{spec.min:g}, {spec.max:g}] excludes "
-                            f"the injected value {name} = {value:g}: the fit cannot recover it "
-                            f"(widen priors.{name} or change signal.params.{name})")
-    for line in warnings if warn else ():
-        (log or _stderr)(line)
-    return warnings
-
+            out.append(f"warning: the prior of {name} [{spec.min:g}, {spec.max:g}] excludes "
+                       f"the injected value {name} = {value:g}: the fit cannot recover it "
+                       f"(widen priors.{name} or change signal.params.{name})")
+    return out
 
 
 def _stderr(message: str) -> None:

@@ -222,9 +222,11 @@ def design_estimate(cfg: AnalysisConfig) -> StepEstimate:
         (f"{f} channels x {sky} sky pixels", 8.0 * f * sky, ("sky.nside", *ch)),
         (f"optimiser on {free} free weights", 8.0 * (pix * free + 4 * small * small),
          (*ant_knobs, "design.nside")),
-        (f"exact noise over {n_lst} LST bins x {half} pixels",
-         8.0 * n_lst * (half * (2 * f + 4 * math.sqrt(ant)) if grid else 2 * f * ant * ant),
-         ("design.noise_lst_bins", "design.nside", *ch)),
+        (f"exact noise over {n_lst} LST bins x {half} pixels", 8.0 * n_lst * half * (
+            2 * f + 4 * math.sqrt(ant)), ("design.noise_lst_bins", "design.nside", *ch))
+        if grid else (f"exact noise over {n_lst} LST bins x {f} channels x {ant} x {ant} "
+                      "antennas", 16.0 * n_lst * f * ant * ant,
+                      ("design.noise_lst_bins", *ant_knobs, *ch)),
     ]
     flops = (f * d.max_iterations * (pix * free * small + small ** 3 + ITER_FLOPS)
              + 40.0 * f * pix * ant)
@@ -455,8 +457,14 @@ def remedy(cfg: AnalysisConfig, est: StepEstimate) -> str:
     for k in keys:
         v = _value(cfg, k)
         shown = f"{v:g}" if isinstance(v, float) else str(v)
-        parts.append(f"raise {k} (now {shown}: fewer channels)" if k == "freqs.step_mhz"
-                     else f"lower {k} (now {shown})")
+        if k == "freqs.step_mhz":
+            parts.append(f"raise {k} (now {shown}: fewer channels)")
+        elif k == "array.positions_file":
+            parts.append(f"lower the antennas of {k} (now {_count_rows(v)})")
+        elif k == "beam.file":
+            parts.append(f"lower the nside of {k} (now {_beam_file_nside(cfg)})")
+        else:
+            parts.append(f"lower {k} (now {shown})")
     return ", ".join(parts[:-1]) + (" or " if len(parts) > 1 else "") + (parts[-1]
                                                                          if parts else "")
 

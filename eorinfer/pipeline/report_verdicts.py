@@ -28,6 +28,25 @@ def imprecise_runs(ver: dict[str, Any]) -> list[str]:
     return [n for n, v in runs.items() if precision_of(v)]
 
 
+def prior_warning_lines(run_dir: Path) -> list[str]:
+    """Priors of the run's configuration that exclude the injected value.
+
+    See :func:`eorinfer.inference.checks.prior_warnings`; none for a measured spectrum.
+    """
+    conf = run_dir / "config_complete.toml"
+    if not conf.is_file():
+        return []
+    from eorinfer.config import read_config_complete
+    from eorinfer.errors import EorinferError
+    from eorinfer.inference.checks import prior_warnings
+
+    try:
+        cfg, _ = read_config_complete(conf)
+    except EorinferError:
+        return []
+    return [] if cfg.data.file else prior_warnings(cfg)
+
+
 def verdict_sections(run_dir: Path) -> list[Section]:
     """The report's first lines: every convergence and agreement verdict, said plainly.
 
@@ -61,6 +80,8 @@ def verdict_sections(run_dir: Path) -> list[Section]:
     if agree and agree.get("verdict") == "fail":
         head += " WARNING: the samplers DISAGREE (see the agreement table)."
     blocks: list[Any] = [Text(head), Code("\n".join(ver.get("lines", [])))]
+    blocks[1:1] = [Text("WARNING: " + w.removeprefix("warning: "))
+                   for w in prior_warning_lines(run_dir)]
     if agree:
         rows = tuple((n, e["z_mean"], e["sd_ratio"], e["sd_ratio_tolerance"], e["z_q05"],
                       e["z_q95"], e["ecdf_pvalue"], "pass" if e["pass"] else
