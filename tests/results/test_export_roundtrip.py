@@ -82,6 +82,21 @@ def test_nested_samples_survive_the_file(nested, tmp_path):
         assert np.array_equal(getattr(back, name), getattr(nested, name)), name
 
 
+def test_arviz_reads_the_run_ess_not_the_number_of_points(nested, tmp_path):
+    az = pytest.importorskip("arviz")
+    write_result(nested, tmp_path / "dynesty.nc")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        idata = az.from_netcdf(str(tmp_path / "dynesty.nc"))
+        ess = az.ess(idata)
+    draws = idata.posterior.sizes["draw"]
+    assert draws == round(nested.reported_ess()) < nested.samples.shape[0]
+    for name in nested.param_names:
+        assert float(ess[name]) == pytest.approx(nested.reported_ess(), rel=0.2)
+    assert idata.posterior.attrs["weighted_group"] == "nested"
+    assert idata.posterior["J0"].attrs == {"units": "J21", "long_name": "$J_0$"}
+
+
 def test_getdist_reads_the_weighted_chain_and_ranges(nested, tmp_path):
     getdist = pytest.importorskip("getdist")
     export_result(nested, "getdist", tmp_path)
