@@ -69,9 +69,14 @@ class DesignConfig:
     weight_smoothness: float = setting(
         1e-7, doc="penalty nu on the relative weight change |w - w_prev|^2 / |w_prev|^2 from the "
         "neighbouring channel (warm_start, with min_sky_efficiency > 0)", ge=0)
+    # 24 by default: the noise factor of the paper example's pruned array changes by at most
+    # 3e-4 from 12 to 96 bins and 3e-5 from 24 to 96 (DBF 1e-4 / 1.3e-5); 0, the 24 h mean-sky
+    # shortcut, is 2.2-3.2 % low (DBF 3.8-5.4 %). docs/design.md, "The exact noise over the day".
     noise_lst_bins: int = setting(
-        0, doc="exact noise from the 24 h mean sky (0), or the day mean of the variance over "
-        "this many LST bins (the exact 24 h figure; about n times slower)", ge=0)
+        24, doc="LST bins of the exact noise: the variance of the 24 h average is the day mean "
+        "of the per-LST variances over this many bins (24: converged to 3e-5 on the paper "
+        "example, about 3 s there); 0 = the 24 h mean-sky shortcut (2-5 % low, n times "
+        "cheaper)", ge=0)
     max_weight_change: float = setting(
         0.05, doc="bound on the channel-to-channel change of the weights, "
         "|w_c/|w_c| - w_c-1/|w_c-1|| per channel step; larger steps are reported", gt=0)

@@ -13,7 +13,8 @@ R = R_sky + R_rcv with
                / sum_pix Omega |g(n)|^2,
 
 so that R_sky,ii = T_ant, the antenna temperature of one element (identical elements; the sky
-T(n) is the 24 h mean seen from the site, :func:`horizon_mean_sky`), and R_rcv = T_rcv I
+T(n) is the sky seen from the site at one LST, :func:`horizon_sky_lst`, or its 24 h mean,
+:func:`horizon_mean_sky`), and R_rcv = T_rcv I
 (uncorrelated receiver noise, ``noise.receiver_temperature_k``). For a grid R_sky,ij depends
 only on the lag (p_i - p_j, q_i - q_j); the lag covariance C(k) is a separable sum
 (Ex b) Ey^T over the pixels, so 61 channels of a 13 x 13 grid cost milliseconds.
@@ -44,10 +45,25 @@ the receiver noise by 1/epsilon. For the correlation paradigm with R = T I (a sp
 no sky correlations) noise_factor equals the Appendix's eta_max, and for superdirective
 weights noise_factor ~ eta_max / epsilon.
 
-By default the 24 h mean sky stands in for the sky at every LST: the exact variance of a 24 h
-average is the LST mean of tr(QR_tQR_t), larger by about sqrt(1 + (rms_t S_t / mean S_t)^2)
-for the DBF paradigm. ``sky_covariance_for(..., n_lst=n)`` gives the per-LST covariances
-(:func:`horizon_sky_lst`) and :func:`exact_noise_for` then averages the variance over the day.
+The fitted product is a 24 h average, whose exact variance is the LST mean of tr(QR_tQR_t):
+larger than tr(QR_meanQR_mean) by about sqrt(1 + (rms_t S_t / mean S_t)^2) in the noise factor
+of the DBF paradigm. ``sky_covariance_for(..., n_lst=n)`` gives the per-LST covariances
+(:func:`horizon_sky_lst`; the fringe tables shared by all LSTs) and :func:`exact_noise_for`
+then averages the variance over the day. The configuration's default is n =
+``design.noise_lst_bins`` = 24; 0 is the 24 h mean-sky shortcut. Paper example (13 x 13,
+pruned to 37, 61 channels), largest change of the noise factor against n = 96:
+
+    n      correlation (pruned)   DBF (full array)   rise over the shortcut (corr / DBF)
+    0      3.1e-2                 5.1e-2             -
+    4      4.4e-2                 2.0e-2             -2.3..1.2 % / 4.8..7.5 %
+    8      3.3e-3                 3.0e-4             1.9..3.1 % / 3.7..5.4 %
+    12     3.2e-4                 1.0e-4             2.2..3.2 % / 3.7..5.4 %
+    24     2.8e-5                 1.3e-5             2.2..3.2 % / 3.8..5.4 %
+    48     2.7e-6                 1.3e-5             2.2..3.2 % / 3.8..5.4 %
+
+The cost is about n times the shortcut's (the sky interpolation and the pixel sums per LST;
+the exact moments per LST are cheap): on the paper example 0.2-0.3 s of CPU time for the
+shortcut and 1.9-2.1 s for n = 24 on one core, once per design.
 
 The sky covariance itself (horizon sky, lag and position covariances, ``sky_covariance_for``)
 lives in :mod:`eorinfer.design.sky_covariance` and is re-exported here.

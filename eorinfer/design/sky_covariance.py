@@ -104,39 +104,45 @@ def lag_covariance(p: ArrayLike, q: ArrayLike, spacing_m: float, freq_mhz: Array
         Hemisphere directions.
     g2 : ndarray, shape (n_freq, n_pix)
         Element power pattern (any scale).
-    t_sky : ndarray, shape (n_freq, n_pix)
-        Sky brightness in K at ``n``.
+    t_sky : ndarray, shape (n_freq, n_pix) or (n_lst, n_freq, n_pix)
+        Sky brightness in K at ``n``; with a leading LST axis, one covariance per LST (the
+        fringe tables are computed once per channel for all of them).
     omega : array_like, shape (n_pix,) or float
         Pixel solid angles, sr.
 
     Returns
     -------
-    ndarray of complex, shape (n_freq, 2 L_p - 1, 2 L_q - 1)
+    ndarray of complex, shape (n_freq, 2 L_p - 1, 2 L_q - 1) or (n_lst, n_freq, ...)
         Lag array with the zero lag at the centre (as :func:`~eorinfer.design.baselines.
         autocorrelate`); R_sky,ij = C(k_ij).
     """
     frame = grid_frame(p, q)
     f = np.atleast_1d(np.asarray(freq_mhz, float))
     n = np.asarray(n, float)
+    t_in = np.asarray(t_sky, float)
+    t_all = t_in if t_in.ndim == 3 else t_in[None]
     om = np.broadcast_to(np.asarray(omega, float), (n.shape[0],))
     hp_, hq = frame.shape[0] - 1, frame.shape[1] - 1
-    out = np.empty((f.size,) + frame.lag_shape, complex)
+    out = np.empty((t_all.shape[0], f.size) + frame.lag_shape, complex)
     for c, fc in enumerate(f):
         a = 2 * np.pi * float(spacing_m) * fc * 1e6 / C_LIGHT_M_S
         b = om * g2[c]
-        bt = b * t_sky[c] / b.sum()
+        bt = b * t_all[:, c, :] / b.sum()  # (n_lst, n_pix)
         # real form on lags k >= 0 (cos / sin by the Chebyshev recurrence); k < 0 by parity
         cpx, spx = _cos_sin(a * n[:, 0], hp_)
         cqy, sqy = _cos_sin(a * n[:, 1], hq)
-        cc, ss = (cpx * bt) @ cqy.T, (spx * bt) @ sqy.T
-        sc, cs = (spx * bt) @ cqy.T, (cpx * bt) @ sqy.T
+        # the four sums over pixels of every LST as one matrix product
+        xs = np.concatenate([cpx, spx])[None] * bt[:, None, :]  # (n_lst, 2 L_p', n_pix)
+        prod = (xs.reshape(-1, n.shape[0]) @ np.concatenate([cqy, sqy]).T).reshape(
+            bt.shape[0], 2, hp_ + 1, 2, hq + 1)
+        cc, cs, sc, ss = prod[:, 0, :, 0], prod[:, 0, :, 1], prod[:, 1, :, 0], prod[:, 1, :, 1]
         up = (cc - ss) + 1j * (sc + cs)  # (kp >= 0, kq >= 0)
         dn = (cc + ss) + 1j * (sc - cs)  # (kp >= 0, kq <= 0), column j is kq = -j
-        half = out[c, hp_:, :]
-        half[:, hq:] = up
-        half[:, :hq + 1] = dn[:, ::-1]
-        out[c, :hp_ + 1, :] = np.conj(half[::-1, ::-1])  # C(-k) = conj C(k)
-    return out
+        half = out[:, c, hp_:, :]
+        half[:, :, hq:] = up
+        half[:, :, :hq + 1] = dn[:, :, ::-1]
+        out[:, c, :hp_ + 1, :] = np.conj(half[:, ::-1, ::-1])  # C(-k) = conj C(k)
+    return out if t_in.ndim == 3 else out[0]
 
 
 def _cos_sin(x: FloatArray, k_max: int) -> tuple[FloatArray, FloatArray]:
@@ -162,37 +168,47 @@ def position_covariance(x_m: ArrayLike, y_m: ArrayLike, freq_mhz: ArrayLike, n: 
     x_m, y_m : array_like, shape (n_ant,)
         Positions, m.
     freq_mhz, n, g2, t_sky, omega
-        As :func:`lag_covariance`.
+        As :func:`lag_covariance` (``t_sky`` with an optional leading LST axis).
 
     Returns
     -------
-    ndarray of complex, shape (n_freq, n_ant, n_ant)
+    ndarray of complex, shape (n_freq, n_ant, n_ant) or (n_lst, n_freq, n_ant, n_ant)
     """
     x, y = np.asarray(x_m, float), np.asarray(y_m, float)
     f = np.atleast_1d(np.asarray(freq_mhz, float))
+    t_in = np.asarray(t_sky, float)
+    t_all = t_in if t_in.ndim == 3 else t_in[None]
     om = np.broadcast_to(np.asarray(omega, float), (np.shape(n)[0],))
-    out = np.empty((f.size, x.size, x.size), complex)
+    out = np.empty((t_all.shape[0], f.size, x.size, x.size), complex)
     for c, fc in enumerate(f):
         k = 2 * np.pi * fc * 1e6 / C_LIGHT_M_S
         e = np.exp(1j * k * (np.outer(x, n[:, 0]) + np.outer(y, n[:, 1])))
         b = om * g2[c]
-        out[c] = ((e * (b * t_sky[c])) @ e.conj().T) / b.sum()
-    return out
+        out[:, c] = ((e[None] * (b * t_all[:, c, :])[:, None, :]) @ e.conj().T) / b.sum()
+    return out if t_in.ndim == 3 else out[0]
 
 
 def sky_covariance_for(cfg: AnalysisConfig, layout: Any, freq_mhz: FloatArray,
                        element: Any | None = None, n_lst: int = 0) -> FloatArray:
-    """Sky covariance of a configuration's layout: 24 h mean sky through the element.
+    """Sky covariance of a configuration's layout: the sky per LST or its 24 h mean.
 
     Uses ``[sky]``, ``site.latitude_deg``, ``beam.element`` (or ``element``) and the HEALPix
-    resolution ``design.nside`` for the hemisphere sum.
+    resolution ``design.nside`` for the hemisphere sum. The design's exact noise passes
+    ``n_lst = design.noise_lst_bins`` (24 by default, the exact noise of the 24 h average);
+    the optimiser's sensitivity constraint uses the 24 h mean (0).
 
     Parameters
     ----------
+    cfg : AnalysisConfig
+    layout : Layout or DesignProduct
+        ``p``, ``q`` (None for arbitrary layouts), ``x_m``, ``y_m``, ``spacing_m``.
+    freq_mhz : ndarray, shape (n_freq,)
+    element : Beam, optional
+        Element pattern (default ``beam.element``).
     n_lst : int
         0: the 24 h mean sky. > 0: one covariance per LST bin (centres 2 pi (k + 1/2) / n_lst),
         stacked on a leading axis, for :func:`exact_noise_for` to average the variance over
-        the day (the exact variance of a 24 h average).
+        the day (the exact variance of a 24 h average); about n_lst times the cost of 0.
 
     Returns
     -------
@@ -225,6 +241,6 @@ def sky_covariance_for(cfg: AnalysisConfig, layout: Any, freq_mhz: FloatArray,
 
     if n_lst > 0:
         lst = np.deg2rad(15.0 * lst_bin_centres(n_lst))  # hours -> rad
-        return np.stack([cov(horizon_sky_lst(t_eq, sky.nside, hemi.n, cfg.site.latitude_deg,
-                                              x)) for x in lst])
+        return cov(np.stack([horizon_sky_lst(t_eq, sky.nside, hemi.n, cfg.site.latitude_deg,
+                                             x) for x in lst]))
     return cov(horizon_mean_sky(t_eq, sky.nside, hemi.n, cfg.site.latitude_deg))

@@ -48,7 +48,8 @@ def test_product_noise_matches_an_independent_recomputation(designs):
     _, held = designs
     cfg = _cfg("design.min_sky_efficiency=0.3")
     layout = make_layout(cfg.array)
-    cov = xn.sky_covariance_for(cfg, layout, held.freq_mhz)
+    # one covariance per LST bin (the default exact noise is that of the 24 h average)
+    cov = xn.sky_covariance_for(cfg, layout, held.freq_mhz, n_lst=cfg.design.noise_lst_bins)
     t_rcv = xn.receiver_temperature(cfg.noise.receiver_temperature_k, held.freq_mhz)
     kp = layout.p[:, None] - layout.p[None, :] + 6
     kq = layout.q[:, None] - layout.q[None, :] + 6
@@ -57,9 +58,13 @@ def test_product_noise_matches_an_independent_recomputation(designs):
 
     for i, w in enumerate(held.weights):
         q_mat[i] = correlation_weights(layout.p, layout.q, w, held.kept)
-    brute = xn.exact_noise_matrix(held.weights, cov[:, kp, kq], t_rcv, q_mat)
-    np.testing.assert_allclose(held.noise_factor, brute.noise_factor, rtol=1e-8)
-    np.testing.assert_allclose(held.sky_efficiency, brute.sky_efficiency, rtol=1e-8)
+    per_lst = [xn.exact_noise_matrix(held.weights, c[:, kp, kq], t_rcv, q_mat) for c in cov]
+    e_sky = np.mean([b.e_sky for b in per_lst], axis=0)  # the day means
+    variance = np.mean([b.variance for b in per_lst], axis=0)
+    t_ant = np.mean([b.t_ant_k for b in per_lst], axis=0)
+    np.testing.assert_allclose(held.noise_factor, np.sqrt(variance) / e_sky, rtol=1e-8)
+    np.testing.assert_allclose(held.sky_efficiency, e_sky / (per_lst[0].sum_w2 * t_ant),
+                               rtol=1e-8)
     np.testing.assert_allclose(held.receiver_temperature_k, 250.0)
 
 

@@ -81,8 +81,9 @@ def test_budget_with_design_writes_pruned_design(tmp_path, capsys):
     from eorinfer.design import exact_noise as xn
 
     cfg = load_config(None)
-    cov = xn.sky_covariance_for(cfg, pruned, freq)
-    ex = xn.exact_noise_grid(p, q, w, cov, 250.0, pruned.kept)
+    # the default exact noise: the day mean over design.noise_lst_bins LSTs
+    cov = xn.sky_covariance_for(cfg, pruned, freq, n_lst=cfg.design.noise_lst_bins)
+    ex = xn.exact_noise_for(pruned, w, pruned.kept, cov, 250.0)
     assert np.allclose(pruned.noise_factor, ex.noise_factor, rtol=1e-10)
     assert payload["noise_factor_worst"] == pytest.approx(ex.noise_factor.max(), rel=1e-10)
     record = json.loads((out_dir / "prune.json").read_text())

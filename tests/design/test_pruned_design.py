@@ -67,7 +67,8 @@ def test_prune_design_against_the_pieces(count_prune):
     np.testing.assert_array_equal(out.product.kept, res.kept)
     np.testing.assert_allclose(out.product.eta_max,
                                eta_max(design.p, design.q, design.weights, res.kept), rtol=1e-12)
-    cov = sky_covariance_for(cfg, design, design.freq_mhz)
+    # the day mean over design.noise_lst_bins LSTs (the default exact noise of a 24 h average)
+    cov = sky_covariance_for(cfg, design, design.freq_mhz, n_lst=cfg.design.noise_lst_bins)
     t_rcv = receiver_temperature(cfg.noise.receiver_temperature_k, design.freq_mhz)
     exact = exact_noise_for(design, design.weights, res.kept, cov, t_rcv, "correlation")
     np.testing.assert_allclose(out.product.noise_factor, exact.noise_factor, rtol=1e-12)
