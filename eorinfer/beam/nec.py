@@ -15,6 +15,14 @@ the structure is built in (east, north, up) coordinates.
 Gains are power gains relative to an isotropic radiator (NEC's ``D = 0``: relative to the input
 power, so ohmic and ground losses are included, mismatch is not); NEC's ``-999.99 dB`` (no field,
 e.g. on a perfect ground at the horizon) becomes a linear gain of 0.
+
+Stopping
+--------
+One NEC solve is a single C call that holds the GIL for seconds on a fine structure or grid,
+during which Python cannot act on SIGINT / SIGTERM. Where ``fork`` exists, each frequency is
+therefore solved in a forked child process (:func:`_solve_stoppable`) while this process waits
+on a pipe, where a signal interrupts it at once; the child is then killed. The numbers are the
+same (the same code runs in the child).
 """
 
 from __future__ import annotations
@@ -213,6 +221,56 @@ def _solve_one(model: NecModel, freq_mhz: float, theta: tuple[float, float, int]
     return gain, z
 
 
+def _solve_in_child(conn: Any, model: NecModel, freq_mhz: float,
+                    theta: tuple[float, float, int], phi: tuple[float, float, int]) -> None:
+    """The forked child of :func:`_solve_stoppable`: solve, send the result (or the error)."""
+    import signal
+
+    for sig in (signal.SIGINT, signal.SIGTERM):  # killed quietly; the parent reports
+        signal.signal(sig, signal.SIG_DFL)
+    try:
+        out: Any = _solve_one(model, freq_mhz, theta, phi)
+    except Exception as exc:  # noqa: BLE001 - raised again in the parent
+        out = exc
+    conn.send(out)
+    conn.close()
+
+
+def _solve_stoppable(model: NecModel, freq_mhz: float, theta: tuple[float, float, int],
+                     phi: tuple[float, float, int]) -> tuple[FloatArray, complex]:
+    """:func:`_solve_one` in a forked child, so that an interrupt stops it at once.
+
+    The parent waits on a pipe (a signal's exception is raised there, the child is killed
+    and reaped). Where ``fork`` is not available, the solve runs in this process.
+    """
+    import multiprocessing
+
+    if "fork" not in multiprocessing.get_all_start_methods():
+        return _solve_one(model, freq_mhz, theta, phi)
+    ctx = multiprocessing.get_context("fork")
+    recv, send = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_solve_in_child, args=(send, model, freq_mhz, theta, phi),
+                       daemon=True)
+    proc.start()
+    send.close()
+    try:
+        got = recv.recv()
+    except EOFError:
+        proc.join()
+        raise InputError(f"NEC at {freq_mhz:g} MHz stopped without a result (its process "
+                         f"ended with exit code {proc.exitcode})") from None
+    except BaseException:  # an interrupt: the solve is not finished, stop it now
+        proc.kill()
+        proc.join()
+        raise
+    finally:
+        recv.close()
+    proc.join()
+    if isinstance(got, Exception):
+        raise got
+    return got
+
+
 def compute_pattern(model: NecModel, freq_mhz: FloatArray, theta_deg: FloatArray,
                     phi_deg: FloatArray) -> NecPattern:
     """Run NEC at each frequency and read the power gain on a (theta, phi) grid.
@@ -243,7 +301,7 @@ def compute_pattern(model: NecModel, freq_mhz: FloatArray, theta_deg: FloatArray
                           f"zenith angles within [0, {tmax:g}] deg")
     gains, imps = [], []
     for f in freq:
-        g, z = _solve_one(model, float(f), theta, phi)
+        g, z = _solve_stoppable(model, float(f), theta, phi)
         gains.append(g)
         imps.append(z)
     return NecPattern(freq_mhz=freq, theta_deg=np.asarray(theta_deg, float),

@@ -209,3 +209,28 @@ def test_sigterm_in_design_simulation_and_fit_then_resume(tmp_path):
     assert _ledger(out) == _ledger(whole)
     # every product bitwise: samples, weights, ln Z, its error and the call counts included
     _assert_equal(_products(out), _products(whole))
+
+
+def test_sigterm_stops_a_long_nec_solve_at_once():
+    """One NEC solve is a C call of seconds that holds the GIL; it runs in a child process."""
+    import dataclasses
+    import multiprocessing
+
+    from eorinfer.beam.lpda import LPDAGeometry
+    from eorinfer.beam.nec import compute_pattern
+
+    # 1 cm segments: about 1 s per frequency on an idle core (3 s under load), in one C call
+    model = dataclasses.replace(LPDAGeometry(), segment_m=0.01).nec_model()
+    theta, phi = np.linspace(0.0, 90.0, 91), np.linspace(0.0, 90.0, 46)
+    # the signal comes from another process (a thread here would wait for the GIL); it
+    # prints when it sent it (CLOCK_MONOTONIC is the same clock for every process)
+    killer = subprocess.Popen(
+        [sys.executable, "-c", "import os, signal, sys, time; time.sleep(1.0); "
+         f"print(time.monotonic(), flush=True); os.kill({os.getpid()}, signal.SIGTERM)"],
+        stdout=subprocess.PIPE, text=True)
+    with handle_termination(), pytest.raises(Interrupted):
+        compute_pattern(model, [60.0, 70.0, 80.0, 90.0], theta, phi)
+        killer.wait()  # finished before the signal: the test fails below
+    took = time.monotonic() - float(killer.communicate()[0])
+    assert took < 0.5 * STOP_S  # inline, the solve under way would finish first (seconds)
+    assert multiprocessing.active_children() == []  # the solving child is killed and reaped
