@@ -22,9 +22,146 @@ def _save(fig: Any, path: str | os.PathLike[str]) -> Path:
     return atomic_write_with(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
 
 
+#: Weighted quantiles that set each corner panel's axis range, and the margin added on both
+#: sides as a fraction of their span; the range is then clipped to the prior's bounds.
+CORNER_QUANTILES = (0.001, 0.999)
+CORNER_MARGIN = 0.15
+
+
+def corner_ranges(samples: np.ndarray, weights: np.ndarray,
+                  bounds: list[tuple[float, float] | None]) -> list[tuple[float, float]]:
+    """Axis range of each parameter: posterior quantiles widened by a margin, within the prior.
+
+    Parameters
+    ----------
+    samples : ndarray, shape (n, p)
+        In the plotted coordinates (log10 for log-uniform priors).
+    weights : ndarray, shape (n,)
+    bounds : list of (low, high) or None, length p
+        The prior's support in the same coordinates (None: unbounded).
+
+    Returns
+    -------
+    list of (low, high)
+        The weighted ``CORNER_QUANTILES`` widened by ``CORNER_MARGIN`` of their span on each
+        side and clipped to ``bounds``; never empty.
+    """
+    from eorinfer.results.mcse import weighted_quantile
+
+    out = []
+    for j, bound in enumerate(bounds):
+        lo, hi = (float(v) for v in weighted_quantile(samples[:, j], weights, CORNER_QUANTILES))
+        span = hi - lo if hi > lo else max(abs(lo), 1.0) * 1e-6
+        lo, hi = lo - CORNER_MARGIN * span, hi + CORNER_MARGIN * span
+        if bound is not None:
+            lo, hi = max(lo, bound[0]), min(hi, bound[1])
+        out.append((lo, hi))
+    return out
+
+
+def _prior_bounds(prior: Mapping[str, Any] | None) -> tuple[float, float] | None:
+    """(min, max) of a resolved prior with finite bounds, else None."""
+    if not prior or "min" not in prior or "max" not in prior:
+        return None
+    lo, hi = float(prior["min"]), float(prior["max"])
+    return (lo, hi) if np.isfinite(lo) and np.isfinite(hi) and hi > lo else None
+
+
+def _axis_labels(result: Any, names: list[str]) -> dict[str, tuple[str, str]]:
+    """name -> (LaTeX label, unit) as stored in the result files."""
+    from eorinfer.products.result_io import param_labels
+
+    return param_labels(names, result.meta.get("foreground_model"), result.meta)
+
+
+def corner_figure(result: Any, truth: Mapping[str, float] | None = None) -> Any:
+    """Corner plot of a result: ranges from the posterior, titles with units, the prior stated.
+
+    Each parameter's axes span its weighted 0.1-99.9 % quantiles widened by 15 % on each side
+    and clipped to the prior (``corner_ranges``), so a posterior much narrower than its prior
+    fills its panels; the prior's range is written under each column. Log-uniform parameters
+    are shown as log10. Titles carry the unit and are shrunk until none overlaps another.
+
+    Parameters
+    ----------
+    result : Result
+        ``meta["resolved_priors"]`` gives the priors (optional).
+    truth : mapping, optional
+        Injected values by parameter name, marked in red.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Axes in ``fig.axes`` row by row, K x K for the K parameters that vary.
+    """
+    import corner
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    samples = np.array(result.samples)
+    weights = np.asarray(result.weights, float)
+    keep = [j for j in range(samples.shape[1]) if np.ptp(samples[:, j]) > 0]
+    names = [result.param_names[j] for j in keep]
+    truths = [float(truth[n]) if truth and n in truth else None for n in names]
+    pri = result.meta.get("resolved_priors") or {}
+    tex = _axis_labels(result, names)
+    labels, bounds, priors_text = [], [], []
+    for k, (j, name) in enumerate(zip(keep, names, strict=True)):
+        label, unit = tex[name]
+        unit = "" if unit in ("", "1") else unit
+        bound = _prior_bounds(pri.get(name))
+        priors_text.append("prior: unbounded" if bound is None else
+                           f"prior: {bound[0]:.4g} to {bound[1]:.4g}" + (f" {unit}" if unit
+                                                                          else ""))
+        if pri.get(name, {}).get("dist") == "loguniform" and np.all(samples[:, j] > 0):
+            samples[:, j] = np.log10(samples[:, j])
+            label = rf"$\log_{{10}}$({label} / {unit})" if unit else rf"$\log_{{10}}$ {label}"
+            bound = None if bound is None or bound[0] <= 0 else tuple(np.log10(bound))
+            if truths[k] is not None:
+                truths[k] = float(np.log10(truths[k])) if truths[k] > 0 else None
+        else:
+            label = f"{label} [{unit}]" if unit else label
+        labels.append(label)
+        bounds.append(bound)
+    xs = samples[:, keep]
+    n_par = len(keep)
+    fig = Figure(figsize=(2.1 * n_par + 1.4, 2.1 * n_par + 1.4))
+    FigureCanvasAgg(fig)  # a renderer to measure the titles with
+    corner.corner(xs, weights=weights, labels=labels, truths=truths, truth_color="tab:red",
+                  range=corner_ranges(xs, weights, bounds), show_titles=True,
+                  title_fmt=".3g", title_kwargs={"fontsize": 9}, label_kwargs={"fontsize": 9},
+                  quantiles=[0.16, 0.5, 0.84], bins=30, fig=fig,
+                  smooth=1.0 if result.is_weighted else None)
+    axes = np.asarray(fig.axes).reshape(n_par, n_par)
+    for ax, label, text in zip(axes[-1], labels, priors_text, strict=True):
+        ax.set_xlabel(f"{label}\n{text}", fontsize=9)
+    _make_room_for_titles(fig, [axes[i, i] for i in range(n_par)],
+                          f"{result.sampler} posterior; axes: weighted 0.1-99.9 % quantiles "
+                          "+ 15 %, within the prior (under each column)")
+    return fig
+
+
+def _make_room_for_titles(fig: Any, diagonal: list[Any], caption: str) -> None:
+    """Shrink the panel titles until no two overlap; put ``caption`` above them all."""
+    width, height = fig.get_size_inches()
+    extra = 0.5  # inches above the top row for the caption
+    bottom, top = fig.subplotpars.bottom * height, fig.subplotpars.top * height
+    fig.set_size_inches(width, height + extra)
+    fig.subplots_adjust(bottom=bottom / (height + extra), top=top / (height + extra))
+    renderer = fig.canvas.get_renderer()
+    for _ in range(8):
+        boxes = [ax.title.get_window_extent(renderer) for ax in diagonal]
+        if not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1:]) \
+                and all(b.x0 >= 0 and b.x1 <= fig.bbox.x1 for b in boxes):
+            break
+        for ax in diagonal:
+            ax.title.set_fontsize(0.85 * ax.title.get_fontsize())
+    fig.suptitle(caption, fontsize=9, y=1.0 - 0.15 / (height + extra), va="top", wrap=True)
+
+
 def plot_corner(result: Any, path: str | os.PathLike[str],
                 truth: Mapping[str, float] | None = None) -> Path:
-    """Corner plot of a result with the injected values marked.
+    """Corner plot of a result with the injected values marked (:func:`corner_figure`).
 
     Parameters
     ----------
@@ -38,40 +175,13 @@ def plot_corner(result: Any, path: str | os.PathLike[str],
     -------
     pathlib.Path
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import corner
-    import matplotlib.pyplot as plt
-
-    samples = np.array(result.samples)
-    keep = [j for j in range(samples.shape[1]) if np.ptp(samples[:, j]) > 0]
-    names = [result.param_names[j] for j in keep]
-    truths = [float(truth[n]) if truth and n in truth else None for n in names]
-    # parameters with a log-uniform prior are shown as log10
-    pri = result.meta.get("resolved_priors") or {}
-    labels = list(names)
-    for k, (j, name) in enumerate(zip(keep, names, strict=True)):
-        if pri.get(name, {}).get("dist") == "loguniform" and np.all(samples[:, j] > 0):
-            samples[:, j] = np.log10(samples[:, j])
-            labels[k] = f"log10 {name}"
-            if truths[k] is not None and truths[k] > 0:
-                truths[k] = float(np.log10(truths[k]))
-    fig = corner.corner(samples[:, keep], weights=np.asarray(result.weights), labels=labels,
-                        truths=truths, truth_color="tab:red", show_titles=True,
-                        title_fmt=".3g", quantiles=[0.16, 0.5, 0.84], bins=30,
-                        smooth=1.0 if result.is_weighted else None)
-    fig.suptitle(f"{result.sampler} posterior", y=1.0)
-    try:
-        return _save(fig, path)
-    finally:
-        plt.close(fig)
+    return _save(corner_figure(result, truth), path)
 
 
-def plot_recovery(draws: Mapping[str, Mapping[str, np.ndarray]], freq_mhz: np.ndarray,
-                  path: str | os.PathLike[str], injected_mk: np.ndarray | None = None,
-                  residual_sigma: np.ndarray | None = None) -> Path:
-    """The recovered-signal figure.
+def recovery_figure(draws: Mapping[str, Mapping[str, np.ndarray]], freq_mhz: np.ndarray,
+                    injected_mk: np.ndarray | None = None,
+                    residual_sigma: np.ndarray | None = None) -> Any:
+    """The recovered-signal figure, with the injected signal marked where there is one.
 
     Parameters
     ----------
@@ -79,15 +189,16 @@ def plot_recovery(draws: Mapping[str, Mapping[str, np.ndarray]], freq_mhz: np.nd
         Posterior draws, shape (n, n_freq) each (see
         :func:`eorinfer.inference.draws.posterior_signal_draws`).
     freq_mhz : ndarray, shape (n_freq,)
-    path : path
     injected_mk : ndarray, shape (n_freq,), optional
-        The input signal in mK.
+        The injected signal in mK (mock data): a black dashed line labelled "injected signal",
+        drawn over the bands.
     residual_sigma : ndarray, shape (n_freq,), optional
         (T_obs - T_model(posterior mean)) / sigma for the lower panel.
 
     Returns
     -------
-    pathlib.Path
+    matplotlib.figure.Figure
+        ``fig.axes[0]`` the signal panel, ``fig.axes[1]`` the residuals.
     """
     from matplotlib.figure import Figure
 
@@ -104,17 +215,36 @@ def plot_recovery(draws: Mapping[str, Mapping[str, np.ndarray]], freq_mhz: np.nd
             if key == "model_mk":
                 ax.plot(freq_mhz, mid, color=c, lw=1)
     if injected_mk is not None:
-        ax.plot(freq_mhz, injected_mk, "k--", lw=1.5, label="input signal")
+        ax.plot(freq_mhz, injected_mk, "k--", lw=1.8, zorder=5, label="injected signal")
     ax.set_ylabel("dT_b [mK]")
     ax.legend(fontsize=7, loc="lower right")
-    ax.set_title("recovered 21 cm signal")
+    ax.set_title("recovered 21 cm signal" + (" against the injected one (dashed)"
+                                             if injected_mk is not None else ""))
     if residual_sigma is not None:
         axr.plot(freq_mhz, residual_sigma, ".-", color="0.3", lw=0.8)
         axr.axhline(0, color="k", lw=0.5)
     axr.set_ylabel("residual [sigma]")
     axr.set_xlabel("frequency [MHz]")
     fig.tight_layout()
-    return _save(fig, path)
+    return fig
+
+
+def plot_recovery(draws: Mapping[str, Mapping[str, np.ndarray]], freq_mhz: np.ndarray,
+                  path: str | os.PathLike[str], injected_mk: np.ndarray | None = None,
+                  residual_sigma: np.ndarray | None = None) -> Path:
+    """Write :func:`recovery_figure` to ``path`` (PNG).
+
+    Parameters
+    ----------
+    draws, freq_mhz, injected_mk, residual_sigma
+        As :func:`recovery_figure`.
+    path : path
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    return _save(recovery_figure(draws, freq_mhz, injected_mk, residual_sigma), path)
 
 
 def write_fit_plots(results: Mapping[str, Any], problem: Any, outdir: str | os.PathLike[str]
