@@ -132,4 +132,6 @@ def test_extension_built_before_the_fused_foreground_falls_back(cls, module, nam
     monkeypatch.setattr(module, "_tanh_c" if module is tanh_module else "_profiles_c", stale)
     likes, theta = _pair(cls, "logpoly")
     assert likes["c"]._fused is None
-    assert likes["c"](theta) == likes["numpy"](theta)
+    # the compiled signal kernel against numpy's: equal to rounding (rtol 1e-11 as above, two
+    # builds of the same arithmetic), not bit for bit
+    assert likes["c"](theta) == pytest.approx(likes["numpy"](theta), rel=1e-11, abs=1e-8)
