@@ -326,3 +326,52 @@ def test_sample_runs_dynesty_and_a_plugin_adapter_on_a_problem(plugin_problem):
         eorinfer.sample(problem, "dynesty", nlivee=50)
     with pytest.raises(ConfigError, match="sampler.name = 'dynestyy'"):
         eorinfer.sample(problem, "dynestyy")
+
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("toml", ["emulator_fit.toml", "foreground_fit.toml"])
+def test_examples_fit_from_their_toml_and_recover_the_injection(toml, tmp_path):
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(EXAMPLES / "plugins"),
+                                                         os.environ.get("PYTHONPATH", "")])}
+    out = tmp_path / "fit"
+    proc = subprocess.run([sys.executable, "-m", "eorinfer", "fit", str(EXAMPLES / toml),
+                           "--out", str(out), "--no-plots", "--set", "sampler.progress=false",
+                           "--set", "sampler.dynesty.nlive=100"],
+                          env=env, cwd=tmp_path, capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr
+    done = tomllib.loads((out / "config_complete.toml").read_text())
+    truth = {k: v for k, v in done["signal"]["params"].items()}
+    res = read_result(out / "dynesty.nc")
+    free = {n: truth[n] for n in res.param_names}
+    mean = dict(zip(res.param_names, res.mean(), strict=True))
+    sd = dict(zip(res.param_names, res.std(), strict=True))
+    for name, value in free.items():
+        assert abs(mean[name] - value) < 3 * sd[name], (name, mean[name], sd[name], value)
+
+
+def test_tanh_emulator_reproduces_the_tanh_model():
+    """The shipped emulator weights: within 2 mK of the tanh model across its training box."""
+    sys.path.insert(0, str(EXAMPLES / "plugins"))
+    try:
+        import tanh_emulator
+    finally:
+        sys.path.remove(str(EXAMPLES / "plugins"))
+    from eorinfer.signal import get_signal_model
+
+    tanh = get_signal_model("tanh")
+    emu = tanh_emulator.TanhEmulator()
+    rng = np.random.default_rng(3)
+    lo = np.array([tanh_emulator.BOX[n][0] for n in tanh_emulator.FREE])
+    hi = np.array([tanh_emulator.BOX[n][1] for n in tanh_emulator.FREE])
+    theta = lo + (hi - lo) * rng.random((200, 4))
+    full = np.tile([tanh.defaults[n] for n in tanh.param_names], (200, 1))
+    for j, name in enumerate(tanh_emulator.FREE):
+        full[:, tanh.param_names.index(name)] = theta[:, j]
+    freq = np.arange(51.0, 110.0, 2.0)  # between the training channels: interpolated
+    err = emu(freq, theta) - tanh(freq, full)
+    assert np.sqrt(np.mean(err**2)) < 0.5  # mK
+    assert np.abs(err).max() < 5.0
+    assert np.abs(tanh(freq, full)).max() > 100.0  # the spectra are not trivially small
