@@ -194,5 +194,8 @@ def test_physical_from_the_disk_cache_imports_no_scipy_and_gives_the_same_number
     assert warm["tau_e"] == pytest.approx(cold["tau_e"], rel=1e-12, abs=0.0)
     assert warm["turning_points"].keys() == cold["turning_points"].keys()
     for name, point in cold["turning_points"].items():
+        if point is None:  # a turning point outside the band
+            assert warm["turning_points"][name] is None, name
+            continue
         np.testing.assert_allclose(warm["turning_points"][name], point, rtol=1e-6, err_msg=name)
     assert -140.0 < warm["turning_points"]["C"][1] < -120.0  # the default ARES-like trough
