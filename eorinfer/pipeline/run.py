@@ -320,7 +320,8 @@ def _check_run_folder(cfg: AnalysisConfig, outdir: Path) -> None:
     """Raise unless ``outdir`` is empty or holds a run of this configuration."""
     if outdir.is_dir() and any(p.name not in (LOCK_NAME, OWNER_MARK) for p in outdir.iterdir()) \
             and not (outdir / "stages.json").is_file() \
-            and not (outdir / "config_complete.toml").is_file():
+            and not (outdir / "config_complete.toml").is_file() \
+            and not (outdir / OWNER_MARK).is_file():  # marked: a folder eorinfer made
         raise InputError(f"output folder {str(outdir)!r} is not empty and holds no eorinfer run "
                          "(no stages.json); choose another --out, or --force to write into it")
     elif (outdir / "config_complete.toml").is_file():

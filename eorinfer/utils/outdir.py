@@ -339,7 +339,7 @@ def check_foreign(outdir: str | os.PathLike[str], field: str = "--out") -> None:
     except OSError as exc:
         raise InputError(f"{field} {str(p)!r} cannot be read: {exc.strerror or exc}") from exc
     if not empty:
-        raise InputError(f"{field} {str(p)!r} is not empty and holds no eorinfer products; "
+        raise InputError(f"{field} {str(p)!r} is not empty and holds no eorinfer run or products; "
                          "eorinfer writes only into a new or empty folder or one it made: "
                          f"choose another {field} (for example {str(p / 'eorinfer-out')!r})")
 
@@ -370,13 +370,15 @@ def claim_outdir(outdir: str | os.PathLike[str], command: str, *,
     check_owner(p, command)
     check_foreign(p)
     made = [q for q in (p, *p.parents) if not q.exists()]
+    fresh = not p.is_dir() or not any(True for _ in os.scandir(p))  # new, or empty
     try:
         p.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(f"--out {str(p)!r} cannot be made: {exc.strerror or exc}") from exc
     acquire_lock(p, command, log)
     mark = p / OWNER_MARK
-    if not mark.exists():
+    if fresh and not mark.exists():  # a new or empty folder: mark it ours (a folder that
+        # already holds products is recognised by them, and a refused command adds nothing)
         mark.write_text(f"made by eorinfer {command}\n", encoding="utf-8")
         _MARKED[str(p.resolve())] = mark.resolve()
     _MADE[str(p.resolve())] = [q.resolve() for q in made]

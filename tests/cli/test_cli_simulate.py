@@ -11,6 +11,7 @@ from astropy.io import fits
 
 from eorinfer.cli import main
 from eorinfer.products.spectrum import read_spectrum
+from eorinfer.utils.outdir import OWNER_MARK
 
 
 def _run(capsys, *argv):
@@ -27,7 +28,7 @@ def test_default_run_writes_spectrum_plot_and_config(tmp_path, capsys):
     freq = np.array(payload["freq_mhz"])
     np.testing.assert_allclose(freq, np.arange(50.0, 110.5, 1.0))
     assert payload["sky_is_approximation"] is True
-    assert {p.name for p in out.iterdir()} == {"spectrum.nc", "spectrum.png",
+    assert {p.name for p in out.iterdir()} - {OWNER_MARK} == {"spectrum.nc", "spectrum.png",
                                                "config_complete.toml"}
     spec = read_spectrum(out / "spectrum.nc")
     np.testing.assert_allclose(spec.t_ant_k, payload["t_ant_k"], rtol=1e-12)
@@ -66,8 +67,8 @@ def test_other_beam_kinds(tmp_path, capsys, kind, label):
                            "--beam-profiles", "--set", f"beam.kind={kind}",
                            "--set", "freqs.stop_mhz=54", "--set", "sky.nside=16")
     assert code == 0 and label in json.loads(stdout)["beam"]
-    assert {p.name for p in tmp_path.iterdir()} == {"spectrum.nc", "beam_profiles.png",
-                                                    "config_complete.toml"}
+    assert {p.name for p in tmp_path.iterdir()} - {OWNER_MARK} == {
+        "spectrum.nc", "beam_profiles.png", "config_complete.toml"}
 
 
 def _bad_maps(tmp_path):

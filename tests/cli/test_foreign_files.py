@@ -28,6 +28,46 @@ TINY_TOML = ('[beam]\nkind = "gaussian"\n[noise]\neta_max = 1.0\n[sky]\nnside = 
              '[foreground]\ndegree = 3\n'
              '[priors.foreground]\ndist = "auto_foreground"\nwidth = 1000.0\n')
 
+#: compare and sbc need a model with free parameters and its priors (one free: zJ)
+STUDY_TOML = ('[beam]\n'
+              'kind = "gaussian"\n'
+              '[noise]\n'
+              'eta_max = 1.0\n'
+              '[signal]\n'
+              'model = "tanh"\n'
+              '[compare]\n'
+              'signal_models = ["none"]\n'
+              'degrees = []\n'
+              'seeds = [1]\n'
+              '[compare.sampler.dynesty]\n'
+              'nlive = 30\n'
+              '[sbc]\n'
+              'n = 2\n'
+              'samplers = ["dynesty"]\n'
+              '[sampler.dynesty]\n'
+              'nlive = 30\n'
+              'runs = 1\n'
+              '[likelihood]\n'
+              'marginalise_foreground = true\n'
+              '[priors]\n'
+              'J0 = {dist = "fixed", value = 10.0}\n'
+              'zJ = {dist = "uniform", min = 14.0, max = 26.0}\n'
+              'dzJ = {dist = "fixed", value = 3.0}\n'
+              'T0 = {dist = "fixed", value = 1000.0}\n'
+              'zT = {dist = "fixed", value = 8.0}\n'
+              'dzT = {dist = "fixed", value = 4.0}\n'
+              'x0 = {dist = "fixed", value = 1.0}\n'
+              'zx = {dist = "fixed", value = 10.0}\n'
+              'dzx = {dist = "fixed", value = 2.0}\n'
+              '[priors.foreground]\n'
+              'dist = "auto_foreground"\n'
+              'width = 1000.0\n'
+              '[sky]\n'
+              'nside = 8\n'
+              '[freqs]\n'
+              'step_mhz = 5.0\n')
+
+
 class _FitFolder(str):
     """``export``'s RUN: formatted like the other arguments, it writes a small fit folder (one
     emcee result) beside the tiny configuration and gives its path."""
@@ -54,8 +94,8 @@ COMMANDS = {
     "signal": ["signal", "--no-plots"],
     "fit": ["fit", "{cfg}", "--no-plots"],
     "run": ["run", *SMALL, "--set", "freqs.step_mhz=5.0", "--no-plots"],
-    "compare": ["compare", "{cfg}"],
-    "sbc": ["sbc", "{cfg}", "--no-plots"],
+    "compare": ["compare", "{study}"],
+    "sbc": ["sbc", "{study}", "--no-plots"],
     "tolerance": ["tolerance", "{cfg}", "--no-plots"],
     "export": ["export", _FitFolder("{cfg}"), "--to", "csv"],
 }
@@ -82,8 +122,11 @@ def _plant(folder: Path, elsewhere: Path) -> dict[Path, str]:
 
 def _argv(command: str, out: Path, work: Path) -> list[str]:
     (work / "tiny.toml").write_text(TINY_TOML)
-    return [a.format(cfg=work / "tiny.toml") for a in COMMANDS[command]] + ["--out", str(out),
-                                                                            "--quiet"]
+    (work / "study.toml").write_text(STUDY_TOML)
+    args = [a.format(cfg=work / "tiny.toml") if isinstance(a, _FitFolder)
+            else a.format(cfg=work / "tiny.toml", study=work / "study.toml")
+            for a in COMMANDS[command]]
+    return args + ["--out", str(out), "--quiet"]
 
 
 @pytest.mark.parametrize("command", list(COMMANDS))
@@ -99,7 +142,8 @@ def test_a_user_folder_is_refused_and_nothing_in_it_changes(command, tmp_path, m
     err = capsys.readouterr().err
     assert "Traceback" not in err
     assert [ln for ln in err.splitlines() if "error:" in ln] == [
-        next(ln for ln in err.splitlines() if "is not empty and holds no eorinfer products" in ln)]
+        next(ln for ln in err.splitlines()
+             if "is not empty and holds no eorinfer run or products" in ln)]
     assert sorted(str(p) for p in home.rglob("*")) == before
     assert all(_digest(p) == d for p, d in planted.items())
 
@@ -140,5 +184,5 @@ def test_out_at_the_top_of_a_tree_is_refused_without_walking_it(where, tmp_path,
     out = str(Path(where).expanduser())
     assert main(["simulate", *SMALL, "--out", out, "--quiet"]) == 2
     err = capsys.readouterr().err
-    assert "holds no eorinfer products" in err and "Traceback" not in err
+    assert "holds no eorinfer run or products" in err and "Traceback" not in err
     assert part.read_text() == "x"

@@ -126,7 +126,7 @@ def test_a_foreign_folder_is_refused_and_left_alone(tmp_path, setup):
     elif setup == "hidden":
         (home / ".bashrc").write_text("mine")
     before = sorted(str(p) for p in home.rglob("*"))
-    with pytest.raises(InputError, match="is not empty and holds no eorinfer products"):
+    with pytest.raises(InputError, match="is not empty and holds no eorinfer run or products"):
         claim_outdir(home, "simulate")
     assert sorted(str(p) for p in home.rglob("*")) == before and part.read_text() == "x"
 
