@@ -189,10 +189,11 @@ def design_estimate(cfg: AnalysisConfig) -> StepEstimate:
     Peak bytes = 8 [F P (K' + 1)  (the cos response matrices of every channel, and the sin
     ones too (K' = 2K) unless the weights are symmetric (K' = K), design.setup)
     + 5 P A  (phases, cos, sin of the channel being built) + 3 (F + 1) H + 60 N_d^2
-    (hemisphere, element power and 24 h sky on its H = 6 N_d^2 pixels) + F S  (sky cube at
-    sky.nside) + P K + 4 k^2  (one Jacobian and its normal matrix or SVD, k = min(P, K))
-    + N_lst H (2F + 4s)  (the exact noise with ``design.noise_lst_bins`` = N_lst: the sky of
-    every LST bin and its fringe tables, s = sqrt(A); 2 N_lst F A^2 for a non-grid layout)]
+    (hemisphere, element power and 24 h sky on its H = 6 N_d^2 pixels) + (F + 21) S  (the
+    sky cube at sky.nside, and making the map, see :func:`simulate_estimate`) + P K + 4 k^2
+    (one Jacobian and its normal matrix or SVD, k = min(P, K)) + N_lst H (2F + 4s)  (the
+    exact noise with ``design.noise_lst_bins`` = N_lst: the sky of every LST bin and its
+    fringe tables, s = sqrt(A); 2 N_lst F A^2 for a non-grid layout)]
     and, with the sky-efficiency constraint (``design.min_sky_efficiency > 0``, fast
     optimiser), + 8 F (3 A^2 + A K) (the complex (F, A, A) covariance, and the real
     normalised copy and the expansion matrix of every channel). P = H, or H / 4 with the
@@ -219,7 +220,7 @@ def design_estimate(cfg: AnalysisConfig) -> StepEstimate:
         (f"{pix} pixels x {ant} antennas", 8.0 * 5 * pix * ant, ("design.nside", *ant_knobs)),
         (f"{f} channels x {half} hemisphere pixels",
          8.0 * (3 * (f + 1) * half + 60 * d.nside ** 2), ("design.nside", *ch)),
-        (f"{f} channels x {sky} sky pixels", 8.0 * f * sky, ("sky.nside", *ch)),
+        (f"{f} channels x {sky} sky pixels", 8.0 * (f + 21) * sky, ("sky.nside", *ch)),
         (f"optimiser on {free} free weights", 8.0 * (pix * free + 4 * small * small),
          (*ant_knobs, "design.nside")),
         (f"exact noise over {n_lst} LST bins x {half} pixels", 8.0 * n_lst * half * (
@@ -240,9 +241,12 @@ def design_estimate(cfg: AnalysisConfig) -> StepEstimate:
 def simulate_estimate(cfg: AnalysisConfig, n_antennas: int | None = None) -> StepEstimate:
     """Memory and time of the simulation (``eorinfer.simulate.simulate``).
 
-    Peak bytes = 8 x 3 F S (sky, beam and rotated sky cubes; the station beam's array factor
-    is chunked over directions) + 32 F L (the spectra of every LST instant, their sums and
-    weights); a beam file holds F x 12 N_b^2 more (its own nside, N_b).
+    Peak bytes = 8 [21 S  (making the sky map at sky.nside: the map, its rotation to the
+    equatorial frame and the ring tables; measured 21 S at nside 256 and 512, whatever F)
+    + 2 min(2^22, 16 F N^2)  (the beam on the drift rings, held in blocks of at most 2^22
+    values, ``drift.average``) + 3 F x 4N  (ring means of the beam and of the sky per
+    channel)] + 32 F L  (the spectra of every LST instant, their sums and
+    weights); a beam file holds 8 F x 12 N_b^2 more (its own nside, N_b).
     Time: F S (10 + 8 A) (1 + L) flops with A the station's antennas (1 for an element beam).
     """
     f = n_channels(cfg)
@@ -250,7 +254,12 @@ def simulate_estimate(cfg: AnalysisConfig, n_antennas: int | None = None) -> Ste
     obs = cfg.observation
     lst = obs.lst_bins * obs.lst_samples_per_bin
     ch = ("freqs.step_mhz",)
-    terms = [(f"{f} channels x {sky} sky pixels", 8.0 * 3 * f * sky, ("sky.nside", *ch)),
+    rings = min(float(1 << 22), 16.0 * f * cfg.sky.nside ** 2)
+    terms = [(f"the sky map of {sky} pixels", 8.0 * 21 * sky, ("sky.nside",)),
+             (f"{f} channels x {sky} sky pixels on the drift rings", 16.0 * rings,
+              ("sky.nside", *ch)),
+             (f"{f} channels x {4 * cfg.sky.nside} rings", 8.0 * 3 * f * 4 * cfg.sky.nside,
+              (*ch, "sky.nside")),
              (f"{f} channels x {lst} LST instants", 32.0 * f * lst,
               ("observation.lst_bins", "observation.lst_samples_per_bin", *ch))]
     beam_nside = _beam_file_nside(cfg)

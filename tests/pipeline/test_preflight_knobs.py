@@ -1,0 +1,183 @@
+"""The size pre-flight (#21 item 2): honest estimates, fast refusals, no env cap needed.
+
+- the estimates of :mod:`eorinfer.pipeline.preflight` agree with the peak that tracemalloc
+  measures on small designs and simulations, within a factor 2.5 (upper side);
+- estimating never builds what it counts (1e-7 MHz channels: milliseconds, kilobytes);
+- the available memory is the machine's, the env var only an optional cap;
+- every size row of ``tests/cli/bad_inputs_sizes.py`` is refused by a fresh process, with
+  no ``EORINFER_MAX_MEMORY_GB``, within 20 s and under 1 GB (slow: one process per row);
+- a prior that excludes the injected value is a warning, in the report too (#21 item 4).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+
+import pytest
+
+from eorinfer.config import load_config, write_config_complete
+from eorinfer.errors import ConfigError, InputError
+from eorinfer.pipeline import preflight as pf
+from eorinfer.pipeline.defaults import default_config
+
+
+def _rows() -> list[tuple]:
+    path = Path(__file__).parents[1] / "cli" / "bad_inputs_sizes.py"
+    spec = importlib.util.spec_from_file_location("_bad_inputs_sizes", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.CASES
+
+
+SIZE_ROWS = [r for r in _rows() if r[4] == {"EORINFER_MAX_MEMORY_GB": ""}]
+
+
+def _traced_peak(fn) -> float:
+    """Peak bytes that ``fn()`` allocates (numpy buffers included), after a warm-up."""
+    tracemalloc.start()
+    try:
+        fn()
+        return float(tracemalloc.get_traced_memory()[1])
+    finally:
+        tracemalloc.stop()
+
+
+@pytest.mark.slow  # 3 s of first-call set-up, then 1 s of design (8 s on a loaded machine)
+def test_design_estimate_is_within_a_factor_2_5_of_the_measured_peak():
+    from eorinfer.design.element import element_beam
+    from eorinfer.design.run import run_design
+
+    small = ["array.size=3", "design.nside=4", "freqs.step_mhz=30", "sky.nside=8",
+             "design.noise_lst_bins=2", "beam.element=gaussian"]
+    cfg = default_config(["array.size=5", "design.nside=16", "freqs.step_mhz=10",
+                          "sky.nside=64", "beam.element=gaussian"])
+    element = element_beam(cfg)
+    run_design(default_config(small), element=element)  # imports and caches first
+    peak = _traced_peak(lambda: run_design(cfg, element=element))
+    est = pf.design_estimate(cfg).bytes
+    assert peak > 10e6  # arrays, not interpreter noise, dominate the measurement
+    assert peak <= est <= 2.5 * peak, (est, peak)  # measured: est = 1.8 x peak
+
+
+@pytest.mark.parametrize("sets", [["sky.nside=128", "freqs.step_mhz=2"],
+                                  ["sky.nside=64", "freqs.step_mhz=5", "beam.kind=dipole"],
+                                  ["sky.nside=256", "freqs.step_mhz=10"]])
+def test_simulation_estimate_is_within_a_factor_2_of_the_measured_peak(sets):
+    from eorinfer.simulate import simulate
+
+    simulate(load_config(None, ["sky.nside=8", "freqs.step_mhz=30"]), progress=False)
+    cfg = load_config(None, sets)
+    peak = _traced_peak(lambda: simulate(cfg, progress=False))
+    est = pf.simulate_estimate(cfg).bytes
+    assert peak > 10e6
+    assert peak / 2 <= est <= 2 * peak, (est, peak)
+
+
+def test_estimating_builds_nothing_it_counts():
+    cfg = default_config(["freqs.step_mhz=1e-7", "array.size=301", "design.nside=8192"])
+    t0 = time.perf_counter()
+    peak = _traced_peak(lambda: pf.estimate(cfg, ["design", "simulate", "fit"]))
+    assert time.perf_counter() - t0 < 2.0
+    assert peak < 20e6  # 6e8 channels and 9e4 antennas are counted, not allocated
+    assert pf.n_channels(cfg) == 600_000_001
+    with pytest.raises(InputError, match=r"raise freqs.step_mhz \(now 1e-07: fewer channels\)"):
+        pf.check_memory(cfg, available=1e12)
+
+
+def test_counts_of_the_array_match_the_layout():
+    from eorinfer.design.layouts import make_layout
+
+    for layout in ("grid", "grid_free", "line"):
+        for size in (3, 7, 13):
+            cfg = default_config([f"array.layout={layout}", f"array.size={size}"])
+            lay = make_layout(cfg.array)
+            ant, free, _ = pf._array_counts(cfg)
+            assert (ant, free) == (lay.n_antennas, lay.n_free), (layout, size)
+
+
+def test_the_machine_sets_the_limit_and_the_env_var_only_lowers_it(monkeypatch):
+    monkeypatch.delenv("EORINFER_MAX_MEMORY_GB", raising=False)
+    machine = pf.available_memory_bytes()
+    assert 0 < machine < float("inf")
+    assert machine <= pf._meminfo_available()
+    monkeypatch.setenv("EORINFER_MAX_MEMORY_GB", "")
+    assert pf.available_memory_bytes() == pytest.approx(machine, rel=0.2)
+    monkeypatch.setenv("EORINFER_MAX_MEMORY_GB", "0.5")
+    assert pf.available_memory_bytes() == min(0.5 * 2 ** 30, pf._meminfo_available())
+    monkeypatch.setenv("EORINFER_MAX_MEMORY_GB", "lots")
+    with pytest.raises(ConfigError, match="EORINFER_MAX_MEMORY_GB"):
+        pf.available_memory_bytes()
+
+
+def test_the_message_names_the_setting_furthest_from_its_default_first():
+    est = pf.design_estimate(default_config(["design.nside=2048", "array.size=3"]))
+    text = pf.remedy(default_config(["design.nside=2048", "array.size=3"]), est)
+    assert text.startswith("lower design.nside (now 2048)")
+    with pytest.raises(InputError) as err:
+        pf.check_memory(default_config(["array.size=301"]), available=8 * 2 ** 30)
+    line = str(err.value)
+    assert "\n" not in line and "lower array.size (now 301)" in line
+    assert "90601 x 90601 antenna covariance" in line and "8.0 GiB are available" in line
+
+
+def test_a_long_step_is_a_warning_not_an_error():
+    lines: list[str] = []
+    cfg = load_config(None, ["observation.lst_bins=3000000", "sky.nside=64"])
+    pf.check_memory(cfg, design=False, simulate=True, available=1e12, log=lines.append)
+    assert len(lines) == 1 and lines[0].startswith("warning: the simulation may take")
+    assert "observation.lst_bins (now 3000000)" in lines[0]
+
+
+# the child reports its own peak resident memory when the command returns
+_CHILD = ("import resource, sys\nfrom eorinfer.cli import main\ntry:\n    rc = main(sys.argv[1:])"
+          "\nfinally:\n    print('maxrss_kb', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,"
+          " file=sys.stderr)\nsys.exit(rc)\n")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", SIZE_ROWS, ids=[r[0] for r in SIZE_ROWS])
+def test_refused_by_a_fresh_process_within_20_s_and_1_gb(case, tmp_path):
+    name, argv, fragment, setup, _ = case
+    if setup is not None:
+        setup(tmp_path)
+    env = {k: v for k, v in os.environ.items() if k != "EORINFER_MAX_MEMORY_GB"}
+    args = [a.format(tmp=tmp_path, out=tmp_path / "out") for a in argv]
+    t0 = time.monotonic()
+    try:
+        proc = subprocess.run([sys.executable, "-c", _CHILD, *args], cwd=tmp_path, env=env,
+                              capture_output=True, text=True, timeout=20)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"{name}: not refused within 20 s")
+    wall = time.monotonic() - t0
+    text = proc.stderr
+    assert proc.returncode == 2, text
+    errors = [ln for ln in text.splitlines() if "error:" in ln]
+    assert len(errors) == 1 and fragment in errors[0] and "Traceback" not in text, text
+    rss = int(text.rsplit("maxrss_kb", 1)[1].split()[0]) * 1024
+    assert wall < 20.0 and rss < 2 ** 30, (wall, rss)
+
+
+def test_a_prior_that_excludes_the_truth_is_a_warning_in_the_report(tmp_path):
+    from eorinfer.inference.checks import check_sampling, prior_warnings
+    from eorinfer.pipeline.report_verdicts import verdict_sections
+
+    cfg = default_config(["priors.zJ.min=22", "priors.zJ.max=26"])
+    lines = prior_warnings(cfg)
+    assert lines == ["warning: the prior of zJ [22, 26] excludes the injected value zJ = 20: "
+                     "the fit cannot recover it (widen priors.zJ or change signal.params.zJ)"]
+    said: list[str] = []
+    assert check_sampling(cfg, log=said.append) == lines == said  # not an error
+    assert prior_warnings(default_config()) == []
+    write_config_complete(cfg, tmp_path, {"command": "eorinfer run"})
+    (tmp_path / "fit").mkdir()
+    (tmp_path / "fit" / "verdicts.json").write_text(json.dumps(
+        {"converged": True, "lines": [], "samplers": {}}))
+    texts = [getattr(b, "text", "") for b in verdict_sections(tmp_path)[0].blocks]
+    assert any(t.startswith("WARNING: the prior of zJ [22, 26] excludes") for t in texts)
