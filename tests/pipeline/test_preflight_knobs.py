@@ -83,8 +83,9 @@ def test_simulation_estimate_is_within_a_factor_2_of_the_measured_peak(sets):
 def test_estimating_builds_nothing_it_counts():
     cfg = default_config(["freqs.step_mhz=1e-7", "array.size=301", "design.nside=8192"])
     t0 = time.perf_counter()
+    pf.estimate(cfg, ["design", "simulate", "fit", "sbc", "compare", "tolerance"])
+    assert time.perf_counter() - t0 < 2.0  # the imports it needs included
     peak = _traced_peak(lambda: pf.estimate(cfg, ["design", "simulate", "fit"]))
-    assert time.perf_counter() - t0 < 2.0
     assert peak < 20e6  # 6e8 channels and 9e4 antennas are counted, not allocated
     assert pf.n_channels(cfg) == 600_000_001
     with pytest.raises(InputError, match=r"raise freqs.step_mhz \(now 1e-07: fewer channels\)"):
