@@ -121,6 +121,23 @@ def test_anesthetic_reads_the_dead_birth_file(nested, tmp_path):
     assert np.allclose(nested.weights @ x, nested.mean(), atol=1e-10, rtol=0)
 
 
+def test_bilby_json_follows_the_published_layout(nested, tmp_path):
+    """Without bilby (it pins dynesty < 3.2, so it is not a test extra): the file read as
+    bilby's JSON layout, data frames as ``{"__dataframe__": true, "content": {col: [...]}}``."""
+    import json
+
+    (path,) = export_result(nested, "bilby", tmp_path)
+    raw = json.loads(path.read_text())
+    ns = raw["nested_samples"]
+    assert ns["__dataframe__"] is True
+    w = np.asarray(ns["content"]["weights"])
+    x = np.column_stack([ns["content"][n] for n in ("J0", "zJ")])
+    assert np.allclose(w @ x, nested.mean(), atol=1e-10, rtol=0)
+    assert raw["log_evidence"] == nested.logz and raw["search_parameter_keys"] == ["J0", "zJ"]
+    post = raw["posterior"]["content"]
+    assert len(post["J0"]) == round(nested.reported_ess())
+
+
 def test_bilby_reads_the_result_json(nested, tmp_path):
     pytest.importorskip("bilby")
     from bilby.core.result import read_in_result
