@@ -110,9 +110,10 @@ def corner_figure(result: Any, truth: Mapping[str, float] | None = None) -> Any:
         label, unit = tex[name]
         unit = "" if unit in ("", "1") else unit
         bound = _prior_bounds(pri.get(name))
+        # in the parameter's own unit (the label's), log-uniform ones said so
+        kind = ", log-uniform" if pri.get(name, {}).get("dist") == "loguniform" else ""
         priors_text.append("prior: unbounded" if bound is None else
-                           f"prior: {bound[0]:.4g} to {bound[1]:.4g}" + (f" {unit}" if unit
-                                                                          else ""))
+                           f"prior: {bound[0]:.4g} to {bound[1]:.4g}{kind}")
         if pri.get(name, {}).get("dist") == "loguniform" and np.all(samples[:, j] > 0):
             samples[:, j] = np.log10(samples[:, j])
             label = rf"$\log_{{10}}$({label} / {unit})" if unit else rf"$\log_{{10}}$ {label}"
@@ -142,20 +143,23 @@ def corner_figure(result: Any, truth: Mapping[str, float] | None = None) -> Any:
 
 
 def _make_room_for_titles(fig: Any, diagonal: list[Any], caption: str) -> None:
-    """Shrink the panel titles until no two overlap; put ``caption`` above them all."""
+    """Shrink the panel titles until each fits its panel's width; ``caption`` above them all.
+
+    A diagonal panel's title sits over the empty cell above it, centred on the panel, so a
+    title no wider than its panel overlaps neither another title nor another panel.
+    """
     width, height = fig.get_size_inches()
     extra = 0.5  # inches above the top row for the caption
     bottom, top = fig.subplotpars.bottom * height, fig.subplotpars.top * height
     fig.set_size_inches(width, height + extra)
     fig.subplots_adjust(bottom=bottom / (height + extra), top=top / (height + extra))
     renderer = fig.canvas.get_renderer()
-    for _ in range(8):
-        boxes = [ax.title.get_window_extent(renderer) for ax in diagonal]
-        if not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1:]) \
-                and all(b.x0 >= 0 and b.x1 <= fig.bbox.x1 for b in boxes):
-            break
-        for ax in diagonal:
-            ax.title.set_fontsize(0.85 * ax.title.get_fontsize())
+    for ax in diagonal:
+        for _ in range(8):
+            box, panel = ax.title.get_window_extent(renderer), ax.get_window_extent(renderer)
+            if box.width <= panel.width and box.x0 >= 0 and box.x1 <= fig.bbox.x1:
+                break
+            ax.title.set_fontsize(0.9 * ax.title.get_fontsize())
     fig.suptitle(caption, fontsize=9, y=1.0 - 0.15 / (height + extra), va="top", wrap=True)
 
 

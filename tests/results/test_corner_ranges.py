@@ -70,21 +70,40 @@ def test_a_narrow_posterior_fills_its_panel_and_the_prior_is_stated(weighted):
     titles = [ax.get_title() for ax in diag]
     assert "K" in titles[0] and "log" in titles[0]
     bottom = np.asarray(fig.axes).reshape(3, 3)[-1]
-    assert "prior: 10 to 1e+04 K" in bottom[0].get_xlabel()
+    assert "prior: 10 to 1e+04, log-uniform" in bottom[0].get_xlabel()
     assert "prior: 4 to 16" in bottom[1].get_xlabel()
 
 
-def test_titles_do_not_overlap_each_other_or_the_caption():
-    fig = corner_figure(_result({"T0": 0.3, "zT": 2.0, "dzT": 1.0}, True))
+@pytest.mark.parametrize("long_names", [False, True])
+def test_titles_do_not_overlap_each_other_the_panels_or_the_caption(long_names):
+    res = _result({"T0": 0.3, "zT": 2.0, "dzT": 1.0}, True)
+    if long_names:  # long LaTeX labels and units: the titles must shrink to fit
+        names = ("N_ion", "xi_UV", "N_lw")
+        pri = dict(zip(names, PRIORS.values(), strict=True))
+        res = Result(samples=res.samples * [1.0, 1.0, 1e3], weights=res.weights,
+                     log_likelihood=res.log_likelihood, log_prior=res.log_prior,
+                     param_names=names, sampler="dynesty",
+                     meta={"resolved_priors": {**pri, "N_lw": {"dist": "uniform",
+                                                               "min": 500.0,
+                                                               "max": 6000.0}}})
+    fig = corner_figure(res)
     renderer = fig.canvas.get_renderer()
-    boxes = [ax.title.get_window_extent(renderer) for ax in _diagonal(fig)]
+    diag = _diagonal(fig)
+    boxes = [ax.title.get_window_extent(renderer) for ax in diag]
+    panels = [ax.get_window_extent(renderer) for ax in fig.axes  # the drawn ones
+              if ax.get_visible() and ax.axison and ax.get_frame_on()]
+    assert "photons/baryon" in diag[0].get_title() or not long_names
     for i, a in enumerate(boxes):
         for b in boxes[i + 1:]:
             assert not a.overlaps(b)
-    caption = fig._suptitle.get_window_extent(renderer)
+        assert not any(a.overlaps(p) for p in panels)
+    from matplotlib.text import Text
+
+    assert "prior" in fig.get_suptitle()
+    (caption,) = [t.get_window_extent(renderer) for t in fig.findobj(Text)
+                  if t.get_text() == fig.get_suptitle()]
     assert all(caption.y0 >= b.y1 for b in boxes)
     assert caption.x0 >= 0 and caption.x1 <= fig.bbox.x1
-    assert "prior" in fig._suptitle.get_text()
 
 
 def test_a_wide_posterior_is_clipped_to_the_prior():
