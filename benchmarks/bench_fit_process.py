@@ -93,7 +93,8 @@ sampler.run_nested(dlogz=0.1, print_progress=False)
 res = sampler.results
 np.savez(out, samples=res.samples, weights=np.exp(res.logwt - res.logz[-1]),
          logl=res.logl, logz=res.logz[-1], logzerr=res.logzerr[-1])
-print(f"{int(np.sum(res.ncall))} likelihood calls, ln Z = {res.logz[-1]:.2f}")
+print(f"{int(np.sum(res.ncall))} likelihood calls, ln Z = {res.logz[-1]:.2f} +- "
+      f"{res.logzerr[-1]:.2f}, {res.niter} iterations")
 '''
 
 
@@ -111,12 +112,17 @@ def child_cpu(cmd: list[str], cwd: Path) -> tuple[float, float, str]:
     return cpu, wall, text
 
 
-def calls_of(text: str) -> int:
-    """The likelihood calls a run reports ("N likelihood calls")."""
-    m = re.search(r"(\d+) likelihood calls", text)
-    if m is None:
-        raise SystemExit(f"no call count in:\n{text}")
-    return int(m.group(1))
+def calls_of(text: str) -> tuple[int, str]:
+    """The likelihood calls a run reports and its ln Z, from its last line with both.
+
+    (``eorinfer fit`` also prints progress lines "N likelihood calls" during the run.)
+    """
+    for line in reversed(text.splitlines()):
+        m = re.search(r"(\d+) likelihood calls", line)
+        z = re.search(r"ln Z = (\S+ \+- \S+)", line)
+        if m is not None and z is not None:
+            return int(m.group(1)), z.group(1).rstrip(",")
+    raise SystemExit(f"no call count and ln Z in:\n{text}")
 
 
 def refusal(work: Path, repeat: int = 5) -> None:
@@ -165,10 +171,10 @@ def main() -> None:
     per = {}
     for label, (cpu, wall, text) in (("plain dynesty script", plain),
                                      ("eorinfer fit --no-plots", pkg)):
-        n = calls_of(text)
+        n, lnz = calls_of(text)
         per[label] = cpu / n
         print(f"  {label:24s} CPU {cpu:7.2f} s   wall {wall:7.2f} s   {n:7d} calls   "
-              f"{1e6 * cpu / n:7.1f} us CPU per call")
+              f"{1e6 * cpu / n:7.1f} us CPU per call   ln Z = {lnz}")
     ratio = per["eorinfer fit --no-plots"] / per["plain dynesty script"]
     print(f"  ratio eorinfer / plain, CPU per likelihood call: {ratio:.2f}x (target <= 1.2x)")
 
