@@ -171,11 +171,16 @@ _FORMATS = (TableFormat(";"), TableFormat(";", True), TableFormat("\t"),
 
 
 def _fits(line: str, fmt: TableFormat, ncol: int | None = None) -> bool:
-    """True when ``line`` splits into >= 2 (or ``ncol``) cells that are all numbers."""
+    """True when ``line`` splits into >= 2 (or ``ncol``) cells that are all numbers.
+
+    Empty cells count as numbers here (a gap in a data row, reported by the row reader),
+    as long as one cell is a number.
+    """
     cells = _split(line, fmt.sep)
     if len(cells) < 2 or (ncol is not None and len(cells) != ncol):
         return False
-    return all(_is_cell_number(c, fmt.decimal_comma) for c in cells)
+    filled = [c for c in cells if c != ""]
+    return bool(filled) and all(_is_cell_number(c, fmt.decimal_comma) for c in filled)
 
 
 def numeric_format(line: str) -> TableFormat | None:

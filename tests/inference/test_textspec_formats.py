@@ -127,6 +127,8 @@ def test_detect_format(rows, fmt):
     ("# freq_mhz t_k sigma_k weight\n50 1000 0.1\n51 990 0.1\n",
      "line 1: the header names 4 columns (freq_mhz, t_k, sigma_k, weight) but the rows have 3 "
      "(columns separated by blanks)"),
+    ("freq,T\n50,1000\n51,\n52,990\n",
+     "line 3, column 'T': '' is not a number (columns separated by ',')"),
     ("freq,T,weight\n50,1000,1\n51,nan,1\n",
      "line 3, column 'T': T = nan in an unflagged channel"),
     ("freq,T,sigma\n50,1000,0.1\n51,1000,-0.5\n",
