@@ -163,3 +163,23 @@ def test_bad_fits_map_folds_astropy_warnings_into_one_line(tmp_path, capfd):
     assert "\n" not in msg
     out = capfd.readouterr()
     assert "VerifyWarning" not in out.err + out.out
+
+
+def test_the_bundled_release_layout_reads_the_same_in_every_separator(tmp_path):
+    """The EDGES-like file through load_measured, re-written with ';' and decimal commas."""
+    from eorinfer.config import load_config
+    from eorinfer.inference.measured import load_measured
+    from eorinfer.inference.synthetic import bundled_path
+
+    text = Path(bundled_path()).read_text()
+    head, body = text.split("\n", 2)[:2], text.split("\n", 2)[2]
+    semi = "\n".join([head[0] + " (mock: EDGES-like, 2018 layout)", head[1].replace(",", ";"),
+                      body.replace(",", ";").replace(".", ",")])
+    cfg = load_config(None, ['noise.model="fit"', 'signal.model="none"'])
+    ref = load_measured(cfg, bundled_path())
+    got = load_measured(cfg, _write(tmp_path, "semi", semi))
+    assert ref.freq_mhz.size == 112
+    for a, b in ((got.freq_mhz, ref.freq_mhz), (got.t_k, ref.t_k), (got.sigma_k, ref.sigma_k),
+                 (got.weights, ref.weights)):
+        assert a.tobytes() == b.tobytes()
+    assert got.meta["flagged_mhz"] == ref.meta["flagged_mhz"]
