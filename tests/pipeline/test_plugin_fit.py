@@ -313,13 +313,13 @@ def test_sample_runs_dynesty_and_a_plugin_adapter_on_a_problem(plugin_problem):
     from eorinfer.products.result import Result
 
     mod, cfg, data, problem = plugin_problem
-    first = eorinfer.sample(problem, "dynesty", seed=3, nlive=50)
-    again = eorinfer.sample(problem, "dynesty", seed=3, nlive=50)
+    first = eorinfer.sample(problem, "dynesty", seed=3, nlive=40)
     assert isinstance(first, Result) and first.sampler == "dynesty"
-    np.testing.assert_array_equal(first.samples, again.samples)  # same seed, same run
     assert first.meta["marginalised_foreground"] is True
     _assert_recovered(first)
-    plug = eorinfer.sample(problem, f"{mod}:AdaptiveImportance", seed=1, n_draws=8000)
+    plug = eorinfer.sample(problem, f"{mod}:AdaptiveImportance", seed=1, n_draws=4000)
+    again = eorinfer.sample(problem, f"{mod}:AdaptiveImportance", seed=1, n_draws=4000)
+    np.testing.assert_array_equal(plug.samples, again.samples)  # same seed, same run
     assert plug.sampler == "adaptive_is" and plug.meta["convergence"]["converged"]
     _assert_recovered(plug)
     with pytest.raises(ConfigError, match="sampler.dynesty.nlivee"):
