@@ -522,7 +522,9 @@ def check_design_file(cfg: AnalysisConfig) -> None:
     Raises
     ------
     InputError
-        A truncated or unreadable file, or one made for another array or other channels.
+        A truncated or unreadable file, or one made for another array (layout, size,
+        spacing, antenna positions) or other channels
+        (:func:`eorinfer.products.design.check_design_for`).
     """
     if not cfg.design.file:
         return
@@ -530,6 +532,21 @@ def check_design_file(cfg: AnalysisConfig) -> None:
 
     product = read_design(cfg.design.file)
     check_design_for(product, cfg, cfg.design.file, cover=bool(cfg.data.file))
+    if cfg.array.layout in ("file", "random_circle"):  # positions not fixed by size, spacing
+        import numpy as np
+
+        from eorinfer.design.layouts import make_layout
+
+        layout = make_layout(cfg.array)
+        key = ("array.positions_file" if cfg.array.layout == "file"
+               else "array.n_antennas / array.seed / array.diameter_m")
+        if layout.n_antennas != product.n_antennas or not (
+                np.allclose(layout.x_m, product.x_m, atol=1e-6)
+                and np.allclose(layout.y_m, product.y_m, atol=1e-6)):
+            raise InputError(f"design.file {cfg.design.file} was made for other antenna "
+                             f"positions: its {product.n_antennas} antennas are not those of "
+                             f"the configuration's {key} ({layout.n_antennas} antennas); "
+                             "design again for this configuration")
 
 
 def check_memory(cfg: AnalysisConfig, *, design: bool = True, simulate: bool = True,

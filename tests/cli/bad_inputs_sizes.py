@@ -48,6 +48,22 @@ def truncated_design(tmp: Path) -> None:
     (tmp / "trunc.nc").write_bytes((tmp / "d7.nc").read_bytes()[:3000])
 
 
+def design_of_positions(tmp: Path) -> None:
+    """``dfile.nc``: a design for 9 antennas of ``pos_a.txt``; ``pos_b.txt`` moves one."""
+    from eorinfer.products.design import DesignProduct, write_design
+
+    station_toml(tmp)
+    xy = np.array([[i * 2.0, j * 2.0] for i in range(-1, 2) for j in range(-1, 2)])
+    np.savetxt(tmp / "pos_a.txt", xy, fmt="%g")
+    moved = xy.copy()
+    moved[0, 0] -= 0.5
+    np.savetxt(tmp / "pos_b.txt", moved, fmt="%g")
+    freq = 50.0 + 5.0 * np.arange(13)
+    write_design(DesignProduct(freq_mhz=freq, weights=np.ones((13, 9)), x_m=xy[:, 0],
+                               y_m=xy[:, 1], kept=np.ones(9, bool), eta_max=np.full(13, np.nan),
+                               layout="file"), tmp / "dfile.nc")
+
+
 def positions_100k(tmp: Path) -> None:
     """A positions file of 100 000 antennas (a 1 m lattice)."""
     k = np.arange(100_000)
@@ -136,6 +152,11 @@ CASES = [
                                              "--set", "freqs.step_mhz=10", "--out", "{out}"],
      "its freqs.step_mhz is 5 (13 channels), the configuration's freqs.step_mhz = 10 "
      "(7 channels)", design7, {}),
+    ("simulate-design-file-other-positions", [
+        "simulate", ST, "--set", "design.file={tmp}/dfile.nc", "--set", "array.layout=file",
+        "--set", "array.positions_file={tmp}/pos_b.txt", "--out", "{out}"],
+     "its 9 antennas are not those of the configuration's array.positions_file",
+     design_of_positions, {}),
     ("prune-design-file-other-size", ["prune", ST, *D7], "its array.size is 7, the "
      "configuration's array.size = 5", design7, {}),
     ("prune-design-file-truncated", ["prune", ST, "--set", "design.file={tmp}/trunc.nc"],

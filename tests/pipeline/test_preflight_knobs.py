@@ -182,3 +182,22 @@ def test_a_prior_that_excludes_the_truth_is_a_warning_in_the_report(tmp_path):
         {"converged": True, "lines": [], "samplers": {}}))
     texts = [getattr(b, "text", "") for b in verdict_sections(tmp_path)[0].blocks]
     assert any(t.startswith("WARNING: the prior of zJ [22, 26] excludes") for t in texts)
+
+
+def test_a_design_file_of_this_configuration_passes(tmp_path):
+    spec = importlib.util.spec_from_file_location(
+        "_rows_setup", Path(__file__).parents[1] / "cli" / "bad_inputs_sizes.py")
+    rows = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(rows)
+    rows.design7(tmp_path)
+    rows.design_of_positions(tmp_path)
+    toml = tmp_path / "station.toml"
+    pf.check_design_file(load_config(toml, [f"design.file={tmp_path}/d7.nc", "array.size=7"]))
+    pf.check_design_file(load_config(toml, [f"design.file={tmp_path}/dfile.nc",
+                                            "array.layout=file",
+                                            f"array.positions_file={tmp_path}/pos_a.txt"]))
+    with pytest.raises(InputError, match="array.size is 7, the configuration's array.size = 5"):
+        pf.check_design_file(load_config(toml, [f"design.file={tmp_path}/d7.nc"]))
+    # a measured spectrum decides the channels: only the array is compared
+    pf.check_design_file(load_config(toml, [f"design.file={tmp_path}/d7.nc", "array.size=7",
+                                            "freqs.step_mhz=10", "data.file=x.txt"]))
