@@ -67,6 +67,11 @@ class FlatBeam(Beam):
         return np.ones((len(freq_mhz), len(n)))   # not zero below the horizon
 
 
+class TransposedBeam(Beam):
+    def power(self, freq_mhz, n):
+        return np.ones((len(n), len(freq_mhz)))   # (n_dir, n_freq): the wrong way round
+
+
 class NoRun(Sampler):
     name = "norun"
 '''
@@ -95,6 +100,7 @@ CASES = [  # (key set, value "<mod>:Name" or literal, fragment of the message)
     ("foreground.model", "linlgo", "did you mean 'linlog'?"),
     ("beam.kind", "{mod}:FlatBeam", "zero below the horizon"),
     ("beam.kind", "{mod}:Dip", "a subclass of eorinfer.beam.base.Beam"),
+    ("beam.kind", "{mod}:TransposedBeam", "(n_freq, n_dir) = (3, 4) (got (4, 3))"),
     ("sampler.name", "{mod}:NoRun", "run(likelihood, priors, ...) (missing)"),
     ("sampler.name", "dynesti", "did you mean 'dynesty'?"),
 ]
