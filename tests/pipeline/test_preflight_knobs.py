@@ -175,6 +175,9 @@ def test_a_prior_that_excludes_the_truth_is_a_warning_in_the_report(tmp_path):
                      "the fit cannot recover it (widen priors.zJ or change signal.params.zJ)"]
     said: list[str] = []
     assert check_sampling(cfg, log=said.append) == lines == said  # not an error
+    said.clear()
+    assert pf.check_run(cfg, log=said.append) == lines  # eorinfer run: on the console
+    assert lines[0] in said
     assert prior_warnings(default_config()) == []
     write_config_complete(cfg, tmp_path, {"command": "eorinfer run"})
     (tmp_path / "fit").mkdir()
