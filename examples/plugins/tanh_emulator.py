@@ -33,7 +33,6 @@ from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
-from numpy.polynomial import chebyshev
 
 from eorinfer.errors import InputError
 from eorinfer.signal import ParamSpec, SignalModel
@@ -54,16 +53,15 @@ DEGREE = 8
 """Total degree of the Chebyshev polynomial regression."""
 
 
+_IS_LOG = np.array([name in LOG_SCALED for name in FREE])
+_LO = np.array([np.log10(BOX[n][0]) if n in LOG_SCALED else BOX[n][0] for n in FREE])
+_HI = np.array([np.log10(BOX[n][1]) if n in LOG_SCALED else BOX[n][1] for n in FREE])
+
+
 def unit_inputs(theta: np.ndarray) -> np.ndarray:
     """Parameters (n, 4) -> emulator inputs in [-1, 1] (log10 for J0 and T0)."""
-    z = np.empty_like(theta, dtype=float)
-    for j, name in enumerate(FREE):
-        lo, hi = BOX[name]
-        x = theta[:, j]
-        if name in LOG_SCALED:
-            x, lo, hi = np.log10(x), np.log10(lo), np.log10(hi)
-        z[:, j] = 2.0 * (x - lo) / (hi - lo) - 1.0
-    return z
+    x = np.where(_IS_LOG, np.log10(np.maximum(theta, 1e-300)), theta)
+    return 2.0 * (x - _LO) / (_HI - _LO) - 1.0
 
 
 @lru_cache(maxsize=1)
@@ -75,10 +73,16 @@ def exponents(degree: int = DEGREE) -> np.ndarray:
 
 def features(z: np.ndarray, degree: int = DEGREE) -> np.ndarray:
     """Chebyshev products T_a(z1) T_b(z2) T_c(z3) T_d(z4), shape (n, n_terms)."""
+    cheb = np.empty((degree + 1,) + z.shape)  # T_k(z) by the recurrence
+    cheb[0] = 1.0
+    if degree > 0:
+        cheb[1] = z
+    for k in range(2, degree + 1):
+        cheb[k] = 2.0 * z * cheb[k - 1] - cheb[k - 2]
     e = exponents(degree)
-    out = chebyshev.chebvander(z[:, 0], degree)[:, e[:, 0]]
+    out = cheb[e[:, 0], :, 0].T.copy()
     for j in range(1, z.shape[1]):
-        out *= chebyshev.chebvander(z[:, j], degree)[:, e[:, j]]
+        out *= cheb[e[:, j], :, j].T
     return out
 
 
