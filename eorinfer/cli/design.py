@@ -70,16 +70,17 @@ def _summary(product: object, cfg: AnalysisConfig) -> dict:
 def run(args: argparse.Namespace) -> int:
     """Run the command; returns 0 on success."""
     cfg = config_from_args(args)  # configuration errors before the heavy imports
+    from eorinfer.pipeline.preflight import check_memory
+
+    check_memory(cfg, design=True, simulate=not args.no_check)  # sizes, before the imports too
     from eorinfer.config import check_same_config, write_config_complete
     from eorinfer.design.element import element_beam
     from eorinfer.design.run import CHECKPOINT, chromaticity_check, run_design
-    from eorinfer.pipeline.preflight import check_memory
     from eorinfer.products.design import write_design
     from eorinfer.utils.mpi import mpi_rank
     from eorinfer.utils.provenance import config_hash
 
     outdir = Path(args.out) if args.out else default_outdir(cfg.name, "design")
-    check_memory(cfg, design=True, simulate=not args.no_check)
     claim(outdir, "design")
     if args.force:
         for name in (CHECKPOINT, CHECKPOINT + ".joint.npy", "config_complete.toml"):

@@ -40,14 +40,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the command; returns 0 on success."""
     cfg = config_from_args(args)  # configuration errors before the heavy imports
+    from eorinfer.pipeline.preflight import check_memory
+
+    check_memory(cfg, design=False, simulate=True)  # sizes and design.file, before them too
     from eorinfer.config import check_same_config, write_config_complete
     from eorinfer.foreground.chromaticity import residual_rms
-    from eorinfer.pipeline.preflight import check_memory
     from eorinfer.products.spectrum import write_spectrum
     from eorinfer.simulate import simulate
 
     outdir = Path(args.out) if args.out else default_outdir(cfg.name, "simulate")
-    check_memory(cfg, design=False, simulate=True)
     claim(outdir, "simulate")  # before computing: writable, not another command's, locked
     if not args.force:
         check_same_config(cfg, outdir)
