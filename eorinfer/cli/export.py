@@ -1,4 +1,4 @@
-"""``eorinfer export RUN --to getdist|anesthetic|bilby|csv [--sampler NAME] [--out DIR]``.
+"""``eorinfer export RUN --to getdist|anesthetic|bilby|csv [--result NAME] [--out DIR]``.
 
 Writes a fit's results in the formats other tools read (:mod:`eorinfer.results.export`):
 getdist chains, a PolyChord-style dead-birth file for anesthetic, a bilby result JSON or a
@@ -27,7 +27,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="fit folder (chains/<name>/fit), run folder or <sampler>.nc")
     parser.add_argument("--to", required=True, metavar="FORMAT",
                         help="getdist, anesthetic, bilby or csv")
-    parser.add_argument("--sampler", action="append", default=None, metavar="NAME",
+    parser.add_argument("--result", action="append", default=None, metavar="NAME",
                         help="export only this result (dynesty, emcee, referee; repeatable)")
     add_command_arguments(parser, config=None, out_default="fit/export")
     parser.set_defaults(func=run)
@@ -41,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     found = find_results(args.run)
     outdir = Path(args.out) if args.out else next(iter(found.values())).parent / "export"
     claim(outdir, "export")
-    files = export_run(args.run, args.to, outdir, args.sampler)
+    files = export_run(args.run, args.to, outdir, args.result)
     if args.json:
         print_json({"outdir": str(outdir), "format": args.to, "files": [str(f) for f in files]})
     elif not args.quiet:

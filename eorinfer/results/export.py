@@ -232,7 +232,7 @@ def export_run(run: str | os.PathLike[str], to: str, out: str | os.PathLike[str]
     if samplers:
         missing = [s for s in samplers if s not in found]
         if missing:
-            raise ConfigError("--sampler", missing[0], ", ".join(found))
+            raise ConfigError("--result", missing[0], ", ".join(found))
         found = {s: found[s] for s in samplers}
     results = {name: read_result(path) for name, path in found.items()}
     if to == "anesthetic" and len(results) > 1:

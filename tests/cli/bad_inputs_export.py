@@ -2,7 +2,7 @@
 
 Collected by ``tests/cli/test_bad_inputs.py`` (row: id, argv, message fragment, set-up,
 environment): a RUN folder that does not exist, an unknown ``--to``, a folder with no result,
-anesthetic asked for an MCMC result and a ``--sampler`` the folder does not hold. Each is
+anesthetic asked for an MCMC result and a ``--result`` the folder does not hold. Each is
 refused with one line, nothing written.
 """
 
@@ -33,6 +33,6 @@ CASES = [
      "holds no result", lambda tmp: (tmp / "empty").mkdir(), {}),
     ("export-anesthetic-of-mcmc", ["export", "{tmp}/fit", "--to", "anesthetic", "--out",
                                    "{out}"], "nested-sampling run", _emcee_result, {}),
-    ("export-unknown-sampler", ["export", "{tmp}/fit", "--to", "csv", "--sampler", "dynesty",
-                                "--out", "{out}"], "--sampler", _emcee_result, {}),
+    ("export-unknown-sampler", ["export", "{tmp}/fit", "--to", "csv", "--result", "dynesty",
+                                "--out", "{out}"], "--result", _emcee_result, {}),
 ]
