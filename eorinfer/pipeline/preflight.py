@@ -37,7 +37,7 @@ if TYPE_CHECKING:
 _GIB = float(1 << 30)
 ASSUMED_FLOPS = 5e9  # rough sustained rate of one core on dense linear algebra, FLOP/s
 BASE_BYTES = 250e6  # the interpreter, numpy, scipy, healpy and the package once imported
-CALL_FLOPS = 2e5  # the Python cost of one likelihood call (about 40 us), in FLOP
+CALL_FLOPS = 1e6  # the Python cost of one likelihood call and its sampler step (~0.2 ms)
 ITER_FLOPS = 2e7  # the Python cost of one optimiser iteration (about 4 ms), in FLOP
 WARN_HOURS = 1.0  # a step estimated to take longer gets a warning
 
@@ -307,8 +307,9 @@ def fit_estimate(cfg: AnalysisConfig, sampler: Any = None, step: str = "fit",
     ``prefix`` its settings are spelt with.
 
     Peak bytes = 16 E W T (D + 1)  (emcee's chains of E ensembles x W walkers x T steps, and
-    one copy for the convergence analysis) + 8 n_live x 40 (2D + 8 + R)  (dynesty's dead
-    points, about 40 per live point, with R ``mcse_replicates`` weights each) + 24 N_ref
+    one copy for the convergence analysis) + 8 n_live x 120 (2D + 8 + R)  (dynesty's dead
+    points, about 40 per live point, with R ``mcse_replicates`` weights each, and the copies
+    its results hold: measured 106 MB for n_live = 1000, D = 4, R = 100) + 24 N_ref
     (D + 2) + 8 N_search D  (the referee's draws) + 8 F (64 + D). Time: likelihood calls x
     (50 F + 10 D^2 + :data:`CALL_FLOPS`) flops.
     """
@@ -326,7 +327,7 @@ def fit_estimate(cfg: AnalysisConfig, sampler: Any = None, step: str = "fit",
         calls += n
     if s.name in ("dynesty", "both"):
         y = s.dynesty
-        terms.append((f"dynesty with {y.nlive} live points", 8.0 * y.nlive * 40 * (
+        terms.append((f"dynesty with {y.nlive} live points", 8.0 * y.nlive * 120 * (
             2 * d + 8 + y.mcse_replicates), (f"{prefix}.dynesty.nlive",
                                              f"{prefix}.dynesty.mcse_replicates")))
         calls += 40.0 * y.nlive * (1 + d) if y.maxcall is None else float(y.maxcall)
