@@ -117,21 +117,47 @@ def _meminfo_available() -> float:
 
 
 def _cgroup_room() -> float:
-    """``memory.max - memory.current`` of this process's cgroup v2, bytes (inf if none)."""
+    """The memory limit of this process's cgroup less what the cgroup uses, bytes.
+
+    cgroup v2 (``memory.max``, ``memory.current``) or v1 (``memory.limit_in_bytes``,
+    ``memory.usage_in_bytes``); the reclaimable page cache (``inactive_file`` of
+    ``memory.stat``) does not count as used. inf without a limit.
+    """
     try:
         with open("/proc/self/cgroup", encoding="ascii") as fh:
-            rel = next((ln.split(":", 2)[2].strip() for ln in fh if ln.startswith("0::")), None)
-        if rel is None:
-            return float("inf")
-        base = os.path.join("/sys/fs/cgroup", rel.lstrip("/"))
-        with open(os.path.join(base, "memory.max"), encoding="ascii") as fh:
+            lines = [ln.strip().split(":", 2) for ln in fh if ln.count(":") >= 2]
+    except OSError:
+        return float("inf")
+    rooms = []
+    for _, ctrl, rel in lines:
+        if ctrl == "":
+            names = ("memory.max", "memory.current", "inactive_file ")
+            bases = (os.path.join("/sys/fs/cgroup", rel.lstrip("/")),)
+        elif "memory" in ctrl.split(","):
+            names = ("memory.limit_in_bytes", "memory.usage_in_bytes", "total_inactive_file ")
+            bases = (os.path.join("/sys/fs/cgroup/memory", rel.lstrip("/")),
+                     "/sys/fs/cgroup/memory")
+        else:
+            continue
+        for base in bases:
+            rooms.append(_room(base, *names))
+    return min(rooms, default=float("inf"))
+
+
+def _room(base: str, limit: str, usage: str, inactive: str) -> float:
+    """``limit - (usage - inactive page cache)`` read from one cgroup folder, bytes."""
+    try:
+        with open(os.path.join(base, limit), encoding="ascii") as fh:
             top = fh.read().strip()
-        if top == "max":
+        if top == "max" or float(top) >= 2.0 ** 60:
             return float("inf")
-        with open(os.path.join(base, "memory.current"), encoding="ascii") as fh:
-            return max(float(top) - float(fh.read().strip()), 0.0)
+        with open(os.path.join(base, usage), encoding="ascii") as fh:
+            used = float(fh.read().strip())
+        with open(os.path.join(base, "memory.stat"), encoding="ascii") as fh:
+            used -= next((float(ln.split()[1]) for ln in fh if ln.startswith(inactive)), 0.0)
     except (OSError, ValueError, IndexError):
         return float("inf")
+    return max(float(top) - used, 0.0)
 
 
 def _rlimit_as() -> float:

@@ -204,3 +204,18 @@ def test_a_design_file_of_this_configuration_passes(tmp_path):
     # a measured spectrum decides the channels: only the array is compared
     pf.check_design_file(load_config(toml, [f"design.file={tmp_path}/d7.nc", "array.size=7",
                                             "freqs.step_mhz=10", "data.file=x.txt"]))
+
+
+def test_a_cgroup_limit_counts_less_its_usage_but_not_the_page_cache(tmp_path):
+    (tmp_path / "memory.max").write_text("1073741824\n")
+    (tmp_path / "memory.current").write_text("536870912\n")
+    (tmp_path / "memory.stat").write_text("anon 268435456\ninactive_file 268435456\n")
+    room = pf._room(str(tmp_path), "memory.max", "memory.current", "inactive_file ")
+    assert room == 1073741824 - (536870912 - 268435456)  # 768 MiB
+    (tmp_path / "memory.max").write_text("max\n")
+    assert pf._room(str(tmp_path), "memory.max", "memory.current", "inactive_file ") == float(
+        "inf")
+    (tmp_path / "memory.limit_in_bytes").write_text("9223372036854771712\n")  # v1: no limit
+    assert pf._room(str(tmp_path), "memory.limit_in_bytes", "memory.current",
+                    "total_inactive_file ") == float("inf")
+    assert pf._cgroup_room() > 0
