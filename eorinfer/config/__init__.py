@@ -7,6 +7,13 @@
 Every section is a frozen dataclass (see the modules of this package); unknown keys and bad
 values raise :class:`~eorinfer.errors.ConfigError` naming the key, the value and what is
 allowed. :func:`write_config_complete` stores the resolved configuration next to every output.
+
+A TOML file means "the quick-start analysis plus these keys"
+(:mod:`eorinfer.config.quickstart`): :func:`load_config` merges the file onto the quick start,
+and the defaults of the configuration classes (the library defaults) fill in only what neither
+sets. That is exactly what ``eorinfer config FILE`` prints and what every command runs.
+:func:`config_from_dict` starts from the library defaults unless told otherwise (a
+``config_complete.toml`` is already complete).
 """
 
 from __future__ import annotations
@@ -16,7 +23,7 @@ import os
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import tomli_w
 
@@ -32,6 +39,7 @@ from eorinfer.config.inference import (
 )
 from eorinfer.config.models import ForegroundConfig, SignalConfig
 from eorinfer.config.pipeline import CompareConfig, RunConfig, SbcConfig, ToleranceConfig
+from eorinfer.config.quickstart import QUICK_START, merge_onto_quick_start, quick_start_dict
 from eorinfer.config.simulate import (
     BeamConfig,
     FreqsConfig,
@@ -51,6 +59,9 @@ __all__ = [
     "read_config_complete",
     "config_to_dict",
     "setting",
+    "QUICK_START",
+    "quick_start_dict",
+    "merge_onto_quick_start",
 ]
 
 
@@ -88,7 +99,8 @@ class AnalysisConfig:
 
 
 def config_from_dict(data: dict[str, Any], overrides: list[str] | tuple[str, ...] = (),
-                     base_dir: str | os.PathLike[str] | None = None) -> AnalysisConfig:
+                     base_dir: str | os.PathLike[str] | None = None, *,
+                     defaults: Literal["library", "quick_start"] = "library") -> AnalysisConfig:
     """Build a validated :class:`AnalysisConfig` from a raw dictionary.
 
     Parameters
@@ -100,6 +112,12 @@ def config_from_dict(data: dict[str, Any], overrides: list[str] | tuple[str, ...
     base_dir : path, optional
         Relative file paths in the file are resolved against it (the TOML file's folder).
         Paths given through ``overrides`` are resolved against the working directory.
+    defaults : {"library", "quick_start"}
+        What ``data`` is laid onto: ``"library"``, the defaults of the configuration classes
+        alone (right for a complete configuration, e.g. a ``config_complete.toml``), or
+        ``"quick_start"``, the quick-start analysis first
+        (:func:`~eorinfer.config.quickstart.merge_onto_quick_start`; what a TOML file means,
+        see :func:`load_config`). Old key spellings in ``data`` are migrated before the merge.
 
     Returns
     -------
@@ -109,7 +127,12 @@ def config_from_dict(data: dict[str, Any], overrides: list[str] | tuple[str, ...
     raw.pop("meta", None)  # provenance block of a config_complete.toml
     if base_dir is not None:
         raw = _resolve_paths(raw, Path(base_dir))
-    raw = drop_removed(apply_overrides(migrate(raw), migrate_overrides(list(overrides))))
+    raw = migrate(raw)
+    if defaults == "quick_start":
+        raw = merge_onto_quick_start(raw)
+    elif defaults != "library":
+        raise ValueError(f"defaults must be 'library' or 'quick_start', not {defaults!r}")
+    raw = drop_removed(apply_overrides(raw, migrate_overrides(list(overrides))))
     return build_section(AnalysisConfig, raw)
 
 
@@ -129,12 +152,20 @@ def _resolve_paths(raw: dict[str, Any], base: Path) -> dict[str, Any]:
 
 def load_config(path: str | os.PathLike[str] | None = None,
                 overrides: list[str] | tuple[str, ...] = ()) -> AnalysisConfig:
-    """Load a TOML analysis file (or the built-in defaults when ``path`` is None).
+    """Load a TOML analysis file: the quick-start analysis plus the file's keys.
+
+    The file is merged onto :data:`~eorinfer.config.quickstart.QUICK_START` (tables key by
+    key; a prior given in the file replaces the quick start's prior of that name whole), then
+    the overrides are applied and the library defaults of the configuration classes fill in the
+    rest. ``[array] size = 5`` alone is therefore the quick start on a 5 x 5 grid, exactly what
+    ``eorinfer config FILE`` prints.
 
     Parameters
     ----------
     path : path or None
-        TOML file. None gives the built-in defaults.
+        TOML file. None gives the library defaults of the configuration classes alone (no
+        quick start; for the quick start itself use
+        :func:`eorinfer.pipeline.defaults.load_run_config` or ``default_config``).
     overrides : sequence of str
         ``section.key=value`` overrides.
 
@@ -164,7 +195,7 @@ def load_config(path: str | os.PathLike[str] | None = None,
     except OSError as exc:
         raise InputError(f"configuration file {str(p)!r} cannot be read: "
                          f"{exc.strerror or exc}") from exc
-    cfg = config_from_dict(data, overrides, base_dir=p.parent)
+    cfg = config_from_dict(data, overrides, base_dir=p.parent, defaults="quick_start")
     return dataclasses.replace(cfg, source=str(p.resolve()))
 
 

@@ -117,7 +117,8 @@ def test_config_file_with_relative_map_path(tmp_path, capsys, haslam_path):
     rel = os.path.relpath(haslam_path, folder)  # relative to the TOML file, not to the cwd
     (folder / "run.toml").write_text(
         f'name = "rel"\n[sky]\nmap = "{rel}"\nnside = 16\n'
-        "[freqs]\nstart_mhz = 70.0\nstop_mhz = 74.0\n")
+        "[freqs]\nstart_mhz = 70.0\nstop_mhz = 74.0\n"
+        '[beam]\nkind = "gaussian"\n')  # a file starts from the quick start's station beam
     code, stdout, _ = _run(capsys, str(folder / "run.toml"), "--json", "--no-plot",
                            "--out", str(tmp_path / "o"))
     assert code == 0
