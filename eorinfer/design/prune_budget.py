@@ -13,8 +13,8 @@ from typing import Any
 import numpy as np
 
 from eorinfer.design.baselines import GridFrame, pair_counts
+from eorinfer.design.prune_cover import _covers, _worst_eta, lower_bound
 from eorinfer.design.prune_search import repair_at_fixed_n, search_prune
-from eorinfer.design.pruning import _covers, _worst_eta, lower_bound
 from eorinfer.errors import ConfigError
 from eorinfer.utils.random import SeedLike, as_rng
 

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from eorinfer.design.baselines import GridFrame, pair_counts
-from eorinfer.design.pruning import (
+from eorinfer.design.prune_cover import (
     _losses,
     _through,
     antenna_order,

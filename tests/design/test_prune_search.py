@@ -107,7 +107,7 @@ def test_l_antidiagonal_construction_covers_with_3s_minus_2(s):
 
 def test_removal_losses_match_brute_force():
     from eorinfer.design.baselines import pair_counts
-    from eorinfer.design.pruning import _losses, greedy_prune
+    from eorinfer.design.prune_cover import _losses, greedy_prune
 
     rng = np.random.default_rng(4)
     p, q = grid_indices(7)
