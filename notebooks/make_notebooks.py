@@ -216,6 +216,25 @@ COMPARE = [
         "best = max(out['rows'], key=lambda r: r['logz_mean'])\n"
         "print('highest evidence:', best['model'])"),
     new_markdown_cell(
+        "**The evidences with their errors.** Each model's ln B against the reference with "
+        "its error bar (the quadrature sum of both models' seed-mean errors, as in the "
+        "table); grey bands are Jeffreys' scale (|ln B| < 1 inconclusive, < 2.5 weak, < 5 "
+        "moderate). Each model's ln Z is written next to its point."),
+    new_code_cell(
+        "from IPython.display import Image\n\n"
+        "from eorinfer.report.compare_plots import plot_compare\n"
+        "from eorinfer.signal import signal_from_config\n\n"
+        "model, theta = signal_from_config(cfg.signal)\n"
+        "figs = plot_compare(out['files']['json'], truths=dict(zip(model.param_names, theta)))\n"
+        "Image(filename=figs['evidence'])"),
+    new_markdown_cell(
+        "**The competing posteriors overlaid.** For every sampled 21 cm parameter, each "
+        "model's posterior (first seed; a normal with its posterior mean and sd from "
+        "`compare.json`) on one axis, the injected value dashed. Curves that sit on each other "
+        "mean the models agree on the signal whatever their evidences; a curve that moves "
+        "with the foreground degree is the foreground absorbing part of the trough."),
+    new_code_cell("Image(filename=figs['posteriors'])"),
+    new_markdown_cell(
         "**What the stored full run says.** On this default analysis the injected tanh "
         "signal is *not* detected: ln B(none vs tanh) is about 0 at degree 7 (inconclusive) "
         "and BIC even prefers no signal. This is not a sampler failure: with ARES's default "

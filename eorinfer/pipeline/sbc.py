@@ -259,8 +259,8 @@ def sbc_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None =
     progress : bool
         Log one line per draw on stderr.
     plots : bool
-        Draw the rank-histogram and coverage figures (the tables and the verdict are written
-        either way).
+        Draw the rank-histogram, coverage and rank-ECDF-difference figures (the tables and the
+        verdict are written either way).
 
     Returns
     -------
@@ -288,10 +288,47 @@ def sbc_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None =
                                n_post=cfg.sbc.n_post, sampler=name,
                                progress=lambda i, n, log=log: log(f"draw {i}/{n}")))
     files = write_sbc(results, out, note=_note(cfg), plots=plots)
+    verdict = sbc_verdict(results)
+    if plots:
+        files.update(ecdf_figures(results, verdict, out))
     return {"outdir": str(out), "rows": [r for res in results for r in res.table()],
-            "verdict": sbc_verdict(results),
+            "verdict": verdict,
             "n_skipped": {r.sampler: r.n_skipped for r in results},
             "files": {k: str(v) for k, v in files.items()}}
+
+
+def ecdf_figures(results: Sequence[SbcResult], verdict: dict[str, Any],
+                 outdir: str | os.PathLike[str]) -> dict[str, Path]:
+    """Draw ``sbc_ecdf_<sampler>.png``: rank ECDF minus uniform in the verdict's own band.
+
+    Parameters
+    ----------
+    results : sequence of SbcResult
+    verdict : dict
+        :func:`~eorinfer.pipeline.sbc_verdict.sbc_verdict` of ``results``: each sampler's
+        band is drawn from the ``ecdf_gamma`` of its rows (the band the verdict tested).
+    outdir : path
+
+    Returns
+    -------
+    dict of str -> pathlib.Path
+        ``ecdf_<sampler>`` for every sampler with ranked draws.
+    """
+    from eorinfer.report.sbc_plots import plot_rank_ecdf
+
+    n_tests = sum(len(r.param_names) for r in results) or 1
+    level = 1.0 - float(verdict["alpha_ecdf"]) / n_tests
+    files: dict[str, Path] = {}
+    for r in results:
+        gammas = [row["ecdf_gamma"] for row in verdict["rows"] if row["sampler"] == r.sampler]
+        if r.n_draws == 0 or not gammas:
+            continue
+        files[f"ecdf_{r.sampler}"] = plot_rank_ecdf(
+            {n: r.ranks[:, j] for j, n in enumerate(r.param_names)}, r.n_post,
+            float(gammas[0]), Path(outdir) / f"sbc_ecdf_{r.sampler}.png",
+            title=f"SBC rank ECDF - uniform, {r.sampler}, {r.n_draws} draws",
+            band_level=level)
+    return files
 
 
 def _note(cfg: AnalysisConfig) -> str:

@@ -14,7 +14,7 @@ NB_DIR = Path(__file__).resolve().parents[2] / "notebooks"
 NOTEBOOKS = ("01_array_design.ipynb", "02_inference.ipynb", "03_model_comparison.ipynb",
              "04_measured_data.ipynb")
 #: committed with the outputs of a full run, and the figures each must show
-STORED = {"01_array_design.ipynb": 5, "02_inference.ipynb": 2, "03_model_comparison.ipynb": 0,
+STORED = {"01_array_design.ipynb": 5, "02_inference.ipynb": 2, "03_model_comparison.ipynb": 2,
           "04_measured_data.ipynb": 4}
 
 
