@@ -74,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
 
     held: dict[int, object] = {}
     try:
-        with quiet_console(), handle_termination():
+        with quiet_console(bars=not getattr(args, "json", False)), handle_termination():
             status = int(args.func(args) or 0)
             raise_pending()  # a swallowed interrupt is not a success
             return status

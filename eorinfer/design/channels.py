@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +38,7 @@ from eorinfer.design.optimise import (
 )
 from eorinfer.design.parallel import imap_channels
 from eorinfer.design.setup import DesignSetup, channel_problem
+from eorinfer.utils.console import progress_bars, progress_meter
 from eorinfer.utils.io import atomic_write_with
 from eorinfer.utils.random import spawn
 
@@ -104,15 +106,29 @@ def solve_channels(setup: DesignSetup, dcfg: DesignConfig, ckpt: DesignCheckpoin
         The eta_max penalty of the fast optimiser.
     sens : list of SensitivityConstraint or None, one per channel
     progress : bool
-        One line per finished channel on stderr.
+        Channels done on stderr: a tqdm bar on a terminal, one line per finished channel in
+        a log.
     """
     freq = setup.freq_mhz
+    bar = progress and progress_bars()
+    with progress_meter("design", len(freq), enabled=bar, unit="channel") as meter:
+        meter(sum(ckpt.done(i) for i in range(len(freq))))
 
-    def report(i: int) -> None:
-        if progress:
-            print(f"design: {freq[i]:g} MHz  f = {ckpt.info[i, 0]:.3e} sr  "
-                  f"({ckpt.info[i, 1]:.2f} s)", file=sys.stderr, flush=True)
+        def report(i: int) -> None:
+            text = f"{freq[i]:g} MHz  f = {ckpt.info[i, 0]:.3e} sr  ({ckpt.info[i, 1]:.2f} s)"
+            if bar:
+                meter(meter.n + 1, text)
+            elif progress:
+                print(f"design: {text}", file=sys.stderr, flush=True)
 
+        _solve_all(setup, dcfg, ckpt, eta, sens, report)
+
+
+def _solve_all(setup: DesignSetup, dcfg: DesignConfig, ckpt: DesignCheckpoint,
+               eta: EtaPenalty | None, sens: list[SensitivityConstraint | None],
+               report: Callable[[int], None]) -> None:
+    """The loops of :func:`solve_channels`; ``report(i)`` after channel i is stored."""
+    freq = setup.freq_mhz
     coupling = coupling_of(dcfg)
     if coupling == "independent":
         todo = [i for i in range(len(freq)) if not ckpt.done(i)]

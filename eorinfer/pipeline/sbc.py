@@ -257,7 +257,8 @@ def sbc_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None =
     outdir : path, optional
         Default ``chains/<name>/sbc``.
     progress : bool
-        Log one line per draw on stderr.
+        Show the draws done on stderr: a tqdm bar on a terminal, one line per 30 s in a log
+        (:func:`~eorinfer.utils.console.progress_meter`).
     plots : bool
         Draw the rank-histogram, coverage and rank-ECDF-difference figures (the tables and the
         verdict are written either way).
@@ -267,7 +268,7 @@ def sbc_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None =
     dict
         ``outdir``, ``rows`` (the table), ``files``.
     """
-    from eorinfer.utils.console import progress_log
+    from eorinfer.utils.console import progress_meter
 
     out = Path(outdir) if outdir is not None else Path("chains") / cfg.name / "sbc"
     out.mkdir(parents=True, exist_ok=True)
@@ -282,11 +283,11 @@ def sbc_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None =
             draws, _ = independent_draws(res, cfg.sbc.n_post, rng)
             return draws, bool(res.meta.get("converged", False))
 
-        log = progress_log(progress, f"sbc {name}: ")
-        results.append(run_sbc(prob.draw_prior, prob.simulate, posterior, cfg.sbc.n,
-                               cfg.sbc.seed, param_names=prob.param_names,
-                               n_post=cfg.sbc.n_post, sampler=name,
-                               progress=lambda i, n, log=log: log(f"draw {i}/{n}")))
+        with progress_meter(f"sbc {name}", cfg.sbc.n, enabled=progress, unit="draw") as meter:
+            results.append(run_sbc(prob.draw_prior, prob.simulate, posterior, cfg.sbc.n,
+                                   cfg.sbc.seed, param_names=prob.param_names,
+                                   n_post=cfg.sbc.n_post, sampler=name,
+                                   progress=lambda i, n, meter=meter: meter(i)))
     files = write_sbc(results, out, note=_note(cfg), plots=plots)
     verdict = sbc_verdict(results)
     if plots:

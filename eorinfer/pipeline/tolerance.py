@@ -49,7 +49,7 @@ from eorinfer.inference.fitter import FitOutcome, SpectrumFitter
 from eorinfer.pipeline.tolerance_inputs import check_channels, drift_simulator, study_design
 from eorinfer.pipeline.tolerance_table import ToleranceResult, bias_row, quantity_names, summarise
 from eorinfer.products.design import DesignProduct
-from eorinfer.utils.console import progress_log
+from eorinfer.utils.console import progress_log, progress_meter
 from eorinfer.utils.deprecation import moved_names
 from eorinfer.utils.io import atomic_write_text
 
@@ -208,26 +208,36 @@ def _fit_draw(tcfg: ToleranceConfig, study: _ErrorFree, design: DesignProduct, e
 
 def _draw_rows(tcfg: ToleranceConfig, study: _ErrorFree, design: DesignProduct, element: Beam,
                simulate_fn: Callable[[Beam], FloatArray], ck: Path | None,
-               log: Callable[[str], None]) -> list[dict[str, Any]]:
-    """Every (kind, level, draw) row, resuming from and writing to the checkpoint ``ck``."""
+               progress: bool) -> list[dict[str, Any]]:
+    """Every (kind, level, draw) row, resuming from and writing to the checkpoint ``ck``.
+
+    ``progress``: a bar over all draws on a terminal (one line per 30 s in a log), and one
+    line per finished level.
+    """
     done = _read_checkpoint(ck)
     rows: list[dict[str, Any]] = []
     level_lists = {k: [float(v) for v in getattr(tcfg, LEVEL_FIELDS[k])] for k in tcfg.kinds}
-    for kind, level in _levels(tcfg):
-        li = level_lists[kind].index(level)
-        for draw in range(tcfg.n_draws):
-            key = (kind, level, draw)
-            if key in done:
-                rows.append(done[key])
-                continue
-            outcome = _fit_draw(tcfg, study, design, element, simulate_fn, kind, level, li,
-                                draw)
-            rows.append(bias_row(kind, level, draw, outcome, study.ref, study.sd, study.fitter,
-                                 tcfg.sd_threshold))
-            if ck is not None:
-                atomic_write_text(ck, json.dumps({"rows": rows}, default=float))  # inf ok
-        zmed = np.median([r["max_abs_z"] for r in rows[-tcfg.n_draws:]])
-        log(f"{kind} rms {level:g}{LEVEL_UNITS[kind]}: max|bias|/sd median {zmed:.3g}")
+    levels = _levels(tcfg)
+    with progress_meter("tolerance", len(levels) * tcfg.n_draws, enabled=progress,
+                        unit="draw") as meter:
+        for kind, level in levels:
+            li = level_lists[kind].index(level)
+            for draw in range(tcfg.n_draws):
+                key = (kind, level, draw)
+                if key in done:
+                    rows.append(done[key])
+                    continue
+                outcome = _fit_draw(tcfg, study, design, element, simulate_fn, kind, level,
+                                    li, draw)
+                rows.append(bias_row(kind, level, draw, outcome, study.ref, study.sd,
+                                     study.fitter, tcfg.sd_threshold))
+                if ck is not None:
+                    atomic_write_text(ck, json.dumps({"rows": rows}, default=float))  # inf ok
+                meter(len(rows), f"{kind} {level:g}{LEVEL_UNITS[kind]}")
+            zmed = np.median([r["max_abs_z"] for r in rows[-tcfg.n_draws:]])
+            meter(len(rows))
+            meter.write(f"tolerance: {kind} rms {level:g}{LEVEL_UNITS[kind]}: max|bias|/sd "
+                        f"median {zmed:.3g}")
     return rows
 
 
@@ -281,7 +291,7 @@ def run_tolerance(cfg: AnalysisConfig, *, design: DesignProduct | None = None,
     study = _error_free(cfg, design, element, simulate_fn, model, theta_true, freq)
     reference = _reference_record(study, theta_true, tcfg.reference, freq, log)
     ck = Path(checkpoint) if checkpoint is not None else None
-    rows = _draw_rows(tcfg, study, design, element, simulate_fn, ck, log)
+    rows = _draw_rows(tcfg, study, design, element, simulate_fn, ck, progress)
     summary, line = summarise(rows, tcfg.sd_threshold)
     meta = {"signal_model": model.name, "fit_params": list(study.fitter.fit_names),
             "foreground_degree": cfg.foreground.degree, "n_antennas": design.n_antennas,
