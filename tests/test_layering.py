@@ -68,6 +68,8 @@ THIRD_PARTY_OWNERS: dict[str, tuple[str, ...]] = {
     "corner": ("report",),
     "emcee": ("samplers/emcee.py",),
     "dynesty": ("samplers/dynesty.py",),
+    "ultranest": ("samplers/ultranest.py",),
+    "nautilus": ("samplers/nautilus.py",),
     "arviz": ("results", "products"),
 }
 

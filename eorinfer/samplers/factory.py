@@ -35,6 +35,10 @@ NAMES = ("emcee", "dynesty", "referee")
 
 samplers.register("emcee", "eorinfer.samplers.emcee:EmceeSampler", builtin=True)
 samplers.register("dynesty", "eorinfer.samplers.dynesty:DynestySampler", builtin=True)
+# optional extras (pip install 'eorinfer[thirdparty]'): plug-ins by lazy import path, each a
+# one-line ConfigError naming sampler.name when its package is not installed
+samplers.register("ultranest", "eorinfer.samplers.ultranest:UltraNestSampler")
+samplers.register("nautilus", "eorinfer.samplers.nautilus:NautilusSampler")
 
 
 def check_sampler_contract(obj: Any, key: str, name: str) -> None:
@@ -55,6 +59,8 @@ def check_sampler_contract(obj: Any, key: str, name: str) -> None:
                           "(missing)")
     try:
         obj()
+    except ConfigError:  # the adapter's own one-line message (e.g. its package is missing)
+        raise
     except Exception as exc:  # noqa: BLE001 - the plug-in's failure is reported
         raise ConfigError(key, name, f"{what} that builds without arguments "
                           f"({type(exc).__name__}: {exc})") from exc
