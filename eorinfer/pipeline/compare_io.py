@@ -1,4 +1,4 @@
-"""Writing a model comparison: ``compare.csv``, ``compare.md`` and ``compare.json``."""
+"""Writing a model comparison: ``compare.csv``, ``.md``, ``.json`` and the band tables."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from eorinfer.utils.io import atomic_write_text
 if TYPE_CHECKING:
     from eorinfer.config import AnalysisConfig
     from eorinfer.inference.data import ObservedSpectrum
-    from eorinfer.pipeline.compare import EvidenceRun
+    from eorinfer.pipeline.compare_stats import EvidenceRun
 
 
 def write_compare(rows: Sequence[dict[str, Any]], runs: Sequence[EvidenceRun],
@@ -86,18 +86,52 @@ def _csv_cell(v: Any) -> str:
 
 def write_outputs(cfg: AnalysisConfig, data: ObservedSpectrum, out: Path,
                    rows: list[dict[str, Any]], runs: list[EvidenceRun],
-                   settings: dict[str, Any], progress: bool) -> dict[str, Any]:
-    """Write the tables (and the band scan of ``compare.bands_mhz``); the result dict."""
+                   settings: dict[str, Any]) -> dict[str, Any]:
+    """Write the tables; the result dict (``outdir``, ``rows``, ``files``)."""
     from eorinfer.pipeline.run import run_config_hash
     from eorinfer.utils.provenance import provenance
 
     meta = {"config_hash": run_config_hash(cfg), **settings,
             "data": str(data.meta.get("source", "")), **provenance()}
     files = write_compare(rows, runs, out, meta)
-    result = {"outdir": str(out), "rows": rows, "files": {k: str(v) for k, v in files.items()}}
-    if cfg.compare.bands_mhz:
-        from eorinfer.pipeline.compare_data import band_scan
+    return {"outdir": str(out), "rows": rows, "files": {k: str(v) for k, v in files.items()}}
 
-        result["bands"] = band_scan(cfg, data, out, progress=progress)
-        result["files"]["bands"] = str(out / "compare_bands.json")
-    return result
+
+def write_bands(rows: Sequence[dict[str, Any]], outdir: str | os.PathLike[str]) -> dict[str, Path]:
+    """Write ``compare_bands.md`` and ``compare_bands.json`` atomically.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        From :func:`eorinfer.pipeline.compare.band_scan`, one per band.
+    outdir : path
+        The comparison folder.
+
+    Returns
+    -------
+    dict of str -> pathlib.Path
+        ``md`` and ``json``.
+    """
+    out = Path(outdir)
+    md = []
+    flagged = [f"{r['band_mhz'][0]:g}-{r['band_mhz'][1]:g} MHz" for r in rows
+               if r["prior_sensitive"]]
+    if flagged:
+        md += ["WARNING: ln B depends on the foreground prior width (verdict flips or moves > 1 "
+               "nat between widths) in the bands " + "; ".join(flagged) + ".", ""]
+    if any(r["few_seeds"] for r in rows):
+        md += ["WARNING: fewer than 3 seeds per model: the ln B errors rest on dynesty's own "
+               "logzerr more than on a measured scatter.", ""]
+    md += ["| band [MHz] | channels | ln B (signal vs none) | verdict | prior-sensitive | dBIC | "
+           "rms signal / none [mK] |", "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        md.append(f"| {r['band_mhz'][0]:g}-{r['band_mhz'][1]:g} | {r['n_channels']} | "
+                  f"{r['ln_b_signal_vs_none']:+.2f} +- {r['ln_b_err']:.2f} | {r['verdict']} | "
+                  f"{'YES' if r['prior_sensitive'] else 'no'} | "
+                  f"{r['dBIC_signal_vs_none']:+.1f} | {r['rms_signal_mk']:.3g} / "
+                  f"{r['rms_none_mk']:.3g} |")
+    md += ["", "Each band is its own data set: compare ln B(signal vs none) across bands, never "
+           "the evidences themselves. dBIC < 0 favours the signal."]
+    return {"md": atomic_write_text(out / "compare_bands.md", "\n".join(md) + "\n"),
+            "json": atomic_write_text(out / "compare_bands.json",
+                                      json.dumps({"rows": list(rows)}, indent=1) + "\n")}
