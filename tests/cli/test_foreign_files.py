@@ -26,7 +26,9 @@ SMALL = ["--set", "sky.nside=8", "--set", "freqs.step_mhz=10.0", "--set", "desig
 TINY_TOML = ('[beam]\nkind = "gaussian"\n[noise]\neta_max = 1.0\n[sky]\nnside = 8\n'
              '[freqs]\nstep_mhz = 5.0\n[signal]\nmodel = "none"\n'
              '[foreground]\ndegree = 3\n'
-             '[priors.foreground]\ndist = "auto_foreground"\nwidth = 1000.0\n')
+             '[priors.foreground]\ndist = "auto_foreground"\nwidth = 1000.0\n'
+             # sampled, not marginalised (a file starts from the quick start's marginalisation)
+             '[likelihood]\nmarginalise_foreground = false\n')
 
 #: compare and sbc need a model with free parameters and its priors (one free: zJ)
 STUDY_TOML = ('[beam]\n'

@@ -26,7 +26,7 @@ def test_unknown_setting_is_named(capsys, tmp_path):
 def test_compare_needs_priors_of_the_other_models(capsys, tmp_path):
     cfg = tmp_path / "c.toml"
     cfg.write_text('[beam]\nkind = "gaussian"\n[noise]\neta_max = 1.0\n'
-                   '[signal]\nmodel = "tanh"\n[compare]\nsignal_models = ["gaussian"]\n'
+                   '[signal]\nmodel = "tanh"\n[compare]\nsignal_models = ["flattened_gaussian"]\n'
                    'degrees = []\n[likelihood]\nmarginalise_foreground = true\n'
                    '[priors]\nJ0 = {dist = "fixed", value = 10.0}\n'
                    'zJ = {dist = "uniform", min = 14.0, max = 26.0}\n'
@@ -38,4 +38,5 @@ def test_compare_needs_priors_of_the_other_models(capsys, tmp_path):
                    '[sky]\nnside = 8\n[freqs]\nstep_mhz = 5.0\n')  # 13 channels > 8 fg terms
     assert main(["compare", str(cfg), "--out", str(tmp_path / "o"), "--quiet",
                  "--set", "compare.seeds=[1]", "--set", "compare.sampler.dynesty.nlive=20"]) == 2
-    assert "compare.priors.gaussian" in capsys.readouterr().err
+    # the quick start brings priors for "gaussian" only: another model still needs its own
+    assert "compare.priors.flattened_gaussian" in capsys.readouterr().err
