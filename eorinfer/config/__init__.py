@@ -82,7 +82,9 @@ class AnalysisConfig:
     foreground: ForegroundConfig = setting(default_factory=ForegroundConfig)
     noise: NoiseConfig = setting(default_factory=NoiseConfig)
     likelihood: LikelihoodConfig = setting(default_factory=LikelihoodConfig)
-    priors: dict[str, PriorSpec] = setting(default_factory=dict)
+    priors: dict[str, PriorSpec] = setting(
+        default_factory=dict, doc="one prior per parameter, [priors.<name>] (keys below); "
+        "[priors.foreground] for the foreground coefficients as a group")
     sampler: SamplerConfig = setting(default_factory=SamplerConfig)
     run: RunConfig = setting(default_factory=RunConfig)
     tolerance: ToleranceConfig = setting(default_factory=ToleranceConfig)

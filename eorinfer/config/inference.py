@@ -79,16 +79,21 @@ class PriorSpec:
 
     dist: Literal["uniform", "loguniform", "normal", "fixed", "auto_foreground",
                   "smooth_foreground"] = setting(
-        "uniform", doc="only as [priors.foreground]: 'smooth_foreground' (data-independent, the "
+        "uniform", doc="distribution: 'uniform' (min, max), 'loguniform' (min > 0, max), "
+        "'normal' (mean, sd), 'fixed' (value); only as [priors.foreground]: "
+        "'smooth_foreground' (data-independent, the "
         "default of the shipped analyses): normal priors from the physics of a smooth sky "
         "spectrum, sd scaled by width (see eorinfer.inference.build); 'auto_foreground': "
         "normal priors centred on the least-squares fit to the same data, sd = width x the "
         "least-squares sd (empirical Bayes: Bayes factors then follow width)")
-    min: float | None = setting(None)
-    max: float | None = setting(None)
-    mean: float | None = setting(None)
-    sd: float | None = setting(None, gt=0)
-    value: float | None = setting(None)
+    min: float | None = setting(None, doc="lower bound (uniform, loguniform), in the "
+                                "parameter's unit")
+    max: float | None = setting(None, doc="upper bound (uniform, loguniform), in the "
+                                "parameter's unit")
+    mean: float | None = setting(None, doc="mean (normal; smooth_foreground: typical sky "
+                                 "temperature at foreground.ref_freq_mhz, K)")
+    sd: float | None = setting(None, doc="standard deviation (normal)", gt=0)
+    value: float | None = setting(None, doc="the value a 'fixed' parameter is held at")
     width: float | None = setting(None, doc="prior sd in units of the least-squares sd "
                                   "(auto_foreground)", gt=0)
 
@@ -180,8 +185,11 @@ class DynestyConfig:
 
     nlive: int = setting(400, doc="live points", ge=2)
     dynamic: bool = setting(False, doc="dynamic nested sampling")
-    bound: Literal["multi", "single", "balls", "cubes", "none"] = setting("multi")
-    sample: Literal["auto", "unif", "rwalk", "slice", "rslice"] = setting("auto")
+    bound: Literal["multi", "single", "balls", "cubes", "none"] = setting(
+        "multi", doc="dynesty's bounding distribution of the live points")
+    sample: Literal["auto", "unif", "rwalk", "slice", "rslice"] = setting(
+        "auto", doc="dynesty's way of drawing a new live point inside the bound ('auto': "
+        "dynesty chooses from the dimension)")
     dlogz: float = setting(0.1, doc="stopping criterion", gt=0)
     maxcall: int | None = setting(None, doc="stop after this many likelihood calls (unset: no "
                                   "limit; the verdict then says the run was capped)", ge=1)
@@ -256,12 +264,12 @@ class SamplerConfig:
 
     name: str = setting("both", doc="emcee, dynesty, both (emcee and dynesty), an "
                         "eorinfer.samplers entry point or 'package.module:Name'")
-    seed: int = setting(42)
+    seed: int = setting(42, doc="seed of the samplers (walker starts, moves, live points)")
     pool: int = setting(1, doc="worker processes (1 = serial)", ge=1)
     concurrent: bool = setting(True, doc="when both samplers run (and pool = 1), run dynesty "
                                "and the referee in a second process beside emcee if a second "
                                "core is usable; the results are the same as one after another")
-    progress: bool = setting(True)
+    progress: bool = setting(True, doc="show the samplers' progress on stderr")
     checkpoint_every_s: float = setting(60.0, doc="checkpoint interval", unit="s", gt=0)
     remedy: Literal["none", "rerun"] = setting(
         "none", doc="when emcee and dynesty disagree: 'rerun' reruns the sampler with the worse "
