@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from eorinfer.errors import InputError
+from eorinfer.pipeline.stage_names import MEASURED_STAGES
 from eorinfer.utils.console import progress_log
 
 if TYPE_CHECKING:
@@ -614,8 +615,6 @@ def check_run(cfg: AnalysisConfig, *, log: Callable[[str], None] | None = None) 
 
     stages = tuple(cfg.run.stages)
     if cfg.data.file:  # a measured spectrum: only these stages run (pipeline.run)
-        from eorinfer.pipeline.run import MEASURED_STAGES
-
         stages = tuple(s for s in stages if s in MEASURED_STAGES)
     check_memory(cfg, design="design" in stages and cfg.beam.kind == "station",
                  simulate="simulate" in stages, steps=("fit",) if "fit" in stages else (),

@@ -38,12 +38,11 @@ from eorinfer.config import (
 )
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.inference.fitter import detectability
+from eorinfer.pipeline.stage_names import ALL_STAGES, MEASURED_STAGES
 from eorinfer.pipeline.stages import Ledger, Stage, StageContext, StageOutput, run_stages
 from eorinfer.products.design import DesignProduct
 from eorinfer.utils.outdir import LOCK_NAME, OWNER_MARK, default_outdir, prepare_outdir
 from eorinfer.utils.provenance import config_hash
-
-ALL_STAGES = ("design", "prune", "simulate", "inject", "fit", "report")
 
 
 def run_config_hash(cfg: AnalysisConfig) -> str:
@@ -234,11 +233,6 @@ def _stage_measured(ctx: StageContext) -> StageOutput:
         float(np.max(data.freq_mhz)), "noise_model": data.meta.get("noise_model"),
         "sigma_source": data.meta.get("sigma_source"), "sigma_min_mk": float(sigma.min() * 1e3),
         "sigma_first_mk": float(sigma[0] * 1e3)})
-
-
-#: Stages of a run on a measured spectrum (``data.file`` set): nothing is designed,
-#: simulated or injected.
-MEASURED_STAGES = ("inject", "fit", "report")
 
 
 def _stage_fit(ctx: StageContext) -> StageOutput:
