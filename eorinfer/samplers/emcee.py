@@ -116,9 +116,9 @@ class EmceeSampler(Sampler):
         coords = WalkerCoordinates(post, bool(self.kwargs["log_space"]))
         nwalk, n_ens = self._shape(post.ndim)
         path = checkpoint_path(outdir, "emcee.h5")
-        backend = _backend()
+        backend, calls_saved = _backend(), 0
         if resume and path is not None and path.is_file():
-            backend = _restore(path, n_ens, nwalk, post.ndim, coords.mask)
+            backend, calls_saved = _restore(path, n_ens, nwalk, post.ndim, coords.mask)
         moves = self._moves(n_ens, coords)
         sampler = _sampler_class()(n_ens * nwalk, post.ndim, coords, pool=pool,
                                    backend=backend, vectorize=pool is None, moves=moves)
@@ -133,9 +133,15 @@ class EmceeSampler(Sampler):
                 int(rng.integers(0, 2**31 - 1))).get_state()
         calls_before = post.n_calls
 
+        def step_calls() -> int:
+            """Likelihood calls of the steps run so far, those before a resume included."""
+            if pool is not None:  # the workers' calls are not counted here
+                return nwalk * n_ens * sampler.iteration
+            return calls_saved + post.n_calls - calls_before
+
         def save() -> Path | None:
             if path is not None:
-                _save_checkpoint(path, sampler, n_ens, coords.mask)
+                _save_checkpoint(path, sampler, n_ens, coords.mask, step_calls())
             return path
 
         # an interrupt is let through between two steps (safe_point in the step loops), so no
@@ -147,8 +153,7 @@ class EmceeSampler(Sampler):
         ran += ran_more
         save()
         wall = time.perf_counter() - t0
-        if pool is not None:  # the workers' calls are not counted here
-            post.n_calls = calls_before + nwalk * n_ens * ran
+        post.n_calls = calls_before + step_calls()  # the start's calls and every step's
         if len(tau_history) < 2:  # fixed length, or one check: tau now and a chunk earlier
             n_all = sampler.iteration
             cut = n_all - min(int(self.kwargs["check_every"]), n_all // 4)
@@ -453,8 +458,11 @@ def _ensembles(chain: np.ndarray, n_ens: int) -> np.ndarray:
 
 
 def _save_checkpoint(path: Path, sampler: Any, n_ens: int,
-                     log_mask: np.ndarray | None = None) -> None:
-    """Write every ensemble's chain so far atomically (:mod:`~eorinfer.samplers.emcee_h5`)."""
+                     log_mask: np.ndarray | None = None, n_calls: int | None = None) -> None:
+    """Write every ensemble's chain so far atomically (:mod:`~eorinfer.samplers.emcee_h5`).
+
+    ``n_calls``: the likelihood calls of the saved steps (a resumed run adds its own).
+    """
     import emcee
 
     b = sampler.backend
@@ -463,15 +471,20 @@ def _save_checkpoint(path: Path, sampler: Any, n_ens: int,
     # after some of the next step's draws): a resumed run then repeats the uninterrupted one
     state = b.random_state if it and b.random_state is not None else sampler.random_state
     write_ensembles(path, b.chain[:it], b.log_prob[:it], b.accepted, n_ens, state,
-                    emcee.__version__, log_mask)
+                    emcee.__version__, log_mask, n_calls)
 
 
-def _restore(path: Path, n_ens: int, nwalk: int, ndim: int, log_mask: np.ndarray) -> Any:
-    """The checkpointed chain as an in-memory emcee backend, checked against this run."""
+def _restore(path: Path, n_ens: int, nwalk: int, ndim: int,
+             log_mask: np.ndarray) -> tuple[Any, int]:
+    """The checkpointed chain as an in-memory emcee backend, checked against this run.
+
+    Also returns the likelihood calls of its steps (0 from a checkpoint that did not record
+    them: the resumed run then reports the calls it made itself).
+    """
     got = read_ensembles(path)
     backend = _backend()
     if got["iteration"] == 0:  # killed before the first step: start afresh
-        return backend
+        return backend, 0
     chain = got["chain"]
     if got["n_ens"] != n_ens or chain.shape[1:] != (n_ens * nwalk, ndim):
         raise InputError(f"{path} holds {got['n_ens']} ensemble(s) of "
@@ -487,4 +500,4 @@ def _restore(path: Path, n_ens: int, nwalk: int, ndim: int, log_mask: np.ndarray
     backend.chain, backend.log_prob = chain, got["log_prob"]
     backend.accepted, backend.iteration = got["accepted"], got["iteration"]
     backend.random_state = got["random_state"]
-    return backend
+    return backend, int(got.get("n_calls") or 0)

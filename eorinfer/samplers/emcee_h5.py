@@ -27,7 +27,8 @@ def _group(k: int) -> str:
 
 def write_ensembles(path: Path, chain: np.ndarray, log_prob: np.ndarray,
                     accepted: np.ndarray, n_ens: int, random_state: Sequence[Any],
-                    version: str, log_mask: np.ndarray | None = None) -> None:
+                    version: str, log_mask: np.ndarray | None = None,
+                    n_calls: int | None = None) -> None:
     """Write the chain of ``n_ens`` ensembles (equal walker blocks) atomically.
 
     Parameters
@@ -46,6 +47,8 @@ def write_ensembles(path: Path, chain: np.ndarray, log_prob: np.ndarray,
         emcee's version (the HDFBackend attribute).
     log_mask : ndarray of bool, optional
         Which parameters are walked in ln x.
+    n_calls : int, optional
+        Likelihood calls of the steps saved (so that a resumed run reports the total).
     """
     import h5py
 
@@ -62,6 +65,8 @@ def write_ensembles(path: Path, chain: np.ndarray, log_prob: np.ndarray,
                                 "eorinfer_n_ensembles": n_ens})
                 if log_mask is not None:
                     g.attrs["eorinfer_log_mask"] = np.asarray(log_mask, dtype=np.int8)
+                if n_calls is not None:
+                    g.attrs["eorinfer_n_calls"] = int(n_calls)
                 g.create_dataset("accepted", data=accepted[block])
                 g.create_dataset("chain", data=chain[:, block], maxshape=(None, nwalk, ndim))
                 g.create_dataset("log_prob", data=log_prob[:, block], maxshape=(None, nwalk))
@@ -79,7 +84,7 @@ def read_ensembles(path: Path) -> dict[str, Any]:
     dict
         ``chain`` (steps, n_ens * walkers, ndim), ``log_prob``, ``accepted``, ``iteration``
         (0: no step saved), ``n_ens``, ``random_state`` (list), ``log_mask`` (bool array or
-        None).
+        None), ``n_calls`` (likelihood calls of the saved steps, or None when not recorded).
 
     Raises
     ------
@@ -103,7 +108,9 @@ def read_ensembles(path: Path) -> dict[str, Any]:
                            if k.startswith("random_state_"))
             out: dict[str, Any] = {
                 "iteration": iters[0], "n_ens": n_ens, "random_state": [v for _, v in state],
-                "log_mask": None if stored is None else np.asarray(stored, dtype=bool)}
+                "log_mask": None if stored is None else np.asarray(stored, dtype=bool),
+                "n_calls": (int(groups[0].attrs["eorinfer_n_calls"])
+                            if "eorinfer_n_calls" in groups[0].attrs else None)}
             if iters[0]:
                 out["chain"] = np.concatenate([g["chain"][:iters[0]] for g in groups], axis=1)
                 out["log_prob"] = np.concatenate([g["log_prob"][:iters[0]] for g in groups],

@@ -89,12 +89,30 @@ class MPIPool:
         self.close()
 
 
+def _worker_init() -> None:
+    """Pool workers leave SIGINT / SIGTERM to the parent, and die with it.
+
+    A worker stopped by a signal mid-task loses the task and the parent's ``map`` waits for
+    it forever; the parent stops on the signal instead and closes the pool. Linux's
+    ``PR_SET_PDEATHSIG`` kills a worker whose parent was killed (SIGKILL).
+    """
+    import ctypes
+    import signal
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
+    try:
+        ctypes.CDLL(None).prctl(1, int(signal.SIGKILL))  # 1 = PR_SET_PDEATHSIG
+    except (OSError, AttributeError):  # not Linux
+        pass
+
+
 class _ProcessPool:
     """A multiprocessing pool with a ``size`` attribute (dynesty's queue size)."""
 
     def __init__(self, n: int) -> None:
         ctx = multiprocessing.get_context("fork")
-        self._pool = ctx.Pool(n)
+        self._pool = ctx.Pool(n, initializer=_worker_init)
         self.size = n
 
     def map(self, func: Callable[[Any], Any], iterable: Iterable[Any]) -> list[Any]:

@@ -195,6 +195,7 @@ def handle_termination() -> Iterator[None]:
         _pending = signal.Signals(signum).name
         raise _exception_for(_pending)
 
+    global _received_at
     previous = {sig: signal.signal(sig, _raise) for sig in (signal.SIGTERM, signal.SIGINT)}
     acknowledge()
     try:
@@ -202,6 +203,8 @@ def handle_termination() -> Iterator[None]:
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+        acknowledge()  # delivered (or the block is over): nothing is pending outside it
+        _received_at = None
 
 
 def _arm_deadline(wait_s: float, signum: int) -> None:

@@ -92,6 +92,21 @@ def test_dynesty_sigterm_checkpoint_resumes_bitwise(tmp_path):
     _same_run(resumed, whole)
 
 
+def test_emcee_sigterm_resumes_bitwise_with_its_call_count(tmp_path):
+    from eorinfer.samplers.emcee import EmceeSampler
+
+    like, plain, priors = _problem(150)
+    sampler = EmceeSampler(walkers=8, steps=300, checkpoint_every=3600.0)
+    exc, took = _stopped(sampler, like, priors, tmp_path / "a")
+    assert took < STOP_S and exc.checkpoints == [str(tmp_path / "a" / "emcee.h5")]
+    resumed = sampler.run(plain, priors, seed=3, outdir=tmp_path / "a", resume=True)
+    assert 0 < resumed.meta["resumed_from_step"] < 300
+    whole = sampler.run(plain, priors, seed=3, outdir=tmp_path / "b")
+    np.testing.assert_array_equal(resumed.samples, whole.samples)
+    # the calls before the stop are in the checkpoint: the total is the uninterrupted run's
+    assert resumed.meta["n_calls"] == whole.meta["n_calls"]
+
+
 def test_dynesty_stuck_in_an_iteration_stops_and_says_why(tmp_path, capfd):
     like, plain, priors = _problem(500, stall=True)
     sampler = DynestySampler(nlive=30, dlogz=1.0, checkpoint_every=3600.0, sample="unif")
