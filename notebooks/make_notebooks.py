@@ -219,7 +219,8 @@ COMPARE = [
         "**The evidences with their errors.** Each model's ln B against the reference with "
         "its error bar (the quadrature sum of both models' seed-mean errors, as in the "
         "table); grey bands are Jeffreys' scale (|ln B| < 1 inconclusive, < 2.5 weak, < 5 "
-        "moderate). Each model's ln Z is written next to its point."),
+        "moderate). Each point is labelled with its ln B, error and ln Z: errors of a few "
+        "tenths of a nat are narrower than the markers on this scale."),
     new_code_cell(
         "from IPython.display import Image\n\n"
         "from eorinfer.report.compare_plots import plot_compare\n"

@@ -36,8 +36,10 @@ def evidence_figure(rows: Sequence[Mapping[str, Any]], *, title: str = "") -> An
     ----------
     rows : sequence of mapping
         The comparison table: ``model``, ``ln_bayes_vs_reference`` (nats), ``ln_bayes_err``
-        (nats, the quadrature sum of both models' seed-mean errors), ``logz_mean`` (nats),
-        ``verdict``. The first row with ``verdict == "reference"`` sits at 0.
+        (nats, the quadrature sum of both models' seed-mean errors), ``logz_mean`` (nats).
+        The reference row sits at 0. Each point is labelled with its ln B, error and ln Z
+        (the error bars of a few tenths of a nat are narrower than the markers on a scale of
+        tens of nats).
     title : str
 
     Returns
@@ -58,9 +60,13 @@ def evidence_figure(rows: Sequence[Mapping[str, Any]], *, title: str = "") -> An
         ax.axvspan(-width, width, color="0.5", alpha=0.12, lw=0)
     ax.axvline(0.0, color="k", lw=0.8)
     ax.errorbar(ln_b, y, xerr=err, fmt="o", color="C0", capsize=4, label="ln B +- error")
-    for yi, r, b in zip(y, rows, ln_b, strict=True):
-        ax.annotate(f"ln Z = {float(r['logz_mean']):.2f}", (b, yi), xytext=(6, 5),
-                    textcoords="offset points", fontsize=7)
+    lo, hi = min(float(np.min(ln_b - err)), -5.0), max(float(np.max(ln_b + err)), 5.0)
+    ax.set_xlim(lo - 0.1 * (hi - lo), hi + 0.1 * (hi - lo))
+    for yi, r, b, e in zip(y, rows, ln_b, err, strict=True):
+        left = b <= 0.5 * (lo + hi)  # the label runs towards the middle of the axis
+        ax.annotate(f"ln B = {b:+.2f} +- {e:.2f}, ln Z = {float(r['logz_mean']):.2f}", (b, yi),
+                    xytext=(-4 if not left else 4, 7), textcoords="offset points", fontsize=7,
+                    ha="left" if left else "right")
     ax.set_yticks(y, labels)
     ax.set_ylim(y.min() - 0.7, 0.7)
     ax.set_xlabel("ln B vs reference [nats] (> 0 favours the row's model)\ngrey, Jeffreys: "
