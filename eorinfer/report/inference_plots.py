@@ -59,6 +59,25 @@ def corner_ranges(samples: np.ndarray, weights: np.ndarray,
     return out
 
 
+def with_truths(ranges: list[tuple[float, float]], truths: list[float | None],
+                bounds: list[tuple[float, float] | None]) -> list[tuple[float, float]]:
+    """The ranges widened so that each injected value is inside, by 5 % of the new span.
+
+    A posterior far from the injected value is the figure's message: the truth line must be
+    on the axes. Still clipped to the prior's ``bounds``.
+    """
+    out = []
+    for (lo, hi), t, bound in zip(ranges, truths, bounds, strict=True):
+        if t is not None and np.isfinite(t) and not lo <= t <= hi:
+            lo, hi = min(lo, t), max(hi, t)
+            pad = 0.05 * (hi - lo)
+            lo, hi = lo - pad, hi + pad
+            if bound is not None:
+                lo, hi = max(lo, bound[0]), min(hi, bound[1])
+        out.append((lo, hi))
+    return out
+
+
 def _prior_bounds(prior: Mapping[str, Any] | None) -> tuple[float, float] | None:
     """(min, max) of a resolved prior with finite bounds, else None."""
     if not prior or "min" not in prior or "max" not in prior:
@@ -129,7 +148,8 @@ def corner_figure(result: Any, truth: Mapping[str, float] | None = None) -> Any:
     fig = Figure(figsize=(2.1 * n_par + 1.4, 2.1 * n_par + 1.4))
     FigureCanvasAgg(fig)  # a renderer to measure the titles with
     corner.corner(xs, weights=weights, labels=labels, truths=truths, truth_color="tab:red",
-                  range=corner_ranges(xs, weights, bounds), show_titles=True,
+                  range=with_truths(corner_ranges(xs, weights, bounds), truths, bounds),
+                  show_titles=True,
                   title_fmt=".3g", title_kwargs={"fontsize": 9}, label_kwargs={"fontsize": 9},
                   quantiles=[0.16, 0.5, 0.84], bins=30, fig=fig,
                   smooth=1.0 if result.is_weighted else None)
@@ -138,7 +158,8 @@ def corner_figure(result: Any, truth: Mapping[str, float] | None = None) -> Any:
         ax.set_xlabel(f"{label}\n{text}", fontsize=9)
     _make_room_for_titles(fig, [axes[i, i] for i in range(n_par)],
                           f"{result.sampler} posterior; axes: weighted 0.1-99.9 % quantiles "
-                          "+ 15 %, within the prior (under each column)")
+                          "+ 15 %, widened to show the injected value (red), within the prior "
+                          "(under each column)")
     return fig
 
 

@@ -127,3 +127,16 @@ def test_recovery_marks_the_injected_signal_only_where_there_is_one():
     assert "injected signal" in [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     bare = recovery_figure(draws, freq, None, np.zeros(61))
     assert not [ln for ln in bare.axes[0].get_lines() if ln.get_label() == "injected signal"]
+
+
+def test_the_injected_value_is_always_on_the_axes():
+    """A posterior far from the truth: the range widens to show the truth, within the prior."""
+    from eorinfer.report.inference_plots import with_truths
+
+    ranges = [(1.0, 2.0), (1.0, 2.0), (1.0, 2.0)]
+    out = with_truths(ranges, [5.0, 1.5, None], [(0.0, 10.0), (0.0, 10.0), None])
+    lo, hi = out[0]
+    assert abs(lo - 0.8) < 1e-12 and abs(hi - 5.2) < 1e-12  # 5 % of the span 1..5 each side
+    assert out[1] == (1.0, 2.0) and out[2] == (1.0, 2.0)
+    # clipped to the prior: a truth on the prior edge stays the edge
+    assert with_truths([(1.0, 2.0)], [10.0], [(0.0, 10.0)])[0][1] == 10.0
