@@ -152,20 +152,50 @@ def fit_t_mixture(points: np.ndarray, n_components: int, *, widen: float = 1.2,
     shapes : ndarray, shape (K', d, d)
         K' <= K components; K' = 0 when no component is usable.
     """
-    x = np.asarray(points, float)
-    if weights is None:
-        x = x[np.all(np.isfinite(x), axis=1)]
-        x = x[::max(1, -(-x.shape[0] // int(max_points)))]
-        count = None
-        n_eff = float(x.shape[0])
-    else:
-        x, count = _thinned(x, np.asarray(weights, float), int(max_points))
-        n_eff = float(np.sum(count))
+    x, count, n_eff = _points_used(points, weights, int(max_points))
     n, d = x.shape
     k = max(1, min(int(n_components), int(n_eff) // (2 * (d + 1))))
     if n_eff < d + 1 or np.any(np.var(x, axis=0) == 0):  # too few, or flat in a direction
         return np.zeros(0), np.zeros((0, d)), np.zeros((0, d, d))
     ridge = 1e-9 * np.eye(d) * max(1.0, float(np.max(np.var(x, axis=0))))
+    resp = _em(x, count, _initial_resp(x, count, n_eff, k), ridge, n_eff, int(iters), tol)
+    if resp is None:
+        return np.zeros(0), np.zeros((0, d)), np.zeros((0, d, d))
+    w, mu, cov, keep = _m_step(x, _in_counts(resp, count), ridge, n_eff)
+    w, mu, cov = w[keep] / np.sum(w[keep]) if np.any(keep) else w[keep], mu[keep], cov[keep]
+    return w, mu, float(widen) ** 2 * cov
+
+
+def _points_used(points: np.ndarray, weights: np.ndarray | None,
+                 max_points: int) -> tuple[np.ndarray, np.ndarray | None, float]:
+    """The points the fit uses, their counts and their total (effective) count.
+
+    Unweighted: the finite points, strided down to ``max_points``, each counting once
+    (``count`` None). Weighted: :func:`_thinned`.
+
+    Returns
+    -------
+    x : ndarray, shape (n, d)
+    count : ndarray, shape (n,), or None
+    n_eff : float
+        ``n`` unweighted, else the sum of ``count``.
+    """
+    x = np.asarray(points, float)
+    if weights is None:
+        x = x[np.all(np.isfinite(x), axis=1)]
+        x = x[::max(1, -(-x.shape[0] // max_points))]
+        return x, None, float(x.shape[0])
+    x, count = _thinned(x, np.asarray(weights, float), max_points)
+    return x, count, float(np.sum(count))
+
+
+def _initial_resp(x: np.ndarray, count: np.ndarray | None, n_eff: float,
+                  k: int) -> np.ndarray:
+    """Hard responsibilities, shape (n, k): ``k`` equal-count groups along the first axis.
+
+    The points are sorted along their first principal axis (weighted by ``count`` when
+    given) and cut into ``k`` groups of equal size (of equal total count when weighted).
+    """
     if count is None:
         centred = x - x.mean(axis=0)
         axis = np.linalg.svd(centred, full_matrices=False)[2][0]
@@ -176,14 +206,25 @@ def fit_t_mixture(points: np.ndarray, n_components: int, *, widen: float = 1.2,
         order = np.argsort(centred @ axis, kind="stable")
         cut = np.searchsorted(np.cumsum(count[order]), n_eff * np.arange(1, k) / k)
         groups = np.split(order, cut)
-    resp = np.zeros((n, k))
+    resp = np.zeros((x.shape[0], k))
     for j, g in enumerate(groups):
         resp[g, j] = 1.0
+    return resp
+
+
+def _em(x: np.ndarray, count: np.ndarray | None, resp: np.ndarray, ridge: np.ndarray,
+        n_eff: float, iters: int, tol: float) -> np.ndarray | None:
+    """EM iterations from ``resp``; the final responsibilities, or None when none is usable.
+
+    Components that become unusable (:func:`_m_step`) are dropped as the iterations go. Stops
+    after ``iters`` iterations or when the mean ln likelihood per point (count-weighted)
+    changes by less than ``tol``.
+    """
     last = -np.inf
-    for _ in range(int(iters)):
+    for _ in range(iters):
         w, mu, cov, keep = _m_step(x, _in_counts(resp, count), ridge, n_eff)
         if not np.any(keep):
-            return np.zeros(0), np.zeros((0, d)), np.zeros((0, d, d))
+            return None
         if not np.all(keep):
             w, mu, cov = w[keep] / np.sum(w[keep]), mu[keep], cov[keep]
         lp = _gauss_logpdf(x, w, mu, np.linalg.cholesky(cov))
@@ -193,9 +234,7 @@ def fit_t_mixture(points: np.ndarray, n_components: int, *, widen: float = 1.2,
         if now - last < tol:
             break
         last = now
-    w, mu, cov, keep = _m_step(x, _in_counts(resp, count), ridge, n_eff)
-    w, mu, cov = w[keep] / np.sum(w[keep]) if np.any(keep) else w[keep], mu[keep], cov[keep]
-    return w, mu, float(widen) ** 2 * cov
+    return resp
 
 
 def _m_step(x: np.ndarray, resp: np.ndarray, ridge: np.ndarray,
