@@ -55,7 +55,7 @@ from eorinfer.pipeline.compare_stats import (
     stable_degree,
 )
 from eorinfer.utils.deprecation import moved_names
-from eorinfer.utils.registry import signals
+from eorinfer.utils.registry import samplers, signals
 
 __all__ = [
     "EvidenceRun", "ModelSpec", "band_scan", "compare_from_config", "compare_table",
@@ -157,10 +157,37 @@ def comparison_specs(cfg: AnalysisConfig) -> list[ModelSpec]:
     return specs
 
 
+def evidence_sampler(cfg: AnalysisConfig) -> str:
+    """The sampler of the comparison's runs: ``sampler.name`` if it gives evidences, else dynesty.
+
+    A plug-in adapter whose class sets ``evidence = True`` (its runs return a nested-sampling
+    ln Z and its error, e.g. ``ultranest`` and ``nautilus``) runs the grid when it is
+    ``sampler.name``; emcee, ``both`` and other plug-ins leave it to dynesty.
+
+    Parameters
+    ----------
+    cfg : AnalysisConfig
+
+    Returns
+    -------
+    str
+        A sampler name :func:`eorinfer.samplers.from_config` builds.
+    """
+    from eorinfer.samplers import get_sampler
+
+    name = cfg.sampler.name
+    if samplers.is_builtin(name) or name == "both":
+        return "dynesty"
+    return name if getattr(get_sampler(name), "evidence", False) is True else "dynesty"
+
+
 def compare_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None = None,
                         *, data: ObservedSpectrum | None = None,
                         progress: bool = True) -> dict[str, Any]:
-    """Run the comparison grid of ``cfg.compare`` with dynesty and write the tables.
+    """Run the comparison grid of ``cfg.compare`` and write the tables.
+
+    The runs are dynesty's, or those of a nested plug-in named by ``sampler.name``
+    (:func:`evidence_sampler`).
 
     Parameters
     ----------
@@ -188,9 +215,14 @@ def compare_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | No
     out = Path(outdir) if outdir is not None else Path("chains") / cfg.name / "compare"
     data = comparison_data(cfg, out) if data is None else data
     specs = comparison_specs(cfg)
-    dyn = sampler_settings(cfg, cfg.compare.sampler, section="compare.sampler").dynesty
-    nlive, dlogz = dyn.nlive, dyn.dlogz
-    sampler = from_config("dynesty", cfg, cfg.compare.sampler, section="compare.sampler")
+    name = evidence_sampler(cfg)
+    if name == "dynesty":
+        dyn = sampler_settings(cfg, cfg.compare.sampler, section="compare.sampler").dynesty
+        settings: dict[str, Any] = {"nlive": dyn.nlive, "dlogz": dyn.dlogz}
+    sampler = from_config(name, cfg, cfg.compare.sampler, section="compare.sampler")
+    if name != "dynesty":  # a nested plug-in, built with its own default_kwargs
+        settings = {"sampler": name, **{k: v for k, v in sampler.kwargs.items()
+                                        if isinstance(v, int | float | str | bool)}}
     problems: dict[tuple[str, float], Any] = {}
 
     def fit_one(spec: ModelSpec, seed: int, factor: float = 1.0) -> EvidenceRun:
@@ -209,6 +241,9 @@ def compare_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | No
         else:
             res = sampler.run(problem.likelihood, problem.priors, seed=seed)
             logz, logzerr = float(res.logz), float(res.logzerr)
+            if not (np.isfinite(logz) and np.isfinite(logzerr)):
+                raise ConfigError("sampler.name", name, "a sampler whose runs return ln Z "
+                                  "and its error (eorinfer compare)")
             best = np.asarray(res.samples)[int(np.argmax(res.log_likelihood))]
             moments = (dict(zip(res.param_names, res.mean().tolist(), strict=True)),
                        dict(zip(res.param_names, res.std().tolist(), strict=True)))
@@ -228,7 +263,7 @@ def compare_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | No
             runs += run_grid(specs, cfg.compare.seeds[:1],
                              lambda spec, seed, f=float(f): fit_one(spec, seed, f), log)
     rows = compare_table(runs, specs, specs[0].label)
-    result = write_outputs(cfg, data, out, rows, runs, {"nlive": nlive, "dlogz": dlogz})
+    result = write_outputs(cfg, data, out, rows, runs, settings)
     if cfg.compare.bands_mhz:
         result["bands"] = band_scan(cfg, data, out, progress=progress)
         result["files"]["bands"] = str(out / "compare_bands.json")

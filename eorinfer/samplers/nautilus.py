@@ -49,6 +49,8 @@ class NautilusSampler(Sampler):
     """
 
     name: ClassVar[str] = "nautilus"
+    evidence: ClassVar[bool] = True
+    """Runs return ln Z and its error: ``eorinfer compare`` may run its grid with it."""
     default_kwargs: ClassVar[dict[str, Any]] = {
         "n_live": 2000, "f_live": 0.01, "n_eff": 10000, "n_networks": 4, "n_like_max": None,
         "discard_exploration": True, "ess_min": 400.0}

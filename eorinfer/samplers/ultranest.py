@@ -74,6 +74,8 @@ class UltraNestSampler(Sampler):
     """
 
     name: ClassVar[str] = "ultranest"
+    evidence: ClassVar[bool] = True
+    """Runs return ln Z and its error: ``eorinfer compare`` may run its grid with it."""
     default_kwargs: ClassVar[dict[str, Any]] = {
         "min_num_live_points": 400, "dlogz": 0.5, "frac_remain": 0.01, "min_ess": 400,
         "max_ncalls": None, "num_bootstraps": 30, "ess_min": 400.0}

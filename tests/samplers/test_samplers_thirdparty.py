@@ -8,6 +8,7 @@ quoted MC errors, and its verdict must be ``converged``.
 
 from __future__ import annotations
 
+import os
 import sys
 from types import SimpleNamespace
 
@@ -125,3 +126,79 @@ def test_registered_as_plugins():
     assert cls.name == "ultranest" and "min_num_live_points" in cls.default_kwargs
     with pytest.raises(ConfigError, match="sampler.ultranest.nlive"):
         cls(nlive=10)  # dynesty's key is not UltraNest's
+
+
+CONFIG = """
+name = "thirdparty"
+[beam]
+kind = "gaussian"
+[sky]
+nside = 8
+[freqs]
+step_mhz = 2.0
+[noise]
+eta_max = 2.5
+[signal]
+model = "gaussian"
+params = {A = -150.0, nu0 = 75.0, sigma = 10.0, b = 0.0}
+[foreground]
+model = "logpoly"
+degree = 5
+[likelihood]
+marginalise_foreground = true
+[priors.foreground]
+dist = "auto_foreground"
+width = 1000
+[priors]
+A = {dist = "uniform", min = -400.0, max = 0.0}
+nu0 = {dist = "uniform", min = 55.0, max = 95.0}
+sigma = {dist = "uniform", min = 3.0, max = 30.0}
+b = {dist = "fixed", value = 0.0}
+[sampler]
+progress = false
+[compare]
+degrees = [5]
+signal_models = ["none"]
+seeds = [1, 2]
+width_factors = []
+"""
+TRUTH = {"A": -150.0, "nu0": 75.0, "sigma": 10.0}
+NAUTILUS_CLI = ("a fit runs a plug-in with its default_kwargs: nautilus' (2000 live points, "
+                "n_eff 10000) take about 4 min on 2 shared cores, too long for CI; run it with "
+                "EORINFER_NAUTILUS_CLI=1")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "module"), [("ultranest", "ultranest"),
+                                              pytest.param("nautilus", "nautilus",
+                                                           marks=pytest.mark.skipif(
+                                                               not os.environ.get(
+                                                                   "EORINFER_NAUTILUS_CLI"),
+                                                               reason=NAUTILUS_CLI))])
+def test_fit_and_compare_through_the_cli(tmp_path, name, module):
+    """``eorinfer fit --set sampler.name=<name>`` and ``eorinfer compare`` on a tiny config."""
+    pytest.importorskip(module)
+    import json
+
+    from eorinfer.cli import main
+    from eorinfer.products.result_io import read_result
+
+    cfg = tmp_path / "fit.toml"
+    cfg.write_text(CONFIG)
+    out = tmp_path / "fit"
+    assert main(["fit", str(cfg), "--out", str(out), "--no-plots", "--quiet",
+                 "--set", f"sampler.name={name}"]) == 0
+    res = read_result(out / f"{name}.nc")
+    assert res.sampler == name and res.param_names == ("A", "nu0", "sigma")
+    for j, p in enumerate(res.param_names):  # the injection, within 3 posterior sd
+        assert abs(res.mean()[j] - TRUTH[p]) < 3 * res.std()[j], (p, res.mean()[j])
+    verdicts = json.loads((out / "verdicts.json").read_text())
+    assert verdicts["samplers"][name]["converged"] is True
+    cmp_out = tmp_path / "cmp"
+    assert main(["compare", str(cfg), "--out", str(cmp_out), "--quiet",
+                 "--set", f"sampler.name={name}"]) == 0
+    payload = json.loads((cmp_out / "compare.json").read_text())
+    rows = {r["model"]: r for r in payload["rows"]}
+    assert payload["meta"]["sampler"] == name
+    # the 150 mK trough is far above the noise: no signal loses by far, by this sampler's ln Z
+    assert rows["none, degree 5"]["ln_bayes_vs_reference"] < -20
