@@ -3,7 +3,14 @@
 ``ALLOWED`` below is the one copy of the table in code: every package (a folder or a top-level
 module of ``eorinfer/``) may import only itself and the packages listed for it. Imports inside
 functions and under ``TYPE_CHECKING`` count like module-level ones. The docs show the same
-table (checked by :func:`test_docs_show_the_same_table`).
+table (checked by :func:`test_docs_show_the_same_table`). A call ``importlib.import_module``
+with a literal module name counts as an import too.
+
+Within one package (a row of the table), the modules import each other without cycles
+(:func:`import_cycles`: every import at any depth, ``TYPE_CHECKING`` and importlib ones
+included; ``CYCLES_ALLOWED`` lists the known exceptions, none today), the sampler factory
+does not import ``eorinfer.samplers`` back, and no function is longer than
+``MAX_FUNCTION_LINES`` lines. Each checker is first run on a deliberately bad synthetic tree.
 """
 
 from __future__ import annotations
@@ -59,8 +66,12 @@ ALLOWED: dict[str, tuple[str, ...]] = {
 }
 
 #: upward imports still present, each with who removes it; an entry that no longer matches an
-#: import fails the test, so the list only shrinks (the lead empties it after merging #10)
-TEMPORARY_ALLOWED: dict[tuple[str, str], str] = {}
+#: import fails the test, so the list only shrinks
+TEMPORARY_ALLOWED: dict[tuple[str, str], str] = {
+    # the deprecated ``eorinfer.inference.fit`` alias resolves through importlib (which this
+    # test reads since #22); it goes with the other moved-name shims (#22, "a smaller surface")
+    ("inference/__init__.py", "eorinfer.pipeline.fit"): "#22: remove the inference.fit shim",
+}
 
 #: third-party packages that only these places may import (a package or one file)
 THIRD_PARTY_OWNERS: dict[str, tuple[str, ...]] = {
@@ -82,24 +93,42 @@ def package_of(rel: Path) -> str:
     return rel.parts[0]
 
 
-def imported_modules(path: Path, rel: Path) -> Iterator[tuple[int, str]]:
-    """``(line, absolute module name)`` of every import in a file, at any depth."""
+def _raw_imports(path: Path, rel: Path) -> Iterator[tuple[int, str, tuple[str, ...]]]:
+    """``(line, absolute module, names)`` of every import in a file, at any depth.
+
+    ``names`` are those of a ``from module import names`` (empty for ``import module``). A call
+    ``importlib.import_module("literal")`` (or ``import_module`` imported from importlib,
+    or ``__import__``) with a literal absolute name counts as ``import literal``.
+    """
     here = ["eorinfer", *rel.parts[:-1]]
     for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
         if isinstance(node, ast.Import):
             for alias in node.names:
-                yield node.lineno, alias.name
+                yield node.lineno, alias.name, ()
         elif isinstance(node, ast.ImportFrom):
             if node.level:
                 base = ".".join(here[:len(here) - node.level + 1])
                 module = f"{base}.{node.module}" if node.module else base
             else:
                 module = node.module or ""
-            if module == "eorinfer":  # ``from eorinfer import x``: x may be a package
-                for alias in node.names:
-                    yield node.lineno, f"eorinfer.{alias.name}"
-            else:
-                yield node.lineno, module
+            yield node.lineno, module, tuple(alias.name for alias in node.names)
+        elif isinstance(node, ast.Call) and node.args:
+            func = node.func
+            name = func.attr if isinstance(func, ast.Attribute) else getattr(func, "id", "")
+            arg = node.args[0]
+            if (name in ("import_module", "__import__") and isinstance(arg, ast.Constant)
+                    and isinstance(arg.value, str) and not arg.value.startswith(".")):
+                yield node.lineno, arg.value, ()
+
+
+def imported_modules(path: Path, rel: Path) -> Iterator[tuple[int, str]]:
+    """``(line, absolute module name)`` of every import in a file, at any depth."""
+    for line, module, names in _raw_imports(path, rel):
+        if module == "eorinfer" and names:  # ``from eorinfer import x``: x may be a package
+            for name in names:
+                yield line, f"eorinfer.{name}"
+        else:
+            yield line, module
 
 
 def target_package(module: str) -> str | None:
@@ -152,6 +181,131 @@ def test_temporary_allowances_are_still_needed():
     assert not stale, "remove from TEMPORARY_ALLOWED: " + "; ".join(stale)
 
 
+# ----------------------------------------------------------------------------- import cycles
+
+#: import cycles between the modules of one package that are still present, each naming the
+#: issue that removes it (sorted module names -> issue); an entry that is no longer a cycle
+#: fails :func:`test_cycle_allowances_are_still_needed`, so the list only shrinks
+CYCLES_ALLOWED: dict[tuple[str, ...], str] = {}
+
+#: longest function (``def`` line to last line, docstring included)
+MAX_FUNCTION_LINES = 80
+
+
+def module_name(rel: Path) -> str:
+    """Dotted name of the module in file ``rel`` relative to the ``eorinfer/`` folder."""
+    parts = rel.with_suffix("").parts
+    return ".".join(("eorinfer", *(parts[:-1] if parts[-1] == "__init__" else parts)))
+
+
+def import_graph(root: Path) -> dict[str, dict[str, str]]:
+    """The imports between modules of the same package, at any depth, under ``root``.
+
+    Returns ``{module: {imported module: "path:line" of its first import}}``, every module of
+    the tree a key. ``from pkg import name`` imports the submodule ``pkg.name`` when there is
+    one, else ``pkg`` itself (its ``__init__``); ``import a.b.c`` imports ``a.b.c``. The
+    implicit import of a module's parent packages is not an edge. "Same package" is the
+    layer-table row (:func:`package_of`): ``design/``, ``signal/`` with its sub-packages, ...
+    """
+    files = {module_name(p.relative_to(root)): p.relative_to(root)
+             for p in sorted(root.rglob("*.py"))}
+    graph: dict[str, dict[str, str]] = {}
+    for mod, rel in files.items():
+        edges: dict[str, str] = {}
+        for line, module, names in _raw_imports(root / rel, rel):
+            subs = [f"{module}.{n}" for n in names if f"{module}.{n}" in files]
+            for target in subs if names and len(subs) == len(names) else [*subs, module]:
+                while target and target not in files:  # a name inside a module
+                    target = target.rpartition(".")[0]
+                if (target and target != mod
+                        and package_of(files[target]) == package_of(rel)):
+                    edges.setdefault(target, f"{rel.as_posix()}:{line}")
+        graph[mod] = edges
+    return graph
+
+
+def strongly_connected(graph: dict[str, dict[str, str]]) -> list[tuple[str, ...]]:
+    """Strongly connected components with more than one module (Tarjan), each sorted."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    found: list[tuple[str, ...]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while not comp or comp[-1] != v:
+                comp.append(stack.pop())
+            if len(comp) > 1:
+                found.append(tuple(sorted(comp)))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return sorted(found)
+
+
+def import_cycles(root: Path) -> dict[tuple[str, ...], str]:
+    """Every import cycle between modules of one package: ``{modules: its imports}``."""
+    graph = import_graph(root)
+    return {comp: "; ".join(f"{a} -> {b} ({where})" for a in comp
+                            for b, where in sorted(graph[a].items()) if b in comp)
+            for comp in strongly_connected(graph)}
+
+
+def long_functions(root: Path, limit: int = MAX_FUNCTION_LINES) -> list[str]:
+    """``path:line name: N lines`` of every function (or method) longer than ``limit`` lines."""
+    bad = []
+    for path in sorted(root.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                n = node.end_lineno - node.lineno + 1
+                if n > limit:
+                    bad.append(f"{path.relative_to(root).as_posix()}:{node.lineno} "
+                               f"{node.name}: {n} lines (at most {limit})")
+    return bad
+
+
+def imports_of_own_package(root: Path, package: str) -> list[str]:
+    """Imports of ``eorinfer.<package>`` (its ``__init__``) by the package's own modules."""
+    init = f"eorinfer.{package}"
+    return [f"{where} imports {init}" for mod, edges in import_graph(root).items()
+            if mod.startswith(init + ".") for target, where in edges.items() if target == init]
+
+
+def test_no_import_cycle_within_a_package():
+    cycles = {c: why for c, why in import_cycles(PKG).items() if c not in CYCLES_ALLOWED}
+    assert not cycles, "\n".join(cycles.values())
+
+
+def test_cycle_allowances_are_still_needed():
+    stale = [f"{c} ({why})" for c, why in CYCLES_ALLOWED.items() if c not in import_cycles(PKG)]
+    assert not stale, "remove from CYCLES_ALLOWED: " + "; ".join(stale)
+
+
+def test_no_function_is_longer_than_the_limit():
+    bad = long_functions(PKG)
+    assert not bad, "\n".join(bad)
+
+
+def test_sampler_factory_does_not_import_the_samplers_package_back():
+    """``samplers/__init__`` is a lazy front: it loads the factory on first access only."""
+    assert imports_of_own_package(PKG, "samplers") == []
+    code = ("import sys, eorinfer.samplers as s; lazy = 'eorinfer.samplers.factory' not in "
+            "sys.modules; from eorinfer.samplers.factory import get_sampler; "
+            "print(lazy, s.get_sampler is get_sampler)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["True", "True"]
+
+
 def _write(root: Path, rel: str, text: str) -> None:
     path = root / rel
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -195,6 +349,79 @@ def test_checker_catches_a_deliberately_added_upward_import(tmp_path):
     (root / "newpkg/mod.py").unlink()
     (root / "newpkg").rmdir()
     assert layer_violations(root) == []
+
+
+def test_cycle_checker_catches_every_kind_of_cycle(tmp_path):
+    """A synthetic tree: module-level, in-function, importlib and ``__init__`` cycles are found."""
+    root = tmp_path / "eorinfer"
+    _write(root, "__init__.py", "")
+    _write(root, "design/__init__.py", "")
+    # a pair: a module-level import one way, an in-function import the other way
+    _write(root, "design/a.py", "from eorinfer.design.b import g\n")
+    _write(root, "design/b.py", """\
+        def g():
+            from . import a
+            return a
+        """)
+    # a trio closed by importlib with a literal name
+    _write(root, "design/c.py", "import eorinfer.design.d\n")
+    _write(root, "design/d.py", "from eorinfer.design import e\n")
+    _write(root, "design/e.py", """\
+        import importlib
+
+
+        def load():
+            return importlib.import_module("eorinfer.design.c")
+        """)
+    # a package __init__ re-exporting a module that takes a name from the __init__
+    _write(root, "signal/__init__.py", "from eorinfer.signal.model import Model\n")
+    _write(root, "signal/model.py", "from eorinfer.signal import UNITS\n")
+    # not cycles: a submodule taken from its package, and a loop through another package
+    _write(root, "signal/other.py", "from eorinfer.signal import model\n")
+    _write(root, "sky/__init__.py", "")
+    _write(root, "sky/x.py", "from eorinfer.beam.y import f\n")
+    _write(root, "beam/__init__.py", "")
+    _write(root, "beam/y.py", "from eorinfer.sky import x\n")
+    cycles = import_cycles(root)
+    assert list(cycles) == [
+        ("eorinfer.design.a", "eorinfer.design.b"),
+        ("eorinfer.design.c", "eorinfer.design.d", "eorinfer.design.e"),
+        ("eorinfer.signal", "eorinfer.signal.model"),
+    ]
+    assert cycles[("eorinfer.design.a", "eorinfer.design.b")] == (
+        "eorinfer.design.a -> eorinfer.design.b (design/a.py:1); "
+        "eorinfer.design.b -> eorinfer.design.a (design/b.py:2)")
+    assert "eorinfer.design.e -> eorinfer.design.c (design/e.py:5)" in cycles[
+        ("eorinfer.design.c", "eorinfer.design.d", "eorinfer.design.e")]
+    # breaking each cycle where it belongs leaves the tree clean
+    _write(root, "design/b.py", "def g():\n    return 1\n")
+    _write(root, "design/e.py", "import importlib\n")
+    _write(root, "signal/units.py", "UNITS = 'K'\n")
+    _write(root, "signal/model.py", "from eorinfer.signal.units import UNITS\n")
+    assert import_cycles(root) == {}
+
+
+def test_long_function_and_own_package_checkers_flag_a_bad_snippet(tmp_path):
+    root = tmp_path / "eorinfer"
+    body = "".join(f"    x{i} = {i}\n" for i in range(78))
+    _write(root, "samplers/__init__.py", "")
+    _write(root, "samplers/long.py",  # 80 lines (allowed), then 81 lines in a class (not)
+           f"def fits():\n    \"\"\"Doc.\"\"\"\n{body}\n\nclass A:\n"
+           f"    async def too_long(self):\n" + textwrap.indent(body, "    ")
+           + "        return 1\n        return 2\n")
+    _write(root, "samplers/factory.py", """\
+        def get_sampler(name):
+            from eorinfer.samplers import Sampler
+            return Sampler
+        """)
+    _write(root, "samplers/base.py", "from eorinfer.samplers import pool\n")
+    _write(root, "samplers/pool.py", "")
+    assert long_functions(root) == ["samplers/long.py:84 too_long: 81 lines (at most 80)"]
+    assert long_functions(root, limit=79) == [
+        "samplers/long.py:1 fits: 80 lines (at most 79)",
+        "samplers/long.py:84 too_long: 81 lines (at most 79)"]
+    assert imports_of_own_package(root, "samplers") == [
+        "samplers/factory.py:2 imports eorinfer.samplers"]
 
 
 def test_table_is_acyclic_and_complete():
