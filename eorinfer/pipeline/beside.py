@@ -51,10 +51,14 @@ def _die_with_parent(parent: int) -> None:
 
 
 def _child(job: Callable[[], object], conn: Any, parent: int) -> None:
+    import signal
+
     _die_with_parent(parent)
     try:
         job()
     except BaseException as exc:  # noqa: BLE001 - handed to the parent, which raises it
+        for sig in (signal.SIGINT, signal.SIGTERM):  # a second signal: no traceback here
+            signal.signal(sig, signal.SIG_IGN)
         try:
             blob = pickle.dumps(exc)
             pickle.loads(blob)
