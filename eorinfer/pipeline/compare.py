@@ -54,22 +54,22 @@ from eorinfer.pipeline.compare_stats import (
     jeffreys,
     stable_degree,
 )
-from eorinfer.utils.deprecation import moved_names
 from eorinfer.utils.registry import samplers, signals
 
 __all__ = [
     "EvidenceRun", "ModelSpec", "band_scan", "compare_from_config", "compare_table",
-    "comparison_specs", "grid_specs", "information_criteria", "jeffreys", "run_grid",
-    "spec_config", "stable_degree", "widen_foreground_prior",
+    "comparison_sampler", "comparison_specs", "evidence_sampler", "grid_specs",
+    "information_criteria", "jeffreys", "run_grid", "spec_config", "stable_degree",
+    "widen_foreground_prior",
 ]
 
 if TYPE_CHECKING:
     from eorinfer.config import AnalysisConfig
     from eorinfer.inference.build import Problem
     from eorinfer.inference.data import ObservedSpectrum
+    from eorinfer.samplers.base import Sampler
+    from eorinfer.samplers.referee import ImportanceReferee
 
-__getattr__ = moved_names(__name__, {"max_full_loglike": "eorinfer.inference.fitter",
-                                     "write_compare": "eorinfer.pipeline.compare_io"})
 
 
 def run_grid(specs: Sequence[ModelSpec], seeds: Sequence[int],
@@ -181,6 +181,62 @@ def evidence_sampler(cfg: AnalysisConfig) -> str:
     return name if getattr(get_sampler(name), "evidence", False) is True else "dynesty"
 
 
+def comparison_sampler(cfg: AnalysisConfig
+                       ) -> tuple[str, Sampler | ImportanceReferee, dict[str, Any]]:
+    """The sampler of the comparison's runs, its name and the settings the tables record.
+
+    Parameters
+    ----------
+    cfg : AnalysisConfig
+
+    Returns
+    -------
+    name : str
+        From :func:`evidence_sampler`.
+    sampler : Sampler
+        Built from ``[compare.sampler]`` by :func:`eorinfer.samplers.from_config`.
+    settings : dict
+        ``nlive`` and ``dlogz`` for dynesty; for a nested plug-in its name and the scalar
+        arguments it was built with (its own ``default_kwargs``).
+    """
+    from eorinfer.samplers import from_config, sampler_settings
+
+    name = evidence_sampler(cfg)
+    if name == "dynesty":
+        dyn = sampler_settings(cfg, cfg.compare.sampler, section="compare.sampler").dynesty
+        settings: dict[str, Any] = {"nlive": dyn.nlive, "dlogz": dyn.dlogz}
+    sampler = from_config(name, cfg, cfg.compare.sampler, section="compare.sampler")
+    if name != "dynesty":  # a nested plug-in, built with its own default_kwargs
+        settings = {"sampler": name, **{k: v for k, v in sampler.kwargs.items()
+                                        if isinstance(v, int | float | str | bool)}}
+    return name, sampler, settings
+
+
+def _evidence(problem: Problem, sampler: Sampler | ImportanceReferee, name: str, seed: int
+              ) -> tuple[float, float, np.ndarray, tuple[dict[str, float], dict[str, float]]]:
+    """One run of ``problem``: ln Z, its error, the best sample, the posterior mean and sd.
+
+    With nothing to sample (no free parameter) the marginal likelihood is Z itself (error 0,
+    an empty best sample and no moments).
+
+    Raises
+    ------
+    ConfigError
+        The sampler ``name`` returned no finite ln Z and error.
+    """
+    if problem.priors.ndim == 0:
+        logz = float(problem.likelihood.log_likelihood(problem.priors.full(np.zeros(0))))
+        return logz, 0.0, np.zeros(0), ({}, {})
+    res = sampler.run(problem.likelihood, problem.priors, seed=seed)
+    logz, logzerr = float(res.logz), float(res.logzerr)
+    if not (np.isfinite(logz) and np.isfinite(logzerr)):
+        raise ConfigError("sampler.name", name, "a sampler whose runs return ln Z "
+                          "and its error (eorinfer compare)")
+    best = np.asarray(res.samples)[int(np.argmax(res.log_likelihood))]
+    return logz, logzerr, best, (dict(zip(res.param_names, res.mean().tolist(), strict=True)),
+                                 dict(zip(res.param_names, res.std().tolist(), strict=True)))
+
+
 def compare_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None = None,
                         *, data: ObservedSpectrum | None = None,
                         progress: bool = True) -> dict[str, Any]:
@@ -209,20 +265,12 @@ def compare_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | No
     import time
 
     from eorinfer.inference.build import build_problem
-    from eorinfer.samplers import from_config, sampler_settings
     from eorinfer.utils.console import progress_log
 
     out = Path(outdir) if outdir is not None else Path("chains") / cfg.name / "compare"
     data = comparison_data(cfg, out) if data is None else data
     specs = comparison_specs(cfg)
-    name = evidence_sampler(cfg)
-    if name == "dynesty":
-        dyn = sampler_settings(cfg, cfg.compare.sampler, section="compare.sampler").dynesty
-        settings: dict[str, Any] = {"nlive": dyn.nlive, "dlogz": dyn.dlogz}
-    sampler = from_config(name, cfg, cfg.compare.sampler, section="compare.sampler")
-    if name != "dynesty":  # a nested plug-in, built with its own default_kwargs
-        settings = {"sampler": name, **{k: v for k, v in sampler.kwargs.items()
-                                        if isinstance(v, int | float | str | bool)}}
+    name, sampler, settings = comparison_sampler(cfg)
     problems: dict[tuple[str, float], Any] = {}
 
     def fit_one(spec: ModelSpec, seed: int, factor: float = 1.0) -> EvidenceRun:
@@ -234,19 +282,7 @@ def compare_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | No
         n_fg = len(problem.sky_model.foreground.param_names)
         k = problem.priors.ndim + (n_fg if problem.marginalised else 0)
         t0 = time.perf_counter()
-        if problem.priors.ndim == 0:  # nothing to sample: the marginal likelihood is Z
-            logz = float(problem.likelihood.log_likelihood(problem.priors.full(np.zeros(0))))
-            logzerr, best = 0.0, np.zeros(0)
-            moments: tuple[dict[str, float], dict[str, float]] = ({}, {})
-        else:
-            res = sampler.run(problem.likelihood, problem.priors, seed=seed)
-            logz, logzerr = float(res.logz), float(res.logzerr)
-            if not (np.isfinite(logz) and np.isfinite(logzerr)):
-                raise ConfigError("sampler.name", name, "a sampler whose runs return ln Z "
-                                  "and its error (eorinfer compare)")
-            best = np.asarray(res.samples)[int(np.argmax(res.log_likelihood))]
-            moments = (dict(zip(res.param_names, res.mean().tolist(), strict=True)),
-                       dict(zip(res.param_names, res.std().tolist(), strict=True)))
+        logz, logzerr, best, moments = _evidence(problem, sampler, name, seed)
         # the information criteria and the rms at the configured prior only
         max_logl, rms = _best_fit(scfg, data, problem, best) if factor == 1.0 else (
             float("nan"), float("nan"))
