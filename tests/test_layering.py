@@ -68,9 +68,7 @@ ALLOWED: dict[str, tuple[str, ...]] = {
 #: upward imports still present, each with who removes it; an entry that no longer matches an
 #: import fails the test, so the list only shrinks
 TEMPORARY_ALLOWED: dict[tuple[str, str], str] = {
-    # the deprecated ``eorinfer.inference.fit`` alias resolves through importlib (which this
-    # test reads since #22); it goes with the other moved-name shims (#22, "a smaller surface")
-    ("inference/__init__.py", "eorinfer.pipeline.fit"): "#22: remove the inference.fit shim",
+    # (empty since 0.2.0 removed the ``eorinfer.inference.fit`` alias, #22)
 }
 
 #: third-party packages that only these places may import (a package or one file)
@@ -493,10 +491,8 @@ def test_import_has_no_side_effects():
     assert out.stdout.strip() == ""
 
 
-def test_old_fit_path_warns_and_is_the_pipeline_driver():
+def test_the_old_fit_path_is_gone():
     import eorinfer.inference as inference
-    from eorinfer.pipeline.fit import fit
 
-    with pytest.warns(DeprecationWarning, match="eorinfer.pipeline.fit"):
-        old = inference.fit
-    assert old is fit
+    with pytest.raises(AttributeError, match="no attribute 'fit'"):
+        inference.fit  # noqa: B018  (removed in 0.2.0: eorinfer.pipeline.fit.fit)

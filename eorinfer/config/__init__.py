@@ -29,7 +29,6 @@ import tomli_w
 
 from eorinfer.config.core import apply_overrides, build_section, setting, to_dict
 from eorinfer.config.data import DataConfig
-from eorinfer.config.deprecated import drop_removed, migrate, migrate_overrides
 from eorinfer.config.design import ArrayConfig, DesignConfig, PruneConfig
 from eorinfer.config.inference import (
     LikelihoodConfig,
@@ -40,6 +39,7 @@ from eorinfer.config.inference import (
 from eorinfer.config.models import ForegroundConfig, SignalConfig
 from eorinfer.config.pipeline import CompareConfig, RunConfig, SbcConfig, ToleranceConfig
 from eorinfer.config.quickstart import QUICK_START, merge_onto_quick_start, quick_start_dict
+from eorinfer.config.removed import refuse_removed, refuse_removed_overrides
 from eorinfer.config.simulate import (
     BeamConfig,
     FreqsConfig,
@@ -119,26 +119,32 @@ def config_from_dict(data: dict[str, Any], overrides: list[str] | tuple[str, ...
         alone (right for a complete configuration, e.g. a ``config_complete.toml``), or
         ``"quick_start"``, the quick-start analysis first
         (:func:`~eorinfer.config.quickstart.merge_onto_quick_start`; what a TOML file means,
-        see :func:`load_config`). Old key spellings in ``data`` are migrated before the merge.
+        see :func:`load_config`).
 
     Returns
     -------
     AnalysisConfig
+
+    Raises
+    ------
+    ConfigError
+        On unknown keys or invalid values, and on a key removed in 0.2.0 (naming the key that
+        replaced it, :mod:`eorinfer.config.removed`).
     """
     raw = dict(data)
     raw.pop("meta", None)  # provenance block of a config_complete.toml
     if base_dir is not None:
         raw = _resolve_paths(raw, Path(base_dir))
-    raw = migrate(raw)
+    refuse_removed(raw)
+    refuse_removed_overrides(overrides)
     if defaults == "quick_start":
         raw = merge_onto_quick_start(raw)
     elif defaults != "library":
         raise ValueError(f"defaults must be 'library' or 'quick_start', not {defaults!r}")
-    raw = drop_removed(apply_overrides(raw, migrate_overrides(list(overrides))))
-    return build_section(AnalysisConfig, raw)
+    return build_section(AnalysisConfig, apply_overrides(raw, list(overrides)))
 
 
-_PATH_KEYS = {("sky", "map"), ("sky", "index_map"), ("beam", "design"), ("beam", "file"),
+_PATH_KEYS = {("sky", "map"), ("sky", "index_map"), ("beam", "file"),
               ("beam", "cache_dir"), ("array", "positions_file"), ("design", "file"),
               ("design", "target_file"), ("data", "file")}
 

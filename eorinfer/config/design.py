@@ -91,8 +91,8 @@ class DesignConfig:
     workers: int = setting(0, doc="process-pool size (0 = all cores)", ge=0)
     seed: int = setting(0, doc="seed of stochastic optimisers")
     file: str | None = setting(None, doc="an existing design.nc: the station beam's weights and "
-                               "the design the pipeline uses instead of designing (replaces "
-                               "the deprecated beam.design)")
+                               "the design the pipeline uses instead of designing (beam.design "
+                               "before 0.2.0)")
 
     def check(self, prefix: str) -> None:
         """nside is a power of 2; a 'profile' target needs its file."""

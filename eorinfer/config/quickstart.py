@@ -106,7 +106,7 @@ def merge_onto_quick_start(raw: Mapping[str, Any]) -> dict[str, Any]:
     Parameters
     ----------
     raw : mapping
-        The file's nested tables (parsed TOML, old key spellings already migrated).
+        The file's nested tables (parsed TOML).
 
     Returns
     -------

@@ -40,18 +40,3 @@ from eorinfer.inference.textspec import read_text_spectrum  # noqa: E402
 __all__ += ["FittedNoiseLikelihood", "NoiseMarginalLikelihood", "load_measured",
             "read_text_spectrum"]
 
-
-def __getattr__(name: str) -> object:
-    """``eorinfer.inference.fit`` moved to :mod:`eorinfer.pipeline.fit` (deprecated alias).
-
-    The alias resolves by name at first use, so that this layer never imports the pipeline;
-    it is removed in the release after next (CHANGELOG).
-    """
-    if name == "fit":
-        import importlib
-        import warnings
-
-        warnings.warn("eorinfer.inference.fit moved to eorinfer.pipeline.fit; the old name is "
-                      "removed in the release after next", DeprecationWarning, stacklevel=2)
-        return importlib.import_module("eorinfer.pipeline.fit").fit
-    raise AttributeError(f"module 'eorinfer.inference' has no attribute {name!r}")

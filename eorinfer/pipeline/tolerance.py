@@ -50,15 +50,9 @@ from eorinfer.pipeline.tolerance_inputs import check_channels, drift_simulator, 
 from eorinfer.pipeline.tolerance_table import ToleranceResult, bias_row, quantity_names, summarise
 from eorinfer.products.design import DesignProduct
 from eorinfer.utils.console import progress_log, progress_meter
-from eorinfer.utils.deprecation import moved_names
 from eorinfer.utils.io import atomic_write_text
 
 _row = bias_row  # the name the tests and older callers use
-__getattr__ = moved_names(__name__, {
-    "InstrumentErrors": "eorinfer.beam.antenna_errors", "N_BASIS": "eorinfer.beam.antenna_errors",
-    "pattern_basis": "eorinfer.beam.antenna_errors", "pair_coupling": "eorinfer.beam.perturbed",
-    "gaussian_taper_design": "eorinfer.pipeline.tolerance_inputs",
-    "write_tolerance": "eorinfer.pipeline.tolerance_io"})
 
 
 def _eta_max(cfg: AnalysisConfig, design: DesignProduct) -> FloatArray:

@@ -55,18 +55,15 @@ def test_missing_curves_are_derived_only_when_asked(designed, tmp_path):
                                product.noise_factor)
 
 
-def test_deprecated_beam_design_still_works_and_warns(designed, tmp_path):
+def test_the_removed_beam_design_key_is_refused_naming_design_file(designed, tmp_path):
     _, product = designed
     path = write_design(product, tmp_path / "d.nc")
-    with pytest.warns(FutureWarning, match="beam.design -> design.file"):
-        old = load_config(None, SMALL + [f"beam.design='{path}'"])
-    assert old.design.file == str(path)
+    with pytest.raises(ConfigError, match="expected design.file instead") as err:
+        load_config(None, SMALL + [f"beam.design='{path}'"])
+    assert err.value.field == "beam.design"
     with warnings.catch_warnings():
-        warnings.simplefilter("error")
+        warnings.simplefilter("error")  # the new key reads without a warning
         new = load_config(None, SMALL + [f"design.file='{path}'"])
-    np.testing.assert_array_equal(noise_factor_for(old, product.freq_mhz),
-                                  noise_factor_for(new, product.freq_mhz))
-    with pytest.warns(FutureWarning):  # the same file under both keys is fine
-        load_config(None, SMALL + [f"beam.design='{path}'", f"design.file='{path}'"])
-    with pytest.raises(ConfigError, match="beam.design"):
-        load_config(None, SMALL + [f"beam.design='{path}'", "design.file='other.nc'"])
+    assert new.design.file == str(path)
+    np.testing.assert_array_equal(noise_factor_for(new, product.freq_mhz),
+                                  product.noise_factor)

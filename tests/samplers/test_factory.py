@@ -5,14 +5,11 @@ import dataclasses
 import inspect
 import warnings
 
-import numpy as np
 import pytest
 
 from eorinfer.config import config_from_dict, load_config
 from eorinfer.config.inference import DynestyConfig, EmceeConfig, RefereeConfig, SamplerConfig
 from eorinfer.errors import ConfigError
-from eorinfer.inference.likelihood import LinearGaussianLikelihood
-from eorinfer.inference.priors import Normal, PriorSet
 from eorinfer.pipeline.sbc import sbc_sampler
 from eorinfer.samplers import from_config
 from eorinfer.samplers.dynesty import DynestySampler
@@ -95,62 +92,14 @@ def test_unknown_sampler_name_fails():
         from_config("both", load_config(None))
 
 
-OLD_NEW = [
-    (["sbc.walkers=8", "sbc.steps=3000", "sbc.ensembles=3", "sbc.check_every=200",
-      "sbc.burn=100", "sbc.nlive=60", "sbc.dlogz=1.0", "sbc.dynesty_sample=rwalk"],
-     ["sbc.sampler.emcee.walkers=8", "sbc.sampler.emcee.steps=3000",
-      "sbc.sampler.emcee.ensembles=3", "sbc.sampler.emcee.check_every=200",
-      "sbc.sampler.emcee.burn=100", "sbc.sampler.dynesty.nlive=60",
-      "sbc.sampler.dynesty.dlogz=1.0", "sbc.sampler.dynesty.sample=rwalk"]),
-    (["compare.nlive=40", "compare.dlogz=0.5"],
-     ["compare.sampler.dynesty.nlive=40", "compare.sampler.dynesty.dlogz=0.5"]),
-    (["sampler.referee=true", "sampler.referee_draws=2000"],
-     ["sampler.referee.run=true", "sampler.referee.draws=2000"]),
-]
-
-
-@pytest.mark.parametrize("old, new", OLD_NEW)
-def test_deprecated_keys_give_the_same_configuration_and_warn(old, new):
-    with pytest.warns(FutureWarning, match="deprecated configuration keys") as rec:
-        from_set = load_config(None, old)
-    assert len(rec) == 1 and all(o.split("=")[0] in str(rec[0].message) for o in old)
-    # the same keys in a file (TOML tables) as in --set
-    raw: dict = {}
-    for text in old:
-        key, value = text.split("=")
-        *path, last = key.split(".")
-        node = raw
-        for p in path:
-            node = node.setdefault(p, {})
-        node[last] = {"true": True}.get(value, value)
-        if isinstance(node[last], str) and node[last][0].isdigit():
-            node[last] = float(value) if "." in value else int(value)
-    with pytest.warns(FutureWarning):
-        from_file = config_from_dict(raw)
-    assert from_set == from_file == _new_cfg(*new)
-
-
-def test_deprecated_keys_map_to_the_same_run():
-    # a real (small) fit with the sampler built from each spelling: identical draws
-    rng = np.random.default_rng(3)
-    x = np.linspace(-0.5, 0.5, 20)
-    design = np.vander(x, 2, increasing=True)
-    like = LinearGaussianLikelihood(design, design @ np.array([0.5, 1.0])
-                                    + 0.1 * rng.standard_normal(20), np.full(20, 0.1))
-    priors = PriorSet(like.param_names, {n: Normal(0.0, 3.0) for n in like.param_names})
-    with pytest.warns(FutureWarning):
-        old = load_config(None, ["compare.nlive=30", "compare.dlogz=1.0"])
-    new = _new_cfg("compare.sampler.dynesty.nlive=30", "compare.sampler.dynesty.dlogz=1.0")
-    runs = [from_config("dynesty", c, c.compare.sampler, section="compare.sampler").run(
-        like, priors, seed=5) for c in (old, new)]
-    assert runs[0].samples.shape[0] > 30
-    np.testing.assert_array_equal(runs[0].samples, runs[1].samples)
-    assert runs[0].logz == runs[1].logz
-
-
-def test_both_spellings_at_once_is_an_error():
-    with pytest.raises(ConfigError, match="only one of sbc.walkers"):
-        config_from_dict({"sbc": {"walkers": 8, "sampler": {"emcee": {"walkers": 9}}}})
+def test_the_removed_study_keys_are_refused_naming_their_replacement():
+    # the 0.1 spellings (read with a warning then) are refused in 0.2.0, in a file and in --set;
+    # every old key is covered in tests/unit/test_config_removed.py
+    with pytest.raises(ConfigError, match="sbc.sampler.emcee.walkers instead") as err:
+        load_config(None, ["sbc.walkers=8"])
+    assert err.value.field == "sbc.walkers"
+    with pytest.raises(ConfigError, match="compare.sampler.dynesty.nlive instead"):
+        config_from_dict({"compare": {"nlive": 40}})
 
 
 def test_a_file_with_sbc_sampler_keeps_the_other_small_defaults():

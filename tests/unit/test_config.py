@@ -79,9 +79,9 @@ def test_config_complete_roundtrip(tmp_path):
         check_same_config(load_config(None, ["noise.seed=6"]), tmp_path)
 
 
-def test_top_level_seed_is_deprecated_and_ignored():
-    """The old master seed seeded nothing: it is accepted for one release, with a warning."""
-    with pytest.warns(FutureWarning, match="top-level 'seed' is not used"):
-        cfg = load_config(None, ["seed=5"])
-    assert cfg == load_config(None)
-    assert not hasattr(cfg, "seed")
+def test_top_level_seed_is_refused():
+    """The old master seed seeded nothing: removed in 0.2.0, the error names the real seeds."""
+    with pytest.raises(ConfigError, match="noise.seed, sampler.seed") as err:
+        load_config(None, ["seed=5"])
+    assert err.value.field == "seed"
+    assert not hasattr(load_config(None), "seed")
