@@ -1,9 +1,12 @@
 """``eorinfer config [CONFIG] [--set ...] [--plugins]``: print the resolved configuration as TOML.
 
 Without CONFIG it prints the built-in default analysis: exactly what ``eorinfer run`` without a
-file runs (:mod:`eorinfer.pipeline.defaults`). ``--plugins`` lists, per family (signal models,
-foreground families, beams, samplers), the built-in names and the plug-ins installed through
-entry points (see docs/extending.md).
+file runs (:mod:`eorinfer.pipeline.defaults`). With CONFIG it prints that analysis plus the
+file's keys, which is what every command runs from the file (see
+:func:`eorinfer.config.load_config` and docs/configuration.md).
+
+``--plugins`` lists, per family (signal models, foreground families, beams, samplers), the
+built-in names and the plug-ins installed through entry points (see docs/extending.md).
 """
 
 from __future__ import annotations
