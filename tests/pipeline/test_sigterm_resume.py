@@ -151,13 +151,15 @@ def _ledger(out):
         return []
 
 
-def _stop_in(out, stage, after, delay_s):
+def _stop_in(out, stage, after, delay_s, group=False):
     """Start the run, SIGTERM it ``delay_s`` after ``after`` is done, check how it stopped.
 
-    Returns the stderr of the stopped process.
+    ``group``: the signal goes to the whole process group (a terminal's Ctrl-C, ``kill --
+    -PGID``, a batch system), the fit's second process included; else to the main process
+    alone (``kill PID``). Returns the one line the stopped process wrote on stderr.
     """
     proc = subprocess.Popen(_cmd(out), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True, env=_env())
+                            text=True, env=_env(), start_new_session=True)
     t0 = time.monotonic()
     while proc.poll() is None and time.monotonic() - t0 < 600:
         if after is None and (out / "config_complete.toml").is_file() or \
@@ -167,7 +169,10 @@ def _stop_in(out, stage, after, delay_s):
     time.sleep(delay_s)
     assert proc.poll() is None, f"the run ended before the signal meant for {stage}"
     sent = time.monotonic()
-    proc.send_signal(signal.SIGTERM)
+    if group:
+        os.killpg(proc.pid, signal.SIGTERM)
+    else:
+        proc.send_signal(signal.SIGTERM)
     err = proc.stderr.read()
     proc.wait()
     took = time.monotonic() - sent
@@ -209,15 +214,23 @@ def _assert_equal(a, b, where=""):
         np.testing.assert_array_equal(a, b, err_msg=where)
 
 
-@pytest.mark.slow
-def test_sigterm_in_design_simulation_and_fit_then_resume(tmp_path):
-    whole = tmp_path / "whole"
+@pytest.fixture(scope="module")
+def whole_run(tmp_path_factory):
+    """The products of a run that was never stopped."""
+    whole = tmp_path_factory.mktemp("whole") / "run"
     ran = subprocess.run(_cmd(whole), capture_output=True, text=True, env=_env(), timeout=900)
     assert ran.returncode == 0, ran.stderr[-2000:]
+    return whole
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("group", [False, True], ids=["kill-pid", "kill-group"])
+def test_sigterm_in_design_simulation_and_fit_then_resume(tmp_path, whole_run, group):
+    whole = whole_run
     out = tmp_path / "stopped"
-    _stop_in(out, "design", None, 1.0)
-    _stop_in(out, "simulate", "prune", 1.0)
-    line = _stop_in(out, "fit", "inject", 3.0)
+    _stop_in(out, "design", None, 1.0, group)
+    _stop_in(out, "simulate", "prune", 1.0, group)
+    line = _stop_in(out, "fit", "inject", 3.0, group)
     assert "checkpoint written:" in line and "fit/" in line
     ran = subprocess.run(_cmd(out), capture_output=True, text=True, env=_env(), timeout=900)
     assert ran.returncode == 0, ran.stderr[-2000:]
