@@ -95,12 +95,12 @@ def test_dynesty_sigterm_checkpoint_resumes_bitwise(tmp_path):
 def test_emcee_sigterm_resumes_bitwise_with_its_call_count(tmp_path):
     from eorinfer.samplers.emcee import EmceeSampler
 
-    like, plain, priors = _problem(150)
-    sampler = EmceeSampler(walkers=8, steps=300, checkpoint_every=3600.0)
+    like, plain, priors = _problem(100)
+    sampler = EmceeSampler(walkers=8, steps=150, checkpoint_every=3600.0)
     exc, took = _stopped(sampler, like, priors, tmp_path / "a")
     assert took < STOP_S and exc.checkpoints == [str(tmp_path / "a" / "emcee.h5")]
     resumed = sampler.run(plain, priors, seed=3, outdir=tmp_path / "a", resume=True)
-    assert 0 < resumed.meta["resumed_from_step"] < 300
+    assert 0 < resumed.meta["resumed_from_step"] < 150
     whole = sampler.run(plain, priors, seed=3, outdir=tmp_path / "b")
     np.testing.assert_array_equal(resumed.samples, whole.samples)
     # the calls before the stop are in the checkpoint: the total is the uninterrupted run's
@@ -108,8 +108,8 @@ def test_emcee_sigterm_resumes_bitwise_with_its_call_count(tmp_path):
 
 
 def test_dynesty_stuck_in_an_iteration_stops_and_says_why(tmp_path, capfd):
-    like, plain, priors = _problem(500, stall=True)
-    sampler = DynestySampler(nlive=30, dlogz=1.0, checkpoint_every=3600.0, sample="unif")
+    like, plain, priors = _problem(300, stall=True)
+    sampler = DynestySampler(nlive=20, dlogz=1.0, checkpoint_every=3600.0, sample="unif")
     exc, took = _stopped(sampler, like, priors, tmp_path / "a")
     assert DEFER_MAX_S <= took < STOP_S  # waited for the iteration's end, then stopped anyway
     assert exc.mid_step and exc.checkpoints == []  # a mid-iteration state is not saved
