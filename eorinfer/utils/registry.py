@@ -159,6 +159,7 @@ class Registry:
         """
         if isinstance(name, str) and name in self.builtins + tuple(also):
             return
+        self._ensure_home()  # names the home module registers (e.g. optional extras)
         if (isinstance(name, str) and name and ":" not in name and name not in self._entries
                 and name not in _entry_points(self.group)):
             raise ConfigError(self.key if key is None else key, name,

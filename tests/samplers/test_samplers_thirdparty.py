@@ -164,8 +164,8 @@ width_factors = []
 """
 TRUTH = {"A": -150.0, "nu0": 75.0, "sigma": 10.0}
 NAUTILUS_CLI = ("a fit runs a plug-in with its default_kwargs: nautilus' (2000 live points, "
-                "n_eff 10000) take about 4 min on 2 shared cores, too long for CI; run it with "
-                "EORINFER_NAUTILUS_CLI=1")
+                "n_eff 10000) make this fit + compare about 10 min on 2 shared cores, too "
+                "long for CI: run it with EORINFER_NAUTILUS_CLI=1")
 
 
 @pytest.mark.slow
