@@ -6,6 +6,7 @@ import json
 import os
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from eorinfer.pipeline.sbc_ranks import SbcResult
 from eorinfer.pipeline.sbc_verdict import sbc_verdict
@@ -51,11 +52,14 @@ def write_sbc(results: Sequence[SbcResult], outdir: str | os.PathLike[str],
              "corrected)"),
           "", "| sampler | parameter | draws | cov 68 % | cov 95 % | rank p |",
           "|---|---|---|---|---|---|"]
+    def num(value: Any) -> str:
+        return "-" if value is None else f"{value:.3f}"
+
     for row in rows:
         md.append(f"| {row['sampler']} | {row['parameter']} | {row['n_draws']} | "
-                  f"{row.get('coverage_68', float('nan')):.3f} +- {row.get('err_68', 0):.3f} | "
-                  f"{row.get('coverage_95', float('nan')):.3f} +- {row.get('err_95', 0):.3f} | "
-                  f"{row['rank_uniform_p']:.3f} |")
+                  f"{num(row.get('coverage_68'))} +- {num(row.get('err_68', 0))} | "
+                  f"{num(row.get('coverage_95'))} +- {num(row.get('err_95', 0))} | "
+                  f"{num(row['rank_uniform_p'])} |")
     md += ["", "The coverages in this table are those of the draws' sample-quantile intervals, "
            "whose expected value for L draws is below nominal even when calibrated (95 % of 100 "
            "draws: 0.931); the verdict uses the central rank intervals, whose probability is "

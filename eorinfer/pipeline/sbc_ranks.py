@@ -172,16 +172,23 @@ class SbcResult:
         return np.array(out)
 
     def table(self) -> list[dict[str, Any]]:
-        """One row per parameter: coverage at each level with its error, rank p-value."""
-        pv = self.uniformity_pvalues()
+        """One row per parameter: coverage at each level with its error, rank p-value.
+
+        With no ranked draw (every fit unconverged) the row has ``n_draws`` 0 and no
+        coverage, error or p-value (None: strict JSON); the verdict says why.
+        """
+        empty = self.n_draws == 0
+        pv = [None] * len(self.param_names) if empty else self.uniformity_pvalues()
         rows = []
         for j, name in enumerate(self.param_names):
             row: dict[str, Any] = {"sampler": self.sampler, "parameter": name,
                                    "n_draws": self.n_draws}
             for lv in LEVELS:
-                if lv in self.hits:
+                if lv in self.hits and empty:
+                    row[f"coverage_{int(lv * 100)}"] = row[f"err_{int(lv * 100)}"] = None
+                elif lv in self.hits:
                     row[f"coverage_{int(lv * 100)}"] = float(self.coverage(lv)[j])
                     row[f"err_{int(lv * 100)}"] = self.coverage_error(lv)
-            row["rank_uniform_p"] = float(pv[j])
+            row["rank_uniform_p"] = None if pv[j] is None else float(pv[j])
             rows.append(row)
         return rows

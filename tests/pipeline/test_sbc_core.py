@@ -153,3 +153,25 @@ def test_sbc_power_at_the_slow_n(case):
         assert rate <= 0.05
     else:
         assert rate >= 0.9
+
+
+def test_no_ranked_fit_writes_an_empty_table_and_a_failing_verdict(tmp_path):
+    """Every fit unconverged: the files are written (no division by zero) and the verdict fails
+    saying why, instead of a crash after the whole study ran."""
+    import json
+
+    import numpy as np
+
+    from eorinfer.pipeline.sbc_files import write_sbc
+    from eorinfer.pipeline.sbc_ranks import LEVELS, SbcResult
+
+    r = SbcResult(sampler="dynesty", param_names=("zJ",), ranks=np.zeros((0, 1), int), n_post=99,
+                  hits={lv: np.zeros((0, 1), bool) for lv in LEVELS}, truths=np.zeros((0, 1)),
+                  n_skipped=3)
+    rows = r.table()
+    assert rows[0]["n_draws"] == 0 and rows[0]["rank_uniform_p"] is None
+    write_sbc([r], tmp_path, plots=False)
+    body = json.loads((tmp_path / "sbc.json").read_text(),
+                      parse_constant=lambda c: pytest.fail(f"non-strict JSON: {c}"))
+    text = json.dumps(body["verdict"])
+    assert "no converged fit to rank (3 skipped)" in text
