@@ -125,8 +125,10 @@ class Registry:
     def plugins(self) -> dict[str, str]:
         """Plug-in names and where they come from (``"entry point pkg.mod:Name"`` etc.).
 
-        Nothing is imported: an entry point is described by its value.
+        Nothing of a distribution is imported: an entry point is described by its value. The
+        home module is (it registers the names it ships as plug-ins, e.g. optional extras).
         """
+        self._ensure_home()
         eps = _entry_points(self.group)
         out = {}
         for name in self.plugin_names():
