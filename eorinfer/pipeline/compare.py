@@ -7,8 +7,9 @@ one mock data set (the configured sky, signal and noise realisation):
   the configured foreground degree;
 - the foreground degree: each of ``compare.degrees`` with the configured 21 cm model.
 
-Every model is run with dynesty once per seed of ``compare.seeds``; the scatter of ln Z over
-seeds is the sampler's run-to-run error, shown next to dynesty's own ``logzerr``. ln Bayes
+Every model is run with dynesty (or the nested plug-in ``sampler.name`` names, e.g.
+``ultranest``: :func:`evidence_sampler`) once per seed of ``compare.seeds``; the scatter of
+ln Z over seeds is the sampler's run-to-run error, shown next to dynesty's own ``logzerr``. ln Bayes
 factors are quoted against a reference row (the configured model). BIC = k ln n - 2 ln L_max
 and AIC = 2 k - 2 ln L_max use the maximum of the full likelihood (foreground coefficients
 included, k counts them) found by polishing the best dynesty sample.
