@@ -44,7 +44,10 @@ class SkyConfig:
     map: str | None = setting(None, doc="HEALPix FITS map at ref_freq_mhz (K); unset: analytic")
     ref_freq_mhz: float = setting(408.0, doc="frequency of the map", unit="MHz", gt=0)
     spectral_index: float = setting(-2.7, doc="uniform power-law index alpha of T ~ nu^alpha")
-    index_map: str | None = setting(None, doc="HEALPix FITS map of per-pixel spectral indices")
+    index_map: str | None = setting(None, doc="per-pixel spectral indices alpha: a HEALPix FITS "
+                                    "map, or a construction name ('brightness_latitude')")
+    index_curvature: float = setting(0.0, doc="curvature k of T ~ nu^(alpha + k ln(nu / "
+                                     "ref_freq_mhz)); 0: a pure power law")
     cmb_handling: Literal["subtract", "include"] = setting(
         "subtract", doc="'subtract': scale (T - T_CMB) and add T_CMB back; 'include': scale T")
     t_cmb_k: float = setting(2.725, doc="CMB temperature", unit="K", ge=0)

@@ -109,7 +109,7 @@ def sky_ring_sums(sky: SkyModel, grid: Rings, freq_mhz: FloatArray) -> FloatArra
     index = np.asarray(sky.index, dtype=float)
     if index.ndim == 0:
         base = ring_sums(sky.t_ref_k - sky.offset_k, grid)
-        scale = np.exp(np.log(freq_mhz / sky.ref_freq_mhz) * float(index))
+        scale = sky.channel_scale(freq_mhz)
         return scale[:, None] * base[None, :] + sky.offset_k * grid.count[None, :]
     step = max(1, _BUDGET // sky.npix)
     return np.concatenate([ring_sums(sky.temperature(freq_mhz[i:i + step]), grid)
