@@ -415,3 +415,36 @@ def residual_smoothness(result: Any, likelihood: MaxSmoothProfileLikelihood,
                           sky.foreground.model, threshold_sigma)
     out["median"] = dict(zip(names, med.tolist(), strict=True))
     return out
+
+
+def write_smoothness_verdict(results: dict[str, Any], likelihood: MaxSmoothProfileLikelihood,
+                             out: Any) -> dict[str, Any]:
+    """Add each run's :func:`residual_smoothness` to ``out/verdicts.json`` (key and lines).
+
+    Parameters
+    ----------
+    results : dict of str -> Result
+        The fit's runs.
+    likelihood : MaxSmoothProfileLikelihood
+    out : path
+        The fit folder holding ``verdicts.json`` (written by the fit just before).
+
+    Returns
+    -------
+    dict
+        sampler name -> diagnostic (also under ``"maxsmooth"`` in ``verdicts.json``; its
+        ``line`` is appended to ``"lines"``, which ``eorinfer fit`` prints).
+    """
+    import json
+    from pathlib import Path
+
+    from eorinfer.utils.io import atomic_write_text
+
+    path = Path(out) / "verdicts.json"
+    body = json.loads(path.read_text(encoding="utf-8")) if path.is_file() else {"lines": []}
+    diag = {name: residual_smoothness(res, likelihood) for name, res in results.items()}
+    body["maxsmooth"] = diag
+    body.setdefault("lines", []).extend(f"{name}: {d['line']}" for name, d in diag.items())
+    text = json.dumps(body, indent=1, default=float).replace("NaN", "null")
+    atomic_write_text(path, text.replace("Infinity", "null") + "\n")
+    return diag

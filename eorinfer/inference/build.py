@@ -165,7 +165,13 @@ class Problem:
         sigma = np.asarray(data.sigma_k if sigma_k is None else sigma_k, float)
         named_fg = dict(zip(foreground.param_names, fg_pri, strict=True))
         like: Any
-        if marginalise:
+        if getattr(foreground.model, "profile", False):  # maxsmooth: profiled, always
+            from eorinfer.foreground.maxsmooth import MaxSmoothProfileLikelihood
+
+            like = MaxSmoothProfileLikelihood(data.t_k, sky, sigma)
+            prior_set = PriorSet(like.param_names, sig_pri)
+            marginalise = True
+        elif marginalise:
             like = MarginalLikelihood(data.t_k, sky, sigma, fg_pri)
             prior_set = PriorSet(like.param_names, sig_pri)
         else:
@@ -339,6 +345,8 @@ def build_problem(cfg: AnalysisConfig, data: ObservedSpectrum) -> Problem:
         raise ConfigError(f"priors.{unknown[0]}", "", "a parameter of the model: "
                           f"{', '.join(sky.param_names)} (or 'foreground')")
     sig_pri = signal_priors(cfg, sky.signal)
+    if getattr(fg.model, "profile", False):  # maxsmooth: the coefficients are profiled
+        return _profile_problem(cfg, data, sky, fg_pri, sig_pri)
     marg = bool(cfg.likelihood.marginalise_foreground)
     if cfg.noise.model == "fit":
         return _fitted_noise_problem(cfg, data, fg, sky, fg_pri, sig_pri, marg)
@@ -376,6 +384,34 @@ def build_problem(cfg: AnalysisConfig, data: ObservedSpectrum) -> Problem:
                                                                  strict=True))}).describe()
     return Problem(likelihood=like, priors=priors, sky_model=sky, data=data, marginalised=marg,
                    fg_priors=tuple(fg_pri), resolved_priors=resolved)
+
+
+def _profile_problem(cfg: AnalysisConfig, data: ObservedSpectrum, sky: SkyModel,
+                     fg_pri: list[Prior], sig_pri: dict[str, Any]) -> Problem:
+    """A maximally smooth foreground: the profile likelihood of the 21 cm parameters.
+
+    See :mod:`eorinfer.foreground.maxsmooth`; the coefficients are set to their constrained
+    best fit for each 21 cm parameter vector (a profile, not a marginal), noise fixed.
+    """
+    from eorinfer.foreground.maxsmooth import MaxSmoothProfileLikelihood
+
+    if cfg.noise.model == "fit" or cfg.noise.temperature == "model":
+        raise ConfigError("foreground.model", cfg.foreground.model, "a family other than "
+                          "'maxsmooth' with noise.model = 'fit' or noise.temperature = "
+                          "'model' (its profile likelihood needs a fixed sigma)")
+    if cfg.noise.sigma_k is not None:
+        sigma = np.full(data.t_k.shape, float(cfg.noise.sigma_k)) / _root_weights(data)
+    elif data.meta.get("measured") and data.meta.get("noise_model") == "given":
+        sigma = np.asarray(data.sigma_k, float)
+    else:
+        sigma = data.t_k * data.rel_noise
+    like = MaxSmoothProfileLikelihood(data.t_k, sky, sigma)
+    fg = sky.foreground
+    resolved = PriorSet(sky.param_names, {**sig_pri, **dict(zip(fg.param_names, fg_pri,
+                                                                 strict=True))}).describe()
+    return Problem(likelihood=like, priors=PriorSet(like.param_names, sig_pri), sky_model=sky,
+                   data=data, marginalised=True, fg_priors=tuple(fg_pri),
+                   resolved_priors=resolved)
 
 
 def _root_weights(data: ObservedSpectrum) -> np.ndarray:

@@ -263,6 +263,9 @@ def _fit(cfg: AnalysisConfig, names: tuple[str, ...], out: Path, resume: bool, f
     if not beside:
         referee = run_referee()
     write_verdicts(results, comp.get("agreement") if comp else None, referee, out, remedy)
+    if getattr(problem.likelihood, "profile", False):  # maxsmooth: is data - signal smooth?
+        from eorinfer.foreground.maxsmooth import write_smoothness_verdict
+        write_smoothness_verdict(results, problem.likelihood, out)
     if plots:
         from eorinfer.report.inference_plots import write_fit_plots
 

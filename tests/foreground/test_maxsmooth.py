@@ -1,0 +1,125 @@
+"""Maximally smooth foregrounds (#25 item 4): the constrained fit, the diagnostic, a fit.
+
+The spectrum: a smooth sky 3000 K (nu/75 MHz)^-2.5 exp(0.2 ln(nu/75 MHz)) on 101 channels
+from 50 to 100 MHz, 10 mK noise, optionally a Gaussian 21 cm trough of -150 mK at 78 MHz,
+width 8 MHz.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import eorinfer
+from eorinfer.foreground.factory import foreground_family
+from eorinfer.foreground.maxsmooth import (
+    MaxSmoothForeground,
+    MaxSmoothProfileLikelihood,
+    MsfSolver,
+    smoothness_test,
+)
+from eorinfer.inference.build import Problem
+from eorinfer.inference.model import ForegroundBasis
+from eorinfer.inference.priors import Fixed, Uniform
+from eorinfer.products.observed import ObservedSpectrum
+from eorinfer.signal.gaussian import GaussianModel
+from eorinfer.utils.registry import foregrounds
+
+FREQ = np.linspace(50.0, 100.0, 101)
+SIGMA = np.full(FREQ.size, 0.01)
+TRUTH = {"A": -150.0, "nu0": 78.0, "sigma": 8.0}
+
+
+def smooth_sky() -> np.ndarray:
+    """K; p(x) = 3000 exp(0.2 x): every derivative of the polynomial part is positive."""
+    return 3000.0 * (FREQ / 75.0) ** -2.5 * np.exp(0.2 * np.log(FREQ / 75.0))
+
+
+def trough_k() -> np.ndarray:
+    """The Gaussian 21 cm absorption in K."""
+    return 1e-3 * TRUTH["A"] * np.exp(-0.5 * ((FREQ - TRUTH["nu0"]) / TRUTH["sigma"]) ** 2)
+
+
+def noise(seed: int = 1) -> np.ndarray:
+    return np.random.default_rng(seed).normal(0.0, SIGMA)
+
+
+def test_registered_lazily_as_a_built_in_name() -> None:
+    fam = foreground_family("maxsmooth", 4, 75.0, -2.5)
+    assert isinstance(fam, MaxSmoothForeground) and fam.is_linear and fam.n_coef == 5
+    foregrounds.validate("maxsmooth", "foreground.model")  # no error
+    assert "maxsmooth" in foregrounds.plugins() or "maxsmooth" in foregrounds.names() or \
+        foregrounds.load("maxsmooth") is MaxSmoothForeground
+
+
+def test_inactive_constraints_give_the_unconstrained_polynomial() -> None:
+    fam = MaxSmoothForeground(4, 75.0)
+    solver = MsfSolver(fam, FREQ, SIGMA)
+    t = smooth_sky()
+    free, chi2_free = solver.unconstrained(t)
+    qp, chi2_qp = solver.fit(t, (1, 1, 1), shortcut=False)  # the QP solved, not skipped
+    assert np.max(np.abs(qp - free)) <= 1e-8 * np.max(np.abs(free))
+    assert abs(chi2_qp - chi2_free) <= 1e-8 * max(chi2_free, 1.0)
+    signs, best, _ = solver.best(t)
+    assert signs == (1, 1, 1)
+    np.testing.assert_allclose(best, free, rtol=0, atol=1e-8 * np.max(np.abs(free)))
+
+
+def test_active_constraints_hold_and_cost_chi2() -> None:
+    fam = MaxSmoothForeground(4, 75.0)
+    solver = MsfSolver(fam, FREQ, SIGMA)
+    t = smooth_sky() + trough_k() + noise()
+    signs, coeffs, chi2 = solver.best(t)
+    _, chi2_free = solver.unconstrained(t)
+    assert chi2 > chi2_free
+    for m, s in zip(range(2, 5), signs, strict=True):  # each derivative keeps its sign
+        d = s * (fam.derivative_basis(FREQ, m) @ coeffs)
+        assert d.min() >= -1e-9 * np.abs(d).max()
+    # no other pattern does better (best() searched them all)
+    assert all(solver.fit(t, p)[1] >= chi2 - 1e-9 for p in solver.patterns)
+
+
+def test_diagnostic_passes_on_the_smooth_sky_and_fails_with_the_trough() -> None:
+    fam = MaxSmoothForeground(5, 75.0)
+    smooth = smoothness_test(FREQ, smooth_sky() + noise(), SIGMA, fam)
+    assert smooth["passes"] and smooth["ratio"] - 1.0 <= smooth["threshold"]
+    assert smooth["threshold"] == pytest.approx(3.0 * np.sqrt(2.0 / (FREQ.size - 6)))
+    # the sky's second and third derivatives are positive; the highest orders follow noise
+    assert smooth["signs"][:2] == "++" and "is maximally smooth" in smooth["line"]
+    bumpy = smoothness_test(FREQ, smooth_sky() + trough_k() + noise(), SIGMA, fam)
+    assert not bumpy["passes"] and bumpy["ratio"] - 1.0 > bumpy["threshold"]
+    assert "NOT maximally smooth" in bumpy["line"]
+
+
+def _problem(t_k: np.ndarray) -> Problem:
+    data = ObservedSpectrum(freq_mhz=FREQ, t_k=t_k, sigma_k=SIGMA)
+    priors = {"A": Uniform(-400.0, 0.0), "nu0": Uniform(65.0, 90.0),
+              "sigma": Uniform(3.0, 15.0), "b": Fixed(0.0)}
+    return Problem.from_objects(data, ForegroundBasis(FREQ, "maxsmooth", 4), GaussianModel(),
+                                priors=priors)
+
+
+def test_profile_likelihood_peaks_at_the_truth() -> None:
+    prob = _problem(smooth_sky() + trough_k() + noise())
+    like = prob.likelihood
+    assert isinstance(like, MaxSmoothProfileLikelihood)
+    assert prob.param_names == ("A", "nu0", "sigma")
+    assert like.param_names == ("A", "nu0", "sigma", "b")  # b held at 0 by its prior
+    truth = np.array([TRUTH["A"], TRUTH["nu0"], TRUTH["sigma"], 0.0])
+    at_truth = like.log_likelihood(truth)
+    for wrong in ([-75.0, 78.0, 8.0, 0.0], [-150.0, 70.0, 8.0, 0.0], [-150.0, 78.0, 4.0, 0.0]):
+        assert like.log_likelihood(np.array(wrong)) < at_truth - 10.0
+    batch = like.log_likelihood(np.vstack([truth, truth]))
+    np.testing.assert_allclose(batch, at_truth)
+    coeffs, cov = like.conditional_foreground(truth)
+    assert coeffs.shape == (5,) and cov.shape == (5, 5)
+
+
+@pytest.mark.slow
+def test_dynesty_recovers_the_absorption_within_3_sd() -> None:
+    prob = _problem(smooth_sky() + trough_k() + noise())
+    res = eorinfer.sample(prob, "dynesty", seed=2, nlive=60)
+    mean, sd = res.mean(), res.std()
+    for i, name in enumerate(res.param_names):
+        assert abs(mean[i] - TRUTH[name]) < 3.0 * sd[i], (name, mean[i], sd[i])
+    assert sd[0] < 50.0  # the amplitude is measured, not the prior's width (115 mK)
