@@ -157,3 +157,36 @@ def test_temperature_with_constructed_index(haslam_path) -> None:
     beta = -np.asarray(sky.index)
     want = (sky.t_ref_k - sky.offset_k) * (50.0 / 408.0) ** (-beta) + sky.offset_k
     np.testing.assert_allclose(t, want, rtol=1e-12)
+
+
+def test_name_in_a_config_file(tmp_path) -> None:
+    """In a TOML file the name is made an absolute path against its folder; it still works."""
+    toml = tmp_path / "a.toml"
+    toml.write_text('[sky]\nnside = 8\nindex_map = "brightness_latitude"\n')
+    cfg = load_config(toml)
+    assert cfg.sky.index_map == str(tmp_path / "brightness_latitude")
+    sky = make_sky(cfg.sky)
+    assert np.ndim(sky.index) == 1 and "brightness-latitude" in sky.label
+
+
+def test_cli_paper_example_with_the_construction(tmp_path, capsys, haslam_path) -> None:
+    """The documented command on the shared Haslam map: labelled, degree-7 residual < 1 uK."""
+    import json
+    from pathlib import Path
+
+    from eorinfer.cli import main
+
+    paper = Path(__file__).resolve().parents[2] / "models" / "paper_example.toml"
+    rc = main(["simulate", str(paper), "--set", "sky.index_map=brightness_latitude",
+               "--set", "beam.kind=gaussian", "--set", f"sky.map={haslam_path}",
+               "--out", str(tmp_path / "sim"), "--no-plots", "--json", "--quiet"])
+    assert rc in (0, None)
+    payload = json.loads(capsys.readouterr().out)
+    assert "brightness-latitude index (approximation" in payload["sky"]
+    assert "haslam408_nside64.fits" in payload["sky"]
+    t = np.array(payload["t_ant_k"])
+    assert 5000.0 < t[0] < 7000.0  # 8364 K with alpha = -2.7 (docs/simulator.md)
+    with capsys.disabled():
+        print(f"\nbrightness_latitude, Gaussian 15 deg: degree-7 residual "
+              f"{payload['residual_rms_k']['7'] * 1e6:.3g} uK")
+    assert payload["residual_rms_k"]["7"] < 1e-6
