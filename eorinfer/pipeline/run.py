@@ -64,8 +64,10 @@ def check_inputs(cfg: AnalysisConfig) -> None:
     ------
     InputError
     """
+    from eorinfer.sky.index_map import index_map_file
+
     refs = [("design.file", cfg.design.file), ("sky.map", cfg.sky.map),
-            ("sky.index_map", cfg.sky.index_map), ("beam.file", cfg.beam.file),
+            ("sky.index_map", index_map_file(cfg.sky.index_map)), ("beam.file", cfg.beam.file),
             ("array.positions_file", cfg.array.positions_file), ("data.file", cfg.data.file)]
     for key, value in refs:
         if value and not Path(value).is_file():

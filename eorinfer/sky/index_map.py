@@ -29,7 +29,6 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
-import healpy as hp
 import numpy as np
 
 from eorinfer._typing import FloatArray
@@ -84,6 +83,8 @@ def galactic_latitude_equatorial(nside: int) -> FloatArray:
     ndarray, shape (12 nside^2,)
         b in rad.
     """
+    import healpy as hp
+
     theta, phi = hp.pix2ang(nside, np.arange(hp.nside2npix(nside)))
     theta_g, _ = hp.Rotator(coord=["C", "G"])(theta, phi)
     return np.pi / 2 - np.asarray(theta_g, dtype=float)
@@ -129,6 +130,28 @@ def construction_name(value: str) -> str | None:
         return Path(value).name
     raise ConfigError("sky.index_map", value, "a construction name "
                       f"({', '.join(sorted(CONSTRUCTIONS))}) or an existing HEALPix FITS file")
+
+
+def index_map_file(value: str | None) -> str | None:
+    """The file ``sky.index_map`` names, or None when it is unset or a construction.
+
+    Parameters
+    ----------
+    value : str or None
+        The ``sky.index_map`` setting.
+
+    Returns
+    -------
+    str or None
+
+    Raises
+    ------
+    ConfigError
+        As :func:`construction_name`.
+    """
+    if value is None or construction_name(value) is not None:
+        return None
+    return value
 
 
 def constructed_index(name: str, t_ref_k: FloatArray, nside: int,

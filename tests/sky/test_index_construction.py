@@ -190,3 +190,12 @@ def test_cli_paper_example_with_the_construction(tmp_path, capsys, haslam_path) 
         print(f"\nbrightness_latitude, Gaussian 15 deg: degree-7 residual "
               f"{payload['residual_rms_k']['7'] * 1e6:.3g} uK")
     assert payload["residual_rms_k"]["7"] < 1e-6
+
+
+def test_run_checks_accept_the_name() -> None:
+    """`eorinfer run`'s early file check takes a construction name, and refuses a wrong one."""
+    from eorinfer.pipeline.run import check_inputs
+
+    check_inputs(load_config(None, ["sky.index_map=brightness_latitude"]))
+    with pytest.raises(ConfigError, match=r"^sky\.index_map = 'brightness-latitude'"):
+        check_inputs(load_config(None, ["sky.index_map=brightness-latitude"]))
