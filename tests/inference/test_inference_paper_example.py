@@ -112,8 +112,12 @@ def test_the_referee_converges_on_the_designed_station_beam(tmp_path, haslam_pat
     from eorinfer.pipeline.run import run_pipeline
     from eorinfer.samplers.referee import ImportanceReferee
 
+    # design.noise_lst_bins = 0: the reference below was computed on the data the 24 h
+    # mean-sky noise made (the default is now the per-LST exact noise, which changes sigma by
+    # 2-3 % and so the data and ln Z)
     cfg = load_config(MODEL, ["sampler.progress=false", f'sky.map="{haslam_path}"',
-                              "run.stages=['design', 'prune', 'simulate', 'inject']"])
+                              "run.stages=['design', 'prune', 'simulate', 'inject']",
+                              "design.noise_lst_bins=0"])
     run_pipeline(cfg, tmp_path / "run", progress=False)
     problem = build_problem(cfg, read_spectrum_data(tmp_path / "run" / "data.nc", cfg))
     res = ImportanceReferee(n_draws=80000).run(problem.likelihood, problem.priors, seed=49)
