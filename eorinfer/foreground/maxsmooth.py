@@ -178,10 +178,12 @@ class MsfSolver:
         # rows: d^m p/dx^m at each channel, m = 2..N, in the scaled coefficients, unit norm
         g = np.vstack([family.derivative_basis(freq, m) for m in range(2, family.degree + 1)])
         g = g / self.scale
-        g = g / np.linalg.norm(g, axis=1)[:, None]
-        self._e_unit = g @ self.r_inv
+        e = g @ self.r_inv
+        # unit rows in z (whitened) space: e @ z is the distance of z to each constraint plane
+        self._e_unit = e / np.linalg.norm(e, axis=1)[:, None]
         self._n_freq = freq.size
         self.patterns = tuple(itertools.product((1, -1), repeat=family.degree - 1))
+        self._pattern_index = (np.asarray(self.patterns) < 0).astype(int)
 
     def _rows(self, signs: tuple[int, ...]) -> FloatArray:
         if len(signs) != self.family.degree - 1:
@@ -223,8 +225,11 @@ class MsfSolver:
     def best(self, t_k: FloatArray) -> tuple[tuple[int, ...], FloatArray, float]:
         """The MSF fit: the sign pattern, coefficients and chi^2 of the smallest chi^2.
 
-        Returns at once when the unconstrained polynomial keeps its signs (then it is the
-        optimum of every pattern it satisfies); otherwise tries all 2^(N-1) patterns.
+        Exact over all 2^(N-1) patterns, by branch and bound: a pattern's chi^2 is at least
+        the unconstrained chi^2 plus the squared distance (in whitened units) of the
+        unconstrained fit to its most violated constraint plane, so the patterns are solved
+        in the order of that bound and the search stops when the bound exceeds the best
+        chi^2 found. An unconstrained polynomial that keeps its signs is the answer at once.
 
         Returns
         -------
@@ -234,13 +239,17 @@ class MsfSolver:
         """
         b = np.asarray(t_k, float) * self.w
         c0 = self.q.T @ b
-        d = self._e_unit @ c0  # each constraint row's value at the unconstrained fit
-        d = d.reshape(self.family.degree - 1, self._n_freq)
-        if np.all((d >= 0).all(axis=1) | (d <= 0).all(axis=1)):
-            signs = tuple(1 if row.sum() >= 0 else -1 for row in d)
-            return (signs, *self._solve(b, c0, signs, True))
+        d = (self._e_unit @ c0).reshape(self.family.degree - 1, self._n_freq)
+        # violation of s_m = +1 (some row < 0) and of s_m = -1 (some row > 0), per order m
+        viol = np.column_stack([np.maximum(0.0, -d.min(axis=1)), np.maximum(0.0, d.max(axis=1))])
+        pat = self._pattern_index  # (n_patterns, N - 1): column 0 for +1, 1 for -1
+        bound = np.max(viol[np.arange(d.shape[0]), pat] ** 2, axis=1)
+        chi2_free = float(b @ b - c0 @ c0)
         best: tuple[tuple[int, ...], FloatArray, float] | None = None
-        for signs in self.patterns:
+        for k in np.argsort(bound, kind="stable"):
+            if best is not None and chi2_free + bound[k] >= best[2]:
+                break
+            signs = self.patterns[k]
             coeffs, chi2 = self._solve(b, c0, signs, True)
             if best is None or chi2 < best[2]:
                 best = (signs, coeffs, chi2)
@@ -391,34 +400,44 @@ def weighted_median(samples: FloatArray, weights: FloatArray) -> FloatArray:
 
 
 def residual_smoothness(result: Any, likelihood: MaxSmoothProfileLikelihood,
+                        priors: Any = None,
                         threshold_sigma: float = SIGMA_THRESHOLD) -> dict[str, Any]:
     """:func:`smoothness_test` of the data minus a run's posterior-median 21 cm signal.
 
     Parameters
     ----------
     result : Result
-        A sampler run on ``likelihood`` (``samples``, ``weights``, ``param_names``).
+        A sampler run on ``likelihood`` (``samples``, ``weights``, ``param_names``: the free
+        parameters).
     likelihood : MaxSmoothProfileLikelihood
+    priors : PriorSet, optional
+        Inserts the fixed parameters (``full``) when the run explored fewer than
+        ``likelihood.param_names``.
+    threshold_sigma : float
+        See :func:`smoothness_test`.
 
     Returns
     -------
     dict
-        :func:`smoothness_test`'s, plus ``median`` (name -> posterior median).
+        :func:`smoothness_test`'s, plus ``median`` (name -> posterior median, fixed values
+        included).
     """
     names = tuple(likelihood.param_names)
-    cols = [list(result.param_names).index(n) for n in names]
-    med = weighted_median(np.asarray(result.samples)[:, cols], result.weights) if cols else \
-        np.zeros(0)
-    sky = likelihood.sky_model
-    signal = sky.signal_k(med[None, :])[0] if names else np.zeros_like(likelihood.t_obs_k)
+    med = weighted_median(np.asarray(result.samples, float), np.asarray(result.weights, float))
+    if priors is not None and len(med) != len(names):
+        med = np.asarray(priors.full(med), float)
+    if len(med) != len(names):
+        raise InputError(f"the run has {len(med)} parameters; the likelihood takes "
+                         f"{len(names)} ({', '.join(names)}): pass its priors")
+    signal = likelihood.t_obs_k - likelihood._residual(med)[0]
     out = smoothness_test(likelihood.freq_mhz, likelihood.t_obs_k - signal, likelihood.sigma_k,
-                          sky.foreground.model, threshold_sigma)
+                          likelihood.sky_model.foreground.model, threshold_sigma)
     out["median"] = dict(zip(names, med.tolist(), strict=True))
     return out
 
 
 def write_smoothness_verdict(results: dict[str, Any], likelihood: MaxSmoothProfileLikelihood,
-                             out: Any) -> dict[str, Any]:
+                             out: Any, priors: Any = None) -> dict[str, Any]:
     """Add each run's :func:`residual_smoothness` to ``out/verdicts.json`` (key and lines).
 
     Parameters
@@ -428,6 +447,8 @@ def write_smoothness_verdict(results: dict[str, Any], likelihood: MaxSmoothProfi
     likelihood : MaxSmoothProfileLikelihood
     out : path
         The fit folder holding ``verdicts.json`` (written by the fit just before).
+    priors : PriorSet, optional
+        The problem's (inserts fixed parameters, see :func:`residual_smoothness`).
 
     Returns
     -------
@@ -442,7 +463,7 @@ def write_smoothness_verdict(results: dict[str, Any], likelihood: MaxSmoothProfi
 
     path = Path(out) / "verdicts.json"
     body = json.loads(path.read_text(encoding="utf-8")) if path.is_file() else {"lines": []}
-    diag = {name: residual_smoothness(res, likelihood) for name, res in results.items()}
+    diag = {name: residual_smoothness(res, likelihood, priors) for name, res in results.items()}
     body["maxsmooth"] = diag
     body.setdefault("lines", []).extend(f"{name}: {d['line']}" for name, d in diag.items())
     text = json.dumps(body, indent=1, default=float).replace("NaN", "null")

@@ -265,7 +265,7 @@ def _fit(cfg: AnalysisConfig, names: tuple[str, ...], out: Path, resume: bool, f
     write_verdicts(results, comp.get("agreement") if comp else None, referee, out, remedy)
     if getattr(problem.likelihood, "profile", False):  # maxsmooth: is data - signal smooth?
         from eorinfer.foreground.maxsmooth import write_smoothness_verdict
-        write_smoothness_verdict(results, problem.likelihood, out)
+        write_smoothness_verdict(results, problem.likelihood, out, problem.priors)
     if plots:
         from eorinfer.report.inference_plots import write_fit_plots
 

@@ -115,7 +115,6 @@ def test_profile_likelihood_peaks_at_the_truth() -> None:
     assert coeffs.shape == (5,) and cov.shape == (5, 5)
 
 
-@pytest.mark.slow
 def test_dynesty_recovers_the_absorption_within_3_sd() -> None:
     prob = _problem(smooth_sky() + trough_k() + noise())
     res = eorinfer.sample(prob, "dynesty", seed=2, nlive=60)
@@ -123,3 +122,32 @@ def test_dynesty_recovers_the_absorption_within_3_sd() -> None:
     for i, name in enumerate(res.param_names):
         assert abs(mean[i] - TRUTH[name]) < 3.0 * sd[i], (name, mean[i], sd[i])
     assert sd[0] < 50.0  # the amplitude is measured, not the prior's width (115 mK)
+
+
+def test_no_worse_than_the_maxsmooth_package(tmp_path) -> None:
+    """maxsmooth's 'log_polynomial' on p = T / (nu/nu_0)^beta, all signs tried ('qp').
+
+    Its basis is log10(nu/nu_0)^k (the same functions, a_k rescaled by ln(10)^k), its
+    derivatives are in log10(nu/nu_0) (the same signs; maxsmooth reports them negated), its
+    objective the unweighted sum of squares (ours with sigma proportional to (nu/nu_0)^beta).
+    Its cvxopt fits are maximally smooth but not always the optimum (measured with maxsmooth
+    1.2.4: chi^2 107.86 vs 99.08 here for the smooth sky, 478.15 vs 478.05 with the trough).
+    """
+    dcf = pytest.importorskip("maxsmooth.DCF")
+    pl = (FREQ / 75.0) ** -2.5
+    fam = MaxSmoothForeground(4, 75.0)
+    solver = MsfSolver(fam, FREQ, 0.01 * pl)
+    pivot = int(np.argmin(np.abs(FREQ - 75.0)))
+    for t in (smooth_sky() + noise(), smooth_sky() + trough_k() + noise()):
+        _, coeffs, chi2 = solver.best(t)
+        theirs = dcf.smooth(FREQ, t / pl, fam.n_coef, model_type="log_polynomial",
+                            fit_type="qp", pivot_point=pivot, print_output=0,
+                            base_dir=f"{tmp_path}/")
+        their_chi2 = float(theirs.optimum_chi) / 0.01**2
+        a = np.ravel(theirs.optimum_params) / np.log(10.0) ** np.arange(fam.n_coef)
+        np.testing.assert_allclose(solver.basis @ a / pl, np.ravel(theirs.y_fit), rtol=1e-12)
+        for m, s in zip(range(2, 5), -np.ravel(theirs.optimum_signs), strict=True):
+            d = s * (fam.derivative_basis(FREQ, m) @ a)  # theirs is maximally smooth
+            assert d.min() >= -1e-6 * np.abs(d).max()
+        assert chi2 <= their_chi2 * (1 + 1e-9)  # ours the exact optimum, theirs no better
+        assert their_chi2 == pytest.approx(chi2, rel=0.1)
