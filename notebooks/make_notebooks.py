@@ -436,7 +436,7 @@ MEASURED = [
         "for EDGES low-band (Bowman et al. 2018) it is the figure-1 data file, with columns "
         "for frequency, weight, sky temperature, residuals and model.\n"
         "2. Point the analysis at it: `python -m eorinfer fit models/measured_example.toml "
-        "--data FILE`, or copy the TOML and set `[data] file`. If the reader does not "
+        "--set data.file=FILE`, or copy the TOML and set `[data] file`. If the reader does not "
         "recognise the column names it says which names it saw; map them with "
         "`[data.columns] freq = \"...\", t = \"...\", weight = \"...\"`. Every reading error "
         "names the file, the line and the column.\n"

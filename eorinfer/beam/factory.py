@@ -157,7 +157,7 @@ def make_beam(cfg: AnalysisConfig | BeamConfig, design: DesignProduct | None = N
         path = None if isinstance(cfg, BeamConfig) else cfg.design.file
         if not path:
             raise ConfigError("design.file", None, "a design.nc path when beam.kind = 'station' "
-                              "(the key that replaces the deprecated beam.design)")
+                              "(the design product the station weights come from)")
         from eorinfer.products.design import read_design
 
         design = read_design(path)
