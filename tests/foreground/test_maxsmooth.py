@@ -151,3 +151,28 @@ def test_no_worse_than_the_maxsmooth_package(tmp_path) -> None:
             assert d.min() >= -1e-6 * np.abs(d).max()
         assert chi2 <= their_chi2 * (1 + 1e-9)  # ours the exact optimum, theirs no better
         assert their_chi2 == pytest.approx(chi2, rel=0.1)
+
+
+@pytest.mark.slow
+def test_eorinfer_fit_reports_the_smoothness_verdict(tmp_path, capsys) -> None:
+    """`eorinfer fit` with foreground.model = "maxsmooth": the line and verdicts.json (~7 s)."""
+    import json
+    from pathlib import Path
+
+    from eorinfer.cli import main
+
+    toml = Path(__file__).resolve().parents[2] / "examples" / "foreground_fit.toml"
+    out = tmp_path / "fit"
+    code = main(["fit", str(toml), "--set", "foreground.model=maxsmooth", "--set",
+                 "foreground.degree=4", "--set", "sampler.dynesty.nlive=60", "--set",
+                 "sampler.progress=false", "--out", str(out), "--no-plots"])
+    assert code == 0
+    body = json.loads((out / "verdicts.json").read_text())
+    diag = body["maxsmooth"]["dynesty"]
+    assert diag["dof"] == 31 - 5 and len(diag["signs"]) == 3
+    assert diag["passes"] == (diag["ratio"] - 1.0 <= diag["threshold"])
+    assert diag["passes"]  # the simulated sky minus the fitted trough is smooth
+    assert set(diag["median"]) == {"A", "nu0", "sigma", "b"} and diag["median"]["b"] == 0.0
+    assert any(line.startswith("dynesty: maxsmooth: data - median signal is")
+               for line in body["lines"])
+    assert "maxsmooth: data - median signal is maximally smooth" in capsys.readouterr().err
