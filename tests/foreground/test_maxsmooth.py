@@ -47,9 +47,10 @@ def noise(seed: int = 1) -> np.ndarray:
 def test_registered_lazily_as_a_built_in_name() -> None:
     fam = foreground_family("maxsmooth", 4, 75.0, -2.5)
     assert isinstance(fam, MaxSmoothForeground) and fam.is_linear and fam.n_coef == 5
-    foregrounds.validate("maxsmooth", "foreground.model")  # no error
-    assert "maxsmooth" in foregrounds.plugins() or "maxsmooth" in foregrounds.names() or \
-        foregrounds.load("maxsmooth") is MaxSmoothForeground
+    foregrounds.validate("maxsmooth", "foreground.model")  # no error, nothing imported
+    assert foregrounds.is_builtin("maxsmooth") and "maxsmooth" in foregrounds.builtin_names()
+    assert "maxsmooth" not in foregrounds.plugins()
+    assert foregrounds.load("maxsmooth") is MaxSmoothForeground
 
 
 def test_inactive_constraints_give_the_unconstrained_polynomial() -> None:
