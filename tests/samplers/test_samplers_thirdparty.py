@@ -100,6 +100,21 @@ def test_nautilus_recovers_gaussian_product():
     assert res.meta["n_calls"] > 0 and res.meta["success"]
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "module", "settings"), [
+    ("ultranest", "ultranest", {"min_num_live_points": 100, "min_ess": 100, "ess_min": 100}),
+    ("nautilus", "nautilus", {"n_live": 300, "n_eff": 1000, "n_networks": 1})])
+def test_resume_from_the_checkpoint_redoes_nothing(tmp_path, name, module, settings):
+    pytest.importorskip(module)
+    pytest.importorskip("h5py")
+    first = eorinfer.sample(gaussian_problem(), name, seed=2, outdir=tmp_path, **settings)
+    again = eorinfer.sample(gaussian_problem(), name, seed=2, outdir=tmp_path, resume=True,
+                            **settings)
+    assert again.meta["resumed"] and again.logz == first.logz
+    assert again.meta["n_calls"] == first.meta["n_calls"]  # the stored run, no new sampling
+    assert np.array_equal(again.samples, first.samples)
+
+
 @pytest.mark.parametrize(("name", "module", "dist"), [("ultranest", "ultranest", "ultranest"),
                                                       ("nautilus", "nautilus",
                                                        "nautilus-sampler")])
