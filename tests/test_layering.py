@@ -471,17 +471,27 @@ def test_nothing_imports_cli():
     assert not bad, bad
 
 
+#: Modules allowed to set numpy's global generator, each with the reason.
+GLOBAL_RANDOM_ALLOWED = {
+    "samplers/ultranest.py": "UltraNest draws from numpy's global generator: the adapter sets it "
+                             "from the run's seed for the run and restores the caller's state",
+}
+
+
 def test_no_global_numpy_random():
     offenders = []
     for path in list(PKG.rglob("*.py")):
         text = path.read_text()
+        rel = str(path.relative_to(PKG))
         for bad in ("np.random.seed(", "np.random.rand(", "np.random.randn(",
                     "np.random.normal(", "np.random.uniform(", "np.random.choice(",
                     "np.random.random(", "np.random.randint(", "np.random.shuffle(",
-                    "np.random.permutation("):
-            if bad in text:
-                offenders.append(f"{path.relative_to(PKG)}: {bad}")
+                    "np.random.permutation(", "np.random.set_state("):
+            if bad in text and rel not in GLOBAL_RANDOM_ALLOWED:
+                offenders.append(f"{rel}: {bad}")
     assert not offenders, offenders
+    for rel in GLOBAL_RANDOM_ALLOWED:  # an allowance that is no longer needed goes
+        assert "np.random.set_state(" in (PKG / rel).read_text(), rel
 
 
 def test_import_has_no_side_effects():
