@@ -473,6 +473,8 @@ def test_nothing_imports_cli():
 
 #: Modules allowed to set numpy's global generator, each with the reason.
 GLOBAL_RANDOM_ALLOWED = {
+    "design/pso.py": "pyswarms draws from numpy's global generator: the driver swaps in its own "
+                     "seeded stream for each step and restores the caller's state",
     "samplers/ultranest.py": "UltraNest draws from numpy's global generator: the adapter sets it "
                              "from the run's seed for the run and restores the caller's state",
 }
