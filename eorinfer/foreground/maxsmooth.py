@@ -191,11 +191,17 @@ class MsfSolver:
                              f"{self.family.degree - 1} derivative signs; got {len(signs)}")
         return np.repeat(np.asarray(signs, float), self._n_freq)
 
-    def _solve(self, b: FloatArray, c0: FloatArray, signs: tuple[int, ...],
-               shortcut: bool) -> tuple[FloatArray, float]:
+    def _solve(self, b: FloatArray, c0: FloatArray, signs: tuple[int, ...], shortcut: bool,
+               stop_above: float = math.inf) -> tuple[FloatArray | None, float]:
+        """The fit under one pattern; ``(None, inf)`` once its |z|^2 exceeds ``stop_above``."""
         e = self._e_unit * self._rows(signs)[:, None]
         f = -(e @ c0)
-        z = np.zeros_like(c0) if shortcut and np.all(f <= 0.0) else _least_distance(e, f)
+        if shortcut and np.all(f <= 0.0):
+            z = np.zeros_like(c0)
+        else:
+            z = _cutting_plane(e, f, self.family.degree - 1, stop_above)
+            if z is None:
+                return None, math.inf
         coeffs = (self.r_inv @ (z + c0)) / self.scale
         resid = b - self._aw @ coeffs
         return coeffs, float(resid @ resid)
@@ -220,7 +226,9 @@ class MsfSolver:
         chi2 : float
         """
         b = np.asarray(t_k, float) * self.w
-        return self._solve(b, self.q.T @ b, tuple(signs), shortcut)
+        coeffs, chi2 = self._solve(b, self.q.T @ b, tuple(signs), shortcut)
+        assert coeffs is not None
+        return coeffs, chi2
 
     def best(self, t_k: FloatArray) -> tuple[tuple[int, ...], FloatArray, float]:
         """The MSF fit: the sign pattern, coefficients and chi^2 of the smallest chi^2.
@@ -244,14 +252,16 @@ class MsfSolver:
         viol = np.column_stack([np.maximum(0.0, -d.min(axis=1)), np.maximum(0.0, d.max(axis=1))])
         pat = self._pattern_index  # (n_patterns, N - 1): column 0 for +1, 1 for -1
         bound = np.max(viol[np.arange(d.shape[0]), pat] ** 2, axis=1)
-        chi2_free = float(b @ b - c0 @ c0)
+        r0 = b - self.q @ c0
+        chi2_free = float(r0 @ r0)  # not b @ b - c0 @ c0: that cancels to ~1e-3 at 1e12
         best: tuple[tuple[int, ...], FloatArray, float] | None = None
         for k in np.argsort(bound, kind="stable"):
             if best is not None and chi2_free + bound[k] >= best[2]:
                 break
             signs = self.patterns[k]
-            coeffs, chi2 = self._solve(b, c0, signs, True)
-            if best is None or chi2 < best[2]:
+            limit = math.inf if best is None else best[2] - chi2_free
+            coeffs, chi2 = self._solve(b, c0, signs, True, limit)
+            if coeffs is not None and (best is None or chi2 < best[2]):
                 best = (signs, coeffs, chi2)
         assert best is not None
         return best
@@ -261,6 +271,37 @@ class MsfSolver:
         coeffs = weighted_lstsq(self.basis, np.asarray(t_k, float), 1.0 / self.w)
         resid = (np.asarray(t_k, float) - self.basis @ coeffs) * self.w
         return coeffs, float(resid @ resid)
+
+
+def _cutting_plane(e: FloatArray, f: FloatArray, n_blocks: int,
+                   stop_above: float = math.inf, tol: float = 1e-10,
+                   max_rounds: int = 8) -> FloatArray | None:
+    """:func:`_least_distance` on all rows, by adding violated rows to a small working set.
+
+    Starts from the most violated row of each derivative order (``n_blocks`` equal blocks of
+    rows), solves the least-distance problem on the working set, adds each order's most
+    violated row, and repeats until no row is violated by more than ``tol`` (whitened units):
+    the solution of a relaxation that satisfies every constraint is the full problem's.
+    Each relaxation's |z|^2 is a lower bound of the full one: ``None`` once it exceeds
+    ``stop_above``. After ``max_rounds`` the full problem is solved at once.
+    """
+    n_rows = f.size // n_blocks
+    work = np.zeros(f.size, bool)
+    viol = f.copy()
+    z = np.zeros(e.shape[1])
+    for _ in range(max_rounds):
+        blocks = viol.reshape(n_blocks, n_rows)
+        worst = np.argmax(blocks, axis=1)
+        add = worst[blocks[np.arange(n_blocks), worst] > tol] + np.flatnonzero(
+            blocks[np.arange(n_blocks), worst] > tol) * n_rows
+        if add.size == 0:
+            return z
+        work[add] = True
+        z = _least_distance(e[work], f[work])
+        if float(z @ z) > stop_above:
+            return None
+        viol = f - e @ z
+    return _least_distance(e, f)  # many rounds: every row at once is cheaper
 
 
 def _least_distance(e: FloatArray, f: FloatArray) -> FloatArray:

@@ -177,3 +177,24 @@ def test_eorinfer_fit_reports_the_smoothness_verdict(tmp_path, capsys) -> None:
     assert any(line.startswith("dynesty: maxsmooth: data - median signal is")
                for line in body["lines"])
     assert "maxsmooth: data - median signal is maximally smooth" in capsys.readouterr().err
+
+
+def test_branch_and_bound_equals_every_pattern_solved_in_full() -> None:
+    """best(): pruned, cutting-plane search = min over all 2^(N-1) full least-distance QPs."""
+    from eorinfer.foreground.maxsmooth import _least_distance
+
+    fam = MaxSmoothForeground(6, 75.0)
+    solver = MsfSolver(fam, FREQ, SIGMA)
+    rng = np.random.default_rng(5)
+    for i in range(6):
+        t = smooth_sky() + noise(10 + i) + rng.uniform(-3.0, 3.0) * trough_k()
+        _, _, chi2 = solver.best(t)
+        b = t * solver.w
+        c0 = solver.q.T @ b
+        full = []
+        for signs in solver.patterns:
+            e = solver._e_unit * np.repeat(np.asarray(signs, float), FREQ.size)[:, None]
+            z = _least_distance(e, -(e @ c0))
+            r = b - solver._aw @ ((solver.r_inv @ (z + c0)) / solver.scale)
+            full.append(float(r @ r))
+        assert chi2 == pytest.approx(min(full), rel=1e-9, abs=1e-9)
