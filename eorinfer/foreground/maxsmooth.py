@@ -17,10 +17,11 @@ For fixed signs the best fit is a convex quadratic program (least squares under 
 inequality constraints). It is solved here without the maxsmooth package, by the least-distance
 reduction of Lawson and Hanson (1974, ch. 23): with the whitened design A = Q R, the problem
 min |z|^2 subject to E z >= f is the non-negative least-squares problem of
-:func:`scipy.optimize.nnls` on [E^T; f^T]. The MSF fit is the best over all 2^(N-1) sign
-patterns (maxsmooth navigates them heuristically; here all are tried, cost 2^(N-1) small QPs),
-except that an unconstrained polynomial whose derivatives already keep their signs is the
-answer at once (no pattern can do better).
+:func:`scipy.optimize.nnls` on [E^T; f^T], solved on a working set of constraint rows that
+grows by the most violated row of each order until none is violated. The MSF fit is the best
+over all 2^(N-1) sign patterns (maxsmooth navigates them heuristically); here it is found
+exactly by branch and bound, the patterns ordered by a lower bound of their chi^2 (an
+unconstrained polynomial that already keeps its signs is the answer at once).
 
 Likelihood
 ----------
