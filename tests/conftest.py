@@ -92,3 +92,16 @@ def _close_figures():
 @pytest.fixture(autouse=True)
 def _headless(monkeypatch):
     monkeypatch.setenv("MPLBACKEND", "Agg")
+
+
+@pytest.fixture(autouse=True)
+def _no_interrupt_state_leaks():
+    """A test must leave no open deferred block and no pending signal behind: such state
+    would hold back (or replay) the next test's SIGTERM. Checked, never silently reset."""
+    yield
+    import sys
+
+    mod = sys.modules.get("eorinfer.utils.interrupt")
+    if mod is not None:
+        assert not mod._deferring, f"a deferred block was left open: {mod._deferring}"
+        assert mod._pending is None, f"a signal was left pending: {mod._pending}"

@@ -268,8 +268,9 @@ def design_estimate(cfg: AnalysisConfig) -> StepEstimate:
 def simulate_estimate(cfg: AnalysisConfig, n_antennas: int | None = None) -> StepEstimate:
     """Memory and time of the simulation (``eorinfer.simulate.simulate``).
 
-    Peak bytes = 8 [21 S  (making the sky map at sky.nside: the map, its rotation to the
-    equatorial frame and the ring tables; measured 21 S at nside 256 and 512, whatever F)
+    Peak bytes = 8 [8 S  (making the sky map at sky.nside: the map, its rotation to the
+    equatorial frame and the ring tables; traced 8.0 S at nside 512, whatever F, since the sky
+    is scaled per channel in one place, ``SkyModel.temperature``; 21 S before)
     + 2 min(2^22, 16 F N^2)  (the beam on the drift rings, held in blocks of at most 2^22
     values, ``drift.average``) + 3 F x 4N  (ring means of the beam and of the sky per
     channel)] + 32 F L  (the spectra of every LST instant, their sums and
@@ -282,7 +283,7 @@ def simulate_estimate(cfg: AnalysisConfig, n_antennas: int | None = None) -> Ste
     lst = obs.lst_bins * obs.lst_samples_per_bin
     ch = ("freqs.step_mhz",)
     rings = min(float(1 << 22), 16.0 * f * cfg.sky.nside ** 2)
-    terms = [(f"the sky map of {sky} pixels", 8.0 * 21 * sky, ("sky.nside",)),
+    terms = [(f"the sky map of {sky} pixels", 8.0 * 8 * sky, ("sky.nside",)),
              (f"{f} channels x {sky} sky pixels on the drift rings", 16.0 * rings,
               ("sky.nside", *ch)),
              (f"{f} channels x {4 * cfg.sky.nside} rings", 8.0 * 3 * f * 4 * cfg.sky.nside,

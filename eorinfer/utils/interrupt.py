@@ -157,8 +157,13 @@ def deferred(max_wait_s: float = DEFER_MAX_S, mute: bool = True) -> Iterator[Non
     -----
     A signal still pending when the block ends normally is raised there (the work is done:
     the end of the block is a safe point). Without :func:`handle_termination` around it,
-    signals are not recorded and the block changes nothing.
+    signals are not recorded and the block changes nothing; outside the main thread (where
+    Python never runs signal handlers) it changes nothing either, so that a sampler running
+    in a thread cannot hold back the main thread's signals.
     """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
     _deferring.append((float(max_wait_s), bool(mute)))
     try:
         yield

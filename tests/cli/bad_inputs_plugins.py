@@ -11,6 +11,6 @@ CASES = [
      "has no 'NoSuch'", None, {}),
     ("plugin-beam-malformed", ["config", "--set", "beam.kind=pkg.mod:"],
      "beam.kind = 'pkg.mod:'", None, {}),
-    ("plugin-sampler-unknown", ["config", "--set", "sampler.name=ultranest"],
-     "sampler.name = 'ultranest'", None, {}),
+    ("plugin-sampler-unknown", ["config", "--set", "sampler.name=polychord"],
+     "sampler.name = 'polychord'", None, {}),
 ]

@@ -93,7 +93,7 @@ def _bad_maps(tmp_path):
     (["sky.map=IMAGE"], "not a HEALPix map"),
     (["sky.map=HOLES"], "UNSEEN"),
     (["beam.kind=file", "beam.file=CUBE"], "covers 60-80 MHz"),
-    (["beam.kind=station"], "beam.design"),
+    (["beam.kind=station"], "design.file"),
 ])
 def test_bad_input_is_a_clear_error_and_writes_nothing(tmp_path, capsys, settings, message):
     image, holes, cube = _bad_maps(tmp_path)
