@@ -134,8 +134,8 @@ CASES = [
      "lower design.nside (now 2048)", None, LIMITED),
     ("array-301", ["design", "--set", "array.size=301", "--out", "{out}"],
      "array.size (now 301)", None, LIMITED),
-    ("sky-nside-2048", ["simulate", "--set", "sky.nside=2048", "--out", "{out}"],
-     "lower sky.nside (now 2048)", None, LIMITED),
+    ("sky-nside-4096", ["simulate", "--set", "sky.nside=4096", "--out", "{out}"],
+     "lower sky.nside (now 4096)", None, LIMITED),
     # --- downloads
     ("url-dotdot", ["sky", "download", "--url", "http://127.0.0.1:9/sub/..", "--cache",
                     "{out}"], "plain file name", None, {}),
