@@ -99,6 +99,7 @@ def _lst_mean_sky(map_gal, n_topo, latitude_deg, n_ra=128):
     return hp.get_interp_val(map_gal, th_g, ph_g).reshape(dec.size, n_ra).mean(axis=1)
 
 
+@pytest.mark.slow
 def test_single_element_24h_spectrum_residuals(haslam_path, tmp_path):
     """The element's own chromaticity on the Haslam sky (45 N, 24 h, alpha = -2.7).
 

@@ -97,6 +97,7 @@ def test_paper_example_recovery(tmp_path, haslam_path):
     assert compare_pair(short, results["emcee"])["verdict"] == "fail"
 
 
+@pytest.mark.slow
 def test_the_referee_converges_on_the_designed_station_beam(tmp_path, haslam_path):
     """The paper example's own data (designed 13 x 13 station beam, not the stand-in).
 

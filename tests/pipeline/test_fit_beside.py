@@ -34,6 +34,7 @@ def _without_timings(obj):
     return obj
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(usable_cores() < 2, reason="needs two usable cores")
 def test_beside_gives_the_serial_files_bitwise(tmp_path):
     cfg = _cfg()

@@ -132,6 +132,7 @@ def test_concurrent_run_refused_then_stale_lock_detected(tmp_path):
     assert not (out / LOCK_NAME).exists()  # released at the end
 
 
+@pytest.mark.slow
 def test_sigterm_during_sampling_writes_a_checkpoint(tmp_path):
     out = tmp_path / "run"
     cmd = [sys.executable, "-m", "eorinfer",

@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 
+import pytest
 from test_run_end_to_end import TINY
 
 
@@ -19,6 +20,7 @@ def _ledger(out):
         return []
 
 
+@pytest.mark.slow
 def test_sigkill_during_fit_then_resume(tmp_path):
     out = tmp_path / "run"
     cmd = [sys.executable, "-m", "eorinfer", "run", "--out", str(out), "--quiet"]

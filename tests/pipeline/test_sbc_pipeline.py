@@ -53,6 +53,7 @@ def _grid_posterior(problem, rng, n_grid=40, n_draws=400):
     return g[idx] + (rng.uniform(size=(n_draws, len(axes))) - 0.5) * (hi - lo) / (n_grid - 1)
 
 
+@pytest.mark.slow
 def test_likelihood_is_calibrated_with_an_exact_grid_posterior():
     # The package's simulation, noise, foreground marginalisation and priors, with the
     # posterior computed exactly on a grid: SBC must pass, so the samplers can be judged

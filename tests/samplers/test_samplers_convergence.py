@@ -1,6 +1,7 @@
 """Convergence verdicts, the agreement verdict and the referee, against analytic posteriors."""
 
 import numpy as np
+import pytest
 from scipy import stats
 
 from eorinfer.inference.priors import PriorSet, Uniform
@@ -39,6 +40,7 @@ def _skewed():
                                                      "y": Uniform(-10.0, 40.0)})
 
 
+@pytest.mark.slow
 def test_converged_emcee_gets_the_tails_of_a_skewed_posterior():
     like, priors = _skewed()
     res = EmceeSampler(walkers=12, steps=20000, check_every=400).run(like, priors, seed=3)

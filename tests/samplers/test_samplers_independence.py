@@ -114,6 +114,7 @@ def test_emcee_with_the_move_gets_the_exact_tail_quantiles():
         assert abs(q - true) < 4 * err, (p, q, true, err)
 
 
+@pytest.mark.slow
 def test_the_move_shortens_the_autocorrelation_time_on_peak_plus_plateau():
     like, priors = PeakPlateauLikelihood(), _priors()
     kw = {"walkers": 8, "steps": 6000, "until_converged": False, "moves": "stretch"}
@@ -124,7 +125,9 @@ def test_the_move_shortens_the_autocorrelation_time_on_peak_plus_plateau():
     assert np.max(mixed.meta["tau"]) < 0.6 * np.min(plain.meta["tau"])
 
 
-@pytest.mark.parametrize("calls, lo, hi", [(40, 0, 60), (150, 60, 120), (300, 120, 400)],
+@pytest.mark.parametrize("calls, lo, hi", [pytest.param(40, 0, 60, marks=pytest.mark.slow),
+                                           (150, 60, 120),
+                                           pytest.param(300, 120, 400, marks=pytest.mark.slow)],
                          ids=["in_pilot", "in_refit", "after_refit"])
 def test_interrupted_run_with_the_move_resumes_bitwise(calls, lo, hi, tmp_path):
     like, plain, priors = _problem(calls, KeyboardInterrupt())

@@ -64,6 +64,7 @@ def test_emcee_interrupt_checkpoints_then_resumes(exc, tmp_path):
     np.testing.assert_array_equal(res.samples, whole.samples)
 
 
+@pytest.mark.slow
 def test_dynesty_interrupt_checkpoints_then_resumes(tmp_path):
     exc = Interrupted("SIGTERM")  # KeyboardInterrupt takes the same path (emcee test above)
     like, plain, priors = _problem(600, exc)

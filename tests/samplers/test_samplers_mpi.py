@@ -27,6 +27,7 @@ SCRIPT = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow
 @pytest.mark.mpi
 def test_emcee_under_mpiexec():
     mpiexec = shutil.which("mpiexec")

@@ -72,6 +72,7 @@ def _z_scores(res, n_weak):
     return np.array(z)
 
 
+@pytest.mark.slow
 def test_the_annealed_referee_finds_every_combination_of_peak_and_plateau():
     like, priors = _problem(3)
     res = ImportanceReferee().run(like, priors, seed=1)
@@ -99,6 +100,7 @@ def test_a_referee_without_mixture_or_annealing_certifies_a_wrong_posterior_here
     assert np.max(np.abs(_z_scores(old, 3))) > 6  # ... on a wrong answer
 
 
+@pytest.mark.slow
 def test_independent_runs_merge_and_their_spread_bounds_the_errors():
     like, priors = _problem(2)
     one = ImportanceReferee(n_draws=40000).run(like, priors, seed=3)

@@ -56,8 +56,10 @@ def check_recovers_linear_gaussian(factory, seed=1):
     return res, exact
 
 
-@pytest.mark.parametrize("name", sorted(FACTORIES))
-def test_recovers_linear_gaussian(name):
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n == "dynesty"
+                                  else n for n in sorted(FACTORIES)])
+def test_recovers_linear_gaussian(name):  # dynesty's exact check in the default suite:
+    # tests/samplers/test_dynesty_runs.py::test_merged_runs_recover_the_exact_posterior_and_evidence
     res, exact = check_recovers_linear_gaussian(FACTORIES[name])
     if name == "emcee":
         assert 0.1 < res.meta["acceptance"] < 0.9

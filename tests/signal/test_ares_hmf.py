@@ -84,6 +84,7 @@ def test_camb_growth_recipe_is_camb_growth_on_the_full_transfer_function():
     np.testing.assert_allclose(ratio[2:], [1.00447, 1.00759, 1.01541, 1.02322], atol=2e-4)
 
 
+@pytest.mark.slow
 def test_camb_growth_spline_matches_camb_between_its_knots():
     camb_backend = pytest.importorskip("eorinfer.signal.camb_backend")
     pytest.importorskip("camb")

@@ -75,6 +75,7 @@ def camb_to_100():
     return camb_backend.linear_results(C, kmax=100.0)
 
 
+@pytest.mark.slow
 def test_shipped_sigma_reproduces_camb_sigma8_and_sigma_r(camb_to_100):
     tab = hmf.hmf_tables(C)
     assert tab.source == "camb"
