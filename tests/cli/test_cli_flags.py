@@ -109,6 +109,7 @@ def test_prune_config_flags_are_aliases_of_set(capsys):
     assert "use --set array.size=7" in err_old and "use --set prune.order=spiral" in err_old
 
 
+@pytest.mark.slow
 def test_no_plot_still_skips_the_figure(tmp_path, capsys):
     for flag, out in (("--no-plot", tmp_path / "old"), ("--no-plots", tmp_path / "new")):
         code, _, err = _run(capsys, ["prune", "--set", "array.size=5", "--out", str(out),

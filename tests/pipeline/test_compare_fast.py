@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from eorinfer.config import config_from_dict
 from eorinfer.pipeline.compare import compare_from_config
@@ -15,6 +16,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from test_sbc_pipeline import FAST  # noqa: E402
 
 
+@pytest.mark.slow
 def test_signal_and_degree_scans(tmp_path):
     raw = json.loads(json.dumps(FAST))
     raw["signal"]["params"] = {"A": -150.0, "nu0": 75.0, "sigma": 8.0, "b": 0.0}

@@ -69,6 +69,7 @@ def test_likelihood_is_calibrated_with_an_exact_grid_posterior():
     assert np.all(res.uniformity_pvalues() > 0.002)
 
 
+@pytest.mark.slow
 def test_small_sbc_files(tmp_path):
     out = sbc_from_config(_cfg(n=3, samplers=["dynesty"]), tmp_path, progress=False)
     rows = {r["parameter"]: r for r in out["rows"]}

@@ -126,7 +126,7 @@ def test_the_move_shortens_the_autocorrelation_time_on_peak_plus_plateau():
 
 
 @pytest.mark.parametrize("calls, lo, hi", [pytest.param(40, 0, 60, marks=pytest.mark.slow),
-                                           (150, 60, 120),
+                                           pytest.param(150, 60, 120, marks=pytest.mark.slow),
                                            pytest.param(300, 120, 400, marks=pytest.mark.slow)],
                          ids=["in_pilot", "in_refit", "after_refit"])
 def test_interrupted_run_with_the_move_resumes_bitwise(calls, lo, hi, tmp_path):

@@ -11,7 +11,8 @@ def _normal(x):
     return -0.5 * np.sum(x * x, axis=1)
 
 
-@pytest.mark.parametrize("move", [Stretch, DifferentialEvolution, Snooker])
+@pytest.mark.parametrize("move", [Stretch, DifferentialEvolution,
+                                  pytest.param(Snooker, marks=pytest.mark.slow)])
 def test_each_move_samples_a_standard_normal(move):
     """6-d N(0, 1), one move alone: every variance 1 (emcee 3.1.6's snooker gives ~0.67)."""
     ndim, nwalk = 6, 32

@@ -135,6 +135,7 @@ def test_emcee_log_space_recovers_a_posterior_over_decades(log_space):
         assert abs(ln_x.std() / like.s - 1) < 4 / np.sqrt(2 * ess) + 0.02
 
 
+@pytest.mark.slow
 def test_emcee_log_space_mixes_faster_than_linear_coordinates():
     like = _LogNormalLikelihood(mu=1.0, s=3.0)  # spread over +-6 decades
     priors = PriorSet(("x",), {"x": LogUniform(1e-4, 1e6)})
