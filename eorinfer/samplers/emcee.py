@@ -295,19 +295,26 @@ class EmceeSampler(Sampler):
         every = float(kw["checkpoint_every"])
         max_wall = None if kw["max_wall_s"] is None else float(kw["max_wall_s"])
         until = bool(kw["until_converged"])
-        tau_history: list[list[float]] = []
         stopped_by = "steps" if until else "fixed length"
         ran, last = 0, time.perf_counter()
-        while sampler.iteration < steps:
-            # checks at growing intervals (10 % of the length so far): O(log n) checks
-            n = min(max(check, sampler.iteration // 10), steps - sampler.iteration)
-            for _ in sampler.sample(state, iterations=n):
-                safe_point()
-                if time.perf_counter() - last > every:
-                    save()
-                    last = time.perf_counter()
-            state = sampler.get_last_sample()
-            ran += n
+        schedule = check_schedule(check, steps)
+        # a resumed chain redoes the checks it already passed (same chain prefix, same taus), so
+        # that it checks, and stops, where the uninterrupted run does
+        tau_history = self._past_taus(sampler, n_ens, schedule) if until else []
+        pending_check = until and sampler.iteration in schedule[len(tau_history):]
+        while sampler.iteration < steps or pending_check:
+            if not pending_check:
+                # checks at absolute lengths growing by 10 %: O(log n) checks, the same
+                # lengths after a resume
+                n = next(c for c in schedule if c > sampler.iteration) - sampler.iteration
+                for _ in sampler.sample(state, iterations=n):
+                    safe_point()
+                    if time.perf_counter() - last > every:
+                        save()
+                        last = time.perf_counter()
+                state = sampler.get_last_sample()
+                ran += n
+            pending_check = False
             if not until:
                 continue
             done = sampler.iteration
@@ -325,6 +332,22 @@ class EmceeSampler(Sampler):
             if max_wall is not None and time.perf_counter() - t0 > max_wall:
                 return tau_history, "wall_time", ran
         return tau_history, stopped_by, ran
+
+    def _past_taus(self, sampler: Any, n_ens: int, schedule: list[int]) -> list[list[float]]:
+        """The tau history of the checks before ``sampler.iteration`` (empty on a fresh run).
+
+        Each is recomputed on the chain up to that check's length with that check's thinning,
+        which is what the uninterrupted run computed there (the chain prefix is bitwise the
+        same); none of them had converged, or the run would have stopped there.
+        """
+        history: list[list[float]] = []
+        for c in schedule:
+            if c >= sampler.iteration:
+                break
+            thin = max(1, int(min(history[-1]) / 20)) if history else 1
+            history.append(self._tau(sampler, n_ens, upto=c, thin=thin,
+                                     skip=self._pilot_steps).tolist())
+        return history
 
     @staticmethod
     def _tau(sampler: Any, n_ens: int, upto: int | None = None, thin: int = 1,
@@ -449,6 +472,19 @@ def _backend() -> Any:
             super().grow(max(need, need + len(self.chain) // 2) - self.iteration, blobs)
 
     return Backend()
+
+
+def check_schedule(check: int, steps: int) -> list[int]:
+    """The chain lengths at which emcee's convergence is checked.
+
+    ``check``, then growing by ``max(check, length // 10)`` up to ``steps``: absolute lengths,
+    so that a resumed run checks at the same lengths as an uninterrupted one.
+    """
+    out, at = [], 0
+    while at < steps:
+        at = min(at + max(check, at // 10), steps)
+        out.append(at)
+    return out
 
 
 def _ensembles(chain: np.ndarray, n_ens: int) -> np.ndarray:

@@ -262,3 +262,27 @@ def test_sigterm_stops_a_long_nec_solve_at_once():
     took = time.monotonic() - float(killer.communicate()[0])
     assert took < 0.5 * STOP_S  # inline, the solve under way would finish first (seconds)
     assert multiprocessing.active_children() == []  # the solving child is killed and reaped
+
+
+def test_emcee_run_to_convergence_resumes_to_the_same_length(tmp_path):
+    """Stopped between two convergence checks, the resumed run checks at the same absolute
+    lengths as the uninterrupted one (not ``check_every`` after the resume) and so stops at
+    the same step with the same samples (a review found 5855 against 5000 steps)."""
+    from eorinfer.samplers.emcee import EmceeSampler, check_schedule
+
+    assert check_schedule(50, 700)[:4] == [50, 100, 150, 200] and check_schedule(50, 700)[-1] == 700
+    # two (vectorised) likelihood calls a step: the signal after about 75 steps, between checks
+    like, plain, priors = _problem(2 * 75)
+    sampler = EmceeSampler(walkers=8, steps=3000, check_every=50, checkpoint_every=3600.0,
+                           tau_factor=10.0, ess_min=100.0)
+    _stopped(sampler, like, priors, tmp_path / "a")
+    resumed = sampler.run(plain, priors, seed=3, outdir=tmp_path / "a", resume=True)
+    whole = sampler.run(plain, priors, seed=3, outdir=tmp_path / "b")
+    start = resumed.meta["resumed_from_step"]
+    assert 50 < start < 100 and start % 50  # a relative schedule would check at start + 50 k
+    assert whole.meta["convergence"]["converged"] and whole.meta["n_steps"] < 3000
+    assert resumed.meta["n_steps"] == whole.meta["n_steps"]
+    # the power of the test: the lengths a schedule counted from the resume would check at
+    # never include the uninterrupted run's stopping length
+    assert (whole.meta["n_steps"] - start) % 50 != 0
+    np.testing.assert_array_equal(resumed.samples, whole.samples)
