@@ -292,8 +292,6 @@ class EmceeSampler(Sampler):
         """
         kw = self.kwargs
         steps, check = int(kw["steps"]), max(int(kw["check_every"]), 10)
-        every = float(kw["checkpoint_every"])
-        max_wall = None if kw["max_wall_s"] is None else float(kw["max_wall_s"])
         until = bool(kw["until_converged"])
         stopped_by = "steps" if until else "fixed length"
         ran, last = 0, time.perf_counter()
@@ -302,6 +300,24 @@ class EmceeSampler(Sampler):
         # that it checks, and stops, where the uninterrupted run does
         tau_history = self._past_taus(sampler, n_ens, schedule) if until else []
         pending_check = until and sampler.iteration in schedule[len(tau_history):]
+        with _step_meter(progress, steps) as meter:
+            return self._steps(sampler, state, n_ens, post, save, t0, (meter, progress),
+                               schedule, tau_history, pending_check, (ran, last, stopped_by))
+
+    def _steps(self, sampler: Any, state: Any, n_ens: int, post: Posterior,
+               save: Callable[[], object], t0: float, shown: tuple[Any, bool],
+               schedule: list[int], tau_history: list[list[float]], pending_check: bool,
+               counters: tuple[int, float, str]) -> tuple[list[list[float]], str, int]:
+        """The stepping loop of :meth:`_advance`.
+
+        ``shown``: the progress bar (or None) and whether progress is shown at all.
+        """
+        kw = self.kwargs
+        steps, every = int(kw["steps"]), float(kw["checkpoint_every"])
+        max_wall = None if kw["max_wall_s"] is None else float(kw["max_wall_s"])
+        until = bool(kw["until_converged"])
+        ran, last, stopped_by = counters
+        meter, progress = shown
         while sampler.iteration < steps or pending_check:
             if not pending_check:
                 # checks at absolute lengths growing by 10 %: O(log n) checks, the same
@@ -309,6 +325,8 @@ class EmceeSampler(Sampler):
                 n = next(c for c in schedule if c > sampler.iteration) - sampler.iteration
                 for _ in sampler.sample(state, iterations=n):
                     safe_point()
+                    if meter:
+                        meter(sampler.iteration)
                     if time.perf_counter() - last > every:
                         save()
                         last = time.perf_counter()
@@ -322,9 +340,12 @@ class EmceeSampler(Sampler):
             tau_history.append(self._tau(sampler, n_ens, thin=thin,
                                          skip=self._pilot_steps).tolist())
             if progress:
-                print(f"emcee: {done} steps x {n_ens} ensembles, tau_max = "
-                      f"{max(tau_history[-1]):.0f} (needs < {done / kw['tau_factor']:.0f})",
-                      file=sys.stderr, flush=True)
+                line = (f"emcee: {done} steps x {n_ens} ensembles, tau_max = "
+                        f"{max(tau_history[-1]):.0f} (needs < {done / kw['tau_factor']:.0f})")
+                if meter:
+                    meter.write(line)
+                else:
+                    print(line, file=sys.stderr, flush=True)
             # the cheap length criterion first: R-hat and ESS only once it holds
             if done > float(kw["tau_factor"]) * max(tau_history[-1]) and self._verdict(
                     sampler, n_ens, post, tau_history, "")["converged"]:
@@ -472,6 +493,32 @@ def _backend() -> Any:
             super().grow(max(need, need + len(self.chain) // 2) - self.iteration, blobs)
 
     return Backend()
+
+
+class _NoMeter:
+    """Stands for a progress bar where there is none: false, and a no-op context."""
+
+    def __bool__(self) -> bool:
+        return False
+
+    def __enter__(self) -> None:
+        return None
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+
+def _step_meter(progress: bool, steps: int) -> Any:
+    """A tqdm bar over emcee's steps when progress is on and stderr is a terminal.
+
+    The convergence lines are written above the bar; without one they go to stderr as they
+    are (one per check, in logs and under ``--json``).
+    """
+    from eorinfer.utils.console import progress_bars, progress_meter
+
+    if progress and progress_bars(sys.stderr):
+        return progress_meter("emcee", steps, unit="step")
+    return _NoMeter()
 
 
 def check_schedule(check: int, steps: int) -> list[int]:

@@ -103,3 +103,29 @@ def test_json_commands_get_lines_even_on_a_terminal(monkeypatch):
         meter(3)
     assert progress_bars()  # restored after the command
     assert err.getvalue() == "  tolerance: 3/3 (100 %), 0 s\n"
+
+
+def test_emcee_draws_a_bar_over_its_steps_on_a_terminal(monkeypatch):
+    """Sampling too (#24 item 6): emcee's steps drive a bar on a terminal; in a log its one
+    line per convergence check stays."""
+    import numpy as np
+
+    from eorinfer.inference.likelihood import LinearGaussianLikelihood
+    from eorinfer.inference.priors import Normal, PriorSet
+    from eorinfer.samplers.emcee import EmceeSampler
+
+    x = np.linspace(-0.4, 0.4, 20)
+    like = LinearGaussianLikelihood(np.vander(x, 2, increasing=True), 1.0 - 2.0 * x,
+                                    np.full(20, 0.05))
+    priors = PriorSet(like.param_names, {k: Normal(0.0, 5.0) for k in like.param_names})
+    sampler = EmceeSampler(walkers=8, steps=120, check_every=60)
+    err = FakeTTY()
+    monkeypatch.setattr(sys, "stderr", err)
+    sampler.run(like, priors, seed=1, progress=True)
+    last = err.getvalue().replace("\r", "\n").strip().splitlines()
+    assert any(ln.startswith("emcee:") and "/120" in ln for ln in last)
+    assert any("steps x" in ln and "tau_max" in ln for ln in last)  # the check lines
+    log = io.StringIO()
+    monkeypatch.setattr(sys, "stderr", log)
+    sampler.run(like, priors, seed=1, progress=True)
+    assert "/120" not in log.getvalue() and "tau_max" in log.getvalue()
