@@ -81,7 +81,10 @@ def main(argv: list[str] | None = None) -> int:
     except EorinferError as exc:
         print(f"eorinfer {args.command}: error: {exc}", file=sys.stderr)
         return 2
-    except (KeyboardInterrupt, Interrupted) as exc:
+    except BaseException as raised:
+        exc = _interrupt_in(raised, (KeyboardInterrupt, Interrupted))
+        if exc is None:
+            raise
         held = _hold_signals()  # a second signal now: still one line, no traceback
         print(interrupt_line(args.command, exc), file=sys.stderr)
         code = 130 if getattr(exc, "signal_name", "SIGINT") == "SIGINT" else 143
@@ -91,6 +94,23 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         release_all()
         _restore_signals(held)
+
+
+def _interrupt_in(exc: BaseException, kinds: tuple[type, ...]) -> BaseException | None:
+    """The interrupt among ``exc`` and the exceptions it was raised from or while handling.
+
+    A signal that arrives inside library code can come out wrapped: an extension module
+    imported at that moment fails with ``ImportError: initialization failed`` raised from it,
+    or a clean-up raises while the interrupt unwinds. It is still the user's stop (one line,
+    no traceback), never a crash.
+    """
+    seen: set[int] = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, kinds):
+            return exc
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return None
 
 
 def _leave_now(code: int) -> None:

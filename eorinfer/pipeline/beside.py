@@ -115,7 +115,10 @@ class Beside:
             self._proc.join()
         if into is not None and self._recv.poll():
             try:
-                got = pickle.loads(self._recv.recv())
+                blob = self._recv.recv()
+                if blob is None:  # the child finished its job before the interrupt
+                    return
+                got = pickle.loads(blob)
             except (EOFError, OSError, pickle.UnpicklingError):
                 return
             for key in ("checkpoints", "remarks"):

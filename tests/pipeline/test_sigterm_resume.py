@@ -126,9 +126,9 @@ def test_dynesty_stuck_in_an_iteration_stops_and_says_why(tmp_path, capfd):
 
 # tests/pipeline/test_run_end_to_end.py's TINY, with a finer sky map so that the simulation
 # lasts long enough (about 4 s) to be stopped in the middle
-RUN = ["freqs.step_mhz=5.0", "sky.nside=128", "array.size=5", "design.nside=8",
+RUN = ["freqs.step_mhz=5.0", "sky.nside=256", "array.size=5", "design.nside=8",
        "design.theta_b_deg=30.0", "foreground.model=linlog", "foreground.degree=4",
-       "sampler.progress=false", "sampler.emcee.walkers=12", "sampler.emcee.steps=200",
+       "sampler.progress=false", "sampler.emcee.walkers=12", "sampler.emcee.steps=2000",
        "sampler.emcee.burn=50", "sampler.dynesty.nlive=40", "sampler.dynesty.dlogz=2.0",
        "sampler.dynesty.sample=unif"]
 
@@ -229,8 +229,12 @@ def test_sigterm_in_design_simulation_and_fit_then_resume(tmp_path, whole_run, g
     whole = whole_run
     out = tmp_path / "stopped"
     _stop_in(out, "design", None, 1.0, group)
-    _stop_in(out, "simulate", "prune", 1.0, group)
-    line = _stop_in(out, "fit", "inject", 3.0, group)
+    # the simulation at sky nside 256 lasts a few seconds (nside 128 took under 1 s once the
+    # sky was scaled in one pass); the fit is signalled once its samplers are running (its
+    # set-up alone took over 3 s beside the slow suite; 2000 emcee steps make the fit last
+    # well beyond that: 200 steps ended in 5.7 s on an idle machine)
+    _stop_in(out, "simulate", "prune", 0.3, group)
+    line = _stop_in(out, "fit", "inject", 4.0, group)
     assert "checkpoint written:" in line and "fit/" in line
     ran = subprocess.run(_cmd(out), capture_output=True, text=True, env=_env(), timeout=900)
     assert ran.returncode == 0, ran.stderr[-2000:]
@@ -286,3 +290,42 @@ def test_emcee_run_to_convergence_resumes_to_the_same_length(tmp_path):
     # never include the uninterrupted run's stopping length
     assert (whole.meta["n_steps"] - start) % 50 != 0
     np.testing.assert_array_equal(resumed.samples, whole.samples)
+
+
+def test_an_interrupt_wrapped_by_library_code_is_still_one_line(capsys, monkeypatch):
+    """A SIGTERM during an extension's import comes out as ``ImportError: initialization
+    failed`` raised from it (seen in scipy.signal): still the one-line stop, exit 143."""
+    from eorinfer import cli
+    from eorinfer.cli import _interrupt_in
+
+    def wrapped():
+        try:
+            raise Interrupted("SIGTERM")
+        except Interrupted as exc:
+            raise ImportError("initialization failed") from exc
+
+    try:
+        wrapped()
+    except ImportError as exc:
+        assert isinstance(_interrupt_in(exc, (Interrupted,)), Interrupted)
+    assert _interrupt_in(ValueError("x"), (Interrupted,)) is None
+
+    parser_run = cli.build_parser
+    monkeypatch.setattr(cli, "build_parser", lambda *a: _with_func(parser_run(*a), wrapped))
+    assert cli.main(["config"]) == 143
+    err = capsys.readouterr().err
+    assert err.strip().splitlines() == [err.strip()] and "interrupted (SIGTERM)" in err
+    assert "Traceback" not in err
+
+
+def _with_func(parser, func):
+    """The parser, with every command's function replaced by ``func``."""
+    parse = parser.parse_args
+
+    def parse_args(argv=None):
+        args = parse(argv)
+        args.func = lambda a: func()
+        return args
+
+    parser.parse_args = parse_args
+    return parser
