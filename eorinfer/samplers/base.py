@@ -78,6 +78,34 @@ class Posterior:
         return self.log_posterior(x)
 
 
+class BatchLogLike:
+    """A posterior's vectorised log-likelihood for a library: (n, ndim) -> (n,).
+
+    Non-finite values become ``floor`` (``-inf`` for nautilus; UltraNest needs a finite
+    ``-1e300``). A class, not a closure, so that it pickles into a library's pool.
+    """
+
+    def __init__(self, post: Posterior, floor: float = -np.inf) -> None:
+        self.post = post
+        self.floor = float(floor)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """ln L of each row of ``x`` (n, ndim), shape (n,)."""
+        out = np.asarray(self.post.log_like(np.asarray(x, float)), float).reshape(-1)
+        return np.where(np.isfinite(out), out, self.floor)
+
+
+class BatchTransform:
+    """A posterior's vectorised prior transform: unit cube (n, ndim) -> parameters (n, ndim)."""
+
+    def __init__(self, post: Posterior) -> None:
+        self.post = post
+
+    def __call__(self, u: np.ndarray) -> np.ndarray:
+        """The parameters of each unit-cube row of ``u`` (n, ndim), shape (n, ndim)."""
+        return np.asarray(self.post.prior_transform(np.asarray(u, float)), float)
+
+
 class Sampler(ABC):
     """A sampler adapter: class-level ``default_kwargs`` and one ``run`` method."""
 

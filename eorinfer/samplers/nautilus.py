@@ -30,7 +30,13 @@ from eorinfer.inference.priors import PriorSet
 from eorinfer.products.result import Result
 from eorinfer.results.convergence import nested_verdict
 from eorinfer.results.mcse import importance_mcse
-from eorinfer.samplers.base import Posterior, Sampler, checkpoint_path
+from eorinfer.samplers.base import (
+    BatchLogLike,
+    BatchTransform,
+    Posterior,
+    Sampler,
+    checkpoint_path,
+)
 from eorinfer.samplers.ultranest import require_package
 
 
@@ -71,7 +77,7 @@ class NautilusSampler(Sampler):
         if path is not None and not resume:
             path.unlink(missing_ok=True)
         t0 = time.perf_counter()
-        sampler = nautilus.Sampler(_Transform(post), _LogL(post), n_dim=post.ndim,
+        sampler = nautilus.Sampler(BatchTransform(post), BatchLogLike(post), n_dim=post.ndim,
                                    n_live=int(kw["n_live"]), n_networks=int(kw["n_networks"]),
                                    vectorized=True, pass_dict=False, pool=pool,
                                    seed=int(np.random.SeedSequence([int(seed), 0x6E61])
@@ -115,27 +121,6 @@ class NautilusSampler(Sampler):
                       param_names=priors.free_names, sampler=self.name, n_chains=1,
                       logz=logz, logzerr=logzerr, seed=seed, config_hash=config_hash,
                       meta=meta)
-
-
-class _LogL:
-    """nautilus' vectorised log-likelihood: (n, ndim) -> (n,), non-finite -> -inf."""
-
-    def __init__(self, post: Posterior) -> None:
-        self.post = post
-
-    def __call__(self, x: np.ndarray) -> np.ndarray:
-        out = np.asarray(self.post.log_like(np.asarray(x, float)), float).reshape(-1)
-        return np.where(np.isfinite(out), out, -np.inf)
-
-
-class _Transform:
-    """nautilus' vectorised prior: unit cube (n, ndim) -> parameters (n, ndim)."""
-
-    def __init__(self, post: Posterior) -> None:
-        self.post = post
-
-    def __call__(self, u: np.ndarray) -> np.ndarray:
-        return np.asarray(self.post.prior_transform(np.asarray(u, float)), float)
 
 
 def shell_logz_error(sampler: Any) -> float:

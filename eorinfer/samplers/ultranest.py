@@ -33,7 +33,13 @@ from eorinfer.inference.priors import PriorSet
 from eorinfer.products.result import Result
 from eorinfer.results.convergence import nested_verdict
 from eorinfer.results.mcse import point_statistics, replicate_mcse
-from eorinfer.samplers.base import Posterior, Sampler, checkpoint_path
+from eorinfer.samplers.base import (
+    BatchLogLike,
+    BatchTransform,
+    Posterior,
+    Sampler,
+    checkpoint_path,
+)
 from eorinfer.samplers.dynesty import live_counts
 
 
@@ -96,7 +102,7 @@ class UltraNestSampler(Sampler):
         t0 = time.perf_counter()
         with _seeded_global_numpy(seed):
             sampler = ultranest.ReactiveNestedSampler(
-                list(priors.free_names), _BatchLogL(post), _BatchTransform(post),
+                list(priors.free_names), BatchLogLike(post, -1e300), BatchTransform(post),
                 vectorized=True, num_bootstraps=int(kw["num_bootstraps"]),
                 log_dir=None if log_dir is None else str(log_dir),
                 resume="resume" if resume else "overwrite")
@@ -146,27 +152,6 @@ class UltraNestSampler(Sampler):
                       param_names=priors.free_names, sampler=self.name, n_chains=1,
                       logz=float(res["logz"]), logzerr=float(res["logzerr"]), seed=seed,
                       config_hash=config_hash, meta=meta, logl_birth=birth, nlive=nlive)
-
-
-class _BatchLogL:
-    """UltraNest's vectorised log-likelihood: (n, ndim) -> (n,), non-finite -> -1e300."""
-
-    def __init__(self, post: Posterior) -> None:
-        self.post = post
-
-    def __call__(self, x: np.ndarray) -> np.ndarray:
-        out = np.asarray(self.post.log_like(np.asarray(x, float)), float).reshape(-1)
-        return np.where(np.isfinite(out), out, -1e300)
-
-
-class _BatchTransform:
-    """UltraNest's vectorised prior transform: unit cube (n, ndim) -> parameters (n, ndim)."""
-
-    def __init__(self, post: Posterior) -> None:
-        self.post = post
-
-    def __call__(self, u: np.ndarray) -> np.ndarray:
-        return np.asarray(self.post.prior_transform(np.asarray(u, float)), float)
 
 
 @contextlib.contextmanager
