@@ -238,6 +238,25 @@ def _evidence(problem: Problem, sampler: Sampler | ImportanceReferee, name: str,
                                  dict(zip(res.param_names, res.std().tolist(), strict=True)))
 
 
+PROFILE_FAMILIES = ("maxsmooth",)
+"""Foreground families fitted by a profile likelihood: their ln Z is not an evidence."""
+
+
+def _check_evidence_families(cfg: AnalysisConfig) -> None:
+    """Refuse a grid whose ln B would come from a profile likelihood.
+
+    A profile's "evidence" ignores the foreground prior, so its Bayes factor has no meaning.
+    """
+    for key, models in (("foreground.model", (cfg.foreground.model,)),
+                        ("compare.foreground_models", tuple(cfg.compare.foreground_models))):
+        bad = [m for m in models if m in PROFILE_FAMILIES]
+        if bad:
+            raise ConfigError(key, bad[0] if key == "foreground.model" else list(models),
+                              "a family with a marginal likelihood for eorinfer compare "
+                              "('maxsmooth' is fitted by a profile likelihood, whose ln Z is "
+                              "not an evidence; use it with eorinfer fit)")
+
+
 def compare_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None = None,
                         *, data: ObservedSpectrum | None = None,
                         progress: bool = True) -> dict[str, Any]:
@@ -268,6 +287,7 @@ def compare_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | No
     from eorinfer.inference.build import build_problem
     from eorinfer.utils.console import progress_log
 
+    _check_evidence_families(cfg)
     out = Path(outdir) if outdir is not None else Path("chains") / cfg.name / "compare"
     data = comparison_data(cfg, out) if data is None else data
     specs = comparison_specs(cfg)

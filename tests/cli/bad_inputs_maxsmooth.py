@@ -28,3 +28,11 @@ CASES = [
     ("maxsmooth-degree-too-high", FIT, "foreground.degree = 7 is not allowed",
      _setup("given", 7), {}),
 ]
+
+CASES += [
+    # a profile likelihood has no evidence: compare refuses it before any work
+    ("compare-maxsmooth", ["compare", "{tmp}/fit.toml", "--set", "data.file={tmp}/spec.txt",
+                           "--out", "{out}"],
+     "foreground.model = 'maxsmooth' is not allowed: expected a family with a marginal",
+     _setup("given", 4), {}),
+]
