@@ -235,3 +235,15 @@ def test_config_plugins_and_signal_describe_list_entry_point_plugins(tmp_path, m
     assert body["available"]["builtin"][:2] == ["physical", "tanh"]
     with pytest.raises(ConfigError, match=f"beam.kind = 'flat_{mod}'.*zero below the horizon"):
         config_from_dict({"beam": {"kind": f"flat_{mod}"}})
+
+
+def test_the_names_validated_without_imports_are_the_registered_builtins():
+    """Each registry's static list (checked at configuration time, no import) and the names its
+    home module registers as built-in are the same set: the two cannot drift apart."""
+    from eorinfer.utils.registry import FAMILIES
+
+    for key, reg in FAMILIES.items():
+        registered = set(reg.builtin_names())
+        # samplers also register the optional third-party adapters as built-ins
+        optional = {"ultranest", "nautilus"} if key == "sampler.name" else set()
+        assert set(reg.builtins) == registered - optional, key
