@@ -226,8 +226,11 @@ def _solve_in_child(conn: Any, model: NecModel, freq_mhz: float,
     """The forked child of :func:`_solve_stoppable`: solve, send the result (or the error)."""
     import signal
 
+    from eorinfer.utils.interrupt import unblock_stop_signals
+
     for sig in (signal.SIGINT, signal.SIGTERM):  # killed quietly; the parent reports
         signal.signal(sig, signal.SIG_DFL)
+    unblock_stop_signals()  # blocked across the fork
     try:
         out: Any = _solve_one(model, freq_mhz, theta, phi)
     except Exception as exc:  # noqa: BLE001 - raised again in the parent
@@ -242,8 +245,14 @@ def _solve_stoppable(model: NecModel, freq_mhz: float, theta: tuple[float, float
 
     The parent waits on a pipe (a signal's exception is raised there, the child is killed
     and reaped). Where ``fork`` is not available, the solve runs in this process.
+
+    SIGINT and SIGTERM are blocked while the child is forked
+    (:func:`eorinfer.utils.interrupt.stop_signals_blocked`): a signal handled inside the fork's
+    own callbacks would be dropped and the solve would run to its end.
     """
     import multiprocessing
+
+    from eorinfer.utils.interrupt import stop_signals_blocked
 
     if "fork" not in multiprocessing.get_all_start_methods():
         return _solve_one(model, freq_mhz, theta, phi)
@@ -251,17 +260,21 @@ def _solve_stoppable(model: NecModel, freq_mhz: float, theta: tuple[float, float
     recv, send = ctx.Pipe(duplex=False)
     proc = ctx.Process(target=_solve_in_child, args=(send, model, freq_mhz, theta, phi),
                        daemon=True)
-    proc.start()
-    send.close()
     try:
+        try:
+            with stop_signals_blocked():
+                proc.start()
+        finally:
+            send.close()
         got = recv.recv()
     except EOFError:
         proc.join()
         raise InputError(f"NEC at {freq_mhz:g} MHz stopped without a result (its process "
                          f"ended with exit code {proc.exitcode})") from None
     except BaseException:  # an interrupt: the solve is not finished, stop it now
-        proc.kill()
-        proc.join()
+        if proc.pid is not None:
+            proc.kill()
+            proc.join()
         raise
     finally:
         recv.close()

@@ -17,6 +17,8 @@ import pickle
 from collections.abc import Callable
 from typing import Any
 
+from eorinfer.utils.interrupt import stop_signals_blocked, unblock_stop_signals
+
 
 def usable_cores() -> int:
     """The CPU cores this process may run on (its affinity mask; ``os.cpu_count()`` else)."""
@@ -53,6 +55,7 @@ def _die_with_parent(parent: int) -> None:
 def _child(job: Callable[[], object], conn: Any, parent: int) -> None:
     import signal
 
+    unblock_stop_signals()  # the parent forked with them blocked
     _die_with_parent(parent)
     try:
         job()
@@ -85,8 +88,11 @@ class Beside:
         self.name = name
         self._recv, send = ctx.Pipe(duplex=False)
         self._proc = ctx.Process(target=_child, args=(job, send, os.getpid()), daemon=True)
-        self._proc.start()
-        send.close()
+        try:
+            with stop_signals_blocked():  # a signal in the fork's callbacks would be lost
+                self._proc.start()
+        finally:
+            send.close()
 
     def wait(self) -> None:
         """Wait for the child; raise its exception here if it failed."""

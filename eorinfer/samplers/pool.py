@@ -13,6 +13,8 @@ import multiprocessing
 from collections.abc import Callable, Iterable
 from typing import Any
 
+from eorinfer.utils.interrupt import stop_signals_blocked
+
 _TAG_TASK, _TAG_RESULT = 11, 12
 
 
@@ -112,7 +114,8 @@ class _ProcessPool:
 
     def __init__(self, n: int) -> None:
         ctx = multiprocessing.get_context("fork")
-        self._pool = ctx.Pool(n, initializer=_worker_init)
+        with stop_signals_blocked():  # a signal in the forks' callbacks would be lost
+            self._pool = ctx.Pool(n, initializer=_worker_init)
         self.size = n
 
     def map(self, func: Callable[[Any], Any], iterable: Iterable[Any]) -> list[Any]:

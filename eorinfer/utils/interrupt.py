@@ -212,6 +212,37 @@ def handle_termination() -> Iterator[None]:
         _received_at = None
 
 
+#: SIGINT and SIGTERM, the signals :func:`stop_signals_blocked` holds back.
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+@contextlib.contextmanager
+def stop_signals_blocked() -> Iterator[None]:
+    """Block SIGINT / SIGTERM in the block (a fork), and deliver one that came once it is over.
+
+    A signal that lands while a child process is forked runs its handler inside the fork's
+    own callbacks (logging's after-fork lock release was seen in CI): Python prints
+    "Exception ignored" and drops the exception, and a parent that then waits for the child
+    would wait for the whole job. Blocked, the signal stays with the kernel until the fork is
+    over and is delivered where its exception unwinds normally. The forked child inherits the
+    mask and calls :func:`unblock_stop_signals` first.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    before = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, before)
+    raise_pending()  # one whose exception a callback swallowed all the same
+
+
+def unblock_stop_signals() -> None:
+    """In a child forked inside :func:`stop_signals_blocked`: receive SIGINT / SIGTERM again."""
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
+
+
 def _arm_deadline(wait_s: float, signum: int) -> None:
     """Re-enter the handler in the main thread once ``wait_s`` has passed (if still pending)."""
     def fire() -> None:

@@ -268,6 +268,41 @@ def test_sigterm_stops_a_long_nec_solve_at_once():
     assert multiprocessing.active_children() == []  # the solving child is killed and reaped
 
 
+# set while the test below wants a SIGTERM sent from inside the fork's own callbacks
+_SIGNAL_IN_FORK = []
+
+
+def _signal_in_fork() -> None:
+    if _SIGNAL_IN_FORK:
+        _SIGNAL_IN_FORK.clear()
+        os.kill(os.getpid(), signal.SIGTERM)
+
+
+def test_sigterm_inside_the_fork_of_a_nec_solve_is_not_lost():
+    """A SIGTERM that lands while the solving child is forked (CI saw it land in logging's
+    after-fork lock release, where Python prints "Exception ignored" and drops the exception)
+    still stops the solve: the stop signals are blocked across the fork."""
+    import multiprocessing
+
+    from eorinfer.beam.lpda import LPDAGeometry
+    from eorinfer.beam.nec import compute_pattern
+
+    if not hasattr(os, "register_at_fork"):
+        pytest.skip("no os.register_at_fork")
+    if not getattr(_signal_in_fork, "registered", False):
+        os.register_at_fork(after_in_parent=_signal_in_fork)
+        _signal_in_fork.registered = True  # type: ignore[attr-defined]
+    model = LPDAGeometry().nec_model()
+    theta, phi = np.linspace(0.0, 90.0, 19), np.linspace(0.0, 90.0, 10)
+    _SIGNAL_IN_FORK.append(True)
+    try:
+        with handle_termination(), pytest.raises(Interrupted):
+            compute_pattern(model, [60.0, 70.0, 80.0, 90.0], theta, phi)
+    finally:
+        _SIGNAL_IN_FORK.clear()
+    assert multiprocessing.active_children() == []
+
+
 def test_emcee_run_to_convergence_resumes_to_the_same_length(tmp_path):
     """Stopped between two convergence checks, the resumed run checks at the same absolute
     lengths as the uninterrupted one (not ``check_every`` after the resume) and so stops at
