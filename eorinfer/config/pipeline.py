@@ -9,7 +9,7 @@ from typing import Any, Literal
 from eorinfer.config.core import setting
 from eorinfer.config.inference import PriorSpec, check_study_sampler
 from eorinfer.errors import ConfigError
-from eorinfer.utils.registry import foregrounds, signals
+from eorinfer.utils.registry import foregrounds, samplers, signals
 
 _STAGES = ("design", "prune", "simulate", "inject", "fit", "report")
 
@@ -91,8 +91,10 @@ class SbcConfig:
 
     n: int = setting(100, doc="number of prior draws (simulations)", ge=1)
     seed: int = setting(11, doc="seed of the prior draws and noise realisations")
-    samplers: tuple[Literal["emcee", "dynesty"], ...] = setting(
-        ("emcee", "dynesty"), doc="samplers calibrated")
+    samplers: tuple[str, ...] = setting(
+        ("emcee", "dynesty"), doc="samplers calibrated, one after another: emcee, dynesty, a "
+        "registered plug-in (ultranest, nautilus), an eorinfer.samplers entry point or "
+        "'package.module:Name' (a plug-in is built with its default_kwargs, ess_min = n_post)")
     n_post: int = setting(100, doc="near-independent posterior draws per fit used for the "
                           "ranks (a fit with fewer is not counted)", ge=10)
     foreground: Literal["prior", "fixed"] = setting(
@@ -104,7 +106,28 @@ class SbcConfig:
         "checkpoint_every_s; merged onto the small defaults)")
 
     def check(self, prefix: str) -> None:
-        """``[sbc.sampler]`` holds valid ``[sampler]`` keys."""
+        """``samplers`` are adapters the registry knows; ``[sbc.sampler]`` valid keys.
+
+        Raises
+        ------
+        ConfigError
+            For no sampler, an unknown name (or ``both``), a plug-in that breaks the adapter
+            contract, a name given twice, or a bad ``[sbc.sampler]`` key.
+        """
+        key = f"{prefix}.samplers"
+        if not self.samplers:
+            raise ConfigError(key, [], "at least one sampler, e.g. [\"dynesty\"]")
+        for name in self.samplers:
+            try:
+                samplers.validate(name, key)
+            except ConfigError as exc:  # an adapter's own check names sampler.name
+                if exc.field == key:
+                    raise
+                raise ConfigError(key, name, exc.allowed) from exc
+        repeated = [n for i, n in enumerate(self.samplers) if n in self.samplers[:i]]
+        if repeated:
+            raise ConfigError(key, list(self.samplers), f"each sampler once ({repeated[0]!r} "
+                              "repeats)")
         check_study_sampler(self.sampler, f"{prefix}.sampler")
 
 

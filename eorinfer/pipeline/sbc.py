@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -57,6 +57,7 @@ from eorinfer.utils.random import as_rng
 
 if TYPE_CHECKING:
     from eorinfer.config import AnalysisConfig
+    from eorinfer.inference.build import Problem
 
 
 def run_sbc(draw_prior: Callable[[np.random.Generator], FloatArray],
@@ -144,17 +145,75 @@ def run_sbc(draw_prior: Callable[[np.random.Generator], FloatArray],
 
 
 def sbc_sampler(name: str, cfg: AnalysisConfig) -> Any:
-    """The adapter ``name`` of an SBC fit: ``[sampler]`` with ``[sbc.sampler]`` applied.
+    """The adapter ``name`` of an SBC fit, with its settings for SBC.
 
-    Each sampler's ``ess_min`` defaults to ``sbc.n_post`` (a fit must give that many
-    near-independent draws to be ranked) unless ``[sbc.sampler]`` sets it.
+    emcee and dynesty: ``[sampler]`` with ``[sbc.sampler]`` applied; each one's ``ess_min``
+    defaults to ``sbc.n_post`` (a fit must give that many near-independent draws to be
+    ranked) unless ``[sbc.sampler]`` sets it. Any other adapter the sampler registry knows
+    (a registered plug-in such as ``ultranest`` or ``nautilus``, an ``eorinfer.samplers``
+    entry point, ``"package.module:Name"``): the configuration has no settings table for it
+    (neither ``[sampler.<name>]`` nor ``[sbc.sampler.<name>]``), so it is built with its
+    ``default_kwargs``, as in a fit, with ``ess_min = sbc.n_post`` when it takes that key.
+
+    Parameters
+    ----------
+    name : str
+        A name of ``sbc.samplers``.
+    cfg : AnalysisConfig
+
+    Returns
+    -------
+    Sampler
     """
     from eorinfer.config.core import deep_merge
     from eorinfer.samplers import from_config
+    from eorinfer.utils.registry import samplers
 
     ess = {"ess_min": float(cfg.sbc.n_post)}
-    over = deep_merge({"emcee": ess, "dynesty": ess}, cfg.sbc.sampler)
-    return from_config(name, cfg, over, section="sbc.sampler")
+    if samplers.is_builtin(name):
+        over = deep_merge({"emcee": ess, "dynesty": ess}, cfg.sbc.sampler)
+        return from_config(name, cfg.sampler, over, section="sbc.sampler")
+    cls = samplers.load(name, "sbc.samplers")
+    return cls(**(ess if "ess_min" in cls.default_kwargs else {}))
+
+
+def sampler_posterior(sampler: Any, n_post: int, name: str = "") -> Callable[
+        [Any, np.random.Generator], tuple[FloatArray, bool]]:
+    """The ``posterior`` callable of :func:`run_sbc` that fits with a real sampler adapter.
+
+    Each call runs ``sampler`` on ``problem.likelihood`` and ``problem.priors`` (seeded from
+    the fit's stream), keeps up to ``n_post`` near-independent draws
+    (:func:`~eorinfer.pipeline.sbc_ranks.independent_draws`: MCMC chains thinned by their
+    autocorrelation time, nested samples resampled no more often than their Kish ESS) and
+    says whether the fit converged (the adapter's ``meta["converged"]``); :func:`run_sbc`
+    ranks only converged fits with ``n_post`` draws.
+
+    Parameters
+    ----------
+    sampler : Sampler
+        A built adapter (:func:`sbc_sampler`).
+    n_post : int
+        Draws per fit used for the ranks.
+    name : str
+        The sampler's configured name (error messages).
+
+    Returns
+    -------
+    callable
+        ``posterior(problem, rng) -> (draws (m, n_param), converged)`` for any ``problem``
+        with ``likelihood`` and ``priors`` (a :class:`~eorinfer.inference.build.Problem`).
+    """
+    from eorinfer.samplers.factory import run_checked
+
+    label = name or str(getattr(sampler, "name", "") or type(sampler).__name__)
+
+    def posterior(problem: Any, rng: np.random.Generator) -> tuple[FloatArray, bool]:
+        res = run_checked(sampler, problem.likelihood, problem.priors, label,
+                          seed=int(rng.integers(0, 2**31 - 1)))
+        draws, _ = independent_draws(res, n_post, rng)
+        return draws, bool(res.meta.get("converged", False))
+
+    return posterior
 
 
 @dataclass(frozen=True)
@@ -237,6 +296,131 @@ def sbc_problem(cfg: AnalysisConfig) -> SbcProblem:
     return SbcProblem(draw_prior, simulate_draw, tuple(priors.free_names))
 
 
+def problem_sbc(problem: Problem, simulate: Callable[[dict[str, float], np.random.Generator],
+                                                     Any]) -> SbcProblem:
+    """The SBC pieces of a Python-built :class:`~eorinfer.inference.build.Problem`.
+
+    Each draw takes the free parameters from ``problem.priors``, calls ``simulate`` with every
+    parameter of the likelihood by name (fixed ones at their values) and rebuilds the
+    problem on the simulated spectrum with the same foreground family, signal model, priors
+    (the foreground priors of ``problem`` held as they are, even ``auto_foreground`` ones) and
+    treatment of the foreground (:meth:`~eorinfer.inference.build.Problem.from_objects`).
+
+    Parameters
+    ----------
+    problem : Problem
+        E.g. :meth:`Problem.from_objects` or :meth:`Problem.from_config`; its ``data`` gives
+        the channels and the noise sd.
+    simulate : callable
+        ``simulate(params, rng) -> spectrum``: ``params`` maps each name of
+        ``problem.likelihood.param_names`` to its value (float); the spectrum is the
+        antenna temperature on ``problem.data.freq_mhz`` in K, shape (n_freq,) (its noise
+        sd then ``problem.data.sigma_k``), or an ``ObservedSpectrum``. With the foreground
+        marginalised the simulator draws the foreground itself (e.g. from
+        ``problem.fg_priors``), so the test covers that prior too.
+
+    Returns
+    -------
+    SbcProblem
+        For :func:`run_sbc` or :func:`sbc_study`.
+
+    Raises
+    ------
+    InputError
+        When a simulated spectrum is not finite or not on the problem's channels.
+    """
+    import dataclasses
+
+    from eorinfer.products.observed import ObservedSpectrum
+
+    priors, sky, base = problem.priors, problem.sky_model, problem.data
+    n_freq = np.asarray(base.freq_mhz).shape
+
+    def draw_prior(rng: np.random.Generator) -> FloatArray:
+        return np.asarray(priors.sample(1, rng)[0], float)
+
+    def simulate_draw(theta: FloatArray, rng: np.random.Generator) -> Any:
+        full = np.asarray(priors.full(np.asarray(theta, float)), float).reshape(-1)
+        out = simulate(dict(zip(priors.names, (float(v) for v in full), strict=True)), rng)
+        data = out if isinstance(out, ObservedSpectrum) else dataclasses.replace(
+            base, t_k=np.asarray(out, float), truth=None)
+        t = np.asarray(data.t_k, float)
+        if t.shape != n_freq or not np.all(np.isfinite(t)):
+            raise InputError(f"the SBC simulator returned a spectrum of shape {t.shape} "
+                             f"(finite: {bool(np.all(np.isfinite(t)))}); expected {n_freq} "
+                             "finite temperatures in K on the problem's channels")
+        return type(problem).from_objects(data, sky.foreground, sky.signal,
+                                          priors=dict(priors.priors),
+                                          foreground_priors=problem.fg_priors,
+                                          marginalise=problem.marginalised)
+
+    return SbcProblem(draw_prior, simulate_draw, tuple(priors.free_names))
+
+
+def sbc_of_problem(problem: Problem, simulate: Callable[[dict[str, float], np.random.Generator],
+                                                        Any],
+                   samplers: Sequence[str] = ("dynesty",), *, n: int = 100, seed: int = 11,
+                   n_post: int = 100, settings: Mapping[str, Any] | None = None,
+                   outdir: str | os.PathLike[str] | None = None,
+                   plots: bool = False, progress: bool = False) -> dict[str, Any]:
+    """SBC of a Python-built problem through the real sampler adapters (the Python route).
+
+    The same study as ``eorinfer sbc`` (:func:`sbc_study`) on ``problem`` with the draws of
+    :func:`problem_sbc`; the adapters are those of a configuration whose ``[sbc]`` holds
+    ``samplers``, ``n_post`` and ``settings`` (:func:`sbc_sampler`: emcee and dynesty with the
+    small SBC defaults, ``ess_min = n_post``; any other registered adapter with its
+    ``default_kwargs``).
+
+    Parameters
+    ----------
+    problem : Problem
+    simulate : callable
+        ``simulate(params, rng) -> spectrum`` (see :func:`problem_sbc`).
+    samplers : sequence of str
+        Adapter names the sampler registry knows.
+    n : int
+        Simulations per sampler.
+    seed : int
+        Seed of the truths, data and fits.
+    n_post : int
+        Near-independent draws per fit used for the ranks (>= 10).
+    settings : mapping, optional
+        ``[sbc.sampler]`` overrides, e.g. ``{"dynesty": {"nlive": 100}}``.
+    outdir : path, optional
+        Folder of the SBC files; None writes none.
+    plots : bool
+        Draw the figures (with ``outdir``).
+    progress : bool
+        Show the draws done on stderr.
+
+    Returns
+    -------
+    dict
+        ``rows``, ``verdict``, ``n_skipped``, ``results`` (the :class:`SbcResult` of each
+        sampler), and with ``outdir`` the ``files``.
+
+    Raises
+    ------
+    ConfigError
+        For an unknown sampler or setting (naming ``sbc.samplers`` / ``sbc.sampler.*``).
+
+    Examples
+    --------
+    >>> out = sbc_of_problem(problem, simulate, ["dynesty"], n=100)  # doctest: +SKIP
+    >>> out["verdict"]["verdict"]                                    # doctest: +SKIP
+    'pass'
+    """
+    from eorinfer.config import config_from_dict
+
+    sbc: dict[str, Any] = {"samplers": list(samplers), "n_post": int(n_post)}
+    if settings:
+        sbc["sampler"] = dict(settings)
+    cfg = config_from_dict({"name": "sbc_problem", "sbc": sbc})
+    adapters = {name: sbc_sampler(name, cfg) for name in cfg.sbc.samplers}
+    return sbc_study(problem_sbc(problem, simulate), adapters, n, seed, outdir,
+                     n_post=cfg.sbc.n_post, progress=progress, plots=plots)
+
+
 def sbc_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None = None, *,
                     progress: bool = True, plots: bool = True) -> dict[str, Any]:
     """SBC of the configured inference, for every sampler of ``cfg.sbc.samplers``.
@@ -244,16 +428,17 @@ def sbc_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None =
     The noiseless sky spectrum is simulated once with the configured beam and projected onto
     the foreground family (the foreground, fixed); each draw takes the free 21 cm parameters
     from their priors, injects that signal and a fresh noise realisation
-    (:func:`eorinfer.inference.data.mock_data`), builds the likelihood and priors
-    (:func:`eorinfer.inference.build.build_problem`) and fits. Keep the model fast: a
-    phenomenological 21 cm model and ``likelihood.marginalise_foreground = true`` (a linear
-    foreground family makes the marginalisation exact and cheap).
+    (:func:`eorinfer.pipeline.observed_data.mock_data`), builds the likelihood and priors
+    (:func:`eorinfer.inference.build.build_problem`) and fits with each sampler
+    (:func:`sbc_sampler`: emcee, dynesty or any adapter the sampler registry knows). Keep the
+    model fast: a phenomenological 21 cm model and ``likelihood.marginalise_foreground =
+    true`` (a linear foreground family makes the marginalisation exact and cheap).
 
     Parameters
     ----------
     cfg : AnalysisConfig
-        ``[sbc]`` holds the number of draws and the seed, ``[sbc.sampler]`` the (small)
-        sampler settings that override ``[sampler]``.
+        ``[sbc]`` holds the number of draws, the seed and the samplers, ``[sbc.sampler]`` the
+        (small) emcee and dynesty settings that override ``[sampler]``.
     outdir : path, optional
         Default ``chains/<name>/sbc``.
     progress : bool
@@ -266,36 +451,92 @@ def sbc_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None =
     Returns
     -------
     dict
-        ``outdir``, ``rows`` (the table), ``files``.
+        ``outdir``, ``rows`` (the table), ``verdict``, ``n_skipped``, ``files``.
     """
+    out = Path(outdir) if outdir is not None else Path("chains") / cfg.name / "sbc"
+    prob = sbc_problem(cfg)
+    adapters = {name: sbc_sampler(name, cfg) for name in cfg.sbc.samplers}
+    done = sbc_study(prob, adapters, cfg.sbc.n, cfg.sbc.seed, out, n_post=cfg.sbc.n_post,
+                     note=_note(cfg), progress=progress, plots=plots)
+    del done["results"]  # the CLI prints this dict as JSON
+    return done
+
+
+def sbc_study(prob: SbcProblem, adapters: Mapping[str, Any], n: int,
+              seed: np.random.Generator | int | None,
+              outdir: str | os.PathLike[str] | None, *,
+              n_post: int = 100, note: str = "", progress: bool = False,
+              plots: bool = True) -> dict[str, Any]:
+    """SBC of ``prob`` through each sampler adapter, the files and the verdict.
+
+    Every sampler sees the same truths and data (the same ``seed``); each fit goes through
+    :func:`sampler_posterior` (near-independent draws, unconverged fits skipped and
+    counted).
+
+    Parameters
+    ----------
+    prob : SbcProblem
+        Prior draws and simulations; ``simulate`` returns an object with ``likelihood`` and
+        ``priors`` (a :class:`~eorinfer.inference.build.Problem`, or :func:`problem_sbc`).
+    adapters : mapping of str -> Sampler
+        Built adapters by configured name (results and files are labelled by the name's file
+        stem, :func:`eorinfer.samplers.factory.result_stem`).
+    n : int
+        Simulations per sampler.
+    seed : Generator or int
+        Seed of the truths, data and fits.
+    outdir : path or None
+        Folder of ``sbc.json``, ``sbc.csv``, ``sbc.md`` and the figures (created); None
+        writes no file.
+    n_post : int
+        Near-independent draws per fit used for the ranks.
+    note : str
+        Caveat written into ``sbc.md``.
+    progress : bool
+        Show the draws done on stderr.
+    plots : bool
+        Draw the figures.
+
+    Returns
+    -------
+    dict
+        ``outdir`` (None without one), ``rows`` (the table), ``verdict``, ``n_skipped``,
+        ``files`` (empty without ``outdir``), ``results`` (the :class:`SbcResult` of each
+        sampler).
+
+    Raises
+    ------
+    ConfigError
+        For no adapter, or two names with the same file stem (before any fit).
+    """
+    from eorinfer.samplers.factory import result_stem
     from eorinfer.utils.console import progress_meter
 
-    out = Path(outdir) if outdir is not None else Path("chains") / cfg.name / "sbc"
-    out.mkdir(parents=True, exist_ok=True)
-    prob = sbc_problem(cfg)
+    labels = {name: result_stem(name) for name in adapters}
+    if not labels or len(set(labels.values())) < len(labels):
+        raise ConfigError("sbc.samplers", list(adapters), "one or more samplers whose result "
+                          f"file stems differ (stems: {', '.join(labels.values())})")
+    # one integer seed: every sampler gets the same truths and data
+    base = seed if isinstance(seed, int) else int(as_rng(seed).integers(0, 2**62))
     results = []
-    for name in cfg.sbc.samplers:
-        sampler = sbc_sampler(name, cfg)
-
-        def posterior(problem: Any, rng: np.random.Generator, sampler: Any = sampler) -> Any:
-            res = sampler.run(problem.likelihood, problem.priors,
-                              seed=int(rng.integers(0, 2**31 - 1)))
-            draws, _ = independent_draws(res, cfg.sbc.n_post, rng)
-            return draws, bool(res.meta.get("converged", False))
-
-        with progress_meter(f"sbc {name}", cfg.sbc.n, enabled=progress, unit="draw") as meter:
-            results.append(run_sbc(prob.draw_prior, prob.simulate, posterior, cfg.sbc.n,
-                                   cfg.sbc.seed, param_names=prob.param_names,
-                                   n_post=cfg.sbc.n_post, sampler=name,
+    for name, sampler in adapters.items():
+        posterior = sampler_posterior(sampler, n_post, name)
+        with progress_meter(f"sbc {labels[name]}", n, enabled=progress, unit="draw") as meter:
+            results.append(run_sbc(prob.draw_prior, prob.simulate, posterior, n, base,
+                                   param_names=prob.param_names, n_post=n_post,
+                                   sampler=labels[name],
                                    progress=lambda i, n, meter=meter: meter(i)))
-    files = write_sbc(results, out, note=_note(cfg), plots=plots)
     verdict = sbc_verdict(results)
-    if plots:
-        files.update(ecdf_figures(results, verdict, out))
-    return {"outdir": str(out), "rows": [r for res in results for r in res.table()],
-            "verdict": verdict,
+    files: dict[str, Path] = {}
+    if outdir is not None:
+        Path(outdir).mkdir(parents=True, exist_ok=True)
+        files = write_sbc(results, outdir, note=note, plots=plots)
+        if plots:
+            files.update(ecdf_figures(results, verdict, outdir))
+    return {"outdir": None if outdir is None else str(outdir),
+            "rows": [r for res in results for r in res.table()], "verdict": verdict,
             "n_skipped": {r.sampler: r.n_skipped for r in results},
-            "files": {k: str(v) for k, v in files.items()}}
+            "files": {k: str(v) for k, v in files.items()}, "results": results}
 
 
 def ecdf_figures(results: Sequence[SbcResult], verdict: dict[str, Any],
