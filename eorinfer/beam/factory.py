@@ -23,7 +23,8 @@ if TYPE_CHECKING:
     from eorinfer.config import AnalysisConfig
     from eorinfer.products.design import DesignProduct
 
-ELEMENT_KINDS = ("gaussian", "dipole", "halfwave_dipole", "isotropic", "lpda", "file")
+ELEMENT_KINDS = ("gaussian", "dipole", "halfwave_dipole", "isotropic", "lpda", "file",
+                 "embedded")
 """Built-in single-element kinds (``station`` combines one of them with a design's weights)."""
 
 
@@ -57,8 +58,16 @@ def _lpda(bcfg: BeamConfig) -> Beam:
     return LPDABeam.from_config(bcfg)
 
 
+def _embedded(bcfg: BeamConfig) -> Beam:
+    if bcfg.embedded_k == 1:  # no coupling: exactly the isolated LPDA (products unchanged)
+        return _lpda(bcfg)
+    from eorinfer.beam.embedded import EmbeddedElementBeam
+
+    return EmbeddedElementBeam.from_config(bcfg)
+
+
 _BUILDERS = {"gaussian": _gaussian, "dipole": _dipole, "halfwave_dipole": _halfwave_dipole,
-             "isotropic": _isotropic, "lpda": _lpda, "file": _file}
+             "isotropic": _isotropic, "lpda": _lpda, "file": _file, "embedded": _embedded}
 for _kind in ELEMENT_KINDS:
     beams.register(_kind, _BUILDERS[_kind], builtin=True)
 beams.register("station", "eorinfer.beam.station:StationBeam", builtin=True)

@@ -77,8 +77,8 @@ class BeamConfig:
     """Beam of the instrument (single element or designed station)."""
 
     kind: str = setting("gaussian", doc="beam model: gaussian, dipole, halfwave_dipole, "
-                        "isotropic, lpda, station, file, an eorinfer.beams entry point or "
-                        "'package.module:Name'")
+                        "isotropic, lpda, embedded, station, file, an eorinfer.beams entry "
+                        "point or 'package.module:Name'")
     theta_b_deg: float = setting(15.0, doc="Gaussian width (sigma) in zenith angle at ref freq",
                                  unit="deg", gt=0, lt=90)
     ref_freq_mhz: float = setting(75.0, doc="reference frequency of theta_b", unit="MHz", gt=0)
@@ -110,6 +110,15 @@ class BeamConfig:
                                          "(must divide 90)", unit="deg", gt=0, le=30)
     lpda_phi_step_deg: float = setting(2.0, doc="azimuth step of the NEC pattern grid (must "
                                        "divide 90)", unit="deg", gt=0, le=30)
+    embedded_k: int = setting(3, doc="'embedded': side k of the k x k neighbourhood of LPDAs in "
+                              "each NEC run (odd; 1 = the isolated LPDA, no coupling)", ge=1)
+    embedded_load_ohm: float = setting(100.0, doc="'embedded': load terminating the other "
+                                       "antennas' ports (the LNA input impedance)", unit="ohm",
+                                       gt=0)
+    embedded_spacing_m: float = setting(1.5, doc="'embedded': grid spacing of the neighbours "
+                                        "(keep equal to array.spacing_m)", unit="m", gt=0)
+    embedded_grid_size: int = setting(13, doc="'embedded': grid side s (keep equal to "
+                                      "array.size); the beam is the centre antenna's", ge=1)
     cache_dir: str | None = setting(None, doc="cache for NEC patterns (default: user cache)")
 
     def check(self, prefix: str) -> None:

@@ -285,7 +285,7 @@ foregrounds = Registry("foreground family", "foreground.model", "eorinfer.foregr
 
 beams = Registry("beam", "beam.kind", "eorinfer.beams", "eorinfer.beam.factory",
                  ("gaussian", "dipole", "halfwave_dipole", "isotropic", "lpda", "file",
-                  "station"))
+                  "embedded", "station"))
 """Beams: subclasses of :class:`eorinfer.beam.base.Beam`."""
 
 samplers = Registry("sampler", "sampler.name", "eorinfer.samplers", "eorinfer.samplers.factory",

@@ -1,0 +1,104 @@
+"""Embedded LPDA element patterns: cost per channel and convergence in k (issue #26).
+
+For the centre antenna of the 13 x 13 grid (1.5 m spacing, neighbours loaded in 100 ohm) at a
+few channels, with k = 1 (isolated), 3 and 5, prints the NEC time per channel, the pattern
+difference in dB against the largest k (max and solid-angle rms over zenith angles <= 60 deg),
+the L1 deviation of the normalised beams, and sky-averaged numbers: radiation efficiency
+(int G dOmega / 4 pi = 1 - the fraction dissipated in the neighbours' loads), zenith gain,
+beam solid angle int G dOmega / G_max, and the embedded input impedance. Then the edge and
+corner classes of k = 3 against the interior one at the middle channel.
+
+    python benchmarks/bench_embedded.py [--ks 1,3,5] [--freqs 50,75,100] [--cache DIR]
+
+The numbers are in docs/coupling.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+
+import numpy as np
+from scipy.integrate import trapezoid
+
+from eorinfer.beam.embedded import EmbeddedElementBeam
+from eorinfer.beam.nec import NecPattern
+
+
+def sky_numbers(pat: NecPattern, f: int = 0) -> dict[str, float]:
+    """Radiation efficiency, zenith gain (dBi), beam solid angle (sr) of channel f."""
+    th, ph = np.radians(pat.theta_deg), np.radians(pat.phi_deg)
+    g = pat.gain[f]
+    total = trapezoid(trapezoid(g, ph, axis=1) * np.sin(th), th)
+    return {"eff": total / (4 * np.pi), "zenith_dbi": 10 * np.log10(g[0, 0]),
+            "omega_sr": total / g.max(), "z_in": complex(pat.impedance_ohm[f])}
+
+
+def differences(a: NecPattern, b: NecPattern, f: int = 0,
+                max_theta_deg: float = 60.0) -> dict[str, float]:
+    """Max and rms |10 log10(G_a / G_b)| (theta <= max_theta) and the L1 normalised deviation."""
+    th, ph = np.radians(a.theta_deg), np.radians(a.phi_deg)
+    ga, gb = a.gain[f], b.gain[f]
+    sel = a.theta_deg <= max_theta_deg
+    db = 10 * np.log10(ga[sel] / gb[sel])
+    w = np.sin(th[sel])[:, None] * np.ones_like(db)
+    w[0] = 1e-12  # the zenith row is one point
+    rms = float(np.sqrt(np.sum(w * db**2) / np.sum(w)))
+
+    def integ(x: np.ndarray) -> float:
+        return float(trapezoid(trapezoid(x, ph, axis=1) * np.sin(th), th))
+
+    l1 = integ(np.abs(ga / integ(ga) - gb / integ(gb)))
+    return {"max_db": float(np.max(np.abs(db))), "rms_db": rms, "l1": l1}
+
+
+def main() -> None:
+    """Run the convergence table and the edge comparison."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--ks", default="1,3,5")
+    ap.add_argument("--freqs", default="50,75,100")
+    ap.add_argument("--cache", default=None, help="pattern cache (default: a temporary one)")
+    args = ap.parse_args()
+    ks = [int(k) for k in args.ks.split(",")]
+    freqs = [float(f) for f in args.freqs.split(",")]
+    cache = args.cache or tempfile.mkdtemp(prefix="emb-bench-")
+    pats: dict[tuple[int, float], NecPattern] = {}
+    for k in ks:
+        beam = EmbeddedElementBeam(k=k, cache_dir=cache)
+        for f in freqs:
+            t0 = time.perf_counter()
+            pats[k, f] = beam.class_pattern(beam.classes[0], [f])
+            dt = time.perf_counter() - t0
+            s = sky_numbers(pats[k, f])
+            print(f"k={k} f={f:5.1f} MHz  {dt:7.1f} s/channel  eff={s['eff']:.4f}  "
+                  f"G_zen={s['zenith_dbi']:+.3f} dBi  Omega={s['omega_sr']:.4f} sr  "
+                  f"Z_in={s['z_in']:.2f} ohm", flush=True)
+    ref = max(ks)
+    for k in ks:
+        for f in freqs:
+            if k == ref:
+                continue
+            d = differences(pats[k, f], pats[ref, f])
+            print(f"k={k} vs k={ref} f={f:5.1f}: max {d['max_db']:.3f} dB, rms {d['rms_db']:.3f} "
+                  f"dB (theta <= 60), L1 {d['l1']:.4f}", flush=True)
+    edge_compare(cache, freqs[len(freqs) // 2])
+
+
+def edge_compare(cache: str, f: float) -> None:
+    """Edge and corner classes of k = 3 against the interior (13 x 13 grid)."""
+    beam = EmbeddedElementBeam(k=3, cache_dir=cache)
+    inner = beam.class_pattern(beam.classes[0], [f])
+    for cls in beam.classes[1:]:
+        t0 = time.perf_counter()
+        pat = beam.class_pattern(cls, [f])
+        dt = time.perf_counter() - t0
+        d = differences(pat, inner)
+        s = sky_numbers(pat)
+        print(f"k=3 class of {len(cls.offsets)} antennas ({len(cls.positions)} positions) "
+              f"f={f:g}: {dt:.1f} s, vs interior max {d['max_db']:.3f} dB, rms "
+              f"{d['rms_db']:.3f} dB, L1 {d['l1']:.4f}, eff={s['eff']:.4f}", flush=True)
+
+
+if __name__ == "__main__":
+    main()

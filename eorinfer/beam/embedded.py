@@ -1,0 +1,315 @@
+"""Embedded element patterns of the LPDA grid: each antenna seen with its neighbours in place.
+
+The embedded pattern of an antenna is its far-field power gain when its own port is driven
+(1 V) and every other antenna's port is terminated in the LNA input impedance ``load_ohm``
+(a resistance, default 100 ohm; it is what the neighbours' currents flow into). The whole
+13 x 13 structure is beyond a workstation (about 2,000 segments per 3 x 3, 25,000 for the
+array), so the pattern of grid position (p, q) is computed from its k x k neighbourhood: the
+antennas of the grid within k // 2 lattice steps in east and in north, at the array spacing.
+An edge or corner antenna has fewer neighbours.
+
+Position classes
+----------------
+Two positions whose neighbourhoods are the same set of lattice offsets share a pattern; the
+LPDA (dipoles along east) is symmetric under x -> -x and y -> -y, so neighbourhoods that are
+mirror images share it up to the mirror: P_(p,q)(n_x, n_y, n_z) = P_class(s_x n_x, s_y n_y, n_z)
+with s = -1 along a mirrored axis. One NEC run per class and channel; on the 13 x 13 grid
+k = 3 has 4 classes (interior, east/west edge, north/south edge, corner), k = 5 has 9.
+
+A neighbourhood symmetric under both mirrors (e.g. an interior one) is computed on one
+azimuth quadrant and mirrored (:func:`eorinfer.beam.nec.mirror_quadrant`); the others on the
+full azimuth circle.
+
+Caching
+-------
+One ``.npz`` per (class structure, load, k, spacing, element geometry, grid, channel) in the
+NEC cache folder (:class:`eorinfer.beam.lpda.PatternCache`, files ``emb-*.npz``).
+See ``docs/coupling.md`` for the cost per channel and the convergence in k.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from eorinfer._typing import FloatArray
+from eorinfer.beam.base import Beam
+from eorinfer.beam.coupling import NecArray, replicate, solve_array
+from eorinfer.beam.lpda import LPDAGeometry, PatternCache, default_cache_dir
+from eorinfer.beam.nec import NecPattern, interpolate_pattern, mirror_quadrant
+from eorinfer.errors import ConfigError, InputError
+
+if TYPE_CHECKING:
+    from eorinfer.config.simulate import BeamConfig
+
+EMBEDDED_CACHE_FORMAT = 1
+Offsets = tuple[tuple[int, int], ...]
+
+
+@dataclass(frozen=True)
+class PositionClass:
+    """A neighbourhood shape shared (up to a mirror) by grid positions.
+
+    Attributes
+    ----------
+    offsets : tuple of (int, int)
+        Lattice offsets (east, north) of the antennas present, (0, 0) the driven one; sorted.
+    positions : tuple of (int, int, int, int)
+        (p, q, s_x, s_y) of each grid position of the class: its neighbourhood mirrored by
+        (s_x, s_y) is ``offsets``.
+    """
+
+    offsets: Offsets
+    positions: tuple[tuple[int, int, int, int], ...]
+
+    @property
+    def symmetric(self) -> bool:
+        """True when the neighbourhood is symmetric under both mirrors (quadrant grid)."""
+        s = set(self.offsets)
+        return all((-a, b) in s and (a, -b) in s for a, b in self.offsets)
+
+
+def neighbourhood(p: int, q: int, size: int, k: int) -> Offsets:
+    """Lattice offsets of the grid antennas within k // 2 steps of (p, q), sorted.
+
+    Parameters
+    ----------
+    p, q : int
+        Position index east and north, 0 .. size - 1.
+    size : int
+        Grid side s (s x s antennas).
+    k : int
+        Neighbourhood side (odd).
+
+    Returns
+    -------
+    tuple of (int, int)
+    """
+    h = k // 2
+    return tuple(sorted((a, b) for a in range(-h, h + 1) for b in range(-h, h + 1)
+                        if 0 <= p + a < size and 0 <= q + b < size))
+
+
+def canonical(offsets: Offsets) -> tuple[Offsets, int, int]:
+    """The smallest of the four mirror images of a neighbourhood, and the mirror (s_x, s_y)."""
+    images = []
+    for sx in (1, -1):
+        for sy in (1, -1):
+            images.append((tuple(sorted((sx * a, sy * b) for a, b in offsets)), sx, sy))
+    return min(images)
+
+
+def position_classes(size: int, k: int) -> list[PositionClass]:
+    """The classes of an s x s grid for neighbourhood side k (interior first).
+
+    Parameters
+    ----------
+    size : int
+        Grid side s.
+    k : int
+        Neighbourhood side (odd, >= 1).
+
+    Returns
+    -------
+    list of PositionClass
+        Ordered by decreasing number of antennas in the neighbourhood, then by offsets.
+    """
+    found: dict[Offsets, list[tuple[int, int, int, int]]] = {}
+    for q in range(size):
+        for p in range(size):
+            offs, sx, sy = canonical(neighbourhood(p, q, size, k))
+            found.setdefault(offs, []).append((p, q, sx, sy))
+    keys = sorted(found, key=lambda o: (-len(o), o))
+    return [PositionClass(o, tuple(found[o])) for o in keys]
+
+
+def _check_params(k: int, load_ohm: complex, spacing_m: float, size: int) -> None:
+    if not (isinstance(k, (int, np.integer)) and k >= 1 and k % 2 == 1):
+        raise ConfigError("beam.embedded_k", k, "an odd integer >= 1")
+    if not (np.isfinite(complex(load_ohm)) and complex(load_ohm).real > 0):
+        raise ConfigError("beam.embedded_load_ohm", load_ohm, "a load with resistance > 0 ohm")
+    if not (np.isfinite(spacing_m) and spacing_m > 0):
+        raise ConfigError("beam.embedded_spacing_m", spacing_m, "> 0 m")
+    if not (isinstance(size, (int, np.integer)) and size >= 1 and size % 2 == 1):
+        raise ConfigError("beam.embedded_grid_size", size, "an odd integer >= 1")
+
+
+class EmbeddedCache(PatternCache):
+    """The NEC pattern cache, with keys of embedded patterns (files ``emb-<key>.npz``)."""
+
+    def embedded_key(self, arr: NecArray, driven: int, load_ohm: complex, k: int,
+                     spacing_m: float, element_hash: str, theta_deg: FloatArray,
+                     phi_deg: FloatArray, freq_mhz: float) -> str:
+        """SHA-256 of everything the pattern depends on (structure, load, k, grid, channel)."""
+        text = "|".join(["embedded", arr.fingerprint(), str(driven), repr(complex(load_ohm)),
+                         str(k), repr(float(spacing_m)), element_hash,
+                         np.asarray(theta_deg, float).tobytes().hex(),
+                         np.asarray(phi_deg, float).tobytes().hex(), repr(float(freq_mhz)),
+                         str(EMBEDDED_CACHE_FORMAT)])
+        return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+    def path(self, key: str) -> Path:
+        """File of one cache entry."""
+        return self.directory / f"emb-{key}.npz"
+
+
+class EmbeddedElementBeam(Beam):
+    """Embedded LPDA element patterns from k x k NEC neighbourhoods.
+
+    Parameters
+    ----------
+    geometry : LPDAGeometry, optional
+        The element (default: the paper's LPDA).
+    k : int
+        Neighbourhood side (odd; 1 = the isolated element, computed through the same path).
+    load_ohm : complex
+        Termination of the undriven ports (the LNA input impedance), ohm.
+    spacing_m : float
+        Grid spacing d, m.
+    grid_size : int
+        Grid side s (odd); :meth:`power` is the pattern of the centre antenna.
+    cache_dir : path, optional
+        Pattern cache (default :func:`eorinfer.beam.lpda.default_cache_dir`).
+    theta_step_deg, phi_step_deg : float
+        NEC grid steps (each must divide 90 deg).
+    """
+
+    def __init__(self, geometry: LPDAGeometry | None = None, k: int = 3,
+                 load_ohm: complex = 100.0, spacing_m: float = 1.5, grid_size: int = 13,
+                 cache_dir: str | os.PathLike[str] | None = None, theta_step_deg: float = 1.0,
+                 phi_step_deg: float = 2.0) -> None:
+        _check_params(k, load_ohm, spacing_m, grid_size)
+        for name, step in (("beam.lpda_theta_step_deg", theta_step_deg),
+                           ("beam.lpda_phi_step_deg", phi_step_deg)):
+            if not (step > 0 and abs(90.0 / step - round(90.0 / step)) < 1e-9):
+                raise ConfigError(name, step, "a step > 0 deg that divides 90 deg")
+        self.geometry = geometry if geometry is not None else LPDAGeometry()
+        if self.geometry.ground != "perfect":
+            raise ConfigError("beam.lpda_ground", self.geometry.ground,
+                              "'perfect' for embedded patterns (the array stands on a ground)")
+        self.k, self.load_ohm, self.spacing_m = int(k), complex(load_ohm), float(spacing_m)
+        self.grid_size = int(grid_size)
+        self.cache = EmbeddedCache(cache_dir if cache_dir is not None else default_cache_dir())
+        self.theta_step_deg, self.phi_step_deg = theta_step_deg, phi_step_deg
+        self.classes = position_classes(self.grid_size, self.k)
+        self._element = self.geometry.nec_model()
+        self._memory: dict[tuple[Offsets, float], tuple[np.ndarray, complex]] = {}
+        self.label = (f"embedded LPDA (NEC, {self.k}x{self.k} neighbourhood, loads "
+                      f"{_fmt(self.load_ohm)} ohm, d={self.spacing_m:g} m)")
+
+    @classmethod
+    def from_config(cls, beam_cfg: BeamConfig) -> EmbeddedElementBeam:
+        """The beam from the ``lpda_*``, ``embedded_*`` and ``cache_dir`` fields."""
+        return cls(LPDAGeometry.from_config(beam_cfg), k=beam_cfg.embedded_k,
+                   load_ohm=beam_cfg.embedded_load_ohm, spacing_m=beam_cfg.embedded_spacing_m,
+                   grid_size=beam_cfg.embedded_grid_size, cache_dir=beam_cfg.cache_dir,
+                   theta_step_deg=beam_cfg.lpda_theta_step_deg,
+                   phi_step_deg=beam_cfg.lpda_phi_step_deg)
+
+    # -- structures -------------------------------------------------------------------------
+    def structure(self, offsets: Offsets) -> tuple[NecArray, int]:
+        """The NEC array of a neighbourhood and the index of its driven port."""
+        pos = np.array(offsets, dtype=float) * self.spacing_m
+        return replicate(self._element, pos), list(offsets).index((0, 0))
+
+    def class_of(self, p: int, q: int) -> tuple[PositionClass, int, int]:
+        """The class of grid position (p, q) and its mirror (s_x, s_y)."""
+        if not (0 <= p < self.grid_size and 0 <= q < self.grid_size):
+            raise InputError(f"grid position ({p}, {q}) is outside the {self.grid_size} x "
+                             f"{self.grid_size} grid")
+        offs, sx, sy = canonical(neighbourhood(p, q, self.grid_size, self.k))
+        return next(c for c in self.classes if c.offsets == offs), sx, sy
+
+    def _grid(self, symmetric: bool) -> tuple[FloatArray, FloatArray]:
+        theta = np.linspace(0.0, 90.0, int(round(90.0 / self.theta_step_deg)) + 1)
+        top = 90.0 if symmetric else 360.0
+        phi = np.linspace(0.0, top, int(round(top / self.phi_step_deg)) + 1)
+        return theta, phi
+
+    # -- patterns ---------------------------------------------------------------------------
+    def _channel(self, cls: PositionClass, freq_mhz: float) -> tuple[np.ndarray, complex]:
+        mem = self._memory.get((cls.offsets, freq_mhz))
+        if mem is not None:
+            return mem
+        arr, driven = self.structure(cls.offsets)
+        theta, phi = self._grid(cls.symmetric)
+        key = self.cache.embedded_key(arr, driven, self.load_ohm, self.k, self.spacing_m,
+                                      self._element.fingerprint(), theta, phi, freq_mhz)
+        hit = self.cache.load(key)
+        if hit is None:
+            loads = {i: self.load_ohm for i in range(arr.n_ports) if i != driven}
+            gain, cur = solve_array(arr, freq_mhz, {driven: 1.0}, loads,
+                                    (0.0, float(theta[1] - theta[0]), theta.size),
+                                    (0.0, float(phi[1] - phi[0]), phi.size))
+            assert gain is not None
+            hit = (gain, complex(1.0 / cur[0]))
+            self.cache.store(key, *hit)
+        self._memory[(cls.offsets, freq_mhz)] = hit
+        return hit
+
+    def class_pattern(self, cls: PositionClass, freq_mhz: FloatArray) -> NecPattern:
+        """Full-azimuth embedded pattern of a class (its canonical orientation).
+
+        Parameters
+        ----------
+        cls : PositionClass
+        freq_mhz : ndarray, shape (n_freq,)
+
+        Returns
+        -------
+        NecPattern
+            gain shape (n_freq, n_theta, n_phi), phi from 0 to 360 deg; ``impedance_ohm`` the
+            embedded input impedance of the driven antenna (others loaded).
+        """
+        freq = np.atleast_1d(np.asarray(freq_mhz, dtype=float))
+        if np.any(~np.isfinite(freq)) or np.any(freq <= 0):
+            raise ConfigError("freq_mhz", freq.tolist(), "finite frequencies > 0 MHz")
+        got = [self._channel(cls, float(f)) for f in freq]
+        theta, phi = self._grid(cls.symmetric)
+        pat = NecPattern(freq_mhz=freq, theta_deg=theta, phi_deg=phi,
+                         gain=np.array([g for g, _ in got]),
+                         impedance_ohm=np.array([z for _, z in got]))
+        return mirror_quadrant(pat) if cls.symmetric else pat
+
+    def position_power(self, p: int, q: int, freq_mhz: FloatArray, n: FloatArray
+                       ) -> FloatArray:
+        """Embedded power gain of grid antenna (p, q), shape (n_freq, n_dir); 0 where n_z <= 0.
+
+        Parameters
+        ----------
+        p, q : int
+            Position index east and north (0 .. grid_size - 1; the centre is grid_size // 2).
+        freq_mhz : ndarray, shape (n_freq,)
+        n : ndarray, shape (n_dir, 3)
+            Unit vectors (east, north, up).
+        """
+        n = np.asarray(n, dtype=float)
+        if n.ndim != 2 or n.shape[1] != 3:
+            raise InputError(f"n must have shape (n_dir, 3), got {n.shape}")
+        cls, sx, sy = self.class_of(p, q)
+        mirrored = n * np.array([sx, sy, 1.0])[None, :]
+        out = interpolate_pattern(self.class_pattern(cls, freq_mhz), mirrored)
+        return np.where(n[None, :, 2] > 0, out, 0.0)
+
+    def class_power(self, freq_mhz: FloatArray, n: FloatArray) -> FloatArray:
+        """Power of every class (canonical orientation), shape (n_class, n_freq, n_dir)."""
+        out = []
+        for cls in self.classes:
+            p, q, sx, sy = cls.positions[0]
+            out.append(self.position_power(p, q, freq_mhz,
+                                           np.asarray(n, float) * np.array([sx, sy, 1.0])))
+        return np.array(out)
+
+    def power(self, freq_mhz: FloatArray, n: FloatArray) -> FloatArray:
+        """Embedded power gain of the centre antenna, shape (n_freq, n_dir)."""
+        c = self.grid_size // 2
+        return self.position_power(c, c, freq_mhz, n)
+
+
+def _fmt(z: complex) -> str:
+    return f"{z.real:g}" if z.imag == 0 else f"{z.real:g}{z.imag:+g}j"
