@@ -451,9 +451,219 @@ MEASURED = [
         "See `docs/measured.md` for every option."),
 ]
 
+PLUGINS = [
+    new_markdown_cell(
+        "# Plug-ins from your own modules: an emulator and a foreground family\n\n"
+        "eorinfer runs the models its configuration names, and the names are open "
+        "(`docs/extending.md`). This notebook takes two plug-ins that live **outside the "
+        "package**, in `examples/plugins/`, through the Python API and through the command "
+        "line:\n\n"
+        "1. `physical_emulator.py`: a 21 cm signal model that **emulates** eorinfer's "
+        "physical (ARES-like) model. It is a labelled **stand-in for a neural-network "
+        "emulator such as globalemu**: a principal-component basis of the spectra whose "
+        "coefficients are polynomials of the four parameters, trained offline by "
+        "`train_physical_emulator.py` on 30 000 spectra of `signal.model = \"physical\"`. "
+        "It is registered under a name, fitted with `eorinfer.Problem` and `eorinfer.sample`, "
+        "fitted again by `eorinfer fit` from `examples/physical_emulator_fit.toml`, and "
+        "compared by evidence with no signal and with the physical model it emulates "
+        "(`eorinfer compare`).\n"
+        "2. `my_foreground.py`: a foreground family (a power law times Legendre polynomials "
+        "in ln nu), fitted by `eorinfer fit` from `examples/foreground_fit.toml`."),
+    new_code_cell(PARAMS),
+    new_markdown_cell(
+        "## 1. Registering the emulator from its module\n\n"
+        "The plug-ins' folder goes on `sys.path` (on the command line: `PYTHONPATH`). A "
+        "configuration can then name the class as `\"physical_emulator:PhysicalEmulator\"`; "
+        "here it is also registered under a short name, as a notebook or script would. The "
+        "training script stored what it measured beside the weights: the number of training "
+        "and held-out spectra, the held-out error on its 0.5 MHz grid and the training time "
+        "(spectra and fit)."),
+    new_code_cell(
+        "import sys\n"
+        "import time\n\n"
+        "import numpy as np\n\n"
+        "from eorinfer.signal import get_signal_model\n"
+        "from eorinfer.utils.registry import signals\n\n"
+        "EXAMPLES = Path(eorinfer.__file__).parents[1] / 'examples'\n"
+        "sys.path.insert(0, str(EXAMPLES / 'plugins'))  # what PYTHONPATH=examples/plugins does\n"
+        "import physical_emulator  # noqa: E402\n\n"
+        "signals.register('physical_emulator', physical_emulator.PhysicalEmulator)\n"
+        "emu = get_signal_model('physical_emulator')\n"
+        "for p in emu.params:\n"
+        "    print(f'{p.name:6s} [{p.lower:g}, {p.upper:g}] {p.unit:15s} {p.doc}')\n"
+        "print(physical_emulator.training_summary())"),
+    new_markdown_cell(
+        "## 2. How close is it to the physical model?\n\n"
+        "Fresh draws (log-uniform over the training box, a seed the training never used), "
+        "each evaluated by the physical model itself and by the emulator, on channels at "
+        "the emulator's grid nodes and half-way between them (where it interpolates "
+        "linearly). The error is to be read against the noise of the example analysis: "
+        "10 days, 2 MHz channels, a few mK at 50 MHz and about 1 mK at 110 MHz. The timings "
+        "are for one parameter vector at a time (what a sampler that does not batch asks) "
+        "and for a batch of 500."),
+    new_code_cell(
+        "from eorinfer.signal.physical import PhysicalModel\n\n"
+        "physical = PhysicalModel(parameterisation='xi')\n"
+        "box = np.array([physical_emulator.BOX[n] for n in physical_emulator.FREE])\n"
+        "rng = np.random.default_rng(7)\n"
+        "theta = 10 ** rng.uniform(np.log10(box[:, 0]), np.log10(box[:, 1]), (500, 4))\n"
+        "nu = np.arange(50.0, 110.0 + 0.1, 0.25)\n"
+        "on_node = np.isclose(nu % 0.5, 0.0)\n"
+        "t0 = time.perf_counter()\n"
+        "exact = physical(nu, theta)\n"
+        "t_batch_phys = time.perf_counter() - t0\n"
+        "t0 = time.perf_counter()\n"
+        "approx = emu(nu, theta)\n"
+        "t_batch_emu = time.perf_counter() - t0\n"
+        "err = approx - exact\n"
+        "print(f'spectra between {exact.min():.0f} and {exact.max():.0f} mK')\n"
+        "for label, sel in (('grid nodes', on_node), ('between nodes', ~on_node)):\n"
+        "    e = err[:, sel]\n"
+        "    print(f'{label:14s}: rms {np.sqrt(np.mean(e**2)):.3f} mK, '\n"
+        "          f'worst {np.abs(e).max():.2f} mK')\n"
+        "t0 = time.perf_counter()\n"
+        "for th in theta[:100]:\n"
+        "    physical(nu, th)\n"
+        "t_one_phys = (time.perf_counter() - t0) / 100\n"
+        "t0 = time.perf_counter()\n"
+        "for th in theta[:100]:\n"
+        "    emu(nu, th)\n"
+        "t_one_emu = (time.perf_counter() - t0) / 100\n"
+        "print(f'one vector: physical {t_one_phys * 1e3:.2f} ms, emulator '\n"
+        "      f'{t_one_emu * 1e3:.3f} ms; batch of 500: physical {t_batch_phys:.2f} s, '\n"
+        "      f'emulator {t_batch_emu:.3f} s')"),
+    new_code_cell(
+        "import matplotlib\n\n"
+        "matplotlib.use('Agg')\n"
+        "import matplotlib.pyplot as plt  # noqa: E402\n"
+        "from IPython.display import Image  # noqa: E402\n\n"
+        "fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6), sharex=True,\n"
+        "                                  gridspec_kw={'height_ratios': [2, 1]})\n"
+        "for k in range(6):\n"
+        "    line, = top.plot(nu, exact[k], lw=2, alpha=0.5)\n"
+        "    top.plot(nu, approx[k], '--', color=line.get_color(), lw=1)\n"
+        "    bottom.plot(nu, err[k], color=line.get_color(), lw=1)\n"
+        "band = np.percentile(err, [2.5, 97.5], axis=0)\n"
+        "bottom.fill_between(nu, *band, color='0.8', label='95 % of 500 draws')\n"
+        "top.set_ylabel('delta T_b [mK]')\n"
+        "top.set_title('physical model (thick) and its emulator (dashed)')\n"
+        "bottom.set_ylabel('emulator - physical [mK]')\n"
+        "bottom.set_xlabel('frequency [MHz]')\n"
+        "bottom.legend(loc='lower right')\n"
+        "fig.tight_layout()\n"
+        "fig.savefig(OUT / 'emulator_error.png', dpi=90)\n"
+        "Image(filename=OUT / 'emulator_error.png')"),
+    new_markdown_cell(
+        "## 3. A fit through the Python API\n\n"
+        "`examples/physical_emulator_fit.toml` describes the analysis: a Gaussian beam on a "
+        "nside-16 sky, 50-110 MHz in 2 MHz channels, 10 days, a degree-5 `linlog` foreground "
+        "whose coefficients are marginalised, and the physical model's default signal "
+        "injected through the emulator (a trough of about -129 mK at 69 MHz). The override "
+        "names the emulator by its registered name. `eorinfer.Problem.from_config` builds "
+        "the mock data and the likelihood, `eorinfer.sample` runs dynesty. The priors are "
+        "log-uniform over the training box (the TOML's `[priors]`)."),
+    new_code_cell(
+        "from eorinfer.config import load_config\n\n"
+        "toml = EXAMPLES / 'physical_emulator_fit.toml'\n"
+        "cfg = load_config(toml, ['signal.model=physical_emulator', 'sampler.progress=false'])\n"
+        "problem = eorinfer.Problem.from_config(cfg)\n"
+        "print('sampled:', problem.param_names)\n"
+        "t0 = time.perf_counter()\n"
+        "result = eorinfer.sample(problem, 'dynesty', seed=42, nlive=100 if SMALL else 200)\n"
+        "print(f'dynesty: {time.perf_counter() - t0:.1f} s, ln Z = {result.logz:.2f} +- '\n"
+        "      f'{result.logzerr:.2f}')\n"
+        "for name, m, s in zip(result.param_names, result.mean(), result.std()):\n"
+        "    true = cfg.signal.params[name]\n"
+        "    print(f'{name:6s} {m:10.4g} +- {s:<9.3g} true {true:<8g} '\n"
+        "          f'({(m - true) / s:+.1f} sd)')"),
+    new_markdown_cell(
+        "T_min and xi_X (the Ly-alpha coupling threshold and the X-ray heating) are pinned "
+        "by the trough; xi_LW less so; xi_UV (the ionising photons) mostly acts below "
+        "z = 12, above 110 MHz, so its posterior stays close to its prior."),
+    new_markdown_cell(
+        "## 4. The same analysis from the command line\n\n"
+        "A separate process knows nothing of the registration above: it finds the module "
+        "through `PYTHONPATH` and the TOML's `signal.model = "
+        "\"physical_emulator:PhysicalEmulator\"`. This is exactly\n\n"
+        "```\nPYTHONPATH=examples/plugins eorinfer fit examples/physical_emulator_fit.toml\n```"),
+    new_code_cell(
+        "import csv\n"
+        "import os\n"
+        "import subprocess\n\n"
+        "env = {**os.environ, 'PYTHONPATH': os.pathsep.join(\n"
+        "    [str(EXAMPLES / 'plugins'), os.environ.get('PYTHONPATH', '')])}\n"
+        "fit_small = ['--set', 'sampler.dynesty.nlive=100'] if SMALL else []\n"
+        "proc = subprocess.run([sys.executable, '-m', 'eorinfer', 'fit', str(toml), '--out',\n"
+        "                       str(OUT / 'fit'), '--set', 'sampler.progress=false', *fit_small],\n"
+        "                      env=env, cwd=OUT, capture_output=True, text=True, check=True)\n"
+        "print(proc.stderr)\n"
+        "for row in csv.DictReader(open(OUT / 'fit' / 'summary.csv')):\n"
+        "    print(f\"{row['param']:6s} {float(row['mean']):10.4g} +- {float(row['sd']):<9.3g} \"\n"
+        "          f\"true {row['truth']}\")\n"
+        "Image(filename=OUT / 'fit' / 'corner_dynesty.png')"),
+    new_markdown_cell(
+        "## 5. Comparing it by evidence\n\n"
+        "`eorinfer compare` runs dynesty for every model of the TOML's `[compare]` section "
+        "on the same mock data: the emulator (the reference), no signal, and the physical "
+        "model itself. The physical model is built there in its direct parameterisation "
+        "(`signal.parameterisation` belongs to `signal.model = \"physical\"`); with "
+        "f_star = f_esc = 0.1 fixed, its priors (`[compare.priors.physical]`) are the "
+        "emulator's, mapped (xi_LW = 0.1 N_lw, xi_X = 0.1 f_X, xi_UV = 0.01 N_ion). "
+        "ln B(physical vs emulator) near 0 says the emulator is as good as the model it "
+        "emulates for these data; ln B(none vs emulator) far below -5 says the trough is "
+        "detected.\n\n"
+        "```\nPYTHONPATH=examples/plugins eorinfer compare examples/physical_emulator_fit.toml\n"
+        "```"),
+    new_code_cell(
+        "import json\n\n"
+        "cmp_small = (['--set', 'compare.seeds=[1]', '--set',\n"
+        "              'compare.sampler.dynesty.nlive=50'] if SMALL else [])\n"
+        "t0 = time.perf_counter()\n"
+        "proc = subprocess.run([sys.executable, '-m', 'eorinfer', 'compare', str(toml), '--out',\n"
+        "                       str(OUT / 'compare'), *cmp_small],\n"
+        "                      env=env, cwd=OUT, capture_output=True, text=True, check=True)\n"
+        "print(f'compare: {time.perf_counter() - t0:.0f} s')\n"
+        "for row in json.loads((OUT / 'compare' / 'compare.json').read_text())['rows']:\n"
+        "    print(f\"{row['model']:45s} ln B vs emulator = \"\n"
+        "          f\"{row['ln_bayes_vs_reference']:+7.2f} +- {row['ln_bayes_err']:.2f} \"\n"
+        "          f\"({row['verdict']}); residual rms {row['residual_rms_mk']:.2f} mK\")"),
+    new_markdown_cell(
+        "## 6. A foreground family from its own module\n\n"
+        "`my_foreground.LegendrePowerLaw` is T_fg = (nu/nu_0)^beta sum_i a_i "
+        "P_i(ln(nu/nu_0) / ln 2): linear in its coefficients, so the likelihood integrates "
+        "them out exactly. It spans the same functions as the built-in `linlog` family of the "
+        "same degree (the projection of one basis on the other leaves nothing) in a "
+        "better-conditioned basis, which the condition numbers show."),
+    new_code_cell(
+        "import my_foreground\n\n"
+        "from eorinfer.foreground.linlog import LinLogForeground\n\n"
+        "freq = np.arange(50.0, 110.0 + 1.0, 2.0)\n"
+        "legendre = my_foreground.LegendrePowerLaw(5, 75.0, -2.5).basis(freq)\n"
+        "linlog = LinLogForeground(5, 75.0, -2.5).basis(freq)\n"
+        "coef, *_ = np.linalg.lstsq(legendre, linlog, rcond=None)\n"
+        "print(f'condition number: Legendre {np.linalg.cond(legendre):.3g}, '\n"
+        "      f'linlog {np.linalg.cond(linlog):.3g}; linlog columns left after projection on '\n"
+        "      f'the Legendre basis: {np.abs(legendre @ coef - linlog).max():.1e} K per unit')"),
+    new_markdown_cell(
+        "The fit: a Gaussian trough (the built-in `gaussian` model, A = -150 mK at "
+        "75 MHz, sigma = 10 MHz) on the same kind of sky, with this foreground family named "
+        "`\"my_foreground:LegendrePowerLaw\"` in the TOML:\n\n"
+        "```\nPYTHONPATH=examples/plugins eorinfer fit examples/foreground_fit.toml\n```"),
+    new_code_cell(
+        "proc = subprocess.run([sys.executable, '-m', 'eorinfer', 'fit',\n"
+        "                       str(EXAMPLES / 'foreground_fit.toml'), '--out', str(OUT / 'fg'),\n"
+        "                       '--set', 'sampler.progress=false', *fit_small],\n"
+        "                      env=env, cwd=OUT, capture_output=True, text=True, check=True)\n"
+        "print(proc.stderr)\n"
+        "for row in csv.DictReader(open(OUT / 'fg' / 'summary.csv')):\n"
+        "    print(f\"{row['param']:6s} {float(row['mean']):10.4g} +- {float(row['sd']):<9.3g} \"\n"
+        "          f\"true {row['truth']}\")\n"
+        "Image(filename=OUT / 'fg' / 'recovery.png')"),
+]
+
 #: Notebooks committed with their outputs (executed in full, version-stamped).
 STORED = ("01_array_design.ipynb", "02_inference.ipynb", "03_model_comparison.ipynb",
-          "04_measured_data.ipynb")
+          "04_measured_data.ipynb", "05_plugins.ipynb")
 
 
 def execute_stored(name: str) -> Path:
@@ -494,7 +704,8 @@ def main() -> None:
 
     for name, cells in (("01_array_design.ipynb", DESIGN), ("02_inference.ipynb", INFERENCE),
                         ("03_model_comparison.ipynb", COMPARE),
-                        ("04_measured_data.ipynb", MEASURED)):
+                        ("04_measured_data.ipynb", MEASURED),
+                        ("05_plugins.ipynb", PLUGINS)):
         execute = "--execute" in sys.argv
         if name in STORED and not execute and (HERE / name).is_file():
             continue  # keep its stored outputs; rewrite it with --execute
