@@ -1,5 +1,5 @@
 """Benchmark of the physical 21 cm model: fast integrator vs the solve_ivp reference, and the
-wall time of the ``eorinfer signal --model physical --json`` command.
+wall time of the ``eorinfer signal --set signal.model=physical --json`` command.
 
 Run: python benchmarks/bench_physical.py [--n-single 200] [--n-ref 5] [--batch 1000]
      [--repeats 5] [--cli-runs 7] [--cli-only] [--batch-only]
@@ -82,7 +82,7 @@ def run_cli(cmd: list[str], env: dict[str, str]) -> tuple[float, dict]:
 
 def bench_cli(n_runs: int) -> None:
     """Median wall time of the CLI command: cold cache, warm cache, cache disabled."""
-    cmd = [*cli_command(), "signal", "--model", "physical", "--json"]
+    cmd = [*cli_command(), "signal", "--set", "signal.model=physical", "--json"]
     floor = [sys.executable, "-c", "import numpy"]
     base = {k: v for k, v in os.environ.items() if k not in ("EORINFER_NO_CACHE",)}
     times: dict[str, list[float]] = {"cold": [], "warm": [], "uncached": [], "numpy": []}

@@ -58,6 +58,14 @@ def main(argv: list[str] | None = None) -> int:
     if argv == ["--version"]:  # no command module imported: instant
         print(f"eorinfer {__version__}")
         return 0
+    if argv and argv[0] in COMMANDS:  # an option removed in 0.2.0: say what replaced it
+        from eorinfer.cli.common import refuse_removed_flags
+
+        try:
+            refuse_removed_flags(argv[0], argv[1:])
+        except EorinferError as exc:
+            print(f"eorinfer {argv[0]}: error: {exc}", file=sys.stderr)
+            return 2
     parser = build_parser(argv[0] if argv and argv[0] in COMMANDS else None)
     args = parser.parse_args(argv)
     if getattr(args, "func", None) is None:

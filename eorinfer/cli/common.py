@@ -12,8 +12,6 @@ if TYPE_CHECKING:  # eorinfer.config loads every section (~0.1 s): commands impo
     from eorinfer.config import AnalysisConfig
 
 
-
-
 def add_command_arguments(parser: argparse.ArgumentParser, *, config: str | None = "optional",
                           out: bool = True, json_flag: bool = True, quiet: bool = True,
                           plots: bool = False, resume: str | None = None,
@@ -25,13 +23,14 @@ def add_command_arguments(parser: argparse.ArgumentParser, *, config: str | None
     parser : argparse.ArgumentParser
         The sub-command's parser.
     config : {"optional", "required", None}
-        Add ``CONFIG`` (optional: the built-in defaults without it) and ``--set KEY=VALUE``
+        Add ``CONFIG`` (optional: the quick-start analysis without it, as with a file that
+        sets nothing) and ``--set KEY=VALUE``
         (a configuration override; repeatable). None: the command takes no configuration.
     out, json_flag, quiet : bool
         Add ``--out DIR`` (where the command writes), ``--json`` (one JSON object on stdout)
         and ``--quiet`` (no progress output). Every command that writes has all three.
     plots : bool
-        The command draws figures: add ``--no-plots`` (and the deprecated ``--no-plot``).
+        The command draws figures: add ``--no-plots``.
     resume : {None, "flag", "default"}
         The command can continue an earlier run: add ``--resume``. ``"flag"``: only with it
         (``fit``); ``"default"``: it always does (``run``, ``design``, ``tolerance`` keep a
@@ -44,7 +43,9 @@ def add_command_arguments(parser: argparse.ArgumentParser, *, config: str | None
         parser.add_argument("config", metavar="CONFIG", help="analysis TOML file (models/*.toml)")
     elif config == "optional":
         parser.add_argument("config", metavar="CONFIG", nargs="?", default=None,
-                            help="analysis TOML file (default: built-in defaults)")
+                            help="analysis TOML file: the quick-start analysis plus its keys "
+                                 "(default: the quick start itself, what `eorinfer config` "
+                                 "prints)")
     if config is not None:
         parser.add_argument("--set", dest="overrides", action="append", default=[],
                             metavar="KEY=VALUE",
@@ -62,7 +63,6 @@ def add_command_arguments(parser: argparse.ArgumentParser, *, config: str | None
     if plots:
         parser.add_argument("--no-plots", dest="no_plots", action="store_true",
                             help="do not draw the figures")
-        add_deprecated(parser, "--no-plot", dest="no_plots", use="--no-plots")
     if resume == "flag":
         parser.add_argument("--resume", action="store_true",
                             help="reuse finished runs and continue interrupted ones")
@@ -72,59 +72,83 @@ def add_command_arguments(parser: argparse.ArgumentParser, *, config: str | None
                                  "default of this command; --force starts over)")
 
 
-class _Deprecated(argparse.Action):
-    """An old spelling: does what it did, after one line on stderr naming the new one."""
+#: Options removed in 0.2.0, per command: old spelling -> what to type now. ``{value}`` is
+#: the value given with the old option (``--grid 7`` -> ``--set array.size=7``); without one
+#: the placeholder after ``=`` is shown.
+REMOVED_FLAGS: dict[str, dict[str, str]] = {
+    "signal": {"--plot": "--out DIR (writes DIR/signal.png)",
+               "--model": "--set signal.model={value:NAME}",
+               "--convention": "--set signal.convention={value:NAME}",
+               "--parameterisation": "--set signal.parameterisation={value:NAME}",
+               "--hmf": "--set signal.hmf_model={value:NAME}",
+               "--nuisance": "--set signal.nuisance=true"},
+    "prune": {"--grid": "--set array.size={value:S}",
+              "--strategy": "--set prune.strategy={value:NAME}",
+              "--order": "--set prune.order={value:NAME}",
+              "--budget": "--set prune.budget={value:N}",
+              "--seed": "--set prune.seed={value:N}",
+              "--attempts": "--set prune.search_attempts={value:N}",
+              "--iterations": "--set prune.search_iterations={value:N}"},
+    "fit": {"--sampler": "--set sampler.name={value:NAME}",
+            "--data": "--set data.file={value:FILE}"},
+    "run": {"--data": "--set data.file={value:FILE}"},
+    "compare": {"--data": "--set data.file={value:FILE}"},
+    "sbc": {"--n": "--set sbc.n={value:N}"},
+}
+for _command in ("simulate", "design", "prune", "signal", "fit", "run", "tolerance", "sbc"):
+    REMOVED_FLAGS.setdefault(_command, {})["--no-plot"] = "--no-plots"  # the figure drawers
 
-    def __init__(self, option_strings: list[str], dest: str, *, use: str,
-                 **kwargs: Any) -> None:
-        self.use = use
-        super().__init__(option_strings, dest, **kwargs)
 
-    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
-                 values: Any, option_string: str | None = None) -> None:
-        new = self.use.format(value=values if self.nargs != 0 else "")
-        deprecated(f"{option_string}", new)
-        setattr(namespace, self.dest, self.const if self.nargs == 0 else values)
+def refuse_removed_flags(command: str, argv: list[str]) -> None:
+    """Refuse an option spelling removed in 0.2.0, naming what replaced it.
 
-
-def add_deprecated(parser: argparse.ArgumentParser, flag: str, *, dest: str, use: str,
-                   value: bool = False, **kwargs: Any) -> None:
-    """Add an old spelling of an option that keeps working for one release.
+    Checked before argparse parses, because argparse would either call it an unrecognised
+    argument or, worse, accept it as an abbreviation (``--no-plot`` of ``--no-plots``,
+    ``--n`` of ``--no-plots``).
 
     Parameters
     ----------
-    parser : argparse.ArgumentParser
-    flag : str
-        The old option, e.g. ``"--no-plot"`` or ``"--grid"``.
-    dest : str
-        Attribute it sets (the command's body reads it as before).
-    use : str
-        The new spelling for the message; ``{value}`` is replaced by the value given, e.g.
-        ``"--set array.size={value}"``.
-    value : bool
-        The old option takes a value (else it is a switch that stores True).
-    **kwargs
-        ``type``, ``metavar``, ``choices`` of a valued option.
+    command : str
+        The sub-command (``argv[0]`` of ``eorinfer``).
+    argv : list of str
+        Its arguments after the command name (a bare ``--`` ends the options).
+
+    Raises
+    ------
+    InputError
+        One line: ``--grid 7 was removed in 0.2.0; use --set array.size=7``.
     """
-    hidden = argparse.SUPPRESS  # listed in CHANGELOG.md, not in --help
-    if value:
-        parser.add_argument(flag, dest=dest, action=_Deprecated, use=use, help=hidden, **kwargs)
-    else:
-        parser.add_argument(flag, dest=dest, action=_Deprecated, use=use, nargs=0, const=True,
-                            help=hidden)
+    from eorinfer.errors import InputError
 
-
-def deprecated(old: str, new: str) -> None:
-    """One line on stderr: ``old`` is an old spelling, removed in the next release."""
-    print(f"eorinfer: {old} is deprecated and will be removed in the next release; use {new}",
-          file=sys.stderr, flush=True)
+    removed = REMOVED_FLAGS.get(command, {})
+    for i, token in enumerate(argv):
+        if token == "--":
+            return
+        flag, eq, inline = token.partition("=")
+        if flag not in removed:
+            continue
+        use = removed[flag]
+        if "{value:" not in use:
+            raise InputError(f"{flag} was removed in 0.2.0; use {use}")
+        value = inline if eq else (argv[i + 1] if i + 1 < len(argv)
+                                   and not argv[i + 1].startswith("-") else None)
+        head, _, rest = use.partition("{value:")
+        placeholder, _, tail = rest.partition("}")
+        old = flag if value is None else f"{flag} {value}"
+        raise InputError(f"{old} was removed in 0.2.0; use {head}"
+                         f"{placeholder if value is None else value}{tail}")
 
 
 def config_from_args(args: argparse.Namespace) -> AnalysisConfig:
-    """Load the configuration named by ``args.config`` with ``args.overrides`` applied."""
-    from eorinfer.config import load_config
+    """The configuration a command runs: ``args.config`` with ``args.overrides`` applied.
 
-    return load_config(args.config, list(args.overrides))
+    A file is the quick-start analysis plus its keys; no file is the quick start itself
+    (:func:`eorinfer.pipeline.defaults.load_run_config`), exactly what ``eorinfer config``
+    prints.
+    """
+    from eorinfer.pipeline.defaults import load_run_config
+
+    return load_run_config(args.config, list(args.overrides))
 
 
 def claim(outdir: str | Path, command: str) -> Path:

@@ -1,10 +1,19 @@
-"""``eorinfer compare CONFIG``: Bayes factors, BIC and AIC over the [compare] grid."""
+"""``eorinfer compare [CONFIG]``: Bayes factors, BIC and AIC over the [compare] grid.
+
+Without CONFIG it compares over the quick start's grid (what ``eorinfer config`` prints).
+"""
 
 from __future__ import annotations
 
 import argparse
 
-from eorinfer.cli.common import add_command_arguments, add_deprecated, claim, log, print_json
+from eorinfer.cli.common import (
+    add_command_arguments,
+    claim,
+    config_from_args,
+    log,
+    print_json,
+)
 from eorinfer.utils.outdir import default_outdir
 
 
@@ -16,23 +25,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "models at the configured degree, foreground degrees with the configured 21 cm model), "
         "once per seed, on one mock data set; writes compare.csv, compare.md and compare.json "
         "into --out (default chains/<name>/compare/).")
-    add_command_arguments(parser, config="required", out_default="compare")
-    add_deprecated(parser, "--data", dest="data", use="--set data.file={value}", value=True,
-                   metavar="FILE")
+    add_command_arguments(parser, out_default="compare")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the grid and print the table."""
-    from eorinfer.pipeline.defaults import load_run_config
-
-    cfg = load_run_config(args.config, list(args.overrides))  # errors before heavy imports
+    cfg = config_from_args(args)  # errors before heavy imports
     from eorinfer.pipeline.compare import compare_from_config
-
-    if args.data:
-        import dataclasses
-
-        cfg = dataclasses.replace(cfg, data=dataclasses.replace(cfg.data, file=args.data))
     from eorinfer.pipeline.preflight import check_memory
 
     check_memory(cfg, design=False, simulate=not cfg.data.file, steps=("compare",))

@@ -1,8 +1,9 @@
-"""``eorinfer fit CONFIG [--set sampler.name=emcee|dynesty|both] [--resume] [--force] [--out DIR]``.
+"""``eorinfer fit [CONFIG] [--set sampler.name=emcee|dynesty|both] [--resume] [--out DIR]``.
 
 Fits the configured foreground + 21 cm model to mock data (or ``--set data.file=FILE``) with
 emcee, dynesty or both, and writes the results, summary, comparison and plots into ``--out``
-(default ``chains/<name>/fit/``). See :mod:`eorinfer.pipeline.fit` for the files.
+(default ``chains/<name>/fit/``). Without CONFIG it fits the quick-start analysis (what
+``eorinfer config`` prints). See :mod:`eorinfer.pipeline.fit` for the files.
 """
 
 from __future__ import annotations
@@ -16,7 +17,6 @@ import numpy as np
 
 from eorinfer.cli.common import (
     add_command_arguments,
-    add_deprecated,
     claim,
     config_from_args,
     log,
@@ -33,33 +33,24 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "comparison.csv, corner_<sampler>.png and recovery.png. The samplers are "
                     "sampler.name (--set sampler.name=emcee|dynesty|both); a measured "
                     "spectrum is data.file (--set data.file=FILE).")
-    add_command_arguments(parser, config="required", plots=True, resume="flag",
-                          out_default="fit")
+    add_command_arguments(parser, plots=True, resume="flag", out_default="fit")
     parser.add_argument("--force", action="store_true",
                         help="overwrite an existing finished run")
-    add_deprecated(parser, "--sampler", dest="sampler", use="--set sampler.name={value}",
-                   value=True, metavar="NAME")
-    add_deprecated(parser, "--data", dest="data", use="--set data.file={value}", value=True,
-                   metavar="FILE")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the command."""
-    import dataclasses
-
     cfg = config_from_args(args)  # a configuration error is reported before the heavy imports
     from eorinfer.inference.checks import check_sampling
     from eorinfer.pipeline.preflight import check_memory
 
-    sampler = args.sampler or cfg.sampler.name
+    sampler = cfg.sampler.name
     outdir = args.out or default_outdir(cfg.name, "fit")
-    measured = args.data is not None or bool(cfg.data.file)
+    measured = bool(cfg.data.file)
     if not measured:
         check_memory(cfg, design=cfg.beam.kind == "station" and not cfg.design.file, steps=("fit",))
-    check_sampling(dataclasses.replace(cfg, sampler=dataclasses.replace(cfg.sampler,
-                                                                          name=sampler)),
-                   channels=not measured, warn=not measured)  # data: checked on read
+    check_sampling(cfg, channels=not measured, warn=not measured)  # data: checked on read
     claim(outdir, "fit")
     from eorinfer.pipeline.fit import fit
     from eorinfer.results.edges import edge_lines
@@ -67,9 +58,9 @@ def run(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     results = fit(cfg, sampler=sampler, outdir=outdir, resume=args.resume, force=args.force,
-                  data_path=args.data, plots=not args.no_plots,
+                  plots=not args.no_plots,
                   progress=cfg.sampler.progress and not (args.json or args.quiet))
-    edges = edge_lines(results, cfg) if is_master() else []
+    edges = edge_lines(results, cfg.priors) if is_master() else []
     if not is_master():
         return 0
     vpath = Path(outdir) / "verdicts.json"

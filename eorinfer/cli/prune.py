@@ -20,7 +20,6 @@ import numpy as np
 
 from eorinfer.cli.common import (
     add_command_arguments,
-    add_deprecated,
     claim,
     config_from_args,
     log,
@@ -54,14 +53,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--time-limit", type=float, default=None, metavar="SECONDS",
                         help="stop the search after this wall time (result then depends on "
                              "the machine)")
-    # the settings of [prune] and array.size: --set prune.strategy=budget, --set array.size=13
-    for flag, key, kind in (("--grid", "array.size", int), ("--strategy", "prune.strategy", str),
-                            ("--order", "prune.order", str), ("--budget", "prune.budget", int),
-                            ("--seed", "prune.seed", int),
-                            ("--attempts", "prune.search_attempts", int),
-                            ("--iterations", "prune.search_iterations", int)):
-        add_deprecated(parser, flag, dest=flag[2:], use=f"--set {key}={{value}}", value=True,
-                       type=kind, metavar=key.split(".")[-1].upper())
     parser.set_defaults(func=run)
 
 
@@ -80,41 +71,36 @@ def _layout(args: argparse.Namespace, cfg: AnalysisConfig) -> tuple[Any, Any, An
             raise InputError(f"design file {str(path)!r} has no grid indices p, q: pruning "
                              "needs a grid layout (arbitrary layouts have no redundant "
                              "baselines)")
-        if args.grid is not None and args.grid != product.size:
-            raise ConfigError("--grid", args.grid, f"the design's grid size {product.size} "
-                              "(or leave --grid out)")
         return product.p, product.q, product.weights, product, int(product.size)
-    size = check_grid_size(args.grid if args.grid is not None else size_default, "--grid")
+    size = check_grid_size(size_default, "array.size")
     p, q = grid_indices(size)
     return p, q, None, None, size
 
 
 def _spec(args: argparse.Namespace, pc: PruneConfig) -> PruneSpec:
-    """The prune settings of the flags over ``[prune]``, each checked (ConfigError)."""
+    """The prune settings of ``[prune]`` and ``--time-limit``, each checked (ConfigError)."""
     from eorinfer.design.pruned import PruneSpec
     from eorinfer.design.pruning import ORDERS, STRATEGIES
 
-    strategy = args.strategy or (pc.strategy if pc.strategy != "none" else "search")
+    strategy = pc.strategy if pc.strategy != "none" else "search"
     if strategy not in STRATEGIES:
-        raise ConfigError("--strategy", strategy, "one of " + ", ".join(STRATEGIES))
-    order = args.order or pc.order
-    if order not in ORDERS:
-        raise ConfigError("--order", order, "one of " + ", ".join(ORDERS))
-    budget = args.budget if args.budget is not None else pc.budget
-    if strategy == "budget" and budget is None:
-        raise ConfigError("--budget", None, "a number of antennas with --strategy budget")
-    if args.budget is not None and strategy != "budget":
-        raise ConfigError("--budget", args.budget, "only with --strategy budget")
-    attempts = pc.search_attempts if args.attempts is None else args.attempts
-    iterations = pc.search_iterations if args.iterations is None else args.iterations
-    if attempts < 0:
-        raise ConfigError("--attempts", attempts, "an integer >= 0")
-    if iterations < 1:
-        raise ConfigError("--iterations", iterations, "an integer >= 1")
+        raise ConfigError("prune.strategy", strategy, "one of " + ", ".join(STRATEGIES))
+    if pc.order not in ORDERS:
+        raise ConfigError("prune.order", pc.order, "one of " + ", ".join(ORDERS))
+    if strategy == "budget" and pc.budget is None:
+        raise ConfigError("prune.budget", None, "a number of antennas with prune.strategy = "
+                          "'budget'")
+    if pc.budget is not None and strategy != "budget":
+        raise ConfigError("prune.budget", pc.budget, "only with prune.strategy = 'budget' "
+                          "(or leave prune.budget out)")
+    if pc.search_attempts < 0:
+        raise ConfigError("prune.search_attempts", pc.search_attempts, "an integer >= 0")
+    if pc.search_iterations < 1:
+        raise ConfigError("prune.search_iterations", pc.search_iterations, "an integer >= 1")
     if args.time_limit is not None and not args.time_limit > 0:
         raise ConfigError("--time-limit", args.time_limit, "a number of seconds > 0")
-    return PruneSpec(strategy, order, budget, pc.seed if args.seed is None else args.seed,
-                     {"attempts": attempts, "iterations": iterations,
+    return PruneSpec(strategy, pc.order, pc.budget, pc.seed,
+                     {"attempts": pc.search_attempts, "iterations": pc.search_iterations,
                       "time_limit_s": args.time_limit})
 
 

@@ -6,8 +6,8 @@ import argparse
 
 from eorinfer.cli.common import (
     add_command_arguments,
-    add_deprecated,
     add_verbose_argument,
+    config_from_args,
     log,
     print_json,
 )
@@ -24,22 +24,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--force", action="store_true",
                         help="start over in a folder that holds a run of another configuration")
     add_verbose_argument(parser)
-    add_deprecated(parser, "--data", dest="data", use="--set data.file={value}", value=True,
-                   metavar="FILE")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the pipeline and print where the report is."""
-    from eorinfer.pipeline.defaults import load_run_config
-
-    cfg = load_run_config(args.config, list(args.overrides))  # errors before heavy imports
+    cfg = config_from_args(args)  # errors before heavy imports
     from eorinfer.pipeline.run import run_pipeline
 
-    if args.data:
-        import dataclasses
-
-        cfg = dataclasses.replace(cfg, data=dataclasses.replace(cfg.data, file=args.data))
     result = run_pipeline(cfg, args.out, force=args.force, progress=not args.quiet,
                           verbose=args.verbose and not args.quiet,
                           log=None if not args.quiet else (lambda m: None),

@@ -1,10 +1,19 @@
-"""``eorinfer sbc CONFIG [--set sbc.n=N]``: simulation-based calibration of both samplers."""
+"""``eorinfer sbc [CONFIG] [--set sbc.n=N]``: simulation-based calibration of both samplers.
+
+Without CONFIG it calibrates the quick-start analysis (what ``eorinfer config`` prints).
+"""
 
 from __future__ import annotations
 
 import argparse
 
-from eorinfer.cli.common import add_command_arguments, add_deprecated, claim, log, print_json
+from eorinfer.cli.common import (
+    add_command_arguments,
+    claim,
+    config_from_args,
+    log,
+    print_json,
+)
 from eorinfer.utils.outdir import default_outdir
 
 
@@ -15,18 +24,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Draws the 21 cm parameters from the prior, simulates data, fits with each "
         "sampler and ranks the truth among the posterior draws; writes sbc.csv/md/json and "
         "rank-histogram and coverage figures into --out (default chains/<name>/sbc/).")
-    add_command_arguments(parser, config="required", plots=True, out_default="sbc")
-    add_deprecated(parser, "--n", dest="n", use="--set sbc.n={value}", value=True, type=int,
-                   metavar="N")
+    add_command_arguments(parser, plots=True, out_default="sbc")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run SBC and print the table."""
-    from eorinfer.pipeline.defaults import load_run_config
-
-    overrides = list(args.overrides) + ([f"sbc.n={args.n}"] if args.n is not None else [])
-    cfg = load_run_config(args.config, overrides)  # configuration errors before the heavy imports
+    cfg = config_from_args(args)  # errors before the heavy imports
     from eorinfer.pipeline.preflight import check_memory
 
     check_memory(cfg, design=False, simulate=not cfg.data.file, steps=("sbc",))

@@ -21,9 +21,7 @@ from eorinfer._typing import FloatArray
 from eorinfer._version import __version__
 from eorinfer.cli.common import (
     add_command_arguments,
-    add_deprecated,
     claim,
-    deprecated,
     log,
     print_json,
 )
@@ -57,13 +55,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="include the histories (z, J_alpha, T_K, ...) in the JSON")
     parser.add_argument("--describe", action="store_true",
                         help="list the model's parameters (default, unit, domain) and exit")
-    for flag, key in (("--model", "model"), ("--convention", "convention"),
-                      ("--parameterisation", "parameterisation"), ("--hmf", "hmf_model")):
-        add_deprecated(parser, flag, dest=flag[2:], use=f"--set signal.{key}={{value}}",
-                       value=True, metavar=key.upper())
-    add_deprecated(parser, "--nuisance", dest="nuisance", use="--set signal.nuisance=true")
-    add_deprecated(parser, "--plot", dest="plot", use="--out DIR (writes DIR/signal.png)",
-                   value=True, metavar="FILE")
     parser.set_defaults(func=run)
 
 
@@ -79,32 +70,46 @@ def signal_settings(args: argparse.Namespace) -> tuple[dict[str, Any], dict[str,
         ``model``, ``convention``, ``params``, ``nuisance``, ``parameterisation``,
         ``hmf_model``.
     names : dict
-        Setting -> the option that set it (``--model``...; ``signal.<key>`` otherwise).
+        Setting -> the key to name in an error (``signal.<key>``).
+
+    Raises
+    ------
+    InputError
+        On ``--set NAME=VALUE`` of a model parameter (``--param`` since 0.2.0).
     """
     names = {k: f"signal.{k}" for k in _DEFAULTS}
-    plain = [o for o in args.overrides if "." not in o.partition("=")[0]]
-    if plain:  # --set NAME=VALUE of a model parameter: the old spelling of --param
-        deprecated("--set NAME=VALUE for a model parameter", "--param NAME=VALUE")
-    config_sets = [o for o in args.overrides if o not in plain]
+    _refuse_parameter_sets(args.overrides)
+    config_sets = list(args.overrides)
     if args.config is None and all(o.startswith("signal.") for o in config_sets):
         settings = {**_DEFAULTS, "params": {}}
         for text in config_sets:
             settings.update(_signal_override(text))
     else:
-        from eorinfer.config import load_config
+        from eorinfer.pipeline.defaults import load_run_config
 
         base = [] if args.config else ["signal.model=physical"]
-        scfg = load_config(args.config, base + config_sets).signal
+        scfg = load_run_config(args.config, base + config_sets).signal
         settings = {k: getattr(scfg, k) for k in _DEFAULTS}
-    for flag, key in (("model", "model"), ("convention", "convention"),
-                      ("parameterisation", "parameterisation"), ("hmf", "hmf_model")):
-        if getattr(args, flag) is not None:
-            settings[key], names[key] = getattr(args, flag), f"--{flag}"
-    if args.nuisance:
-        settings["nuisance"], names["nuisance"] = True, "--nuisance"
-    settings["params"] = {**settings["params"], **parse_params(plain, "--set"),
-                          **parse_params(args.params, "--param")}
+    settings["params"] = {**settings["params"], **parse_params(args.params, "--param")}
     return settings, names
+
+
+def _refuse_parameter_sets(overrides: list[str]) -> None:
+    """``--set NAME=VALUE`` of a model parameter (no section) is ``--param`` since 0.2.0.
+
+    Raises
+    ------
+    InputError
+        One line naming the replacement, e.g. ``use --param J0=5``.
+    """
+    from eorinfer.errors import InputError
+
+    for item in overrides:
+        key = item.partition("=")[0].strip()
+        if "." not in key and key != "name":  # ``name`` is the one top-level setting
+            use = f"--param {item}" if "=" in item else "--param NAME=VALUE"
+            raise InputError(f"--set {item} for a model parameter was removed in 0.2.0; "
+                             f"use {use}")
 
 
 _DEFAULTS: dict[str, Any] = {"model": "physical", "convention": "ares", "params": {},
@@ -222,14 +227,7 @@ def _model(settings: dict[str, Any], names: dict[str, str]) -> Any:
 
 
 def _plot_path(args: argparse.Namespace) -> Path | None:
-    """Where the figure goes: ``--out DIR/signal.png``, the old ``--plot FILE``, or nowhere."""
-    if args.plot:
-        from eorinfer.report.signal_plots import PLOT_FORMATS
-
-        if Path(args.plot).suffix.lstrip(".").lower() not in PLOT_FORMATS:
-            raise ConfigError("--plot", args.plot, "a file name ending in " +
-                              ", ".join(f".{f}" for f in PLOT_FORMATS))
-        return Path(args.plot)
+    """Where the figure goes: ``--out DIR/signal.png``, or nowhere."""
     if args.out and not args.no_plots:
         return Path(args.out) / "signal.png"
     return None

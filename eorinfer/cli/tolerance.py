@@ -1,4 +1,4 @@
-"""``eorinfer tolerance CONFIG [--out DIR] [--set k=v ...] [--json] [--force]``.
+"""``eorinfer tolerance [CONFIG] [--out DIR] [--set k=v ...] [--json] [--force]``.
 
 Monte Carlo of instrument errors (per-antenna gain amplitude and phase, cable lengths,
 element-pattern perturbations, and the calibration of the measured spectrum) propagated
@@ -7,6 +7,7 @@ through the drift-scan simulator and a maximum-likelihood fit to the bias of the
 draw), ``tolerance_summary.csv``, ``tolerance.json``, ``tolerance.png`` and
 ``config_complete.toml`` into ``--out`` (default ``chains/<name>/tolerance``). Finished draws
 are checkpointed in ``tolerance_checkpoint.json``; running the same command again resumes.
+Without CONFIG it studies the quick-start analysis (what ``eorinfer config`` prints).
 """
 
 from __future__ import annotations
@@ -32,8 +33,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "errors (and the spectrum's calibration error) through the simulator and "
                     "the fit; report the bias of the 21 cm parameters in posterior sd "
                     "against the error level ([tolerance] section).")
-    add_command_arguments(parser, config="required", plots=True, resume="default",
-                          out_default="tolerance")
+    add_command_arguments(parser, plots=True, resume="default", out_default="tolerance")
     parser.add_argument("--force", action="store_true",
                         help="discard a checkpoint made with another configuration")
     parser.set_defaults(func=run)

@@ -124,9 +124,9 @@ CASES = [
      "and max (only min = 60 was given", _six_channels, {}),
     ("prior-min-above-max", ["config", "--set", "priors.J0.min=60"],
      "priors.J0.min = 60.0 is not allowed: expected a value < max = 50", None, {}),
-    ("six-channels-degree-7", ["fit", "{tmp}/tiny.toml", "--data", "{tmp}/six.txt", "--out",
-                               "{out}"], "6 channels are too few for degree 7", _six_channels,
-     {}),
+    ("six-channels-degree-7", ["fit", "{tmp}/tiny.toml", "--set", "data.file={tmp}/six.txt",
+                               "--out", "{out}"], "6 channels are too few for degree 7",
+     _six_channels, {}),
     ("few-channels-config", ["run", "--set", "freqs.step_mhz=20.0"],
      "4 channels are too few for degree 7", None, {}),
     # --- oversized work

@@ -49,7 +49,7 @@ def fitted(tmp_path_factory):
     cfg = d / "fit.toml"
     cfg.write_text(CONFIG)
     out = d / "out"
-    code = main(["fit", str(cfg), "--sampler", "both", "--out", str(out), "--json"])
+    code = main(["fit", str(cfg), "--set", "sampler.name=both", "--out", str(out), "--json"])
     return cfg, out, code
 
 
@@ -77,16 +77,17 @@ def test_fit_writes_every_product(fitted, capsys):
 def test_refuses_to_overwrite_and_resume_reuses(fitted, capsys):
     cfg, out, _ = fitted
     before = (out / "emcee.nc").stat().st_mtime_ns
-    assert main(["fit", str(cfg), "--sampler", "emcee", "--out", str(out)]) == 2
+    # sampler.name is part of the configuration: the same one as the finished run
+    assert main(["fit", str(cfg), "--set", "sampler.name=both", "--out", str(out)]) == 2
     assert "--force" in capsys.readouterr().err
-    assert main(["fit", str(cfg), "--sampler", "emcee", "--out", str(out), "--resume",
+    assert main(["fit", str(cfg), "--set", "sampler.name=both", "--out", str(out), "--resume",
                  "--no-plots"]) == 0
     assert (out / "emcee.nc").stat().st_mtime_ns == before
 
 
 def test_resume_with_another_config_is_refused(fitted, capsys):
     cfg, out, _ = fitted
-    code = main(["fit", str(cfg), "--sampler", "emcee", "--out", str(out), "--resume",
+    code = main(["fit", str(cfg), "--set", "sampler.name=both", "--out", str(out), "--resume",
                  "--set", "foreground.degree=4"])
     assert code == 2
     assert "configuration" in capsys.readouterr().err
@@ -106,7 +107,7 @@ def test_verdicts_everywhere(fitted, capsys):
 
     cfg, out, _ = fitted
     capsys.readouterr()
-    assert main(["fit", str(cfg), "--sampler", "both", "--out", str(out), "--resume",
+    assert main(["fit", str(cfg), "--set", "sampler.name=both", "--out", str(out), "--resume",
                  "--json"]) == 0
     payload = json.loads(capsys.readouterr().out)
     for name in ("emcee", "dynesty"):
@@ -125,7 +126,7 @@ def test_verdicts_everywhere(fitted, capsys):
     assert attrs["converged"] in ("true", "false")
     assert json.loads(attrs["convergence"])["converged"] == (attrs["converged"] == "true")
     # the console (not --json) states every verdict plainly
-    assert main(["fit", str(cfg), "--sampler", "both", "--out", str(out), "--resume"]) == 0
+    assert main(["fit", str(cfg), "--set", "sampler.name=both", "--out", str(out), "--resume"]) == 0
     err = capsys.readouterr().err
     assert "emcee: " in err and ("converged" in err or "NOT CONVERGED" in err)
     assert "agreement emcee vs dynesty" in err

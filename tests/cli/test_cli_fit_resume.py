@@ -18,7 +18,7 @@ def test_fit_sigkill_then_resume(tmp_path):
     cfg = tmp_path / "fit.toml"
     cfg.write_text(CONFIG.replace("steps = 400", "steps = 2000"))
     out = tmp_path / "out"
-    args = ["fit", str(cfg), "--sampler", "emcee", "--out", str(out), "--no-plots",
+    args = ["fit", str(cfg), "--set", "sampler.name=emcee", "--out", str(out), "--no-plots",
             "--set", "sampler.checkpoint_every_s=1.0"]
     proc = subprocess.Popen([sys.executable, "-m", "eorinfer", *args],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

@@ -1,5 +1,6 @@
 """One spelling per flag: the shared flags on every command, no config key repeated as a flag,
-the old spellings working (with one line on stderr), and bad overrides refused in one line."""
+the spellings removed in 0.2.0 refused in one line naming their replacement, no file meaning
+the quick start, and bad overrides refused in one line."""
 
 from __future__ import annotations
 
@@ -87,54 +88,142 @@ def _run(capsys, argv):
     return code, out.out, out.err
 
 
-def _one_deprecation(err: str, old: str, new: str) -> None:
-    lines = [ln for ln in err.splitlines() if "deprecated" in ln]
-    assert len(lines) == 1, err
-    assert lines[0].startswith(f"eorinfer: {old} is deprecated") and new in lines[0], lines[0]
+def test_prune_settings_are_config_keys(capsys):
+    code, out, err = _run(capsys, ["prune", "--set", "array.size=7", "--set",
+                                   "prune.strategy=greedy", "--set", "prune.order=spiral",
+                                   "--json"])
+    assert code == 0 and err == ""
+    payload = json.loads(out)
+    assert (payload["grid"], payload["strategy"], payload["order"]) == (7, "greedy", "spiral")
+    assert payload["coverage_ok"] and payload["n"] < 49
 
 
-def test_prune_config_flags_are_aliases_of_set(capsys):
-    old = ["prune", "--grid", "7", "--strategy", "greedy", "--order", "spiral", "--json"]
-    new = ["prune", "--set", "array.size=7", "--set", "prune.strategy=greedy",
-           "--set", "prune.order=spiral", "--json"]
-    code_old, out_old, err_old = _run(capsys, old)
-    code_new, out_new, err_new = _run(capsys, new)
-    assert code_old == code_new == 0
-    old, new = json.loads(out_old), json.loads(out_new)
-    old["info"].pop("time_s"), new["info"].pop("time_s")  # wall time
-    assert old == new
-    assert json.loads(out_new)["grid"] == 7 and json.loads(out_new)["order"] == "spiral"
-    assert "deprecated" not in err_new
-    assert err_old.count("is deprecated") == 3
-    assert "use --set array.size=7" in err_old and "use --set prune.order=spiral" in err_old
+#: every spelling removed in 0.2.0 (CHANGELOG "Removed") and the line it now gets
+REMOVED = [
+    (["signal", "--plot", "x.png"], "--plot", "--out DIR (writes DIR/signal.png)"),
+    (["signal", "--model", "gaussian"], "--model gaussian", "--set signal.model=gaussian"),
+    (["signal", "--convention=consistent"], "--convention consistent",
+     "--set signal.convention=consistent"),
+    (["signal", "--parameterisation", "xi"], "--parameterisation xi",
+     "--set signal.parameterisation=xi"),
+    (["signal", "--hmf", "PS"], "--hmf PS", "--set signal.hmf_model=PS"),
+    (["signal", "--nuisance"], "--nuisance", "--set signal.nuisance=true"),
+    (["signal", "--set", "A=-150"], "--set A=-150 for a model parameter", "--param A=-150"),
+    (["signal", "--set", "signal.model=tanh", "--set", "J0"], "--set J0 for a model parameter",
+     "--param NAME=VALUE"),
+    (["prune", "--grid", "7"], "--grid 7", "--set array.size=7"),
+    (["prune", "--grid"], "--grid", "--set array.size=S"),
+    (["prune", "--strategy", "budget"], "--strategy budget", "--set prune.strategy=budget"),
+    (["prune", "--order", "spiral"], "--order spiral", "--set prune.order=spiral"),
+    (["prune", "--budget", "14"], "--budget 14", "--set prune.budget=14"),
+    (["prune", "--seed", "3"], "--seed 3", "--set prune.seed=3"),
+    (["prune", "--attempts", "0"], "--attempts 0", "--set prune.search_attempts=0"),
+    (["prune", "--iterations", "200"], "--iterations 200", "--set prune.search_iterations=200"),
+    (["fit", "c.toml", "--sampler", "dynesty"], "--sampler dynesty",
+     "--set sampler.name=dynesty"),
+    (["fit", "c.toml", "--data", "d.csv"], "--data d.csv", "--set data.file=d.csv"),
+    (["run", "--data=d.csv"], "--data d.csv", "--set data.file=d.csv"),
+    (["compare", "c.toml", "--data", "d.csv"], "--data d.csv", "--set data.file=d.csv"),
+    (["sbc", "c.toml", "--n", "5"], "--n 5", "--set sbc.n=5"),
+    *[([name, "--no-plot"], "--no-plot", "--no-plots") for name in PLOTTERS],
+]
 
 
-@pytest.mark.slow
-def test_no_plot_still_skips_the_figure(tmp_path, capsys):
-    for flag, out in (("--no-plot", tmp_path / "old"), ("--no-plots", tmp_path / "new")):
-        code, _, err = _run(capsys, ["prune", "--set", "array.size=5", "--out", str(out),
-                                     "--json", flag])
-        assert code == 0 and (out / "prune.json").is_file()
-        assert not (out / "pruning.png").exists()
-        if flag == "--no-plot":
-            _one_deprecation(err, "--no-plot", "--no-plots")
-        else:
-            assert "deprecated" not in err
+@pytest.mark.parametrize("argv, old, new", REMOVED, ids=[" ".join(r[0]) for r in REMOVED])
+def test_removed_spelling_is_one_line_naming_its_replacement(capsys, argv, old, new):
+    """Exit 2 and one line saying what to type now, before anything is read (``c.toml`` does
+    not exist) and never argparse's "unrecognized arguments" or an abbreviation it accepts
+    (``--no-plot`` and ``--n`` are prefixes of ``--no-plots``)."""
+    code, out, err = _run(capsys, argv)
+    assert code == 2 and out == ""
+    assert err.strip().splitlines() == [
+        f"eorinfer {argv[0]}: error: {old} was removed in 0.2.0; use {new}"], err
 
 
-def test_signal_old_set_of_a_parameter_is_param(capsys):
-    code_old, out_old, err_old = _run(capsys, ["signal", "--model", "gaussian", "--set", "A=-150",
-                                               "--freqs", "50:110:5", "--json"])
-    code_new, out_new, err_new = _run(capsys, ["signal", "--set", "signal.model=gaussian",
-                                               "--param", "A=-150", "--freqs", "50:110:5",
-                                               "--json"])
-    assert code_old == code_new == 0
-    old, new = json.loads(out_old), json.loads(out_new)
-    assert old["params"]["A"] == new["params"]["A"] == -150.0
-    assert old["dtb_mk"] == new["dtb_mk"]
-    assert min(new["dtb_mk"]) == pytest.approx(-150.0)  # nu0 = 70 MHz is on the 5 MHz grid
-    assert "deprecated" not in err_new
-    assert "use --param NAME=VALUE" in err_old and "use --set signal.model=gaussian" in err_old
+def test_removed_spellings_are_hidden_everywhere_and_ignored_after_a_double_dash():
+    from eorinfer.cli.common import REMOVED_FLAGS, refuse_removed_flags
+
+    parsers = _subparsers()
+    for name, flags in REMOVED_FLAGS.items():
+        assert not set(flags) & {s for a in parsers[name]._actions for s in a.option_strings}
+    refuse_removed_flags("fit", ["--", "--data"])  # an operand after "--", not an option
+    refuse_removed_flags("config", ["--data", "x"])  # config never had it: argparse says so
+
+
+def test_every_command_without_a_file_runs_what_config_prints(capsys):
+    """No CONFIG is the quick start, for every command that takes one (fit included, which
+    used to require a file), and it is exactly what ``eorinfer config`` prints."""
+    import tomllib
+
+    from eorinfer.cli.common import config_from_args
+    from eorinfer.config import config_to_dict
+    from eorinfer.pipeline.defaults import default_config
+
+    assert main(["config"]) == 0
+    printed = tomllib.loads(capsys.readouterr().out)
+    quick = config_to_dict(default_config())
+    assert printed == quick
+    takers = [n for n, p in _subparsers().items()
+              if any(a.dest == "config" for a in p._actions)]
+    assert set(takers) == set(COMMANDS) - {"sky", "export"}
+    for name in takers:
+        args = build_parser(name).parse_args([name])
+        assert args.config is None, name
+        assert config_to_dict(config_from_args(args)) == quick, name
+    over = ["--set", "array.size=5", "--set", "sampler.name=dynesty"]
+    args = build_parser("fit").parse_args(["fit", *over])
+    assert config_to_dict(config_from_args(args)) == config_to_dict(
+        default_config(["array.size=5", "sampler.name=dynesty"]))
+    # the quick start, not the library defaults of the configuration classes
+    assert (quick["array"]["size"], quick["likelihood"]["marginalise_foreground"]) == (7, True)
+
+
+def test_simulate_without_a_file_records_the_quick_start(tmp_path, capsys):
+    from eorinfer.config import config_to_dict, read_config_complete
+    from eorinfer.pipeline.defaults import default_config
+
+    sets = ["beam.kind=gaussian", "sky.nside=8", "freqs.step_mhz=10.0"]
+    argv = ["simulate", "--out", str(tmp_path / "s"), "--no-plots", "--json"]
+    code, _, _ = _run(capsys, [*argv, *(a for s in sets for a in ("--set", s))])
+    assert code == 0
+    cfg, _ = read_config_complete(tmp_path / "s" / "config_complete.toml")
+    assert config_to_dict(cfg) == config_to_dict(default_config(sets))
+
+
+def test_prune_without_a_file_prunes_the_quick_start_grid(capsys):
+    from eorinfer.pipeline.defaults import default_config
+
+    code, out, _ = _run(capsys, ["prune", "--json"])
+    assert code == 0
+    payload = json.loads(out)
+    quick = default_config()
+    assert payload["grid"] == quick.array.size == 7
+    assert payload["strategy"] == quick.prune.strategy == "greedy"
+
+
+def test_config_shows_the_injected_signal_parameters(tmp_path, capsys):
+    import tomllib
+
+    from eorinfer.config import config_to_dict, load_config
+    from eorinfer.pipeline.defaults import default_config
+    from eorinfer.signal import get_signal_model
+
+    assert main(["config", "--set", "signal.params.J0=5"]) == 0
+    text = capsys.readouterr().out
+    block = text[text.index("[signal.params]\n"):].split("\n\n")[0].splitlines()
+    tanh = get_signal_model("tanh")
+    theta = dict(zip(tanh.param_names, tanh.theta_from({"J0": 5.0}), strict=True))
+    assert block[1] == "J0 = 5.0"
+    assert block[2].startswith("# not set here: the tanh model's defaults")
+    shown = {ln[2:].split(" = ")[0]: float(ln.split(" = ")[1].split()[0]) for ln in block[3:]}
+    assert shown == {k: v for k, v in theta.items() if k != "J0"}
+    assert "# T0 = 1000.0  # K" in block
+    # comments only: the printed file is the same configuration
+    assert tomllib.loads(text) == config_to_dict(default_config(["signal.params.J0=5"]))
+    again = tmp_path / "printed.toml"
+    again.write_text(text)
+    assert config_to_dict(load_config(again)) == {
+        **config_to_dict(default_config(["signal.params.J0=5"])), "source": str(again)}
 
 
 def test_signal_set_reads_the_config_and_param_wins(tmp_path, capsys):
@@ -148,7 +237,7 @@ def test_signal_set_reads_the_config_and_param_wins(tmp_path, capsys):
     assert payload["params"]["J0"] == 7.0 and payload["params"]["zJ"] == 15.0
 
 
-def test_signal_out_writes_json_and_figure_and_old_plot_still_works(tmp_path, capsys):
+def test_signal_out_writes_json_and_figure(tmp_path, capsys):
     out = tmp_path / "sig"
     code, stdout, _ = _run(capsys, ["signal", "--set", "signal.model=gaussian", "--out",
                                     str(out), "--freqs", "50:110:1", "--json"])
@@ -160,27 +249,6 @@ def test_signal_out_writes_json_and_figure_and_old_plot_still_works(tmp_path, ca
     code, _, _ = _run(capsys, ["signal", "--set", "signal.model=gaussian", "--out",
                                str(tmp_path / "np"), "--no-plots", "--quiet"])
     assert code == 0 and not (tmp_path / "np" / "signal.png").exists()
-    code, _, err = _run(capsys, ["signal", "--set", "signal.model=gaussian", "--plot",
-                                 str(tmp_path / "g.png")])
-    assert code == 0 and (tmp_path / "g.png").is_file()
-    _one_deprecation(err, "--plot", "--out DIR")
-
-
-@pytest.mark.parametrize("argv, old, new, attr, value", [
-    (["fit", "c.toml", "--sampler", "dynesty"], "--sampler", "--set sampler.name=dynesty",
-     "sampler", "dynesty"),
-    (["fit", "c.toml", "--data", "d.csv"], "--data", "--set data.file=d.csv", "data", "d.csv"),
-    (["run", "--data", "d.csv"], "--data", "--set data.file=d.csv", "data", "d.csv"),
-    (["compare", "c.toml", "--data", "d.csv"], "--data", "--set data.file=d.csv", "data",
-     "d.csv"),
-    (["sbc", "c.toml", "--n", "5"], "--n", "--set sbc.n=5", "n", 5),
-    (["tolerance", "c.toml", "--no-plot"], "--no-plot", "--no-plots", "no_plots", True),
-    (["signal", "--nuisance"], "--nuisance", "--set signal.nuisance=true", "nuisance", True),
-])
-def test_old_spellings_parse_as_before(capsys, argv, old, new, attr, value):
-    args = build_parser(argv[0]).parse_args(argv)
-    assert getattr(args, attr) == value
-    _one_deprecation(capsys.readouterr().err, old, new)
 
 
 @pytest.mark.parametrize("argv, needle", [

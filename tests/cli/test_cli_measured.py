@@ -17,7 +17,8 @@ FAST = ["--set", "sampler.progress=false", "--set", "sampler.dynesty.nlive=40", 
 
 def test_fit_on_the_example_writes_measured_outputs(tmp_path, capsys):
     out = tmp_path / "fit"
-    code = main(["fit", EXAMPLE, "--sampler", "dynesty", "--out", str(out), "--json", *FAST])
+    code = main(["fit", EXAMPLE, "--set", "sampler.name=dynesty", "--out", str(out), "--json",
+                 *FAST])
     assert code == 0
     payload = json.loads(capsys.readouterr().out)
     assert payload["samplers"]["dynesty"]["params"][-1] == "sigma0_k"
@@ -32,12 +33,13 @@ def test_fit_on_the_example_writes_measured_outputs(tmp_path, capsys):
     assert obs.truth is None and obs.meta["measured"] and obs.t_k.size == 112
 
 
-def test_data_flag_overrides_the_file_and_bad_grid_is_refused(tmp_path, capsys):
+def test_data_file_set_overrides_the_file_and_bad_grid_is_refused(tmp_path, capsys):
     from eorinfer.inference.synthetic import write_synthetic
 
     flat = write_synthetic(tmp_path / "flat.csv", trough=False)
-    code = main(["fit", EXAMPLE, "--data", str(flat), "--sampler", "dynesty", "--no-plots",
-                 "--out", str(tmp_path / "f"), *FAST, "--set", "data.band_mhz=[60.0, 90.0]"])
+    code = main(["fit", EXAMPLE, "--set", f"data.file={flat}", "--set", "sampler.name=dynesty",
+                 "--no-plots", "--out", str(tmp_path / "f"), *FAST,
+                 "--set", "data.band_mhz=[60.0, 90.0]"])
     assert code == 0
     from eorinfer.inference.data import read_spectrum_data
 
@@ -45,8 +47,8 @@ def test_data_flag_overrides_the_file_and_bad_grid_is_refused(tmp_path, capsys):
     assert obs.meta["data_file"].endswith("flat.csv")
     assert np.all((obs.freq_mhz >= 60) & (obs.freq_mhz <= 90))
     capsys.readouterr()
-    code = main(["fit", EXAMPLE, "--sampler", "dynesty", "--out", str(tmp_path / "g"), *FAST,
-                 "--set", 'data.freqs="error"'])
+    code = main(["fit", EXAMPLE, "--set", "sampler.name=dynesty", "--out", str(tmp_path / "g"),
+                 *FAST, "--set", 'data.freqs="error"'])
     assert code == 2
     assert "freqs" in capsys.readouterr().err
 

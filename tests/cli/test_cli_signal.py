@@ -17,7 +17,7 @@ def _json(capsys, argv):
 
 
 def test_tanh_json_contract(capsys):
-    out = _json(capsys, ["--model", "tanh", "--freqs", "40:200:1"])
+    out = _json(capsys, ["--set", "signal.model=tanh", "--freqs", "40:200:1"])
     freq = np.array(out["freq_mhz"])
     np.testing.assert_array_equal(freq, np.arange(40.0, 201.0))
     m = get_signal_model("tanh")
@@ -30,54 +30,55 @@ def test_tanh_json_contract(capsys):
 
 
 def test_set_changes_the_model_and_gaussian_trough_is_exact(capsys):
-    out = _json(capsys, ["--model", "gaussian", "--set", "A=-150", "--set", "nu0=82.5",
-                         "--set", "b=10", "--freqs", "50:110:0.5"])
+    out = _json(capsys, ["--set", "signal.model=gaussian", "--param", "A=-150", "--param",
+                         "nu0=82.5", "--param", "b=10", "--freqs", "50:110:0.5"])
     assert out["turning_points"] == {"B": None, "C": [82.5, -140.0], "D": None}
     assert min(out["dtb_mk"]) == pytest.approx(-140.0)
     assert len(out["freq_mhz"]) == 121
 
 
 def test_nuisance_is_implied_by_setting_one(capsys):
-    base = _json(capsys, ["--model", "tanh", "--freqs", "50:110:1"])
-    shifted = _json(capsys, ["--model", "tanh", "--set", "b_T=7.5", "--freqs", "50:110:1"])
+    base = _json(capsys, ["--set", "signal.model=tanh", "--freqs", "50:110:1"])
+    shifted = _json(capsys, ["--set", "signal.model=tanh", "--param", "b_T=7.5",
+                             "--freqs", "50:110:1"])
     np.testing.assert_allclose(np.array(shifted["dtb_mk"]) - base["dtb_mk"], 7.5, atol=1e-10)
 
 
 def test_histories_in_json(capsys):
-    out = _json(capsys, ["--model", "tanh", "--histories", "--freqs", "50:110:10"])
+    out = _json(capsys, ["--set", "signal.model=tanh", "--histories", "--freqs", "50:110:10"])
     h = out["histories"]
     assert {"z", "J_alpha", "T_K", "T_S", "Q", "x_e"} <= set(h)
     assert len(h["z"]) == len(h["T_S"])
 
 
 def test_text_output(capsys):
-    assert main(["signal", "--model", "gaussian"]) == 0
+    assert main(["signal", "--set", "signal.model=gaussian"]) == 0
     text = capsys.readouterr().out
     assert "turning point C:   70.000 MHz   -100.000 mK" in text
     assert "turning point B: absent" in text
 
 
 def test_plot_writes_an_image(tmp_path, capsys):
-    path = tmp_path / "tanh.png"
-    assert main(["signal", "--model", "tanh", "--plot", str(path)]) == 0
+    path = tmp_path / "tanh" / "signal.png"
+    assert main(["signal", "--set", "signal.model=tanh", "--out", str(path.parent)]) == 0
     data = path.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n"
     width, height = int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
     assert height > width  # spectrum plus three history panels stacked
-    assert not list(tmp_path.glob("*.tmp*"))
+    assert not list(path.parent.glob("*.tmp*"))
 
 
 @pytest.mark.parametrize("argv, needle", [
-    (["--model", "ares"], "signal.model = 'ares'.*tanh, gaussian"),
-    (["--model", "tanh", "--convention", "x"], "signal.convention.*ares, consistent"),
-    (["--model", "tanh", "--set", "J1=3"], "signal.params.J1.*J0, zJ, dzJ"),
-    (["--model", "tanh", "--set", "dzJ=0"], "signal.params.dzJ = 0.0"),
-    (["--model", "tanh", "--set", "J0"], "--set = 'J0'.*NAME=VALUE"),
-    (["--model", "tanh", "--set", "J0=abc"], "--set J0 = 'abc'.*a number"),
-    (["--model", "gaussian", "--freqs", "0:100:1"], "--freqs"),
-    (["--model", "gaussian", "--freqs", "100:50:1"], "--freqs"),
-    (["--model", "gaussian", "--nuisance"], "--nuisance"),
-    (["--model", "gaussian", "--plot", "x.jpg"], "--plot"),
+    (["--set", "signal.model=ares"], "signal.model = 'ares'.*tanh, gaussian"),
+    (["--set", "signal.model=tanh", "--set", "signal.convention=x"],
+     "signal.convention.*ares, consistent"),
+    (["--set", "signal.model=tanh", "--param", "J1=3"], "signal.params.J1.*J0, zJ, dzJ"),
+    (["--set", "signal.model=tanh", "--param", "dzJ=0"], "signal.params.dzJ = 0.0"),
+    (["--set", "signal.model=tanh", "--param", "J0"], "--param = 'J0'.*NAME=VALUE"),
+    (["--set", "signal.model=tanh", "--param", "J0=abc"], "--param J0 = 'abc'.*a number"),
+    (["--set", "signal.model=gaussian", "--freqs", "0:100:1"], "--freqs"),
+    (["--set", "signal.model=gaussian", "--freqs", "100:50:1"], "--freqs"),
+    (["--set", "signal.model=gaussian", "--set", "signal.nuisance=true"], "signal.nuisance"),
 ])
 def test_bad_input_is_a_clear_error(capsys, argv, needle):
     assert main(["signal", *argv]) == 2
@@ -99,7 +100,7 @@ def test_physical_json_is_fast(capsys):
         get_signal_model("physical")
     except ConfigError:
         pytest.skip("physical model not available in this tree")
-    out = _json(capsys, ["--model", "physical"])
+    out = _json(capsys, ["--set", "signal.model=physical"])
     assert out["tau_e"] is not None and 0.03 < out["tau_e"] < 0.15
     nu_c, t_c = out["turning_points"]["C"]
     assert 55 < nu_c < 85 and t_c < -50
@@ -110,19 +111,20 @@ def test_physical_json_is_fast(capsys):
 
 
 def test_describe_lists_parameters_and_domains(capsys):
-    out = _json(capsys, ["--model", "tanh", "--describe"])
+    out = _json(capsys, ["--set", "signal.model=tanh", "--describe"])
     p = out["params"]
     assert list(p)[:3] == ["J0", "zJ", "dzJ"]
     assert p["dzJ"]["lower"] == 0.0 and p["dzJ"]["open_lower"] and p["dzJ"]["upper"] is None
     assert p["J0"]["unit"] == "J21" and p["J0"]["default"] == 10.0
-    assert main(["signal", "--model", "gaussian", "--describe"]) == 0
+    assert main(["signal", "--set", "signal.model=gaussian", "--describe"]) == 0
     text = capsys.readouterr().out
     assert "sigma  default 10" in text and "(0, inf]" in text
 
 
 def test_physical_options_are_refused_for_other_models(capsys):
-    assert main(["signal", "--model", "tanh", "--parameterisation", "xi"]) == 2
-    assert "--parameterisation = 'xi'" in capsys.readouterr().err
+    assert main(["signal", "--set", "signal.model=tanh",
+                 "--set", "signal.parameterisation=xi"]) == 2
+    assert "signal.parameterisation = 'xi'" in capsys.readouterr().err
 
 
 def test_physical_xi_parameterisation(capsys):
@@ -130,15 +132,17 @@ def test_physical_xi_parameterisation(capsys):
         get_signal_model("physical")
     except ConfigError:
         pytest.skip("physical model not available in this tree")
-    direct = _json(capsys, ["--model", "physical", "--freqs", "50:110:2"])
-    xi = _json(capsys, ["--model", "physical", "--parameterisation", "xi", "--freqs", "50:110:2"])
+    direct = _json(capsys, ["--set", "signal.model=physical", "--freqs", "50:110:2"])
+    xi = _json(capsys, ["--set", "signal.model=physical", "--set", "signal.parameterisation=xi",
+                        "--freqs", "50:110:2"])
     assert list(xi["params"]) == ["T_min", "xi_LW", "xi_X", "xi_UV"]
     # the signal depends only on the xi combinations (Mirocha et al. 2015)
     np.testing.assert_allclose(xi["dtb_mk"], direct["dtb_mk"], atol=1e-6)
 
 
-@pytest.mark.parametrize("argv", [["signal", "--model", "gaussian", "--json"],
-                                  ["signal", "--model", "tanh", "--json"], ["--version"]])
+@pytest.mark.parametrize("argv", [["signal", "--set", "signal.model=gaussian", "--json"],
+                                  ["signal", "--set", "signal.model=tanh", "--json"],
+                                  ["--version"]])
 def test_light_commands_import_no_heavy_module(argv):
     """`eorinfer signal` (tanh: turning points refined without scipy) and `--version` must not
     pay for scipy or the imports of the heavy commands."""
@@ -156,9 +160,9 @@ def test_light_commands_import_no_heavy_module(argv):
 
 
 def test_physical_from_the_disk_cache_imports_no_scipy_and_gives_the_same_numbers(tmp_path):
-    """`eorinfer signal --model physical` on an empty user cache reads the tables shipped with
-    the package: the same numbers as a run that builds them (EORINFER_NO_CACHE=1), to rtol
-    1e-12, and no scipy, matplotlib or xarray import.
+    """`eorinfer signal --set signal.model=physical` on an empty user cache reads the tables
+    shipped with the package: the same numbers as a run that builds them (EORINFER_NO_CACHE=1),
+    to rtol 1e-12, and no scipy, matplotlib or xarray import.
 
     The shipped tables were built on another machine (another CAMB/scipy/libm build), so the
     two runs may differ by a unit or two in the last place: not bit for bit. A last-place change
@@ -177,7 +181,7 @@ def test_physical_from_the_disk_cache_imports_no_scipy_and_gives_the_same_number
     env = {**os.environ, "EORINFER_CACHE": str(tmp_path)}
     env.pop("EORINFER_NO_CACHE", None)
     code = ("import sys; from eorinfer.cli import main; "
-            "rc = main(['signal', '--model', 'physical', '--json']); "
+            "rc = main(['signal', '--set', 'signal.model=physical', '--json']); "
             "heavy = sorted({m.split('.')[0] for m in sys.modules} & {'scipy', 'matplotlib', "
             "'xarray', 'healpy', 'astropy', 'arviz', "
             "'camb'} | ({'eorinfer.config'} & set(sys.modules)));"

@@ -21,8 +21,8 @@ def _run(capsys, *argv):
 
 
 def test_default_run_writes_spectrum_plot_and_config(tmp_path, capsys):
-    out = tmp_path / "sim"
-    code, stdout, _ = _run(capsys, "--out", str(out), "--json")
+    out = tmp_path / "sim"  # the quick start on a Gaussian beam (its station beam needs a design)
+    code, stdout, _ = _run(capsys, "--out", str(out), "--json", "--set", "beam.kind=gaussian")
     assert code == 0
     payload = json.loads(stdout)
     freq = np.array(payload["freq_mhz"])
@@ -63,7 +63,7 @@ def test_haslam_run_with_the_documented_settings(tmp_path, capsys, haslam_path):
                                              ("halfwave_dipole", "half-wave dipole"),
                                              ("isotropic", "isotropic")])
 def test_other_beam_kinds(tmp_path, capsys, kind, label):
-    code, stdout, _ = _run(capsys, "--out", str(tmp_path), "--json", "--no-plot",
+    code, stdout, _ = _run(capsys, "--out", str(tmp_path), "--json", "--no-plots",
                            "--beam-profiles", "--set", f"beam.kind={kind}",
                            "--set", "freqs.stop_mhz=54", "--set", "sky.nside=16")
     assert code == 0 and label in json.loads(stdout)["beam"]
@@ -94,6 +94,7 @@ def _bad_maps(tmp_path):
     (["sky.map=HOLES"], "UNSEEN"),
     (["beam.kind=file", "beam.file=CUBE"], "covers 60-80 MHz"),
     (["beam.kind=station"], "design.file"),
+    ([], "design.file"),  # no file: the quick start, whose station beam needs a design.nc
 ])
 def test_bad_input_is_a_clear_error_and_writes_nothing(tmp_path, capsys, settings, message):
     image, holes, cube = _bad_maps(tmp_path)
@@ -119,7 +120,7 @@ def test_config_file_with_relative_map_path(tmp_path, capsys, haslam_path):
         f'name = "rel"\n[sky]\nmap = "{rel}"\nnside = 16\n'
         "[freqs]\nstart_mhz = 70.0\nstop_mhz = 74.0\n"
         '[beam]\nkind = "gaussian"\n')  # a file starts from the quick start's station beam
-    code, stdout, _ = _run(capsys, str(folder / "run.toml"), "--json", "--no-plot",
+    code, stdout, _ = _run(capsys, str(folder / "run.toml"), "--json", "--no-plots",
                            "--out", str(tmp_path / "o"))
     assert code == 0
     payload = json.loads(stdout)

@@ -90,7 +90,7 @@ class _FitFolder(str):
 
 #: command name -> argument list (``{cfg}``: the tiny configuration)
 COMMANDS = {
-    "simulate": ["simulate", *SMALL, "--no-plots"],
+    "simulate": ["simulate", *SMALL, "--set", "beam.kind=gaussian", "--no-plots"],
     "design": ["design", *SMALL, "--no-plots"],
     "prune": ["prune", "--set", "array.size=5"],
     "signal": ["signal", "--no-plots"],

@@ -110,7 +110,7 @@ def test_sensitivity_summary_names_the_channels(designs):
 
 
 def test_cli_design_warns_in_console_and_json(tmp_path, capsys):
-    args = ["design", "--out", str(tmp_path / "d"), "--no-plot", "--no-check"]
+    args = ["design", "--out", str(tmp_path / "d"), "--no-plots", "--no-check"]
     for s in SMALL + ["design.min_sky_efficiency=0.0", "freqs.stop_mhz=51.0"]:
         args += ["--set", s]
     assert main(args) == 0

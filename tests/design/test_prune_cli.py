@@ -21,8 +21,9 @@ def _run(capsys, argv):
 
 
 def test_prune_grid_13_json_has_at_most_37_with_full_coverage(capsys):
-    code, out, _ = _run(capsys, ["prune", "--grid", "13", "--json", "--attempts", "1",
-                                 "--iterations", "200"])
+    code, out, _ = _run(capsys, ["prune", "--set", "array.size=13", "--json", "--set",
+                                 "prune.strategy=search", "--set", "prune.search_attempts=1",
+                                 "--set", "prune.search_iterations=200"])
     assert code == 0
     payload = json.loads(out)
     assert payload["grid"] == 13 and payload["n"] <= 37
@@ -36,19 +37,22 @@ def test_prune_grid_13_json_has_at_most_37_with_full_coverage(capsys):
 
 
 def test_prune_greedy_paper_order(capsys):
-    code, out, _ = _run(capsys, ["prune", "--grid", "13", "--strategy", "greedy", "--order",
-                                 "paper", "--json"])
+    code, out, _ = _run(capsys, ["prune", "--set", "array.size=13", "--set",
+                                 "prune.strategy=greedy", "--set", "prune.order=paper",
+                                 "--json"])
     assert code == 0 and json.loads(out)["n"] == 37
 
 
 @pytest.mark.parametrize("argv, needle", [
-    (["--grid", "12"], "--grid = 12"),
-    (["--grid", "1"], "--grid = 1"),
-    (["--grid", "7", "--strategy", "best"], "--strategy = 'best'"),
-    (["--grid", "7", "--order", "zigzag"], "--order = 'zigzag'"),
-    (["--grid", "7", "--strategy", "budget"], "--budget"),
-    (["--grid", "7", "--strategy", "budget", "--budget", "10"], "at least 14"),
-    (["--grid", "7", "--budget", "20"], "only with --strategy budget"),
+    (["--set", "array.size=12"], "array.size = 12"),
+    (["--set", "array.size=1"], "array.size = 1"),
+    (["--set", "prune.strategy=best"], "prune.strategy = 'best'"),
+    (["--set", "prune.order=zigzag"], "prune.order = 'zigzag'"),
+    (["--set", "array.size=7", "--set", "prune.strategy=budget"], "prune.budget"),
+    (["--set", "array.size=7", "--set", "prune.strategy=budget", "--set", "prune.budget=10"],
+     "at least 14"),
+    (["--set", "array.size=7", "--set", "prune.budget=20"],
+     "only with prune.strategy = 'budget'"),
     (["--design", "nonexistent.nc"], "does not exist"),
 ])
 def test_bad_input_exits_2_naming_the_problem(capsys, argv, needle):
@@ -66,8 +70,9 @@ def test_budget_with_design_writes_pruned_design(tmp_path, capsys):
                             layout="grid", size=5, spacing_m=1.5)
     path = write_design(product, tmp_path / "design.nc")
     out_dir = tmp_path / "out"
-    code, out, _ = _run(capsys, ["prune", "--design", str(path), "--strategy", "budget",
-                                 "--budget", "14", "--attempts", "0", "--json",
+    code, out, _ = _run(capsys, ["prune", "--design", str(path), "--set",
+                                 "prune.strategy=budget", "--set", "prune.budget=14",
+                                 "--set", "prune.search_attempts=0", "--json",
                                  "--out", str(out_dir)])
     assert code == 0
     payload = json.loads(out)
@@ -76,11 +81,12 @@ def test_budget_with_design_writes_pruned_design(tmp_path, capsys):
     assert pruned.kept.sum() == 14 and check_coverage(p, q, pruned.kept)
     assert np.allclose(pruned.eta_max, eta_max(p, q, w, pruned.kept))
     assert payload["eta_max_worst"] == pytest.approx(pruned.eta_max.max(), rel=1e-12)
-    # the exact noise is that of the new kept set
-    from eorinfer.config import load_config
+    # the exact noise is that of the new kept set, on the sky of the configuration prune ran:
+    # without a file, the quick start
     from eorinfer.design import exact_noise as xn
+    from eorinfer.pipeline.defaults import default_config
 
-    cfg = load_config(None)
+    cfg = default_config()
     # the default exact noise: the day mean over design.noise_lst_bins LSTs
     cov = xn.sky_covariance_for(cfg, pruned, freq, n_lst=cfg.design.noise_lst_bins)
     ex = xn.exact_noise_for(pruned, w, pruned.kept, cov, 250.0)

@@ -113,7 +113,7 @@ def test_malformed_file_from_the_cli_exits_2_naming_the_line(tmp_path, capsys):
     cfg = tmp_path / "c.toml"
     cfg.write_text('[noise]\nmodel = "fit"\n[signal]\nmodel = "none"\n[foreground]\n'
                    'model = "linlog"\ndegree = 2\n')
-    assert main(["fit", str(cfg), "--data", str(p), "--sampler", "dynesty",
+    assert main(["fit", str(cfg), "--set", f"data.file={p}", "--set", "sampler.name=dynesty",
                  "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "line 3" in err and "Traceback" not in err

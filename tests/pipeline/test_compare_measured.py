@@ -79,11 +79,12 @@ seeds = [1]
 
 
 def test_cli_compare_on_data_file(tmp_path, capsys):
-    """--data overrides data.file; a foreground-only grid (nothing to sample) is instant."""
+    """--set data.file overrides the file's data.file; a foreground-only grid (nothing to
+    sample) is instant."""
     flat = write_synthetic(tmp_path / "flat.csv", trough=False)
     cfg = tmp_path / "flat.toml"
     cfg.write_text(NONE_TOML.format(data="no-such-file.csv"))
-    code = main(["compare", str(cfg), "--data", str(flat), "--out", str(tmp_path / "c"),
+    code = main(["compare", str(cfg), "--set", f"data.file={flat}", "--out", str(tmp_path / "c"),
                  "--quiet", "--json"])
     assert code == 0
     out = json.loads(capsys.readouterr().out)

@@ -14,7 +14,7 @@ def test_missing_config_file(capsys, tmp_path):
 def test_sbc_needs_at_least_one_draw(capsys, tmp_path):
     cfg = tmp_path / "c.toml"
     cfg.write_text('[signal]\nmodel = "gaussian"\n')
-    assert main(["sbc", str(cfg), "--n", "0", "--out", str(tmp_path / "o")]) == 2
+    assert main(["sbc", str(cfg), "--set", "sbc.n=0", "--out", str(tmp_path / "o")]) == 2
     assert "sbc.n" in capsys.readouterr().err
 
 

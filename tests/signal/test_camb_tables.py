@@ -193,8 +193,8 @@ def test_cli_reports_the_table_sources(capsys):
 
     from eorinfer.cli import main
 
-    assert main(["signal", "--model", "physical", "--json"]) in (0, None)
+    assert main(["signal", "--set", "signal.model=physical", "--json"]) in (0, None)
     assert json.loads(capsys.readouterr().out)["tables"] == {"dark_ages": "camb",
                                                              "transfer": "camb"}
-    assert main(["signal", "--model", "tanh"]) in (0, None)
+    assert main(["signal", "--set", "signal.model=tanh"]) in (0, None)
     assert "tables: dark_ages from camb" in capsys.readouterr().out

@@ -69,7 +69,7 @@ def test_first_run_on_an_empty_cache_uses_the_shipped_tables(tmp_path):
             "from eorinfer.cli import main\n"
             "buf = io.StringIO()\n"
             "with contextlib.redirect_stdout(buf):\n"
-            "    rc = main(['signal', '--model', 'physical', '--json'])\n"
+            "    rc = main(['signal', '--set', 'signal.model=physical', '--json'])\n"
             "print(rc, 'scipy' in sys.modules, 'camb' in sys.modules)\n"
             "print(buf.getvalue())\n")
     env = {**os.environ, "EORINFER_CACHE": str(tmp_path / "empty")}
