@@ -6,7 +6,8 @@ difference in dB against the largest k (max and solid-angle rms over zenith angl
 the L1 deviation of the normalised beams, and sky-averaged numbers: radiation efficiency
 (int G dOmega / 4 pi = 1 - the fraction dissipated in the neighbours' loads), zenith gain,
 beam solid angle int G dOmega / G_max, and the embedded input impedance. Then the edge and
-corner classes of k = 3 against the interior one at the middle channel.
+corner classes of k = 3 against the interior one, and the interior one with other loads,
+at the middle channel.
 
     python benchmarks/bench_embedded.py [--ks 1,3,5] [--freqs 50,75,100] [--cache DIR]
 
@@ -74,15 +75,27 @@ def main() -> None:
             print(f"k={k} f={f:5.1f} MHz  {dt:7.1f} s/channel  eff={s['eff']:.4f}  "
                   f"G_zen={s['zenith_dbi']:+.3f} dBi  Omega={s['omega_sr']:.4f} sr  "
                   f"Z_in={s['z_in']:.2f} ohm", flush=True)
-    ref = max(ks)
-    for k in ks:
-        for f in freqs:
-            if k == ref:
-                continue
-            d = differences(pats[k, f], pats[ref, f])
-            print(f"k={k} vs k={ref} f={f:5.1f}: max {d['max_db']:.3f} dB, rms {d['rms_db']:.3f} "
-                  f"dB (theta <= 60), L1 {d['l1']:.4f}", flush=True)
+    for i, ka in enumerate(ks):
+        for kb in ks[i + 1:]:
+            for f in freqs:
+                d = differences(pats[ka, f], pats[kb, f])
+                print(f"k={ka} vs k={kb} f={f:5.1f}: max {d['max_db']:.3f} dB, rms "
+                      f"{d['rms_db']:.3f} dB (theta <= 60), L1 {d['l1']:.4f}", flush=True)
     edge_compare(cache, freqs[len(freqs) // 2])
+    load_sweep(cache, freqs[len(freqs) // 2])
+
+
+def load_sweep(cache: str, f: float) -> None:
+    """The k = 3 interior pattern with other loads against the 100 ohm one."""
+    ref = EmbeddedElementBeam(k=3, cache_dir=cache)
+    base = ref.class_pattern(ref.classes[0], [f])
+    for load in (10.0, 50.0, 200.0, 1e6):
+        beam = EmbeddedElementBeam(k=3, load_ohm=load, cache_dir=cache)
+        pat = beam.class_pattern(beam.classes[0], [f])
+        d = differences(pat, base)
+        print(f"k=3 interior f={f:g}: load {load:g} ohm vs 100 ohm: max {d['max_db']:.3f} dB, "
+              f"rms {d['rms_db']:.3f} dB, L1 {d['l1']:.4f}, eff={sky_numbers(pat)['eff']:.4f}",
+              flush=True)
 
 
 def edge_compare(cache: str, f: float) -> None:

@@ -171,3 +171,19 @@ def test_configuration_and_validation(tmp_path):
         config_from_dict({"beam": {"embedded_load_ohm": 0.0}})
     with pytest.raises(ConfigError, match="lpda_ground"):
         EmbeddedElementBeam(LPDAGeometry(ground="none"))
+
+
+@pytest.mark.slow
+def test_k_1_simulated_spectrum_equals_the_lpda_one_bit_for_bit(tmp_path):
+    # ~20 s: NEC for every channel of the default band (once; the second run reads the cache)
+    from eorinfer.config import load_config
+    from eorinfer.simulate import simulate
+
+    base = ["sky.nside=8", f"beam.cache_dir={tmp_path}", "beam.lpda_theta_step_deg=5",
+            "beam.lpda_phi_step_deg=10"]
+    lpda = simulate(load_config(None, base + ["beam.kind=lpda"]))
+    one = simulate(load_config(None, base + ["beam.kind=embedded", "beam.embedded_k=1"]))
+    assert np.array_equal(one.freq_mhz, lpda.freq_mhz)
+    assert np.array_equal(one.t_ant_k, lpda.t_ant_k)
+    assert np.array_equal(one.t_lst_k, lpda.t_lst_k)
+    assert one.beam_label == lpda.beam_label
