@@ -150,6 +150,21 @@ def test_removed_spellings_are_hidden_everywhere_and_ignored_after_a_double_dash
     refuse_removed_flags("config", ["--data", "x"])  # config never had it: argparse says so
 
 
+def test_changelog_lists_every_removed_spelling():
+    import re
+    from pathlib import Path
+
+    from eorinfer.cli.common import REMOVED_FLAGS
+
+    text = (Path(__file__).parents[2] / "CHANGELOG.md").read_text(encoding="utf-8")
+    block = text[text.index("Command-line spellings"):text.index("Configuration keys:")]
+    for command, flags in REMOVED_FLAGS.items():
+        for flag, use in flags.items():
+            assert re.search(re.escape(flag) + r"(?![\w-])", block), (command, flag)
+            new = use.split()[1].split("=")[0] if use.startswith("--set ") else use.split()[0]
+            assert new.rpartition(".")[2] in block, (flag, use)  # and what replaced it
+
+
 def test_every_command_without_a_file_runs_what_config_prints(capsys):
     """No CONFIG is the quick start, for every command that takes one (fit included, which
     used to require a file), and it is exactly what ``eorinfer config`` prints."""
