@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 
 from eorinfer.config import load_config
-from eorinfer.inference.build import make_signal
 from eorinfer.inference.derived import trough
 from eorinfer.pipeline.fit import fit
+from eorinfer.pipeline.problem import make_signal
 
 MODEL = Path(__file__).resolve().parents[1] / "models" / "paper_example.toml"
 

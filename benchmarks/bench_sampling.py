@@ -9,7 +9,7 @@ one process, with the same priors, live points, sampling method, stopping rule a
   hand-written numpy log-likelihood (LinLog basis matrix, the flattened-Gaussian formula,
   Gaussian noise) and a hand-written vectorised prior transform;
 - **eorinfer**: the same problem through the package (``build_problem`` +
-  ``samplers.from_config("dynesty", cfg)``), sampling all 9 parameters;
+  ``samplers.from_config("dynesty", cfg.sampler)``), sampling all 9 parameters;
 - **eorinfer, marginalised**: the five foreground coefficients integrated out analytically
   (``likelihood.marginalise_foreground = true``), 4 sampled parameters.
 
@@ -48,9 +48,9 @@ import numpy as np
 from scipy.special import ndtri
 
 from eorinfer.config import config_from_dict
-from eorinfer.inference.build import build_problem
-from eorinfer.inference.measured import load_measured
 from eorinfer.inference.priors import LogUniform, Normal, Uniform
+from eorinfer.pipeline.measured_data import load_measured
+from eorinfer.pipeline.problem import build_problem
 from eorinfer.samplers import from_config
 
 MODEL = Path(__file__).resolve().parents[1] / "models" / "measured_example.toml"
@@ -190,7 +190,7 @@ def bilby_run(problem, loglike, nlive, seed, sample):
 
 def eorinfer_run(problem, cfg, seed):
     """The same problem through the package's sampler factory: (likelihood calls, ln Z)."""
-    res = from_config("dynesty", cfg).run(problem.likelihood, problem.priors, seed=seed)
+    res = from_config("dynesty", cfg.sampler).run(problem.likelihood, problem.priors, seed=seed)
     return int(res.meta.get("n_calls", 0)), float(res.logz)
 
 

@@ -34,8 +34,8 @@ import numpy as np
 
 from eorinfer.config import config_from_dict
 from eorinfer.errors import ConfigError
-from eorinfer.inference.build import build_problem
-from eorinfer.inference.measured import load_measured
+from eorinfer.pipeline.measured_data import load_measured
+from eorinfer.pipeline.problem import build_problem
 from eorinfer.results.agreement import compare_pair
 from eorinfer.samplers import from_config, get_sampler
 
@@ -90,7 +90,7 @@ def main() -> None:
     cfg, problem = problem_of(args.nlive, args.seed)
     print(f"EDGES-like problem: {problem.priors.ndim} sampled parameters "
           f"({', '.join(problem.priors.free_names)}), seed {args.seed}")
-    dyn = timed_run(from_config("dynesty", cfg), problem, args.seed)
+    dyn = timed_run(from_config("dynesty", cfg.sampler), problem, args.seed)
     lines = ["| sampler | wall s | CPU s | calls | ln Z | verdict | agreement with dynesty | "
              "wall ratio | CPU ratio | MC error ratio | CPU ratio at equal precision |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",

@@ -40,8 +40,8 @@ def main(argv: list[str] | None = None) -> int:
         ap.error("--seeds: at least 2 (the scatter over seeds is the point)")
 
     from eorinfer.config import load_config
-    from eorinfer.inference.build import build_problem
-    from eorinfer.inference.data import read_spectrum_data
+    from eorinfer.pipeline.observed_data import read_spectrum_data
+    from eorinfer.pipeline.problem import build_problem
     from eorinfer.results.mcse import weighted_quantile
     from eorinfer.samplers.factory import from_config
 
@@ -50,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
             if v is not None]
     cfg = load_config(folder / "config_complete.toml", over)
     prob = build_problem(cfg, read_spectrum_data(folder / "observed.nc", cfg))
-    referee = from_config("referee", cfg)
+    referee = from_config("referee", cfg.sampler)
     print(f"referee: {referee.runs} run(s), {referee.n_draws} draws; {args.seeds} seeds on "
           f"{folder / 'observed.nc'}")
     logz, logzerr, means, sds, e_mean, e_sd = [], [], [], [], [], []

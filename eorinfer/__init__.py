@@ -3,7 +3,7 @@
 Importing the package only exposes names; it has no side effects. The public API is imported
 on first access, so ``import eorinfer`` stays light:
 
-- :class:`Problem` (:class:`eorinfer.inference.build.Problem`): data, signal, foreground,
+- :class:`Problem` (:class:`eorinfer.pipeline.problem.Problem`): data, signal, foreground,
   noise and priors, and the likelihood they make; ``Problem.from_config(cfg, data=...,
   design=...)`` or ``Problem.from_objects(data, foreground, signal, priors=...)``;
 - :func:`sample` (:func:`eorinfer.samplers.factory.sample`): ``sample(problem,
@@ -19,7 +19,7 @@ from typing import Any
 
 from eorinfer._version import __version__
 
-_LAZY = {"Problem": "eorinfer.inference.build", "sample": "eorinfer.samplers.factory",
+_LAZY = {"Problem": "eorinfer.pipeline.problem", "sample": "eorinfer.samplers.factory",
          "SignalModel": "eorinfer.signal.base", "ParamSpec": "eorinfer.signal.base"}
 
 __all__ = ["ParamSpec", "Problem", "SignalModel", "__version__", "sample"]

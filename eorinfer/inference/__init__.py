@@ -1,6 +1,8 @@
 """Inference: data, likelihoods, priors and posterior draws of the signal.
 
-The fit driver that runs the samplers on these lives one layer up, in
+A configuration's problem is assembled one layer up (:mod:`eorinfer.pipeline.problem`:
+``build_problem``; :mod:`eorinfer.pipeline.observed_data`: ``mock_data``,
+``read_spectrum_data``), and the fit driver that runs the samplers on it lives there too, in
 :mod:`eorinfer.pipeline.fit`:
 
 >>> from eorinfer.config import load_config
@@ -9,8 +11,7 @@ The fit driver that runs the samplers on these lives one layer up, in
 """
 
 from eorinfer.inference.analytic import linear_gaussian_posterior
-from eorinfer.inference.build import Problem, build_problem
-from eorinfer.inference.data import mock_data, read_spectrum_data
+from eorinfer.inference.build import Problem
 from eorinfer.inference.draws import posterior_signal_draws
 from eorinfer.inference.likelihood import (
     GaussianLikelihood,
@@ -25,18 +26,15 @@ from eorinfer.products.observed import ObservedSpectrum
 __all__ = [
     "Fixed", "ForegroundBasis", "GaussianLikelihood", "LinearGaussianLikelihood", "LogUniform",
     "MarginalLikelihood", "Normal", "ObservedSpectrum", "PriorSet", "Problem", "SkyModel",
-    "Uniform", "ZeroLikelihood", "build_problem", "linear_gaussian_posterior",
-    "mock_data", "posterior_signal_draws", "read_spectrum_data",
+    "Uniform", "ZeroLikelihood", "linear_gaussian_posterior", "posterior_signal_draws",
 ]
 
 # measured spectra and the fitted noise level (docs/measured.md)
-from eorinfer.inference.measured import load_measured  # noqa: E402
 from eorinfer.inference.noisefit import (  # noqa: E402
     FittedNoiseLikelihood,
     NoiseMarginalLikelihood,
 )
 from eorinfer.inference.textspec import read_text_spectrum  # noqa: E402
 
-__all__ += ["FittedNoiseLikelihood", "NoiseMarginalLikelihood", "load_measured",
-            "read_text_spectrum"]
+__all__ += ["FittedNoiseLikelihood", "NoiseMarginalLikelihood", "read_text_spectrum"]
 

@@ -1,44 +1,17 @@
-"""From a configuration and a spectrum to a likelihood and a prior set.
+"""The problem a sampler runs: data, signal, foreground, noise, priors and their likelihood.
 
-Foreground priors
------------------
-Each coefficient ``a0 .. an`` needs a prior, like every parameter. Instead of writing them
-one by one, ``[priors.foreground] dist = "auto_foreground", width = W`` gives every
-coefficient a normal prior centred on the weighted least-squares fit of the foreground
-family to the data, with sd = W times that fit's standard error. The resolved values are
-returned (``Problem.resolved_priors``) and stored in ``config_complete.toml`` under
-``[meta.resolved_priors]`` and in the result files. A coefficient prior written explicitly
-(``[priors.a3]``) overrides the automatic one. Note that the automatic prior is centred using
-the data: it is an empirical-Bayes convenience; choose W large (the paper example uses 1000): the
-least-squares fit absorbs much of the 21 cm signal, so the true coefficients can lie a hundred or
-more standard errors away from it (with W = 30 a 150 mK trough came out at -76 +- 15 mK).
-Because that prior's centre and width follow the data, ln Z falls by about 2.3 nats per
-coefficient per decade of W, and degree comparisons follow W rather than the data.
-
-The data-independent default is ``[priors.foreground] dist = "smooth_foreground"`` (width
-W = 1 unless given, ``mean`` = T_ref, default 3000 K): physically motivated ranges for a
-smooth synchrotron-dominated sky spectrum, fixed before seeing the data (only the frequency
-grid enters, through x_max = max |ln(nu / nu_0)| over the band):
-
-========  =========================================  ======================================
-coeff.    logpoly (ln T = sum a_i x^i)               linlog (T = (nu/nu_0)^beta sum a_i x^i)
-========  =========================================  ======================================
-a0        N(ln T_ref, 2 W)  (T at nu_0 within e^2)   N(T_ref, T_ref W)  [K]
-a1        N(-2.5, 0.5 W)   (spectral index)          N(0, 0.5 T_ref W)  [K]
-a_i, i>1  N(0, 0.1 W / x_max^i)  (each term within   N(0, 0.1 T_ref W / x_max^i)  [K]
-          10 % of T across the band)
-========  =========================================  ======================================
-
-Both models of a Bayes factor between 21 cm models then share the same proper prior, whose
-Occam factor cancels as long as the data, not the prior, pin the coefficients;
-``eorinfer compare`` reports ln B at W / 10, W and 10 W to show whether that holds.
+:class:`Problem` is built from objects (:meth:`Problem.from_objects`: a spectrum, a foreground
+basis, a signal model and priors); the configuration's problem is assembled at the pipeline
+layer (:func:`eorinfer.pipeline.problem.build_problem`, ``eorinfer.Problem.from_config``).
+:func:`smooth_foreground_priors` gives the data-independent foreground priors (the table in
+:mod:`eorinfer.pipeline.problem`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -47,19 +20,17 @@ from eorinfer.errors import ConfigError
 from eorinfer.inference.likelihood import GaussianLikelihood
 from eorinfer.inference.marginal import MarginalLikelihood
 from eorinfer.inference.model import ForegroundBasis, SkyModel
-from eorinfer.inference.priors import Normal, Prior, PriorSet, Uniform, prior_from_spec
+from eorinfer.inference.priors import Normal, Prior, PriorSet
 from eorinfer.products.observed import ObservedSpectrum
-
-if TYPE_CHECKING:
-    from eorinfer.config import AnalysisConfig
 
 
 @dataclass(frozen=True)
 class Problem:
     """Everything a sampler run needs: data, signal, foreground, noise, priors and likelihood.
 
-    Build one from a configuration with :meth:`from_config` or from objects with
-    :meth:`from_objects`, and run a sampler on it with :func:`eorinfer.sample`.
+    Build one from objects with :meth:`from_objects` (or, through the public
+    ``eorinfer.Problem``, from a configuration with ``from_config``), and run a sampler on it
+    with :func:`eorinfer.sample`.
 
     Attributes
     ----------
@@ -90,33 +61,35 @@ class Problem:
         """The parameters the samplers explore (the free ones, fixed priors left out)."""
         return tuple(self.priors.free_names)
 
-    @classmethod
-    def from_config(cls, cfg: AnalysisConfig, data: ObservedSpectrum | None = None, *,
-                    design: Any = None) -> Problem:
-        """The problem a configuration describes, on ``data``.
-
-        Parameters
-        ----------
-        cfg : AnalysisConfig
-            ``foreground``, ``signal``, ``noise``, ``likelihood``, ``priors`` (and, without
-            ``data``, everything the simulator needs).
-        data : ObservedSpectrum, optional
-            The spectrum to fit; default: the mock data of the configuration
-            (:func:`eorinfer.inference.data.mock_data`: simulated sky, injected signal,
-            seeded noise).
-        design : DesignProduct, optional
-            The station design the mock data's beam needs (``beam.kind = "station"``); the
-            design is an input here, never run.
+    def fingerprint(self) -> dict[str, Any]:
+        """What identifies this problem in a run folder (resume checks, provenance).
 
         Returns
         -------
-        Problem
+        dict
+            ``data_digest`` (frequencies, temperatures, sigma and channel weights of the
+            spectrum), ``likelihood`` (its class), ``foreground`` (family and degree),
+            ``signal`` (the model's class and parameters), ``param_names``, ``marginalised``
+            and ``resolved_priors``: plain values, equal for equal problems.
         """
-        if data is None:
-            from eorinfer.inference.data import mock_data
+        from eorinfer.utils.provenance import array_digest
 
-            data = mock_data(cfg, design=design)
-        return build_problem(cfg, data)
+        d = self.data
+        fg = self.sky_model.foreground
+        sig = self.sky_model.signal
+        return {
+            "data_digest": array_digest(d.freq_mhz, d.t_k, d.sigma_k, d.weights),
+            "likelihood": type(self.likelihood).__qualname__,
+            "foreground": [str(getattr(fg, "family", type(fg).__name__)),
+                           int(getattr(fg, "degree", -1)),
+                           float(getattr(fg, "ref_freq_mhz", 0.0)),
+                           float(getattr(fg, "beta", 0.0))],
+            "signal": ("none" if sig is None else
+                       f"{type(sig).__module__}:{type(sig).__qualname__}"),
+            "param_names": list(self.param_names),
+            "marginalised": bool(self.marginalised),
+            "resolved_priors": self.resolved_priors,
+        }
 
     @classmethod
     def from_objects(cls, data: ObservedSpectrum, foreground: ForegroundBasis,
@@ -185,101 +158,6 @@ class Problem:
                    resolved_priors=resolved)
 
 
-def make_signal(cfg: AnalysisConfig) -> Any:
-    """The configured 21 cm model (None for ``signal.model = "none"``)."""
-    if cfg.signal.model == "none":
-        return None
-    from eorinfer.signal.registry import signal_from_config
-
-    model, _ = signal_from_config(cfg.signal)
-    return model
-
-
-def signal_priors(cfg: AnalysisConfig, signal: Any) -> dict[str, Prior]:
-    """Priors of the 21 cm parameters: ``[priors.<name>]``, else (plug-ins) their bounds.
-
-    A built-in model needs a prior for every parameter. A plug-in model's parameter without
-    one gets a uniform prior over its declared bounds (``ParamSpec.lower`` / ``upper``) when
-    both are finite, so a plug-in's own parameter table is enough to fit it.
-
-    Parameters
-    ----------
-    cfg : AnalysisConfig
-        ``priors`` and ``signal.model``.
-    signal : SignalModel or None
-        The configured model (None: no 21 cm term).
-
-    Returns
-    -------
-    dict of str -> Prior
-        In the model's parameter order.
-
-    Raises
-    ------
-    ConfigError
-        Naming the first parameter without a prior.
-    """
-    from eorinfer.utils.registry import signals
-
-    specs = tuple(getattr(signal, "params", ())) if signal is not None else ()
-    plugin = not signals.is_builtin(cfg.signal.model)
-    out: dict[str, Prior] = {}
-    for spec in specs:
-        if spec.name in cfg.priors:
-            out[spec.name] = prior_from_spec(cfg.priors[spec.name], f"priors.{spec.name}")
-        elif plugin and np.isfinite(spec.lower) and np.isfinite(spec.upper):
-            out[spec.name] = Uniform(float(spec.lower), float(spec.upper))
-        else:
-            names = ", ".join(p.name for p in specs)
-            raise ConfigError(f"priors.{spec.name}", None,
-                              "a prior for every 21 cm parameter (use dist = \"fixed\" to hold "
-                              f"one): {names}" + ("" if not plugin else
-                                                  " (a plug-in's parameter with finite "
-                                                  "bounds defaults to uniform over them)"))
-    return out
-
-
-def foreground_priors(cfg: AnalysisConfig, fg: ForegroundBasis,
-                      data: ObservedSpectrum) -> list[Prior]:
-    """Priors of the foreground coefficients.
-
-    Explicit ones, else ``[priors.foreground]``, else the data-independent
-    ``smooth_foreground`` default with W = 1.
-
-    Raises
-    ------
-    ConfigError
-        If a coefficient has neither.
-    """
-    group = cfg.priors.get("foreground")
-    auto: list[Prior] | None = None
-    if group is None:  # the documented, data-independent default
-        auto = smooth_foreground_priors(fg)
-    else:
-        if group.dist == "smooth_foreground":
-            auto = smooth_foreground_priors(fg, 1.0 if group.width is None else group.width,
-                                            3000.0 if group.mean is None else group.mean)
-        elif group.dist != "auto_foreground":
-            raise ConfigError("priors.foreground.dist", group.dist,
-                              "'smooth_foreground' or 'auto_foreground'")
-        else:
-            coeffs, cov = fg.least_squares(data.t_k, data.sigma_k)
-            sd = np.sqrt(np.diag(cov))
-            auto = [Normal(float(m), float(group.width * s))
-                    for m, s in zip(coeffs, sd, strict=True)]
-    out: list[Prior] = []
-    for i, name in enumerate(fg.param_names):
-        if name in cfg.priors:
-            out.append(prior_from_spec(cfg.priors[name], f"priors.{name}"))
-        elif auto is not None:
-            out.append(auto[i])
-        else:
-            raise ConfigError(f"priors.{name}", None, "a prior for every foreground coefficient"
-                              ": [priors.foreground] dist = \"auto_foreground\", width = 1000, "
-                              f"or [priors.{name}] ...")
-    return out
-
-
 def smooth_foreground_priors(fg: ForegroundBasis, width: float = 1.0,
                              t_ref_k: float = 3000.0) -> list[Prior]:
     """The data-independent foreground priors of the module docstring's table.
@@ -312,146 +190,3 @@ def smooth_foreground_priors(fg: ForegroundBasis, width: float = 1.0,
     return out
 
 
-def build_problem(cfg: AnalysisConfig, data: ObservedSpectrum) -> Problem:
-    """The likelihood and priors of a configuration on a spectrum.
-
-    Parameters
-    ----------
-    cfg : AnalysisConfig
-        ``foreground``, ``signal``, ``noise``, ``likelihood``, ``priors``.
-    data : ObservedSpectrum
-
-    Returns
-    -------
-    Problem
-
-    Raises
-    ------
-    ConfigError
-        For a parameter without a prior, a prior on an unknown parameter, or an option
-        combination that is not supported.
-    """
-    fg = ForegroundBasis(data.freq_mhz, cfg.foreground.model, cfg.foreground.degree,
-                         cfg.foreground.ref_freq_mhz, cfg.foreground.beta)
-    sky = SkyModel(data.freq_mhz, fg, make_signal(cfg))
-    fg_pri = foreground_priors(cfg, fg, data)
-    names = set(sky.param_names) | {"foreground"}
-    if cfg.noise.model == "fit":
-        from eorinfer.inference.noisefit import noise_param_names
-
-        names |= set(noise_param_names(cfg.noise.fit_index))
-    unknown = [k for k in cfg.priors if k not in names]
-    if unknown:
-        raise ConfigError(f"priors.{unknown[0]}", "", "a parameter of the model: "
-                          f"{', '.join(sky.param_names)} (or 'foreground')")
-    sig_pri = signal_priors(cfg, sky.signal)
-    if getattr(fg.model, "profile", False):  # maxsmooth: the coefficients are profiled
-        return _profile_problem(cfg, data, sky, fg_pri, sig_pri)
-    marg = bool(cfg.likelihood.marginalise_foreground)
-    if cfg.noise.model == "fit":
-        return _fitted_noise_problem(cfg, data, fg, sky, fg_pri, sig_pri, marg)
-    temperature = cfg.noise.temperature
-    sigma_given = cfg.noise.sigma_k is not None
-    if marg:
-        if temperature == "model" and not sigma_given:
-            raise ConfigError("noise.temperature", "model", "'data' when "
-                              "likelihood.marginalise_foreground = true (sigma must not "
-                              "depend on the foreground coefficients)")
-        sigma = (np.full(data.t_k.shape, float(cfg.noise.sigma_k)) / _root_weights(data)
-                 if sigma_given else data.t_k * data.rel_noise)
-        if data.meta.get("measured") and data.meta.get("noise_model") == "given":
-            sigma = np.asarray(data.sigma_k, float)  # the file's sigma column, weighted
-        like: Any = MarginalLikelihood(data.t_k, sky, sigma, fg_pri,
-                                       cfg.likelihood.importance_samples,
-                                       cfg.likelihood.importance_seed,
-                                       cfg.likelihood.importance_tolerance)
-        priors = PriorSet(like.param_names, sig_pri)  # type: ignore[arg-type]
-    else:
-        if data.meta.get("measured") and data.meta.get("noise_model") == "given":
-            like = GaussianLikelihood(data.freq_mhz, data.t_k, sky,
-                                      sigma_k=np.asarray(data.sigma_k, float))
-        elif sigma_given:
-            like = GaussianLikelihood(data.freq_mhz, data.t_k, sky,
-                                      sigma_k=np.full(data.t_k.shape, float(cfg.noise.sigma_k))
-                                      / _root_weights(data))
-        else:
-            like = GaussianLikelihood(data.freq_mhz, data.t_k, sky, rel_noise=data.rel_noise,
-                                      temperature=temperature)
-        allp: dict[str, Prior] = {**sig_pri}  # type: ignore[dict-item]
-        allp.update(dict(zip(fg.param_names, fg_pri, strict=True)))
-        priors = PriorSet(sky.param_names, allp)
-    resolved = PriorSet(sky.param_names, {**sig_pri, **dict(zip(fg.param_names, fg_pri,
-                                                                 strict=True))}).describe()
-    return Problem(likelihood=like, priors=priors, sky_model=sky, data=data, marginalised=marg,
-                   fg_priors=tuple(fg_pri), resolved_priors=resolved)
-
-
-def _profile_problem(cfg: AnalysisConfig, data: ObservedSpectrum, sky: SkyModel,
-                     fg_pri: list[Prior], sig_pri: dict[str, Any]) -> Problem:
-    """A maximally smooth foreground: the profile likelihood of the 21 cm parameters.
-
-    See :mod:`eorinfer.foreground.maxsmooth`; the coefficients are set to their constrained
-    best fit for each 21 cm parameter vector (a profile, not a marginal), noise fixed.
-    """
-    from eorinfer.foreground.maxsmooth import MaxSmoothProfileLikelihood
-
-    if cfg.noise.model == "fit" or cfg.noise.temperature == "model":
-        raise ConfigError("foreground.model", cfg.foreground.model, "a family other than "
-                          "'maxsmooth' with noise.model = 'fit' or noise.temperature = "
-                          "'model' (its profile likelihood needs a fixed sigma)")
-    if cfg.noise.sigma_k is not None:
-        sigma = np.full(data.t_k.shape, float(cfg.noise.sigma_k)) / _root_weights(data)
-    elif data.meta.get("measured") and data.meta.get("noise_model") == "given":
-        sigma = np.asarray(data.sigma_k, float)
-    else:
-        sigma = data.t_k * data.rel_noise
-    like = MaxSmoothProfileLikelihood(data.t_k, sky, sigma)
-    fg = sky.foreground
-    resolved = PriorSet(sky.param_names, {**sig_pri, **dict(zip(fg.param_names, fg_pri,
-                                                                 strict=True))}).describe()
-    return Problem(likelihood=like, priors=PriorSet(like.param_names, sig_pri), sky_model=sky,
-                   data=data, marginalised=True, fg_priors=tuple(fg_pri),
-                   resolved_priors=resolved)
-
-
-def _root_weights(data: ObservedSpectrum) -> np.ndarray:
-    from eorinfer.inference.measured import weights_of
-
-    return np.sqrt(weights_of(data))
-
-
-def noise_priors(cfg: AnalysisConfig) -> dict[str, Prior]:
-    """Priors of the fitted noise parameters: ``[priors.<name>]``, else the defaults.
-
-    See :data:`eorinfer.inference.noisefit.DEFAULT_NOISE_PRIORS`.
-    """
-    from eorinfer.inference.noisefit import DEFAULT_NOISE_PRIORS, noise_param_names
-
-    return {n: prior_from_spec(cfg.priors[n], f"priors.{n}") if n in cfg.priors
-            else DEFAULT_NOISE_PRIORS[n] for n in noise_param_names(cfg.noise.fit_index)}
-
-
-def _fitted_noise_problem(cfg: AnalysisConfig, data: ObservedSpectrum, fg: ForegroundBasis,
-                          sky: SkyModel,
-                          fg_pri: list[Prior], sig_pri: dict[str, Any], marg: bool) -> Problem:
-    """The likelihood and priors with the noise level as a parameter (noise.model = 'fit')."""
-    from eorinfer.inference.measured import weights_of
-    from eorinfer.inference.noisefit import FittedNoiseLikelihood, NoiseMarginalLikelihood
-
-    noise_pri = noise_priors(cfg)
-    w = weights_of(data)
-    ref = cfg.foreground.ref_freq_mhz
-    like: Any
-    if marg:
-        like = NoiseMarginalLikelihood(data.t_k, sky, w, fg_pri, ref, cfg.noise.fit_index)
-        priors = PriorSet(like.param_names, {**sig_pri, **noise_pri})  # type: ignore[dict-item]
-    else:
-        like = FittedNoiseLikelihood(data.freq_mhz, data.t_k, sky, w, ref, cfg.noise.fit_index)
-        allp: dict[str, Prior] = {**sig_pri, **dict(zip(fg.param_names, fg_pri, strict=True)),
-                                  **noise_pri}  # type: ignore[dict-item]
-        priors = PriorSet(like.param_names, allp)
-    names = tuple(sky.param_names) + tuple(noise_pri)
-    resolved = PriorSet(names, {**sig_pri, **dict(zip(fg.param_names, fg_pri, strict=True)),
-                                **noise_pri}).describe()  # type: ignore[dict-item]
-    return Problem(likelihood=like, priors=priors, sky_model=sky, data=data, marginalised=marg,
-                   fg_priors=tuple(fg_pri), resolved_priors=resolved)

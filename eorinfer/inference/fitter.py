@@ -18,7 +18,6 @@ The one owner of every point estimate of a foreground + 21 cm fit:
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -31,9 +30,7 @@ from eorinfer.errors import ConfigError, InputError
 from eorinfer.foreground.grid import ForegroundBasis
 
 if TYPE_CHECKING:
-    from eorinfer.config import AnalysisConfig
     from eorinfer.inference.build import Problem
-    from eorinfer.inference.data import ObservedSpectrum
 
 
 def weighted_lstsq(jac: FloatArray, y: FloatArray, w: FloatArray) -> FloatArray:
@@ -299,9 +296,8 @@ def _full_start(problem: Problem, best: FloatArray) -> FloatArray:
     return np.concatenate([phi_full[:ns], coeffs, phi_full[ns:]])
 
 
-def max_full_loglike(cfg: AnalysisConfig, data: ObservedSpectrum, problem: Problem,
-                     best: FloatArray, return_theta: bool = False
-                     ) -> float | tuple[float, FloatArray]:
+def max_full_loglike(full: Problem, problem: Problem, best: FloatArray,
+                     return_theta: bool = False) -> float | tuple[float, FloatArray]:
     """Maximum of the full likelihood (foreground coefficients free) near the best sample.
 
     With the foreground marginalised, the coefficients start at their conditional best fit
@@ -309,9 +305,9 @@ def max_full_loglike(cfg: AnalysisConfig, data: ObservedSpectrum, problem: Probl
 
     Parameters
     ----------
-    cfg : AnalysisConfig
-        The configuration ``problem`` was built from.
-    data : ObservedSpectrum
+    full : Problem
+        The same problem with the foreground coefficients free (not marginalised), on the
+        same data (the pipeline builds it with ``likelihood.marginalise_foreground = false``).
     problem : Problem
         The (possibly marginalised) problem the sampler ran on.
     best : ndarray, shape (n_free,)
@@ -325,11 +321,6 @@ def max_full_loglike(cfg: AnalysisConfig, data: ObservedSpectrum, problem: Probl
     """
     from scipy.optimize import minimize
 
-    from eorinfer.inference.build import build_problem
-
-    full_cfg = dataclasses.replace(cfg, likelihood=dataclasses.replace(
-        cfg.likelihood, marginalise_foreground=False))
-    full = build_problem(full_cfg, data)
     x0_all = _full_start(problem, best)
     like = full.likelihood
     free = [i for i, n in enumerate(like.param_names) if not full.priors.priors[n].is_fixed]

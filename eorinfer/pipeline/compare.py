@@ -67,7 +67,7 @@ __all__ = [
 if TYPE_CHECKING:
     from eorinfer.config import AnalysisConfig
     from eorinfer.inference.build import Problem
-    from eorinfer.inference.data import ObservedSpectrum
+    from eorinfer.products.observed import ObservedSpectrum
     from eorinfer.samplers.base import Sampler
     from eorinfer.samplers.referee import ImportanceReferee
 
@@ -204,9 +204,9 @@ def comparison_sampler(cfg: AnalysisConfig
 
     name = evidence_sampler(cfg)
     if name == "dynesty":
-        dyn = sampler_settings(cfg, cfg.compare.sampler, section="compare.sampler").dynesty
+        dyn = sampler_settings(cfg.sampler, cfg.compare.sampler, section="compare.sampler").dynesty
         settings: dict[str, Any] = {"nlive": dyn.nlive, "dlogz": dyn.dlogz}
-    sampler = from_config(name, cfg, cfg.compare.sampler, section="compare.sampler")
+    sampler = from_config(name, cfg.sampler, cfg.compare.sampler, section="compare.sampler")
     if name != "dynesty":  # a nested plug-in, built with its own default_kwargs
         settings = {"sampler": name, **{k: v for k, v in sampler.kwargs.items()
                                         if isinstance(v, int | float | str | bool)}}
@@ -273,7 +273,7 @@ def compare_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | No
     data : ObservedSpectrum, optional
         The spectrum (default: the measured spectrum of ``[data]`` when ``data.file`` is set,
         else ``data.nc`` of the run folder ``chains/<name>`` if it exists, else
-        :func:`eorinfer.inference.data.mock_data` of ``cfg``).
+        :func:`eorinfer.pipeline.observed_data.mock_data` of ``cfg``).
     progress : bool
         One log line per dynesty run on stderr.
 
@@ -284,7 +284,7 @@ def compare_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | No
     """
     import time
 
-    from eorinfer.inference.build import build_problem
+    from eorinfer.pipeline.problem import build_problem
     from eorinfer.utils.console import progress_log
 
     _check_evidence_families(cfg)
@@ -381,9 +381,15 @@ def band_scan(cfg: AnalysisConfig, data: ObservedSpectrum, outdir: str | os.Path
 def _best_fit(cfg: AnalysisConfig, data: ObservedSpectrum, problem: Problem,
               best: np.ndarray) -> tuple[float, float]:
     """Maximum of the full likelihood near ``best`` and the rms (mK) of its residual."""
-    from eorinfer.inference.fitter import max_full_loglike
+    import dataclasses
 
-    max_logl, theta = max_full_loglike(cfg, data, problem, best, return_theta=True)
+    from eorinfer.inference.fitter import max_full_loglike
+    from eorinfer.pipeline.problem import build_problem
+
+    full_cfg = dataclasses.replace(cfg, likelihood=dataclasses.replace(
+        cfg.likelihood, marginalise_foreground=False))
+    full = build_problem(full_cfg, data)  # the coefficients free, on the same data
+    max_logl, theta = max_full_loglike(full, problem, best, return_theta=True)
     n_sky = len(problem.sky_model.param_names)
     rms = 1e3 * float(np.sqrt(np.mean((data.t_k - problem.sky_model(theta[:n_sky])) ** 2)))
     return max_logl, rms

@@ -24,21 +24,21 @@ from eorinfer.pipeline.compare_stats import ModelSpec
 
 if TYPE_CHECKING:
     from eorinfer.config import AnalysisConfig
-    from eorinfer.inference.data import ObservedSpectrum
+    from eorinfer.products.observed import ObservedSpectrum
 
 
 def comparison_data(cfg: AnalysisConfig, out: Path) -> ObservedSpectrum:
     """The spectrum a comparison runs on when none is given.
 
     The measured spectrum of ``[data]`` when ``data.file`` is set, else ``data.nc`` of the run
-    folder above ``out`` if it exists, else :func:`eorinfer.inference.data.mock_data` of
+    folder above ``out`` if it exists, else :func:`eorinfer.pipeline.observed_data.mock_data` of
     ``cfg``.
     """
-    from eorinfer.inference.data import mock_data, read_spectrum_data
+    from eorinfer.pipeline.observed_data import mock_data, read_spectrum_data
     from eorinfer.utils.console import progress_log
 
     if cfg.data.file:
-        from eorinfer.inference.measured import load_measured
+        from eorinfer.pipeline.measured_data import load_measured
 
         return load_measured(cfg, log=progress_log())
     run_data = out.parent / "data.nc"

@@ -13,8 +13,8 @@ from eorinfer.utils.io import atomic_write_text
 
 if TYPE_CHECKING:
     from eorinfer.config import AnalysisConfig
-    from eorinfer.inference.data import ObservedSpectrum
     from eorinfer.pipeline.compare_stats import EvidenceRun
+    from eorinfer.products.observed import ObservedSpectrum
 
 
 def write_compare(rows: Sequence[dict[str, Any]], runs: Sequence[EvidenceRun],

@@ -30,10 +30,10 @@ from typing import Any
 import numpy as np
 
 from eorinfer.config import AnalysisConfig, check_same_config, write_config_complete
-from eorinfer.errors import InputError
-from eorinfer.inference.build import Problem, build_problem
-from eorinfer.inference.checks import check_sampling
-from eorinfer.inference.data import mock_data, read_spectrum_data
+from eorinfer.errors import ConfigError, InputError
+from eorinfer.pipeline.checks import check_sampling
+from eorinfer.pipeline.observed_data import mock_data, read_spectrum_data
+from eorinfer.pipeline.problem import Problem, build_problem
 from eorinfer.products.design import DesignProduct
 from eorinfer.products.observed import ObservedSpectrum, write_observed_spectrum
 from eorinfer.products.result import Result
@@ -61,34 +61,66 @@ def _seed_offset(name: str) -> int:
 
 
 def prepare_fit_folder(cfg: AnalysisConfig, outdir: Path, names: tuple[str, ...], *,
-                       resume: bool, force: bool) -> None:
-    """Apply the overwrite / resume rules (see the module docstring)."""
+                       resume: bool, force: bool, problem_digest: str | None = None) -> None:
+    """Apply the overwrite / resume rules (see the module docstring).
+
+    ``problem_digest``: the fingerprint digest of a Python-built problem (None: the
+    configuration's problem); a folder made for another problem is refused.
+    """
     stale = [f for name in names for f in (f"{result_stem(name)}.nc", CHECKPOINTS.get(name))
              if f]
     prepare_outdir(outdir, force=force, start_over=[*stale, "config_complete.toml", "observed.nc"],
-                   check=lambda folder: _check_fit_folder(cfg, folder, names, resume))
+                   check=lambda folder: _check_fit_folder(cfg, folder, names, resume,
+                                                          problem_digest))
 
 
 def _check_fit_folder(cfg: AnalysisConfig, outdir: Path, names: tuple[str, ...],
-                      resume: bool) -> None:
-    """Raise if ``outdir`` holds another configuration, or a finished run without resume."""
+                      resume: bool, problem_digest: str | None = None) -> None:
+    """Raise if ``outdir`` holds another configuration or problem, or an unasked-for rerun."""
     check_same_config(cfg, outdir)
+    _check_problem_folder(outdir, problem_digest)
     finished = [n for n in names if (outdir / f"{result_stem(n)}.nc").is_file()]
     if finished and not resume:
         raise InputError(f"{outdir} already holds a finished {finished[0]} run; use --resume "
                          "to reuse it, --force to start over, or another --out")
 
 
-def fit(cfg: AnalysisConfig, sampler: str = "both", outdir: str | os.PathLike[str] | None = None, *,
-        resume: bool = False, force: bool = False, data: ObservedSpectrum | None = None,
+def _check_problem_folder(outdir: Path, digest: str | None) -> None:
+    """Raise if ``outdir`` holds the runs of another problem (``digest`` None: the config's)."""
+    from eorinfer.config import read_config_complete
+
+    p = outdir / "config_complete.toml"
+    if not p.is_file():
+        return
+    _, meta = read_config_complete(p)
+    had = (meta.get("problem") or {}).get("digest")
+    if had != digest:
+        made = f"a Python-built problem (fingerprint {had})" if had else "its configuration"
+        want = (f"the runs of this problem (fingerprint {digest})" if digest else
+                "the runs of this configuration's problem")
+        raise ConfigError(str(p), f"made for {made}", f"{want}; use another --out folder, "
+                          "or --force to start over")
+
+
+def fit(cfg: AnalysisConfig | None = None, sampler: str = "both",
+        outdir: str | os.PathLike[str] | None = None, *, resume: bool = False,
+        force: bool = False, data: ObservedSpectrum | None = None,
         data_path: str | os.PathLike[str] | None = None, plots: bool = True,
-        progress: bool | None = None, design: DesignProduct | None = None) -> dict[str, Result]:
-    """Fit a configuration with one or both samplers and write every output file.
+        progress: bool | None = None, design: DesignProduct | None = None,
+        problem: Problem | None = None) -> dict[str, Result]:
+    """Fit a configuration, or a :class:`~eorinfer.Problem`, and write every output file.
+
+    The design of a station beam is an input here (``design``, ``design.file`` or a
+    ``design.nc`` already in ``<outdir>/design``), never run: ``eorinfer design`` makes one,
+    ``eorinfer run`` makes one and passes it.
 
     Parameters
     ----------
-    cfg : AnalysisConfig
-        Resolved configuration.
+    cfg : AnalysisConfig, optional
+        Resolved configuration (default: the quick start,
+        :func:`eorinfer.pipeline.defaults.default_config`). With ``problem`` only its sampler
+        settings (``[sampler]``: names' settings, seed, referee, remedy, progress, pool) and
+        ``name`` are used.
     sampler : {"emcee", "dynesty", "both"}
     outdir : path, optional
         Default ``chains/<cfg.name>/fit``.
@@ -101,13 +133,19 @@ def fit(cfg: AnalysisConfig, sampler: str = "both", outdir: str | os.PathLike[st
         ``observed.nc`` when resuming, else :func:`mock_data`).
     data_path : path, optional
         Read the spectrum from this file instead (overrides ``data.file``; text or netCDF,
-        :func:`eorinfer.inference.measured.load_measured`).
+        :func:`eorinfer.pipeline.measured_data.load_measured`).
     plots : bool
         Write the corner and recovery plots.
     progress : bool, optional
         Progress bars (default ``cfg.sampler.progress``).
     design : DesignProduct, optional
-        The design of a station beam for the mock data (default: :func:`station_design`).
+        The design of a station beam for the mock data (default: :func:`station_design`,
+        which reads it and refuses to run it).
+    problem : Problem, optional
+        The problem to fit, built in Python (:meth:`Problem.from_objects`, a plug-in's
+        model, ...); its data are the data (so ``data``, ``data_path`` and ``design`` must
+        not be given). The run folder records the problem's fingerprint
+        (:meth:`Problem.fingerprint`) and refuses to resume another problem's runs.
 
     Returns
     -------
@@ -116,66 +154,75 @@ def fit(cfg: AnalysisConfig, sampler: str = "both", outdir: str | os.PathLike[st
     """
     from eorinfer.samplers.pool import MPIPool, make_pool
 
+    if cfg is None:
+        from eorinfer.pipeline.defaults import default_config
+
+        cfg = default_config()
+    if problem is not None and not (data is None and data_path is None and design is None):
+        raise ConfigError("problem", "given with data, data_path or design",
+                          "a Problem alone (it holds its data) or the data without one")
     names = _sampler_names(sampler)
     out = Path(outdir) if outdir is not None else default_outdir(cfg.name, "fit")
-    if data is None and data_path is None and not cfg.data.file:
+    if problem is None and data is None and data_path is None and not cfg.data.file:
         check_sampling(cfg, warn=False)  # before the design below: fail in seconds
-        planned = _station_design_path(cfg, out / "design")
-        if design is None and planned is not None:
+        if design is None and _station_design_path(cfg, out / "design") is not None:
             if not force:  # refuse another configuration's folder first
                 check_same_config(cfg, out)
-            design = station_design(cfg, out / "design", progress=False)
+            design = station_design(cfg, out / "design")
     pool = make_pool(cfg.sampler.pool)
     if isinstance(pool, MPIPool) and not pool.is_master():
         pool.wait()
         return {}
     try:
         return _fit(cfg, names, out, resume, force, data, data_path, plots,
-                    cfg.sampler.progress if progress is None else progress, pool, design)
+                    cfg.sampler.progress if progress is None else progress, pool, design,
+                    problem)
     finally:
         if pool is not None:
             pool.close()
 
 
-def station_design(cfg: AnalysisConfig, design_dir: Path, *,
-                   progress: bool = False) -> DesignProduct | None:
-    """The design product a ``beam.kind = "station"`` configuration's beam needs.
+def station_design(cfg: AnalysisConfig, design_dir: Path) -> DesignProduct | None:
+    """The design product a ``beam.kind = "station"`` configuration's mock data need.
 
     Simulating the data through a station beam needs the antenna weights. When
-    ``design.file`` names a design.nc, that is read; else the weights are designed here
-    (:func:`eorinfer.design.run.run_design`, resumable through its checkpoint) and written to
-    ``design_dir / "design.nc"``; an existing file there is reused after checking it against
-    the configuration. The product travels typed to the data (:func:`fit`), not as a path in
-    the configuration.
+    ``design.file`` names a design.nc, that is read; else a ``design_dir / "design.nc"``
+    already there is read and checked against the configuration. The design is never run
+    here: a configuration without either is refused in one line that says how to make one
+    (``eorinfer design``, or ``eorinfer run``, which designs, prunes, simulates and fits).
+    The product travels typed to the data (:func:`fit`), not as a path in the configuration.
 
     Parameters
     ----------
     cfg : AnalysisConfig
     design_dir : path
-        Folder for the design product (e.g. ``<fit folder>/design``).
-    progress : bool
-        Print one line per designed channel.
+        Folder of the design product (e.g. ``<fit folder>/design``).
 
     Returns
     -------
     DesignProduct or None
         None for a configuration that needs no design.
+
+    Raises
+    ------
+    ConfigError
+        ``design.file``: a station beam and no design product.
     """
-    from eorinfer.config import config_to_dict
-    from eorinfer.design.run import check_design_matches, run_design
-    from eorinfer.products.design import read_design, write_design
+    from eorinfer.pipeline.assemble_design import check_design_matches
+    from eorinfer.products.design import read_design
 
     path = _station_design_path(cfg, design_dir)
     if path is None:
         return None
     if cfg.design.file:
         return read_design(path)  # as given (its channels must cover the data's)
-    if path.is_file():
-        product = read_design(path)
-        check_design_matches(product, cfg)
-        return product
-    product = run_design(cfg, progress=progress, outdir=design_dir)
-    write_design(product, path, config_hash(config_to_dict(cfg)))
+    if not path.is_file():
+        raise ConfigError("design.file", "", "a design product for the station beam of the "
+                          "mock data (fit never runs the design): make one with `eorinfer "
+                          "design CONFIG --out DIR` and add --set design.file=DIR/design.nc, "
+                          "or run `eorinfer run CONFIG` (design, prune, simulate and fit)")
+    product = read_design(path)
+    check_design_matches(product, cfg)
     return product
 
 
@@ -207,7 +254,7 @@ def _load_data(cfg: AnalysisConfig, out: Path, resume: bool, data: ObservedSpect
     if data is not None:
         return data
     if data_path is not None or cfg.data.file:
-        from eorinfer.inference.measured import load_measured
+        from eorinfer.pipeline.measured_data import load_measured
 
         return load_measured(cfg, data_path, log=progress_log())
     if resume and (out / "observed.nc").is_file():
@@ -215,30 +262,62 @@ def _load_data(cfg: AnalysisConfig, out: Path, resume: bool, data: ObservedSpect
     return mock_data(cfg, design=design)
 
 
+def _problem_record(problem: Problem) -> tuple[dict[str, Any], str]:
+    """``config_complete.toml``'s record of a Python-built problem, and its digest."""
+    import hashlib
+    import json
+
+    fp = problem.fingerprint()
+    digest = hashlib.sha256(json.dumps(fp, sort_keys=True, default=str).encode()).hexdigest()
+    return {"problem": {"source": "Problem", "digest": digest[:16], **fp}}, digest[:16]
+
+
+def _check_problem_sampling(cfg: AnalysisConfig, names: tuple[str, ...],
+                            problem: Problem) -> None:
+    """:func:`check_sampling`'s sampler sizes on a Python-built problem's free parameters."""
+    from eorinfer.config.inference import check_dynesty_runs
+
+    ndim = len(problem.param_names)
+    walkers = cfg.sampler.emcee.walkers
+    if "emcee" in names and walkers < 2 * ndim:
+        raise ConfigError("sampler.emcee.walkers", walkers,
+                          f"at least 2 x ndim = {2 * ndim} walkers for the {ndim} free "
+                          f"parameters ({', '.join(problem.param_names)})")
+    if "dynesty" in names:
+        dyn = cfg.sampler.dynesty
+        check_dynesty_runs(dyn.nlive, dyn.runs, dyn.dynamic, ndim)
+
+
 def _fit(cfg: AnalysisConfig, names: tuple[str, ...], out: Path, resume: bool, force: bool,
          data: ObservedSpectrum | None, data_path: Any, plots: bool, progress: bool,
-         pool: Any, design: DesignProduct | None = None) -> dict[str, Result]:
+         pool: Any, design: DesignProduct | None = None,
+         given: Problem | None = None) -> dict[str, Result]:
     from eorinfer.config import config_to_dict
     from eorinfer.products.result_io import read_result, write_result
 
     out.mkdir(parents=True, exist_ok=True)
-    prepare_fit_folder(cfg, out, names, resume=resume, force=force)
-    obs = _load_data(cfg, out, resume, data, data_path, design)
-    check_sampling(cfg, n_channels=int(np.size(obs.freq_mhz)), warn=False)
-    problem = build_problem(cfg, obs)
-    chash = config_hash(config_to_dict(cfg))
+    extra, digest = _problem_record(given) if given is not None else ({}, None)
+    prepare_fit_folder(cfg, out, names, resume=resume, force=force, problem_digest=digest)
+    obs = given.data if given is not None else _load_data(cfg, out, resume, data, data_path,
+                                                          design)
+    if given is None:
+        check_sampling(cfg, n_channels=int(np.size(obs.freq_mhz)), warn=False)
+    else:
+        _check_problem_sampling(cfg, names, given)
+    problem = given if given is not None else build_problem(cfg, obs)
+    chash = config_hash({**config_to_dict(cfg), **extra})
     write_config_complete(cfg, out, extra={"command": "fit",
                                            "resolved_priors": problem.resolved_priors,
                                            "marginalised": problem.marginalised,
                                            "data_source": str(obs.meta.get("source", "")),
-                                           **_design_record(design)})
+                                           **_design_record(design), **extra})
     write_observed_spectrum(obs, out / "observed.nc")
     def run_one(name: str) -> Result:
         target = out / f"{result_stem(name)}.nc"
         if resume and target.is_file():
             return read_result(target)
         seed = int(cfg.sampler.seed) + _seed_offset(name)
-        res = run_checked(from_config(name, cfg), problem.likelihood, problem.priors, name,
+        res = run_checked(from_config(name, cfg.sampler), problem.likelihood, problem.priors, name,
                           seed=seed, outdir=out, resume=resume, pool=pool,
                           progress=progress, config_hash=chash)
         res = _with_meta(res, problem)
@@ -332,9 +411,9 @@ def _rerun_worse(cfg: AnalysisConfig, results: dict[str, Result], agree: dict[st
     write_result(results[worse], out / f"{worse}_first.nc")
     (out / CHECKPOINTS[worse]).unlink(missing_ok=True)
     seed = int(cfg.sampler.seed) + SAMPLERS.index(worse) + 100
-    res = from_config(worse, cfg, stronger).run(problem.likelihood, problem.priors, seed=seed,
-                                                outdir=out, pool=pool, progress=progress,
-                                                config_hash=chash)
+    res = from_config(worse, cfg.sampler, stronger).run(
+        problem.likelihood, problem.priors, seed=seed, outdir=out, pool=pool,
+        progress=progress, config_hash=chash)
     res = _with_meta(res, problem)
     meta = dict(res.meta)
     meta["remedy"] = change
@@ -352,7 +431,7 @@ def _referee(cfg: AnalysisConfig, problem: Problem, out: Path, chash: str, resum
     target = out / "referee.nc"
     if resume and target.is_file():
         return read_result(target)
-    ref = from_config("referee", cfg).run(
+    ref = from_config("referee", cfg.sampler).run(
         problem.likelihood, problem.priors, seed=int(cfg.sampler.seed) + 7, config_hash=chash)
     ref = _with_meta(ref, problem)
     write_result(ref, target)

@@ -117,7 +117,7 @@ def _design_section(run_dir: Path, cfg: AnalysisConfig, sums: dict[str, Any],
         return save(design_plots.plot_weight_maps(product), p)
 
     def profiles(p: Path) -> Any:
-        from eorinfer.design.element import element_beam
+        from eorinfer.pipeline.assemble_design import element_beam
 
         theta_b = cfg.design.theta_b_deg if cfg.design.target == "gaussian" else None
         return save(design_plots.plot_beam_profiles(product, element_beam(cfg),
@@ -250,9 +250,10 @@ def _inference_section(run_dir: Path, cfg: AnalysisConfig, sums: dict[str, Any],
     def rec(p: Path) -> Any:
         if recovery.is_file():
             return recovery
+        from eorinfer.pipeline.problem import problem_from_run
         from eorinfer.report.inference_plots import plot_recovery_from_run
 
-        return plot_recovery_from_run(fit_dir, p)
+        return plot_recovery_from_run(fit_dir, p, problem_from_run(fit_dir))
     blocks.append(figs.make("recovery", rec, "recovered 21 cm signal: posterior band of the "
                             "model and of T_obs - T_fg (no injected signal: measured data)"
                             if measured else ""))

@@ -31,14 +31,14 @@ def imprecise_runs(ver: dict[str, Any]) -> list[str]:
 def prior_warning_lines(run_dir: Path) -> list[str]:
     """Priors of the run's configuration that exclude the injected value.
 
-    See :func:`eorinfer.inference.checks.prior_warnings`; none for a measured spectrum.
+    See :func:`eorinfer.pipeline.checks.prior_warnings`; none for a measured spectrum.
     """
     conf = run_dir / "config_complete.toml"
     if not conf.is_file():
         return []
     from eorinfer.config import read_config_complete
     from eorinfer.errors import EorinferError
-    from eorinfer.inference.checks import prior_warnings
+    from eorinfer.pipeline.checks import prior_warnings
 
     try:
         cfg, _ = read_config_complete(conf)

@@ -22,7 +22,7 @@ t_fg_k         (freq,)   noiseless sky, K (optional; mock data)
 Attributes: ``truth`` (JSON), ``meta`` (JSON), ``eorinfer_version``. A netCDF with
 ``t_ant_k`` instead of ``t_k`` (a simulated spectrum) and a text table nu [MHz], T [K][,
 sigma [K]] read too; both may lack sigma, which the inference layer then derives from a
-configuration (:func:`eorinfer.inference.data.read_spectrum_data`).
+configuration (:func:`eorinfer.pipeline.observed_data.read_spectrum_data`).
 """
 
 from __future__ import annotations
@@ -132,7 +132,7 @@ def write_observed_spectrum(data: ObservedSpectrum, path: str | os.PathLike[str]
     """Write an :class:`ObservedSpectrum` to netCDF atomically (layout: module docstring).
 
     Read it back with :func:`read_observed_fields` (or
-    :func:`eorinfer.inference.data.read_spectrum_data`).
+    :func:`eorinfer.pipeline.observed_data.read_spectrum_data`).
     """
     import xarray as xr
 

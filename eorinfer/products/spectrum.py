@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -19,9 +20,6 @@ from eorinfer._typing import FloatArray
 from eorinfer.errors import InputError
 from eorinfer.utils.io import load_netcdf, write_netcdf
 from eorinfer.utils.provenance import config_hash, provenance
-
-if TYPE_CHECKING:
-    from eorinfer.config import AnalysisConfig
 
 FORMAT_VERSION = 1
 
@@ -62,7 +60,7 @@ class SimulatedSpectrum:
 
 
 def write_spectrum(spec: SimulatedSpectrum, path: str | os.PathLike[str],
-                   cfg: AnalysisConfig | None = None) -> Path:
+                   config: Mapping[str, Any] | None = None) -> Path:
     """Write a spectrum as netCDF (h5netcdf), atomically.
 
     Variables: ``t_ant_k`` (freq) and, when present, ``t_lst_k`` (lst, freq); coordinates
@@ -75,8 +73,9 @@ def write_spectrum(spec: SimulatedSpectrum, path: str | os.PathLike[str],
     spec : SimulatedSpectrum
     path : path
         Destination (``.nc``).
-    cfg : AnalysisConfig, optional
-        Configuration that made it.
+    config : mapping, optional
+        The resolved configuration that made it, as plain tables
+        (:func:`eorinfer.config.config_to_dict`).
 
     Returns
     -------
@@ -97,10 +96,8 @@ def write_spectrum(spec: SimulatedSpectrum, path: str | os.PathLike[str],
         "eorinfer_version": prov["eorinfer_version"], "git_hash": prov["git_hash"],
         "format_version": FORMAT_VERSION, "config_hash": "", "config": "{}",
     }
-    if cfg is not None:
-        from eorinfer.config import config_to_dict
-
-        body = config_to_dict(cfg)
+    if config is not None:
+        body = dict(config)
         attrs["config_hash"] = config_hash(body)
         attrs["config"] = json.dumps(body, default=str)
     ds = xr.Dataset(data, coords=coords, attrs=attrs)

@@ -338,16 +338,6 @@ def _median_residual(problem: Any, draws: Mapping[str, np.ndarray]) -> np.ndarra
     return np.median((problem.data.t_k[None, :] - models) / draw_sigma(problem, theta), axis=0)
 
 
-def _problem_from_run(fit_dir: Path) -> Any:
-    from eorinfer.config import read_config_complete
-    from eorinfer.inference.build import build_problem
-    from eorinfer.inference.data import read_spectrum_data
-
-    cfg, _ = read_config_complete(fit_dir / "config_complete.toml")
-    data = read_spectrum_data(fit_dir / "observed.nc", cfg)
-    return build_problem(cfg, data)
-
-
 def fit_sampler_stems(fit_dir: str | os.PathLike[str]) -> list[str]:
     """The samplers' result stems of a fit folder (``<stem>.nc``), plug-ins included.
 
@@ -367,24 +357,27 @@ def fit_sampler_stems(fit_dir: str | os.PathLike[str]) -> list[str]:
 def plot_corner_from_run(fit_dir: str | os.PathLike[str], sampler: str,
                          path: str | os.PathLike[str]) -> Path:
     """Corner plot of ``<fit_dir>/<sampler>.nc`` with the truths of ``observed.nc``."""
-    from eorinfer.inference.data import read_spectrum_data
+    from eorinfer.products.observed import read_observed_fields
     from eorinfer.products.result_io import read_result
 
     d = Path(fit_dir)
     res = read_result(d / f"{sampler}.nc")
-    truth = read_spectrum_data(d / "observed.nc", None).truth if (d / "observed.nc").is_file() \
+    truth = read_observed_fields(d / "observed.nc")["truth"] if (d / "observed.nc").is_file() \
         else None
     return plot_corner(res, path, truth)
 
 
-def plot_recovery_from_run(fit_dir: str | os.PathLike[str], path: str | os.PathLike[str]
-                           ) -> Path:
-    """The recovered-signal plot of a finished fit folder."""
+def plot_recovery_from_run(fit_dir: str | os.PathLike[str], path: str | os.PathLike[str],
+                           problem: Any) -> Path:
+    """The recovered-signal plot of a finished fit folder.
+
+    ``problem`` is the fit's :class:`~eorinfer.inference.build.Problem` (rebuilt by the
+    caller from the folder's ``config_complete.toml`` and ``observed.nc``).
+    """
     from eorinfer.inference.draws import posterior_signal_draws
     from eorinfer.products.result_io import read_result
 
     d = Path(fit_dir)
-    problem = _problem_from_run(d)
     results = {n: read_result(d / f"{n}.nc") for n in sorted(fit_sampler_stems(d))}
     draws = {n: posterior_signal_draws(problem, r) for n, r in results.items()}
     injected = problem.data.meta.get("signal_mk")

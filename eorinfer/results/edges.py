@@ -14,12 +14,10 @@ value).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
-
-if TYPE_CHECKING:
-    from eorinfer.config import AnalysisConfig
 
 BAND = 0.05
 THRESHOLD = 0.25
@@ -69,15 +67,15 @@ def prior_edges(result: Any, priors: dict[str, Any], *, band: float = BAND,
     return out
 
 
-def edge_lines(results: dict[str, Any], cfg: AnalysisConfig) -> list[str]:
+def edge_lines(results: dict[str, Any], priors: Mapping[str, Any]) -> list[str]:
     """One plain line per sampler and parameter piled up at a prior edge.
 
     Parameters
     ----------
     results : dict of str -> Result
         One entry per sampler.
-    cfg : AnalysisConfig
-        Its ``priors``.
+    priors : mapping of str -> PriorSpec
+        The ``[priors]`` section (``cfg.priors``).
 
     Returns
     -------
@@ -87,7 +85,7 @@ def edge_lines(results: dict[str, Any], cfg: AnalysisConfig) -> list[str]:
     """
     lines = []
     for sampler, res in results.items():
-        for e in prior_edges(res, cfg.priors):
+        for e in prior_edges(res, priors):
             lines.append(f"{sampler}: posterior of {e['param']} piles up at the {e['edge']} "
                          f"prior edge ({e['value']:g}): {100 * e['mass']:.0f} % of the mass in "
                          f"the outer {100 * e['band']:.0f} % of the prior; the prior, not the "

@@ -24,7 +24,6 @@ from eorinfer.errors import ConfigError
 from eorinfer.utils.registry import samplers
 
 if TYPE_CHECKING:
-    from eorinfer.config import AnalysisConfig
     from eorinfer.inference.build import Problem
     from eorinfer.products.result import Result
     from eorinfer.samplers.base import Sampler
@@ -90,13 +89,14 @@ def get_sampler(name: str) -> type[Sampler]:
     return samplers.load(name)
 
 
-def sampler_settings(cfg: AnalysisConfig, overrides: Mapping[str, Any] | None = None, *,
+def sampler_settings(settings: SamplerConfig, overrides: Mapping[str, Any] | None = None, *,
                      section: str = "sampler") -> SamplerConfig:
-    """``cfg.sampler`` with ``overrides`` (same keys as ``[sampler]``) applied and validated.
+    """The ``[sampler]`` section with ``overrides`` (same keys) applied and validated.
 
     Parameters
     ----------
-    cfg : AnalysisConfig
+    settings : SamplerConfig
+        The resolved ``[sampler]`` section (``cfg.sampler``).
     overrides : mapping, optional
         Nested tables, e.g. ``{"dynesty": {"nlive": 150}}`` or ``cfg.sbc.sampler``.
     section : str
@@ -106,19 +106,21 @@ def sampler_settings(cfg: AnalysisConfig, overrides: Mapping[str, Any] | None = 
     -------
     SamplerConfig
     """
-    return resolve_sampler(cfg.sampler, overrides, section)
+    return resolve_sampler(settings, overrides, section)
 
 
-def from_config(name: str, cfg: AnalysisConfig, overrides: Mapping[str, Any] | None = None,
-                *, section: str = "sampler") -> Sampler | ImportanceReferee:
-    """The adapter ``name`` built from ``cfg.sampler`` with ``overrides`` applied.
+def from_config(name: str, settings: SamplerConfig,
+                overrides: Mapping[str, Any] | None = None, *,
+                section: str = "sampler") -> Sampler | ImportanceReferee:
+    """The adapter ``name`` built from the ``[sampler]`` section with ``overrides`` applied.
 
     Parameters
     ----------
     name : str
         ``"emcee"``, ``"dynesty"``, ``"referee"`` or a plug-in adapter (see
         :func:`get_sampler`; built with its own ``default_kwargs``).
-    cfg : AnalysisConfig
+    settings : SamplerConfig
+        The resolved ``[sampler]`` section (``cfg.sampler``).
     overrides : mapping, optional
         A study's overrides with the keys of ``[sampler]``, e.g. ``cfg.compare.sampler``.
     section : str
@@ -136,7 +138,7 @@ def from_config(name: str, cfg: AnalysisConfig, overrides: Mapping[str, Any] | N
     """
     if name not in NAMES:
         return get_sampler(name)()
-    kwargs = sampler_settings(cfg, overrides, section=section).kwargs_for(name)
+    kwargs = sampler_settings(settings, overrides, section=section).kwargs_for(name)
     if name == "referee":
         from eorinfer.samplers.referee import ImportanceReferee
 

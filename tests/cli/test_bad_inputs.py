@@ -218,7 +218,7 @@ def test_read_only_out_is_refused(tmp_path, capsys):
 
 
 def test_prior_excluding_the_truth_is_a_warning(capsys):
-    from eorinfer.inference.checks import check_sampling
+    from eorinfer.pipeline.checks import check_sampling
     from eorinfer.pipeline.defaults import default_config
 
     cfg = default_config(["priors.J0.min=60", "priors.J0.max=70"])

@@ -106,8 +106,8 @@ def test_detectability_is_the_linearised_foreground_fit():
 
 def test_max_full_loglike_is_a_maximum_of_the_full_likelihood():
     from eorinfer.config import config_from_dict
-    from eorinfer.inference.build import build_problem
-    from eorinfer.inference.data import mock_data
+    from eorinfer.pipeline.observed_data import mock_data
+    from eorinfer.pipeline.problem import build_problem
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "pipeline"))
     from test_sbc_pipeline import FAST
@@ -118,9 +118,10 @@ def test_max_full_loglike_is_a_maximum_of_the_full_likelihood():
     data = mock_data(cfg)
     problem = build_problem(cfg, data)
     best = np.array([data.truth[n] for n in problem.priors.free_names]) * 1.001
-    value, theta = max_full_loglike(cfg, data, problem, best, return_theta=True)
-    full = build_problem(config_from_dict({**raw, "likelihood": {
-        "marginalise_foreground": False}}), data).likelihood
+    full_problem = build_problem(config_from_dict({**raw, "likelihood": {
+        "marginalise_foreground": False}}), data)
+    value, theta = max_full_loglike(full_problem, problem, best, return_theta=True)
+    full = full_problem.likelihood
     assert value == pytest.approx(float(full.log_likelihood(theta)), rel=0, abs=1e-9)
     # independent path: at the maximiser's nu0 and sigma the model is linear in (A, a); its
     # weighted least-squares solution is the profile maximum, which Nelder-Mead must reach

@@ -4,7 +4,7 @@ from scipy import stats
 
 from eorinfer.config import load_config
 from eorinfer.errors import ConfigError, InputError
-from eorinfer.inference.data import mock_data, read_spectrum_data, relative_noise
+from eorinfer.pipeline.observed_data import mock_data, read_spectrum_data, relative_noise
 from eorinfer.products.design import DesignProduct, write_design
 
 FREQ = np.arange(50.0, 111.0)

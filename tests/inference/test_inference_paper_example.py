@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from eorinfer.config import load_config
-from eorinfer.inference.build import make_signal
 from eorinfer.inference.derived import trough
 from eorinfer.pipeline.fit import fit
+from eorinfer.pipeline.problem import make_signal
 
 MODEL = Path(__file__).resolve().parents[2] / "models" / "paper_example.toml"
 
@@ -84,8 +84,8 @@ def test_paper_example_recovery(tmp_path, haslam_path):
     # certified emcee run (measured on seed 42: J0, T0 and zT fail, means, quantiles and ECDF;
     # at 1000 steps it still fails against emcee but agrees with the referee within the
     # referee's larger errors, as an unbiased short run may)
-    from eorinfer.inference.build import build_problem
-    from eorinfer.inference.data import mock_data
+    from eorinfer.pipeline.observed_data import mock_data
+    from eorinfer.pipeline.problem import build_problem
     from eorinfer.results.agreement import compare_pair
     from eorinfer.samplers.emcee import EmceeSampler
 
@@ -108,8 +108,8 @@ def test_the_referee_converges_on_the_designed_station_beam(tmp_path, haslam_pat
     k 0.34-0.60). The paper example's own 4 runs x 40000 draws: ``eorinfer run
     models/paper_example.toml`` and ``benchmarks/calibrate_referee.py``.
     """
-    from eorinfer.inference.build import build_problem
-    from eorinfer.inference.data import read_spectrum_data
+    from eorinfer.pipeline.observed_data import read_spectrum_data
+    from eorinfer.pipeline.problem import build_problem
     from eorinfer.pipeline.run import run_pipeline
     from eorinfer.samplers.referee import ImportanceReferee
 

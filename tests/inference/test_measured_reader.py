@@ -9,11 +9,12 @@ import pytest
 
 from eorinfer.config import load_config
 from eorinfer.errors import ConfigError, InputError
-from eorinfer.inference.build import build_problem
-from eorinfer.inference.data import read_spectrum_data
-from eorinfer.inference.measured import estimate_noise_level, load_measured, weights_of
+from eorinfer.inference.measured import estimate_noise_level, weights_of
 from eorinfer.inference.synthetic import bundled_path, synthetic_spectrum, write_synthetic
 from eorinfer.inference.textspec import read_text_spectrum
+from eorinfer.pipeline.measured_data import load_measured
+from eorinfer.pipeline.observed_data import read_spectrum_data
+from eorinfer.pipeline.problem import build_problem
 from eorinfer.products.observed import write_observed_spectrum
 
 FREQ = ["50.2", "50.6", "51.0", "51.4", "51.8", "52.2", "52.6", "53.0"]

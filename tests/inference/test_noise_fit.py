@@ -10,9 +10,8 @@ from scipy import integrate
 
 from eorinfer.config import load_config
 from eorinfer.errors import ConfigError
-from eorinfer.inference.build import build_problem
 from eorinfer.inference.likelihood import GaussianLikelihood
-from eorinfer.inference.measured import load_measured, weights_of
+from eorinfer.inference.measured import weights_of
 from eorinfer.inference.model import ForegroundBasis, SkyModel
 from eorinfer.inference.noisefit import (
     DEFAULT_NOISE_PRIORS,
@@ -21,6 +20,8 @@ from eorinfer.inference.noisefit import (
 )
 from eorinfer.inference.priors import Normal
 from eorinfer.inference.synthetic import SyntheticTruth, bundled_path
+from eorinfer.pipeline.measured_data import load_measured
+from eorinfer.pipeline.problem import build_problem
 from eorinfer.signal.flattened import FlattenedGaussianModel
 from tests.conftest import lnl_rounding
 
@@ -201,7 +202,7 @@ def test_fitted_noise_parameters_count_as_free_in_the_sampling_checks():
 
     from eorinfer.config import load_config
     from eorinfer.errors import ConfigError
-    from eorinfer.inference.checks import check_sampling, free_parameters
+    from eorinfer.pipeline.checks import check_sampling, free_parameters
 
     path = Path(__file__).resolve().parents[2] / "models" / "measured_example.toml"
     base = free_parameters(load_config(path, ["noise.model=auto"]))

@@ -7,8 +7,7 @@ import pytest
 
 from eorinfer.config import load_config
 from eorinfer.errors import ConfigError
-from eorinfer.inference.data import mock_data, noise_factor_for, relative_noise
-from eorinfer.pipeline.fit import station_design
+from eorinfer.pipeline.observed_data import mock_data, noise_factor_for, relative_noise
 from eorinfer.products.design import read_design, write_design
 
 SMALL = ["beam.kind=station", "beam.element=gaussian", "array.size=3", "freqs.start_mhz=60",
@@ -19,8 +18,11 @@ ROOT = math.sqrt(10e6 * 10 * 86400.0)  # dnu tau for 10 MHz channels and the def
 
 @pytest.fixture(scope="module")
 def station(tmp_path_factory):
+    from eorinfer.pipeline.assemble_design import run_design
+
     d = tmp_path_factory.mktemp("design")
-    station_design(load_config(None, SMALL), d / "design")
+    (d / "design").mkdir()
+    write_design(run_design(load_config(None, SMALL)), d / "design" / "design.nc", "small")
     return load_config(None, SMALL + [f"design.file='{d / 'design' / 'design.nc'}'"])
 
 

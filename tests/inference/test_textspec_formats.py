@@ -168,8 +168,8 @@ def test_bad_fits_map_folds_astropy_warnings_into_one_line(tmp_path, capfd):
 def test_the_bundled_release_layout_reads_the_same_in_every_separator(tmp_path):
     """The EDGES-like file through load_measured, re-written with ';' and decimal commas."""
     from eorinfer.config import load_config
-    from eorinfer.inference.measured import load_measured
     from eorinfer.inference.synthetic import bundled_path
+    from eorinfer.pipeline.measured_data import load_measured
 
     text = Path(bundled_path()).read_text()
     head, body = text.split("\n", 2)[:2], text.split("\n", 2)[2]

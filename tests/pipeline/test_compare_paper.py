@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from eorinfer.config import load_config
-from eorinfer.inference.data import read_spectrum_data
 from eorinfer.pipeline.compare import compare_from_config
+from eorinfer.pipeline.observed_data import read_spectrum_data
 from eorinfer.pipeline.run import detectability, run_pipeline
 from eorinfer.signal.tanh import TanhModel
 

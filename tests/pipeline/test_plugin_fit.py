@@ -274,7 +274,7 @@ def plugin_problem(tmp_path, monkeypatch):
     """The plug-in module on sys.path, its configuration (linlog, marginalised), mock data."""
     import eorinfer
     from eorinfer.config import load_config
-    from eorinfer.inference.data import mock_data
+    from eorinfer.pipeline.observed_data import mock_data
 
     mod = _unique(tmp_path, "apimodels")
     (tmp_path / f"{mod}.py").write_text(MODULE)

@@ -69,7 +69,7 @@ def test_the_fit_preflight_refuses_too_many_runs_before_any_work():
     from pathlib import Path
 
     from eorinfer.config import load_config
-    from eorinfer.inference.checks import check_sampling
+    from eorinfer.pipeline.checks import check_sampling
 
     model = Path(__file__).resolve().parents[2] / "models" / "paper_example.toml"
     check_sampling(load_config(model), warn=False)  # 8 runs of 200: allowed
@@ -81,7 +81,7 @@ def test_the_fit_preflight_refuses_too_many_referee_runs_before_any_work():
     from pathlib import Path
 
     from eorinfer.config import load_config
-    from eorinfer.inference.checks import check_sampling
+    from eorinfer.pipeline.checks import check_sampling
 
     model = Path(__file__).resolve().parents[2] / "models" / "paper_example.toml"
     with pytest.raises(ConfigError, match="sampler.referee.runs = 5000"):

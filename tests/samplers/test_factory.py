@@ -28,27 +28,27 @@ def test_factory_builds_each_sampler_with_the_configured_values():
                    "sampler.checkpoint_every_s=5.0", "sampler.dynesty.nlive=77",
                    "sampler.dynesty.maxcall=5000", "sampler.referee.df=5.0",
                    "sampler.referee.draws=1000", "sampler.referee.prior_share=0.4")
-    emcee = from_config("emcee", cfg)
+    emcee = from_config("emcee", cfg.sampler)
     assert isinstance(emcee, EmceeSampler)
     assert emcee.kwargs["walkers"] == 20 and emcee.kwargs["moves"] == "de"
     assert emcee.kwargs["checkpoint_every"] == 5.0 and emcee.kwargs["steps"] == 3000
-    dyn = from_config("dynesty", cfg)
+    dyn = from_config("dynesty", cfg.sampler)
     assert isinstance(dyn, DynestySampler)
     assert dyn.kwargs["nlive"] == 77 and dyn.kwargs["maxcall"] == 5000
     assert dyn.kwargs["checkpoint_every"] == 5.0
-    ref = from_config("referee", cfg)
+    ref = from_config("referee", cfg.sampler)
     assert isinstance(ref, ImportanceReferee)
     assert (ref.df, ref.n_draws, ref.prior_share, ref.widen) == (5.0, 1000, 0.4, 2.0)
 
 
 def test_overrides_change_only_their_keys():
     cfg = _new_cfg("sampler.dynesty.sample=rwalk", "sampler.dynesty.nlive=300")
-    dyn = from_config("dynesty", cfg, {"dynesty": {"nlive": 50}, "checkpoint_every_s": 9.0})
+    dyn = from_config("dynesty", cfg.sampler, {"dynesty": {"nlive": 50}, "checkpoint_every_s": 9.0})
     assert dyn.kwargs["nlive"] == 50 and dyn.kwargs["sample"] == "rwalk"
     assert dyn.kwargs["checkpoint_every"] == 9.0
-    emcee = from_config("emcee", cfg, {"emcee": {"steps": 111}})
+    emcee = from_config("emcee", cfg.sampler, {"emcee": {"steps": 111}})
     assert emcee.kwargs["steps"] == 111 and emcee.kwargs["walkers"] == 32
-    assert from_config("dynesty", cfg).kwargs["nlive"] == 300  # the config is untouched
+    assert from_config("dynesty", cfg.sampler).kwargs["nlive"] == 300  # the config is untouched
 
 
 def test_sbc_and_compare_take_their_overrides():
@@ -61,7 +61,7 @@ def test_sbc_and_compare_take_their_overrides():
     dyn = sbc_sampler("dynesty", cfg)
     assert (dyn.kwargs["nlive"], dyn.kwargs["dlogz"], dyn.kwargs["sample"]) == (150, 0.5, "unif")
     assert dyn.kwargs["ess_min"] == 50.0
-    cmp = from_config("dynesty", cfg, cfg.compare.sampler, section="compare.sampler")
+    cmp = from_config("dynesty", cfg.sampler, cfg.compare.sampler, section="compare.sampler")
     assert cmp.kwargs["nlive"] == 90 and cmp.kwargs["dlogz"] == 0.1
     # an explicit ess_min in [sbc.sampler] wins over n_post
     cfg = _new_cfg("sbc.sampler.dynesty.ess_min=20.0")
@@ -80,7 +80,7 @@ def test_sbc_and_compare_take_their_overrides():
 def test_a_bad_override_fails_in_one_line_naming_the_key(where, override, key):
     with pytest.raises(ConfigError) as err:
         if where == "factory":
-            from_config("emcee", load_config(None), override, section="sbc.sampler")
+            from_config("emcee", load_config(None).sampler, override, section="sbc.sampler")
         else:
             load_config(None, [override])
     assert err.value.field == key
@@ -89,7 +89,7 @@ def test_a_bad_override_fails_in_one_line_naming_the_key(where, override, key):
 
 def test_unknown_sampler_name_fails():
     with pytest.raises(ConfigError, match="sampler.name"):
-        from_config("both", load_config(None))
+        from_config("both", load_config(None).sampler)
 
 
 def test_the_removed_study_keys_are_refused_naming_their_replacement():
@@ -128,9 +128,9 @@ def test_adapter_defaults_cannot_disagree_with_the_configuration():
         assert cls.default_kwargs["checkpoint_every"] == _defaults(SamplerConfig)[
             "checkpoint_every_s"] == 60.0
         # an adapter built without arguments is the configured default one
-        assert cls().kwargs == from_config(cls.name, load_config(None)).kwargs
+        assert cls().kwargs == from_config(cls.name, load_config(None).sampler).kwargs
     sig = inspect.signature(ImportanceReferee.__init__).parameters
     want = sc.kwargs_for("referee")
     assert {k: sig[k].default for k in want} == want
     assert set(want) == (set(_defaults(RefereeConfig)) - {"run", "draws"}) | {"n_draws"}
-    assert vars(ImportanceReferee()) == vars(from_config("referee", load_config(None)))
+    assert vars(ImportanceReferee()) == vars(from_config("referee", load_config(None).sampler))
