@@ -37,8 +37,7 @@ from eorinfer.design.optimise import (
 )
 from eorinfer.design.parallel import imap_channels
 from eorinfer.design.pso import PSO
-from eorinfer.design.run import chromaticity_check
-from eorinfer.design.setup import build_setup
+from eorinfer.pipeline.assemble_design import build_setup, chromaticity_check
 from eorinfer.products.design import DesignProduct
 
 REPO = Path(__file__).resolve().parents[1]

@@ -27,10 +27,9 @@ import numpy as np
 
 from eorinfer.config import load_config
 from eorinfer.design import exact_noise as xn
-from eorinfer.design.element import element_beam
 from eorinfer.design.layouts import make_layout
 from eorinfer.design.pruning import prune
-from eorinfer.design.run import run_design
+from eorinfer.pipeline.assemble_design import element_beam, noise_inputs, run_design
 
 REPO = Path(__file__).resolve().parents[1]
 OLD = ["design.min_sky_efficiency=0.0", "design.sweep='up'", "design.weight_smoothness=0.0"]
@@ -55,12 +54,12 @@ def main() -> None:
     kept = np.asarray(prune(layout.p, layout.q, "greedy", order="paper").kept, bool)
     w = run_design(cfg, element=element).weights
     t_rcv = xn.receiver_temperature(cfg.noise.receiver_temperature_k, freq)
-    cov = xn.sky_covariance_for(cfg, layout, freq, element)
+    cov = xn.sky_covariance_for(noise_inputs(cfg), layout, freq, element)
     timings: dict[str, list[float]] = {k: [] for k in ("sky covariance", "pruned correlation",
                                                        "full DBF", "unpruned correlation")}
     for _ in range(args.repeat):
         timings["sky covariance"].append(_time(
-            lambda: xn.sky_covariance_for(cfg, layout, freq, element)))
+            lambda: xn.sky_covariance_for(noise_inputs(cfg), layout, freq, element)))
         timings["pruned correlation"].append(_time(
             lambda: xn.exact_noise_grid(layout.p, layout.q, w, cov, t_rcv, kept)))
         timings["full DBF"].append(_time(

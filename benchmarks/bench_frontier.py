@@ -32,8 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from eorinfer.config import load_config
-from eorinfer.design.element import element_beam
-from eorinfer.design.run import chromaticity_check, run_design
+from eorinfer.pipeline.assemble_design import chromaticity_check, element_beam, run_design
 
 REPO = Path(__file__).resolve().parents[1]
 OLD = ["design.min_sky_efficiency=0.0", "design.sweep='up'", "design.weight_smoothness=0.0"]

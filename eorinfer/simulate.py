@@ -12,25 +12,50 @@ spectrum is noiseless). Its product format (:class:`SimulatedSpectrum`, ``write_
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 from eorinfer.products.spectrum import SimulatedSpectrum
 
 if TYPE_CHECKING:
-    from eorinfer.config import AnalysisConfig
+    from eorinfer.config.design import DesignConfig
+    from eorinfer.config.simulate import (
+        BeamConfig,
+        FreqsConfig,
+        ObservationConfig,
+        SiteConfig,
+        SkyConfig,
+    )
     from eorinfer.products.design import DesignProduct
 
 
-def simulate(cfg: AnalysisConfig, *, progress: bool = False,
+class SimulationSections(Protocol):
+    """The sections :func:`simulate` reads (a whole configuration has them)."""
+
+    @property
+    def freqs(self) -> FreqsConfig: ...  # noqa: D102
+    @property
+    def sky(self) -> SkyConfig: ...  # noqa: D102
+    @property
+    def site(self) -> SiteConfig: ...  # noqa: D102
+    @property
+    def beam(self) -> BeamConfig: ...  # noqa: D102
+    @property
+    def observation(self) -> ObservationConfig: ...  # noqa: D102
+    @property
+    def design(self) -> DesignConfig: ...  # noqa: D102
+
+
+def simulate(cfg: SimulationSections, *, progress: bool = False,
              design: DesignProduct | None = None) -> SimulatedSpectrum:
-    """Simulate the drift-scan spectrum an analysis configuration describes.
+    """Simulate the drift-scan spectrum the sections of a configuration describe.
 
     Parameters
     ----------
-    cfg : AnalysisConfig
-        Uses ``freqs``, ``sky``, ``site.latitude_deg``, ``beam`` and
-        ``observation.lst_bins`` (0: only the 24 h average; K > 0: also K LST bins, each
-        the mean of ``observation.lst_samples_per_bin`` instants).
+    cfg : SimulationSections
+        Uses ``freqs``, ``sky``, ``site.latitude_deg``, ``beam`` (and ``design.file`` for a
+        station beam without ``design``) and ``observation.lst_bins`` (0: only the 24 h
+        average; K > 0: also K LST bins, each the mean of
+        ``observation.lst_samples_per_bin`` instants).
     progress : bool
         Print progress messages on stderr.
     design : DesignProduct, optional
@@ -42,7 +67,7 @@ def simulate(cfg: AnalysisConfig, *, progress: bool = False,
     """
     import sys
 
-    from eorinfer.beam.factory import make_beam
+    from eorinfer.beam.factory import build_beam
     from eorinfer.drift import drift_average, drift_lst
     from eorinfer.drift.checks import check_inputs
     from eorinfer.sky import make_sky
@@ -51,7 +76,7 @@ def simulate(cfg: AnalysisConfig, *, progress: bool = False,
     if progress:
         print(f"simulate: {freq.size} channels {freq[0]:g}-{freq[-1]:g} MHz", file=sys.stderr)
     sky = make_sky(cfg.sky)
-    beam = make_beam(cfg, design)
+    beam = build_beam(cfg.beam, design, cfg.design.file)
     if progress:
         print(f"simulate: sky {sky.label}; beam {beam.label}", file=sys.stderr)
     lat = cfg.site.latitude_deg

@@ -51,8 +51,7 @@ DESIGN = [
         "measured by others), and the worst deviation from the target outside the main lobe "
         "in dB: the more negative, the better the beam follows the target."),
     new_code_cell(
-        "from eorinfer.design.element import element_beam\n"
-        "from eorinfer.design.run import run_design\n\n"
+        "from eorinfer.pipeline.assemble_design import element_beam, run_design\n\n"
         "product = run_design(cfg)\n"
         "print(product.n_antennas, 'antennas,', int(product.kept.sum()), 'kept after pruning')\n"
         "print('worst deviation outside the main lobe (dB):', product.max_dev_db.max())"),

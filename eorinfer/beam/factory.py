@@ -9,6 +9,7 @@ has that class method, else ``cls()``, and checked against :func:`check_beam_con
 from __future__ import annotations
 
 import dataclasses
+import os
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -20,7 +21,6 @@ from eorinfer.errors import ConfigError
 from eorinfer.utils.registry import beams
 
 if TYPE_CHECKING:
-    from eorinfer.config import AnalysisConfig
     from eorinfer.products.design import DesignProduct
 
 ELEMENT_KINDS = ("gaussian", "dipole", "halfwave_dipole", "isotropic", "lpda", "file",
@@ -143,33 +143,40 @@ def make_element(bcfg: BeamConfig, kind: str | None = None) -> Beam:
     return build_plugin_beam(target, bcfg)
 
 
-def make_beam(cfg: AnalysisConfig | BeamConfig, design: DesignProduct | None = None) -> Beam:
-    """The beam of an analysis configuration.
+def build_beam(bcfg: BeamConfig, design: DesignProduct | None = None,
+               design_file: str | os.PathLike[str] | None = None) -> Beam:
+    """The beam a ``[beam]`` section describes.
 
     Parameters
     ----------
-    cfg : AnalysisConfig or BeamConfig
-        With ``beam.kind == "station"`` the element is ``beam.element`` and the weights come
-        from ``design``, else from the design.nc ``design.file`` names
-        (:func:`eorinfer.products.design.read_design`).
+    bcfg : BeamConfig
+        With ``kind == "station"`` the element is ``bcfg.element`` and the weights come from
+        ``design``, else from the design.nc ``design_file`` names
+        (:func:`eorinfer.products.design.read_design`); any other kind is a single element
+        (:func:`make_element`).
     design : DesignProduct, optional
         The design product of a station beam.
+    design_file : path, optional
+        The design.nc of a station beam when ``design`` is not given (``design.file``).
 
     Returns
     -------
     Beam
+
+    Raises
+    ------
+    ConfigError
+        For a station beam without a design, or whose element is ``station`` again.
     """
-    bcfg = cfg if isinstance(cfg, BeamConfig) else cfg.beam
     if bcfg.kind != "station":
         return make_element(bcfg)
     if design is None:
-        path = None if isinstance(cfg, BeamConfig) else cfg.design.file
-        if not path:
+        if not design_file:
             raise ConfigError("design.file", None, "a design.nc path when beam.kind = 'station' "
                               "(the design product the station weights come from)")
         from eorinfer.products.design import read_design
 
-        design = read_design(path)
+        design = read_design(design_file)
     if bcfg.element == "station":
         raise ConfigError("beam.element", bcfg.element,
                           f"one of {ELEMENT_KINDS} or 'package.module:Name'")

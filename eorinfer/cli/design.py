@@ -74,8 +74,8 @@ def run(args: argparse.Namespace) -> int:
 
     check_memory(cfg, design=True, simulate=not args.no_check)  # sizes, before the imports too
     from eorinfer.config import check_same_config, write_config_complete
-    from eorinfer.design.element import element_beam
-    from eorinfer.design.run import CHECKPOINT, chromaticity_check, run_design
+    from eorinfer.design.run import CHECKPOINT
+    from eorinfer.pipeline.assemble_design import chromaticity_check, element_beam, run_design
     from eorinfer.products.design import write_design
     from eorinfer.utils.mpi import mpi_rank
     from eorinfer.utils.provenance import config_hash

@@ -62,7 +62,8 @@ def _layout(args: argparse.Namespace, cfg: AnalysisConfig) -> tuple[Any, Any, An
     size_default = cfg.array.size
     path = args.design if args.design is not None else cfg.design.file
     if path is not None:
-        from eorinfer.products.design import check_design_for, read_design
+        from eorinfer.pipeline.assemble_design import check_design_for
+        from eorinfer.products.design import read_design
 
         product = read_design(path)  # a truncated or foreign file is an InputError
         if args.design is None:  # design.file of the configuration: it must be for its array
@@ -132,7 +133,7 @@ def _write(args: argparse.Namespace, cfg: AnalysisConfig, payload: dict[str, Any
     files = [atomic_write_text(out / "prune.json", json.dumps(record, indent=1)),
              write_config_complete(cfg, out, {"command": "prune"})]
     if product is not None:
-        from eorinfer.design.pruned import prune_design
+        from eorinfer.pipeline.assemble_design import prune_design
         from eorinfer.products.design import write_design
 
         # eta_max and the exact noise of the new kept set (the sky, site, element and

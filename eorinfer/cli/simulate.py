@@ -57,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     from eorinfer.report.simulate_plots import save_figure
 
     if args.beam_profiles:
-        from eorinfer.beam.factory import make_beam
+        from eorinfer.pipeline.assemble_design import make_beam
         from eorinfer.report.simulate_plots import plot_beam_profiles
 
         freq = spec.freq_mhz

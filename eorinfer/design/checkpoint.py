@@ -7,8 +7,9 @@ from pathlib import Path
 import numpy as np
 
 from eorinfer._typing import FloatArray
-from eorinfer.config import AnalysisConfig
 from eorinfer.config.core import to_dict
+from eorinfer.config.design import ArrayConfig, DesignConfig
+from eorinfer.config.simulate import BeamConfig, FreqsConfig, SiteConfig, SkyConfig
 from eorinfer.utils.io import atomic_write_with
 from eorinfer.utils.mpi import mpi_rank
 from eorinfer.utils.provenance import config_hash
@@ -66,10 +67,23 @@ def save_npy(path: Path, array: FloatArray) -> None:
         np.save(fh, array)
 
 
-def design_key(cfg: AnalysisConfig) -> str:
-    """Hash of the settings a design depends on (not ``design.workers``)."""
-    body = {"freqs": to_dict(cfg.freqs), "array": to_dict(cfg.array),
-            "design": to_dict(cfg.design), "element": cfg.beam.element,
-            "beam": to_dict(cfg.beam), "sky": to_dict(cfg.sky), "site": to_dict(cfg.site)}
+def design_key(freqs: FreqsConfig, array: ArrayConfig, dcfg: DesignConfig, beam: BeamConfig,
+               sky: SkyConfig, site: SiteConfig) -> str:
+    """Hash of the settings a design depends on (not ``design.workers``).
+
+    Parameters
+    ----------
+    freqs, array, dcfg, beam, sky, site
+        The ``[freqs]``, ``[array]``, ``[design]``, ``[beam]``, ``[sky]`` and ``[site]``
+        sections.
+
+    Returns
+    -------
+    str
+        The hash that keys the resume checkpoint.
+    """
+    body = {"freqs": to_dict(freqs), "array": to_dict(array), "design": to_dict(dcfg),
+            "element": beam.element, "beam": to_dict(beam), "sky": to_dict(sky),
+            "site": to_dict(site)}
     body["design"].pop("workers", None)
     return config_hash(body)

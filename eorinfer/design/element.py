@@ -8,7 +8,7 @@ import numpy as np
 
 from eorinfer._typing import FloatArray
 from eorinfer.beam.base import Beam
-from eorinfer.config import AnalysisConfig
+from eorinfer.config.simulate import BeamConfig
 
 
 class RotatedElement(Beam):
@@ -36,13 +36,23 @@ class RotatedElement(Beam):
         return self.element.power(freq_mhz, back)
 
 
-def element_beam(cfg: AnalysisConfig) -> Beam:
-    """The element pattern of the design: ``beam.element`` built by the beam factory.
+def design_element(bcfg: BeamConfig, rotation_deg: float = 0.0) -> Beam:
+    """The element pattern of the design: ``bcfg.element`` built by the beam factory.
 
-    Rotated about the zenith by ``array.element_rotation_deg`` when that is non-zero.
+    Parameters
+    ----------
+    bcfg : BeamConfig
+        The ``[beam]`` section; its ``element`` kind (and the element settings) is built.
+    rotation_deg : float
+        Rotation about the zenith (east towards north), deg (``array.element_rotation_deg``);
+        the element is returned unrotated when it is a multiple of 360.
+
+    Returns
+    -------
+    Beam
     """
     from eorinfer.beam.factory import make_element
 
-    elem = make_element(dataclasses.replace(cfg.beam, kind=cfg.beam.element))
-    angle = float(getattr(cfg.array, "element_rotation_deg", 0.0))
+    elem = make_element(dataclasses.replace(bcfg, kind=bcfg.element))
+    angle = float(rotation_deg)
     return RotatedElement(elem, angle) if angle % 360 else elem

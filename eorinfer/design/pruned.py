@@ -1,13 +1,14 @@
 """The pruned design: prune, then eta_max, then the exact noise of the kept antennas.
 
-:func:`prune_design` is the one place that turns a design product into the pruned product
+:func:`prune_product` is the one place that turns a design product into the pruned product
 (``design_pruned.nc``): it keeps the antennas :func:`kept_antennas` chooses
 (:func:`eorinfer.design.pruning.prune` on grid layouts), fills ``eta_max`` (the Appendix's
 figure, :func:`eta_max_of`) and the exact noise (:func:`design_noise`) of the kept set, and
 stamps the product with a key of everything that went in. A product that already carries the
 key of the same inputs is returned as it is, so ``eorinfer run`` prunes once: the design
-stage prunes while designing, and the prune stage finds the stamp. The design driver, the
-pipeline's prune stage and ``eorinfer prune`` all call it.
+stage prunes while designing, and the prune stage finds the stamp. The design driver, and
+through :func:`eorinfer.pipeline.assemble_design.prune_design` (which resolves the
+configuration) the pipeline's prune stage and ``eorinfer prune``, all call it.
 """
 
 from __future__ import annotations
@@ -23,11 +24,11 @@ from eorinfer.config.core import to_dict
 from eorinfer.design.exact_noise import exact_noise_for, receiver_temperature, sky_covariance_for
 from eorinfer.design.noise import eta_max, eta_max_positions
 from eorinfer.design.pruning import PruneResult, prune
+from eorinfer.design.sky_covariance import ExactNoiseInputs
 from eorinfer.products.design import DesignProduct
 from eorinfer.utils.provenance import array_digest, config_hash
 
 if TYPE_CHECKING:
-    from eorinfer.config import AnalysisConfig
     from eorinfer.config.design import PruneConfig
 
 #: label of the strategy when nothing is pruned because the layout has no grid
@@ -156,27 +157,29 @@ def eta_max_of(layout: Any, weights: FloatArray, kept: np.ndarray) -> FloatArray
     return np.atleast_1d(np.asarray(eta, float))
 
 
-def design_noise(cfg: AnalysisConfig, layout: Any, weights: FloatArray, kept: np.ndarray,
+def design_noise(inputs: ExactNoiseInputs, layout: Any, weights: FloatArray, kept: np.ndarray,
                  freq_mhz: FloatArray, element: Beam | None = None,
                  sky_cov: FloatArray | None = None) -> dict[str, FloatArray]:
     """Exact noise of a design: sky efficiency, noise factors of both paradigms, T_ant.
 
-    The sky covariance is computed once, here, unless given: with ``design.noise_lst_bins``
+    The sky covariance is computed once, here, unless given: with ``inputs.noise_lst_bins``
     = n > 0 it is n per-LST covariances and the variance is their day mean (the exact 24 h
     figure); else the 24 h mean-sky covariance (``sky_cov`` when the caller has it).
 
     Parameters
     ----------
-    cfg : AnalysisConfig
+    inputs : ExactNoiseInputs
+        Sky, site, default element, ``nside``, ``noise_lst_bins`` and the receiver
+        temperature (``inputs.noise.receiver_temperature_k``, K).
     layout : Layout or DesignProduct
     weights : ndarray, shape (n_freq, n_ant)
     kept : ndarray of bool, shape (n_ant,)
     freq_mhz : ndarray, shape (n_freq,)
     element : Beam, optional
-        Element pattern (default ``beam.element``).
+        Element pattern (default ``inputs.element()``).
     sky_cov : ndarray, optional
         The 24 h mean-sky covariance of :func:`~eorinfer.design.exact_noise.sky_covariance_for`
-        (used only when ``design.noise_lst_bins`` is 0).
+        (used only when ``inputs.noise_lst_bins`` is 0).
 
     Returns
     -------
@@ -185,12 +188,12 @@ def design_noise(cfg: AnalysisConfig, layout: Any, weights: FloatArray, kept: np
         ``noise_factor_dbf`` (full DBF array), ``t_ant_k``, ``receiver_temperature_k``,
         each of shape (n_freq,).
     """
-    n_lst = int(cfg.design.noise_lst_bins)
+    n_lst = int(inputs.noise_lst_bins)
     if n_lst > 0:
-        sky_cov = sky_covariance_for(cfg, layout, freq_mhz, element, n_lst=n_lst)
+        sky_cov = sky_covariance_for(inputs, layout, freq_mhz, element, n_lst=n_lst)
     elif sky_cov is None:
-        sky_cov = sky_covariance_for(cfg, layout, freq_mhz, element)
-    t_rcv = receiver_temperature(cfg.noise.receiver_temperature_k, freq_mhz)
+        sky_cov = sky_covariance_for(inputs, layout, freq_mhz, element)
+    t_rcv = receiver_temperature(inputs.noise.receiver_temperature_k, freq_mhz)
     corr = exact_noise_for(layout, weights, kept, sky_cov, t_rcv, "correlation")
     dbf = exact_noise_for(layout, weights, kept, sky_cov, t_rcv, "dbf")
     return {"sky_efficiency": corr.sky_efficiency, "noise_factor": corr.noise_factor,
@@ -198,42 +201,42 @@ def design_noise(cfg: AnalysisConfig, layout: Any, weights: FloatArray, kept: np
             "receiver_temperature_k": t_rcv}
 
 
-def prune_key(cfg: AnalysisConfig, product: DesignProduct, spec: PruneSpec,
+def prune_key(inputs: ExactNoiseInputs, product: DesignProduct, spec: PruneSpec,
               custom_element: bool = False) -> str:
-    """Hash of every input of :func:`prune_design`: the design's arrays and the settings."""
+    """Hash of every input of :func:`prune_product`: the design's arrays and the settings."""
     body = {"spec": {"strategy": spec.strategy, "order": spec.order, "budget": spec.budget,
                      "seed": spec.seed, "search": spec.search_kwargs},
             "product": array_digest(product.freq_mhz, product.weights, product.x_m, product.y_m,
                                product.p, product.q),
-            "noise": to_dict(cfg.noise), "nside": cfg.design.nside,
-            "noise_lst_bins": cfg.design.noise_lst_bins, "sky": to_dict(cfg.sky),
-            "site": to_dict(cfg.site), "beam": to_dict(cfg.beam), "custom": custom_element}
+            "noise": to_dict(inputs.noise), "nside": inputs.nside,
+            "noise_lst_bins": inputs.noise_lst_bins, "sky": to_dict(inputs.sky),
+            "site": to_dict(inputs.site), "beam": to_dict(inputs.beam), "custom": custom_element}
     return config_hash(body)
 
 
-def prune_design(cfg: AnalysisConfig, product: DesignProduct, spec: PruneSpec | None = None,
-                 *, outcome: PruneOutcome | None = None, element: Beam | None = None,
-                 sky_cov: FloatArray | None = None, custom_element: bool | None = None,
-                 reuse: bool = True) -> PrunedDesign:
+def prune_product(inputs: ExactNoiseInputs, product: DesignProduct, spec: PruneSpec,
+                  *, outcome: PruneOutcome | None = None, element: Beam | None = None,
+                  sky_cov: FloatArray | None = None, custom_element: bool | None = None,
+                  reuse: bool = True) -> PrunedDesign:
     """Prune a design, then fill eta_max and the exact noise of the kept antennas.
 
     Parameters
     ----------
-    cfg : AnalysisConfig
-        ``prune`` (unless ``spec``), and the sky, site, element, ``design.nside``,
-        ``design.noise_lst_bins`` and ``noise.receiver_temperature_k`` of the exact noise.
+    inputs : ExactNoiseInputs
+        The sky, site, default element, ``nside``, ``noise_lst_bins`` and receiver
+        temperature of the exact noise.
     product : DesignProduct
         The design (its ``kept`` and noise curves are replaced).
-    spec : PruneSpec, optional
-        Default: ``PruneSpec.from_config(cfg.prune)``.
+    spec : PruneSpec
+        How to prune (e.g. ``PruneSpec.from_config(cfg.prune)``).
     outcome : PruneOutcome, optional
         Antennas chosen already (e.g. before the weights were optimised); not pruned again.
     element : Beam, optional
-        Element pattern of the exact noise (default ``beam.element``).
+        Element pattern of the exact noise (default ``inputs.element()``).
     sky_cov : ndarray, optional
         The 24 h mean-sky covariance, when the caller has it (:func:`design_noise`).
     custom_element : bool, optional
-        Whether ``element`` differs from ``beam.element`` (default: whether it is given); a
+        Whether ``element`` differs from the default (default: whether it is given); a
         product made with a custom element is never reused for the configured one.
     reuse : bool
         Return ``product`` unchanged when it carries the key of these inputs.
@@ -242,15 +245,14 @@ def prune_design(cfg: AnalysisConfig, product: DesignProduct, spec: PruneSpec | 
     -------
     PrunedDesign
     """
-    spec = spec if spec is not None else PruneSpec.from_config(cfg.prune)
     custom = element is not None if custom_element is None else custom_element
-    key = prune_key(cfg, product, spec, custom_element=custom)
+    key = prune_key(inputs, product, spec, custom_element=custom)
     if reuse and outcome is None and product.settings.get("pruned_with") == key:
         return PrunedDesign(product, None, reused=True)
     if outcome is None:
         outcome = kept_antennas(product.p, product.q, spec, product.weights)
     kept = outcome.kept
-    noise = design_noise(cfg, product, product.weights, kept, product.freq_mhz, element,
+    noise = design_noise(inputs, product, product.weights, kept, product.freq_mhz, element,
                          sky_cov)
     settings = {**product.settings, "prune": outcome.info(), "pruned_with": key}
     pruned = product.replace(kept=kept, eta_max=eta_max_of(product, product.weights, kept),

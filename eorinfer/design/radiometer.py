@@ -18,7 +18,7 @@ The paper's numbers: eta_max = 2.5, tau = 10 days, dnu = 1 MHz give Delta_rel = 
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -29,16 +29,51 @@ from eorinfer.errors import ConfigError
 from eorinfer.products.design import DesignProduct, read_design
 
 if TYPE_CHECKING:
-    from eorinfer.config import AnalysisConfig
+    from eorinfer.config.design import ArrayConfig, DesignConfig
+    from eorinfer.config.inference import NoiseConfig
+    from eorinfer.config.simulate import (
+        BeamConfig,
+        FreqsConfig,
+        ObservationConfig,
+        SiteConfig,
+        SkyConfig,
+    )
 
 
-def delta_rel_for(cfg: AnalysisConfig, factor: ArrayLike,
+class RadiometerSections(Protocol):
+    """The sections the radiometer noise reads (a whole configuration has them).
+
+    ``freqs.step_mhz``, ``observation.integration_days``, ``noise``, ``beam.kind`` and
+    ``design.file``; a curve derived from a design's weights (``derive_missing``) reads the
+    exact-noise sections too (``sky``, ``site``, ``design.nside``, ``array``,
+    :meth:`~eorinfer.design.sky_covariance.ExactNoiseInputs.from_sections`).
+    """
+
+    @property
+    def freqs(self) -> FreqsConfig: ...  # noqa: D102
+    @property
+    def observation(self) -> ObservationConfig: ...  # noqa: D102
+    @property
+    def noise(self) -> NoiseConfig: ...  # noqa: D102
+    @property
+    def beam(self) -> BeamConfig: ...  # noqa: D102
+    @property
+    def design(self) -> DesignConfig: ...  # noqa: D102
+    @property
+    def sky(self) -> SkyConfig: ...  # noqa: D102
+    @property
+    def site(self) -> SiteConfig: ...  # noqa: D102
+    @property
+    def array(self) -> ArrayConfig: ...  # noqa: D102
+
+
+def delta_rel_for(cfg: RadiometerSections, factor: ArrayLike,
                   step_mhz: float | None = None) -> FloatArray:
     """Delta_rel(nu) = F(nu) / sqrt(dnu tau) for the channels and integration of ``cfg``.
 
     Parameters
     ----------
-    cfg : AnalysisConfig
+    cfg : RadiometerSections
         ``freqs.step_mhz`` (dnu) and ``observation.integration_days`` (tau).
     factor : array_like, shape (n_freq,)
         Noise factor F (eta_max or the exact noise factor), dimensionless.
@@ -54,28 +89,32 @@ def delta_rel_for(cfg: AnalysisConfig, factor: ArrayLike,
     return np.atleast_1d(np.asarray(delta_rel(factor, dnu_hz, tau_s), float))
 
 
-def configured_design(cfg: AnalysisConfig) -> DesignProduct | None:
+def configured_design(cfg: RadiometerSections) -> DesignProduct | None:
     """The design product ``design.file`` names, or None."""
     return read_design(cfg.design.file) if cfg.design.file else None
 
 
-def _derived(cfg: AnalysisConfig, design: DesignProduct, name: str) -> FloatArray:
+def _derived(cfg: RadiometerSections, design: DesignProduct, name: str) -> FloatArray:
     """The curve ``name`` computed from the design's weights and kept antennas."""
     from eorinfer.design.pruned import design_noise, eta_max_of
 
     if name == "eta_max":
         return eta_max_of(design, design.weights, design.kept)
-    return np.asarray(design_noise(cfg, design, design.weights, design.kept,
+    from eorinfer.design.sky_covariance import ExactNoiseInputs
+
+    inputs = ExactNoiseInputs.from_sections(cfg.sky, cfg.site, cfg.beam, cfg.noise, cfg.design,
+                                            cfg.array)
+    return np.asarray(design_noise(inputs, design, design.weights, design.kept,
                                    design.freq_mhz)[name], float)
 
 
-def design_curve(cfg: AnalysisConfig, design: DesignProduct, name: str, freq_mhz: FloatArray,
+def design_curve(cfg: RadiometerSections, design: DesignProduct, name: str, freq_mhz: FloatArray,
                  *, derive_missing: bool = False) -> FloatArray:
     """The design's ``name`` curve (``eta_max`` or ``noise_factor``) at ``freq_mhz``.
 
     Parameters
     ----------
-    cfg : AnalysisConfig
+    cfg : RadiometerSections
     design : DesignProduct
     name : {"eta_max", "noise_factor"}
     freq_mhz : ndarray, shape (n_freq,)
@@ -112,14 +151,14 @@ def design_curve(cfg: AnalysisConfig, design: DesignProduct, name: str, freq_mhz
     return np.interp(freq, f_d[good], eta[good])
 
 
-def noise_factor_for(cfg: AnalysisConfig, freq_mhz: FloatArray, t_k: FloatArray | None = None,
+def noise_factor_for(cfg: RadiometerSections, freq_mhz: FloatArray, t_k: FloatArray | None = None,
                      design: DesignProduct | None = None, *,
                      derive_missing: bool = False) -> FloatArray:
     """Noise factor F(nu) of the radiometer equation (see the module docstring).
 
     Parameters
     ----------
-    cfg : AnalysisConfig
+    cfg : RadiometerSections
         ``noise.eta_max``, ``noise.radiometer``, ``noise.receiver_temperature_k``,
         ``beam.kind`` and ``design.file``.
     freq_mhz : ndarray, shape (n_freq,)
@@ -158,7 +197,7 @@ def noise_factor_for(cfg: AnalysisConfig, freq_mhz: FloatArray, t_k: FloatArray 
     return 1.0 + t_rcv / np.asarray(t_k, float)
 
 
-def relative_noise(cfg: AnalysisConfig, freq_mhz: FloatArray, t_k: FloatArray | None = None,
+def relative_noise(cfg: RadiometerSections, freq_mhz: FloatArray, t_k: FloatArray | None = None,
                    design: DesignProduct | None = None, *,
                    step_mhz: float | None = None) -> FloatArray:
     """Delta_rel(nu) = F(nu) / sqrt(dnu tau), shape (n_freq,).

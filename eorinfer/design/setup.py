@@ -1,19 +1,21 @@
 """What a design optimises over: channels, layout, element, objective pixels and problems.
 
-:func:`build_setup` is the one place that turns a configuration into the per-channel
-problems (Eq. fobj): the design driver, benchmarks, tests and notebooks use it.
+:func:`make_setup` is the one place that turns the channels, the ``[array]`` and ``[design]``
+sections and an element pattern into the per-channel problems (Eq. fobj); the configuration
+layer's :func:`eorinfer.pipeline.assemble_design.build_setup` resolves those from a
+configuration for the design driver, benchmarks, tests and notebooks.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from eorinfer._typing import FloatArray
 from eorinfer.beam.base import Beam
-from eorinfer.config import AnalysisConfig
-from eorinfer.design.element import element_beam
+from eorinfer.config.design import ArrayConfig, DesignConfig
 from eorinfer.design.layouts import Layout, make_layout
 from eorinfer.design.objective import (
     ChannelProblem,
@@ -110,15 +112,34 @@ class DesignSetup:
                 "quadrant_fold": self.folded}
 
 
-def build_setup(cfg: AnalysisConfig, element: Beam | None = None) -> DesignSetup:
-    """Layout, element, pixels and per-channel problems of ``cfg`` (no optimisation)."""
-    freq = _check_freqs(cfg.freqs.grid())
-    layout = make_layout(cfg.array)
-    elem = element if element is not None else element_beam(cfg)
-    pixels, folded = _pixels(layout, elem, freq, cfg.design.nside)
+def make_setup(freq_mhz: FloatArray, array: ArrayConfig, dcfg: DesignConfig,
+               element: Beam | Callable[[], Beam]) -> DesignSetup:
+    """Layout, pixels and per-channel problems of a design (no optimisation).
+
+    Parameters
+    ----------
+    freq_mhz : ndarray, shape (n_chan,)
+        Channel frequencies, MHz (> 0).
+    array : ArrayConfig
+        The ``[array]`` section (the layout, :func:`~eorinfer.design.layouts.make_layout`).
+    dcfg : DesignConfig
+        The ``[design]`` section (``nside`` of the objective pixels and the target).
+    element : Beam or callable
+        The element pattern (e.g. :func:`eorinfer.design.element.design_element`), or a
+        function of no arguments that builds it, called once the channels and the layout
+        are checked (so their errors come first and a failing setup builds no element).
+
+    Returns
+    -------
+    DesignSetup
+    """
+    freq = _check_freqs(freq_mhz)
+    layout = make_layout(array)
+    elem = element if isinstance(element, Beam) or not callable(element) else element()
+    pixels, folded = _pixels(layout, elem, freq, dcfg.nside)
     g2 = elem.power(freq, pixels.n)
     g2z = elem.power(freq, np.array([[0.0, 0.0, 1.0]]))[:, 0]
-    target_fn = make_target(cfg.design)
+    target_fn = make_target(dcfg)
     target = target_fn(pixels.n)
     problems = [channel_problem(layout, float(f), pixels, g2[i], float(g2z[i]), target)
                 for i, f in enumerate(freq)]

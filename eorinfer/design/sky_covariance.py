@@ -6,22 +6,80 @@ R_sky,ij = sum_pix Omega |g(n)|^2 T(n) exp(i 2 pi n . (x_i - x_j) / lambda)
 with T(n) the sky seen from the site (the 24 h mean, :func:`horizon_mean_sky`, or per LST
 bin, :func:`horizon_sky_lst`). For a grid it depends only on the lag (:func:`lag_covariance`,
 a separable sum over the pixels); for other layouts it is the full matrix
-(:func:`position_covariance`). :func:`sky_covariance_for` builds it for a configuration;
+(:func:`position_covariance`). :func:`sky_covariance_for` builds it from the resolved
+settings of the exact noise (:class:`ExactNoiseInputs`);
 :mod:`eorinfer.design.exact_noise` turns it into the moments of the array output.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from eorinfer._typing import FloatArray
-from eorinfer.config import AnalysisConfig
+from eorinfer.config.design import ArrayConfig, DesignConfig
+from eorinfer.config.inference import NoiseConfig
+from eorinfer.config.simulate import BeamConfig, SiteConfig, SkyConfig
 from eorinfer.design.baselines import grid_frame
 from eorinfer.drift.lst import lst_bin_centres
 from eorinfer.geometry import C_LIGHT_M_S
+
+if TYPE_CHECKING:
+    from eorinfer.beam.base import Beam
+
+
+@dataclass(frozen=True)
+class ExactNoiseInputs:
+    """The settings the exact noise of a design reads (resolved from a configuration).
+
+    Attributes
+    ----------
+    sky : SkyConfig
+        The ``[sky]`` section (the sky the covariance is taken over).
+    site : SiteConfig
+        The ``[site]`` section (``latitude_deg``, deg).
+    beam : BeamConfig
+        The ``[beam]`` section (``element`` and its settings: the default element pattern).
+    noise : NoiseConfig
+        The ``[noise]`` section (``receiver_temperature_k``, K).
+    nside : int
+        HEALPix resolution of the hemisphere sum (``design.nside``).
+    noise_lst_bins : int
+        LST bins of the exact 24 h noise (``design.noise_lst_bins``; 0: the mean-sky
+        shortcut).
+    element_rotation_deg : float
+        Rotation of the default element about the zenith, deg (``array.element_rotation_deg``).
+    """
+
+    sky: SkyConfig
+    site: SiteConfig
+    beam: BeamConfig
+    noise: NoiseConfig
+    nside: int
+    noise_lst_bins: int = 0
+    element_rotation_deg: float = 0.0
+
+    @classmethod
+    def from_sections(cls, sky: SkyConfig, site: SiteConfig, beam: BeamConfig,
+                      noise: NoiseConfig, design: DesignConfig,
+                      array: ArrayConfig) -> ExactNoiseInputs:
+        """The inputs of the configuration's sections.
+
+        ``[sky]``, ``[site]``, ``[beam]``, ``[noise]``, ``[design]`` (``nside``,
+        ``noise_lst_bins``) and ``[array]`` (``element_rotation_deg``).
+        """
+        return cls(sky=sky, site=site, beam=beam, noise=noise, nside=design.nside,
+                   noise_lst_bins=design.noise_lst_bins,
+                   element_rotation_deg=array.element_rotation_deg)
+
+    def element(self) -> Beam:
+        """The default element pattern (:func:`eorinfer.design.element.design_element`)."""
+        from eorinfer.design.element import design_element
+
+        return design_element(self.beam, self.element_rotation_deg)
 
 
 def horizon_mean_sky(t_eq: FloatArray, nside: int, n: FloatArray,
@@ -188,23 +246,24 @@ def position_covariance(x_m: ArrayLike, y_m: ArrayLike, freq_mhz: ArrayLike, n: 
     return out if t_in.ndim == 3 else out[0]
 
 
-def sky_covariance_for(cfg: AnalysisConfig, layout: Any, freq_mhz: FloatArray,
+def sky_covariance_for(inputs: ExactNoiseInputs, layout: Any, freq_mhz: FloatArray,
                        element: Any | None = None, n_lst: int = 0) -> FloatArray:
-    """Sky covariance of a configuration's layout: the sky per LST or its 24 h mean.
+    """Sky covariance of a layout: the sky per LST or its 24 h mean.
 
-    Uses ``[sky]``, ``site.latitude_deg``, ``beam.element`` (or ``element``) and the HEALPix
-    resolution ``design.nside`` for the hemisphere sum. The design's exact noise passes
+    Uses ``inputs.sky``, ``inputs.site.latitude_deg``, the element (default
+    :meth:`ExactNoiseInputs.element`) and the HEALPix resolution ``inputs.nside`` for the
+    hemisphere sum. The design's exact noise passes
     ``n_lst = design.noise_lst_bins`` (24 by default, the exact noise of the 24 h average);
     the optimiser's sensitivity constraint uses the 24 h mean (0).
 
     Parameters
     ----------
-    cfg : AnalysisConfig
+    inputs : ExactNoiseInputs
     layout : Layout or DesignProduct
         ``p``, ``q`` (None for arbitrary layouts), ``x_m``, ``y_m``, ``spacing_m``.
     freq_mhz : ndarray, shape (n_freq,)
     element : Beam, optional
-        Element pattern (default ``beam.element``).
+        Element pattern (default ``inputs.element()``, the configured ``beam.element``).
     n_lst : int
         0: the 24 h mean sky. > 0: one covariance per LST bin (centres 2 pi (k + 1/2) / n_lst),
         stacked on a leading axis, for :func:`exact_noise_for` to average the variance over
@@ -220,12 +279,10 @@ def sky_covariance_for(cfg: AnalysisConfig, layout: Any, freq_mhz: FloatArray,
     from eorinfer.sky.factory import make_sky
 
     if element is None:
-        from eorinfer.design.element import element_beam
-
-        element = element_beam(cfg)
+        element = inputs.element()
     f = np.atleast_1d(np.asarray(freq_mhz, float))
-    sky = make_sky(cfg.sky)
-    hemi = hemisphere(int(cfg.design.nside))
+    sky = make_sky(inputs.sky)
+    hemi = hemisphere(int(inputs.nside))
     t_eq = sky.temperature(f)
     g2 = element.power(f, hemi.n)
     grid = layout.p is not None and layout.spacing_m > 0 and np.allclose(
@@ -241,6 +298,6 @@ def sky_covariance_for(cfg: AnalysisConfig, layout: Any, freq_mhz: FloatArray,
 
     if n_lst > 0:
         lst = np.deg2rad(15.0 * lst_bin_centres(n_lst))  # hours -> rad
-        return cov(np.stack([horizon_sky_lst(t_eq, sky.nside, hemi.n, cfg.site.latitude_deg,
+        return cov(np.stack([horizon_sky_lst(t_eq, sky.nside, hemi.n, inputs.site.latitude_deg,
                                              x) for x in lst]))
-    return cov(horizon_mean_sky(t_eq, sky.nside, hemi.n, cfg.site.latitude_deg))
+    return cov(horizon_mean_sky(t_eq, sky.nside, hemi.n, inputs.site.latitude_deg))

@@ -211,7 +211,7 @@ def _count_rows(path: str | None) -> int:
 
 
 def design_estimate(cfg: AnalysisConfig) -> StepEstimate:
-    """Memory and time of the design (``eorinfer.design.run.run_design``).
+    """Memory and time of the design (``eorinfer.pipeline.assemble_design.run_design``).
 
     Peak bytes = 8 [F P (K' + 1)  (the cos response matrices of every channel, and the sin
     ones too (K' = 2K) unless the weights are symmetric (K' = K), design.setup)
@@ -553,11 +553,12 @@ def check_design_file(cfg: AnalysisConfig) -> None:
     InputError
         A truncated or unreadable file, or one made for another array (layout, size,
         spacing, antenna positions) or other channels
-        (:func:`eorinfer.products.design.check_design_for`).
+        (:func:`eorinfer.pipeline.assemble_design.check_design_for`).
     """
     if not cfg.design.file:
         return
-    from eorinfer.products.design import check_design_for, read_design
+    from eorinfer.pipeline.assemble_design import check_design_for
+    from eorinfer.products.design import read_design
 
     product = read_design(cfg.design.file)
     check_design_for(product, cfg, cfg.design.file, cover=bool(cfg.data.file))

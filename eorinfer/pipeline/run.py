@@ -110,7 +110,7 @@ def fit_design(ctx: StageContext) -> DesignProduct | None:
 
 def _stage_design(ctx: StageContext) -> StageOutput:
     from eorinfer.design.exact_noise import sensitivity_summary
-    from eorinfer.design.run import run_design
+    from eorinfer.pipeline.assemble_design import run_design
     from eorinfer.products.design import write_design
 
     cfg = ctx.cfg
@@ -157,7 +157,7 @@ def prune_summary(cfg: AnalysisConfig, product: DesignProduct) -> dict[str, Any]
 
 def _stage_prune(ctx: StageContext) -> StageOutput:
     from eorinfer.design.exact_noise import sensitivity_summary
-    from eorinfer.design.pruned import prune_design
+    from eorinfer.pipeline.assemble_design import prune_design
     from eorinfer.products.design import read_design, write_design
 
     cfg = ctx.cfg

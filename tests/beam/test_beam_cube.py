@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 from astropy.io import fits
 
-from eorinfer.beam import make_beam
 from eorinfer.beam.analytic import GaussianBeam
 from eorinfer.beam.cube import CubeBeam, write_beam_cube
 from eorinfer.config import load_config
 from eorinfer.drift import drift_average
 from eorinfer.errors import InputError
 from eorinfer.geometry import hemisphere
+from eorinfer.pipeline.assemble_design import make_beam
 from eorinfer.sky import make_sky
 
 TAB = np.array([50.0, 70.0, 90.0, 110.0])

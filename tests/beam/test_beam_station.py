@@ -5,11 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from eorinfer.beam import StationBeam, make_beam
+from eorinfer.beam import StationBeam
 from eorinfer.beam.analytic import GaussianBeam, IsotropicBeam
 from eorinfer.config import load_config
 from eorinfer.errors import InputError
 from eorinfer.geometry import C_LIGHT_M_S, hemisphere
+from eorinfer.pipeline.assemble_design import make_beam
 from eorinfer.products.design import DesignProduct, write_design
 
 FREQ = np.array([50.0, 80.0, 110.0])

@@ -8,8 +8,7 @@ import pytest
 from eorinfer.config import load_config
 from eorinfer.design.optimise import idft_guess, solve_channel, solve_sequence
 from eorinfer.design.pso import PSO
-from eorinfer.design.run import chromaticity_check
-from eorinfer.design.setup import build_setup
+from eorinfer.pipeline.assemble_design import build_setup, chromaticity_check
 from eorinfer.products.design import DesignProduct
 
 REPO = Path(__file__).resolve().parents[2]

@@ -7,8 +7,8 @@ import eorinfer.design.channels as dchan
 import eorinfer.design.run as drun
 from eorinfer.cli import main
 from eorinfer.config import load_config
-from eorinfer.design.run import check_design_matches, run_design
 from eorinfer.errors import ConfigError
+from eorinfer.pipeline.assemble_design import check_design_matches, run_design
 from eorinfer.products.design import read_design, write_design
 
 SMALL = ["freqs.start_mhz=60.0", "freqs.stop_mhz=64.0", "array.size=5", "design.nside=8",

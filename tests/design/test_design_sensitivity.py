@@ -12,8 +12,9 @@ from eorinfer.config import load_config
 from eorinfer.design import exact_noise as xn
 from eorinfer.design.layouts import make_layout
 from eorinfer.design.optimise import SensitivityConstraint
-from eorinfer.design.run import run_design, weight_change
+from eorinfer.design.run import weight_change
 from eorinfer.errors import ConfigError
+from eorinfer.pipeline.assemble_design import noise_inputs, run_design
 from eorinfer.products.design import read_design, write_design
 
 # 7 x 7 at 1.5 m, 50-54 MHz (d ~ lambda / 4, a 9 m aperture): a 10 deg beam needs
@@ -49,7 +50,8 @@ def test_product_noise_matches_an_independent_recomputation(designs):
     cfg = _cfg("design.min_sky_efficiency=0.3")
     layout = make_layout(cfg.array)
     # one covariance per LST bin (the default exact noise is that of the 24 h average)
-    cov = xn.sky_covariance_for(cfg, layout, held.freq_mhz, n_lst=cfg.design.noise_lst_bins)
+    cov = xn.sky_covariance_for(noise_inputs(cfg), layout,
+                               held.freq_mhz, n_lst=cfg.design.noise_lst_bins)
     t_rcv = xn.receiver_temperature(cfg.noise.receiver_temperature_k, held.freq_mhz)
     kp = layout.p[:, None] - layout.p[None, :] + 6
     kq = layout.q[:, None] - layout.q[None, :] + 6
@@ -79,7 +81,7 @@ def test_design_nc_round_trip_keeps_the_exact_noise(tmp_path, designs):
 def test_sensitivity_constraint_gradient():
     cfg = _cfg()
     layout = make_layout(cfg.array)
-    cov = xn.sky_covariance_for(cfg, layout, [52.0])
+    cov = xn.sky_covariance_for(noise_inputs(cfg), layout, [52.0])
     kp = layout.p[:, None] - layout.p[None, :] + 6
     kq = layout.q[:, None] - layout.q[None, :] + 6
     con = SensitivityConstraint.from_covariance(layout, cov[0][kp, kq], 0.3)

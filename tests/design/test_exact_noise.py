@@ -12,6 +12,7 @@ from eorinfer.design.noise import eta_max
 from eorinfer.design.pruning import prune
 from eorinfer.errors import ConfigError, InputError
 from eorinfer.geometry import hemisphere, wavelength_m
+from eorinfer.pipeline.assemble_design import noise_inputs
 
 FREQ = np.array([50.0])
 SPACING = 1.5  # lambda / 4 at 50 MHz: a dense array
@@ -217,8 +218,9 @@ def test_lst_bins_average_the_variance(monkeypatch):
         sky = SkyModel(t_ref_k=t_eq, index=0.0, ref_freq_mhz=60.0, offset_k=0.0, nside=nside,
                        label="test sky")
         monkeypatch.setattr(factory, "make_sky", lambda _cfg: sky)
-        return xn.sky_covariance_for(cfg, layout, f), xn.sky_covariance_for(cfg, layout, f,
-                                                                            n_lst=48)
+        inputs = noise_inputs(cfg)
+        return xn.sky_covariance_for(inputs, layout, f), xn.sky_covariance_for(inputs, layout, f,
+                                                                               n_lst=48)
 
     flat, flat_lst = covariances(1000.0 + 300.0 * np.cos(theta))
     a = xn.exact_noise_for(layout, w, None, flat, 0.0, "dbf")

@@ -19,11 +19,11 @@ import pytest
 from eorinfer.config import load_config
 from eorinfer.design import exact_noise as xn
 from eorinfer.design.correlation import correlation_weights
-from eorinfer.design.element import element_beam
 from eorinfer.design.layouts import make_layout
 from eorinfer.design.pruned import design_noise
 from eorinfer.design.pruning import prune
 from eorinfer.geometry import hemisphere
+from eorinfer.pipeline.assemble_design import element_beam, noise_inputs
 from eorinfer.sky.factory import make_sky
 
 FREQ = np.array([80.0])
@@ -85,8 +85,8 @@ def test_default_exact_noise_is_the_monte_carlo_of_a_24h_average(station, paradi
     assert cfg.design.noise_lst_bins > 0  # the per-LST figure is the default
     t_rcv = float(xn.receiver_temperature(cfg.noise.receiver_temperature_k, FREQ)[0])
     exact = xn.exact_noise_for(layout, w, kept, xn.sky_covariance_for(
-        cfg, layout, FREQ, n_lst=cfg.design.noise_lst_bins), t_rcv, paradigm)
-    used = design_noise(cfg, layout, w, kept, FREQ)  # what the design product carries
+        noise_inputs(cfg), layout, FREQ, n_lst=cfg.design.noise_lst_bins), t_rcv, paradigm)
+    used = design_noise(noise_inputs(cfg), layout, w, kept, FREQ)  # what the design product carries
     key = "noise_factor" if paradigm == "correlation" else "noise_factor_dbf"
     np.testing.assert_allclose(used[key], exact.noise_factor, rtol=1e-12)
 
@@ -102,7 +102,7 @@ def test_default_exact_noise_is_the_monte_carlo_of_a_24h_average(station, paradi
     # the 24 h mean-sky shortcut misses the daily swing of the sky power by more than 5 sd
     mean_sky = dataclasses.replace(cfg, design=dataclasses.replace(cfg.design,
                                                                    noise_lst_bins=0))
-    short = xn.exact_noise_for(layout, w, kept, xn.sky_covariance_for(mean_sky, layout, FREQ),
-                               t_rcv, paradigm)
+    mean_cov = xn.sky_covariance_for(noise_inputs(mean_sky), layout, FREQ)
+    short = xn.exact_noise_for(layout, w, kept, mean_cov, t_rcv, paradigm)
     print(f"{paradigm}: 24 h mean-sky Var {short.variance[0]:.4g} K^2")
     assert var_mc - short.variance[0] > 5 * var_sd

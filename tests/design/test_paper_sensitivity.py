@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 
 from eorinfer.config import load_config
-from eorinfer.design.element import element_beam
 from eorinfer.design.exact_noise import EFFICIENCY_RTOL, sensitivity_summary
-from eorinfer.design.run import run_design
+from eorinfer.pipeline.assemble_design import element_beam, run_design
 
 REPO = Path(__file__).resolve().parents[2]
 

@@ -11,6 +11,7 @@ from eorinfer.cli import main
 from eorinfer.design.baselines import grid_indices
 from eorinfer.design.noise import eta_max
 from eorinfer.design.pruning import check_coverage
+from eorinfer.pipeline.assemble_design import noise_inputs
 from eorinfer.products.design import DesignProduct, read_design, write_design
 
 
@@ -88,7 +89,8 @@ def test_budget_with_design_writes_pruned_design(tmp_path, capsys):
 
     cfg = default_config()
     # the default exact noise: the day mean over design.noise_lst_bins LSTs
-    cov = xn.sky_covariance_for(cfg, pruned, freq, n_lst=cfg.design.noise_lst_bins)
+    cov = xn.sky_covariance_for(noise_inputs(cfg), pruned, freq,
+                                n_lst=cfg.design.noise_lst_bins)
     ex = xn.exact_noise_for(pruned, w, pruned.kept, cov, 250.0)
     assert np.allclose(pruned.noise_factor, ex.noise_factor, rtol=1e-10)
     assert payload["noise_factor_worst"] == pytest.approx(ex.noise_factor.max(), rel=1e-10)

@@ -9,9 +9,9 @@ import eorinfer.design.pruned as pruned_mod
 from eorinfer.config import load_config
 from eorinfer.design.exact_noise import exact_noise_for, receiver_temperature, sky_covariance_for
 from eorinfer.design.noise import eta_max
-from eorinfer.design.pruned import PruneSpec, prune_design
+from eorinfer.design.pruned import PruneSpec
 from eorinfer.design.pruning import prune
-from eorinfer.design.run import run_design
+from eorinfer.pipeline.assemble_design import noise_inputs, prune_design, run_design
 from eorinfer.pipeline.defaults import default_config
 from eorinfer.pipeline.run import run_pipeline
 from eorinfer.products.design import read_design, write_design
@@ -68,7 +68,8 @@ def test_prune_design_against_the_pieces(count_prune):
     np.testing.assert_allclose(out.product.eta_max,
                                eta_max(design.p, design.q, design.weights, res.kept), rtol=1e-12)
     # the day mean over design.noise_lst_bins LSTs (the default exact noise of a 24 h average)
-    cov = sky_covariance_for(cfg, design, design.freq_mhz, n_lst=cfg.design.noise_lst_bins)
+    cov = sky_covariance_for(noise_inputs(cfg),
+                             design, design.freq_mhz, n_lst=cfg.design.noise_lst_bins)
     t_rcv = receiver_temperature(cfg.noise.receiver_temperature_k, design.freq_mhz)
     exact = exact_noise_for(design, design.weights, res.kept, cov, t_rcv, "correlation")
     np.testing.assert_allclose(out.product.noise_factor, exact.noise_factor, rtol=1e-12)

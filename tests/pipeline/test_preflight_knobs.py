@@ -51,8 +51,7 @@ def _traced_peak(fn) -> float:
 
 @pytest.mark.slow  # 3 s of first-call set-up, then 1 s of design (8 s on a loaded machine)
 def test_design_estimate_is_within_a_factor_2_5_of_the_measured_peak():
-    from eorinfer.design.element import element_beam
-    from eorinfer.design.run import run_design
+    from eorinfer.pipeline.assemble_design import element_beam, run_design
 
     small = ["array.size=3", "design.nside=4", "freqs.step_mhz=30", "sky.nside=8",
              "design.noise_lst_bins=2", "beam.element=gaussian"]
