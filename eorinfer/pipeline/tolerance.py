@@ -45,6 +45,7 @@ from eorinfer.beam.perturbed import PerturbedStationBeam
 from eorinfer.config import AnalysisConfig
 from eorinfer.config.pipeline import ToleranceConfig
 from eorinfer.errors import ConfigError
+from eorinfer.inference.build import Problem
 from eorinfer.inference.fitter import FitOutcome, SpectrumFitter
 from eorinfer.pipeline.tolerance_inputs import check_channels, drift_simulator, study_design
 from eorinfer.pipeline.tolerance_table import ToleranceResult, bias_row, quantity_names, summarise
@@ -56,7 +57,7 @@ _row = bias_row  # the name the tests and older callers use
 
 
 def _eta_max(cfg: AnalysisConfig, design: DesignProduct) -> FloatArray:
-    from eorinfer.design.radiometer import noise_factor_for
+    from eorinfer.pipeline.assemble_noise import noise_factor_for
 
     return noise_factor_for(cfg, design.freq_mhz, design=design, derive_missing=True)
 
@@ -114,9 +115,14 @@ class _ErrorFree:
 
 def _error_free(cfg: AnalysisConfig, design: DesignProduct, element: Beam,
                 simulate_fn: Callable[[Beam], FloatArray], model: Any,
-                theta_true: FloatArray, freq: FloatArray) -> _ErrorFree:
-    """Simulate and fit the error-free instrument (see the module docstring)."""
+                theta_true: FloatArray, freq: FloatArray,
+                fg: tuple[int, float]) -> _ErrorFree:
+    """Simulate and fit the error-free instrument (see the module docstring).
+
+    ``fg``: the log-polynomial's degree and reference frequency (MHz) of the fit.
+    """
     tcfg = cfg.tolerance
+    degree, ref_freq = fg
     signal_k = 1e-3 * np.asarray(model(freq, theta_true), float)
     idx = np.array([int(np.argmin(np.abs(design.freq_mhz - f))) for f in freq])
     beam = PerturbedStationBeam(element, design, zero_errors(
@@ -125,17 +131,16 @@ def _error_free(cfg: AnalysisConfig, design: DesignProduct, element: Beam,
     if tcfg.reference == "smooth":
         from eorinfer.foreground.logpoly import fit_logpoly
 
-        base = fit_logpoly(freq, t_ref, cfg.foreground.degree,
-                           cfg.foreground.ref_freq_mhz).model_k
+        base = fit_logpoly(freq, t_ref, degree, ref_freq).model_k
     else:
         base = t_ref
     eta = _eta_max(cfg, design)[idx]
-    from eorinfer.design.radiometer import delta_rel_for
+    from eorinfer.pipeline.assemble_noise import delta_rel_for
 
     sigma = t_ref * delta_rel_for(cfg, eta)
     fit_names = tuple(tcfg.fit_params) or tuple(model.param_names)
-    fitter = SpectrumFitter(freq, sigma, model, theta_true, fit_names, cfg.foreground.degree,
-                            cfg.foreground.ref_freq_mhz, fit_field="tolerance.fit_params")
+    fitter = SpectrumFitter(freq, sigma, model, theta_true, fit_names, degree, ref_freq,
+                            fit_field="tolerance.fit_params")
     data_ref = base + signal_k
     ref = fitter.fit(data_ref)
     sd_sig, sd_tr = fitter.posterior_sd(fitter.fit_foreground(data_ref), data_ref)
@@ -235,11 +240,39 @@ def _draw_rows(tcfg: ToleranceConfig, study: _ErrorFree, design: DesignProduct, 
     return rows
 
 
+def _problem_model(problem: Problem, freq: FloatArray
+                   ) -> tuple[Any, FloatArray, tuple[int, float]]:
+    """The signal model, its injected values and the foreground (degree, nu_0) of a problem."""
+    model = problem.sky_model.signal
+    if model is None:
+        raise ConfigError("problem.signal", None, "a 21 cm model to fit (the study measures "
+                          "its bias)")
+    truth = problem.data.truth or {}
+    missing = [n for n in model.param_names if n not in truth]
+    if missing:
+        raise ConfigError("problem.data.truth", sorted(truth), "the injected value of every "
+                          f"signal parameter ({', '.join(missing)} missing): mock data")
+    if np.shape(problem.data.freq_mhz) != np.shape(freq) or not np.allclose(
+            problem.data.freq_mhz, freq, rtol=0, atol=1e-9):
+        raise ConfigError("problem.data.freq_mhz", int(np.size(problem.data.freq_mhz)),
+                          f"the analysed channels of freqs ({freq.size} from {freq[0]:g} "
+                          f"to {freq[-1]:g} MHz)")
+    fgb = problem.sky_model.foreground
+    theta = np.array([truth[n] for n in model.param_names], float)
+    return model, theta, (int(fgb.degree), float(fgb.ref_freq_mhz))
+
+
 def run_tolerance(cfg: AnalysisConfig, *, design: DesignProduct | None = None,
                   element: Beam | None = None,
                   checkpoint: str | os.PathLike[str] | None = None, progress: bool = False,
-                  simulate_fn: Callable[[Beam], FloatArray] | None = None) -> ToleranceResult:
+                  simulate_fn: Callable[[Beam], FloatArray] | None = None,
+                  problem: Problem | None = None) -> ToleranceResult:
     """Run the instrument-tolerance Monte Carlo an analysis configuration describes.
+
+    The instrument (design, element, errors, sky, site, noise) comes from the configuration;
+    the model fitted to every draw, with its injected truth, from the configuration's
+    ``[signal]`` and ``[foreground]`` or from a ``problem`` built in Python (a plug-in's
+    signal model object included).
 
     Parameters
     ----------
@@ -258,6 +291,12 @@ def run_tolerance(cfg: AnalysisConfig, *, design: DesignProduct | None = None,
         Progress messages on stderr.
     simulate_fn : callable, optional
         ``beam -> T_24h (K)`` replacing the drift scan (for tests).
+    problem : Problem, optional
+        The model to fit (:meth:`eorinfer.Problem.from_objects` or ``from_config``): its
+        signal model (not None), its log-polynomial foreground's degree and reference
+        frequency, and the injected values of every signal parameter in
+        ``problem.data.truth``. Its data's frequencies must be the analysed channels
+        (``freqs``); the spectra themselves are the study's simulations.
 
     Returns
     -------
@@ -268,9 +307,15 @@ def run_tolerance(cfg: AnalysisConfig, *, design: DesignProduct | None = None,
 
     tcfg = cfg.tolerance
     freq = cfg.freqs.grid()
-    if cfg.foreground.model != "logpoly":
-        raise ConfigError("foreground.model", cfg.foreground.model,
-                          "'logpoly' for the tolerance study")
+    if problem is None:
+        model, theta_true = signal_from_config(cfg.signal)
+        family, fg = cfg.foreground.model, (cfg.foreground.degree, cfg.foreground.ref_freq_mhz)
+        field = "foreground.model"
+    else:
+        model, theta_true, fg = _problem_model(problem, freq)
+        family, field = problem.sky_model.foreground.family, "problem.foreground"
+    if family != "logpoly":
+        raise ConfigError(field, family, "'logpoly' for the tolerance study")
     if design is None:
         design = study_design(cfg, freq)
     check_channels(design, freq)
@@ -281,14 +326,13 @@ def run_tolerance(cfg: AnalysisConfig, *, design: DesignProduct | None = None,
 
     log = progress_log(progress, "tolerance: ")
 
-    model, theta_true = signal_from_config(cfg.signal)
-    study = _error_free(cfg, design, element, simulate_fn, model, theta_true, freq)
+    study = _error_free(cfg, design, element, simulate_fn, model, theta_true, freq, fg)
     reference = _reference_record(study, theta_true, tcfg.reference, freq, log)
     ck = Path(checkpoint) if checkpoint is not None else None
     rows = _draw_rows(tcfg, study, design, element, simulate_fn, ck, progress)
     summary, line = summarise(rows, tcfg.sd_threshold)
     meta = {"signal_model": model.name, "fit_params": list(study.fitter.fit_names),
-            "foreground_degree": cfg.foreground.degree, "n_antennas": design.n_antennas,
+            "foreground_degree": fg[0], "n_antennas": design.n_antennas,
             "n_kept": int(np.sum(design.kept)), "design": design.optimizer or design.layout,
             "paradigm": study.paradigm, "element": element.label,
             "threshold_sd": tcfg.sd_threshold,

@@ -44,8 +44,8 @@ def test_zero_errors_reproduce_the_error_free_fit_exactly(haslam_path, tmp_path)
     assert all(r["max_abs_z"] > 0 for r in nonzero)
 
     # independent path: the simulator with a plain station beam from a design.nc
+    from eorinfer.pipeline.assemble_simulate import simulate
     from eorinfer.signal.registry import signal_from_config
-    from eorinfer.simulate import simulate
 
     design = gaussian_taper_design(3, 1.5, FREQ, 15.0)
     path = write_design(design, tmp_path / "design.nc")
@@ -246,3 +246,42 @@ def test_unfittable_spectra_become_failed_rows_and_cross_the_line():
     from eorinfer.utils.jsonable import jsonable
 
     assert json.loads(json.dumps(jsonable(rows)))[0]["max_abs_z"] is None
+
+
+def test_a_python_built_problem_is_the_model_the_study_fits(haslam_path):
+    """``run_tolerance(problem=...)`` with the configuration's own model (a signal object, the
+    injected truth in the data, the log-polynomial of the fit) gives the configuration's rows
+    bit for bit; another problem's model gives another study, and bad problems are refused."""
+    import eorinfer
+    from eorinfer.inference.model import ForegroundBasis
+    from eorinfer.inference.priors import Uniform
+    from eorinfer.products.observed import ObservedSpectrum
+    from eorinfer.signal.gaussian import GaussianModel
+
+    cfg = _cfg(haslam_path, "tolerance.kinds=['gain']", "tolerance.gain_rms=[0.0, 1e-3]",
+               "tolerance.n_draws=2")
+    sim = run_tolerance(cfg).reference["t_ref_k"]
+    truth = {"A": -100.0, "nu0": 70.0, "sigma": 10.0, "b": 0.0}  # the gaussian's defaults
+    data = ObservedSpectrum(freq_mhz=FREQ, t_k=np.asarray(sim), sigma_k=np.ones(FREQ.size),
+                            truth=truth)
+    priors = {n: Uniform(-1e3, 1e3) for n in truth}
+
+    def problem(degree: int, data=data):
+        fg = ForegroundBasis(FREQ, "logpoly", degree, cfg.foreground.ref_freq_mhz)
+        return eorinfer.Problem.from_objects(data, fg, GaussianModel(), priors=priors)
+
+    same = run_tolerance(cfg, problem=problem(cfg.foreground.degree))
+    base = run_tolerance(cfg)
+    assert same.rows == base.rows and same.reference == base.reference
+    lower = run_tolerance(cfg, problem=problem(cfg.foreground.degree - 2))
+    assert lower.meta["foreground_degree"] == cfg.foreground.degree - 2
+    assert lower.reference["posterior_sd"] != base.reference["posterior_sd"]
+    bare = dataclasses.replace(data, truth={"A": -100.0})
+    with pytest.raises(ConfigError, match="problem.data.truth"):
+        run_tolerance(cfg, problem=problem(7, bare))
+    short = ObservedSpectrum(freq_mhz=FREQ[:-1], t_k=np.asarray(sim)[:-1],
+                             sigma_k=np.ones(FREQ.size - 1), truth=truth)
+    short_problem = eorinfer.Problem.from_objects(
+        short, ForegroundBasis(FREQ[:-1], "logpoly", 7, 75.0), GaussianModel(), priors=priors)
+    with pytest.raises(ConfigError, match="problem.data.freq_mhz"):
+        run_tolerance(cfg, problem=short_problem)
