@@ -10,6 +10,8 @@ corner classes of k = 3 against the interior one, and the interior one with othe
 at the middle channel.
 
     python benchmarks/bench_embedded.py [--ks 1,3,5] [--freqs 50,75,100] [--cache DIR]
+    python benchmarks/bench_embedded.py --speedup --freqs 60,70,80,90   # 1 vs 2 processes
+    mpiexec -n 2 python benchmarks/bench_embedded.py --speedup --freqs 60,70,80,90
 
 The numbers are in docs/coupling.md.
 """
@@ -60,7 +62,12 @@ def main() -> None:
     ap.add_argument("--ks", default="1,3,5")
     ap.add_argument("--freqs", default="50,75,100")
     ap.add_argument("--cache", default=None, help="pattern cache (default: a temporary one)")
+    ap.add_argument("--speedup", action="store_true",
+                    help="only time precompute() of k = 3 on 1 and 2 processes (or MPI ranks)")
     args = ap.parse_args()
+    if args.speedup:
+        speedup([float(f) for f in args.freqs.split(",")])
+        return
     ks = [int(k) for k in args.ks.split(",")]
     freqs = [float(f) for f in args.freqs.split(",")]
     cache = args.cache or tempfile.mkdtemp(prefix="emb-bench-")
@@ -83,6 +90,26 @@ def main() -> None:
                       f"{d['rms_db']:.3f} dB (theta <= 60), L1 {d['l1']:.4f}", flush=True)
     edge_compare(cache, freqs[len(freqs) // 2])
     load_sweep(cache, freqs[len(freqs) // 2])
+
+
+def speedup(freqs: list[float]) -> None:
+    """Wall time of precompute() for the four k = 3 classes, 1 vs 2 processes (fresh caches).
+
+    Under ``mpiexec -n 2`` only the MPI split is timed (each rank computes half the jobs).
+    """
+    from eorinfer.utils.mpi import get_mpi_comm, mpi_rank
+
+    comm = get_mpi_comm()
+    runs = [("mpi", 0)] if comm is not None else [("serial", 1), ("pool", 2)]
+    for name, workers in runs:
+        cache = tempfile.mkdtemp(prefix=f"emb-speed-{mpi_rank()}-")
+        beam = EmbeddedElementBeam(k=3, cache_dir=cache)
+        t0 = time.perf_counter()
+        n = beam.precompute(freqs, workers=workers)
+        dt = time.perf_counter() - t0
+        if mpi_rank() == 0:
+            print(f"precompute {name} (workers={workers}): {n} NEC runs in {dt:.1f} s "
+                  f"({dt / n:.1f} s per run)", flush=True)
 
 
 def load_sweep(cache: str, f: float) -> None:

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -43,6 +44,7 @@ from eorinfer.beam.coupling import NecArray, replicate, solve_array
 from eorinfer.beam.lpda import LPDAGeometry, PatternCache, default_cache_dir
 from eorinfer.beam.nec import NecPattern, interpolate_pattern, mirror_quadrant
 from eorinfer.errors import ConfigError, InputError
+from eorinfer.utils.mpi import get_mpi_comm
 
 if TYPE_CHECKING:
     from eorinfer.config.simulate import BeamConfig
@@ -202,6 +204,12 @@ class EmbeddedElementBeam(Beam):
         self.label = (f"embedded LPDA (NEC, {self.k}x{self.k} neighbourhood, loads "
                       f"{_fmt(self.load_ohm)} ohm, d={self.spacing_m:g} m)")
 
+    def __getstate__(self) -> dict[str, object]:
+        """Pickled without the in-memory patterns (a pool job carries only the settings)."""
+        state = self.__dict__.copy()
+        state["_memory"] = {}
+        return state
+
     @classmethod
     def from_config(cls, beam_cfg: BeamConfig) -> EmbeddedElementBeam:
         """The beam from the ``lpda_*``, ``embedded_*`` and ``cache_dir`` fields."""
@@ -231,6 +239,12 @@ class EmbeddedElementBeam(Beam):
         phi = np.linspace(0.0, top, int(round(top / self.phi_step_deg)) + 1)
         return theta, phi
 
+    def _key(self, cls: PositionClass, freq_mhz: float) -> str:
+        arr, driven = self.structure(cls.offsets)
+        theta, phi = self._grid(cls.symmetric)
+        return self.cache.embedded_key(arr, driven, self.load_ohm, self.k, self.spacing_m,
+                                       self._element.fingerprint(), theta, phi, freq_mhz)
+
     # -- patterns ---------------------------------------------------------------------------
     def _channel(self, cls: PositionClass, freq_mhz: float) -> tuple[np.ndarray, complex]:
         mem = self._memory.get((cls.offsets, freq_mhz))
@@ -238,8 +252,7 @@ class EmbeddedElementBeam(Beam):
             return mem
         arr, driven = self.structure(cls.offsets)
         theta, phi = self._grid(cls.symmetric)
-        key = self.cache.embedded_key(arr, driven, self.load_ohm, self.k, self.spacing_m,
-                                      self._element.fingerprint(), theta, phi, freq_mhz)
+        key = self._key(cls, freq_mhz)
         hit = self.cache.load(key)
         if hit is None:
             loads = {i: self.load_ohm for i in range(arr.n_ports) if i != driven}
@@ -251,6 +264,76 @@ class EmbeddedElementBeam(Beam):
             self.cache.store(key, *hit)
         self._memory[(cls.offsets, freq_mhz)] = hit
         return hit
+
+    def precompute(self, freq_mhz: FloatArray, *, workers: int = 1,
+                   classes: Sequence[PositionClass] | None = None,
+                   progress: Callable[[int, int], None] | None = None) -> int:
+        """Compute (and cache) every missing (class, channel) pattern, in parallel.
+
+        The NEC runs are independent: under ``mpiexec`` (:mod:`eorinfer.utils.mpi`) rank r
+        takes jobs r, r + size, ... and every rank receives all results; otherwise a
+        process pool of ``workers`` processes (1 = in this process). Each result is written
+        to the cache by the process that computed it (under MPI the ranks must share the
+        cache folder only if later runs are to find the patterns).
+
+        Parameters
+        ----------
+        freq_mhz : ndarray, shape (n_freq,)
+            Channels in MHz.
+        workers : int
+            Process-pool size without MPI (0 = all cores).
+        classes : sequence of PositionClass, optional
+            Default: every class of the grid.
+        progress : callable, optional
+            ``progress(done, total)`` after each job (in this process or on rank 0).
+
+        Returns
+        -------
+        int
+            Number of (class, channel) patterns that were missing (computed by this process,
+            its pool or, under MPI, all ranks together).
+        """
+        freq = np.atleast_1d(np.asarray(freq_mhz, dtype=float))
+        todo = [(c, float(f)) for c in (classes if classes is not None else self.classes)
+                for f in freq if not self._known(c, float(f))]
+        comm = get_mpi_comm()
+        if comm is not None:
+            rank, size = comm.Get_rank(), comm.Get_size()
+            mine = {}
+            for i in range(rank, len(todo), size):
+                mine[i] = self._channel(*todo[i])
+                if progress is not None and rank == 0:
+                    progress(len(mine) * size, len(todo))
+            for part in comm.allgather(mine):
+                for i, hit in part.items():
+                    self._memory[(todo[i][0].offsets, todo[i][1])] = hit
+            return len(todo)
+        nw = max(1, min((os.cpu_count() or 1) if workers <= 0 else workers, len(todo)))
+        if nw == 1:
+            for i, job in enumerate(todo):
+                self._channel(*job)
+                if progress is not None:
+                    progress(i + 1, len(todo))
+            return len(todo)
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        with ProcessPoolExecutor(max_workers=nw) as pool:
+            futures = {pool.submit(_pool_job, self, c, f): (c, f) for c, f in todo}
+            for done, fut in enumerate(as_completed(futures), start=1):
+                c, f = futures[fut]
+                self._memory[(c.offsets, f)] = fut.result()
+                if progress is not None:
+                    progress(done, len(todo))
+        return len(todo)
+
+    def _known(self, cls: PositionClass, freq_mhz: float) -> bool:
+        """True when the pattern is in memory or in the cache (and loads it)."""
+        if (cls.offsets, freq_mhz) in self._memory:
+            return True
+        hit = self.cache.load(self._key(cls, freq_mhz))
+        if hit is not None:
+            self._memory[(cls.offsets, freq_mhz)] = hit
+        return hit is not None
 
     def class_pattern(self, cls: PositionClass, freq_mhz: FloatArray) -> NecPattern:
         """Full-azimuth embedded pattern of a class (its canonical orientation).
@@ -309,6 +392,12 @@ class EmbeddedElementBeam(Beam):
         """Embedded power gain of the centre antenna, shape (n_freq, n_dir)."""
         c = self.grid_size // 2
         return self.position_power(c, c, freq_mhz, n)
+
+
+def _pool_job(beam: EmbeddedElementBeam, cls: PositionClass, freq_mhz: float
+              ) -> tuple[np.ndarray, complex]:
+    """One (class, channel) NEC run in a pool worker (module level: picklable)."""
+    return beam._channel(cls, freq_mhz)
 
 
 def _fmt(z: complex) -> str:

@@ -177,7 +177,7 @@ def test_configuration_and_validation(tmp_path):
 def test_k_1_simulated_spectrum_equals_the_lpda_one_bit_for_bit(tmp_path):
     # ~20 s: NEC for every channel of the default band (once; the second run reads the cache)
     from eorinfer.config import load_config
-    from eorinfer.simulate import simulate
+    from eorinfer.pipeline.assemble_simulate import simulate
 
     base = ["sky.nside=8", f"beam.cache_dir={tmp_path}", "beam.lpda_theta_step_deg=5",
             "beam.lpda_phi_step_deg=10"]
@@ -187,3 +187,17 @@ def test_k_1_simulated_spectrum_equals_the_lpda_one_bit_for_bit(tmp_path):
     assert np.array_equal(one.t_ant_k, lpda.t_ant_k)
     assert np.array_equal(one.t_lst_k, lpda.t_lst_k)
     assert one.beam_label == lpda.beam_label
+
+
+def test_precompute_in_a_process_pool_equals_the_serial_patterns(tmp_path):
+    pooled = _small_beam(tmp_path / "pool", theta_step_deg=10.0, phi_step_deg=10.0)
+    calls = []
+    assert pooled.precompute([100.0], workers=2,
+                             progress=lambda d, t: calls.append((d, t))) == 4
+    assert calls == [(1, 4), (2, 4), (3, 4), (4, 4)]
+    assert len(list((tmp_path / "pool").glob("emb-*.npz"))) == 4
+    assert pooled.precompute([100.0], workers=2) == 0  # all cached now
+    serial = _small_beam(tmp_path / "serial", theta_step_deg=10.0, phi_step_deg=10.0)
+    for cls in serial.classes:
+        assert np.array_equal(serial.class_pattern(cls, [100.0]).gain,
+                              pooled.class_pattern(cls, [100.0]).gain)
