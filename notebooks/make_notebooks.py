@@ -497,9 +497,9 @@ PLUGINS = [
         "each evaluated by the physical model itself and by the emulator, on channels at "
         "the emulator's grid nodes and half-way between them (where it interpolates "
         "linearly). The error is to be read against the noise of the example analysis: "
-        "10 days, 2 MHz channels, a few mK at 50 MHz and about 1 mK at 110 MHz. The timings "
-        "are for one parameter vector at a time (what a sampler that does not batch asks) "
-        "and for a batch of 500."),
+        "10 days, 2 MHz channels, sigma = 4.7 mK at 50 MHz, 1.5 mK at 80 MHz, 0.7 mK at "
+        "110 MHz. The timings are for one parameter vector at a time (what a sampler that "
+        "does not batch asks) and for a batch of 500."),
     new_code_cell(
         "from eorinfer.signal.physical import PhysicalModel\n\n"
         "physical = PhysicalModel(parameterisation='xi')\n"
@@ -658,6 +658,23 @@ PLUGINS = [
         "    print(f\"{row['param']:6s} {float(row['mean']):10.4g} +- {float(row['sd']):<9.3g} \"\n"
         "          f\"true {row['truth']}\")\n"
         "Image(filename=OUT / 'fg' / 'recovery.png')"),
+    new_markdown_cell(
+        "## What this shows\n\n"
+        "- The emulator reproduces the physical model to about 0.05 mK rms (about 1 mK in "
+        "the worst channel of 500 fresh draws), far below the noise, at a fraction of its "
+        "cost per spectrum (the timings above).\n"
+        "- Registered in Python or named `module:Class` in a TOML, it runs through "
+        "`eorinfer.sample` and `eorinfer fit` like a built-in model: the injected "
+        "T_min = 1e4 K and xi_X = 0.1 come back within 1 sd (T_min about 11 300 +- 3 200 K, "
+        "xi_X about 0.117 +- 0.064).\n"
+        "- By evidence it is indistinguishable from the physical model it emulates (ln B "
+        "about +0.1 +- 0.2) and the trough is detected decisively (ln B(none) about -97).\n"
+        "- The foreground family from its own module fits like a built-in one. The wide "
+        "posterior of the trough depth A (-211 +- 59 mK for -150 mK injected, 1 sd away) "
+        "measures how much of a broad Gaussian trough a degree-5 smooth foreground can "
+        "absorb.\n\n"
+        "`examples/README.md` lists the commands and these numbers; "
+        "`tests/pipeline/test_plugin_examples.py` checks them."),
 ]
 
 #: Notebooks committed with their outputs (executed in full, version-stamped).

@@ -14,7 +14,11 @@ on a 0.5 MHz grid from 50 to 110 MHz are reduced to 12 principal components, who
 are a least-squares fit of Chebyshev polynomials (total degree 12) of the four parameters'
 log10, scaled to [-1, 1] over the training box. The weights are ``physical_emulator.npz``
 (written by the training script, which also stores the held-out error it measured; see
-:func:`training_summary`). Between grid nodes the spectrum is interpolated linearly.
+:func:`training_summary`): on 2000 held-out spectra (-228 to +30 mK) it reproduces the
+physical model to 0.056 mK rms, 1.58 mK in the worst channel, after 15 s of training (30 000
+spectra and the fit, on a loaded 2-core machine). Between grid nodes the spectrum is
+interpolated linearly (0.056 mK rms there too). One spectrum costs about 0.25 ms, against
+about 4 ms for the physical model.
 
 Free parameters (the only combinations the physical model's signal depends on):
 
