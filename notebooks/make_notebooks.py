@@ -108,7 +108,7 @@ DESIGN = [
         "from eorinfer.products.design import write_design\n"
         "from eorinfer.pipeline.run import element_config, station_config\n"
         "from eorinfer.report.pipeline_plots import chromaticity_residuals, plot_chromaticity\n"
-        "from eorinfer.simulate import simulate\n\n"
+        "from eorinfer.pipeline.assemble_simulate import simulate\n\n"
         "design_path = write_design(product, OUT / 'design.nc')\n"
         "array = simulate(station_config(cfg), design=product)\n"
         "element = simulate(element_config(cfg))\n"

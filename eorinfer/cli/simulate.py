@@ -45,8 +45,8 @@ def run(args: argparse.Namespace) -> int:
     check_memory(cfg, design=False, simulate=True)  # sizes and design.file, before them too
     from eorinfer.config import check_same_config, write_config_complete
     from eorinfer.foreground.chromaticity import residual_rms
+    from eorinfer.pipeline.assemble_simulate import simulate
     from eorinfer.products.spectrum import write_spectrum
-    from eorinfer.simulate import simulate
 
     outdir = Path(args.out) if args.out else default_outdir(cfg.name, "simulate")
     claim(outdir, "simulate")  # before computing: writable, not another command's, locked

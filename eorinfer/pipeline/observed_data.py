@@ -1,7 +1,7 @@
 """Observed spectra: mock data from the simulator, or a spectrum read from a file.
 
 Noise (radiometer equation): sigma(nu) = T(nu) Delta_rel(nu), with Delta_rel and the noise
-factor behind it from :mod:`eorinfer.design.radiometer` (``noise_factor_for`` and
+factor behind it from :mod:`eorinfer.pipeline.assemble_noise` (``noise_factor_for`` and
 ``relative_noise`` are re-exported here). The spectrum type and its file format are
 :mod:`eorinfer.products.observed`.
 """
@@ -15,8 +15,8 @@ import numpy as np
 
 from eorinfer._typing import FloatArray
 from eorinfer.config import AnalysisConfig
-from eorinfer.design.radiometer import noise_factor_for, relative_noise
 from eorinfer.errors import InputError, plain
+from eorinfer.pipeline.assemble_noise import noise_factor_for, relative_noise
 from eorinfer.products.design import DesignProduct
 from eorinfer.products.observed import ObservedSpectrum, read_observed_fields
 
@@ -33,7 +33,8 @@ def mock_data(cfg: AnalysisConfig, sky_k: FloatArray | None = None,
     cfg : AnalysisConfig
         Uses the simulator sections, ``signal``, ``noise``, ``foreground``.
     sky_k, freq_mhz : ndarray, shape (n_freq,), optional
-        A precomputed noiseless sky spectrum (skips :func:`eorinfer.simulate.simulate`).
+        A precomputed noiseless sky spectrum (skips
+        :func:`eorinfer.pipeline.assemble_simulate.simulate`).
     design : DesignProduct, optional
         The design of a station beam, for the simulation and the noise factor (default: the
         one ``design.file`` names).
@@ -45,7 +46,7 @@ def mock_data(cfg: AnalysisConfig, sky_k: FloatArray | None = None,
     from eorinfer.signal.registry import signal_from_config
 
     if sky_k is None:
-        from eorinfer.simulate import simulate
+        from eorinfer.pipeline.assemble_simulate import simulate
 
         spec = simulate(cfg, design=design)
         freq, sky = np.asarray(spec.freq_mhz, float), np.asarray(spec.t_ant_k, float)

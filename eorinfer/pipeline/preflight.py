@@ -266,7 +266,7 @@ def design_estimate(cfg: AnalysisConfig) -> StepEstimate:
 
 
 def simulate_estimate(cfg: AnalysisConfig, n_antennas: int | None = None) -> StepEstimate:
-    """Memory and time of the simulation (``eorinfer.simulate.simulate``).
+    """Memory and time of the simulation (``eorinfer.pipeline.assemble_simulate.simulate``).
 
     Peak bytes = 8 [8 S  (making the sky map at sky.nside: the map, its rotation to the
     equatorial frame and the ring tables; traced 8.0 S at nside 512, whatever F, since the sky

@@ -137,7 +137,7 @@ def _stage_design(ctx: StageContext) -> StageOutput:
 
 def prune_summary(cfg: AnalysisConfig, product: DesignProduct) -> dict[str, Any]:
     """Numbers of a pruned design for the ledger and the report (eta_max, Delta_rel)."""
-    from eorinfer.design.radiometer import delta_rel_for
+    from eorinfer.pipeline.assemble_noise import delta_rel_for
 
     eta = np.asarray(product.eta_max, float)
     freq = product.freq_mhz
@@ -174,8 +174,8 @@ def _stage_prune(ctx: StageContext) -> StageOutput:
 
 def _stage_simulate(ctx: StageContext) -> StageOutput:
     from eorinfer.foreground.chromaticity import chromaticity_residuals
+    from eorinfer.pipeline.assemble_simulate import simulate
     from eorinfer.products.spectrum import write_spectrum
-    from eorinfer.simulate import simulate
 
     cfg = ctx.cfg
     arr_cfg = station_config(cfg)

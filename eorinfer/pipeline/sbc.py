@@ -247,7 +247,7 @@ def sbc_problem(cfg: AnalysisConfig) -> SbcProblem:
     from eorinfer.inference.build import build_problem
     from eorinfer.inference.data import mock_data
     from eorinfer.inference.model import ForegroundBasis
-    from eorinfer.simulate import simulate
+    from eorinfer.pipeline.assemble_simulate import simulate
 
     if cfg.signal.model == "none":
         raise ConfigError("signal.model", "none", "a 21 cm model with parameters for SBC")

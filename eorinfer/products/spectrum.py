@@ -2,7 +2,7 @@
 
 :func:`write_spectrum` stores a :class:`SimulatedSpectrum` as netCDF with the package version
 and configuration hash; :func:`read_spectrum` reads it back. The simulator that makes one is
-:func:`eorinfer.simulate.simulate`.
+:func:`eorinfer.pipeline.assemble_simulate.simulate`.
 """
 
 from __future__ import annotations

@@ -110,7 +110,7 @@ def test_single_element_24h_spectrum_residuals(haslam_path, tmp_path):
     absorbs much more than degree 3. The spectrum comes from the simulator and is
     cross-checked against an independent LST-mean-sky calculation with the same beam.
     """
-    from eorinfer.simulate import simulate
+    from eorinfer.pipeline.assemble_simulate import simulate
 
     cfg = load_config(None, [f"sky.map={haslam_path}", "sky.nside=16", "beam.kind=lpda",
                              f"beam.cache_dir={tmp_path}", "beam.lpda_theta_step_deg=2",

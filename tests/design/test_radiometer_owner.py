@@ -10,9 +10,9 @@ import pytest
 
 from eorinfer.config import load_config
 from eorinfer.design.noise import SECONDS_PER_DAY, delta_rel
-from eorinfer.design.radiometer import delta_rel_for, noise_factor_for
 from eorinfer.errors import ConfigError
 from eorinfer.pipeline.assemble_design import run_design
+from eorinfer.pipeline.assemble_noise import delta_rel_for, noise_factor_for
 from eorinfer.products.design import write_design
 
 SMALL = ["freqs.start_mhz=60.0", "freqs.stop_mhz=64.0", "freqs.step_mhz=2.0", "array.size=3",

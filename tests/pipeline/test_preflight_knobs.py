@@ -69,7 +69,7 @@ def test_design_estimate_is_within_a_factor_2_5_of_the_measured_peak():
                                   ["sky.nside=64", "freqs.step_mhz=5", "beam.kind=dipole"],
                                   ["sky.nside=256", "freqs.step_mhz=10"]])
 def test_simulation_estimate_is_within_a_factor_2_of_the_measured_peak(sets):
-    from eorinfer.simulate import simulate
+    from eorinfer.pipeline.assemble_simulate import simulate
 
     simulate(load_config(None, ["sky.nside=8", "freqs.step_mhz=30"]), progress=False)
     cfg = load_config(None, sets)
