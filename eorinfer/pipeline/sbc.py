@@ -244,10 +244,10 @@ def sbc_problem(cfg: AnalysisConfig) -> SbcProblem:
     """
     import dataclasses
 
-    from eorinfer.inference.build import build_problem
-    from eorinfer.inference.data import mock_data
     from eorinfer.inference.model import ForegroundBasis
     from eorinfer.pipeline.assemble_simulate import simulate
+    from eorinfer.pipeline.observed_data import mock_data
+    from eorinfer.pipeline.problem import build_problem
 
     if cfg.signal.model == "none":
         raise ConfigError("signal.model", "none", "a 21 cm model with parameters for SBC")
@@ -429,7 +429,7 @@ def sbc_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None =
     the foreground family (the foreground, fixed); each draw takes the free 21 cm parameters
     from their priors, injects that signal and a fresh noise realisation
     (:func:`eorinfer.pipeline.observed_data.mock_data`), builds the likelihood and priors
-    (:func:`eorinfer.inference.build.build_problem`) and fits with each sampler
+    (:func:`eorinfer.pipeline.problem.build_problem`) and fits with each sampler
     (:func:`sbc_sampler`: emcee, dynesty or any adapter the sampler registry knows). Keep the
     model fast: a phenomenological 21 cm model and ``likelihood.marginalise_foreground =
     true`` (a linear foreground family makes the marginalisation exact and cheap).

@@ -67,15 +67,33 @@ def min_tail_prob(ranks: np.ndarray, n_post: int) -> float:
         min over thresholds k = 1..n_post of 2 min(P(X <= c_k), P(X >= c_k)) for the count
         c_k of ranks below k, X ~ Binomial(n, k / (n_post + 1)).
     """
+    return float(min_tail_probs(np.asarray(ranks)[None, :], n_post)[0])
+
+
+def min_tail_probs(ranks: np.ndarray, n_post: int) -> FloatArray:
+    """:func:`min_tail_prob` of each row of ``ranks`` at once (one scipy call for all rows).
+
+    Parameters
+    ----------
+    ranks : ndarray of int, shape (m, n)
+        ``m`` sets of ``n`` ranks, values in 0..n_post.
+    n_post : int
+
+    Returns
+    -------
+    ndarray, shape (m,)
+    """
     from scipy import stats
 
-    n = ranks.size
-    k = np.arange(1, n_post + 1)
-    z = k / (n_post + 1)
-    counts = np.searchsorted(np.sort(ranks), k, side="left")  # number of ranks < k
-    lo = stats.binom.cdf(counts, n, z)
-    hi = stats.binom.sf(counts - 1, n, z)
-    return float(np.min(2 * np.minimum(lo, hi)))
+    r = np.asarray(ranks, dtype=np.int64)
+    m, n = r.shape
+    hist = np.zeros((m, n_post + 1), dtype=np.int64)
+    np.add.at(hist, (np.repeat(np.arange(m), n), r.reshape(-1)), 1)
+    counts = np.cumsum(hist, axis=1)[:, :n_post]  # counts[:, k - 1]: ranks < k, k = 1..n_post
+    z = np.arange(1, n_post + 1) / (n_post + 1)
+    lo = stats.binom.cdf(counts, n, z[None, :])
+    hi = stats.binom.sf(counts - 1, n, z[None, :])
+    return np.min(2 * np.minimum(lo, hi), axis=1)
 
 
 def ranks_of(truth: FloatArray, draws: FloatArray) -> np.ndarray:

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from eorinfer.pipeline.sbc_ranks import SbcResult, min_tail_prob
+from eorinfer.pipeline.sbc_ranks import SbcResult, min_tail_probs
 
 ALPHA_ECDF = 0.025
 ALPHA_COVERAGE = 0.025
@@ -35,8 +35,7 @@ def ecdf_band_gamma(n: int, n_post: int, alpha: float, seed: int = 0,
     key = (int(n), int(n_post), float(alpha), int(seed), int(n_sim))
     if key not in _GAMMA_CACHE:
         sims = np.random.default_rng(seed).integers(0, n_post + 1, size=(n_sim, n))
-        _GAMMA_CACHE[key] = float(np.quantile([min_tail_prob(r, n_post) for r in sims],
-                                              alpha))
+        _GAMMA_CACHE[key] = float(np.quantile(min_tail_probs(sims, n_post), alpha))
     return _GAMMA_CACHE[key]
 
 

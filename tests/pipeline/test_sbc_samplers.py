@@ -157,22 +157,37 @@ def test_unconverged_emcee_fits_are_skipped_not_ranked():
     assert "no converged fit to rank (3 skipped)" in out["verdict"]["flagged"][0]
 
 
+# The SBC defaults of [sbc.sampler]; dynesty with 100 live points and 20 MC-error replicates
+# (its replicate runs are 40 % of a fit here and play no part in the ranks) to halve the cost.
+FAST = {"dynesty": {"nlive": 100, "advanced": {"mcse_replicates": 20}}}
+
+
 def _through(name: str, sigma_fit: float, seed: int) -> dict[str, Any]:
-    return sbc_study(toy(sigma_fit), {name: sbc_sampler(name, _cfg())}, N_SBC, seed, None)
+    cfg = _cfg(sampler=FAST)
+    return sbc_study(toy(sigma_fit), {name: sbc_sampler(name, cfg)}, N_SBC, seed, None)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["dynesty", "emcee"])
-def test_sbc_through_the_sampler_passes_and_catches_a_narrow_likelihood(name):
+def test_sbc_through_the_sampler_passes(name):
+    """The true likelihood: only converged fits ranked, thinned draws, verdict pass."""
     ok = _through(name, SIGMA, 2026)
     res = ok["results"][0]
     print(f"\nSBC through {name}, {N_SBC} draws: {res.n_draws} ranked, {res.n_skipped} skipped,"
           f" {res.wall_s:.0f} s; verdict {ok['verdict']['verdict']}")
     assert res.n_draws + res.n_skipped == N_SBC and res.n_draws >= 0.9 * N_SBC
-    assert res.ranks.max() <= 100
+    assert res.ranks.min() >= 0 and res.ranks.max() <= 100
     assert ok["verdict"]["verdict"] == "pass", ok["verdict"]["flagged"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["dynesty", "emcee"])
+def test_sbc_through_the_sampler_catches_a_narrow_likelihood(name):
+    """The power: a likelihood whose sigma is 0.7 x the simulator's fails the verdict."""
     bad = _through(name, 0.7 * SIGMA, 2026)
-    print(f"  likelihood sigma 0.7 x: {bad['verdict']['flagged']}")
+    res = bad["results"][0]
+    print(f"\nSBC through {name}, likelihood sigma 0.7 x, {res.n_draws} ranked, "
+          f"{res.wall_s:.0f} s: {bad['verdict']['flagged']}")
     assert bad["verdict"]["verdict"] == "fail"
     assert any(f.startswith(f"{name}/") for f in bad["verdict"]["flagged"])
     # too narrow: the 95 % rank intervals cover well below nominal for both parameters
@@ -191,3 +206,100 @@ def test_sampler_posterior_runs_the_adapter_and_thins():
     z = (draws.mean(axis=0) - exact.mean(axis=0)) / (exact.std(axis=0) / np.sqrt(len(draws)))
     assert np.all(np.abs(z) < 4.5), z
     assert isinstance(converged, bool)
+
+
+# --------------------------------------------------------------------------- a Python Problem
+
+
+def _python_problem(noise_k: float = 0.03):
+    """A Problem from objects: Gaussian trough with free amplitude A (nu0, sigma, b fixed) on a
+    linlog foreground marginalised with its normal priors: the posterior of A is Gaussian."""
+    from eorinfer.inference.build import Problem
+    from eorinfer.inference.model import ForegroundBasis
+    from eorinfer.inference.priors import Fixed
+    from eorinfer.products.observed import ObservedSpectrum
+    from eorinfer.signal.registry import get_signal_model
+
+    freq = np.arange(50.0, 111.0, 2.0)
+    fg = ForegroundBasis(freq, "linlog", 2)
+    data = ObservedSpectrum(freq, 3000.0 * (freq / 75.0) ** -2.5, np.full(freq.size, noise_k))
+    priors = {"A": Normal(-150.0, 40.0), "nu0": Fixed(75.0), "sigma": Fixed(10.0),
+              "b": Fixed(0.0)}
+    fg_priors = [Normal(3000.0, 100.0), Normal(0.0, 100.0), Normal(0.0, 30.0)]  # T > 0
+    return Problem.from_objects(data, fg, get_signal_model("gaussian"), priors=priors,
+                                foreground_priors=fg_priors, marginalise=True)
+
+
+def _simulator(problem, noise_k: float):
+    """Foreground coefficients from the problem's own priors, the trough, noise of sd noise_k."""
+    from eorinfer.inference.model import SkyModel
+
+    sky = SkyModel(problem.data.freq_mhz, problem.sky_model.foreground, problem.sky_model.signal)
+
+    def simulate(params, rng):
+        coeffs = [p.sample(1, rng)[0] for p in problem.fg_priors]
+        theta = np.array([params[n] for n in problem.sky_model.signal_names] + coeffs)
+        t = np.asarray(sky(theta[None, :]), float).reshape(-1)
+        return t + noise_k * rng.standard_normal(t.size)
+
+    return simulate
+
+
+def _quadratic_posterior(problem, rng, m: int = 100):
+    """Exact Gaussian posterior of the one free parameter from three ln-posterior values."""
+    def lp(a):
+        x = np.array([[a]])
+        return float(np.asarray(problem.likelihood.log_likelihood(problem.priors.full(x)))[0]
+                     + np.asarray(problem.priors.ln_prob(x)).reshape(-1)[0])
+
+    a0, d = -150.0, 20.0
+    f0, fm, fp = lp(a0), lp(a0 - d), lp(a0 + d)
+    curv = (fp - 2 * f0 + fm) / d**2  # = -1 / s^2
+    mean = a0 - (fp - fm) / (2 * d) / curv
+    return rng.normal(mean, np.sqrt(-1 / curv), size=(m, 1))
+
+
+def test_python_problem_route_is_calibrated_and_catches_wrong_noise():
+    """problem_sbc rebuilds a Python-built Problem on each simulated spectrum (priors,
+    foreground, signal and marginalisation kept): with the right noise the exact posterior
+    passes; data noisier (0.06 K) than the problem's sigma (0.03 K) fails."""
+    from eorinfer.pipeline.sbc import problem_sbc
+
+    problem = _python_problem(0.03)
+    results = {}
+    for noise in (0.03, 0.06):
+        prob = problem_sbc(problem, _simulator(problem, noise))
+        assert prob.param_names == ("A",)
+        # seed 3: one of the ~97 % of seeds where a calibrated study passes (seed 8 is one
+        # of the ~3 % false alarms of a 5 % family-wise test)
+        # (the wrong noise, twice the problem's sigma, is caught with half the draws)
+        results[noise] = run_sbc(prob.draw_prior, prob.simulate, _quadratic_posterior,
+                                 N_SBC if noise == 0.03 else N_SBC // 2, 3,
+                                 param_names=prob.param_names, n_post=100)
+    ok, bad = sbc_verdict([results[0.03]]), sbc_verdict([results[0.06]])
+    assert ok["verdict"] == "pass", ok["flagged"]
+    assert bad["verdict"] == "fail" and results[0.06].coverage(0.95)[0] < 0.85
+
+
+def test_python_problem_simulator_must_return_the_channels():
+    from eorinfer.errors import InputError
+    from eorinfer.pipeline.sbc import problem_sbc
+
+    problem = _python_problem()
+    prob = problem_sbc(problem, lambda params, rng: np.zeros(3))
+    with pytest.raises(InputError, match="shape"):
+        prob.simulate(prob.draw_prior(np.random.default_rng(1)), np.random.default_rng(2))
+
+
+@pytest.mark.slow
+def test_sbc_of_problem_through_dynesty():
+    """The Python route end to end: sbc_of_problem fits each draw with the real adapter."""
+    from eorinfer.pipeline.sbc import sbc_of_problem
+
+    problem = _python_problem()
+    out = sbc_of_problem(problem, _simulator(problem, 0.03), ["dynesty"], n=N_SBC, seed=4,
+                         settings=FAST)
+    res = out["results"][0]
+    print(f"\nsbc_of_problem, dynesty: {res.n_draws} ranked, {res.wall_s:.0f} s, "
+          f"{out['verdict']['verdict']}")
+    assert res.n_draws >= 0.9 * N_SBC and out["verdict"]["verdict"] == "pass", out["verdict"]
