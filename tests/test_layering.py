@@ -10,7 +10,10 @@ Within one package (a row of the table), the modules import each other without c
 (:func:`import_cycles`: every import at any depth, ``TYPE_CHECKING`` and importlib ones
 included; ``CYCLES_ALLOWED`` lists the known exceptions, none today), the sampler factory
 does not import ``eorinfer.samplers`` back, and no function is longer than
-``MAX_FUNCTION_LINES`` lines. Each checker is first run on a deliberately bad synthetic tree.
+``MAX_FUNCTION_LINES`` lines. Whole configurations are read at the pipeline and CLI layers
+only (#22 item 2): no module below them except ``config/`` mentions ``AnalysisConfig``
+(:func:`config_mentions`; ``STILL_TO_MOVE`` lists the modules not moved yet, none today). Each
+checker is first run on a deliberately bad synthetic tree.
 """
 
 from __future__ import annotations
@@ -177,6 +180,102 @@ def test_temporary_allowances_are_still_needed():
     stale = [f"{p} -> {m} ({why})" for (p, m), why in TEMPORARY_ALLOWED.items()
              if (p, m) not in present]
     assert not stale, "remove from TEMPORARY_ALLOWED: " + "; ".join(stale)
+
+
+# ------------------------------------------------------------- whole configurations stay up
+
+#: layers that read a whole configuration (``AnalysisConfig``); below them code takes sections
+#: (``cfg.beam``, ``cfg.design``...), frozen dataclasses of resolved values or objects
+CONFIG_LAYERS = ("pipeline", "cli")
+
+#: modules below the pipeline layer that still mention ``AnalysisConfig``, each with who moves
+#: it; an entry that no longer mentions it (or is gone) fails
+#: :func:`test_still_to_move_is_still_needed`, so the list only shrinks
+STILL_TO_MOVE: dict[str, str] = {
+    # (empty: the design side moved to pipeline.assemble_design / assemble_noise /
+    # assemble_simulate, the inference side to pipeline.problem / observed_data /
+    # measured_data / checks, #22 item 2)
+}
+
+_CONFIG_NAME = re.compile(r"\bAnalysisConfig\b")
+
+
+def config_mentions(root: Path) -> dict[str, list[int]]:
+    """Lines mentioning ``AnalysisConfig`` in every module below :data:`CONFIG_LAYERS`.
+
+    Any mention counts: an import (at module level, in a function or under
+    ``TYPE_CHECKING``), an annotation (also a string one), a docstring or a comment. The
+    ``config`` package, which defines the class, is exempt.
+
+    Returns
+    -------
+    dict
+        ``{path relative to root: [line numbers]}`` of the modules that mention it.
+    """
+    found: dict[str, list[int]] = {}
+    for path in sorted(root.rglob("*.py")):
+        rel = path.relative_to(root)
+        pkg = package_of(rel)
+        if pkg == "config" or LAYER.get(pkg) in CONFIG_LAYERS:
+            continue
+        lines = [i for i, text in enumerate(path.read_text(encoding="utf-8").splitlines(), 1)
+                 if _CONFIG_NAME.search(text)]
+        if lines:
+            found[rel.as_posix()] = lines
+    return found
+
+
+def test_no_module_below_the_pipeline_takes_a_whole_configuration():
+    bad = [f"{p}:{','.join(map(str, lines))} mentions AnalysisConfig (take the sections it "
+           "reads, or move the configuration assembler to eorinfer/pipeline/)"
+           for p, lines in config_mentions(PKG).items() if p not in STILL_TO_MOVE]
+    assert not bad, "\n".join(bad)
+
+
+def test_still_to_move_is_still_needed():
+    found = config_mentions(PKG)
+    stale = [f"{p} ({who})" for p, who in STILL_TO_MOVE.items() if p not in found]
+    assert not stale, "remove from STILL_TO_MOVE: " + "; ".join(stale)
+
+
+def test_config_mention_checker_flags_every_kind_of_mention(tmp_path):
+    """A synthetic tree: imports, annotations and prose below the pipeline are found; the
+    pipeline, the CLI and ``config`` itself, and a longer name, are not."""
+    root = tmp_path / "eorinfer"
+    _write(root, "config/__init__.py", "class AnalysisConfig:\n    pass\n")
+    _write(root, "beam/factory.py", """\
+        from typing import TYPE_CHECKING
+
+        if TYPE_CHECKING:
+            from eorinfer.config import AnalysisConfig
+
+
+        def make(cfg: AnalysisConfig):
+            return cfg
+        """)
+    _write(root, "design/run.py", """\
+        def run(cfg: "AnalysisConfig"):
+            \"\"\"Design.
+
+            Parameters
+            ----------
+            cfg : AnalysisConfig
+            \"\"\"
+            import eorinfer.config as c
+            return c.AnalysisConfig
+        """)
+    _write(root, "simulate.py", "# takes an AnalysisConfig\n")
+    _write(root, "sky/model.py", "class MyAnalysisConfigLike:\n    pass\n")
+    _write(root, "pipeline/assemble.py", "from eorinfer.config import AnalysisConfig\n")
+    _write(root, "cli/run.py", "from eorinfer.config import AnalysisConfig\n")
+    _write(root, "__main__.py", "from eorinfer.config import AnalysisConfig\n")
+    assert config_mentions(root) == {"beam/factory.py": [4, 7], "design/run.py": [1, 6, 9],
+                                     "simulate.py": [1]}
+    # taking sections instead leaves the tree clean
+    _write(root, "beam/factory.py", "def make(bcfg):\n    return bcfg\n")
+    _write(root, "design/run.py", "def run(array, design):\n    return array, design\n")
+    (root / "simulate.py").write_text("# takes the [freqs] and [sky] sections\n")
+    assert config_mentions(root) == {}
 
 
 # ----------------------------------------------------------------------------- import cycles
