@@ -71,6 +71,17 @@ class LikelihoodConfig:
     importance_tolerance: float = setting(
         1e-3, doc="skip the per-call importance correction when its size, measured once at "
         "the fit of the data with 4096 draws, is below this (nats; 0 = always apply)", ge=0.0)
+    lst_bins: int = setting(
+        0, doc="LST-resolved joint fit of K bins: one 21 cm signal, the foreground "
+        "coefficients of each bin its own (eorinfer.inference.joint_lst); 0 = the 24 h average "
+        "(the plain fit), 1 = the 24 h average as one bin (equal to the plain fit), K >= 2 "
+        "needs observation.lst_bins = K (mock data) or data with K LST bins", ge=0)
+    lst_noise: Literal["bin_sky", "day"] = setting(
+        "bin_sky", doc="noise factor F of each LST bin (sigma_k = T_k F_k sqrt(K) / sqrt(dnu "
+        "tau)): 'bin_sky' = the bin's own sky where the noise model allows it (exact for a "
+        "single element, F = 1 + T_rcv / T_k; a design stores only its 24 h factor F_24, so "
+        "F_k = 1 + (F_24 - 1) T_24 / T_k, the approximation that the receiver share scales "
+        "with the bin's sky), 'day' = the 24 h factor in every bin")
 
 
 @dataclass(frozen=True)

@@ -305,6 +305,8 @@ def _fit(cfg: AnalysisConfig, names: tuple[str, ...], out: Path, resume: bool, f
     else:
         _check_problem_sampling(cfg, names, given)
     problem = given if given is not None else build_problem(cfg, obs)
+    if given is None and _lst_bins(problem) > 1:  # per-bin coefficients may be sampled
+        _check_problem_sampling(cfg, names, problem)
     chash = config_hash({**config_to_dict(cfg), **extra})
     write_config_complete(cfg, out, extra={"command": "fit",
                                            "resolved_priors": problem.resolved_priors,
@@ -346,10 +348,39 @@ def _fit(cfg: AnalysisConfig, names: tuple[str, ...], out: Path, resume: bool, f
         from eorinfer.foreground.maxsmooth import write_smoothness_verdict
         write_smoothness_verdict(results, problem.likelihood, out, problem.priors)
     if plots:
-        from eorinfer.report.inference_plots import write_fit_plots
-
-        write_fit_plots(results, problem, out)
+        _write_plots(results, problem, out)
     return results
+
+
+def _lst_bins(problem: Problem) -> int:
+    """K of an LST-resolved joint problem (0 for a 24 h fit)."""
+    return int(getattr(problem.likelihood, "n_bins", 0) or 0)
+
+
+def _write_plots(results: dict[str, Result], problem: Problem, out: Path) -> None:
+    """The corner and recovery plots; an LST-resolved fit's recovery shows LST bin 0.
+
+    The recovery figure of a joint fit (K bins) is drawn on bin 0's spectrum with the joint
+    21 cm posterior (each bin's foreground-subtracted spectrum estimates the same signal).
+    With sampled per-bin coefficients (``marginalise_foreground = false``, K > 1) only the
+    corner plots are written: the recovery figure takes one bin's parameter vector.
+    """
+    from eorinfer.report.inference_plots import plot_corner, write_fit_plots
+
+    k = _lst_bins(problem)
+    if k == 0:
+        write_fit_plots(results, problem, out)
+        return
+    if k > 1 and not problem.marginalised:
+        truth = problem.data.truth or {}
+        for name, res in results.items():
+            plot_corner(res, out / f"corner_{name}.png", truth)
+        return
+    import dataclasses
+
+    view = dataclasses.replace(problem, likelihood=problem.likelihood.bins[0],
+                               data=problem.data.bin(0))  # type: ignore[attr-defined]
+    write_fit_plots(results, view, out)
 
 
 def concurrent_plan(cfg: AnalysisConfig, names: tuple[str, ...], pool: Any) -> bool:
@@ -509,6 +540,9 @@ def _with_meta(res: Result, problem: Problem) -> Result:
     meta = dict(res.meta)
     meta["marginalised_foreground"] = problem.marginalised
     meta["resolved_priors"] = problem.resolved_priors
+    if _lst_bins(problem):  # an LST-resolved joint fit: K and the bin centres (h)
+        meta["lst_bins"] = _lst_bins(problem)
+        meta["lst_hours"] = [float(h) for h in problem.data.lst_hours]  # type: ignore[attr-defined]
     check = getattr(problem.likelihood, "importance_check", None)
     if check:
         meta["importance_check"] = dict(check)

@@ -15,23 +15,32 @@ import numpy as np
 
 from eorinfer._typing import FloatArray
 from eorinfer.config import AnalysisConfig
-from eorinfer.errors import InputError, plain
+from eorinfer.errors import ConfigError, InputError, plain
+from eorinfer.inference.joint_lst import lst_name
+from eorinfer.inference.model import ForegroundBasis
 from eorinfer.pipeline.assemble_noise import noise_factor_for, relative_noise
 from eorinfer.products.design import DesignProduct
-from eorinfer.products.observed import ObservedSpectrum, read_observed_fields
+from eorinfer.products.observed import (
+    LSTSpectra,
+    ObservedSpectrum,
+    lst_spectra_from_fields,
+    read_observed_fields,
+)
 
-__all__ = ["mock_data", "noise_factor_for", "read_spectrum_data", "relative_noise"]
+__all__ = ["as_lst_spectra", "lst_relative_noise", "mock_data", "mock_lst_data",
+           "noise_factor_for", "read_spectrum_data", "relative_noise"]
 
 
 def mock_data(cfg: AnalysisConfig, sky_k: FloatArray | None = None,
               freq_mhz: FloatArray | None = None, *,
-              design: DesignProduct | None = None) -> ObservedSpectrum:
+              design: DesignProduct | None = None) -> ObservedSpectrum | LSTSpectra:
     """Simulated sky + injected 21 cm signal + a seeded radiometer-noise realisation.
 
     Parameters
     ----------
     cfg : AnalysisConfig
-        Uses the simulator sections, ``signal``, ``noise``, ``foreground``.
+        Uses the simulator sections, ``signal``, ``noise``, ``foreground`` and
+        ``likelihood.lst_bins`` (K >= 1: an LST-resolved fit, :func:`mock_lst_data`).
     sky_k, freq_mhz : ndarray, shape (n_freq,), optional
         A precomputed noiseless sky spectrum (skips
         :func:`eorinfer.pipeline.assemble_simulate.simulate`).
@@ -42,9 +51,32 @@ def mock_data(cfg: AnalysisConfig, sky_k: FloatArray | None = None,
     Returns
     -------
     ObservedSpectrum
+        For ``likelihood.lst_bins = 0``; an :class:`LSTSpectra` for K >= 1.
     """
+    if cfg.likelihood.lst_bins >= 1:
+        return mock_lst_data(cfg, sky_k, freq_mhz, design=design)
+    return _mock_24h(cfg, sky_k, freq_mhz, design=design)
+
+
+def _signal_truth(cfg: AnalysisConfig, freq: FloatArray) -> tuple[FloatArray, dict[str, float]]:
+    """The injected dT_b (mK, shape (n_freq,)) and the signal parameters by name."""
     from eorinfer.signal.registry import signal_from_config
 
+    if cfg.signal.model == "none":
+        return np.zeros_like(freq), {}
+    model, theta = signal_from_config(cfg.signal)
+    sig_mk = np.asarray(model(freq, theta), float)
+    return sig_mk, {n: float(v) for n, v in zip(model.param_names, theta, strict=True)}
+
+
+def _foreground_basis(cfg: AnalysisConfig, freq: FloatArray) -> ForegroundBasis:
+    return ForegroundBasis(freq, cfg.foreground.model, cfg.foreground.degree,
+                           cfg.foreground.ref_freq_mhz, cfg.foreground.beta)
+
+
+def _mock_24h(cfg: AnalysisConfig, sky_k: FloatArray | None, freq_mhz: FloatArray | None, *,
+              design: DesignProduct | None) -> ObservedSpectrum:
+    """:func:`mock_data` of the 24 h average (``likelihood.lst_bins`` = 0 or 1)."""
     if sky_k is None:
         from eorinfer.pipeline.assemble_simulate import simulate
 
@@ -55,23 +87,14 @@ def mock_data(cfg: AnalysisConfig, sky_k: FloatArray | None = None,
         freq = np.asarray(freq_mhz, float)
         sky = np.asarray(sky_k, float)
         labels = {"sky_label": "given", "beam_label": "given"}
-    truth: dict[str, float] = {}
-    if cfg.signal.model != "none":
-        model, theta = signal_from_config(cfg.signal)
-        sig_mk = np.asarray(model(freq, theta), float)
-        truth.update({n: float(v) for n, v in zip(model.param_names, theta, strict=True)})
-    else:
-        sig_mk = np.zeros_like(freq)
+    sig_mk, truth = _signal_truth(cfg, freq)
     t_true = sky + 1e-3 * sig_mk
     rel = relative_noise(cfg, freq, sky, design) if cfg.noise.sigma_k is None else None
     sigma = np.full(freq.shape, float(cfg.noise.sigma_k)) if rel is None else t_true * rel
     noise = np.zeros_like(freq)
     if cfg.noise.inject:
         noise = np.random.default_rng(cfg.noise.seed).standard_normal(freq.size) * sigma
-    from eorinfer.inference.model import ForegroundBasis
-
-    fg = ForegroundBasis(freq, cfg.foreground.model, cfg.foreground.degree,
-                         cfg.foreground.ref_freq_mhz, cfg.foreground.beta)
+    fg = _foreground_basis(cfg, freq)
     coeffs, _ = fg.least_squares(sky, sigma)
     truth.update({n: float(v) for n, v in zip(fg.param_names, coeffs, strict=True)})
     meta = {"signal_mk": sig_mk.tolist(), "t_fg_k": sky.tolist(),
@@ -80,8 +103,153 @@ def mock_data(cfg: AnalysisConfig, sky_k: FloatArray | None = None,
                             meta=meta, delta_rel=rel if rel is not None else sigma / t_true)
 
 
+def as_lst_spectra(data: ObservedSpectrum, lst_hour: float = 12.0) -> LSTSpectra:
+    """A 24 h spectrum as one LST bin (K = 1; the arrays' values unchanged).
+
+    Parameters
+    ----------
+    data : ObservedSpectrum
+        Mock data, without channel weights.
+    lst_hour : float
+        The bin's centre, h.
+
+    Returns
+    -------
+    LSTSpectra
+        Whose :meth:`~LSTSpectra.bin` (0) has the same ``t_k``, ``sigma_k``, ``delta_rel``
+        and truth as ``data``.
+    """
+    if data.weights is not None:
+        raise ConfigError("likelihood.lst_bins", 1, "0 for a measured spectrum with channel "
+                          "weights (an LST-resolved fit takes mock or LST-binned data)")
+    meta = dict(data.meta)
+    if "t_fg_k" in meta:
+        meta["t_fg_k"] = [list(meta["t_fg_k"])]
+    return LSTSpectra(freq_mhz=data.freq_mhz, lst_hours=np.array([lst_hour]),
+                      t_k=np.asarray(data.t_k)[None, :],
+                      sigma_k=np.asarray(data.sigma_k)[None, :],
+                      truth=data.truth, meta=meta,
+                      delta_rel=None if data.delta_rel is None else data.delta_rel[None, :])
+
+
+def lst_relative_noise(cfg: AnalysisConfig, freq_mhz: FloatArray, sky_24_k: FloatArray,
+                       sky_lst_k: FloatArray, design: DesignProduct | None = None) -> FloatArray:
+    """Delta_rel of each of K LST bins: F_k(nu) sqrt(K) / sqrt(dnu tau), shape (K, n_freq).
+
+    Each bin integrates tau / K. Its noise factor F_k follows ``likelihood.lst_noise``:
+    ``"day"``: the 24 h factor F_24 of :func:`noise_factor_for` in every bin; ``"bin_sky"``
+    (default): F_k = 1 + (F_24 - 1) T_24 / T_k for the exact radiometer (the receiver share
+    scales inversely with the bin's sky: exact for a single element, F = 1 + T_rcv / T, and
+    for the DBF paradigm while the sky efficiency is the same in every bin; an approximation
+    for the correlation paradigm, whose design product stores only its 24 h factor), and F_24
+    for ``noise.eta_max`` or the Appendix's eta_max (no sky dependence).
+
+    Parameters
+    ----------
+    cfg : AnalysisConfig
+    freq_mhz : ndarray, shape (n_freq,)
+    sky_24_k : ndarray, shape (n_freq,)
+        The 24 h average antenna temperature, K.
+    sky_lst_k : ndarray, shape (K, n_freq)
+        Each bin's antenna temperature, K.
+    design : DesignProduct, optional
+
+    Returns
+    -------
+    ndarray, shape (K, n_freq)
+    """
+    sky_lst = np.atleast_2d(np.asarray(sky_lst_k, float))
+    n_bins = sky_lst.shape[0]
+    rel_24 = relative_noise(cfg, freq_mhz, sky_24_k, design)
+    exact = cfg.noise.eta_max is None and cfg.noise.radiometer == "exact"
+    if cfg.likelihood.lst_noise == "day" or not exact:
+        return np.sqrt(n_bins) * np.broadcast_to(rel_24, sky_lst.shape).copy()
+    f_24 = noise_factor_for(cfg, freq_mhz, sky_24_k, design)
+    f_k = 1.0 + (f_24 - 1.0) * np.asarray(sky_24_k, float) / sky_lst
+    return np.sqrt(n_bins) * rel_24 * (f_k / f_24)
+
+
+def mock_lst_data(cfg: AnalysisConfig, sky_k: FloatArray | None = None,
+                  freq_mhz: FloatArray | None = None, *,
+                  design: DesignProduct | None = None) -> LSTSpectra:
+    """Mock data of an LST-resolved fit: K = ``likelihood.lst_bins`` noisy LST bins.
+
+    K = 1 is the 24 h average of :func:`mock_data` as one bin (identical values). For K >= 2
+    bin k is the simulator's k-th LST spectrum (``observation.lst_bins`` must be K) plus the
+    injected signal plus seeded noise of sd sigma_k = T_k Delta_rel_k
+    (:func:`lst_relative_noise`; with ``noise.sigma_k`` that value is each bin's sigma).
+
+    Parameters
+    ----------
+    cfg : AnalysisConfig
+    sky_k, freq_mhz : optional
+        A precomputed noiseless sky: shape (n_freq,) for K = 1, (K, n_freq) for K >= 2 (its
+        24 h average then is the mean of the bins).
+    design : DesignProduct, optional
+
+    Returns
+    -------
+    LSTSpectra
+
+    Raises
+    ------
+    ConfigError
+        When ``observation.lst_bins`` differs from K >= 2.
+    """
+    n_bins = int(cfg.likelihood.lst_bins)
+    if n_bins == 1:
+        return as_lst_spectra(_mock_24h(cfg, sky_k, freq_mhz, design=design))
+    if sky_k is None:
+        if cfg.observation.lst_bins != n_bins:
+            raise ConfigError("likelihood.lst_bins", n_bins, f"observation.lst_bins = {n_bins} "
+                              f"(the LST bins the simulator makes; it is "
+                              f"{cfg.observation.lst_bins})")
+        from eorinfer.pipeline.assemble_simulate import simulate
+
+        spec = simulate(cfg, design=design)
+        freq = np.asarray(spec.freq_mhz, float)
+        sky_lst = np.asarray(spec.t_lst_k, float)
+        sky_24, lst = np.asarray(spec.t_ant_k, float), np.asarray(spec.lst_hours, float)
+        labels = {"sky_label": spec.sky_label, "beam_label": spec.beam_label}
+    else:
+        freq, sky_lst = np.asarray(freq_mhz, float), np.atleast_2d(np.asarray(sky_k, float))
+        if sky_lst.shape[0] != n_bins:
+            raise ConfigError("likelihood.lst_bins", n_bins, f"a sky of {n_bins} LST bins "
+                              f"(given: {sky_lst.shape[0]})")
+        sky_24, lst = sky_lst.mean(axis=0), (np.arange(n_bins) + 0.5) * 24.0 / n_bins
+        labels = {"sky_label": "given", "beam_label": "given"}
+    return _noisy_lst(cfg, freq, lst, sky_lst, sky_24, labels, design)
+
+
+def _noisy_lst(cfg: AnalysisConfig, freq: FloatArray, lst: FloatArray, sky_lst: FloatArray,
+               sky_24: FloatArray, labels: dict[str, str],
+               design: DesignProduct | None) -> LSTSpectra:
+    """Signal + seeded noise on K noiseless bins (:func:`mock_lst_data`)."""
+    sig_mk, truth = _signal_truth(cfg, freq)
+    t_true = sky_lst + 1e-3 * sig_mk[None, :]
+    if cfg.noise.sigma_k is None:
+        rel = lst_relative_noise(cfg, freq, sky_24, sky_lst, design)
+        sigma = t_true * rel
+    else:
+        sigma = np.full(t_true.shape, float(cfg.noise.sigma_k))
+        rel = sigma / t_true
+    noise = np.zeros_like(t_true)
+    if cfg.noise.inject:
+        noise = np.random.default_rng(cfg.noise.seed).standard_normal(t_true.shape) * sigma
+    fg = _foreground_basis(cfg, freq)
+    for k in range(sky_lst.shape[0]):
+        coeffs, _ = fg.least_squares(sky_lst[k], sigma[k])
+        truth.update({lst_name(n, k): float(v)
+                      for n, v in zip(fg.param_names, coeffs, strict=True)})
+    meta = {"signal_mk": sig_mk.tolist(), "t_fg_k": sky_lst.tolist(),
+            "noise_seed": int(cfg.noise.seed), "source": "mock",
+            "lst_noise": cfg.likelihood.lst_noise, **labels}
+    return LSTSpectra(freq_mhz=freq, lst_hours=lst, t_k=t_true + noise, sigma_k=sigma,
+                      truth=truth, meta=meta, delta_rel=rel)
+
+
 def read_spectrum_data(path: str | os.PathLike[str], cfg: AnalysisConfig | None = None, *,
-                       design: DesignProduct | None = None) -> ObservedSpectrum:
+                       design: DesignProduct | None = None) -> ObservedSpectrum | LSTSpectra:
     """Read a spectrum to fit.
 
     Accepted: netCDF with ``t_k`` (and ``sigma_k``; from :func:`write_observed_spectrum` or
@@ -99,6 +267,8 @@ def read_spectrum_data(path: str | os.PathLike[str], cfg: AnalysisConfig | None 
     Returns
     -------
     ObservedSpectrum
+        Or an :class:`LSTSpectra` for a file with an ``lst`` dimension (t_k of dims
+        (lst, freq), :mod:`eorinfer.products.observed`).
 
     Raises
     ------
@@ -107,6 +277,8 @@ def read_spectrum_data(path: str | os.PathLike[str], cfg: AnalysisConfig | None 
         no configuration to derive it from.
     """
     fields = read_observed_fields(path)
+    if "lst_hours" in fields:
+        return _lst_from_fields(fields, path, cfg, design)
     if fields["sigma_k"] is None:
         if cfg is None:
             raise InputError(f"{plain(str(Path(path)))} has no sigma column; give a configuration")
@@ -118,3 +290,19 @@ def read_spectrum_data(path: str | os.PathLike[str], cfg: AnalysisConfig | None 
             fields["delta_rel"] = rel
     return ObservedSpectrum(**fields)
 
+
+
+def _lst_from_fields(fields: dict[str, object], path: str | os.PathLike[str],
+                     cfg: AnalysisConfig | None, design: DesignProduct | None) -> LSTSpectra:
+    """An LST-resolved file's :class:`LSTSpectra`; sigma from :func:`lst_relative_noise`."""
+    if fields["sigma_k"] is None:
+        if cfg is None:
+            raise InputError(f"{plain(str(Path(path)))} has no sigma_k; give a configuration")
+        freq = np.asarray(fields["freq_mhz"], float)
+        t = np.asarray(fields["t_k"], float)
+        if cfg.noise.sigma_k is None:
+            rel = lst_relative_noise(cfg, freq, t.mean(axis=0), t, design)
+            fields["sigma_k"], fields["delta_rel"] = t * rel, rel
+        else:
+            fields["sigma_k"] = np.full(t.shape, float(cfg.noise.sigma_k))
+    return lst_spectra_from_fields(fields)  # type: ignore[arg-type]

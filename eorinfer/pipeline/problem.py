@@ -52,7 +52,7 @@ from eorinfer.inference.likelihood import GaussianLikelihood
 from eorinfer.inference.marginal import MarginalLikelihood
 from eorinfer.inference.model import ForegroundBasis, SkyModel
 from eorinfer.inference.priors import Normal, Prior, PriorSet, Uniform, prior_from_spec
-from eorinfer.products.observed import ObservedSpectrum
+from eorinfer.products.observed import LSTSpectra, ObservedSpectrum
 
 
 class Problem(_Problem):
@@ -206,14 +206,16 @@ def foreground_priors(cfg: AnalysisConfig, fg: ForegroundBasis,
     return out
 
 
-def build_problem(cfg: AnalysisConfig, data: ObservedSpectrum) -> Problem:
+def build_problem(cfg: AnalysisConfig, data: ObservedSpectrum | LSTSpectra) -> Problem:
     """The likelihood and priors of a configuration on a spectrum.
 
     Parameters
     ----------
     cfg : AnalysisConfig
         ``foreground``, ``signal``, ``noise``, ``likelihood``, ``priors``.
-    data : ObservedSpectrum
+    data : ObservedSpectrum or LSTSpectra
+        K LST bins (or ``likelihood.lst_bins`` >= 1) give the joint problem of
+        :func:`joint_problem`.
 
     Returns
     -------
@@ -225,6 +227,13 @@ def build_problem(cfg: AnalysisConfig, data: ObservedSpectrum) -> Problem:
         For a parameter without a prior, a prior on an unknown parameter, or an option
         combination that is not supported.
     """
+    if isinstance(data, LSTSpectra) or cfg.likelihood.lst_bins >= 1:
+        return _joint_problem(cfg, data)
+    return _spectrum_problem(cfg, data)
+
+
+def _spectrum_problem(cfg: AnalysisConfig, data: ObservedSpectrum) -> Problem:
+    """:func:`build_problem` of one spectrum (the 24 h fit, or one LST bin)."""
     fg = ForegroundBasis(data.freq_mhz, cfg.foreground.model, cfg.foreground.degree,
                          cfg.foreground.ref_freq_mhz, cfg.foreground.beta)
     sky = SkyModel(data.freq_mhz, fg, make_signal(cfg))
@@ -349,3 +358,78 @@ def _fitted_noise_problem(cfg: AnalysisConfig, data: ObservedSpectrum, fg: Foreg
                                 **noise_pri}).describe()  # type: ignore[dict-item]
     return Problem(likelihood=like, priors=priors, sky_model=sky, data=data, marginalised=marg,
                    fg_priors=tuple(fg_pri), resolved_priors=resolved)
+
+
+def _joint_problem(cfg: AnalysisConfig, data: ObservedSpectrum | LSTSpectra) -> Problem:
+    """:func:`joint_problem` after checking the data against ``likelihood.lst_bins``."""
+    want = int(cfg.likelihood.lst_bins)
+    if not isinstance(data, LSTSpectra):
+        if want >= 2:
+            raise ConfigError("likelihood.lst_bins", want, f"data with {want} LST bins (mock "
+                              "data with observation.lst_bins = K, or a netCDF with an lst "
+                              "dimension); this spectrum is a 24 h average (use 0 or 1)")
+        from eorinfer.pipeline.observed_data import as_lst_spectra
+
+        data = as_lst_spectra(data)
+    if data.n_bins != want:
+        raise ConfigError("likelihood.lst_bins", want, f"{data.n_bins}, the LST bins of the "
+                          "data (an LST-resolved spectrum is fitted jointly)")
+    return joint_problem(cfg, data)
+
+
+def joint_problem(cfg: AnalysisConfig, data: LSTSpectra) -> Problem:
+    """The LST-resolved joint problem: one 21 cm signal, foreground coefficients per bin.
+
+    Each bin's problem is the 24 h one of :func:`build_problem` on that bin (its own sigma,
+    foreground priors from ``[priors.foreground]`` / ``[priors.a<i>]`` on that bin); the
+    likelihood is their :class:`~eorinfer.inference.joint_lst.JointLSTLikelihood`. The 21 cm
+    priors appear once; without the marginalisation each bin's coefficients are parameters
+    ``a<i>_lst<k>`` with that bin's priors. K = 1 keeps the one bin's likelihood, priors
+    and resolved priors, so its fit equals the 24 h fit bitwise.
+
+    Parameters
+    ----------
+    cfg : AnalysisConfig
+    data : LSTSpectra
+
+    Returns
+    -------
+    Problem
+        ``data`` is the :class:`LSTSpectra`, ``sky_model`` and ``fg_priors`` those of bin 0.
+
+    Raises
+    ------
+    ConfigError
+        For ``noise.model = "fit"`` or a profiled (maxsmooth) foreground.
+    """
+    from eorinfer.inference.joint_lst import JointLSTLikelihood, lst_name
+
+    if cfg.noise.model == "fit":
+        raise ConfigError("likelihood.lst_bins", cfg.likelihood.lst_bins, "0 with "
+                          "noise.model = 'fit' (a fitted noise level per LST bin is not "
+                          "supported)")
+    parts = [_spectrum_problem(cfg, data.bin(k)) for k in range(data.n_bins)]
+    if getattr(parts[0].likelihood, "profile", False):
+        raise ConfigError("likelihood.lst_bins", cfg.likelihood.lst_bins, "0 with "
+                          "foreground.model = 'maxsmooth' (profiled per bin: not supported)")
+    sky = parts[0].sky_model
+    like = JointLSTLikelihood([p.likelihood for p in parts], shared=sky.signal_names,
+                              lst_hours=data.lst_hours)
+    if data.n_bins == 1:
+        priors, resolved = parts[0].priors, parts[0].resolved_priors
+    else:
+        fg_names = sky.foreground.param_names
+        named = dict(parts[0].priors.priors)
+        resolved = dict(parts[0].resolved_priors)
+        for k, p in enumerate(parts):
+            for n in fg_names:
+                resolved[lst_name(n, k)] = p.resolved_priors[n]
+                if n in p.priors.priors:
+                    named[lst_name(n, k)] = p.priors.priors[n]
+        for n in fg_names:
+            named.pop(n, None)
+            resolved.pop(n, None)
+        priors = PriorSet(like.param_names, named)
+    return Problem(likelihood=like, priors=priors, sky_model=sky, data=data,  # type: ignore[arg-type]
+                   marginalised=parts[0].marginalised, fg_priors=parts[0].fg_priors,
+                   resolved_priors=resolved)

@@ -19,7 +19,14 @@ signal_mk      (freq,)   injected 21 cm signal, mK (optional; mock data)
 t_fg_k         (freq,)   noiseless sky, K (optional; mock data)
 =============  ========  =============================================================
 
-Attributes: ``truth`` (JSON), ``meta`` (JSON), ``eorinfer_version``. A netCDF with
+Attributes: ``truth`` (JSON), ``meta`` (JSON), ``eorinfer_version``.
+
+LST-resolved spectra (:class:`LSTSpectra`, K LST bins fitted jointly,
+:mod:`eorinfer.inference.joint_lst`) use the same file with an ``lst`` dimension:
+``t_k``, ``sigma_k``, ``rel_noise`` and ``t_fg_k`` are (lst, freq), the coordinate
+``lst_hours`` (lst,) holds the bin centres in hours, ``signal_mk`` stays (freq,) (one signal)
+and the attribute ``lst_bins`` = K. :func:`read_observed_fields` returns such a file's fields
+with ``lst_hours``; :func:`lst_spectra_from_fields` makes the container. A netCDF with
 ``t_ant_k`` instead of ``t_k`` (a simulated spectrum) and a text table nu [MHz], T [K][,
 sigma [K]] read too; both may lack sigma, which the inference layer then derives from a
 configuration (:func:`eorinfer.pipeline.observed_data.read_spectrum_data`).
@@ -128,12 +135,150 @@ class ObservedSpectrum:
         return np.ones(np.shape(self.t_k)) if self.weights is None else self.weights
 
 
-def write_observed_spectrum(data: ObservedSpectrum, path: str | os.PathLike[str]) -> Path:
+def _per_bin(value: Any, shape: tuple[int, int], name: str) -> FloatArray | None:
+    if value is None:
+        return None
+    arr = np.asarray(value, float)
+    if arr.shape != shape or not np.all(np.isfinite(arr)):
+        raise InputError(f"data: {name} must be finite with shape {shape} (lst, freq), got "
+                         f"shape {arr.shape}")
+    return arr
+
+
+@dataclass(frozen=True)
+class LSTSpectra:
+    """K LST-binned spectra of one drift scan, fitted jointly (one 21 cm signal).
+
+    Bin k is the spectrum averaged over the k-th of K equal LST intervals, so each bin has
+    1/K of the integration time. :meth:`bin` gives bin k as an :class:`ObservedSpectrum`
+    (what a single-bin likelihood takes).
+
+    Attributes
+    ----------
+    freq_mhz : ndarray, shape (n_freq,)
+        Channel centres in MHz.
+    lst_hours : ndarray, shape (K,)
+        LST bin centres in hours.
+    t_k : ndarray, shape (K, n_freq)
+        Measured (or mock) antenna temperature of each bin in K.
+    sigma_k : ndarray, shape (K, n_freq)
+        Noise sd of each bin in K.
+    truth : dict or None
+        Injected values: the signal parameters by name, and each bin's foreground
+        coefficients as ``<name>_lst<k>`` (``a0`` for K = 1).
+    meta : dict
+        ``signal_mk`` (injected dT_b, mK, shape (n_freq,)), ``t_fg_k`` (noiseless sky of each
+        bin, K, shape (K, n_freq)), labels.
+    delta_rel : ndarray, shape (K, n_freq), or None
+        Relative radiometer noise of each bin (sigma = T Delta_rel).
+    weights : None
+        Channel weights (measured spectra only; always None here, kept so that code reading
+        ``data.weights`` works on both containers).
+    """
+
+    freq_mhz: FloatArray
+    lst_hours: FloatArray
+    t_k: FloatArray
+    sigma_k: FloatArray
+    truth: dict[str, float] | None = None
+    meta: dict[str, Any] = field(default_factory=dict)
+    delta_rel: FloatArray | None = None
+    weights: FloatArray | None = None
+
+    def __post_init__(self) -> None:
+        freq = np.asarray(self.freq_mhz, float)
+        lst = np.atleast_1d(np.asarray(self.lst_hours, float))
+        t = np.asarray(self.t_k, float)
+        shape = (lst.size, freq.size)
+        if lst.ndim != 1 or lst.size < 1 or t.shape != shape:
+            raise InputError(f"data: LST-resolved temperatures must have shape (lst, freq) = "
+                             f"{shape}, got {t.shape}")
+        if not np.all(np.isfinite(lst)):
+            raise InputError("data: lst_hours must be finite")
+        for k in range(lst.size):
+            check_spectrum(freq, t[k], f"data (LST bin {k})")
+        s = np.broadcast_to(np.asarray(self.sigma_k, float), shape).copy()
+        if not np.all(np.isfinite(s)) or np.any(s <= 0):
+            raise InputError("data: sigma_k must be finite and > 0 K in every channel and bin")
+        if self.weights is not None:
+            raise InputError("data: LST-resolved spectra carry no channel weights")
+        object.__setattr__(self, "freq_mhz", freq)
+        object.__setattr__(self, "lst_hours", lst)
+        object.__setattr__(self, "t_k", t)
+        object.__setattr__(self, "sigma_k", s)
+        object.__setattr__(self, "delta_rel", _per_bin(self.delta_rel, shape, "delta_rel"))
+
+    @property
+    def n_bins(self) -> int:
+        """K, the number of LST bins."""
+        return int(self.lst_hours.size)
+
+    @property
+    def rel_noise(self) -> FloatArray:
+        """Delta_rel of each bin, shape (K, n_freq): :attr:`delta_rel`, else sigma / T."""
+        return self.delta_rel if self.delta_rel is not None else self.sigma_k / self.t_k
+
+    @property
+    def channel_weights(self) -> FloatArray:
+        """Channel weights, shape (n_freq,) (ones)."""
+        return np.ones(self.freq_mhz.shape)
+
+    def bin(self, k: int) -> ObservedSpectrum:
+        """Bin ``k`` as an :class:`ObservedSpectrum` (its truth: shared and bin-k values)."""
+        truth = None
+        if self.truth is not None:
+            tag = f"_lst{k}"
+            truth = {n: v for n, v in self.truth.items() if "_lst" not in n}
+            truth.update({n[: -len(tag)]: v for n, v in self.truth.items() if n.endswith(tag)})
+        meta = {key: v for key, v in self.meta.items() if key != "t_fg_k"}
+        if "t_fg_k" in self.meta:
+            meta["t_fg_k"] = np.asarray(self.meta["t_fg_k"], float)[k].tolist()
+        meta.update(lst_bin=int(k), lst_hours=float(self.lst_hours[k]))
+        return ObservedSpectrum(freq_mhz=self.freq_mhz, t_k=self.t_k[k],
+                                sigma_k=self.sigma_k[k], truth=truth, meta=meta,
+                                delta_rel=None if self.delta_rel is None else self.delta_rel[k])
+
+
+def lst_spectra_from_fields(fields: dict[str, Any]) -> LSTSpectra:
+    """An :class:`LSTSpectra` from :func:`read_observed_fields` of an LST-resolved file."""
+    keys = ("freq_mhz", "lst_hours", "t_k", "sigma_k", "truth", "meta", "delta_rel")
+    return LSTSpectra(**{k: fields[k] for k in keys if k in fields})
+
+
+def _write_lst(data: LSTSpectra, path: str | os.PathLike[str]) -> Path:
+    """:func:`write_observed_spectrum` of an :class:`LSTSpectra` (the ``lst`` layout)."""
+    import xarray as xr
+
+    from eorinfer.utils.provenance import provenance
+
+    meta = {k: v for k, v in data.meta.items() if k not in META_PER_CHANNEL}
+    two = ("lst", "freq")
+    dvars: dict[str, Any] = {"t_k": (two, data.t_k), "sigma_k": (two, data.sigma_k)}
+    if data.delta_rel is not None:
+        dvars["rel_noise"] = (two, data.delta_rel)
+    if "t_fg_k" in data.meta:
+        dvars["t_fg_k"] = (two, np.asarray(data.meta["t_fg_k"], float))
+    if "signal_mk" in data.meta:
+        dvars["signal_mk"] = (("freq",), np.asarray(data.meta["signal_mk"], float))
+    ds = xr.Dataset(dvars, coords={"freq_mhz": (("freq",), data.freq_mhz),
+                                   "lst_hours": (("lst",), data.lst_hours)},
+                    attrs={"truth": json.dumps(data.truth), "meta": json.dumps(meta, default=str),
+                           "lst_bins": int(data.n_bins),
+                           "eorinfer_version": provenance()["eorinfer_version"]})
+    ds["lst_hours"].attrs["units"] = "h"
+    return write_netcdf(ds, path)
+
+
+def write_observed_spectrum(data: ObservedSpectrum | LSTSpectra,
+                            path: str | os.PathLike[str]) -> Path:
     """Write an :class:`ObservedSpectrum` to netCDF atomically (layout: module docstring).
 
     Read it back with :func:`read_observed_fields` (or
-    :func:`eorinfer.pipeline.observed_data.read_spectrum_data`).
+    :func:`eorinfer.pipeline.observed_data.read_spectrum_data`). An :class:`LSTSpectra` is
+    written with an ``lst`` dimension (module docstring).
     """
+    if isinstance(data, LSTSpectra):
+        return _write_lst(data, path)
     import xarray as xr
 
     from eorinfer.utils.provenance import provenance
@@ -164,6 +309,10 @@ def _read_netcdf(p: Path) -> dict[str, Any]:
         if key is None:
             raise InputError(f"{str(p)!r} has neither t_k nor t_ant_k")
         out["t_k"] = ds[key].values.astype(float)
+        if ds[key].ndim == 2:  # an LST-resolved spectrum (lst, freq)
+            if "lst_hours" not in ds:
+                raise InputError(f"{str(p)!r}: a two-dimensional {key} needs lst_hours")
+            out["lst_hours"] = ds["lst_hours"].values.astype(float)
         if "sigma_k" in ds:
             out["sigma_k"] = ds["sigma_k"].values.astype(float)
         for var, name in (("rel_noise", "delta_rel"), ("weights", "weights")):
@@ -204,10 +353,19 @@ def read_observed_fields(path: str | os.PathLike[str]) -> dict[str, Any]:
     ------
     InputError
         Missing file, unknown layout, NaN or non-positive temperatures.
+
+    Notes
+    -----
+    An LST-resolved file (``t_k`` of dims (lst, freq)) gives (lst, freq) arrays and
+    ``lst_hours``: make the container with :func:`lst_spectra_from_fields`.
     """
     p = Path(path)
     if not p.is_file():
         raise InputError(f"data file {str(p)!r} does not exist")
     fields = _read_netcdf(p) if p.suffix in NETCDF_SUFFIXES else _read_table(p)
+    if "lst_hours" in fields:  # (lst, freq): each bin checked
+        for k, row in enumerate(np.atleast_2d(fields["t_k"])):
+            check_spectrum(fields["freq_mhz"], row, f"{p} (LST bin {k})")
+        return fields
     check_spectrum(fields["freq_mhz"], fields["t_k"], str(p))
     return fields

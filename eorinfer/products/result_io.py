@@ -237,10 +237,12 @@ def _observed_groups(observed: Any) -> dict[str, Any]:
     get = (observed.get if isinstance(observed, dict)
            else lambda k, d=None: getattr(observed, k, d))
     freq = np.asarray(get("freq_mhz"), float)
-    obs = {"spectrum": (("freq",), np.asarray(get("t_k"), float))}
+    t_k = np.asarray(get("t_k"), float)
+    dims = ("freq",) if t_k.ndim == 1 else ("lst", "freq")  # LST-resolved: (lst, freq)
+    obs = {"spectrum": (dims, t_k)}
     sigma = get("sigma_k")
     if sigma is not None:
-        obs["spectrum_sigma"] = (("freq",), np.asarray(sigma, float))
+        obs["spectrum_sigma"] = (dims, np.asarray(sigma, float))
     od = xr.Dataset(obs, coords={"freq": np.arange(freq.size)})
     od["spectrum"].attrs.update(units="K", long_name=r"$T_\mathrm{obs}$")
     if "spectrum_sigma" in od:
