@@ -142,6 +142,27 @@ class PriorSpec:
 
 
 @dataclass(frozen=True)
+class EmceeAdvanced:
+    """emcee settings no analysis should need to change (``[sampler.emcee.advanced]``)."""
+
+    log_space: bool = setting(
+        True, doc="walk in ln x for parameters with a log-uniform prior (the stretch move is "
+        "affine-invariant, not invariant under ln; results are reported in x)")
+    independence_pilot: int = setting(2000, doc="steps of block moves only before the "
+                                      "independence proposals are fitted and frozen (always "
+                                      "discarded as burn-in)", ge=10)
+    independence_prior_share: float = setting(0.3, doc="share of the prior in each independence "
+                                              "proposal (covers the whole prior support)",
+                                              gt=0, lt=1)
+    independence_refits: int = setting(0, doc="stages of independence_pilot steps after the "
+                                       "pilot, each run with the proposal so far and ending in "
+                                       "a refit to its walkers (all discarded as burn-in)", ge=0)
+    independence_components: int = setting(8, doc="Student t components of each independence "
+                                           "proposal, fitted by EM to the pilot (1: one t)",
+                                           ge=1)
+
+
+@dataclass(frozen=True)
 class EmceeConfig:
     """emcee settings."""
 
@@ -169,25 +190,20 @@ class EmceeConfig:
     moves: Literal["stretch", "de"] = setting(
         "stretch", doc="proposal: 'stretch' (Goodman & Weare) or 'de' (80 % differential "
         "evolution + 20 % DE snooker, better for broad, non-Gaussian posteriors)")
-    log_space: bool = setting(
-        True, doc="walk in ln x for parameters with a log-uniform prior (the stretch move is "
-        "affine-invariant, not invariant under ln; results are reported in x)")
     independence: float = setting(
         0.0, doc="share of steps that are an independence Metropolis-Hastings move from a "
         "proposal frozen after the pilot (prior + a Student-t mixture fitted to each ensemble's "
         "own pilot walkers); 0: off", ge=0, lt=1)
-    independence_pilot: int = setting(2000, doc="steps of block moves only before the "
-                                      "independence proposals are fitted and frozen (always "
-                                      "discarded as burn-in)", ge=10)
-    independence_prior_share: float = setting(0.3, doc="share of the prior in each independence "
-                                              "proposal (covers the whole prior support)",
-                                              gt=0, lt=1)
-    independence_refits: int = setting(0, doc="stages of independence_pilot steps after the "
-                                       "pilot, each run with the proposal so far and ending in "
-                                       "a refit to its walkers (all discarded as burn-in)", ge=0)
-    independence_components: int = setting(8, doc="Student t components of each independence "
-                                           "proposal, fitted by EM to the pilot (1: one t)",
-                                           ge=1)
+    advanced: EmceeAdvanced = setting(default_factory=EmceeAdvanced)
+
+
+@dataclass(frozen=True)
+class DynestyAdvanced:
+    """dynesty settings no analysis should need to change (``[sampler.dynesty.advanced]``)."""
+
+    mcse_replicates: int = setting(100, doc="simulated replicate runs (dynesty's "
+                                   "resample_run + jitter_run) behind the MC errors and ESS",
+                                   ge=2)
 
 
 @dataclass(frozen=True)
@@ -210,9 +226,7 @@ class DynestyConfig:
     runs: int = setting(1, doc="independent runs of nlive / runs live points each, merged; "
                         "with >= 2 the MC errors include their spread (sees correlated live "
                         "points that the replicate runs miss)", ge=1)
-    mcse_replicates: int = setting(100, doc="simulated replicate runs (dynesty's "
-                                   "resample_run + jitter_run) behind the MC errors and ESS",
-                                   ge=2)
+    advanced: DynestyAdvanced = setting(default_factory=DynestyAdvanced)
 
 
 def check_dynesty_runs(nlive: int, runs: int, dynamic: bool, ndim: int,
@@ -241,13 +255,9 @@ def check_referee_runs(draws: int, runs: int, key: str = "sampler.referee.runs")
 
 
 @dataclass(frozen=True)
-class RefereeConfig:
-    """The independent importance-sampling referee (:mod:`eorinfer.samplers.referee`)."""
+class RefereeAdvanced:
+    """Referee settings no analysis should need to change (``[sampler.referee.advanced]``)."""
 
-    run: bool = setting(False, doc="also run the referee (defensive-mixture importance "
-                        "sampling with Pareto-smoothed weights) and compare every sampler "
-                        "with it")
-    draws: int = setting(80000, doc="proposal draws (likelihood calls)", ge=100)
     prior_share: float = setting(0.3, doc="share of the prior itself in the proposal mixture",
                                  gt=0, lt=1)
     df: float = setting(3.0, doc="degrees of freedom of the Student t components", gt=0)
@@ -264,6 +274,17 @@ class RefereeConfig:
     anneal_ess: float = setting(0.1, doc="Kish ESS, as a share of one stage's draws, that the "
                                 "tempered weights of each stage's fit keep (sets beta)",
                                 gt=0, le=1)
+
+
+@dataclass(frozen=True)
+class RefereeConfig:
+    """The independent importance-sampling referee (:mod:`eorinfer.samplers.referee`)."""
+
+    run: bool = setting(False, doc="also run the referee (defensive-mixture importance "
+                        "sampling with Pareto-smoothed weights) and compare every sampler "
+                        "with it")
+    draws: int = setting(80000, doc="proposal draws (likelihood calls)", ge=100)
+    advanced: RefereeAdvanced = setting(default_factory=RefereeAdvanced)
     runs: int = setting(1, doc="independent runs sharing the draws, merged; their spread bounds "
                         "the MC errors of the moments and ln Z from below", ge=1)
     ess_min: float = setting(400.0, doc="Kish ESS required for 'converged'", gt=0)
@@ -324,7 +345,12 @@ STUDY_SAMPLER_KEYS = ("checkpoint_every_s", "dynesty", "emcee")
 
 
 def _fields(section: Any) -> dict[str, Any]:
-    return {f.name: getattr(section, f.name) for f in dataclasses.fields(section)}
+    """A section's settings by name, its ``advanced`` sub-table flattened into them."""
+    out = {f.name: getattr(section, f.name) for f in dataclasses.fields(section)
+           if f.name != "advanced"}
+    if hasattr(section, "advanced"):
+        out.update(_fields(section.advanced))
+    return out
 
 
 def resolve_sampler(base: SamplerConfig, overrides: Mapping[str, Any] | None = None,

@@ -30,6 +30,31 @@ RENAMED: dict[tuple[str, ...], tuple[str, ...]] = {
 }
 """Old key path -> the key path that replaced it (the value means the same)."""
 
+ADVANCED: dict[str, tuple[str, ...]] = {
+    "emcee": ("log_space", "independence_pilot", "independence_prior_share",
+              "independence_refits", "independence_components"),
+    "dynesty": ("mcse_replicates",),
+    "referee": ("prior_share", "df", "widen", "widen_fit", "n_search", "n_stages", "n_starts",
+                "components", "anneal_ess"),
+}
+"""Sampler settings moved under ``[sampler.<name>.advanced]`` in 0.2.0 (no analysis should
+need them; the studies' ``[sbc.sampler]`` / ``[compare.sampler]`` overrides moved alike)."""
+
+
+
+def _advanced_moves() -> dict[tuple[str, ...], tuple[str, ...]]:
+    """Old path -> new path of every :data:`ADVANCED` key, in ``[sampler]`` and the studies."""
+    out: dict[tuple[str, ...], tuple[str, ...]] = {}
+    for table in (("sampler",), ("sbc", "sampler"), ("compare", "sampler")):
+        for name, keys in ADVANCED.items():
+            if name == "referee" and table != ("sampler",):
+                continue  # the studies do not override the referee
+            out.update({(*table, name, k): (*table, name, "advanced", k) for k in keys})
+    return out
+
+
+RENAMED.update(_advanced_moves())
+
 REFEREE_BOOL = (("sampler", "referee"), ("sampler", "referee", "run"))
 """``sampler.referee = true`` (a bool once) -> ``sampler.referee.run = true``."""
 
@@ -73,9 +98,11 @@ def refuse_removed(raw: Mapping[str, Any]) -> None:
         if key in raw:
             _refuse((key,), raw[key])
     for old in [REFEREE_BOOL[0], *RENAMED]:
-        table = raw.get(old[0])
-        if isinstance(table, Mapping) and old[1] in table:
-            _refuse(old, table[old[1]])
+        table: Any = raw
+        for key in old[:-1]:
+            table = table.get(key) if isinstance(table, Mapping) else None
+        if isinstance(table, Mapping) and old[-1] in table:
+            _refuse(old, table[old[-1]])
 
 
 def refuse_removed_overrides(overrides: Sequence[str]) -> None:

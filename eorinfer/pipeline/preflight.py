@@ -11,7 +11,7 @@ starts rather than when a section is built:
   the settings to lower, dominant first;
 - :func:`check_design_file`: a ``design.file`` made for another array or other channels is an
   error naming the setting, the file's value and the configuration's;
-- :func:`eorinfer.inference.checks.check_sampling` for the fit (walkers, channels, priors).
+- :func:`eorinfer.pipeline.checks.check_sampling` for the fit (walkers, channels, priors).
 
 The sizes each estimate counts (float64 = 8 bytes, complex = 16 bytes) are F channels
 (:func:`n_channels`), A antennas and K free weights (``array.*``), P objective pixels (the
@@ -322,7 +322,7 @@ def _beam_file_nside(cfg: AnalysisConfig) -> int:
 
 
 def _ndim(cfg: AnalysisConfig) -> int:
-    from eorinfer.inference.checks import free_parameters
+    from eorinfer.pipeline.checks import free_parameters
 
     return max(len(free_parameters(cfg)), 1)
 
@@ -356,15 +356,15 @@ def fit_estimate(cfg: AnalysisConfig, sampler: Any = None, step: str = "fit",
     if s.name in ("dynesty", "both"):
         y = s.dynesty
         terms.append((f"dynesty with {y.nlive} live points", 8.0 * y.nlive * 120 * (
-            2 * d + 8 + y.mcse_replicates), (f"{prefix}.dynesty.nlive",
-                                             f"{prefix}.dynesty.mcse_replicates")))
+            2 * d + 8 + y.advanced.mcse_replicates), (f"{prefix}.dynesty.nlive",
+                                             f"{prefix}.dynesty.advanced.mcse_replicates")))
         calls += 40.0 * y.nlive * (1 + d) if y.maxcall is None else float(y.maxcall)
     if s.referee.run:
         r = s.referee
         terms.append((f"referee of {r.draws} draws", 24.0 * r.draws * (d + 2)
-                      + 8.0 * r.n_search * d, (f"{prefix}.referee.draws",
-                                               f"{prefix}.referee.n_search")))
-        calls += r.draws + r.n_search
+                      + 8.0 * r.advanced.n_search * d, (f"{prefix}.referee.draws",
+                                               f"{prefix}.referee.advanced.n_search")))
+        calls += r.draws + r.advanced.n_search
     return StepEstimate(step, tuple(terms), calls * (CALL_FLOPS + 50.0 * f + 10.0 * d * d))
 
 
@@ -613,7 +613,7 @@ def check_run(cfg: AnalysisConfig, *, log: Callable[[str], None] | None = None) 
     list of str
         Warnings (a prior that excludes the injected value), already logged.
     """
-    from eorinfer.inference.checks import check_sampling
+    from eorinfer.pipeline.checks import check_sampling
 
     stages = tuple(cfg.run.stages)
     if cfg.data.file:  # a measured spectrum: only these stages run (pipeline.run)

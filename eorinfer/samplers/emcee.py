@@ -189,18 +189,18 @@ class EmceeSampler(Sampler):
         if not 0 <= share < 1:
             raise ConfigError("sampler.emcee.independence", share, "a share in [0, 1)")
         if int(kw["independence_components"]) < 1:
-            raise ConfigError("sampler.emcee.independence_components",
+            raise ConfigError("sampler.emcee.advanced.independence_components",
                               kw["independence_components"], "an integer >= 1")
         if not 0 < float(kw["independence_prior_share"]) < 1:
-            raise ConfigError("sampler.emcee.independence_prior_share",
+            raise ConfigError("sampler.emcee.advanced.independence_prior_share",
                               kw["independence_prior_share"], "a share in (0, 1)")
         if share and not 10 <= int(kw["independence_pilot"]) < int(kw["steps"]):
-            raise ConfigError("sampler.emcee.independence_pilot", kw["independence_pilot"],
+            raise ConfigError("sampler.emcee.advanced.independence_pilot", kw["independence_pilot"],
                               f"an integer in [10, steps = {kw['steps']}) when independence > 0")
         refits = int(kw["independence_refits"])
         if share and (refits < 0 or (1 + refits) * int(kw["independence_pilot"])
                       >= int(kw["steps"])):
-            raise ConfigError("sampler.emcee.independence_refits", refits,
+            raise ConfigError("sampler.emcee.advanced.independence_refits", refits,
                               "an integer >= 0 with (1 + refits) x independence_pilot < steps "
                               f"= {kw['steps']}")
         return nwalk + nwalk % 2, n_ens  # the red-blue moves split an ensemble in halves
@@ -577,7 +577,7 @@ def _restore(path: Path, n_ens: int, nwalk: int, ndim: int,
     stored = got["log_mask"]
     if stored is not None and not np.array_equal(stored, log_mask):
         raise InputError(f"{path} was walked with log coordinates {stored.tolist()}, "
-                         f"this run uses {log_mask.tolist()} (sampler.emcee.log_space "
+                         f"this run uses {log_mask.tolist()} (sampler.emcee.advanced.log_space "
                          "changed); start again without --resume")
     backend.reset(n_ens * nwalk, ndim)
     backend.chain, backend.log_prob = chain, got["log_prob"]

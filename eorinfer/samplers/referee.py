@@ -67,6 +67,7 @@ from eorinfer.samplers.mixture import fit_t_mixture
 PARETO_K_MAX = 0.7
 EM_ITERS = 50  # a proposal needs the mixture's shape, not EM's last digits
 _DEFAULTS = RefereeConfig()  # the defaults live in the configuration ([sampler.referee])
+_ADV = _DEFAULTS.advanced  # and its [sampler.referee.advanced] sub-table
 
 
 class ImportanceReferee:
@@ -103,26 +104,28 @@ class ImportanceReferee:
 
     name = "referee"
 
-    def __init__(self, n_draws: int = _DEFAULTS.draws, prior_share: float = _DEFAULTS.prior_share,
-                 df: float = _DEFAULTS.df, widen: float = _DEFAULTS.widen,
-                 n_search: int = _DEFAULTS.n_search, ess_min: float = _DEFAULTS.ess_min,
-                 n_stages: int = _DEFAULTS.n_stages, widen_fit: float = _DEFAULTS.widen_fit,
-                 n_starts: int = _DEFAULTS.n_starts, components: int = _DEFAULTS.components,
-                 anneal_ess: float = _DEFAULTS.anneal_ess, runs: int = _DEFAULTS.runs) -> None:
+    def __init__(self, n_draws: int = _DEFAULTS.draws, prior_share: float = _ADV.prior_share,
+                 df: float = _ADV.df, widen: float = _ADV.widen,
+                 n_search: int = _ADV.n_search, ess_min: float = _DEFAULTS.ess_min,
+                 n_stages: int = _ADV.n_stages, widen_fit: float = _ADV.widen_fit,
+                 n_starts: int = _ADV.n_starts, components: int = _ADV.components,
+                 anneal_ess: float = _ADV.anneal_ess, runs: int = _DEFAULTS.runs) -> None:
         if n_draws < 100:
             raise ConfigError("sampler.referee.draws", n_draws, "an integer >= 100")
         if not 0 < prior_share < 1:
-            raise ConfigError("sampler.referee.prior_share", prior_share, "a value in (0, 1)")
+            raise ConfigError("sampler.referee.advanced.prior_share", prior_share,
+                              "a value in (0, 1)")
         self.n_draws, self.prior_share, self.df = int(n_draws), float(prior_share), float(df)
         self.widen, self.n_search, self.ess_min = float(widen), int(n_search), float(ess_min)
         self.n_stages, self.widen_fit = max(int(n_stages), 1), float(widen_fit)
         if int(n_starts) < 1:
-            raise ConfigError("sampler.referee.n_starts", n_starts, "an integer >= 1")
+            raise ConfigError("sampler.referee.advanced.n_starts", n_starts, "an integer >= 1")
         self.n_starts = int(n_starts)
         if int(components) < 1:
-            raise ConfigError("sampler.referee.components", components, "an integer >= 1")
+            raise ConfigError("sampler.referee.advanced.components", components, "an integer >= 1")
         if not 0 < anneal_ess <= 1:
-            raise ConfigError("sampler.referee.anneal_ess", anneal_ess, "a share in (0, 1]")
+            raise ConfigError("sampler.referee.advanced.anneal_ess", anneal_ess,
+                              "a share in (0, 1]")
         self.components, self.anneal_ess = int(components), float(anneal_ess)
         check_referee_runs(int(n_draws), int(runs))
         self.runs = int(runs)

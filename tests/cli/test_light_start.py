@@ -55,7 +55,7 @@ def test_measured_fit_without_plots_loads_no_heavy_module(tmp_path):
     out = _probe(["fit", str(cfg), "--no-plots", "--out", str(tmp_path / "o"),
                   "--set", "sampler.name=dynesty", "--set", "sampler.dynesty.nlive=20",
                   "--set", "sampler.dynesty.dlogz=50", "--set",
-                  "sampler.dynesty.mcse_replicates=10"], tmp_path)
+                  "sampler.dynesty.advanced.mcse_replicates=10"], tmp_path)
     assert out["code"] == 0, out["stderr"]
     assert out["loaded"] == []
     from eorinfer.products.result_io import read_result

@@ -17,7 +17,7 @@ from eorinfer.products.result_io import read_result
 # the SBC tests' fast problem, fitted with both samplers, the independence move and the referee
 SETTINGS = ["sampler.progress=false", "sampler.referee.run=true", "sampler.referee.draws=4000",
             "sampler.emcee.walkers=12", "sampler.emcee.steps=400",
-            "sampler.emcee.independence=0.2", "sampler.emcee.independence_pilot=100",
+            "sampler.emcee.independence=0.2", "sampler.emcee.advanced.independence_pilot=100",
             "sampler.dynesty.nlive=60", "sampler.dynesty.dlogz=0.5"]
 
 

@@ -26,8 +26,8 @@ def _new_cfg(*overrides):
 def test_factory_builds_each_sampler_with_the_configured_values():
     cfg = _new_cfg("sampler.emcee.walkers=20", "sampler.emcee.moves=de",
                    "sampler.checkpoint_every_s=5.0", "sampler.dynesty.nlive=77",
-                   "sampler.dynesty.maxcall=5000", "sampler.referee.df=5.0",
-                   "sampler.referee.draws=1000", "sampler.referee.prior_share=0.4")
+                   "sampler.dynesty.maxcall=5000", "sampler.referee.advanced.df=5.0",
+                   "sampler.referee.draws=1000", "sampler.referee.advanced.prior_share=0.4")
     emcee = from_config("emcee", cfg.sampler)
     assert isinstance(emcee, EmceeSampler)
     assert emcee.kwargs["walkers"] == 20 and emcee.kwargs["moves"] == "de"
@@ -74,8 +74,8 @@ def test_sbc_and_compare_take_their_overrides():
     ("config", "sbc.sampler.emcee.walkerz=3", "sbc.sampler.emcee.walkerz"),
     ("config", "compare.sampler.dynesty.nlve=3", "compare.sampler.dynesty.nlve"),
     ("config", "sbc.sampler.name=emcee", "sbc.sampler.name"),
-    ("config", "sampler.referee.prior_share=1.5", "sampler.referee.prior_share"),
-    ("config", "sampler.referee.df=0", "sampler.referee.df"),
+    ("config", "sampler.referee.advanced.prior_share=1.5", "sampler.referee.advanced.prior_share"),
+    ("config", "sampler.referee.advanced.df=0", "sampler.referee.advanced.df"),
 ])
 def test_a_bad_override_fails_in_one_line_naming_the_key(where, override, key):
     with pytest.raises(ConfigError) as err:
@@ -114,8 +114,11 @@ def test_a_file_with_sbc_sampler_keeps_the_other_small_defaults():
 
 
 def _defaults(cls):
-    return {f.name: (f.default if f.default is not dataclasses.MISSING else f.default_factory())
-            for f in dataclasses.fields(cls)}
+    """A section's defaults by key, its ``advanced`` sub-table's keys flattened into them."""
+    out = {f.name: (f.default if f.default is not dataclasses.MISSING else f.default_factory())
+           for f in dataclasses.fields(cls)}
+    adv = out.pop("advanced", None)
+    return {**out, **(_defaults(type(adv)) if adv is not None else {})}
 
 
 def test_adapter_defaults_cannot_disagree_with_the_configuration():

@@ -155,6 +155,7 @@ def test_interrupted_run_with_the_move_resumes_bitwise(calls, lo, hi, tmp_path):
     ({"independence": 0.2, "independence_refits": -1}, "independence_refits"),
     ({"independence": 0.2, "independence_components": 0}, "independence_components")])
 def test_bad_independence_settings_are_one_line_config_errors(kw, field):
-    with pytest.raises(ConfigError, match=f"sampler.emcee.{field}") as info:
+    where = "" if field == "independence" else "advanced."  # the tuning keys are advanced
+    with pytest.raises(ConfigError, match=f"sampler.emcee.{where}{field}") as info:
         EmceeSampler(walkers=8, steps=3000, **kw).run(PeakPlateauLikelihood(), _priors())
     assert "\n" not in str(info.value)

@@ -13,7 +13,14 @@ from eorinfer.errors import ConfigError
 OLD_NEW = [(".".join(old), ".".join(new)) for old, new in RENAMED.items()]
 VALUE = {"beam.design": "'d.nc'", "sbc.dynesty_sample": "'rwalk'", "sbc.dlogz": "0.5",
          "sbc.check_every": "200", "sampler.referee_draws": "2000",
-         "compare.dlogz": "0.5"}
+         "compare.dlogz": "0.5", "sampler.emcee.log_space": "false",
+         **{f"{t}.{n}.{k}": "0.4" for t in ("sampler", "sbc.sampler", "compare.sampler")
+            for n, k in (("emcee", "independence_prior_share"), ("referee", "prior_share"),
+                         ("referee", "widen"), ("referee", "widen_fit"), ("referee", "df"),
+                         ("referee", "anneal_ess"))},
+         "sbc.sampler.emcee.log_space": "false", "compare.sampler.emcee.log_space": "false",
+         **{f"{t}.emcee.independence_pilot": "100"
+            for t in ("sampler", "sbc.sampler", "compare.sampler")}}
 
 
 @pytest.mark.parametrize(("old", "new"), OLD_NEW)
@@ -22,7 +29,7 @@ def test_a_renamed_key_is_refused_in_set_and_in_a_file(old, new, tmp_path):
     with pytest.raises(ConfigError) as err:
         load_config(None, [f"{old}={value}"])
     assert err.value.field == old and f"expected {new} instead" in str(err.value)
-    section, key = old.split(".")
+    section, key = old.rsplit(".", 1)  # [sampler.emcee] log_space = ... for a nested key
     path = tmp_path / "old.toml"
     path.write_text(f"[{section}]\n{key} = {value.replace(chr(39), chr(34))}\n")
     tomllib.loads(path.read_text())  # the file itself is valid TOML
