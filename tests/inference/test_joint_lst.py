@@ -296,3 +296,58 @@ def test_refusals():
         JointLSTLikelihood([GaussianLikelihood(FREQ, np.ones(FREQ.size), SkyModel(
             FREQ, ForegroundBasis(FREQ, "linlog", 1, 75.0, -2.5), Trough()), sigma_k=1.0)],
             shared=("nope",))
+
+
+FIT_TOML = """
+name = "jointlst"
+[beam]
+kind = "gaussian"
+[sky]
+nside = 8
+[freqs]
+step_mhz = 2.0
+[noise]
+eta_max = 2.5
+[signal]
+model = "gaussian"
+params = {A = -150.0, nu0 = 75.0, sigma = 10.0, b = 0.0}
+[foreground]
+model = "logpoly"
+degree = 4
+[likelihood]
+marginalise_foreground = true
+[priors.foreground]
+dist = "smooth_foreground"
+width = 1000
+[priors]
+A = {dist = "uniform", min = -400.0, max = 0.0}
+nu0 = {dist = "uniform", min = 55.0, max = 95.0}
+sigma = {dist = "uniform", min = 3.0, max = 30.0}
+b = {dist = "fixed", value = 0.0}
+[sampler]
+progress = false
+[sampler.dynesty]
+nlive = 50
+dlogz = 1.0
+"""
+
+
+@pytest.mark.slow  # three short dynesty fits through the pipeline (55 s at load ~7)
+def test_fit_k1_equals_24h_fit_and_k4_files(tmp_path):
+    from eorinfer.config import load_config
+    from eorinfer.pipeline.fit import fit
+    from eorinfer.products.result_io import read_result
+
+    (tmp_path / "fit.toml").write_text(FIT_TOML)
+    runs = {}
+    for k, extra in ((0, []), (1, ["likelihood.lst_bins=1"]),
+                     (4, ["likelihood.lst_bins=4", "observation.lst_bins=4"])):
+        cfg = load_config(tmp_path / "fit.toml", extra)
+        runs[k] = fit(cfg, "dynesty", tmp_path / f"k{k}", plots=k != 0)["dynesty"]
+    assert np.array_equal(runs[0].samples, runs[1].samples)
+    assert np.array_equal(runs[0].weights, runs[1].weights) and runs[0].logz == runs[1].logz
+    back = read_result(tmp_path / "k4" / "dynesty.nc")
+    assert back.meta["lst_bins"] == 4 and len(back.meta["lst_hours"]) == 4
+    assert back.param_names == ("A", "nu0", "sigma")
+    assert isinstance(read_spectrum_data(tmp_path / "k4" / "observed.nc"), LSTSpectra)
+    assert (tmp_path / "k4" / "recovery.png").is_file()

@@ -1,0 +1,37 @@
+"""Bad-input rows for LST-resolved joint fits (issue #25, item 1; ``likelihood.lst_bins``).
+
+Collected by ``tests/cli/test_bad_inputs.py`` (row: id, argv, message fragment, set-up,
+environment). K >= 2 bins need K simulated LST bins (``observation.lst_bins = K``) or data
+with an ``lst`` dimension; a 24 h spectrum is fitted with K = 0 or 1.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+SMALL_TOML = ('[beam]\nkind = "gaussian"\n[noise]\neta_max = 1.0\n[sky]\nnside = 8\n'
+              '[freqs]\nstep_mhz = 5.0\n[signal]\nmodel = "none"\n[foreground]\ndegree = 3\n'
+              '[priors.foreground]\ndist = "auto_foreground"\nwidth = 1000.0\n')
+
+
+def _small(tmp: Path) -> None:
+    (tmp / "small.toml").write_text(SMALL_TOML)
+    rows = [f"{50 + 5 * i} {3000.0 * (1 + i / 10) ** -2.5:.6f} 0.01" for i in range(11)]
+    (tmp / "day.txt").write_text("\n".join(rows) + "\n")
+
+
+FIT = ["fit", "{tmp}/small.toml", "--out", "{out}", "--no-plots"]
+
+CASES = [
+    ("lst-bins-negative", ["config", "--set", "likelihood.lst_bins=-1"],
+     "likelihood.lst_bins = -1", None, {}),
+    ("lst-noise-unknown", ["config", "--set", "likelihood.lst_noise=hourly"],
+     "likelihood.lst_noise = 'hourly'", None, {}),
+    # the simulator makes no LST bins (observation.lst_bins = 0): refused before sampling
+    ("lst-bins-without-simulated-bins", [*FIT, "--set", "likelihood.lst_bins=4"],
+     "likelihood.lst_bins = 4 is not allowed: expected observation.lst_bins = 4", _small, {}),
+    # a 24 h spectrum cannot be fitted as 4 LST bins
+    ("lst-bins-24h-data-file", [*FIT, "--set", "likelihood.lst_bins=4", "--set",
+                                "data.file={tmp}/day.txt"],
+     "expected data with 4 LST bins", _small, {}),
+]
