@@ -198,7 +198,15 @@ def test_entry_point_plugins_signal_foreground_and_sampler_run_through_fit(
     assert signals.plugins()[sig] == f"entry point {mod}:Dip (eorinfer.signal_models)"
     assert fg in foregrounds.names() and smp in samplers.plugin_names()
     cfg = tmp_path / "fit.toml"
-    cfg.write_text(toml_text(sig, foreground=fg, sampler=smp))
+    cfg.write_text(toml_text(sig, foreground=fg, sampler=smp, extra="""
+        [compare]
+        degrees = [5]
+        signal_models = ["none"]
+        seeds = [1]
+        width_factors = []
+        [compare.sampler.dynesty]
+        nlive = 40
+    """))
     out = tmp_path / "out"
     assert main(["fit", str(cfg), "--out", str(out), "--no-plots"]) == 0
     log = capsys.readouterr().err
@@ -208,6 +216,13 @@ def test_entry_point_plugins_signal_foreground_and_sampler_run_through_fit(
     _assert_recovered(res)
     verdicts = json.loads((out / "verdicts.json").read_text())
     assert verdicts["samplers"][smp]["converged"] is True
+    # the entry-point names run the comparison too (dynesty's evidences: the plug-in sampler
+    # gives none), from the same TOML: the injected trough beats no signal by far
+    assert main(["compare", str(cfg), "--out", str(tmp_path / "cmp")]) == 0
+    rows = {r["model"]: r for r in json.loads((tmp_path / "cmp" / "compare.json")
+                                              .read_text())["rows"]}
+    assert rows[f"{sig}, degree 5"]["verdict"] == "reference"
+    assert rows["none, degree 5"]["ln_bayes_vs_reference"] < -20
 
 
 def test_plugin_sampler_returning_no_result_is_refused(tmp_path, monkeypatch):
