@@ -139,6 +139,35 @@ class JointLSTLikelihood:
         idx = self._index[k]
         return th if idx is None else th[..., idx]
 
+    def conditional_foreground(self, phi: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Every bin's coefficients given the 21 cm parameters (marginal bins only).
+
+        Parameters
+        ----------
+        phi : ndarray, shape (n_param,)
+            The joint parameters (the shared ones, for marginal bins).
+
+        Returns
+        -------
+        mean : ndarray, shape (K m,)
+            Bin 0's a*(phi), then bin 1's, ... (the order of the sampled joint problem's
+            ``a<i>_lst<k>``).
+        cov : ndarray, shape (K m, K m)
+            Block diagonal: the bins' coefficients are independent given phi. K = 1 gives
+            the bin's own pair unchanged.
+        """
+        parts = [b.conditional_foreground(self.bin_theta(phi, k))
+                 for k, b in enumerate(self.bins)]
+        if self.n_bins == 1:
+            return parts[0]
+        sizes = [p[0].size for p in parts]
+        cov = np.zeros((sum(sizes), sum(sizes)))
+        start = 0
+        for (_, c), n in zip(parts, sizes, strict=True):
+            cov[start:start + n, start:start + n] = c
+            start += n
+        return np.concatenate([p[0] for p in parts]), cov
+
     @property
     def importance_check(self) -> dict[str, Any]:
         """The per-bin importance checks (log-polynomial marginals), summarised.

@@ -300,7 +300,8 @@ def compare_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | No
             scfg = widen_foreground_prior(spec_config(cfg, spec), factor)
             problems[key] = (scfg, build_problem(scfg, data))
         scfg, problem = problems[key]
-        n_fg = len(problem.sky_model.foreground.param_names)
+        n_fg = len(problem.sky_model.foreground.param_names) * max(
+            1, int(getattr(problem.likelihood, "n_bins", 1)))  # per LST bin in a joint fit
         k = problem.priors.ndim + (n_fg if problem.marginalised else 0)
         t0 = time.perf_counter()
         logz, logzerr, best, moments = _evidence(problem, sampler, name, seed)
@@ -308,7 +309,7 @@ def compare_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | No
         max_logl, rms = _best_fit(scfg, data, problem, best) if factor == 1.0 else (
             float("nan"), float("nan"))
         return EvidenceRun(spec.label, seed, logz, logzerr, max_logl, int(k),
-                           int(np.size(data.freq_mhz)), time.perf_counter() - t0, rms_mk=rms,
+                           int(np.size(data.t_k)), time.perf_counter() - t0, rms_mk=rms,
                            width_factor=float(factor),
                            signal_mean=moments[0] if problem.priors.ndim else None,
                            signal_sd=moments[1] if problem.priors.ndim else None)
@@ -391,5 +392,9 @@ def _best_fit(cfg: AnalysisConfig, data: ObservedSpectrum, problem: Problem,
     full = build_problem(full_cfg, data)  # the coefficients free, on the same data
     max_logl, theta = max_full_loglike(full, problem, best, return_theta=True)
     n_sky = len(problem.sky_model.param_names)
-    rms = 1e3 * float(np.sqrt(np.mean((data.t_k - problem.sky_model(theta[:n_sky])) ** 2)))
+    joint = full.likelihood  # an LST-resolved fit: every bin's model from its own parameters
+    model = (np.stack([problem.sky_model(joint.bin_theta(theta, b)[:n_sky])
+                       for b in range(joint.n_bins)])
+             if getattr(joint, "n_bins", 1) > 1 else problem.sky_model(theta[:n_sky]))
+    rms = 1e3 * float(np.sqrt(np.mean((data.t_k - model) ** 2)))
     return max_logl, rms

@@ -214,8 +214,9 @@ def mock_lst_data(cfg: AnalysisConfig, sky_k: FloatArray | None = None,
     else:
         freq, sky_lst = np.asarray(freq_mhz, float), np.atleast_2d(np.asarray(sky_k, float))
         if sky_lst.shape[0] != n_bins:
-            raise ConfigError("likelihood.lst_bins", n_bins, f"a sky of {n_bins} LST bins "
-                              f"(given: {sky_lst.shape[0]})")
+            raise ConfigError("likelihood.lst_bins", n_bins, f"a noiseless sky of {n_bins} "
+                              f"LST bins, shape ({n_bins}, n_freq) (given: {sky_lst.shape[0]}"
+                              "); a study that simulates 24 h skies (sbc) takes 0 or 1")
         sky_24, lst = sky_lst.mean(axis=0), (np.arange(n_bins) + 0.5) * 24.0 / n_bins
         labels = {"sky_label": "given", "beam_label": "given"}
     return _noisy_lst(cfg, freq, lst, sky_lst, sky_24, labels, design)

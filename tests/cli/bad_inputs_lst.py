@@ -20,6 +20,18 @@ def _small(tmp: Path) -> None:
     (tmp / "day.txt").write_text("\n".join(rows) + "\n")
 
 
+SIGNAL_TOML = SMALL_TOML.replace('model = "none"', 'model = "gaussian"\nparams = {A = -150.0, '
+                                 'nu0 = 75.0, sigma = 10.0, b = 0.0}') + (
+    '[likelihood]\nmarginalise_foreground = true\nlst_bins = 4\n[observation]\nlst_bins = 4\n'
+    '[priors]\nA = {dist = "uniform", min = -400.0, max = 0.0}\n'
+    'nu0 = {dist = "uniform", min = 55.0, max = 95.0}\n'
+    'sigma = {dist = "uniform", min = 3.0, max = 30.0}\nb = {dist = "fixed", value = 0.0}\n')
+
+
+def _signal(tmp: Path) -> None:
+    (tmp / "signal.toml").write_text(SIGNAL_TOML)
+
+
 FIT = ["fit", "{tmp}/small.toml", "--out", "{out}", "--no-plots"]
 
 CASES = [
@@ -34,4 +46,7 @@ CASES = [
     ("lst-bins-24h-data-file", [*FIT, "--set", "likelihood.lst_bins=4", "--set",
                                 "data.file={tmp}/day.txt"],
      "expected data with 4 LST bins", _small, {}),
+    # sbc simulates 24 h skies: K >= 2 bins refused in one line
+    ("sbc-lst-bins", ["sbc", "{tmp}/signal.toml", "--out", "{out}"],
+     "a study that simulates 24 h skies (sbc) takes 0 or 1", _signal, {}),
 ]

@@ -351,3 +351,28 @@ def test_fit_k1_equals_24h_fit_and_k4_files(tmp_path):
     assert back.param_names == ("A", "nu0", "sigma")
     assert isinstance(read_spectrum_data(tmp_path / "k4" / "observed.nc"), LSTSpectra)
     assert (tmp_path / "k4" / "recovery.png").is_file()
+
+
+@pytest.mark.slow  # six short dynesty evidences (12-20 s at load ~7)
+def test_compare_k1_equals_24h_and_k4_counts_every_bin(tmp_path):
+    from eorinfer.pipeline.compare import compare_from_config
+
+    study = {"degrees": [3], "signal_models": ["none"], "seeds": [1], "width_factors": [1.0],
+             "sampler": {"dynesty": {"nlive": 50, "dlogz": 1.0}}}
+    rows = {}
+    for k in (0, 1, 4):
+        cfg = _cfg(freqs={"step_mhz": 2.0}, noise={"eta_max": 2.5}, compare=study,
+                   likelihood={"lst_bins": k}, observation={"lst_bins": k if k > 1 else 0},
+                   sampler={"dynesty": {"sample": "unif"}})
+        out = compare_from_config(cfg, tmp_path / f"k{k}", progress=False)
+        rows[k] = {r["model"]: r for r in out["rows"]}
+    def same(a, b):  # equal values, NaN equal to NaN
+        return a == b or (isinstance(a, float) and isinstance(b, float) and math.isnan(a)
+                          and math.isnan(b))
+
+    for model, row in rows[0].items():
+        assert row.keys() == rows[1][model].keys()
+        assert all(same(v, rows[1][model][key]) for key, v in row.items() if key != "wall_s")
+    ref, none = rows[4]["gaussian, degree 3"], rows[4]["none, degree 3"]
+    assert ref["k"] == 3 + 4 * 4 and none["k"] == 4 * 4  # the coefficients of every bin
+    assert none["ln_bayes_vs_reference"] < -20  # a 150 mK trough: decisively there
