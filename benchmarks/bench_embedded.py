@@ -62,11 +62,17 @@ def main() -> None:
     ap.add_argument("--ks", default="1,3,5")
     ap.add_argument("--freqs", default="50,75,100")
     ap.add_argument("--cache", default=None, help="pattern cache (default: a temporary one)")
+    ap.add_argument("--chromaticity", action="store_true",
+                    help="only the 24 h Haslam spectrum residuals of k = 1 and each --ks > 1 "
+                    "(centre antenna, 50-110 MHz)")
     ap.add_argument("--speedup", action="store_true",
                     help="only time precompute() of k = 3 on 1 and 2 processes (or MPI ranks)")
     args = ap.parse_args()
     if args.speedup:
         speedup([float(f) for f in args.freqs.split(",")])
+        return
+    if args.chromaticity:
+        chromaticity([int(k) for k in args.ks.split(",")], args.cache)
         return
     ks = [int(k) for k in args.ks.split(",")]
     freqs = [float(f) for f in args.freqs.split(",")]
@@ -90,6 +96,34 @@ def main() -> None:
                       f"{d['rms_db']:.3f} dB (theta <= 60), L1 {d['l1']:.4f}", flush=True)
     edge_compare(cache, freqs[len(freqs) // 2])
     load_sweep(cache, freqs[len(freqs) // 2])
+
+
+def chromaticity(ks: list[int], cache: str | None, nside: int = 32) -> None:
+    """Log-polynomial residuals (degree 3, 5, 7) of the centre antenna's 24 h Haslam spectrum.
+
+    The sky, site and spectrum are those of ``benchmarks/bench_nec.py`` (45 deg N, alpha =
+    -2.7, 50-110 MHz in 1 MHz channels), so k = 1 reproduces docs/element.md's row.
+    """
+    import healpy as hp
+    from bench_nec import HASLAM, drift_spectrum, lst_averaged_sky
+
+    from eorinfer.foreground.logpoly import fit_logpoly
+    from eorinfer.geometry import hemisphere
+
+    freq = np.arange(50.0, 110.0 + 0.5, 1.0)
+    hemi = hemisphere(nside)
+    tbar = lst_averaged_sky(hp.read_map(str(HASLAM)), hemi.n, 45.0)
+    cache = cache or tempfile.mkdtemp(prefix="emb-chrom-")
+    for k in ks:
+        beam = EmbeddedElementBeam(k=k, cache_dir=cache)
+        t0 = time.perf_counter()
+        beam.precompute(freq, classes=beam.classes[:1])
+        dt = time.perf_counter() - t0
+        t_ant = drift_spectrum(beam.power(freq, hemi.n), tbar, freq)
+        rms = [fit_logpoly(freq, t_ant, d).rms_k for d in (3, 5, 7)]
+        print(f"k={k} centre antenna, nside {nside}: residual rms degree 3 {1e3 * rms[0]:.1f} "
+              f"mK, degree 5 {1e3 * rms[1]:.1f} mK, degree 7 {1e3 * rms[2]:.2f} mK "
+              f"(NEC {dt:.0f} s for {freq.size} channels)", flush=True)
 
 
 def speedup(freqs: list[float]) -> None:

@@ -201,8 +201,11 @@ class EmbeddedElementBeam(Beam):
         self.classes = position_classes(self.grid_size, self.k)
         self._element = self.geometry.nec_model()
         self._memory: dict[tuple[Offsets, float], tuple[np.ndarray, complex]] = {}
-        self.label = (f"embedded LPDA (NEC, {self.k}x{self.k} neighbourhood, loads "
-                      f"{_fmt(self.load_ohm)} ohm, d={self.spacing_m:g} m)")
+        g = self.geometry
+        self.label = (f"embedded LPDA (NEC): L0={g.longest_dipole_m:g} m, tau={g.tau:g}, "
+                      f"sigma={g.sigma:g}, N={g.n_elements}, h={g.height_m:g} m; "
+                      f"{self.k}x{self.k} neighbourhood at d={self.spacing_m:g} m, loads "
+                      f"{_fmt(self.load_ohm)} ohm")
 
     def __getstate__(self) -> dict[str, object]:
         """Pickled without the in-memory patterns (a pool job carries only the settings)."""
