@@ -37,7 +37,7 @@ from eorinfer.errors import ConfigError, InputError, plain
 from eorinfer.inference.measured import estimate_noise_level, subset_spectrum, weights_of
 from eorinfer.inference.textspec import read_text_spectrum
 from eorinfer.pipeline.observed_data import read_spectrum_data, relative_noise
-from eorinfer.products.observed import NETCDF_SUFFIXES, ObservedSpectrum
+from eorinfer.products.observed import NETCDF_SUFFIXES, LSTSpectra, ObservedSpectrum
 
 
 def noise_mode(cfg: AnalysisConfig, has_sigma_column: bool) -> str:
@@ -160,6 +160,8 @@ def _netcdf_spectrum(p: Path, cfg: AnalysisConfig,
         raise InputError(f"{plain(str(p))}: {int(keep.sum())} channels left after flagging; at "
                          "least 6 are needed")
     check_grid(cfg, freq[keep], log)
+    if isinstance(data, LSTSpectra):  # an LST-resolved cube: the same channels of every bin
+        return data.select(keep)  # type: ignore[return-value]
     return subset_spectrum(data, keep)
 
 

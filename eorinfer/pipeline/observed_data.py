@@ -255,7 +255,9 @@ def read_spectrum_data(path: str | os.PathLike[str], cfg: AnalysisConfig | None 
 
     Accepted: netCDF with ``t_k`` (and ``sigma_k``; from :func:`write_observed_spectrum` or
     the pipeline's ``data.nc``) or ``t_ant_k`` (from ``eorinfer simulate``), or a text file
-    with columns nu [MHz], T [K][, sigma [K]].
+    with columns nu [MHz], T [K][, sigma [K]]. With ``likelihood.lst_bins`` = K >= 2 a
+    simulator file's ``t_lst_k`` (``observation.lst_bins`` = K) is read as K LST bins (noiseless,
+    sigma from :func:`lst_relative_noise`).
 
     Parameters
     ----------
@@ -277,6 +279,10 @@ def read_spectrum_data(path: str | os.PathLike[str], cfg: AnalysisConfig | None 
         Missing file, unknown layout, NaN or non-positive temperatures, or no sigma and
         no configuration to derive it from.
     """
+    if cfg is not None and cfg.likelihood.lst_bins >= 2:
+        simulated = _simulated_lst(path, cfg, design)
+        if simulated is not None:
+            return simulated
     fields = read_observed_fields(path)
     if "lst_hours" in fields:
         return _lst_from_fields(fields, path, cfg, design)
@@ -307,3 +313,26 @@ def _lst_from_fields(fields: dict[str, object], path: str | os.PathLike[str],
         else:
             fields["sigma_k"] = np.full(t.shape, float(cfg.noise.sigma_k))
     return lst_spectra_from_fields(fields)  # type: ignore[arg-type]
+
+
+def _simulated_lst(path: str | os.PathLike[str], cfg: AnalysisConfig,
+                   design: DesignProduct | None) -> LSTSpectra | None:
+    """The LST bins ``t_lst_k`` of an ``eorinfer simulate`` file, else None."""
+    from eorinfer.products.observed import NETCDF_SUFFIXES
+    from eorinfer.products.spectrum import read_spectrum
+
+    p = Path(path)
+    if p.suffix not in NETCDF_SUFFIXES or not p.is_file():
+        return None
+    try:
+        spec = read_spectrum(p)
+    except InputError:
+        return None
+    if spec.t_lst_k is None or spec.lst_hours is None:
+        return None
+    fields: dict[str, object] = {
+        "freq_mhz": np.asarray(spec.freq_mhz, float),
+        "lst_hours": np.asarray(spec.lst_hours, float),
+        "t_k": np.asarray(spec.t_lst_k, float), "sigma_k": None, "truth": None,
+        "meta": {"source": str(p), "sky_label": spec.sky_label, "beam_label": spec.beam_label}}
+    return _lst_from_fields(fields, p, cfg, design)

@@ -223,6 +223,28 @@ class LSTSpectra:
         """Channel weights, shape (n_freq,) (ones)."""
         return np.ones(self.freq_mhz.shape)
 
+    def select(self, keep: np.ndarray) -> LSTSpectra:
+        """The channels ``keep`` (bool, shape (n_freq,)) of every bin.
+
+        Per-channel ``meta`` entries (``signal_mk`` (freq,), ``t_fg_k`` (lst, freq)) are cut
+        the same way.
+        """
+        keep = np.asarray(keep, bool)
+        if keep.shape != self.freq_mhz.shape:
+            raise InputError(f"data: a channel selection of shape {self.freq_mhz.shape} is "
+                             f"needed, got {keep.shape}")
+        if np.all(keep):
+            return self
+        meta = dict(self.meta)
+        if "signal_mk" in meta:
+            meta["signal_mk"] = np.asarray(meta["signal_mk"], float)[keep].tolist()
+        if "t_fg_k" in meta:
+            meta["t_fg_k"] = np.asarray(meta["t_fg_k"], float)[:, keep].tolist()
+        return LSTSpectra(freq_mhz=self.freq_mhz[keep], lst_hours=self.lst_hours,
+                          t_k=self.t_k[:, keep], sigma_k=self.sigma_k[:, keep],
+                          truth=self.truth, meta=meta,
+                          delta_rel=None if self.delta_rel is None else self.delta_rel[:, keep])
+
     def bin(self, k: int) -> ObservedSpectrum:
         """Bin ``k`` as an :class:`ObservedSpectrum` (its truth: shared and bin-k values)."""
         truth = None

@@ -376,3 +376,27 @@ def test_compare_k1_equals_24h_and_k4_counts_every_bin(tmp_path):
     ref, none = rows[4]["gaussian, degree 3"], rows[4]["none, degree 3"]
     assert ref["k"] == 3 + 4 * 4 and none["k"] == 4 * 4  # the coefficients of every bin
     assert none["ln_bayes_vs_reference"] < -20  # a 150 mK trough: decisively there
+
+
+def test_simulator_lst_file_as_data(tmp_path):
+    """An `eorinfer simulate` file with t_lst_k is K noiseless bins; data.band_mhz cuts all."""
+    from eorinfer.pipeline.measured_data import load_measured
+    from eorinfer.products.spectrum import SimulatedSpectrum, write_spectrum
+
+    sky_k = _lst_sky()
+    path = write_spectrum(SimulatedSpectrum(FREQ, sky_k.mean(axis=0), np.arange(4) * 6.0 + 3.0,
+                                            sky_k), tmp_path / "spectrum.nc")
+    cfg = _cfg(freqs={"start_mhz": 50.0, "stop_mhz": 100.0, "step_mhz": 1.0},
+               likelihood={"lst_bins": 4}, noise={"receiver_temperature_k": 250.0})
+    data = read_spectrum_data(path, cfg)
+    assert isinstance(data, LSTSpectra) and np.array_equal(data.t_k, sky_k)
+    assert np.allclose(data.sigma_k, sky_k * lst_relative_noise(cfg, FREQ, sky_k.mean(axis=0),
+                                                                sky_k), rtol=1e-14)
+    day = read_spectrum_data(path, dataclasses.replace(
+        cfg, likelihood=dataclasses.replace(cfg.likelihood, lst_bins=0)))
+    assert not isinstance(day, LSTSpectra)  # K = 0: the 24 h average, as before
+    banded = dataclasses.replace(cfg, data=dataclasses.replace(cfg.data, band_mhz=(60.0, 90.0)))
+    cut = load_measured(banded, path)
+    assert isinstance(cut, LSTSpectra) and cut.t_k.shape == (4, 31)
+    assert np.array_equal(cut.t_k, sky_k[:, 10:41])
+    assert build_problem(banded, cut).param_names == ("A", "nu0", "sigma")
