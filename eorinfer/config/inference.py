@@ -77,11 +77,12 @@ class LikelihoodConfig:
         "(the plain fit), 1 = the 24 h average as one bin (equal to the plain fit), K >= 2 "
         "needs observation.lst_bins = K (mock data) or data with K LST bins", ge=0)
     lst_noise: Literal["bin_sky", "day"] = setting(
-        "bin_sky", doc="noise factor F of each LST bin (sigma_k = T_k F_k sqrt(K) / sqrt(dnu "
-        "tau)): 'bin_sky' = the bin's own sky where the noise model allows it (exact for a "
-        "single element, F = 1 + T_rcv / T_k; a design stores only its 24 h factor F_24, so "
-        "F_k = 1 + (F_24 - 1) T_24 / T_k, the approximation that the receiver share scales "
-        "with the bin's sky), 'day' = the 24 h factor in every bin")
+        "bin_sky", doc="noise factor F_k of each LST bin (sigma_k = T_k F_k sqrt(K) / sqrt(dnu "
+        "tau)): 'bin_sky' = 1 + (F_24 - 1) T_24 / T_k for the exact radiometer, the receiver "
+        "share scaled by the bin's sky (exact for a single element, F = 1 + T_rcv / T, and for "
+        "the DBF paradigm at constant sky efficiency; an approximation for the correlation "
+        "paradigm: a design stores only its 24 h factor F_24), F_24 for noise.eta_max or the "
+        "appendix's eta_max; 'day' = F_24 in every bin")
 
 
 @dataclass(frozen=True)
