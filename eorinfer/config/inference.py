@@ -76,13 +76,12 @@ class LikelihoodConfig:
         "coefficients of each bin its own (eorinfer.inference.joint_lst); 0 = the 24 h average "
         "(the plain fit), 1 = the 24 h average as one bin (equal to the plain fit), K >= 2 "
         "needs observation.lst_bins = K (mock data) or data with K LST bins", ge=0)
-    lst_noise: Literal["bin_sky", "day"] = setting(
-        "bin_sky", doc="noise factor F_k of each LST bin (sigma_k = T_k F_k sqrt(K) / sqrt(dnu "
-        "tau)): 'bin_sky' = 1 + (F_24 - 1) T_24 / T_k for the exact radiometer, the receiver "
-        "share scaled by the bin's sky (exact for a single element, F = 1 + T_rcv / T, and for "
-        "the DBF paradigm at constant sky efficiency; an approximation for the correlation "
-        "paradigm: a design stores only its 24 h factor F_24), F_24 for noise.eta_max or the "
-        "appendix's eta_max; 'day' = F_24 in every bin")
+    lst_noise: Literal["exact", "day"] = setting(
+        "exact", doc="noise factor F_k of each LST bin (sigma_k = T_k F_k sqrt(K) / sqrt(dnu "
+        "tau)): 'exact' = that of the bin's own sky (a design's from its weights and the sky at "
+        "the bin, about K times the 24 h mean-sky cost; a single element's 1 + T_rcv / T_k; a "
+        "given noise.eta_max or the appendix's eta_max as they are), 'day' = the 24 h factor "
+        "in every bin")
 
 
 @dataclass(frozen=True)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -137,12 +138,13 @@ def lst_relative_noise(cfg: AnalysisConfig, freq_mhz: FloatArray, sky_24_k: Floa
     """Delta_rel of each of K LST bins: F_k(nu) sqrt(K) / sqrt(dnu tau), shape (K, n_freq).
 
     Each bin integrates tau / K. Its noise factor F_k follows ``likelihood.lst_noise``:
-    ``"day"``: the 24 h factor F_24 of :func:`noise_factor_for` in every bin; ``"bin_sky"``
-    (default): F_k = 1 + (F_24 - 1) T_24 / T_k for the exact radiometer (the receiver share
-    scales inversely with the bin's sky: exact for a single element, F = 1 + T_rcv / T, and
-    for the DBF paradigm while the sky efficiency is the same in every bin; an approximation
-    for the correlation paradigm, whose design product stores only its 24 h factor), and F_24
-    for ``noise.eta_max`` or the Appendix's eta_max (no sky dependence).
+
+    - ``"exact"`` (default): the exact factor of the bin's own sky. With a design (given, or
+      ``design.file``): computed from its weights and kept antennas with the sky at the bin
+      (:func:`design_lst_noise`; the design product stores only its 24 h factor); a single
+      element: F_k = 1 + T_rcv / T_k (:func:`noise_factor_for` of the bin's spectrum);
+      ``noise.eta_max`` or the Appendix's eta_max (no sky dependence): F_24 in every bin.
+    - ``"day"``: the 24 h factor F_24 of :func:`noise_factor_for` in every bin.
 
     Parameters
     ----------
@@ -165,8 +167,64 @@ def lst_relative_noise(cfg: AnalysisConfig, freq_mhz: FloatArray, sky_24_k: Floa
     if cfg.likelihood.lst_noise == "day" or not exact:
         return np.sqrt(n_bins) * np.broadcast_to(rel_24, sky_lst.shape).copy()
     f_24 = noise_factor_for(cfg, freq_mhz, sky_24_k, design)
-    f_k = 1.0 + (f_24 - 1.0) * np.asarray(sky_24_k, float) / sky_lst
+    if design is None and cfg.design.file:
+        from eorinfer.products.design import read_design
+
+        design = read_design(cfg.design.file)
+    if design is not None:
+        f_k = np.array([_on_grid(n.noise_factor, design.freq_mhz, freq_mhz, cfg)
+                        for n in design_lst_noise(cfg, design, n_bins)])
+    else:
+        f_k = np.array([noise_factor_for(cfg, freq_mhz, row) for row in sky_lst])
     return np.sqrt(n_bins) * rel_24 * (f_k / f_24)
+
+
+def design_lst_noise(cfg: AnalysisConfig, design: DesignProduct, n_bins: int) -> list[Any]:
+    """The exact noise of each of K LST bins of a design, on the design's channels.
+
+    The sky covariance at the K bin centres (LST 24 (k + 1/2) / K h, those of the simulator's
+    LST bins) of the configured sky, site and element
+    (:func:`eorinfer.design.sky_covariance.sky_covariance_for`), and for each the exact
+    moments of the correlation paradigm of the kept antennas, the estimator behind the
+    design's ``noise_factor`` (:func:`eorinfer.design.exact_noise.exact_noise_for`). The day
+    mean of the bins' variances over the day mean of their E[S_sky] is the 24 h factor with
+    ``design.noise_lst_bins`` = K. Costs about K times the 24 h mean-sky shortcut.
+
+    Parameters
+    ----------
+    cfg : AnalysisConfig
+        ``sky``, ``site``, ``beam``, ``noise.receiver_temperature_k``, ``design.nside``,
+        ``array.element_rotation_deg``.
+    design : DesignProduct
+    n_bins : int
+        K.
+
+    Returns
+    -------
+    list of ExactNoise
+        One per bin (``noise_factor``, ``e_sky``, ``variance``: shape (n_freq_design,)).
+    """
+    from eorinfer.design.exact_noise import exact_noise_for, receiver_temperature
+    from eorinfer.design.sky_covariance import ExactNoiseInputs, sky_covariance_for
+
+    inputs = ExactNoiseInputs.from_sections(cfg.sky, cfg.site, cfg.beam, cfg.noise, cfg.design,
+                                            cfg.array)
+    f_d = np.asarray(design.freq_mhz, float)
+    cov = sky_covariance_for(inputs, design, f_d, n_lst=int(n_bins))
+    t_rcv = receiver_temperature(cfg.noise.receiver_temperature_k, f_d)
+    return [exact_noise_for(design, design.weights, design.kept, c, t_rcv, "correlation")
+            for c in cov]
+
+
+def _on_grid(values: FloatArray, f_design: FloatArray, freq_mhz: FloatArray,
+             cfg: AnalysisConfig) -> FloatArray:
+    """A design curve interpolated to the data channels (which it must cover)."""
+    f_d, v, f = (np.asarray(a, float) for a in (f_design, values, freq_mhz))
+    tol = 1e-6 * max(1.0, float(np.max(np.abs(f_d))))
+    if f.min() < f_d.min() - tol or f.max() > f_d.max() + tol:
+        raise ConfigError("design.file", cfg.design.file or "the design product",
+                          f"a design covering the data, {f.min():g}-{f.max():g} MHz")
+    return np.interp(f, f_d, v)
 
 
 def mock_lst_data(cfg: AnalysisConfig, sky_k: FloatArray | None = None,

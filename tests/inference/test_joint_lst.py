@@ -281,6 +281,50 @@ def test_bin_noise_is_the_radiometer_equation_with_tau_over_k():
                        np.broadcast_to(f24 * 2 / math.sqrt(dnu_tau), sky_k.shape), rtol=1e-12)
 
 
+def _design_case(size: int):
+    from eorinfer.pipeline.tolerance_inputs import gaussian_taper_design
+
+    cfg = _cfg(freqs={"start_mhz": 50.0, "stop_mhz": 100.0, "step_mhz": 10.0},
+               likelihood={"lst_bins": 4}, design={"nside": 8})
+    return cfg, gaussian_taper_design(size, 2.0, cfg.freqs.grid())
+
+
+def test_design_bin_noise_of_one_antenna_is_the_element_formula():
+    """One antenna's exact per-bin factor is 1 + T_rcv / T_ant,k, and sigma_k scales with it."""
+    from eorinfer.pipeline.observed_data import design_lst_noise
+
+    cfg, design = _design_case(1)
+    parts = design_lst_noise(cfg, design, 4)
+    t_ant = np.array([p.t_ant_k for p in parts])
+    f_k = np.array([p.noise_factor for p in parts])
+    assert np.allclose(f_k, 1.0 + 250.0 / t_ant, rtol=1e-12, atol=0)
+    assert np.ptp(f_k, axis=0).max() > 0.01  # the factor changes with LST by > 1 %
+    freq = design.freq_mhz
+    with_24h = dataclasses.replace(design, noise_factor=f_k.mean(axis=0))
+    rel = lst_relative_noise(cfg, freq, t_ant.mean(axis=0), t_ant, with_24h)
+    dnu_tau = 10e6 * cfg.observation.integration_days * 86400.0
+    assert np.allclose(rel, f_k * 2.0 / math.sqrt(dnu_tau), rtol=1e-12, atol=0)
+
+
+@pytest.mark.slow  # the 3 x 3 sky covariance at 4 LSTs, twice (4-8 s at load ~7)
+def test_design_bins_combine_into_the_24h_factor():
+    """A 3 x 3 design's bins combine (day-mean variance over day-mean E[S_sky]) into its 24 h
+    factor with design.noise_lst_bins = K (the same LST centres)."""
+    from eorinfer.design.pruned import design_noise
+    from eorinfer.design.sky_covariance import ExactNoiseInputs
+    from eorinfer.pipeline.observed_data import design_lst_noise
+
+    cfg, design = _design_case(3)
+    parts = design_lst_noise(cfg, design, 4)
+    inputs = dataclasses.replace(ExactNoiseInputs.from_sections(
+        cfg.sky, cfg.site, cfg.beam, cfg.noise, cfg.design, cfg.array), noise_lst_bins=4)
+    f_24 = design_noise(inputs, design, design.weights, design.kept,
+                        design.freq_mhz)["noise_factor"]
+    combined = (np.sqrt(np.mean([p.variance for p in parts], axis=0))
+                / np.mean([p.e_sky for p in parts], axis=0))
+    assert np.allclose(combined, f_24, rtol=1e-12, atol=0)
+
+
 def test_refusals():
     cfg = _cfg(likelihood={"lst_bins": 4})
     with pytest.raises(ConfigError, match="observation.lst_bins = 4"):
