@@ -316,6 +316,9 @@ def run_tolerance(cfg: AnalysisConfig, *, design: DesignProduct | None = None,
         family, field = problem.sky_model.foreground.family, "problem.foreground"
     if family != "logpoly":
         raise ConfigError(field, family, "'logpoly' for the tolerance study")
+    if cfg.likelihood.lst_bins >= 2:  # its fits are of each perturbed design's 24 h spectrum
+        raise ConfigError("likelihood.lst_bins", cfg.likelihood.lst_bins, "0 or 1 for the "
+                          "tolerance study (it fits 24 h spectra)")
     if design is None:
         design = study_design(cfg, freq)
     check_channels(design, freq)

@@ -326,9 +326,13 @@ def test_design_bins_combine_into_the_24h_factor():
 
 
 def test_refusals():
+    from eorinfer.pipeline.tolerance import run_tolerance
+
     cfg = _cfg(likelihood={"lst_bins": 4})
     with pytest.raises(ConfigError, match="observation.lst_bins = 4"):
         mock_data(cfg)
+    with pytest.raises(ConfigError, match="0 or 1 for the tolerance study"):
+        run_tolerance(cfg)  # it fits 24 h spectra
     day = mock_data(_cfg(freqs={"start_mhz": 50.0, "stop_mhz": 100.0, "step_mhz": 1.0}),
                     3000.0 * (FREQ / 75.0) ** -2.5, FREQ)
     with pytest.raises(ConfigError, match="data with 4 LST bins"):
@@ -395,6 +399,10 @@ def test_fit_k1_equals_24h_fit_and_k4_files(tmp_path):
     assert back.param_names == ("A", "nu0", "sigma")
     assert isinstance(read_spectrum_data(tmp_path / "k4" / "observed.nc"), LSTSpectra)
     assert (tmp_path / "k4" / "recovery.png").is_file()
+    from eorinfer.pipeline.problem import problem_from_run
+
+    again = problem_from_run(tmp_path / "k4")  # config_complete.toml on observed.nc
+    assert again.likelihood.n_bins == 4 and again.param_names == ("A", "nu0", "sigma")
 
 
 @pytest.mark.slow  # six short dynesty evidences (12-20 s at load ~7)
