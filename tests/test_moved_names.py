@@ -16,6 +16,20 @@ MOVED = [
     ("eorinfer.pipeline.compare", "max_full_loglike", "eorinfer.inference.fitter"),
     ("eorinfer.pipeline.compare", "write_compare", "eorinfer.pipeline.compare_io"),
     ("eorinfer.inference", "fit", "eorinfer.pipeline.fit"),
+    # configuration -> design objects at the pipeline layer (#22 item 2)
+    ("eorinfer.design.run", "run_design", "eorinfer.pipeline.assemble_design"),
+    ("eorinfer.design.run", "check_design_matches", "eorinfer.pipeline.assemble_design"),
+    ("eorinfer.design.run", "chromaticity_check", "eorinfer.pipeline.assemble_design"),
+    ("eorinfer.design.pruned", "prune_design", "eorinfer.pipeline.assemble_design"),
+    ("eorinfer.design.setup", "build_setup", "eorinfer.pipeline.assemble_design"),
+    ("eorinfer.design.element", "element_beam", "eorinfer.pipeline.assemble_design"),
+    ("eorinfer.beam.factory", "make_beam", "eorinfer.pipeline.assemble_design"),
+    ("eorinfer.beam", "make_beam", "eorinfer.pipeline.assemble_design"),
+    ("eorinfer.products.design", "check_design_for", "eorinfer.pipeline.assemble_design"),
+    ("eorinfer.design.radiometer", "noise_factor_for", "eorinfer.pipeline.assemble_noise"),
+    ("eorinfer.design.radiometer", "delta_rel_for", "eorinfer.pipeline.assemble_noise"),
+    ("eorinfer.design.radiometer", "relative_noise", "eorinfer.pipeline.assemble_noise"),
+    ("eorinfer.simulate", "simulate", "eorinfer.pipeline.assemble_simulate"),
 ]
 
 
