@@ -274,7 +274,8 @@ def mock_lst_data(cfg: AnalysisConfig, sky_k: FloatArray | None = None,
         if sky_lst.shape[0] != n_bins:
             raise ConfigError("likelihood.lst_bins", n_bins, f"a noiseless sky of {n_bins} "
                               f"LST bins, shape ({n_bins}, n_freq) (given: {sky_lst.shape[0]}"
-                              "); a study that simulates 24 h skies (sbc) takes 0 or 1")
+                              "); eorinfer run and sbc pass 24 h skies and take 0 or 1 "
+                              "(eorinfer fit fits K bins)")
         sky_24, lst = sky_lst.mean(axis=0), (np.arange(n_bins) + 0.5) * 24.0 / n_bins
         labels = {"sky_label": "given", "beam_label": "given"}
     return _noisy_lst(cfg, freq, lst, sky_lst, sky_24, labels, design)

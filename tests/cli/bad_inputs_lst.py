@@ -48,5 +48,5 @@ CASES = [
      "expected data with 4 LST bins", _small, {}),
     # sbc simulates 24 h skies: K >= 2 bins refused in one line
     ("sbc-lst-bins", ["sbc", "{tmp}/signal.toml", "--out", "{out}"],
-     "a study that simulates 24 h skies (sbc) takes 0 or 1", _signal, {}),
+     "eorinfer run and sbc pass 24 h skies and take 0 or 1", _signal, {}),
 ]
