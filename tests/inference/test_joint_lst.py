@@ -166,9 +166,10 @@ def _grid_posterior(like, lo=-400.0, hi=100.0, n=2001):
 def test_lst_varying_foreground_recovered_jointly_not_in_24h(rng):
     """K = 4, index -2.45..-2.95 with LST: joint logpoly-2 unbiased, 24 h logpoly-2 biased.
 
-    Measured (seed 12345 of this set-up): A = -150.5 +- 3.9 mK joint, -55.0 +- 3.9 mK from the
-    24 h average with the same degree (24 sd off); the 24 h fit needs degree 3-4 (-156.8 +- 5.9,
-    -150.8 +- 7.7) and then is 1.5-2 times wider than the joint degree-2 fit.
+    Measured (the default test seed): A = -145.2 +- 3.9 mK joint, -55.1 +- 3.9 mK from the
+    24 h average with the same degree (24 sd off); the 24 h fit needs degree 3-4 (-146.5 +- 5.9,
+    -152.4 +- 7.7) and then is 1.5-2 times wider than the joint degree-2 fit. Over four seeds
+    the joint fit is within 1.7 sd of -150, the 24 h degree-2 fit 22-24 sd off.
     """
     sky_k = _lst_sky()
     fg = ForegroundBasis(FREQ, "logpoly", 2, 75.0)
