@@ -29,8 +29,12 @@ What counts, and how it is judged:
 
 :func:`sbc_from_config` plugs the package's own pieces into that kernel: each draw takes the
 free 21 cm parameters *and the foreground coefficients* from their priors, simulates the
-spectrum (foreground model + 21 cm model + radiometer noise) and fits it with each sampler
-built by :func:`eorinfer.samplers.from_config` from ``[sampler]`` and ``[sbc.sampler]``.
+spectrum (foreground model + 21 cm model + radiometer noise) and fits it with each sampler of
+``sbc.samplers`` (:func:`sbc_sampler`: emcee and dynesty from ``[sampler]`` and
+``[sbc.sampler]``, any other adapter the sampler registry knows with its ``default_kwargs``).
+The real fits go through :func:`sampler_posterior` and :func:`sbc_study`, which also serve a
+Python-built :class:`~eorinfer.inference.build.Problem` (:func:`problem_sbc`,
+:func:`sbc_of_problem`).
 
 The pieces live in one module each: ranks and coverage of draws in
 :mod:`~eorinfer.pipeline.sbc_ranks`, the verdict in :mod:`~eorinfer.pipeline.sbc_verdict`,
