@@ -44,9 +44,9 @@ from pathlib import Path
 import numpy as np
 
 from eorinfer.config import load_config
-from eorinfer.inference.build import build_problem
-from eorinfer.inference.data import mock_data
 from eorinfer.pipeline.fit import concurrent_plan, fit
+from eorinfer.pipeline.observed_data import mock_data
+from eorinfer.pipeline.problem import build_problem
 from eorinfer.products.result_io import read_result
 
 MODEL = Path(__file__).resolve().parents[1] / "models" / "paper_example.toml"

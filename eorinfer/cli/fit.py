@@ -42,7 +42,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the command."""
     cfg = config_from_args(args)  # a configuration error is reported before the heavy imports
-    from eorinfer.inference.checks import check_sampling
+    from eorinfer.pipeline.checks import check_sampling
     from eorinfer.pipeline.preflight import check_memory
 
     sampler = cfg.sampler.name

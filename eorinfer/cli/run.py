@@ -37,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
                           log=None if not args.quiet else (lambda m: None),
                           plots=not args.no_plots)
     if args.json:
-        from eorinfer.inference.checks import prior_warnings  # a prior that excludes the truth
+        from eorinfer.pipeline.checks import prior_warnings  # a prior that excludes the truth
 
         print_json({**result, "warnings": [] if cfg.data.file else prior_warnings(cfg)})
     else:

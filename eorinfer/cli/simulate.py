@@ -43,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
     from eorinfer.pipeline.preflight import check_memory
 
     check_memory(cfg, design=False, simulate=True)  # sizes and design.file, before them too
-    from eorinfer.config import check_same_config, write_config_complete
+    from eorinfer.config import check_same_config, config_to_dict, write_config_complete
     from eorinfer.foreground.chromaticity import residual_rms
     from eorinfer.pipeline.assemble_simulate import simulate
     from eorinfer.products.spectrum import write_spectrum
@@ -70,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
                  f"latitude {spec.latitude_deg:g} deg")
         fig = plot_spectrum(spec.freq_mhz, spec.t_ant_k, title=title, t_lst_k=spec.t_lst_k,
                             lst_hours=spec.lst_hours)
-    files = [str(write_spectrum(spec, outdir / "spectrum.nc", cfg))]
+    files = [str(write_spectrum(spec, outdir / "spectrum.nc", config_to_dict(cfg)))]
     if fig is not None:
         files.append(str(save_figure(fig, outdir / "spectrum.png")))
     if beam_fig is not None:
