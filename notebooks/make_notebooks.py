@@ -134,7 +134,8 @@ INFERENCE = [
         "         'sampler.dynesty.sample=unif']\n"
         "cfg = default_config(overrides + (small if SMALL else []))"),
     new_code_cell(
-        "from eorinfer.inference import build_problem, mock_data\n\n"
+        "from eorinfer.pipeline.observed_data import mock_data\n"
+        "from eorinfer.pipeline.problem import build_problem\n\n"
         "data = mock_data(cfg)\n"
         "problem = build_problem(cfg, data)\n"
         "print('sampled parameters:', problem.priors.free_names)\n"
@@ -307,7 +308,7 @@ MEASURED = [
         "grid is the data's, and a message says so."),
     new_code_cell(
         "from eorinfer.config import load_config\n"
-        "from eorinfer.inference.measured import load_measured\n\n"
+        "from eorinfer.pipeline.measured_data import load_measured\n\n"
         "small = ['sampler.emcee.steps=600', 'sampler.emcee.walkers=16',\n"
         "         'sampler.dynesty.nlive=60', 'sampler.dynesty.dlogz=1.0',\n"
         "         'compare.seeds=[1]', 'compare.sampler.dynesty.nlive=60',\n"
@@ -357,7 +358,7 @@ MEASURED = [
         "The priors of the trough are wide and uniform; sigma0_k has a log-uniform prior "
         "(scale-free: every decade equally likely a priori)."),
     new_code_cell(
-        "from eorinfer.inference import build_problem\n\n"
+        "from eorinfer.pipeline.problem import build_problem\n\n"
         "problem = build_problem(cfg, data)\n"
         "print('sampled:', problem.priors.free_names)\n"
         "for name, spec in problem.resolved_priors.items():\n"

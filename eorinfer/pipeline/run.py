@@ -182,10 +182,10 @@ def _stage_simulate(ctx: StageContext) -> StageOutput:
     el_cfg = element_config(cfg)
     ctx.log("  simulating the 24 h spectrum through the station beam")
     arr = simulate(arr_cfg, progress=ctx.progress, design=pruned_design(ctx))
-    write_spectrum(arr, ctx.path("spectrum_array.nc"), arr_cfg)
+    write_spectrum(arr, ctx.path("spectrum_array.nc"), config_to_dict(arr_cfg))
     ctx.log(f"  simulating the 24 h spectrum through the single element ({cfg.beam.element})")
     el = simulate(el_cfg, progress=ctx.progress)
-    write_spectrum(el, ctx.path("spectrum_element.nc"), el_cfg)
+    write_spectrum(el, ctx.path("spectrum_element.nc"), config_to_dict(el_cfg))
     rms = chromaticity_residuals(arr.freq_mhz, {"element": el.t_ant_k, "array": arr.t_ant_k})
     return StageOutput(("spectrum_array.nc", "spectrum_element.nc"), {
         "sky": getattr(arr, "sky_label", ""), "sky_is_approximation":
@@ -195,7 +195,7 @@ def _stage_simulate(ctx: StageContext) -> StageOutput:
 
 
 def _stage_inject(ctx: StageContext) -> StageOutput:
-    from eorinfer.inference.data import mock_data
+    from eorinfer.pipeline.observed_data import mock_data
     from eorinfer.products.observed import write_observed_spectrum
     from eorinfer.products.spectrum import read_spectrum
 
@@ -222,7 +222,7 @@ def _stage_inject(ctx: StageContext) -> StageOutput:
 
 def _stage_measured(ctx: StageContext) -> StageOutput:
     """The 'inject' stage of a measured spectrum: read, flag and write ``data.nc``."""
-    from eorinfer.inference.measured import load_measured
+    from eorinfer.pipeline.measured_data import load_measured
     from eorinfer.products.observed import write_observed_spectrum
 
     data = load_measured(ctx.cfg, log=ctx.log)
@@ -238,8 +238,8 @@ def _stage_measured(ctx: StageContext) -> StageOutput:
 
 
 def _stage_fit(ctx: StageContext) -> StageOutput:
-    from eorinfer.inference.data import read_spectrum_data
     from eorinfer.pipeline.fit import fit
+    from eorinfer.pipeline.observed_data import read_spectrum_data
 
     fcfg, design = ctx.cfg, fit_design(ctx)
     outdir = ctx.path("fit")
@@ -249,7 +249,7 @@ def _stage_fit(ctx: StageContext) -> StageOutput:
                   design=design)
     from eorinfer.results.edges import edge_lines
 
-    problem_lines = edge_lines(results, fcfg)
+    problem_lines = edge_lines(results, fcfg.priors)
     for line in problem_lines:
         ctx.log(f"  {line}")
     outputs = [str(p.relative_to(ctx.outdir)) for p in sorted(outdir.glob("*.nc"))]

@@ -27,7 +27,7 @@ def test_fit_on_the_example_writes_measured_outputs(tmp_path, capsys):
     assert 0.5 < res["chi2_dof"] < 2.0
     assert payload["residuals"]["dynesty"]["verdict"] == "consistent with the noise"
     assert (out / "predictive_dynesty.png").is_file()
-    from eorinfer.inference.data import read_spectrum_data
+    from eorinfer.pipeline.observed_data import read_spectrum_data
 
     obs = read_spectrum_data(out / "observed.nc")
     assert obs.truth is None and obs.meta["measured"] and obs.t_k.size == 112
@@ -41,7 +41,7 @@ def test_data_file_set_overrides_the_file_and_bad_grid_is_refused(tmp_path, caps
                  "--no-plots", "--out", str(tmp_path / "f"), *FAST,
                  "--set", "data.band_mhz=[60.0, 90.0]"])
     assert code == 0
-    from eorinfer.inference.data import read_spectrum_data
+    from eorinfer.pipeline.observed_data import read_spectrum_data
 
     obs = read_spectrum_data(tmp_path / "f" / "observed.nc")
     assert obs.meta["data_file"].endswith("flat.csv")

@@ -165,7 +165,7 @@ def test_refused_by_a_fresh_process_within_20_s_and_1_gb(case, tmp_path):
 
 
 def test_a_prior_that_excludes_the_truth_is_a_warning_in_the_report(tmp_path):
-    from eorinfer.inference.checks import check_sampling, prior_warnings
+    from eorinfer.pipeline.checks import check_sampling, prior_warnings
     from eorinfer.pipeline.report_verdicts import verdict_sections
 
     cfg = default_config(["priors.zJ.min=22", "priors.zJ.max=26"])

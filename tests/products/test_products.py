@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from eorinfer.errors import InputError
-from eorinfer.inference.data import read_spectrum_data
+from eorinfer.pipeline.observed_data import read_spectrum_data
 from eorinfer.products.observed import (
     ObservedSpectrum,
     read_observed_fields,
