@@ -162,6 +162,21 @@ def test_unconverged_emcee_fits_are_skipped_not_ranked():
 FAST = {"dynesty": {"nlive": 100, "advanced": {"mcse_replicates": 20}}}
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["ultranest", "eorinfer.samplers.ultranest:UltraNestSampler"])
+def test_plugin_adapter_runs_through_sbc(name, tmp_path):
+    """A plug-in adapter, by registered name and by import path, through the SBC study: its
+    weighted samples resampled within their ESS, ranks in 0..n_post, files by its stem."""
+    pytest.importorskip("ultranest")
+    cfg = _cfg(samplers=[name], n_post=50)
+    out = sbc_study(toy(), {name: sbc_sampler(name, cfg)}, 3, 7, tmp_path, n_post=50,
+                    plots=False)
+    res = out["results"][0]
+    assert res.sampler == "ultranest" and res.n_draws + res.n_skipped == 3
+    assert res.n_draws >= 1 and res.ranks.max() <= 50
+    assert (tmp_path / "sbc.json").is_file() and "ultranest" in (tmp_path / "sbc.md").read_text()
+
+
 def _through(name: str, sigma_fit: float, seed: int) -> dict[str, Any]:
     cfg = _cfg(sampler=FAST)
     return sbc_study(toy(sigma_fit), {name: sbc_sampler(name, cfg)}, N_SBC, seed, None)
