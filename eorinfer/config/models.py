@@ -40,10 +40,16 @@ class ForegroundConfig:
     model: str = setting(
         "logpoly", doc="foreground family: logpoly, linlog, edges_poly (sum a_i "
         "(nu/nu_0)^(beta + i)), edges_physical (the linearised EDGES physical form, degree 4), "
+        "maxsmooth, regions (the sky in foreground.regions index regions through the beam), "
         "an eorinfer.foregrounds entry point or 'package.module:Name'")
     degree: int = setting(7, doc="polynomial degree n (n + 1 coefficients)", ge=0, le=15)
     ref_freq_mhz: float = setting(75.0, doc="reference frequency nu_0", unit="MHz", gt=0)
     beta: float = setting(-2.5, doc="spectral index of 'linlog' and the EDGES forms")
+    regions: int = setting(1, doc="'regions': number N of spectral-index regions of the sky "
+                           "(parameters beta_1..beta_N; see docs/regions.md)", ge=1, le=64)
+    regions_index_map: str | None = setting(
+        None, doc="'regions': the index map the regions are cut from (a construction name or a "
+        "HEALPix FITS of alpha, as sky.index_map); unset: the sky's own index")
 
     def check(self, prefix: str) -> None:
         """A built-in family name (free), or a plug-in that imports and keeps the contract."""

@@ -30,6 +30,8 @@ for _name, _cls in zip(FOREGROUND_MODELS, (LogPolyForeground, LinLogForeground,
     foregrounds.register(_name, _cls, builtin=True)
 foregrounds.register("maxsmooth", "eorinfer.foreground.maxsmooth:MaxSmoothForeground",
                      builtin=True)  # lazy: imported when first named (profile likelihood)
+foregrounds.register("regions", "eorinfer.foreground.regions:RegionsForeground",
+                     builtin=True)  # lazy; evaluated only with the instrument's templates
 
 PROBE_FREQ_MHZ = np.linspace(50.0, 100.0, 8)
 """Frequencies (MHz) of the probe call that checks a plug-in family's contract."""

@@ -37,7 +37,9 @@ def free_parameters(cfg: AnalysisConfig) -> list[str]:
     """Names of the parameters the samplers explore (not fixed, foreground only if sampled)."""
     model, _ = _signal_model(cfg)
     names = list(model.param_names) if model is not None else []
-    if not cfg.likelihood.marginalise_foreground:
+    if cfg.foreground.model == "regions":  # its N indices are always sampled
+        names += [f"beta_{r + 1}" for r in range(cfg.foreground.regions)]
+    elif not cfg.likelihood.marginalise_foreground:
         names += [f"a{i}" for i in range(cfg.foreground.degree + 1)]
     if cfg.noise.model == "fit":  # the noise level is sampled too
         from eorinfer.inference.noisefit import noise_param_names
@@ -91,6 +93,9 @@ def check_sampling(cfg: AnalysisConfig, *, n_channels: int | None = None,
     n_chan = n_grid if n_channels is None else int(n_channels)
     n_coef = cfg.foreground.degree + 1
     coefs = {f"a{i}" for i in range(n_coef)}
+    if cfg.foreground.model == "regions":  # N region indices beta_r instead of a_i
+        n_coef = cfg.foreground.regions
+        coefs = {f"beta_{r + 1}" for r in range(n_coef)}
     n_sig = len([n for n in free if n not in coefs])
     need = n_coef + n_sig + 1
     if channels and n_chan < need:

@@ -71,6 +71,9 @@ def _signal_truth(cfg: AnalysisConfig, freq: FloatArray) -> tuple[FloatArray, di
 
 
 def _foreground_basis(cfg: AnalysisConfig, freq: FloatArray) -> ForegroundBasis:
+    if cfg.foreground.model == "regions":  # needs the instrument's (24 h) templates
+        from eorinfer.pipeline.assemble_regions import regions_basis
+        return regions_basis(cfg, freq)  # type: ignore[return-value]
     return ForegroundBasis(freq, cfg.foreground.model, cfg.foreground.degree,
                            cfg.foreground.ref_freq_mhz, cfg.foreground.beta)
 

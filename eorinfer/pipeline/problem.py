@@ -234,6 +234,11 @@ def build_problem(cfg: AnalysisConfig, data: ObservedSpectrum | LSTSpectra) -> P
 
 def _spectrum_problem(cfg: AnalysisConfig, data: ObservedSpectrum) -> Problem:
     """:func:`build_problem` of one spectrum (the 24 h fit, or one LST bin)."""
+    if cfg.foreground.model == "regions":  # the instrument's templates: assemble_regions
+        from eorinfer.pipeline.assemble_regions import regions_problem
+
+        signal = make_signal(cfg)
+        return Problem(**regions_problem(cfg, data, signal, signal_priors(cfg, signal)))
     fg = ForegroundBasis(data.freq_mhz, cfg.foreground.model, cfg.foreground.degree,
                          cfg.foreground.ref_freq_mhz, cfg.foreground.beta)
     sky = SkyModel(data.freq_mhz, fg, make_signal(cfg))

@@ -280,7 +280,8 @@ signals = Registry("signal model", "signal.model", "eorinfer.signal_models",
 
 foregrounds = Registry("foreground family", "foreground.model", "eorinfer.foregrounds",
                        "eorinfer.foreground.factory",
-                       ("logpoly", "linlog", "edges_poly", "edges_physical", "maxsmooth"))
+                       ("logpoly", "linlog", "edges_poly", "edges_physical", "maxsmooth",
+                        "regions"))
 """Foreground families: subclasses of :class:`eorinfer.foreground.Foreground`."""
 
 beams = Registry("beam", "beam.kind", "eorinfer.beams", "eorinfer.beam.factory",
