@@ -65,6 +65,8 @@ def main() -> None:
     ap.add_argument("--chromaticity", action="store_true",
                     help="only the 24 h Haslam spectrum residuals of k = 1 and each --ks > 1 "
                     "(centre antenna, 50-110 MHz)")
+    ap.add_argument("--step", type=float, default=1.0,
+                    help="channel step of --chromaticity in MHz (default 1)")
     ap.add_argument("--speedup", action="store_true",
                     help="only time precompute() of k = 3 on 1 and 2 processes (or MPI ranks)")
     args = ap.parse_args()
@@ -72,7 +74,7 @@ def main() -> None:
         speedup([float(f) for f in args.freqs.split(",")])
         return
     if args.chromaticity:
-        chromaticity([int(k) for k in args.ks.split(",")], args.cache)
+        chromaticity([int(k) for k in args.ks.split(",")], args.cache, step_mhz=args.step)
         return
     ks = [int(k) for k in args.ks.split(",")]
     freqs = [float(f) for f in args.freqs.split(",")]
@@ -98,7 +100,8 @@ def main() -> None:
     load_sweep(cache, freqs[len(freqs) // 2])
 
 
-def chromaticity(ks: list[int], cache: str | None, nside: int = 32) -> None:
+def chromaticity(ks: list[int], cache: str | None, nside: int = 32,
+                 step_mhz: float = 1.0) -> None:
     """Log-polynomial residuals (degree 3, 5, 7) of the centre antenna's 24 h Haslam spectrum.
 
     The sky, site and spectrum are those of ``benchmarks/bench_nec.py`` (45 deg N, alpha =
@@ -110,7 +113,7 @@ def chromaticity(ks: list[int], cache: str | None, nside: int = 32) -> None:
     from eorinfer.foreground.logpoly import fit_logpoly
     from eorinfer.geometry import hemisphere
 
-    freq = np.arange(50.0, 110.0 + 0.5, 1.0)
+    freq = np.arange(50.0, 110.0 + 0.5 * step_mhz, step_mhz)
     hemi = hemisphere(nside)
     tbar = lst_averaged_sky(hp.read_map(str(HASLAM)), hemi.n, 45.0)
     cache = cache or tempfile.mkdtemp(prefix="emb-chrom-")
