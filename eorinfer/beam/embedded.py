@@ -203,7 +203,8 @@ class EmbeddedElementBeam(Beam):
         self._memory: dict[tuple[Offsets, float], tuple[np.ndarray, complex]] = {}
         g = self.geometry
         self.label = (f"embedded LPDA (NEC): L0={g.longest_dipole_m:g} m, tau={g.tau:g}, "
-                      f"sigma={g.sigma:g}, N={g.n_elements}, h={g.height_m:g} m; "
+                      f"sigma={g.sigma:g}, N={g.n_elements}, h={g.height_m:g} m, "
+                      f"{g.segment_m:g} m segments; "
                       f"{self.k}x{self.k} neighbourhood at d={self.spacing_m:g} m, loads "
                       f"{_fmt(self.load_ohm)} ohm")
 
@@ -215,8 +216,21 @@ class EmbeddedElementBeam(Beam):
 
     @classmethod
     def from_config(cls, beam_cfg: BeamConfig) -> EmbeddedElementBeam:
-        """The beam from the ``lpda_*``, ``embedded_*`` and ``cache_dir`` fields."""
-        return cls(LPDAGeometry.from_config(beam_cfg), k=beam_cfg.embedded_k,
+        """The beam from the ``lpda_*``, ``embedded_*`` and ``cache_dir`` fields.
+
+        The LPDA is segmented with ``embedded_segment_m`` (not ``lpda_segment_m``): 0.1 m
+        changes the k = 3 pattern by an L1 of <= 0.006 against 0.05 m at a third of the cost
+        (docs/coupling.md).
+        """
+        from dataclasses import replace
+
+        geometry = LPDAGeometry.from_config(beam_cfg)
+        seg = float(beam_cfg.embedded_segment_m)
+        if not (np.isfinite(seg) and seg >= 2 * geometry.wire_radius_m):
+            raise ConfigError("beam.embedded_segment_m", seg,
+                              f">= 2 x wire radius = {2 * geometry.wire_radius_m:g} m "
+                              "(thin-wire kernel)")
+        return cls(replace(geometry, segment_m=seg), k=beam_cfg.embedded_k,
                    load_ohm=beam_cfg.embedded_load_ohm, spacing_m=beam_cfg.embedded_spacing_m,
                    grid_size=beam_cfg.embedded_grid_size, cache_dir=beam_cfg.cache_dir,
                    theta_step_deg=beam_cfg.lpda_theta_step_deg,

@@ -119,6 +119,10 @@ class BeamConfig:
                                         "(keep equal to array.spacing_m)", unit="m", gt=0)
     embedded_grid_size: int = setting(13, doc="'embedded': grid side s (keep equal to "
                                       "array.size); the beam is the centre antenna's", ge=1)
+    embedded_segment_m: float = setting(0.1, doc="'embedded': longest NEC segment on each "
+                                        "LPDA dipole of the neighbourhood (in place of "
+                                        "lpda_segment_m; see docs/coupling.md)", unit="m",
+                                        gt=0)
     cache_dir: str | None = setting(None, doc="cache for NEC patterns (default: user cache)")
 
     def check(self, prefix: str) -> None:

@@ -135,6 +135,12 @@ def test_patterns_are_cached_on_disk_and_keyed_on_the_load(tmp_path, monkeypatch
         _small_beam(tmp_path, k=3, grid_size=3, load_ohm=50.0).power([90.0], n)
     with pytest.raises(AssertionError, match="NEC was called"):
         _small_beam(tmp_path, k=3, grid_size=3, spacing_m=1.6).power([90.0], n)
+    # the segmentation is in the element's geometry hash, hence in the key: a 5 cm cache is
+    # never read for a 10 cm beam
+    finer = EmbeddedElementBeam(LPDAGeometry(n_elements=4, segment_m=0.05), cache_dir=tmp_path,
+                                k=3, grid_size=3, theta_step_deg=5.0, phi_step_deg=10.0)
+    with pytest.raises(AssertionError, match="NEC was called"):
+        finer.power([90.0], n)
 
 
 def test_coupling_changes_the_centre_pattern(tmp_path):
@@ -165,6 +171,14 @@ def test_configuration_and_validation(tmp_path):
     assert isinstance(beam, EmbeddedElementBeam)
     assert (beam.k, beam.load_ohm, beam.spacing_m, beam.grid_size) == (5, 75.0, 1.5, 13)
     assert "5x5" in beam.label and "75 ohm" in beam.label
+    # the neighbourhood is segmented with embedded_segment_m (0.1 m), not lpda_segment_m
+    assert beam.geometry.segment_m == 0.1 and cfg.beam.lpda_segment_m == 0.05
+    assert "0.1 m segments" in beam.label
+    fine = make_element(BeamConfig(kind="embedded", embedded_segment_m=0.05))
+    assert fine.geometry.segment_m == 0.05
+    assert fine.geometry == LPDAGeometry.from_config(BeamConfig())
+    with pytest.raises(ConfigError, match="embedded_segment_m"):
+        make_element(BeamConfig(kind="embedded", embedded_segment_m=0.005))
     with pytest.raises(ConfigError, match="embedded_k"):
         make_element(BeamConfig(kind="embedded", embedded_k=4))
     with pytest.raises(ConfigError, match="embedded_load_ohm"):
