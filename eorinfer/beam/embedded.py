@@ -47,6 +47,7 @@ from eorinfer.errors import ConfigError, InputError
 from eorinfer.utils.mpi import get_mpi_comm
 
 if TYPE_CHECKING:
+    from eorinfer.config.design import ArrayConfig
     from eorinfer.config.simulate import BeamConfig
 
 EMBEDDED_CACHE_FORMAT = 1
@@ -139,6 +140,40 @@ def _check_params(k: int, load_ohm: complex, spacing_m: float, size: int) -> Non
         raise ConfigError("beam.embedded_spacing_m", spacing_m, "> 0 m")
     if not (isinstance(size, (int, np.integer)) and size >= 1 and size % 2 == 1):
         raise ConfigError("beam.embedded_grid_size", size, "an odd integer >= 1")
+
+
+def check_embedded_array(beam_cfg: BeamConfig, array_cfg: ArrayConfig) -> None:
+    """Refuse an embedded element whose neighbourhood grid is not the station's array.
+
+    Called where ``beam.element = 'embedded'`` becomes the element of an array (the weight
+    design, a station beam): the k x k neighbourhoods are cut from an
+    ``embedded_grid_size`` square grid at ``embedded_spacing_m``, which must then be the
+    array's own grid. With ``embedded_k = 1`` (the isolated LPDA) the grid is not used.
+
+    Parameters
+    ----------
+    beam_cfg : BeamConfig
+    array_cfg : ArrayConfig
+
+    Raises
+    ------
+    ConfigError
+        A layout that is not an s x s grid, or a grid size or spacing that differs.
+    """
+    if beam_cfg.embedded_k == 1:
+        return
+    if array_cfg.layout not in ("grid", "grid_free"):
+        raise ConfigError("array.layout", array_cfg.layout,
+                          "'grid' or 'grid_free' with beam.element = 'embedded' (its "
+                          "neighbourhoods are cut from an s x s grid)")
+    if beam_cfg.embedded_grid_size != array_cfg.size:
+        raise ConfigError("beam.embedded_grid_size", beam_cfg.embedded_grid_size,
+                          f"array.size = {array_cfg.size} (the embedded patterns' grid is "
+                          "the array's)")
+    if not np.isclose(beam_cfg.embedded_spacing_m, array_cfg.spacing_m, rtol=1e-12, atol=0.0):
+        raise ConfigError("beam.embedded_spacing_m", beam_cfg.embedded_spacing_m,
+                          f"array.spacing_m = {array_cfg.spacing_m:g} m (the embedded "
+                          "patterns' grid is the array's)")
 
 
 class EmbeddedCache(PatternCache):

@@ -74,7 +74,16 @@ def element_beam(cfg: AnalysisConfig) -> Beam:
     """
     from eorinfer.design.element import design_element
 
+    _check_embedded(cfg)
     return design_element(cfg.beam, cfg.array.element_rotation_deg)
+
+
+def _check_embedded(cfg: AnalysisConfig) -> None:
+    """An embedded element's grid is the array's (``check_embedded_array``)."""
+    if cfg.beam.element == "embedded":
+        from eorinfer.beam.embedded import check_embedded_array
+
+        check_embedded_array(cfg.beam, cfg.array)
 
 
 def make_beam(cfg: AnalysisConfig, design: DesignProduct | None = None) -> Beam:
@@ -97,6 +106,8 @@ def make_beam(cfg: AnalysisConfig, design: DesignProduct | None = None) -> Beam:
     """
     from eorinfer.beam.factory import build_beam
 
+    if cfg.beam.kind == "station":
+        _check_embedded(cfg)
     return build_beam(cfg.beam, design, cfg.design.file)
 
 

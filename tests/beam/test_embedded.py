@@ -215,3 +215,25 @@ def test_precompute_in_a_process_pool_equals_the_serial_patterns(tmp_path):
     for cls in serial.classes:
         assert np.array_equal(serial.class_pattern(cls, [100.0]).gain,
                               pooled.class_pattern(cls, [100.0]).gain)
+
+
+def test_an_embedded_element_in_an_array_must_use_the_array_grid():
+    # review item 6e: the neighbourhood grid of the patterns is the station's own grid
+    from eorinfer.beam.embedded import check_embedded_array
+    from eorinfer.config.design import ArrayConfig
+    from eorinfer.pipeline.assemble_design import element_beam
+
+    same = BeamConfig(element="embedded", embedded_grid_size=7, embedded_spacing_m=1.75)
+    check_embedded_array(same, ArrayConfig(size=7, spacing_m=1.75))  # accepted
+    with pytest.raises(ConfigError, match="embedded_grid_size = 7 .*array.size = 9"):
+        check_embedded_array(same, ArrayConfig(size=9, spacing_m=1.75))
+    with pytest.raises(ConfigError, match="embedded_spacing_m = 1.75 .*array.spacing_m = 1.5"):
+        check_embedded_array(same, ArrayConfig(size=7, spacing_m=1.5))
+    with pytest.raises(ConfigError, match="array.layout = 'random_circle'"):
+        check_embedded_array(same, ArrayConfig(layout="random_circle"))
+    # k = 1 is the isolated LPDA: no grid, nothing to compare
+    check_embedded_array(BeamConfig(element="embedded", embedded_k=1), ArrayConfig(size=5))
+    # the design's element goes through the check (before any NEC run)
+    cfg = config_from_dict({"beam": {"element": "embedded"}, "array": {"size": 5}})
+    with pytest.raises(ConfigError, match="embedded_grid_size"):
+        element_beam(cfg)
