@@ -40,7 +40,8 @@ def test_induced_emf_closed_form_reproduces_the_textbook_values():
 @pytest.mark.parametrize("spacing", [0.1, 0.2, 0.3, 0.5, 0.7, 1.0])
 def test_two_thin_halfwave_dipoles_match_the_induced_emf_mutual_impedance(spacing):
     # very thin wires (a = 1e-9 lambda): NEC's currents are then close to sinusoidal, the
-    # assumption of the closed form; the agreement improves as the wire gets thinner
+    # assumption of the closed form; the agreement improves as the wire gets thinner (4.0-4.3 %
+    # here, near the limit: the zero-radius extrapolation below is the 1 % check)
     nec = dipole_pair_mutual_impedance(100.0, spacing, radius_lambda=1e-9, n_segments=101)
     emf = complex(induced_emf_mutual_impedance(spacing))
     rel = abs(nec - emf) / abs(emf)
@@ -48,6 +49,25 @@ def test_two_thin_halfwave_dipoles_match_the_induced_emf_mutual_impedance(spacin
     assert rel < 0.05
     thicker = dipole_pair_mutual_impedance(100.0, spacing, radius_lambda=1e-5, n_segments=101)
     assert abs(thicker - emf) > abs(nec - emf)
+
+
+@pytest.mark.parametrize("spacing", [0.1, 0.2, 0.5, 1.0])
+def test_nec_mutual_impedance_extrapolated_to_a_zero_radius_is_the_induced_emf_one(spacing):
+    # the residual of the thin-wire test above (3-10 %) is the finite-radius correction of
+    # the current distribution, a series in 1 / Omega, Omega = 2 ln(l / a) (l = lambda / 2):
+    # Z12 at four radii fitted by a quadratic in 1 / Omega and taken to 1 / Omega -> 0
+    # (a -> 0) is the sinusoidal-current closed form to 0.4-0.45 %
+    radii = np.array([1e-5, 1e-7, 1e-9, 1e-11])
+    z = np.array([dipole_pair_mutual_impedance(100.0, spacing, radius_lambda=a,
+                                               n_segments=101) for a in radii])
+    emf = complex(induced_emf_mutual_impedance(spacing))
+    rel = np.abs(z - emf) / abs(emf)
+    assert np.all(np.diff(rel) < 0) and rel[0] > 0.08  # thinner wire, closer; not trivial
+    inv_omega = 1.0 / (2.0 * np.log(0.5 / radii))
+    z0 = (np.polyfit(inv_omega, z.real, 2)[-1] + 1j * np.polyfit(inv_omega, z.imag, 2)[-1])
+    print(f"d = {spacing} lambda: extrapolated {z0:.3f}, induced EMF {emf:.3f} ohm, "
+          f"{100 * abs(z0 - emf) / abs(emf):.2f} %")
+    assert abs(z0 - emf) / abs(emf) < 0.01
 
 
 def test_impedance_matrix_of_irregular_dipoles_is_reciprocal():

@@ -114,6 +114,13 @@ def test_radiated_plus_load_power_equals_input_power(tmp_path):
     print(f"radiated {radiated:.4f} + loads {loads:.4f} = {radiated + loads:.4f} of the input")
     assert loads > 0.03
     assert radiated + loads == pytest.approx(1.0, abs=0.01)
+    # the 0.2 % shortfall is NEC's segmentation (10 cm here) and the quadrature, both shared
+    # by the isolated element: against its radiated power the balance closes to 2.5e-4
+    iso = _small_beam(tmp_path, k=1, grid_size=1, theta_step_deg=2.0, phi_step_deg=5.0)
+    one = iso.class_pattern(iso.classes[0], [f])
+    radiated_1 = trapezoid(trapezoid(one.gain[0], ph, axis=1) * np.sin(th), th) / (4 * np.pi)
+    assert radiated_1 < 0.999  # the shortfall being divided out is there
+    assert (radiated + loads) / radiated_1 == pytest.approx(1.0, abs=1e-3)
     # the loaded NEC run and the impedance matrix agree on the embedded input impedance
     z_in = 1.0 / terminated_currents(z, driven, 100.0)[driven]
     assert pat.impedance_ohm[0] == pytest.approx(z_in, rel=1e-9)
