@@ -176,6 +176,60 @@ def check_embedded_array(beam_cfg: BeamConfig, array_cfg: ArrayConfig) -> None:
                           "patterns' grid is the array's)")
 
 
+def _check_load_table(freq_mhz: FloatArray, z_ohm: np.ndarray
+                      ) -> tuple[FloatArray, np.ndarray]:
+    """Validated (frequencies MHz, complex impedances ohm) of a per-channel load table."""
+    f = np.asarray(freq_mhz, dtype=float)
+    z = np.asarray(z_ohm, dtype=complex)
+    if f.ndim != 1 or f.shape != z.shape or f.size < 2:
+        raise ConfigError("beam.embedded_load_file", f"{f.size} row(s)",
+                          "a table of >= 2 rows 'freq_MHz R_ohm X_ohm'")
+    if not (np.all(np.isfinite(f)) and np.all(np.diff(f) > 0) and f[0] > 0):
+        raise ConfigError("beam.embedded_load_file", "its frequency column",
+                          "strictly increasing frequencies > 0 MHz")
+    if not (np.all(np.isfinite(z)) and np.all(z.real > 0)):
+        bad = f[~(np.isfinite(z) & (z.real > 0))]
+        raise ConfigError("beam.embedded_load_file", f"the load at {bad[0]:g} MHz",
+                          "finite loads with resistance > 0 ohm")
+    return f, z
+
+
+def read_load_table(path: str | os.PathLike[str]) -> tuple[FloatArray, np.ndarray]:
+    """Read a per-channel load table: whitespace columns ``freq_MHz R_ohm X_ohm``.
+
+    The load is the impedance the antenna terminals see (the LNA input impedance referred to
+    them); ``#`` starts a comment.
+
+    Parameters
+    ----------
+    path : path
+
+    Returns
+    -------
+    freq_mhz : ndarray, shape (n,)
+    z_ohm : ndarray of complex, shape (n,)
+
+    Raises
+    ------
+    InputError
+        A missing or unreadable file.
+    ConfigError
+        A table that is not three numeric columns, or a bad row (:func:`_check_load_table`).
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"beam.embedded_load_file {str(p)!r} does not exist")
+    try:
+        data = np.loadtxt(p, dtype=float, comments="#", ndmin=2)
+    except (OSError, ValueError) as exc:
+        raise InputError(f"beam.embedded_load_file {str(p)!r} is not a numeric table: "
+                         f"{str(exc).splitlines()[0]}") from None
+    if data.shape[1] != 3:
+        raise ConfigError("beam.embedded_load_file", f"{data.shape[1]} column(s)",
+                          "three columns 'freq_MHz R_ohm X_ohm'")
+    return _check_load_table(data[:, 0], data[:, 1] + 1j * data[:, 2])
+
+
 class EmbeddedCache(PatternCache):
     """The NEC pattern cache, with keys of embedded patterns (files ``emb-<key>.npz``)."""
 
@@ -205,7 +259,8 @@ class EmbeddedElementBeam(Beam):
     k : int
         Neighbourhood side (odd; 1 = the isolated element, computed through the same path).
     load_ohm : complex
-        Termination of the undriven ports (the LNA input impedance), ohm.
+        Termination of the undriven ports (the LNA input impedance seen at the antenna
+        terminals), ohm, at every channel.
     spacing_m : float
         Grid spacing d, m.
     grid_size : int
@@ -214,13 +269,20 @@ class EmbeddedElementBeam(Beam):
         Pattern cache (default :func:`eorinfer.beam.lpda.default_cache_dir`).
     theta_step_deg, phi_step_deg : float
         NEC grid steps (each must divide 90 deg).
+    load_table : (ndarray, ndarray), optional
+        A load per channel in place of ``load_ohm``: frequencies in MHz, shape (n,), strictly
+        increasing, and complex impedances in ohm, shape (n,), Re > 0; linearly interpolated
+        (real and imaginary parts) at each channel, which must lie within the table
+        (:func:`read_load_table`).
     """
 
     def __init__(self, geometry: LPDAGeometry | None = None, k: int = 3,
                  load_ohm: complex = 100.0, spacing_m: float = 1.5, grid_size: int = 13,
                  cache_dir: str | os.PathLike[str] | None = None, theta_step_deg: float = 1.0,
-                 phi_step_deg: float = 2.0) -> None:
+                 phi_step_deg: float = 2.0,
+                 load_table: tuple[FloatArray, np.ndarray] | None = None) -> None:
         _check_params(k, load_ohm, spacing_m, grid_size)
+        self.load_table = None if load_table is None else _check_load_table(*load_table)
         for name, step in (("beam.lpda_theta_step_deg", theta_step_deg),
                            ("beam.lpda_phi_step_deg", phi_step_deg)):
             if not (step > 0 and abs(90.0 / step - round(90.0 / step)) < 1e-9):
@@ -241,7 +303,24 @@ class EmbeddedElementBeam(Beam):
                       f"sigma={g.sigma:g}, N={g.n_elements}, h={g.height_m:g} m, "
                       f"{g.segment_m:g} m segments; "
                       f"{self.k}x{self.k} neighbourhood at d={self.spacing_m:g} m, loads "
-                      f"{_fmt(self.load_ohm)} ohm")
+                      f"{self._load_text()}")
+
+    def _load_text(self) -> str:
+        if self.load_table is None:
+            return f"{_fmt(self.load_ohm)} ohm"
+        f, z = self.load_table
+        return (f"from a table of {f.size} channels, {f[0]:g}-{f[-1]:g} MHz "
+                f"({_fmt(complex(z[0]))} ... {_fmt(complex(z[-1]))} ohm)")
+
+    def load_at(self, freq_mhz: float) -> complex:
+        """The load impedance (ohm) of the undriven ports at one channel (MHz)."""
+        if self.load_table is None:
+            return self.load_ohm
+        f, z = self.load_table
+        if not f[0] - 1e-9 <= freq_mhz <= f[-1] + 1e-9:
+            raise ConfigError("beam.embedded_load_file", f"a channel at {freq_mhz:g} MHz",
+                              f"channels within the load table's {f[0]:g}-{f[-1]:g} MHz")
+        return complex(np.interp(freq_mhz, f, z.real), np.interp(freq_mhz, f, z.imag))
 
     def __getstate__(self) -> dict[str, object]:
         """Pickled without the in-memory patterns (a pool job carries only the settings)."""
@@ -265,11 +344,13 @@ class EmbeddedElementBeam(Beam):
             raise ConfigError("beam.embedded_segment_m", seg,
                               f">= 2 x wire radius = {2 * geometry.wire_radius_m:g} m "
                               "(thin-wire kernel)")
+        table = (read_load_table(beam_cfg.embedded_load_file)
+                 if beam_cfg.embedded_load_file else None)
         return cls(replace(geometry, segment_m=seg), k=beam_cfg.embedded_k,
                    load_ohm=beam_cfg.embedded_load_ohm, spacing_m=beam_cfg.embedded_spacing_m,
                    grid_size=beam_cfg.embedded_grid_size, cache_dir=beam_cfg.cache_dir,
                    theta_step_deg=beam_cfg.lpda_theta_step_deg,
-                   phi_step_deg=beam_cfg.lpda_phi_step_deg)
+                   phi_step_deg=beam_cfg.lpda_phi_step_deg, load_table=table)
 
     # -- structures -------------------------------------------------------------------------
     def structure(self, offsets: Offsets) -> tuple[NecArray, int]:
@@ -294,7 +375,8 @@ class EmbeddedElementBeam(Beam):
     def _key(self, cls: PositionClass, freq_mhz: float) -> str:
         arr, driven = self.structure(cls.offsets)
         theta, phi = self._grid(cls.symmetric)
-        return self.cache.embedded_key(arr, driven, self.load_ohm, self.k, self.spacing_m,
+        return self.cache.embedded_key(arr, driven, self.load_at(freq_mhz), self.k,
+                                       self.spacing_m,
                                        self._element.fingerprint(), theta, phi, freq_mhz)
 
     # -- patterns ---------------------------------------------------------------------------
@@ -307,7 +389,8 @@ class EmbeddedElementBeam(Beam):
         key = self._key(cls, freq_mhz)
         hit = self.cache.load(key)
         if hit is None:
-            loads = {i: self.load_ohm for i in range(arr.n_ports) if i != driven}
+            load = self.load_at(freq_mhz)
+            loads = {i: load for i in range(arr.n_ports) if i != driven}
             gain, cur = solve_array(arr, freq_mhz, {driven: 1.0}, loads,
                                     (0.0, float(theta[1] - theta[0]), theta.size),
                                     (0.0, float(phi[1] - phi[0]), phi.size))

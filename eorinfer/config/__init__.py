@@ -145,6 +145,7 @@ def config_from_dict(data: dict[str, Any], overrides: list[str] | tuple[str, ...
 
 
 _PATH_KEYS = {("sky", "map"), ("sky", "index_map"), ("beam", "file"),
+              ("beam", "embedded_load_file"),
               ("beam", "cache_dir"), ("array", "positions_file"), ("design", "file"),
               ("design", "target_file"), ("data", "file")}
 

@@ -119,6 +119,10 @@ class BeamConfig:
                                         "(keep equal to array.spacing_m)", unit="m", gt=0)
     embedded_grid_size: int = setting(13, doc="'embedded': grid side s (keep equal to "
                                       "array.size); the beam is the centre antenna's", ge=1)
+    embedded_load_file: str | None = setting(None, doc="'embedded': text file 'freq_MHz R_ohm "
+                                             "X_ohm' of the load per channel (the impedance "
+                                             "the antenna terminals see), interpolated "
+                                             "linearly; in place of embedded_load_ohm")
     embedded_segment_m: float = setting(0.1, doc="'embedded': longest NEC segment on each "
                                         "LPDA dipole of the neighbourhood (in place of "
                                         "lpda_segment_m; see docs/coupling.md)", unit="m",

@@ -21,12 +21,13 @@ from eorinfer.beam.embedded import (
     canonical,
     neighbourhood,
     position_classes,
+    read_load_table,
 )
 from eorinfer.beam.factory import make_element
 from eorinfer.beam.lpda import LPDABeam, LPDAGeometry, lpda_pattern
 from eorinfer.config import config_from_dict
 from eorinfer.config.simulate import BeamConfig
-from eorinfer.errors import ConfigError
+from eorinfer.errors import ConfigError, InputError
 
 SMALL_LPDA = LPDAGeometry(n_elements=4, segment_m=0.1)
 """A coarse 4-dipole LPDA (44 segments) keeps the NEC runs of the suite short."""
@@ -244,3 +245,37 @@ def test_an_embedded_element_in_an_array_must_use_the_array_grid():
     cfg = config_from_dict({"beam": {"element": "embedded"}, "array": {"size": 5}})
     with pytest.raises(ConfigError, match="embedded_grid_size"):
         element_beam(cfg)
+
+
+def test_a_per_channel_complex_load_table(tmp_path):
+    # review item 1d: the load as a table 'freq_MHz R_ohm X_ohm', interpolated per channel
+    table = tmp_path / "lna.txt"
+    table.write_text("# LNA input impedance at the antenna terminals\n80 40 10\n100 60 30\n")
+    beam = _small_beam(tmp_path / "a", load_table=read_load_table(table))
+    assert beam.load_at(90.0) == 50.0 + 20.0j and beam.load_at(80.0) == 40.0 + 10.0j
+    cls = beam.classes[0]
+    got = beam.class_pattern(cls, [90.0])
+    fixed = _small_beam(tmp_path / "b", load_ohm=50.0 + 20.0j).class_pattern(cls, [90.0])
+    assert np.array_equal(got.gain, fixed.gain)  # the interpolated load is what NEC gets
+    other = _small_beam(tmp_path / "c", load_ohm=100.0).class_pattern(cls, [90.0])
+    assert abs(other.impedance_ohm[0] - got.impedance_ohm[0]) > 1e-3 * abs(got.impedance_ohm[0])
+    # the complex shunt across the LPDA terminals obeys the N-port formula
+    arr, driven = beam.structure(cls.offsets)
+    z = mutual_impedance_matrix(arr, 90.0)
+    want = 1.0 / terminated_currents(z, driven, 50.0 + 20.0j)[driven]
+    assert got.impedance_ohm[0] == pytest.approx(want, rel=1e-6)
+    with pytest.raises(ConfigError, match="within the load table's 80-100 MHz"):
+        beam.class_pattern(cls, [75.0])
+    # through the configuration: the key, the label
+    cfg = config_from_dict({"beam": {"kind": "embedded", "embedded_load_file": str(table),
+                                     "cache_dir": str(tmp_path)}})
+    emb = make_element(cfg.beam)
+    assert emb.load_at(85.0) == 45.0 + 15.0j and "table of 2 channels" in emb.label
+    for text, match in (("80 40 10\n100 -1 30\n", "load at 100 MHz"),
+                        ("80 40\n100 60\n", "2 column"), ("90 40 10\n80 60 30\n",
+                                                             "strictly increasing")):
+        table.write_text(text)
+        with pytest.raises(ConfigError, match=match):
+            read_load_table(table)
+    with pytest.raises(InputError, match="does not exist"):
+        read_load_table(tmp_path / "none.txt")
