@@ -226,6 +226,28 @@ def region_templates(cfg: AnalysisConfig, freq_mhz: FloatArray, *, lst_bin: int 
     return tpl
 
 
+def _lst_bin(cfg: AnalysisConfig, data: ObservedSpectrum) -> int | None:
+    """Bin k of a K >= 2 LST-resolved fit (None: the 24 h average, K = 1 included).
+
+    Raises
+    ------
+    ConfigError
+        When the bin's centre is not the simulator's (k + 1/2) 24 h / K.
+    """
+    from eorinfer.drift.lst import lst_bin_centres
+
+    k = data.meta.get("lst_bin")
+    n_bins = int(cfg.likelihood.lst_bins)
+    if k is None or n_bins < 2:
+        return None
+    want = float(lst_bin_centres(n_bins)[int(k)])
+    got = data.meta.get("lst_hours", want)
+    if abs(float(got) - want) > 1e-6:
+        raise ConfigError("foreground.model", "regions", f"LST bins centred at (k + 1/2) 24 h / "
+                          f"K (bin {k} of {n_bins}: {want:g} h; the data's: {float(got):g} h)")
+    return int(k)
+
+
 def regions_basis(cfg: AnalysisConfig, freq_mhz: FloatArray) -> RegionsBasis:
     """The 24 h :class:`RegionsBasis` of a configuration (mock data's truth: best-fit betas)."""
     return RegionsBasis(region_templates(cfg, freq_mhz))
@@ -267,7 +289,7 @@ def regions_problem(cfg: AnalysisConfig, data: ObservedSpectrum, signal: Any,
     if cfg.noise.model == "fit":
         raise ConfigError("foreground.model", "regions", "a family other than 'regions' with "
                           "noise.model = 'fit' (the regions likelihood takes a fixed sigma)")
-    fg = RegionsBasis(region_templates(cfg, data.freq_mhz, lst_bin=data.meta.get("lst_bin")))
+    fg = RegionsBasis(region_templates(cfg, data.freq_mhz, lst_bin=_lst_bin(cfg, data)))
     sky = SkyModel(data.freq_mhz, fg, signal)
     unknown = [k for k in cfg.priors if k not in set(sky.param_names) | {"foreground"}]
     if unknown:

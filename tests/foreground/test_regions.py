@@ -193,3 +193,82 @@ def test_the_configuration_problem_refuses_what_it_cannot_fit(extra, fg, message
 
     with pytest.raises(ConfigError, match=message):
         Problem.from_config(_cfg(extra, **fg))
+
+
+E2E_TOML = """
+name = "regionsfit"
+[beam]
+kind = "gaussian"
+width_index = 0.5
+[sky]
+nside = 8
+index_map = "two_index.fits"
+[freqs]
+step_mhz = 5.0
+[noise]
+sigma_k = 0.01
+[signal]
+model = "gaussian"
+params = {A = -150.0, nu0 = 75.0, sigma = 10.0, b = 0.0}
+[foreground]
+model = "regions"
+regions = 2
+[priors]
+A = {dist = "uniform", min = -400.0, max = 0.0}
+nu0 = {dist = "fixed", value = 75.0}
+sigma = {dist = "fixed", value = 10.0}
+b = {dist = "fixed", value = 0.0}
+[sampler]
+name = "dynesty"
+progress = false
+[sampler.dynesty]
+nlive = 50
+dlogz = 0.5
+sample = "rslice"
+"""
+
+
+@pytest.mark.slow
+def test_eorinfer_fit_end_to_end_with_the_true_regions(tmp_path):
+    """`eorinfer fit` on a sky with two index values (an equatorial FITS index map), the 21 cm
+    amplitude and both region indices sampled by dynesty: each posterior holds its true
+    value (A = -150 mK, beta = 2.5 and 2.6) within 4 sd, ln Z is finite."""
+    import healpy as hp
+
+    from eorinfer.cli import main
+    from eorinfer.products.result_io import read_result
+
+    sky = make_sky(SkyConfig(nside=8))
+    order = np.argsort(sky.t_ref_k, kind="stable")
+    alpha = np.full(sky.npix, -2.6)
+    alpha[order[sky.npix // 2:]] = -2.5
+    hp.write_map(str(tmp_path / "two_index.fits"), alpha, coord="C", dtype=np.float64)
+    (tmp_path / "fit.toml").write_text(E2E_TOML)
+    out = tmp_path / "out"
+    assert main(["fit", str(tmp_path / "fit.toml"), "--out", str(out), "--no-plots"]) == 0
+    res = read_result(out / "dynesty.nc")
+    assert tuple(res.param_names) == ("A", "beta_1", "beta_2")
+    mean, sd = res.mean(), np.sqrt(np.diag(res.cov()))
+    assert np.all(np.abs(mean - [-150.0, 2.5, 2.6]) < 4.0 * sd), (mean, sd)
+    assert np.isfinite(res.logz)
+
+
+def test_lst_resolved_problem_uses_each_bins_templates(tmp_path):
+    """likelihood.lst_bins = 2 on a two-index sky: the joint problem has beta_r per bin, and
+    each bin's model at the true indices is that bin's simulated (noiseless) foreground."""
+    import healpy as hp
+
+    from eorinfer.pipeline.problem import Problem
+
+    sky, alpha = _two_index_sky(nside=8)
+    path = tmp_path / "two.fits"
+    hp.write_map(str(path), alpha, coord="C", dtype=np.float64)
+    cfg = _cfg({"sky": {"index_map": str(path)}, "observation": {"lst_bins": 2},
+                "likelihood": {"lst_bins": 2}}, regions=2)
+    prob = Problem.from_config(cfg)
+    assert prob.param_names == ("beta_1_lst0", "beta_2_lst0", "beta_1_lst1", "beta_2_lst1")
+    t_fg = np.asarray(prob.data.meta["t_fg_k"], float)
+    for k, part in enumerate(prob.likelihood.bins):
+        got = part.model.foreground(np.array([2.5, 2.6]))
+        assert np.max(np.abs(got / t_fg[k] - 1.0)) < 1e-10
+    assert not np.allclose(t_fg[0], t_fg[1], rtol=1e-3)  # the bins do differ
