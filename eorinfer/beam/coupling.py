@@ -415,6 +415,32 @@ def load_power_fraction(z_matrix: np.ndarray, driven: int, load_ohm: complex) ->
     return float(np.sum(np.abs(others) ** 2) * np.real(load_ohm) / p_in)
 
 
+def mismatch_efficiency(z_in_ohm: complex | np.ndarray, z_load_ohm: complex | np.ndarray
+                        ) -> np.ndarray:
+    """Fraction of the available power that crosses between an antenna and its LNA.
+
+    4 R_in R_L / abs(Z_in + Z_L)^2, i.e. 1 - abs(Gamma)^2 with the power-wave reflection
+    Gamma = (Z_in - conj(Z_L)) / (Z_in + Z_L) (for a real Z_L the usual
+    (Z_in - Z_L) / (Z_in + Z_L)). NEC's gain is relative to the power delivered to the port;
+    the realised gain is G times this factor.
+
+    Parameters
+    ----------
+    z_in_ohm : complex or ndarray
+        Antenna (embedded) input impedance, ohm.
+    z_load_ohm : complex or ndarray
+        LNA input impedance at the antenna terminals, ohm (broadcast against ``z_in_ohm``).
+
+    Returns
+    -------
+    ndarray
+        Dimensionless, in [0, 1]; 1 at the conjugate match.
+    """
+    zi = np.asarray(z_in_ohm, dtype=complex)
+    zl = np.asarray(z_load_ohm, dtype=complex)
+    return 4.0 * zi.real * zl.real / np.abs(zi + zl) ** 2
+
+
 def dipole_pair(freq_mhz: float, spacing_lambda: float, radius_lambda: float = 1e-5,
                 n_segments: int = 51) -> NecArray:
     """Two parallel half-wave dipoles side by side in free space (along x, offset in y).
@@ -482,5 +508,6 @@ def induced_emf_mutual_impedance(spacing_lambda: float | FloatArray) -> np.ndarr
 
 
 __all__: Sequence[str] = ("NecArray", "replicate", "solve_array", "mutual_impedance_matrix",
-                          "terminated_currents", "load_power_fraction", "dipole_pair",
+                          "terminated_currents", "load_power_fraction", "mismatch_efficiency",
+                          "dipole_pair",
                           "dipole_pair_mutual_impedance", "induced_emf_mutual_impedance")

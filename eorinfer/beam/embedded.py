@@ -514,6 +514,20 @@ class EmbeddedElementBeam(Beam):
         out = interpolate_pattern(self.class_pattern(cls, freq_mhz), mirrored)
         return np.where(n[None, :, 2] > 0, out, 0.0)
 
+    def mismatch_efficiency(self, p: int, q: int, freq_mhz: FloatArray) -> FloatArray:
+        """1 - abs(Gamma)^2 between antenna (p, q) and its load, shape (n_freq,).
+
+        From the embedded input impedance of the position's class (cached with its pattern)
+        and :meth:`load_at`; the realised gain is :meth:`position_power` times this
+        (:func:`eorinfer.beam.coupling.mismatch_efficiency`).
+        """
+        from eorinfer.beam.coupling import mismatch_efficiency
+
+        freq = np.atleast_1d(np.asarray(freq_mhz, dtype=float))
+        cls, _, _ = self.class_of(p, q)
+        z_in = self.class_pattern(cls, freq).impedance_ohm
+        return mismatch_efficiency(z_in, np.array([self.load_at(float(f)) for f in freq]))
+
     def class_power(self, freq_mhz: FloatArray, n: FloatArray) -> FloatArray:
         """Power of every class (canonical orientation), shape (n_class, n_freq, n_dir)."""
         out = []

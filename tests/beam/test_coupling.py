@@ -10,6 +10,7 @@ from eorinfer.beam.coupling import (
     dipole_pair_mutual_impedance,
     induced_emf_mutual_impedance,
     load_power_fraction,
+    mismatch_efficiency,
     mutual_impedance_matrix,
     replicate,
     solve_array,
@@ -122,3 +123,22 @@ def test_one_copy_is_the_element_and_bad_ports_are_refused():
         solve_array(arr, 100.0, {1: 1.0})
     with pytest.raises(InputError):
         replicate(elem, np.zeros((2, 3)))
+
+
+def test_mismatch_efficiency_is_the_delivered_over_the_available_power():
+    # a source of internal impedance Z_in (the antenna) and a load Z_L (the LNA): the load
+    # takes |I|^2 R_L / 2 with I = V / (Z_in + Z_L), at most |V|^2 / (8 R_in) (conjugate match)
+    rng = np.random.default_rng(26)
+    z_in = rng.uniform(0.1, 200.0, 50) + 1j * rng.uniform(-300.0, 300.0, 50)
+    z_l = rng.uniform(1.0, 200.0, 50) + 1j * rng.uniform(-100.0, 100.0, 50)
+    volts = 1.0
+    delivered = np.abs(volts / (z_in + z_l)) ** 2 * z_l.real / 2
+    available = volts**2 / (8 * z_in.real)
+    assert np.allclose(mismatch_efficiency(z_in, z_l), delivered / available, rtol=1e-12)
+    assert np.allclose(mismatch_efficiency(z_in, np.conj(z_in)), 1.0, rtol=1e-12)
+    gamma = (z_in - 100.0) / (z_in + 100.0)  # a real load: the textbook reflection
+    assert np.allclose(mismatch_efficiency(z_in, 100.0), 1 - np.abs(gamma) ** 2, rtol=1e-12)
+    # the docs' isolated LPDA at 50 / 75 / 100 MHz: -30.8 / -15.0 / -4.5 dB into 100 ohm
+    db = 10 * np.log10(mismatch_efficiency([0.0207 - 0.2402j, 1.481 + 91.32j,
+                                            21.42 - 98.37j], 100.0))
+    assert np.allclose(db, [-30.8, -15.0, -4.5], atol=0.05)

@@ -266,6 +266,11 @@ def test_a_per_channel_complex_load_table(tmp_path):
     assert got.impedance_ohm[0] == pytest.approx(want, rel=1e-6)
     with pytest.raises(ConfigError, match="within the load table's 80-100 MHz"):
         beam.class_pattern(cls, [75.0])
+    # the realised-gain factor uses the channel's load and the embedded input impedance
+    zi = got.impedance_ohm[0]
+    want_eff = 4 * zi.real * 50.0 / abs(zi + 50.0 + 20.0j) ** 2
+    assert beam.mismatch_efficiency(1, 1, [90.0])[0] == pytest.approx(want_eff, rel=1e-12)
+    assert 0.0 < want_eff < 1.0
     # through the configuration: the key, the label
     cfg = config_from_dict({"beam": {"kind": "embedded", "embedded_load_file": str(table),
                                      "cache_dir": str(tmp_path)}})
