@@ -2,7 +2,8 @@
 
 The embedded pattern of an antenna is its far-field power gain when its own port is driven
 (1 V) and every other antenna's port is terminated in the LNA input impedance ``load_ohm``
-(a resistance, default 100 ohm; it is what the neighbours' currents flow into). The whole
+(default 100 ohm, or a per-channel complex table, :func:`read_load_table`; the impedance seen
+at the antenna terminals, what the neighbours' currents flow into). The whole
 13 x 13 structure is beyond a workstation (about 2,000 segments per 3 x 3, 25,000 for the
 array), so the pattern of grid position (p, q) is computed from its k x k neighbourhood: the
 antennas of the grid within k // 2 lattice steps in east and in north, at the array spacing.
