@@ -34,3 +34,11 @@ CASES = [
      "foreground.regions_index_map = 'brightness_latitud' is not allowed: expected a "
      "construction name", _setup, {}),
 ]
+
+CASES += [
+    # SBC builds its foreground from the name alone: refused in one line
+    ("regions-sbc", ["sbc", "{tmp}/fit.toml", "--set", "signal.model=gaussian", "--set",
+                     "sbc.n=4", "--out", "{out}"],
+     "foreground.model = 'regions' is not allowed: expected region templates of the "
+     "instrument", _setup, {}),
+]
