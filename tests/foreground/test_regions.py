@@ -272,3 +272,15 @@ def test_lst_resolved_problem_uses_each_bins_templates(tmp_path):
         got = part.model.foreground(np.array([2.5, 2.6]))
         assert np.max(np.abs(got / t_fg[k] - 1.0)) < 1e-10
     assert not np.allclose(t_fg[0], t_fg[1], rtol=1e-3)  # the bins do differ
+
+
+def test_one_lst_bin_is_the_24h_problem():
+    """likelihood.lst_bins = 1 takes the 24 h templates: ln L equals the 24 h problem's."""
+    from eorinfer.pipeline.problem import Problem
+
+    day = Problem.from_config(_cfg(regions=2))
+    one = Problem.from_config(_cfg({"likelihood": {"lst_bins": 1}}, regions=2))
+    assert one.param_names == day.param_names
+    for beta in ([2.5, 2.6], [2.45, 2.62]):
+        assert one.likelihood.log_likelihood(np.array(beta)) == day.likelihood.log_likelihood(
+            np.array(beta))
