@@ -196,6 +196,8 @@ def handle_termination() -> Iterator[None]:
                 _arm_deadline(_deferring[-1][0], signum)
             elif _overdue():
                 raise _deliver(mid_step=True)
+            else:  # early (or a second signal): the deadline must still come, so re-arm it
+                _arm_deadline(_deferring[-1][0] - (time.monotonic() - _received_at), signum)
             return
         _pending = signal.Signals(signum).name
         raise _exception_for(_pending)
@@ -249,7 +251,7 @@ def _arm_deadline(wait_s: float, signum: int) -> None:
         if _pending is not None and _received_at is not None:
             _thread.interrupt_main(signum)
 
-    timer = threading.Timer(wait_s + 0.01, fire)
+    timer = threading.Timer(max(wait_s, 0.0) + 0.01, fire)
     timer.daemon = True
     timer.start()
 

@@ -45,6 +45,9 @@ class SignalAt(LinearGaussianLikelihood):
             self.sent_at = time.monotonic()
             os.kill(os.getpid(), signal.SIGTERM)
         if self.stall and self.sent_at is not None:
+            # a guard, not the check: a stop that never comes fails here instead of running
+            # away (a stalled dynesty keeps every rejected point: 19 GB once in a full suite)
+            assert time.monotonic() - self.sent_at < 30.0, "no interrupt 30 s after SIGTERM"
             return np.full(np.shape(theta)[:-1], -np.inf) if np.ndim(theta) > 1 else -np.inf
         return super().log_likelihood(theta)
 
