@@ -32,14 +32,22 @@ from __future__ import annotations
 
 import hashlib
 import json
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 
 from eorinfer._typing import FloatArray
-from eorinfer.beam.nec import _NO_GAIN_DB, GroundKind, NecLine, NecModel, NecWire, _check
+from eorinfer.beam.nec import (
+    _NO_GAIN_DB,
+    GroundKind,
+    NecLine,
+    NecModel,
+    NecWire,
+    _check,
+    call_stoppable,
+)
 from eorinfer.errors import ConfigError, InputError
 
 C_M_MHZ = 299.792458
@@ -218,63 +226,6 @@ def _segment_rank(arr: NecArray, port: int) -> int:
     raise InputError(f"port {port}: wire {tag} does not exist")
 
 
-def _child(conn: Any, func: Callable[..., Any], args: tuple[Any, ...]) -> None:
-    """The forked child of :func:`_call_stoppable`: run, send the result (or the error)."""
-    import signal
-
-    from eorinfer.utils.interrupt import unblock_stop_signals
-
-    for sig in (signal.SIGINT, signal.SIGTERM):  # killed quietly; the parent reports
-        signal.signal(sig, signal.SIG_DFL)
-    unblock_stop_signals()  # blocked across the fork
-    try:
-        out: Any = func(*args)
-    except Exception as exc:  # noqa: BLE001 - raised again in the parent
-        out = exc
-    conn.send(out)
-    conn.close()
-
-
-def _call_stoppable(func: Callable[..., Any], *args: Any) -> Any:
-    """``func(*args)`` in a forked child while this process waits on a pipe.
-
-    The same pattern as :func:`eorinfer.beam.nec._solve_stoppable`: a signal raises here, the
-    child is killed and reaped; stop signals are blocked across the fork; without ``fork``
-    the call runs in this process.
-    """
-    import multiprocessing
-
-    from eorinfer.utils.interrupt import stop_signals_blocked
-
-    if "fork" not in multiprocessing.get_all_start_methods():
-        return func(*args)
-    mp = multiprocessing.get_context("fork")
-    recv, send = mp.Pipe(duplex=False)
-    proc = mp.Process(target=_child, args=(send, func, args), daemon=True)
-    try:
-        try:
-            with stop_signals_blocked():
-                proc.start()
-        finally:
-            send.close()
-        got = recv.recv()
-    except EOFError:
-        proc.join()
-        raise InputError(f"NEC stopped without a result (its process ended with exit code "
-                         f"{proc.exitcode})") from None
-    except BaseException:  # an interrupt: the solve is not finished, stop it now
-        if proc.pid is not None:
-            proc.kill()
-            proc.join()
-        raise
-    finally:
-        recv.close()
-    proc.join()
-    if isinstance(got, Exception):
-        raise got
-    return got
-
-
 def solve_array(arr: NecArray, freq_mhz: float, drive: Mapping[int, complex],
                 loads: Mapping[int, complex] | None = None,
                 theta: tuple[float, float, int] | None = None,
@@ -310,7 +261,7 @@ def solve_array(arr: NecArray, freq_mhz: float, drive: Mapping[int, complex],
                          f"distinct and within 0..{arr.n_ports - 1}")
     if any(complex(z) == 0 for z in loads.values()):
         raise ConfigError("load_ohm", 0, "a non-zero load impedance")
-    return _call_stoppable(_solve_array_here, arr, float(freq_mhz), dict(drive), loads,
+    return call_stoppable(_solve_array_here, arr, float(freq_mhz), dict(drive), loads,
                            theta, phi)
 
 
@@ -360,7 +311,7 @@ def mutual_impedance_matrix(arr: NecArray, freq_mhz: float) -> np.ndarray:
     """
     n = arr.n_ports
     volts = np.ones((n, n)) + np.eye(n)
-    cur = _call_stoppable(_currents_here, arr, float(freq_mhz), volts)
+    cur = call_stoppable(_currents_here, arr, float(freq_mhz), volts)
     return volts @ np.linalg.inv(cur)
 
 

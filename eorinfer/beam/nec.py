@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any, Literal
 
@@ -221,9 +222,8 @@ def _solve_one(model: NecModel, freq_mhz: float, theta: tuple[float, float, int]
     return gain, z
 
 
-def _solve_in_child(conn: Any, model: NecModel, freq_mhz: float,
-                    theta: tuple[float, float, int], phi: tuple[float, float, int]) -> None:
-    """The forked child of :func:`_solve_stoppable`: solve, send the result (or the error)."""
+def _child(conn: Any, func: Callable[..., Any], args: tuple[Any, ...]) -> None:
+    """The forked child of :func:`call_stoppable`: run, send the result (or the error)."""
     import signal
 
     from eorinfer.utils.interrupt import unblock_stop_signals
@@ -232,34 +232,29 @@ def _solve_in_child(conn: Any, model: NecModel, freq_mhz: float,
         signal.signal(sig, signal.SIG_DFL)
     unblock_stop_signals()  # blocked across the fork
     try:
-        out: Any = _solve_one(model, freq_mhz, theta, phi)
+        out: Any = func(*args)
     except Exception as exc:  # noqa: BLE001 - raised again in the parent
         out = exc
     conn.send(out)
     conn.close()
 
 
-def _solve_stoppable(model: NecModel, freq_mhz: float, theta: tuple[float, float, int],
-                     phi: tuple[float, float, int]) -> tuple[FloatArray, complex]:
-    """:func:`_solve_one` in a forked child, so that an interrupt stops it at once.
+def call_stoppable(func: Callable[..., Any], *args: Any) -> Any:
+    """``func(*args)`` in a forked child while this process waits on a pipe.
 
-    The parent waits on a pipe (a signal's exception is raised there, the child is killed
-    and reaped). Where ``fork`` is not available, the solve runs in this process.
-
-    SIGINT and SIGTERM are blocked while the child is forked
-    (:func:`eorinfer.utils.interrupt.stop_signals_blocked`): a signal handled inside the fork's
-    own callbacks would be dropped and the solve would run to its end.
+    NEC solves are C calls of seconds that hold the GIL, during which Python cannot act on
+    SIGINT / SIGTERM: run in a child, a signal raises here, the child is killed and reaped.
+    Stop signals are blocked across the fork; without ``fork`` the call runs in this process.
     """
     import multiprocessing
 
     from eorinfer.utils.interrupt import stop_signals_blocked
 
     if "fork" not in multiprocessing.get_all_start_methods():
-        return _solve_one(model, freq_mhz, theta, phi)
-    ctx = multiprocessing.get_context("fork")
-    recv, send = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_solve_in_child, args=(send, model, freq_mhz, theta, phi),
-                       daemon=True)
+        return func(*args)
+    mp = multiprocessing.get_context("fork")
+    recv, send = mp.Pipe(duplex=False)
+    proc = mp.Process(target=_child, args=(send, func, args), daemon=True)
     try:
         try:
             with stop_signals_blocked():
@@ -269,8 +264,8 @@ def _solve_stoppable(model: NecModel, freq_mhz: float, theta: tuple[float, float
         got = recv.recv()
     except EOFError:
         proc.join()
-        raise InputError(f"NEC at {freq_mhz:g} MHz stopped without a result (its process "
-                         f"ended with exit code {proc.exitcode})") from None
+        raise InputError(f"NEC stopped without a result (its process ended with exit code "
+                         f"{proc.exitcode})") from None
     except BaseException:  # an interrupt: the solve is not finished, stop it now
         if proc.pid is not None:
             proc.kill()
@@ -282,6 +277,12 @@ def _solve_stoppable(model: NecModel, freq_mhz: float, theta: tuple[float, float
     if isinstance(got, Exception):
         raise got
     return got
+
+
+def _solve_stoppable(model: NecModel, freq_mhz: float, theta: tuple[float, float, int],
+                     phi: tuple[float, float, int]) -> tuple[FloatArray, complex]:
+    """:func:`_solve_one` through :func:`call_stoppable`, so that an interrupt stops it at once."""
+    return call_stoppable(_solve_one, model, freq_mhz, theta, phi)
 
 
 def compute_pattern(model: NecModel, freq_mhz: FloatArray, theta_deg: FloatArray,
