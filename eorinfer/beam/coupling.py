@@ -30,10 +30,8 @@ Every solve runs in a forked child (:func:`_call_stoppable`, the pattern of
 
 from __future__ import annotations
 
-import hashlib
-import json
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -47,6 +45,7 @@ from eorinfer.beam.nec import (
     NecWire,
     _check,
     call_stoppable,
+    dataclass_fingerprint,
 )
 from eorinfer.errors import ConfigError, InputError
 
@@ -85,13 +84,7 @@ class NecArray:
 
     def fingerprint(self) -> str:
         """SHA-256 (hex) of the structure and its ports."""
-        def _default(obj: Any) -> Any:
-            if isinstance(obj, complex):
-                return [obj.real, obj.imag]
-            raise TypeError(type(obj).__name__)
-
-        text = json.dumps(asdict(self), sort_keys=True, default=_default)
-        return hashlib.sha256(text.encode()).hexdigest()
+        return dataclass_fingerprint(self)
 
 
 def replicate(element: NecModel, positions_m: FloatArray) -> NecArray:

@@ -42,6 +42,17 @@ GroundKind = Literal["none", "perfect"]
 _NO_GAIN_DB = -999.0
 
 
+def dataclass_fingerprint(obj: Any) -> str:
+    """SHA-256 (hex) of a dataclass's fields as sorted JSON (complex numbers as [re, im])."""
+    def _default(value: Any) -> Any:
+        if isinstance(value, complex):
+            return [value.real, value.imag]
+        raise TypeError(type(value).__name__)
+
+    text = json.dumps(asdict(obj), sort_keys=True, default=_default)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
 @dataclass(frozen=True)
 class NecWire:
     """A straight wire (NEC ``GW`` card).
@@ -137,13 +148,7 @@ class NecModel:
 
     def fingerprint(self) -> str:
         """SHA-256 (hex) of the structure: the cache key of its patterns."""
-        def _default(obj: Any) -> Any:
-            if isinstance(obj, complex):
-                return [obj.real, obj.imag]
-            raise TypeError(type(obj).__name__)
-
-        text = json.dumps(asdict(self), sort_keys=True, default=_default)
-        return hashlib.sha256(text.encode()).hexdigest()
+        return dataclass_fingerprint(self)
 
 
 @dataclass(frozen=True)
