@@ -7,7 +7,9 @@ each once per seed, and returns the table of ``eorinfer compare``
 error (the larger of the seed scatter / sqrt(n) and the sampler's own error), ln B against a
 reference with its error and Jeffreys' verdict, BIC / AIC from the maximum of the full
 likelihood (foreground coefficients free) and the residual rms. Fewer than 3 seeds is flagged
-(``few_seeds``) as in the configured grid.
+(``few_seeds``) as in the configured grid. Unlike ``eorinfer compare``, no prior-width reruns
+are made (the problems are the user's objects): every row says ``prior_sensitive = None``,
+"not checked".
 """
 
 from __future__ import annotations
@@ -161,6 +163,10 @@ def compare_problems(problems: Mapping[str, Problem], *, reference: str | None =
                 print(f"  {spec.label}, seed {seed}: ln Z = {r.logz:.2f} +- {r.logzerr:.2f} "
                       f"({r.wall_s:.1f} s)", file=sys.stderr, flush=True)
     rows = compare_table(runs, specs, ref)
+    for row in rows:  # no prior-width reruns here: say so rather than report "not sensitive"
+        row["prior_sensitive"] = None
+        row["prior_sensitivity"] = ("not checked: rebuild the problems with wider / narrower "
+                                    "foreground priors and compare again")
     order = {label: i for i, label in enumerate(problems)}
     rows.sort(key=lambda row: order[row["model"]])
     out: dict[str, Any] = {
