@@ -135,10 +135,14 @@ def test_a_long_step_is_a_warning_not_an_error():
     assert "observation.lst_bins (now 3000000)" in lines[0]
 
 
-# the child reports its own peak resident memory when the command returns
-_CHILD = ("import resource, sys\nfrom eorinfer.cli import main\ntry:\n    rc = main(sys.argv[1:])"
-          "\nfinally:\n    print('maxrss_kb', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,"
-          " file=sys.stderr)\nsys.exit(rc)\n")
+# The child reports its own peak resident memory when the command returns. It reads VmHWM
+# from /proc/self/status (the high-water mark of this process's own address space, which
+# starts afresh at exec), not getrusage's ru_maxrss: Linux carries ru_maxrss across fork and
+# exec, so a child of a 1.9 GB pytest worker reports 1.9 GB before it has run a line.
+_CHILD = ("import sys\nfrom eorinfer.cli import main\ntry:\n    rc = main(sys.argv[1:])"
+          "\nfinally:\n    hwm = [ln.split()[1] for ln in open('/proc/self/status')"
+          " if ln.startswith('VmHWM:')]\n    print('maxrss_kb', hwm[0], file=sys.stderr)"
+          "\nsys.exit(rc)\n")
 
 
 @pytest.mark.slow

@@ -131,7 +131,8 @@ def test_dynesty_stuck_in_an_iteration_stops_and_says_why(tmp_path, capfd):
 # lasts long enough (about 4 s) to be stopped in the middle
 RUN = ["freqs.step_mhz=5.0", "sky.nside=256", "array.size=5", "design.nside=8",
        "design.theta_b_deg=30.0", "foreground.model=linlog", "foreground.degree=4",
-       "sampler.progress=false", "sampler.emcee.walkers=12", "sampler.emcee.steps=2000",
+       "sampler.progress=false", "sampler.emcee.walkers=12", "sampler.emcee.steps=8000",
+       "sampler.emcee.until_converged=false",
        "sampler.emcee.burn=50", "sampler.dynesty.nlive=40", "sampler.dynesty.dlogz=2.0",
        "sampler.dynesty.sample=unif"]
 
@@ -234,10 +235,11 @@ def test_sigterm_in_design_simulation_and_fit_then_resume(tmp_path, whole_run, g
     _stop_in(out, "design", None, 1.0, group)
     # the simulation at sky nside 256 lasts a few seconds (nside 128 took under 1 s once the
     # sky was scaled in one pass); the fit is signalled once its samplers are running (its
-    # set-up alone took over 3 s beside the slow suite; 2000 emcee steps make the fit last
-    # well beyond that: 200 steps ended in 5.7 s on an idle machine)
+    # set-up alone took over 3 s beside the slow suite once). emcee runs all its 8000 steps
+    # (until_converged off: it stops on convergence otherwise), about 11 s on an idle machine;
+    # with 2000 steps the whole fit had ended in 4.8 s and the signal found it writing products
     _stop_in(out, "simulate", "prune", 0.3, group)
-    line = _stop_in(out, "fit", "inject", 4.0, group)
+    line = _stop_in(out, "fit", "inject", 3.0, group)
     assert "checkpoint written:" in line and "fit/" in line
     ran = subprocess.run(_cmd(out), capture_output=True, text=True, env=_env(), timeout=900)
     assert ran.returncode == 0, ran.stderr[-2000:]
