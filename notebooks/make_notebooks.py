@@ -104,11 +104,10 @@ DESIGN = [
         "not measure the beam. The paper's 13 x 13 design (`models/paper_example.toml`) "
         "shows a much larger gain than this small default array."),
     new_code_cell(
-        "import dataclasses\n\n"
-        "from eorinfer.products.design import write_design\n"
+        "from eorinfer.pipeline.assemble_simulate import simulate\n"
         "from eorinfer.pipeline.run import element_config, station_config\n"
-        "from eorinfer.report.pipeline_plots import chromaticity_residuals, plot_chromaticity\n"
-        "from eorinfer.pipeline.assemble_simulate import simulate\n\n"
+        "from eorinfer.products.design import write_design\n"
+        "from eorinfer.report.pipeline_plots import chromaticity_residuals, plot_chromaticity\n\n"
         "design_path = write_design(product, OUT / 'design.nc')\n"
         "array = simulate(station_config(cfg), design=product)\n"
         "element = simulate(element_config(cfg))\n"
@@ -165,7 +164,7 @@ INFERENCE = [
         "simulated replicate runs, not the Kish ESS of its weights (which overstates the "
         "precision). The `agreement` column is the sampler-agreement verdict per parameter. "
         "A run that fails any of these says so here, in the report and in `--json`."),
-    new_code_cell("import json\n"
+    new_code_cell("import json\n\n"
                   "print('\\n'.join(json.loads((OUT / 'fit' / 'verdicts.json').read_text())"
                   "['lines']))"),
     new_code_cell("print((OUT / 'fit' / 'comparison.csv').read_text())"),
