@@ -375,6 +375,31 @@ def _scaled(est: StepEstimate, step: str, count: int, label: str, per_bytes: flo
     return StepEstimate(step, terms, est.flops * count)
 
 
+def _sbc_fit_estimate(cfg: AnalysisConfig, s: Any, names: tuple[str, ...]) -> StepEstimate:
+    """One SBC draw's fits: one per sampler of ``sbc.samplers``, run one after another.
+
+    The time is the sum over the samplers; the memory is the largest one's (each fit's arrays
+    are gone before the next starts); SBC fits run no referee. A plug-in (ultranest,
+    nautilus, an entry point) is estimated as a nested sampler with
+    ``sbc.sampler.dynesty``'s live points, and its term says so.
+    """
+    import dataclasses
+
+    fits: list[StepEstimate] = []
+    for name in names or ("emcee", "dynesty"):
+        as_name = name if name in ("emcee", "dynesty") else "dynesty"
+        one_s = dataclasses.replace(s, name=as_name, referee=dataclasses.replace(
+            s.referee, run=False))
+        one = fit_estimate(cfg, one_s, "SBC", "sbc.sampler")
+        if as_name != name:
+            one = StepEstimate("SBC", tuple(
+                (f"{name} (estimated as {label})" if label.startswith("dynesty") else label, b, k)
+                for label, b, k in one.terms), one.flops)
+        fits.append(one)
+    largest = max(fits, key=lambda e: e.bytes)
+    return StepEstimate("SBC", largest.terms, float(sum(e.flops for e in fits)))
+
+
 def study_estimates(cfg: AnalysisConfig, command: str) -> list[StepEstimate]:
     """Memory and time of a study (``command``).
 
@@ -387,9 +412,9 @@ def study_estimates(cfg: AnalysisConfig, command: str) -> list[StepEstimate]:
     d, f = _ndim(cfg), n_channels(cfg)
     if command == "sbc":
         s = resolve_sampler(cfg.sampler, cfg.sbc.sampler, "sbc.sampler")
-        one = fit_estimate(cfg, s, "SBC", "sbc.sampler")
-        return [_scaled(one, "SBC", cfg.sbc.n, "prior draws", 8.0 * (cfg.sbc.n_post * d + 4 * f
-                                                                         + 4 * d), "sbc.n")]
+        one = _sbc_fit_estimate(cfg, s, tuple(cfg.sbc.samplers))
+        per_draw = 8.0 * (cfg.sbc.n_post * d + 4 * f + 4 * d) * max(len(cfg.sbc.samplers), 1)
+        return [_scaled(one, "SBC", cfg.sbc.n, "prior draws", per_draw, "sbc.n")]
     if command == "compare":
         c = cfg.compare
         s = resolve_sampler(cfg.sampler, c.sampler, "compare.sampler")

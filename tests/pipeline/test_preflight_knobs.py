@@ -222,3 +222,23 @@ def test_a_cgroup_limit_counts_less_its_usage_but_not_the_page_cache(tmp_path):
     assert pf._room(str(tmp_path), "memory.limit_in_bytes", "memory.current",
                     "total_inactive_file ") == float("inf")
     assert pf._cgroup_room() > 0
+
+
+def test_the_sbc_estimate_counts_the_samplers_sbc_runs():
+    """``sbc.samplers`` run one after another per draw: the time adds up, the memory is the
+    largest fit's, and a plug-in is estimated as a nested sampler and says so."""
+    def sbc(names):
+        cfg = load_config(None, overrides=["sbc.samplers=[" + ", ".join(
+            f'"{n}"' for n in names) + "]"])
+        return pf.study_estimates(cfg, "sbc")[0]
+
+    emcee, dynesty, both = sbc(["emcee"]), sbc(["dynesty"]), sbc(["emcee", "dynesty"])
+    assert both.flops == pytest.approx(emcee.flops + dynesty.flops, rel=1e-12)
+    draws = load_config(None).sbc.n
+    per_draw = {e: e.bytes - [t for t in e.terms if "prior draws" in t[0]][0][1]
+                for e in (emcee, dynesty, both)}
+    assert per_draw[both] == max(per_draw[emcee], per_draw[dynesty]) and draws > 1
+    assert not any("referee" in t[0] for t in both.terms)  # an SBC fit runs no referee
+    nautilus = sbc(["nautilus"])
+    assert nautilus.flops == dynesty.flops
+    assert any(t[0].startswith("nautilus (estimated as dynesty") for t in nautilus.terms)
