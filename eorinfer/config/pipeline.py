@@ -143,6 +143,9 @@ class CompareConfig:
     foreground_models: tuple[str, ...] = setting(
         (), doc="foreground families compared with the configured 21 cm model and degree "
         "(each also against no signal); edges_physical always has degree 4")
+    regions: tuple[int, ...] = setting(
+        (), doc="numbers N of index regions compared with the configured 21 cm model, each a "
+        "'regions' foreground row (see docs/regions.md)", ge=1, le=64)
     bands_mhz: tuple[tuple[float, ...], ...] = setting(
         (), doc="[min, max] bands: in each, the configured model against no signal (ln B of "
         "different bands are not comparable: they are evidences of different data)",

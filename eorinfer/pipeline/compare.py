@@ -44,7 +44,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from eorinfer.errors import ConfigError
-from eorinfer.pipeline.compare_data import comparison_data, foreground_specs
+from eorinfer.pipeline.compare_data import (
+    comparison_data,
+    foreground_specs,
+    regions_label,
+    regions_specs,
+)
 from eorinfer.pipeline.compare_io import write_bands, write_outputs
 from eorinfer.pipeline.compare_stats import (
     EvidenceRun,
@@ -53,6 +58,7 @@ from eorinfer.pipeline.compare_stats import (
     grid_specs,
     information_criteria,
     jeffreys,
+    regions_scan,
     stable_degree,
 )
 from eorinfer.utils.registry import samplers, signals
@@ -60,8 +66,8 @@ from eorinfer.utils.registry import samplers, signals
 __all__ = [
     "EvidenceRun", "ModelSpec", "band_scan", "compare_from_config", "compare_table",
     "comparison_sampler", "comparison_specs", "evidence_sampler", "grid_specs",
-    "information_criteria", "jeffreys", "run_grid", "spec_config", "stable_degree",
-    "widen_foreground_prior",
+    "information_criteria", "jeffreys", "regions_scan", "run_grid", "spec_config",
+    "stable_degree", "widen_foreground_prior",
 ]
 
 if TYPE_CHECKING:
@@ -93,12 +99,17 @@ def run_grid(specs: Sequence[ModelSpec], seeds: Sequence[int],
 
 
 def spec_config(cfg: AnalysisConfig, spec: ModelSpec) -> AnalysisConfig:
-    """The configuration of one model of the grid (signal model, degree and their priors)."""
+    """The configuration of one model of the grid (signal model, degree and their priors).
+
+    A row of N index regions (``spec.regions``) has ``foreground.model = "regions"`` and
+    ``foreground.regions = N``, and keeps the ``[priors.beta_<r>]`` / ``[priors.amp_<r>]`` of
+    its regions r <= N.
+    """
     import dataclasses
 
     if spec.signal_model == cfg.signal.model:
         sig_priors = {k: v for k, v in cfg.priors.items()
-                      if k != "foreground" and not _is_coeff(k)
+                      if k != "foreground" and not _is_coeff(k) and _region_of(k) is None
                       and k not in ("sigma0_k", "sigma_index")}
         signal = cfg.signal
     else:
@@ -116,8 +127,19 @@ def spec_config(cfg: AnalysisConfig, spec: ModelSpec) -> AnalysisConfig:
     fg = dataclasses.replace(cfg.foreground, degree=spec.degree)
     if spec.foreground:
         fg = dataclasses.replace(fg, model=spec.foreground)
+    if spec.regions:
+        fg = dataclasses.replace(fg, model="regions", regions=int(spec.regions))
+    if fg.model == "regions":
+        fg_priors.update({k: v for k, v in cfg.priors.items()
+                          if (r := _region_of(k)) is not None and r <= fg.regions})
     return dataclasses.replace(cfg, signal=signal, foreground=fg,
                                priors={**sig_priors, **fg_priors})
+
+
+def _region_of(name: str) -> int | None:
+    """r of a regions-family prior name ``beta_<r>`` / ``amp_<r>``, else None."""
+    head, _, tail = name.partition("_")
+    return int(tail) if head in ("beta", "amp") and tail.isdigit() else None
 
 
 def widen_foreground_prior(cfg: AnalysisConfig, factor: float) -> AnalysisConfig:
@@ -147,12 +169,21 @@ def _is_coeff(name: str) -> bool:
 def comparison_specs(cfg: AnalysisConfig) -> list[ModelSpec]:
     """Every model of the comparison (the scans and the foreground families), reference first.
 
-    Each model's configuration is built once here, so that an invalid one stops the
-    comparison before anything runs.
+    With ``foreground.model = "regions"`` the rows are labelled by their number of regions and
+    there is no degree scan (the family has no degree); ``compare.regions`` adds the scan over
+    N (:func:`eorinfer.pipeline.compare_data.regions_specs`). Each model's configuration is
+    built once here, so that an invalid one stops the comparison before anything runs.
     """
-    specs = grid_specs(cfg.signal.model, cfg.foreground.degree, cfg.compare.signal_models,
-                       cfg.compare.degrees)
-    specs += foreground_specs(cfg)
+    if cfg.foreground.model == "regions":
+        n = int(cfg.foreground.regions)
+        specs = [ModelSpec(regions_label(s.signal_model, n), s.signal_model, s.degree, s.scan,
+                           regions=n)
+                 for s in grid_specs(cfg.signal.model, cfg.foreground.degree,
+                                     cfg.compare.signal_models, ())]
+    else:
+        specs = grid_specs(cfg.signal.model, cfg.foreground.degree, cfg.compare.signal_models,
+                           cfg.compare.degrees)
+    specs += foreground_specs(cfg) + regions_specs(cfg)
     for s in specs:
         spec_config(cfg, s)
     return specs
@@ -300,8 +331,10 @@ def compare_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | No
             scfg = widen_foreground_prior(spec_config(cfg, spec), factor)
             problems[key] = (scfg, build_problem(scfg, data))
         scfg, problem = problems[key]
-        n_fg = len(problem.sky_model.foreground.param_names) * max(
-            1, int(getattr(problem.likelihood, "n_bins", 1)))  # per LST bin in a joint fit
+        # marginalised coefficients (the regions family: its amplitudes), per LST bin
+        n_fg = (len(problem.fg_priors) if scfg.foreground.model == "regions"
+                else len(problem.sky_model.foreground.param_names)) * max(
+            1, int(getattr(problem.likelihood, "n_bins", 1)))
         k = problem.priors.ndim + (n_fg if problem.marginalised else 0)
         t0 = time.perf_counter()
         logz, logzerr, best, moments = _evidence(problem, sampler, name, seed)
@@ -316,16 +349,44 @@ def compare_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | No
 
     log = progress_log(progress)
     runs = run_grid(specs, cfg.compare.seeds, fit_one, log)
+    # [priors.foreground] does not apply to the regions family: no width reruns of its rows
+    widened = [s for s in specs if not _is_regions(cfg, s)]
     for f in cfg.compare.width_factors:
         if float(f) != 1.0:
-            runs += run_grid(specs, cfg.compare.seeds[:1],
+            runs += run_grid(widened, cfg.compare.seeds[:1],
                              lambda spec, seed, f=float(f): fit_one(spec, seed, f), log)
     rows = compare_table(runs, specs, specs[0].label)
-    result = write_outputs(cfg, data, out, rows, runs, settings)
+    _mark_unchecked(cfg, rows, specs)
+    scan = regions_scan(rows)
+    result = write_outputs(cfg, data, out, rows, runs, settings, regions=scan)
+    if scan is not None:
+        result["regions"] = scan
     if cfg.compare.bands_mhz:
         result["bands"] = band_scan(cfg, data, out, progress=progress)
         result["files"]["bands"] = str(out / "compare_bands.json")
     return result
+
+
+def _is_regions(cfg: AnalysisConfig, spec: ModelSpec) -> bool:
+    """Whether a row of the grid has the regions foreground."""
+    return bool(spec.regions) or (spec.foreground or cfg.foreground.model) == "regions"
+
+
+def _mark_unchecked(cfg: AnalysisConfig, rows: list[dict[str, Any]],
+                    specs: Sequence[ModelSpec]) -> None:
+    """Rows of the regions family, not rerun at other prior widths: "not checked" (None).
+
+    A row's ln B involves the reference too, so when the reference is such a row every row
+    is unchecked.
+    """
+    regions = {s.label for s in specs if _is_regions(cfg, s)}
+    every = specs[0].label in regions
+    for row in rows:
+        if every or row["model"] in regions:
+            row["prior_sensitive"] = None
+            row["prior_sensitivity"] = (
+                "not checked: the regions foreground has no [priors.foreground] width to "
+                "vary; rerun with other [priors.beta_<r>] / [priors.amp_<r>] to check")
 
 
 def band_scan(cfg: AnalysisConfig, data: ObservedSpectrum, outdir: str | os.PathLike[str], *,

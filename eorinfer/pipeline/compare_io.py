@@ -18,8 +18,8 @@ if TYPE_CHECKING:
 
 
 def write_compare(rows: Sequence[dict[str, Any]], runs: Sequence[EvidenceRun],
-                  outdir: str | os.PathLike[str], meta: dict[str, Any] | None = None
-                  ) -> dict[str, Path]:
+                  outdir: str | os.PathLike[str], meta: dict[str, Any] | None = None,
+                  regions: dict[str, Any] | None = None) -> dict[str, Path]:
     """Write ``compare.csv``, ``compare.md`` and ``compare.json`` atomically.
 
     Parameters
@@ -31,6 +31,9 @@ def write_compare(rows: Sequence[dict[str, Any]], runs: Sequence[EvidenceRun],
     outdir : path
     meta : dict, optional
         Provenance (config hash, versions) for the JSON.
+    regions : dict, optional
+        The scan over N index regions (:func:`eorinfer.pipeline.compare_stats.regions_scan`):
+        its table follows the main one and it is stored in the JSON as ``regions``.
 
     Returns
     -------
@@ -42,9 +45,11 @@ def write_compare(rows: Sequence[dict[str, Any]], runs: Sequence[EvidenceRun],
     files = {"csv": atomic_write_text(out / "compare.csv", "\n".join(csv) + "\n")}
     wcols = [k for k in (rows[0] if rows else {}) if k.startswith("ln_bayes_width_x")]
     stable = rows[0].get("posterior_stable_degree") if rows else None
-    md = [f"Foreground degree chosen by 21 cm posterior stability (independent of the prior "
-          f"width): {stable if stable is not None else 'undetermined (scan more degrees)'}.",
-          ""]
+    md: list[str] = []
+    if not rows or not rows[0].get("regions"):  # the regions family has no degree scan
+        md += [f"Foreground degree chosen by 21 cm posterior stability (independent of the "
+               f"prior width): "
+               f"{stable if stable is not None else 'undetermined (scan more degrees)'}.", ""]
     flagged = [r["model"] for r in rows if r.get("prior_sensitive")]
     if flagged:
         md += ["WARNING: ln B depends on the foreground prior width (verdict flips or moves > "
@@ -63,7 +68,7 @@ def write_compare(rows: Sequence[dict[str, Any]], runs: Sequence[EvidenceRun],
                   f"{r['ln_bayes_vs_reference']:+.2f} +- {r['ln_bayes_err']:.2f} | "
                   f"{r['verdict']} | "
                   + "".join(f"{r[c]:+.2f} | " for c in wcols)
-                  + f"{'YES' if r.get('prior_sensitive') else 'no'} | "
+                  + f"{_sensitivity_cell(r.get('prior_sensitive'))} | "
                   f"{'' if shift is None else f'{shift:.2f}'} | "
                   f"{r['k']} | {r['dBIC_vs_reference']:+.1f} | "
                   f"{r['dAIC_vs_reference']:+.1f} |")
@@ -72,11 +77,48 @@ def write_compare(rows: Sequence[dict[str, Any]], runs: Sequence[EvidenceRun],
            "ln B error is the quadrature sum of each model's seed-mean error, the larger of "
            "scatter / sqrt(n) and sqrt(mean(logzerr^2) / n). W x f: ln B with the foreground "
            "prior width multiplied by f (first seed)."]
+    if regions is not None:
+        md += [""] + regions_markdown(regions)
     files["md"] = atomic_write_text(out / "compare.md", "\n".join(md) + "\n")
     body = {"rows": list(rows), "runs": [asdict(r) for r in runs], "meta": meta or {}}
+    if regions is not None:
+        body["regions"] = regions
     files["json"] = atomic_write_text(out / "compare.json",
                                       json.dumps(body, indent=1, default=str) + "\n")
     return files
+
+
+def _sensitivity_cell(flag: bool | None) -> str:
+    """``YES``, ``no``, or ``not checked`` (None: no prior-width reruns of the row)."""
+    return "not checked" if flag is None else "YES" if flag else "no"
+
+
+def regions_markdown(scan: dict[str, Any]) -> list[str]:
+    """The scan over N index regions as Markdown lines (the evidence-preferred N first).
+
+    Parameters
+    ----------
+    scan : dict
+        From :func:`eorinfer.pipeline.compare_stats.regions_scan`.
+
+    Returns
+    -------
+    list of str
+    """
+    md = [f"Number of index regions preferred by the evidence: N = "
+          f"{scan['preferred_regions']}.", "",
+          "| N | ln Z (mean) | ln B vs best N | verdict | prior-sensitive | 21 cm posterior "
+          "(first seed) |", "|---|---|---|---|---|---|"]
+    for r in scan["rows"]:
+        post = ", ".join(f"{k} = {v:.4g} +- {r['signal_sd'][k]:.2g}"
+                         for k, v in r["signal_mean"].items()) or "(none sampled)"
+        md.append(f"| {r['regions']} | {r['logz_mean']:.2f} +- {r['logz_err']:.2f} | "
+                  f"{r['ln_bayes_vs_best']:+.2f} +- {r['ln_bayes_vs_best_err']:.2f} | "
+                  f"{r['verdict']} | {_sensitivity_cell(r['prior_sensitive'])} | {post} |")
+    md += ["", "ln B vs best N: the row's seed-mean ln Z minus the largest of the scan (one "
+           "data set for every N, so the evidences compare directly); its error adds the two "
+           "rows' errors in quadrature."]
+    return md
 
 
 def _csv_cell(v: Any) -> str:
@@ -86,14 +128,18 @@ def _csv_cell(v: Any) -> str:
 
 def write_outputs(cfg: AnalysisConfig, data: ObservedSpectrum, out: Path,
                    rows: list[dict[str, Any]], runs: list[EvidenceRun],
-                   settings: dict[str, Any]) -> dict[str, Any]:
-    """Write the tables; the result dict (``outdir``, ``rows``, ``files``)."""
+                   settings: dict[str, Any], *,
+                   regions: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Write the tables; the result dict (``outdir``, ``rows``, ``files``).
+
+    ``regions``: the scan over N index regions, written after the main table.
+    """
     from eorinfer.pipeline.run import run_config_hash
     from eorinfer.utils.provenance import provenance
 
     meta = {"config_hash": run_config_hash(cfg), **settings,
             "data": str(data.meta.get("source", "")), **provenance()}
-    files = write_compare(rows, runs, out, meta)
+    files = write_compare(rows, runs, out, meta, regions)
     return {"outdir": str(out), "rows": rows, "files": {k: str(v) for k, v in files.items()}}
 
 

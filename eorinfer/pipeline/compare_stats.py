@@ -34,6 +34,8 @@ class ModelSpec:
         reference model belongs to all).
     foreground : str
         Foreground family ("" = the configured one).
+    regions : int
+        Number N of index regions of a ``"regions"`` foreground row (0: not such a row).
     """
 
     label: str
@@ -41,6 +43,7 @@ class ModelSpec:
     degree: int
     scan: str = ""
     foreground: str = ""
+    regions: int = 0
 
 
 @dataclass(frozen=True)
@@ -153,9 +156,11 @@ def compare_table(runs: Sequence[EvidenceRun], specs: Sequence[ModelSpec],
         ln_b = float(mean_z - ref_z)
         err_b = 0.0 if spec.label == reference else float(np.hypot(err_z, ref_err))
         row = {"model": spec.label, "signal_model": spec.signal_model,
-               "degree": spec.degree, "scan": spec.scan, "n_seeds": int(z.size),
+               "degree": spec.degree, "regions": spec.regions or None, "scan": spec.scan,
+               "n_seeds": int(z.size),
                "logz_mean": float(z.mean()), "logz_scatter": scatter,
                "logzerr_mean": float(zerr.mean()),
+               "logz_err": float(err_z),
                "ln_bayes_vs_reference": ln_b, "ln_bayes_err": err_b,
                "verdict": "reference" if spec.label == reference else jeffreys(ln_b),
                "few_seeds": bool(z.size < 3 or len(ref) < 3),
@@ -163,7 +168,9 @@ def compare_table(runs: Sequence[EvidenceRun], specs: Sequence[ModelSpec],
                "AIC": float(aic), "dBIC_vs_reference": float(bic - ref_bic[0]),
                "dAIC_vs_reference": float(aic - ref_bic[1]),
                "wall_s": float(sum(r.wall_s for r in runs if r.label == spec.label)),
-               "residual_rms_mk": float(min(r.rms_mk for r in rs))}
+               "residual_rms_mk": float(min(r.rms_mk for r in rs)),
+               # the posterior of the first seed's run (None with nothing sampled)
+               "posterior_mean": rs[0].signal_mean, "posterior_sd": rs[0].signal_sd}
         sensitive = False
         for f in factors:
             zf, rf = by_width.get((spec.label, f)), by_width.get((reference, f))
@@ -177,6 +184,61 @@ def compare_table(runs: Sequence[EvidenceRun], specs: Sequence[ModelSpec],
         row["posterior_stable_degree"] = stable["degree"]
         rows.append(row)
     return rows
+
+
+def regions_scan(rows: Sequence[dict[str, Any]]) -> dict[str, Any] | None:
+    """The scan over the number N of index regions: ln B of each N against the best N.
+
+    The scan is the rows of ``scan`` ``"regions"`` and the reference row when it has N too
+    (``regions`` set), all with the reference's 21 cm model. Each gets ``ln_bayes_vs_best``
+    (seed-mean ln Z minus the largest of the scan, <= 0) and its error (the two rows' errors
+    in quadrature; 0 for the best row), in place.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        From :func:`compare_table` (the reference first).
+
+    Returns
+    -------
+    dict or None
+        ``preferred_regions`` (N of the largest ln Z), ``rows`` (one per N, ascending:
+        ``regions``, ``model``, ``logz_mean``, ``logz_err``, ``ln_bayes_vs_best``,
+        ``ln_bayes_vs_best_err``, ``verdict`` against the best, ``few_seeds``,
+        ``prior_sensitive``, ``signal_mean`` and ``signal_sd``: the 21 cm parameters'
+        posterior, first seed); None without such rows.
+    """
+    if not rows:
+        return None
+    model = rows[0]["signal_model"]
+    scan = sorted((r for r in rows if r.get("regions") and r["signal_model"] == model
+                   and r["scan"] in ("reference", "regions")), key=lambda r: r["regions"])
+    if len(scan) < 2:
+        return None
+    errs = [float(r["logz_err"]) for r in scan]
+    best = int(np.argmax([r["logz_mean"] for r in scan]))
+    out = []
+    for r, err in zip(scan, errs, strict=True):
+        ln_b = float(r["logz_mean"] - scan[best]["logz_mean"])
+        r["ln_bayes_vs_best"] = ln_b
+        r["ln_bayes_vs_best_err"] = 0.0 if r is scan[best] else float(np.hypot(err,
+                                                                               errs[best]))
+        sig = {k: v for k, v in (r.get("posterior_mean") or {}).items() if not _fg_name(k)}
+        out.append({"regions": int(r["regions"]), "model": r["model"],
+                    "logz_mean": float(r["logz_mean"]), "logz_err": err,
+                    "ln_bayes_vs_best": ln_b, "ln_bayes_vs_best_err":
+                    r["ln_bayes_vs_best_err"], "verdict": "best" if r is scan[best]
+                    else jeffreys(ln_b), "few_seeds": bool(r["few_seeds"]),
+                    "prior_sensitive": r.get("prior_sensitive"),
+                    "signal_mean": sig, "signal_sd": {
+                        k: (r.get("posterior_sd") or {})[k] for k in sig}})
+    return {"preferred_regions": int(scan[best]["regions"]), "rows": out}
+
+
+def _fg_name(name: str) -> bool:
+    """A foreground parameter of the regions family (``beta_<r>``, ``amp_<r>``)."""
+    head, _, tail = name.partition("_")
+    return head in ("beta", "amp") and tail.isdigit()
 
 
 def _mean_and_error(rs: Sequence[EvidenceRun]) -> tuple[np.ndarray, float]:
