@@ -299,6 +299,7 @@ class EmbeddedElementBeam(Beam):
         self.classes = position_classes(self.grid_size, self.k)
         self._element = self.geometry.nec_model()
         self._memory: dict[tuple[Offsets, float], tuple[np.ndarray, complex]] = {}
+        self._fields: dict[tuple[Offsets, float], tuple[np.ndarray, np.ndarray, complex]] = {}
         g = self.geometry
         self.label = (f"embedded LPDA (NEC): L0={g.longest_dipole_m:g} m, tau={g.tau:g}, "
                       f"sigma={g.sigma:g}, N={g.n_elements}, h={g.height_m:g} m, "
@@ -327,6 +328,7 @@ class EmbeddedElementBeam(Beam):
         """Pickled without the in-memory patterns (a pool job carries only the settings)."""
         state = self.__dict__.copy()
         state["_memory"] = {}
+        state["_fields"] = {}
         return state
 
     @classmethod
@@ -542,6 +544,105 @@ class EmbeddedElementBeam(Beam):
         """Embedded power gain of the centre antenna, shape (n_freq, n_dir)."""
         c = self.grid_size // 2
         return self.position_power(c, c, freq_mhz, n)
+
+    # -- complex fields (PyNEC, eorinfer.beam.embedded_fields) ------------------------------
+    per_antenna_fields = True
+    """A station of these elements gives each antenna its own complex field."""
+
+    def _field_channel(self, cls: PositionClass, freq_mhz: float
+                       ) -> tuple[np.ndarray, np.ndarray, complex]:
+        """(F_theta, F_phi) (n_theta, n_phi_full) and Z_in of a class at one channel, cached."""
+        from eorinfer.beam.embedded_fields import FieldCache, array_fields
+
+        mem = self._fields.get((cls.offsets, freq_mhz))
+        if mem is not None:
+            return mem
+        arr, driven = self.structure(cls.offsets)
+        theta, phi = self._grid(False)
+        cache = FieldCache(self.cache.directory)
+        load = self.load_at(freq_mhz)
+        key = cache.field_key(arr, driven, load, self._element.fingerprint(), theta, phi,
+                              freq_mhz)
+        hit = cache.load_field(key)
+        if hit is None:
+            fld = array_fields(arr, freq_mhz, load, theta, phi, driven=[driven])
+            hit = (fld.e_theta[0], fld.e_phi[0], complex(fld.impedance_ohm[0]))
+            cache.store_field(key, *hit)
+        self._fields[(cls.offsets, freq_mhz)] = hit
+        return hit
+
+    def class_field(self, cls: PositionClass, freq_mhz: FloatArray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+        """Complex field (F_theta, F_phi) of a class, each shape (n_freq, n_theta, n_phi).
+
+        On the full-azimuth grid (phi 0..360 deg), in sqrt(gain) and referred to the driven
+        antenna's ground point (:mod:`eorinfer.beam.embedded_fields`); abs(F)^2 is the
+        class's :meth:`class_pattern` gain to NEC precision.
+        """
+        freq = np.atleast_1d(np.asarray(freq_mhz, dtype=float))
+        got = [self._field_channel(cls, float(f)) for f in freq]
+        return np.array([g[0] for g in got]), np.array([g[1] for g in got])
+
+    def position_field(self, p: int, q: int, freq_mhz: FloatArray, n: FloatArray
+                       ) -> np.ndarray:
+        """Complex embedded field of grid antenna (p, q), shape (2, n_freq, n_dir).
+
+        (F_theta, F_phi)(n) = (s_x F_theta,class(M n), s_y F_phi,class(M n)) with the
+        position's mirror (s_x, s_y) (:func:`eorinfer.beam.embedded_fields.mirror_field`);
+        zero where n_z <= 0.
+        """
+        from eorinfer.beam.embedded_fields import interpolate_field
+
+        n = np.asarray(n, dtype=float)
+        if n.ndim != 2 or n.shape[1] != 3:
+            raise InputError(f"n must have shape (n_dir, 3), got {n.shape}")
+        cls, sx, sy = self.class_of(p, q)
+        e_t, e_p = self.class_field(cls, freq_mhz)
+        theta, phi = self._grid(False)
+        out = interpolate_field(theta, phi, e_t, e_p, n * np.array([sx, sy, 1.0])[None, :])
+        return out * np.array([sx, sy], dtype=float)[:, None, None]
+
+    def grid_indices(self, x_m: FloatArray, y_m: FloatArray) -> tuple[np.ndarray, np.ndarray]:
+        """Grid position (p, q) of each antenna at (x, y) m from the array centre.
+
+        Raises
+        ------
+        InputError
+            An antenna that is not on the grid_size x grid_size grid at spacing_m.
+        """
+        x, y = np.asarray(x_m, float).ravel(), np.asarray(y_m, float).ravel()
+        c = self.grid_size // 2
+        pf, qf = x / self.spacing_m + c, y / self.spacing_m + c
+        p, q = np.round(pf).astype(int), np.round(qf).astype(int)
+        off = (np.abs(pf - p) > 1e-6) | (np.abs(qf - q) > 1e-6) | (p < 0) | (q < 0) | (
+            p >= self.grid_size) | (q >= self.grid_size)
+        if np.any(off):
+            i = int(np.argmax(off))
+            raise InputError(f"antenna {i} at ({x[i]:g}, {y[i]:g}) m is not on the embedded "
+                             f"patterns' {self.grid_size} x {self.grid_size} grid at "
+                             f"{self.spacing_m:g} m")
+        return p, q
+
+    def antenna_groups(self, x_m: FloatArray, y_m: FloatArray
+                       ) -> list[tuple[np.ndarray, int, int]]:
+        """Antennas that share one field: (indices, p, q of one of them) per (class, mirror).
+
+        Parameters
+        ----------
+        x_m, y_m : ndarray, shape (n_ant,)
+            Antenna positions east and north of the array centre, m.
+
+        Returns
+        -------
+        list of (ndarray of int, int, int)
+            Indices into the antennas, in order of first appearance.
+        """
+        p, q = self.grid_indices(x_m, y_m)
+        groups: dict[tuple[Offsets, int, int], list[int]] = {}
+        for i, (pi, qi) in enumerate(zip(p, q, strict=True)):
+            groups.setdefault(canonical(neighbourhood(int(pi), int(qi), self.grid_size,
+                                                      self.k)), []).append(i)
+        return [(np.array(ix), int(p[ix[0]]), int(q[ix[0]])) for ix in groups.values()]
 
 
 def _pool_job(beam: EmbeddedElementBeam, cls: PositionClass, freq_mhz: float

@@ -9,6 +9,16 @@ weights with the complex phases of each channel (chunked over directions to boun
 and, for antennas on a regular square lattice (the paper's grid), a separable one,
 exp(i k d (p n_x + q n_y)) = exp(i k d p n_x) exp(i k d q n_y), which needs s^2 P
 multiplications in a matrix product but only 2 s P complex exponentials per channel.
+
+A pattern per antenna
+---------------------
+An element with ``per_antenna_fields`` (the embedded LPDA of :mod:`eorinfer.beam.embedded`,
+``beam.element = "embedded"`` with ``embedded_k > 1``) gives each antenna its own complex
+field F_i = (F_theta, F_phi), referred to its own position. The station beam is then
+P = abs(sum_i w_i a_i F_theta,i)^2 + abs(sum_i w_i a_i F_phi,i)^2 with a_i the phase
+exp(i k (x_i n_x + y_i n_y)); antennas that share a field (the element's ``antenna_groups``:
+one neighbourhood class and mirror) are summed first, so the cost is one array factor per group.
+With equal fields it is abs(F)^2 abs(G_a)^2, the formula above.
 """
 
 from __future__ import annotations
@@ -42,11 +52,14 @@ class StationBeam(Beam):
         Description for outputs.
     use_lattice : bool
         Use the separable evaluation when the antennas sit on a square lattice.
+    per_antenna : bool
+        Give each antenna its own complex field when the element has ``per_antenna_fields``
+        (module docstring); False uses ``element.power`` for every antenna.
     """
 
     def __init__(self, element: Beam, x_m: FloatArray, y_m: FloatArray, weights: FloatArray,
                  freq_mhz: FloatArray, label: str | None = None,
-                 use_lattice: bool = True) -> None:
+                 use_lattice: bool = True, *, per_antenna: bool = True) -> None:
         self.element = element
         self.x_m = np.asarray(x_m, dtype=float).ravel()
         self.y_m = np.asarray(y_m, dtype=float).ravel()
@@ -62,6 +75,13 @@ class StationBeam(Beam):
             raise InputError("station beam: weights contain NaN or inf")
         self.label = label or f"station of {n_ant} antennas x [{element.label}]"
         self._lattice = _lattice(self.x_m, self.y_m) if use_lattice else None
+        self._groups: list[tuple[int, int, StationBeam]] | None = None
+        if per_antenna and getattr(element, "per_antenna_fields", False):
+            self._groups = [
+                (p, q, StationBeam(element, self.x_m[ix], self.y_m[ix], self.weights[:, ix],
+                                   self.freq_mhz, use_lattice=use_lattice, per_antenna=False))
+                for ix, p, q in element.antenna_groups(self.x_m, self.y_m)]  # type: ignore[attr-defined]
+            self.label += f"; a complex embedded field per antenna ({len(self._groups)} groups)"
 
     @classmethod
     def from_design(cls, design: object, element: Beam, *, kept_only: bool = False
@@ -183,8 +203,25 @@ class StationBeam(Beam):
         """P = |g|^2 |G_a|^2, shape (n_freq, n_dir); see :meth:`Beam.power`."""
         freq = np.atleast_1d(np.asarray(freq_mhz, dtype=float))
         vec = np.atleast_2d(np.asarray(n, dtype=float))
+        if self._groups is not None:
+            return self._field_power(freq, vec)
         af = self.array_factor(freq, vec)
         return self.element.power(freq, vec) * (af.real**2 + af.imag**2)
+
+    def _field_power(self, freq: FloatArray, vec: FloatArray) -> FloatArray:
+        """abs(sum_g F_g AF_g)^2 over both field components, a few channels at a time."""
+        assert self._groups is not None
+        self.channel_index(freq)
+        out = np.empty((freq.size, vec.shape[0]))
+        step = max(1, _CHUNK_ELEMENTS // max(vec.shape[0] * len(self._groups), 1))
+        for start in range(0, freq.size, step):
+            fs = freq[start:start + step]
+            e = np.zeros((2, fs.size, vec.shape[0]), dtype=complex)
+            for p, q, sub in self._groups:
+                field = self.element.position_field(p, q, fs, vec)  # type: ignore[attr-defined]
+                e += field * sub.array_factor(fs, vec)[None]
+            out[start:start + step] = (e.real**2 + e.imag**2).sum(axis=0)
+        return out
 
 
 def _integer_powers(base: np.ndarray, exponents: np.ndarray) -> np.ndarray:
