@@ -45,6 +45,9 @@ def run(args: argparse.Namespace) -> int:
     from eorinfer.pipeline.preflight import check_memory
 
     check_memory(cfg, design=False, simulate=True, steps=("tolerance",))
+    from eorinfer.pipeline.observed_data import check_lst_command
+
+    check_lst_command(cfg, "eorinfer tolerance")  # K LST bins it can simulate, before any file
     from eorinfer.config import check_same_config, write_config_complete
     from eorinfer.pipeline.tolerance import run_tolerance
     from eorinfer.pipeline.tolerance_io import write_tolerance

@@ -28,8 +28,45 @@ from eorinfer.products.observed import (
     read_observed_fields,
 )
 
-__all__ = ["as_lst_spectra", "lst_relative_noise", "mock_data", "mock_lst_data",
-           "noise_factor_for", "read_spectrum_data", "relative_noise"]
+__all__ = ["as_lst_spectra", "check_lst_command", "lst_relative_noise", "mock_data",
+           "mock_lst_data", "noise_factor_for", "read_spectrum_data", "relative_noise"]
+
+
+def check_lst_command(cfg: AnalysisConfig, command: str, *, simulated: bool = True) -> None:
+    """Refuse, before any work, a K >= 2 LST-resolved configuration a command cannot run.
+
+    ``eorinfer run``, ``sbc`` and ``tolerance`` simulate their own K-bin spectra, so with
+    ``likelihood.lst_bins`` = K >= 2 the simulator must make K LST bins
+    (``observation.lst_bins`` = K), and the joint fit must be one the package supports (no
+    fitted noise level, no profiled maxsmooth foreground). K = 0 and 1 pass unchecked.
+
+    Parameters
+    ----------
+    cfg : AnalysisConfig
+    command : str
+        The command's name in the message ("eorinfer run", ...).
+    simulated : bool
+        Whether the command simulates its spectra (False: a data file with K bins is fitted,
+        ``observation.lst_bins`` does not enter).
+
+    Raises
+    ------
+    ConfigError
+        Naming the key, its value and what is allowed.
+    """
+    n_bins = int(cfg.likelihood.lst_bins)
+    if n_bins < 2:
+        return
+    if simulated and cfg.observation.lst_bins != n_bins:
+        raise ConfigError("likelihood.lst_bins", n_bins, f"observation.lst_bins = {n_bins} for "
+                          f"{command} (it simulates the LST bins it fits; observation.lst_bins "
+                          f"is {cfg.observation.lst_bins})")
+    if cfg.noise.model == "fit":
+        raise ConfigError("likelihood.lst_bins", n_bins, "0 or 1 with noise.model = 'fit' (a "
+                          "fitted noise level per LST bin is not supported)")
+    if cfg.foreground.model == "maxsmooth":
+        raise ConfigError("likelihood.lst_bins", n_bins, "0 or 1 with foreground.model = "
+                          "'maxsmooth' (profiled per bin: not supported)")
 
 
 def mock_data(cfg: AnalysisConfig, sky_k: FloatArray | None = None,
@@ -232,7 +269,9 @@ def _on_grid(values: FloatArray, f_design: FloatArray, freq_mhz: FloatArray,
 
 def mock_lst_data(cfg: AnalysisConfig, sky_k: FloatArray | None = None,
                   freq_mhz: FloatArray | None = None, *,
-                  design: DesignProduct | None = None) -> LSTSpectra:
+                  design: DesignProduct | None = None, sky_24_k: FloatArray | None = None,
+                  lst_hours: FloatArray | None = None,
+                  labels: dict[str, str] | None = None) -> LSTSpectra:
     """Mock data of an LST-resolved fit: K = ``likelihood.lst_bins`` noisy LST bins.
 
     K = 1 is the 24 h average of :func:`mock_data` as one bin (identical values). For K >= 2
@@ -245,8 +284,14 @@ def mock_lst_data(cfg: AnalysisConfig, sky_k: FloatArray | None = None,
     cfg : AnalysisConfig
     sky_k, freq_mhz : optional
         A precomputed noiseless sky: shape (n_freq,) for K = 1, (K, n_freq) for K >= 2 (its
-        24 h average then is the mean of the bins).
+        24 h average then is the mean of the bins unless ``sky_24_k`` is given).
     design : DesignProduct, optional
+    sky_24_k : ndarray, shape (n_freq,), optional
+        The 24 h average of a given K-bin sky, K (the simulator's ``t_ant_k``).
+    lst_hours : ndarray, shape (K,), optional
+        The bin centres of a given sky, h (default (k + 1/2) 24 / K).
+    labels : dict, optional
+        ``sky_label`` and ``beam_label`` of a given sky (default "given").
 
     Returns
     -------
@@ -277,10 +322,11 @@ def mock_lst_data(cfg: AnalysisConfig, sky_k: FloatArray | None = None,
         if sky_lst.shape[0] != n_bins:
             raise ConfigError("likelihood.lst_bins", n_bins, f"a noiseless sky of {n_bins} "
                               f"LST bins, shape ({n_bins}, n_freq) (given: {sky_lst.shape[0]}"
-                              "); eorinfer run and sbc pass 24 h skies and take 0 or 1 "
-                              "(eorinfer fit fits K bins)")
-        sky_24, lst = sky_lst.mean(axis=0), (np.arange(n_bins) + 0.5) * 24.0 / n_bins
-        labels = {"sky_label": "given", "beam_label": "given"}
+                              ")")
+        sky_24 = sky_lst.mean(axis=0) if sky_24_k is None else np.asarray(sky_24_k, float)
+        lst = ((np.arange(n_bins) + 0.5) * 24.0 / n_bins if lst_hours is None
+               else np.asarray(lst_hours, float))
+        labels = dict(labels or {"sky_label": "given", "beam_label": "given"})
     return _noisy_lst(cfg, freq, lst, sky_lst, sky_24, labels, design)
 
 

@@ -60,10 +60,16 @@ def run_config_hash(cfg: AnalysisConfig) -> str:
 def check_inputs(cfg: AnalysisConfig) -> None:
     """Fail early, naming the key, if a file the configuration references is missing.
 
+    Also refuses an LST-resolved run (``likelihood.lst_bins`` = K >= 2) that cannot work
+    (:func:`~eorinfer.pipeline.observed_data.check_lst_command`: the simulate stage must
+    make K LST bins, ``observation.lst_bins`` = K), before any stage runs.
+
     Raises
     ------
     InputError
+    ConfigError
     """
+    from eorinfer.pipeline.observed_data import check_lst_command
     from eorinfer.sky.index_map import index_map_file
 
     refs = [("design.file", cfg.design.file), ("sky.map", cfg.sky.map),
@@ -76,6 +82,7 @@ def check_inputs(cfg: AnalysisConfig) -> None:
     unknown = [s for s in cfg.run.stages if s not in ALL_STAGES]
     if unknown:
         raise ConfigError("run.stages", unknown[0], f"stage names among {', '.join(ALL_STAGES)}")
+    check_lst_command(cfg, "eorinfer run", simulated=not cfg.data.file)
 
 
 def station_config(cfg: AnalysisConfig) -> AnalysisConfig:
@@ -180,10 +187,12 @@ def _stage_simulate(ctx: StageContext) -> StageOutput:
     cfg = ctx.cfg
     arr_cfg = station_config(cfg)
     el_cfg = element_config(cfg)
-    ctx.log("  simulating the 24 h spectrum through the station beam")
+    lst = f" and its {cfg.observation.lst_bins} LST bins" if cfg.observation.lst_bins else ""
+    ctx.log(f"  simulating the 24 h spectrum{lst} through the station beam")
     arr = simulate(arr_cfg, progress=ctx.progress, design=pruned_design(ctx))
     write_spectrum(arr, ctx.path("spectrum_array.nc"), config_to_dict(arr_cfg))
-    ctx.log(f"  simulating the 24 h spectrum through the single element ({cfg.beam.element})")
+    ctx.log(f"  simulating the 24 h spectrum{lst} through the single element "
+            f"({cfg.beam.element})")
     el = simulate(el_cfg, progress=ctx.progress)
     write_spectrum(el, ctx.path("spectrum_element.nc"), config_to_dict(el_cfg))
     rms = chromaticity_residuals(arr.freq_mhz, {"element": el.t_ant_k, "array": arr.t_ant_k})
@@ -195,7 +204,14 @@ def _stage_simulate(ctx: StageContext) -> StageOutput:
 
 
 def _stage_inject(ctx: StageContext) -> StageOutput:
-    from eorinfer.pipeline.observed_data import mock_data
+    """Signal + radiometer noise on the simulated sky: ``data.nc``.
+
+    With ``likelihood.lst_bins`` = K >= 2 the simulated spectrum's K LST bins (``t_lst_k``)
+    each get the signal and their own noise (:func:`~eorinfer.pipeline.observed_data.
+    mock_lst_data`, the exact per-LST noise of ``likelihood.lst_noise``); K = 0 and 1 inject
+    into the 24 h average as before.
+    """
+    from eorinfer.pipeline.observed_data import mock_data, mock_lst_data
     from eorinfer.products.observed import write_observed_spectrum
     from eorinfer.products.spectrum import read_spectrum
 
@@ -205,19 +221,74 @@ def _stage_inject(ctx: StageContext) -> StageOutput:
         spec = None  # the fit's beam is neither spectrum of the simulate stage
     else:
         spec = read_spectrum(ctx.path(name))
-    data = mock_data(fcfg, design=design) if spec is None else mock_data(
-        fcfg, sky_k=spec.t_ant_k, freq_mhz=spec.freq_mhz, design=design)
+    if spec is None:
+        data: Any = mock_data(fcfg, design=design)
+    elif fcfg.likelihood.lst_bins >= 2:  # K LST bins (observation.lst_bins = K: checked)
+        data = mock_lst_data(fcfg, sky_k=spec.t_lst_k, freq_mhz=spec.freq_mhz, design=design,
+                             sky_24_k=spec.t_ant_k, lst_hours=spec.lst_hours,
+                             labels={"sky_label": spec.sky_label,
+                                     "beam_label": spec.beam_label})
+    else:
+        data = mock_data(fcfg, sky_k=spec.t_ant_k, freq_mhz=spec.freq_mhz, design=design)
     write_observed_spectrum(data, ctx.path("data.nc"))
+    return StageOutput(("data.nc",), inject_summary(data, ctx.cfg))
+
+
+def inject_summary(data: Any, cfg: AnalysisConfig) -> dict[str, Any]:
+    """The inject stage's numbers: noise, signal, truth and detectability.
+
+    For K LST bins (``sigma_k`` of shape (K, n_freq)) the detectability of each bin is
+    computed on its own sky and noise and combined: the bins' noise is independent and
+    the signal shared, so SNR^2 adds over the bins (``snr_raw``, ``snr_after_foreground``);
+    ``rms_after_foreground_mk`` is the rms over every bin, ``per_bin`` each bin's numbers.
+
+    Parameters
+    ----------
+    data : ObservedSpectrum or LSTSpectra
+    cfg : AnalysisConfig
+
+    Returns
+    -------
+    dict
+    """
     sigma = np.asarray(data.sigma_k, float)
+    freq = np.asarray(data.freq_mhz, float)
     sig = np.asarray(data.meta.get("signal_mk", np.zeros(1)), float)
-    det = detectability(np.asarray(data.freq_mhz, float),
-                        np.asarray(data.meta["t_fg_k"], float), 1e-3 * sig, sigma,
-                        ctx.cfg.foreground) if "t_fg_k" in data.meta else {}
-    return StageOutput(("data.nc",), {
-        "sigma_first_mk": float(sigma[0] * 1e3), "sigma_min_mk": float(sigma.min() * 1e3),
+    det: dict[str, Any] = {}
+    if "t_fg_k" in data.meta:
+        fg = np.asarray(data.meta["t_fg_k"], float)
+        if sigma.ndim == 1:
+            det = detectability(freq, fg, 1e-3 * sig, sigma, cfg.foreground)
+        else:
+            det = _lst_detectability(freq, fg, 1e-3 * sig, sigma, cfg)
+    out: dict[str, Any] = {
+        "sigma_first_mk": float(sigma.flat[0] * 1e3), "sigma_min_mk": float(sigma.min() * 1e3),
         "signal_min_mk": float(sig.min()), "signal_min_freq_mhz":
-        float(np.asarray(data.freq_mhz)[int(np.argmin(sig))]),
-        "truth": {k: float(v) for k, v in (data.truth or {}).items()}, **det})
+        float(freq[int(np.argmin(sig))]) if sig.size == freq.size else float(freq[0]),
+        "truth": {k: float(v) for k, v in (data.truth or {}).items()}, **det}
+    if sigma.ndim == 2:
+        out["lst_bins"] = int(sigma.shape[0])
+        out["lst_hours"] = [float(h) for h in data.lst_hours]
+    return out
+
+
+def _lst_detectability(freq: np.ndarray, fg: np.ndarray, signal_k: np.ndarray,
+                       sigma: np.ndarray, cfg: AnalysisConfig) -> dict[str, Any]:
+    """:func:`detectability` of K bins (fg, sigma of shape (K, n_freq)), combined.
+
+    One bin gives its own numbers unchanged; K >= 2 add SNR^2 over the bins and give the
+    rms of the residual over every bin, with each bin's numbers in ``per_bin``.
+    """
+    rows = [detectability(freq, fg[k], signal_k, sigma[k], cfg.foreground)
+            for k in range(sigma.shape[0])]
+    if len(rows) == 1:
+        return dict(rows[0])
+    det: dict[str, Any] = {key: float(np.sqrt(sum(r[key] ** 2 for r in rows)))
+                           for key in ("snr_raw", "snr_after_foreground")}
+    det["rms_after_foreground_mk"] = float(np.sqrt(np.mean(
+        [r["rms_after_foreground_mk"] ** 2 for r in rows])))
+    det["per_bin"] = rows
+    return det
 
 
 def _stage_measured(ctx: StageContext) -> StageOutput:

@@ -241,16 +241,23 @@ class SbcProblem:
 def sbc_problem(cfg: AnalysisConfig) -> SbcProblem:
     """Prior draws and simulations of the configured inference (see :func:`sbc_from_config`).
 
+    With ``likelihood.lst_bins`` = K >= 2 every draw is K LST bins: the simulator's K LST
+    spectra (``observation.lst_bins`` = K), each projected onto the foreground family (or,
+    with ``sbc.foreground = "prior"``, each bin's coefficients drawn from that bin's prior),
+    plus the one drawn signal and each bin's own noise
+    (:func:`~eorinfer.pipeline.observed_data.mock_lst_data`), fitted jointly.
+
     Raises
     ------
     ConfigError
-        Without a 21 cm model, or with the foreground not marginalised.
+        Without a 21 cm model, with the foreground not marginalised, or K >= 2 bins the
+        simulator does not make (:func:`~eorinfer.pipeline.observed_data.check_lst_command`).
     """
     import dataclasses
 
     from eorinfer.inference.model import ForegroundBasis
     from eorinfer.pipeline.assemble_simulate import simulate
-    from eorinfer.pipeline.observed_data import mock_data
+    from eorinfer.pipeline.observed_data import check_lst_command, mock_data
     from eorinfer.pipeline.problem import build_problem
 
     if cfg.signal.model == "none":
@@ -259,28 +266,34 @@ def sbc_problem(cfg: AnalysisConfig) -> SbcProblem:
         raise ConfigError("likelihood.marginalise_foreground", False,
                           "true for SBC (the 21 cm parameters are drawn from their priors; "
                           "the foreground is the simulated sky, marginalised)")
+    check_lst_command(cfg, "eorinfer sbc")
+    n_bins = int(cfg.likelihood.lst_bins)
     spec = simulate(cfg)
-    freq, sky = np.asarray(spec.freq_mhz, float), np.asarray(spec.t_ant_k, float)
+    freq = np.asarray(spec.freq_mhz, float)
+    raw = np.asarray(spec.t_lst_k if n_bins >= 2 else spec.t_ant_k, float)
     # The data must come from the model being calibrated: the foreground is the simulated
-    # sky projected onto the configured foreground family (its least-squares fit).
+    # sky (each LST bin's) projected onto the configured foreground family.
     fgb = ForegroundBasis(freq, cfg.foreground.model, cfg.foreground.degree,
                           cfg.foreground.ref_freq_mhz, cfg.foreground.beta)
-    sky = np.asarray(fgb(fgb.least_squares(sky, 1e-6 * sky)[0][None, :])[0], float)
+    sky = np.array([np.asarray(fgb(fgb.least_squares(row, 1e-6 * row)[0][None, :])[0], float)
+                    for row in np.atleast_2d(raw)])
+    if n_bins < 2:
+        sky = sky[0]
     base = mock_data(dataclasses.replace(cfg, noise=dataclasses.replace(cfg.noise,
                                                                         inject=False)),
                      sky_k=sky, freq_mhz=freq)
     base_problem = build_problem(cfg, base)
     priors = base_problem.priors
-    fg_priors = base_problem.fg_priors
+    fg_priors = _bin_foreground_priors(cfg, base, base_problem)
 
     def draw_prior(rng: np.random.Generator) -> FloatArray:
         return priors.sample(1, rng)[0]
 
-    def draw_foreground(rng: np.random.Generator) -> FloatArray:
+    def draw_foreground(rng: np.random.Generator, k: int) -> FloatArray:
         # coefficients from their prior; a draw giving T <= 0 somewhere (possible for the
         # linear family) is redrawn: the generating prior is truncated to physical skies
         for _ in range(1000):
-            a = np.array([p.sample(1, rng)[0] for p in fg_priors])
+            a = np.array([p.sample(1, rng)[0] for p in fg_priors[k]])
             t = np.asarray(fgb(a[None, :])[0], float)
             if np.all(np.isfinite(t)) and np.all(t > 0):
                 return t
@@ -294,10 +307,32 @@ def sbc_problem(cfg: AnalysisConfig) -> SbcProblem:
             cfg, signal=dataclasses.replace(cfg.signal, params=params),
             noise=dataclasses.replace(cfg.noise, inject=True,
                                       seed=int(rng.integers(0, 2**31 - 1))))
-        fg_k = draw_foreground(rng) if cfg.sbc.foreground == "prior" else sky
+        fg_k = sky
+        if cfg.sbc.foreground == "prior":
+            fg_k = draw_foreground(rng, 0) if n_bins < 2 else np.array(
+                [draw_foreground(rng, k) for k in range(n_bins)])
         return build_problem(c, mock_data(c, sky_k=fg_k, freq_mhz=freq))
 
     return SbcProblem(draw_prior, simulate_draw, tuple(priors.free_names))
+
+
+def _bin_foreground_priors(cfg: AnalysisConfig, base: Any,
+                           problem: Problem) -> list[tuple[Any, ...]]:
+    """The foreground-coefficient priors of each LST bin of the noiseless ``base`` data.
+
+    One entry (``problem.fg_priors``, ``problem`` being built on ``base``) for a 24 h
+    spectrum or K = 1; for K >= 2 bins each bin's priors as its own 24 h problem resolves
+    them (``[priors.foreground]`` on that bin).
+    """
+    import dataclasses
+
+    from eorinfer.pipeline.problem import build_problem
+    from eorinfer.products.observed import LSTSpectra
+
+    if not isinstance(base, LSTSpectra) or base.n_bins < 2:
+        return [tuple(problem.fg_priors)]
+    day = dataclasses.replace(cfg, likelihood=dataclasses.replace(cfg.likelihood, lst_bins=0))
+    return [tuple(build_problem(day, base.bin(k)).fg_priors) for k in range(base.n_bins)]
 
 
 def problem_sbc(problem: Problem, simulate: Callable[[dict[str, float], np.random.Generator],
@@ -457,6 +492,9 @@ def sbc_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None =
     dict
         ``outdir``, ``rows`` (the table), ``verdict``, ``n_skipped``, ``files``.
     """
+    from eorinfer.pipeline.observed_data import check_lst_command
+
+    check_lst_command(cfg, "eorinfer sbc")  # before any simulation
     out = Path(outdir) if outdir is not None else Path("chains") / cfg.name / "sbc"
     prob = sbc_problem(cfg)
     adapters = {name: sbc_sampler(name, cfg) for name in cfg.sbc.samplers}
@@ -591,6 +629,10 @@ def _note(cfg: AnalysisConfig) -> str:
         fg_note = ("Foreground: the simulated sky spectrum projected onto the foreground "
                    f"model ({cfg.foreground.model}, degree {cfg.foreground.degree}), held "
                    "fixed across draws (sbc.foreground = 'fixed')")
+    if cfg.likelihood.lst_bins >= 2:
+        fg_note = (f"{cfg.likelihood.lst_bins} LST bins fitted jointly (one 21 cm signal, each "
+                   f"bin's own foreground and noise, likelihood.lst_noise = "
+                   f"'{cfg.likelihood.lst_noise}'). " + fg_note + " (each bin's own)")
     return (fg_note + "; 21 cm parameters drawn from their priors; fresh radiometer noise "
             "per draw. Only converged fits with n_post near-independent draws are ranked. "
             "Coverage errors are binomial, sqrt(l (1 - l) / n); the verdict uses exact "

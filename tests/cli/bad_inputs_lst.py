@@ -2,7 +2,8 @@
 
 Collected by ``tests/cli/test_bad_inputs.py`` (row: id, argv, message fragment, set-up,
 environment). K >= 2 bins need K simulated LST bins (``observation.lst_bins = K``) or data
-with an ``lst`` dimension; a 24 h spectrum is fitted with K = 0 or 1.
+with an ``lst`` dimension; a 24 h spectrum is fitted with K = 0 or 1. ``eorinfer run``,
+``sbc`` and ``tolerance`` check it before any stage or simulation.
 """
 
 from __future__ import annotations
@@ -46,7 +47,19 @@ CASES = [
     ("lst-bins-24h-data-file", [*FIT, "--set", "likelihood.lst_bins=4", "--set",
                                 "data.file={tmp}/day.txt"],
      "expected data with 4 LST bins", _small, {}),
-    # sbc simulates 24 h skies: K >= 2 bins refused in one line
-    ("sbc-lst-bins", ["sbc", "{tmp}/signal.toml", "--out", "{out}"],
-     "eorinfer run and sbc pass 24 h skies and take 0 or 1", _signal, {}),
+    # run, sbc and tolerance simulate the K bins they fit: observation.lst_bins must be K,
+    # refused before any stage or simulation
+    ("run-lst-bins-without-simulated-bins",
+     ["run", "{tmp}/signal.toml", "--out", "{out}", "--set", "observation.lst_bins=2"],
+     "expected observation.lst_bins = 4 for eorinfer run", _signal, {}),
+    ("sbc-lst-bins-without-simulated-bins",
+     ["sbc", "{tmp}/signal.toml", "--out", "{out}", "--set", "observation.lst_bins=0"],
+     "expected observation.lst_bins = 4 for eorinfer sbc", _signal, {}),
+    ("tolerance-lst-bins-without-simulated-bins",
+     ["tolerance", "{tmp}/signal.toml", "--out", "{out}", "--set", "observation.lst_bins=0"],
+     "expected observation.lst_bins = 4 for eorinfer tolerance", _signal, {}),
+    ("run-lst-bins-fitted-noise",
+     ["run", "{tmp}/signal.toml", "--out", "{out}", "--set", "noise.model=fit"],
+     "likelihood.lst_bins = 4 is not allowed: expected 0 or 1 with noise.model = 'fit'",
+     _signal, {}),
 ]

@@ -1,0 +1,178 @@
+"""LST-resolved joint fits through the drivers: ``eorinfer run``, ``sbc``, ``tolerance`` and
+the text format with an LST column (issue #25, item 1).
+
+K >= 2 bins: the run's simulate stage makes K LST spectra, its inject stage adds the signal
+and each bin's own noise, its fit is the joint one; a configuration that cannot work is
+refused before any stage. K = 0 and 1 give the same fit bit for bit.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+import pytest
+
+from eorinfer.cli import main
+
+TINY = ["freqs.step_mhz=5.0", "sky.nside=8", "array.size=5", "design.nside=8",
+        "design.theta_b_deg=30.0", "foreground.model=linlog", "foreground.degree=4",
+        "sampler.progress=false", "sampler.emcee.walkers=12", "sampler.emcee.steps=200",
+        "sampler.emcee.burn=50", "sampler.name=emcee", "sampler.referee.run=false",
+        "likelihood.marginalise_foreground=true",
+        'run.stages=["design","prune","simulate","inject","fit"]']
+
+
+def _run_args(out, *extra: str) -> list[str]:
+    args = ["run", "--out", str(out), "--quiet", "--no-plots"]
+    for o in (*TINY, *extra):
+        args += ["--set", o]
+    return args
+
+
+# --------------------------------------------------------------------------- eorinfer run
+
+
+def test_run_refuses_mismatched_lst_bins_before_any_stage(tmp_path, capsys):
+    out = tmp_path / "run"
+    t0 = time.perf_counter()
+    rc = main(_run_args(out, "likelihood.lst_bins=2"))  # observation.lst_bins stays 0
+    wall = time.perf_counter() - t0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and wall < 5.0
+    assert len(err) == 1 and "likelihood.lst_bins = 2" in err[0]
+    assert "observation.lst_bins = 2" in err[0] and "Traceback" not in err[0]
+    assert not out.exists()  # nothing designed, simulated or written
+
+
+def test_run_k2_simulates_injects_and_fits_two_bins(tmp_path):
+    from eorinfer.pipeline.observed_data import read_spectrum_data
+    from eorinfer.products.result_io import read_result
+    from eorinfer.products.spectrum import read_spectrum
+
+    out = tmp_path / "run"
+    assert main(_run_args(out, "likelihood.lst_bins=2", "observation.lst_bins=2")) == 0
+    spec = read_spectrum(out / "spectrum_array.nc")
+    assert spec.t_lst_k.shape == (2, spec.freq_mhz.size)
+    np.testing.assert_allclose(spec.lst_hours, [6.0, 18.0])
+    data = read_spectrum_data(out / "data.nc")
+    assert data.t_k.shape == (2, spec.freq_mhz.size)
+    # the noiseless part of each bin is that bin's simulated sky, plus the one signal
+    fg = np.asarray(data.meta["t_fg_k"])
+    np.testing.assert_array_equal(fg, spec.t_lst_k)
+    noise = data.t_k - fg - 1e-3 * np.asarray(data.meta["signal_mk"])[None, :]
+    z = noise / data.sigma_k
+    assert abs(z.mean()) < 1.5 and 0.3 < z.std() < 2.0  # noise of each bin's own sd
+    # each bin integrates half the time: sigma / T is at least sqrt(2) x the 24 h one's
+    # for the same noise factor, and the bins' factors differ (their skies differ)
+    rel = data.sigma_k / (fg + 1e-3 * np.asarray(data.meta["signal_mk"])[None, :])
+    assert not np.allclose(rel[0], rel[1], rtol=1e-6)
+    ledger = json.loads((out / "stages.json").read_text())
+    inj = next(s for s in ledger["stages"] if s["name"] == "inject")["summary"]
+    assert inj["lst_bins"] == 2 and len(inj["per_bin"]) == 2
+    snr = np.hypot(*[b["snr_after_foreground"] for b in inj["per_bin"]])
+    assert inj["snr_after_foreground"] == pytest.approx(snr, rel=1e-12)
+    res = read_result(out / "fit" / "emcee.nc")
+    assert res.meta["lst_bins"] == 2 and res.meta["lst_hours"] == [6.0, 18.0]
+    assert all("_lst" not in n for n in res.param_names)  # marginalised per bin
+
+
+@pytest.mark.slow
+def test_run_k0_and_k1_fit_bit_for_bit(tmp_path):
+    from eorinfer.products.result_io import read_result
+
+    outs = {}
+    for k in (0, 1):
+        outs[k] = tmp_path / f"k{k}"
+        assert main(_run_args(outs[k], f"likelihood.lst_bins={k}")) == 0
+    r0, r1 = (read_result(outs[k] / "fit" / "emcee.nc") for k in (0, 1))
+    np.testing.assert_array_equal(r0.samples, r1.samples)
+    np.testing.assert_array_equal(r0.log_likelihood, r1.log_likelihood)
+    assert r0.param_names == r1.param_names
+
+
+# --------------------------------------------------------------------------- eorinfer sbc
+
+# Two LST bins of a Gaussian beam on the analytic sky, linlog foreground per bin
+# (marginalised exactly), a Gaussian trough of free depth A and fixed shape: for each draw the
+# joint posterior of A is exactly Gaussian (truncated by its uniform prior).
+SBC_K2 = {
+    "name": "sbc_lst2",
+    "freqs": {"start_mhz": 50.0, "stop_mhz": 110.0, "step_mhz": 4.0},
+    "sky": {"nside": 8},
+    "beam": {"kind": "gaussian", "theta_b_deg": 20.0},
+    "signal": {"model": "gaussian"},
+    "foreground": {"model": "linlog", "degree": 3},
+    "likelihood": {"marginalise_foreground": True, "lst_bins": 2},
+    "observation": {"integration_days": 0.2, "lst_bins": 2},
+    "priors": {"A": {"dist": "uniform", "min": -300.0, "max": -20.0},
+               "nu0": {"dist": "fixed", "value": 78.0},
+               "sigma": {"dist": "fixed", "value": 10.0},
+               "b": {"dist": "fixed", "value": 0.0},
+               "foreground": {"dist": "auto_foreground", "width": 1000.0}},
+    "sbc": {"n": 3, "samplers": ["dynesty"], "n_post": 20,
+            "sampler": {"dynesty": {"nlive": 40, "dlogz": 1.0}}},
+}
+
+
+def _grid_posterior(problem, rng, n_grid=400, n_draws=100):
+    """The exact posterior of the one free parameter on a fine grid over its prior."""
+    (lo, hi), = problem.priors.bounds()
+    g = np.linspace(lo, hi, n_grid)[:, None]
+    lp = np.asarray(problem.likelihood.log_likelihood(problem.priors.full(g)), float)
+    w = np.exp(lp - lp.max())
+    idx = rng.choice(n_grid, size=n_draws, p=w / w.sum())
+    return g[idx] + (rng.uniform(size=(n_draws, 1)) - 0.5) * (hi - lo) / (n_grid - 1)
+
+
+@pytest.mark.slow  # 6 s: 2 x 80 draws with the exact grid posterior
+def test_sbc_k2_passes_with_the_true_noise_and_fails_with_a_halved_one():
+    import dataclasses
+
+    from eorinfer.config import config_from_dict
+    from eorinfer.pipeline.problem import build_problem
+    from eorinfer.pipeline.sbc import run_sbc, sbc_problem
+    from eorinfer.pipeline.sbc_verdict import sbc_verdict
+
+    cfg = config_from_dict(SBC_K2)
+    prob = sbc_problem(cfg)
+    assert prob.param_names == ("A",)
+    data = prob.simulate(np.array([-150.0]), np.random.default_rng(1)).data
+    assert data.n_bins == 2 and data.t_k.shape == (2, 16)
+
+    def halved(theta, rng):  # the data's noise is twice what the likelihood assumes
+        d = prob.simulate(theta, rng).data
+        return build_problem(cfg, dataclasses.replace(d, sigma_k=d.sigma_k / 2,
+                                                      delta_rel=d.delta_rel / 2))
+
+    n = 80
+    runs = {label: run_sbc(prob.draw_prior, sim, _grid_posterior, n, 7,
+                           param_names=prob.param_names, n_post=100, sampler=label)
+            for label, sim in (("true", prob.simulate), ("halved", halved))}
+    true, bad = (sbc_verdict([runs[k]]) for k in ("true", "halved"))
+    cover = {k: float(r.hits[0.68][:, 0].mean()) for k, r in runs.items()}
+    print(f"\nK = 2 SBC, {n} draws: 68 % coverage {cover['true']:.2f} (true noise), "
+          f"{cover['halved']:.2f} (noise halved in the likelihood); verdicts "
+          f"{true['verdict']}, {bad['verdict']}")
+    assert true["verdict"] == "pass", true["flagged"]
+    assert bad["verdict"] == "fail"
+    # a likelihood twice too sharp covers 68 % intervals about erf(0.5 / sqrt 2) = 38 %
+    assert cover["halved"] < 0.5 < cover["true"]
+
+
+def test_sbc_k2_cli_end_to_end(tmp_path, capsys):
+    import tomli_w
+
+    toml = tmp_path / "sbc.toml"
+    toml.write_bytes(tomli_w.dumps(SBC_K2).encode())
+    out = tmp_path / "sbc"
+    assert main(["sbc", str(toml), "--out", str(out), "--no-plots", "--quiet", "--json"]) == 0
+    body = json.loads(capsys.readouterr().out)
+    assert body["verdict"]["verdict"] in ("pass", "fail")
+    assert [r["parameter"] for r in body["rows"]] == ["A"]
+    md = (out / "sbc.md").read_text()
+    assert "2 LST bins fitted jointly" in md
+    assert main(["sbc", str(toml), "--out", str(tmp_path / "sbc2"), "--no-plots",
+                 "--quiet"]) == 0
+    assert "verdict" in capsys.readouterr().err.lower()
