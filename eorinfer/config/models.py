@@ -47,6 +47,10 @@ class ForegroundConfig:
     beta: float = setting(-2.5, doc="spectral index of 'linlog' and the EDGES forms")
     regions: int = setting(1, doc="'regions': number N of spectral-index regions of the sky "
                            "(parameters beta_1..beta_N; see docs/regions.md)", ge=1, le=64)
+    regions_amplitude: Literal["fixed", "free"] = setting(
+        "fixed", doc="'regions': 'free' gives each region's beam-weighted template its own "
+        "linear amplitude amp_r (prior [priors.amp_<r>], default normal 1 +- 0.1), integrated "
+        "out analytically when likelihood.marginalise_foreground, else sampled; 'fixed': 1")
     regions_index_map: str | None = setting(
         None, doc="'regions': the index map the regions are cut from (a construction name or a "
         "HEALPix FITS of alpha, as sky.index_map); unset: the sky's own index")

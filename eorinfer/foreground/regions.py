@@ -25,6 +25,16 @@ The class registered as ``foreground.model = "regions"`` (:class:`RegionsForegro
 like any family from (degree, ref_freq_mhz, beta) but can only be evaluated once bound to
 templates (:meth:`RegionsForeground.from_templates`); :class:`RegionsBasis` is its form on the
 data's channels for :class:`~eorinfer.inference.model.SkyModel`.
+
+With ``foreground.regions_amplitude = "free"`` each region's template gets its own linear
+amplitude a_r, the calibration freedom of the base map (REACH):
+
+    T_fg(nu; a, beta) = sum_r a_r A_r(nu) exp(-beta_r x + k x^2) + c,
+
+a = 1 being the fixed model. :class:`RegionsBasis` with ``free_amplitude=True`` has the
+parameters ``amp_1 .. amp_N, beta_1 .. beta_N``; the a_r enter linearly, so the pipeline
+integrates them out analytically for every beta
+(:class:`eorinfer.inference.marginal_regions.RegionsAmplitudeLikelihood`).
 """
 
 from __future__ import annotations
@@ -42,9 +52,19 @@ BETA_PRIOR = (2.3, 2.8)
 published 45-408 MHz indices (about 2.45-2.65) and a margin either side."""
 
 
+AMPLITUDE_PRIOR = (1.0, 0.1)
+"""Default normal prior (mean, sd) of each region's amplitude a_r with
+``foreground.regions_amplitude = "free"``: the base map's calibration known to about 10 %."""
+
+
 def region_param_names(n_regions: int) -> tuple[str, ...]:
     """``("beta_1", ..., "beta_N")``."""
     return tuple(f"beta_{r + 1}" for r in range(n_regions))
+
+
+def amplitude_names(n_regions: int) -> tuple[str, ...]:
+    """``("amp_1", ..., "amp_N")``: the per-region amplitudes of the free-amplitude model."""
+    return tuple(f"amp_{r + 1}" for r in range(n_regions))
 
 
 @dataclass(frozen=True)
@@ -265,6 +285,9 @@ class RegionsBasis:
     ----------
     templates : RegionTemplates
         Built on the data's channels.
+    free_amplitude : bool
+        Give each region a linear amplitude a_r (parameters ``amp_1 .. amp_N`` before the
+        indices; the module docstring). False: a_r = 1, the parameters are the indices.
 
     Attributes
     ----------
@@ -280,8 +303,9 @@ class RegionsBasis:
     is_linear = False
     family = "regions"
 
-    def __init__(self, templates: RegionTemplates) -> None:
+    def __init__(self, templates: RegionTemplates, free_amplitude: bool = False) -> None:
         self.templates = templates
+        self.free_amplitude = bool(free_amplitude)
         self.model = RegionsForeground.from_templates(templates)
         self.freq_mhz = templates.freq_mhz
         self.degree = self.model.degree
@@ -299,12 +323,36 @@ class RegionsBasis:
 
     @property
     def param_names(self) -> tuple[str, ...]:
-        """``("beta_1", ..., "beta_N")``."""
+        """``("beta_1", ..., "beta_N")``, after ``("amp_1", ..., "amp_N")`` when free."""
+        if self.free_amplitude:
+            return amplitude_names(self.n_regions) + self.model.param_names
         return self.model.param_names
 
+    @property
+    def offset_k(self) -> FloatArray:
+        """The constant c sum_p w_p(nu) in K, shape (n_freq,)."""
+        return self._offset
+
+    def columns(self, beta: FloatArray) -> FloatArray:
+        """The region columns A_r(nu) exp(-beta_r x + k x^2) in K: (..., N) -> (..., N, n_freq).
+
+        T_fg = sum_r a_r column_r + ``offset_k``; O(N n_freq) per vector.
+        """
+        e = np.exp(np.asarray(beta, dtype=float)[..., :, None] * -self._x)
+        e *= self._scaled
+        return e
+
     def __call__(self, coeffs: FloatArray) -> FloatArray:
-        """T_fg in K, beta shape (..., N) -> (..., n_freq) (a new array); O(N n_freq) each."""
+        """T_fg in K, beta shape (..., N) -> (..., n_freq) (a new array); O(N n_freq) each.
+
+        With free amplitudes ``coeffs`` is (a_1..a_N, beta_1..beta_N), shape (..., 2N).
+        """
         b = np.asarray(coeffs, dtype=float)
+        if self.free_amplitude:
+            n = self.n_regions
+            out = np.einsum("...r,...rf->...f", b[..., :n], self.columns(b[..., n:]))
+            out += self._offset
+            return out
         e = np.exp(b[..., :, None] * -self._x)
         e *= self._scaled
         out = e.sum(axis=-2)
@@ -316,6 +364,15 @@ class RegionsBasis:
         return self.templates.jacobian(coeffs)
 
     def least_squares(self, t_k: FloatArray, sigma_k: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Best-fit beta (N,) to the data ``t_k`` and its covariance (N, N), to first order."""
+        """Best-fit beta (N,) to the data ``t_k`` and its covariance (N, N), to first order.
+
+        With free amplitudes, (a, beta) at a = 1 (2N,) and the betas' covariance with a held
+        (the amplitudes' rows and columns zero).
+        """
         fit = self.model.fit_result(self.freq_mhz, t_k, sigma_k)
-        return fit.coeffs, fit.cov
+        if not self.free_amplitude:
+            return fit.coeffs, fit.cov
+        n = self.n_regions
+        cov = np.zeros((2 * n, 2 * n))
+        cov[n:, n:] = fit.cov
+        return np.concatenate([np.ones(n), fit.coeffs]), cov

@@ -17,9 +17,13 @@ instrument does to each part of the sky, so its templates are made here, at the 
    sections they depend on), so the problems of a comparison or of K LST bins share them.
 
 :func:`regions_problem` is the branch of :func:`eorinfer.pipeline.problem.build_problem` for
-this family: a Gaussian likelihood in (21 cm parameters, beta_1..beta_N), the betas sampled
-(there are no linear coefficients to marginalise), each with ``[priors.beta_<r>]`` or the
-default uniform prior :data:`~eorinfer.foreground.regions.BETA_PRIOR`.
+this family: a Gaussian likelihood in (21 cm parameters, beta_1..beta_N), the betas sampled,
+each with ``[priors.beta_<r>]`` or the default uniform prior
+:data:`~eorinfer.foreground.regions.BETA_PRIOR`. With ``foreground.regions_amplitude =
+"free"`` each region also has a linear amplitude a_r (``[priors.amp_<r>]``, default normal
+:data:`~eorinfer.foreground.regions.AMPLITUDE_PRIOR`), integrated out in closed form
+(:class:`eorinfer.inference.marginal_regions.RegionsAmplitudeLikelihood`) when
+``likelihood.marginalise_foreground`` is true, else sampled.
 """
 
 from __future__ import annotations
@@ -32,7 +36,12 @@ import numpy as np
 
 from eorinfer._typing import FloatArray
 from eorinfer.errors import ConfigError
-from eorinfer.foreground.regions import BETA_PRIOR, RegionsBasis, RegionTemplates
+from eorinfer.foreground.regions import (
+    AMPLITUDE_PRIOR,
+    BETA_PRIOR,
+    RegionsBasis,
+    RegionTemplates,
+)
 
 if TYPE_CHECKING:
     from eorinfer.beam.base import Beam
@@ -260,7 +269,11 @@ def regions_problem(cfg: AnalysisConfig, data: ObservedSpectrum, signal: Any,
     theta = (21 cm parameters, beta_1..beta_N); a Gaussian likelihood with the noise of the
     other families (``noise.sigma_k``, a measured file's sigma, or T Delta_rel with
     ``noise.temperature``). A bin of an LST-resolved fit (``data.meta["lst_bin"]``) gets
-    that bin's templates.
+    that bin's templates. With ``foreground.regions_amplitude = "free"`` the model has the
+    amplitudes a_1..a_N too (``[priors.amp_<r>]``, default normal
+    :data:`~eorinfer.foreground.regions.AMPLITUDE_PRIOR`): integrated out analytically when
+    ``likelihood.marginalise_foreground`` (the problem is then marginalised, its
+    ``fg_priors`` the amplitudes' priors), else sampled before the indices.
 
     Parameters
     ----------
@@ -279,35 +292,71 @@ def regions_problem(cfg: AnalysisConfig, data: ObservedSpectrum, signal: Any,
     Raises
     ------
     ConfigError
-        For ``noise.model = "fit"``, a prior on an unknown parameter, or too many regions.
+        For ``noise.model = "fit"``, a prior on an unknown parameter, too many regions, free
+        amplitudes in an LST-resolved fit, or marginalised amplitudes with
+        ``noise.temperature = "model"``.
     """
-    from eorinfer.inference.likelihood import GaussianLikelihood
-    from eorinfer.inference.measured import weights_of
     from eorinfer.inference.model import SkyModel
-    from eorinfer.inference.priors import PriorSet, Uniform, prior_from_spec
+    from eorinfer.inference.priors import PriorSet
 
     if cfg.noise.model == "fit":
         raise ConfigError("foreground.model", "regions", "a family other than 'regions' with "
                           "noise.model = 'fit' (the regions likelihood takes a fixed sigma)")
-    fg = RegionsBasis(region_templates(cfg, data.freq_mhz, lst_bin=_lst_bin(cfg, data)))
+    free = cfg.foreground.regions_amplitude == "free"
+    lst_bin = _lst_bin(cfg, data)
+    if free and lst_bin is not None:
+        raise ConfigError("foreground.regions_amplitude", "free", "'fixed' with "
+                          "likelihood.lst_bins >= 2 (free amplitudes per LST bin are not "
+                          "supported)")
+    fg = RegionsBasis(region_templates(cfg, data.freq_mhz, lst_bin=lst_bin),
+                      free_amplitude=free)
     sky = SkyModel(data.freq_mhz, fg, signal)
     unknown = [k for k in cfg.priors if k not in set(sky.param_names) | {"foreground"}]
     if unknown:
         raise ConfigError(f"priors.{unknown[0]}", "", "a parameter of the model: "
                           f"{', '.join(sky.param_names)}")
-    fg_pri = [prior_from_spec(cfg.priors[n], f"priors.{n}") if n in cfg.priors
-              else Uniform(*BETA_PRIOR) for n in fg.param_names]
-    if data.meta.get("measured") and data.meta.get("noise_model") == "given":
-        like = GaussianLikelihood(data.freq_mhz, data.t_k, sky,
-                                  sigma_k=np.asarray(data.sigma_k, float))
-    elif cfg.noise.sigma_k is not None:
-        like = GaussianLikelihood(data.freq_mhz, data.t_k, sky,
-                                  sigma_k=np.full(data.t_k.shape, float(cfg.noise.sigma_k))
-                                  / np.sqrt(weights_of(data)))
-    else:
-        like = GaussianLikelihood(data.freq_mhz, data.t_k, sky, rel_noise=data.rel_noise,
-                                  temperature=cfg.noise.temperature)
+    fg_pri = [_region_prior(cfg, n) for n in fg.param_names]
+    like = _gaussian(cfg, data, sky)
     allp: dict[str, Any] = {**signal_priors, **dict(zip(fg.param_names, fg_pri, strict=True))}
+    resolved = PriorSet(sky.param_names, allp).describe()
+    if free and cfg.likelihood.marginalise_foreground:
+        from eorinfer.inference.marginal_regions import RegionsAmplitudeLikelihood
+
+        if like.temperature == "model":
+            raise ConfigError("noise.temperature", "model", "'data' (or noise.sigma_k) when "
+                              "the regions' free amplitudes are marginalised (sigma must not "
+                              "depend on them)")
+        n = fg.n_regions
+        marg = RegionsAmplitudeLikelihood(data.t_k, sky, like.sigma_k, fg_pri[:n])
+        sampled = {k: v for k, v in allp.items() if k in marg.param_names}
+        return {"likelihood": marg, "priors": PriorSet(marg.param_names, sampled),
+                "sky_model": sky, "data": data, "marginalised": True,
+                "fg_priors": tuple(fg_pri[:n]), "resolved_priors": resolved}
     return {"likelihood": like, "priors": PriorSet(sky.param_names, allp), "sky_model": sky,
             "data": data, "marginalised": False, "fg_priors": tuple(fg_pri),
-            "resolved_priors": PriorSet(sky.param_names, allp).describe()}
+            "resolved_priors": resolved}
+
+
+def _region_prior(cfg: AnalysisConfig, name: str) -> Any:
+    """``[priors.<name>]`` of an index or amplitude, else its default (uniform / normal)."""
+    from eorinfer.inference.priors import Normal, Uniform, prior_from_spec
+
+    if name in cfg.priors:
+        return prior_from_spec(cfg.priors[name], f"priors.{name}")
+    return Normal(*AMPLITUDE_PRIOR) if name.startswith("amp_") else Uniform(*BETA_PRIOR)
+
+
+def _gaussian(cfg: AnalysisConfig, data: ObservedSpectrum, sky: Any) -> Any:
+    """The Gaussian likelihood of the sky model with the configured (or the file's) noise."""
+    from eorinfer.inference.likelihood import GaussianLikelihood
+    from eorinfer.inference.measured import weights_of
+
+    if data.meta.get("measured") and data.meta.get("noise_model") == "given":
+        return GaussianLikelihood(data.freq_mhz, data.t_k, sky,
+                                  sigma_k=np.asarray(data.sigma_k, float))
+    if cfg.noise.sigma_k is not None:
+        return GaussianLikelihood(data.freq_mhz, data.t_k, sky,
+                                  sigma_k=np.full(data.t_k.shape, float(cfg.noise.sigma_k))
+                                  / np.sqrt(weights_of(data)))
+    return GaussianLikelihood(data.freq_mhz, data.t_k, sky, rel_noise=data.rel_noise,
+                              temperature=cfg.noise.temperature)

@@ -64,10 +64,11 @@ def _full_problem(problem: Problem) -> Problem | None:
     if sigma is None:
         return None
     sky = problem.sky_model
+    fg_pri = list(problem.fg_priors)  # the regions family's amplitudes, then its sampled indices
+    fg_pri += [problem.priors.priors[n] for n in sky.foreground.param_names[len(fg_pri):]]
     return Problem.from_objects(problem.data, sky.foreground, sky.signal,
                                 priors={n: problem.priors.priors[n] for n in sky.signal_names},
-                                foreground_priors=problem.fg_priors, sigma_k=sigma,
-                                marginalise=False)
+                                foreground_priors=fg_pri, sigma_k=sigma, marginalise=False)
 
 
 def _run(problem: Problem, label: str, seed: int, sampler: str,
@@ -76,8 +77,7 @@ def _run(problem: Problem, label: str, seed: int, sampler: str,
     from eorinfer.inference.fitter import max_full_loglike
     from eorinfer.samplers.factory import sample
 
-    n_fg = len(problem.sky_model.foreground.param_names)
-    k = problem.priors.ndim + (n_fg if problem.marginalised else 0)
+    k = problem.priors.ndim + (len(problem.fg_priors) if problem.marginalised else 0)
     n = int(np.size(problem.data.freq_mhz))
     t0 = time.perf_counter()
     if problem.priors.ndim == 0:  # nothing to sample: Z is the marginal likelihood itself

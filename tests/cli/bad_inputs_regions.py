@@ -42,3 +42,17 @@ CASES += [
      "foreground.model = 'regions' is not allowed: expected region templates of the "
      "instrument", _setup, {}),
 ]
+
+CASES += [
+    # the amplitude option takes two words; free amplitudes are one set for the 24 h fit only
+    ("regions-amplitude-unknown", FIT + ["--set", "foreground.regions_amplitude=half"],
+     "foreground.regions_amplitude = 'half' is not allowed", _setup, {}),
+    ("regions-amplitude-free-lst-bins", FIT + ["--set", "foreground.regions_amplitude=free",
+                                               "--set", "likelihood.lst_bins=2", "--set",
+                                               "observation.lst_bins=2"],
+     "foreground.regions_amplitude = 'free' is not allowed: expected 'fixed' with "
+     "likelihood.lst_bins >= 2", _setup, {}),
+    ("regions-compare-zero", ["compare", "{tmp}/fit.toml", "--set", "compare.regions=[0, 2]",
+                              "--out", "{out}"],
+     "compare.regions", _setup, {}),
+]
