@@ -24,6 +24,15 @@ parameters. The bias of a draw is its estimate minus the error-free estimate, in
 posterior sd from the Fisher matrix of the error-free fit; the trough (frequency and depth of
 the model's minimum in the band) is treated the same way by the delta method. The error-free
 fit is the same code path with exactly zero errors, so a level of 0 reproduces it bit for bit.
+
+LST bins
+--------
+With ``likelihood.lst_bins`` = K >= 2 (and ``observation.lst_bins`` = K) every design's drift
+scan is simulated in the simulator's K LST bins and the K spectra are fitted jointly: one
+21 cm signal, each bin's own log-polynomial, each bin's own noise (it integrates tau / K;
+the exact per-LST noise factor of ``likelihood.lst_noise``):
+:mod:`eorinfer.pipeline.tolerance_joint`. The reference spectrum, the draws' changes and the
+bandpass error apply to every bin alike; the biases are those of the joint estimate.
 """
 
 from __future__ import annotations
@@ -85,15 +94,17 @@ class _ErrorFree:
     ----------
     idx : ndarray of int, shape (n_freq,)
         Index of each analysed channel in the design's channel grid.
-    t_ref : ndarray, shape (n_freq,)
-        Simulated error-free spectrum, K.
-    base : ndarray, shape (n_freq,)
-        The spectrum the errors' changes are added to (``t_ref`` or its smooth fit), K.
+    t_ref : ndarray, shape (n_freq,) or (K, n_freq)
+        Simulated error-free spectrum (K LST bins: each bin's), K.
+    base : ndarray, shape of ``t_ref``
+        The spectrum the errors' changes are added to (``t_ref`` or its smooth fit, each
+        bin's), K.
     signal_k : ndarray, shape (n_freq,)
         Injected 21 cm signal, K.
     eta : ndarray, shape (n_freq,)
         Noise factor of the radiometer noise.
     fitter : SpectrumFitter
+        A :class:`~eorinfer.pipeline.tolerance_joint.JointSpectrumFitter` for K bins.
     ref : FitOutcome
         Fit of ``base + signal_k``.
     sd : ndarray, shape (n_fit + 2,)
@@ -131,16 +142,27 @@ def _error_free(cfg: AnalysisConfig, design: DesignProduct, element: Beam,
     if tcfg.reference == "smooth":
         from eorinfer.foreground.logpoly import fit_logpoly
 
-        base = fit_logpoly(freq, t_ref, degree, ref_freq).model_k
+        base = np.array([fit_logpoly(freq, row, degree, ref_freq).model_k
+                         for row in np.atleast_2d(t_ref)]).reshape(np.shape(t_ref))
     else:
         base = t_ref
     eta = _eta_max(cfg, design)[idx]
     from eorinfer.pipeline.assemble_noise import delta_rel_for
 
-    sigma = t_ref * delta_rel_for(cfg, eta)
     fit_names = tuple(tcfg.fit_params) or tuple(model.param_names)
-    fitter = SpectrumFitter(freq, sigma, model, theta_true, fit_names, degree, ref_freq,
-                            fit_field="tolerance.fit_params")
+    if np.ndim(t_ref) == 2:  # K LST bins: each integrates tau / K, its own noise factor
+        from eorinfer.pipeline.tolerance_joint import JointSpectrumFitter, lst_noise_factors
+
+        n_bins = int(np.shape(t_ref)[0])
+        f_k = lst_noise_factors(cfg, design, idx, eta, n_bins)
+        sigma = t_ref * np.sqrt(n_bins) * np.array([delta_rel_for(cfg, f) for f in f_k])
+        fitter: SpectrumFitter = JointSpectrumFitter(
+            freq, sigma, model, theta_true, fit_names, degree, ref_freq,
+            fit_field="tolerance.fit_params")
+    else:
+        sigma = t_ref * delta_rel_for(cfg, eta)
+        fitter = SpectrumFitter(freq, sigma, model, theta_true, fit_names, degree, ref_freq,
+                                fit_field="tolerance.fit_params")
     data_ref = base + signal_k
     ref = fitter.fit(data_ref)
     sd_sig, sd_tr = fitter.posterior_sd(fitter.fit_foreground(data_ref), data_ref)
@@ -173,9 +195,9 @@ def _reference_record(study: _ErrorFree, theta_true: FloatArray, reference: str,
         "posterior_sd": named(sd), "error_free_bias_z": named((ref_q - truth_q) / sd_safe),
         "design_fit": named(design_q), "design_bias_z": named((design_q - truth_q) / sd_safe),
         "design_chi2": design_fit.chi2, "reference_spectrum": reference,
-        "sigma_k": fitter.sigma.tolist(), "t_ref_k": study.t_ref.tolist(),
-        "freq_mhz": freq.tolist(), "chi2": ref.chi2,
-        "dof": int(freq.size - fitter.n_fg - fitter.fit_idx.size),
+        "sigma_k": np.reshape(fitter.sigma, np.shape(study.t_ref)).tolist(),
+        "t_ref_k": study.t_ref.tolist(), "freq_mhz": freq.tolist(), "chi2": ref.chi2,
+        "dof": int(getattr(fitter, "n_data", freq.size) - fitter.n_fg - fitter.fit_idx.size),
     }
 
 
@@ -262,6 +284,31 @@ def _problem_model(problem: Problem, freq: FloatArray
     return model, theta, (int(fgb.degree), float(fgb.ref_freq_mhz))
 
 
+def _fit_model(cfg: AnalysisConfig, problem: Problem | None, freq: FloatArray
+               ) -> tuple[Any, FloatArray, tuple[int, float]]:
+    """The signal model, its injected values and the log-polynomial (degree, nu_0) to fit.
+
+    From ``[signal]`` and ``[foreground]``, or from a Python-built ``problem``.
+
+    Raises
+    ------
+    ConfigError
+        For a foreground family other than ``logpoly``.
+    """
+    from eorinfer.signal.registry import signal_from_config
+
+    if problem is None:
+        model, theta_true = signal_from_config(cfg.signal)
+        family, fg = cfg.foreground.model, (cfg.foreground.degree, cfg.foreground.ref_freq_mhz)
+        field = "foreground.model"
+    else:
+        model, theta_true, fg = _problem_model(problem, freq)
+        family, field = problem.sky_model.foreground.family, "problem.foreground"
+    if family != "logpoly":
+        raise ConfigError(field, family, "'logpoly' for the tolerance study")
+    return model, theta_true, fg
+
+
 def run_tolerance(cfg: AnalysisConfig, *, design: DesignProduct | None = None,
                   element: Beam | None = None,
                   checkpoint: str | os.PathLike[str] | None = None, progress: bool = False,
@@ -290,7 +337,8 @@ def run_tolerance(cfg: AnalysisConfig, *, design: DesignProduct | None = None,
     progress : bool
         Progress messages on stderr.
     simulate_fn : callable, optional
-        ``beam -> T_24h (K)`` replacing the drift scan (for tests).
+        ``beam -> T_24h (K)`` replacing the drift scan (for tests); with K >= 2 LST bins
+        ``beam -> T (K, n_freq)``, each bin's spectrum.
     problem : Problem, optional
         The model to fit (:meth:`eorinfer.Problem.from_objects` or ``from_config``): its
         signal model (not None), its log-polynomial foreground's degree and reference
@@ -303,22 +351,12 @@ def run_tolerance(cfg: AnalysisConfig, *, design: DesignProduct | None = None,
     ToleranceResult
     """
     from eorinfer.beam.factory import make_element
-    from eorinfer.signal.registry import signal_from_config
+    from eorinfer.pipeline.observed_data import check_lst_command
 
+    check_lst_command(cfg, "eorinfer tolerance")  # before any simulation
     tcfg = cfg.tolerance
     freq = cfg.freqs.grid()
-    if problem is None:
-        model, theta_true = signal_from_config(cfg.signal)
-        family, fg = cfg.foreground.model, (cfg.foreground.degree, cfg.foreground.ref_freq_mhz)
-        field = "foreground.model"
-    else:
-        model, theta_true, fg = _problem_model(problem, freq)
-        family, field = problem.sky_model.foreground.family, "problem.foreground"
-    if family != "logpoly":
-        raise ConfigError(field, family, "'logpoly' for the tolerance study")
-    if cfg.likelihood.lst_bins >= 2:  # its fits are of each perturbed design's 24 h spectrum
-        raise ConfigError("likelihood.lst_bins", cfg.likelihood.lst_bins, "0 or 1 for the "
-                          "tolerance study (it fits 24 h spectra)")
+    model, theta_true, fg = _fit_model(cfg, problem, freq)
     if design is None:
         design = study_design(cfg, freq)
     check_channels(design, freq)
@@ -340,6 +378,8 @@ def run_tolerance(cfg: AnalysisConfig, *, design: DesignProduct | None = None,
             "paradigm": study.paradigm, "element": element.label,
             "threshold_sd": tcfg.sd_threshold,
             "eta_max_range": [float(study.eta.min()), float(study.eta.max())]}
+    if np.ndim(study.t_ref) == 2:  # an LST-resolved study: K bins fitted jointly
+        meta["lst_bins"] = int(np.shape(study.t_ref)[0])
     return ToleranceResult(rows=rows, summary=summary, thresholds=line, reference=reference,
                            meta=meta)
 

@@ -82,13 +82,23 @@ def check_channels(design: DesignProduct, freq: FloatArray) -> None:
 
 
 def drift_simulator(cfg: AnalysisConfig, freq: FloatArray) -> Callable[[Beam], FloatArray]:
-    """beam -> 24 h drift-scan spectrum (K) on the configured sky and site."""
-    from eorinfer.drift import drift_average
+    """beam -> drift-scan spectrum (K) on the configured sky and site.
+
+    The 24 h average, shape (n_freq,); with ``likelihood.lst_bins`` = K >= 2 the K LST bins
+    of the simulator (:func:`eorinfer.drift.drift_lst` with ``observation.
+    lst_samples_per_bin`` instants per bin), shape (K, n_freq).
+    """
+    from eorinfer.drift import drift_average, drift_lst
     from eorinfer.sky import make_sky
 
     sky = make_sky(cfg.sky)
+    n_bins = int(cfg.likelihood.lst_bins)
 
     def simulate_fn(beam: Beam) -> FloatArray:
         return drift_average(beam, sky, freq, cfg.site.latitude_deg)
 
-    return simulate_fn
+    def simulate_lst(beam: Beam) -> FloatArray:
+        return drift_lst(beam, sky, freq, cfg.site.latitude_deg, n_bins,
+                         samples_per_bin=cfg.observation.lst_samples_per_bin)[1]
+
+    return simulate_lst if n_bins >= 2 else simulate_fn

@@ -332,7 +332,7 @@ def test_refusals():
     cfg = _cfg(likelihood={"lst_bins": 4})
     with pytest.raises(ConfigError, match="observation.lst_bins = 4"):
         mock_data(cfg)
-    with pytest.raises(ConfigError, match="0 or 1 for the tolerance study"):
+    with pytest.raises(ConfigError, match="observation.lst_bins = 4 for eorinfer tolerance"):
         run_tolerance(cfg)  # it fits 24 h spectra
     day = mock_data(_cfg(freqs={"start_mhz": 50.0, "stop_mhz": 100.0, "step_mhz": 1.0}),
                     3000.0 * (FREQ / 75.0) ** -2.5, FREQ)

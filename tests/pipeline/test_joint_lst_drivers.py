@@ -176,3 +176,87 @@ def test_sbc_k2_cli_end_to_end(tmp_path, capsys):
     assert main(["sbc", str(toml), "--out", str(tmp_path / "sbc2"), "--no-plots",
                  "--quiet"]) == 0
     assert "verdict" in capsys.readouterr().err.lower()
+
+
+# --------------------------------------------------------------------------- eorinfer tolerance
+
+
+def test_joint_fitter_of_two_identical_bins_is_the_one_spectrum_fit():
+    # Two bins with the same spectrum, each with sqrt(2) x the noise (half the time each):
+    # the joint estimate is the one-spectrum estimate and its Fisher sd the same (the
+    # Schur complement of [[F/2, 0, G/2], [0, F/2, G/2], [G'/2, G'/2, H]] is that of F, G, H).
+    from eorinfer.inference.fitter import SpectrumFitter
+    from eorinfer.pipeline.tolerance_joint import JointSpectrumFitter
+    from eorinfer.signal.registry import get_signal_model
+
+    freq = np.arange(50.0, 110.5, 2.0)
+    model = get_signal_model("gaussian")
+    theta = np.array([-150.0, 75.0, 10.0, 0.0])
+    sky = 3000.0 * (freq / 75.0) ** (-2.5 + 0.05 * np.log(freq / 75.0))
+    data = sky + 1e-3 * np.asarray(model(freq, theta)) + 0.02 * np.sin(freq / 3.0)
+    sigma = 0.05 * sky / 3000.0
+    one = SpectrumFitter(freq, sigma, model, theta, ("A", "nu0"), 4, 75.0)
+    two = JointSpectrumFitter(freq, np.sqrt(2.0) * np.stack([sigma, sigma]), model, theta,
+                              ("A", "nu0"), 4, 75.0)
+    assert two.n_fg == 10 and two.n_data == 2 * freq.size
+    a, b = one.fit(data), two.fit(np.stack([data, data]))
+    assert a.success and b.success
+    np.testing.assert_allclose(b.signal_theta, a.signal_theta, rtol=1e-6, atol=1e-7)
+    np.testing.assert_allclose(b.fg_coeffs.reshape(2, 5), [a.fg_coeffs] * 2, rtol=1e-6,
+                               atol=1e-8)
+    assert b.chi2 == pytest.approx(a.chi2, rel=1e-6)  # 2 x (r / sqrt 2)^2 = r^2
+    sd_a = np.concatenate(one.posterior_sd(a, data))
+    sd_b = np.concatenate(two.posterior_sd(b, np.stack([data, data])))
+    np.testing.assert_allclose(sd_b, sd_a, rtol=1e-5)
+
+
+TOL_K2 = """
+[sky]
+nside = 8
+[array]
+size = 3
+[beam]
+element = "gaussian"
+[signal]
+model = "gaussian"
+[noise]
+eta_max = 2.5
+[likelihood]
+lst_bins = 2
+[observation]
+lst_bins = 2
+[tolerance]
+fit_params = ["A", "nu0"]
+n_draws = 2
+kinds = ["bandpass", "gain"]
+bandpass_rms = [0.0, 1e-5]
+gain_rms = [1e-3]
+"""
+
+
+def test_tolerance_k2_end_to_end(tmp_path, capsys):
+    from eorinfer.config import load_config
+    from eorinfer.pipeline.assemble_noise import delta_rel_for
+
+    toml = tmp_path / "tol.toml"
+    toml.write_text(TOL_K2)
+    out = tmp_path / "tol"
+    assert main(["tolerance", str(toml), "--out", str(out), "--json", "--no-plots"]) == 0
+    body = json.loads(capsys.readouterr().out)
+    assert body["meta"]["lst_bins"] == 2 and len(body["rows"]) == 6
+    ref = json.loads((out / "tolerance.json").read_text())["reference"]
+    t_ref, sigma = np.array(ref["t_ref_k"]), np.array(ref["sigma_k"])
+    n = len(ref["freq_mhz"])
+    assert t_ref.shape == sigma.shape == (2, n)
+    assert not np.allclose(t_ref[0], t_ref[1], rtol=1e-3)  # two LSTs, two skies
+    # each bin integrates half the day: sigma_k = T_k sqrt(2) Delta_rel(eta_max)
+    cfg = load_config(toml)
+    rel = delta_rel_for(cfg, np.full(n, 2.5))
+    np.testing.assert_allclose(sigma / t_ref, np.sqrt(2.0) * np.stack([rel, rel]), rtol=1e-12)
+    assert ref["dof"] == 2 * n - 2 * (cfg.foreground.degree + 1) - 2
+    # the smooth reference: the joint error-free fit recovers the injected signal
+    assert ref["error_free_fit"]["A"] == pytest.approx(-100.0, abs=1e-5)
+    assert ref["error_free_fit"]["nu0"] == pytest.approx(70.0, abs=1e-6)
+    zero = [r for r in body["rows"] if r["level"] == 0.0]
+    assert len(zero) == 2 and all(r["max_abs_z"] == 0.0 for r in zero)
+    assert all(r["max_abs_z"] > 0 for r in body["rows"] if r["level"] > 0)
