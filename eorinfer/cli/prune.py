@@ -141,6 +141,7 @@ def _write(args: argparse.Namespace, cfg: AnalysisConfig, payload: dict[str, Any
         pruned = prune_design(cfg, product, spec, outcome=outcome).product
         payload["noise_factor_worst"] = float(np.max(pruned.noise_factor))
         payload["sky_efficiency_worst"] = float(np.min(pruned.sky_efficiency))
+        payload["pattern_error_worst"] = pruned.settings["prune"]["pattern_error"]["worst"]
         files.append(write_design(pruned, out / "design_pruned.nc",
                                   config_hash(config_to_dict(cfg))))
     if not args.no_plots:
@@ -162,6 +163,8 @@ def _report(payload: dict[str, Any], size: int) -> None:
     if "noise_factor_worst" in payload:
         log(f"  worst-channel exact noise factor {payload['noise_factor_worst']:.4g}, "
             f"lowest sky efficiency {payload['sky_efficiency_worst']:.3g}")
+        log(f"  pruning error from unequal element patterns: "
+            f"{payload['pattern_error_worst']:.3g} rms relative beam difference (worst channel)")
     print(" ".join(f"({a},{b})" for a, b in payload["antennas"]))
     for f in payload.get("files", []):
         log(f"  wrote {f}")

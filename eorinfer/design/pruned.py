@@ -201,6 +201,62 @@ def design_noise(inputs: ExactNoiseInputs, layout: Any, weights: FloatArray, kep
             "receiver_temperature_k": t_rcv}
 
 
+def pattern_error_record(inputs: ExactNoiseInputs, product: DesignProduct, kept: np.ndarray,
+                         element: Beam | None = None) -> dict[str, Any]:
+    """The error the pruning makes when equal baselines do not have equal patterns.
+
+    With one pattern for every antenna the correlation paradigm's beam is the full array's
+    (``worst`` = 0, exact); with a complex field per antenna (``beam.element = "embedded"``,
+    ``embedded_k > 1``) it is :func:`eorinfer.design.antenna_fields.pruning_pattern_error`
+    per channel on the ``inputs.nside`` upper hemisphere.
+
+    Parameters
+    ----------
+    inputs : ExactNoiseInputs
+        ``nside`` and the default element (``inputs.element()``).
+    product : DesignProduct
+        Positions, real weights (n_freq, n_ant) and channels.
+    kept : ndarray of bool, shape (n_ant,)
+    element : Beam, optional
+        The element (default: the configured one, built only if it is the embedded LPDA).
+
+    Returns
+    -------
+    dict
+        ``worst`` (float, dimensionless), ``rms_relative`` (list per channel, or None),
+        ``definition`` and ``text``.
+    """
+    from eorinfer.design.antenna_fields import (
+        PRUNE_ERROR_DEFINITION,
+        channel_fields,
+        has_antenna_fields,
+        pruning_pattern_error,
+    )
+
+    if element is None and inputs.beam.element == "embedded" and inputs.beam.embedded_k > 1:
+        element = inputs.element()
+    if not has_antenna_fields(element):
+        return {"worst": 0.0, "rms_relative": None, "definition": PRUNE_ERROR_DEFINITION,
+                "text": "one pattern for every antenna: equal baselines see equal patterns, "
+                        "the pruned beam is the full array's (error 0)"}
+    from eorinfer.design.objective import full_pixels
+    from eorinfer.geometry import hemisphere
+
+    hemi = hemisphere(inputs.nside)
+    pix = full_pixels(hemi.n, hemi.domega_sr)
+    w = np.real(np.asarray(product.weights))
+    eps = np.array([pruning_pattern_error(
+        product.x_m, product.y_m, w[i:i + 1], kept,
+        channel_fields(element, product.x_m, product.y_m, [f], pix.n), pix)[0]
+        for i, f in enumerate(product.freq_mhz)])
+    worst = int(np.argmax(eps))
+    return {"worst": float(eps[worst]), "rms_relative": eps.tolist(),
+            "definition": PRUNE_ERROR_DEFINITION,
+            "text": f"a field per antenna: the pruned (correlation) beam differs from the full "
+                    f"array's by {eps[worst]:.3g} rms relative at {product.freq_mhz[worst]:g} "
+                    f"MHz (worst channel; median {np.median(eps):.3g})"}
+
+
 def prune_key(inputs: ExactNoiseInputs, product: DesignProduct, spec: PruneSpec,
               custom_element: bool = False) -> str:
     """Hash of every input of :func:`prune_product`: the design's arrays and the settings."""
@@ -254,7 +310,9 @@ def prune_product(inputs: ExactNoiseInputs, product: DesignProduct, spec: PruneS
     kept = outcome.kept
     noise = design_noise(inputs, product, product.weights, kept, product.freq_mhz, element,
                          sky_cov)
-    settings = {**product.settings, "prune": outcome.info(), "pruned_with": key}
+    info = {**outcome.info(), "pattern_error": pattern_error_record(inputs, product, kept,
+                                                                    element)}
+    settings = {**product.settings, "prune": info, "pruned_with": key}
     pruned = product.replace(kept=kept, eta_max=eta_max_of(product, product.weights, kept),
                              settings=settings, **noise)
     return PrunedDesign(pruned, outcome)

@@ -8,6 +8,7 @@ import pytest
 from eorinfer.beam.embedded import EmbeddedElementBeam
 from eorinfer.beam.lpda import LPDAGeometry
 from eorinfer.beam.station import StationBeam
+from eorinfer.config import load_config
 from eorinfer.config.design import ArrayConfig, DesignConfig
 from eorinfer.design.antenna_fields import (
     FieldChannelProblem,
@@ -146,3 +147,48 @@ def test_pruning_error_is_zero_for_identical_patterns_and_brute_force_otherwise(
     for i in range(FREQ.size):
         brute = _brute_prune_error(layout.x_m, layout.y_m, w[i], kept, emb[i], pix)
         assert np.isclose(eps[i], brute, rtol=1e-10)
+
+
+def _cli_design(tmp_path, rng, freq):
+    from eorinfer.products.design import DesignProduct, write_design
+
+    layout = make_layout(ARRAY)
+    w = layout.expand(rng.uniform(0.3, 1.5, (freq.size, layout.n_free)))
+    product = DesignProduct(freq_mhz=freq, weights=w, x_m=layout.x_m, y_m=layout.y_m,
+                            kept=np.ones(9, bool), eta_max=np.full(freq.size, np.nan),
+                            p=layout.p, q=layout.q, layout="grid", size=3, spacing_m=1.5,
+                            optimizer="test")
+    return write_design(product, tmp_path / "design.nc")
+
+
+@pytest.mark.parametrize("element", ["lpda", "embedded"])
+def test_eorinfer_prune_states_the_pattern_error(tmp_path, rng, capsys, element):
+    from eorinfer.cli import main
+    from eorinfer.products.design import read_design
+
+    freq = np.array([70.0])
+    path = _cli_design(tmp_path, rng, freq)
+    sets = [f"beam.element={element}", "beam.embedded_grid_size=3", "array.size=3",
+            "beam.lpda_n_elements=4", "beam.embedded_segment_m=0.1", "beam.lpda_segment_m=0.1",
+            "beam.lpda_theta_step_deg=5", "beam.lpda_phi_step_deg=10",
+            f"beam.cache_dir={tmp_path / 'nec'}", "design.nside=8", "prune.strategy=greedy",
+            "freqs.start_mhz=70", "freqs.stop_mhz=70", "freqs.step_mhz=1"]
+    argv = ["prune", "--design", str(path), "--out", str(tmp_path / "out"), "--no-plots"]
+    for s in sets:
+        argv += ["--set", s]
+    assert main(argv) == 0
+    err = capsys.readouterr().err
+    record = read_design(tmp_path / "out" / "design_pruned.nc").settings["prune"]
+    got = record["pattern_error"]
+    assert f"pruning error from unequal element patterns: {got['worst']:.3g}" in err
+    if element == "lpda":
+        assert got["worst"] == 0.0 and got["rms_relative"] is None
+        return
+    kept = np.asarray(read_design(tmp_path / "out" / "design_pruned.nc").kept, bool)
+    beam = EmbeddedElementBeam.from_config(load_config(None, sets).beam)
+    hemi = hemisphere(8)
+    pix = full_pixels(hemi.n, hemi.domega_sr)
+    prod = read_design(path)
+    fld = channel_fields(beam, prod.x_m, prod.y_m, freq, pix.n)
+    want = _brute_prune_error(prod.x_m, prod.y_m, prod.weights[0], kept, fld[0], pix)
+    assert got["worst"] > 1e-3 and np.isclose(got["worst"], want, rtol=1e-9)
