@@ -50,9 +50,21 @@ def design_element(bcfg: BeamConfig, rotation_deg: float = 0.0) -> Beam:
     Returns
     -------
     Beam
+
+    Raises
+    ------
+    ConfigError
+        A rotation of an element with a field per antenna (the embedded LPDA): its NEC
+        neighbourhoods are built of unrotated LPDAs, so rotating the pattern afterwards would
+        not be the rotated array's coupling.
     """
     from eorinfer.beam.factory import make_element
+    from eorinfer.errors import ConfigError
 
     elem = make_element(dataclasses.replace(bcfg, kind=bcfg.element))
     angle = float(rotation_deg)
+    if angle % 360 and getattr(elem, "per_antenna_fields", False):
+        raise ConfigError("array.element_rotation_deg", rotation_deg,
+                          "0 with beam.element = 'embedded' (its NEC neighbourhoods are "
+                          "unrotated LPDAs)")
     return RotatedElement(elem, angle) if angle % 360 else elem

@@ -192,3 +192,14 @@ def test_eorinfer_prune_states_the_pattern_error(tmp_path, rng, capsys, element)
     fld = channel_fields(beam, prod.x_m, prod.y_m, freq, pix.n)
     want = _brute_prune_error(prod.x_m, prod.y_m, prod.weights[0], kept, fld[0], pix)
     assert got["worst"] > 1e-3 and np.isclose(got["worst"], want, rtol=1e-9)
+
+
+def test_a_rotated_embedded_element_is_refused(tmp_path):
+    from eorinfer.config.simulate import BeamConfig
+    from eorinfer.design.element import design_element
+    from eorinfer.errors import ConfigError
+
+    cfg = BeamConfig(element="embedded", embedded_grid_size=3, cache_dir=str(tmp_path))
+    with pytest.raises(ConfigError, match="array.element_rotation_deg = 45"):
+        design_element(cfg, 45.0)
+    assert design_element(cfg, 360.0).per_antenna_fields
