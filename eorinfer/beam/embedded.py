@@ -48,6 +48,7 @@ from eorinfer.errors import ConfigError, InputError
 from eorinfer.utils.mpi import get_mpi_comm
 
 if TYPE_CHECKING:
+    from eorinfer.beam.embedded_fields import FieldCache
     from eorinfer.config.design import ArrayConfig
     from eorinfer.config.simulate import BeamConfig
 
@@ -405,7 +406,8 @@ class EmbeddedElementBeam(Beam):
 
     def precompute(self, freq_mhz: FloatArray, *, workers: int = 1,
                    classes: Sequence[PositionClass] | None = None,
-                   progress: Callable[[int, int], None] | None = None) -> int:
+                   progress: Callable[[int, int], None] | None = None,
+                   fields: bool = False) -> int:
         """Compute (and cache) every missing (class, channel) pattern, in parallel.
 
         The NEC runs are independent: under ``mpiexec`` (:mod:`eorinfer.utils.mpi`) rank r
@@ -424,6 +426,8 @@ class EmbeddedElementBeam(Beam):
             Default: every class of the grid.
         progress : callable, optional
             ``progress(done, total)`` after each job (in this process or on rank 0).
+        fields : bool
+            The complex fields (PyNEC, :meth:`class_field`) instead of the power patterns.
 
         Returns
         -------
@@ -432,34 +436,37 @@ class EmbeddedElementBeam(Beam):
             its pool or, under MPI, all ranks together).
         """
         freq = np.atleast_1d(np.asarray(freq_mhz, dtype=float))
+        known, run = ((self._known_field, self._field_channel) if fields
+                      else (self._known, self._channel))
+        store: dict = self._fields if fields else self._memory
         todo = [(c, float(f)) for c in (classes if classes is not None else self.classes)
-                for f in freq if not self._known(c, float(f))]
+                for f in freq if not known(c, float(f))]
         comm = get_mpi_comm()
         if comm is not None:
             rank, size = comm.Get_rank(), comm.Get_size()
             mine = {}
             for i in range(rank, len(todo), size):
-                mine[i] = self._channel(*todo[i])
+                mine[i] = run(*todo[i])
                 if progress is not None and rank == 0:
                     progress(len(mine) * size, len(todo))
             for part in comm.allgather(mine):
                 for i, hit in part.items():
-                    self._memory[(todo[i][0].offsets, todo[i][1])] = hit
+                    store[(todo[i][0].offsets, todo[i][1])] = hit
             return len(todo)
         nw = max(1, min((os.cpu_count() or 1) if workers <= 0 else workers, len(todo)))
         if nw == 1:
             for i, job in enumerate(todo):
-                self._channel(*job)
+                run(*job)
                 if progress is not None:
                     progress(i + 1, len(todo))
             return len(todo)
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         with ProcessPoolExecutor(max_workers=nw) as pool:
-            futures = {pool.submit(_pool_job, self, c, f): (c, f) for c, f in todo}
+            futures = {pool.submit(_pool_job, self, c, f, fields): (c, f) for c, f in todo}
             for done, fut in enumerate(as_completed(futures), start=1):
                 c, f = futures[fut]
-                self._memory[(c.offsets, f)] = fut.result()
+                store[(c.offsets, f)] = fut.result()
                 if progress is not None:
                     progress(done, len(todo))
         return len(todo)
@@ -552,24 +559,42 @@ class EmbeddedElementBeam(Beam):
     def _field_channel(self, cls: PositionClass, freq_mhz: float
                        ) -> tuple[np.ndarray, np.ndarray, complex]:
         """(F_theta, F_phi) (n_theta, n_phi_full) and Z_in of a class at one channel, cached."""
-        from eorinfer.beam.embedded_fields import FieldCache, array_fields
+        from eorinfer.beam.embedded_fields import array_fields
 
         mem = self._fields.get((cls.offsets, freq_mhz))
         if mem is not None:
             return mem
         arr, driven = self.structure(cls.offsets)
         theta, phi = self._grid(False)
-        cache = FieldCache(self.cache.directory)
-        load = self.load_at(freq_mhz)
-        key = cache.field_key(arr, driven, load, self._element.fingerprint(), theta, phi,
-                              freq_mhz)
+        cache, key = self._field_key(cls, freq_mhz)
         hit = cache.load_field(key)
         if hit is None:
-            fld = array_fields(arr, freq_mhz, load, theta, phi, driven=[driven])
+            fld = array_fields(arr, freq_mhz, self.load_at(freq_mhz), theta, phi,
+                               driven=[driven])
             hit = (fld.e_theta[0], fld.e_phi[0], complex(fld.impedance_ohm[0]))
             cache.store_field(key, *hit)
         self._fields[(cls.offsets, freq_mhz)] = hit
         return hit
+
+    def _field_key(self, cls: PositionClass, freq_mhz: float) -> tuple[FieldCache, str]:
+        """The field cache and the key of a class's field at one channel."""
+        from eorinfer.beam.embedded_fields import FieldCache
+
+        arr, driven = self.structure(cls.offsets)
+        theta, phi = self._grid(False)
+        cache = FieldCache(self.cache.directory)
+        return cache, cache.field_key(arr, driven, self.load_at(freq_mhz),
+                                      self._element.fingerprint(), theta, phi, freq_mhz)
+
+    def _known_field(self, cls: PositionClass, freq_mhz: float) -> bool:
+        """True when the field is in memory or in the cache (and loads it)."""
+        if (cls.offsets, freq_mhz) in self._fields:
+            return True
+        cache, key = self._field_key(cls, freq_mhz)
+        hit = cache.load_field(key)
+        if hit is not None:
+            self._fields[(cls.offsets, freq_mhz)] = hit
+        return hit is not None
 
     def class_field(self, cls: PositionClass, freq_mhz: FloatArray
                     ) -> tuple[np.ndarray, np.ndarray]:
@@ -645,10 +670,10 @@ class EmbeddedElementBeam(Beam):
         return [(np.array(ix), int(p[ix[0]]), int(q[ix[0]])) for ix in groups.values()]
 
 
-def _pool_job(beam: EmbeddedElementBeam, cls: PositionClass, freq_mhz: float
-              ) -> tuple[np.ndarray, complex]:
+def _pool_job(beam: EmbeddedElementBeam, cls: PositionClass, freq_mhz: float,
+              fields: bool = False) -> tuple:
     """One (class, channel) NEC run in a pool worker (module level: picklable)."""
-    return beam._channel(cls, freq_mhz)
+    return beam._field_channel(cls, freq_mhz) if fields else beam._channel(cls, freq_mhz)
 
 
 def _fmt(z: complex) -> str:

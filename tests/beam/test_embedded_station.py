@@ -123,3 +123,15 @@ def test_fields_are_cached_on_disk(tmp_path, monkeypatch):
     ok = gain > 0
     got = np.abs(first[0]) ** 2 + np.abs(first[1]) ** 2
     assert np.allclose(got[ok], gain[ok], rtol=1e-9)
+
+
+def test_precompute_fields_in_a_pool_equals_the_serial_fields(tmp_path):
+    serial = _beam(tmp_path / "a")
+    assert serial.precompute([80.0], fields=True) == 4
+    pooled = _beam(tmp_path / "b")
+    assert pooled.precompute([80.0], workers=2, fields=True) == 4
+    assert len(list((tmp_path / "b").glob("fld-*.npz"))) == 4
+    for cls in serial.classes:
+        a, b = serial.class_field(cls, [80.0]), pooled.class_field(cls, [80.0])
+        assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+    assert pooled.precompute([80.0], fields=True) == 0  # all cached now
