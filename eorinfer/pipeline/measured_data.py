@@ -37,7 +37,7 @@ from eorinfer.errors import ConfigError, InputError, plain
 from eorinfer.inference.measured import estimate_noise_level, subset_spectrum, weights_of
 from eorinfer.inference.textspec import read_text_spectrum
 from eorinfer.pipeline.observed_data import read_spectrum_data, relative_noise
-from eorinfer.products.observed import NETCDF_SUFFIXES, LSTSpectra, ObservedSpectrum
+from eorinfer.products.observed import NETCDF_SUFFIXES, LSTSpectra, ObservedSpectrum, is_lst_text
 
 
 def noise_mode(cfg: AnalysisConfig, has_sigma_column: bool) -> str:
@@ -113,7 +113,7 @@ def load_measured(cfg: AnalysisConfig, path: str | os.PathLike[str] | None = Non
         raise ConfigError("data.file", None, "a spectrum file (or --set data.file=FILE)")
     p = Path(src)
     meta: dict[str, Any] = {"source": str(p), "data_file": str(p), "measured": True}
-    if p.suffix in NETCDF_SUFFIXES:
+    if p.suffix in NETCDF_SUFFIXES or is_lst_text(p):  # an LST text file reads like a cube
         return _netcdf_spectrum(p, cfg, log)
     ts = read_text_spectrum(p, cfg.data.columns)
     freq, t, w, sig_file, lines = ts.freq_mhz, ts.t_k, ts.weights, ts.sigma_k, ts.lines

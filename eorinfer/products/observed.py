@@ -30,6 +30,18 @@ with ``lst_hours``; :func:`lst_spectra_from_fields` makes the container. A netCD
 ``t_ant_k`` instead of ``t_k`` (a simulated spectrum) and a text table nu [MHz], T [K][,
 sigma [K]] read too; both may lack sigma, which the inference layer then derives from a
 configuration (:func:`eorinfer.pipeline.observed_data.read_spectrum_data`).
+
+LST text format
+---------------
+K LST bins as text (:func:`write_lst_text`, read by :func:`read_observed_fields`): a header
+line naming the columns ``lst_h nu_mhz t_k [sigma_k [delta_rel]]`` (optionally after ``#``),
+then one block of rows per LST bin, every row of a block with the bin's centre in
+``lst_h``; blank lines and other ``#`` comments are ignored (the writer's comments give the
+units: LST h, frequency MHz, temperatures K, delta_rel dimensionless, and ``# truth =`` the
+injected values as JSON, read back). The reader checks that every bin has the same channels
+and that the K centres are equally spaced by 24 / K h (equal widths covering the day, the
+simulator's bins are (k + 1/2) 24 / K), naming the offending line otherwise. Numbers are
+written with 17 significant digits, so a file read back gives the same floats.
 """
 
 from __future__ import annotations
@@ -351,6 +363,130 @@ def _read_netcdf(p: Path) -> dict[str, Any]:
     return out
 
 
+LST_TEXT_COLUMNS = ("lst_h", "nu_mhz", "t_k", "sigma_k", "delta_rel")
+LST_TEXT_UNITS = ("h", "MHz", "K", "K", "dimensionless")
+
+
+def write_lst_text(data: LSTSpectra, path: str | os.PathLike[str]) -> Path:
+    """Write K LST bins as text (the LST text format of the module docstring), atomically.
+
+    Parameters
+    ----------
+    data : LSTSpectra
+        Its ``delta_rel`` (when set) is written as a fifth column, its ``truth`` as a JSON
+        comment; other ``meta`` entries are not kept.
+    path : path
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    from eorinfer.utils.io import atomic_write_text
+
+    cols = LST_TEXT_COLUMNS[:4] if data.delta_rel is None else LST_TEXT_COLUMNS
+    units = ", ".join(f"{c} [{u}]" for c, u in zip(cols, LST_TEXT_UNITS, strict=False))
+    lines = [f"# LST-resolved spectrum: {data.n_bins} LST bins of {24.0 / data.n_bins:g} h, "
+             "one block per bin", f"# units: {units}",
+             f"# truth = {json.dumps(data.truth)}", " ".join(cols)]
+    for k in range(data.n_bins):
+        lines.append("")
+        parts = [np.full(data.freq_mhz.shape, data.lst_hours[k]), data.freq_mhz, data.t_k[k],
+                 data.sigma_k[k]] + ([] if data.delta_rel is None else [data.delta_rel[k]])
+        lines += [" ".join(f"{float(v):.17g}" for v in row) for row in zip(*parts, strict=True)]
+    target = Path(path)
+    atomic_write_text(target, "\n".join(lines) + "\n")
+    return target
+
+
+def _lst_header(line: str) -> list[str] | None:
+    """The column names of an LST text header line, else None."""
+    cells = line.strip().lstrip("#").split()
+    return cells if cells and cells[0].lower() == "lst_h" else None
+
+
+def is_lst_text(path: str | os.PathLike[str]) -> bool:
+    """Whether a text file is in the LST text format (a header line starting ``lst_h``)."""
+    p = Path(path)
+    if p.suffix in NETCDF_SUFFIXES or not p.is_file():
+        return False
+    with open(p, encoding="utf-8", errors="replace") as fh:
+        for line in fh:
+            if _lst_header(line) is not None:
+                return True
+            if line.strip() and not line.lstrip().startswith("#"):
+                return False  # a data row before any LST header
+    return False
+
+
+def _lst_rows(p: Path) -> tuple[list[str], list[tuple[int, list[float]]], dict[str, Any] | None]:
+    """The header, the numeric rows (1-based line number, values) and the truth of a file."""
+    names: list[str] | None = None
+    rows: list[tuple[int, list[float]]] = []
+    truth = None
+    for i, line in enumerate(p.read_text(encoding="utf-8").splitlines(), start=1):
+        text = line.strip()
+        if names is None and _lst_header(text) is not None:
+            names = [c.lower() for c in _lst_header(text) or []]
+            if names[:3] != ["lst_h", "nu_mhz", "t_k"] or len(names) > 5 or \
+                    names != list(LST_TEXT_COLUMNS[:len(names)]):
+                raise InputError(f"{p}, line {i}: LST columns must be "
+                                 f"{' '.join(LST_TEXT_COLUMNS[:3])} [sigma_k [delta_rel]], "
+                                 f"got {' '.join(names)}")
+            continue
+        if text.startswith("# truth ="):
+            truth = json.loads(text.partition("=")[2]) or None
+        if not text or text.startswith("#"):
+            continue
+        if names is None:
+            raise InputError(f"{p}, line {i}: a data row before the header line lst_h ...")
+        cells = text.split()
+        if len(cells) != len(names):
+            raise InputError(f"{p}, line {i}: {len(cells)} columns, the header names "
+                             f"{len(names)} ({' '.join(names)})")
+        try:
+            rows.append((i, [float(c) for c in cells]))
+        except ValueError as exc:
+            raise InputError(f"{p}, line {i}: not a number ({exc})") from exc
+    if names is None or not rows:
+        raise InputError(f"{p}: no LST header line (lst_h nu_mhz t_k ...) with rows under it")
+    return names, rows, truth
+
+
+def _read_lst_text(p: Path) -> dict[str, Any]:
+    """The fields of an LST text file (see the module docstring), checked."""
+    names, rows, truth = _lst_rows(p)
+    blocks: list[tuple[int, list[list[float]]]] = []  # (first line, rows) per LST bin
+    for line, vals in rows:
+        if blocks and vals[0] == blocks[-1][1][0][0]:
+            blocks[-1][1].append(vals)
+            continue
+        if any(vals[0] == b[1][0][0] for b in blocks):
+            raise InputError(f"{p}, line {line}: LST bin {vals[0]:g} h appears again (one "
+                             "block of rows per LST bin)")
+        blocks.append((line, [vals]))
+    arrs = [np.array(b, float) for _, b in blocks]
+    n_bins, freq = len(arrs), arrs[0][:, 1]
+    for (line, _), a in zip(blocks, arrs, strict=True):
+        if a.shape[0] != freq.size or not np.array_equal(a[:, 1], freq):
+            raise InputError(f"{p}, line {line}: LST bin {a[0, 0]:g} h has other channels "
+                             f"than the first bin ({a.shape[0]} rows; every bin needs the "
+                             f"same {freq.size})")
+    lst = np.array([a[0, 0] for a in arrs])
+    width = 24.0 / n_bins
+    for k in range(n_bins):
+        ok = 0.0 <= lst[k] < 24.0 and (k == 0 or abs(lst[k] - lst[k - 1] - width) < 1e-6)
+        if not ok:
+            raise InputError(f"{p}, line {blocks[k][0]}: LST bin centre {lst[k]:g} h; {n_bins} "
+                             f"bins of equal width need centres in [0, 24) h spaced by "
+                             f"24 / {n_bins} = {width:g} h in increasing order")
+    cube = np.stack(arrs)  # (K, n_freq, n_col)
+    col = {n: cube[:, :, j] for j, n in enumerate(names)}
+    return {"freq_mhz": freq, "lst_hours": lst, "t_k": col["t_k"],
+            "sigma_k": col.get("sigma_k"), **({"delta_rel": col["delta_rel"]}
+                                               if "delta_rel" in col else {}),
+            "truth": truth, "meta": {"source": str(p), "lst_text": True}}
+
+
 def _read_table(p: Path) -> dict[str, Any]:
     try:
         arr = np.loadtxt(p, ndmin=2)
@@ -378,13 +514,16 @@ def read_observed_fields(path: str | os.PathLike[str]) -> dict[str, Any]:
 
     Notes
     -----
-    An LST-resolved file (``t_k`` of dims (lst, freq)) gives (lst, freq) arrays and
-    ``lst_hours``: make the container with :func:`lst_spectra_from_fields`.
+    An LST-resolved file (``t_k`` of dims (lst, freq), or the LST text format) gives (lst,
+    freq) arrays and ``lst_hours``: make the container with :func:`lst_spectra_from_fields`.
     """
     p = Path(path)
     if not p.is_file():
         raise InputError(f"data file {str(p)!r} does not exist")
-    fields = _read_netcdf(p) if p.suffix in NETCDF_SUFFIXES else _read_table(p)
+    if p.suffix in NETCDF_SUFFIXES:
+        fields = _read_netcdf(p)
+    else:
+        fields = _read_lst_text(p) if is_lst_text(p) else _read_table(p)
     if "lst_hours" in fields:  # (lst, freq): each bin checked
         for k, row in enumerate(np.atleast_2d(fields["t_k"])):
             check_spectrum(fields["freq_mhz"], row, f"{p} (LST bin {k})")

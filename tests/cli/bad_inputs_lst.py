@@ -33,6 +33,17 @@ def _signal(tmp: Path) -> None:
     (tmp / "signal.toml").write_text(SIGNAL_TOML)
 
 
+def _lst_text(tmp: Path) -> None:
+    """small.toml and an LST text file whose second bin's centre is 15 h (12 h needed)."""
+    _small(tmp)
+    lines = ["# units: lst_h [h], nu_mhz [MHz], t_k [K], sigma_k [K]", "lst_h nu_mhz t_k sigma_k"]
+    for centre in (6.0, 15.0):
+        lines.append("")
+        lines += [f"{centre} {50 + 5 * i} {3000.0 * (1 + i / 10) ** -2.5:.6f} 0.01"
+                  for i in range(11)]
+    (tmp / "bins.txt").write_text("\n".join(lines) + "\n")
+
+
 FIT = ["fit", "{tmp}/small.toml", "--out", "{out}", "--no-plots"]
 
 CASES = [
@@ -58,6 +69,11 @@ CASES = [
     ("tolerance-lst-bins-without-simulated-bins",
      ["tolerance", "{tmp}/signal.toml", "--out", "{out}", "--set", "observation.lst_bins=0"],
      "expected observation.lst_bins = 4 for eorinfer tolerance", _signal, {}),
+    # the LST text format: K bins of equal width, centres spaced by 24 / K h
+    ("lst-text-unequal-bins", [*FIT, "--set", "likelihood.lst_bins=2", "--set",
+                               "data.file={tmp}/bins.txt"],
+     "bins.txt, line 16: LST bin centre 15 h; 2 bins of equal width need centres", _lst_text,
+     {}),
     ("run-lst-bins-fitted-noise",
      ["run", "{tmp}/signal.toml", "--out", "{out}", "--set", "noise.model=fit"],
      "likelihood.lst_bins = 4 is not allowed: expected 0 or 1 with noise.model = 'fit'",

@@ -46,6 +46,7 @@ def test_run_refuses_mismatched_lst_bins_before_any_stage(tmp_path, capsys):
     assert not out.exists()  # nothing designed, simulated or written
 
 
+@pytest.mark.slow  # 3.5 s of stages on an idle machine (design 1.6 s), 10-15 s when loaded
 def test_run_k2_simulates_injects_and_fits_two_bins(tmp_path):
     from eorinfer.pipeline.observed_data import read_spectrum_data
     from eorinfer.products.result_io import read_result
@@ -260,3 +261,80 @@ def test_tolerance_k2_end_to_end(tmp_path, capsys):
     zero = [r for r in body["rows"] if r["level"] == 0.0]
     assert len(zero) == 2 and all(r["max_abs_z"] == 0.0 for r in zero)
     assert all(r["max_abs_z"] > 0 for r in body["rows"] if r["level"] > 0)
+
+
+# --------------------------------------------------------------------------- LST text format
+
+
+def _k2_mock(tmp_path):
+    from eorinfer.config import config_from_dict
+    from eorinfer.pipeline.observed_data import mock_data
+
+    raw = json.loads(json.dumps(SBC_K2))
+    raw["signal"]["params"] = {"A": -120.0, "nu0": 78.0, "sigma": 10.0, "b": 0.0}
+    raw["sampler"] = {"name": "dynesty", "progress": False, "referee": {"run": False},
+                      "dynesty": {"nlive": 30, "dlogz": 2.0}}
+    cfg = config_from_dict(raw)
+    return cfg, raw, mock_data(cfg)
+
+
+def test_lst_text_round_trip_fits_bit_for_bit_like_the_netcdf(tmp_path):
+    import tomli_w
+
+    from eorinfer.pipeline.observed_data import read_spectrum_data
+    from eorinfer.products.observed import write_lst_text, write_observed_spectrum
+    from eorinfer.products.result_io import read_result
+
+    cfg, raw, data = _k2_mock(tmp_path)
+    nc = write_observed_spectrum(data, tmp_path / "k2.nc")
+    txt = write_lst_text(data, tmp_path / "k2.txt")
+    head = txt.read_text().splitlines()[:4]
+    assert head[1] == ("# units: lst_h [h], nu_mhz [MHz], t_k [K], sigma_k [K], "
+                       "delta_rel [dimensionless]")
+    assert head[3] == "lst_h nu_mhz t_k sigma_k delta_rel"
+    a, b = read_spectrum_data(nc, cfg), read_spectrum_data(txt, cfg)
+    for key in ("freq_mhz", "lst_hours", "t_k", "sigma_k", "delta_rel"):
+        np.testing.assert_array_equal(getattr(a, key), getattr(b, key), err_msg=key)
+    assert a.truth == b.truth == data.truth
+    results = {}
+    for path in (nc, txt):
+        toml = tmp_path / f"{path.suffix[1:]}.toml"
+        toml.write_bytes(tomli_w.dumps({**raw, "data": {"file": str(path)}}).encode())
+        out = tmp_path / f"fit_{path.suffix[1:]}"
+        assert main(["fit", str(toml), "--out", str(out), "--no-plots", "--quiet"]) == 0
+        results[path.suffix] = read_result(out / "dynesty.nc")
+    r_nc, r_txt = results[".nc"], results[".txt"]
+    assert r_nc.meta["lst_bins"] == r_txt.meta["lst_bins"] == 2
+    np.testing.assert_array_equal(r_nc.samples, r_txt.samples)
+    np.testing.assert_array_equal(r_nc.weights, r_txt.weights)
+    assert r_nc.logz == r_txt.logz
+
+
+def _lst_file(tmp_path, centres, n_rows=(3, 3), shift=0.0):
+    lines = ["# units: lst_h [h], nu_mhz [MHz], t_k [K]", "lst_h nu_mhz t_k"]
+    for c, n in zip(centres, n_rows, strict=True):
+        lines.append("")
+        lines += [f"{c} {60.0 + 10 * i + shift * (c != centres[0])} {2000.0 - 100 * i}"
+                  for i in range(n)]
+    p = tmp_path / "bins.txt"
+    p.write_text("\n".join(lines) + "\n")
+    return p
+
+
+def test_lst_text_checks_the_bins_and_names_the_line(tmp_path):
+    from eorinfer.errors import InputError
+    from eorinfer.products.observed import read_observed_fields
+
+    ok = read_observed_fields(_lst_file(tmp_path, [6.0, 18.0]))
+    assert ok["t_k"].shape == (2, 3) and ok["sigma_k"] is None
+    np.testing.assert_array_equal(ok["lst_hours"], [6.0, 18.0])
+    # line 3 is blank, bin 0 is lines 4-6, blank 7, bin 1 starts on line 8
+    with pytest.raises(InputError, match=r"bins.txt, line 8: LST bin centre 15 h; 2 bins of "
+                       r"equal width need centres .* spaced by 24 / 2 = 12 h"):
+        read_observed_fields(_lst_file(tmp_path, [6.0, 15.0]))
+    with pytest.raises(InputError, match=r"line 8: LST bin 18 h has other channels"):
+        read_observed_fields(_lst_file(tmp_path, [6.0, 18.0], shift=1.0))
+    with pytest.raises(InputError, match=r"line 8: LST bin 18 h has other channels"):
+        read_observed_fields(_lst_file(tmp_path, [6.0, 18.0], n_rows=(3, 2)))
+    with pytest.raises(InputError, match=r"line 12: LST bin 6 h appears again"):
+        read_observed_fields(_lst_file(tmp_path, [6.0, 18.0, 6.0], n_rows=(3, 3, 1)))
