@@ -227,6 +227,7 @@ def array_fields(arr: NecArray, freq_mhz: float, load_ohm: complex, theta_deg: F
     if arr.n_ports > 1 and not (np.isfinite(z_l) and z_l.real > 0):
         raise ConfigError("beam.embedded_load_ohm", load_ohm, "a load with resistance > 0 ohm")
     theta, phi = _grid(theta_deg, "theta_deg"), _grid(phi_deg, "phi_deg")
+    _pynec()  # a missing PyNEC is a one-line ConfigError here, not in the forked child
     e_t, e_p, cur = call_stoppable(_fields_here, arr, float(freq_mhz), ports, z_l, theta, phi)
     p_in = 0.5 * np.real(np.conj(cur))  # V = 1
     scale = np.sqrt(2.0 * np.pi / (NEC_ETA_OHM * p_in))

@@ -96,3 +96,13 @@ def test_fields_are_referred_to_the_antenna_position():
     ratio = there.e_theta[ok] / here.e_theta[ok]
     assert np.max(np.abs(ratio - 1.0)) < 1e-6
     assert 299.7950 < NEC_C_M_MHZ < 299.7960
+
+
+def test_without_pynec_the_error_names_the_extra(monkeypatch):
+    import sys
+
+    from eorinfer.errors import ConfigError
+
+    monkeypatch.setitem(sys.modules, "PyNEC", None)  # import PyNEC raises ImportError
+    with pytest.raises(ConfigError, match=r"eorinfer\[coupling\]"):
+        element_field(SMALL_LPDA.nec_model(), 70.0, THETA, PHI)
