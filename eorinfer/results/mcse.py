@@ -144,6 +144,36 @@ def importance_mcse(x: np.ndarray, w: np.ndarray) -> dict[str, float]:
     return {k: float(v) for k, v in out.items()}
 
 
+def tail_ess(x: np.ndarray, w: np.ndarray) -> tuple[float, float]:
+    """Kish ESS of the draws at or below the 5 % quantile and at or above the 95 % quantile.
+
+    The delta-method error of a quantile (:func:`importance_mcse`) rests on the draws of its
+    tail: (sum w)^2 / sum w^2 over that tail's draws says how many equal-weight draws they
+    are worth. A few heavy weights there leave the tail's position, and its quoted error,
+    to chance, whatever the Pareto k of all the weights says.
+
+    Parameters
+    ----------
+    x, w : ndarray, shape (n,)
+        One parameter's draws and weights (any normalisation).
+
+    Returns
+    -------
+    tuple of float
+        (ESS of the lower tail, ESS of the upper tail); 0 for an empty tail.
+    """
+    x = np.asarray(x, float)
+    w = _normalised(w)
+    lo, hi = weighted_quantile(x, w, np.array([QUANTILES["q05"], QUANTILES["q95"]]))
+
+    def kish(sel: np.ndarray) -> float:
+        ws = w[sel]
+        s2 = float(np.sum(ws**2))
+        return float(np.sum(ws) ** 2 / s2) if s2 > 0 else 0.0
+
+    return kish(x <= lo), kish(x >= hi)
+
+
 def replicate_mcse(replicates: Sequence[dict[str, float]]) -> dict[str, float]:
     """MC errors as the sd (ddof 1) of each statistic over replicate estimates.
 
@@ -263,3 +293,203 @@ def mcmc_mcse(x: np.ndarray, ess_bulk: float, ess_tail: float, n_ens: int = 1,
     if batch is not None:
         out = {k: max(out[k], batch[k]) for k in STATISTICS}
     return out
+
+
+def batch_statistics(x: np.ndarray, weights: np.ndarray) -> dict[str, np.ndarray]:
+    """:func:`point_statistics` of one parameter under many weightings at once.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n,)
+        One parameter's samples (parameter units).
+    weights : ndarray, shape (R, n)
+        R weightings of the same samples (any positive scale per row; zeros allowed: a
+        zero-weight sample is left out, as if it were not in the row's run).
+
+    Returns
+    -------
+    dict
+        ``statistic -> ndarray (R,)`` for :data:`STATISTICS`. The quantiles use the
+        mid-point ECDF of :func:`weighted_quantile` over each row's positive-weight samples.
+    """
+    x = np.asarray(x, float)
+    w = np.asarray(weights, float)
+    w = w / np.sum(w, axis=1, keepdims=True)
+    centre = float(np.median(x))
+    d = x - centre
+    m1 = w @ d
+    var = np.maximum(w @ d**2 - m1**2, 0.0)
+    out = {"mean": m1 + centre, "sd": np.sqrt(var)}
+    order = np.argsort(x, kind="stable")
+    xs, ws = x[order], w[:, order]
+    pos = ws > 0
+    cdf = np.cumsum(ws, axis=1) - 0.5 * ws
+    rows = np.arange(ws.shape[0])
+    first = np.argmax(pos, axis=1)
+    last = xs.size - 1 - np.argmax(pos[:, ::-1], axis=1)
+    for key, p in QUANTILES.items():
+        below = pos & (cdf <= p)
+        above = pos & (cdf > p)
+        lo = xs.size - 1 - np.argmax(below[:, ::-1], axis=1)
+        hi = np.argmax(above, axis=1)
+        c_lo, c_hi = cdf[rows, lo], cdf[rows, hi]
+        frac = np.where(c_hi > c_lo, (p - c_lo) / np.where(c_hi > c_lo, c_hi - c_lo, 1.0), 0.0)
+        q = xs[lo] + frac * (xs[hi] - xs[lo])
+        q = np.where(below.any(axis=1), q, xs[first])
+        out[key] = np.where(above.any(axis=1), q, xs[last])
+    return out
+
+
+def nested_replicate_weights(logl: np.ndarray, strand: np.ndarray, strand_lower: np.ndarray,
+                             base: np.ndarray, n_rep: int, rng: np.random.Generator,
+                             logvol_init: float = 0.0, jitter: bool = True) -> np.ndarray:
+    """Posterior weights of ``n_rep`` simulated replicates of a nested run, all at once.
+
+    The procedure of dynesty's ``jitter_run(resample_run(res))`` (Higson et al. 2018), in
+    arrays instead of a loop over strands: (1) the run's strands (the threads of single live
+    points) are resampled with replacement, the strands started from the prior (``base``) and
+    those started inside a contour separately, each to its own number; (2) the replicate is
+    the chosen strands' points, a strand chosen c times contributing c copies of each of its
+    points; (3) the live-point count at each copy is the number of chosen strands (with their
+    multiplicity) alive at its ln L, a strand ending with c copies counting down c, ..., 1
+    across them; (4) the shrinkage of the prior volume at each copy is drawn as
+    Beta(n, d), n the count there and d the fall of the count since the previous copy
+    (1 if it did not fall): the law of dynesty's jitter (independent Beta(n, 1) maxima where
+    the count holds or grows, ratios of uniform order statistics where it falls); (5) the
+    copies get trapezoid weights L dX and each point the sum over its copies.
+
+    Parameters
+    ----------
+    logl : ndarray, shape (n,)
+        ln L of the run's points, ascending (a dynesty run's order).
+    strand : ndarray of int, shape (n,)
+        The strand (0 .. S - 1) each point belongs to.
+    strand_lower : ndarray, shape (S,)
+        The ln L contour each strand was started in (-inf: drawn from the prior).
+    base : ndarray of bool, shape (S,)
+        Strands resampled in the baseline group (those started from the prior).
+    n_rep : int
+        Replicates R.
+    rng : numpy.random.Generator
+    logvol_init : float
+        ln of the prior volume the run starts from (dynesty's ``logvol_init``).
+    jitter : bool
+        Draw the shrinkages (step 4); False: their expected values ln(n / (n + 1)), as
+        dynesty's ``resample_run`` alone (the bootstrap over strands of Higson et al. 2018).
+
+    Returns
+    -------
+    ndarray, shape (R, n)
+        Each replicate's weight of each point (each row sums to 1; a point of a strand not
+        chosen has weight 0).
+
+    Notes
+    -----
+    Ties in ln L between strands' end points are not split the way dynesty splits them
+    (measure zero for a continuous likelihood). Cost: O(R n) array operations.
+    """
+    logl = np.asarray(logl, float)
+    strand = np.asarray(strand, np.int64)
+    if np.any(np.diff(logl) < 0):
+        raise ValueError("nested_replicate_weights needs the points sorted by ln L")
+    n, n_s = logl.size, int(np.max(strand)) + 1
+    last = np.zeros(n_s, np.int64)
+    np.maximum.at(last, strand, np.arange(n))  # each strand's last point (its highest ln L)
+    end = np.zeros(n, bool)
+    end[last] = True
+    start = np.searchsorted(logl, np.asarray(strand_lower, float), side="right")
+    counts = _strand_counts(np.asarray(base, bool), int(n_rep), rng)
+    alive = _alive_counts(counts, start, last, n)
+    m = counts[:, strand]  # (R, n) copies of each point
+    return _jittered_weights(logl, m, alive, end, rng if jitter else None, float(logvol_init))
+
+
+def _strand_counts(base: np.ndarray, n_rep: int, rng: np.random.Generator) -> np.ndarray:
+    """(R, S) times each strand is chosen: each group resampled to its own size."""
+    if not np.any(base):
+        raise ValueError("a nested run needs strands started from the prior")
+    counts = np.zeros((n_rep, base.size), np.int64)
+    rows = (np.arange(n_rep) * base.size)[:, None]
+    for group in (base, ~base):
+        ids = np.flatnonzero(group)
+        if ids.size:
+            pick = ids[rng.integers(0, ids.size, size=(n_rep, ids.size))]
+            counts += np.bincount((rows + pick).ravel(),
+                                  minlength=n_rep * base.size).reshape(n_rep, base.size)
+    return counts
+
+
+def _alive_counts(counts: np.ndarray, start: np.ndarray, last: np.ndarray,
+                  n: int) -> np.ndarray:
+    """(R, n) chosen strands alive strictly inside (start, end) at each point's ln L."""
+    n_rep = counts.shape[0]
+    row = (np.arange(n_rep) * (n + 1))[:, None]
+    steps = np.bincount((row + start[None, :]).ravel(), weights=counts.ravel(),
+                        minlength=n_rep * (n + 1))
+    steps -= np.bincount((row + last[None, :]).ravel(), weights=counts.ravel(),
+                         minlength=n_rep * (n + 1))
+    return np.cumsum(steps.reshape(n_rep, n + 1), axis=1)[:, :n]
+
+
+def replicate_copies(m: np.ndarray, alive: np.ndarray, end: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The copies of every replicate in run order: their cell, live count and first flag.
+
+    Parameters
+    ----------
+    m : ndarray of int, shape (R, n)
+        Copies of each point in each replicate.
+    alive : ndarray, shape (R, n)
+        Chosen strands alive strictly inside their (start, end) at each point.
+    end : ndarray of bool, shape (n,)
+        Points that end their strand.
+
+    Returns
+    -------
+    cell : ndarray of int, shape (C,)
+        ``r * n + i`` of each copy (replicate r, point i), replicates one after another.
+    live : ndarray of int, shape (C,)
+        Live points at each copy (dynesty's ``samples_n`` of the replicate).
+    first : ndarray of bool, shape (C,)
+        The first copy of each replicate.
+    """
+    n = m.shape[1]
+    flat = m.ravel()
+    total = int(flat.sum())
+    cell = np.repeat(np.arange(flat.size), flat)
+    j = np.arange(total) - np.repeat(np.cumsum(flat) - flat, flat)  # copy index in its cell
+    live = (np.repeat(alive.ravel(), flat)
+            + np.where(end[cell % n], np.repeat(flat, flat) - j, 0)).astype(np.int64)
+    rep = cell // n
+    first = np.r_[True, rep[1:] != rep[:-1]] if total else np.zeros(0, bool)
+    return cell, live, first
+
+
+def _jittered_weights(logl: np.ndarray, m: np.ndarray, alive: np.ndarray, end: np.ndarray,
+                      rng: np.random.Generator | None, logvol_init: float) -> np.ndarray:
+    """(R, n) point weights: the copies, their shrinkages and the trapezoid rule.
+
+    The shrinkages are drawn (``rng``) or, with ``rng`` None, their expected values.
+    """
+    n_rep, n = m.shape
+    cell, live, first = replicate_copies(m, alive, end)
+    total = cell.size
+    if rng is None:
+        log_t = np.log(live / (live + 1.0))
+    else:
+        fall = np.where(first, 1, np.maximum(np.r_[0, live[:-1] - live[1:]], 1))
+        log_t = -rng.standard_exponential(total) / live
+        big = fall > 1
+        if np.any(big):
+            log_t[big] = np.log(rng.beta(live[big], fall[big]))
+    starts = np.flatnonzero(first)
+    sizes = np.diff(np.r_[starts, total])
+    csum = np.cumsum(log_t)
+    log_x = logvol_init + csum - np.repeat(csum[starts] - log_t[starts], sizes)
+    ll = logl[cell % n]
+    ll_prev = np.where(first, -1e300, np.r_[-1e300, ll[:-1]])
+    log_wt = (np.logaddexp(ll, ll_prev) + np.log(0.5) + log_x - log_t
+              + np.log(-np.expm1(np.minimum(log_t, -1e-300))))
+    wt = np.exp(log_wt - np.repeat(np.maximum.reduceat(log_wt, starts), sizes))
+    w = np.bincount(cell, weights=wt, minlength=n_rep * n).reshape(n_rep, n)
+    return w / np.sum(w, axis=1, keepdims=True)

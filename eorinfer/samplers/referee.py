@@ -60,11 +60,18 @@ from eorinfer.errors import ConfigError
 from eorinfer.inference.priors import PriorSet
 from eorinfer.products.result import Result
 from eorinfer.results.convergence import kish_ess
-from eorinfer.results.mcse import equivalent_ess, importance_mcse, spread_mcse, weighted_quantile
+from eorinfer.results.mcse import (
+    equivalent_ess,
+    importance_mcse,
+    spread_mcse,
+    tail_ess,
+    weighted_quantile,
+)
 from eorinfer.samplers.base import Posterior
 from eorinfer.samplers.mixture import fit_t_mixture
 
 PARETO_K_MAX = 0.7
+TAIL_ESS_MIN = 20.0  # calibrated: benchmarks/calibrate_referee_tails.py, docs/inference.md
 EM_ITERS = 50  # a proposal needs the mixture's shape, not EM's last digits
 _DEFAULTS = RefereeConfig()  # the defaults live in the configuration ([sampler.referee])
 _ADV = _DEFAULTS.advanced  # and its [sampler.referee.advanced] sub-table
@@ -100,6 +107,10 @@ class ImportanceReferee:
     runs : int
         Independent runs sharing ``n_draws``; merged, with MC errors from their spread where
         it is larger than the delta method's.
+    tail_ess_min : float
+        Kish ESS that the draws beyond each parameter's 5 % and 95 % quantiles must keep for
+        the verdict ``converged`` (:func:`eorinfer.results.mcse.tail_ess`; default
+        :data:`TAIL_ESS_MIN`, calibrated on a heavy tail to a prior edge).
     """
 
     name = "referee"
@@ -109,7 +120,8 @@ class ImportanceReferee:
                  n_search: int = _ADV.n_search, ess_min: float = _DEFAULTS.ess_min,
                  n_stages: int = _ADV.n_stages, widen_fit: float = _ADV.widen_fit,
                  n_starts: int = _ADV.n_starts, components: int = _ADV.components,
-                 anneal_ess: float = _ADV.anneal_ess, runs: int = _DEFAULTS.runs) -> None:
+                 anneal_ess: float = _ADV.anneal_ess, runs: int = _DEFAULTS.runs,
+                 tail_ess_min: float = TAIL_ESS_MIN) -> None:
         if n_draws < 100:
             raise ConfigError("sampler.referee.draws", n_draws, "an integer >= 100")
         if not 0 < prior_share < 1:
@@ -129,6 +141,7 @@ class ImportanceReferee:
         self.components, self.anneal_ess = int(components), float(anneal_ess)
         check_referee_runs(int(n_draws), int(runs))
         self.runs = int(runs)
+        self.tail_ess_min = float(tail_ess_min)
 
     def _to_x(self, priors: PriorSet, z: np.ndarray) -> np.ndarray:
         u = np.clip(special.expit(z), 1e-15, 1 - 1e-15)
@@ -249,7 +262,8 @@ class ImportanceReferee:
             method += (f", or the spread of the {self.runs} independent runs / sqrt"
                        f"({self.runs}) where larger")
             extra = {"runs": self.runs, "logz_runs": logz_k}
-        verdict = self._verdict(k, ess, names)
+        tails = {name: tail_ess(x[:, j], w) for j, name in enumerate(names)}
+        verdict = self._verdict(k, ess, names, tails)
         for j, name in enumerate(names):
             bulk, tail = equivalent_ess(x[:, j], w, mcse[name])
             verdict["per_parameter"][name].update(ess_bulk=bulk, ess_tail=tail)
@@ -336,19 +350,48 @@ class ImportanceReferee:
                       for (_, c), k in zip(comps, counts, strict=True)]
         return np.vstack(parts)
 
-    def _verdict(self, k: float, ess: float, names: Any) -> dict[str, Any]:
-        """Converged: Pareto k <= 0.7 and Kish ESS >= ``ess_min``."""
+    def _verdict(self, k: float, ess: float, names: Any,
+                 tails: dict[str, tuple[float, float]]) -> dict[str, Any]:
+        """Converged: k <= 0.7, Kish ESS >= ``ess_min``, every tail ESS >= ``tail_ess_min``.
+
+        ``tails``: name -> (ESS of the draws below q05, ESS above q95).
+        """
         reasons = []
         if not k <= PARETO_K_MAX:
             reasons.append(f"Pareto k = {k:.2f} > {PARETO_K_MAX}: importance weights unreliable")
         if not ess >= self.ess_min:
             reasons.append(f"Kish ESS = {ess:.0f} < {self.ess_min:.0f}")
+        thin = thin_tails(tails, self.tail_ess_min)
+        if thin:
+            reasons.append(f"tail ESS < {self.tail_ess_min:.0f} in {', '.join(thin)}: too few "
+                           f"effective draws beyond those quantiles for their quoted errors "
+                           f"(Pareto k = {k:.2f} notwithstanding; more draws)")
         per = {nm: {"rhat": float("nan"), "ess_bulk": ess, "ess_tail": ess,
-                    "tau": float("nan")} for nm in names}
-        return {"converged": not reasons, "reasons": reasons,
-                "criteria": {"pareto_k_max": PARETO_K_MAX, "ess_min": self.ess_min},
+                    "tau": float("nan"), "tail_ess_q05": float(tails[nm][0]),
+                    "tail_ess_q95": float(tails[nm][1])} for nm in names}
+        return {"converged": not reasons, "reasons": reasons, "thin_tails": thin,
+                "criteria": {"pareto_k_max": PARETO_K_MAX, "ess_min": self.ess_min,
+                             "tail_ess_min": self.tail_ess_min},
                 "per_parameter": per, "kish_ess": ess, "pareto_k": k,
                 "stopped_by": "fixed number of draws"}
+
+
+def thin_tails(tails: dict[str, tuple[float, float]], need: float) -> list[str]:
+    """``"T0 q95 (61)"`` for each parameter tail whose ESS is below ``need``, worst first.
+
+    Parameters
+    ----------
+    tails : dict
+        ``name -> (ESS of the draws at or below q05, ESS at or above q95)``.
+    need : float
+
+    Returns
+    -------
+    list of str
+    """
+    low = [(e, f"{name} {key} ({e:.0f})") for name, pair in tails.items()
+           for key, e in zip(("q05", "q95"), pair, strict=True) if not e >= need]
+    return [text for _, text in sorted(low)]
 
 
 def mixture_logpdf(z: np.ndarray, log_p: np.ndarray,

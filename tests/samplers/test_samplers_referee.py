@@ -95,7 +95,7 @@ def test_a_referee_without_mixture_or_annealing_certifies_a_wrong_posterior_here
     away from the exact one. Only the exact answer exposes it."""
     like, priors = _problem(3)
     old = ImportanceReferee(n_draws=40000, n_stages=3, components=1, anneal_ess=1e-6,
-                            widen_fit=1.5).run(like, priors, seed=1)
+                            widen_fit=1.5, tail_ess_min=0.0).run(like, priors, seed=1)
     assert old.meta["converged"]  # its own check passes ...
     assert np.max(np.abs(_z_scores(old, 3))) > 6  # ... on a wrong answer
 
