@@ -105,10 +105,13 @@ def regions_markdown(scan: dict[str, Any]) -> list[str]:
     -------
     list of str
     """
+    close = scan.get("within_error") or []
     md = [f"Number of index regions preferred by the evidence: N = "
-          f"{scan['preferred_regions']}.", "",
+          f"{scan['preferred_regions']}" + (
+              f" (not resolved against N = {', '.join(str(n) for n in close)}: ln B within 2 "
+              "errors of 0; more seeds or live points)" if close else "") + ".", "",
           "| N | ln Z (mean) | ln B vs best N | verdict | prior-sensitive | 21 cm posterior "
-          "(first seed) |", "|---|---|---|---|---|---|"]
+          "(seed of the largest ln Z) |", "|---|---|---|---|---|---|"]
     for r in scan["rows"]:
         post = ", ".join(f"{k} = {v:.4g} +- {r['signal_sd'][k]:.2g}"
                          for k, v in r["signal_mean"].items()) or "(none sampled)"

@@ -153,6 +153,7 @@ def compare_table(runs: Sequence[EvidenceRun], specs: Sequence[ModelSpec],
         bic, aic = information_criteria(max_logl, rs[0].n_params, rs[0].n_data)
         scatter = float(z.std(ddof=1)) if z.size > 1 else float("nan")
         mean_z, err_z = _mean_and_error(rs)
+        top = max(rs, key=lambda r: r.logz)
         ln_b = float(mean_z - ref_z)
         err_b = 0.0 if spec.label == reference else float(np.hypot(err_z, ref_err))
         row = {"model": spec.label, "signal_model": spec.signal_model,
@@ -169,8 +170,9 @@ def compare_table(runs: Sequence[EvidenceRun], specs: Sequence[ModelSpec],
                "dAIC_vs_reference": float(aic - ref_bic[1]),
                "wall_s": float(sum(r.wall_s for r in runs if r.label == spec.label)),
                "residual_rms_mk": float(min(r.rms_mk for r in rs)),
-               # the posterior of the first seed's run (None with nothing sampled)
-               "posterior_mean": rs[0].signal_mean, "posterior_sd": rs[0].signal_sd}
+               # the posterior of the seed with the largest ln Z (a run that missed the main
+               # mode has a lower one); None with nothing sampled
+               "posterior_mean": top.signal_mean, "posterior_sd": top.signal_sd}
         sensitive = False
         for f in factors:
             zf, rf = by_width.get((spec.label, f)), by_width.get((reference, f))
@@ -206,7 +208,9 @@ def regions_scan(rows: Sequence[dict[str, Any]]) -> dict[str, Any] | None:
         ``regions``, ``model``, ``logz_mean``, ``logz_err``, ``ln_bayes_vs_best``,
         ``ln_bayes_vs_best_err``, ``verdict`` against the best, ``few_seeds``,
         ``prior_sensitive``, ``signal_mean`` and ``signal_sd``: the 21 cm parameters'
-        posterior, first seed); None without such rows.
+        posterior from the seed of the largest ln Z), ``within_error`` (the other N whose ln B
+        against the best is within 2 errors of 0: the preference over them is not resolved);
+        None without such rows.
     """
     if not rows:
         return None
@@ -232,7 +236,10 @@ def regions_scan(rows: Sequence[dict[str, Any]]) -> dict[str, Any] | None:
                     "prior_sensitive": r.get("prior_sensitive"),
                     "signal_mean": sig, "signal_sd": {
                         k: (r.get("posterior_sd") or {})[k] for k in sig}})
-    return {"preferred_regions": int(scan[best]["regions"]), "rows": out}
+    close = [r["regions"] for r in out if r["verdict"] != "best"
+             and abs(r["ln_bayes_vs_best"]) < 2.0 * r["ln_bayes_vs_best_err"]]
+    return {"preferred_regions": int(scan[best]["regions"]), "within_error": close,
+            "rows": out}
 
 
 def _fg_name(name: str) -> bool:

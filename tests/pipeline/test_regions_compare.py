@@ -16,7 +16,7 @@ from eorinfer.pipeline.compare import (
     regions_scan,
     spec_config,
 )
-from eorinfer.pipeline.compare_io import write_compare
+from eorinfer.pipeline.compare_io import regions_markdown, write_compare
 
 
 def _cfg(fg: dict | None = None, compare: dict | None = None, priors: dict | None = None):
@@ -54,10 +54,10 @@ def test_the_grid_scans_n_and_each_row_has_its_regions_and_priors():
     assert "beta_3" not in spec_config(_cfg(fg={"model": "logpoly"}), other[0]).priors
 
 
-def _runs() -> tuple[list[EvidenceRun], list]:
+def _runs(three: tuple[float, ...] = (15.0, 15.2, 15.4)) -> tuple[list[EvidenceRun], list]:
     specs = comparison_specs(_cfg(compare={"signal_models": []}))
     z = {"gaussian, 2 regions": [10.0, 11.0, 12.0], "gaussian, 1 region": [-500.0] * 3,
-         "gaussian, 3 regions": [15.0, 15.2, 15.4]}
+         "gaussian, 3 regions": list(three)}
     runs = [EvidenceRun(label, seed, v, 0.3, v + 20.0, 2, 13,
                         signal_mean={"A": -150.0 - seed, "beta_1": 2.5},
                         signal_sd={"A": 10.0, "beta_1": 1e-5})
@@ -68,7 +68,8 @@ def _runs() -> tuple[list[EvidenceRun], list]:
 def test_the_scan_names_the_evidence_preferred_n_with_ln_b_against_it():
     """ln B vs the best N is the difference of seed means, its error the two rows' errors in
     quadrature (each the larger of scatter / sqrt(3) and sqrt(mean logzerr^2 / 3)); the 21 cm
-    posterior of each row drops the region indices."""
+    posterior of each row is that of its seed of the largest ln Z, without the region
+    indices."""
     runs, specs = _runs()
     rows = compare_table(runs, specs, specs[0].label)
     scan = regions_scan(rows)
@@ -81,8 +82,20 @@ def test_the_scan_names_the_evidence_preferred_n_with_ln_b_against_it():
     assert by_n[2]["ln_bayes_vs_best_err"] == pytest.approx(np.hypot(err2, err3))
     assert by_n[3]["ln_bayes_vs_best"] == 0.0 and by_n[3]["verdict"] == "best"
     assert by_n[1]["verdict"] == "strong (against)"
-    assert by_n[2]["signal_mean"] == {"A": -151.0} and by_n[2]["signal_sd"] == {"A": 10.0}
+    assert by_n[2]["signal_mean"] == {"A": -153.0} and by_n[2]["signal_sd"] == {"A": 10.0}
+    assert scan["within_error"] == []  # N = 2 is 7 errors below N = 3
     assert regions_scan(rows[:1]) is None  # one N is no scan
+
+
+def test_a_seed_that_missed_the_mode_leaves_the_preference_unresolved():
+    """One seed of N = 3 far below the others (a missed mode): its seed mean drops below N = 2
+    but with a scatter error that makes ln B(3 vs best) unresolved, and the scan says so."""
+    runs, specs = _runs(three=(15.0, 15.2, -130.0))
+    scan = regions_scan(compare_table(runs, specs, specs[0].label))
+    assert scan["preferred_regions"] == 2
+    assert scan["within_error"] == [3]
+    md = "\n".join(regions_markdown(scan))
+    assert "N = 2 (not resolved against N = 3: ln B within 2 errors of 0" in md
 
 
 def test_the_tables_say_the_preferred_n_and_that_prior_sensitivity_was_not_checked(tmp_path):
@@ -101,7 +114,7 @@ def test_the_tables_say_the_preferred_n_and_that_prior_sensitivity_was_not_check
     md = (tmp_path / "compare.md").read_text()
     assert "preferred by the evidence: N = 3." in md
     assert "| 2 | 11.00 +- 0.58 | -4.20 +- 0.60 | moderate (against) | not checked | " \
-           "A = -151 +- 10 |" in md
+           "A = -153 +- 10 |" in md
     assert "Foreground degree chosen" not in md  # the family has no degree scan
     body = json.loads((tmp_path / "compare.json").read_text())
     assert body["regions"]["preferred_regions"] == 3
@@ -148,6 +161,10 @@ sample = "rslice"
 regions = [1, 2]
 signal_models = []
 seeds = [1, 2]
+[compare.sampler.dynesty]
+nlive = 50
+dlogz = 0.5
+sample = "rslice"
 """
 
 
