@@ -362,10 +362,12 @@ def read_spectrum_data(path: str | os.PathLike[str], cfg: AnalysisConfig | None 
     """Read a spectrum to fit.
 
     Accepted: netCDF with ``t_k`` (and ``sigma_k``; from :func:`write_observed_spectrum` or
-    the pipeline's ``data.nc``) or ``t_ant_k`` (from ``eorinfer simulate``), or a text file
-    with columns nu [MHz], T [K][, sigma [K]]. With ``likelihood.lst_bins`` = K >= 2 a
-    simulator file's ``t_lst_k`` (``observation.lst_bins`` = K) is read as K LST bins (noiseless,
-    sigma from :func:`lst_relative_noise`).
+    the pipeline's ``data.nc``) or ``t_ant_k`` (from ``eorinfer simulate``), a text file
+    with columns nu [MHz], T [K][, sigma [K]], or the LST text format (``lst_h nu_mhz t_k
+    [sigma_k [delta_rel]]``, :func:`eorinfer.products.observed.write_lst_text`). With
+    ``likelihood.lst_bins`` = K >= 2 a simulator file's ``t_lst_k``
+    (``observation.lst_bins`` = K) is read as K LST bins (noiseless, sigma from
+    :func:`lst_relative_noise`).
 
     Parameters
     ----------

@@ -17,6 +17,11 @@ plus ``config_complete.toml`` (the resolved configuration and provenance) and
 ``stages.json`` (the ledger: see :mod:`eorinfer.pipeline.stages`). A rerun with the same
 configuration resumes after the last finished stage; a different configuration in the same
 folder is refused unless ``force``.
+
+With ``likelihood.lst_bins`` = K >= 2 (an LST-resolved joint fit, which needs
+``observation.lst_bins`` = K, checked before any stage) the spectra also hold the K LST bins
+(``t_lst_k``), ``data.nc`` is the (lst, freq) cube with each bin's own noise and the fit is
+the joint one (:mod:`eorinfer.inference.joint_lst`).
 """
 
 from __future__ import annotations
@@ -301,7 +306,7 @@ def _stage_measured(ctx: StageContext) -> StageOutput:
     sigma = np.asarray(data.sigma_k, float)
     return StageOutput(("data.nc",), {
         "measured": True, "data_file": str(ctx.cfg.data.file), "n_channels":
-        int(np.size(data.t_k)), "n_flagged": int(data.meta.get("n_flagged", 0)),
+        int(np.shape(data.t_k)[-1]), "n_flagged": int(data.meta.get("n_flagged", 0)),
         "freq_min_mhz": float(np.min(data.freq_mhz)), "freq_max_mhz":
         float(np.max(data.freq_mhz)), "noise_model": data.meta.get("noise_model"),
         "sigma_source": data.meta.get("sigma_source"), "sigma_min_mk": float(sigma.min() * 1e3),

@@ -471,7 +471,9 @@ def sbc_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None =
     (:func:`eorinfer.pipeline.problem.build_problem`) and fits with each sampler
     (:func:`sbc_sampler`: emcee, dynesty or any adapter the sampler registry knows). Keep the
     model fast: a phenomenological 21 cm model and ``likelihood.marginalise_foreground =
-    true`` (a linear foreground family makes the marginalisation exact and cheap).
+    true`` (a linear foreground family makes the marginalisation exact and cheap). With
+    ``likelihood.lst_bins`` = K >= 2 (and ``observation.lst_bins`` = K, checked before any
+    simulation) every draw is K LST bins fitted jointly (:func:`sbc_problem`).
 
     Parameters
     ----------
