@@ -338,3 +338,24 @@ def test_lst_text_checks_the_bins_and_names_the_line(tmp_path):
         read_observed_fields(_lst_file(tmp_path, [6.0, 18.0], n_rows=(3, 2)))
     with pytest.raises(InputError, match=r"line 12: LST bin 6 h appears again"):
         read_observed_fields(_lst_file(tmp_path, [6.0, 18.0, 6.0], n_rows=(3, 3, 1)))
+
+
+def test_sbc_draws_with_k0_and_k1_are_the_same_problem():
+    # K = 1 is the 24 h spectrum as one bin: the same draw, data and likelihood bit for bit
+    from eorinfer.config import config_from_dict
+    from eorinfer.pipeline.sbc import sbc_problem
+
+    probs = {}
+    for k in (0, 1):
+        raw = json.loads(json.dumps(SBC_K2))
+        raw["likelihood"]["lst_bins"] = k
+        raw["observation"]["lst_bins"] = 0
+        raw["sbc"]["foreground"] = "prior"
+        probs[k] = sbc_problem(config_from_dict(raw))
+    theta = [p.draw_prior(np.random.default_rng(3)) for p in probs.values()]
+    np.testing.assert_array_equal(*theta)
+    p0, p1 = (p.simulate(theta[0], np.random.default_rng(4)) for p in probs.values())
+    np.testing.assert_array_equal(p0.data.t_k, p1.data.t_k[0])
+    grid = np.linspace(-300.0, -20.0, 7)[:, None]
+    np.testing.assert_array_equal(p0.likelihood.log_likelihood(p0.priors.full(grid)),
+                                  p1.likelihood.log_likelihood(p1.priors.full(grid)))
