@@ -63,10 +63,11 @@ def _timed_replicates() -> dict[str, float]:
     clock = {"s": 0.0, "n": 0.0}
     inner: Callable[..., Any] = getattr(dy.replicate_errors, "__wrapped__", dy.replicate_errors)
 
-    def timed(res: Any, names: Any, n_rep: int, seed: int) -> dict[str, dict[str, float]]:
+    def timed(res: Any, names: Any, n_rep: int, seed: int,
+              **kw: Any) -> dict[str, dict[str, float]]:
         t0 = time.perf_counter()
         try:
-            return inner(res, names, n_rep, seed)
+            return inner(res, names, n_rep, seed, **kw)
         finally:
             clock["s"] += time.perf_counter() - t0
             clock["n"] += n_rep

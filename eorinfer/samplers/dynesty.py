@@ -20,7 +20,13 @@ from eorinfer.config.inference import SamplerConfig, check_dynesty_runs
 from eorinfer.inference.priors import PriorSet
 from eorinfer.products.result import Result
 from eorinfer.results.convergence import nested_verdict
-from eorinfer.results.mcse import point_statistics, replicate_mcse, spread_mcse
+from eorinfer.results.mcse import (
+    STATISTICS,
+    batch_statistics,
+    nested_replicate_weights,
+    point_statistics,
+    spread_mcse,
+)
 from eorinfer.samplers.base import Posterior, Sampler, checkpoint_path
 from eorinfer.utils.console import ProgressLine, progress_bars
 from eorinfer.utils.interrupt import (
@@ -30,6 +36,8 @@ from eorinfer.utils.interrupt import (
     safe_point,
 )
 from eorinfer.utils.io import atomic_write_bytes
+
+REPLICATE_CELLS = 1_000_000  # replicates x points handled at once (about 0.15 GB at peak)
 
 
 class DynestySampler(Sampler):
@@ -141,9 +149,11 @@ class DynestySampler(Sampler):
         prior = np.asarray(priors.ln_prob(samples), float)
         n_calls = int(np.sum(res["ncall"]))
         hit_cap = kw["maxcall"] is not None and n_calls >= int(kw["maxcall"]) * len(runs)
-        mcse = replicate_errors(res, priors.free_names, int(kw["mcse_replicates"]), seed)
-        method = (f"sd over {int(kw['mcse_replicates'])} simulated replicate runs (dynesty "
-                  "resample_run + jitter_run)")
+        birth, nlive, run_id, how = dead_point_table(res, runs, bool(kw["dynamic"]))
+        mcse = replicate_errors(res, priors.free_names, int(kw["mcse_replicates"]), seed,
+                                run_id=run_id if len(runs) > 1 else None)
+        method = (f"sd over {int(kw['mcse_replicates'])} simulated replicate runs (strands "
+                  "resampled, volumes jittered: dynesty's resample_run + jitter_run in arrays)")
         logz, logzerr = float(res["logz"][-1]), float(res["logzerr"][-1])
         extra: dict[str, Any] = {}
         if len(runs) > 1:
@@ -168,7 +178,6 @@ class DynestySampler(Sampler):
                 "converged": bool(verdict["converged"]), "convergence": verdict,
                 "kish_ess": float(verdict["kish_ess"]), "mcse": mcse, "mcse_method": method,
                 **extra}
-        birth, nlive, run_id, how = dead_point_table(res, runs, bool(kw["dynamic"]))
         meta["logl_birth_from"] = how
         return Result(samples=samples, weights=w, log_likelihood=np.asarray(res["logl"], float),
                       log_prior=prior, param_names=priors.free_names, sampler="dynesty",
@@ -294,12 +303,21 @@ def between_run_errors(runs: list[Any], names: Any) -> dict[str, dict[str, float
     return spread_mcse(parts, names)
 
 
-def replicate_errors(res: Any, names: Any, n_rep: int, seed: int) -> dict[str, dict[str, float]]:
+def replicate_errors(res: Any, names: Any, n_rep: int, seed: int,
+                     run_id: np.ndarray | None = None,
+                     jitter: bool = True) -> dict[str, dict[str, float]]:
     """MC errors of each parameter's mean, sd, 5 % and 95 % quantiles over replicate runs.
 
-    Each replicate is ``dynesty.utils.jitter_run(resample_run(res))``: the run's threads
-    resampled with replacement, then new prior volumes drawn (Higson et al. 2018). It costs no
-    likelihood call; about 15-40 ms per replicate for 10^4 dead points.
+    Simulated replicates of the run (Higson et al. 2018): its strands resampled with
+    replacement, then new prior volumes drawn, the procedure of dynesty's
+    ``jitter_run(resample_run(res))`` done for all replicates at once in arrays
+    (:func:`eorinfer.results.mcse.nested_replicate_weights`); it costs no likelihood call and
+    about 0.1-0.3 ms per replicate for 10^4 dead points, against 15-300 ms for dynesty's loop
+    (:func:`replicate_errors_dynesty`, kept as the reference; ``benchmarks/
+    bench_replicate_cost.py``). A strand is one live point's thread *of one run*: the K runs
+    of a merged fit share dynesty's ``samples_id`` labels, which dynesty's ``resample_run``
+    would join into one strand (its replicates of a merged run then count 1 / K of the live
+    points and shrink the volumes K times too fast).
 
     Parameters
     ----------
@@ -310,15 +328,114 @@ def replicate_errors(res: Any, names: Any, n_rep: int, seed: int) -> dict[str, d
         Replicates (>= 2).
     seed : int
         The run's seed; the replicates use their own stream derived from it.
+    run_id : ndarray of int, shape (n,), optional
+        The independent run each point of a merged run came from (:func:`dead_point_table`);
+        None for a single run.
+    jitter : bool
+        Draw each replicate's prior volumes (dynesty's ``jitter_run``; the default) or use
+        their expected values (``resample_run`` alone, the bootstrap of Higson et al. 2018).
+        Measured (docs/inference.md, "Replicate cost"): on 2-d Gaussians the bootstrap alone
+        is calibrated and the jittered errors are 1.2-1.6 times too large; on the peak +
+        plateau toy with rwalk both are too small, the bootstrap alone 1.75-4.7 times.
 
     Returns
     -------
     dict
         ``name -> {statistic -> MC standard error}`` (:data:`eorinfer.results.mcse.STATISTICS`).
     """
+    values = replicate_statistics(res, names, n_rep, seed, run_id, jitter)
+    return {name: {k: float(np.std(v, ddof=1)) for k, v in per.items()}
+            for name, per in values.items()}
+
+
+def replicate_statistics(res: Any, names: Any, n_rep: int, seed: int,
+                         run_id: np.ndarray | None = None,
+                         jitter: bool = True) -> dict[str, dict[str, np.ndarray]]:
+    """Each replicate's mean, sd, 5 % and 95 % quantiles (:func:`replicate_errors`).
+
+    Returns
+    -------
+    dict
+        ``name -> {statistic -> ndarray (n_rep,)}`` in parameter units.
+    """
+    if not _final_live_added(res):  # constant live count to the end: dynesty's own recipe
+        return replicate_statistics_dynesty(res, names, n_rep, seed)
+    rng = np.random.default_rng([int(seed), 0x6D637365])  # "mcse": apart from the run's stream
+    logl = np.asarray(res["logl"], float)
+    strand, lower, base = run_strands(res, run_id)
+    x = np.asarray(res["samples"], float)
+    logvol_init = float(res["logvol_init"]) if "logvol_init" in res.keys() else 0.0
+    chunk = max(1, int(REPLICATE_CELLS // max(logl.size, 1)))
+    values: dict[str, dict[str, list[np.ndarray]]] = {n: {k: [] for k in STATISTICS}
+                                                      for n in names}
+    for done in range(0, int(n_rep), chunk):
+        w = nested_replicate_weights(logl, strand, lower, base, min(chunk, int(n_rep) - done),
+                                     rng, logvol_init, jitter=jitter)
+        for j, name in enumerate(names):
+            for k, v in batch_statistics(x[:, j], w).items():
+                values[name][k].append(v)
+    return {name: {k: np.concatenate(v) for k, v in per.items()}
+            for name, per in values.items()}
+
+
+def run_strands(res: Any, run_id: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The strands of a dynesty run: each point's strand, each strand's start and group.
+
+    A strand is the sequence of points one live point of one run passed through
+    (``samples_id`` within each ``run_id``). It starts in the ln L contour of its batch
+    (``batch_logl_bounds``; -inf for points drawn from the prior) and belongs to the baseline
+    group when any of its points is in a batch started from the prior (dynesty's rule).
+
+    Returns
+    -------
+    strand : ndarray of int, shape (n,)
+    lower : ndarray, shape (S,)
+        ln L contour each strand started in.
+    base : ndarray of bool, shape (S,)
+    """
+    ids = np.asarray(res["samples_id"], np.int64)
+    if run_id is not None:
+        ids = np.asarray(run_id, np.int64) * (int(ids.max()) + 1) + ids
+    _, first, strand = np.unique(ids, return_index=True, return_inverse=True)
+    strand = strand.reshape(-1)
+    keys = res.keys()
+    if "samples_batch" in keys and "batch_logl_bounds" in keys:
+        llmin = np.asarray(res["batch_logl_bounds"], float)[:, 0]
+        point_min = llmin[np.asarray(res["samples_batch"], np.int64)]
+        lower = point_min[first]  # the strand's lowest point (points sorted by ln L)
+        base = np.zeros(first.size, bool)
+        np.logical_or.at(base, strand, point_min == -np.inf)
+        return strand, lower, base
+    return strand, np.full(first.size, -np.inf), np.ones(first.size, bool)
+
+
+def _final_live_added(res: Any) -> bool:
+    """True unless a static run stopped without adding its final live points."""
+    if "nlive" not in res.keys():  # dynamic or merged: dynesty adds them
+        return True
+    return len(res["logl"]) == int(res["niter"]) + int(res["nlive"])
+
+
+def replicate_errors_dynesty(res: Any, names: Any, n_rep: int,
+                             seed: int) -> dict[str, dict[str, float]]:
+    """:func:`replicate_errors` by dynesty's own loop, one replicate at a time (the reference).
+
+    Each replicate is ``dynesty.utils.jitter_run(resample_run(res))``; about 15-300 ms per
+    replicate (it loops over the strands in Python). Right for a single run; on a merged run
+    dynesty joins the runs' same-labelled strands (see :func:`replicate_errors`).
+    """
+    values = replicate_statistics_dynesty(res, names, n_rep, seed)
+    return {name: {k: float(np.std(v, ddof=1)) for k, v in per.items()}
+            for name, per in values.items()}
+
+
+def replicate_statistics_dynesty(res: Any, names: Any, n_rep: int,
+                                 seed: int) -> dict[str, dict[str, np.ndarray]]:
+    """Each replicate's statistics from dynesty's ``jitter_run(resample_run(res))`` loop."""
     from dynesty import utils as dyfunc
 
-    rng = np.random.default_rng([int(seed), 0x6D637365])  # "mcse": apart from the run's stream
+    rng = np.random.default_rng([int(seed), 0x6D637365])
     reps: dict[str, list[dict[str, float]]] = {n: [] for n in names}
     for _ in range(int(n_rep)):
         rep = dyfunc.jitter_run(dyfunc.resample_run(res, rstate=rng), rstate=rng)
@@ -327,7 +444,8 @@ def replicate_errors(res: Any, names: Any, n_rep: int, seed: int) -> dict[str, d
         x = np.asarray(rep["samples"], float)
         for j, name in enumerate(names):
             reps[name].append(point_statistics(x[:, j], w))
-    return {name: replicate_mcse(r) for name, r in reps.items()}
+    return {name: {k: np.array([d[k] for d in r]) for k in STATISTICS}
+            for name, r in reps.items()}
 
 
 class _IterationEnd:
