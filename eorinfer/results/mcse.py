@@ -24,10 +24,14 @@ from one of three recipes, each stored with the result (``meta["mcse"]``,
   nested run's weights are themselves random (the prior volumes are estimated, and the live
   points' threads are one realisation of many), which the Kish ESS of the weights does not
   see. dynesty's ``resample_run`` (bootstrap over threads) followed by ``jitter_run`` (new
-  volumes) gives the replicates (Higson et al. 2018). Measured on the exact peak + plateau toy
-  (30 runs, rwalk, 400 live points): the Kish errors are 1.6-2.2 times too small (sd of z 1.95
-  for the mean, 2.68 for the sd, 6.7 for the 5 % quantile); the replicate errors give sd of z
-  1.17, 1.16, 1.65 and 1.09 (docs/inference.md, "Monte Carlo errors").
+  volumes) gives the replicates (Higson et al. 2018); :func:`nested_replicate_weights` does
+  the same for all replicates at once in arrays (1-2 % of a run's sampling time where
+  dynesty's loop took 12-30 %), with :func:`batch_statistics` for their summaries.
+  Measured on the exact peak + plateau toy (30 runs, rwalk, 400 live points): the Kish
+  errors are 1.6-2.2 times too small (sd of z 1.95 for the mean, 2.68 for the sd, 6.7 for
+  the 5 % quantile); the replicate errors give sd of z 1.17, 1.16, 1.65 and 1.09
+  (docs/inference.md, "Monte Carlo errors"; on a 2-d Gaussian they are 1.2-1.6 times too
+  large, the bootstrap over threads alone calibrated: "Replicate cost").
 
 :func:`equivalent_ess` turns any of these into the (bulk, tail) ESS that the MCMC formulas
 would need to give the same errors, so that every run's ESS means the same thing: the number

@@ -377,7 +377,7 @@ class ImportanceReferee:
 
 
 def thin_tails(tails: dict[str, tuple[float, float]], need: float) -> list[str]:
-    """``"T0 q95 (61)"`` for each parameter tail whose ESS is below ``need``, worst first.
+    """``"T0 q95 (6.1)"`` for each parameter tail whose ESS is below ``need``, worst first.
 
     Parameters
     ----------
@@ -389,7 +389,7 @@ def thin_tails(tails: dict[str, tuple[float, float]], need: float) -> list[str]:
     -------
     list of str
     """
-    low = [(e, f"{name} {key} ({e:.0f})") for name, pair in tails.items()
+    low = [(e, f"{name} {key} ({e:.1f})") for name, pair in tails.items()
            for key, e in zip(("q05", "q95"), pair, strict=True) if not e >= need]
     return [text for _, text in sorted(low)]
 

@@ -53,7 +53,8 @@ def test_tail_ess_counts_the_draws_beyond_each_quantile():
     w[-1] = 40.0  # one heavy draw in the upper tail
     lo, hi = tail_ess(x, w)
     assert hi < 8.0 and lo == pytest.approx(0.05 * 1039, abs=1.5)  # 5 % of the weight
-    assert thin_tails({"a": (60.0, 7.5), "b": (30.0, 99.0)}, 40.0) == ["a q95 (8)", "b q05 (30)"]
+    assert thin_tails({"a": (60.0, 7.5), "b": (30.0, 99.0)}, 40.0) == ["a q95 (7.5)",
+                                                                         "b q05 (30.0)"]
 
 
 def test_a_thin_proposal_on_a_heavy_tail_fails_though_pareto_k_is_below_0_7():
