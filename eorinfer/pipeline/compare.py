@@ -5,7 +5,11 @@ one mock data set (the configured sky, signal and noise realisation):
 
 - the 21 cm model: each of ``compare.signal_models`` (e.g. none, tanh, gaussian, physical) at
   the configured foreground degree;
-- the foreground degree: each of ``compare.degrees`` with the configured 21 cm model.
+- the foreground degree: each of ``compare.degrees`` with the configured 21 cm model;
+- the number N of index regions of the ``"regions"`` foreground: each of ``compare.regions``
+  with the configured 21 cm model (:func:`~eorinfer.pipeline.compare_stats.regions_scan`
+  names the evidence-preferred N; these rows are not rerun at other prior widths, their
+  prior sensitivity is "not checked"). A configured regions family has no degree scan.
 
 Every model is run with dynesty (or the nested plug-in ``sampler.name`` names, e.g.
 ``ultranest``: :func:`evidence_sampler`) once per seed of ``compare.seeds``; the scatter of
