@@ -45,6 +45,16 @@ def _tail_z(res) -> dict[str, float]:
     return out
 
 
+def _moments_a() -> tuple[float, float]:
+    """Exact mean and sd of the truncated Student t (quadrature of its density)."""
+    from scipy import integrate
+
+    mass = stats.t.cdf(HI, DF) - stats.t.cdf(LO, DF)
+    m1 = integrate.quad(lambda x: x * stats.t.pdf(x, DF), LO, HI, limit=200)[0] / mass
+    m2 = integrate.quad(lambda x: (x - m1) ** 2 * stats.t.pdf(x, DF), LO, HI, limit=200)[0]
+    return m1, float(np.sqrt(m2 / mass))
+
+
 def test_tail_ess_counts_the_draws_beyond_each_quantile():
     x = np.arange(1000.0)
     lo, hi = tail_ess(x, np.ones(1000))
@@ -78,7 +88,7 @@ def test_a_thin_proposal_on_a_heavy_tail_fails_though_pareto_k_is_below_0_7():
 
 @pytest.mark.slow
 def test_on_the_heavy_tail_the_errors_cover_the_truth_or_the_verdict_fails():
-    """12 seeds in three settings: every converged run's tail quantiles within 3.5 errors.
+    """12 seeds in three settings: every converged run's quantiles and moments within 3.5 errors.
 
     Settings of benchmarks/calibrate_referee_tails.py: 300 draws (tail ESS 7-12, all fail),
     1000 draws (25-45, all pass, max |z| 2.6), a thin proposal of 2000 draws (2-9, all fail).
@@ -86,11 +96,15 @@ def test_on_the_heavy_tail_the_errors_cover_the_truth_or_the_verdict_fails():
     settings = [{"n_draws": 300}, {"n_draws": 1000},
                 {"n_draws": 2000, "prior_share": 0.02, "widen": 0.6, "n_stages": 1}]
     passed_by_tails_alone = []
+    mean_a, sd_a = _moments_a()
     for kw in settings:
         for seed in range(12):
             res = ImportanceReferee(n_search=2000, ess_min=100.0, **kw).run(
                 HeavyTail(), PRIORS, seed=seed)
             z = _tail_z(res)
+            err = res.meta["mcse"]["a"]
+            z.update({"a.mean": (res.mean()[0] - mean_a) / err["mean"],
+                      "a.sd": (res.std()[0] - sd_a) / err["sd"]})
             ver = res.meta["convergence"]
             if res.meta["converged"]:
                 assert max(abs(v) for v in z.values()) < 3.5, (kw, seed, z)
