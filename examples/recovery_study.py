@@ -1,0 +1,92 @@
+"""The recovery study of docs/recovery.md: what the array buys in recovered-signal terms.
+
+Runs :func:`eorinfer.pipeline.recovery_study.run_study` on a configuration (default the
+paper's worked example) over a grid of cells and noise seeds, prints one line per cell and
+writes the rows as JSON (``--out``) and a Markdown table (``--table``).
+
+    python examples/recovery_study.py models/paper_example.toml --seeds 10
+        --design chains/paper_example/design.nc --out /tmp/recovery.json   (one line)
+
+``--grid`` picks the cells: ``headline`` (element / pruned array x uniform / varying-index
+sky, log-polynomial degree 7, 24 h) or ``full`` (adds the full DBF design, degrees 5 and
+LinLog 7 and a 4-bin LST-resolved fit). Every cell's numbers carry their seed count and how
+many fits converged.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from eorinfer.config import config_from_dict, config_to_dict, load_config
+from eorinfer.pipeline.recovery_study import StudyCell, run_study
+
+VARYING = "brightness_latitude"
+
+
+def grid(name: str) -> list[StudyCell]:
+    """The cells of ``--grid``."""
+    cells = [StudyCell(inst, sky, "logpoly", 7) for inst in ("element", "pruned")
+             for sky in ("uniform", VARYING)]
+    if name == "full":
+        cells += [StudyCell("array", sky, "logpoly", 7) for sky in ("uniform", VARYING)]
+        cells += [StudyCell("pruned", VARYING, "logpoly", 5),
+                  StudyCell("pruned", VARYING, "linlog", 7),
+                  StudyCell("pruned", VARYING, "logpoly", 7, lst_bins=4)]
+    return cells
+
+
+def table(rows: list[dict]) -> str:
+    """The rows as a Markdown table (bias in posterior sd, 68 % coverage, ln B)."""
+    names = next((list(r["bias_sd"]) for r in rows if "bias_sd" in r), [])
+    head = ["cell", *[f"bias/sd {p}" for p in names], *[f"cov68 {p}" for p in names],
+            "ln B (16-84 %)", "converged"]
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        if "bias_sd" not in r:
+            out.append(f"| {r['cell']} | " + " | ".join(["-"] * (len(head) - 2))
+                       + f" | 0/{r['n_seeds']} |")
+            continue
+        cells = [r["cell"], *[f"{r['bias_sd'][p]:+.2f} +- {r['bias_sd_err'][p]:.2f}"
+                              for p in names],
+                 *[f"{r['coverage_68'][p]:.2f}" for p in names],
+                 f"{r['ln_b']:.1f} ({r['ln_b_range'][0]:.1f}..{r['ln_b_range'][1]:.1f})",
+                 f"{r['n_converged']}/{r['n_seeds']}"]
+        out.append("| " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse the arguments, run the grid, write the rows."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("config", nargs="?", default="models/paper_example.toml")
+    ap.add_argument("--seeds", type=int, default=10, help="noise seeds per cell (>= 2)")
+    ap.add_argument("--grid", choices=("headline", "full"), default="headline")
+    ap.add_argument("--design", help="a design.nc of the configuration's array (else designed)")
+    ap.add_argument("--set", action="append", default=[], dest="overrides")
+    ap.add_argument("--out", type=Path, help="write the rows as JSON here")
+    ap.add_argument("--table", type=Path, help="write the Markdown table here")
+    args = ap.parse_args(argv)
+    cfg = load_config(args.config, overrides=["sampler.progress=false", *args.overrides])
+    if args.design:
+        cfg = config_from_dict(config_to_dict(cfg), [f'design.file="{args.design}"'])
+    t0 = time.monotonic()
+    rows = run_study(cfg, grid(args.grid), list(range(1, args.seeds + 1)),
+                     log=lambda line: print(f"[{time.monotonic() - t0:6.0f} s] {line}",
+                                            flush=True))
+    text = table(rows)
+    print(text)
+    meta = {"config": args.config, "overrides": args.overrides, "seeds": args.seeds,
+            "grid": args.grid, "wall_s": time.monotonic() - t0}
+    if args.out:
+        args.out.write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
+    if args.table:
+        args.table.write_text(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
