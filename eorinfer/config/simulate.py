@@ -118,7 +118,9 @@ class BeamConfig:
     embedded_spacing_m: float = setting(1.5, doc="'embedded': grid spacing of the neighbours "
                                         "(keep equal to array.spacing_m)", unit="m", gt=0)
     embedded_grid_size: int = setting(13, doc="'embedded': grid side s (keep equal to "
-                                      "array.size); the beam is the centre antenna's", ge=1)
+                                      "array.size); beam.kind = 'embedded' is the centre "
+                                      "antenna's pattern, a station gives each antenna its "
+                                      "own k x k field (needs PyNEC)", ge=1)
     embedded_load_file: str | None = setting(None, doc="'embedded': text file 'freq_MHz R_ohm "
                                              "X_ohm' of the load per channel (the impedance "
                                              "the antenna terminals see), interpolated "
