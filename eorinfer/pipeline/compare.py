@@ -411,7 +411,8 @@ def band_scan(cfg: AnalysisConfig, data: ObservedSpectrum, outdir: str | os.Path
     list of dict
         One row per band: ``band_mhz``, ``n_channels``, ``ln_b_signal_vs_none``, ``ln_b_err``,
         ``verdict``, ``dBIC_signal_vs_none``, ``rms_signal_mk``, ``rms_none_mk``,
-        ``prior_sensitive`` and ``few_seeds`` (the band's own checks of its ln B).
+        ``prior_sensitive`` (None: not checked, as for the regions family) and
+        ``few_seeds`` (the band's own checks of its ln B).
     """
     import dataclasses
 
@@ -425,7 +426,7 @@ def band_scan(cfg: AnalysisConfig, data: ObservedSpectrum, outdir: str | os.Path
         sub = subset_spectrum(data, keep)
         bcfg = dataclasses.replace(
             cfg, compare=dataclasses.replace(cfg.compare, signal_models=("none",), degrees=(),
-                                             foreground_models=(), bands_mhz=()),
+                                             foreground_models=(), regions=(), bands_mhz=()),
             data=dataclasses.replace(cfg.data, band_mhz=(lo, hi)))
         res = compare_from_config(bcfg, out / f"band_{lo:g}_{hi:g}", data=sub,
                                   progress=progress)
@@ -438,7 +439,8 @@ def band_scan(cfg: AnalysisConfig, data: ObservedSpectrum, outdir: str | os.Path
                      "rms_signal_mk": ref.get("residual_rms_mk"),
                      "rms_none_mk": none.get("residual_rms_mk"),
                      # the band's own checks of this ln B (prior width, seeds)
-                     "prior_sensitive": bool(none.get("prior_sensitive", False)),
+                     "prior_sensitive": (None if none.get("prior_sensitive") is None
+                                         else bool(none["prior_sensitive"])),
                      "few_seeds": bool(none.get("few_seeds", False))})
     write_bands(rows, out)
     return rows

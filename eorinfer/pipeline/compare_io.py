@@ -176,7 +176,7 @@ def write_bands(rows: Sequence[dict[str, Any]], outdir: str | os.PathLike[str]) 
     for r in rows:
         md.append(f"| {r['band_mhz'][0]:g}-{r['band_mhz'][1]:g} | {r['n_channels']} | "
                   f"{r['ln_b_signal_vs_none']:+.2f} +- {r['ln_b_err']:.2f} | {r['verdict']} | "
-                  f"{'YES' if r['prior_sensitive'] else 'no'} | "
+                  f"{_sensitivity_cell(r['prior_sensitive'])} | "
                   f"{r['dBIC_signal_vs_none']:+.1f} | {r['rms_signal_mk']:.3g} / "
                   f"{r['rms_none_mk']:.3g} |")
     md += ["", "Each band is its own data set: compare ln B(signal vs none) across bands, never "

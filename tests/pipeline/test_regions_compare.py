@@ -201,3 +201,18 @@ def test_eorinfer_compare_over_n_prefers_the_true_number_of_regions(tmp_path, ca
     assert one["ln_bayes_vs_best"] < -100 * one["ln_bayes_vs_best_err"]
     assert abs(two["signal_mean"]["A"] + 150.0) < 4 * two["signal_sd"]["A"]
     assert all(r["prior_sensitive"] is None for r in out["rows"])
+
+
+def test_a_band_of_the_regions_family_says_not_checked(tmp_path):
+    """compare_bands.md keeps a band's unchecked prior sensitivity (None) as 'not checked'."""
+    from eorinfer.pipeline.compare_io import write_bands
+
+    row = {"band_mhz": [50.0, 80.0], "n_channels": 7, "ln_b_signal_vs_none": 23.4,
+           "ln_b_err": 0.9, "verdict": "strong (for)", "dBIC_signal_vs_none": -45.8,
+           "rms_signal_mk": 7.9, "rms_none_mk": 27.3, "prior_sensitive": None,
+           "few_seeds": False}
+    write_bands([row, {**row, "band_mhz": [80.0, 110.0], "prior_sensitive": False}], tmp_path)
+    md = (tmp_path / "compare_bands.md").read_text()
+    assert "| 50-80 | 7 | +23.40 +- 0.90 | strong (for) | not checked |" in md
+    assert "| 80-110 | 7 | +23.40 +- 0.90 | strong (for) | no |" in md
+    assert "WARNING" not in md
