@@ -360,8 +360,16 @@ class RegionsBasis:
         return out
 
     def jacobian(self, coeffs: FloatArray) -> FloatArray:
-        """dT_fg/dbeta at beta (N,), shape (n_freq, N)."""
-        return self.templates.jacobian(coeffs)
+        """dT_fg/dbeta at beta (N,), shape (n_freq, N).
+
+        With free amplitudes, dT_fg/d(a, beta) at (a, beta) (2N,), shape (n_freq, 2N).
+        """
+        if not self.free_amplitude:
+            return self.templates.jacobian(coeffs)
+        c = np.asarray(coeffs, dtype=float)
+        n = self.n_regions
+        cols = self.columns(c[n:])
+        return np.concatenate([cols.T, (-self._x[None, :] * c[:n, None] * cols).T], axis=1)
 
     def least_squares(self, t_k: FloatArray, sigma_k: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Best-fit beta (N,) to the data ``t_k`` and its covariance (N, N), to first order.

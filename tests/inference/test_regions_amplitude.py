@@ -182,6 +182,20 @@ def test_fixed_amplitudes_are_todays_model(two_index):
         np.testing.assert_allclose(got, want, rtol=1e-13)
 
 
+def test_the_free_basis_jacobian_is_its_derivative(two_index):
+    """dT_fg/d(a, beta) of the free basis equals central differences of its evaluation."""
+    prob = build_problem(_cfg(two_index[2], "free", marginalise=False),
+                         _simulate(two_index, [1.0, 1.0]))
+    fg = prob.sky_model.foreground
+    c = np.array([1.02, 0.97, 2.51, 2.59])
+    jac = fg.jacobian(c)
+    assert jac.shape == (fg.freq_mhz.size, 4)
+    for j, h in enumerate((1e-6, 1e-6, 1e-7, 1e-7)):
+        step = np.eye(4)[j] * h
+        num = (fg(c + step) - fg(c - step)) / (2 * h)
+        np.testing.assert_allclose(jac[:, j], num, rtol=1e-6)
+
+
 @pytest.mark.parametrize(("cfg_extra", "message"), [
     ({"priors": {"amp_1": {"dist": "log_uniform", "min": 0.5, "max": 2.0}}},
      "priors.amp_1.dist"),
