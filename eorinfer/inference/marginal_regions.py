@@ -106,10 +106,33 @@ class RegionsAmplitudeLikelihood:
         quad = np.einsum("bf,f,bf->b", res, self.ninv, res) + (d * d) @ self.cinv
         return d, prec, scale, quad
 
+    def _one(self, th: FloatArray) -> float:
+        """:meth:`log_likelihood` of one vector (the samplers' path: no batch einsums)."""
+        ns = self.sky_model.n_signal
+        fg: Any = self.sky_model.foreground
+        y = self.t_obs_k - fg.offset_k
+        if ns:
+            y = y - self.sky_model.signal_k(th[None, :ns])[0]
+        x = fg.columns(th[ns:])  # (N, F)
+        xw = x * self.ninv
+        r = y - self.mu @ x
+        scale = np.sqrt(np.einsum("rf,rf->r", x, xw))
+        scale[scale <= 0] = 1.0
+        prec = (xw @ x.T) / np.outer(scale, scale)
+        prec.flat[::self.n_regions + 1] += self.cinv / scale**2
+        d = np.linalg.solve(prec, (xw @ r) / scale) / scale
+        res = r - d @ x
+        quad = float(res @ (res * self.ninv)) + float((d * d) @ self.cinv)
+        sign, logdet = np.linalg.slogdet(prec)
+        out = self._const - 0.5 * quad - 0.5 * (logdet + 2.0 * float(np.log(scale).sum()))
+        return out if sign > 0 and math.isfinite(out) else -math.inf
+
     def log_likelihood(self, theta: FloatArray) -> FloatArray | float:
         """ln Z(phi, beta): theta shape (n_param,) -> float or (B, n_param) -> (B,)."""
         th = np.asarray(theta, float)
         single = th.ndim == 1
+        if single:
+            return self._one(th)
         _, prec, scale, quad = self._solve(np.atleast_2d(th))
         sign, logdet = np.linalg.slogdet(prec)
         out = self._const - 0.5 * quad - 0.5 * (logdet + 2.0 * np.log(scale).sum(axis=1))
