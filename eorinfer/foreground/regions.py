@@ -27,7 +27,7 @@ templates (:meth:`RegionsForeground.from_templates`); :class:`RegionsBasis` is i
 data's channels for :class:`~eorinfer.inference.model.SkyModel`.
 
 With ``foreground.regions_amplitude = "free"`` each region's template gets its own linear
-amplitude a_r, the calibration freedom of the base map (REACH):
+amplitude a_r, a scale factor of the base map (after Pagano et al., arXiv:2211.10448):
 
     T_fg(nu; a, beta) = sum_r a_r A_r(nu) exp(-beta_r x + k x^2) + c,
 
