@@ -1,8 +1,9 @@
 """Both sampler adapters against analytic truth, in units of their own Monte Carlo error."""
 
+import os
+
 import numpy as np
 import pytest
-from conftest import get_rng
 from scipy import stats
 
 from eorinfer.inference.analytic import linear_gaussian_posterior
@@ -10,6 +11,14 @@ from eorinfer.inference.likelihood import LinearGaussianLikelihood, ZeroLikeliho
 from eorinfer.inference.priors import Fixed, LogUniform, Normal, PriorSet, Uniform
 from eorinfer.samplers.dynesty import DynestySampler
 from eorinfer.samplers.emcee import EmceeSampler
+
+
+def get_rng(offset: int = 0) -> np.random.Generator:
+    """The suite's seeded Generator (tests/conftest.py's rule), defined here: ``from conftest
+    import`` picks whichever conftest module Python imported first under that name, which
+    depends on the files pytest is given."""
+    return np.random.default_rng(int(os.environ.get("EORINFER_TEST_SEED", "20231213")) + offset)
+
 
 FACTORIES = {
     "emcee": lambda: EmceeSampler(walkers=24, steps=1500),
