@@ -75,7 +75,8 @@ class LikelihoodConfig:
         0, doc="LST-resolved joint fit of K bins: one 21 cm signal, the foreground "
         "coefficients of each bin its own (eorinfer.inference.joint_lst); 0 = the 24 h average "
         "(the plain fit), 1 = the 24 h average as one bin (equal to the plain fit), K >= 2 "
-        "needs observation.lst_bins = K (mock data) or data with K LST bins", ge=0)
+        "needs observation.lst_bins = K (mock data) or data with K LST bins (netCDF cube or "
+        "the lst_h text format); fit, run, compare, sbc and tolerance take it", ge=0)
     lst_noise: Literal["exact", "day"] = setting(
         "exact", doc="noise factor F_k of each LST bin (sigma_k = T_k F_k sqrt(K) / sqrt(dnu "
         "tau)): 'exact' = that of the bin's own sky (a design's from its weights and the sky at "
