@@ -32,6 +32,9 @@ free 21 cm parameters *and the foreground coefficients* from their priors, simul
 spectrum (foreground model + 21 cm model + radiometer noise) and fits it with each sampler of
 ``sbc.samplers`` (:func:`sbc_sampler`: emcee and dynesty from ``[sampler]`` and
 ``[sbc.sampler]``, any other adapter the sampler registry knows with its ``default_kwargs``).
+With ``foreground.model = "regions"`` the region indices beta_r are sampled parameters: each
+draw takes them from their priors with the 21 cm parameters and evaluates the foreground
+through the instrument's beam-weighted region templates (:func:`regions_sbc_problem`).
 The real fits go through :func:`sampler_posterior` and :func:`sbc_study`, which also serve a
 Python-built :class:`~eorinfer.inference.build.Problem` (:func:`problem_sbc`,
 :func:`sbc_of_problem`).
@@ -247,26 +250,28 @@ def sbc_problem(cfg: AnalysisConfig) -> SbcProblem:
     plus the one drawn signal and each bin's own noise
     (:func:`~eorinfer.pipeline.observed_data.mock_lst_data`), fitted jointly.
 
+    With ``foreground.model = "regions"`` the draws are those of :func:`regions_sbc_problem`
+    (the region indices drawn from their priors, the foreground evaluated through the
+    instrument's templates).
+
     Raises
     ------
     ConfigError
-        Without a 21 cm model, with the foreground not marginalised, or K >= 2 bins the
-        simulator does not make (:func:`~eorinfer.pipeline.observed_data.check_lst_command`).
+        Without a 21 cm model, with the foreground not marginalised (a family other than
+        ``"regions"``), K >= 2 bins the simulator does not make
+        (:func:`~eorinfer.pipeline.observed_data.check_lst_command`) or K >= 2 bins of the
+        regions family; all before any simulation.
     """
     import dataclasses
 
     from eorinfer.inference.model import ForegroundBasis
     from eorinfer.pipeline.assemble_simulate import simulate
-    from eorinfer.pipeline.observed_data import check_lst_command, mock_data
+    from eorinfer.pipeline.observed_data import mock_data
     from eorinfer.pipeline.problem import build_problem
 
-    if cfg.signal.model == "none":
-        raise ConfigError("signal.model", "none", "a 21 cm model with parameters for SBC")
-    if not cfg.likelihood.marginalise_foreground:
-        raise ConfigError("likelihood.marginalise_foreground", False,
-                          "true for SBC (the 21 cm parameters are drawn from their priors; "
-                          "the foreground is the simulated sky, marginalised)")
-    check_lst_command(cfg, "eorinfer sbc")
+    check_sbc_config(cfg)
+    if cfg.foreground.model == "regions":
+        return regions_sbc_problem(cfg)
     n_bins = int(cfg.likelihood.lst_bins)
     spec = simulate(cfg)
     freq = np.asarray(spec.freq_mhz, float)
@@ -316,6 +321,107 @@ def sbc_problem(cfg: AnalysisConfig) -> SbcProblem:
     return SbcProblem(draw_prior, simulate_draw, tuple(priors.free_names))
 
 
+def check_sbc_config(cfg: AnalysisConfig) -> None:
+    """The configuration checks of ``eorinfer sbc``, made before anything is computed.
+
+    Parameters
+    ----------
+    cfg : AnalysisConfig
+
+    Raises
+    ------
+    ConfigError
+        Without a 21 cm model; with ``likelihood.marginalise_foreground = false`` for a family
+        other than ``"regions"`` (whose indices are always sampled and ranked, and whose free
+        amplitudes may be sampled or marginalised); for K >= 2 LST bins the simulator does not
+        make (:func:`~eorinfer.pipeline.observed_data.check_lst_command`), or K >= 2 LST bins
+        with the regions family (its per-bin draws are not supported).
+    """
+    from eorinfer.pipeline.observed_data import check_lst_command
+
+    if cfg.signal.model == "none":
+        raise ConfigError("signal.model", "none", "a 21 cm model with parameters for SBC")
+    regions = cfg.foreground.model == "regions"
+    if not regions and not cfg.likelihood.marginalise_foreground:
+        raise ConfigError("likelihood.marginalise_foreground", False,
+                          "true for SBC (the 21 cm parameters are drawn from their priors; "
+                          "the foreground is the simulated sky, marginalised)")
+    if regions and cfg.likelihood.lst_bins >= 2:
+        raise ConfigError("likelihood.lst_bins", cfg.likelihood.lst_bins, "0 or 1 for SBC with "
+                          "foreground.model = 'regions' (LST-resolved region draws are not "
+                          "supported)")
+    check_lst_command(cfg, "eorinfer sbc")
+
+
+def regions_sbc_problem(cfg: AnalysisConfig) -> SbcProblem:
+    """Prior draws and simulations of ``foreground.model = "regions"`` (24 h, K <= 1).
+
+    Every draw takes the free 21 cm parameters and the region indices beta_1..beta_N (and,
+    with ``foreground.regions_amplitude = "free"`` sampled, the amplitudes a_r) from the
+    problem's priors; marginalised free amplitudes are drawn from their priors
+    (``sbc.foreground = "prior"``) or held at a_r = 1 (``"fixed"``). The foreground is
+    T_fg(nu; a, beta) of the instrument's beam-weighted region templates
+    (:func:`~eorinfer.pipeline.assemble_regions.region_templates`, computed once), to which
+    the drawn 21 cm signal and fresh radiometer noise are added
+    (:func:`~eorinfer.pipeline.observed_data.mock_data`); the draw is fitted with the
+    configured likelihood (:func:`~eorinfer.pipeline.problem.build_problem`).
+
+    Parameters
+    ----------
+    cfg : AnalysisConfig
+        Checked by :func:`check_sbc_config`.
+
+    Returns
+    -------
+    SbcProblem
+        ``param_names``: the free 21 cm parameters, then the sampled foreground parameters.
+    """
+    import dataclasses
+
+    from eorinfer.foreground.regions import RegionsBasis
+    from eorinfer.pipeline.assemble_regions import region_templates
+    from eorinfer.pipeline.observed_data import mock_data
+    from eorinfer.pipeline.problem import build_problem
+
+    freq = np.asarray(cfg.freqs.grid(), float)
+    tpl = region_templates(cfg, freq)
+    fgb = RegionsBasis(tpl, free_amplitude=cfg.foreground.regions_amplitude == "free")
+    quiet = dataclasses.replace(cfg, noise=dataclasses.replace(cfg.noise, inject=False))
+    base = build_problem(quiet, mock_data(quiet, sky_k=tpl.temperature(tpl.beta_mean),
+                                          freq_mhz=freq))
+    priors, signal_names = base.priors, tuple(base.sky_model.signal_names)
+    # foreground parameters the fit does not sample (marginalised amplitudes): their priors
+    hidden = {n: p for n, p in zip(fgb.param_names, base.fg_priors, strict=False)
+              if n not in priors.names} if base.marginalised else {}
+
+    def draw_prior(rng: np.random.Generator) -> FloatArray:
+        return priors.sample(1, rng)[0]
+
+    def foreground(values: dict[str, float], rng: np.random.Generator) -> FloatArray:
+        for _ in range(1000):  # only marginalised amplitudes are redrawn (T <= 0 somewhere)
+            extra = {n: (float(p.sample(1, rng)[0]) if cfg.sbc.foreground == "prior" else 1.0)
+                     for n, p in hidden.items()}
+            t = np.asarray(fgb(np.array([{**values, **extra}[n] for n in fgb.param_names])),
+                           float)
+            if np.all(np.isfinite(t)) and np.all(t > 0):
+                return t
+            if not hidden:
+                break
+        raise InputError("the regions foreground of a prior draw has T <= 0 somewhere; "
+                         "narrow [priors.beta_<r>] / [priors.amp_<r>]")
+
+    def simulate_draw(theta: FloatArray, rng: np.random.Generator) -> Any:
+        values = dict(zip(priors.names, (float(v) for v in priors.full(theta)), strict=True))
+        c = dataclasses.replace(
+            cfg, signal=dataclasses.replace(cfg.signal, params={n: values[n]
+                                                                for n in signal_names}),
+            noise=dataclasses.replace(cfg.noise, inject=True,
+                                      seed=int(rng.integers(0, 2**31 - 1))))
+        return build_problem(c, mock_data(c, sky_k=foreground(values, rng), freq_mhz=freq))
+
+    return SbcProblem(draw_prior, simulate_draw, tuple(priors.free_names))
+
+
 def _bin_foreground_priors(cfg: AnalysisConfig, base: Any,
                            problem: Problem) -> list[tuple[Any, ...]]:
     """The foreground-coefficient priors of each LST bin of the noiseless ``base`` data.
@@ -343,7 +449,9 @@ def problem_sbc(problem: Problem, simulate: Callable[[dict[str, float], np.rando
     parameter of the likelihood by name (fixed ones at their values) and rebuilds the
     problem on the simulated spectrum with the same foreground family, signal model, priors
     (the foreground priors of ``problem`` held as they are, even ``auto_foreground`` ones) and
-    treatment of the foreground (:meth:`~eorinfer.inference.build.Problem.from_objects`).
+    treatment of the foreground (:meth:`~eorinfer.inference.build.Problem.from_objects`; the
+    regions family's marginalised free amplitudes through
+    :class:`~eorinfer.inference.marginal_regions.RegionsAmplitudeLikelihood`).
 
     Parameters
     ----------
@@ -372,7 +480,7 @@ def problem_sbc(problem: Problem, simulate: Callable[[dict[str, float], np.rando
 
     from eorinfer.products.observed import ObservedSpectrum
 
-    priors, sky, base = problem.priors, problem.sky_model, problem.data
+    priors, base = problem.priors, problem.data
     n_freq = np.asarray(base.freq_mhz).shape
 
     def draw_prior(rng: np.random.Generator) -> FloatArray:
@@ -388,12 +496,32 @@ def problem_sbc(problem: Problem, simulate: Callable[[dict[str, float], np.rando
             raise InputError(f"the SBC simulator returned a spectrum of shape {t.shape} "
                              f"(finite: {bool(np.all(np.isfinite(t)))}); expected {n_freq} "
                              "finite temperatures in K on the problem's channels")
-        return type(problem).from_objects(data, sky.foreground, sky.signal,
-                                          priors=dict(priors.priors),
-                                          foreground_priors=problem.fg_priors,
-                                          marginalise=problem.marginalised)
+        return _rebuilt(problem, data)
 
     return SbcProblem(draw_prior, simulate_draw, tuple(priors.free_names))
+
+
+def _rebuilt(problem: Problem, data: Any) -> Problem:
+    """``problem`` on the simulated spectrum ``data``: same model, priors and treatment.
+
+    :meth:`~eorinfer.inference.build.Problem.from_objects` for every family, except the regions
+    foreground with marginalised free amplitudes, whose likelihood
+    (:class:`~eorinfer.inference.marginal_regions.RegionsAmplitudeLikelihood`, noise sd
+    ``data.sigma_k``) that constructor does not build.
+    """
+    import dataclasses
+
+    sky, priors = problem.sky_model, problem.priors
+    if problem.marginalised and getattr(sky.foreground, "free_amplitude", False):
+        from eorinfer.inference.marginal_regions import RegionsAmplitudeLikelihood
+
+        like = RegionsAmplitudeLikelihood(data.t_k, sky, np.asarray(data.sigma_k, float),
+                                          problem.fg_priors)
+        return dataclasses.replace(problem, likelihood=like, data=data)
+    return type(problem).from_objects(data, sky.foreground, sky.signal,
+                                      priors=dict(priors.priors),
+                                      foreground_priors=problem.fg_priors,
+                                      marginalise=problem.marginalised)
 
 
 def sbc_of_problem(problem: Problem, simulate: Callable[[dict[str, float], np.random.Generator],
@@ -473,7 +601,11 @@ def sbc_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None =
     model fast: a phenomenological 21 cm model and ``likelihood.marginalise_foreground =
     true`` (a linear foreground family makes the marginalisation exact and cheap). With
     ``likelihood.lst_bins`` = K >= 2 (and ``observation.lst_bins`` = K, checked before any
-    simulation) every draw is K LST bins fitted jointly (:func:`sbc_problem`).
+    simulation) every draw is K LST bins fitted jointly (:func:`sbc_problem`). The regions
+    foreground (24 h or K = 1) draws its indices from their priors instead
+    (:func:`regions_sbc_problem`); it needs no marginalisation (fixed amplitudes have no
+    linear coefficient; free ones may be sampled or marginalised). The configuration is
+    checked first (:func:`check_sbc_config`).
 
     Parameters
     ----------
@@ -494,9 +626,7 @@ def sbc_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None =
     dict
         ``outdir``, ``rows`` (the table), ``verdict``, ``n_skipped``, ``files``.
     """
-    from eorinfer.pipeline.observed_data import check_lst_command
-
-    check_lst_command(cfg, "eorinfer sbc")  # before any simulation
+    check_sbc_config(cfg)  # before any simulation
     out = Path(outdir) if outdir is not None else Path("chains") / cfg.name / "sbc"
     prob = sbc_problem(cfg)
     adapters = {name: sbc_sampler(name, cfg) for name in cfg.sbc.samplers}
@@ -619,7 +749,14 @@ def ecdf_figures(results: Sequence[SbcResult], verdict: dict[str, Any],
 
 def _note(cfg: AnalysisConfig) -> str:
     """The caveat of an SBC table: how the foreground and the 21 cm parameters were drawn."""
-    if cfg.sbc.foreground == "prior":
+    if cfg.foreground.model == "regions":
+        fg_note = (f"Foreground: {cfg.foreground.regions} index region(s) through the beam "
+                   f"({cfg.foreground.regions_amplitude} amplitudes), the indices beta_r "
+                   "drawn from their priors for every draw and ranked")
+        if cfg.foreground.regions_amplitude == "free" and cfg.likelihood.marginalise_foreground:
+            fg_note += (", the marginalised amplitudes " + (
+                "drawn from their priors" if cfg.sbc.foreground == "prior" else "held at 1"))
+    elif cfg.sbc.foreground == "prior":
         fg_note = (f"Foreground ({cfg.foreground.model}, degree {cfg.foreground.degree}): "
                    "coefficients drawn from their prior for every draw")
         if cfg.priors.get("foreground") is not None and \

@@ -35,12 +35,18 @@ CASES = [
      "construction name", _setup, {}),
 ]
 
+SBC = ["sbc", "{tmp}/fit.toml", "--set", "sbc.n=4", "--out", "{out}"]
+
 CASES += [
-    # SBC builds its foreground from the name alone: refused in one line
-    ("regions-sbc", ["sbc", "{tmp}/fit.toml", "--set", "signal.model=gaussian", "--set",
-                     "sbc.n=4", "--out", "{out}"],
-     "foreground.model = 'regions' is not allowed: expected region templates of the "
-     "instrument", _setup, {}),
+    # eorinfer sbc runs the 24 h regions fit; refused before any simulation: no 21 cm model,
+    # and K >= 2 LST bins (their per-bin region draws are not supported)
+    ("regions-sbc-no-signal", SBC,
+     "signal.model = 'none' is not allowed: expected a 21 cm model with parameters for SBC",
+     _setup, {}),
+    ("regions-sbc-lst-bins", SBC + ["--set", "signal.model=gaussian", "--set",
+                                    "likelihood.lst_bins=2", "--set", "observation.lst_bins=2"],
+     "likelihood.lst_bins = 2 is not allowed: expected 0 or 1 for SBC with "
+     "foreground.model = 'regions'", _setup, {}),
 ]
 
 CASES += [
