@@ -88,17 +88,21 @@ def test_a_thin_proposal_on_a_heavy_tail_fails_though_pareto_k_is_below_0_7():
 
 @pytest.mark.slow
 def test_on_the_heavy_tail_the_errors_cover_the_truth_or_the_verdict_fails():
-    """12 seeds in three settings: every converged run's quantiles and moments within 3.5 errors.
+    """12 seeds in three settings: the runs the verdict passes have calibrated errors.
 
-    Settings of benchmarks/calibrate_referee_tails.py: 300 draws (tail ESS 7-12, all fail),
-    1000 draws (25-45, all pass, max |z| 2.6), a thin proposal of 2000 draws (2-9, all fail).
+    Settings of benchmarks/calibrate_referee_tails.py: 300 draws (tail ESS 7-12), 1000 draws
+    (25-45), a thin proposal of 2000 draws (2-9). The seeds (100-111) are outside the
+    calibration's (0-24). A review found that on fresh seeds about 1 certified run in 12 has one
+    of its six statistics beyond 3.5 of its error (the delta-method quantile error is itself
+    noisy: rms z 1.1 on exact iid draws), so the test asks for at most a quarter of the passed
+    runs beyond 3.5 and none beyond 6, not for every one within 3.5.
     """
     settings = [{"n_draws": 300}, {"n_draws": 1000},
                 {"n_draws": 2000, "prior_share": 0.02, "widen": 0.6, "n_stages": 1}]
-    passed_by_tails_alone = []
+    passed_by_tails_alone, passed = [], []
     mean_a, sd_a = _moments_a()
     for kw in settings:
-        for seed in range(12):
+        for seed in range(100, 112):
             res = ImportanceReferee(n_search=2000, ess_min=100.0, **kw).run(
                 HeavyTail(), PRIORS, seed=seed)
             z = _tail_z(res)
@@ -107,9 +111,11 @@ def test_on_the_heavy_tail_the_errors_cover_the_truth_or_the_verdict_fails():
                       "a.sd": (res.std()[0] - sd_a) / err["sd"]})
             ver = res.meta["convergence"]
             if res.meta["converged"]:
-                assert max(abs(v) for v in z.values()) < 3.5, (kw, seed, z)
+                passed.append(max(abs(v) for v in z.values()))
             elif len(ver["reasons"]) == 1 and ver["thin_tails"]:
                 passed_by_tails_alone.append(max(abs(v) for v in z.values()))
+    assert len(passed) >= 6, passed
+    assert sum(z > 3.5 for z in passed) <= len(passed) / 4 and max(passed) < 6.0, passed
     # the rule is what fails them: without it some of those runs would pass off by > 3 errors
     assert passed_by_tails_alone and max(passed_by_tails_alone) > 3.0, passed_by_tails_alone
 
