@@ -66,6 +66,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=10, help="noise seeds per cell (>= 2)")
     ap.add_argument("--grid", choices=("headline", "full"), default="headline")
     ap.add_argument("--design", help="a design.nc of the configuration's array (else designed)")
+    ap.add_argument("--only", default="", help="run only the cells whose label contains this "
+                    "(e.g. 'pruned/')")
     ap.add_argument("--set", action="append", default=[], dest="overrides")
     ap.add_argument("--out", type=Path, help="write the rows as JSON here")
     ap.add_argument("--table", type=Path, help="write the Markdown table here")
@@ -74,7 +76,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.design:
         cfg = config_from_dict(config_to_dict(cfg), [f'design.file="{args.design}"'])
     t0 = time.monotonic()
-    rows = run_study(cfg, grid(args.grid), list(range(1, args.seeds + 1)),
+    cells = [c for c in grid(args.grid) if args.only in c.label]
+    rows = run_study(cfg, cells, list(range(1, args.seeds + 1)),
                      log=lambda line: print(f"[{time.monotonic() - t0:6.0f} s] {line}",
                                             flush=True))
     text = table(rows)
