@@ -259,8 +259,8 @@ def sbc_problem(cfg: AnalysisConfig) -> SbcProblem:
     ConfigError
         Without a 21 cm model, with the foreground not marginalised (a family other than
         ``"regions"``), K >= 2 bins the simulator does not make
-        (:func:`~eorinfer.pipeline.observed_data.check_lst_command`) or K >= 2 bins of the
-        regions family; all before any simulation.
+        (:func:`~eorinfer.pipeline.observed_data.check_lst_command`) or K >= 2 bins with the
+        regions family's free amplitudes; all before any simulation (:func:`check_sbc_config`).
     """
     import dataclasses
 
@@ -335,7 +335,7 @@ def check_sbc_config(cfg: AnalysisConfig) -> None:
         other than ``"regions"`` (whose indices are always sampled and ranked, and whose free
         amplitudes may be sampled or marginalised); for K >= 2 LST bins the simulator does not
         make (:func:`~eorinfer.pipeline.observed_data.check_lst_command`), or K >= 2 LST bins
-        with the regions family (its per-bin draws are not supported).
+        with the regions family's free amplitudes (which no fit supports).
     """
     from eorinfer.pipeline.observed_data import check_lst_command
 
@@ -346,15 +346,15 @@ def check_sbc_config(cfg: AnalysisConfig) -> None:
         raise ConfigError("likelihood.marginalise_foreground", False,
                           "true for SBC (the 21 cm parameters are drawn from their priors; "
                           "the foreground is the simulated sky, marginalised)")
-    if regions and cfg.likelihood.lst_bins >= 2:
-        raise ConfigError("likelihood.lst_bins", cfg.likelihood.lst_bins, "0 or 1 for SBC with "
-                          "foreground.model = 'regions' (LST-resolved region draws are not "
+    if regions and cfg.likelihood.lst_bins >= 2 and cfg.foreground.regions_amplitude == "free":
+        raise ConfigError("foreground.regions_amplitude", "free", "'fixed' with "
+                          "likelihood.lst_bins >= 2 (free amplitudes per LST bin are not "
                           "supported)")
     check_lst_command(cfg, "eorinfer sbc")
 
 
 def regions_sbc_problem(cfg: AnalysisConfig) -> SbcProblem:
-    """Prior draws and simulations of ``foreground.model = "regions"`` (24 h, K <= 1).
+    """Prior draws and simulations of ``foreground.model = "regions"``.
 
     Every draw takes the free 21 cm parameters and the region indices beta_1..beta_N (and,
     with ``foreground.regions_amplitude = "free"`` sampled, the amplitudes a_r) from the
@@ -364,7 +364,9 @@ def regions_sbc_problem(cfg: AnalysisConfig) -> SbcProblem:
     (:func:`~eorinfer.pipeline.assemble_regions.region_templates`, computed once), to which
     the drawn 21 cm signal and fresh radiometer noise are added
     (:func:`~eorinfer.pipeline.observed_data.mock_data`); the draw is fitted with the
-    configured likelihood (:func:`~eorinfer.pipeline.problem.build_problem`).
+    configured likelihood (:func:`~eorinfer.pipeline.problem.build_problem`). With
+    ``likelihood.lst_bins`` = K >= 2 (fixed amplitudes) bin k's foreground is that bin's
+    templates at its own drawn indices ``beta_<r>_lst<k>``, the K bins fitted jointly.
 
     Parameters
     ----------
@@ -378,20 +380,19 @@ def regions_sbc_problem(cfg: AnalysisConfig) -> SbcProblem:
     """
     import dataclasses
 
-    from eorinfer.foreground.regions import RegionsBasis
-    from eorinfer.pipeline.assemble_regions import region_templates
     from eorinfer.pipeline.observed_data import mock_data
     from eorinfer.pipeline.problem import build_problem
 
     freq = np.asarray(cfg.freqs.grid(), float)
-    tpl = region_templates(cfg, freq)
-    fgb = RegionsBasis(tpl, free_amplitude=cfg.foreground.regions_amplitude == "free")
+    bases, names = _region_bases(cfg, freq)
+    one = len(bases) == 1
+    sky0 = np.array([b.templates.temperature(b.templates.beta_mean) for b in bases])
     quiet = dataclasses.replace(cfg, noise=dataclasses.replace(cfg.noise, inject=False))
-    base = build_problem(quiet, mock_data(quiet, sky_k=tpl.temperature(tpl.beta_mean),
+    base = build_problem(quiet, mock_data(quiet, sky_k=sky0[0] if one else sky0,
                                           freq_mhz=freq))
     priors, signal_names = base.priors, tuple(base.sky_model.signal_names)
     # foreground parameters the fit does not sample (marginalised amplitudes): their priors
-    hidden = {n: p for n, p in zip(fgb.param_names, base.fg_priors, strict=False)
+    hidden = {n: p for n, p in zip(names[0], base.fg_priors, strict=False)
               if n not in priors.names} if base.marginalised else {}
 
     def draw_prior(rng: np.random.Generator) -> FloatArray:
@@ -401,10 +402,11 @@ def regions_sbc_problem(cfg: AnalysisConfig) -> SbcProblem:
         for _ in range(1000):  # only marginalised amplitudes are redrawn (T <= 0 somewhere)
             extra = {n: (float(p.sample(1, rng)[0]) if cfg.sbc.foreground == "prior" else 1.0)
                      for n, p in hidden.items()}
-            t = np.asarray(fgb(np.array([{**values, **extra}[n] for n in fgb.param_names])),
-                           float)
+            every = {**values, **extra}
+            t = np.array([np.asarray(b(np.array([every[n] for n in nm])), float)
+                          for b, nm in zip(bases, names, strict=True)])
             if np.all(np.isfinite(t)) and np.all(t > 0):
-                return t
+                return t[0] if one else t
             if not hidden:
                 break
         raise InputError("the regions foreground of a prior draw has T <= 0 somewhere; "
@@ -420,6 +422,38 @@ def regions_sbc_problem(cfg: AnalysisConfig) -> SbcProblem:
         return build_problem(c, mock_data(c, sky_k=foreground(values, rng), freq_mhz=freq))
 
     return SbcProblem(draw_prior, simulate_draw, tuple(priors.free_names))
+
+
+def _region_bases(cfg: AnalysisConfig,
+                  freq: FloatArray) -> tuple[list[Any], list[tuple[str, ...]]]:
+    """The regions foreground of each spectrum an SBC draw simulates, and its parameters.
+
+    Parameters
+    ----------
+    cfg : AnalysisConfig
+    freq : ndarray, shape (n_freq,)
+        Channels, MHz.
+
+    Returns
+    -------
+    bases : list of RegionsBasis
+        One (the 24 h templates, free amplitudes as configured) for K <= 1; for K >= 2 LST
+        bins each bin's templates (fixed amplitudes).
+    names : list of tuple of str
+        The fit's names of each basis's parameters: ``beta_<r>`` (and ``amp_<r>``), or bin
+        k's ``beta_<r>_lst<k>``.
+    """
+    from eorinfer.foreground.regions import RegionsBasis
+    from eorinfer.inference.joint_lst import lst_name
+    from eorinfer.pipeline.assemble_regions import region_templates
+
+    n_bins = int(cfg.likelihood.lst_bins)
+    if n_bins < 2:
+        fgb = RegionsBasis(region_templates(cfg, freq),
+                           free_amplitude=cfg.foreground.regions_amplitude == "free")
+        return [fgb], [fgb.param_names]
+    bases = [RegionsBasis(region_templates(cfg, freq, lst_bin=k)) for k in range(n_bins)]
+    return bases, [tuple(lst_name(n, k) for n in b.param_names) for k, b in enumerate(bases)]
 
 
 def _bin_foreground_priors(cfg: AnalysisConfig, base: Any,

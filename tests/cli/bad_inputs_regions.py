@@ -38,15 +38,17 @@ CASES = [
 SBC = ["sbc", "{tmp}/fit.toml", "--set", "sbc.n=4", "--out", "{out}"]
 
 CASES += [
-    # eorinfer sbc runs the 24 h regions fit; refused before any simulation: no 21 cm model,
-    # and K >= 2 LST bins (their per-bin region draws are not supported)
+    # eorinfer sbc runs the regions fits; refused before any simulation: no 21 cm model, and
+    # free amplitudes in K >= 2 LST bins (no fit supports them)
     ("regions-sbc-no-signal", SBC,
      "signal.model = 'none' is not allowed: expected a 21 cm model with parameters for SBC",
      _setup, {}),
-    ("regions-sbc-lst-bins", SBC + ["--set", "signal.model=gaussian", "--set",
-                                    "likelihood.lst_bins=2", "--set", "observation.lst_bins=2"],
-     "likelihood.lst_bins = 2 is not allowed: expected 0 or 1 for SBC with "
-     "foreground.model = 'regions'", _setup, {}),
+    ("regions-sbc-free-lst-bins", SBC + ["--set", "signal.model=gaussian", "--set",
+                                         "foreground.regions_amplitude=free", "--set",
+                                         "likelihood.lst_bins=2", "--set",
+                                         "observation.lst_bins=2"],
+     "foreground.regions_amplitude = 'free' is not allowed: expected 'fixed' with "
+     "likelihood.lst_bins >= 2", _setup, {}),
 ]
 
 CASES += [

@@ -80,7 +80,8 @@ def test_cli_sbc_runs_with_the_regions_foreground(tmp_path, capsys):
 
 def test_regions_draws_take_the_indices_from_their_priors(tmp_path):
     """Each draw's data is the templates' T_fg at the drawn (beta_1, beta_2) plus the drawn
-    signal plus noise: the noiseless part equals the sky model at the truth to 1e-12 K."""
+    signal plus noise: the noiseless part equals the sky model at the truth to 1e-7 K (noise
+    sd 1e-9 K)."""
     from eorinfer.pipeline.sbc import regions_sbc_problem
 
     cfg = _two_region_cfg(tmp_path, step_mhz=10.0)
@@ -97,6 +98,32 @@ def test_regions_draws_take_the_indices_from_their_priors(tmp_path):
     quiet = dataclasses.replace(cfg, noise=dataclasses.replace(cfg.noise, sigma_k=1e-9))
     exact = regions_sbc_problem(quiet).simulate(thetas[0], np.random.default_rng(4))
     assert np.allclose(exact.data.t_k, model, rtol=0, atol=1e-7)
+
+
+def test_lst_resolved_regions_draws_use_each_bins_templates(tmp_path):
+    """K = 2 LST bins: each bin has its own drawn indices beta_<r>_lst<k>, and the data are
+    each bin's templates at them plus the signal: with 1e-9 K noise chi^2 at the truth is that
+    of the noise (14 channels), while moving one index by 1e-5 costs chi^2 > 1e6."""
+    from eorinfer.pipeline.sbc import regions_sbc_problem
+
+    cfg = _two_region_cfg(tmp_path, step_mhz=10.0, noise={"sigma_k": 1e-9},
+                          likelihood={"lst_bins": 2}, observation={"lst_bins": 2})
+    prob = regions_sbc_problem(cfg)
+    assert prob.param_names == ("A", "beta_1_lst0", "beta_2_lst0", "beta_1_lst1",
+                                "beta_2_lst1")
+    rng = np.random.default_rng(6)
+    theta = prob.draw_prior(rng)
+    problem = prob.simulate(theta, rng)
+    assert problem.data.t_k.shape == (2, 7)
+    const = -np.sum(np.log(np.sqrt(2 * np.pi) * np.asarray(problem.data.sigma_k)))
+
+    def chi2(th):
+        return -2.0 * (problem.likelihood.log_likelihood(problem.priors.full(th)) - const)
+
+    assert chi2(theta) < 14 + 6 * np.sqrt(28)
+    moved = theta.copy()
+    moved[3] += 1e-5
+    assert chi2(moved) > 1e6
 
 
 def test_marginalised_free_amplitudes_are_drawn_from_their_prior(tmp_path):
