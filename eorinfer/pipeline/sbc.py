@@ -636,8 +636,8 @@ def sbc_from_config(cfg: AnalysisConfig, outdir: str | os.PathLike[str] | None =
     true`` (a linear foreground family makes the marginalisation exact and cheap). With
     ``likelihood.lst_bins`` = K >= 2 (and ``observation.lst_bins`` = K, checked before any
     simulation) every draw is K LST bins fitted jointly (:func:`sbc_problem`). The regions
-    foreground (24 h or K = 1) draws its indices from their priors instead
-    (:func:`regions_sbc_problem`); it needs no marginalisation (fixed amplitudes have no
+    foreground draws its indices from their priors instead (:func:`regions_sbc_problem`;
+    each LST bin's own for K >= 2); it needs no marginalisation (fixed amplitudes have no
     linear coefficient; free ones may be sampled or marginalised). The configuration is
     checked first (:func:`check_sbc_config`).
 

@@ -229,6 +229,28 @@ def test_eorinfer_sbc_regions_passes_and_detects_mis_scaled_noise(tmp_path):
 
 
 @pytest.mark.slow
+def test_eorinfer_sbc_regions_free_amplitudes_marginalised_passes(tmp_path):
+    """The slow setting above with free amplitudes integrated out (Normal(1, 0.1) priors, drawn
+    from them for every draw): 30 draws pass, A and both indices ranked."""
+    from eorinfer.pipeline.sbc import sbc_from_config
+
+    sbc = {"n": 30, "n_post": 20, "samplers": ["dynesty"], "sampler": {"dynesty": TINY_DYNESTY}}
+    cfg = _two_region_cfg(tmp_path, step_mhz=10.0, sbc=sbc,
+                          foreground={"model": "regions", "regions": 2,
+                                      "regions_amplitude": "free"},
+                          likelihood={"marginalise_foreground": True})
+    t0 = time.perf_counter()
+    out = sbc_from_config(cfg, tmp_path / "free", progress=False, plots=False)
+    assert out["n_skipped"] == {"dynesty": 0}
+    assert out["verdict"]["verdict"] == "pass", out["verdict"]["flagged"]
+    assert {r["parameter"] for r in out["rows"]} == {"A", "beta_1", "beta_2"}
+    print(f"SBC regions, free amplitudes marginalised: pass in {time.perf_counter() - t0:.0f} s; "
+          + "; ".join(f"{r['parameter']}: ECDF tail p {r['ecdf_min_tail_p']:.3g}, cov68 "
+                      f"{r['coverage_68']:.2f}" for r in out["verdict"]["rows"])
+          + "; rank p " + ", ".join(f"{r['rank_uniform_p']:.2f}" for r in out["rows"]))
+
+
+@pytest.mark.slow
 def test_sbc_of_the_regions_problem_passes(tmp_path):
     """Two regions of a two-index sky (nside 8), A and beta_1, beta_2 drawn from their priors,
     noise 10 mK: 30 dynesty fits give ranks consistent with uniform (ECDF band and coverage),
