@@ -59,6 +59,32 @@ def table(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
+def figure(rows: list[dict], path: Path) -> None:
+    """Bias in posterior sd per 21 cm parameter, one group of bars per cell."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    rows = [r for r in rows if "bias_sd" in r]
+    names = list(rows[0]["bias_sd"])
+    x = np.arange(len(names))
+    fig, ax = plt.subplots(figsize=(7.5, 4.4))
+    width = 0.8 / len(rows)
+    for i, r in enumerate(rows):
+        ax.bar(x + (i - (len(rows) - 1) / 2) * width, [r["bias_sd"][p] for p in names], width,
+               label=f"{r['cell']} (ln B {r['ln_b']:.0f})")
+    ax.axhspan(-1, 1, color="0.9", zorder=0)
+    ax.axhline(0, color="k", lw=0.8)
+    ax.set_xticks(x, names)
+    ax.set_ylabel("(posterior mean - truth) / posterior sd")
+    ax.set_title(f"recovered 21 cm parameters, mean over {rows[0]['n_seeds']} noise seeds")
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, frameon=False)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Parse the arguments, run the grid, write the rows."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -71,7 +97,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", action="append", default=[], dest="overrides")
     ap.add_argument("--out", type=Path, help="write the rows as JSON here")
     ap.add_argument("--table", type=Path, help="write the Markdown table here")
+    ap.add_argument("--figure", type=Path, help="draw the bias figure here")
+    ap.add_argument("--plot", type=Path, help="only draw --figure from these rows (JSON)")
     args = ap.parse_args(argv)
+    if args.plot:
+        rows = json.loads(args.plot.read_text())
+        figure(rows["rows"] if isinstance(rows, dict) else rows, args.figure)
+        return 0
     cfg = load_config(args.config, overrides=["sampler.progress=false", *args.overrides])
     if args.design:
         cfg = config_from_dict(config_to_dict(cfg), [f'design.file="{args.design}"'])
@@ -88,6 +120,8 @@ def main(argv: list[str] | None = None) -> int:
         args.out.write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
     if args.table:
         args.table.write_text(text + "\n")
+    if args.figure:
+        figure(rows, args.figure)
     return 0
 
 
