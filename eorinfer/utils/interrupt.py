@@ -64,6 +64,11 @@ DEFER_MAX_S = 0.8
 _pending: str | None = None
 # monotonic time at which the pending signal arrived, while a deferred block holds it back
 _received_at: float | None = None
+# True once the pending signal's exception has been raised: it stays pending (raise_pending
+# repeats it, also inside a deferred block) until a handler that caught it acknowledges it,
+# since an exception raised inside a callback (a weakref finaliser run by the garbage
+# collector, an after-fork hook) is printed as "Exception ignored" and dropped
+_delivered: bool = False
 # the open deferred blocks, innermost last: (max_wait_s, mute)
 _deferring: list[tuple[float, bool]] = []
 # (sys.stdout, sys.stderr) saved while a mid-step interrupt unwinds through library code
@@ -89,10 +94,15 @@ def _overdue() -> bool:
 
 
 def _deliver(mid_step: bool) -> BaseException:
-    """The exception of the pending signal, marked delivered (and output muted if mid-step)."""
-    global _received_at
+    """The exception of the pending signal, marked delivered (and output muted if mid-step).
+
+    The signal stays pending until the handler that catches the exception acknowledges it
+    (:func:`checkpoint_on_interrupt`, the end of :func:`handle_termination`), so that one
+    swallowed by a callback is raised again at the next :func:`raise_pending`.
+    """
+    global _received_at, _delivered
     name = _pending or "SIGTERM"
-    acknowledge()
+    _delivered = True
     _received_at = None
     if mid_step and _deferring and _deferring[-1][1] and not _muted:
         # the library the step runs in prints a traceback of what passes through it
@@ -118,8 +128,9 @@ def pending() -> str | None:
 
 def acknowledge() -> None:
     """Mark the pending signal delivered: its exception is unwinding the stack now."""
-    global _pending
+    global _pending, _delivered
     _pending = None
+    _delivered = False
 
 
 def raise_pending() -> None:
@@ -129,7 +140,7 @@ def raise_pending() -> None:
     :func:`deferred` block it raises only once the block's wait is over (mid-step).
     """
     if _pending is not None:
-        if _deferring and not _overdue():
+        if _deferring and not _delivered and not _overdue():
             return
         raise _deliver(mid_step=bool(_deferring))
 
@@ -188,11 +199,12 @@ def handle_termination() -> Iterator[None]:
         return
 
     def _raise(signum: int, frame: Any) -> None:
-        global _pending, _received_at
+        global _pending, _received_at, _delivered
         if _deferring:  # held back until a safe point, or raised mid-step when overdue
             if _pending is None or _received_at is None:
                 _pending = signal.Signals(signum).name
                 _received_at = time.monotonic()
+                _delivered = False
                 _arm_deadline(_deferring[-1][0], signum)
             elif _overdue():
                 raise _deliver(mid_step=True)

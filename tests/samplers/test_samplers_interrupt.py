@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import os
 import signal
+import time
+import weakref
 
 import numpy as np
 import pytest
@@ -11,7 +14,13 @@ from eorinfer.inference.likelihood import LinearGaussianLikelihood
 from eorinfer.inference.priors import Normal, PriorSet
 from eorinfer.samplers.dynesty import DynestySampler
 from eorinfer.samplers.emcee import EmceeSampler
-from eorinfer.utils.interrupt import Interrupted, handle_termination, pending, raise_pending
+from eorinfer.utils.interrupt import (
+    Interrupted,
+    deferred,
+    handle_termination,
+    pending,
+    raise_pending,
+)
 
 
 class InterruptAfter(LinearGaussianLikelihood):
@@ -147,4 +156,33 @@ def test_without_the_repeat_the_swallowed_signal_is_lost():
         assert pending() == "SIGTERM"  # the exception is gone, the record is not
         with pytest.raises(Interrupted):
             raise_pending()
-        assert pending() is None
+        assert pending() == "SIGTERM"  # raised again until a handler acknowledges it
+    assert pending() is None  # the end of handle_termination does
+
+
+class _Owner:
+    """Something a weakref finaliser hangs on."""
+
+
+def _busy(seconds: float) -> None:
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < seconds:  # Python bytecode: signal handlers run in here
+        pass
+
+
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+def test_a_mid_step_interrupt_swallowed_by_a_finaliser_is_raised_again():
+    """A deferred block's overdue SIGTERM raised inside a weakref finaliser (the garbage
+    collector's callback, where Python prints "Exception ignored" and drops it) stays pending:
+    the next safe point of the likelihood raises it (before, delivery cleared it, and a
+    stalled dynesty ran on: 19 GB once, in a full suite)."""
+    with handle_termination():
+        with pytest.raises(Interrupted) as info, deferred(max_wait_s=0.0, mute=False):
+            owner = _Owner()
+            weakref.finalize(owner, _busy, 0.5)
+            os.kill(os.getpid(), signal.SIGTERM)  # recorded; the deadline fires 0.01 s later
+            del owner  # the finaliser runs, and the deadline's raise lands inside it
+            assert pending() == "SIGTERM"
+            raise_pending()  # a likelihood call's safe point
+        assert info.value.mid_step
+    assert pending() is None
