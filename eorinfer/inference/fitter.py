@@ -152,7 +152,9 @@ class SpectrumFitter:
         return self.foreground.tangent(self._fg_k(coeffs)) / self.sigma[:, None]
 
     def _jacobian(self, x: FloatArray, data: FloatArray) -> FloatArray:
-        jac = np.empty((self.freq.size, x.size))
+        # one row per residual (sigma's length: the channels here, K x channels in a subclass
+        # that fits several spectra, eorinfer.pipeline.tolerance_joint)
+        jac = np.empty((self.sigma.size, x.size))
         jac[:, :self.n_fg] = self._fg_jacobian(x[:self.n_fg])
         th = x[self.n_fg:]
         for j in range(th.size):

@@ -91,16 +91,6 @@ class JointSpectrumFitter(SpectrumFitter):
                                                          / self.sigma_bins[k][:, None])
         return jac
 
-    def _jacobian(self, x: FloatArray, data: FloatArray) -> FloatArray:
-        jac = np.empty((self.n_data, x.size))
-        jac[:, :self.n_fg] = self._fg_jacobian(x[:self.n_fg])
-        th = x[self.n_fg:]
-        for j in range(th.size):
-            up, dn = self._pair(th, j)
-            jac[:, self.n_fg + j] = ((self._signal_k(up) - self._signal_k(dn))
-                                     / ((up[j] - dn[j]) * self.sigma))
-        return jac
-
     def _start(self, data: FloatArray) -> FloatArray:
         fg = np.reshape(data - self._signal_k(self.theta_true[self.fit_idx]),
                         (self.n_bins, self.freq.size))
