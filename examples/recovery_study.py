@@ -43,7 +43,7 @@ def table(rows: list[dict]) -> str:
     """The rows as a Markdown table (bias in posterior sd, 68 % coverage, ln B)."""
     names = next((list(r["bias_sd"]) for r in rows if "bias_sd" in r), [])
     head = ["cell", *[f"bias/sd {p}" for p in names], *[f"cov68 {p}" for p in names],
-            "ln B (16-84 %)", "converged"]
+            "ln B (16-84 %; largest error)", "converged"]
     out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         if "bias_sd" not in r:
@@ -53,7 +53,8 @@ def table(rows: list[dict]) -> str:
         cells = [r["cell"], *[f"{r['bias_sd'][p]:+.2f} +- {r['bias_sd_err'][p]:.2f}"
                               for p in names],
                  *[f"{r['coverage_68'][p]:.2f}" for p in names],
-                 f"{r['ln_b']:.1f} ({r['ln_b_range'][0]:.1f}..{r['ln_b_range'][1]:.1f})",
+                 f"{r['ln_b']:.1f} ({r['ln_b_range'][0]:.1f}..{r['ln_b_range'][1]:.1f}; "
+                 f"+-{r['ln_b_err_max']:.2f})",
                  f"{r['n_converged']}/{r['n_seeds']}"]
         out.append("| " + " | ".join(cells) + " |")
     return "\n".join(out)
@@ -112,7 +113,8 @@ def main(argv: list[str] | None = None) -> int:
     rows = run_study(cfg, cells, list(range(1, args.seeds + 1)),
                      log=lambda line: print(f"[{time.monotonic() - t0:6.0f} s] {line}",
                                             flush=True))
-    text = table(rows)
+    text = table(rows) + ("\n\nln B: prior sensitivity not checked (no prior-width reruns); "
+                          "its error is each seed's dynesty ln Z errors combined.")
     print(text)
     meta = {"config": args.config, "overrides": args.overrides, "seeds": args.seeds,
             "grid": args.grid, "wall_s": time.monotonic() - t0}

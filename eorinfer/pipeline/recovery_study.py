@@ -17,7 +17,9 @@ data without a signal. Per cell it reports, over the seeds:
 - ``width``: the median posterior sd (the parameter's unit);
 - ``coverage_68`` / ``coverage_95``: the fraction of seeds whose central 68 % / 95 % interval
   holds the truth, with its binomial error (a calibrated cell gives 0.68 / 0.95);
-- ``ln_b``: the median ln B of signal vs no signal, with the seeds' 16-84 % range.
+- ``ln_b``: the median ln B of signal vs no signal, with the seeds' 16-84 % range, the
+  largest evidence error of the cell (``ln_b_err_max``) and ``prior_sensitive = None``: no
+  prior-width reruns are made, so the line says "prior sensitivity not checked".
 
 Every number carries its validity check: the number of seeds whose fits converged (the
 sampler's own verdict) and, for ln B, the largest evidence error of the cell. Unconverged fits
@@ -159,19 +161,19 @@ def noiseless_sky(cfg: AnalysisConfig, cell: StudyCell, inst: Instruments
 
 
 def _moments(res: Any, names: Sequence[str]) -> dict[str, tuple[float, float, np.ndarray]]:
-    """Per parameter: posterior mean, sd and the 2.5/16/84/97.5 % quantiles."""
+    """Per parameter: the posterior mean, sd and 2.5/16/84/97.5 % quantiles.
+
+    The mean and sd are the Result's own (:meth:`Result.mean`, :meth:`Result.std`).
+    """
     from eorinfer.results.mcse import weighted_quantile
 
-    x = np.asarray(res.samples, float)
-    w = np.ones(len(x)) if res.weights is None else np.asarray(res.weights, float)
-    w = w / w.sum()
+    x, w = np.asarray(res.samples, float), np.asarray(res.weights, float)
+    mean, sd = res.mean(), res.std()
     out = {}
     for name in names:
         j = list(res.param_names).index(name)
-        m = float(np.sum(w * x[:, j]))
-        sd = float(np.sqrt(np.sum(w * (x[:, j] - m) ** 2)))
         q = np.asarray(weighted_quantile(x[:, j], w, np.array([0.025, 0.16, 0.84, 0.975])))
-        out[name] = (m, sd, q)
+        out[name] = (float(mean[j]), float(sd[j]), q)
     return out
 
 
@@ -240,6 +242,7 @@ def summarise(cell: StudyCell, records: Sequence[dict[str, Any]]) -> dict[str, A
     row["ln_b"] = float(np.median(lnb))
     row["ln_b_range"] = [float(np.quantile(lnb, 0.16)), float(np.quantile(lnb, 0.84))]
     row["ln_b_err_max"] = float(max(r["ln_b_err"] for r in ok))
+    row["prior_sensitive"] = None  # no prior-width reruns: not checked
     row["sigma_min_mk"] = float(ok[0]["sigma_min_mk"])
     row["verdict"] = "ok" if n == len(records) else f"{len(records) - n} unconverged fits left out"
     return row
@@ -295,5 +298,6 @@ def format_row(row: dict[str, Any]) -> str:
     bias = ", ".join(f"{p} {v:+.2f}" for p, v in row["bias_sd"].items())
     cov = ", ".join(f"{p} {v:.2f}" for p, v in row["coverage_68"].items())
     return (f"{row['cell']}: bias/sd {bias}; 68 % coverage {cov}; ln B {row['ln_b']:.1f} "
-            f"(16-84 % {row['ln_b_range'][0]:.1f}..{row['ln_b_range'][1]:.1f}); "
+            f"(16-84 % {row['ln_b_range'][0]:.1f}..{row['ln_b_range'][1]:.1f}, largest "
+            f"evidence error {row['ln_b_err_max']:.2f}, prior sensitivity not checked); "
             f"{row['n_converged']}/{row['n_seeds']} converged")
